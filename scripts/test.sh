@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Runs HomView's test suite. Installs Mesa lavapipe (software Vulkan) first when no Vulkan
+# driver is present, so the GPU-vs-CPU kernel tests run on any Debian machine.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+if ! ls /usr/share/vulkan/icd.d/*.json >/dev/null 2>&1; then
+  echo "no Vulkan driver found: installing Mesa lavapipe (mesa-vulkan-drivers libvulkan1)"
+  SUDO=""
+  [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y mesa-vulkan-drivers libvulkan1
+fi
+cargo test --release "$@"

@@ -1,0 +1,284 @@
+//! RGB(A) to gray and a 2x-downsampled pyramid (`shaders/gray.wgsl`, `shaders/downsample.wgsl`).
+//!
+//! On the GPU all levels live in one buffer of packed bytes (4 pixels per `u32`, rows padded to
+//! whole words) so later kernels read words, not bytes. The CPU twins compute the same integers.
+
+use crate::gpu::{GpuContext, GpuError, Kernel, ReadbackBuffer, StorageBuffer};
+
+/// An 8-bit single-channel image, row-major, no padding.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct GrayImage {
+    pub width: usize,
+    pub height: usize,
+    pub data: Vec<u8>,
+}
+
+impl GrayImage {
+    pub fn new(width: usize, height: usize) -> Self {
+        Self {
+            width,
+            height,
+            data: vec![0; width * height],
+        }
+    }
+
+    #[inline]
+    pub fn get(&self, x: usize, y: usize) -> u8 {
+        self.data[y * self.width + x]
+    }
+}
+
+/// The levels of a pyramid, level 0 at full resolution.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Pyramid {
+    pub levels: Vec<GrayImage>,
+}
+
+/// Sizes and word offsets of every level in the packed GPU buffer.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PyramidLayout {
+    pub width: usize,
+    pub height: usize,
+    /// (width, height, stride in words, offset in words) per level.
+    pub levels: Vec<LevelLayout>,
+    pub total_words: usize,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LevelLayout {
+    pub width: usize,
+    pub height: usize,
+    pub stride: usize,
+    pub offset: usize,
+}
+
+/// Smallest side a level may have; coarser levels carry no usable corners.
+pub const MIN_LEVEL_SIDE: usize = 8;
+
+impl PyramidLayout {
+    /// Up to `levels` levels, stopping before one whose smaller side would be under
+    /// [`MIN_LEVEL_SIDE`]. Level 0 always exists.
+    pub fn new(width: usize, height: usize, levels: usize) -> Self {
+        let mut out = Vec::new();
+        let (mut w, mut h, mut offset) = (width, height, 0usize);
+        for l in 0..levels.max(1) {
+            if l > 0 && (w < MIN_LEVEL_SIDE || h < MIN_LEVEL_SIDE) {
+                break;
+            }
+            let stride = w.div_ceil(4);
+            out.push(LevelLayout {
+                width: w,
+                height: h,
+                stride,
+                offset,
+            });
+            offset += stride * h;
+            w /= 2;
+            h /= 2;
+        }
+        Self {
+            width,
+            height,
+            levels: out,
+            total_words: offset,
+        }
+    }
+}
+
+/// Luma of one RGBA pixel packed little-endian (R in the low byte), as in `gray.wgsl`.
+#[inline]
+pub fn luma(rgba: u32) -> u8 {
+    let r = rgba & 255;
+    let g = (rgba >> 8) & 255;
+    let b = (rgba >> 16) & 255;
+    ((77 * r + 150 * g + 29 * b + 128) >> 8) as u8
+}
+
+/// CPU twin of `gray.wgsl`.
+pub fn gray_cpu(rgba: &[u32], width: usize, height: usize) -> GrayImage {
+    assert_eq!(rgba.len(), width * height, "rgba buffer size");
+    GrayImage {
+        width,
+        height,
+        data: rgba.iter().map(|&v| luma(v)).collect(),
+    }
+}
+
+/// CPU twin of `downsample.wgsl`: floor(w/2) x floor(h/2), rounded 2x2 means.
+pub fn downsample_cpu(src: &GrayImage) -> GrayImage {
+    let (w, h) = (src.width / 2, src.height / 2);
+    let mut out = GrayImage::new(w, h);
+    for y in 0..h {
+        for x in 0..w {
+            let s = src.get(2 * x, 2 * y) as u32
+                + src.get(2 * x + 1, 2 * y) as u32
+                + src.get(2 * x, 2 * y + 1) as u32
+                + src.get(2 * x + 1, 2 * y + 1) as u32;
+            out.data[y * w + x] = ((s + 2) >> 2) as u8;
+        }
+    }
+    out
+}
+
+/// CPU twin of the whole GPU pyramid.
+pub fn pyramid_cpu(rgba: &[u32], width: usize, height: usize, levels: usize) -> Pyramid {
+    let layout = PyramidLayout::new(width, height, levels);
+    let mut out = vec![gray_cpu(rgba, width, height)];
+    for _ in 1..layout.levels.len() {
+        let next = downsample_cpu(out.last().expect("level 0"));
+        out.push(next);
+    }
+    Pyramid { levels: out }
+}
+
+/// Packs RGBA8 bytes (4 per pixel) into the `u32` layout the kernels read.
+pub fn pack_rgba(bytes: &[u8]) -> Vec<u32> {
+    bytes
+        .chunks_exact(4)
+        .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect()
+}
+
+/// The GPU pyramid for one frame size; buffers and bind groups are made once and reused.
+pub struct GpuPyramid {
+    pub layout: PyramidLayout,
+    gray: Kernel,
+    down: Kernel,
+    rgba: StorageBuffer,
+    /// All levels, packed (see [`PyramidLayout`]). Later kernels bind this buffer directly.
+    pub buffer: StorageBuffer,
+    gray_bind: wgpu::BindGroup,
+    down_binds: Vec<wgpu::BindGroup>,
+    // Kept alive: the bind groups refer to them.
+    _params: Vec<StorageBuffer>,
+    readback: ReadbackBuffer,
+}
+
+const WORKGROUP_X: usize = 64;
+
+impl GpuPyramid {
+    pub fn new(ctx: &GpuContext, width: usize, height: usize, levels: usize) -> Self {
+        let layout = PyramidLayout::new(width, height, levels);
+        let gray = Kernel::new(ctx, "gray", include_str!("../../shaders/gray.wgsl"), "main");
+        let down = Kernel::new(
+            ctx,
+            "downsample",
+            include_str!("../../shaders/downsample.wgsl"),
+            "main",
+        );
+        let rgba = StorageBuffer::new(ctx, "rgba", width * height);
+        let buffer = StorageBuffer::new(ctx, "pyramid", layout.total_words);
+        let l0 = layout.levels[0];
+        let p0 = StorageBuffer::uniform(ctx, "gray params", 4);
+        p0.write(
+            ctx,
+            &[
+                l0.width as u32,
+                l0.height as u32,
+                l0.stride as u32,
+                l0.offset as u32,
+            ],
+        );
+        let gray_bind = gray.bind(ctx, &[&p0.buffer, &rgba.buffer, &buffer.buffer]);
+        let mut params = vec![p0];
+        let mut down_binds = Vec::new();
+        for pair in layout.levels.windows(2) {
+            let (s, d) = (pair[0], pair[1]);
+            let p = StorageBuffer::uniform(ctx, "downsample params", 8);
+            p.write(
+                ctx,
+                &[
+                    s.width as u32,
+                    s.height as u32,
+                    s.stride as u32,
+                    s.offset as u32,
+                    d.width as u32,
+                    d.height as u32,
+                    d.stride as u32,
+                    d.offset as u32,
+                ],
+            );
+            down_binds.push(down.bind(ctx, &[&p.buffer, &buffer.buffer]));
+            params.push(p);
+        }
+        let readback =
+            ReadbackBuffer::new(ctx, "pyramid readback", (layout.total_words * 4) as u64);
+        Self {
+            layout,
+            gray,
+            down,
+            rgba,
+            buffer,
+            gray_bind,
+            down_binds,
+            _params: params,
+            readback,
+        }
+    }
+
+    /// Uploads one frame (packed RGBA, see [`pack_rgba`]) and records the pyramid's dispatches.
+    pub fn encode(&self, ctx: &GpuContext, encoder: &mut wgpu::CommandEncoder, rgba: &[u32]) {
+        assert_eq!(
+            rgba.len(),
+            self.layout.width * self.layout.height,
+            "frame size"
+        );
+        self.rgba.write(ctx, rgba);
+        let l0 = self.layout.levels[0];
+        self.gray.dispatch(
+            encoder,
+            &self.gray_bind,
+            [
+                l0.stride.div_ceil(WORKGROUP_X) as u32,
+                l0.height.div_ceil(4) as u32,
+                1,
+            ],
+        );
+        for (bind, d) in self.down_binds.iter().zip(&self.layout.levels[1..]) {
+            self.down.dispatch(
+                encoder,
+                bind,
+                [d.stride.div_ceil(WORKGROUP_X) as u32, d.height as u32, 1],
+            );
+        }
+    }
+
+    /// Builds the pyramid of one frame and reads every level back (tests, tools).
+    pub fn run(&self, ctx: &GpuContext, rgba: &[u32]) -> Result<Pyramid, GpuError> {
+        let mut encoder = ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("pyramid"),
+            });
+        self.encode(ctx, &mut encoder, rgba);
+        self.readback.copy_from(
+            &mut encoder,
+            &self.buffer.buffer,
+            (self.layout.total_words * 4) as u64,
+        );
+        ctx.queue.submit([encoder.finish()]);
+        let mut words = vec![0u32; self.layout.total_words];
+        self.readback.read_u32(ctx, &mut words)?;
+        Ok(self.unpack(&words))
+    }
+
+    /// The packed words of the pyramid buffer, unpacked into images.
+    pub fn unpack(&self, words: &[u32]) -> Pyramid {
+        let levels = self
+            .layout
+            .levels
+            .iter()
+            .map(|l| {
+                let mut img = GrayImage::new(l.width, l.height);
+                for y in 0..l.height {
+                    for x in 0..l.width {
+                        let w = words[l.offset + y * l.stride + x / 4];
+                        img.data[y * l.width + x] = (w >> (8 * (x % 4))) as u8;
+                    }
+                }
+                img
+            })
+            .collect();
+        Pyramid { levels }
+    }
+}

@@ -1,0 +1,87 @@
+//! A plane-to-plane homography in pixel coordinates, `p' ~ H p`.
+
+use nalgebra::{Matrix3, Vector3};
+
+/// Row-major 3x3 homography. Kept normalized with `h22 = 1` where possible so long products of
+/// matrices stay finite.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Homography(pub Matrix3<f64>);
+
+/// Smallest |w| accepted when projecting a point; below it the point is at or behind the
+/// horizon of the target view.
+pub const MIN_W: f64 = 1e-9;
+
+impl Homography {
+    pub fn identity() -> Self {
+        Self(Matrix3::identity())
+    }
+
+    pub fn from_rows(r: [[f64; 3]; 3]) -> Self {
+        Self(Matrix3::new(
+            r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2],
+        ))
+    }
+
+    /// Row-major 9 values.
+    pub fn to_row_major(&self) -> [f64; 9] {
+        let m = &self.0;
+        [
+            m[(0, 0)],
+            m[(0, 1)],
+            m[(0, 2)],
+            m[(1, 0)],
+            m[(1, 1)],
+            m[(1, 2)],
+            m[(2, 0)],
+            m[(2, 1)],
+            m[(2, 2)],
+        ]
+    }
+
+    pub fn from_row_major(v: &[f64; 9]) -> Self {
+        Self(Matrix3::from_row_slice(v))
+    }
+
+    /// Scaled so that `h22 = 1`; when `h22` is (nearly) zero, scaled to unit Frobenius norm.
+    pub fn normalized(&self) -> Self {
+        let h22 = self.0[(2, 2)];
+        if h22.abs() > 1e-12 {
+            Self(self.0 / h22)
+        } else {
+            let n = self.0.norm();
+            if n > 0.0 {
+                Self(self.0 / n)
+            } else {
+                *self
+            }
+        }
+    }
+
+    pub fn is_finite(&self) -> bool {
+        self.0.iter().all(|v| v.is_finite())
+    }
+
+    pub fn inverse(&self) -> Option<Self> {
+        self.0
+            .try_inverse()
+            .map(|m| Self(m).normalized())
+            .filter(|h| h.is_finite())
+    }
+
+    /// `self` after `first`: maps through `first`, then through `self`.
+    pub fn after(&self, first: &Homography) -> Self {
+        Self(self.0 * first.0).normalized()
+    }
+
+    /// Projects a point; `None` when it lands at or behind the target view's horizon. For a
+    /// frame-to-frame homography normalized with `h22 = 1` (pixel (0, 0) seen in both frames),
+    /// points in front of both cameras have `w > 0`, so `w <= MIN_W` means "behind".
+    pub fn apply(&self, x: f64, y: f64) -> Option<(f64, f64)> {
+        let v = self.0 * Vector3::new(x, y, 1.0);
+        if v.z <= MIN_W {
+            return None;
+        }
+        let p = (v.x / v.z, v.y / v.z);
+        (p.0.is_finite() && p.1.is_finite()).then_some(p)
+    }
+}

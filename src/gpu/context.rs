@@ -1,0 +1,198 @@
+use std::fmt;
+
+/// Which compute backend the user asked for (`--backend`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Default)]
+pub enum Backend {
+    /// The GPU when an adapter exists, else the CPU twins (said once, clearly).
+    #[default]
+    Auto,
+    /// A GPU adapter is required; it is an error when none is found.
+    Gpu,
+    /// The CPU twins of every kernel, no adapter needed.
+    Cpu,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum GpuError {
+    #[error("no GPU adapter found{0}; install a Vulkan driver (Debian: apt-get install mesa-vulkan-drivers libvulkan1) or use --backend cpu")]
+    NoAdapter(String),
+    #[error("no adapter name contains {wanted:?}; adapters present: {present}")]
+    AdapterNotFound { wanted: String, present: String },
+    #[error("could not create a device on {adapter}: {source}")]
+    Device {
+        adapter: String,
+        source: wgpu::RequestDeviceError,
+    },
+    #[error("GPU readback failed: {0}")]
+    Readback(String),
+}
+
+/// A device and queue on one adapter, with the facts about it that `homview info` prints.
+pub struct GpuContext {
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    pub info: wgpu::AdapterInfo,
+    pub limits: wgpu::Limits,
+    pub timestamps: bool,
+}
+
+impl fmt::Debug for GpuContext {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "GpuContext({} / {:?})",
+            self.info.name, self.info.backend
+        )
+    }
+}
+
+impl GpuContext {
+    /// Opens a device. `wanted` is a case-insensitive substring of the adapter name; when `None`,
+    /// `HOMVIEW_ADAPTER` is read, and without it the system's default adapter is taken.
+    pub fn new(wanted: Option<&str>) -> Result<Self, GpuError> {
+        let env_wanted = std::env::var("HOMVIEW_ADAPTER")
+            .ok()
+            .filter(|s| !s.is_empty());
+        let wanted = wanted.map(str::to_owned).or(env_wanted);
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor {
+            backends: wgpu::Backends::VULKAN,
+            ..wgpu::InstanceDescriptor::new_without_display_handle()
+        });
+        let adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::VULKAN));
+        if adapters.is_empty() {
+            return Err(GpuError::NoAdapter(String::new()));
+        }
+        let adapter = match &wanted {
+            Some(w) => {
+                let lw = w.to_lowercase();
+                let present: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
+                match adapters
+                    .into_iter()
+                    .find(|a| a.get_info().name.to_lowercase().contains(&lw))
+                {
+                    Some(a) => a,
+                    None => {
+                        return Err(GpuError::AdapterNotFound {
+                            wanted: w.clone(),
+                            present: present.join(", "),
+                        })
+                    }
+                }
+            }
+            None => {
+                // Prefer a real GPU over a software one when both exist.
+                let rank = |a: &wgpu::Adapter| match a.get_info().device_type {
+                    wgpu::DeviceType::DiscreteGpu => 0,
+                    wgpu::DeviceType::IntegratedGpu => 1,
+                    wgpu::DeviceType::VirtualGpu => 2,
+                    wgpu::DeviceType::Other => 3,
+                    wgpu::DeviceType::Cpu => 4,
+                };
+                let mut v = adapters;
+                v.sort_by_key(rank);
+                v.into_iter().next().expect("non-empty")
+            }
+        };
+        let info = adapter.get_info();
+        let adapter_limits = adapter.limits();
+        let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+        let mut required_features = wgpu::Features::empty();
+        if timestamps {
+            required_features |= wgpu::Features::TIMESTAMP_QUERY;
+        }
+        // Ask for the adapter's own storage limits: HMF matrices and image pyramids are large.
+        let required_limits = wgpu::Limits {
+            max_storage_buffer_binding_size: adapter_limits.max_storage_buffer_binding_size,
+            max_buffer_size: adapter_limits.max_buffer_size,
+            max_compute_workgroups_per_dimension: adapter_limits
+                .max_compute_workgroups_per_dimension,
+            max_storage_buffers_per_shader_stage: adapter_limits
+                .max_storage_buffers_per_shader_stage
+                .min(16),
+            ..wgpu::Limits::default()
+        };
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("homview"),
+            required_features,
+            required_limits: required_limits.clone(),
+            ..Default::default()
+        }))
+        .map_err(|source| GpuError::Device {
+            adapter: info.name.clone(),
+            source,
+        })?;
+        Ok(Self {
+            device,
+            queue,
+            info,
+            limits: required_limits,
+            timestamps,
+        })
+    }
+
+    /// True for a software rasterizer such as Mesa lavapipe.
+    pub fn is_software(&self) -> bool {
+        self.info.device_type == wgpu::DeviceType::Cpu
+    }
+
+    /// Human-readable description for `homview info` and run summaries.
+    pub fn describe(&self) -> String {
+        let l = &self.limits;
+        format!(
+            "adapter:  {}\nbackend:  {:?}\ntype:     {:?}\ndriver:   {} {}\nlimits:   max_storage_buffer_binding_size = {} MiB, max_buffer_size = {} MiB, \
+             max_compute_workgroups_per_dimension = {}, max_compute_invocations_per_workgroup = {}, \
+             max_compute_workgroup_storage_size = {} KiB\ntimestamp queries: {}",
+            self.info.name,
+            self.info.backend,
+            self.info.device_type,
+            self.info.driver,
+            self.info.driver_info,
+            l.max_storage_buffer_binding_size >> 20,
+            l.max_buffer_size >> 20,
+            l.max_compute_workgroups_per_dimension,
+            l.max_compute_invocations_per_workgroup,
+            l.max_compute_workgroup_storage_size >> 10,
+            if self.timestamps { "yes" } else { "no" }
+        )
+    }
+}
+
+/// Where kernels run: on a GPU device, or through their CPU twins.
+#[derive(Debug)]
+pub enum Compute {
+    Gpu(GpuContext),
+    Cpu,
+}
+
+impl Compute {
+    /// Resolves `--backend` and `--adapter`. With `Auto` and no adapter, prints one clear line
+    /// to stderr and falls back to the CPU twins.
+    pub fn open(backend: Backend, adapter: Option<&str>) -> Result<Self, GpuError> {
+        match backend {
+            Backend::Cpu => Ok(Compute::Cpu),
+            Backend::Gpu => GpuContext::new(adapter).map(Compute::Gpu),
+            Backend::Auto => match GpuContext::new(adapter) {
+                Ok(ctx) => Ok(Compute::Gpu(ctx)),
+                Err(e @ GpuError::AdapterNotFound { .. }) => Err(e),
+                Err(e) => {
+                    eprintln!("homview: {e}; running the CPU backend instead");
+                    Ok(Compute::Cpu)
+                }
+            },
+        }
+    }
+
+    pub fn gpu(&self) -> Option<&GpuContext> {
+        match self {
+            Compute::Gpu(c) => Some(c),
+            Compute::Cpu => None,
+        }
+    }
+
+    pub fn name(&self) -> String {
+        match self {
+            Compute::Gpu(c) => format!("{} ({:?})", c.info.name, c.info.backend),
+            Compute::Cpu => "CPU twins".to_string(),
+        }
+    }
+}

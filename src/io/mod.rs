@@ -1,0 +1,59 @@
+//! Sequence input and output: MOTChallenge folders, VisDrone-MOT and UAVDT annotations,
+//! results writers and a prefetching frame decoder. Knows nothing of tracking.
+
+mod error;
+pub mod frames;
+pub mod mot;
+pub mod uavdt;
+pub mod visdrone;
+pub mod write;
+
+pub use error::{IoError, ParseError};
+pub use frames::{FramePrefetcher, LoadedFrame};
+pub use mot::{
+    read_detections, read_gt, read_results, Detection, GtBox, SeqInfo, Sequence, TrackRow,
+};
+pub use write::{write_atomic, write_mot_results, write_visdrone_results};
+
+/// Parses one comma-separated field; the error names file, line and field.
+pub(crate) fn field<T: std::str::FromStr>(
+    parts: &[&str],
+    i: usize,
+    name: &'static str,
+    file: &std::path::Path,
+    line: usize,
+) -> Result<T, ParseError> {
+    let raw = parts.get(i).ok_or_else(|| ParseError {
+        file: file.to_path_buf(),
+        line,
+        field: name,
+        message: format!(
+            "missing (line has {} fields, need at least {})",
+            parts.len(),
+            i + 1
+        ),
+    })?;
+    raw.trim().parse::<T>().map_err(|_| ParseError {
+        file: file.to_path_buf(),
+        line,
+        field: name,
+        message: format!("cannot parse {:?} as a number", raw.trim()),
+    })
+}
+
+/// Splits a text file into (1-based line number, fields) for non-empty lines.
+/// Accepts commas or whitespace as separators, as MOTChallenge tools do.
+pub(crate) fn split_lines(text: &str) -> impl Iterator<Item = (usize, Vec<&str>)> {
+    text.lines().enumerate().filter_map(|(i, l)| {
+        let l = l.trim();
+        if l.is_empty() || l.starts_with('#') {
+            return None;
+        }
+        let parts: Vec<&str> = if l.contains(',') {
+            l.split(',').map(str::trim).collect()
+        } else {
+            l.split_whitespace().collect()
+        };
+        Some((i + 1, parts))
+    })
+}

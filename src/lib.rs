@@ -1,0 +1,11 @@
+//! HomView: multi-object tracking for video from moving cameras.
+//!
+//! Stages, one folder each: [`gpu`] (runtime and kernel harness), [`features`] (pyramid, corners,
+//! descriptors), [`geometry`] (homographies, host maths), [`io`] (sequences and results),
+//! [`synth`] (synthetic moving-camera sequences with exact ground truth).
+
+pub mod features;
+pub mod geometry;
+pub mod gpu;
+pub mod io;
+pub mod synth;

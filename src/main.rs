@@ -1,0 +1,150 @@
+//! The `homview` command line. It only parses arguments and calls the library.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand};
+
+use homview::gpu::{Backend, Compute};
+use homview::synth::{self, Preset, SynthConfig};
+
+#[derive(Parser)]
+#[command(
+    name = "homview",
+    version,
+    about = "Multi-object tracking for moving-camera (drone) video"
+)]
+struct Cli {
+    /// Compute backend: a GPU adapter when one exists (auto), require one (gpu), or the CPU twins.
+    #[arg(long, global = true, value_enum, default_value_t = Backend::Auto)]
+    backend: Backend,
+    /// Adapter to use: a substring of its name (also HOMVIEW_ADAPTER).
+    #[arg(long, global = true)]
+    adapter: Option<String>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Print the adapter in use and the limits HomView depends on.
+    Info,
+    /// Write one synthetic moving-camera sequence with exact ground truth.
+    Synth {
+        #[arg(long, value_enum)]
+        preset: Preset,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value_t = 300)]
+        frames: usize,
+        /// Frame size, WxH.
+        #[arg(long, default_value = "1280x720", value_parser = parse_size)]
+        size: (u32, u32),
+        /// Output root; the sequence goes to OUT/<preset>-s<seed>/.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Synthesize a short sequence on bundled data and say where it went.
+    Demo {
+        /// Where to write the demo's files.
+        #[arg(long, default_value = "homview-demo")]
+        out: PathBuf,
+    },
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected WxH such as 1280x720, got {s:?}"))?;
+    let w: u32 = w
+        .trim()
+        .parse()
+        .map_err(|_| format!("bad width in {s:?}"))?;
+    let h: u32 = h
+        .trim()
+        .parse()
+        .map_err(|_| format!("bad height in {s:?}"))?;
+    if !(64..=8192).contains(&w) || !(48..=8192).contains(&h) {
+        return Err(format!("size {w}x{h} out of range (64x48 to 8192x8192)"));
+    }
+    Ok((w, h))
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("homview: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Info => {
+            let compute = Compute::open(cli.backend, cli.adapter.as_deref())?;
+            match compute {
+                Compute::Gpu(ctx) => println!("{}", ctx.describe()),
+                Compute::Cpu => {
+                    if cli.backend == Backend::Cpu {
+                        println!("backend: CPU twins (--backend cpu)");
+                    } else {
+                        bail!(
+                            "no GPU adapter found; HomView runs on the CPU twins (--backend cpu)"
+                        );
+                    }
+                }
+            }
+            Ok(())
+        }
+        Command::Synth {
+            preset,
+            seed,
+            frames,
+            size,
+            out,
+        } => {
+            let mut cfg = SynthConfig::new(preset, seed, frames, size.0, size.1);
+            cfg.progress = true;
+            let s = synth::generate(&cfg, &out)
+                .with_context(|| format!("writing {}", out.join(cfg.name()).display()))?;
+            println!(
+                "wrote {}: {} frames {}x{}, {} ground-truth boxes ({} ids, {}..{} per frame), {} detections",
+                s.dir.display(),
+                s.frames,
+                size.0,
+                size.1,
+                s.gt_rows,
+                s.ids,
+                s.min_objects,
+                s.max_objects,
+                s.det_rows
+            );
+            Ok(())
+        }
+        Command::Demo { out } => {
+            let compute = Compute::open(cli.backend, cli.adapter.as_deref())?;
+            println!("compute: {}", compute.name());
+            let mut cfg = SynthConfig::new(Preset::Jerky, 1, 90, 960, 540);
+            cfg.progress = true;
+            let s = synth::generate(&cfg, &out)?;
+            println!(
+                "demo sequence: {} ({} frames, {} ground-truth boxes, {} ids, {} detections)",
+                s.dir.display(),
+                s.frames,
+                s.gt_rows,
+                s.ids,
+                s.det_rows
+            );
+            println!(
+                "frames: {}/img1, detections: {}/det/det.txt",
+                s.dir.display(),
+                s.dir.display()
+            );
+            Ok(())
+        }
+    }
+}

@@ -1,0 +1,122 @@
+//! A simulated detector: the true boxes with jitter proportional to their size, misses that
+//! depend on size and visibility, a share of true hits with low scores (so two-stage association
+//! matters) and false positives, some of them recurring at fixed places like real false alarms.
+
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::io::mot::{BoxLTWH, Detection};
+
+fn smoothstep(e0: f64, e1: f64, x: f64) -> f64 {
+    let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
+fn gauss(rng: &mut ChaCha8Rng) -> f64 {
+    // Box-Muller.
+    let u1: f64 = rng.random_range(1e-12..1.0);
+    let u2: f64 = rng.random();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+/// A true object as the detector sees it in one frame.
+pub struct Truth {
+    pub bbox: BoxLTWH,
+    pub visibility: f32,
+    pub class: i32,
+}
+
+/// Detections of one frame.
+pub fn detect(
+    rng: &mut ChaCha8Rng,
+    frame: u32,
+    truths: &[Truth],
+    recurring_fp: &[BoxLTWH],
+    width: u32,
+    height: u32,
+) -> Vec<Detection> {
+    let mut out = Vec::new();
+    for t in truths {
+        let b = t.bbox;
+        let small = (b.width.min(b.height)) as f64;
+        let v = t.visibility as f64;
+        let p = 0.97 * smoothstep(0.08, 0.45, v) * smoothstep(3.0, 12.0, small);
+        if !rng.random_bool(p.clamp(0.0, 1.0)) {
+            continue;
+        }
+        let (w, h) = (b.width as f64, b.height as f64);
+        let cx = b.left as f64 + w / 2.0 + 0.04 * w * gauss(rng);
+        let cy = b.top as f64 + h / 2.0 + 0.04 * h * gauss(rng);
+        let nw = (w * (1.0 + 0.05 * gauss(rng))).max(1.0);
+        let nh = (h * (1.0 + 0.05 * gauss(rng))).max(1.0);
+        let p_low = 0.12 + 0.35 * (1.0 - v) + 0.2 * (1.0 - smoothstep(8.0, 30.0, small));
+        let score = if rng.random_bool(p_low.clamp(0.0, 0.9)) {
+            rng.random_range(0.1..0.5)
+        } else {
+            0.5 + 0.45 * rng.random::<f64>().sqrt()
+        };
+        out.push(Detection {
+            frame,
+            bbox: BoxLTWH {
+                left: (cx - nw / 2.0) as f32,
+                top: (cy - nh / 2.0) as f32,
+                width: nw as f32,
+                height: nh as f32,
+            },
+            score: score as f32,
+            class: t.class,
+        });
+    }
+    // Random false positives: about 5% of the true objects, sized like them.
+    let n_fp = {
+        let lambda = 0.05 * truths.len() as f64 + 0.5;
+        let mut k = 0;
+        let mut p = (-lambda).exp();
+        let mut s = p;
+        let u: f64 = rng.random();
+        while u > s && k < 100 {
+            k += 1;
+            p *= lambda / k as f64;
+            s += p;
+        }
+        k
+    };
+    for _ in 0..n_fp {
+        let (bw, bh, class) = match truths.get(rng.random_range(0..truths.len().max(1))) {
+            Some(t) => (t.bbox.width as f64, t.bbox.height as f64, t.class),
+            None => (30.0, 20.0, 4),
+        };
+        let s = rng.random_range(0.7..1.3);
+        let (bw, bh) = ((bw * s).max(4.0), (bh * s).max(4.0));
+        let left = rng.random_range(0.0..(width as f64 - bw).max(1.0));
+        let top = rng.random_range(0.0..(height as f64 - bh).max(1.0));
+        let score = if rng.random_bool(0.2) {
+            rng.random_range(0.5..0.8)
+        } else {
+            rng.random_range(0.1..0.5)
+        };
+        out.push(Detection {
+            frame,
+            bbox: BoxLTWH {
+                left: left as f32,
+                top: top as f32,
+                width: bw as f32,
+                height: bh as f32,
+            },
+            score: score as f32,
+            class,
+        });
+    }
+    // Recurring false alarms at fixed ground places, seen 40% of the frames they are in view.
+    for b in recurring_fp {
+        if rng.random_bool(0.4) {
+            out.push(Detection {
+                frame,
+                bbox: *b,
+                score: rng.random_range(0.3..0.7),
+                class: 4,
+            });
+        }
+    }
+    out
+}

@@ -1,0 +1,292 @@
+//! Objects on the ground: vehicles driving along road lanes (some parked) and pedestrians on
+//! the pavements or wandering, each a 3D box with a heading.
+
+use nalgebra::Vector3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::texture::{RoadGrid, ROAD_HALF_WIDTH};
+
+/// VisDrone class numbers.
+pub const PEDESTRIAN: i32 = 1;
+pub const CAR: i32 = 4;
+pub const VAN: i32 = 5;
+pub const TRUCK: i32 = 6;
+pub const BUS: i32 = 9;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Motion {
+    /// Driving along a road: axis 0 = road along Y (X const), 1 = along X; `dir` is +1 or -1.
+    Lane {
+        axis: u8,
+        dir: f64,
+        desired: f64,
+    },
+    /// Walking with a slowly wandering heading.
+    Walk {
+        speed: f64,
+        turn: f64,
+    },
+    Parked,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Object {
+    pub class: i32,
+    /// Centre of the footprint on the ground, metres.
+    pub x: f64,
+    pub y: f64,
+    pub heading: f64,
+    pub length: f64,
+    pub width: f64,
+    pub height: f64,
+    pub speed: f64,
+    pub motion: Motion,
+    pub colour: [f32; 3],
+}
+
+impl Object {
+    /// The 8 corners of the box, bottom 4 first (counter-clockwise), then the top 4.
+    pub fn corners(&self) -> [Vector3<f64>; 8] {
+        let (s, c) = self.heading.sin_cos();
+        let (hl, hw) = (self.length / 2.0, self.width / 2.0);
+        let base = [(hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw)];
+        let mut out = [Vector3::zeros(); 8];
+        for (k, (a, b)) in base.iter().enumerate() {
+            let x = self.x + a * c - b * s;
+            let y = self.y + a * s + b * c;
+            out[k] = Vector3::new(x, y, 0.0);
+            out[k + 4] = Vector3::new(x, y, self.height);
+        }
+        out
+    }
+}
+
+const VEHICLE_COLOURS: [[f32; 3]; 8] = [
+    [235.0, 235.0, 232.0],
+    [25.0, 25.0, 28.0],
+    [120.0, 122.0, 126.0],
+    [180.0, 182.0, 186.0],
+    [150.0, 30.0, 30.0],
+    [30.0, 60.0, 140.0],
+    [200.0, 170.0, 40.0],
+    [60.0, 110.0, 70.0],
+];
+
+/// Spawns objects over the rectangle `[x0, x1] x [y0, y1]`, about `count` of them.
+pub fn spawn(seed: u64, roads: &RoadGrid, area: [f64; 4], count: usize) -> Vec<Object> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x6f62_6a65_6374);
+    let [x0, x1, y0, y1] = area;
+    let mut out = Vec::with_capacity(count);
+    while out.len() < count {
+        let r: f64 = rng.random();
+        let colour_jitter = rng.random_range(0.85..1.15f32);
+        let mut colour = VEHICLE_COLOURS[rng.random_range(0..VEHICLE_COLOURS.len())];
+        for c in colour.iter_mut() {
+            *c = (*c * colour_jitter).min(255.0);
+        }
+        if r < 0.62 {
+            // Vehicle: pick class and dimensions.
+            let k: f64 = rng.random();
+            let (class, l, w, h) = if k < 0.78 {
+                (CAR, 4.5, 1.8, 1.5)
+            } else if k < 0.9 {
+                (VAN, 5.2, 2.0, 2.1)
+            } else if k < 0.96 {
+                (TRUCK, 7.5, 2.5, 3.0)
+            } else {
+                (BUS, 11.0, 2.6, 3.2)
+            };
+            let s = rng.random_range(0.92..1.08);
+            let axis = rng.random_range(0..2u8);
+            let along = if axis == 0 {
+                rng.random_range(y0..y1)
+            } else {
+                rng.random_range(x0..x1)
+            };
+            let (lo, hi) = if axis == 0 { (x0, x1) } else { (y0, y1) };
+            // Snap a random position across the roads to the nearest road axis.
+            let across_road = if axis == 0 {
+                let (_, k) = roads.nearest_x(rng.random_range(lo..hi));
+                roads.x0 + k as f64 * roads.spacing
+            } else {
+                let (_, k) = roads.nearest_y(rng.random_range(lo..hi));
+                roads.y0 + k as f64 * roads.spacing
+            };
+            let parked = rng.random_bool(0.3);
+            let dir = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+            // Right-hand traffic: lane centre 2.3 m to the right of the road axis; parked cars
+            // stand on the kerb side, outside the lanes.
+            let offset = if parked {
+                dir * (ROAD_HALF_WIDTH + 1.2)
+            } else {
+                dir * 2.3
+            };
+            let (x, y, heading) = if axis == 0 {
+                (
+                    across_road + offset,
+                    along,
+                    if dir > 0.0 {
+                        -std::f64::consts::FRAC_PI_2
+                    } else {
+                        std::f64::consts::FRAC_PI_2
+                    },
+                )
+            } else {
+                (
+                    along,
+                    across_road - offset,
+                    if dir > 0.0 { 0.0 } else { std::f64::consts::PI },
+                )
+            };
+            let desired = rng.random_range(4.0..13.0);
+            // No two vehicles may start overlapping.
+            let clear = out.iter().all(|o: &Object| {
+                o.class == PEDESTRIAN
+                    || ((o.x - x).powi(2) + (o.y - y).powi(2)).sqrt()
+                        > (o.length + l * s) / 2.0 + 1.5
+            });
+            if !clear {
+                continue;
+            }
+            out.push(Object {
+                class,
+                x,
+                y,
+                heading,
+                length: l * s,
+                width: w * s,
+                height: h * s,
+                speed: if parked { 0.0 } else { desired },
+                motion: if parked {
+                    Motion::Parked
+                } else {
+                    Motion::Lane { axis, dir, desired }
+                },
+                colour,
+            });
+        } else {
+            let s = rng.random_range(0.9..1.1);
+            let on_pavement = rng.random_bool(0.6);
+            let (x, y, heading) = if on_pavement {
+                let axis = rng.random_range(0..2u8);
+                let side = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+                let off = side * (ROAD_HALF_WIDTH + rng.random_range(2.0..3.5));
+                if axis == 0 {
+                    let (_, k) = roads.nearest_x(rng.random_range(x0..x1));
+                    let rx = roads.x0 + k as f64 * roads.spacing;
+                    (
+                        rx + off,
+                        rng.random_range(y0..y1),
+                        if rng.random_bool(0.5) {
+                            1.5708
+                        } else {
+                            -1.5708
+                        },
+                    )
+                } else {
+                    let (_, k) = roads.nearest_y(rng.random_range(y0..y1));
+                    let ry = roads.y0 + k as f64 * roads.spacing;
+                    (
+                        rng.random_range(x0..x1),
+                        ry + off,
+                        if rng.random_bool(0.5) { 0.0 } else { 3.1416 },
+                    )
+                }
+            } else {
+                (
+                    rng.random_range(x0..x1),
+                    rng.random_range(y0..y1),
+                    rng.random_range(0.0..std::f64::consts::TAU),
+                )
+            };
+            let standing = rng.random_bool(0.2);
+            let speed = if standing {
+                0.0
+            } else {
+                rng.random_range(0.7..1.8)
+            };
+            let shirt = [
+                rng.random_range(20.0..240.0f32),
+                rng.random_range(20.0..240.0f32),
+                rng.random_range(20.0..240.0f32),
+            ];
+            out.push(Object {
+                class: PEDESTRIAN,
+                x,
+                y,
+                heading,
+                length: 0.5 * s,
+                width: 0.55 * s,
+                height: 1.72 * s,
+                speed,
+                motion: Motion::Walk {
+                    speed,
+                    turn: if on_pavement { 0.05 } else { 0.4 },
+                },
+                colour: shirt,
+            });
+        }
+    }
+    out
+}
+
+/// Advances every object by `dt` seconds. Vehicles keep a gap to the one ahead in their lane.
+pub fn step(objects: &mut [Object], dt: f64, rng: &mut ChaCha8Rng) {
+    // Car following: for each lane (axis, road position rounded, direction), sort by position
+    // along the lane and slow a car that is too close to its leader.
+    let mut lanes: std::collections::HashMap<(u8, i64, i8), Vec<usize>> = Default::default();
+    for (i, o) in objects.iter().enumerate() {
+        if let Motion::Lane { axis, dir, .. } = o.motion {
+            let across = if axis == 0 { o.x } else { o.y };
+            lanes
+                .entry((axis, (across * 2.0).round() as i64, dir as i8))
+                .or_default()
+                .push(i);
+        }
+    }
+    for (_, mut idx) in lanes {
+        // Position along the direction of travel (all cars of a lane share a heading).
+        let along = |o: &Object| o.x * o.heading.cos() + o.y * o.heading.sin();
+        idx.sort_by(|&a, &b| along(&objects[b]).total_cmp(&along(&objects[a])));
+        // idx[0] is the front-most car.
+        for w in 1..idx.len() {
+            let (lead, me) = (idx[w - 1], idx[w]);
+            let gap = along(&objects[lead])
+                - along(&objects[me])
+                - (objects[lead].length + objects[me].length) / 2.0;
+            if let Motion::Lane { desired, .. } = objects[me].motion {
+                let target = if gap < 4.0 {
+                    (objects[lead].speed * 0.8).min(desired)
+                } else if gap < 12.0 {
+                    objects[lead].speed.min(desired)
+                } else {
+                    desired
+                };
+                let o = &mut objects[me];
+                o.speed += (target - o.speed).clamp(-4.0 * dt, 2.0 * dt);
+                o.speed = o.speed.max(0.0);
+            }
+        }
+        if let Some(&front) = idx.first() {
+            if let Motion::Lane { desired, .. } = objects[front].motion {
+                let o = &mut objects[front];
+                o.speed += (desired - o.speed).clamp(-4.0 * dt, 2.0 * dt);
+            }
+        }
+    }
+    for o in objects.iter_mut() {
+        match o.motion {
+            Motion::Lane { .. } => {
+                o.x += o.speed * o.heading.cos() * dt;
+                o.y += o.speed * o.heading.sin() * dt;
+            }
+            Motion::Walk { speed, turn } => {
+                o.heading += rng.random_range(-1.0..1.0) * turn * dt.sqrt();
+                o.x += speed * o.heading.cos() * dt;
+                o.y += speed * o.heading.sin() * dt;
+            }
+            Motion::Parked => {}
+        }
+    }
+}

@@ -1,0 +1,249 @@
+//! Renders one frame: the textured ground through the inverse ground homography, then the
+//! objects far to near (painter's algorithm) into colour and an object-id buffer, from which each
+//! object's visibility is counted.
+
+use nalgebra::Vector3;
+
+use super::camera::{Camera, Pose};
+use super::objects::{Object, PEDESTRIAN};
+use super::texture::GroundTexture;
+use crate::io::mot::BoxLTWH;
+
+/// What the frame shows of one object.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Visible {
+    pub object: usize,
+    pub class: i32,
+    /// Bounding box of the projected 3D box, clipped to the image.
+    pub bbox: BoxLTWH,
+    /// Share of the projected box (including any part outside the image) that is seen.
+    pub visibility: f32,
+}
+
+pub struct Frame {
+    pub rgb: Vec<u8>,
+    pub visible: Vec<Visible>,
+}
+
+/// Convex hull (counter-clockwise in image coordinates) of a few points, Andrew's monotone chain.
+pub fn convex_hull(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let mut p: Vec<(f64, f64)> = points.to_vec();
+    p.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    p.dedup();
+    if p.len() < 3 {
+        return p;
+    }
+    let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| {
+        (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
+    };
+    let mut lower: Vec<(f64, f64)> = Vec::new();
+    for &q in &p {
+        while lower.len() >= 2 && cross(lower[lower.len() - 2], lower[lower.len() - 1], q) <= 0.0 {
+            lower.pop();
+        }
+        lower.push(q);
+    }
+    let mut upper: Vec<(f64, f64)> = Vec::new();
+    for &q in p.iter().rev() {
+        while upper.len() >= 2 && cross(upper[upper.len() - 2], upper[upper.len() - 1], q) <= 0.0 {
+            upper.pop();
+        }
+        upper.push(q);
+    }
+    lower.pop();
+    upper.pop();
+    lower.extend(upper);
+    lower
+}
+
+pub fn polygon_area(poly: &[(f64, f64)]) -> f64 {
+    let n = poly.len();
+    let mut a = 0.0;
+    for i in 0..n {
+        let (p, q) = (poly[i], poly[(i + 1) % n]);
+        a += p.0 * q.1 - q.0 * p.1;
+    }
+    (a / 2.0).abs()
+}
+
+/// Calls `f(x, y)` for every pixel centre (integer coordinates) inside a convex polygon.
+fn fill_convex(poly: &[(f64, f64)], width: usize, height: usize, mut f: impl FnMut(usize, usize)) {
+    if poly.len() < 3 {
+        return;
+    }
+    let ymin = poly
+        .iter()
+        .map(|p| p.1)
+        .fold(f64::INFINITY, f64::min)
+        .ceil()
+        .max(0.0) as i64;
+    let ymax = poly
+        .iter()
+        .map(|p| p.1)
+        .fold(f64::NEG_INFINITY, f64::max)
+        .floor()
+        .min(height as f64 - 1.0) as i64;
+    for y in ymin..=ymax {
+        let yf = y as f64;
+        let (mut xl, mut xr) = (f64::INFINITY, f64::NEG_INFINITY);
+        for i in 0..poly.len() {
+            let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+            if !((a.1 <= yf && b.1 >= yf) || (b.1 <= yf && a.1 >= yf)) {
+                continue;
+            }
+            if (b.1 - a.1).abs() < 1e-12 {
+                xl = xl.min(a.0.min(b.0));
+                xr = xr.max(a.0.max(b.0));
+            } else {
+                let x = a.0 + (yf - a.1) / (b.1 - a.1) * (b.0 - a.0);
+                xl = xl.min(x);
+                xr = xr.max(x);
+            }
+        }
+        let x0 = xl.ceil().max(0.0) as i64;
+        let x1 = xr.floor().min(width as f64 - 1.0) as i64;
+        for x in x0..=x1 {
+            f(x as usize, y as usize);
+        }
+    }
+}
+
+fn shade(c: [f32; 3], k: f32) -> [f32; 3] {
+    [c[0] * k, c[1] * k, c[2] * k]
+}
+
+/// Renders one frame of `objects` seen from `pose`.
+pub fn render(
+    camera: &Camera,
+    pose: &Pose,
+    texture: &GroundTexture,
+    objects: &[Object],
+    noise_seed: u64,
+) -> Frame {
+    let (w, h) = (camera.width as usize, camera.height as usize);
+    let g = camera.ground_to_image(pose);
+    let ginv = g
+        .inverse()
+        .expect("ground homography of a camera above the ground is invertible");
+    let det = ginv.0.determinant().abs();
+    let mut rgb = vec![0f32; w * h * 3];
+    for y in 0..h {
+        for x in 0..w {
+            let p = ginv.0 * Vector3::new(x as f64, y as f64, 1.0);
+            let (gx, gy) = (p.x / p.z, p.y / p.z);
+            // Ground area of one pixel: |det(H)| / |w|^3 for the map x -> Hx / w.
+            let footprint = (det / p.z.abs().powi(3)).sqrt();
+            let c = texture.sample(gx, gy, footprint);
+            rgb[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&c);
+        }
+    }
+    // Objects far to near.
+    let r = Camera::rotation(pose);
+    let mut order: Vec<(f64, usize)> = objects
+        .iter()
+        .enumerate()
+        .filter_map(|(i, o)| {
+            let c = r * (Vector3::new(o.x, o.y, o.height / 2.0) - pose.position);
+            (c.z > 1.0).then_some((c.z, i))
+        })
+        .collect();
+    order.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut ids = vec![0u32; w * h];
+    let mut candidates: Vec<(usize, i32, BoxLTWH, f64)> = Vec::new();
+    for &(_, i) in &order {
+        let o = &objects[i];
+        let mut pts = [(0.0, 0.0); 8];
+        let mut ok = true;
+        for (k, c) in o.corners().iter().enumerate() {
+            match camera.project(pose, c) {
+                Some(p) => pts[k] = p,
+                None => ok = false,
+            }
+        }
+        if !ok {
+            continue;
+        }
+        let (minx, maxx) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
+            (a.0.min(p.0), a.1.max(p.0))
+        });
+        let (miny, maxy) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
+            (a.0.min(p.1), a.1.max(p.1))
+        });
+        if maxx < 0.0 || maxy < 0.0 || minx > w as f64 || miny > h as f64 {
+            continue;
+        }
+        let hull = convex_hull(&pts);
+        let area = polygon_area(&hull);
+        let id = i as u32 + 1;
+        let side = shade(o.colour, 0.62);
+        fill_convex(&hull, w, h, |x, y| {
+            ids[y * w + x] = id;
+            rgb[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&side);
+        });
+        let top = convex_hull(&pts[4..8]);
+        let roof = if o.class == PEDESTRIAN {
+            [45.0, 35.0, 30.0]
+        } else {
+            o.colour
+        };
+        fill_convex(&top, w, h, |x, y| {
+            rgb[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&roof);
+        });
+        if o.class != PEDESTRIAN {
+            // Windscreen: a dark band across the front part of the roof.
+            let lerp = |a: (f64, f64), b: (f64, f64), t: f64| {
+                (a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t)
+            };
+            // Top corners 4 (front-left), 5 (rear-left), 6 (rear-right), 7 (front-right).
+            let band = [
+                lerp(pts[4], pts[5], 0.12),
+                lerp(pts[4], pts[5], 0.32),
+                lerp(pts[7], pts[6], 0.32),
+                lerp(pts[7], pts[6], 0.12),
+            ];
+            let glass = shade(o.colour, 0.25);
+            fill_convex(&convex_hull(&band), w, h, |x, y| {
+                rgb[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&glass);
+            });
+        }
+        let bbox = BoxLTWH {
+            left: minx.max(0.0) as f32,
+            top: miny.max(0.0) as f32,
+            width: (maxx.min(w as f64) - minx.max(0.0)) as f32,
+            height: (maxy.min(h as f64) - miny.max(0.0)) as f32,
+        };
+        candidates.push((i, o.class, bbox, area));
+    }
+    let mut seen = vec![0u32; objects.len() + 1];
+    for &id in &ids {
+        seen[id as usize] += 1;
+    }
+    let visible = candidates
+        .into_iter()
+        .filter_map(|(i, class, bbox, area)| {
+            let n = seen[i + 1];
+            (n > 0 && bbox.width >= 1.0 && bbox.height >= 1.0).then(|| Visible {
+                object: i,
+                class,
+                bbox,
+                visibility: ((n as f64 / area.max(1.0)) as f32).min(1.0),
+            })
+        })
+        .collect();
+    // Sensor noise, a cheap hash per pixel.
+    let mut state = noise_seed | 1;
+    let bytes = rgb
+        .iter()
+        .map(|&v| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let n = ((state >> 40) & 7) as f32 - 3.5;
+            (v + n).round().clamp(0.0, 255.0) as u8
+        })
+        .collect();
+    Frame {
+        rgb: bytes,
+        visible,
+    }
+}

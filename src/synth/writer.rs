@@ -1,0 +1,451 @@
+//! `homview synth`: simulates a flight, renders its frames on worker threads and writes the
+//! sequence folder (seqinfo.ini, img1/, gt/gt.txt, det/det.txt, homography.txt). The folder is
+//! built under a temporary name and renamed into place when complete.
+
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+
+use nalgebra::Vector3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::camera::{Camera, Pose};
+use super::detector::{detect, Truth};
+use super::flight::{poses, Preset};
+use super::objects::{spawn, step, Object};
+use super::render::{render, Visible};
+use super::texture::{GroundTexture, RoadGrid};
+use crate::geometry::Homography;
+use crate::io::mot::{BoxLTWH, SeqInfo};
+use crate::io::IoError;
+
+#[derive(Clone, Debug)]
+pub struct SynthConfig {
+    pub preset: Preset,
+    pub seed: u64,
+    pub frames: usize,
+    pub width: u32,
+    pub height: u32,
+    pub fps: f64,
+    /// Horizontal field of view of the camera, degrees.
+    pub hfov_deg: f64,
+    /// JPEG quality of the frames.
+    pub jpeg_quality: u8,
+    /// Show a progress bar on stderr.
+    pub progress: bool,
+}
+
+impl SynthConfig {
+    pub fn new(preset: Preset, seed: u64, frames: usize, width: u32, height: u32) -> Self {
+        Self {
+            preset,
+            seed,
+            frames,
+            width,
+            height,
+            fps: 30.0,
+            hfov_deg: 60.0,
+            jpeg_quality: 90,
+            progress: false,
+        }
+    }
+
+    /// Folder name of the sequence: `<preset>-s<seed>`.
+    pub fn name(&self) -> String {
+        format!("{}-s{}", self.preset.name(), self.seed)
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct SynthSummary {
+    pub dir: PathBuf,
+    pub frames: usize,
+    pub gt_rows: usize,
+    pub det_rows: usize,
+    pub ids: usize,
+    pub min_objects: usize,
+    pub max_objects: usize,
+    /// Camera poses and the ground-to-image homography of every frame (for tests and tools).
+    pub poses: Vec<Pose>,
+    pub camera: Camera,
+}
+
+/// Ground points of the image corners: the frame's footprint.
+fn footprint(camera: &Camera, pose: &Pose) -> [(f64, f64); 4] {
+    let ginv = camera
+        .ground_to_image(pose)
+        .inverse()
+        .expect("camera above ground");
+    let (w, h) = (camera.width as f64, camera.height as f64);
+    let mut out = [(0.0, 0.0); 4];
+    for (k, (u, v)) in [(0.0, 0.0), (w, 0.0), (w, h), (0.0, h)].iter().enumerate() {
+        let p = ginv.0 * Vector3::new(*u, *v, 1.0);
+        out[k] = (p.x / p.z, p.y / p.z);
+    }
+    out
+}
+
+struct Rendered {
+    index: usize,
+    visible: Vec<Visible>,
+    result: Result<(), IoError>,
+}
+
+/// Generates one sequence into `out_root/<name>/`, replacing any previous one of that name.
+pub fn generate(cfg: &SynthConfig, out_root: &Path) -> Result<SynthSummary, IoError> {
+    if cfg.frames == 0 || cfg.width < 64 || cfg.height < 48 {
+        return Err(IoError::invalid(
+            out_root,
+            format!(
+                "need at least 1 frame and 64x48 pixels, got {} frames of {}x{}",
+                cfg.frames, cfg.width, cfg.height
+            ),
+        ));
+    }
+    let name = cfg.name();
+    let final_dir = out_root.join(&name);
+    let tmp_dir = out_root.join(format!(".{name}.tmp-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp_dir);
+    for sub in ["img1", "gt", "det"] {
+        let d = tmp_dir.join(sub);
+        std::fs::create_dir_all(&d).map_err(|e| IoError::file(&d, e))?;
+    }
+    let result = generate_into(cfg, &tmp_dir);
+    match result {
+        Ok(mut summary) => {
+            if final_dir.exists() {
+                std::fs::remove_dir_all(&final_dir).map_err(|e| IoError::file(&final_dir, e))?;
+            }
+            std::fs::rename(&tmp_dir, &final_dir).map_err(|e| IoError::file(&final_dir, e))?;
+            summary.dir = final_dir;
+            Ok(summary)
+        }
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&tmp_dir);
+            Err(e)
+        }
+    }
+}
+
+fn generate_into(cfg: &SynthConfig, dir: &Path) -> Result<SynthSummary, IoError> {
+    let camera = Camera::with_hfov(cfg.width, cfg.height, cfg.hfov_deg);
+    let poses = poses(cfg.preset, cfg.seed, cfg.frames, cfg.fps, camera.vfov());
+    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed.wrapping_mul(0x9e37_79b9) ^ cfg.preset as u64);
+
+    // The region the flight sees, and the mean area of one frame's footprint.
+    let feet: Vec<[(f64, f64); 4]> = poses.iter().map(|p| footprint(&camera, p)).collect();
+    let mut region = [
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    let mut mean_area = 0.0;
+    for f in &feet {
+        for p in f {
+            region[0] = region[0].min(p.0);
+            region[1] = region[1].max(p.0);
+            region[2] = region[2].min(p.1);
+            region[3] = region[3].max(p.1);
+        }
+        mean_area += super::render::polygon_area(f) / feet.len() as f64;
+    }
+    let margin = 40.0;
+    let region = [
+        region[0] - margin,
+        region[1] + margin,
+        region[2] - margin,
+        region[3] + margin,
+    ];
+    let region_area = (region[1] - region[0]) * (region[3] - region[2]);
+    let roads = RoadGrid {
+        spacing: rng.random_range(50.0..80.0),
+        x0: rng.random_range(-30.0..30.0),
+        y0: rng.random_range(-30.0..30.0),
+    };
+    // Objects per frame in view, like VisDrone; far parts of oblique views hold many tiny ones
+    // that are missed, so spawn for somewhat more.
+    let per_frame = rng.random_range(45.0..100.0);
+    let count = ((per_frame * region_area / mean_area.max(1.0)) as usize).clamp(20, 6000);
+    let mut objects = spawn(cfg.seed, &roads, region, count);
+    let recurring: Vec<Object> = (0..rng.random_range(4..10))
+        .map(|_| {
+            let mut o = objects[0];
+            o.x = rng.random_range(region[0]..region[1]);
+            o.y = rng.random_range(region[2]..region[3]);
+            o.length = 2.0;
+            o.width = 2.0;
+            o.height = 1.2;
+            o
+        })
+        .collect();
+    let texture = GroundTexture::new(cfg.seed, roads);
+
+    // Render on worker threads while this thread simulates; a collector gathers the results.
+    let workers = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(2)
+        .clamp(1, 4);
+    let bar = if cfg.progress {
+        indicatif::ProgressBar::new(cfg.frames as u64)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{msg} [{bar:30}] {pos}/{len} frames, {per_sec}, eta {eta}",
+        )
+        .expect("valid template"),
+    );
+    bar.set_message(format!("synth {}", cfg.name()));
+    let mut sim_rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x73_696d);
+    let dt = 1.0 / cfg.fps;
+    let (visible_per_frame, first_error) = std::thread::scope(|s| {
+        let (job_tx, job_rx) = mpsc::sync_channel::<(usize, Vec<Object>, Vec<usize>)>(workers * 2);
+        let job_rx = std::sync::Arc::new(std::sync::Mutex::new(job_rx));
+        let (res_tx, res_rx) = mpsc::channel::<Rendered>();
+        for _ in 0..workers {
+            let job_rx = job_rx.clone();
+            let res_tx = res_tx.clone();
+            let (camera, poses, texture) = (&camera, &poses, &texture);
+            s.spawn(move || loop {
+                let job = job_rx.lock().expect("job queue").recv();
+                let Ok((index, objs, original)) = job else {
+                    return;
+                };
+                let noise_seed = cfg.seed ^ ((index as u64) << 20) ^ 0x5eed;
+                let frame = render(camera, &poses[index], texture, &objs, noise_seed);
+                let path = dir.join("img1").join(format!("{:06}.jpg", index + 1));
+                let result = write_jpeg(
+                    &path,
+                    &frame.rgb,
+                    camera.width,
+                    camera.height,
+                    cfg.jpeg_quality,
+                );
+                let visible = frame
+                    .visible
+                    .into_iter()
+                    .map(|mut v| {
+                        v.object = original[v.object];
+                        v
+                    })
+                    .collect();
+                if res_tx
+                    .send(Rendered {
+                        index,
+                        visible,
+                        result,
+                    })
+                    .is_err()
+                {
+                    return;
+                }
+            });
+        }
+        drop(res_tx);
+        let bar = &bar;
+        let collector = s.spawn(move || {
+            let mut per_frame: Vec<Vec<Visible>> = vec![Vec::new(); cfg.frames];
+            let mut first_error = None;
+            for r in res_rx {
+                bar.inc(1);
+                if let Err(e) = r.result {
+                    first_error.get_or_insert(e);
+                }
+                per_frame[r.index] = r.visible;
+            }
+            (per_frame, first_error)
+        });
+        for (index, foot) in feet.iter().enumerate() {
+            // Only objects near this frame's footprint can be seen in it.
+            let (mut x0, mut x1, mut y0, mut y1) = (
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+            );
+            for p in foot {
+                x0 = x0.min(p.0);
+                x1 = x1.max(p.0);
+                y0 = y0.min(p.1);
+                y1 = y1.max(p.1);
+            }
+            let m = 15.0;
+            let (objs, original): (Vec<Object>, Vec<usize>) = objects
+                .iter()
+                .enumerate()
+                .filter(|(_, o)| o.x > x0 - m && o.x < x1 + m && o.y > y0 - m && o.y < y1 + m)
+                .map(|(i, o)| (*o, i))
+                .unzip();
+            if job_tx.send((index, objs, original)).is_err() {
+                break;
+            }
+            step(&mut objects, dt, &mut sim_rng);
+        }
+        drop(job_tx);
+        collector.join().expect("collector thread")
+    });
+    bar.finish_and_clear();
+    if let Some(e) = first_error {
+        return Err(e);
+    }
+    write_annotations(cfg, dir, &camera, &poses, &recurring, &visible_per_frame)
+}
+
+/// Writes gt.txt, det.txt, homography.txt and seqinfo.ini from the rendered frames.
+fn write_annotations(
+    cfg: &SynthConfig,
+    dir: &Path,
+    camera: &Camera,
+    poses: &[Pose],
+    recurring: &[Object],
+    visible: &[Vec<Visible>],
+) -> Result<SynthSummary, IoError> {
+    use std::fmt::Write as _;
+    // Track ids in order of first appearance.
+    let mut id_of: std::collections::HashMap<usize, u32> = Default::default();
+    let mut gt = String::new();
+    let mut det = String::new();
+    let (mut gt_rows, mut det_rows) = (0usize, 0usize);
+    let (mut min_objects, mut max_objects) = (usize::MAX, 0usize);
+    let mut det_rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x646574);
+    for (i, vis) in visible.iter().enumerate() {
+        let frame = i as u32 + 1;
+        let mut vis = vis.clone();
+        vis.sort_by_key(|v| v.object);
+        min_objects = min_objects.min(vis.len());
+        max_objects = max_objects.max(vis.len());
+        let mut truths = Vec::with_capacity(vis.len());
+        for v in &vis {
+            let next = id_of.len() as u32 + 1;
+            let id = *id_of.entry(v.object).or_insert(next);
+            let b = v.bbox;
+            writeln!(
+                gt,
+                "{frame},{id},{:.2},{:.2},{:.2},{:.2},1,{},{:.3}",
+                b.left, b.top, b.width, b.height, v.class, v.visibility
+            )
+            .expect("string write");
+            gt_rows += 1;
+            truths.push(Truth {
+                bbox: b,
+                visibility: v.visibility,
+                class: v.class,
+            });
+        }
+        let fps: Vec<BoxLTWH> = recurring
+            .iter()
+            .filter_map(|o| projected_box(camera, &poses[i], o))
+            .collect();
+        for d in detect(
+            &mut det_rng,
+            frame,
+            &truths,
+            &fps,
+            camera.width,
+            camera.height,
+        ) {
+            let b = d.bbox;
+            writeln!(
+                det,
+                "{frame},-1,{:.2},{:.2},{:.2},{:.2},{:.3},{},-1,-1",
+                b.left, b.top, b.width, b.height, d.score, d.class
+            )
+            .expect("string write");
+            det_rows += 1;
+        }
+    }
+    let mut homs = String::new();
+    for (i, pose) in poses.iter().enumerate() {
+        let h = if i == 0 {
+            Homography::identity()
+        } else {
+            let prev = camera.ground_to_image(&poses[i - 1]);
+            let cur = camera.ground_to_image(pose);
+            cur.after(&prev.inverse().expect("camera above ground"))
+        };
+        let v = h.to_row_major();
+        write!(homs, "{}", i + 1).expect("string write");
+        for x in v {
+            write!(homs, ",{x:.17e}").expect("string write");
+        }
+        homs.push('\n');
+    }
+    let info = SeqInfo {
+        name: cfg.name(),
+        im_dir: "img1".into(),
+        frame_rate: cfg.fps as f32,
+        length: cfg.frames as u32,
+        width: cfg.width,
+        height: cfg.height,
+        im_ext: ".jpg".into(),
+    };
+    let write = |p: PathBuf, s: &str| std::fs::write(&p, s).map_err(|e| IoError::file(&p, e));
+    write(dir.join("gt").join("gt.txt"), &gt)?;
+    write(dir.join("det").join("det.txt"), &det)?;
+    write(dir.join("homography.txt"), &homs)?;
+    write(dir.join("seqinfo.ini"), &info.to_ini())?;
+    Ok(SynthSummary {
+        dir: dir.to_path_buf(),
+        frames: cfg.frames,
+        gt_rows,
+        det_rows,
+        ids: id_of.len(),
+        min_objects: if min_objects == usize::MAX {
+            0
+        } else {
+            min_objects
+        },
+        max_objects,
+        poses: poses.to_vec(),
+        camera: *camera,
+    })
+}
+
+/// Image box of an object (unrendered, e.g. a recurring false alarm), clipped; `None` outside.
+fn projected_box(camera: &Camera, pose: &Pose, o: &Object) -> Option<BoxLTWH> {
+    let mut pts = Vec::with_capacity(8);
+    for c in o.corners() {
+        pts.push(camera.project(pose, &c)?);
+    }
+    let (w, h) = (camera.width as f64, camera.height as f64);
+    let x0 = pts
+        .iter()
+        .map(|p| p.0)
+        .fold(f64::INFINITY, f64::min)
+        .max(0.0);
+    let x1 = pts
+        .iter()
+        .map(|p| p.0)
+        .fold(f64::NEG_INFINITY, f64::max)
+        .min(w);
+    let y0 = pts
+        .iter()
+        .map(|p| p.1)
+        .fold(f64::INFINITY, f64::min)
+        .max(0.0);
+    let y1 = pts
+        .iter()
+        .map(|p| p.1)
+        .fold(f64::NEG_INFINITY, f64::max)
+        .min(h);
+    (x1 - x0 >= 3.0 && y1 - y0 >= 3.0).then(|| BoxLTWH {
+        left: x0 as f32,
+        top: y0 as f32,
+        width: (x1 - x0) as f32,
+        height: (y1 - y0) as f32,
+    })
+}
+
+fn write_jpeg(path: &Path, rgb: &[u8], w: u32, h: u32, quality: u8) -> Result<(), IoError> {
+    let f = std::fs::File::create(path).map_err(|e| IoError::file(path, e))?;
+    let mut bw = std::io::BufWriter::new(f);
+    let enc = image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bw, quality);
+    image::ImageEncoder::write_image(enc, rgb, w, h, image::ExtendedColorType::Rgb8).map_err(|e| {
+        IoError::Image {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        }
+    })
+}

@@ -1,0 +1,54 @@
+#![allow(dead_code)]
+use homview::gpu::GpuContext;
+
+/// The GPU for tests that need one. Under `CI=true` a missing adapter fails the test loudly;
+/// elsewhere the test is skipped with a message.
+pub fn gpu() -> Option<GpuContext> {
+    match GpuContext::new(None) {
+        Ok(ctx) => Some(ctx),
+        Err(e) => {
+            if std::env::var("CI").map(|v| v == "true").unwrap_or(false) {
+                panic!("CI=true but no GPU adapter: {e}");
+            }
+            eprintln!("skipping GPU test: {e}");
+            None
+        }
+    }
+}
+
+/// A small deterministic PRNG for test inputs (xorshift64*), seeded from the clock unless
+/// HOMVIEW_TEST_SEED is set, so every run sees fresh inputs; the seed is printed on failure.
+pub struct TestRng(pub u64);
+
+impl TestRng {
+    pub fn fresh() -> Self {
+        let seed = std::env::var("HOMVIEW_TEST_SEED")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or_else(|| {
+                std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map(|d| d.as_nanos() as u64)
+                    .unwrap_or(1)
+            });
+        eprintln!("test seed (HOMVIEW_TEST_SEED): {seed}");
+        Self(seed | 1)
+    }
+    pub fn next_u64(&mut self) -> u64 {
+        let mut x = self.0;
+        x ^= x >> 12;
+        x ^= x << 25;
+        x ^= x >> 27;
+        self.0 = x;
+        x.wrapping_mul(0x2545_f491_4f6c_dd1d)
+    }
+    pub fn next_u32(&mut self) -> u32 {
+        (self.next_u64() >> 32) as u32
+    }
+    pub fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.uniform()
+    }
+}

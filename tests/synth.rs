@@ -1,0 +1,126 @@
+//! Synthetic sequences: complete folders, exact homographies, realistic density, determinism.
+
+use homview::geometry::Homography;
+use homview::io;
+use homview::synth::{self, Preset, SynthConfig};
+
+fn read_homographies(path: &std::path::Path) -> Vec<Homography> {
+    let text = std::fs::read_to_string(path).unwrap();
+    text.lines()
+        .enumerate()
+        .map(|(i, l)| {
+            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            assert_eq!(v.len(), 10);
+            assert_eq!(v[0] as usize, i + 1);
+            Homography::from_row_major(&v[1..10].try_into().unwrap())
+        })
+        .collect()
+}
+
+#[test]
+fn homography_txt_maps_ground_points_between_frames_on_every_preset() {
+    let root = std::env::temp_dir().join(format!("homview-synth-{}", std::process::id()));
+    for preset in Preset::ALL {
+        let cfg = SynthConfig::new(preset, 7, 12, 320, 180);
+        let s = synth::generate(&cfg, &root).unwrap();
+        let homs = read_homographies(&s.dir.join("homography.txt"));
+        assert_eq!(homs.len(), 12);
+        assert_eq!(homs[0], Homography::identity());
+        let mut worst = 0f64;
+        for t in 1..homs.len() {
+            let g0 = s.camera.ground_to_image(&s.poses[t - 1]);
+            let g1 = s.camera.ground_to_image(&s.poses[t]);
+            let inv = g0.inverse().unwrap();
+            // Ground points under a grid of frame t-1 pixels.
+            for gy in 0..6 {
+                for gx in 0..8 {
+                    let (u, v) = (20.0 + gx as f64 * 40.0, 10.0 + gy as f64 * 32.0);
+                    let (x, y) = inv.apply(u, v).unwrap();
+                    let p0 = g0.apply(x, y).unwrap();
+                    let p1 = g1.apply(x, y).unwrap();
+                    let q = homs[t].apply(p0.0, p0.1).unwrap();
+                    worst = worst.max(((q.0 - p1.0).powi(2) + (q.1 - p1.1).powi(2)).sqrt());
+                }
+            }
+        }
+        assert!(worst < 0.01, "{preset:?}: worst error {worst} px");
+        // The folder is a complete MOTChallenge sequence.
+        let seq = io::Sequence::open(&s.dir).unwrap();
+        assert_eq!((seq.width, seq.height, seq.len()), (320, 180, 12));
+        assert!(seq.frames.iter().all(|f| f.exists()));
+        let gt = io::read_gt(seq.gt_path.as_ref().unwrap(), Some(12)).unwrap();
+        let det = io::read_detections(seq.det_path.as_ref().unwrap(), Some(12)).unwrap();
+        assert!(!gt.rows.is_empty() && !det.rows.is_empty(), "{preset:?}");
+        assert!(gt
+            .rows
+            .iter()
+            .all(|g| g.visibility > 0.0 && g.visibility <= 1.0));
+        assert!(gt
+            .rows
+            .iter()
+            .all(|g| g.bbox.left >= 0.0 && g.bbox.right() <= 320.01));
+    }
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn generation_is_deterministic_and_detections_are_realistic() {
+    let root = std::env::temp_dir().join(format!("homview-synth-det-{}", std::process::id()));
+    let cfg = SynthConfig::new(Preset::Jerky, 3, 20, 640, 360);
+    let a = synth::generate(&cfg, &root.join("a")).unwrap();
+    let b = synth::generate(&cfg, &root.join("b")).unwrap();
+    for f in [
+        "gt/gt.txt",
+        "det/det.txt",
+        "homography.txt",
+        "img1/000017.jpg",
+    ] {
+        assert_eq!(
+            std::fs::read(a.dir.join(f)).unwrap(),
+            std::fs::read(b.dir.join(f)).unwrap(),
+            "{f} differs between two runs of one seed"
+        );
+    }
+    let other = synth::generate(
+        &SynthConfig::new(Preset::Jerky, 4, 20, 640, 360),
+        &root.join("c"),
+    )
+    .unwrap();
+    assert_ne!(
+        std::fs::read(a.dir.join("gt/gt.txt")).unwrap(),
+        std::fs::read(other.dir.join("gt/gt.txt")).unwrap()
+    );
+    let gt = io::read_gt(&a.dir.join("gt/gt.txt"), None).unwrap().rows;
+    let det = io::read_detections(&a.dir.join("det/det.txt"), None)
+        .unwrap()
+        .rows;
+    let low = det.iter().filter(|d| d.score < 0.5).count() as f64 / det.len() as f64;
+    assert!(
+        low > 0.08 && low < 0.6,
+        "share of low-score detections {low}"
+    );
+    // Some GT boxes are missed, some detections are false positives (match no GT box).
+    let mut matched = 0;
+    let mut false_pos = 0;
+    for d in &det {
+        let best = gt
+            .iter()
+            .filter(|g| g.frame == d.frame)
+            .map(|g| g.bbox.iou(&d.bbox))
+            .fold(0.0f32, f32::max);
+        if best > 0.5 {
+            matched += 1;
+        } else if best < 0.1 {
+            false_pos += 1;
+        }
+    }
+    assert!(matched < gt.len(), "every GT box was detected: no misses");
+    assert!(false_pos > 0, "no false positives");
+    assert!(gt.iter().any(|g| g.visibility < 0.7), "no occlusion at all");
+    let per_frame = gt.len() as f64 / 20.0;
+    assert!(
+        per_frame > 10.0,
+        "too sparse: {per_frame} objects per frame at 640x360"
+    );
+    let _ = std::fs::remove_dir_all(&root);
+}
