@@ -2,8 +2,11 @@
 //!
 //! Stages, one folder each: [`gpu`] (runtime and kernel harness), [`features`] (pyramid, corners,
 //! descriptors), [`geometry`] (homographies, host maths), [`io`] (sequences and results),
-//! [`synth`] (synthetic moving-camera sequences with exact ground truth).
+//! [`synth`] (synthetic moving-camera sequences with exact ground truth), [`eval`] (HOTA, CLEAR
+//! and Identity metrics as TrackEval defines them), [`assign`] (linear assignment).
 
+pub mod assign;
+pub mod eval;
 pub mod features;
 pub mod geometry;
 pub mod gpu;

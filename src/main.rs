@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 
+use homview::eval::{evaluate_dirs, EvalRequest, Protocol};
 use homview::gpu::{Backend, Compute};
 use homview::synth::{self, Preset, SynthConfig};
 
@@ -44,6 +45,23 @@ enum Command {
         /// Output root; the sequence goes to OUT/<preset>-s<seed>/.
         #[arg(long)]
         out: PathBuf,
+    },
+    /// Score tracker results with HOTA, CLEAR and Identity metrics (TrackEval's definitions).
+    Eval {
+        /// Folder of sequences: <seq>/gt/gt.txt (and seqinfo.ini), or annotations/<seq>.txt.
+        #[arg(long)]
+        gt_root: PathBuf,
+        /// Folder of results: <seq>.txt in MOTChallenge format.
+        #[arg(long)]
+        res_dir: PathBuf,
+        /// Comma-separated sequence names (default: every sequence under --gt-root).
+        #[arg(long, value_delimiter = ',')]
+        seqs: Option<Vec<String>>,
+        #[arg(long, value_enum, default_value_t = Protocol::Default)]
+        protocol: Protocol,
+        /// Also write the figures as JSON here.
+        #[arg(long)]
+        json: Option<PathBuf>,
     },
     /// Synthesize a short sequence on bundled data and say where it went.
     Demo {
@@ -123,6 +141,30 @@ fn run(cli: Cli) -> Result<()> {
                 s.max_objects,
                 s.det_rows
             );
+            Ok(())
+        }
+        Command::Eval {
+            gt_root,
+            res_dir,
+            seqs,
+            protocol,
+            json,
+        } => {
+            let report = evaluate_dirs(&EvalRequest {
+                gt_root,
+                res_dir,
+                seqs,
+                protocol,
+            })?;
+            for w in &report.warnings {
+                eprintln!("homview: warning: {w}");
+            }
+            print!("{}", report.table());
+            if let Some(path) = json {
+                let text = serde_json::to_string_pretty(&report)?;
+                homview::io::write_atomic(&path, text.as_bytes())?;
+                println!("wrote {}", path.display());
+            }
             Ok(())
         }
         Command::Demo { out } => {

@@ -107,7 +107,7 @@ fn generation_is_deterministic_and_detections_are_realistic() {
             .iter()
             .filter(|g| g.frame == d.frame)
             .map(|g| g.bbox.iou(&d.bbox))
-            .fold(0.0f32, f32::max);
+            .fold(0.0f64, f64::max);
         if best > 0.5 {
             matched += 1;
         } else if best < 0.1 {

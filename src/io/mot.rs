@@ -9,23 +9,23 @@ use super::{field, split_lines, IoError, ParseError};
 /// An axis-aligned box in pixels: left, top, width, height.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct BoxLTWH {
-    pub left: f32,
-    pub top: f32,
-    pub width: f32,
-    pub height: f32,
+    pub left: f64,
+    pub top: f64,
+    pub width: f64,
+    pub height: f64,
 }
 
 impl BoxLTWH {
-    pub fn right(&self) -> f32 {
+    pub fn right(&self) -> f64 {
         self.left + self.width
     }
-    pub fn bottom(&self) -> f32 {
+    pub fn bottom(&self) -> f64 {
         self.top + self.height
     }
-    pub fn area(&self) -> f32 {
+    pub fn area(&self) -> f64 {
         self.width.max(0.0) * self.height.max(0.0)
     }
-    pub fn iou(&self, o: &BoxLTWH) -> f32 {
+    pub fn iou(&self, o: &BoxLTWH) -> f64 {
         let iw = (self.right().min(o.right()) - self.left.max(o.left)).max(0.0);
         let ih = (self.bottom().min(o.bottom()) - self.top.max(o.top)).max(0.0);
         let inter = iw * ih;
@@ -134,9 +134,9 @@ fn frame_field(
 /// errors; a zero size is returned as is for the caller to judge.
 fn box_fields(parts: &[&str], file: &Path, line: usize) -> Result<BoxLTWH, ParseError> {
     let names = ["left", "top", "width", "height"];
-    let mut v = [0f32; 4];
+    let mut v = [0f64; 4];
     for (k, name) in names.iter().enumerate() {
-        let x: f32 = field(parts, 2 + k, name, file, line)?;
+        let x: f64 = field(parts, 2 + k, name, file, line)?;
         if !x.is_finite() {
             return Err(ParseError {
                 file: file.to_path_buf(),
@@ -236,12 +236,12 @@ pub fn read_gt(path: &Path, seq_len: Option<u32>) -> Result<Rows<GtBox>, IoError
         }
         let bbox = box_fields(&parts, path, line)?;
         let flag = if parts.len() > 6 {
-            int_field(&parts, 6, "flag", path, line)? as i32
+            field::<f64>(&parts, 6, "flag", path, line)? as i32
         } else {
             1
         };
         let class = if parts.len() > 7 {
-            int_field(&parts, 7, "class", path, line)? as i32
+            field::<f64>(&parts, 7, "class", path, line)? as i32
         } else {
             -1
         };
@@ -278,9 +278,7 @@ pub fn read_results(path: &Path, seq_len: Option<u32>) -> Result<Rows<TrackRow>,
         let bbox = box_fields(&parts, path, line)?;
         let score: f32 = opt_field(&parts, 6, "score", path, line, 1.0)?;
         let class = if parts.len() > 7 {
-            int_field(&parts, 7, "class", path, line)
-                .map(|c| c as i32)
-                .unwrap_or(-1)
+            field::<f64>(&parts, 7, "class", path, line)? as i32
         } else {
             -1
         };

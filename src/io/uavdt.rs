@@ -44,7 +44,7 @@ pub fn read_annotations(path: &Path) -> Result<Rows<GtBox>, IoError> {
             .into());
         }
         let id = num(1, "id")?;
-        let mut b = [0f32; 4];
+        let mut b = [0f64; 4];
         for (k, name) in ["left", "top", "width", "height"].iter().enumerate() {
             b[k] = field(&parts, 2 + k, name, path, line)?;
             if k >= 2 && b[k] < 0.0 {

@@ -32,7 +32,7 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<(), IoError> {
     Ok(())
 }
 
-fn fmt_num(x: f32) -> String {
+fn fmt_num(x: f64) -> String {
     // Two decimals are below a pixel's hundredth and keep files small; drop trailing zeros.
     let s = format!("{x:.2}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
@@ -55,7 +55,7 @@ pub fn mot_results_text(rows: &[TrackRow]) -> String {
             fmt_num(r.bbox.top),
             fmt_num(r.bbox.width),
             fmt_num(r.bbox.height),
-            fmt_num(r.score)
+            fmt_num(r.score as f64)
         ));
     }
     s
@@ -77,7 +77,7 @@ pub fn write_visdrone_results(path: &Path, rows: &[TrackRow]) -> Result<(), IoEr
             fmt_num(r.bbox.top),
             fmt_num(r.bbox.width),
             fmt_num(r.bbox.height),
-            fmt_num(r.score),
+            fmt_num(r.score as f64),
             r.class
         ));
     }

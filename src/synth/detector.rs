@@ -38,13 +38,13 @@ pub fn detect(
     let mut out = Vec::new();
     for t in truths {
         let b = t.bbox;
-        let small = (b.width.min(b.height)) as f64;
+        let small = b.width.min(b.height);
         let v = t.visibility as f64;
         let p = 0.97 * smoothstep(0.08, 0.45, v) * smoothstep(3.0, 12.0, small);
         if !rng.random_bool(p.clamp(0.0, 1.0)) {
             continue;
         }
-        let (w, h) = (b.width as f64, b.height as f64);
+        let (w, h) = (b.width, b.height);
         let cx = b.left as f64 + w / 2.0 + 0.04 * w * gauss(rng);
         let cy = b.top as f64 + h / 2.0 + 0.04 * h * gauss(rng);
         let nw = (w * (1.0 + 0.05 * gauss(rng))).max(1.0);
@@ -58,10 +58,10 @@ pub fn detect(
         out.push(Detection {
             frame,
             bbox: BoxLTWH {
-                left: (cx - nw / 2.0) as f32,
-                top: (cy - nh / 2.0) as f32,
-                width: nw as f32,
-                height: nh as f32,
+                left: cx - nw / 2.0,
+                top: cy - nh / 2.0,
+                width: nw,
+                height: nh,
             },
             score: score as f32,
             class: t.class,
@@ -83,7 +83,7 @@ pub fn detect(
     };
     for _ in 0..n_fp {
         let (bw, bh, class) = match truths.get(rng.random_range(0..truths.len().max(1))) {
-            Some(t) => (t.bbox.width as f64, t.bbox.height as f64, t.class),
+            Some(t) => (t.bbox.width, t.bbox.height, t.class),
             None => (30.0, 20.0, 4),
         };
         let s = rng.random_range(0.7..1.3);
@@ -98,10 +98,10 @@ pub fn detect(
         out.push(Detection {
             frame,
             bbox: BoxLTWH {
-                left: left as f32,
-                top: top as f32,
-                width: bw as f32,
-                height: bh as f32,
+                left,
+                top,
+                width: bw,
+                height: bh,
             },
             score: score as f32,
             class,

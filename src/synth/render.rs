@@ -207,10 +207,10 @@ pub fn render(
             });
         }
         let bbox = BoxLTWH {
-            left: minx.max(0.0) as f32,
-            top: miny.max(0.0) as f32,
-            width: (maxx.min(w as f64) - minx.max(0.0)) as f32,
-            height: (maxy.min(h as f64) - miny.max(0.0)) as f32,
+            left: minx.max(0.0),
+            top: miny.max(0.0),
+            width: maxx.min(w as f64) - minx.max(0.0),
+            height: maxy.min(h as f64) - miny.max(0.0),
         };
         candidates.push((i, o.class, bbox, area));
     }

@@ -431,10 +431,10 @@ fn projected_box(camera: &Camera, pose: &Pose, o: &Object) -> Option<BoxLTWH> {
         .fold(f64::NEG_INFINITY, f64::max)
         .min(h);
     (x1 - x0 >= 3.0 && y1 - y0 >= 3.0).then(|| BoxLTWH {
-        left: x0 as f32,
-        top: y0 as f32,
-        width: (x1 - x0) as f32,
-        height: (y1 - y0) as f32,
+        left: x0,
+        top: y0,
+        width: x1 - x0,
+        height: y1 - y0,
     })
 }
 

@@ -1,0 +1,135 @@
+//! CLEAR MOT metrics (MOTA, MOTP, FP, FN, IDSW, Frag, MT, PT, ML), as TrackEval's `clear.py`.
+
+use super::data::SeqData;
+use crate::assign::maximize;
+
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Clear {
+    pub tp: u64,
+    pub fn_: u64,
+    pub fp: u64,
+    pub idsw: u64,
+    pub mt: u64,
+    pub pt: u64,
+    pub ml: u64,
+    pub frag: u64,
+    pub motp_sum: f64,
+}
+
+const EPS: f64 = f64::EPSILON;
+
+impl Clear {
+    pub fn compute(d: &SeqData, threshold: f64) -> Self {
+        let mut r = Clear::default();
+        let n = d.num_gt_ids;
+        let mut gt_id_count = vec![0u64; n];
+        let mut gt_matched_count = vec![0u64; n];
+        let mut gt_frag_count = vec![0u64; n];
+        let mut prev_tracker_id: Vec<Option<usize>> = vec![None; n];
+        let mut prev_timestep_tracker_id: Vec<Option<usize>> = vec![None; n];
+        for s in &d.steps {
+            let (ng, nt) = (s.gt_ids.len(), s.tracker_ids.len());
+            if ng == 0 {
+                r.fp += nt as u64;
+                continue;
+            }
+            if nt == 0 {
+                r.fn_ += ng as u64;
+                for &g in &s.gt_ids {
+                    gt_id_count[g] += 1;
+                }
+                continue;
+            }
+            // Prefer continuing last frame's matches (1000), then IoU.
+            let mut score = vec![0.0; ng * nt];
+            for gi in 0..ng {
+                for ti in 0..nt {
+                    let sim = s.sim(gi, ti);
+                    let cont = prev_timestep_tracker_id[s.gt_ids[gi]] == Some(s.tracker_ids[ti]);
+                    score[gi * nt + ti] = if sim < threshold - EPS {
+                        0.0
+                    } else {
+                        1000.0 * cont as u8 as f64 + sim
+                    };
+                }
+            }
+            let matches: Vec<(usize, usize)> = maximize(&score, ng, nt)
+                .into_iter()
+                .filter(|&(g, t)| score[g * nt + t] > EPS)
+                .collect();
+            for &(gi, ti) in &matches {
+                let (g, t) = (s.gt_ids[gi], s.tracker_ids[ti]);
+                if let Some(p) = prev_tracker_id[g] {
+                    if p != t {
+                        r.idsw += 1;
+                    }
+                }
+            }
+            for &g in &s.gt_ids {
+                gt_id_count[g] += 1;
+            }
+            let not_previously: Vec<bool> = prev_timestep_tracker_id
+                .iter()
+                .map(|p| p.is_none())
+                .collect();
+            prev_timestep_tracker_id.iter_mut().for_each(|p| *p = None);
+            for &(gi, ti) in &matches {
+                let (g, t) = (s.gt_ids[gi], s.tracker_ids[ti]);
+                gt_matched_count[g] += 1;
+                prev_tracker_id[g] = Some(t);
+                prev_timestep_tracker_id[g] = Some(t);
+                r.motp_sum += s.sim(gi, ti);
+            }
+            for g in 0..n {
+                if not_previously[g] && prev_timestep_tracker_id[g].is_some() {
+                    gt_frag_count[g] += 1;
+                }
+            }
+            let m = matches.len() as u64;
+            r.tp += m;
+            r.fn_ += ng as u64 - m;
+            r.fp += nt as u64 - m;
+        }
+        let mut mt = 0;
+        let mut pt = 0;
+        for g in 0..n {
+            if gt_id_count[g] > 0 {
+                let ratio = gt_matched_count[g] as f64 / gt_id_count[g] as f64;
+                if ratio > 0.8 {
+                    mt += 1;
+                } else if ratio >= 0.2 {
+                    pt += 1;
+                }
+            }
+        }
+        r.mt = mt;
+        r.pt = pt;
+        r.ml = n as u64 - mt - pt;
+        r.frag = gt_frag_count
+            .iter()
+            .filter(|&&c| c > 0)
+            .map(|c| c - 1)
+            .sum();
+        r
+    }
+
+    pub fn add(&mut self, o: &Clear) {
+        self.tp += o.tp;
+        self.fn_ += o.fn_;
+        self.fp += o.fp;
+        self.idsw += o.idsw;
+        self.mt += o.mt;
+        self.pt += o.pt;
+        self.ml += o.ml;
+        self.frag += o.frag;
+        self.motp_sum += o.motp_sum;
+    }
+
+    pub fn mota(&self) -> f64 {
+        (self.tp as f64 - self.fp as f64 - self.idsw as f64) / ((self.tp + self.fn_).max(1) as f64)
+    }
+
+    pub fn motp(&self) -> f64 {
+        self.motp_sum / (self.tp.max(1) as f64)
+    }
+}

@@ -1,0 +1,66 @@
+//! Identity metrics (IDF1, IDP, IDR), as TrackEval's `identity.py`: a global one-to-one
+//! assignment of gt ids to tracker ids maximizing the frames where they overlap at IoU >= 0.5.
+
+use super::data::SeqData;
+use crate::assign::maximize;
+
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Identity {
+    pub idtp: u64,
+    pub idfn: u64,
+    pub idfp: u64,
+}
+
+impl Identity {
+    pub fn compute(d: &SeqData, threshold: f64) -> Self {
+        let (ng, nt) = (d.num_gt_ids, d.num_tracker_ids);
+        let mut potential = vec![0.0f64; ng * nt];
+        let mut gt_count = vec![0.0f64; ng];
+        let mut tr_count = vec![0.0f64; nt];
+        for s in &d.steps {
+            for (gi, &g) in s.gt_ids.iter().enumerate() {
+                for (ti, &t) in s.tracker_ids.iter().enumerate() {
+                    if s.sim(gi, ti) >= threshold {
+                        potential[g * nt + t] += 1.0;
+                    }
+                }
+                gt_count[g] += 1.0;
+            }
+            for &t in &s.tracker_ids {
+                tr_count[t] += 1.0;
+            }
+        }
+        // TrackEval minimizes IDFN + IDFP over an (ng + nt) square matrix with dummy rows and
+        // columns for unmatched ids. A matched pair costs gt + tr - 2 * potential and an
+        // unmatched id its count, so that minimum is total_gt + total_tr - 2 * (the maximum
+        // total potential of a one-to-one matching): the same optimum from a smaller problem.
+        let idtp: f64 = maximize(&potential, ng, nt)
+            .into_iter()
+            .map(|(g, t)| potential[g * nt + t])
+            .sum();
+        let total_gt: f64 = gt_count.iter().sum();
+        let total_tr: f64 = tr_count.iter().sum();
+        Identity {
+            idtp: idtp as u64,
+            idfn: (total_gt - idtp) as u64,
+            idfp: (total_tr - idtp) as u64,
+        }
+    }
+
+    pub fn add(&mut self, o: &Identity) {
+        self.idtp += o.idtp;
+        self.idfn += o.idfn;
+        self.idfp += o.idfp;
+    }
+
+    pub fn idf1(&self) -> f64 {
+        self.idtp as f64
+            / (self.idtp as f64 + 0.5 * self.idfp as f64 + 0.5 * self.idfn as f64).max(1.0)
+    }
+    pub fn idp(&self) -> f64 {
+        self.idtp as f64 / ((self.idtp + self.idfp) as f64).max(1.0)
+    }
+    pub fn idr(&self) -> f64 {
+        self.idtp as f64 / ((self.idtp + self.idfn) as f64).max(1.0)
+    }
+}

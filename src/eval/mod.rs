@@ -1,0 +1,147 @@
+//! Evaluation with the standard MOT metrics — HOTA, CLEAR and Identity — with TrackEval's
+//! definitions, matching and combination over sequences. Needs neither the GPU nor the tracker:
+//! a judge must not know the contestant.
+
+pub mod clear;
+pub mod data;
+pub mod hota;
+pub mod identity;
+mod protocol;
+mod report;
+
+pub use clear::Clear;
+pub use data::{box_iou, SeqData};
+pub use hota::Hota;
+pub use identity::Identity;
+pub use protocol::{evaluate_sequence, Protocol, SequenceResult, VISDRONE_CLASSES};
+pub use report::{evaluate_dirs, EvalReport, EvalRequest};
+
+/// IoU threshold of CLEAR and Identity matching.
+pub const THRESHOLD: f64 = 0.5;
+
+/// The raw, additive statistics of one sequence (or a combination of them).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Stats {
+    pub clear: Clear,
+    pub identity: Identity,
+    pub hota: Hota,
+}
+
+impl Stats {
+    pub fn compute(d: &SeqData) -> Self {
+        Self {
+            clear: Clear::compute(d, THRESHOLD),
+            identity: Identity::compute(d, THRESHOLD),
+            hota: Hota::compute(d),
+        }
+    }
+
+    pub fn add(&mut self, o: &Stats) {
+        self.clear.add(&o.clear);
+        self.identity.add(&o.identity);
+        self.hota.add(&o.hota);
+    }
+
+    pub fn summary(&self) -> Summary {
+        let h = self.hota.mean();
+        Summary {
+            hota: h.hota,
+            det_a: h.det_a,
+            ass_a: h.ass_a,
+            loc_a: h.loc_a,
+            det_re: h.det_re,
+            det_pr: h.det_pr,
+            ass_re: h.ass_re,
+            ass_pr: h.ass_pr,
+            mota: self.clear.mota(),
+            motp: self.clear.motp(),
+            idf1: self.identity.idf1(),
+            idp: self.identity.idp(),
+            idr: self.identity.idr(),
+            idsw: self.clear.idsw,
+            fp: self.clear.fp,
+            fn_: self.clear.fn_,
+            mt: self.clear.mt,
+            pt: self.clear.pt,
+            ml: self.clear.ml,
+            frag: self.clear.frag,
+        }
+    }
+}
+
+/// The reported figures: fractions in [0, 1] (MOTA may be negative) and integer counts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Summary {
+    #[serde(rename = "HOTA")]
+    pub hota: f64,
+    #[serde(rename = "DetA")]
+    pub det_a: f64,
+    #[serde(rename = "AssA")]
+    pub ass_a: f64,
+    #[serde(rename = "LocA")]
+    pub loc_a: f64,
+    #[serde(rename = "DetRe")]
+    pub det_re: f64,
+    #[serde(rename = "DetPr")]
+    pub det_pr: f64,
+    #[serde(rename = "AssRe")]
+    pub ass_re: f64,
+    #[serde(rename = "AssPr")]
+    pub ass_pr: f64,
+    #[serde(rename = "MOTA")]
+    pub mota: f64,
+    #[serde(rename = "MOTP")]
+    pub motp: f64,
+    #[serde(rename = "IDF1")]
+    pub idf1: f64,
+    #[serde(rename = "IDP")]
+    pub idp: f64,
+    #[serde(rename = "IDR")]
+    pub idr: f64,
+    #[serde(rename = "IDSW")]
+    pub idsw: u64,
+    #[serde(rename = "FP")]
+    pub fp: u64,
+    #[serde(rename = "FN")]
+    pub fn_: u64,
+    #[serde(rename = "MT")]
+    pub mt: u64,
+    #[serde(rename = "PT")]
+    pub pt: u64,
+    #[serde(rename = "ML")]
+    pub ml: u64,
+    #[serde(rename = "Frag")]
+    pub frag: u64,
+}
+
+impl Summary {
+    /// Mean of several summaries (VisDrone's mean over classes): fractions averaged, counts
+    /// summed.
+    pub fn class_mean(items: &[Summary]) -> Summary {
+        let n = items.len().max(1) as f64;
+        let mut m = Summary::default();
+        for s in items {
+            m.hota += s.hota / n;
+            m.det_a += s.det_a / n;
+            m.ass_a += s.ass_a / n;
+            m.loc_a += s.loc_a / n;
+            m.det_re += s.det_re / n;
+            m.det_pr += s.det_pr / n;
+            m.ass_re += s.ass_re / n;
+            m.ass_pr += s.ass_pr / n;
+            m.mota += s.mota / n;
+            m.motp += s.motp / n;
+            m.idf1 += s.idf1 / n;
+            m.idp += s.idp / n;
+            m.idr += s.idr / n;
+            m.idsw += s.idsw;
+            m.fp += s.fp;
+            m.fn_ += s.fn_;
+            m.mt += s.mt;
+            m.pt += s.pt;
+            m.ml += s.ml;
+            m.frag += s.frag;
+        }
+        m
+    }
+}

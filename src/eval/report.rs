@@ -1,0 +1,197 @@
+//! `homview eval`: scores `RES/<seq>.txt` against `GT/<seq>/gt/gt.txt` (or VisDrone's
+//! `GT/annotations/<seq>.txt`), per sequence and combined, as a table and as JSON.
+
+use std::path::{Path, PathBuf};
+
+use super::protocol::{evaluate_sequence, Protocol};
+use super::{Stats, Summary};
+use crate::io::mot::{read_gt, read_results, SeqInfo};
+use crate::io::IoError;
+
+pub struct EvalRequest {
+    pub gt_root: PathBuf,
+    pub res_dir: PathBuf,
+    pub seqs: Option<Vec<String>>,
+    pub protocol: Protocol,
+}
+
+#[derive(Debug, serde::Serialize)]
+pub struct EvalReport {
+    pub sequences: std::collections::BTreeMap<String, Summary>,
+    pub combined: Summary,
+    /// VisDrone only: every class combined over the sequences.
+    #[serde(skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub classes: std::collections::BTreeMap<String, Summary>,
+    #[serde(skip)]
+    pub warnings: Vec<String>,
+    #[serde(skip)]
+    pub order: Vec<String>,
+}
+
+fn gt_path(root: &Path, seq: &str) -> Option<PathBuf> {
+    let mot = root.join(seq).join("gt").join("gt.txt");
+    if mot.exists() {
+        return Some(mot);
+    }
+    let vd = root.join("annotations").join(format!("{seq}.txt"));
+    vd.exists().then_some(vd)
+}
+
+fn discover(root: &Path) -> Result<Vec<String>, IoError> {
+    let mut seqs = Vec::new();
+    let rd = std::fs::read_dir(root).map_err(|e| IoError::file(root, e))?;
+    for e in rd {
+        let p = e.map_err(|e| IoError::file(root, e))?.path();
+        if p.join("gt").join("gt.txt").exists() {
+            seqs.push(
+                p.file_name()
+                    .unwrap_or_default()
+                    .to_string_lossy()
+                    .into_owned(),
+            );
+        }
+    }
+    let ann = root.join("annotations");
+    if seqs.is_empty() && ann.is_dir() {
+        for e in std::fs::read_dir(&ann).map_err(|e| IoError::file(&ann, e))? {
+            let p = e.map_err(|e| IoError::file(&ann, e))?.path();
+            if p.extension().and_then(|x| x.to_str()) == Some("txt") {
+                seqs.push(
+                    p.file_stem()
+                        .unwrap_or_default()
+                        .to_string_lossy()
+                        .into_owned(),
+                );
+            }
+        }
+    }
+    seqs.sort();
+    if seqs.is_empty() {
+        return Err(IoError::invalid(
+            root,
+            "no sequences found (expected <seq>/gt/gt.txt or annotations/<seq>.txt)",
+        ));
+    }
+    Ok(seqs)
+}
+
+pub fn evaluate_dirs(req: &EvalRequest) -> Result<EvalReport, IoError> {
+    let seqs = match &req.seqs {
+        Some(s) => s.clone(),
+        None => discover(&req.gt_root)?,
+    };
+    let mut report = EvalReport {
+        sequences: Default::default(),
+        combined: Summary::default(),
+        classes: Default::default(),
+        warnings: Vec::new(),
+        order: seqs.clone(),
+    };
+    let mut total = Stats::default();
+    let mut class_totals: Vec<(&'static str, Stats)> = Vec::new();
+    for seq in &seqs {
+        let gt_file = gt_path(&req.gt_root, seq).ok_or_else(|| {
+            IoError::invalid(
+                &req.gt_root.join(seq),
+                "no gt/gt.txt (nor annotations/<seq>.txt) for this sequence",
+            )
+        })?;
+        let ini = req.gt_root.join(seq).join("seqinfo.ini");
+        let seq_len = if ini.exists() {
+            Some(SeqInfo::read(&ini)?.length)
+        } else {
+            None
+        };
+        let gt = read_gt(&gt_file, seq_len)?.rows;
+        let res_file = req.res_dir.join(format!("{seq}.txt"));
+        let res = if res_file.exists() {
+            read_results(&res_file, seq_len)?.rows
+        } else {
+            report.warnings.push(format!(
+                "{}: missing, scored as an empty tracker",
+                res_file.display()
+            ));
+            Vec::new()
+        };
+        let frames = seq_len.map(|n| n as usize).unwrap_or_else(|| {
+            gt.iter()
+                .map(|g| g.frame)
+                .chain(res.iter().map(|r| r.frame))
+                .max()
+                .unwrap_or(0) as usize
+        });
+        let r = evaluate_sequence(seq, &gt, &res, frames, req.protocol)
+            .map_err(|m| IoError::invalid(&res_file, m))?;
+        if req.protocol == Protocol::Visdrone {
+            let per: Vec<Summary> = r.per_class.iter().map(|(_, s)| s.summary()).collect();
+            report
+                .sequences
+                .insert(seq.clone(), Summary::class_mean(&per));
+            if class_totals.is_empty() {
+                class_totals = r
+                    .per_class
+                    .iter()
+                    .map(|(n, _)| (*n, Stats::default()))
+                    .collect();
+            }
+            for (t, (_, s)) in class_totals.iter_mut().zip(&r.per_class) {
+                t.1.add(s);
+            }
+        } else {
+            report.sequences.insert(seq.clone(), r.stats.summary());
+        }
+        total.add(&r.stats);
+    }
+    if req.protocol == Protocol::Visdrone {
+        let per: Vec<Summary> = class_totals.iter().map(|(_, s)| s.summary()).collect();
+        report.combined = Summary::class_mean(&per);
+        for (n, s) in &class_totals {
+            report.classes.insert(n.to_string(), s.summary());
+        }
+    } else {
+        report.combined = total.summary();
+    }
+    Ok(report)
+}
+
+impl EvalReport {
+    /// A readable table: one row per sequence, then COMBINED (and VisDrone's classes).
+    pub fn table(&self) -> String {
+        let mut s = format!(
+            "{:<24} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>7} {:>7} {:>7} {:>5} {:>5} {:>5} {:>6}\n",
+            "sequence", "HOTA", "DetA", "AssA", "LocA", "MOTA", "MOTP", "IDF1", "IDP", "IDSW", "FP", "FN", "MT", "PT", "ML", "Frag"
+        );
+        let row = |name: &str, m: &Summary| {
+            format!(
+                "{:<24} {:>6.2} {:>6.2} {:>6.2} {:>6.2} {:>6.2} {:>6.2} {:>6.2} {:>6.2} {:>7} {:>7} {:>7} {:>5} {:>5} {:>5} {:>6}\n",
+                name,
+                100.0 * m.hota,
+                100.0 * m.det_a,
+                100.0 * m.ass_a,
+                100.0 * m.loc_a,
+                100.0 * m.mota,
+                100.0 * m.motp,
+                100.0 * m.idf1,
+                100.0 * m.idp,
+                m.idsw,
+                m.fp,
+                m.fn_,
+                m.mt,
+                m.pt,
+                m.ml,
+                m.frag
+            )
+        };
+        for name in &self.order {
+            if let Some(m) = self.sequences.get(name) {
+                s.push_str(&row(name, m));
+            }
+        }
+        for (c, m) in &self.classes {
+            s.push_str(&row(&format!("class {c}"), m));
+        }
+        s.push_str(&row("COMBINED", &self.combined));
+        s.push_str("(percentages; JSON gives fractions)\n");
+        s
+    }
+}
