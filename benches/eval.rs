@@ -1,0 +1,100 @@
+//! Scoring speed: 1000 frames with 100 objects per frame (HOTA + CLEAR + Identity).
+//! Run: `cargo bench --bench eval`. Prints the time per full evaluation (median of 5).
+
+use homview::eval::{evaluate_sequence, Protocol};
+use homview::io::mot::{BoxLTWH, GtBox, TrackRow};
+
+fn main() {
+    let frames = 1000u32;
+    let objects = 100u32;
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut rnd = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    // Objects live 100 frames each, 100 alive at a time; the tracker jitters boxes, misses 5%,
+    // adds 5% false positives and swaps an id now and then.
+    let mut gt = Vec::new();
+    let mut res = Vec::new();
+    for slot in 0..objects {
+        let mut id = slot + 1;
+        let (mut x, mut y) = (rnd() * 1800.0, rnd() * 1000.0);
+        for f in 1..=frames {
+            if f % 100 == slot % 100 {
+                id += objects;
+                x = rnd() * 1800.0;
+                y = rnd() * 1000.0;
+            }
+            x += rnd() * 4.0 - 2.0;
+            y += rnd() * 4.0 - 2.0;
+            let b = BoxLTWH {
+                left: x,
+                top: y,
+                width: 40.0,
+                height: 30.0,
+            };
+            gt.push(GtBox {
+                frame: f,
+                id,
+                bbox: b,
+                flag: 1,
+                class: 4,
+                visibility: 1.0,
+            });
+            if rnd() > 0.05 {
+                let tid = if rnd() < 0.002 { id + 100_000 } else { id };
+                let j = BoxLTWH {
+                    left: x + rnd() * 6.0 - 3.0,
+                    top: y + rnd() * 6.0 - 3.0,
+                    ..b
+                };
+                res.push(TrackRow {
+                    frame: f,
+                    id: tid,
+                    bbox: j,
+                    score: 1.0,
+                    class: 4,
+                });
+            }
+            if rnd() < 0.05 {
+                let fp = BoxLTWH {
+                    left: rnd() * 1800.0,
+                    top: rnd() * 1000.0,
+                    width: 40.0,
+                    height: 30.0,
+                };
+                res.push(TrackRow {
+                    frame: f,
+                    id: 500_000 + f * 1000 + slot,
+                    bbox: fp,
+                    score: 0.5,
+                    class: 4,
+                });
+            }
+        }
+    }
+    gt.sort_by_key(|g| g.frame);
+    res.sort_by_key(|r| r.frame);
+    let mut times = Vec::new();
+    let mut hota = 0.0;
+    for _ in 0..5 {
+        let t = std::time::Instant::now();
+        let r = evaluate_sequence("bench", &gt, &res, frames as usize, Protocol::Default)
+            .expect("valid");
+        times.push(t.elapsed().as_secs_f64());
+        hota = r.stats.summary().hota;
+    }
+    times.sort_by(f64::total_cmp);
+    println!(
+        "eval: {} frames, {} gt rows, {} tracker rows: median {:.1} ms (min {:.1}, max {:.1}); HOTA {:.4}",
+        frames,
+        gt.len(),
+        res.len(),
+        times[2] * 1e3,
+        times[0] * 1e3,
+        times[4] * 1e3,
+        hota
+    );
+}
