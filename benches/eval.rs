@@ -77,6 +77,30 @@ fn main() {
     }
     gt.sort_by_key(|g| g.frame);
     res.sort_by_key(|r| r.frame);
+    // HOMVIEW_BENCH_DUMP=DIR writes the same data as a MOTChallenge tree, to time TrackEval on
+    // it (scripts/trackeval_compare.py).
+    if let Ok(dir) = std::env::var("HOMVIEW_BENCH_DUMP") {
+        let root = std::path::Path::new(&dir);
+        let seq = root.join("gt").join("bench");
+        let gt_text: String = gt
+            .iter()
+            .map(|g| {
+                let b = g.bbox;
+                format!(
+                    "{},{},{},{},{},{},1,1,1\n",
+                    g.frame, g.id, b.left, b.top, b.width, b.height
+                )
+            })
+            .collect();
+        homview::io::write_atomic(&seq.join("gt").join("gt.txt"), gt_text.as_bytes())
+            .expect("write gt");
+        let ini = format!(
+            "[Sequence]\nname=bench\nimDir=img1\nframeRate=30\nseqLength={frames}\nimWidth=1920\nimHeight=1080\nimExt=.jpg\n"
+        );
+        homview::io::write_atomic(&seq.join("seqinfo.ini"), ini.as_bytes()).expect("write ini");
+        homview::io::write_mot_results(&root.join("res").join("bench.txt"), &res)
+            .expect("write res");
+    }
     let mut times = Vec::new();
     let mut hota = 0.0;
     for _ in 0..5 {
