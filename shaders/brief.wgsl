@@ -1,0 +1,99 @@
+// Orientation by intensity centroid and 256-bit rotated BRIEF, one invocation per corner slot.
+// The centroid's moments m10, m01 over a disc of radius 15 on the level (integer sums) pick one
+// of 32 orientation bins: the bin whose unit direction (`table`, 2^12-scaled integers) has the
+// largest dot product with (m10, m01) >> 6. Exact integer maths, so the CPU twin agrees bit for
+// bit. The pattern for each bin is pre-rotated on the host (`table`: 256 words per bin, bytes
+// x1, y1, x2, y2 as i8), so the kernel does no trigonometry and indexes no const array.
+// Bit j = smooth(p1_j) < smooth(p2_j). Empty slots (score 0) get a zero descriptor.
+// Output per slot: 8 descriptor words and the orientation bin. CPU twin: features::brief::describe_cpu.
+
+struct Params {
+    width: u32,
+    height: u32,
+    stride: u32,
+    offset: u32,
+    first_slot: u32,
+    slots: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+@group(0) @binding(0) var<uniform> p: Params;
+@group(0) @binding(1) var<storage, read> pyramid: array<u32>;
+@group(0) @binding(2) var<storage, read> smoothed: array<u32>;
+@group(0) @binding(3) var<storage, read> candidates: array<u32>;
+// 32 * 256 pattern words, then 32 (cos, sin) pairs as i32 bit patterns.
+@group(0) @binding(4) var<storage, read> table: array<u32>;
+@group(0) @binding(5) var<storage, read_write> descriptors: array<u32>;
+
+const BINS: u32 = 32u;
+const RADIUS: i32 = 15;
+
+fn pix(buf_is_smooth: bool, x: i32, y: i32) -> u32 {
+    let i = p.offset + u32(y) * p.stride + (u32(x) >> 2u);
+    var w: u32;
+    if (buf_is_smooth) { w = smoothed[i]; } else { w = pyramid[i]; }
+    return (w >> ((u32(x) & 3u) * 8u)) & 255u;
+}
+
+fn sx8(v: u32) -> i32 {
+    return (i32(v << 24u)) >> 24;
+}
+
+@compute @workgroup_size(64, 1, 1)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    if (gid.x >= p.slots) {
+        return;
+    }
+    let slot = p.first_slot + gid.x;
+    let out = slot * 9u;
+    let score = candidates[2u * slot + 1u];
+    if (score == 0u) {
+        for (var k = 0u; k < 9u; k = k + 1u) {
+            descriptors[out + k] = 0u;
+        }
+        return;
+    }
+    let pos = candidates[2u * slot];
+    let kx = i32(pos & 0xffffu);
+    let ky = i32(pos >> 16u);
+    var m10 = 0;
+    var m01 = 0;
+    for (var dy = -RADIUS; dy <= RADIUS; dy = dy + 1) {
+        var dxm = RADIUS;
+        while (dxm * dxm + dy * dy > RADIUS * RADIUS) {
+            dxm = dxm - 1;
+        }
+        for (var dx = -dxm; dx <= dxm; dx = dx + 1) {
+            let v = i32(pix(false, kx + dx, ky + dy));
+            m10 = m10 + dx * v;
+            m01 = m01 + dy * v;
+        }
+    }
+    let mx = m10 >> 6u;
+    let my = m01 >> 6u;
+    var best = 0u;
+    var best_dot = -2147483647;
+    for (var b = 0u; b < BINS; b = b + 1u) {
+        let c = i32(table[BINS * 256u + 2u * b]);
+        let s = i32(table[BINS * 256u + 2u * b + 1u]);
+        let d = mx * c + my * s;
+        if (d > best_dot) {
+            best_dot = d;
+            best = b;
+        }
+    }
+    for (var w = 0u; w < 8u; w = w + 1u) {
+        var bits = 0u;
+        for (var j = 0u; j < 32u; j = j + 1u) {
+            let t = table[best * 256u + w * 32u + j];
+            let a = pix(true, kx + sx8(t), ky + sx8(t >> 8u));
+            let c = pix(true, kx + sx8(t >> 16u), ky + sx8(t >> 24u));
+            if (a < c) {
+                bits = bits | (1u << j);
+            }
+        }
+        descriptors[out + w] = bits;
+    }
+    descriptors[out + 8u] = best;
+}

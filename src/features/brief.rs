@@ -1,0 +1,151 @@
+//! Gaussian smoothing (`shaders/smooth.wgsl`) and orientation + rotated BRIEF
+//! (`shaders/brief.wgsl`): the CPU twins and the pattern table both sides use.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::fast::Candidate;
+use super::pyramid::GrayImage;
+
+/// Orientation bins (11.25 degrees each).
+pub const BINS: usize = 32;
+/// Disc radius of the intensity centroid.
+pub const CENTROID_RADIUS: i32 = 15;
+/// Corners closer than this to the border have no descriptor (the patch must fit).
+pub const MARGIN: usize = 16;
+
+/// A 256-bit descriptor.
+pub type Descriptor = [u32; 8];
+
+/// CPU twin of `smooth.wgsl`: binomial [1 4 6 4 1]/16 horizontally, then vertically, borders
+/// replicated, each pass rounded.
+pub fn smooth_cpu(img: &GrayImage) -> GrayImage {
+    let (w, h) = (img.width, img.height);
+    let wts = [1u32, 4, 6, 4, 1];
+    let mut tmp = GrayImage::new(w, h);
+    for y in 0..h {
+        for x in 0..w {
+            let mut acc = 8u32;
+            for (k, wt) in wts.iter().enumerate() {
+                let xx = (x as i64 + k as i64 - 2).clamp(0, w as i64 - 1) as usize;
+                acc += wt * img.get(xx, y) as u32;
+            }
+            tmp.data[y * w + x] = (acc >> 4) as u8;
+        }
+    }
+    let mut out = GrayImage::new(w, h);
+    for y in 0..h {
+        for x in 0..w {
+            let mut acc = 8u32;
+            for (k, wt) in wts.iter().enumerate() {
+                let yy = (y as i64 + k as i64 - 2).clamp(0, h as i64 - 1) as usize;
+                acc += wt * tmp.get(x, yy) as u32;
+            }
+            out.data[y * w + x] = (acc >> 4) as u8;
+        }
+    }
+    out
+}
+
+/// The table `brief.wgsl` reads: for each bin, 256 words of pre-rotated point pairs (bytes x1,
+/// y1, x2, y2 as i8), then each bin's unit direction as (cos, sin) * 4096, rounded.
+pub fn pattern_table() -> Vec<u32> {
+    let mut rng = ChaCha8Rng::seed_from_u64(0x6272_6965_66);
+    // Gaussian points (sigma 5) inside a disc of radius 13, so rotated points stay in the patch.
+    let mut point = || loop {
+        let u1: f64 = rng.random_range(1e-12..1.0);
+        let u2: f64 = rng.random();
+        let r = 5.0 * (-2.0 * u1.ln()).sqrt();
+        let (x, y) = (
+            r * (std::f64::consts::TAU * u2).cos(),
+            r * (std::f64::consts::TAU * u2).sin(),
+        );
+        if x * x + y * y <= 13.0 * 13.0 {
+            return (x, y);
+        }
+    };
+    let pairs: Vec<((f64, f64), (f64, f64))> = (0..256)
+        .map(|_| loop {
+            let (a, b) = (point(), point());
+            if (a.0 - b.0).abs() + (a.1 - b.1).abs() >= 2.0 {
+                return (a, b);
+            }
+        })
+        .collect();
+    let mut table = Vec::with_capacity(BINS * 256 + 2 * BINS);
+    let byte = |v: f64| (v.round() as i8) as u8 as u32;
+    for b in 0..BINS {
+        let th = b as f64 * std::f64::consts::TAU / BINS as f64;
+        let (s, c) = th.sin_cos();
+        for &((x1, y1), (x2, y2)) in &pairs {
+            let r = |x: f64, y: f64| (c * x - s * y, s * x + c * y);
+            let (a, bb) = (r(x1, y1), r(x2, y2));
+            table.push(byte(a.0) | byte(a.1) << 8 | byte(bb.0) << 16 | byte(bb.1) << 24);
+        }
+    }
+    for b in 0..BINS {
+        let th = b as f64 * std::f64::consts::TAU / BINS as f64;
+        table.push((th.cos() * 4096.0).round() as i32 as u32);
+        table.push((th.sin() * 4096.0).round() as i32 as u32);
+    }
+    table
+}
+
+fn sx8(v: u32) -> i32 {
+    ((v << 24) as i32) >> 24
+}
+
+/// Orientation bin of a corner from its intensity centroid (as `brief.wgsl`).
+pub fn orientation_bin(img: &GrayImage, x: i32, y: i32, table: &[u32]) -> usize {
+    let (mut m10, mut m01) = (0i32, 0i32);
+    for dy in -CENTROID_RADIUS..=CENTROID_RADIUS {
+        let mut dxm = CENTROID_RADIUS;
+        while dxm * dxm + dy * dy > CENTROID_RADIUS * CENTROID_RADIUS {
+            dxm -= 1;
+        }
+        for dx in -dxm..=dxm {
+            let v = img.get((x + dx) as usize, (y + dy) as usize) as i32;
+            m10 += dx * v;
+            m01 += dy * v;
+        }
+    }
+    let (mx, my) = (m10 >> 6, m01 >> 6);
+    let mut best = 0;
+    let mut best_dot = -i32::MAX;
+    for b in 0..BINS {
+        let c = table[BINS * 256 + 2 * b] as i32;
+        let s = table[BINS * 256 + 2 * b + 1] as i32;
+        let d = mx * c + my * s;
+        if d > best_dot {
+            best_dot = d;
+            best = b;
+        }
+    }
+    best
+}
+
+/// CPU twin of `brief.wgsl` for one slot: (descriptor, bin); zeros for an empty slot.
+pub fn describe_cpu(
+    img: &GrayImage,
+    smooth: &GrayImage,
+    c: &Candidate,
+    table: &[u32],
+) -> (Descriptor, u32) {
+    if c.score == 0 {
+        return ([0; 8], 0);
+    }
+    let (x, y) = (c.x as i32, c.y as i32);
+    let bin = orientation_bin(img, x, y, table);
+    let mut d = [0u32; 8];
+    for (w, word) in d.iter_mut().enumerate() {
+        for j in 0..32 {
+            let t = table[bin * 256 + w * 32 + j];
+            let a = smooth.get((x + sx8(t)) as usize, (y + sx8(t >> 8)) as usize);
+            let b = smooth.get((x + sx8(t >> 16)) as usize, (y + sx8(t >> 24)) as usize);
+            if a < b {
+                *word |= 1 << j;
+            }
+        }
+    }
+    (d, bin as u32)
+}

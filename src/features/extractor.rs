@@ -1,0 +1,391 @@
+//! Feature extraction for key-frame homography estimation: gray pyramid, FAST-9 + NMS + per-cell
+//! selection, Gaussian smoothing, orientation and rotated BRIEF, all recorded into one GPU
+//! submission with one readback; or the same steps through the CPU twins.
+
+use super::brief::{describe_cpu, pattern_table, smooth_cpu, Descriptor, MARGIN};
+use super::fast::{fast_scores_cpu, grid, select_cpu, Candidate, PER_CELL};
+use super::pyramid::{pyramid_cpu, GpuPyramid, PyramidLayout};
+use crate::gpu::{GpuContext, GpuError, Kernel, ReadbackBuffer, StorageBuffer};
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct FeatureConfig {
+    /// Levels on which corners are detected.
+    pub levels: usize,
+    /// First detection level; `None` picks the first whose width is at most 1024 px, because
+    /// full-resolution FAST on software Vulkan costs more than it adds.
+    pub first_level: Option<usize>,
+    /// FAST intensity threshold.
+    pub threshold: u32,
+    /// Grid cell side, pixels of the level.
+    pub cell: usize,
+    /// Global cap on the number of features.
+    pub max_features: usize,
+}
+
+impl Default for FeatureConfig {
+    fn default() -> Self {
+        Self {
+            levels: 3,
+            first_level: None,
+            threshold: 12,
+            cell: 24,
+            max_features: 2000,
+        }
+    }
+}
+
+impl FeatureConfig {
+    pub fn first_level_for(&self, width: usize) -> usize {
+        self.first_level.unwrap_or_else(|| {
+            let mut l = 0;
+            while (width >> l) > 1024 {
+                l += 1;
+            }
+            l
+        })
+    }
+}
+
+/// A feature in full-resolution pixel coordinates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Keypoint {
+    pub x: f32,
+    pub y: f32,
+    pub level: u8,
+    pub score: u32,
+    pub bin: u8,
+}
+
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Features {
+    pub keypoints: Vec<Keypoint>,
+    pub descriptors: Vec<Descriptor>,
+}
+
+/// One detection level's slots, as read back.
+struct LevelSlots {
+    level: usize,
+    candidates: Vec<Candidate>,
+    descriptors: Vec<(Descriptor, u32)>,
+}
+
+/// Applies the global cap: best-of-cell corners of every cell first (strongest first), then the
+/// second of every cell, and so on, so features stay spread over the frame.
+fn finish(levels: Vec<LevelSlots>, max_features: usize) -> Features {
+    let mut all: Vec<(usize, u32, Keypoint, Descriptor)> = Vec::new();
+    for l in levels {
+        let scale = (1usize << l.level) as f32;
+        for (slot, (c, (d, bin))) in l.candidates.iter().zip(l.descriptors).enumerate() {
+            if c.score == 0 {
+                continue;
+            }
+            let kp = Keypoint {
+                // Centre of the level pixel in full-resolution coordinates.
+                x: (c.x as f32 + 0.5) * scale - 0.5,
+                y: (c.y as f32 + 0.5) * scale - 0.5,
+                level: l.level as u8,
+                score: c.score,
+                bin: bin as u8,
+            };
+            all.push((slot % PER_CELL, c.score, kp, d));
+        }
+    }
+    all.sort_by(|a, b| a.0.cmp(&b.0).then(b.1.cmp(&a.1)));
+    all.truncate(max_features);
+    Features {
+        keypoints: all.iter().map(|a| a.2).collect(),
+        descriptors: all.iter().map(|a| a.3).collect(),
+    }
+}
+
+/// The whole extraction through the CPU twins.
+pub fn extract_cpu(rgba: &[u32], width: usize, height: usize, cfg: &FeatureConfig) -> Features {
+    let first = cfg.first_level_for(width);
+    let pyr = pyramid_cpu(rgba, width, height, first + cfg.levels);
+    let table = pattern_table();
+    let mut levels = Vec::new();
+    for (l, img) in pyr.levels.iter().enumerate().skip(first) {
+        let scores = fast_scores_cpu(img, cfg.threshold);
+        let candidates = select_cpu(&scores, img.width, img.height, cfg.cell, MARGIN);
+        let smooth = smooth_cpu(img);
+        let descriptors = candidates
+            .iter()
+            .map(|c| describe_cpu(img, &smooth, c, &table))
+            .collect();
+        levels.push(LevelSlots {
+            level: l,
+            candidates,
+            descriptors,
+        });
+    }
+    finish(levels, cfg.max_features)
+}
+
+struct GpuLevel {
+    level: usize,
+    first_slot: usize,
+    slots: usize,
+    binds: [wgpu::BindGroup; 5], // smooth h, smooth v, fast, select, brief
+    dispatch: [[u32; 3]; 5],
+}
+
+/// GPU feature extraction for one frame size; all buffers are created once.
+pub struct GpuFeatures {
+    pub cfg: FeatureConfig,
+    pub pyramid: GpuPyramid,
+    kernels: [Kernel; 5],
+    levels: Vec<GpuLevel>,
+    candidates: StorageBuffer,
+    descriptors: StorageBuffer,
+    total_slots: usize,
+    readback: ReadbackBuffer,
+    _keep: Vec<StorageBuffer>,
+}
+
+impl GpuFeatures {
+    pub fn new(ctx: &GpuContext, width: usize, height: usize, cfg: &FeatureConfig) -> Self {
+        let first = cfg.first_level_for(width);
+        let pyramid = GpuPyramid::new(ctx, width, height, first + cfg.levels);
+        let layout: PyramidLayout = pyramid.layout.clone();
+        let smooth_src = include_str!("../../shaders/smooth.wgsl");
+        let kernels = [
+            Kernel::new(ctx, "smooth h", smooth_src, "horizontal"),
+            Kernel::new(ctx, "smooth v", smooth_src, "vertical"),
+            Kernel::new(ctx, "fast", include_str!("../../shaders/fast.wgsl"), "main"),
+            Kernel::new(
+                ctx,
+                "select",
+                include_str!("../../shaders/select.wgsl"),
+                "main",
+            ),
+            Kernel::new(
+                ctx,
+                "brief",
+                include_str!("../../shaders/brief.wgsl"),
+                "main",
+            ),
+        ];
+        let tmp = StorageBuffer::new(ctx, "smooth tmp", layout.total_words);
+        let smooth = StorageBuffer::new(ctx, "smooth", layout.total_words);
+        let det_levels: Vec<_> = layout.levels.iter().enumerate().skip(first).collect();
+        let score_words: usize = det_levels.iter().map(|(_, l)| l.width * l.height).sum();
+        let total_slots: usize = det_levels
+            .iter()
+            .map(|(_, l)| {
+                let (a, b) = grid(l.width, l.height, cfg.cell);
+                a * b * PER_CELL
+            })
+            .sum();
+        let scores = StorageBuffer::new(ctx, "fast scores", score_words);
+        let candidates = StorageBuffer::new(ctx, "candidates", 2 * total_slots);
+        let descriptors = StorageBuffer::new(ctx, "descriptors", 9 * total_slots);
+        let table_words = pattern_table();
+        let table = StorageBuffer::new(ctx, "brief table", table_words.len());
+        table.write(ctx, &table_words);
+        let mut keep = Vec::new();
+        let mut levels = Vec::new();
+        let (mut score_off, mut slot) = (0usize, 0usize);
+        for (li, l) in det_levels {
+            let (cx, cy) = grid(l.width, l.height, cfg.cell);
+            let slots = cx * cy * PER_CELL;
+            let u = |words: Vec<u32>| {
+                let b = StorageBuffer::uniform(ctx, "level params", words.len());
+                b.write(ctx, &words);
+                b
+            };
+            let (w, h, s, o) = (
+                l.width as u32,
+                l.height as u32,
+                l.stride as u32,
+                l.offset as u32,
+            );
+            let p_smooth = u(vec![w, h, s, o]);
+            let p_fast = u(vec![w, h, s, o, cfg.threshold, score_off as u32, 0, 0]);
+            let p_select = u(vec![
+                w,
+                h,
+                cfg.cell as u32,
+                cx as u32,
+                cy as u32,
+                score_off as u32,
+                slot as u32,
+                MARGIN as u32,
+            ]);
+            let p_brief = u(vec![w, h, s, o, slot as u32, slots as u32, 0, 0]);
+            let binds = [
+                kernels[0].bind(
+                    ctx,
+                    &[&p_smooth.buffer, &pyramid.buffer.buffer, &tmp.buffer],
+                ),
+                kernels[1].bind(ctx, &[&p_smooth.buffer, &tmp.buffer, &smooth.buffer]),
+                kernels[2].bind(
+                    ctx,
+                    &[&p_fast.buffer, &pyramid.buffer.buffer, &scores.buffer],
+                ),
+                kernels[3].bind(ctx, &[&p_select.buffer, &scores.buffer, &candidates.buffer]),
+                kernels[4].bind(
+                    ctx,
+                    &[
+                        &p_brief.buffer,
+                        &pyramid.buffer.buffer,
+                        &smooth.buffer,
+                        &candidates.buffer,
+                        &table.buffer,
+                        &descriptors.buffer,
+                    ],
+                ),
+            ];
+            let words_x = l.stride.div_ceil(64) as u32;
+            let dispatch = [
+                [words_x, h, 1],
+                [words_x, h, 1],
+                [words_x, h, 1],
+                [((cx * cy).div_ceil(64)) as u32, 1, 1],
+                [(slots.div_ceil(64)) as u32, 1, 1],
+            ];
+            levels.push(GpuLevel {
+                level: li,
+                first_slot: slot,
+                slots,
+                binds,
+                dispatch,
+            });
+            keep.extend([p_smooth, p_fast, p_select, p_brief]);
+            score_off += l.width * l.height;
+            slot += slots;
+        }
+        keep.extend([tmp, smooth, scores, table]);
+        let readback = ReadbackBuffer::new(ctx, "features readback", (11 * total_slots * 4) as u64);
+        Self {
+            cfg: cfg.clone(),
+            pyramid,
+            kernels,
+            levels,
+            candidates,
+            descriptors,
+            total_slots,
+            readback,
+            _keep: keep,
+        }
+    }
+
+    /// Records every dispatch of one frame and the copies for its readback.
+    pub fn encode(&self, ctx: &GpuContext, encoder: &mut wgpu::CommandEncoder, rgba: &[u32]) {
+        self.pyramid.encode(ctx, encoder, rgba);
+        for l in &self.levels {
+            for k in 0..5 {
+                self.kernels[k].dispatch(encoder, &l.binds[k], l.dispatch[k]);
+            }
+        }
+        let cand_bytes = (2 * self.total_slots * 4) as u64;
+        encoder.copy_buffer_to_buffer(
+            &self.candidates.buffer,
+            0,
+            &self.readback.buffer,
+            0,
+            cand_bytes,
+        );
+        encoder.copy_buffer_to_buffer(
+            &self.descriptors.buffer,
+            0,
+            &self.readback.buffer,
+            cand_bytes,
+            (9 * self.total_slots * 4) as u64,
+        );
+    }
+
+    /// Extracts the features of one frame (packed RGBA).
+    pub fn extract(&self, ctx: &GpuContext, rgba: &[u32]) -> Result<Features, GpuError> {
+        let raw = self.run_raw(ctx, rgba)?;
+        Ok(finish(raw, self.cfg.max_features))
+    }
+
+    /// Per-level slots as the kernels wrote them (tests compare these with the CPU twins).
+    fn run_raw(&self, ctx: &GpuContext, rgba: &[u32]) -> Result<Vec<LevelSlots>, GpuError> {
+        let mut encoder = ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("features"),
+            });
+        self.encode(ctx, &mut encoder, rgba);
+        ctx.queue.submit([encoder.finish()]);
+        let mut words = vec![0u32; 11 * self.total_slots];
+        self.readback.read_u32(ctx, &mut words)?;
+        let (cand, desc) = words.split_at(2 * self.total_slots);
+        Ok(self
+            .levels
+            .iter()
+            .map(|l| {
+                let candidates = (l.first_slot..l.first_slot + l.slots)
+                    .map(|s| Candidate {
+                        x: (cand[2 * s] & 0xffff) as u16,
+                        y: (cand[2 * s] >> 16) as u16,
+                        score: cand[2 * s + 1],
+                    })
+                    .collect();
+                let descriptors = (l.first_slot..l.first_slot + l.slots)
+                    .map(|s| {
+                        let d: Descriptor = desc[9 * s..9 * s + 8].try_into().expect("8 words");
+                        (d, desc[9 * s + 8])
+                    })
+                    .collect();
+                LevelSlots {
+                    level: l.level,
+                    candidates,
+                    descriptors,
+                }
+            })
+            .collect())
+    }
+
+    /// Raw slots for tests: per level (candidates, descriptors with bins).
+    #[doc(hidden)]
+    pub fn raw_slots(
+        &self,
+        ctx: &GpuContext,
+        rgba: &[u32],
+    ) -> Result<Vec<(usize, Vec<Candidate>, Vec<(Descriptor, u32)>)>, GpuError> {
+        Ok(self
+            .run_raw(ctx, rgba)?
+            .into_iter()
+            .map(|l| (l.level, l.candidates, l.descriptors))
+            .collect())
+    }
+
+    /// Fills the output buffers with a sentinel (tests: proves every element gets written).
+    #[doc(hidden)]
+    pub fn poison(&self, ctx: &GpuContext) {
+        self.candidates
+            .write(ctx, &vec![0xdead_beefu32; 2 * self.total_slots]);
+        self.descriptors
+            .write(ctx, &vec![0xdead_beefu32; 9 * self.total_slots]);
+    }
+}
+
+/// CPU twins' raw slots per level, for comparing with [`GpuFeatures::raw_slots`].
+#[doc(hidden)]
+pub fn raw_slots_cpu(
+    rgba: &[u32],
+    width: usize,
+    height: usize,
+    cfg: &FeatureConfig,
+) -> Vec<(usize, Vec<Candidate>, Vec<(Descriptor, u32)>)> {
+    let first = cfg.first_level_for(width);
+    let pyr = pyramid_cpu(rgba, width, height, first + cfg.levels);
+    let table = pattern_table();
+    pyr.levels
+        .iter()
+        .enumerate()
+        .skip(first)
+        .map(|(l, img)| {
+            let scores = fast_scores_cpu(img, cfg.threshold);
+            let candidates = select_cpu(&scores, img.width, img.height, cfg.cell, MARGIN);
+            let smooth = smooth_cpu(img);
+            let descriptors = candidates
+                .iter()
+                .map(|c| describe_cpu(img, &smooth, c, &table))
+                .collect();
+            (l, candidates, descriptors)
+        })
+        .collect()
+}

@@ -1,0 +1,156 @@
+//! Brute-force 2-NN Hamming matching (`shaders/hamming.wgsl`): the CPU twin and the host's
+//! ratio test and mutual check.
+
+use super::brief::Descriptor;
+
+/// Best train index, best and second-best distance for one query (257 = none).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Nearest {
+    pub best: u32,
+    pub best_dist: u32,
+    pub second_dist: u32,
+}
+
+pub fn hamming(a: &Descriptor, b: &Descriptor) -> u32 {
+    a.iter().zip(b).map(|(x, y)| (x ^ y).count_ones()).sum()
+}
+
+/// CPU twin of `hamming.wgsl`.
+pub fn match_cpu(query: &[Descriptor], train: &[Descriptor]) -> Vec<Nearest> {
+    query
+        .iter()
+        .map(|q| {
+            let (mut best, mut second, mut bi) = (257u32, 257u32, u32::MAX);
+            for (i, t) in train.iter().enumerate() {
+                let d = hamming(q, t);
+                if d < best {
+                    second = best;
+                    best = d;
+                    bi = i as u32;
+                } else if d < second {
+                    second = d;
+                }
+            }
+            Nearest {
+                best: bi,
+                best_dist: best,
+                second_dist: second,
+            }
+        })
+        .collect()
+}
+
+/// Matches that pass Lowe's ratio test in the forward direction and are mutual nearest
+/// neighbours: (query index, train index).
+pub fn filter_matches(
+    forward: &[Nearest],
+    backward: &[Nearest],
+    ratio: f32,
+    max_dist: u32,
+) -> Vec<(usize, usize)> {
+    forward
+        .iter()
+        .enumerate()
+        .filter_map(|(q, n)| {
+            if n.best == u32::MAX || n.best_dist > max_dist {
+                return None;
+            }
+            if (n.best_dist as f32) >= ratio * n.second_dist as f32 {
+                return None;
+            }
+            let t = n.best as usize;
+            (backward.get(t).map(|b| b.best as usize) == Some(q)).then_some((q, t))
+        })
+        .collect()
+}
+
+/// GPU matcher with buffers for up to `capacity` descriptors per side, made once.
+pub struct GpuMatcher {
+    kernel: crate::gpu::Kernel,
+    params: crate::gpu::StorageBuffer,
+    query: crate::gpu::StorageBuffer,
+    train: crate::gpu::StorageBuffer,
+    result: crate::gpu::StorageBuffer,
+    readback: crate::gpu::ReadbackBuffer,
+    bind: wgpu::BindGroup,
+    pub capacity: usize,
+}
+
+impl GpuMatcher {
+    pub fn new(ctx: &crate::gpu::GpuContext, capacity: usize) -> Self {
+        use crate::gpu::{Kernel, ReadbackBuffer, StorageBuffer};
+        let kernel = Kernel::new(
+            ctx,
+            "hamming",
+            include_str!("../../shaders/hamming.wgsl"),
+            "main",
+        );
+        let params = StorageBuffer::uniform(ctx, "hamming params", 4);
+        let query = StorageBuffer::new(ctx, "query descriptors", 8 * capacity);
+        let train = StorageBuffer::new(ctx, "train descriptors", 8 * capacity);
+        let result = StorageBuffer::new(ctx, "hamming result", 3 * capacity);
+        let readback = ReadbackBuffer::new(ctx, "hamming readback", (12 * capacity) as u64);
+        let bind = kernel.bind(
+            ctx,
+            &[&params.buffer, &query.buffer, &train.buffer, &result.buffer],
+        );
+        Self {
+            kernel,
+            params,
+            query,
+            train,
+            result,
+            readback,
+            bind,
+            capacity,
+        }
+    }
+
+    /// 2-NN of every query among `train` (at most `capacity` each).
+    pub fn run(
+        &self,
+        ctx: &crate::gpu::GpuContext,
+        query: &[Descriptor],
+        train: &[Descriptor],
+    ) -> Result<Vec<Nearest>, crate::gpu::GpuError> {
+        assert!(
+            query.len() <= self.capacity && train.len() <= self.capacity,
+            "matcher capacity"
+        );
+        if query.is_empty() {
+            return Ok(Vec::new());
+        }
+        self.params
+            .write(ctx, &[query.len() as u32, train.len() as u32, 0, 0]);
+        self.query.write(ctx, query);
+        if !train.is_empty() {
+            self.train.write(ctx, train);
+        }
+        // A sentinel proves every result is written.
+        self.result
+            .write(ctx, &vec![0xdead_beefu32; 3 * query.len()]);
+        let mut enc = ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("hamming"),
+            });
+        self.kernel.dispatch(
+            &mut enc,
+            &self.bind,
+            [query.len().div_ceil(64) as u32, 1, 1],
+        );
+        self.readback
+            .copy_from(&mut enc, &self.result.buffer, (12 * query.len()) as u64);
+        ctx.queue.submit([enc.finish()]);
+        let mut words = vec![0u32; 3 * query.len()];
+        self.readback.read_u32(ctx, &mut words)?;
+        Ok(words
+            .chunks_exact(3)
+            .map(|c| Nearest {
+                best: c[0],
+                best_dist: c[1],
+                second_dist: c[2],
+            })
+            .collect())
+    }
+}

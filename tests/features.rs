@@ -1,0 +1,149 @@
+//! FAST + selection, smoothing, orientation + BRIEF and Hamming matching: GPU kernels against
+//! their CPU twins on fresh random images, with sentinels proving every output is written.
+
+mod common;
+
+use homview::features::brief::{smooth_cpu, Descriptor};
+use homview::features::extractor::raw_slots_cpu;
+use homview::features::fast::{fast_score, fast_scores_cpu, select_cpu};
+use homview::features::matcher::{hamming, match_cpu};
+use homview::features::{FeatureConfig, GpuFeatures, GrayImage};
+
+/// A random image with structure: coarse random blobs plus fine noise, so FAST finds corners.
+fn random_rgba(rng: &mut common::TestRng, w: usize, h: usize) -> Vec<u32> {
+    let (gw, gh) = (w / 6 + 2, h / 6 + 2);
+    let coarse: Vec<f64> = (0..gw * gh).map(|_| rng.range(0.0, 255.0)).collect();
+    (0..w * h)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            let c = coarse[(y / 6) * gw + x / 6];
+            let v = (c + rng.range(-20.0, 20.0)).clamp(0.0, 255.0) as u32;
+            let r = (v + (rng.next_u32() & 15)).min(255);
+            v << 8 | r | ((255 - v) / 3) << 16 | 255 << 24
+        })
+        .collect()
+}
+
+#[test]
+fn fast_twin_agrees_with_a_plain_segment_test() {
+    let mut rng = common::TestRng::fresh();
+    let (w, h) = (40, 30);
+    let mut img = GrayImage::new(w, h);
+    for v in img.data.iter_mut() {
+        *v = (rng.next_u32() % 256) as u8;
+    }
+    let t = 20;
+    let scores = fast_scores_cpu(&img, t);
+    let mut corners = 0;
+    for y in 3..h - 3 {
+        for x in 3..w - 3 {
+            // Plain definition: 9 contiguous circle pixels all brighter than c+t or darker than c-t.
+            let c = img.get(x, y) as i32;
+            let vals: Vec<i32> = homview::features::fast::CIRCLE
+                .iter()
+                .map(|(dx, dy)| img.get((x as i32 + dx) as usize, (y as i32 + dy) as usize) as i32)
+                .collect();
+            let run = |pred: &dyn Fn(i32) -> bool| {
+                (0..16).any(|s| (0..9).all(|k| pred(vals[(s + k) % 16])))
+            };
+            let is_corner = run(&|v| v > c + t as i32) || run(&|v| v < c - t as i32);
+            assert_eq!(scores[y * w + x] > 0, is_corner, "({x},{y})");
+            assert_eq!(scores[y * w + x], fast_score(&img, x, y, t));
+            corners += is_corner as usize;
+        }
+    }
+    assert!(corners > 0, "random image without corners");
+    // Selection keeps local maxima only, at most 4 per cell.
+    let sel = select_cpu(&scores, w, h, 16, 4);
+    for c in sel.iter().filter(|c| c.score > 0) {
+        let (x, y) = (c.x as usize, c.y as usize);
+        for dy in -1i32..=1 {
+            for dx in -1i32..=1 {
+                let n = scores[(y as i32 + dy) as usize * w + (x as i32 + dx) as usize];
+                assert!(n <= c.score, "not a local maximum");
+            }
+        }
+    }
+    let smooth = smooth_cpu(&img);
+    let mean_abs_lap = |g: &GrayImage| {
+        let mut s = 0i64;
+        for y in 1..h - 1 {
+            for x in 1..w - 1 {
+                s += (4 * g.get(x, y) as i64
+                    - g.get(x - 1, y) as i64
+                    - g.get(x + 1, y) as i64
+                    - g.get(x, y - 1) as i64
+                    - g.get(x, y + 1) as i64)
+                    .abs();
+            }
+        }
+        s
+    };
+    assert!(
+        mean_abs_lap(&smooth) * 3 < mean_abs_lap(&img),
+        "smoothing does not smooth"
+    );
+}
+
+#[test]
+fn gpu_features_match_cpu_twins_on_random_images() {
+    let Some(ctx) = common::gpu() else { return };
+    let mut rng = common::TestRng::fresh();
+    for &(w, h, first) in &[(203usize, 151usize, 0usize), (331, 197, 1), (160, 120, 0)] {
+        let rgba = random_rgba(&mut rng, w, h);
+        let cfg = FeatureConfig {
+            levels: 2,
+            first_level: Some(first),
+            ..FeatureConfig::default()
+        };
+        let gpu = GpuFeatures::new(&ctx, w, h, &cfg);
+        gpu.poison(&ctx);
+        let got = gpu.raw_slots(&ctx, &rgba).expect("gpu features");
+        let want = raw_slots_cpu(&rgba, w, h, &cfg);
+        assert_eq!(got.len(), want.len());
+        let mut live = 0;
+        for ((lg, cg, dg), (lc, cc, dc)) in got.iter().zip(&want) {
+            assert_eq!(lg, lc);
+            assert_eq!(cg.len(), cc.len());
+            for (i, (a, b)) in cg.iter().zip(cc).enumerate() {
+                assert_eq!(a, b, "{w}x{h} level {lg} slot {i}: candidate");
+            }
+            for (i, (a, b)) in dg.iter().zip(dc).enumerate() {
+                assert_eq!(a, b, "{w}x{h} level {lg} slot {i}: descriptor/bin");
+            }
+            live += cc.iter().filter(|c| c.score > 0).count();
+        }
+        assert!(
+            live > 20,
+            "{w}x{h}: only {live} corners; the test image is too flat"
+        );
+    }
+}
+
+#[test]
+fn gpu_hamming_matches_cpu_twin() {
+    let Some(ctx) = common::gpu() else { return };
+    let mut rng = common::TestRng::fresh();
+    let matcher = homview::features::matcher::GpuMatcher::new(&ctx, 600);
+    for &(nq, nt) in &[(1usize, 1usize), (100, 257), (600, 64), (333, 599)] {
+        let mut rand_desc = |n: usize| -> Vec<Descriptor> {
+            (0..n)
+                .map(|_| std::array::from_fn(|_| rng.next_u32()))
+                .collect()
+        };
+        let q = rand_desc(nq);
+        let mut t = rand_desc(nt);
+        // Near-copies so that best distances are small and ranks matter.
+        for i in 0..nt.min(nq) / 2 {
+            t[i] = q[i];
+            t[i][i % 8] ^= 1 << (i % 32);
+        }
+        let got = matcher.run(&ctx, &q, &t).expect("gpu matching");
+        let want = match_cpu(&q, &t);
+        assert_eq!(got, want, "{nq}x{nt}");
+        for (i, n) in want.iter().enumerate().take(nt.min(nq) / 2) {
+            assert_eq!(n.best_dist, hamming(&q[i], &t[n.best as usize]));
+            assert!(n.best_dist <= 1);
+        }
+    }
+}
