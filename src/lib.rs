@@ -8,6 +8,7 @@
 pub mod assign;
 pub mod eval;
 pub mod features;
+pub mod fhe;
 pub mod geometry;
 pub mod gpu;
 pub mod io;

@@ -7,6 +7,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 
 use homview::eval::{evaluate_dirs, EvalRequest, Protocol};
+use homview::fhe::{HeConfig, KeyframeEstimator};
 use homview::gpu::{Backend, Compute};
 use homview::synth::{self, Preset, SynthConfig};
 
@@ -45,6 +46,20 @@ enum Command {
         /// Output root; the sequence goes to OUT/<preset>-s<seed>/.
         #[arg(long)]
         out: PathBuf,
+    },
+    /// Estimate the homography mapping pixels of IMG_A to pixels of IMG_B (key-frame HE).
+    Homography {
+        img_a: PathBuf,
+        img_b: PathBuf,
+        /// Print JSON: {"h": [[..],[..],[..]], "inliers": n, "matches": m, "ok": bool}.
+        #[arg(long)]
+        json: bool,
+        /// Detection boxes of A (det.txt format; every line is used), masked out of the features.
+        #[arg(long)]
+        boxes_a: Option<PathBuf>,
+        /// Detection boxes of B (det.txt format).
+        #[arg(long)]
+        boxes_b: Option<PathBuf>,
     },
     /// Score tracker results with HOTA, CLEAR and Identity metrics (TrackEval's definitions).
     Eval {
@@ -141,6 +156,75 @@ fn run(cli: Cli) -> Result<()> {
                 s.max_objects,
                 s.det_rows
             );
+            Ok(())
+        }
+        Command::Homography {
+            img_a,
+            img_b,
+            json,
+            boxes_a,
+            boxes_b,
+        } => {
+            let compute = Compute::open(cli.backend, cli.adapter.as_deref())?;
+            let load = |p: &PathBuf| -> Result<(Vec<u32>, usize, usize)> {
+                let f = homview::io::frames::decode_frame(p, 1, None)?;
+                Ok((
+                    homview::features::pyramid::pack_rgba(&f.rgba),
+                    f.width as usize,
+                    f.height as usize,
+                ))
+            };
+            let boxes = |p: &Option<PathBuf>| -> Result<Vec<homview::io::mot::BoxLTWH>> {
+                Ok(match p {
+                    Some(p) => homview::io::read_detections(p, None)?
+                        .rows
+                        .iter()
+                        .map(|d| d.bbox)
+                        .collect(),
+                    None => Vec::new(),
+                })
+            };
+            let (a, wa, ha) = load(&img_a)?;
+            let (b, wb, hb) = load(&img_b)?;
+            let mut he = KeyframeEstimator::new(&compute, HeConfig::default());
+            let fa = he.features(&a, wa, ha)?;
+            let fb = he.features(&b, wb, hb)?;
+            let e = he.estimate(&fa, &fb, &boxes(&boxes_a)?, &boxes(&boxes_b)?, wa, ha)?;
+            let m = e.h.to_row_major();
+            if json {
+                let v = serde_json::json!({
+                    "h": [[m[0], m[1], m[2]], [m[3], m[4], m[5]], [m[6], m[7], m[8]]],
+                    "inliers": e.inliers,
+                    "matches": e.matches,
+                    "ok": e.ok(),
+                    "reason": e.rejection.as_ref().map(|r| r.to_string()),
+                    "features": [fa.keypoints.len(), fb.keypoints.len()],
+                });
+                println!("{}", serde_json::to_string_pretty(&v)?);
+            } else {
+                for r in 0..3 {
+                    println!(
+                        "{:>14.8e} {:>14.8e} {:>14.8e}",
+                        m[3 * r],
+                        m[3 * r + 1],
+                        m[3 * r + 2]
+                    );
+                }
+                println!(
+                    "features {} / {}, matches {}, inliers {}: {}",
+                    fa.keypoints.len(),
+                    fb.keypoints.len(),
+                    e.matches,
+                    e.inliers,
+                    match &e.rejection {
+                        None => "ok".to_string(),
+                        Some(r) => format!("FAILED: {r}"),
+                    }
+                );
+            }
+            if !e.ok() {
+                std::process::exit(3);
+            }
             Ok(())
         }
         Command::Eval {

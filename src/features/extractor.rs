@@ -27,7 +27,7 @@ impl Default for FeatureConfig {
         Self {
             levels: 3,
             first_level: None,
-            threshold: 12,
+            threshold: 20,
             cell: 24,
             max_features: 2000,
         }

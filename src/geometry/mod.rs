@@ -1,5 +1,9 @@
 //! Host-side geometry: homographies and their algebra. Pure maths, no GPU.
 
+pub mod dlt;
 pub mod homography;
+pub mod ransac;
+pub mod refine;
+pub mod validity;
 
 pub use homography::Homography;

@@ -479,3 +479,37 @@ fn list_images(dir: &Path) -> Result<Vec<PathBuf>, IoError> {
     v.sort();
     Ok(v.into_iter().map(|(_, p)| p).collect())
 }
+
+/// Reads `homography.txt` (`frame,h00,...,h22`, one line per frame, frame 1 first): entry t-1 maps
+/// frame t-1 to frame t.
+pub fn read_homography_txt(path: &Path) -> Result<Vec<crate::geometry::Homography>, IoError> {
+    let text = read_text(path)?;
+    let mut out = Vec::new();
+    for (line, parts) in split_lines(&text) {
+        let frame = int_field(&parts, 0, "frame", path, line)?;
+        if frame != out.len() as i64 + 1 {
+            return Err(ParseError {
+                file: path.to_path_buf(),
+                line,
+                field: "frame",
+                message: format!("expected frame {}, got {frame}", out.len() + 1),
+            }
+            .into());
+        }
+        let mut v = [0f64; 9];
+        for (k, x) in v.iter_mut().enumerate() {
+            *x = field(&parts, k + 1, "h", path, line)?;
+            if !x.is_finite() {
+                return Err(ParseError {
+                    file: path.to_path_buf(),
+                    line,
+                    field: "h",
+                    message: "not a finite number".into(),
+                }
+                .into());
+            }
+        }
+        out.push(crate::geometry::Homography::from_row_major(&v));
+    }
+    Ok(out)
+}

@@ -1,0 +1,226 @@
+//! Key-frame homography estimation (HE): features on the GPU (or the CPU twins), Hamming 2-NN
+//! matching on the GPU, ratio test and mutual check, masking of detection boxes, RANSAC and the
+//! validity gates on the host. A failed estimate carries its reason and is never `ok`.
+
+use crate::features::brief::Descriptor;
+use crate::features::extractor::{extract_cpu, FeatureConfig, Features, GpuFeatures};
+use crate::features::matcher::{filter_matches, match_cpu, GpuMatcher};
+use crate::geometry::ransac::{ransac, RansacConfig};
+use crate::geometry::validity::{Gates, Rejection};
+use crate::geometry::Homography;
+use crate::gpu::{Compute, GpuError};
+use crate::io::mot::BoxLTWH;
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct HeConfig {
+    pub features: FeatureConfig,
+    /// Lowe's ratio: best distance must be below `ratio` times the second best.
+    pub ratio: f32,
+    /// Largest Hamming distance of an accepted match (of 256 bits).
+    pub max_distance: u32,
+    /// RANSAC inlier threshold at 1280x720, scaled with the image diagonal.
+    pub threshold_px_720p: f64,
+    /// Detection boxes are dilated by this fraction before masking keypoints.
+    pub box_dilation: f64,
+    pub gates: Gates,
+}
+
+impl Default for HeConfig {
+    fn default() -> Self {
+        Self {
+            features: FeatureConfig::default(),
+            ratio: 0.85,
+            max_distance: 80,
+            threshold_px_720p: 2.5,
+            box_dilation: 0.1,
+            gates: Gates::default(),
+        }
+    }
+}
+
+/// The result of one estimate. `h` is the identity when `ok` is false.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Estimate {
+    pub h: Homography,
+    pub inliers: usize,
+    pub matches: usize,
+    pub rejection: Option<Rejection>,
+    /// The matched points (pixels of a, pixels of b) and which of them are RANSAC inliers.
+    pub correspondences: Vec<((f64, f64), (f64, f64))>,
+    pub inlier_mask: Vec<bool>,
+}
+
+impl Estimate {
+    pub fn ok(&self) -> bool {
+        self.rejection.is_none()
+    }
+
+    fn failed(matches: usize, inliers: usize, why: Rejection) -> Self {
+        Self {
+            h: Homography::identity(),
+            inliers,
+            matches,
+            rejection: Some(why),
+            correspondences: Vec::new(),
+            inlier_mask: Vec::new(),
+        }
+    }
+}
+
+enum Backend {
+    Gpu {
+        features: GpuFeatures,
+        matcher: GpuMatcher,
+        size: (usize, usize),
+    },
+    Cpu,
+}
+
+/// Estimates homographies between frames of one size, reusing its GPU buffers.
+pub struct KeyframeEstimator<'a> {
+    compute: &'a Compute,
+    backend: Option<Backend>,
+    pub cfg: HeConfig,
+}
+
+/// Keeps the features outside every box (dilated).
+pub fn mask_boxes(f: &Features, boxes: &[BoxLTWH], dilation: f64) -> Features {
+    if boxes.is_empty() {
+        return f.clone();
+    }
+    let inside = |x: f64, y: f64| {
+        boxes.iter().any(|b| {
+            let (dx, dy) = (b.width * dilation / 2.0, b.height * dilation / 2.0);
+            x >= b.left - dx && x <= b.right() + dx && y >= b.top - dy && y <= b.bottom() + dy
+        })
+    };
+    let mut out = Features::default();
+    for (k, d) in f.keypoints.iter().zip(&f.descriptors) {
+        if !inside(k.x as f64, k.y as f64) {
+            out.keypoints.push(*k);
+            out.descriptors.push(*d);
+        }
+    }
+    out
+}
+
+impl<'a> KeyframeEstimator<'a> {
+    pub fn new(compute: &'a Compute, cfg: HeConfig) -> Self {
+        Self {
+            compute,
+            backend: None,
+            cfg,
+        }
+    }
+
+    /// Features of one frame (packed RGBA, `width * height` pixels).
+    pub fn features(
+        &mut self,
+        rgba: &[u32],
+        width: usize,
+        height: usize,
+    ) -> Result<Features, GpuError> {
+        match self.compute {
+            Compute::Cpu => Ok(extract_cpu(rgba, width, height, &self.cfg.features)),
+            Compute::Gpu(ctx) => {
+                let rebuild = !matches!(&self.backend, Some(Backend::Gpu { size, .. }) if *size == (width, height));
+                if rebuild {
+                    self.backend = Some(Backend::Gpu {
+                        features: GpuFeatures::new(ctx, width, height, &self.cfg.features),
+                        matcher: GpuMatcher::new(ctx, self.cfg.features.max_features),
+                        size: (width, height),
+                    });
+                }
+                match &self.backend {
+                    Some(Backend::Gpu { features, .. }) => features.extract(ctx, rgba),
+                    _ => unreachable!("GPU backend was just built"),
+                }
+            }
+        }
+    }
+
+    fn nearest(
+        &mut self,
+        q: &[Descriptor],
+        t: &[Descriptor],
+    ) -> Result<Vec<crate::features::matcher::Nearest>, GpuError> {
+        match (self.compute, &self.backend) {
+            (Compute::Gpu(ctx), Some(Backend::Gpu { matcher, .. }))
+                if q.len() <= matcher.capacity && t.len() <= matcher.capacity =>
+            {
+                matcher.run(ctx, q, t)
+            }
+            _ => {
+                if self.backend.is_none() {
+                    self.backend = Some(Backend::Cpu);
+                }
+                Ok(match_cpu(q, t))
+            }
+        }
+    }
+
+    /// Homography mapping pixels of frame `a` (`width` x `height`) to frame `b`, leaving out
+    /// keypoints inside the given detection boxes.
+    pub fn estimate(
+        &mut self,
+        a: &Features,
+        b: &Features,
+        boxes_a: &[BoxLTWH],
+        boxes_b: &[BoxLTWH],
+        width: usize,
+        height: usize,
+    ) -> Result<Estimate, GpuError> {
+        let a = mask_boxes(a, boxes_a, self.cfg.box_dilation);
+        let b = mask_boxes(b, boxes_b, self.cfg.box_dilation);
+        let fwd = self.nearest(&a.descriptors, &b.descriptors)?;
+        let bwd = self.nearest(&b.descriptors, &a.descriptors)?;
+        let pairs = filter_matches(&fwd, &bwd, self.cfg.ratio, self.cfg.max_distance);
+        let src: Vec<(f64, f64)> = pairs
+            .iter()
+            .map(|&(i, _)| (a.keypoints[i].x as f64, a.keypoints[i].y as f64))
+            .collect();
+        let dst: Vec<(f64, f64)> = pairs
+            .iter()
+            .map(|&(_, j)| (b.keypoints[j].x as f64, b.keypoints[j].y as f64))
+            .collect();
+        let gates = &self.cfg.gates;
+        if pairs.len() < gates.min_matches.max(4) {
+            return Ok(Estimate::failed(
+                pairs.len(),
+                0,
+                Rejection::TooFewMatches {
+                    matches: pairs.len(),
+                    needed: gates.min_matches.max(4),
+                },
+            ));
+        }
+        let rc = RansacConfig::for_size(width, height, self.cfg.threshold_px_720p);
+        let Some(r) = ransac(&src, &dst, &rc) else {
+            return Ok(Estimate::failed(
+                pairs.len(),
+                0,
+                Rejection::TooFewInliers {
+                    inliers: 0,
+                    needed: gates.min_inliers,
+                },
+            ));
+        };
+        let correspondences: Vec<_> = src.into_iter().zip(dst).collect();
+        match gates.check(&r.h, width as f64, height as f64, r.count, pairs.len()) {
+            Ok(()) => Ok(Estimate {
+                h: r.h,
+                inliers: r.count,
+                matches: pairs.len(),
+                rejection: None,
+                correspondences,
+                inlier_mask: r.inliers,
+            }),
+            Err(why) => {
+                let mut e = Estimate::failed(pairs.len(), r.count, why);
+                e.correspondences = correspondences;
+                e.inlier_mask = r.inliers;
+                Ok(e)
+            }
+        }
+    }
+}

@@ -1,0 +1,96 @@
+//! Homography from point correspondences: normalized DLT (Hartley) for any number of points, and
+//! a fast exact 4-point solve for RANSAC hypotheses.
+
+use nalgebra::{Matrix3, SMatrix, SVector, SymmetricEigen};
+
+use super::Homography;
+
+pub type Point = (f64, f64);
+
+/// Similarity that moves the centroid to the origin and the mean distance to sqrt(2).
+pub fn normalizer(pts: &[Point]) -> Option<Matrix3<f64>> {
+    let n = pts.len() as f64;
+    let (cx, cy) = pts
+        .iter()
+        .fold((0.0, 0.0), |a, p| (a.0 + p.0 / n, a.1 + p.1 / n));
+    let mean_d = pts
+        .iter()
+        .map(|p| ((p.0 - cx).powi(2) + (p.1 - cy).powi(2)).sqrt())
+        .sum::<f64>()
+        / n;
+    if !(mean_d > 1e-12) {
+        return None;
+    }
+    let s = std::f64::consts::SQRT_2 / mean_d;
+    Some(Matrix3::new(
+        s,
+        0.0,
+        -s * cx,
+        0.0,
+        s,
+        -s * cy,
+        0.0,
+        0.0,
+        1.0,
+    ))
+}
+
+fn apply(m: &Matrix3<f64>, p: Point) -> Point {
+    let w = m[(2, 0)] * p.0 + m[(2, 1)] * p.1 + m[(2, 2)];
+    (
+        (m[(0, 0)] * p.0 + m[(0, 1)] * p.1 + m[(0, 2)]) / w,
+        (m[(1, 0)] * p.0 + m[(1, 1)] * p.1 + m[(1, 2)]) / w,
+    )
+}
+
+/// Least-squares homography mapping `src[i]` to `dst[i]` (at least 4 points): the eigenvector of
+/// AᵀA with the smallest eigenvalue, on Hartley-normalized points. (nalgebra's SVD is thin, so
+/// the 9x9 normal matrix is used instead of the 2n x 9 system.)
+pub fn dlt(src: &[Point], dst: &[Point]) -> Option<Homography> {
+    if src.len() < 4 || src.len() != dst.len() {
+        return None;
+    }
+    let ts = normalizer(src)?;
+    let td = normalizer(dst)?;
+    let mut ata = SMatrix::<f64, 9, 9>::zeros();
+    for (p, q) in src.iter().zip(dst) {
+        let (x, y) = apply(&ts, *p);
+        let (u, v) = apply(&td, *q);
+        let r1 = SVector::<f64, 9>::from_row_slice(&[-x, -y, -1.0, 0.0, 0.0, 0.0, u * x, u * y, u]);
+        let r2 = SVector::<f64, 9>::from_row_slice(&[0.0, 0.0, 0.0, -x, -y, -1.0, v * x, v * y, v]);
+        ata += r1 * r1.transpose() + r2 * r2.transpose();
+    }
+    let eig = SymmetricEigen::new(ata);
+    let (imin, _) = eig
+        .eigenvalues
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(b.1))?;
+    let h = eig.eigenvectors.column(imin);
+    let hn = Matrix3::new(h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], h[8]);
+    let full = td.try_inverse()? * hn * ts;
+    let out = Homography(full).normalized();
+    out.is_finite().then_some(out)
+}
+
+/// Exact homography through 4 correspondences with h22 = 1 (an 8x8 solve). `None` when the
+/// system is singular (collinear points).
+pub fn four_point(src: &[Point; 4], dst: &[Point; 4]) -> Option<Homography> {
+    let mut a = SMatrix::<f64, 8, 8>::zeros();
+    let mut b = SVector::<f64, 8>::zeros();
+    for i in 0..4 {
+        let (x, y) = src[i];
+        let (u, v) = dst[i];
+        let r = 2 * i;
+        a.row_mut(r)
+            .copy_from_slice(&[x, y, 1.0, 0.0, 0.0, 0.0, -u * x, -u * y]);
+        a.row_mut(r + 1)
+            .copy_from_slice(&[0.0, 0.0, 0.0, x, y, 1.0, -v * x, -v * y]);
+        b[r] = u;
+        b[r + 1] = v;
+    }
+    let h = a.lu().solve(&b)?;
+    let m = Matrix3::new(h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], 1.0);
+    let out = Homography(m);
+    out.is_finite().then_some(out)
+}

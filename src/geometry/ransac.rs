@@ -1,0 +1,217 @@
+//! RANSAC over 4-point hypotheses with an adaptive iteration count, then refits on all inliers.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::dlt::{dlt, four_point, Point};
+use super::Homography;
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct RansacConfig {
+    /// Inlier threshold on the forward transfer error, pixels.
+    pub threshold: f64,
+    pub max_iterations: usize,
+    /// Iterations run even when the adaptive count says fewer suffice.
+    pub min_iterations: usize,
+    pub confidence: f64,
+    pub seed: u64,
+}
+
+impl Default for RansacConfig {
+    fn default() -> Self {
+        Self {
+            threshold: 3.0,
+            max_iterations: 4000,
+            min_iterations: 200,
+            confidence: 0.9999,
+            seed: 0x5241_4e53_4143,
+        }
+    }
+}
+
+impl RansacConfig {
+    /// Threshold scaled with resolution: `px_at_720p` at a 1280x720 diagonal, at least 1 px.
+    pub fn for_size(width: usize, height: usize, px_at_720p: f64) -> Self {
+        let diag = ((width * width + height * height) as f64).sqrt();
+        Self {
+            threshold: (px_at_720p * diag / 1468.6).max(1.0),
+            ..Self::default()
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct RansacResult {
+    pub h: Homography,
+    pub inliers: Vec<bool>,
+    pub count: usize,
+    pub iterations: usize,
+}
+
+/// Squared forward transfer error; infinite when the point maps behind the view.
+pub fn transfer_error2(h: &Homography, p: Point, q: Point) -> f64 {
+    match h.apply(p.0, p.1) {
+        Some(m) => (m.0 - q.0).powi(2) + (m.1 - q.1).powi(2),
+        None => f64::INFINITY,
+    }
+}
+
+fn twice_area(a: Point, b: Point, c: Point) -> f64 {
+    ((b.0 - a.0) * (c.1 - a.1) - (b.1 - a.1) * (c.0 - a.0)).abs()
+}
+
+/// A sample is degenerate when any three of its points are (nearly) collinear.
+fn degenerate(p: &[Point; 4]) -> bool {
+    let min_area = 4.0;
+    twice_area(p[0], p[1], p[2]) < min_area
+        || twice_area(p[0], p[1], p[3]) < min_area
+        || twice_area(p[0], p[2], p[3]) < min_area
+        || twice_area(p[1], p[2], p[3]) < min_area
+}
+
+fn inliers_of(h: &Homography, src: &[Point], dst: &[Point], t2: f64) -> (Vec<bool>, usize) {
+    let mask: Vec<bool> = src
+        .iter()
+        .zip(dst)
+        .map(|(p, q)| transfer_error2(h, *p, *q) < t2)
+        .collect();
+    let n = mask.iter().filter(|&&b| b).count();
+    (mask, n)
+}
+
+/// Robust homography mapping `src` to `dst`. `None` with fewer than 4 correspondences or when no
+/// hypothesis could be formed.
+pub fn ransac(src: &[Point], dst: &[Point], cfg: &RansacConfig) -> Option<RansacResult> {
+    let n = src.len();
+    if n < 4 || dst.len() != n {
+        return None;
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+    let t2 = cfg.threshold * cfg.threshold;
+    // MSAC scoring (truncated squared error) picks among hypotheses with similar inlier counts
+    // the one that fits best; each new best is locally optimized by a DLT on its inliers
+    // (LO-RANSAC), which finds the precise model instead of the first rough one.
+    let msac = |h: &Homography| -> (f64, usize) {
+        let mut cost = 0.0;
+        let mut count = 0;
+        for (p, q) in src.iter().zip(dst) {
+            let e = transfer_error2(h, *p, *q);
+            if e < t2 {
+                cost += e;
+                count += 1;
+            } else {
+                cost += t2;
+            }
+        }
+        (cost, count)
+    };
+    // The best raw hypotheses (by MSAC cost) are kept and each is locally optimized at the end:
+    // different basins survive to the optimization, so a polished wrong model cannot shadow a
+    // rough hypothesis of the right one.
+    const KEEP: usize = 16;
+    let mut top: Vec<(f64, usize, Homography)> = Vec::with_capacity(KEEP + 1);
+    let mut best_count = 0usize;
+    let mut needed = cfg.max_iterations;
+    let mut it = 0;
+    while it < needed.min(cfg.max_iterations) {
+        it += 1;
+        let mut idx = [0usize; 4];
+        for k in 0..4 {
+            loop {
+                let c = rng.random_range(0..n);
+                if !idx[..k].contains(&c) {
+                    idx[k] = c;
+                    break;
+                }
+            }
+        }
+        let s = idx.map(|i| src[i]);
+        let d = idx.map(|i| dst[i]);
+        if degenerate(&s) || degenerate(&d) {
+            continue;
+        }
+        let Some(h) = four_point(&s, &d) else {
+            continue;
+        };
+        let (cost, count) = msac(&h);
+        if top.len() < KEEP || cost < top[top.len() - 1].0 {
+            let at = top.partition_point(|t| t.0 <= cost);
+            top.insert(at, (cost, count, h));
+            top.truncate(KEEP);
+        }
+        if count > best_count {
+            best_count = count;
+            let w = count as f64 / n as f64;
+            let denom = (1.0 - w.powi(4)).ln();
+            if denom < 0.0 {
+                needed =
+                    (((1.0 - cfg.confidence).ln() / denom).ceil() as usize).max(cfg.min_iterations);
+            }
+        }
+    }
+    let mut best: Option<(Homography, f64, usize)> = None;
+    for (cost, count, h) in top {
+        let mut cand = (h, cost, count);
+        // Local optimization: refit on the inliers of a shrinking threshold (wide first, so a
+        // hypothesis from noisy points can reach the basin of the right model).
+        for scale in [3.0, 2.0, 1.5, 1.0, 1.0] {
+            let (mask, _) = inliers_of(&cand.0, src, dst, t2 * scale * scale);
+            let (ss, dd): (Vec<Point>, Vec<Point>) = src
+                .iter()
+                .zip(dst)
+                .zip(&mask)
+                .filter(|(_, &m)| m)
+                .map(|((p, q), _)| (*p, *q))
+                .unzip();
+            let Some(refit) = dlt(&ss, &dd) else { continue };
+            let (c2, n2) = msac(&refit);
+            if c2 < cand.1 {
+                cand = (refit, c2, n2);
+            }
+        }
+        if best.as_ref().is_none_or(|b| cand.1 < b.1) {
+            best = Some(cand);
+        }
+    }
+    let (mut h, _, _) = best?;
+    // Refit on all inliers, twice: the refit's own inlier set is a little larger.
+    let (mut mask, mut count) = inliers_of(&h, src, dst, t2);
+    for _ in 0..3 {
+        let (s, d): (Vec<Point>, Vec<Point>) = src
+            .iter()
+            .zip(dst)
+            .zip(&mask)
+            .filter(|(_, &m)| m)
+            .map(|((p, q), _)| (*p, *q))
+            .unzip();
+        let Some(refit) = dlt(&s, &d) else { break };
+        let (m2, c2) = inliers_of(&refit, src, dst, t2);
+        if c2 < count {
+            break;
+        }
+        h = refit;
+        mask = m2;
+        count = c2;
+    }
+    // Polish on the final inliers with the geometric (pixel) error.
+    let (s, d): (Vec<Point>, Vec<Point>) = src
+        .iter()
+        .zip(dst)
+        .zip(&mask)
+        .filter(|(_, &m)| m)
+        .map(|((p, q), _)| (*p, *q))
+        .unzip();
+    let polished = super::refine::refine(&h, &s, &d, 20);
+    let (m2, c2) = inliers_of(&polished, src, dst, t2);
+    if c2 >= count {
+        h = polished;
+        mask = m2;
+        count = c2;
+    }
+    Some(RansacResult {
+        h,
+        inliers: mask,
+        count,
+        iterations: it,
+    })
+}
