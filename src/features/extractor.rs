@@ -270,12 +270,34 @@ impl GpuFeatures {
     }
 
     /// Records every dispatch of one frame and the copies for its readback.
-    pub fn encode(&self, ctx: &GpuContext, encoder: &mut wgpu::CommandEncoder, rgba: &[u32]) {
-        self.pyramid.encode(ctx, encoder, rgba);
+    pub fn encode(
+        &self,
+        ctx: &GpuContext,
+        encoder: &mut wgpu::CommandEncoder,
+        rgba: &[u32],
+        profiler: Option<&crate::gpu::Profiler>,
+    ) {
+        self.pyramid.encode_timed(ctx, encoder, rgba, profiler);
+        const STAGE: [&str; 5] = [
+            "smooth+orientation+brief",
+            "smooth+orientation+brief",
+            "fast+nms",
+            "fast+nms",
+            "smooth+orientation+brief",
+        ];
         for l in &self.levels {
             for k in 0..5 {
-                self.kernels[k].dispatch(encoder, &l.binds[k], l.dispatch[k]);
+                self.kernels[k].dispatch_timed(
+                    encoder,
+                    &l.binds[k],
+                    l.dispatch[k],
+                    profiler,
+                    STAGE[k],
+                );
             }
+        }
+        if let Some(p) = profiler {
+            p.resolve(encoder);
         }
         let cand_bytes = (2 * self.total_slots * 4) as u64;
         encoder.copy_buffer_to_buffer(
@@ -296,18 +318,34 @@ impl GpuFeatures {
 
     /// Extracts the features of one frame (packed RGBA).
     pub fn extract(&self, ctx: &GpuContext, rgba: &[u32]) -> Result<Features, GpuError> {
-        let raw = self.run_raw(ctx, rgba)?;
+        let raw = self.run_raw(ctx, rgba, None)?;
+        Ok(finish(raw, self.cfg.max_features))
+    }
+
+    /// As [`Self::extract`], with GPU timestamps per stage written into `profiler`.
+    pub fn extract_profiled(
+        &self,
+        ctx: &GpuContext,
+        rgba: &[u32],
+        profiler: &crate::gpu::Profiler,
+    ) -> Result<Features, GpuError> {
+        let raw = self.run_raw(ctx, rgba, Some(profiler))?;
         Ok(finish(raw, self.cfg.max_features))
     }
 
     /// Per-level slots as the kernels wrote them (tests compare these with the CPU twins).
-    fn run_raw(&self, ctx: &GpuContext, rgba: &[u32]) -> Result<Vec<LevelSlots>, GpuError> {
+    fn run_raw(
+        &self,
+        ctx: &GpuContext,
+        rgba: &[u32],
+        profiler: Option<&crate::gpu::Profiler>,
+    ) -> Result<Vec<LevelSlots>, GpuError> {
         let mut encoder = ctx
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("features"),
             });
-        self.encode(ctx, &mut encoder, rgba);
+        self.encode(ctx, &mut encoder, rgba, profiler);
         ctx.queue.submit([encoder.finish()]);
         let mut words = vec![0u32; 11 * self.total_slots];
         self.readback.read_u32(ctx, &mut words)?;
@@ -346,7 +384,7 @@ impl GpuFeatures {
         rgba: &[u32],
     ) -> Result<Vec<(usize, Vec<Candidate>, Vec<(Descriptor, u32)>)>, GpuError> {
         Ok(self
-            .run_raw(ctx, rgba)?
+            .run_raw(ctx, rgba, None)?
             .into_iter()
             .map(|l| (l.level, l.candidates, l.descriptors))
             .collect())

@@ -113,6 +113,17 @@ impl GpuMatcher {
         query: &[Descriptor],
         train: &[Descriptor],
     ) -> Result<Vec<Nearest>, crate::gpu::GpuError> {
+        self.run_timed(ctx, query, train, None)
+    }
+
+    /// As [`Self::run`], timed under "matching" when a profiler is given.
+    pub fn run_timed(
+        &self,
+        ctx: &crate::gpu::GpuContext,
+        query: &[Descriptor],
+        train: &[Descriptor],
+        profiler: Option<&crate::gpu::Profiler>,
+    ) -> Result<Vec<Nearest>, crate::gpu::GpuError> {
         assert!(
             query.len() <= self.capacity && train.len() <= self.capacity,
             "matcher capacity"
@@ -134,11 +145,16 @@ impl GpuMatcher {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("hamming"),
             });
-        self.kernel.dispatch(
+        self.kernel.dispatch_timed(
             &mut enc,
             &self.bind,
             [query.len().div_ceil(64) as u32, 1, 1],
+            profiler,
+            "matching",
         );
+        if let Some(p) = profiler {
+            p.resolve(&mut enc);
+        }
         self.readback
             .copy_from(&mut enc, &self.result.buffer, (12 * query.len()) as u64);
         ctx.queue.submit([enc.finish()]);

@@ -218,6 +218,17 @@ impl GpuPyramid {
 
     /// Uploads one frame (packed RGBA, see [`pack_rgba`]) and records the pyramid's dispatches.
     pub fn encode(&self, ctx: &GpuContext, encoder: &mut wgpu::CommandEncoder, rgba: &[u32]) {
+        self.encode_timed(ctx, encoder, rgba, None)
+    }
+
+    /// As [`Self::encode`], timing the passes under "pyramid" when a profiler is given.
+    pub fn encode_timed(
+        &self,
+        ctx: &GpuContext,
+        encoder: &mut wgpu::CommandEncoder,
+        rgba: &[u32],
+        profiler: Option<&crate::gpu::Profiler>,
+    ) {
         assert_eq!(
             rgba.len(),
             self.layout.width * self.layout.height,
@@ -225,7 +236,7 @@ impl GpuPyramid {
         );
         self.rgba.write(ctx, rgba);
         let l0 = self.layout.levels[0];
-        self.gray.dispatch(
+        self.gray.dispatch_timed(
             encoder,
             &self.gray_bind,
             [
@@ -233,12 +244,16 @@ impl GpuPyramid {
                 l0.height.div_ceil(4) as u32,
                 1,
             ],
+            profiler,
+            "pyramid",
         );
         for (bind, d) in self.down_binds.iter().zip(&self.layout.levels[1..]) {
-            self.down.dispatch(
+            self.down.dispatch_timed(
                 encoder,
                 bind,
                 [d.stride.div_ceil(WORKGROUP_X) as u32, d.height as u32, 1],
+                profiler,
+                "pyramid",
             );
         }
     }

@@ -55,9 +55,21 @@ impl Kernel {
         bind_group: &wgpu::BindGroup,
         workgroups: [u32; 3],
     ) {
+        self.dispatch_timed(encoder, bind_group, workgroups, None, "")
+    }
+
+    /// Records one dispatch, timed under `label` when a profiler is given.
+    pub fn dispatch_timed(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        bind_group: &wgpu::BindGroup,
+        workgroups: [u32; 3],
+        profiler: Option<&super::Profiler>,
+        label: &'static str,
+    ) {
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some(self.name),
-            timestamp_writes: None,
+            timestamp_writes: profiler.and_then(|p| p.writes(label)),
         });
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, bind_group, &[]);

@@ -6,6 +6,8 @@
 
 mod context;
 mod kernel;
+mod profiler;
 
 pub use context::{Backend, Compute, GpuContext, GpuError};
 pub use kernel::{Kernel, ReadbackBuffer, StorageBuffer};
+pub use profiler::Profiler;
