@@ -59,14 +59,17 @@ fn main() {
             let fwd = matcher
                 .run_timed(ctx, &fa.descriptors, &fb.descriptors, Some(&prof))
                 .expect("match");
-            let bwd = matcher
-                .run_timed(ctx, &fb.descriptors, &fa.descriptors, Some(&prof))
-                .expect("match");
             for (l, ms) in prof.read(ctx).expect("timestamps") {
                 *frame.entry(l).or_default() += ms;
             }
             let t = std::time::Instant::now();
-            let pairs = filter_matches(&fwd, &bwd, cfg.ratio, cfg.max_distance);
+            let pairs = filter_matches(
+                &fwd,
+                &fa.descriptors,
+                &fb.descriptors,
+                cfg.ratio,
+                cfg.max_distance,
+            );
             let src: Vec<_> = pairs
                 .iter()
                 .map(|&(i, _)| (fa.keypoints[i].x as f64, fa.keypoints[i].y as f64))

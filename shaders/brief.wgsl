@@ -64,10 +64,21 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         while (dxm * dxm + dy * dy > RADIUS * RADIUS) {
             dxm = dxm - 1;
         }
-        for (var dx = -dxm; dx <= dxm; dx = dx + 1) {
-            let v = i32(pix(false, kx + dx, ky + dy));
-            m10 = m10 + dx * v;
-            m01 = m01 + dy * v;
+        // Walk the row a word (4 pixels) at a time: one load for 4 pixels.
+        let y = ky + dy;
+        let row = p.offset + u32(y) * p.stride;
+        let xa = kx - dxm;
+        let xb = kx + dxm;
+        for (var wx = xa >> 2u; wx <= (xb >> 2); wx = wx + 1) {
+            let w = pyramid[row + u32(wx)];
+            for (var k = 0; k < 4; k = k + 1) {
+                let x = wx * 4 + k;
+                if (x >= xa && x <= xb) {
+                    let v = i32((w >> (u32(k) * 8u)) & 255u);
+                    m10 = m10 + (x - kx) * v;
+                    m01 = m01 + dy * v;
+                }
+            }
         }
     }
     let mx = m10 >> 6u;

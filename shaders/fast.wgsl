@@ -76,6 +76,16 @@ fn score_at(r0: vec3<u32>, r1: vec3<u32>, r2: vec3<u32>, r3: vec3<u32>, r4: vec3
     let c = win(r3, x);
     let hi = c + p.threshold;
     let lo = i32(c) - i32(p.threshold);
+    // Early rejection, exact: any 9-pixel arc covers at least 2 of the 4 compass points.
+    let n0 = win(r0, x);
+    let n4 = win(r3, x + 3u);
+    let n8 = win(r6, x);
+    let n12 = win(r3, x - 3u);
+    let nb = u32(n0 > hi) + u32(n4 > hi) + u32(n8 > hi) + u32(n12 > hi);
+    let nd = u32(i32(n0) < lo) + u32(i32(n4) < lo) + u32(i32(n8) < lo) + u32(i32(n12) < lo);
+    if (nb < 2u && nd < 2u) {
+        return 0u;
+    }
     var a = Acc(0u, 0u, 0u, 0u);
     // Bresenham circle of radius 3, clockwise from the top.
     a = acc(a, win(r0, x), 0u, hi, lo);

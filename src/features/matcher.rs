@@ -40,14 +40,26 @@ pub fn match_cpu(query: &[Descriptor], train: &[Descriptor]) -> Vec<Nearest> {
         .collect()
 }
 
-/// Matches that pass Lowe's ratio test in the forward direction and are mutual nearest
-/// neighbours: (query index, train index).
+/// Matches that pass Lowe's ratio test in the forward direction (`forward[q]` is the 2-NN of
+/// `query[q]` among `train`) and are mutual nearest neighbours: (query index, train index).
+///
+/// The backward direction is only needed for the trains that survive the ratio test, so it is
+/// computed here on the host for those few (a full second GPU pass cost as much as the first).
+/// Ties go to the lower query index, as in the kernel.
 pub fn filter_matches(
     forward: &[Nearest],
-    backward: &[Nearest],
+    query: &[Descriptor],
+    train: &[Descriptor],
     ratio: f32,
     max_dist: u32,
 ) -> Vec<(usize, usize)> {
+    let q64: Vec<[u64; 4]> = query
+        .iter()
+        .map(|d| std::array::from_fn(|i| d[2 * i] as u64 | (d[2 * i + 1] as u64) << 32))
+        .collect();
+    let dist =
+        |a: &[u64; 4], b: &[u64; 4]| -> u32 { (0..4).map(|i| (a[i] ^ b[i]).count_ones()).sum() };
+    let mut back_best: std::collections::HashMap<usize, usize> = Default::default();
     forward
         .iter()
         .enumerate()
@@ -59,7 +71,20 @@ pub fn filter_matches(
                 return None;
             }
             let t = n.best as usize;
-            (backward.get(t).map(|b| b.best as usize) == Some(q)).then_some((q, t))
+            let best_q = *back_best.entry(t).or_insert_with(|| {
+                let d = &train[t];
+                let t64: [u64; 4] =
+                    std::array::from_fn(|i| d[2 * i] as u64 | (d[2 * i + 1] as u64) << 32);
+                let mut best = (u32::MAX, usize::MAX);
+                for (i, qd) in q64.iter().enumerate() {
+                    let x = dist(qd, &t64);
+                    if x < best.0 {
+                        best = (x, i);
+                    }
+                }
+                best.1
+            });
+            (best_q == q).then_some((q, t))
         })
         .collect()
 }

@@ -173,8 +173,13 @@ impl<'a> KeyframeEstimator<'a> {
         let a = mask_boxes(a, boxes_a, self.cfg.box_dilation);
         let b = mask_boxes(b, boxes_b, self.cfg.box_dilation);
         let fwd = self.nearest(&a.descriptors, &b.descriptors)?;
-        let bwd = self.nearest(&b.descriptors, &a.descriptors)?;
-        let pairs = filter_matches(&fwd, &bwd, self.cfg.ratio, self.cfg.max_distance);
+        let pairs = filter_matches(
+            &fwd,
+            &a.descriptors,
+            &b.descriptors,
+            self.cfg.ratio,
+            self.cfg.max_distance,
+        );
         let src: Vec<(f64, f64)> = pairs
             .iter()
             .map(|&(i, _)| (a.keypoints[i].x as f64, a.keypoints[i].y as f64))
