@@ -7,7 +7,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 
 use homview::eval::{evaluate_dirs, EvalRequest, Protocol};
-use homview::fhe::{HeConfig, KeyframeEstimator};
+use homview::fhe::{FheConfig, HeConfig, Interp, KeyframeEstimator, Mode};
 use homview::gpu::{Backend, Compute};
 use homview::synth::{self, Preset, SynthConfig};
 
@@ -60,6 +60,20 @@ enum Command {
         /// Detection boxes of B (det.txt format).
         #[arg(long)]
         boxes_b: Option<PathBuf>,
+    },
+    /// Write the per-frame homographies the tracker uses (homography.txt format).
+    Fhe {
+        seq_dir: PathBuf,
+        /// Key-frame interval.
+        #[arg(long, default_value_t = 10)]
+        h: usize,
+        #[arg(long, value_enum, default_value_t = Mode::Offline)]
+        mode: Mode,
+        /// How frames between key frames are derived.
+        #[arg(long, value_enum, default_value_t = Interp::Fit)]
+        interp: Interp,
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Score tracker results with HOTA, CLEAR and Identity metrics (TrackEval's definitions).
     Eval {
@@ -224,6 +238,78 @@ fn run(cli: Cli) -> Result<()> {
             }
             if !e.ok() {
                 std::process::exit(3);
+            }
+            Ok(())
+        }
+        Command::Fhe {
+            seq_dir,
+            h,
+            mode,
+            interp,
+            out,
+        } => {
+            if h == 0 {
+                bail!("--h must be at least 1");
+            }
+            let compute = Compute::open(cli.backend, cli.adapter.as_deref())?;
+            let seq = homview::io::Sequence::open(&seq_dir)?;
+            let cfg = FheConfig {
+                h,
+                mode,
+                interp,
+                ..FheConfig::default()
+            };
+            let t = std::time::Instant::now();
+            let r = homview::fhe::run_sequence(&compute, &seq, &cfg, true)?;
+            let secs = t.elapsed().as_secs_f64();
+            homview::io::write_atomic(&out, r.to_text().as_bytes())?;
+            let keys: Vec<f64> = r
+                .diags
+                .iter()
+                .filter(|d| {
+                    matches!(
+                        d.source,
+                        homview::fhe::Source::Key | homview::fhe::Source::Rekey
+                    )
+                })
+                .map(|d| d.ms)
+                .collect();
+            let derived: Vec<f64> = r
+                .diags
+                .iter()
+                .filter(|d| {
+                    matches!(
+                        d.source,
+                        homview::fhe::Source::Derived | homview::fhe::Source::DerivedUnmeasured
+                    )
+                })
+                .map(|d| d.ms)
+                .collect();
+            let mean = |v: &[f64]| {
+                if v.is_empty() {
+                    0.0
+                } else {
+                    v.iter().sum::<f64>() / v.len() as f64
+                }
+            };
+            println!(
+                "wrote {}: {} frames in {:.2} s ({:.1} fps incl. decoding); key frames {} ({:.1} ms each), derived {} ({:.1} ms each), fallbacks {}",
+                out.display(),
+                r.to_prev.len(),
+                secs,
+                r.to_prev.len() as f64 / secs,
+                keys.len(),
+                mean(&keys),
+                derived.len(),
+                mean(&derived),
+                r.fallbacks()
+            );
+            for d in r
+                .diags
+                .iter()
+                .filter(|d| d.source.is_fallback() || d.source == homview::fhe::Source::Rekey)
+            {
+                println!("  frame {}: {:?} ({} points)", d.frame, d.source, d.points);
             }
             Ok(())
         }

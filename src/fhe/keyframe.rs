@@ -139,6 +139,14 @@ impl<'a> KeyframeEstimator<'a> {
         }
     }
 
+    /// The GPU feature pipeline of the current frame size, once `features` has run on the GPU.
+    pub fn gpu_features(&self) -> Option<&GpuFeatures> {
+        match &self.backend {
+            Some(Backend::Gpu { features, .. }) => Some(features),
+            _ => None,
+        }
+    }
+
     fn nearest(
         &mut self,
         q: &[Descriptor],

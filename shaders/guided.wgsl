@@ -1,0 +1,101 @@
+// Guided matching for FHE: each point of the key frame (a 7x7 template on one pyramid level) is
+// searched for in the current frame within +-4 pixels of where the interpolated homography puts
+// it, by the sum of absolute differences. One invocation per point.
+// Output per point (8 words): best dx + 4, best dy + 4, best SAD, the SADs at dx-1, dx+1, dy-1,
+// dy+1 around the best (for a sub-pixel parabola; 0xffffffff past the window), valid (1/0).
+// A point whose template or window leaves the image is invalid. Ties keep the first in raster
+// order of (dy, dx). CPU twin: fhe::guided::guided_cpu.
+
+struct Params {
+    width: u32,
+    height: u32,
+    stride: u32,
+    key_offset: u32,
+    cur_offset: u32,
+    points: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+@group(0) @binding(0) var<uniform> p: Params;
+@group(0) @binding(1) var<storage, read> key_pyramid: array<u32>;
+@group(0) @binding(2) var<storage, read> cur_pyramid: array<u32>;
+@group(0) @binding(3) var<storage, read> points: array<i32>; // kx, ky, px, py per point
+@group(0) @binding(4) var<storage, read_write> result: array<u32>;
+
+const R: i32 = 4;
+const P: i32 = 3;
+const NONE: u32 = 0xffffffffu;
+
+fn key_px(x: i32, y: i32) -> i32 {
+    let w = key_pyramid[p.key_offset + u32(y) * p.stride + (u32(x) >> 2u)];
+    return i32((w >> ((u32(x) & 3u) * 8u)) & 255u);
+}
+
+fn cur_px(x: i32, y: i32) -> i32 {
+    let w = cur_pyramid[p.cur_offset + u32(y) * p.stride + (u32(x) >> 2u)];
+    return i32((w >> ((u32(x) & 3u) * 8u)) & 255u);
+}
+
+fn sad(kx: i32, ky: i32, cx: i32, cy: i32) -> u32 {
+    var s = 0u;
+    for (var oy = -P; oy <= P; oy = oy + 1) {
+        for (var ox = -P; ox <= P; ox = ox + 1) {
+            s = s + u32(abs(key_px(kx + ox, ky + oy) - cur_px(cx + ox, cy + oy)));
+        }
+    }
+    return s;
+}
+
+@compute @workgroup_size(64, 1, 1)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (i >= p.points) {
+        return;
+    }
+    let kx = points[4u * i];
+    let ky = points[4u * i + 1u];
+    let px = points[4u * i + 2u];
+    let py = points[4u * i + 3u];
+    let o = 8u * i;
+    let w = i32(p.width);
+    let h = i32(p.height);
+    let key_in = kx - P >= 0 && ky - P >= 0 && kx + P < w && ky + P < h;
+    let cur_in = px - R - P >= 0 && py - R - P >= 0 && px + R + P < w && py + R + P < h;
+    if (!(key_in && cur_in)) {
+        for (var k = 0u; k < 7u; k = k + 1u) {
+            result[o + k] = NONE;
+        }
+        result[o + 7u] = 0u;
+        return;
+    }
+    var best = NONE;
+    var bx = 0;
+    var by = 0;
+    for (var dy = -R; dy <= R; dy = dy + 1) {
+        for (var dx = -R; dx <= R; dx = dx + 1) {
+            let s = sad(kx, ky, px + dx, py + dy);
+            if (s < best) {
+                best = s;
+                bx = dx;
+                by = dy;
+            }
+        }
+    }
+    var l = NONE;
+    var r = NONE;
+    var u = NONE;
+    var d = NONE;
+    if (bx > -R) { l = sad(kx, ky, px + bx - 1, py + by); }
+    if (bx < R) { r = sad(kx, ky, px + bx + 1, py + by); }
+    if (by > -R) { u = sad(kx, ky, px + bx, py + by - 1); }
+    if (by < R) { d = sad(kx, ky, px + bx, py + by + 1); }
+    result[o] = u32(bx + R);
+    result[o + 1u] = u32(by + R);
+    result[o + 2u] = best;
+    result[o + 3u] = l;
+    result[o + 4u] = r;
+    result[o + 5u] = u;
+    result[o + 6u] = d;
+    result[o + 7u] = 1u;
+}

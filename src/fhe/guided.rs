@@ -1,0 +1,263 @@
+//! Guided matching (`shaders/guided.wgsl`): where did the key frame's inlier points go in the
+//! current frame? Each point's 7x7 template on a pyramid level is searched for within +-4 pixels
+//! (of that level) of the position the interpolated homography predicts, by SAD, with a
+//! sub-pixel parabola on the host. Cheap: a few hundred points, no features, no descriptors.
+
+use crate::features::pyramid::{GrayImage, PyramidLayout};
+use crate::gpu::{GpuContext, GpuError, Kernel, ReadbackBuffer, StorageBuffer};
+
+pub const RADIUS: i32 = 4;
+pub const HALF_PATCH: i32 = 3;
+const NONE: u32 = u32::MAX;
+
+/// One point to track: template centre in the key frame and predicted centre in the current
+/// frame, both in pixels of the tracking level.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct GuidedPoint {
+    pub key: (i32, i32),
+    pub predicted: (i32, i32),
+}
+
+/// Raw result of one point, as the kernel writes it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct GuidedRaw {
+    pub dx: i32,
+    pub dy: i32,
+    pub sad: u32,
+    /// SADs at dx-1, dx+1, dy-1, dy+1 (u32::MAX past the window).
+    pub around: [u32; 4],
+    pub valid: bool,
+}
+
+impl GuidedRaw {
+    fn from_words(w: &[u32]) -> Self {
+        Self {
+            dx: w[0] as i32 - RADIUS,
+            dy: w[1] as i32 - RADIUS,
+            sad: w[2],
+            around: [w[3], w[4], w[5], w[6]],
+            valid: w[7] == 1,
+        }
+    }
+
+    /// Sub-pixel displacement from the predicted position, or `None` when invalid, at the edge
+    /// of the window (the true position may lie outside), or a poor match.
+    pub fn displacement(&self, max_mean_abs: f64) -> Option<(f64, f64)> {
+        if !self.valid || self.around.contains(&NONE) {
+            return None;
+        }
+        let n = ((2 * HALF_PATCH + 1) * (2 * HALF_PATCH + 1)) as f64;
+        if self.sad as f64 / n > max_mean_abs {
+            return None;
+        }
+        let para = |a: u32, b: u32| {
+            let (a, c, b) = (a as f64, self.sad as f64, b as f64);
+            let den = a - 2.0 * c + b;
+            if den > 0.0 {
+                (0.5 * (a - b) / den).clamp(-0.5, 0.5)
+            } else {
+                0.0
+            }
+        };
+        Some((
+            self.dx as f64 + para(self.around[0], self.around[1]),
+            self.dy as f64 + para(self.around[2], self.around[3]),
+        ))
+    }
+}
+
+fn sad(key: &GrayImage, cur: &GrayImage, kx: i32, ky: i32, cx: i32, cy: i32) -> u32 {
+    let mut s = 0u32;
+    for oy in -HALF_PATCH..=HALF_PATCH {
+        for ox in -HALF_PATCH..=HALF_PATCH {
+            let a = key.get((kx + ox) as usize, (ky + oy) as usize) as i32;
+            let b = cur.get((cx + ox) as usize, (cy + oy) as usize) as i32;
+            s += (a - b).unsigned_abs();
+        }
+    }
+    s
+}
+
+/// CPU twin of `guided.wgsl`.
+pub fn guided_cpu(key: &GrayImage, cur: &GrayImage, points: &[GuidedPoint]) -> Vec<GuidedRaw> {
+    let (w, h) = (key.width as i32, key.height as i32);
+    points
+        .iter()
+        .map(|pt| {
+            let (kx, ky) = pt.key;
+            let (px, py) = pt.predicted;
+            let key_in = kx - HALF_PATCH >= 0
+                && ky - HALF_PATCH >= 0
+                && kx + HALF_PATCH < w
+                && ky + HALF_PATCH < h;
+            let m = RADIUS + HALF_PATCH;
+            let cur_in = px - m >= 0 && py - m >= 0 && px + m < w && py + m < h;
+            if !(key_in && cur_in) {
+                return GuidedRaw {
+                    dx: NONE as i32 - RADIUS,
+                    dy: NONE as i32 - RADIUS,
+                    sad: NONE,
+                    around: [NONE; 4],
+                    valid: false,
+                };
+            }
+            let (mut best, mut bx, mut by) = (NONE, 0, 0);
+            for dy in -RADIUS..=RADIUS {
+                for dx in -RADIUS..=RADIUS {
+                    let s = sad(key, cur, kx, ky, px + dx, py + dy);
+                    if s < best {
+                        best = s;
+                        bx = dx;
+                        by = dy;
+                    }
+                }
+            }
+            let at = |dx: i32, dy: i32| sad(key, cur, kx, ky, px + dx, py + dy);
+            GuidedRaw {
+                dx: bx,
+                dy: by,
+                sad: best,
+                around: [
+                    if bx > -RADIUS { at(bx - 1, by) } else { NONE },
+                    if bx < RADIUS { at(bx + 1, by) } else { NONE },
+                    if by > -RADIUS { at(bx, by - 1) } else { NONE },
+                    if by < RADIUS { at(bx, by + 1) } else { NONE },
+                ],
+                valid: true,
+            }
+        })
+        .collect()
+}
+
+/// GPU guided matching between a stored key-frame pyramid and the current frame's pyramid.
+pub struct GpuGuided {
+    kernel: Kernel,
+    /// Copy of the key frame's pyramid (same layout as the current one).
+    key: StorageBuffer,
+    params: StorageBuffer,
+    points: StorageBuffer,
+    result: StorageBuffer,
+    readback: ReadbackBuffer,
+    bind: wgpu::BindGroup,
+    pub capacity: usize,
+    level: crate::features::pyramid::LevelLayout,
+    words: usize,
+}
+
+impl GpuGuided {
+    /// `pyramid` is the buffer the current frame's pyramid is written to; `level` the level
+    /// tracked on.
+    pub fn new(
+        ctx: &GpuContext,
+        layout: &PyramidLayout,
+        pyramid: &wgpu::Buffer,
+        level: usize,
+        capacity: usize,
+    ) -> Self {
+        let kernel = Kernel::new(
+            ctx,
+            "guided",
+            include_str!("../../shaders/guided.wgsl"),
+            "main",
+        );
+        let key = StorageBuffer::new(ctx, "key pyramid", layout.total_words);
+        let params = StorageBuffer::uniform(ctx, "guided params", 8);
+        let points = StorageBuffer::new(ctx, "guided points", 4 * capacity);
+        let result = StorageBuffer::new(ctx, "guided result", 8 * capacity);
+        let readback = ReadbackBuffer::new(ctx, "guided readback", (32 * capacity) as u64);
+        let l = layout.levels[level];
+        params.write(
+            ctx,
+            &[
+                l.width as u32,
+                l.height as u32,
+                l.stride as u32,
+                l.offset as u32,
+                l.offset as u32,
+                0,
+                0,
+                0,
+            ],
+        );
+        let bind = kernel.bind(
+            ctx,
+            &[
+                &params.buffer,
+                &key.buffer,
+                pyramid,
+                &points.buffer,
+                &result.buffer,
+            ],
+        );
+        Self {
+            kernel,
+            key,
+            params,
+            points,
+            result,
+            readback,
+            bind,
+            capacity,
+            level: l,
+            words: layout.total_words,
+        }
+    }
+
+    /// Records a copy of the current pyramid as the new key frame's.
+    pub fn store_key(&self, encoder: &mut wgpu::CommandEncoder, pyramid: &wgpu::Buffer) {
+        encoder.copy_buffer_to_buffer(pyramid, 0, &self.key.buffer, 0, (self.words * 4) as u64);
+    }
+
+    /// Records the search for `points` (at most `capacity`); read with [`Self::read`] after
+    /// submitting.
+    pub fn encode(
+        &self,
+        ctx: &GpuContext,
+        encoder: &mut wgpu::CommandEncoder,
+        points: &[GuidedPoint],
+    ) {
+        let n = points.len().min(self.capacity);
+        let l = self.level;
+        self.params.write(
+            ctx,
+            &[
+                l.width as u32,
+                l.height as u32,
+                l.stride as u32,
+                l.offset as u32,
+                l.offset as u32,
+                n as u32,
+                0,
+                0,
+            ],
+        );
+        let flat: Vec<i32> = points[..n]
+            .iter()
+            .flat_map(|p| [p.key.0, p.key.1, p.predicted.0, p.predicted.1])
+            .collect();
+        if n > 0 {
+            self.points.write(ctx, &flat);
+            self.kernel
+                .dispatch(encoder, &self.bind, [n.div_ceil(64) as u32, 1, 1]);
+            self.readback
+                .copy_from(encoder, &self.result.buffer, (32 * n) as u64);
+        }
+    }
+
+    pub fn read(&self, ctx: &GpuContext, n: usize) -> Result<Vec<GuidedRaw>, GpuError> {
+        let n = n.min(self.capacity);
+        if n == 0 {
+            return Ok(Vec::new());
+        }
+        let mut words = vec![0u32; 8 * n];
+        self.readback.read_u32(ctx, &mut words)?;
+        Ok(words.chunks_exact(8).map(GuidedRaw::from_words).collect())
+    }
+
+    /// Writes a sentinel into the result buffer (tests).
+    #[doc(hidden)]
+    pub fn poison(&self, ctx: &GpuContext) {
+        self.result
+            .write(ctx, &vec![0xdead_beefu32; 8 * self.capacity]);
+    }
+}
