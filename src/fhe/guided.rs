@@ -140,18 +140,17 @@ pub struct GpuGuided {
     readback: ReadbackBuffer,
     bind: wgpu::BindGroup,
     pub capacity: usize,
-    level: crate::features::pyramid::LevelLayout,
+    layout: PyramidLayout,
     words: usize,
 }
 
 impl GpuGuided {
-    /// `pyramid` is the buffer the current frame's pyramid is written to; `level` the level
-    /// tracked on.
+    /// `pyramid` is the buffer the current frame's pyramid is written to. Each search names its
+    /// level; one search per submission (the parameters are written at queue time).
     pub fn new(
         ctx: &GpuContext,
         layout: &PyramidLayout,
         pyramid: &wgpu::Buffer,
-        level: usize,
         capacity: usize,
     ) -> Self {
         let kernel = Kernel::new(
@@ -165,20 +164,6 @@ impl GpuGuided {
         let points = StorageBuffer::new(ctx, "guided points", 4 * capacity);
         let result = StorageBuffer::new(ctx, "guided result", 8 * capacity);
         let readback = ReadbackBuffer::new(ctx, "guided readback", (32 * capacity) as u64);
-        let l = layout.levels[level];
-        params.write(
-            ctx,
-            &[
-                l.width as u32,
-                l.height as u32,
-                l.stride as u32,
-                l.offset as u32,
-                l.offset as u32,
-                0,
-                0,
-                0,
-            ],
-        );
         let bind = kernel.bind(
             ctx,
             &[
@@ -198,7 +183,7 @@ impl GpuGuided {
             readback,
             bind,
             capacity,
-            level: l,
+            layout: layout.clone(),
             words: layout.total_words,
         }
     }
@@ -215,9 +200,10 @@ impl GpuGuided {
         ctx: &GpuContext,
         encoder: &mut wgpu::CommandEncoder,
         points: &[GuidedPoint],
+        level: usize,
     ) {
         let n = points.len().min(self.capacity);
-        let l = self.level;
+        let l = self.layout.levels[level];
         self.params.write(
             ctx,
             &[

@@ -155,6 +155,8 @@ pub struct FheEngine<'a> {
     pending: Vec<Pending>,
     /// H(t <- k1) of the last emitted frame (online and for composing).
     last_from_key: Homography,
+    /// H(t-2 <- k1), for the constant-velocity prediction online.
+    prev_from_key: Homography,
     /// Offline: the planned key failed once; the next frame is tried.
     retry: bool,
 }
@@ -237,6 +239,7 @@ impl<'a> FheEngine<'a> {
             key: None,
             pending: Vec::new(),
             last_from_key: Homography::identity(),
+            prev_from_key: Homography::identity(),
             retry: false,
         }
     }
@@ -257,12 +260,10 @@ impl<'a> FheEngine<'a> {
                 .he
                 .gpu_features()
                 .expect("GPU features after a GPU run");
-            let level = self.level();
             self.guided = Some(GpuGuided::new(
                 ctx,
                 &gf.pyramid.layout,
                 &gf.pyramid.buffer.buffer,
-                level,
                 self.cfg.max_points,
             ));
         }
@@ -283,7 +284,7 @@ impl<'a> FheEngine<'a> {
         step: Homography,
     ) -> Result<(), GpuError> {
         let pyramid = match self.compute {
-            Compute::Cpu => Some(pyramid_cpu(rgba, self.width, self.height, self.level() + 1)),
+            Compute::Cpu => Some(pyramid_cpu(rgba, self.width, self.height, self.level() + 2)),
             Compute::Gpu(ctx) => {
                 let gf = self.he.gpu_features().expect("GPU features");
                 let g = self
@@ -314,56 +315,109 @@ impl<'a> FheEngine<'a> {
             step,
         });
         self.last_from_key = Homography::identity();
+        self.prev_from_key = Homography::identity();
         Ok(())
     }
 
-    /// Where the key points went in frame `rgba`, predicted by `pred` (H(t <- k1)):
-    /// (key positions, measured positions), full-resolution pixels.
-    fn measure(
+    fn coarse_level(&self) -> Option<usize> {
+        let l = self.level() + 1;
+        (self.width >> l >= 64 && self.height >> l >= 64).then_some(l)
+    }
+
+    /// Runs the guided search on one level for points given in that level's pixels.
+    fn search(
         &mut self,
         rgba: &[u32],
-        pred: &Homography,
-    ) -> Result<(Vec<Point>, Vec<Point>), GpuError> {
+        pts: &[GuidedPoint],
+        level: usize,
+        cur: &mut Option<Pyramid>,
+    ) -> Result<Vec<super::guided::GuidedRaw>, GpuError> {
         let key = self.key.as_ref().expect("a key frame");
-        let l = self.level();
-        let s = (1usize << l) as f64;
-        let to_level = |v: f64| ((v + 0.5) / s - 0.5).round() as i32;
-        let from_level = |v: f64| (v + 0.5) * s - 0.5;
-        let mut pts = Vec::with_capacity(key.points.len());
-        for &(x, y) in &key.points {
-            if let Some((px, py)) = pred.apply(x, y) {
-                if px.is_finite() && py.is_finite() && px.abs() < 1e6 && py.abs() < 1e6 {
-                    pts.push(GuidedPoint {
-                        key: (to_level(x), to_level(y)),
-                        predicted: (to_level(px), to_level(py)),
-                    });
-                }
-            }
-        }
-        let raw = match self.compute {
+        match self.compute {
             Compute::Cpu => {
-                let cur = pyramid_cpu(rgba, self.width, self.height, l + 1);
+                let levels = self.level() + 2;
+                let cur =
+                    cur.get_or_insert_with(|| pyramid_cpu(rgba, self.width, self.height, levels));
                 let kp = key.pyramid.as_ref().expect("CPU key pyramid");
-                guided_cpu(&kp.levels[l], &cur.levels[l], &pts)
+                Ok(guided_cpu(&kp.levels[level], &cur.levels[level], pts))
             }
             Compute::Gpu(ctx) => {
                 let gf = self.he.gpu_features().expect("GPU features");
                 let g = self.guided.as_ref().expect("guided");
                 let mut enc = ctx.device.create_command_encoder(&Default::default());
-                gf.pyramid.encode(ctx, &mut enc, rgba);
-                g.encode(ctx, &mut enc, &pts);
+                if cur.is_none() {
+                    gf.pyramid.encode(ctx, &mut enc, rgba);
+                    // Marks the pyramid of this frame as uploaded (no CPU copy on the GPU path).
+                    *cur = Some(Pyramid { levels: Vec::new() });
+                }
+                g.encode(ctx, &mut enc, pts, level);
                 ctx.queue.submit([enc.finish()]);
-                g.read(ctx, pts.len())?
+                g.read(ctx, pts.len())
             }
-        };
+        }
+    }
+
+    /// Where the key points went in frame `rgba`, predicted by `pred` (H(t <- k1)):
+    /// (key positions, measured positions), full-resolution pixels. Coarse to fine: a search on
+    /// the level above widens the reach to +-4 of its pixels, then the tracking level refines.
+    fn measure(
+        &mut self,
+        rgba: &[u32],
+        pred: &Homography,
+    ) -> Result<(Vec<Point>, Vec<Point>), GpuError> {
+        let key_points = self.key.as_ref().expect("a key frame").points.clone();
+        let l = self.level();
+        let scale = |lv: usize| (1usize << lv) as f64;
+        let to_level = |v: f64, lv: usize| ((v + 0.5) / scale(lv) - 0.5).round() as i32;
+        let from_level = |v: f64, lv: usize| (v + 0.5) * scale(lv) - 0.5;
+        let mut key = Vec::new();
+        let mut predicted = Vec::new();
+        for &(x, y) in &key_points {
+            if let Some((px, py)) = pred.apply(x, y) {
+                if px.is_finite() && py.is_finite() && px.abs() < 1e6 && py.abs() < 1e6 {
+                    key.push((x, y));
+                    predicted.push((px, py));
+                }
+            }
+        }
+        let mut cur = None;
+        if let Some(c) = self.coarse_level() {
+            let pts: Vec<GuidedPoint> = key
+                .iter()
+                .zip(&predicted)
+                .map(|(k, p)| GuidedPoint {
+                    key: (to_level(k.0, c), to_level(k.1, c)),
+                    predicted: (to_level(p.0, c), to_level(p.1, c)),
+                })
+                .collect();
+            let raw = self.search(rgba, &pts, c, &mut cur)?;
+            // Where the coarse search is sure, move the prediction; else keep it.
+            for ((p, g), r) in predicted.iter_mut().zip(&pts).zip(&raw) {
+                if let Some((dx, dy)) = r.displacement(self.cfg.max_mean_abs) {
+                    *p = (
+                        from_level(g.predicted.0 as f64 + dx, c),
+                        from_level(g.predicted.1 as f64 + dy, c),
+                    );
+                }
+            }
+        }
+        let pts: Vec<GuidedPoint> = key
+            .iter()
+            .zip(&predicted)
+            .map(|(k, p)| GuidedPoint {
+                key: (to_level(k.0, l), to_level(k.1, l)),
+                predicted: (to_level(p.0, l), to_level(p.1, l)),
+            })
+            .collect();
+        let raw = self.search(rgba, &pts, l, &mut cur)?;
         let mut src = Vec::new();
         let mut dst = Vec::new();
         for (p, r) in pts.iter().zip(&raw) {
             if let Some((dx, dy)) = r.displacement(self.cfg.max_mean_abs) {
-                src.push((from_level(p.key.0 as f64), from_level(p.key.1 as f64)));
+                src.push((from_level(p.key.0 as f64, l), from_level(p.key.1 as f64, l)));
                 dst.push((
-                    from_level(p.predicted.0 as f64 + dx),
-                    from_level(p.predicted.1 as f64 + dy),
+                    from_level(p.predicted.0 as f64 + dx, l),
+                    from_level(p.predicted.1 as f64 + dy, l),
                 ));
             }
         }
@@ -453,6 +507,7 @@ impl<'a> FheEngine<'a> {
             Some(inv) => from_key.after(&inv),
             None => from_key,
         };
+        self.prev_from_key = self.last_from_key;
         self.last_from_key = from_key;
         Emitted {
             index,
@@ -569,16 +624,28 @@ impl<'a> FheEngine<'a> {
         let span = (last.index - k1) as f64;
         let mut out = Vec::new();
         let pending = std::mem::take(&mut self.pending);
+        // Predictions: the last two derived frames' motion continued (constant velocity), which
+        // follows shake that a straight line to k2 misses; the first frame starts from time
+        // interpolation.
+        let mut prev: Option<(Homography, Homography)> = None;
         for p in pending {
             let t1 = Instant::now();
             let s = (p.index - k1) as f64 / span;
-            let pred = scale_rows(&hk, s, s);
+            let pred = match prev {
+                Some((a, b)) => match a.inverse() {
+                    Some(ai) => b.after(&ai).after(&b),
+                    None => scale_rows(&hk, s, s),
+                },
+                None => scale_rows(&hk, s, s),
+            };
             let (h, src, n) = if source.is_fallback() {
                 (pred, source, 0)
             } else {
                 self.derive(&p.rgba, &hk, s, &pred)?
             };
             let ms = t1.elapsed().as_secs_f64() * 1e3;
+            let before = prev.map(|x| x.1).unwrap_or_else(Homography::identity);
+            prev = Some((before, h));
             out.push(self.emit(p.index, h, src, n, ms, p.rgba, p.boxes));
         }
         let step = geodesic(&hk, 1.0 / span).unwrap_or_else(Homography::identity);
@@ -610,8 +677,16 @@ impl<'a> FheEngine<'a> {
             (k.index, k.step)
         };
         let n = index - k1;
-        // Extrapolate the last interval's per-frame motion.
-        let pred = geodesic(&step, n as f64).unwrap_or(step);
+        // Predict by continuing the last measured per-frame motion (the key interval's mean
+        // motion for the first frame after a key).
+        let pred = if n <= 1 {
+            step
+        } else {
+            match self.prev_from_key.inverse() {
+                Some(inv) => self.last_from_key.after(&inv).after(&self.last_from_key),
+                None => geodesic(&step, n as f64).unwrap_or(step),
+            }
+        };
         let hk = geodesic(&step, self.cfg.h as f64).unwrap_or(step);
         if n >= self.cfg.h {
             let f = self.features(&rgba, &boxes)?;

@@ -1,0 +1,242 @@
+//! FHE: composition rules, the guided-matching kernel against its CPU twin, interpolation maths,
+//! and the derivation against the exact homographies of a short synthetic sequence.
+
+mod common;
+
+use homview::features::pyramid::{pyramid_cpu, GpuPyramid};
+use homview::fhe::guided::{guided_cpu, GpuGuided, GuidedPoint};
+use homview::fhe::interp::{expm, geodesic, logm, scale_rows};
+use homview::fhe::{run_sequence, FheConfig, HomographyChain, Interp, Mode};
+use homview::geometry::Homography;
+use homview::gpu::Compute;
+
+fn random_h(rng: &mut common::TestRng) -> Homography {
+    Homography::from_row_major(&[
+        rng.range(0.95, 1.05),
+        rng.range(-0.05, 0.05),
+        rng.range(-20.0, 20.0),
+        rng.range(-0.05, 0.05),
+        rng.range(0.95, 1.05),
+        rng.range(-20.0, 20.0),
+        rng.range(-5e-5, 5e-5),
+        rng.range(-5e-5, 5e-5),
+        1.0,
+    ])
+}
+
+fn max_diff(a: &Homography, b: &Homography) -> f64 {
+    let mut m = 0.0f64;
+    for (x, y) in [
+        (0.0, 0.0),
+        (1280.0, 0.0),
+        (0.0, 720.0),
+        (1280.0, 720.0),
+        (640.0, 360.0),
+    ] {
+        let p = a.apply(x, y).unwrap();
+        let q = b.apply(x, y).unwrap();
+        m = m.max(((p.0 - q.0).powi(2) + (p.1 - q.1).powi(2)).sqrt());
+    }
+    m
+}
+
+#[test]
+fn chain_composition_identity_and_inverse_rules() {
+    let mut rng = common::TestRng::fresh();
+    let steps: Vec<Homography> = (0..60).map(|_| random_h(&mut rng)).collect();
+    let mut chain = HomographyChain::new(31);
+    for (i, h) in steps.iter().enumerate() {
+        chain.push(i, h);
+    }
+    assert_eq!(chain.last(), Some(59));
+    assert!(chain.between(10, 20).is_none(), "frame 10 left the window");
+    for _ in 0..50 {
+        let a = 29 + (rng.next_u32() % 31) as usize;
+        let b = 29 + (rng.next_u32() % 31) as usize;
+        let c = 29 + (rng.next_u32() % 31) as usize;
+        let hab = chain.between(a, b).unwrap();
+        let hbc = chain.between(b, c).unwrap();
+        let hac = chain.between(a, c).unwrap();
+        assert!(
+            max_diff(&hbc.after(&hab), &hac) < 1e-6,
+            "H(a,c) = H(b,c) H(a,b)"
+        );
+        assert!(max_diff(&chain.between(a, a).unwrap(), &Homography::identity()) < 1e-12);
+        let hba = chain.between(b, a).unwrap();
+        assert!(
+            max_diff(&hba, &hab.inverse().unwrap()) < 1e-6,
+            "H(b,a) = H(a,b)^-1"
+        );
+        assert!(
+            hab.is_finite() && (hab.0[(2, 2)] - 1.0).abs() < 1e-12,
+            "normalized"
+        );
+    }
+    // A product of consecutive steps equals the chain's answer.
+    let mut direct = Homography::identity();
+    for h in &steps[41..=50] {
+        direct = h.after(&direct);
+    }
+    assert!(max_diff(&direct, &chain.between(40, 50).unwrap()) < 1e-6);
+}
+
+#[test]
+fn matrix_log_exp_and_interpolations() {
+    let mut rng = common::TestRng::fresh();
+    for _ in 0..20 {
+        let h = random_h(&mut rng);
+        let m = h.0 / h.0.determinant().cbrt();
+        let back = expm(&logm(&m).unwrap());
+        assert!((back - m).abs().max() < 1e-9);
+        let g1 = geodesic(&h, 1.0).unwrap();
+        assert!(max_diff(&g1, &h) < 1e-6);
+        let g0 = geodesic(&h, 0.0).unwrap();
+        assert!(max_diff(&g0, &Homography::identity()) < 1e-9);
+        // Two half steps make the whole.
+        let half = geodesic(&h, 0.5).unwrap();
+        assert!(max_diff(&half.after(&half), &h) < 1e-6);
+        assert!(max_diff(&scale_rows(&h, 1.0, 1.0), &h) < 1e-9);
+        assert!(max_diff(&scale_rows(&h, 0.0, 0.0), &Homography::identity()) < 1e-9);
+    }
+}
+
+#[test]
+fn guided_kernel_matches_cpu_twin() {
+    let Some(ctx) = common::gpu() else { return };
+    let mut rng = common::TestRng::fresh();
+    let (w, h) = (197usize, 131usize);
+    // Two frames: the second is the first shifted by (3, -2) plus noise.
+    let base: Vec<u32> = (0..(w + 20) * (h + 20))
+        .map(|_| rng.next_u32() | 0xff00_0000)
+        .collect();
+    let crop = |dx: usize, dy: usize, noise: bool, rng: &mut common::TestRng| -> Vec<u32> {
+        (0..w * h)
+            .map(|i| {
+                let v = base[(i / w + dy) * (w + 20) + i % w + dx];
+                if noise {
+                    v ^ (rng.next_u32() & 0x0003_0303)
+                } else {
+                    v
+                }
+            })
+            .collect()
+    };
+    let a = crop(10, 10, false, &mut rng);
+    let b = crop(7, 12, true, &mut rng);
+    let pa = pyramid_cpu(&a, w, h, 1);
+    let pb = pyramid_cpu(&b, w, h, 1);
+    let gp = GpuPyramid::new(&ctx, w, h, 1);
+    let guided = GpuGuided::new(&ctx, &gp.layout, &gp.buffer.buffer, 300);
+    let pts: Vec<GuidedPoint> = (0..300)
+        .map(|_| {
+            let kx = (rng.next_u32() % w as u32) as i32;
+            let ky = (rng.next_u32() % h as u32) as i32;
+            let e = (rng.next_u32() % 5) as i32 - 2;
+            GuidedPoint {
+                key: (kx, ky),
+                predicted: (kx + 3 + e, ky - 2 - e),
+            }
+        })
+        .collect();
+    let mut enc = ctx.device.create_command_encoder(&Default::default());
+    gp.encode(&ctx, &mut enc, &a);
+    guided.store_key(&mut enc, &gp.buffer.buffer);
+    ctx.queue.submit([enc.finish()]);
+    guided.poison(&ctx);
+    let mut enc = ctx.device.create_command_encoder(&Default::default());
+    gp.encode(&ctx, &mut enc, &b);
+    guided.encode(&ctx, &mut enc, &pts, 0);
+    ctx.queue.submit([enc.finish()]);
+    let got = guided.read(&ctx, pts.len()).unwrap();
+    let want = guided_cpu(&pa.levels[0], &pb.levels[0], &pts);
+    assert_eq!(got, want);
+    let found = want.iter().zip(&pts).filter(|(r, p)| {
+        r.valid && p.predicted.0 + r.dx == p.key.0 + 3 && p.predicted.1 + r.dy == p.key.1 - 2
+    });
+    assert!(
+        found.count() > 150,
+        "the true shift is found for most interior points"
+    );
+    assert!(
+        want.iter().any(|r| !r.valid),
+        "points near the border are invalid"
+    );
+}
+
+#[test]
+fn derivation_follows_exact_homographies_on_a_short_sequence() {
+    use homview::synth::{self, Preset, SynthConfig};
+    let compute = match common::gpu() {
+        Some(c) => Compute::Gpu(c),
+        None => Compute::Cpu,
+    };
+    let root = std::env::temp_dir().join(format!("homview-fhe-{}", std::process::id()));
+    let s = synth::generate(&SynthConfig::new(Preset::Jerky, 4, 23, 640, 360), &root).unwrap();
+    let truth = homview::io::read_homography_txt(&s.dir.join("homography.txt")).unwrap();
+    let seq = homview::io::Sequence::open(&s.dir).unwrap();
+    // Mean over frames of the mean error on a 20x16 grid of the 640x360 frame.
+    let err = |r: &homview::fhe::SequenceFhe| {
+        let mut total = 0.0;
+        for i in 1..23 {
+            let mut s = 0.0;
+            for gx in 0..20 {
+                for gy in 0..16 {
+                    let (x, y) = ((gx as f64 + 0.5) * 32.0, (gy as f64 + 0.5) * 22.5);
+                    let p = r.to_prev[i].apply(x, y).unwrap();
+                    let q = truth[i].apply(x, y).unwrap();
+                    s += ((p.0 - q.0).powi(2) + (p.1 - q.1).powi(2)).sqrt();
+                }
+            }
+            total += s / 320.0;
+        }
+        total / 22.0
+    };
+    for mode in [Mode::Offline, Mode::Online] {
+        let cfg = FheConfig {
+            h: 5,
+            mode,
+            ..FheConfig::default()
+        };
+        let r = run_sequence(&compute, &seq, &cfg, false).unwrap();
+        assert_eq!(r.to_prev.len(), 23);
+        assert_eq!(r.to_prev[0], Homography::identity());
+        assert!(r.to_prev.iter().all(|h| h.is_finite()));
+        let e = err(&r);
+        eprintln!(
+            "{mode:?}: mean grid error {e:.3} px, fallbacks {}",
+            r.fallbacks()
+        );
+        assert!(e < 0.6, "{mode:?}: derived homographies off by {e} px");
+    }
+    let time = run_sequence(
+        &compute,
+        &seq,
+        &FheConfig {
+            h: 5,
+            interp: Interp::Time,
+            ..FheConfig::default()
+        },
+        false,
+    )
+    .unwrap();
+    let fit = run_sequence(
+        &compute,
+        &seq,
+        &FheConfig {
+            h: 5,
+            ..FheConfig::default()
+        },
+        false,
+    )
+    .unwrap();
+    assert!(
+        err(&fit) < err(&time),
+        "measured displacement beats free time interpolation on jerky"
+    );
+    // The text output is what homview fhe writes: it parses back to the same matrices.
+    let p = root.join("fhe.txt");
+    std::fs::write(&p, fit.to_text()).unwrap();
+    let back = homview::io::read_homography_txt(&p).unwrap();
+    assert!(max_diff(&back[7], &fit.to_prev[7]) < 1e-6);
+    let _ = std::fs::remove_dir_all(&root);
+}
