@@ -11,5 +11,7 @@ pub mod features;
 pub mod fhe;
 pub mod geometry;
 pub mod gpu;
+pub mod hmf;
 pub mod io;
 pub mod synth;
+pub mod track;

@@ -10,6 +10,7 @@ use homview::eval::{evaluate_dirs, EvalRequest, Protocol};
 use homview::fhe::{FheConfig, HeConfig, Interp, KeyframeEstimator, Mode};
 use homview::gpu::{Backend, Compute};
 use homview::synth::{self, Preset, SynthConfig};
+use homview::track::{TrackOptions, TrackerConfig};
 
 #[derive(Parser)]
 #[command(
@@ -60,6 +61,32 @@ enum Command {
         /// Detection boxes of B (det.txt format).
         #[arg(long)]
         boxes_b: Option<PathBuf>,
+    },
+    /// Track each sequence; writes OUT_DIR/<seq>.txt (MOTChallenge results).
+    Track {
+        #[arg(required = true)]
+        seq_dirs: Vec<PathBuf>,
+        #[arg(long)]
+        out_dir: PathBuf,
+        /// Key-frame interval.
+        #[arg(long, default_value_t = 10)]
+        h: usize,
+        /// Plain IoU association, no homographies (like ByteTrack).
+        #[arg(long)]
+        no_hmf: bool,
+        /// The paper's "w/o FHE": frames between key frames take the time-interpolated key
+        /// homography.
+        #[arg(long)]
+        no_fhe: bool,
+        /// Tracker settings from a TOML file (any subset of the fields).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Override one tracker setting, e.g. --set high_score=0.6 (repeatable).
+        #[arg(long = "set")]
+        sets: Vec<String>,
+        /// Also write VisDrone-format results (with the class column).
+        #[arg(long)]
+        visdrone: bool,
     },
     /// Write the per-frame homographies the tracker uses (homography.txt format).
     Fhe {
@@ -238,6 +265,75 @@ fn run(cli: Cli) -> Result<()> {
             }
             if !e.ok() {
                 std::process::exit(3);
+            }
+            Ok(())
+        }
+        Command::Track {
+            seq_dirs,
+            out_dir,
+            h,
+            no_hmf,
+            no_fhe,
+            config,
+            sets,
+            visdrone,
+        } => {
+            if h == 0 {
+                bail!("--h must be at least 1");
+            }
+            let mut tracker = match &config {
+                Some(p) => TrackerConfig::from_toml_file(p).map_err(anyhow::Error::msg)?,
+                None => TrackerConfig::default(),
+            };
+            tracker = tracker.with_overrides(&sets).map_err(anyhow::Error::msg)?;
+            if no_hmf {
+                tracker.hmf = false;
+            }
+            let compute = Compute::open(cli.backend, cli.adapter.as_deref())?;
+            let opts = TrackOptions {
+                tracker,
+                fhe: FheConfig {
+                    h,
+                    ..FheConfig::default()
+                },
+                use_fhe: !no_fhe,
+            };
+            let mut totals = (0usize, 0f64);
+            for dir in &seq_dirs {
+                let seq = homview::io::Sequence::open(dir)?;
+                let bar = indicatif::ProgressBar::new(seq.len() as u64);
+                bar.set_style(
+                    indicatif::ProgressStyle::with_template(
+                        "{msg} [{bar:30}] {pos}/{len} frames, {per_sec}, eta {eta}",
+                    )
+                    .expect("valid template"),
+                );
+                bar.set_message(format!("track {}", seq.name));
+                let (rows, s) = homview::track::track_sequence(&compute, &seq, &opts, &bar)
+                    .with_context(|| format!("tracking {}", dir.display()))?;
+                bar.finish_and_clear();
+                let out = out_dir.join(format!("{}.txt", seq.name));
+                homview::io::write_mot_results(&out, &rows)?;
+                if visdrone {
+                    homview::io::write_visdrone_results(
+                        &out_dir.join("visdrone").join(format!("{}.txt", seq.name)),
+                        &rows,
+                    )?;
+                }
+                println!(
+                    "{}: {} frames in {:.2} s ({:.1} fps, decoding included), {} tracks, {} homography fallbacks; ms/frame: decode wait {:.2}, homography {:.2}, hmf {:.2}, assign {:.2} -> {}",
+                    seq.name, s.frames, s.seconds, s.fps(), s.tracks, s.fallbacks, s.ms_decode, s.ms_homography, s.ms_hmf, s.ms_assign, out.display()
+                );
+                totals.0 += s.frames;
+                totals.1 += s.seconds;
+            }
+            if seq_dirs.len() > 1 {
+                println!(
+                    "all: {} frames in {:.2} s ({:.1} fps)",
+                    totals.0,
+                    totals.1,
+                    totals.0 as f64 / totals.1.max(1e-9)
+                );
             }
             Ok(())
         }

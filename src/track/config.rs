@@ -1,0 +1,93 @@
+//! Every threshold of the tracker, in one struct: defaults, a TOML file (`--config FILE`) and
+//! `--set key=value` overrides on the command line.
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrackerConfig {
+    /// Detections at or above this score take part in the first association stage.
+    pub high_score: f32,
+    /// Detections below this score are ignored; those between it and `high_score` take part
+    /// in the second stage.
+    pub low_score: f32,
+    /// An unmatched high-score detection starts a track only at or above this score.
+    pub new_track_score: f32,
+    /// First stage: smallest HMF (IoU) of an accepted match.
+    pub match_high: f32,
+    /// Second stage (low-score detections): smallest HMF of an accepted match.
+    pub match_low: f32,
+    /// Tentative tracks: smallest HMF of an accepted match.
+    pub match_tentative: f32,
+    /// Frames a lost track is kept for re-identification.
+    pub lost_buffer: usize,
+    /// Project boxes through the homographies (HMF); false is plain IoU (ByteTrack).
+    pub hmf: bool,
+    /// Constant-velocity motion in stabilized coordinates (camera motion removed).
+    pub velocity: bool,
+    /// Gain of the velocity update (alpha-beta filter): 0 keeps the old velocity.
+    pub velocity_gain: f32,
+    /// A lost track's predicted box grows by this fraction per lost frame (position
+    /// uncertainty), so re-identification tolerates drift.
+    pub lost_growth: f32,
+    /// Tracks match only detections of their own class.
+    pub class_aware: bool,
+    /// Detections with a smaller area (pixels) are ignored.
+    pub min_box_area: f32,
+    /// Weight of the detection box against the motion prediction in a matched track's box.
+    pub box_smoothing: f32,
+}
+
+impl Default for TrackerConfig {
+    fn default() -> Self {
+        Self {
+            high_score: 0.5,
+            low_score: 0.1,
+            new_track_score: 0.6,
+            match_high: 0.2,
+            match_low: 0.5,
+            match_tentative: 0.3,
+            lost_buffer: 30,
+            hmf: true,
+            velocity: true,
+            velocity_gain: 0.3,
+            lost_growth: 0.02,
+            class_aware: true,
+            min_box_area: 10.0,
+            box_smoothing: 0.0,
+        }
+    }
+}
+
+impl TrackerConfig {
+    /// Reads a TOML file of any subset of the fields.
+    pub fn from_toml_file(path: &std::path::Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        toml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+    }
+
+    /// Applies `key=value` overrides (TOML values).
+    pub fn with_overrides(&self, sets: &[String]) -> Result<Self, String> {
+        if sets.is_empty() {
+            return Ok(self.clone());
+        }
+        let mut table = toml::Table::try_from(self).map_err(|e| e.to_string())?;
+        for s in sets {
+            let (k, v) = s
+                .split_once('=')
+                .ok_or_else(|| format!("--set {s:?}: expected key=value"))?;
+            let k = k.trim();
+            if !table.contains_key(k) {
+                return Err(format!("--set {s:?}: no tracker setting named {k:?}"));
+            }
+            let value: toml::Value = toml::from_str::<toml::Table>(&format!("x = {}", v.trim()))
+                .map_err(|e| format!("--set {s:?}: {e}"))?
+                .remove("x")
+                .expect("parsed key");
+            table.insert(k.to_string(), value);
+        }
+        toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| format!("--set: {e}"))
+    }
+}

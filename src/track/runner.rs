@@ -1,0 +1,212 @@
+//! Tracking a whole sequence (offline FHE with look-ahead) and the embedding API (`Tracker`,
+//! online FHE, one frame in, tracks out).
+
+use std::time::Instant;
+
+use super::config::TrackerConfig;
+use super::core::{Track, TrackerCore};
+use crate::features::pyramid::pack_rgba;
+use crate::fhe::{FheConfig, FheEngine, FheError, Interp, Mode};
+use crate::geometry::Homography;
+use crate::gpu::{Compute, GpuError};
+use crate::io::mot::{BoxLTWH, Detection, TrackRow};
+use crate::io::{FramePrefetcher, Sequence};
+
+/// Everything `homview track` needs to know.
+#[derive(Clone, Debug)]
+pub struct TrackOptions {
+    pub tracker: TrackerConfig,
+    pub fhe: FheConfig,
+    /// false: the paper's "w/o FHE": frames between key frames take the time-interpolated
+    /// key homography, no measurement.
+    pub use_fhe: bool,
+}
+
+impl Default for TrackOptions {
+    fn default() -> Self {
+        Self {
+            tracker: TrackerConfig::default(),
+            fhe: FheConfig::default(),
+            use_fhe: true,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct TrackSummary {
+    pub frames: usize,
+    pub seconds: f64,
+    pub fallbacks: usize,
+    /// Milliseconds per frame: waiting for decoded frames, homographies (HE + FHE), HMF,
+    /// assignment.
+    pub ms_decode: f64,
+    pub ms_homography: f64,
+    pub ms_hmf: f64,
+    pub ms_assign: f64,
+    pub tracks: u32,
+}
+
+impl TrackSummary {
+    pub fn fps(&self) -> f64 {
+        self.frames as f64 / self.seconds.max(1e-9)
+    }
+}
+
+fn to_row(frame: usize, t: &Track) -> TrackRow {
+    TrackRow {
+        frame: frame as u32 + 1,
+        id: t.id,
+        bbox: BoxLTWH {
+            left: t.bbox[0] as f64,
+            top: t.bbox[1] as f64,
+            width: (t.bbox[2] - t.bbox[0]) as f64,
+            height: (t.bbox[3] - t.bbox[1]) as f64,
+        },
+        score: t.score,
+        class: t.class,
+    }
+}
+
+/// Tracks one sequence folder: its `det/det.txt` detections, frames decoded on a prefetch
+/// thread, offline FHE, HMF association. Returns MOTChallenge result rows.
+pub fn track_sequence(
+    compute: &Compute,
+    seq: &Sequence,
+    opts: &TrackOptions,
+    bar: &indicatif::ProgressBar,
+) -> Result<(Vec<TrackRow>, TrackSummary), FheError> {
+    let start = Instant::now();
+    let n = seq.len();
+    let det_path = seq.det_path.as_ref().ok_or_else(|| {
+        crate::io::IoError::invalid(&seq.dir, "no det/det.txt: HomView tracks given detections")
+    })?;
+    let mut dets: Vec<Vec<Detection>> = vec![Vec::new(); n];
+    for d in crate::io::read_detections(det_path, Some(n as u32))?.rows {
+        dets[d.frame as usize - 1].push(d);
+    }
+    let mut fcfg = opts.fhe.clone();
+    if !opts.use_fhe {
+        fcfg.interp = Interp::Time;
+    }
+    fcfg.mode = Mode::Offline;
+    let (w, h) = (seq.width as usize, seq.height as usize);
+    let mut engine = FheEngine::new(compute, fcfg, w, h);
+    let mut core = TrackerCore::new(opts.tracker.clone());
+    let mut rows = Vec::new();
+    let mut summary = TrackSummary {
+        frames: n,
+        ..Default::default()
+    };
+    // Without HMF the frames are never looked at: no decoding, no homographies.
+    if !opts.tracker.hmf {
+        for (t, d) in dets.iter().enumerate() {
+            let ta = Instant::now();
+            for tr in core.step(compute, t, &Homography::identity(), d)? {
+                rows.push(to_row(t, tr));
+            }
+            summary.ms_hmf += core.times.hmf;
+            summary.ms_assign += ta.elapsed().as_secs_f64() * 1e3 - core.times.hmf;
+            bar.inc(1);
+        }
+    } else {
+        let mut frames = FramePrefetcher::new(seq.frames.clone(), Some((seq.width, seq.height)), 8);
+        let mut feed = |emitted: Vec<crate::fhe::Emitted>,
+                        rows: &mut Vec<TrackRow>,
+                        summary: &mut TrackSummary|
+         -> Result<(), GpuError> {
+            for e in emitted {
+                summary.ms_homography += e.diag.ms;
+                if e.diag.source.is_fallback() {
+                    summary.fallbacks += 1;
+                }
+                let ta = Instant::now();
+                for tr in core.step(compute, e.index, &e.to_prev, &dets[e.index])? {
+                    rows.push(to_row(e.index, tr));
+                }
+                summary.ms_hmf += core.times.hmf;
+                summary.ms_assign += ta.elapsed().as_secs_f64() * 1e3 - core.times.hmf;
+                bar.inc(1);
+            }
+            Ok(())
+        };
+        for i in 0..n {
+            let td = Instant::now();
+            let frame = frames.next().ok_or_else(|| {
+                crate::io::IoError::invalid(&seq.frames[i], "frame decoder stopped")
+            })??;
+            summary.ms_decode += td.elapsed().as_secs_f64() * 1e3;
+            let rgba = pack_rgba(&frame.rgba);
+            let boxes = dets[i].iter().map(|d| d.bbox).collect();
+            let out = engine.push(i, rgba, boxes)?;
+            feed(out, &mut rows, &mut summary)?;
+        }
+        let out = engine.finish()?;
+        feed(out, &mut rows, &mut summary)?;
+    }
+    summary.seconds = start.elapsed().as_secs_f64();
+    let nf = n.max(1) as f64;
+    summary.ms_decode /= nf;
+    summary.ms_homography /= nf;
+    summary.ms_hmf /= nf;
+    summary.ms_assign /= nf;
+    summary.tracks = rows.iter().map(|r| r.id).max().unwrap_or(0);
+    rows.sort_by_key(|r| (r.frame, r.id));
+    Ok((rows, summary))
+}
+
+/// The tracker for embedding: one frame and its detections in, the frame's tracks out.
+/// Camera motion comes from online FHE (no look-ahead), so the answer is immediate.
+///
+/// ```no_run
+/// use homview::gpu::{Backend, Compute};
+/// use homview::io::mot::{BoxLTWH, Detection};
+/// use homview::track::{Tracker, TrackerConfig};
+///
+/// let compute = Compute::open(Backend::Auto, None).unwrap();
+/// let (w, h) = (1280, 720);
+/// let mut tracker = Tracker::new(&compute, TrackerConfig::default(), w, h);
+/// let frame = vec![0u8; w * h * 4]; // RGBA8, from your camera
+/// let dets = vec![Detection {
+///     frame: 1,
+///     bbox: BoxLTWH { left: 100.0, top: 80.0, width: 40.0, height: 24.0 },
+///     score: 0.9,
+///     class: 4,
+/// }];
+/// for track in tracker.step(&frame, &dets).unwrap() {
+///     println!("id {} at {:?}", track.id, track.bbox);
+/// }
+/// ```
+pub struct Tracker<'a> {
+    compute: &'a Compute,
+    engine: FheEngine<'a>,
+    core: TrackerCore,
+    index: usize,
+}
+
+impl<'a> Tracker<'a> {
+    pub fn new(compute: &'a Compute, config: TrackerConfig, width: usize, height: usize) -> Self {
+        let fhe = FheConfig {
+            mode: Mode::Online,
+            ..FheConfig::default()
+        };
+        Self {
+            compute,
+            engine: FheEngine::new(compute, fhe, width, height),
+            core: TrackerCore::new(config),
+            index: 0,
+        }
+    }
+
+    /// Tracks one RGBA8 frame (`width * height * 4` bytes) with its detections.
+    pub fn step(&mut self, rgba: &[u8], detections: &[Detection]) -> Result<&[Track], GpuError> {
+        let boxes = detections.iter().map(|d| d.bbox).collect();
+        let emitted = self.engine.push(self.index, pack_rgba(rgba), boxes)?;
+        let to_prev = emitted
+            .last()
+            .map(|e| e.to_prev)
+            .unwrap_or_else(Homography::identity);
+        let t = self.index;
+        self.index += 1;
+        self.core.step(self.compute, t, &to_prev, detections)
+    }
+}
