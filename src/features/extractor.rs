@@ -145,7 +145,8 @@ pub struct GpuFeatures {
 impl GpuFeatures {
     pub fn new(ctx: &GpuContext, width: usize, height: usize, cfg: &FeatureConfig) -> Self {
         let first = cfg.first_level_for(width);
-        let pyramid = GpuPyramid::new(ctx, width, height, first + cfg.levels);
+        // Two levels more than detection uses: FHE's coarse-to-fine guided search starts there.
+        let pyramid = GpuPyramid::new(ctx, width, height, first + cfg.levels + 2);
         let layout: PyramidLayout = pyramid.layout.clone();
         let smooth_src = include_str!("../../shaders/smooth.wgsl");
         let kernels = [
@@ -167,7 +168,13 @@ impl GpuFeatures {
         ];
         let tmp = StorageBuffer::new(ctx, "smooth tmp", layout.total_words);
         let smooth = StorageBuffer::new(ctx, "smooth", layout.total_words);
-        let det_levels: Vec<_> = layout.levels.iter().enumerate().skip(first).collect();
+        let det_levels: Vec<_> = layout
+            .levels
+            .iter()
+            .enumerate()
+            .skip(first)
+            .take(cfg.levels)
+            .collect();
         let score_words: usize = det_levels.iter().map(|(_, l)| l.width * l.height).sum();
         let total_slots: usize = det_levels
             .iter()

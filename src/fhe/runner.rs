@@ -284,7 +284,7 @@ impl<'a> FheEngine<'a> {
         step: Homography,
     ) -> Result<(), GpuError> {
         let pyramid = match self.compute {
-            Compute::Cpu => Some(pyramid_cpu(rgba, self.width, self.height, self.level() + 2)),
+            Compute::Cpu => Some(pyramid_cpu(rgba, self.width, self.height, self.level() + 3)),
             Compute::Gpu(ctx) => {
                 let gf = self.he.gpu_features().expect("GPU features");
                 let g = self
@@ -319,9 +319,17 @@ impl<'a> FheEngine<'a> {
         Ok(())
     }
 
-    fn coarse_level(&self) -> Option<usize> {
-        let l = self.level() + 1;
-        (self.width >> l >= 64 && self.height >> l >= 64).then_some(l)
+    /// Levels above the tracking level for the coarse-to-fine search, coarsest first.
+    fn coarse_levels(&self) -> Vec<usize> {
+        let l = self.level();
+        let have = match self.he.gpu_features() {
+            Some(gf) => gf.pyramid.layout.levels.len(),
+            None => l + 3,
+        };
+        (l + 1..(l + 3).min(have))
+            .rev()
+            .filter(|&c| self.width >> c >= 40 && self.height >> c >= 40)
+            .collect()
     }
 
     /// Runs the guided search on one level for points given in that level's pixels.
@@ -335,7 +343,7 @@ impl<'a> FheEngine<'a> {
         let key = self.key.as_ref().expect("a key frame");
         match self.compute {
             Compute::Cpu => {
-                let levels = self.level() + 2;
+                let levels = self.level() + 3;
                 let cur =
                     cur.get_or_insert_with(|| pyramid_cpu(rgba, self.width, self.height, levels));
                 let kp = key.pyramid.as_ref().expect("CPU key pyramid");
@@ -381,7 +389,7 @@ impl<'a> FheEngine<'a> {
             }
         }
         let mut cur = None;
-        if let Some(c) = self.coarse_level() {
+        for c in self.coarse_levels() {
             let pts: Vec<GuidedPoint> = key
                 .iter()
                 .zip(&predicted)
@@ -432,6 +440,7 @@ impl<'a> FheEngine<'a> {
         hk: &Homography,
         s: f64,
         pred: &Homography,
+        fallback: &Homography,
     ) -> Result<(Homography, Source, usize), GpuError> {
         match self.cfg.interp {
             Interp::Time => Ok((scale_rows(hk, s, s), Source::Derived, 0)),
@@ -441,47 +450,69 @@ impl<'a> FheEngine<'a> {
                 0,
             )),
             Interp::Alpha | Interp::Fit => {
-                let (src, dst) = self.measure(rgba, pred)?;
-                if src.len() < 12 {
-                    return Ok((*pred, Source::DerivedUnmeasured, src.len()));
+                let first = self.measure_and_fit(rgba, hk, pred)?;
+                if first.1 == Source::Derived {
+                    return Ok(first);
                 }
-                if self.cfg.interp == Interp::Alpha {
-                    let target: Vec<Point> = src
-                        .iter()
-                        .map(|p| hk.apply(p.0, p.1).unwrap_or(*p))
-                        .collect();
-                    return Ok(match paper_alphas(&src, &dst, &target) {
-                        Some((a1, a2)) => (scale_rows(hk, a1, a2), Source::Derived, src.len()),
-                        None => (*pred, Source::DerivedUnmeasured, src.len()),
-                    });
-                }
-                let rc = RansacConfig {
-                    threshold: 1.5,
-                    max_iterations: 200,
-                    min_iterations: 20,
-                    ..RansacConfig::default()
-                };
-                match ransac(&src, &dst, &rc) {
-                    Some(r)
-                        if r.count >= 12
-                            && self
-                                .cfg
-                                .he
-                                .gates
-                                .check(
-                                    &r.h,
-                                    self.width as f64,
-                                    self.height as f64,
-                                    r.count,
-                                    src.len(),
-                                )
-                                .is_ok() =>
-                    {
-                        Ok((r.h, Source::Derived, r.count))
+                // A second try from the fallback's prediction (offline: the time-interpolated
+                // key homography, which cannot drift), then the fallback itself.
+                if fallback != pred {
+                    let second = self.measure_and_fit(rgba, hk, fallback)?;
+                    if second.1 == Source::Derived {
+                        return Ok(second);
                     }
-                    _ => Ok((*pred, Source::DerivedUnmeasured, src.len())),
                 }
+                Ok((*fallback, Source::DerivedUnmeasured, first.2))
             }
+        }
+    }
+
+    /// Guided matching from `pred`, then the configured use of the measurement.
+    fn measure_and_fit(
+        &mut self,
+        rgba: &[u32],
+        hk: &Homography,
+        pred: &Homography,
+    ) -> Result<(Homography, Source, usize), GpuError> {
+        let (src, dst) = self.measure(rgba, pred)?;
+        if src.len() < 12 {
+            return Ok((*pred, Source::DerivedUnmeasured, src.len()));
+        }
+        if self.cfg.interp == Interp::Alpha {
+            let target: Vec<Point> = src
+                .iter()
+                .map(|p| hk.apply(p.0, p.1).unwrap_or(*p))
+                .collect();
+            return Ok(match paper_alphas(&src, &dst, &target) {
+                Some((a1, a2)) => (scale_rows(hk, a1, a2), Source::Derived, src.len()),
+                None => (*pred, Source::DerivedUnmeasured, src.len()),
+            });
+        }
+        let rc = RansacConfig {
+            threshold: 1.5,
+            max_iterations: 200,
+            min_iterations: 20,
+            ..RansacConfig::default()
+        };
+        match ransac(&src, &dst, &rc) {
+            Some(r)
+                if r.count >= 12
+                    && self
+                        .cfg
+                        .he
+                        .gates
+                        .check(
+                            &r.h,
+                            self.width as f64,
+                            self.height as f64,
+                            r.count,
+                            src.len(),
+                        )
+                        .is_ok() =>
+            {
+                Ok((r.h, Source::Derived, r.count))
+            }
+            _ => Ok((*pred, Source::DerivedUnmeasured, src.len())),
         }
     }
 
@@ -641,7 +672,7 @@ impl<'a> FheEngine<'a> {
             let (h, src, n) = if source.is_fallback() {
                 (pred, source, 0)
             } else {
-                self.derive(&p.rgba, &hk, s, &pred)?
+                self.derive(&p.rgba, &hk, s, &pred, &scale_rows(&hk, s, s))?
             };
             let ms = t1.elapsed().as_secs_f64() * 1e3;
             let before = prev.map(|x| x.1).unwrap_or_else(Homography::identity);
@@ -731,12 +762,12 @@ impl<'a> FheEngine<'a> {
             self.retry = true;
             // Fall through: derive this frame, try again at the next.
             let s = n as f64 / self.cfg.h as f64;
-            let (h, src, np) = self.derive(&rgba, &hk, s, &pred)?;
+            let (h, src, np) = self.derive(&rgba, &hk, s, &pred, &pred)?;
             let ms = t0.elapsed().as_secs_f64() * 1e3;
             return Ok(vec![self.emit(index, h, src, np, ms, rgba, boxes)]);
         }
         let s = n as f64 / self.cfg.h as f64;
-        let (h, src, np) = self.derive(&rgba, &hk, s, &pred)?;
+        let (h, src, np) = self.derive(&rgba, &hk, s, &pred, &pred)?;
         let ms = t0.elapsed().as_secs_f64() * 1e3;
         Ok(vec![self.emit(index, h, src, np, ms, rgba, boxes)])
     }

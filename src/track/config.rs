@@ -49,7 +49,7 @@ impl Default for TrackerConfig {
             match_tentative: 0.3,
             lost_buffer: 30,
             hmf: true,
-            velocity: true,
+            velocity: false,
             velocity_gain: 0.3,
             lost_growth: 0.02,
             class_aware: true,
