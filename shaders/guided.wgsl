@@ -1,7 +1,8 @@
 // Guided matching for FHE: each point of the key frame (a 7x7 template on one pyramid level) is
 // searched for in the current frame within +-4 pixels of where the interpolated homography puts
-// it, by the sum of absolute differences. One invocation per point.
-// Output per point (8 words): best dx + 4, best dy + 4, best SAD, the SADs at dx-1, dx+1, dy-1,
+// it, by the sum of absolute differences; the window radius is a parameter (wide on the coarse
+// levels of a coarse-to-fine search, narrow on the fine one). One invocation per point.
+// Output per point (8 words): best dx + 16, best dy + 16, best SAD, the SADs at dx-1, dx+1, dy-1,
 // dy+1 around the best (for a sub-pixel parabola; 0xffffffff past the window), valid (1/0).
 // A point whose template or window leaves the image is invalid. Ties keep the first in raster
 // order of (dy, dx). CPU twin: fhe::guided::guided_cpu.
@@ -13,7 +14,7 @@ struct Params {
     key_offset: u32,
     cur_offset: u32,
     points: u32,
-    _pad0: u32,
+    radius: i32, // at most 8
     _pad1: u32,
 }
 
@@ -23,7 +24,7 @@ struct Params {
 @group(0) @binding(3) var<storage, read> points: array<i32>; // kx, ky, px, py per point
 @group(0) @binding(4) var<storage, read_write> result: array<u32>;
 
-const R: i32 = 4;
+const BIAS: i32 = 16;
 const P: i32 = 3;
 const NONE: u32 = 0xffffffffu;
 
@@ -58,6 +59,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let px = points[4u * i + 2u];
     let py = points[4u * i + 3u];
     let o = 8u * i;
+    let R = p.radius;
     let w = i32(p.width);
     let h = i32(p.height);
     let key_in = kx - P >= 0 && ky - P >= 0 && kx + P < w && ky + P < h;
@@ -90,8 +92,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (bx < R) { r = sad(kx, ky, px + bx + 1, py + by); }
     if (by > -R) { u = sad(kx, ky, px + bx, py + by - 1); }
     if (by < R) { d = sad(kx, ky, px + bx, py + by + 1); }
-    result[o] = u32(bx + R);
-    result[o + 1u] = u32(by + R);
+    result[o] = u32(bx + BIAS);
+    result[o + 1u] = u32(by + BIAS);
     result[o + 2u] = best;
     result[o + 3u] = l;
     result[o + 4u] = r;

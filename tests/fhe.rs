@@ -145,10 +145,10 @@ fn guided_kernel_matches_cpu_twin() {
     guided.poison(&ctx);
     let mut enc = ctx.device.create_command_encoder(&Default::default());
     gp.encode(&ctx, &mut enc, &b);
-    guided.encode(&ctx, &mut enc, &pts, 0);
+    guided.encode(&ctx, &mut enc, &pts, 0, 4);
     ctx.queue.submit([enc.finish()]);
     let got = guided.read(&ctx, pts.len()).unwrap();
-    let want = guided_cpu(&pa.levels[0], &pb.levels[0], &pts);
+    let want = guided_cpu(&pa.levels[0], &pb.levels[0], &pts, 4);
     assert_eq!(got, want);
     let found = want.iter().zip(&pts).filter(|(r, p)| {
         r.valid && p.predicted.0 + r.dx == p.key.0 + 3 && p.predicted.1 + r.dy == p.key.1 - 2

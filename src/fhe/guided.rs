@@ -6,7 +6,10 @@
 use crate::features::pyramid::{GrayImage, PyramidLayout};
 use crate::gpu::{GpuContext, GpuError, Kernel, ReadbackBuffer, StorageBuffer};
 
+/// Default search radius (pixels of the level).
 pub const RADIUS: i32 = 4;
+/// Offset added to displacements in the kernel's output words.
+const BIAS: i32 = 16;
 pub const HALF_PATCH: i32 = 3;
 const NONE: u32 = u32::MAX;
 
@@ -32,8 +35,8 @@ pub struct GuidedRaw {
 impl GuidedRaw {
     fn from_words(w: &[u32]) -> Self {
         Self {
-            dx: w[0] as i32 - RADIUS,
-            dy: w[1] as i32 - RADIUS,
+            dx: w[0] as i32 - BIAS,
+            dy: w[1] as i32 - BIAS,
             sad: w[2],
             around: [w[3], w[4], w[5], w[6]],
             valid: w[7] == 1,
@@ -78,8 +81,13 @@ fn sad(key: &GrayImage, cur: &GrayImage, kx: i32, ky: i32, cx: i32, cy: i32) -> 
     s
 }
 
-/// CPU twin of `guided.wgsl`.
-pub fn guided_cpu(key: &GrayImage, cur: &GrayImage, points: &[GuidedPoint]) -> Vec<GuidedRaw> {
+/// CPU twin of `guided.wgsl` with search radius `radius` (at most 8).
+pub fn guided_cpu(
+    key: &GrayImage,
+    cur: &GrayImage,
+    points: &[GuidedPoint],
+    radius: i32,
+) -> Vec<GuidedRaw> {
     let (w, h) = (key.width as i32, key.height as i32);
     points
         .iter()
@@ -90,20 +98,20 @@ pub fn guided_cpu(key: &GrayImage, cur: &GrayImage, points: &[GuidedPoint]) -> V
                 && ky - HALF_PATCH >= 0
                 && kx + HALF_PATCH < w
                 && ky + HALF_PATCH < h;
-            let m = RADIUS + HALF_PATCH;
+            let m = radius + HALF_PATCH;
             let cur_in = px - m >= 0 && py - m >= 0 && px + m < w && py + m < h;
             if !(key_in && cur_in) {
                 return GuidedRaw {
-                    dx: NONE as i32 - RADIUS,
-                    dy: NONE as i32 - RADIUS,
+                    dx: NONE as i32 - BIAS,
+                    dy: NONE as i32 - BIAS,
                     sad: NONE,
                     around: [NONE; 4],
                     valid: false,
                 };
             }
             let (mut best, mut bx, mut by) = (NONE, 0, 0);
-            for dy in -RADIUS..=RADIUS {
-                for dx in -RADIUS..=RADIUS {
+            for dy in -radius..=radius {
+                for dx in -radius..=radius {
                     let s = sad(key, cur, kx, ky, px + dx, py + dy);
                     if s < best {
                         best = s;
@@ -118,10 +126,10 @@ pub fn guided_cpu(key: &GrayImage, cur: &GrayImage, points: &[GuidedPoint]) -> V
                 dy: by,
                 sad: best,
                 around: [
-                    if bx > -RADIUS { at(bx - 1, by) } else { NONE },
-                    if bx < RADIUS { at(bx + 1, by) } else { NONE },
-                    if by > -RADIUS { at(bx, by - 1) } else { NONE },
-                    if by < RADIUS { at(bx, by + 1) } else { NONE },
+                    if bx > -radius { at(bx - 1, by) } else { NONE },
+                    if bx < radius { at(bx + 1, by) } else { NONE },
+                    if by > -radius { at(bx, by - 1) } else { NONE },
+                    if by < radius { at(bx, by + 1) } else { NONE },
                 ],
                 valid: true,
             }
@@ -201,7 +209,9 @@ impl GpuGuided {
         encoder: &mut wgpu::CommandEncoder,
         points: &[GuidedPoint],
         level: usize,
+        radius: i32,
     ) {
+        assert!((1..=8).contains(&radius), "guided search radius 1..=8");
         let n = points.len().min(self.capacity);
         let l = self.layout.levels[level];
         self.params.write(
@@ -213,7 +223,7 @@ impl GpuGuided {
                 l.offset as u32,
                 l.offset as u32,
                 n as u32,
-                0,
+                radius as u32,
                 0,
             ],
         );

@@ -70,7 +70,7 @@ impl Default for FheConfig {
             mode: Mode::Offline,
             interp: Interp::Fit,
             he: HeConfig::default(),
-            max_points: 256,
+            max_points: 128,
             max_mean_abs: 14.0,
             level: 1,
         }
@@ -338,6 +338,7 @@ impl<'a> FheEngine<'a> {
         rgba: &[u32],
         pts: &[GuidedPoint],
         level: usize,
+        radius: i32,
         cur: &mut Option<Pyramid>,
     ) -> Result<Vec<super::guided::GuidedRaw>, GpuError> {
         let key = self.key.as_ref().expect("a key frame");
@@ -347,7 +348,12 @@ impl<'a> FheEngine<'a> {
                 let cur =
                     cur.get_or_insert_with(|| pyramid_cpu(rgba, self.width, self.height, levels));
                 let kp = key.pyramid.as_ref().expect("CPU key pyramid");
-                Ok(guided_cpu(&kp.levels[level], &cur.levels[level], pts))
+                Ok(guided_cpu(
+                    &kp.levels[level],
+                    &cur.levels[level],
+                    pts,
+                    radius,
+                ))
             }
             Compute::Gpu(ctx) => {
                 let gf = self.he.gpu_features().expect("GPU features");
@@ -358,7 +364,7 @@ impl<'a> FheEngine<'a> {
                     // Marks the pyramid of this frame as uploaded (no CPU copy on the GPU path).
                     *cur = Some(Pyramid { levels: Vec::new() });
                 }
-                g.encode(ctx, &mut enc, pts, level);
+                g.encode(ctx, &mut enc, pts, level, radius);
                 ctx.queue.submit([enc.finish()]);
                 g.read(ctx, pts.len())
             }
@@ -389,7 +395,8 @@ impl<'a> FheEngine<'a> {
             }
         }
         let mut cur = None;
-        for c in self.coarse_levels() {
+        let coarse = self.coarse_levels();
+        for &c in &coarse {
             let pts: Vec<GuidedPoint> = key
                 .iter()
                 .zip(&predicted)
@@ -398,7 +405,13 @@ impl<'a> FheEngine<'a> {
                     predicted: (to_level(p.0, c), to_level(p.1, c)),
                 })
                 .collect();
-            let raw = self.search(rgba, &pts, c, &mut cur)?;
+            // The coarsest level searches wide; the levels below only refine by a pixel or two.
+            let radius = if c == coarse.first().copied().unwrap_or(c) {
+                4
+            } else {
+                2
+            };
+            let raw = self.search(rgba, &pts, c, radius, &mut cur)?;
             // Where the coarse search is sure, move the prediction; else keep it.
             for ((p, g), r) in predicted.iter_mut().zip(&pts).zip(&raw) {
                 if let Some((dx, dy)) = r.displacement(self.cfg.max_mean_abs) {
@@ -417,7 +430,13 @@ impl<'a> FheEngine<'a> {
                 predicted: (to_level(p.0, l), to_level(p.1, l)),
             })
             .collect();
-        let raw = self.search(rgba, &pts, l, &mut cur)?;
+        let raw = self.search(
+            rgba,
+            &pts,
+            l,
+            if coarse.is_empty() { 4 } else { 2 },
+            &mut cur,
+        )?;
         let mut src = Vec::new();
         let mut dst = Vec::new();
         for (p, r) in pts.iter().zip(&raw) {
@@ -492,6 +511,8 @@ impl<'a> FheEngine<'a> {
             threshold: 1.5,
             max_iterations: 200,
             min_iterations: 20,
+            // Guided matches are nearly all inliers: one polished hypothesis is enough.
+            local_optimizations: 2,
             ..RansacConfig::default()
         };
         match ransac(&src, &dst, &rc) {

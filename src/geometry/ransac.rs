@@ -15,6 +15,8 @@ pub struct RansacConfig {
     pub min_iterations: usize,
     pub confidence: f64,
     pub seed: u64,
+    /// How many of the best raw hypotheses get local optimization at the end.
+    pub local_optimizations: usize,
 }
 
 impl Default for RansacConfig {
@@ -25,6 +27,7 @@ impl Default for RansacConfig {
             min_iterations: 200,
             confidence: 0.9999,
             seed: 0x5241_4e53_4143,
+            local_optimizations: 16,
         }
     }
 }
@@ -108,8 +111,8 @@ pub fn ransac(src: &[Point], dst: &[Point], cfg: &RansacConfig) -> Option<Ransac
     // The best raw hypotheses (by MSAC cost) are kept and each is locally optimized at the end:
     // different basins survive to the optimization, so a polished wrong model cannot shadow a
     // rough hypothesis of the right one.
-    const KEEP: usize = 16;
-    let mut top: Vec<(f64, usize, Homography)> = Vec::with_capacity(KEEP + 1);
+    let keep = cfg.local_optimizations.max(1);
+    let mut top: Vec<(f64, usize, Homography)> = Vec::with_capacity(keep + 1);
     let mut best_count = 0usize;
     let mut needed = cfg.max_iterations;
     let mut it = 0;
@@ -134,10 +137,10 @@ pub fn ransac(src: &[Point], dst: &[Point], cfg: &RansacConfig) -> Option<Ransac
             continue;
         };
         let (cost, count) = msac(&h);
-        if top.len() < KEEP || cost < top[top.len() - 1].0 {
+        if top.len() < keep || cost < top[top.len() - 1].0 {
             let at = top.partition_point(|t| t.0 <= cost);
             top.insert(at, (cost, count, h));
-            top.truncate(KEEP);
+            top.truncate(keep);
         }
         if count > best_count {
             best_count = count;

@@ -296,26 +296,38 @@ impl TrackerCore {
             })
             .map(|(i, d)| (i, ltrb(d)))
             .collect();
-        let high: Vec<(usize, Ltrb)> = all
-            .iter()
-            .copied()
-            .filter(|(i, _)| detections[*i].score >= cfg.high_score)
+        // Positions in `all` of the high- and low-score detections.
+        let high_pos: Vec<usize> = (0..all.len())
+            .filter(|&k| detections[all[k].0].score >= cfg.high_score)
             .collect();
-        let low: Vec<(usize, Ltrb)> = all
-            .iter()
-            .copied()
-            .filter(|(i, _)| detections[*i].score < cfg.high_score)
+        let low_pos: Vec<usize> = (0..all.len())
+            .filter(|&k| detections[all[k].0].score < cfg.high_score)
             .collect();
+        let high: Vec<(usize, Ltrb)> = high_pos.iter().map(|&k| all[k]).collect();
+        let low: Vec<(usize, Ltrb)> = low_pos.iter().map(|&k| all[k]).collect();
         let t_hmf = std::time::Instant::now();
-        let mut hmf_ms = 0.0;
         let mut assign_ms = 0.0;
+        // One HMF matrix per frame (every track against every detection, one GPU round trip);
+        // the stages below read their blocks of it.
+        let every: Vec<usize> = (0..self.tracks.len()).collect();
+        let full = self.similarity(compute, &every, &all, t)?;
+        let na = all.len();
+        let block = |rows: &[usize], cols: &[usize]| -> Vec<f32> {
+            let mut m = Vec::with_capacity(rows.len() * cols.len());
+            for &r in rows {
+                for &c in cols {
+                    m.push(full[r * na + c]);
+                }
+            }
+            m
+        };
+        let hmf_ms = t_hmf.elapsed().as_secs_f64() * 1e3;
 
         // Stage 1: high-score detections against tracked and lost tracks.
         let pool: Vec<usize> = (0..self.tracks.len())
             .filter(|&i| self.tracks[i].state != TrackState::Tentative)
             .collect();
-        let sim = self.similarity(compute, &pool, &high, t)?;
-        hmf_ms += t_hmf.elapsed().as_secs_f64() * 1e3;
+        let sim = block(&pool, &high_pos);
         let ta = std::time::Instant::now();
         let cost: Vec<f32> = sim.iter().map(|s| 1.0 - s).collect();
         let m1 = assign_with_limit(&cost, pool.len(), high.len(), 1.0 - cfg.match_high);
@@ -334,9 +346,7 @@ impl TrackerCore {
             .copied()
             .filter(|&i| !track_used[i] && self.tracks[i].state == TrackState::Tracked)
             .collect();
-        let th = std::time::Instant::now();
-        let sim2 = self.similarity(compute, &rest, &low, t)?;
-        hmf_ms += th.elapsed().as_secs_f64() * 1e3;
+        let sim2 = block(&rest, &low_pos);
         let cost2: Vec<f32> = sim2.iter().map(|s| 1.0 - s).collect();
         for (r, c) in assign_with_limit(&cost2, rest.len(), low.len(), 1.0 - cfg.match_low) {
             let (i, (di, b)) = (rest[r], low[c]);
@@ -354,9 +364,8 @@ impl TrackerCore {
             .collect();
         let left: Vec<usize> = (0..high.len()).filter(|&c| !det_used[c]).collect();
         let left_dets: Vec<(usize, Ltrb)> = left.iter().map(|&c| high[c]).collect();
-        let th = std::time::Instant::now();
-        let sim3 = self.similarity(compute, &tentative, &left_dets, t)?;
-        hmf_ms += th.elapsed().as_secs_f64() * 1e3;
+        let left_pos: Vec<usize> = left.iter().map(|&c| high_pos[c]).collect();
+        let sim3 = block(&tentative, &left_pos);
         let cost3: Vec<f32> = sim3.iter().map(|s| 1.0 - s).collect();
         let mut remove = vec![false; self.tracks.len()];
         let mut tent_used = vec![false; tentative.len()];
