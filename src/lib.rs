@@ -13,5 +13,6 @@ pub mod geometry;
 pub mod gpu;
 pub mod hmf;
 pub mod io;
+pub mod render;
 pub mod synth;
 pub mod track;
