@@ -278,6 +278,12 @@ impl GpuHmf {
         Ok(out)
     }
 
+    /// Caps the entries per dispatch (tests of the chunked path).
+    #[doc(hidden)]
+    pub fn set_max_entries(&mut self, n: usize) {
+        self.max_entries = n.max(1);
+    }
+
     /// Sentinel in the output (tests).
     #[doc(hidden)]
     pub fn poison(&self, ctx: &GpuContext) {

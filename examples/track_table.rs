@@ -1,0 +1,111 @@
+//! The tracker's ablation table, measured: HOTA, IDF1, MOTA and IDSW per synthetic preset (over
+//! several seeds, combined with TrackEval's rules) for full HomView, --no-hmf, --no-fhe, the
+//! velocity model, and h in 1, 5, 10, 20. Run:
+//! `cargo run --release --example track_table -- [FRAMES] [WxH] [seeds e.g. 1,2]`
+//! (defaults: 150 frames, 1280x720, seeds 1,2).
+
+use homview::eval::{evaluate_sequence, Protocol, Stats};
+use homview::gpu::{Backend, Compute};
+use homview::synth::{self, Preset, SynthConfig};
+use homview::track::{track_sequence, TrackOptions};
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let frames: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(150);
+    let (w, h) = args
+        .get(2)
+        .and_then(|s| s.split_once('x'))
+        .map(|(a, b)| (a.parse().unwrap(), b.parse().unwrap()))
+        .unwrap_or((1280u32, 720u32));
+    let seeds: Vec<u64> = args
+        .get(3)
+        .map(|s| s.split(',').map(|x| x.parse().unwrap()).collect())
+        .unwrap_or(vec![1, 2]);
+    let compute = Compute::open(Backend::Auto, None).expect("compute");
+    let root = std::env::temp_dir().join("homview-track-table");
+    let variants: Vec<(&str, Box<dyn Fn(&mut TrackOptions)>)> = vec![
+        ("HomView (h=10)", Box::new(|_o: &mut TrackOptions| {})),
+        (
+            "--no-hmf",
+            Box::new(|o: &mut TrackOptions| o.tracker.hmf = false),
+        ),
+        (
+            "--no-fhe",
+            Box::new(|o: &mut TrackOptions| o.use_fhe = false),
+        ),
+        (
+            "velocity=true",
+            Box::new(|o: &mut TrackOptions| o.tracker.velocity = true),
+        ),
+        ("h=1", Box::new(|o: &mut TrackOptions| o.fhe.h = 1)),
+        ("h=5", Box::new(|o: &mut TrackOptions| o.fhe.h = 5)),
+        ("h=20", Box::new(|o: &mut TrackOptions| o.fhe.h = 20)),
+    ];
+    println!(
+        "{} frames {}x{}, seeds {:?}, {}",
+        frames,
+        w,
+        h,
+        seeds,
+        compute.name()
+    );
+    println!("| preset | variant | HOTA | IDF1 | MOTA | IDSW | fps |");
+    println!("| --- | --- | --- | --- | --- | --- | --- |");
+    let mut overall: Vec<(Stats, f64, usize)> = variants
+        .iter()
+        .map(|_| (Stats::default(), 0.0, 0))
+        .collect();
+    for preset in Preset::ALL {
+        let seqs: Vec<_> = seeds
+            .iter()
+            .map(|&s| {
+                synth::generate(&SynthConfig::new(preset, s, frames, w, h), &root).expect("synth")
+            })
+            .collect();
+        for (vi, (name, apply)) in variants.iter().enumerate() {
+            let mut stats = Stats::default();
+            let (mut secs, mut nframes) = (0.0, 0);
+            for s in &seqs {
+                let seq = homview::io::Sequence::open(&s.dir).expect("seq");
+                let mut opts = TrackOptions::default();
+                apply(&mut opts);
+                let bar = indicatif::ProgressBar::hidden();
+                let (rows, sum) = track_sequence(&compute, &seq, &opts, &bar).expect("track");
+                let gt = homview::io::read_gt(&s.dir.join("gt/gt.txt"), None)
+                    .expect("gt")
+                    .rows;
+                let r = evaluate_sequence(&seq.name, &gt, &rows, frames, Protocol::Default)
+                    .expect("eval");
+                stats.add(&r.stats);
+                secs += sum.seconds;
+                nframes += sum.frames;
+            }
+            let m = stats.summary();
+            println!(
+                "| {} | {} | {:.1} | {:.1} | {:.1} | {} | {:.0} |",
+                preset.name(),
+                name,
+                100.0 * m.hota,
+                100.0 * m.idf1,
+                100.0 * m.mota,
+                m.idsw,
+                nframes as f64 / secs
+            );
+            overall[vi].0.add(&stats);
+            overall[vi].1 += secs;
+            overall[vi].2 += nframes;
+        }
+    }
+    for ((name, _), (stats, secs, n)) in variants.iter().zip(&overall) {
+        let m = stats.summary();
+        println!(
+            "| ALL | {} | {:.1} | {:.1} | {:.1} | {} | {:.0} |",
+            name,
+            100.0 * m.hota,
+            100.0 * m.idf1,
+            100.0 * m.mota,
+            m.idsw,
+            *n as f64 / secs
+        );
+    }
+}

@@ -1,0 +1,118 @@
+//! The tracker: configuration, the sequence runner against ground truth (HMF must beat plain
+//! IoU when the camera moves), and the embedding API.
+
+mod common;
+
+use homview::eval::{evaluate_sequence, Protocol};
+use homview::gpu::Compute;
+use homview::synth::{self, Preset, SynthConfig};
+use homview::track::{track_sequence, TrackOptions, Tracker, TrackerConfig};
+
+fn compute() -> Compute {
+    match common::gpu() {
+        Some(c) => Compute::Gpu(c),
+        None => Compute::Cpu,
+    }
+}
+
+#[test]
+fn config_from_toml_and_overrides() {
+    let dir = std::env::temp_dir().join(format!("homview-cfg-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("t.toml");
+    std::fs::write(&p, "high_score = 0.7\nlost_buffer = 12\n").unwrap();
+    let c = TrackerConfig::from_toml_file(&p).unwrap();
+    assert_eq!((c.high_score, c.lost_buffer), (0.7, 12));
+    assert_eq!(
+        c.low_score,
+        TrackerConfig::default().low_score,
+        "unset fields keep defaults"
+    );
+    let o = c
+        .with_overrides(&["match_high=0.25".into(), "hmf=false".into()])
+        .unwrap();
+    assert_eq!((o.match_high, o.hmf, o.high_score), (0.25, false, 0.7));
+    assert!(c
+        .with_overrides(&["nonsense=1".into()])
+        .unwrap_err()
+        .contains("nonsense"));
+    assert!(c.with_overrides(&["high_score".into()]).is_err());
+    std::fs::write(&p, "high_scor = 0.7\n").unwrap();
+    assert!(TrackerConfig::from_toml_file(&p)
+        .unwrap_err()
+        .contains("high_scor"));
+}
+
+#[test]
+fn hmf_beats_plain_iou_when_the_camera_moves() {
+    let compute = compute();
+    let root = std::env::temp_dir().join(format!("homview-track-{}", std::process::id()));
+    let s = synth::generate(&SynthConfig::new(Preset::Jerky, 5, 60, 640, 360), &root).unwrap();
+    let seq = homview::io::Sequence::open(&s.dir).unwrap();
+    let gt = homview::io::read_gt(&s.dir.join("gt/gt.txt"), None)
+        .unwrap()
+        .rows;
+    let score = |opts: &TrackOptions| {
+        let bar = indicatif::ProgressBar::hidden();
+        let (rows, sum) = track_sequence(&compute, &seq, opts, &bar).unwrap();
+        assert_eq!(sum.frames, 60);
+        assert!(rows
+            .iter()
+            .all(|r| r.frame >= 1 && r.frame <= 60 && r.id >= 1));
+        evaluate_sequence("jerky", &gt, &rows, 60, Protocol::Default)
+            .unwrap()
+            .stats
+            .summary()
+    };
+    let full = score(&TrackOptions::default());
+    let mut plain = TrackOptions::default();
+    plain.tracker.hmf = false;
+    let base = score(&plain);
+    eprintln!(
+        "HMF: HOTA {:.3} IDSW {} | plain IoU: HOTA {:.3} IDSW {}",
+        full.hota, full.idsw, base.hota, base.idsw
+    );
+    assert!(
+        full.hota > base.hota + 0.1,
+        "HMF {:.3} vs plain IoU {:.3}",
+        full.hota,
+        base.hota
+    );
+    assert!(full.idsw < base.idsw);
+    // At 640x360 many objects are too small for the simulated detector: recall bounds MOTA.
+    assert!(full.hota > 0.45 && full.mota > 0.45, "{full:?}");
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn embedding_api_keeps_identities_across_frames() {
+    let compute = compute();
+    let root = std::env::temp_dir().join(format!("homview-embed-{}", std::process::id()));
+    let s = synth::generate(&SynthConfig::new(Preset::Pan, 6, 20, 480, 270), &root).unwrap();
+    let dets = homview::io::read_detections(&s.dir.join("det/det.txt"), None)
+        .unwrap()
+        .rows;
+    let mut tracker = Tracker::new(&compute, TrackerConfig::default(), 480, 270);
+    let mut ids_per_frame = Vec::new();
+    for f in 1..=20u32 {
+        let img = image::open(s.dir.join(format!("img1/{f:06}.jpg")))
+            .unwrap()
+            .to_rgba8();
+        let these: Vec<_> = dets.iter().filter(|d| d.frame == f).copied().collect();
+        let tracks = tracker.step(img.as_raw(), &these).unwrap();
+        ids_per_frame.push(
+            tracks
+                .iter()
+                .map(|t| t.id)
+                .collect::<std::collections::BTreeSet<_>>(),
+        );
+    }
+    // Most identities of frame 10 are still there at frame 11.
+    let kept = ids_per_frame[9].intersection(&ids_per_frame[10]).count();
+    assert!(
+        ids_per_frame[9].len() > 5 && kept * 10 >= ids_per_frame[9].len() * 7,
+        "{kept} of {}",
+        ids_per_frame[9].len()
+    );
+    let _ = std::fs::remove_dir_all(&root);
+}
