@@ -38,11 +38,13 @@ fn cur_px(x: i32, y: i32) -> i32 {
     return i32((w >> ((u32(x) & 3u) * 8u)) & 255u);
 }
 
-fn sad(kx: i32, ky: i32, cx: i32, cy: i32) -> u32 {
+// SAD after removing `off`, the mean brightness difference of the two templates at the
+// prediction, so an exposure change between the key frame and this one does not break matching.
+fn sad(kx: i32, ky: i32, cx: i32, cy: i32, off: i32) -> u32 {
     var s = 0u;
     for (var oy = -P; oy <= P; oy = oy + 1) {
         for (var ox = -P; ox <= P; ox = ox + 1) {
-            s = s + u32(abs(key_px(kx + ox, ky + oy) - cur_px(cx + ox, cy + oy)));
+            s = s + u32(abs(key_px(kx + ox, ky + oy) - cur_px(cx + ox, cy + oy) - off));
         }
     }
     return s;
@@ -71,12 +73,21 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         result[o + 7u] = 0u;
         return;
     }
+    var sk = 0;
+    var sc = 0;
+    for (var oy = -P; oy <= P; oy = oy + 1) {
+        for (var ox = -P; ox <= P; ox = ox + 1) {
+            sk = sk + key_px(kx + ox, ky + oy);
+            sc = sc + cur_px(px + ox, py + oy);
+        }
+    }
+    let off = (sk - sc) / ((2 * P + 1) * (2 * P + 1));
     var best = NONE;
     var bx = 0;
     var by = 0;
     for (var dy = -R; dy <= R; dy = dy + 1) {
         for (var dx = -R; dx <= R; dx = dx + 1) {
-            let s = sad(kx, ky, px + dx, py + dy);
+            let s = sad(kx, ky, px + dx, py + dy, off);
             if (s < best) {
                 best = s;
                 bx = dx;
@@ -88,10 +99,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     var r = NONE;
     var u = NONE;
     var d = NONE;
-    if (bx > -R) { l = sad(kx, ky, px + bx - 1, py + by); }
-    if (bx < R) { r = sad(kx, ky, px + bx + 1, py + by); }
-    if (by > -R) { u = sad(kx, ky, px + bx, py + by - 1); }
-    if (by < R) { d = sad(kx, ky, px + bx, py + by + 1); }
+    if (bx > -R) { l = sad(kx, ky, px + bx - 1, py + by, off); }
+    if (bx < R) { r = sad(kx, ky, px + bx + 1, py + by, off); }
+    if (by > -R) { u = sad(kx, ky, px + bx, py + by - 1, off); }
+    if (by < R) { d = sad(kx, ky, px + bx, py + by + 1, off); }
     result[o] = u32(bx + BIAS);
     result[o + 1u] = u32(by + BIAS);
     result[o + 2u] = best;

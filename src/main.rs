@@ -47,6 +47,10 @@ enum Command {
         /// Output root; the sequence goes to OUT/<preset>-s<seed>/.
         #[arg(long)]
         out: PathBuf,
+        /// Hard conditions: exposure changes, motion blur, heavy JPEG compression
+        /// (the sequence is named <preset>-s<seed>-hard).
+        #[arg(long)]
+        degrade: bool,
     },
     /// Estimate the homography mapping pixels of IMG_A to pixels of IMG_B (key-frame HE).
     Homography {
@@ -180,8 +184,10 @@ fn run(cli: Cli) -> Result<()> {
             frames,
             size,
             out,
+            degrade,
         } => {
             let mut cfg = SynthConfig::new(preset, seed, frames, size.0, size.1);
+            cfg.degrade = degrade;
             cfg.progress = true;
             let s = synth::generate(&cfg, &out)
                 .with_context(|| format!("writing {}", out.join(cfg.name()).display()))?;

@@ -69,16 +69,31 @@ impl GuidedRaw {
     }
 }
 
-fn sad(key: &GrayImage, cur: &GrayImage, kx: i32, ky: i32, cx: i32, cy: i32) -> u32 {
+/// SAD after removing `off`, the templates' mean brightness difference at the prediction.
+#[allow(clippy::too_many_arguments)]
+fn sad(key: &GrayImage, cur: &GrayImage, kx: i32, ky: i32, cx: i32, cy: i32, off: i32) -> u32 {
     let mut s = 0u32;
     for oy in -HALF_PATCH..=HALF_PATCH {
         for ox in -HALF_PATCH..=HALF_PATCH {
             let a = key.get((kx + ox) as usize, (ky + oy) as usize) as i32;
             let b = cur.get((cx + ox) as usize, (cy + oy) as usize) as i32;
-            s += (a - b).unsigned_abs();
+            s += (a - b - off).unsigned_abs();
         }
     }
     s
+}
+
+/// Mean brightness difference (truncated, as the kernel's i32 division) of the key template
+/// and the current patch at the prediction.
+fn brightness_offset(key: &GrayImage, cur: &GrayImage, kx: i32, ky: i32, px: i32, py: i32) -> i32 {
+    let (mut sk, mut sc) = (0i32, 0i32);
+    for oy in -HALF_PATCH..=HALF_PATCH {
+        for ox in -HALF_PATCH..=HALF_PATCH {
+            sk += key.get((kx + ox) as usize, (ky + oy) as usize) as i32;
+            sc += cur.get((px + ox) as usize, (py + oy) as usize) as i32;
+        }
+    }
+    (sk - sc) / ((2 * HALF_PATCH + 1) * (2 * HALF_PATCH + 1))
 }
 
 /// CPU twin of `guided.wgsl` with search radius `radius` (at most 8).
@@ -109,10 +124,11 @@ pub fn guided_cpu(
                     valid: false,
                 };
             }
+            let off = brightness_offset(key, cur, kx, ky, px, py);
             let (mut best, mut bx, mut by) = (NONE, 0, 0);
             for dy in -radius..=radius {
                 for dx in -radius..=radius {
-                    let s = sad(key, cur, kx, ky, px + dx, py + dy);
+                    let s = sad(key, cur, kx, ky, px + dx, py + dy, off);
                     if s < best {
                         best = s;
                         bx = dx;
@@ -120,7 +136,7 @@ pub fn guided_cpu(
                     }
                 }
             }
-            let at = |dx: i32, dy: i32| sad(key, cur, kx, ky, px + dx, py + dy);
+            let at = |dx: i32, dy: i32| sad(key, cur, kx, ky, px + dx, py + dy, off);
             GuidedRaw {
                 dx: bx,
                 dy: by,

@@ -247,3 +247,37 @@ pub fn render(
         visible,
     }
 }
+
+/// Camera-side degradations of a rendered frame: exposure gain and motion blur along the
+/// image motion `blur` (pixels during the exposure), as real drone footage has.
+pub fn degrade(rgb: &mut [u8], width: usize, height: usize, gain: f32, blur: (f64, f64)) {
+    let len = (blur.0 * blur.0 + blur.1 * blur.1).sqrt();
+    let taps = len.ceil().clamp(1.0, 24.0) as usize;
+    let src = rgb.to_vec();
+    for y in 0..height {
+        for x in 0..width {
+            let mut acc = [0f32; 3];
+            for k in 0..taps {
+                let s = if taps == 1 {
+                    0.0
+                } else {
+                    k as f64 / (taps - 1) as f64 - 0.5
+                };
+                let sx = (x as f64 + s * blur.0)
+                    .round()
+                    .clamp(0.0, width as f64 - 1.0) as usize;
+                let sy = (y as f64 + s * blur.1)
+                    .round()
+                    .clamp(0.0, height as f64 - 1.0) as usize;
+                let i = (sy * width + sx) * 3;
+                for c in 0..3 {
+                    acc[c] += src[i + c] as f32;
+                }
+            }
+            let o = (y * width + x) * 3;
+            for c in 0..3 {
+                rgb[o + c] = (acc[c] / taps as f32 * gain).round().clamp(0.0, 255.0) as u8;
+            }
+        }
+    }
+}

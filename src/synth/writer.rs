@@ -31,6 +31,9 @@ pub struct SynthConfig {
     pub hfov_deg: f64,
     /// JPEG quality of the frames.
     pub jpeg_quality: u8,
+    /// Hard conditions: exposure changes, motion blur from camera motion, heavy JPEG
+    /// compression (quality 35). The name gets a `-hard` suffix.
+    pub degrade: bool,
     /// Show a progress bar on stderr.
     pub progress: bool,
 }
@@ -46,13 +49,15 @@ impl SynthConfig {
             fps: 30.0,
             hfov_deg: 60.0,
             jpeg_quality: 90,
+            degrade: false,
             progress: false,
         }
     }
 
     /// Folder name of the sequence: `<preset>-s<seed>`.
     pub fn name(&self) -> String {
-        format!("{}-s{}", self.preset.name(), self.seed)
+        let suffix = if self.degrade { "-hard" } else { "" };
+        format!("{}-s{}{suffix}", self.preset.name(), self.seed)
     }
 }
 
@@ -214,15 +219,35 @@ fn generate_into(cfg: &SynthConfig, dir: &Path) -> Result<SynthSummary, IoError>
                     return;
                 };
                 let noise_seed = cfg.seed ^ ((index as u64) << 20) ^ 0x5eed;
-                let frame = render(camera, &poses[index], texture, &objs, noise_seed);
+                let mut frame = render(camera, &poses[index], texture, &objs, noise_seed);
+                let mut quality = cfg.jpeg_quality;
+                if cfg.degrade {
+                    // Exposure drifts and jumps; blur follows the image motion of the centre.
+                    let t = index as f64 / cfg.fps;
+                    let gain = (1.0
+                        + 0.25 * (0.7 * t).sin()
+                        + 0.15 * (2.3 * t + 1.0).sin().signum() * ((index / 17) % 2) as f64)
+                        as f32;
+                    let prev = &poses[index.saturating_sub(1)];
+                    let (cx, cy) = (camera.width as f64 / 2.0, camera.height as f64 / 2.0);
+                    let g0 = camera.ground_to_image(prev);
+                    let g1 = camera.ground_to_image(&poses[index]);
+                    let blur = g1
+                        .inverse()
+                        .and_then(|inv| g0.after(&inv).apply(cx, cy))
+                        .map(|p| (0.6 * (cx - p.0), 0.6 * (cy - p.1)))
+                        .unwrap_or((0.0, 0.0));
+                    super::render::degrade(
+                        &mut frame.rgb,
+                        camera.width as usize,
+                        camera.height as usize,
+                        gain,
+                        blur,
+                    );
+                    quality = 35;
+                }
                 let path = dir.join("img1").join(format!("{:06}.jpg", index + 1));
-                let result = write_jpeg(
-                    &path,
-                    &frame.rgb,
-                    camera.width,
-                    camera.height,
-                    cfg.jpeg_quality,
-                );
+                let result = write_jpeg(&path, &frame.rgb, camera.width, camera.height, quality);
                 let visible = frame
                     .visible
                     .into_iter()
