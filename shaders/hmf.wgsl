@@ -129,6 +129,12 @@ fn quad_iou(q: Quad, bx: vec4<f32>) -> f32 {
     if (!q.ok) {
         return 0.0;
     }
+    // Most pairs are far apart: no overlap of the bounding boxes, no clipping needed.
+    let lo = min(min(q.p0, q.p1), min(q.p2, q.p3));
+    let hi = max(max(q.p0, q.p1), max(q.p2, q.p3));
+    if (hi.x <= bx.x || hi.y <= bx.y || lo.x >= bx.z || lo.y >= bx.w) {
+        return 0.0;
+    }
     let inter = clipped_area(q, bx);
     let uni = shoelace4(q) + (bx.z - bx.x) * (bx.w - bx.y) - inter;
     if (!(uni > 0.0)) {

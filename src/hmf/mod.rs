@@ -132,6 +132,18 @@ fn quad_iou(q: &Quad, b: &Ltrb) -> f32 {
     if !q.ok {
         return 0.0;
     }
+    // Most pairs are far apart: no overlap of the bounding boxes, no clipping needed.
+    let lo = q.p.iter().fold((f32::INFINITY, f32::INFINITY), |a, p| {
+        (a.0.min(p.0), a.1.min(p.1))
+    });
+    let hi =
+        q.p.iter()
+            .fold((f32::NEG_INFINITY, f32::NEG_INFINITY), |a, p| {
+                (a.0.max(p.0), a.1.max(p.1))
+            });
+    if hi.0 <= b[0] || hi.1 <= b[1] || lo.0 >= b[2] || lo.1 >= b[3] {
+        return 0.0;
+    }
     let inter = clipped_area(q, b);
     let uni = shoelace4(q) + (b[2] - b[0]) * (b[3] - b[1]) - inter;
     if !(uni > 0.0) {

@@ -36,6 +36,8 @@ pub struct SynthConfig {
     pub degrade: bool,
     /// Show a progress bar on stderr.
     pub progress: bool,
+    /// Objects per frame to aim for (default: a seeded draw between 45 and 100).
+    pub density: Option<f64>,
 }
 
 impl SynthConfig {
@@ -51,6 +53,7 @@ impl SynthConfig {
             jpeg_quality: 90,
             degrade: false,
             progress: false,
+            density: None,
         }
     }
 
@@ -170,7 +173,8 @@ fn generate_into(cfg: &SynthConfig, dir: &Path) -> Result<SynthSummary, IoError>
     };
     // Objects per frame in view, like VisDrone; far parts of oblique views hold many tiny ones
     // that are missed, so spawn for somewhat more.
-    let per_frame = rng.random_range(45.0..100.0);
+    let drawn = rng.random_range(45.0..100.0);
+    let per_frame = cfg.density.unwrap_or(drawn);
     let count = ((per_frame * region_area / mean_area.max(1.0)) as usize).clamp(20, 6000);
     let mut objects = spawn(cfg.seed, &roads, region, count);
     let recurring: Vec<Object> = (0..rng.random_range(4..10))

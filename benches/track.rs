@@ -1,0 +1,46 @@
+//! End-to-end tracking speed at 1280x720 with about 100 objects per frame and h = 10: JPEG
+//! decoding (prefetch thread), key-frame HE, FHE, HMF and association, on a synthetic pan
+//! sequence; and, in the same run as the baseline, plain IoU association without homographies.
+//! Run: `cargo bench --bench track`.
+
+use homview::gpu::{Backend, Compute};
+use homview::synth::{self, Preset, SynthConfig};
+use homview::track::{track_sequence, TrackOptions};
+
+fn main() {
+    let compute = Compute::open(Backend::Auto, None).expect("compute");
+    println!("compute: {}", compute.name());
+    let root = std::env::temp_dir().join("homview-bench-track");
+    let mut cfg = SynthConfig::new(Preset::Pan, 7, 300, 1280, 720);
+    cfg.density = Some(130.0);
+    let s = synth::generate(&cfg, &root).expect("synth");
+    let seq = homview::io::Sequence::open(&s.dir).expect("seq");
+    println!(
+        "{}: {} frames 1280x720, {:.0} ground-truth objects per frame, {:.0} detections per frame",
+        seq.name,
+        s.frames,
+        s.gt_rows as f64 / s.frames as f64,
+        s.det_rows as f64 / s.frames as f64
+    );
+    for (label, hmf) in [
+        ("HomView (HMF, FHE h=10)", true),
+        ("plain IoU, no homographies", false),
+    ] {
+        let mut fps = Vec::new();
+        let mut last = None;
+        for _ in 0..3 {
+            let mut opts = TrackOptions::default();
+            opts.tracker.hmf = hmf;
+            let bar = indicatif::ProgressBar::hidden();
+            let (_, sum) = track_sequence(&compute, &seq, &opts, &bar).expect("track");
+            fps.push(sum.fps());
+            last = Some(sum);
+        }
+        fps.sort_by(f64::total_cmp);
+        let sum = last.expect("three runs");
+        println!(
+            "{label}: median {:.1} fps end to end (runs {:.1} / {:.1} / {:.1}); ms/frame: decode wait {:.2}, homography {:.2}, hmf {:.2}, assign {:.2}",
+            fps[1], fps[0], fps[1], fps[2], sum.ms_decode, sum.ms_homography, sum.ms_hmf, sum.ms_assign
+        );
+    }
+}
