@@ -5,6 +5,7 @@
 //! [`synth`] (synthetic moving-camera sequences with exact ground truth), [`eval`] (HOTA, CLEAR
 //! and Identity metrics as TrackEval defines them), [`assign`] (linear assignment).
 
+pub mod appearance;
 pub mod assign;
 pub mod eval;
 pub mod features;

@@ -91,6 +91,13 @@ enum Command {
         /// Also write VisDrone-format results (with the class column).
         #[arg(long)]
         visdrone: bool,
+        /// Turn VCIL (view-centric appearance) off.
+        #[arg(long)]
+        no_vcil: bool,
+        /// External embeddings from your own ReID model, replacing the built-in descriptor:
+        /// text lines `frame,left,top,width,height,v1,...,vD` matching det.txt lines.
+        #[arg(long)]
+        embeddings: Option<PathBuf>,
     },
     /// Write the per-frame homographies the tracker uses (homography.txt format).
     Fhe {
@@ -283,6 +290,8 @@ fn run(cli: Cli) -> Result<()> {
             config,
             sets,
             visdrone,
+            no_vcil,
+            embeddings,
         } => {
             if h == 0 {
                 bail!("--h must be at least 1");
@@ -295,6 +304,9 @@ fn run(cli: Cli) -> Result<()> {
             if no_hmf {
                 tracker.hmf = false;
             }
+            if no_vcil {
+                tracker.vcil = false;
+            }
             let compute = Compute::open(cli.backend, cli.adapter.as_deref())?;
             let opts = TrackOptions {
                 tracker,
@@ -303,6 +315,12 @@ fn run(cli: Cli) -> Result<()> {
                     ..FheConfig::default()
                 },
                 use_fhe: !no_fhe,
+                embeddings: match &embeddings {
+                    Some(p) => Some(std::sync::Arc::new(
+                        homview::appearance::embeddings::Embeddings::read(p)?,
+                    )),
+                    None => None,
+                },
             };
             let mut totals = (0usize, 0f64);
             for dir in &seq_dirs {
@@ -327,8 +345,8 @@ fn run(cli: Cli) -> Result<()> {
                     )?;
                 }
                 println!(
-                    "{}: {} frames in {:.2} s ({:.1} fps, decoding included), {} tracks, {} homography fallbacks; ms/frame: decode wait {:.2}, homography {:.2}, hmf {:.2}, assign {:.2} -> {}",
-                    seq.name, s.frames, s.seconds, s.fps(), s.tracks, s.fallbacks, s.ms_decode, s.ms_homography, s.ms_hmf, s.ms_assign, out.display()
+                    "{}: {} frames in {:.2} s ({:.1} fps, decoding included), {} tracks, {} homography fallbacks; ms/frame: decode wait {:.2}, homography {:.2}, appearance {:.2}, hmf {:.2}, assign {:.2} -> {}",
+                    seq.name, s.frames, s.seconds, s.fps(), s.tracks, s.fallbacks, s.ms_decode, s.ms_homography, s.ms_appearance, s.ms_hmf, s.ms_assign, out.display()
                 );
                 totals.0 += s.frames;
                 totals.1 += s.seconds;

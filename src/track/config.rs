@@ -36,6 +36,27 @@ pub struct TrackerConfig {
     pub min_box_area: f32,
     /// Weight of the detection box against the motion prediction in a matched track's box.
     pub box_smoothing: f32,
+    /// VCIL: fuse view-slot appearance similarity into the first stage and re-identify lost
+    /// tracks by appearance near where they were.
+    pub vcil: bool,
+    /// Weight of the appearance bonus added to HMF.
+    pub appearance_weight: f32,
+    /// Appearance similarity below this adds nothing.
+    pub appearance_threshold: f32,
+    /// Appearance counts only for pairs with at least this HMF (appearance alone never matches
+    /// boxes far apart) ...
+    pub appearance_gate: f32,
+    /// ... or, for a lost track, a detection whose centre is within this many box diagonals of
+    /// the track's projected centre (growing by `reid_growth` per lost frame).
+    pub reid_radius: f32,
+    pub reid_growth: f32,
+    /// View slots per track, attention temperature, slot momentum, same-view similarity and
+    /// view radius (radians / log scale).
+    pub slots: usize,
+    pub slot_temperature: f32,
+    pub slot_momentum: f32,
+    pub slot_same_view: f32,
+    pub slot_view_radius: f32,
 }
 
 impl Default for TrackerConfig {
@@ -55,11 +76,32 @@ impl Default for TrackerConfig {
             class_aware: true,
             min_box_area: 10.0,
             box_smoothing: 0.0,
+            vcil: true,
+            appearance_weight: 0.5,
+            appearance_threshold: 0.8,
+            appearance_gate: 0.05,
+            reid_radius: 1.0,
+            reid_growth: 0.05,
+            slots: 4,
+            slot_temperature: 0.1,
+            slot_momentum: 0.2,
+            slot_same_view: 0.7,
+            slot_view_radius: 0.35,
         }
     }
 }
 
 impl TrackerConfig {
+    pub fn slot_config(&self) -> crate::appearance::slots::SlotConfig {
+        crate::appearance::slots::SlotConfig {
+            slots: self.slots,
+            temperature: self.slot_temperature,
+            momentum: self.slot_momentum,
+            same_view_similarity: self.slot_same_view,
+            view_radius: self.slot_view_radius,
+        }
+    }
+
     /// Reads a TOML file of any subset of the fields.
     pub fn from_toml_file(path: &std::path::Path) -> Result<Self, String> {
         let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;

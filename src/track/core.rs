@@ -33,6 +33,8 @@ pub struct Track {
     pub hits: u32,
     /// Centre velocity, pixels per frame in the coordinates of `frame`, camera motion removed.
     pub velocity: (f32, f32),
+    /// VCIL view slots.
+    pub slots: crate::appearance::slots::ViewSlots,
 }
 
 impl Track {
@@ -282,6 +284,22 @@ impl TrackerCore {
         to_prev: &Homography,
         detections: &[Detection],
     ) -> Result<&[Track], GpuError> {
+        self.step_with_appearance(compute, t, to_prev, detections, None, (0.0, 0.0))
+    }
+
+    /// As [`Self::step`], with one appearance vector per detection (VCIL; an empty vector means
+    /// none) and the camera's view of this frame (accumulated rotation, log zoom).
+    pub fn step_with_appearance(
+        &mut self,
+        compute: &Compute,
+        t: usize,
+        to_prev: &Homography,
+        detections: &[Detection],
+        appearance: Option<&[Vec<f32>]>,
+        view: (f32, f32),
+    ) -> Result<&[Track], GpuError> {
+        let appearance = if self.cfg.vcil { appearance } else { None };
+        let slot_cfg = self.cfg.slot_config();
         self.chain.push(t, to_prev);
         let first = self.frame.is_none();
         self.frame = Some(t);
@@ -312,22 +330,29 @@ impl TrackerCore {
         let every: Vec<usize> = (0..self.tracks.len()).collect();
         let full = self.similarity(compute, &every, &all, t)?;
         let na = all.len();
-        let block = |rows: &[usize], cols: &[usize]| -> Vec<f32> {
-            let mut m = Vec::with_capacity(rows.len() * cols.len());
+        // VCIL: the first stage adds an appearance bonus where HMF says the boxes are near, or,
+        // for a lost track, where the detection lies near its projected centre.
+        let fused = match appearance {
+            Some(app) => self.fuse_appearance(&full, &all, app, t),
+            None => full.clone(),
+        };
+        let block_of = |m: &Vec<f32>, rows: &[usize], cols: &[usize]| -> Vec<f32> {
+            let mut out = Vec::with_capacity(rows.len() * cols.len());
             for &r in rows {
                 for &c in cols {
-                    m.push(full[r * na + c]);
+                    out.push(m[r * na + c]);
                 }
             }
-            m
+            out
         };
+        let block = |rows: &[usize], cols: &[usize]| block_of(&full, rows, cols);
         let hmf_ms = t_hmf.elapsed().as_secs_f64() * 1e3;
 
         // Stage 1: high-score detections against tracked and lost tracks.
         let pool: Vec<usize> = (0..self.tracks.len())
             .filter(|&i| self.tracks[i].state != TrackState::Tentative)
             .collect();
-        let sim = block(&pool, &high_pos);
+        let sim = block_of(&fused, &pool, &high_pos);
         let ta = std::time::Instant::now();
         let cost: Vec<f32> = sim.iter().map(|s| 1.0 - s).collect();
         let m1 = assign_with_limit(&cost, pool.len(), high.len(), 1.0 - cfg.match_high);
@@ -337,6 +362,7 @@ impl TrackerCore {
         for &(r, c) in &m1 {
             let (i, (di, b)) = (pool[r], high[c]);
             self.update(i, &detections[di], b, t);
+            self.observe(i, di, appearance, view, &slot_cfg);
             det_used[c] = true;
             track_used[i] = true;
         }
@@ -351,6 +377,7 @@ impl TrackerCore {
         for (r, c) in assign_with_limit(&cost2, rest.len(), low.len(), 1.0 - cfg.match_low) {
             let (i, (di, b)) = (rest[r], low[c]);
             self.update(i, &detections[di], b, t);
+            self.observe(i, di, appearance, view, &slot_cfg);
             track_used[i] = true;
         }
         for i in 0..self.tracks.len() {
@@ -377,6 +404,7 @@ impl TrackerCore {
         ) {
             let (i, (di, b)) = (tentative[r], left_dets[c]);
             self.update(i, &detections[di], b, t);
+            self.observe(i, di, appearance, view, &slot_cfg);
             det_used[left[c]] = true;
             tent_used[r] = true;
         }
@@ -399,7 +427,11 @@ impl TrackerCore {
                 state: TrackState::Tentative,
                 hits: 1,
                 velocity: (0.0, 0.0),
+                slots: Default::default(),
             };
+            if let Some(d) = appearance.and_then(|a| a.get(di)).filter(|d| !d.is_empty()) {
+                tr.slots.update(d, view, &slot_cfg);
+            }
             if first {
                 tr.id = self.next_id;
                 self.next_id += 1;
@@ -431,6 +463,79 @@ impl TrackerCore {
             assign: assign_ms,
         };
         Ok(&self.output)
+    }
+
+    /// Appearance bonus on the HMF matrix (rows: every track; columns: `all`).
+    fn fuse_appearance(
+        &self,
+        full: &[f32],
+        all: &[(usize, Ltrb)],
+        app: &[Vec<f32>],
+        t: usize,
+    ) -> Vec<f32> {
+        let cfg = &self.cfg;
+        let slot_cfg = cfg.slot_config();
+        let na = all.len();
+        let mut out = full.to_vec();
+        for (r, tr) in self.tracks.iter().enumerate() {
+            if tr.slots.slots.is_empty() {
+                continue;
+            }
+            let lost = tr.state == TrackState::Lost;
+            let gap = (t - tr.frame) as f32;
+            // The lost track's centre in frame t, and its gate radius.
+            let proj = if lost {
+                self.chain
+                    .between(tr.frame, t)
+                    .and_then(|h| project_ltrb(&h, &tr.bbox))
+                    .map(|b| {
+                        (
+                            Track::centre(&b),
+                            ((b[2] - b[0]).powi(2) + (b[3] - b[1]).powi(2)).sqrt(),
+                        )
+                    })
+            } else {
+                None
+            };
+            for (c, &(di, b)) in all.iter().enumerate() {
+                let Some(d) = app.get(di).filter(|d| !d.is_empty()) else {
+                    continue;
+                };
+                if cfg.class_aware && tr.class != self.det_class[di] {
+                    continue;
+                }
+                let near = full[r * na + c] >= cfg.appearance_gate
+                    || proj.is_some_and(|(pc, diag)| {
+                        let dc = Track::centre(&b);
+                        let dist = ((dc.0 - pc.0).powi(2) + (dc.1 - pc.1).powi(2)).sqrt();
+                        dist <= diag * (cfg.reid_radius + cfg.reid_growth * gap)
+                    });
+                if !near {
+                    continue;
+                }
+                if let Some(sim) = tr.slots.similarity(d, &slot_cfg) {
+                    let bonus = ((sim - cfg.appearance_threshold)
+                        / (1.0 - cfg.appearance_threshold))
+                        .clamp(0.0, 1.0);
+                    out[r * na + c] += cfg.appearance_weight * bonus;
+                }
+            }
+        }
+        out
+    }
+
+    /// Adds the matched detection's appearance to the track's view slots.
+    fn observe(
+        &mut self,
+        i: usize,
+        di: usize,
+        appearance: Option<&[Vec<f32>]>,
+        view: (f32, f32),
+        cfg: &crate::appearance::slots::SlotConfig,
+    ) {
+        if let Some(d) = appearance.and_then(|a| a.get(di)).filter(|d| !d.is_empty()) {
+            self.tracks[i].slots.update(d, view, cfg);
+        }
     }
 
     /// All live tracks (tracked, lost and tentative).

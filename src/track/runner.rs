@@ -20,6 +20,8 @@ pub struct TrackOptions {
     /// false: the paper's "w/o FHE": frames between key frames take the time-interpolated
     /// key homography, no measurement.
     pub use_fhe: bool,
+    /// External embeddings replacing the built-in VCIL descriptor.
+    pub embeddings: Option<std::sync::Arc<crate::appearance::embeddings::Embeddings>>,
 }
 
 impl Default for TrackOptions {
@@ -28,6 +30,7 @@ impl Default for TrackOptions {
             tracker: TrackerConfig::default(),
             fhe: FheConfig::default(),
             use_fhe: true,
+            embeddings: None,
         }
     }
 }
@@ -43,6 +46,8 @@ pub struct TrackSummary {
     pub ms_homography: f64,
     pub ms_hmf: f64,
     pub ms_assign: f64,
+    /// Appearance descriptors (VCIL).
+    pub ms_appearance: f64,
     pub tracks: u32,
 }
 
@@ -110,6 +115,10 @@ pub fn track_sequence(
         }
     } else {
         let mut frames = FramePrefetcher::new(seq.frames.clone(), Some((seq.width, seq.height)), 8);
+        let mut describer = crate::appearance::Describer::new(compute);
+        let mut view = (0f32, 0f32);
+        let vcil = opts.tracker.vcil;
+        let embeddings = opts.embeddings.clone();
         let mut feed = |emitted: Vec<crate::fhe::Emitted>,
                         rows: &mut Vec<TrackRow>,
                         summary: &mut TrackSummary|
@@ -119,8 +128,44 @@ pub fn track_sequence(
                 if e.diag.source.is_fallback() {
                     summary.fallbacks += 1;
                 }
+                // The camera's view of this frame, for VCIL's rectification and view slots.
+                let (rot, zoom) = crate::appearance::view_change(&e.to_prev, w, h);
+                view = (view.0 + rot, view.1 + zoom);
+                let tv = Instant::now();
+                let app: Option<Vec<Vec<f32>>> = if !vcil {
+                    None
+                } else if let Some(emb) = &embeddings {
+                    let f = e.index as u32 + 1;
+                    Some(
+                        dets[e.index]
+                            .iter()
+                            .map(|d| emb.get(f, &d.bbox).map(<[f32]>::to_vec).unwrap_or_default())
+                            .collect(),
+                    )
+                } else {
+                    let boxes: Vec<crate::hmf::Ltrb> = dets[e.index]
+                        .iter()
+                        .map(|d| {
+                            [
+                                d.bbox.left as f32,
+                                d.bbox.top as f32,
+                                (d.bbox.left + d.bbox.width) as f32,
+                                (d.bbox.top + d.bbox.height) as f32,
+                            ]
+                        })
+                        .collect();
+                    Some(describer.describe(compute, &e.rgba, w, h, &boxes, view.0)?)
+                };
+                summary.ms_appearance += tv.elapsed().as_secs_f64() * 1e3;
                 let ta = Instant::now();
-                for tr in core.step(compute, e.index, &e.to_prev, &dets[e.index])? {
+                for tr in core.step_with_appearance(
+                    compute,
+                    e.index,
+                    &e.to_prev,
+                    &dets[e.index],
+                    app.as_deref(),
+                    view,
+                )? {
                     rows.push(to_row(e.index, tr));
                 }
                 summary.ms_hmf += core.times.hmf;
@@ -149,6 +194,7 @@ pub fn track_sequence(
     summary.ms_homography /= nf;
     summary.ms_hmf /= nf;
     summary.ms_assign /= nf;
+    summary.ms_appearance /= nf;
     summary.tracks = rows.iter().map(|r| r.id).max().unwrap_or(0);
     rows.sort_by_key(|r| (r.frame, r.id));
     Ok((rows, summary))
@@ -181,6 +227,9 @@ pub struct Tracker<'a> {
     engine: FheEngine<'a>,
     core: TrackerCore,
     index: usize,
+    describer: crate::appearance::Describer,
+    view: (f32, f32),
+    size: (usize, usize),
 }
 
 impl<'a> Tracker<'a> {
@@ -194,19 +243,52 @@ impl<'a> Tracker<'a> {
             engine: FheEngine::new(compute, fhe, width, height),
             core: TrackerCore::new(config),
             index: 0,
+            describer: crate::appearance::Describer::new(compute),
+            view: (0.0, 0.0),
+            size: (width, height),
         }
     }
 
     /// Tracks one RGBA8 frame (`width * height * 4` bytes) with its detections.
     pub fn step(&mut self, rgba: &[u8], detections: &[Detection]) -> Result<&[Track], GpuError> {
         let boxes = detections.iter().map(|d| d.bbox).collect();
-        let emitted = self.engine.push(self.index, pack_rgba(rgba), boxes)?;
+        let packed = pack_rgba(rgba);
+        let emitted = self.engine.push(self.index, packed.clone(), boxes)?;
         let to_prev = emitted
             .last()
             .map(|e| e.to_prev)
             .unwrap_or_else(Homography::identity);
         let t = self.index;
         self.index += 1;
-        self.core.step(self.compute, t, &to_prev, detections)
+        let (w, h) = self.size;
+        let (rot, zoom) = crate::appearance::view_change(&to_prev, w, h);
+        self.view = (self.view.0 + rot, self.view.1 + zoom);
+        let app = if self.core.cfg.vcil {
+            let boxes: Vec<crate::hmf::Ltrb> = detections
+                .iter()
+                .map(|d| {
+                    [
+                        d.bbox.left as f32,
+                        d.bbox.top as f32,
+                        (d.bbox.left + d.bbox.width) as f32,
+                        (d.bbox.top + d.bbox.height) as f32,
+                    ]
+                })
+                .collect();
+            Some(
+                self.describer
+                    .describe(self.compute, &packed, w, h, &boxes, self.view.0)?,
+            )
+        } else {
+            None
+        };
+        self.core.step_with_appearance(
+            self.compute,
+            t,
+            &to_prev,
+            detections,
+            app.as_deref(),
+            self.view,
+        )
     }
 }

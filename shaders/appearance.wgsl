@@ -1,0 +1,102 @@
+// VCIL view-rectified appearance descriptor, one invocation per detection.
+// An 8 x 12 grid of samples covers the central 80% of the box, rotated by -theta about the box
+// centre, where theta is the camera's accumulated rotation: the crop is seen as in the
+// reference view (rotation undone; the box itself undoes zoom). Descriptor (56 floats):
+// opponent-colour histograms (O1, O2, intensity; 8 bins each) of the top and bottom halves
+// (48), and magnitude-weighted histograms of 4 gradient orientations, measured along the
+// rectified axes, of both halves (8); L2-normalized. Nearest-pixel sampling, clamped to the frame.
+// CPU twin: appearance::describe_cpu (same f32 operations).
+
+struct Params {
+    width: u32,
+    height: u32,
+    count: u32,
+    _pad: u32,
+    cos_t: f32,
+    sin_t: f32,
+    _pad1: f32,
+    _pad2: f32,
+}
+
+@group(0) @binding(0) var<uniform> p: Params;
+@group(0) @binding(1) var<storage, read> rgba: array<u32>;
+@group(0) @binding(2) var<storage, read> boxes: array<f32>; // l, t, r, b per detection
+@group(0) @binding(3) var<storage, read_write> out: array<f32>; // 56 per detection
+
+const D: u32 = 56u;
+
+fn pixel(x: f32, y: f32) -> vec3<f32> {
+    let xi = u32(clamp(round(x), 0.0, f32(p.width - 1u)));
+    let yi = u32(clamp(round(y), 0.0, f32(p.height - 1u)));
+    let v = rgba[yi * p.width + xi];
+    return vec3<f32>(f32(v & 255u), f32((v >> 8u) & 255u), f32((v >> 16u) & 255u));
+}
+
+fn luma(c: vec3<f32>) -> f32 {
+    return (c.x + c.y + c.z) / 3.0;
+}
+
+@compute @workgroup_size(64, 1, 1)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (i >= p.count) {
+        return;
+    }
+    let l = boxes[4u * i];
+    let t = boxes[4u * i + 1u];
+    let r = boxes[4u * i + 2u];
+    let b = boxes[4u * i + 3u];
+    let cx = 0.5 * (l + r);
+    let cy = 0.5 * (t + b);
+    let w = r - l;
+    let h = b - t;
+    let o = i * D;
+    for (var k = 0u; k < D; k = k + 1u) {
+        out[o + k] = 0.0;
+    }
+    // Rectified axes: image directions of the reference view's x and y.
+    let ax = vec2<f32>(p.cos_t, -p.sin_t);
+    let ay = vec2<f32>(p.sin_t, p.cos_t);
+    for (var gy = 0u; gy < 12u; gy = gy + 1u) {
+        let v = (f32(gy) + 0.5) / 12.0 - 0.5;
+        let half = select(1u, 0u, gy < 6u);
+        for (var gx = 0u; gx < 8u; gx = gx + 1u) {
+            let u = (f32(gx) + 0.5) / 8.0 - 0.5;
+            let du = 0.8 * u * w;
+            let dv = 0.8 * v * h;
+            let x = cx + du * ax.x + dv * ay.x;
+            let y = cy + du * ax.y + dv * ay.y;
+            let c = pixel(x, y);
+            let o1 = (c.x - c.y + 255.0) * 0.5;
+            let o2 = (c.x + c.y - 2.0 * c.z + 510.0) * 0.25;
+            let o3 = luma(c);
+            let base = o + half * 24u;
+            out[base + min(u32(o1 / 32.0), 7u)] += 1.0;
+            out[base + 8u + min(u32(o2 / 32.0), 7u)] += 1.0;
+            out[base + 16u + min(u32(o3 / 32.0), 7u)] += 1.0;
+            let gxv = luma(pixel(x + ax.x, y + ax.y)) - luma(pixel(x - ax.x, y - ax.y));
+            let gyv = luma(pixel(x + ay.x, y + ay.y)) - luma(pixel(x - ay.x, y - ay.y));
+            let ax2 = abs(gxv);
+            let ay2 = abs(gyv);
+            var bin = 0u;
+            if (ay2 < 0.414 * ax2) {
+                bin = 0u;
+            } else if (ax2 < 0.414 * ay2) {
+                bin = 2u;
+            } else if (gxv * gyv > 0.0) {
+                bin = 1u;
+            } else {
+                bin = 3u;
+            }
+            out[o + 48u + half * 4u + bin] += (ax2 + ay2) / 64.0;
+        }
+    }
+    var n = 0.0;
+    for (var k = 0u; k < D; k = k + 1u) {
+        n += out[o + k] * out[o + k];
+    }
+    let inv = select(0.0, 1.0 / sqrt(n), n > 0.0);
+    for (var k = 0u; k < D; k = k + 1u) {
+        out[o + k] = out[o + k] * inv;
+    }
+}

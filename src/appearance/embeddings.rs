@@ -1,0 +1,88 @@
+//! External embeddings (`--embeddings FILE`): one vector per detection from the user's own ReID
+//! model, in a text file of lines `frame,left,top,width,height,v1,v2,...,vD` — the first five
+//! fields as in that detection's `det.txt` line (matched to within 0.01 px), then the vector.
+//! Every line must have the same D. Blank lines and `#` comments are skipped.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use crate::io::{IoError, ParseError};
+
+#[derive(Debug)]
+pub struct Embeddings {
+    pub dim: usize,
+    /// frame -> (box, vector)
+    by_frame: HashMap<u32, Vec<([f64; 4], Vec<f32>)>>,
+}
+
+impl Embeddings {
+    pub fn read(path: &Path) -> Result<Self, IoError> {
+        let text = std::fs::read_to_string(path).map_err(|e| IoError::file(path, e))?;
+        let mut by_frame: HashMap<u32, Vec<([f64; 4], Vec<f32>)>> = HashMap::new();
+        let mut dim = None;
+        for (i, raw) in text.lines().enumerate() {
+            let l = raw.trim();
+            if l.is_empty() || l.starts_with('#') {
+                continue;
+            }
+            let err = |field: &'static str, message: String| ParseError {
+                file: path.to_path_buf(),
+                line: i + 1,
+                field,
+                message,
+            };
+            let parts: Vec<&str> = l.split(',').map(str::trim).collect();
+            if parts.len() < 6 {
+                return Err(err(
+                    "vector",
+                    format!(
+                        "need frame,left,top,width,height and at least one value, got {} fields",
+                        parts.len()
+                    ),
+                )
+                .into());
+            }
+            let frame: u32 = parts[0]
+                .parse()
+                .map_err(|_| err("frame", format!("not a frame number: {:?}", parts[0])))?;
+            let mut b = [0f64; 4];
+            for k in 0..4 {
+                b[k] = parts[1 + k]
+                    .parse()
+                    .map_err(|_| err("box", format!("not a number: {:?}", parts[1 + k])))?;
+            }
+            let v: Result<Vec<f32>, _> = parts[5..].iter().map(|x| x.parse::<f32>()).collect();
+            let v = v.map_err(|_| err("vector", "a value is not a number".into()))?;
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(err("vector", "non-finite value".into()).into());
+            }
+            match dim {
+                None => dim = Some(v.len()),
+                Some(d) if d != v.len() => {
+                    return Err(err(
+                        "vector",
+                        format!("{} values, earlier lines have {d}", v.len()),
+                    )
+                    .into());
+                }
+                _ => {}
+            }
+            by_frame.entry(frame).or_default().push((b, v));
+        }
+        Ok(Self {
+            dim: dim.unwrap_or(0),
+            by_frame,
+        })
+    }
+
+    /// The vector of the detection with this frame and box, if the file has it.
+    pub fn get(&self, frame: u32, b: &crate::io::mot::BoxLTWH) -> Option<&[f32]> {
+        self.by_frame.get(&frame)?.iter().find_map(|(bb, v)| {
+            let close = (bb[0] - b.left).abs() < 0.01
+                && (bb[1] - b.top).abs() < 0.01
+                && (bb[2] - b.width).abs() < 0.01
+                && (bb[3] - b.height).abs() < 0.01;
+            close.then_some(v.as_slice())
+        })
+    }
+}

@@ -1,0 +1,246 @@
+//! VCIL, view-centric identity without training: a view-rectified appearance descriptor per
+//! detection (`shaders/appearance.wgsl` and its CPU twin here) and per-track view slots with
+//! softmax attention ([`slots`]). External embeddings from a user's own ReID model can replace
+//! the built-in descriptor ([`embeddings`]).
+
+pub mod embeddings;
+pub mod slots;
+
+use crate::gpu::{GpuContext, GpuError, Kernel, ReadbackBuffer, StorageBuffer};
+use crate::hmf::Ltrb;
+
+/// Length of the built-in descriptor.
+pub const DIM: usize = 56;
+
+fn pixel(rgba: &[u32], w: usize, h: usize, x: f32, y: f32) -> [f32; 3] {
+    let xi = x.round().clamp(0.0, (w - 1) as f32) as usize;
+    let yi = y.round().clamp(0.0, (h - 1) as f32) as usize;
+    let v = rgba[yi * w + xi];
+    [
+        (v & 255) as f32,
+        ((v >> 8) & 255) as f32,
+        ((v >> 16) & 255) as f32,
+    ]
+}
+
+fn luma(c: [f32; 3]) -> f32 {
+    (c[0] + c[1] + c[2]) / 3.0
+}
+
+/// CPU twin of `appearance.wgsl`: the descriptor of one box in a frame (packed RGBA), with the
+/// camera's accumulated rotation `theta` undone.
+pub fn describe_cpu(rgba: &[u32], width: usize, height: usize, b: &Ltrb, theta: f32) -> [f32; DIM] {
+    let (cos_t, sin_t) = (theta.cos(), theta.sin());
+    let mut out = [0f32; DIM];
+    let (cx, cy) = (0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3]));
+    let (w, h) = (b[2] - b[0], b[3] - b[1]);
+    let ax = (cos_t, -sin_t);
+    let ay = (sin_t, cos_t);
+    for gy in 0..12 {
+        let v = (gy as f32 + 0.5) / 12.0 - 0.5;
+        let half = if gy < 6 { 0 } else { 1 };
+        for gx in 0..8 {
+            let u = (gx as f32 + 0.5) / 8.0 - 0.5;
+            let du = 0.8 * u * w;
+            let dv = 0.8 * v * h;
+            let x = cx + du * ax.0 + dv * ay.0;
+            let y = cy + du * ax.1 + dv * ay.1;
+            let c = pixel(rgba, width, height, x, y);
+            let o1 = (c[0] - c[1] + 255.0) * 0.5;
+            let o2 = (c[0] + c[1] - 2.0 * c[2] + 510.0) * 0.25;
+            let o3 = luma(c);
+            let base = half * 24;
+            out[base + ((o1 / 32.0) as usize).min(7)] += 1.0;
+            out[base + 8 + ((o2 / 32.0) as usize).min(7)] += 1.0;
+            out[base + 16 + ((o3 / 32.0) as usize).min(7)] += 1.0;
+            let gxv = luma(pixel(rgba, width, height, x + ax.0, y + ax.1))
+                - luma(pixel(rgba, width, height, x - ax.0, y - ax.1));
+            let gyv = luma(pixel(rgba, width, height, x + ay.0, y + ay.1))
+                - luma(pixel(rgba, width, height, x - ay.0, y - ay.1));
+            let (a, bb) = (gxv.abs(), gyv.abs());
+            let bin = if bb < 0.414 * a {
+                0
+            } else if a < 0.414 * bb {
+                2
+            } else if gxv * gyv > 0.0 {
+                1
+            } else {
+                3
+            };
+            out[48 + half * 4 + bin] += (a + bb) / 64.0;
+        }
+    }
+    let n: f32 = out.iter().map(|v| v * v).sum();
+    let inv = if n > 0.0 { 1.0 / n.sqrt() } else { 0.0 };
+    for v in out.iter_mut() {
+        *v *= inv;
+    }
+    out
+}
+
+/// GPU descriptors of all detections of a frame in one dispatch; buffers grow as needed.
+pub struct GpuAppearance {
+    kernel: Kernel,
+    params: StorageBuffer,
+    rgba: StorageBuffer,
+    boxes: StorageBuffer,
+    out: StorageBuffer,
+    readback: ReadbackBuffer,
+    bind: wgpu::BindGroup,
+    pixels: usize,
+    cap: usize,
+}
+
+impl GpuAppearance {
+    pub fn new(ctx: &GpuContext, width: usize, height: usize, cap: usize) -> Self {
+        let kernel = Kernel::new(
+            ctx,
+            "appearance",
+            include_str!("../../shaders/appearance.wgsl"),
+            "main",
+        );
+        let params = StorageBuffer::uniform(ctx, "appearance params", 8);
+        let rgba = StorageBuffer::new(ctx, "appearance frame", width * height);
+        let boxes = StorageBuffer::new(ctx, "appearance boxes", 4 * cap);
+        let out = StorageBuffer::new(ctx, "appearance out", DIM * cap);
+        let readback = ReadbackBuffer::new(ctx, "appearance readback", (4 * DIM * cap) as u64);
+        let bind = kernel.bind(
+            ctx,
+            &[&params.buffer, &rgba.buffer, &boxes.buffer, &out.buffer],
+        );
+        Self {
+            kernel,
+            params,
+            rgba,
+            boxes,
+            out,
+            readback,
+            bind,
+            pixels: width * height,
+            cap,
+        }
+    }
+
+    /// Descriptors of `boxes` in the frame `rgba` (`width * height` packed pixels).
+    pub fn describe(
+        &mut self,
+        ctx: &GpuContext,
+        rgba: &[u32],
+        width: usize,
+        height: usize,
+        boxes: &[Ltrb],
+        theta: f32,
+    ) -> Result<Vec<[f32; DIM]>, GpuError> {
+        if boxes.is_empty() {
+            return Ok(Vec::new());
+        }
+        if boxes.len() > self.cap || width * height != self.pixels {
+            *self = Self::new(
+                ctx,
+                width,
+                height,
+                boxes.len().next_power_of_two().max(self.cap),
+            );
+        }
+        let params: [u32; 8] = [
+            width as u32,
+            height as u32,
+            boxes.len() as u32,
+            0,
+            theta.cos().to_bits(),
+            theta.sin().to_bits(),
+            0,
+            0,
+        ];
+        self.params.write(ctx, &params);
+        self.rgba.write(ctx, rgba);
+        let flat: Vec<f32> = boxes.iter().flat_map(|b| b.iter().copied()).collect();
+        self.boxes.write(ctx, &flat);
+        let mut enc = ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("appearance"),
+            });
+        self.kernel.dispatch(
+            &mut enc,
+            &self.bind,
+            [boxes.len().div_ceil(64) as u32, 1, 1],
+        );
+        self.readback
+            .copy_from(&mut enc, &self.out.buffer, (4 * DIM * boxes.len()) as u64);
+        ctx.queue.submit([enc.finish()]);
+        let mut words = vec![0u32; DIM * boxes.len()];
+        self.readback.read_u32(ctx, &mut words)?;
+        Ok(words
+            .chunks_exact(DIM)
+            .map(|c| std::array::from_fn(|k| f32::from_bits(c[k])))
+            .collect())
+    }
+
+    /// Sentinel in the output (tests).
+    #[doc(hidden)]
+    pub fn poison(&self, ctx: &GpuContext) {
+        self.out
+            .write(ctx, &vec![f32::NAN.to_bits(); DIM * self.cap]);
+    }
+}
+
+/// The camera's rotation (radians, content rotating counter-clockwise in image coordinates) and
+/// log zoom in one frame-to-frame homography, from its Jacobian at the image centre.
+pub fn view_change(h: &crate::geometry::Homography, width: usize, height: usize) -> (f32, f32) {
+    let (cx, cy) = (width as f64 / 2.0, height as f64 / 2.0);
+    let (Some(c), Some(px), Some(py)) = (
+        h.apply(cx, cy),
+        h.apply(cx + 1.0, cy),
+        h.apply(cx, cy + 1.0),
+    ) else {
+        return (0.0, 0.0);
+    };
+    let (j00, j10) = (px.0 - c.0, px.1 - c.1);
+    let (j01, j11) = (py.0 - c.0, py.1 - c.1);
+    let rot = (j10 - j01).atan2(j00 + j11);
+    let det = (j00 * j11 - j01 * j10).abs().max(1e-12);
+    (rot as f32, (0.5 * det.ln()) as f32)
+}
+
+/// Descriptors for a frame's detections: the GPU kernel, or the CPU twin.
+pub enum Describer {
+    Gpu(Option<GpuAppearance>),
+    Cpu,
+}
+
+impl Describer {
+    pub fn new(compute: &crate::gpu::Compute) -> Self {
+        match compute {
+            crate::gpu::Compute::Gpu(_) => Describer::Gpu(None),
+            crate::gpu::Compute::Cpu => Describer::Cpu,
+        }
+    }
+
+    /// Descriptors of `boxes`; `view_rotation` is the camera's accumulated rotation.
+    pub fn describe(
+        &mut self,
+        compute: &crate::gpu::Compute,
+        rgba: &[u32],
+        width: usize,
+        height: usize,
+        boxes: &[Ltrb],
+        view_rotation: f32,
+    ) -> Result<Vec<Vec<f32>>, GpuError> {
+        // Undo the rotation: sample along the reference view's axes.
+        let theta = -view_rotation;
+        match (self, compute) {
+            (Describer::Gpu(g), crate::gpu::Compute::Gpu(ctx)) => {
+                let g = g.get_or_insert_with(|| GpuAppearance::new(ctx, width, height, 256));
+                Ok(g.describe(ctx, rgba, width, height, boxes, theta)?
+                    .into_iter()
+                    .map(|d| d.to_vec())
+                    .collect())
+            }
+            _ => Ok(boxes
+                .iter()
+                .map(|b| describe_cpu(rgba, width, height, b, theta).to_vec())
+                .collect()),
+        }
+    }
+}
