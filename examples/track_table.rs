@@ -1,5 +1,5 @@
 //! The tracker's ablation table, measured: HOTA, IDF1, MOTA and IDSW per synthetic preset (over
-//! several seeds, combined with TrackEval's rules) for full HomView, --no-hmf, --no-fhe, the
+//! several seeds, combined with TrackEval's rules) for full HomView, --no-hmf, --no-vcil, --no-fhe, the
 //! velocity model, and h in 1, 5, 10, 20. Run:
 //! `cargo run --release --example track_table -- [FRAMES] [WxH] [seeds e.g. 1,2]`
 //! (defaults: 150 frames, 1280x720, seeds 1,2).
