@@ -25,7 +25,12 @@ fn main() {
         .map(|_| {
             let x = (rnd() % 1200) as f32;
             let y = (rnd() % 660) as f32;
-            [x, y, x + 10.0 + (rnd() % 60) as f32, y + 10.0 + (rnd() % 50) as f32]
+            [
+                x,
+                y,
+                x + 10.0 + (rnd() % 60) as f32,
+                y + 10.0 + (rnd() % 50) as f32,
+            ]
         })
         .collect();
     let mut gpu = GpuAppearance::new(&ctx, w, h, 128);
@@ -33,13 +38,18 @@ fn main() {
     let mut c = Vec::new();
     for i in 0..22 {
         let t = std::time::Instant::now();
-        let d = gpu.describe(&ctx, &frame, w, h, &boxes, 0.3).expect("describe");
+        let d = gpu
+            .describe(&ctx, &frame, w, h, &boxes, 0.3)
+            .expect("describe");
         if i >= 2 {
             g.push(t.elapsed().as_secs_f64() * 1e3);
         }
         assert_eq!(d.len(), 100);
         let t = std::time::Instant::now();
-        let d: Vec<_> = boxes.iter().map(|b| describe_cpu(&frame, w, h, b, 0.3)).collect();
+        let d: Vec<_> = boxes
+            .iter()
+            .map(|b| describe_cpu(&frame, w, h, b, 0.3))
+            .collect();
         if i >= 2 {
             c.push(t.elapsed().as_secs_f64() * 1e3);
         }

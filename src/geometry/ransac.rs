@@ -72,6 +72,16 @@ fn degenerate(p: &[Point; 4]) -> bool {
         || twice_area(p[1], p[2], p[3]) < min_area
 }
 
+/// The correspondences where `mask` is set.
+fn selected(src: &[Point], dst: &[Point], mask: &[bool]) -> (Vec<Point>, Vec<Point>) {
+    src.iter()
+        .zip(dst)
+        .zip(mask)
+        .filter(|(_, &m)| m)
+        .map(|((p, q), _)| (*p, *q))
+        .unzip()
+}
+
 fn inliers_of(h: &Homography, src: &[Point], dst: &[Point], t2: f64) -> (Vec<bool>, usize) {
     let mask: Vec<bool> = src
         .iter()
@@ -159,13 +169,7 @@ pub fn ransac(src: &[Point], dst: &[Point], cfg: &RansacConfig) -> Option<Ransac
         // hypothesis from noisy points can reach the basin of the right model).
         for scale in [3.0, 2.0, 1.5, 1.0, 1.0] {
             let (mask, _) = inliers_of(&cand.0, src, dst, t2 * scale * scale);
-            let (ss, dd): (Vec<Point>, Vec<Point>) = src
-                .iter()
-                .zip(dst)
-                .zip(&mask)
-                .filter(|(_, &m)| m)
-                .map(|((p, q), _)| (*p, *q))
-                .unzip();
+            let (ss, dd) = selected(src, dst, &mask);
             let Some(refit) = dlt(&ss, &dd) else { continue };
             let (c2, n2) = msac(&refit);
             if c2 < cand.1 {
@@ -180,13 +184,7 @@ pub fn ransac(src: &[Point], dst: &[Point], cfg: &RansacConfig) -> Option<Ransac
     // Refit on all inliers, twice: the refit's own inlier set is a little larger.
     let (mut mask, mut count) = inliers_of(&h, src, dst, t2);
     for _ in 0..3 {
-        let (s, d): (Vec<Point>, Vec<Point>) = src
-            .iter()
-            .zip(dst)
-            .zip(&mask)
-            .filter(|(_, &m)| m)
-            .map(|((p, q), _)| (*p, *q))
-            .unzip();
+        let (s, d) = selected(src, dst, &mask);
         let Some(refit) = dlt(&s, &d) else { break };
         let (m2, c2) = inliers_of(&refit, src, dst, t2);
         if c2 < count {
@@ -197,13 +195,7 @@ pub fn ransac(src: &[Point], dst: &[Point], cfg: &RansacConfig) -> Option<Ransac
         count = c2;
     }
     // Polish on the final inliers with the geometric (pixel) error.
-    let (s, d): (Vec<Point>, Vec<Point>) = src
-        .iter()
-        .zip(dst)
-        .zip(&mask)
-        .filter(|(_, &m)| m)
-        .map(|((p, q), _)| (*p, *q))
-        .unzip();
+    let (s, d) = selected(src, dst, &mask);
     let polished = super::refine::refine(&h, &s, &d, 20);
     let (m2, c2) = inliers_of(&polished, src, dst, t2);
     if c2 >= count {
