@@ -1,7 +1,7 @@
 //! The tracker's ablation table, measured: HOTA, IDF1, MOTA and IDSW per synthetic preset (over
 //! several seeds, combined with TrackEval's rules) for full HomView, --no-hmf, --no-vcil, --no-fhe, the
 //! velocity model, and h in 1, 5, 10, 20. Run:
-//! `cargo run --release --example track_table -- [FRAMES] [WxH] [seeds e.g. 1,2]`
+//! `cargo run --release --example track_table -- [FRAMES] [WxH] [seeds e.g. 1,2] ['HomView (h=10)|--no-vcil']`
 //! (defaults: 150 frames, 1280x720, seeds 1,2).
 
 use homview::eval::{evaluate_sequence, Protocol, Stats};
@@ -21,6 +21,8 @@ fn main() {
         .get(3)
         .map(|s| s.split(',').map(|x| x.parse().unwrap()).collect())
         .unwrap_or(vec![1, 2]);
+    // Optional 4th argument: the variants to run, by name, separated by '|'.
+    let only: Option<Vec<String>> = args.get(4).map(|s| s.split('|').map(str::to_string).collect());
     let compute = Compute::open(Backend::Auto, None).expect("compute");
     let root = std::env::temp_dir().join("homview-track-table");
     let variants: Vec<(&str, Box<dyn Fn(&mut TrackOptions)>)> = vec![
@@ -28,6 +30,10 @@ fn main() {
         (
             "--no-hmf",
             Box::new(|o: &mut TrackOptions| o.tracker.hmf = false),
+        ),
+        (
+            "--no-vcil",
+            Box::new(|o: &mut TrackOptions| o.tracker.vcil = false),
         ),
         (
             "--no-fhe",
@@ -41,6 +47,10 @@ fn main() {
         ("h=5", Box::new(|o: &mut TrackOptions| o.fhe.h = 5)),
         ("h=20", Box::new(|o: &mut TrackOptions| o.fhe.h = 20)),
     ];
+    let variants: Vec<_> = variants
+        .into_iter()
+        .filter(|(n, _)| only.as_ref().is_none_or(|o| o.iter().any(|x| x == n)))
+        .collect();
     println!(
         "{} frames {}x{}, seeds {:?}, {}",
         frames,
