@@ -22,7 +22,9 @@ fn main() {
         .map(|s| s.split(',').map(|x| x.parse().unwrap()).collect())
         .unwrap_or(vec![1, 2]);
     // Optional 4th argument: the variants to run, by name, separated by '|'.
-    let only: Option<Vec<String>> = args.get(4).map(|s| s.split('|').map(str::to_string).collect());
+    let only: Option<Vec<String>> = args
+        .get(4)
+        .map(|s| s.split('|').map(str::to_string).collect());
     let compute = Compute::open(Backend::Auto, None).expect("compute");
     let root = std::env::temp_dir().join("homview-track-table");
     let variants: Vec<(&str, Box<dyn Fn(&mut TrackOptions)>)> = vec![

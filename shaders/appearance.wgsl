@@ -5,6 +5,8 @@
 // opponent-colour histograms (O1, O2, intensity; 8 bins each) of the top and bottom halves
 // (48), and magnitude-weighted histograms of 4 gradient orientations, measured along the
 // rectified axes, of both halves (8); L2-normalized. Nearest-pixel sampling, clamped to the frame.
+// Only each box's neighbourhood is uploaded: `crops` holds, per detection, the pixels of the
+// axis-aligned region its samples can reach (clipped to the frame), described by `regions`.
 // CPU twin: appearance::describe_cpu (same f32 operations).
 
 struct Params {
@@ -19,16 +21,24 @@ struct Params {
 }
 
 @group(0) @binding(0) var<uniform> p: Params;
-@group(0) @binding(1) var<storage, read> rgba: array<u32>;
+@group(0) @binding(1) var<storage, read> crops: array<u32>;
+// Per detection: x0, y0, width, height of its region and the offset of its pixels in `crops`.
+@group(0) @binding(4) var<storage, read> regions: array<u32>;
 @group(0) @binding(2) var<storage, read> boxes: array<f32>; // l, t, r, b per detection
 @group(0) @binding(3) var<storage, read_write> out: array<f32>; // 56 per detection
 
 const D: u32 = 56u;
 
+var<private> region: vec4<u32>;
+var<private> region_offset: u32;
+
 fn pixel(x: f32, y: f32) -> vec3<f32> {
     let xi = u32(clamp(round(x), 0.0, f32(p.width - 1u)));
     let yi = u32(clamp(round(y), 0.0, f32(p.height - 1u)));
-    let v = rgba[yi * p.width + xi];
+    // The region covers every sample; the clamp only guards the buffer.
+    let cx = min(xi - min(xi, region.x), region.z - 1u);
+    let cy = min(yi - min(yi, region.y), region.w - 1u);
+    let v = crops[region_offset + cy * region.z + cx];
     return vec3<f32>(f32(v & 255u), f32((v >> 8u) & 255u), f32((v >> 16u) & 255u));
 }
 
@@ -42,6 +52,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (i >= p.count) {
         return;
     }
+    region = vec4<u32>(regions[5u * i], regions[5u * i + 1u], regions[5u * i + 2u], regions[5u * i + 3u]);
+    region_offset = regions[5u * i + 4u];
     let l = boxes[4u * i];
     let t = boxes[4u * i + 1u];
     let r = boxes[4u * i + 2u];

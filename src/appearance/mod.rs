@@ -78,21 +78,43 @@ pub fn describe_cpu(rgba: &[u32], width: usize, height: usize, b: &Ltrb, theta: 
     out
 }
 
-/// GPU descriptors of all detections of a frame in one dispatch; buffers grow as needed.
+/// The axis-aligned pixel region (x0, y0, width, height) every sample of a box's descriptor
+/// falls in, clipped to the frame (never empty).
+pub fn sample_region(b: &Ltrb, theta: f32, width: usize, height: usize) -> [u32; 4] {
+    let (c, s) = (theta.cos().abs(), theta.sin().abs());
+    let (w, h) = ((b[2] - b[0]).abs(), (b[3] - b[1]).abs());
+    let (cx, cy) = (0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3]));
+    // Samples reach 0.4 of the box along the rotated axes, gradients one pixel further.
+    let ex = 0.4 * (w * c + h * s) + 3.0;
+    let ey = 0.4 * (w * s + h * c) + 3.0;
+    let clampx = |v: f32| v.clamp(0.0, (width - 1) as f32) as u32;
+    let clampy = |v: f32| v.clamp(0.0, (height - 1) as f32) as u32;
+    let (x0, x1) = (clampx((cx - ex).floor()), clampx((cx + ex).ceil()));
+    let (y0, y1) = (clampy((cy - ey).floor()), clampy((cy + ey).ceil()));
+    [x0, y0, x1 - x0 + 1, y1 - y0 + 1]
+}
+
+/// GPU descriptors of all detections of a frame in one dispatch; only the pixels around the
+/// boxes are uploaded. Buffers grow as needed.
 pub struct GpuAppearance {
     kernel: Kernel,
     params: StorageBuffer,
-    rgba: StorageBuffer,
+    crops: StorageBuffer,
     boxes: StorageBuffer,
     out: StorageBuffer,
+    regions: StorageBuffer,
     readback: ReadbackBuffer,
     bind: wgpu::BindGroup,
-    pixels: usize,
     cap: usize,
+    crop_cap: usize,
 }
 
 impl GpuAppearance {
-    pub fn new(ctx: &GpuContext, width: usize, height: usize, cap: usize) -> Self {
+    pub fn new(ctx: &GpuContext, _width: usize, _height: usize, cap: usize) -> Self {
+        Self::with_capacity(ctx, cap, 1 << 18)
+    }
+
+    fn with_capacity(ctx: &GpuContext, cap: usize, crop_cap: usize) -> Self {
         let kernel = Kernel::new(
             ctx,
             "appearance",
@@ -100,24 +122,32 @@ impl GpuAppearance {
             "main",
         );
         let params = StorageBuffer::uniform(ctx, "appearance params", 8);
-        let rgba = StorageBuffer::new(ctx, "appearance frame", width * height);
+        let crops = StorageBuffer::new(ctx, "appearance crops", crop_cap);
         let boxes = StorageBuffer::new(ctx, "appearance boxes", 4 * cap);
         let out = StorageBuffer::new(ctx, "appearance out", DIM * cap);
+        let regions = StorageBuffer::new(ctx, "appearance regions", 5 * cap);
         let readback = ReadbackBuffer::new(ctx, "appearance readback", (4 * DIM * cap) as u64);
         let bind = kernel.bind(
             ctx,
-            &[&params.buffer, &rgba.buffer, &boxes.buffer, &out.buffer],
+            &[
+                &params.buffer,
+                &crops.buffer,
+                &boxes.buffer,
+                &out.buffer,
+                &regions.buffer,
+            ],
         );
         Self {
             kernel,
             params,
-            rgba,
+            crops,
             boxes,
             out,
+            regions,
             readback,
             bind,
-            pixels: width * height,
             cap,
+            crop_cap,
         }
     }
 
@@ -134,12 +164,21 @@ impl GpuAppearance {
         if boxes.is_empty() {
             return Ok(Vec::new());
         }
-        if boxes.len() > self.cap || width * height != self.pixels {
-            *self = Self::new(
+        let mut regions = Vec::with_capacity(5 * boxes.len());
+        let mut crops: Vec<u32> = Vec::new();
+        for b in boxes {
+            let r = sample_region(b, theta, width, height);
+            regions.extend_from_slice(&[r[0], r[1], r[2], r[3], crops.len() as u32]);
+            for y in r[1]..r[1] + r[3] {
+                let row = y as usize * width;
+                crops.extend_from_slice(&rgba[row + r[0] as usize..row + (r[0] + r[2]) as usize]);
+            }
+        }
+        if boxes.len() > self.cap || crops.len() > self.crop_cap {
+            *self = Self::with_capacity(
                 ctx,
-                width,
-                height,
                 boxes.len().next_power_of_two().max(self.cap),
+                crops.len().next_power_of_two().max(self.crop_cap),
             );
         }
         let params: [u32; 8] = [
@@ -153,7 +192,8 @@ impl GpuAppearance {
             0,
         ];
         self.params.write(ctx, &params);
-        self.rgba.write(ctx, rgba);
+        self.crops.write(ctx, &crops);
+        self.regions.write(ctx, &regions);
         let flat: Vec<f32> = boxes.iter().flat_map(|b| b.iter().copied()).collect();
         self.boxes.write(ctx, &flat);
         let mut enc = ctx
