@@ -19,8 +19,12 @@ pub struct TrackerConfig {
     pub match_low: f32,
     /// Tentative tracks: smallest HMF of an accepted match.
     pub match_tentative: f32,
-    /// Frames a lost track is kept for re-identification.
+    /// Frames a lost track is kept for re-identification, counting only frames in which its
+    /// projected box is inside the view ...
     pub lost_buffer: usize,
+    /// ... and at most this many frames in all (the camera may come back to an object that left
+    /// the view; 0 counts every lost frame, as ByteTrack does).
+    pub offscreen_buffer: usize,
     /// Project boxes through the homographies (HMF); false is plain IoU (ByteTrack).
     pub hmf: bool,
     /// Constant-velocity motion in stabilized coordinates (camera motion removed).
@@ -69,6 +73,7 @@ impl Default for TrackerConfig {
             match_low: 0.5,
             match_tentative: 0.3,
             lost_buffer: 30,
+            offscreen_buffer: 150,
             hmf: true,
             velocity: false,
             velocity_gain: 0.3,

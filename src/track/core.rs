@@ -31,6 +31,8 @@ pub struct Track {
     pub score: f32,
     pub state: TrackState,
     pub hits: u32,
+    /// Frames lost while the projected box was in view.
+    pub lost_in_view: u32,
     /// Centre velocity, pixels per frame in the coordinates of `frame`, camera motion removed.
     pub velocity: (f32, f32),
     /// VCIL view slots.
@@ -152,12 +154,13 @@ pub struct TrackerCore {
     output: Vec<Track>,
     /// Classes of the current frame's detections.
     det_class: Vec<i32>,
+    frame_size: Option<(f32, f32)>,
     pub times: StepTimes,
 }
 
 impl TrackerCore {
     pub fn new(cfg: TrackerConfig) -> Self {
-        let window = cfg.lost_buffer + 2;
+        let window = cfg.lost_buffer.max(cfg.offscreen_buffer) + 2;
         Self {
             cfg,
             tracks: Vec::new(),
@@ -168,7 +171,13 @@ impl TrackerCore {
             output: Vec::new(),
             det_class: Vec::new(),
             times: StepTimes::default(),
+            frame_size: None,
         }
+    }
+
+    /// The frame size, so lost tracks out of view do not age (see `offscreen_buffer`).
+    pub fn set_frame_size(&mut self, width: usize, height: usize) {
+        self.frame_size = Some((width as f32, height as f32));
     }
 
     /// The HMF (or plain IoU) matrix of `tracks` against `dets` in frame `t`.
@@ -268,6 +277,7 @@ impl TrackerCore {
         tr.frame = t;
         tr.score = det.score;
         tr.hits += 1;
+        tr.lost_in_view = 0;
         if tr.state == TrackState::Tentative || tr.id == 0 {
             tr.id = self.next_id;
             self.next_id += 1;
@@ -426,6 +436,7 @@ impl TrackerCore {
                 score: detections[di].score,
                 state: TrackState::Tentative,
                 hits: 1,
+                lost_in_view: 0,
                 velocity: (0.0, 0.0),
                 slots: Default::default(),
             };
@@ -440,9 +451,28 @@ impl TrackerCore {
             self.tracks.push(tr);
             remove.push(false);
         }
-        // Lost too long: removed.
-        for (i, tr) in self.tracks.iter().enumerate() {
-            if tr.state == TrackState::Lost && t - tr.frame > cfg.lost_buffer {
+        // Lost too long: removed. With `offscreen_buffer`, only frames in which the lost
+        // track's box projects into the view count against `lost_buffer`.
+        for i in 0..self.tracks.len() {
+            if self.tracks[i].state != TrackState::Lost {
+                continue;
+            }
+            let tr = &self.tracks[i];
+            let in_view = match (cfg.offscreen_buffer, self.frame_size) {
+                (0, _) | (_, None) => true,
+                (_, Some((w, h))) => self
+                    .chain
+                    .between(tr.frame, t)
+                    .and_then(|hh| project_ltrb(&hh, &tr.bbox))
+                    .is_none_or(|b| b[2] > 0.0 && b[3] > 0.0 && b[0] < w && b[1] < h),
+            };
+            if in_view {
+                self.tracks[i].lost_in_view += 1;
+            }
+            let tr = &self.tracks[i];
+            if tr.lost_in_view as usize > cfg.lost_buffer
+                || t - tr.frame > cfg.lost_buffer.max(cfg.offscreen_buffer)
+            {
                 remove[i] = true;
             }
         }

@@ -97,6 +97,7 @@ pub fn track_sequence(
     let (w, h) = (seq.width as usize, seq.height as usize);
     let mut engine = FheEngine::new(compute, fcfg, w, h);
     let mut core = TrackerCore::new(opts.tracker.clone());
+    core.set_frame_size(w, h);
     let mut rows = Vec::new();
     let mut summary = TrackSummary {
         frames: n,
@@ -241,7 +242,11 @@ impl<'a> Tracker<'a> {
         Self {
             compute,
             engine: FheEngine::new(compute, fhe, width, height),
-            core: TrackerCore::new(config),
+            core: {
+                let mut c = TrackerCore::new(config);
+                c.set_frame_size(width, height);
+                c
+            },
             index: 0,
             describer: crate::appearance::Describer::new(compute),
             view: (0.0, 0.0),
