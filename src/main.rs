@@ -68,8 +68,11 @@ enum Command {
     },
     /// Track each sequence; writes OUT_DIR/<seq>.txt (MOTChallenge results).
     Track {
+        /// Sequence folders (MOTChallenge layout with det/det.txt, or a folder of frames with
+        /// det/det.txt).
         #[arg(required = true)]
         seq_dirs: Vec<PathBuf>,
+        /// Where <seq>.txt results are written.
         #[arg(long)]
         out_dir: PathBuf,
         /// Key-frame interval.
@@ -130,7 +133,7 @@ enum Command {
         #[arg(long)]
         json: Option<PathBuf>,
     },
-    /// Synthesize a short sequence on bundled data and say where it went.
+    /// Synthesize a short drone sequence, track it with and without HMF, score both, draw overlays.
     Demo {
         /// Where to write the demo's files.
         #[arg(long, default_value = "homview-demo")]
