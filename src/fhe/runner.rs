@@ -159,6 +159,8 @@ pub struct FheEngine<'a> {
     prev_from_key: Homography,
     /// Offline: the planned key failed once; the next frame is tried.
     retry: bool,
+    /// The last guided search landed within 2 px of its prediction.
+    prediction_good: bool,
 }
 
 fn subset(points: &[Point], n: usize) -> Vec<Point> {
@@ -241,6 +243,7 @@ impl<'a> FheEngine<'a> {
             last_from_key: Homography::identity(),
             prev_from_key: Homography::identity(),
             retry: false,
+            prediction_good: false,
         }
     }
 
@@ -316,6 +319,7 @@ impl<'a> FheEngine<'a> {
         });
         self.last_from_key = Homography::identity();
         self.prev_from_key = Homography::identity();
+        self.prediction_good = false;
         Ok(())
     }
 
@@ -378,6 +382,7 @@ impl<'a> FheEngine<'a> {
         &mut self,
         rgba: &[u32],
         pred: &Homography,
+        full: bool,
     ) -> Result<(Vec<Point>, Vec<Point>), GpuError> {
         let key_points = self.key.as_ref().expect("a key frame").points.clone();
         let l = self.level();
@@ -395,7 +400,12 @@ impl<'a> FheEngine<'a> {
             }
         }
         let mut cur = None;
-        let coarse = self.coarse_levels();
+        // When the last prediction was good, the fine level alone (radius 4) reaches far enough.
+        let coarse = if full || !self.prediction_good {
+            self.coarse_levels()
+        } else {
+            Vec::new()
+        };
         for &c in &coarse {
             let pts: Vec<GuidedPoint> = key
                 .iter()
@@ -469,14 +479,22 @@ impl<'a> FheEngine<'a> {
                 0,
             )),
             Interp::Alpha | Interp::Fit => {
-                let first = self.measure_and_fit(rgba, hk, pred)?;
+                let was_full = !self.prediction_good;
+                let first = self.measure_and_fit(rgba, hk, pred, false)?;
                 if first.1 == Source::Derived {
                     return Ok(first);
+                }
+                // A quick (fine-level only) search that failed is repeated in full.
+                if !was_full {
+                    let again = self.measure_and_fit(rgba, hk, pred, true)?;
+                    if again.1 == Source::Derived {
+                        return Ok(again);
+                    }
                 }
                 // A second try from the fallback's prediction (offline: the time-interpolated
                 // key homography, which cannot drift), then the fallback itself.
                 if fallback != pred {
-                    let second = self.measure_and_fit(rgba, hk, fallback)?;
+                    let second = self.measure_and_fit(rgba, hk, fallback, true)?;
                     if second.1 == Source::Derived {
                         return Ok(second);
                     }
@@ -492,8 +510,22 @@ impl<'a> FheEngine<'a> {
         rgba: &[u32],
         hk: &Homography,
         pred: &Homography,
+        full: bool,
     ) -> Result<(Homography, Source, usize), GpuError> {
-        let (src, dst) = self.measure(rgba, pred)?;
+        let (src, dst) = self.measure(rgba, pred, full)?;
+        // How far the points were from the prediction: under 2 px, the next frame can skip
+        // the coarse levels.
+        let moved: f64 = src
+            .iter()
+            .zip(&dst)
+            .map(|(k, m)| {
+                pred.apply(k.0, k.1)
+                    .map(|p| ((p.0 - m.0).powi(2) + (p.1 - m.1).powi(2)).sqrt())
+                    .unwrap_or(1e9)
+            })
+            .sum::<f64>()
+            / src.len().max(1) as f64;
+        self.prediction_good = src.len() >= 12 && moved < 2.0;
         if src.len() < 12 {
             return Ok((*pred, Source::DerivedUnmeasured, src.len()));
         }
