@@ -116,3 +116,56 @@ fn embedding_api_keeps_identities_across_frames() {
     );
     let _ = std::fs::remove_dir_all(&root);
 }
+
+#[test]
+fn gap_interpolation_follows_the_object_not_the_camera() {
+    use homview::geometry::Homography;
+    use homview::io::mot::{BoxLTWH, TrackRow};
+    use homview::track::runner::interpolate_gaps;
+    // The camera pans 10 px per frame to the left: image content moves +10 px in x per frame.
+    // The object stands still on the ground, so in the image it moves with the content.
+    let pan = Homography::from_row_major(&[1.0, 0.0, 10.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]);
+    let to_prev = vec![pan; 40];
+    let row = |frame: u32, left: f64| TrackRow {
+        frame,
+        id: 7,
+        bbox: BoxLTWH {
+            left,
+            top: 50.0,
+            width: 20.0,
+            height: 30.0,
+        },
+        score: 0.9,
+        class: 4,
+    };
+    // Seen at frames 1 and 6 (x = 100 and 150); missing 2..5.
+    let rows = vec![row(1, 100.0), row(6, 150.0), row(30, 200.0)];
+    let out = interpolate_gaps(rows, &to_prev, 20, 640.0, 480.0);
+    let filled: Vec<_> = out.iter().filter(|r| r.frame > 1 && r.frame < 6).collect();
+    assert_eq!(filled.len(), 4);
+    for r in &filled {
+        let want = 100.0 + 10.0 * (r.frame - 1) as f64;
+        assert!(
+            (r.bbox.left - want).abs() < 1e-6,
+            "frame {}: {} vs {want}",
+            r.frame,
+            r.bbox.left
+        );
+        assert!((r.bbox.width - 20.0).abs() < 1e-9);
+    }
+    // The 24-frame gap is longer than 20: not filled.
+    assert!(!out.iter().any(|r| r.frame > 6 && r.frame < 30));
+    // Boxes whose centre would leave the frame are not added.
+    let rows = vec![row(1, 600.0), row(6, 650.0)];
+    let out = interpolate_gaps(rows, &to_prev, 20, 640.0, 480.0);
+    let added: Vec<u32> = out
+        .iter()
+        .filter(|r| r.frame > 1 && r.frame < 6)
+        .map(|r| r.frame)
+        .collect();
+    assert_eq!(
+        added,
+        vec![2, 3],
+        "centres at 620 and 630 are in the 640-wide frame, 640 and 650 are not"
+    );
+}

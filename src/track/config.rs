@@ -40,6 +40,9 @@ pub struct TrackerConfig {
     pub min_box_area: f32,
     /// Weight of the detection box against the motion prediction in a matched track's box.
     pub box_smoothing: f32,
+    /// Offline: fill gaps of at most this many frames inside a track by interpolating its box
+    /// in stabilized coordinates (both ends projected into the missing frame); 0 turns it off.
+    pub interpolate_gaps: usize,
     /// VCIL: fuse view-slot appearance similarity into the first stage and re-identify lost
     /// tracks by appearance near where they were.
     pub vcil: bool,
@@ -81,6 +84,7 @@ impl Default for TrackerConfig {
             class_aware: true,
             min_box_area: 10.0,
             box_smoothing: 0.0,
+            interpolate_gaps: 20,
             vcil: true,
             appearance_weight: 0.5,
             appearance_threshold: 0.8,

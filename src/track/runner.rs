@@ -99,6 +99,8 @@ pub fn track_sequence(
     let mut core = TrackerCore::new(opts.tracker.clone());
     core.set_frame_size(w, h);
     let mut rows = Vec::new();
+    // H(t-1 -> t) of every frame, for the gap interpolation.
+    let mut frame_to_prev = vec![Homography::identity(); n];
     let mut summary = TrackSummary {
         frames: n,
         ..Default::default()
@@ -116,6 +118,7 @@ pub fn track_sequence(
         }
     } else {
         let mut frames = FramePrefetcher::new(seq.frames.clone(), Some((seq.width, seq.height)), 8);
+        let frame_to_prev = &mut frame_to_prev;
         let mut describer = crate::appearance::Describer::new(compute);
         let mut view = (0f32, 0f32);
         let vcil = opts.tracker.vcil;
@@ -125,6 +128,7 @@ pub fn track_sequence(
                         summary: &mut TrackSummary|
          -> Result<(), GpuError> {
             for e in emitted {
+                frame_to_prev[e.index] = e.to_prev;
                 summary.ms_homography += e.diag.ms;
                 if e.diag.source.is_fallback() {
                     summary.fallbacks += 1;
@@ -197,8 +201,106 @@ pub fn track_sequence(
     summary.ms_assign /= nf;
     summary.ms_appearance /= nf;
     summary.tracks = rows.iter().map(|r| r.id).max().unwrap_or(0);
+    if opts.tracker.interpolate_gaps > 0 {
+        rows = interpolate_gaps(
+            rows,
+            &frame_to_prev,
+            opts.tracker.interpolate_gaps,
+            w as f64,
+            h as f64,
+        );
+    }
     rows.sort_by_key(|r| (r.frame, r.id));
     Ok((rows, summary))
+}
+
+/// Fills gaps of at most `max_gap` frames inside each track: both ends are projected into the
+/// missing frame through the homographies and blended linearly (camera motion removed, so the
+/// blend follows the object, not the camera). Boxes whose centre falls outside the frame are not
+/// added.
+pub fn interpolate_gaps(
+    mut rows: Vec<TrackRow>,
+    to_prev: &[Homography],
+    max_gap: usize,
+    width: f64,
+    height: f64,
+) -> Vec<TrackRow> {
+    rows.sort_by_key(|r| (r.id, r.frame));
+    let mut out = Vec::with_capacity(rows.len());
+    // H(a -> b) for a < b from the per-frame homographies.
+    let forward = |a: usize, b: usize| -> Homography {
+        let mut h = Homography::identity();
+        for k in a + 1..=b {
+            h = to_prev[k].after(&h);
+        }
+        h
+    };
+    let project = |h: &Homography, b: &BoxLTWH| -> Option<[f64; 4]> {
+        let mut xs = [0f64; 4];
+        let mut ys = [0f64; 4];
+        for (k, (x, y)) in [
+            (b.left, b.top),
+            (b.left + b.width, b.top),
+            (b.left + b.width, b.top + b.height),
+            (b.left, b.top + b.height),
+        ]
+        .iter()
+        .enumerate()
+        {
+            let p = h.apply(*x, *y)?;
+            xs[k] = p.0;
+            ys[k] = p.1;
+        }
+        Some([
+            xs.iter().cloned().fold(f64::INFINITY, f64::min),
+            ys.iter().cloned().fold(f64::INFINITY, f64::min),
+            xs.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+            ys.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+        ])
+    };
+    for i in 0..rows.len() {
+        out.push(rows[i]);
+        if i + 1 == rows.len() || rows[i + 1].id != rows[i].id {
+            continue;
+        }
+        let (a, b) = (rows[i], rows[i + 1]);
+        let (fa, fb) = (a.frame as usize - 1, b.frame as usize - 1);
+        let gap = fb - fa;
+        if gap < 2 || gap > max_gap + 1 {
+            continue;
+        }
+        for u in fa + 1..fb {
+            let ha = forward(fa, u);
+            let Some(hb) = forward(u, fb).inverse() else {
+                continue;
+            };
+            let (Some(pa), Some(pb)) = (project(&ha, &a.bbox), project(&hb, &b.bbox)) else {
+                continue;
+            };
+            let s = (u - fa) as f64 / gap as f64;
+            let q: Vec<f64> = (0..4).map(|k| pa[k] + (pb[k] - pa[k]) * s).collect();
+            let (cx, cy) = (0.5 * (q[0] + q[2]), 0.5 * (q[1] + q[3]));
+            if !(cx >= 0.0 && cy >= 0.0 && cx < width && cy < height)
+                || q[2] <= q[0]
+                || q[3] <= q[1]
+            {
+                continue;
+            }
+            out.push(TrackRow {
+                frame: u as u32 + 1,
+                id: a.id,
+                bbox: BoxLTWH {
+                    left: q[0],
+                    top: q[1],
+                    width: q[2] - q[0],
+                    height: q[3] - q[1],
+                },
+                score: a.score.min(b.score),
+                class: a.class,
+            });
+        }
+    }
+    out
 }
 
 /// The tracker for embedding: one frame and its detections in, the frame's tracks out.
