@@ -65,7 +65,8 @@ impl Track {
     }
 }
 
-fn ltrb(d: &Detection) -> Ltrb {
+/// A detection's box as left, top, right, bottom.
+pub(crate) fn ltrb(d: &Detection) -> Ltrb {
     let b = d.bbox;
     [
         b.left as f32,

@@ -4,7 +4,7 @@
 use std::time::Instant;
 
 use super::config::TrackerConfig;
-use super::core::{Track, TrackerCore};
+use super::core::{ltrb, Track, TrackerCore};
 use crate::features::pyramid::pack_rgba;
 use crate::fhe::{FheConfig, FheEngine, FheError, Interp, Mode};
 use crate::geometry::Homography;
@@ -148,17 +148,7 @@ pub fn track_sequence(
                             .collect(),
                     )
                 } else {
-                    let boxes: Vec<crate::hmf::Ltrb> = dets[e.index]
-                        .iter()
-                        .map(|d| {
-                            [
-                                d.bbox.left as f32,
-                                d.bbox.top as f32,
-                                (d.bbox.left + d.bbox.width) as f32,
-                                (d.bbox.top + d.bbox.height) as f32,
-                            ]
-                        })
-                        .collect();
+                    let boxes: Vec<crate::hmf::Ltrb> = dets[e.index].iter().map(ltrb).collect();
                     Some(describer.describe(compute, &e.rgba, w, h, &boxes, view.0)?)
                 };
                 summary.ms_appearance += tv.elapsed().as_secs_f64() * 1e3;
@@ -371,17 +361,7 @@ impl<'a> Tracker<'a> {
         let (rot, zoom) = crate::appearance::view_change(&to_prev, w, h);
         self.view = (self.view.0 + rot, self.view.1 + zoom);
         let app = if self.core.cfg.vcil {
-            let boxes: Vec<crate::hmf::Ltrb> = detections
-                .iter()
-                .map(|d| {
-                    [
-                        d.bbox.left as f32,
-                        d.bbox.top as f32,
-                        (d.bbox.left + d.bbox.width) as f32,
-                        (d.bbox.top + d.bbox.height) as f32,
-                    ]
-                })
-                .collect();
+            let boxes: Vec<crate::hmf::Ltrb> = detections.iter().map(ltrb).collect();
             Some(
                 self.describer
                     .describe(self.compute, &packed, w, h, &boxes, self.view.0)?,
