@@ -179,9 +179,9 @@ pub fn spawn(seed: u64, roads: &RoadGrid, area: [f64; 4], count: usize) -> Vec<O
                         rx + off,
                         rng.random_range(y0..y1),
                         if rng.random_bool(0.5) {
-                            1.5708
+                            std::f64::consts::FRAC_PI_2
                         } else {
-                            -1.5708
+                            -std::f64::consts::FRAC_PI_2
                         },
                     )
                 } else {
@@ -190,7 +190,11 @@ pub fn spawn(seed: u64, roads: &RoadGrid, area: [f64; 4], count: usize) -> Vec<O
                     (
                         rng.random_range(x0..x1),
                         ry + off,
-                        if rng.random_bool(0.5) { 0.0 } else { 3.1416 },
+                        if rng.random_bool(0.5) {
+                            0.0
+                        } else {
+                            std::f64::consts::PI
+                        },
                     )
                 }
             } else {
