@@ -406,15 +406,18 @@ impl<'a> FheEngine<'a> {
         } else {
             Vec::new()
         };
-        for &c in &coarse {
-            let pts: Vec<GuidedPoint> = key
-                .iter()
-                .zip(&predicted)
+        // Key and predicted positions in pixels of level `lv`.
+        let on_level = |predicted: &[Point], lv: usize| -> Vec<GuidedPoint> {
+            key.iter()
+                .zip(predicted)
                 .map(|(k, p)| GuidedPoint {
-                    key: (to_level(k.0, c), to_level(k.1, c)),
-                    predicted: (to_level(p.0, c), to_level(p.1, c)),
+                    key: (to_level(k.0, lv), to_level(k.1, lv)),
+                    predicted: (to_level(p.0, lv), to_level(p.1, lv)),
                 })
-                .collect();
+                .collect()
+        };
+        for &c in &coarse {
+            let pts = on_level(&predicted, c);
             // The coarsest level searches wide; the levels below only refine by a pixel or two.
             let radius = if c == coarse.first().copied().unwrap_or(c) {
                 4
@@ -432,14 +435,7 @@ impl<'a> FheEngine<'a> {
                 }
             }
         }
-        let pts: Vec<GuidedPoint> = key
-            .iter()
-            .zip(&predicted)
-            .map(|(k, p)| GuidedPoint {
-                key: (to_level(k.0, l), to_level(k.1, l)),
-                predicted: (to_level(p.0, l), to_level(p.1, l)),
-            })
-            .collect();
+        let pts = on_level(&predicted, l);
         let raw = self.search(
             rgba,
             &pts,

@@ -247,17 +247,12 @@ impl GpuHmf {
                 nd.max(self.cap.1).next_power_of_two(),
             );
         }
-        let flat_t: Vec<f32> = tracks
-            .iter()
-            .flat_map(|t| {
-                t.bbox
-                    .iter()
-                    .chain(&t.fwd)
-                    .chain(&t.bwd)
-                    .copied()
-                    .collect::<Vec<f32>>()
-            })
-            .collect();
+        let mut flat_t: Vec<f32> = Vec::with_capacity(22 * nt);
+        for t in tracks {
+            flat_t.extend_from_slice(&t.bbox);
+            flat_t.extend_from_slice(&t.fwd);
+            flat_t.extend_from_slice(&t.bwd);
+        }
         let flat_d: Vec<f32> = dets.iter().flat_map(|d| d.iter().copied()).collect();
         self.tracks.write(ctx, &flat_t);
         self.dets.write(ctx, &flat_d);
