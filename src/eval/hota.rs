@@ -103,8 +103,9 @@ impl Hota {
                 global[g * nt + t] = p / (gt_count[g] + tr_count[t] - p);
             }
         }
-        // matches[a] is sparse in practice: a map from (gt, tracker) to a count.
-        let mut matches: Vec<std::collections::HashMap<(usize, usize), f64>> =
+        // matches[a] is sparse in practice: a map from (gt, tracker) to a count, ordered so the sums
+        // below add up in the same order on every run (a HashMap made the last digit vary).
+        let mut matches: Vec<std::collections::BTreeMap<(usize, usize), f64>> =
             vec![Default::default(); ALPHAS];
         let mut loc = [0.0f64; ALPHAS];
         for s in &d.steps {
