@@ -87,7 +87,7 @@ fn main() {
                     ..FheConfig::default()
                 };
                 let t = std::time::Instant::now();
-                let r = run_sequence(&compute, &seq, &cfg, false).expect("fhe");
+                let r = run_sequence(&compute, &seq, &cfg, &mut |_, _| {}).expect("fhe");
                 let secs = t.elapsed().as_secs_f64();
                 let mut errs: Vec<f64> = (1..frames)
                     .map(|i| grid_error(&r.to_prev[i], &truth[i], w as f64, h as f64))

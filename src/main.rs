@@ -383,49 +383,25 @@ fn run(cli: Cli) -> Result<()> {
                 ..FheConfig::default()
             };
             let t = std::time::Instant::now();
-            let r = homview::fhe::run_sequence(&compute, &seq, &cfg, true)?;
+            let bar = progress_bar(seq.len(), format!("fhe {}", seq.name));
+            let r = homview::fhe::run_sequence(&compute, &seq, &cfg, &mut |done, _| {
+                bar.set_position(done as u64)
+            })?;
+            bar.finish_and_clear();
             let secs = t.elapsed().as_secs_f64();
             homview::io::write_atomic(&out, r.to_text().as_bytes())?;
-            let keys: Vec<f64> = r
-                .diags
-                .iter()
-                .filter(|d| {
-                    matches!(
-                        d.source,
-                        homview::fhe::Source::Key | homview::fhe::Source::Rekey
-                    )
-                })
-                .map(|d| d.ms)
-                .collect();
-            let derived: Vec<f64> = r
-                .diags
-                .iter()
-                .filter(|d| {
-                    matches!(
-                        d.source,
-                        homview::fhe::Source::Derived | homview::fhe::Source::DerivedUnmeasured
-                    )
-                })
-                .map(|d| d.ms)
-                .collect();
-            let mean = |v: &[f64]| {
-                if v.is_empty() {
-                    0.0
-                } else {
-                    v.iter().sum::<f64>() / v.len() as f64
-                }
-            };
+            let st = r.stats();
             println!(
                 "wrote {}: {} frames in {:.2} s ({:.1} fps incl. decoding); key frames {} ({:.1} ms each), derived {} ({:.1} ms each), fallbacks {}",
                 out.display(),
                 r.to_prev.len(),
                 secs,
                 r.to_prev.len() as f64 / secs,
-                keys.len(),
-                mean(&keys),
-                derived.len(),
-                mean(&derived),
-                r.fallbacks()
+                st.key_frames,
+                st.key_ms,
+                st.derived_frames,
+                st.derived_ms,
+                st.fallbacks
             );
             for d in r
                 .diags
@@ -528,4 +504,17 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
     }
+}
+
+/// A progress bar for `len` frames, labelled `msg`.
+fn progress_bar(len: usize, msg: String) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(len as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{msg} [{bar:30}] {pos}/{len} frames, {per_sec}, eta {eta}",
+        )
+        .expect("valid template"),
+    );
+    bar.set_message(msg);
+    bar
 }

@@ -197,7 +197,7 @@ fn derivation_follows_exact_homographies_on_a_short_sequence() {
             mode,
             ..FheConfig::default()
         };
-        let r = run_sequence(&compute, &seq, &cfg, false).unwrap();
+        let r = run_sequence(&compute, &seq, &cfg, &mut |_, _| {}).unwrap();
         assert_eq!(r.to_prev.len(), 23);
         assert_eq!(r.to_prev[0], Homography::identity());
         assert!(r.to_prev.iter().all(|h| h.is_finite()));
@@ -216,7 +216,7 @@ fn derivation_follows_exact_homographies_on_a_short_sequence() {
             interp: Interp::Time,
             ..FheConfig::default()
         },
-        false,
+        &mut |_, _| {},
     )
     .unwrap();
     let fit = run_sequence(
@@ -226,7 +226,7 @@ fn derivation_follows_exact_homographies_on_a_short_sequence() {
             h: 5,
             ..FheConfig::default()
         },
-        false,
+        &mut |_, _| {},
     )
     .unwrap();
     assert!(

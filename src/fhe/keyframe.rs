@@ -5,7 +5,9 @@
 use crate::features::brief::Descriptor;
 use crate::features::extractor::{extract_cpu, FeatureConfig, Features, GpuFeatures};
 use crate::features::matcher::{filter_matches, match_cpu, GpuMatcher};
+use crate::geometry::dlt::Point;
 use crate::geometry::ransac::{ransac, RansacConfig};
+use crate::geometry::similarity::fit_similarity;
 use crate::geometry::validity::{Gates, Rejection};
 use crate::geometry::Homography;
 use crate::gpu::{Compute, GpuError};
@@ -53,6 +55,23 @@ pub struct Estimate {
 impl Estimate {
     pub fn ok(&self) -> bool {
         self.rejection.is_none()
+    }
+
+    /// The RANSAC inliers' positions in frame a (`in_b` false) or frame b (`in_b` true).
+    pub fn inlier_points(&self, in_b: bool) -> Vec<Point> {
+        self.correspondences
+            .iter()
+            .zip(&self.inlier_mask)
+            .filter(|(_, &m)| m)
+            .map(|(c, _)| if in_b { c.1 } else { c.0 })
+            .collect()
+    }
+
+    /// A similarity fitted to all the matches (a stand-in for a failed estimate), if one fits.
+    pub fn similarity(&self) -> Option<Homography> {
+        let src: Vec<Point> = self.correspondences.iter().map(|c| c.0).collect();
+        let dst: Vec<Point> = self.correspondences.iter().map(|c| c.1).collect();
+        fit_similarity(&src, &dst).filter(Homography::is_finite)
     }
 
     fn failed(matches: usize, inliers: usize, why: Rejection) -> Self {

@@ -4,6 +4,7 @@ pub mod dlt;
 pub mod homography;
 pub mod ransac;
 pub mod refine;
+pub mod similarity;
 pub mod validity;
 
 pub use homography::Homography;

@@ -25,6 +25,9 @@ pub enum GpuError {
     },
     #[error("GPU readback failed: {0}")]
     Readback(String),
+    /// A stage was asked for GPU work before its GPU buffers were built (a bug, not bad input).
+    #[error("internal error: GPU state missing: {0}")]
+    Missing(&'static str),
 }
 
 /// A device and queue on one adapter, with the facts about it that `homview info` prints.

@@ -480,6 +480,21 @@ fn list_images(dir: &Path) -> Result<Vec<PathBuf>, IoError> {
     Ok(v.into_iter().map(|(_, p)| p).collect())
 }
 
+/// The text of `homography.txt`: line t is `t,h00,...,h22` for `homographies[t-1]` (H(t-1 -> t)),
+/// each entry in exponent notation with `digits` digits after the point.
+pub fn homography_txt(homographies: &[crate::geometry::Homography], digits: usize) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    for (i, h) in homographies.iter().enumerate() {
+        write!(s, "{}", i + 1).expect("write to a String");
+        for v in h.to_row_major() {
+            write!(s, ",{v:.digits$e}").expect("write to a String");
+        }
+        s.push('\n');
+    }
+    s
+}
+
 /// Reads `homography.txt` (`frame,h00,...,h22`, one line per frame, frame 1 first): entry t-1 maps
 /// frame t-1 to frame t.
 pub fn read_homography_txt(path: &Path) -> Result<Vec<crate::geometry::Homography>, IoError> {

@@ -385,22 +385,20 @@ fn write_annotations(
             det_rows += 1;
         }
     }
-    let mut homs = String::new();
-    for (i, pose) in poses.iter().enumerate() {
-        let h = if i == 0 {
-            Homography::identity()
-        } else {
-            let prev = camera.ground_to_image(&poses[i - 1]);
-            let cur = camera.ground_to_image(pose);
-            cur.after(&prev.inverse().expect("camera above ground"))
-        };
-        let v = h.to_row_major();
-        write!(homs, "{}", i + 1).expect("string write");
-        for x in v {
-            write!(homs, ",{x:.17e}").expect("string write");
-        }
-        homs.push('\n');
-    }
+    let homographies: Vec<Homography> = poses
+        .iter()
+        .enumerate()
+        .map(|(i, pose)| {
+            if i == 0 {
+                Homography::identity()
+            } else {
+                let prev = camera.ground_to_image(&poses[i - 1]);
+                let cur = camera.ground_to_image(pose);
+                cur.after(&prev.inverse().expect("camera above ground"))
+            }
+        })
+        .collect();
+    let homs = crate::io::mot::homography_txt(&homographies, 17);
     let info = SeqInfo {
         name: cfg.name(),
         im_dir: "img1".into(),

@@ -1,0 +1,60 @@
+//! FHE's settings: the key-frame interval, offline or online, how frames between key frames are
+//! derived, and the numbers of the guided search.
+
+use super::keyframe::HeConfig;
+
+/// How a frame between two key frames gets its homography H(t <- k1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+pub enum Interp {
+    /// alpha = (t - k1) / h on both axes: free, no measurement.
+    Time,
+    /// exp(s log H) of the determinant-normalized key homography: free.
+    Geodesic,
+    /// The paper's scale factors from the measured displacement of k1's inliers.
+    Alpha,
+    /// H(t <- k1) fitted to the measured positions of k1's inliers.
+    Fit,
+}
+
+/// Whether FHE may look ahead to the next key frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Default)]
+pub enum Mode {
+    /// Look ahead to the next key frame (files).
+    #[default]
+    Offline,
+    /// No look-ahead: extrapolate from the last interval, re-anchor at each key frame.
+    Online,
+}
+
+/// Every setting of FHE.
+#[derive(Clone, Debug)]
+pub struct FheConfig {
+    /// Key-frame interval: every `h`-th frame gets a full estimate (1: per-frame HE).
+    pub h: usize,
+    /// Offline (look-ahead) or online.
+    pub mode: Mode,
+    /// How frames between key frames are derived.
+    pub interp: Interp,
+    /// Key-frame estimation (features, matching, RANSAC, gates).
+    pub he: HeConfig,
+    /// Key points tracked per derived frame.
+    pub max_points: usize,
+    /// Largest mean absolute difference per template pixel of an accepted guided match.
+    pub max_mean_abs: f64,
+    /// Pyramid level of the guided search.
+    pub level: usize,
+}
+
+impl Default for FheConfig {
+    fn default() -> Self {
+        Self {
+            h: 10,
+            mode: Mode::Offline,
+            interp: Interp::Fit,
+            he: HeConfig::default(),
+            max_points: 128,
+            max_mean_abs: 14.0,
+            level: 1,
+        }
+    }
+}

@@ -1,0 +1,180 @@
+//! The FHE engine: push frames in order, get each frame's H(t-1 -> t) back once it is known —
+//! at once online, at the interval's closing key frame offline. The two state machines live in
+//! `offline.rs` and `online.rs`; this file holds what they share.
+//!
+//! A failed key estimate is re-keyed at the next frame; if that fails too, a similarity fitted to
+//! the matches (else the identity) stands in, and the frame is marked as a fallback.
+
+use std::time::Instant;
+
+use super::config::{FheConfig, Mode};
+use super::frame::{Emitted, FrameDiag, Source};
+use super::keyframe::Estimate;
+use super::measure::{Key, Measurer};
+use crate::geometry::Homography;
+use crate::gpu::{Compute, GpuError};
+use crate::io::mot::BoxLTWH;
+
+/// Where the engine stands in the sequence.
+pub(super) enum KeyState {
+    /// No frame pushed yet.
+    Start,
+    /// Anchored on a key frame. `retry`: the planned closing key estimate failed once and the
+    /// next frame is tried (a second failure takes the fallback).
+    Anchored { key: Key, retry: bool },
+}
+
+/// A frame held offline until its interval's closing key frame is estimated.
+pub(super) struct Pending {
+    pub index: usize,
+    pub rgba: Vec<u32>,
+    pub boxes: Vec<BoxLTWH>,
+}
+
+/// The motion of the last emitted frames relative to the key frame, from which H(t-1 -> t)
+/// follows and the online prediction is made.
+#[derive(Clone, Copy)]
+pub(super) struct Motion {
+    /// H(t <- k1) of the last emitted frame.
+    pub last_from_key: Homography,
+    /// H(t-2 <- k1), for the constant-velocity prediction online.
+    pub prev_from_key: Homography,
+}
+
+impl Motion {
+    pub fn reset() -> Self {
+        Self {
+            last_from_key: Homography::identity(),
+            prev_from_key: Homography::identity(),
+        }
+    }
+
+    /// Emits frame `index` with H(t <- k1) = `from_key`: H(t-1 -> t) follows by composition.
+    #[allow(clippy::too_many_arguments)]
+    pub fn emit(
+        &mut self,
+        index: usize,
+        from_key: Homography,
+        source: Source,
+        points: usize,
+        ms: f64,
+        rgba: Vec<u32>,
+        boxes: Vec<BoxLTWH>,
+    ) -> Emitted {
+        let to_prev = match self.last_from_key.inverse() {
+            Some(inv) => from_key.after(&inv),
+            None => from_key,
+        };
+        self.prev_from_key = self.last_from_key;
+        self.last_from_key = from_key;
+        Emitted {
+            index,
+            to_prev,
+            diag: FrameDiag {
+                frame: index as u32 + 1,
+                source,
+                points,
+                ms,
+            },
+            rgba,
+            boxes,
+        }
+    }
+}
+
+/// The homography that stands in for a key estimate that failed twice, and its source.
+pub(super) fn fallback_for(e: &Estimate) -> (Homography, Source) {
+    match e.similarity() {
+        Some(s) => (s, Source::FallbackSimilarity),
+        None => (Homography::identity(), Source::FallbackIdentity),
+    }
+}
+
+/// The source of a successful key estimate: late (`Rekey`) when it is a retry.
+pub(super) fn key_source(retry: bool) -> Source {
+    if retry {
+        Source::Rekey
+    } else {
+        Source::Key
+    }
+}
+
+/// Milliseconds since `t0`.
+pub(super) fn ms_since(t0: Instant) -> f64 {
+    t0.elapsed().as_secs_f64() * 1e3
+}
+
+/// Frame-by-frame FHE. Push frames in order; frames come out (in order) once their homography
+/// is known: at once online, at the next key frame offline.
+pub struct FheEngine<'a> {
+    pub(super) measurer: Measurer<'a>,
+    pub(super) state: KeyState,
+    /// Offline: the frames of the open interval, oldest first.
+    pub(super) pending: Vec<Pending>,
+    pub(super) motion: Motion,
+}
+
+impl<'a> FheEngine<'a> {
+    /// An engine for frames of `width` x `height` pixels.
+    pub fn new(compute: &'a Compute, cfg: FheConfig, width: usize, height: usize) -> Self {
+        Self {
+            measurer: Measurer::new(compute, cfg, width, height),
+            state: KeyState::Start,
+            pending: Vec::new(),
+            motion: Motion::reset(),
+        }
+    }
+
+    /// The settings in use.
+    pub fn config(&self) -> &FheConfig {
+        &self.measurer.cfg
+    }
+
+    /// Makes frame `index` the key frame of a new interval.
+    pub(super) fn anchor(
+        &mut self,
+        index: usize,
+        rgba: &[u32],
+        features: crate::features::Features,
+        points: Vec<crate::geometry::dlt::Point>,
+        step: Homography,
+    ) -> Result<(), GpuError> {
+        let key = self.measurer.make_key(index, rgba, features, points, step)?;
+        self.state = KeyState::Anchored { key, retry: false };
+        self.motion = Motion::reset();
+        Ok(())
+    }
+
+    /// Pushes frame `index` (0-based, in order) with its detection boxes (masked out of the
+    /// features). Returns the frames whose homography became known.
+    pub fn push(
+        &mut self,
+        index: usize,
+        rgba: Vec<u32>,
+        boxes: Vec<BoxLTWH>,
+    ) -> Result<Vec<Emitted>, GpuError> {
+        let t0 = Instant::now();
+        if let KeyState::Start = self.state {
+            let f = self.measurer.features(&rgba, &boxes)?;
+            self.anchor(index, &rgba, f, Vec::new(), Homography::identity())?;
+            let ms = ms_since(t0);
+            let first = Homography::identity();
+            let e = self
+                .motion
+                .emit(index, first, Source::First, 0, ms, rgba, boxes);
+            return Ok(vec![e]);
+        }
+        match self.measurer.cfg.mode {
+            Mode::Offline => self.push_offline(index, rgba, boxes, t0),
+            Mode::Online => self.push_online(index, rgba, boxes, t0),
+        }
+    }
+
+    /// Ends the sequence: offline, the held frames are closed by a last key frame.
+    pub fn finish(&mut self) -> Result<Vec<Emitted>, GpuError> {
+        if self.pending.is_empty() {
+            return Ok(Vec::new());
+        }
+        self.close_interval(Instant::now(), true)
+    }
+}

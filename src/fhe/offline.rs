@@ -1,0 +1,101 @@
+//! Offline FHE (files): the frames of an interval are held until its closing key frame k2 is
+//! estimated, then each frame t between gets H(t <- k1) measured from k1's inliers, predicted by
+//! the previous frames' motion (time interpolation of H(k2 <- k1) for the first).
+
+use std::time::Instant;
+
+use super::engine::{fallback_for, key_source, ms_since, FheEngine, KeyState, Pending};
+use super::frame::Emitted;
+use super::interp::{geodesic, scale_rows};
+use super::measure::{subset, MIN_POINTS};
+use crate::geometry::Homography;
+use crate::gpu::{GpuError, GpuError::Missing};
+use crate::io::mot::BoxLTWH;
+
+impl FheEngine<'_> {
+    pub(super) fn push_offline(
+        &mut self,
+        index: usize,
+        rgba: Vec<u32>,
+        boxes: Vec<BoxLTWH>,
+        t0: Instant,
+    ) -> Result<Vec<Emitted>, GpuError> {
+        let KeyState::Anchored { key, retry } = &self.state else {
+            return Err(Missing("FHE key frame"));
+        };
+        let (k1, last_chance) = (key.index, *retry);
+        self.pending.push(Pending { index, rgba, boxes });
+        if index - k1 < self.measurer.cfg.h {
+            return Ok(Vec::new());
+        }
+        self.close_interval(t0, last_chance)
+    }
+
+    /// Estimates the newest pending frame against the key; on success (or when `force`, with a
+    /// fallback) derives and emits every pending frame, and the newest becomes the key.
+    pub(super) fn close_interval(
+        &mut self,
+        t0: Instant,
+        force: bool,
+    ) -> Result<Vec<Emitted>, GpuError> {
+        let last = self.pending.pop().ok_or(Missing("FHE pending frame"))?;
+        let KeyState::Anchored { key, retry } = &mut self.state else {
+            return Err(Missing("FHE key frame"));
+        };
+        let f = self.measurer.features(&last.rgba, &last.boxes)?;
+        let e = self.measurer.estimate_key(key, &f)?;
+        let (hk, source, key_points) = if e.ok() {
+            (e.h, key_source(*retry), e.inlier_points(false))
+        } else if !force {
+            // Re-key at the next frame.
+            self.pending.push(last);
+            *retry = true;
+            return Ok(Vec::new());
+        } else {
+            let (h, source) = fallback_for(&e);
+            (h, source, Vec::new())
+        };
+        let key_ms = ms_since(t0);
+        let k1 = key.index;
+        // Key points for this interval: the estimate's inliers in k1.
+        if key_points.len() >= MIN_POINTS {
+            key.points = subset(&key_points, self.measurer.cfg.max_points);
+        }
+        let span = (last.index - k1) as f64;
+        let mut out = Vec::new();
+        let pending = std::mem::take(&mut self.pending);
+        // Predictions: the last two derived frames' motion continued (constant velocity), which
+        // follows shake that a straight line to k2 misses; the first frame starts from time
+        // interpolation.
+        let mut prev: Option<(Homography, Homography)> = None;
+        for p in pending {
+            let t1 = Instant::now();
+            let s = (p.index - k1) as f64 / span;
+            let timed = scale_rows(&hk, s, s);
+            let pred = match prev {
+                Some((a, b)) => match a.inverse() {
+                    Some(ai) => b.after(&ai).after(&b),
+                    None => timed,
+                },
+                None => timed,
+            };
+            let (h, src, n) = if source.is_fallback() {
+                (pred, source, 0)
+            } else {
+                self.measurer.derive(key, &p.rgba, &hk, s, &pred, &timed)?
+            };
+            let ms = ms_since(t1);
+            let before = prev.map(|x| x.1).unwrap_or_else(Homography::identity);
+            prev = Some((before, h));
+            out.push(self.motion.emit(p.index, h, src, n, ms, p.rgba, p.boxes));
+        }
+        let step = geodesic(&hk, 1.0 / span).unwrap_or_else(Homography::identity);
+        let inliers_in_new_key = e.inlier_points(true);
+        let emitted = self
+            .motion
+            .emit(last.index, hk, source, e.inliers, key_ms, last.rgba, last.boxes);
+        self.anchor(emitted.index, &emitted.rgba, f, inliers_in_new_key, step)?;
+        out.push(emitted);
+        Ok(out)
+    }
+}

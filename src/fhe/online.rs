@@ -1,0 +1,68 @@
+//! Online FHE (live feeds, no look-ahead): each frame is derived as it arrives, predicted by
+//! continuing the last measured per-frame motion; every `h` frames a key estimate re-anchors.
+
+use std::time::Instant;
+
+use super::engine::{fallback_for, key_source, ms_since, FheEngine, KeyState};
+use super::frame::Emitted;
+use super::interp::geodesic;
+use crate::gpu::{GpuError, GpuError::Missing};
+use crate::io::mot::BoxLTWH;
+
+impl FheEngine<'_> {
+    pub(super) fn push_online(
+        &mut self,
+        index: usize,
+        rgba: Vec<u32>,
+        boxes: Vec<BoxLTWH>,
+        t0: Instant,
+    ) -> Result<Vec<Emitted>, GpuError> {
+        let KeyState::Anchored { key, retry } = &mut self.state else {
+            return Err(Missing("FHE key frame"));
+        };
+        let h_interval = self.measurer.cfg.h;
+        let (k1, step) = (key.index, key.step);
+        let n = index - k1;
+        // Predict by continuing the last measured per-frame motion (the key interval's mean
+        // motion for the first frame after a key).
+        let m = self.motion;
+        let pred = if n <= 1 {
+            step
+        } else {
+            match m.prev_from_key.inverse() {
+                Some(inv) => m.last_from_key.after(&inv).after(&m.last_from_key),
+                None => geodesic(&step, n as f64).unwrap_or(step),
+            }
+        };
+        let hk = geodesic(&step, h_interval as f64).unwrap_or(step);
+        if n >= h_interval {
+            let f = self.measurer.features(&rgba, &boxes)?;
+            let e = self.measurer.estimate_key(key, &f)?;
+            if e.ok() || *retry {
+                let (h, source) = if e.ok() {
+                    (e.h, key_source(*retry))
+                } else {
+                    fallback_for(&e)
+                };
+                let ms = ms_since(t0);
+                let new_step = if source.is_fallback() {
+                    step
+                } else {
+                    geodesic(&h, 1.0 / n as f64).unwrap_or(step)
+                };
+                let inliers = e.inlier_points(true);
+                let emitted = self
+                    .motion
+                    .emit(index, h, source, e.inliers, ms, rgba, boxes);
+                self.anchor(index, &emitted.rgba, f, inliers, new_step)?;
+                return Ok(vec![emitted]);
+            }
+            // Derive this frame; the key estimate is tried again at the next.
+            *retry = true;
+        }
+        let s = n as f64 / h_interval as f64;
+        let (h, src, np) = self.measurer.derive(key, &rgba, &hk, s, &pred, &pred)?;
+        let ms = ms_since(t0);
+        Ok(vec![self.motion.emit(index, h, src, np, ms, rgba, boxes)])
+    }
+}
