@@ -2,7 +2,9 @@
 //! Run: `cargo bench --bench eval`. Prints the time per full evaluation (median of 5).
 
 use homview::eval::{evaluate_sequence, Protocol};
-use homview::io::mot::{BoxLTWH, GtBox, TrackRow};
+use homview::io::mot::GtBox;
+use homview::geometry::BoxLTWH;
+use homview::detection::TrackRow;
 
 fn main() {
     let frames = 1000u32;

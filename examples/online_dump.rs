@@ -4,7 +4,9 @@
 //! `cargo run --release --example online_dump -- SEQ_DIR OUT.txt [cpu|auto]`.
 
 use homview::gpu::{Backend, Compute};
-use homview::io::mot::{BoxLTWH, Detection, TrackRow};
+use homview::geometry::BoxLTWH;
+use homview::detection::Detection;
+use homview::detection::TrackRow;
 use homview::track::{Tracker, TrackerConfig};
 
 fn main() -> anyhow::Result<()> {

@@ -7,6 +7,7 @@
 
 pub mod appearance;
 pub mod assign;
+pub mod detection;
 pub mod eval;
 pub mod features;
 pub mod fhe;
@@ -17,3 +18,5 @@ pub mod io;
 pub mod render;
 pub mod synth;
 pub mod track;
+
+pub use detection::{Detection, TrackRow};

@@ -231,7 +231,7 @@ fn run(cli: Cli) -> Result<()> {
                     f.height as usize,
                 ))
             };
-            let boxes = |p: &Option<PathBuf>| -> Result<Vec<homview::io::mot::BoxLTWH>> {
+            let boxes = |p: &Option<PathBuf>| -> Result<Vec<homview::geometry::BoxLTWH>> {
                 Ok(match p {
                     Some(p) => homview::io::read_detections(p, None)?
                         .rows

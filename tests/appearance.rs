@@ -138,7 +138,7 @@ fn external_embeddings_file() {
     .unwrap();
     let e = Embeddings::read(&p).unwrap();
     assert_eq!(e.dim, 3);
-    let b = homview::io::mot::BoxLTWH {
+    let b = homview::geometry::BoxLTWH {
         left: 5.5,
         top: 6.0,
         width: 7.0,

@@ -5,7 +5,9 @@ mod common;
 use std::path::{Path, PathBuf};
 
 use homview::eval::{evaluate_dirs, evaluate_sequence, EvalRequest, Protocol, Stats};
-use homview::io::mot::{BoxLTWH, GtBox, TrackRow};
+use homview::io::mot::GtBox;
+use homview::geometry::BoxLTWH;
+use homview::detection::TrackRow;
 
 fn fixture() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/motmetrics-tud")

@@ -188,10 +188,10 @@ fn visdrone_and_uavdt_annotations() {
 fn results_round_trip_through_the_atomic_writer() {
     let d = tmpdir("res");
     let rows = vec![
-        io::TrackRow {
+        homview::detection::TrackRow {
             frame: 1,
             id: 3,
-            bbox: io::mot::BoxLTWH {
+            bbox: homview::geometry::BoxLTWH {
                 left: 1.25,
                 top: 2.0,
                 width: 10.5,
@@ -200,10 +200,10 @@ fn results_round_trip_through_the_atomic_writer() {
             score: 0.9,
             class: 4,
         },
-        io::TrackRow {
+        homview::detection::TrackRow {
             frame: 2,
             id: 3,
-            bbox: io::mot::BoxLTWH {
+            bbox: homview::geometry::BoxLTWH {
                 left: -3.0,
                 top: 2.0,
                 width: 10.0,

@@ -120,7 +120,8 @@ fn embedding_api_keeps_identities_across_frames() {
 #[test]
 fn gap_interpolation_follows_the_object_not_the_camera() {
     use homview::geometry::Homography;
-    use homview::io::mot::{BoxLTWH, TrackRow};
+    use homview::geometry::BoxLTWH;
+use homview::detection::TrackRow;
     use homview::track::runner::interpolate_gaps;
     // The camera pans 10 px per frame to the left: image content moves +10 px in x per frame.
     // The object stands still on the ground, so in the image it moves with the content.

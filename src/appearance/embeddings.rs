@@ -76,7 +76,7 @@ impl Embeddings {
     }
 
     /// The vector of the detection with this frame and box, if the file has it.
-    pub fn get(&self, frame: u32, b: &crate::io::mot::BoxLTWH) -> Option<&[f32]> {
+    pub fn get(&self, frame: u32, b: &crate::geometry::BoxLTWH) -> Option<&[f32]> {
         self.by_frame.get(&frame)?.iter().find_map(|(bb, v)| {
             let close = (bb[0] - b.left).abs() < 0.01
                 && (bb[1] - b.top).abs() < 0.01

@@ -7,7 +7,7 @@ pub mod embeddings;
 pub mod slots;
 
 use crate::gpu::{GpuContext, GpuError, Kernel, ReadbackBuffer, StorageBuffer};
-use crate::hmf::Ltrb;
+use crate::geometry::Ltrb;
 
 /// Length of the built-in descriptor.
 pub const DIM: usize = 56;

@@ -2,7 +2,9 @@
 //! protocol's preprocessing. Mirrors TrackEval's `get_preprocessed_seq_data`.
 
 use crate::assign::maximize;
-use crate::io::mot::{BoxLTWH, GtBox, TrackRow};
+use crate::io::mot::GtBox;
+use crate::geometry::BoxLTWH;
+use crate::detection::TrackRow;
 
 /// One frame: gt ids, tracker ids and the gt x tracker IoU matrix (row-major).
 #[derive(Clone, Debug, Default)]

@@ -3,7 +3,9 @@
 
 use super::data::{build, distractor_matches, FramePrep};
 use super::Stats;
-use crate::io::mot::{BoxLTWH, GtBox, TrackRow};
+use crate::io::mot::GtBox;
+use crate::geometry::BoxLTWH;
+use crate::detection::TrackRow;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Default)]
 pub enum Protocol {

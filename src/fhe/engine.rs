@@ -13,7 +13,7 @@ use super::keyframe::Estimate;
 use super::measure::{Key, Measurer};
 use crate::geometry::Homography;
 use crate::gpu::{Compute, GpuError};
-use crate::io::mot::BoxLTWH;
+use crate::geometry::BoxLTWH;
 
 /// Where the engine stands in the sequence.
 pub(super) enum KeyState {

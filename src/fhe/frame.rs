@@ -2,7 +2,7 @@
 //! the frame itself (so the caller needs no second copy).
 
 use crate::geometry::Homography;
-use crate::io::mot::BoxLTWH;
+use crate::geometry::BoxLTWH;
 
 /// Where a frame's homography came from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]

@@ -11,7 +11,7 @@ use crate::geometry::similarity::fit_similarity;
 use crate::geometry::validity::{Gates, Rejection};
 use crate::geometry::Homography;
 use crate::gpu::{Compute, GpuError};
-use crate::io::mot::BoxLTWH;
+use crate::geometry::BoxLTWH;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct HeConfig {

@@ -16,7 +16,7 @@ use crate::geometry::dlt::Point;
 use crate::geometry::ransac::{ransac, RansacConfig};
 use crate::geometry::Homography;
 use crate::gpu::{Compute, GpuError};
-use crate::io::mot::BoxLTWH;
+use crate::geometry::BoxLTWH;
 
 /// Fewest guided matches (or key points) that a fit is made from.
 pub(super) const MIN_POINTS: usize = 12;

@@ -10,7 +10,7 @@ use super::interp::{geodesic, scale_rows};
 use super::measure::{subset, MIN_POINTS};
 use crate::geometry::Homography;
 use crate::gpu::{GpuError, GpuError::Missing};
-use crate::io::mot::BoxLTWH;
+use crate::geometry::BoxLTWH;
 
 impl FheEngine<'_> {
     pub(super) fn push_offline(

@@ -7,7 +7,7 @@ use super::engine::{fallback_for, key_source, ms_since, FheEngine, KeyState};
 use super::frame::Emitted;
 use super::interp::geodesic;
 use crate::gpu::{GpuError, GpuError::Missing};
-use crate::io::mot::BoxLTWH;
+use crate::geometry::BoxLTWH;
 
 impl FheEngine<'_> {
     pub(super) fn push_online(

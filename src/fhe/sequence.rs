@@ -6,7 +6,7 @@ use super::engine::FheEngine;
 use super::frame::FrameDiag;
 use crate::geometry::Homography;
 use crate::gpu::{Compute, GpuError};
-use crate::io::mot::BoxLTWH;
+use crate::geometry::BoxLTWH;
 
 /// Per-frame homographies of a whole sequence.
 pub struct SequenceFhe {

@@ -6,8 +6,7 @@
 use crate::geometry::Homography;
 use crate::gpu::{GpuContext, GpuError, Kernel, ReadbackBuffer, StorageBuffer};
 
-/// A box as left, top, right, bottom.
-pub type Ltrb = [f32; 4];
+pub use crate::geometry::Ltrb;
 
 /// One track's input: its box in its own frame and the homographies to and from the current.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -11,8 +11,8 @@ pub mod write;
 pub use error::{IoError, ParseError};
 pub use frames::{FramePrefetcher, LoadedFrame};
 pub use mot::{
-    homography_txt, read_detections, read_gt, read_homography_txt, read_results, Detection, GtBox, SeqInfo,
-    Sequence, TrackRow,
+    homography_txt, read_detections, read_gt, read_homography_txt, read_results, GtBox, SeqInfo,
+    Sequence,
 };
 pub use write::{write_atomic, write_mot_results, write_visdrone_results};
 

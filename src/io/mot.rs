@@ -4,49 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use super::error::read_text;
+use crate::detection::{Detection, TrackRow};
+use crate::geometry::BoxLTWH;
 use super::{field, split_lines, IoError, ParseError};
-
-/// An axis-aligned box in pixels: left, top, width, height.
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct BoxLTWH {
-    pub left: f64,
-    pub top: f64,
-    pub width: f64,
-    pub height: f64,
-}
-
-impl BoxLTWH {
-    pub fn right(&self) -> f64 {
-        self.left + self.width
-    }
-    pub fn bottom(&self) -> f64 {
-        self.top + self.height
-    }
-    pub fn area(&self) -> f64 {
-        self.width.max(0.0) * self.height.max(0.0)
-    }
-    pub fn iou(&self, o: &BoxLTWH) -> f64 {
-        let iw = (self.right().min(o.right()) - self.left.max(o.left)).max(0.0);
-        let ih = (self.bottom().min(o.bottom()) - self.top.max(o.top)).max(0.0);
-        let inter = iw * ih;
-        let union = self.area() + o.area() - inter;
-        if union > 0.0 {
-            inter / union
-        } else {
-            0.0
-        }
-    }
-}
-
-/// One detection line of `det/det.txt`: `frame,-1,left,top,width,height,score,class,-1,-1`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Detection {
-    pub frame: u32,
-    pub bbox: BoxLTWH,
-    pub score: f32,
-    /// VisDrone class (1 pedestrian ... 10 motor); -1 when the file gives none.
-    pub class: i32,
-}
 
 /// One ground-truth line: `frame,id,left,top,width,height,flag,class,visibility`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -58,16 +18,6 @@ pub struct GtBox {
     pub flag: i32,
     pub class: i32,
     pub visibility: f32,
-}
-
-/// One results line: `frame,id,left,top,width,height,score,-1,-1,-1`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TrackRow {
-    pub frame: u32,
-    pub id: u32,
-    pub bbox: BoxLTWH,
-    pub score: f32,
-    pub class: i32,
 }
 
 /// Rows read from a file, sorted by frame (stably, so out-of-order files are accepted), and the

@@ -4,7 +4,8 @@
 use std::path::Path;
 
 use super::error::read_text;
-use super::mot::{BoxLTWH, GtBox, Rows};
+use super::mot::{GtBox, Rows};
+use crate::geometry::BoxLTWH;
 use super::{field, split_lines, IoError, ParseError};
 
 /// UAVDT category to the VisDrone class HomView uses (car 4, truck 6, bus 9).

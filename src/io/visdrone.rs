@@ -6,7 +6,8 @@
 use std::path::Path;
 
 use super::error::read_text;
-use super::mot::{BoxLTWH, GtBox, Rows};
+use super::mot::{GtBox, Rows};
+use crate::geometry::BoxLTWH;
 use super::{field, split_lines, IoError, ParseError};
 
 /// Visibility implied by VisDrone's occlusion level (0 none, 1 partial 1-50%, 2 heavy 50-100%).

@@ -4,7 +4,7 @@
 use std::io::Write;
 use std::path::Path;
 
-use super::mot::TrackRow;
+use crate::detection::TrackRow;
 use super::IoError;
 
 /// Writes `contents` to `path` through a temporary file and a rename.

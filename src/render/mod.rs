@@ -1,6 +1,6 @@
 //! Overlays: track boxes drawn on frames, one colour per identity, for people to look at.
 
-use crate::io::mot::TrackRow;
+use crate::detection::TrackRow;
 
 fn colour(id: u32) -> [u8; 3] {
     // Golden-ratio hue steps give neighbouring ids distinct colours.

@@ -7,7 +7,7 @@ use nalgebra::Vector3;
 use super::camera::{Camera, Pose};
 use super::objects::{Object, PEDESTRIAN};
 use super::texture::GroundTexture;
-use crate::io::mot::BoxLTWH;
+use crate::geometry::BoxLTWH;
 
 /// What the frame shows of one object.
 #[derive(Clone, Copy, Debug, PartialEq)]

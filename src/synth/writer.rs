@@ -16,7 +16,8 @@ use super::objects::{spawn, step, Object};
 use super::render::{render, Visible};
 use super::texture::{GroundTexture, RoadGrid};
 use crate::geometry::Homography;
-use crate::io::mot::{BoxLTWH, SeqInfo};
+use crate::io::mot::SeqInfo;
+use crate::geometry::BoxLTWH;
 use crate::io::IoError;
 
 #[derive(Clone, Debug)]
@@ -437,27 +438,9 @@ fn projected_box(camera: &Camera, pose: &Pose, o: &Object) -> Option<BoxLTWH> {
         pts.push(camera.project(pose, &c)?);
     }
     let (w, h) = (camera.width as f64, camera.height as f64);
-    let x0 = pts
-        .iter()
-        .map(|p| p.0)
-        .fold(f64::INFINITY, f64::min)
-        .max(0.0);
-    let x1 = pts
-        .iter()
-        .map(|p| p.0)
-        .fold(f64::NEG_INFINITY, f64::max)
-        .min(w);
-    let y0 = pts
-        .iter()
-        .map(|p| p.1)
-        .fold(f64::INFINITY, f64::min)
-        .max(0.0);
-    let y1 = pts
-        .iter()
-        .map(|p| p.1)
-        .fold(f64::NEG_INFINITY, f64::max)
-        .min(h);
-    (x1 - x0 >= 3.0 && y1 - y0 >= 3.0).then(|| BoxLTWH {
+    let [x0, y0, x1, y1] = crate::geometry::boxes::bounds_of(pts.iter().copied());
+    let (x0, y0, x1, y1) = (x0.max(0.0), y0.max(0.0), x1.min(w), y1.min(h));
+    (x1 - x0 >= 3.0 && y1 - y0 >= 3.0).then_some(BoxLTWH {
         left: x0,
         top: y0,
         width: x1 - x0,

@@ -4,10 +4,10 @@
 use super::config::TrackerConfig;
 use crate::assign::linear_sum_assignment;
 use crate::fhe::HomographyChain;
-use crate::geometry::Homography;
+use crate::geometry::{project_ltrb, Homography};
 use crate::gpu::{Compute, GpuError};
 use crate::hmf::{hmf_matrix_cpu, iou, GpuHmf, Ltrb, TrackInput};
-use crate::io::mot::Detection;
+use crate::detection::Detection;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum TrackState {
@@ -63,37 +63,6 @@ impl Track {
         }
         b
     }
-}
-
-/// A detection's box as left, top, right, bottom.
-pub(crate) fn ltrb(d: &Detection) -> Ltrb {
-    let b = d.bbox;
-    [
-        b.left as f32,
-        b.top as f32,
-        (b.left + b.width) as f32,
-        (b.top + b.height) as f32,
-    ]
-}
-
-fn project_ltrb(h: &Homography, b: &Ltrb) -> Option<Ltrb> {
-    let mut xs = [0f64; 4];
-    let mut ys = [0f64; 4];
-    for (k, (x, y)) in [(b[0], b[1]), (b[2], b[1]), (b[2], b[3]), (b[0], b[3])]
-        .iter()
-        .enumerate()
-    {
-        let p = h.apply(*x as f64, *y as f64)?;
-        xs[k] = p.0;
-        ys[k] = p.1;
-    }
-    let r = [
-        xs.iter().cloned().fold(f64::INFINITY, f64::min) as f32,
-        ys.iter().cloned().fold(f64::INFINITY, f64::min) as f32,
-        xs.iter().cloned().fold(f64::NEG_INFINITY, f64::max) as f32,
-        ys.iter().cloned().fold(f64::NEG_INFINITY, f64::max) as f32,
-    ];
-    r.iter().all(|v| v.is_finite()).then_some(r)
 }
 
 /// Assignment with a cost limit (as lapjv's `cost_limit`): a row or column may stay unmatched
@@ -323,7 +292,7 @@ impl TrackerCore {
                 d.score >= cfg.low_score
                     && (d.bbox.width * d.bbox.height) as f32 >= cfg.min_box_area
             })
-            .map(|(i, d)| (i, ltrb(d)))
+            .map(|(i, d)| (i, d.bbox.to_ltrb()))
             .collect();
         // Positions in `all` of the high- and low-score detections.
         let high_pos: Vec<usize> = (0..all.len())

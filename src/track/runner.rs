@@ -4,12 +4,15 @@
 use std::time::Instant;
 
 use super::config::TrackerConfig;
-use super::core::{ltrb, Track, TrackerCore};
+use super::core::{Track, TrackerCore};
 use crate::features::pyramid::pack_rgba;
 use crate::fhe::{FheConfig, FheEngine, FheError, Interp, Mode};
+use crate::geometry::boxes::project_ltwh;
 use crate::geometry::Homography;
 use crate::gpu::{Compute, GpuError};
-use crate::io::mot::{BoxLTWH, Detection, TrackRow};
+use crate::geometry::BoxLTWH;
+use crate::detection::Detection;
+use crate::detection::TrackRow;
 use crate::io::{FramePrefetcher, Sequence};
 
 /// Everything `homview track` needs to know.
@@ -61,12 +64,7 @@ fn to_row(frame: usize, t: &Track) -> TrackRow {
     TrackRow {
         frame: frame as u32 + 1,
         id: t.id,
-        bbox: BoxLTWH {
-            left: t.bbox[0] as f64,
-            top: t.bbox[1] as f64,
-            width: (t.bbox[2] - t.bbox[0]) as f64,
-            height: (t.bbox[3] - t.bbox[1]) as f64,
-        },
+        bbox: BoxLTWH::from_ltrb(&t.bbox),
         score: t.score,
         class: t.class,
     }
@@ -148,7 +146,7 @@ pub fn track_sequence(
                             .collect(),
                     )
                 } else {
-                    let boxes: Vec<crate::hmf::Ltrb> = dets[e.index].iter().map(ltrb).collect();
+                    let boxes: Vec<crate::geometry::Ltrb> = dets[e.index].iter().map(|d| d.bbox.to_ltrb()).collect();
                     Some(describer.describe(compute, &e.rgba, w, h, &boxes, view.0)?)
                 };
                 summary.ms_appearance += tv.elapsed().as_secs_f64() * 1e3;
@@ -225,29 +223,6 @@ pub fn interpolate_gaps(
         }
         h
     };
-    let project = |h: &Homography, b: &BoxLTWH| -> Option<[f64; 4]> {
-        let mut xs = [0f64; 4];
-        let mut ys = [0f64; 4];
-        for (k, (x, y)) in [
-            (b.left, b.top),
-            (b.left + b.width, b.top),
-            (b.left + b.width, b.top + b.height),
-            (b.left, b.top + b.height),
-        ]
-        .iter()
-        .enumerate()
-        {
-            let p = h.apply(*x, *y)?;
-            xs[k] = p.0;
-            ys[k] = p.1;
-        }
-        Some([
-            xs.iter().cloned().fold(f64::INFINITY, f64::min),
-            ys.iter().cloned().fold(f64::INFINITY, f64::min),
-            xs.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
-            ys.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
-        ])
-    };
     for i in 0..rows.len() {
         out.push(rows[i]);
         if i + 1 == rows.len() || rows[i + 1].id != rows[i].id {
@@ -264,7 +239,7 @@ pub fn interpolate_gaps(
             let Some(hb) = forward(u, fb).inverse() else {
                 continue;
             };
-            let (Some(pa), Some(pb)) = (project(&ha, &a.bbox), project(&hb, &b.bbox)) else {
+            let (Some(pa), Some(pb)) = (project_ltwh(&ha, &a.bbox), project_ltwh(&hb, &b.bbox)) else {
                 continue;
             };
             let s = (u - fa) as f64 / gap as f64;
@@ -298,7 +273,8 @@ pub fn interpolate_gaps(
 ///
 /// ```no_run
 /// use homview::gpu::{Backend, Compute};
-/// use homview::io::mot::{BoxLTWH, Detection};
+/// use homview::geometry::BoxLTWH;
+/// use homview::Detection;
 /// use homview::track::{Tracker, TrackerConfig};
 ///
 /// let compute = Compute::open(Backend::Auto, None).unwrap();
@@ -361,7 +337,7 @@ impl<'a> Tracker<'a> {
         let (rot, zoom) = crate::appearance::view_change(&to_prev, w, h);
         self.view = (self.view.0 + rot, self.view.1 + zoom);
         let app = if self.core.cfg.vcil {
-            let boxes: Vec<crate::hmf::Ltrb> = detections.iter().map(ltrb).collect();
+            let boxes: Vec<crate::geometry::Ltrb> = detections.iter().map(|d| d.bbox.to_ltrb()).collect();
             Some(
                 self.describer
                     .describe(self.compute, &packed, w, h, &boxes, self.view.0)?,
