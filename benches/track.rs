@@ -31,8 +31,8 @@ fn main() {
         for _ in 0..3 {
             let mut opts = TrackOptions::default();
             opts.tracker.hmf = hmf;
-            let bar = indicatif::ProgressBar::hidden();
-            let (_, sum) = track_sequence(&compute, &seq, &opts, &bar).expect("track");
+            opts.tracker.vcil = hmf;
+            let (_, sum) = track_sequence(&compute, &seq, &opts, &mut |_, _| {}).expect("track");
             fps.push(sum.fps());
             last = Some(sum);
         }

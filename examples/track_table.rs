@@ -1,5 +1,5 @@
 //! The tracker's ablation table, measured: HOTA, IDF1, MOTA and IDSW per synthetic preset (over
-//! several seeds, combined with TrackEval's rules) for full HomView, --no-hmf, --no-vcil, --no-fhe, the
+//! several seeds, combined with TrackEval's rules) for full HomView, --no-hmf --no-vcil (plain IoU), --no-vcil, --no-fhe, the
 //! velocity model, and h in 1, 5, 10, 20. Run:
 //! `cargo run --release --example track_table -- [FRAMES] [WxH] [seeds e.g. 1,2] ['HomView (h=10)|--no-vcil']`
 //! (defaults: 150 frames, 1280x720, seeds 1,2).
@@ -30,8 +30,11 @@ fn main() {
     let variants: Vec<(&str, Box<dyn Fn(&mut TrackOptions)>)> = vec![
         ("HomView (h=10)", Box::new(|_o: &mut TrackOptions| {})),
         (
-            "--no-hmf",
-            Box::new(|o: &mut TrackOptions| o.tracker.hmf = false),
+            "--no-hmf --no-vcil",
+            Box::new(|o: &mut TrackOptions| {
+                o.tracker.hmf = false;
+                o.tracker.vcil = false;
+            }),
         ),
         (
             "--no-vcil",
@@ -81,8 +84,7 @@ fn main() {
                 let seq = homview::io::Sequence::open(&s.dir).expect("seq");
                 let mut opts = TrackOptions::default();
                 apply(&mut opts);
-                let bar = indicatif::ProgressBar::hidden();
-                let (rows, sum) = track_sequence(&compute, &seq, &opts, &bar).expect("track");
+                let (rows, sum) = track_sequence(&compute, &seq, &opts, &mut |_, _| {}).expect("track");
                 let gt = homview::io::read_gt(&s.dir.join("gt/gt.txt"), None)
                     .expect("gt")
                     .rows;

@@ -7,7 +7,9 @@
 
 pub mod appearance;
 pub mod assign;
+mod config;
 pub mod detection;
+mod error;
 pub mod eval;
 pub mod features;
 pub mod fhe;
@@ -20,3 +22,5 @@ pub mod synth;
 pub mod track;
 
 pub use detection::{Detection, TrackRow};
+pub use error::{Error, Result};
+pub use config::Config;

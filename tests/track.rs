@@ -7,6 +7,7 @@ use homview::eval::{evaluate_sequence, Protocol};
 use homview::gpu::Compute;
 use homview::synth::{self, Preset, SynthConfig};
 use homview::track::{track_sequence, TrackOptions, Tracker, TrackerConfig};
+use homview::Config;
 
 fn compute() -> Compute {
     match common::gpu() {
@@ -20,27 +21,27 @@ fn config_from_toml_and_overrides() {
     let dir = std::env::temp_dir().join(format!("homview-cfg-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("t.toml");
-    std::fs::write(&p, "high_score = 0.7\nlost_buffer = 12\n").unwrap();
-    let c = TrackerConfig::from_toml_file(&p).unwrap();
-    assert_eq!((c.high_score, c.lost_buffer), (0.7, 12));
+    std::fs::write(&p, "[track]\nhigh_score = 0.7\nlost_buffer = 12\n[fhe]\nh = 7\n").unwrap();
+    let c = Config::from_toml_file(&p).unwrap();
+    assert_eq!((c.track.high_score, c.track.lost_buffer, c.fhe.h), (0.7, 12, 7));
     assert_eq!(
-        c.low_score,
+        c.track.low_score,
         TrackerConfig::default().low_score,
         "unset fields keep defaults"
     );
     let o = c
-        .with_overrides(&["match_high=0.25".into(), "hmf=false".into()])
+        .with_overrides(&["track.match_high=0.25".into(), "hmf=false".into()])
         .unwrap();
-    assert_eq!((o.match_high, o.hmf, o.high_score), (0.25, false, 0.7));
-    assert!(c
-        .with_overrides(&["nonsense=1".into()])
-        .unwrap_err()
-        .contains("nonsense"));
+    assert_eq!(
+        (o.track.match_high, o.track.hmf, o.track.high_score),
+        (0.25, false, 0.7)
+    );
+    let err = c.with_overrides(&["nonsense=1".into()]).unwrap_err();
+    assert!(err.to_string().contains("nonsense"), "{err}");
     assert!(c.with_overrides(&["high_score".into()]).is_err());
-    std::fs::write(&p, "high_scor = 0.7\n").unwrap();
-    assert!(TrackerConfig::from_toml_file(&p)
-        .unwrap_err()
-        .contains("high_scor"));
+    std::fs::write(&p, "[track]\nhigh_scor = 0.7\n").unwrap();
+    let err = Config::from_toml_file(&p).unwrap_err().to_string();
+    assert!(err.contains("high_scor") && err.contains("t.toml"), "{err}");
 }
 
 #[test]
@@ -53,8 +54,7 @@ fn hmf_beats_plain_iou_when_the_camera_moves() {
         .unwrap()
         .rows;
     let score = |opts: &TrackOptions| {
-        let bar = indicatif::ProgressBar::hidden();
-        let (rows, sum) = track_sequence(&compute, &seq, opts, &bar).unwrap();
+        let (rows, sum) = track_sequence(&compute, &seq, opts, &mut |_, _| {}).unwrap();
         assert_eq!(sum.frames, 60);
         assert!(rows
             .iter()
@@ -67,6 +67,7 @@ fn hmf_beats_plain_iou_when_the_camera_moves() {
     let full = score(&TrackOptions::default());
     let mut plain = TrackOptions::default();
     plain.tracker.hmf = false;
+    plain.tracker.vcil = false;
     let base = score(&plain);
     eprintln!(
         "HMF: HOTA {:.3} IDSW {} | plain IoU: HOTA {:.3} IDSW {}",
@@ -122,7 +123,7 @@ fn gap_interpolation_follows_the_object_not_the_camera() {
     use homview::geometry::Homography;
     use homview::geometry::BoxLTWH;
 use homview::detection::TrackRow;
-    use homview::track::runner::interpolate_gaps;
+    use homview::track::gaps::interpolate_gaps;
     // The camera pans 10 px per frame to the left: image content moves +10 px in x per frame.
     // The object stands still on the ground, so in the image it moves with the content.
     let pan = Homography::from_row_major(&[1.0, 0.0, 10.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]);

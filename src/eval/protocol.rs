@@ -7,7 +7,8 @@ use crate::io::mot::GtBox;
 use crate::geometry::BoxLTWH;
 use crate::detection::TrackRow;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Protocol {
     /// Classes ignored; GT rows with flag 0 dropped (a tracker box on one counts as FP).
     #[default]

@@ -7,7 +7,9 @@ use super::fast::{fast_scores_cpu, grid, select_cpu, Candidate, PER_CELL};
 use super::pyramid::{pyramid_cpu, GpuPyramid, PyramidLayout};
 use crate::gpu::{GpuContext, GpuError, Kernel, ReadbackBuffer, StorageBuffer};
 
-#[derive(Clone, Debug, PartialEq)]
+/// Settings of feature extraction on key frames.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct FeatureConfig {
     /// Levels on which corners are detected.
     pub levels: usize,

@@ -4,7 +4,9 @@
 use super::keyframe::HeConfig;
 
 /// How a frame between two key frames gets its homography H(t <- k1).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+#[serde(rename_all = "lowercase")]
 pub enum Interp {
     /// alpha = (t - k1) / h on both axes: free, no measurement.
     Time,
@@ -17,7 +19,8 @@ pub enum Interp {
 }
 
 /// Whether FHE may look ahead to the next key frame.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Mode {
     /// Look ahead to the next key frame (files).
     #[default]
@@ -27,15 +30,19 @@ pub enum Mode {
 }
 
 /// Every setting of FHE.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct FheConfig {
     /// Key-frame interval: every `h`-th frame gets a full estimate (1: per-frame HE).
     pub h: usize,
-    /// Offline (look-ahead) or online.
+    /// Offline (look-ahead) or online; set by the entry point, not the settings file.
+    #[serde(skip)]
     pub mode: Mode,
-    /// How frames between key frames are derived.
+    /// How frames between key frames are derived: "time", "geodesic", "alpha" or "fit".
     pub interp: Interp,
-    /// Key-frame estimation (features, matching, RANSAC, gates).
+    /// Key-frame estimation (features, matching, RANSAC, gates); the `[he]`, `[features]` and
+    /// `[gates]` tables of the settings file.
+    #[serde(skip)]
     pub he: HeConfig,
     /// Key points tracked per derived frame.
     pub max_points: usize,

@@ -13,8 +13,12 @@ use crate::geometry::Homography;
 use crate::gpu::{Compute, GpuError};
 use crate::geometry::BoxLTWH;
 
-#[derive(Clone, Debug, PartialEq)]
+/// Settings of key-frame homography estimation.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct HeConfig {
+    /// Corners and descriptors (the `[features]` table of the settings file).
+    #[serde(skip)]
     pub features: FeatureConfig,
     /// Lowe's ratio: best distance must be below `ratio` times the second best.
     pub ratio: f32,
@@ -24,6 +28,8 @@ pub struct HeConfig {
     pub threshold_px_720p: f64,
     /// Detection boxes are dilated by this fraction before masking keypoints.
     pub box_dilation: f64,
+    /// When an estimate is rejected (the `[gates]` table of the settings file).
+    #[serde(skip)]
     pub gates: Gates,
 }
 

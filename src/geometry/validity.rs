@@ -51,13 +51,21 @@ impl std::fmt::Display for Rejection {
     }
 }
 
-#[derive(Clone, Debug, PartialEq)]
+/// When a homography estimate is rejected.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Gates {
+    /// Fewest matches an estimate is tried on.
     pub min_matches: usize,
+    /// Fewest RANSAC inliers of an accepted estimate.
     pub min_inliers: usize,
+    /// Smallest inlier fraction of the matches.
     pub min_inlier_ratio: f64,
+    /// Range of the determinant of the upper 2x2 part (scale change between the frames).
     pub det_range: (f64, f64),
+    /// Largest condition number of the upper 2x2 part (shear, anisotropic scale).
     pub max_condition: f64,
+    /// Largest size of the perspective terms, scaled by the frame size.
     pub max_perspective: f64,
 }
 

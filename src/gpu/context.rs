@@ -1,7 +1,8 @@
 use std::fmt;
 
 /// Which compute backend the user asked for (`--backend`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Backend {
     /// The GPU when an adapter exists, else the CPU twins (said once, clearly).
     #[default]

@@ -6,7 +6,8 @@ use rand_chacha::ChaCha8Rng;
 
 use super::camera::Pose;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Preset {
     /// Hovering: small jitter of position and attitude.
     Hover,

@@ -35,8 +35,6 @@ pub struct SynthConfig {
     /// Hard conditions: exposure changes, motion blur from camera motion, heavy JPEG
     /// compression (quality 35). The name gets a `-hard` suffix.
     pub degrade: bool,
-    /// Show a progress bar on stderr.
-    pub progress: bool,
     /// Objects per frame to aim for (default: a seeded draw between 45 and 100).
     pub density: Option<f64>,
 }
@@ -53,7 +51,6 @@ impl SynthConfig {
             hfov_deg: 60.0,
             jpeg_quality: 90,
             degrade: false,
-            progress: false,
             density: None,
         }
     }
@@ -102,6 +99,16 @@ struct Rendered {
 
 /// Generates one sequence into `out_root/<name>/`, replacing any previous one of that name.
 pub fn generate(cfg: &SynthConfig, out_root: &Path) -> Result<SynthSummary, IoError> {
+    generate_with_progress(cfg, out_root, &|_, _| {})
+}
+
+/// As [`generate`], calling `progress` with (frames rendered, frames in all) from a worker
+/// thread as frames are done.
+pub fn generate_with_progress(
+    cfg: &SynthConfig,
+    out_root: &Path,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<SynthSummary, IoError> {
     if cfg.frames == 0 || cfg.width < 64 || cfg.height < 48 {
         return Err(IoError::invalid(
             out_root,
@@ -119,7 +126,7 @@ pub fn generate(cfg: &SynthConfig, out_root: &Path) -> Result<SynthSummary, IoEr
         let d = tmp_dir.join(sub);
         std::fs::create_dir_all(&d).map_err(|e| IoError::file(&d, e))?;
     }
-    let result = generate_into(cfg, &tmp_dir);
+    let result = generate_into(cfg, &tmp_dir, progress);
     match result {
         Ok(mut summary) => {
             if final_dir.exists() {
@@ -136,7 +143,11 @@ pub fn generate(cfg: &SynthConfig, out_root: &Path) -> Result<SynthSummary, IoEr
     }
 }
 
-fn generate_into(cfg: &SynthConfig, dir: &Path) -> Result<SynthSummary, IoError> {
+fn generate_into(
+    cfg: &SynthConfig,
+    dir: &Path,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<SynthSummary, IoError> {
     let camera = Camera::with_hfov(cfg.width, cfg.height, cfg.hfov_deg);
     let poses = poses(cfg.preset, cfg.seed, cfg.frames, cfg.fps, camera.vfov());
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed.wrapping_mul(0x9e37_79b9) ^ cfg.preset as u64);
@@ -196,18 +207,6 @@ fn generate_into(cfg: &SynthConfig, dir: &Path) -> Result<SynthSummary, IoError>
         .map(|n| n.get())
         .unwrap_or(2)
         .clamp(1, 4);
-    let bar = if cfg.progress {
-        indicatif::ProgressBar::new(cfg.frames as u64)
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{msg} [{bar:30}] {pos}/{len} frames, {per_sec}, eta {eta}",
-        )
-        .expect("valid template"),
-    );
-    bar.set_message(format!("synth {}", cfg.name()));
     let mut sim_rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x73_696d);
     let dt = 1.0 / cfg.fps;
     let (visible_per_frame, first_error) = std::thread::scope(|s| {
@@ -274,12 +273,11 @@ fn generate_into(cfg: &SynthConfig, dir: &Path) -> Result<SynthSummary, IoError>
             });
         }
         drop(res_tx);
-        let bar = &bar;
         let collector = s.spawn(move || {
             let mut per_frame: Vec<Vec<Visible>> = vec![Vec::new(); cfg.frames];
             let mut first_error = None;
-            for r in res_rx {
-                bar.inc(1);
+            for (done, r) in res_rx.into_iter().enumerate() {
+                progress(done + 1, cfg.frames);
                 if let Err(e) = r.result {
                     first_error.get_or_insert(e);
                 }
@@ -316,7 +314,6 @@ fn generate_into(cfg: &SynthConfig, dir: &Path) -> Result<SynthSummary, IoError>
         drop(job_tx);
         collector.join().expect("collector thread")
     });
-    bar.finish_and_clear();
     if let Some(e) = first_error {
         return Err(e);
     }

@@ -1,8 +1,9 @@
-//! Every threshold of the tracker, in one struct: defaults, a TOML file (`--config FILE`) and
-//! `--set key=value` overrides on the command line.
+//! Every threshold of the tracker, in one struct: the `[track]` table of the settings file
+//! ([`crate::Config`]).
 
 use serde::{Deserialize, Serialize};
 
+/// Association, lifecycle and VCIL settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TrackerConfig {
@@ -56,13 +57,17 @@ pub struct TrackerConfig {
     /// ... or, for a lost track, a detection whose centre is within this many box diagonals of
     /// the track's projected centre (growing by `reid_growth` per lost frame).
     pub reid_radius: f32,
+    /// Growth of the re-identification radius per lost frame, box diagonals.
     pub reid_growth: f32,
-    /// View slots per track, attention temperature, slot momentum, same-view similarity and
-    /// view radius (radians / log scale).
+    /// VCIL view slots per track.
     pub slots: usize,
+    /// Temperature of the softmax attention over a track's view slots.
     pub slot_temperature: f32,
+    /// Moving-average weight of a new descriptor in its view slot.
     pub slot_momentum: f32,
+    /// A descriptor at least this similar to the nearest view's slot updates that slot.
     pub slot_same_view: f32,
+    /// Views closer than this (radians of rotation, or log-scale units) are the same view.
     pub slot_view_radius: f32,
 }
 
@@ -101,6 +106,7 @@ impl Default for TrackerConfig {
 }
 
 impl TrackerConfig {
+    /// The view-slot settings (VCIL).
     pub fn slot_config(&self) -> crate::appearance::slots::SlotConfig {
         crate::appearance::slots::SlotConfig {
             slots: self.slots,
@@ -109,36 +115,5 @@ impl TrackerConfig {
             same_view_similarity: self.slot_same_view,
             view_radius: self.slot_view_radius,
         }
-    }
-
-    /// Reads a TOML file of any subset of the fields.
-    pub fn from_toml_file(path: &std::path::Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        toml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
-    }
-
-    /// Applies `key=value` overrides (TOML values).
-    pub fn with_overrides(&self, sets: &[String]) -> Result<Self, String> {
-        if sets.is_empty() {
-            return Ok(self.clone());
-        }
-        let mut table = toml::Table::try_from(self).map_err(|e| e.to_string())?;
-        for s in sets {
-            let (k, v) = s
-                .split_once('=')
-                .ok_or_else(|| format!("--set {s:?}: expected key=value"))?;
-            let k = k.trim();
-            if !table.contains_key(k) {
-                return Err(format!("--set {s:?}: no tracker setting named {k:?}"));
-            }
-            let value: toml::Value = toml::from_str::<toml::Table>(&format!("x = {}", v.trim()))
-                .map_err(|e| format!("--set {s:?}: {e}"))?
-                .remove("x")
-                .expect("parsed key");
-            table.insert(k.to_string(), value);
-        }
-        toml::Value::Table(table)
-            .try_into()
-            .map_err(|e: toml::de::Error| format!("--set: {e}"))
     }
 }

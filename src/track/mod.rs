@@ -1,10 +1,24 @@
-//! The tracker: HMF association in ByteTrack's two stages, the track lifecycle, and the
-//! sequence runner and embedding API.
+//! The tracker: HMF association in ByteTrack's two stages, the track lifecycle, and the two
+//! entry points — [`track_sequence`] (offline, a sequence folder) and [`Tracker`] (online, frame
+//! by frame) — which share one per-frame [`pipeline`].
+//!
+//! Layout: [`config`] (every setting), [`lifecycle`] (a track and its states), [`associate`]
+//! (one assignment step), [`core`] (the stages of one frame), [`pipeline`] (FHE, VCIL and the
+//! core for one frame), [`sequence`] and [`tracker`] (the entry points), [`gaps`] (offline gap
+//! filling).
 
+pub mod associate;
 pub mod config;
 pub mod core;
-pub mod runner;
+pub mod gaps;
+pub mod lifecycle;
+pub mod pipeline;
+pub mod sequence;
+pub mod tracker;
 
 pub use config::TrackerConfig;
-pub use core::{Track, TrackState, TrackerCore};
-pub use runner::{track_sequence, TrackOptions, TrackSummary, Tracker};
+pub use core::TrackerCore;
+pub use lifecycle::{Track, TrackState};
+pub use pipeline::{FrameResult, Pipeline, TrackOptions};
+pub use sequence::{track_sequence, TrackSummary};
+pub use tracker::Tracker;

@@ -1,0 +1,43 @@
+//! `homview eval`: HOTA, CLEAR and Identity metrics as TrackEval defines them.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use homview::eval::{evaluate_dirs, EvalRequest, Protocol};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Folder of sequences: <seq>/gt/gt.txt (and seqinfo.ini), or annotations/<seq>.txt.
+    #[arg(long)]
+    gt_root: PathBuf,
+    /// Folder of results: <seq>.txt in MOTChallenge format.
+    #[arg(long)]
+    res_dir: PathBuf,
+    /// Comma-separated sequence names (default: every sequence under --gt-root).
+    #[arg(long, value_delimiter = ',')]
+    seqs: Option<Vec<String>>,
+    #[arg(long, value_enum, default_value_t = Protocol::Default)]
+    protocol: Protocol,
+    /// Also write the figures as JSON here.
+    #[arg(long)]
+    json: Option<PathBuf>,
+}
+
+pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+    let report = evaluate_dirs(&EvalRequest {
+        gt_root: a.gt_root,
+        res_dir: a.res_dir,
+        seqs: a.seqs,
+        protocol: a.protocol,
+    })?;
+    for w in &report.warnings {
+        eprintln!("homview: warning: {w}");
+    }
+    print!("{}", report.table());
+    if let Some(path) = a.json {
+        let text = serde_json::to_string_pretty(&report)?;
+        homview::io::write_atomic(&path, text.as_bytes())?;
+        println!("wrote {}", path.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}

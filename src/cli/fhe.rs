@@ -1,0 +1,67 @@
+//! `homview fhe`: the per-frame homographies the tracker would use, in `homography.txt` format.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::bail;
+use homview::fhe::{FheConfig, Interp, Mode, Source};
+
+use super::ComputeChoice;
+
+#[derive(clap::Args)]
+pub struct Args {
+    seq_dir: PathBuf,
+    /// Key-frame interval.
+    #[arg(long, default_value_t = 10)]
+    h: usize,
+    #[arg(long, value_enum, default_value_t = Mode::Offline)]
+    mode: Mode,
+    /// How frames between key frames are derived.
+    #[arg(long, value_enum, default_value_t = Interp::Fit)]
+    interp: Interp,
+    #[arg(long)]
+    out: PathBuf,
+}
+
+pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
+    if a.h == 0 {
+        bail!("--h must be at least 1");
+    }
+    let compute = choice.open()?;
+    let seq = homview::io::Sequence::open(&a.seq_dir)?;
+    let cfg = FheConfig {
+        h: a.h,
+        mode: a.mode,
+        interp: a.interp,
+        ..FheConfig::default()
+    };
+    let t = std::time::Instant::now();
+    let bar = super::progress_bar(seq.len(), format!("fhe {}", seq.name));
+    let r = homview::fhe::run_sequence(&compute, &seq, &cfg, &mut |done, _| {
+        bar.set_position(done as u64)
+    })?;
+    bar.finish_and_clear();
+    let secs = t.elapsed().as_secs_f64();
+    homview::io::write_atomic(&a.out, r.to_text().as_bytes())?;
+    let st = r.stats();
+    println!(
+        "wrote {}: {} frames in {:.2} s ({:.1} fps incl. decoding); key frames {} ({:.1} ms each), derived {} ({:.1} ms each), fallbacks {}",
+        a.out.display(),
+        r.to_prev.len(),
+        secs,
+        r.to_prev.len() as f64 / secs,
+        st.key_frames,
+        st.key_ms,
+        st.derived_frames,
+        st.derived_ms,
+        st.fallbacks
+    );
+    for d in r
+        .diags
+        .iter()
+        .filter(|d| d.source.is_fallback() || d.source == Source::Rekey)
+    {
+        println!("  frame {}: {:?} ({} points)", d.frame, d.source, d.points);
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,49 @@
+//! `homview synth`: one synthetic moving-camera sequence with exact ground truth.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use homview::synth::{self, Preset, SynthConfig};
+
+#[derive(clap::Args)]
+pub struct Args {
+    #[arg(long, value_enum)]
+    preset: Preset,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    #[arg(long, default_value_t = 300)]
+    frames: usize,
+    /// Frame size, WxH.
+    #[arg(long, default_value = "1280x720", value_parser = super::parse_size)]
+    size: (u32, u32),
+    /// Output root; the sequence goes to OUT/<preset>-s<seed>/.
+    #[arg(long)]
+    out: PathBuf,
+    /// Hard conditions: exposure changes, motion blur, heavy JPEG compression
+    /// (the sequence is named <preset>-s<seed>-hard).
+    #[arg(long)]
+    degrade: bool,
+}
+
+pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+    let mut cfg = SynthConfig::new(a.preset, a.seed, a.frames, a.size.0, a.size.1);
+    cfg.degrade = a.degrade;
+    let bar = super::progress_bar(cfg.frames, format!("synth {}", cfg.name()));
+    let s = synth::generate_with_progress(&cfg, &a.out, &|done, _| bar.set_position(done as u64))
+        .with_context(|| format!("writing {}", a.out.join(cfg.name()).display()))?;
+    bar.finish_and_clear();
+    println!(
+        "wrote {}: {} frames {}x{}, {} ground-truth boxes ({} ids, {}..{} per frame), {} detections",
+        s.dir.display(),
+        s.frames,
+        a.size.0,
+        a.size.1,
+        s.gt_rows,
+        s.ids,
+        s.min_objects,
+        s.max_objects,
+        s.det_rows
+    );
+    Ok(ExitCode::SUCCESS)
+}

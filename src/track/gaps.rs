@@ -1,0 +1,73 @@
+//! Offline gap filling: a track's missing frames between two matches are filled by
+//! interpolating its box in stabilized coordinates (camera motion removed). The online
+//! [`super::Tracker`] cannot look back and does not use it.
+
+use crate::detection::TrackRow;
+use crate::geometry::boxes::project_ltwh;
+use crate::geometry::{BoxLTWH, Homography};
+
+/// Fills gaps of at most `max_gap` frames inside each track: both ends are projected into the
+/// missing frame through the homographies and blended linearly (camera motion removed, so the
+/// blend follows the object, not the camera). Boxes whose centre falls outside the frame are not
+/// added.
+pub fn interpolate_gaps(
+    mut rows: Vec<TrackRow>,
+    to_prev: &[Homography],
+    max_gap: usize,
+    width: f64,
+    height: f64,
+) -> Vec<TrackRow> {
+    rows.sort_by_key(|r| (r.id, r.frame));
+    let mut out = Vec::with_capacity(rows.len());
+    // H(a -> b) for a < b from the per-frame homographies.
+    let forward = |a: usize, b: usize| -> Homography {
+        let mut h = Homography::identity();
+        for k in a + 1..=b {
+            h = to_prev[k].after(&h);
+        }
+        h
+    };
+    for i in 0..rows.len() {
+        out.push(rows[i]);
+        if i + 1 == rows.len() || rows[i + 1].id != rows[i].id {
+            continue;
+        }
+        let (a, b) = (rows[i], rows[i + 1]);
+        let (fa, fb) = (a.frame as usize - 1, b.frame as usize - 1);
+        let gap = fb - fa;
+        if gap < 2 || gap > max_gap + 1 {
+            continue;
+        }
+        for u in fa + 1..fb {
+            let ha = forward(fa, u);
+            let Some(hb) = forward(u, fb).inverse() else {
+                continue;
+            };
+            let (Some(pa), Some(pb)) = (project_ltwh(&ha, &a.bbox), project_ltwh(&hb, &b.bbox)) else {
+                continue;
+            };
+            let s = (u - fa) as f64 / gap as f64;
+            let q: Vec<f64> = (0..4).map(|k| pa[k] + (pb[k] - pa[k]) * s).collect();
+            let (cx, cy) = (0.5 * (q[0] + q[2]), 0.5 * (q[1] + q[3]));
+            if !(cx >= 0.0 && cy >= 0.0 && cx < width && cy < height)
+                || q[2] <= q[0]
+                || q[3] <= q[1]
+            {
+                continue;
+            }
+            out.push(TrackRow {
+                frame: u as u32 + 1,
+                id: a.id,
+                bbox: BoxLTWH {
+                    left: q[0],
+                    top: q[1],
+                    width: q[2] - q[0],
+                    height: q[3] - q[1],
+                },
+                score: a.score.min(b.score),
+                class: a.class,
+            });
+        }
+    }
+    out
+}

@@ -1,0 +1,179 @@
+//! A track and its lifecycle: tentative (born from an unmatched confident detection) ->
+//! tracked (matched this frame) -> lost (unmatched, kept for re-identification) -> removed.
+//! Its box lives in the coordinates of the frame where it was last updated; the homography from
+//! that frame carries it into any later one.
+
+use super::config::TrackerConfig;
+use crate::appearance::slots::{SlotConfig, ViewSlots};
+use crate::detection::Detection;
+use crate::geometry::{project_ltrb, Homography, Ltrb};
+
+/// Where a track is in its lifecycle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TrackState {
+    /// Started, not yet confirmed by a second match; not reported.
+    Tentative,
+    /// Matched in the current frame.
+    Tracked,
+    /// Not matched lately; kept for `lost_buffer` frames.
+    Lost,
+    /// Dropped at the end of this frame (an unconfirmed tentative track, or lost too long).
+    Removed,
+}
+
+/// A track. Its box lives in the coordinates of the frame where it was last updated.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Track {
+    /// 1-based identity (0 while tentative).
+    pub id: u32,
+    /// The class of the detections it matches.
+    pub class: i32,
+    /// The box, in the coordinates of `frame`.
+    pub bbox: Ltrb,
+    /// Frame (0-based) of the last update.
+    pub frame: usize,
+    /// Score of the detection last matched.
+    pub score: f32,
+    /// Where it is in its lifecycle.
+    pub state: TrackState,
+    /// Detections matched so far.
+    pub hits: u32,
+    /// Frames lost while the projected box was in view.
+    pub lost_in_view: u32,
+    /// Centre velocity, pixels per frame in the coordinates of `frame`, camera motion removed.
+    pub velocity: (f32, f32),
+    /// VCIL view slots.
+    pub slots: ViewSlots,
+}
+
+/// Centre of a box.
+pub(super) fn centre(b: &Ltrb) -> (f32, f32) {
+    (0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3]))
+}
+
+impl Track {
+    /// A tentative track from detection `det` (box `bbox`) in frame `t`.
+    pub fn tentative(det: &Detection, bbox: Ltrb, t: usize) -> Self {
+        Self {
+            id: 0,
+            class: det.class,
+            bbox,
+            frame: t,
+            score: det.score,
+            state: TrackState::Tentative,
+            hits: 1,
+            lost_in_view: 0,
+            velocity: (0.0, 0.0),
+            slots: Default::default(),
+        }
+    }
+
+    /// Gives the track its identity and makes it tracked (a confirmed track, or any track of
+    /// the first frame).
+    pub fn confirm(&mut self, next_id: &mut u32) {
+        self.id = *next_id;
+        *next_id += 1;
+        self.state = TrackState::Tracked;
+    }
+
+    /// A tracked track that found no detection this frame.
+    pub fn mark_lost(&mut self) {
+        if self.state == TrackState::Tracked {
+            self.state = TrackState::Lost;
+        }
+    }
+
+    /// Drops the track at the end of this frame.
+    pub fn mark_removed(&mut self) {
+        self.state = TrackState::Removed;
+    }
+
+    /// The track's box predicted in frame `t`, still in its own frame's coordinates (before
+    /// projection): moved by its velocity over the gap and grown with the time lost.
+    pub fn predicted_own(&self, t: usize, cfg: &TrackerConfig) -> Ltrb {
+        let gap = (t - self.frame) as f32;
+        let mut b = self.bbox;
+        if cfg.velocity {
+            b[0] += self.velocity.0 * gap;
+            b[2] += self.velocity.0 * gap;
+            b[1] += self.velocity.1 * gap;
+            b[3] += self.velocity.1 * gap;
+        }
+        if gap > 1.0 && cfg.lost_growth > 0.0 {
+            let g = 1.0 + cfg.lost_growth * (gap - 1.0);
+            let (cx, cy) = centre(&b);
+            let (hw, hh) = (0.5 * (b[2] - b[0]) * g, 0.5 * (b[3] - b[1]) * g);
+            b = [cx - hw, cy - hh, cx + hw, cy + hh];
+        }
+        b
+    }
+
+    /// Matches the track to detection `det` (box `b`) in frame `t`; `h` is H(self.frame -> t).
+    /// Updates the stabilized velocity, the box and the lifecycle (a tentative track is
+    /// confirmed and takes the next identity).
+    pub fn update(
+        &mut self,
+        det: &Detection,
+        b: Ltrb,
+        t: usize,
+        h: &Homography,
+        cfg: &TrackerConfig,
+        next_id: &mut u32,
+    ) {
+        let gap = (t - self.frame).max(1) as f32;
+        // Where the old box lands in frame t with camera motion only: the rest is object motion.
+        if let Some(old) = project_ltrb(h, &self.bbox) {
+            let (oc, nc) = (centre(&old), centre(&b));
+            let v = ((nc.0 - oc.0) / gap, (nc.1 - oc.1) / gap);
+            // Carry the old velocity into frame t's coordinates (the homography's local map).
+            let c0 = centre(&self.bbox);
+            let moved = h
+                .apply(
+                    (c0.0 + self.velocity.0) as f64,
+                    (c0.1 + self.velocity.1) as f64,
+                )
+                .map(|p| (p.0 as f32 - oc.0, p.1 as f32 - oc.1))
+                .unwrap_or(self.velocity);
+            let g = if self.hits <= 1 {
+                1.0
+            } else {
+                cfg.velocity_gain
+            };
+            self.velocity = (moved.0 + g * (v.0 - moved.0), moved.1 + g * (v.1 - moved.1));
+            if cfg.box_smoothing > 0.0 {
+                let s = cfg.box_smoothing;
+                let pred = [
+                    old[0] + moved.0,
+                    old[1] + moved.1,
+                    old[2] + moved.0,
+                    old[3] + moved.1,
+                ];
+                let mut nb = b;
+                for k in 0..4 {
+                    nb[k] = (1.0 - s) * b[k] + s * pred[k];
+                }
+                self.bbox = nb;
+            } else {
+                self.bbox = b;
+            }
+        } else {
+            self.bbox = b;
+            self.velocity = (0.0, 0.0);
+        }
+        self.frame = t;
+        self.score = det.score;
+        self.hits += 1;
+        self.lost_in_view = 0;
+        if self.state == TrackState::Tentative || self.id == 0 {
+            self.confirm(next_id);
+        }
+        self.state = TrackState::Tracked;
+    }
+
+    /// Adds an appearance descriptor seen under `view` to the view slots (empty: none).
+    pub fn observe(&mut self, descriptor: Option<&[f32]>, view: (f32, f32), cfg: &SlotConfig) {
+        if let Some(d) = descriptor.filter(|d| !d.is_empty()) {
+            self.slots.update(d, view, cfg);
+        }
+    }
+}

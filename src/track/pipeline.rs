@@ -1,0 +1,255 @@
+//! The per-frame pipeline, the one path every entry point takes: camera motion (FHE), the
+//! camera's view for VCIL, appearance descriptors (the built-in VCIL kernel or the user's own
+//! embeddings), then association. [`super::track_sequence`] (offline, look-ahead) and
+//! [`super::Tracker`] (online, live) differ only in FHE's mode and in what they do with the
+//! frames that come out.
+
+use std::collections::VecDeque;
+use std::sync::Arc;
+use std::time::Instant;
+
+use super::config::TrackerConfig;
+use super::core::TrackerCore;
+use super::lifecycle::Track;
+use crate::appearance::embeddings::Embeddings;
+use crate::appearance::{view_change, Describer};
+use crate::detection::Detection;
+use crate::fhe::{FheConfig, FheEngine, FrameDiag, Interp, Mode};
+use crate::geometry::{Homography, Ltrb};
+use crate::gpu::Compute;
+
+/// Everything a tracking run needs to know besides its input.
+#[derive(Clone, Debug)]
+pub struct TrackOptions {
+    /// Association and lifecycle settings.
+    pub tracker: TrackerConfig,
+    /// Camera-motion settings (the mode is set by the entry point: offline for files, online
+    /// for [`super::Tracker`]).
+    pub fhe: FheConfig,
+    /// false: the paper's "w/o FHE": frames between key frames take the time-interpolated
+    /// key homography, no measurement.
+    pub use_fhe: bool,
+    /// External embeddings replacing the built-in VCIL descriptor.
+    pub embeddings: Option<Arc<Embeddings>>,
+}
+
+impl Default for TrackOptions {
+    fn default() -> Self {
+        Self {
+            tracker: TrackerConfig::default(),
+            fhe: FheConfig::default(),
+            use_fhe: true,
+            embeddings: None,
+        }
+    }
+}
+
+/// Milliseconds one frame spent in each stage.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FrameTimes {
+    /// Homography (HE on key frames, FHE between).
+    pub homography: f64,
+    /// Appearance descriptors (VCIL).
+    pub appearance: f64,
+    /// Similarity matrix (HMF) and appearance fusion.
+    pub hmf: f64,
+    /// Assignment and track updates.
+    pub assign: f64,
+}
+
+/// One frame through the pipeline.
+pub struct FrameResult<'a> {
+    /// 0-based frame index.
+    pub index: usize,
+    /// H(t-1 -> t) used for this frame (the identity without homographies).
+    pub to_prev: Homography,
+    /// Where the homography came from (`None` without homographies, `--no-hmf`).
+    pub diag: Option<FrameDiag>,
+    /// The tracks reported for this frame.
+    pub tracks: &'a [Track],
+    /// What each stage cost.
+    pub times: FrameTimes,
+}
+
+/// The per-frame pipeline for one frame size.
+pub struct Pipeline<'a> {
+    compute: &'a Compute,
+    /// FHE; `None` when HMF is off (plain IoU needs no homographies).
+    camera: Option<FheEngine<'a>>,
+    core: TrackerCore,
+    describer: Describer,
+    embeddings: Option<Arc<Embeddings>>,
+    /// The camera's accumulated rotation and log zoom since the first frame.
+    view: (f32, f32),
+    size: (usize, usize),
+    /// Detections of frames pushed whose homography is not known yet (offline), oldest first.
+    waiting: VecDeque<Vec<Detection>>,
+    pushed: usize,
+    last_to_prev: Homography,
+}
+
+impl<'a> Pipeline<'a> {
+    /// A pipeline for `width` x `height` frames; `mode` is FHE's (offline or online).
+    pub fn new(
+        compute: &'a Compute,
+        opts: &TrackOptions,
+        mode: Mode,
+        width: usize,
+        height: usize,
+    ) -> Self {
+        let mut fhe = opts.fhe.clone();
+        fhe.mode = mode;
+        if !opts.use_fhe {
+            fhe.interp = Interp::Time;
+        }
+        let camera = opts
+            .tracker
+            .hmf
+            .then(|| FheEngine::new(compute, fhe, width, height));
+        let mut core = TrackerCore::new(opts.tracker.clone());
+        core.set_frame_size(width, height);
+        Self {
+            compute,
+            camera,
+            core,
+            describer: Describer::new(compute),
+            embeddings: opts.embeddings.clone(),
+            view: (0.0, 0.0),
+            size: (width, height),
+            waiting: VecDeque::new(),
+            pushed: 0,
+            last_to_prev: Homography::identity(),
+        }
+    }
+
+    /// Whether the pixels are looked at: for homographies, or for the built-in descriptor.
+    /// When false, [`Self::push`] may be given an empty frame (no decoding needed).
+    pub fn needs_frames(&self) -> bool {
+        self.camera.is_some() || (self.core.cfg.vcil && self.embeddings.is_none())
+    }
+
+    /// The frame size.
+    pub fn size(&self) -> (usize, usize) {
+        self.size
+    }
+
+    /// Frames pushed so far.
+    pub fn frames_pushed(&self) -> usize {
+        self.pushed
+    }
+
+    /// H(t-1 -> t) of the last frame that came out.
+    pub fn last_homography(&self) -> Homography {
+        self.last_to_prev
+    }
+
+    /// The tracks reported for the last frame that came out.
+    pub fn last_tracks(&self) -> &[Track] {
+        self.core.output()
+    }
+
+    /// Pushes the next frame (packed RGBA, see [`crate::features::pyramid::pack_rgba`]) with
+    /// its detections. Every frame whose homography became known goes through association and
+    /// is handed to `sink`, in order: at once online, at the next key frame offline.
+    pub fn push(
+        &mut self,
+        rgba: Vec<u32>,
+        detections: Vec<Detection>,
+        sink: &mut dyn FnMut(FrameResult<'_>),
+    ) -> crate::Result<()> {
+        let index = self.pushed;
+        self.pushed += 1;
+        match &mut self.camera {
+            None => self.associate(index, Homography::identity(), None, &rgba, detections, sink),
+            Some(engine) => {
+                let boxes = detections.iter().map(|d| d.bbox).collect();
+                self.waiting.push_back(detections);
+                let emitted = engine.push(index, rgba, boxes)?;
+                self.drain(emitted, sink)
+            }
+        }
+    }
+
+    /// Ends the sequence: offline, the frames still held come out.
+    pub fn finish(&mut self, sink: &mut dyn FnMut(FrameResult<'_>)) -> crate::Result<()> {
+        let emitted = match &mut self.camera {
+            Some(engine) => engine.finish()?,
+            None => Vec::new(),
+        };
+        self.drain(emitted, sink)
+    }
+
+    fn drain(
+        &mut self,
+        emitted: Vec<crate::fhe::Emitted>,
+        sink: &mut dyn FnMut(FrameResult<'_>),
+    ) -> crate::Result<()> {
+        for e in emitted {
+            let detections = self.waiting.pop_front().ok_or_else(|| {
+                crate::Error::Input(format!("frame {} came out of FHE twice", e.index + 1))
+            })?;
+            self.associate(e.index, e.to_prev, Some(e.diag), &e.rgba, detections, sink)?;
+        }
+        Ok(())
+    }
+
+    /// Appearance and association for one frame whose homography is known.
+    fn associate(
+        &mut self,
+        index: usize,
+        to_prev: Homography,
+        diag: Option<FrameDiag>,
+        rgba: &[u32],
+        detections: Vec<Detection>,
+        sink: &mut dyn FnMut(FrameResult<'_>),
+    ) -> crate::Result<()> {
+        let (w, h) = self.size;
+        // The camera's view of this frame, for VCIL's rectification and view slots.
+        let (rot, zoom) = view_change(&to_prev, w, h);
+        self.view = (self.view.0 + rot, self.view.1 + zoom);
+        let tv = Instant::now();
+        let appearance: Option<Vec<Vec<f32>>> = if !self.core.cfg.vcil {
+            None
+        } else if let Some(emb) = &self.embeddings {
+            let f = index as u32 + 1;
+            Some(
+                detections
+                    .iter()
+                    .map(|d| emb.get(f, &d.bbox).map(<[f32]>::to_vec).unwrap_or_default())
+                    .collect(),
+            )
+        } else {
+            let boxes: Vec<Ltrb> = detections.iter().map(|d| d.bbox.to_ltrb()).collect();
+            let view = self.view.0;
+            Some(self.describer.describe(self.compute, rgba, w, h, &boxes, view)?)
+        };
+        let appearance_ms = tv.elapsed().as_secs_f64() * 1e3;
+        let ta = Instant::now();
+        self.core.step_with_appearance(
+            self.compute,
+            index,
+            &to_prev,
+            &detections,
+            appearance.as_deref(),
+            self.view,
+        )?;
+        let step_ms = ta.elapsed().as_secs_f64() * 1e3;
+        let hmf_ms = self.core.times.hmf;
+        self.last_to_prev = to_prev;
+        let tracks = self.core.output();
+        let times = FrameTimes {
+            homography: diag.as_ref().map_or(0.0, |d| d.ms),
+            appearance: appearance_ms,
+            hmf: hmf_ms,
+            assign: step_ms - hmf_ms,
+        };
+        sink(FrameResult {
+            index,
+            to_prev,
+            diag,
+            tracks,
+            times,
+        });
+        Ok(())
+    }
+}

@@ -1,0 +1,137 @@
+//! Tracking a whole sequence folder offline (what `homview track` runs): its detections,
+//! frames decoded on a prefetch thread, the pipeline with look-ahead FHE, then gap filling.
+
+use std::time::Instant;
+
+use super::gaps::interpolate_gaps;
+use super::lifecycle::Track;
+use super::pipeline::{FrameResult, Pipeline, TrackOptions};
+use crate::detection::{Detection, TrackRow};
+use crate::features::pyramid::pack_rgba;
+use crate::fhe::Mode;
+use crate::geometry::{BoxLTWH, Homography};
+use crate::gpu::Compute;
+use crate::io::{FramePrefetcher, IoError, Sequence};
+
+/// What a tracking run cost.
+#[derive(Clone, Debug, Default)]
+pub struct TrackSummary {
+    /// Frames tracked.
+    pub frames: usize,
+    /// Wall-clock seconds, decoding included.
+    pub seconds: f64,
+    /// Frames whose homography is a stand-in.
+    pub fallbacks: usize,
+    /// Milliseconds per frame waiting for decoded frames.
+    pub ms_decode: f64,
+    /// Milliseconds per frame on homographies (HE + FHE).
+    pub ms_homography: f64,
+    /// Milliseconds per frame on the HMF matrix.
+    pub ms_hmf: f64,
+    /// Milliseconds per frame on assignment.
+    pub ms_assign: f64,
+    /// Milliseconds per frame on appearance descriptors (VCIL).
+    pub ms_appearance: f64,
+    /// Identities given out.
+    pub tracks: u32,
+}
+
+impl TrackSummary {
+    /// Frames per second, end to end.
+    pub fn fps(&self) -> f64 {
+        self.frames as f64 / self.seconds.max(1e-9)
+    }
+}
+
+/// A track's box in frame `frame` (0-based) as a results line.
+pub fn to_row(frame: usize, t: &Track) -> TrackRow {
+    TrackRow {
+        frame: frame as u32 + 1,
+        id: t.id,
+        bbox: BoxLTWH::from_ltrb(&t.bbox),
+        score: t.score,
+        class: t.class,
+    }
+}
+
+/// Tracks one sequence folder: its `det/det.txt` detections, frames decoded on a prefetch
+/// thread, offline FHE, HMF association, gap filling. Returns MOTChallenge result rows, sorted by
+/// frame and identity. `progress` is called with (frames done, frames in all).
+pub fn track_sequence(
+    compute: &Compute,
+    seq: &Sequence,
+    opts: &TrackOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> crate::Result<(Vec<TrackRow>, TrackSummary)> {
+    let start = Instant::now();
+    let n = seq.len();
+    let det_path = seq.det_path.as_ref().ok_or_else(|| {
+        IoError::invalid(&seq.dir, "no det/det.txt: HomView tracks given detections")
+    })?;
+    let mut dets: Vec<Vec<Detection>> = vec![Vec::new(); n];
+    for d in crate::io::read_detections(det_path, Some(n as u32))?.rows {
+        dets[d.frame as usize - 1].push(d);
+    }
+    let (w, h) = (seq.width as usize, seq.height as usize);
+    let mut pipeline = Pipeline::new(compute, opts, Mode::Offline, w, h);
+    let mut rows = Vec::new();
+    // H(t-1 -> t) of every frame, for the gap interpolation.
+    let mut frame_to_prev = vec![Homography::identity(); n];
+    let mut summary = TrackSummary {
+        frames: n,
+        ..Default::default()
+    };
+    let mut done = 0;
+    let mut sink = |r: FrameResult<'_>| {
+        frame_to_prev[r.index] = r.to_prev;
+        if r.diag.as_ref().is_some_and(|d| d.source.is_fallback()) {
+            summary.fallbacks += 1;
+        }
+        summary.ms_homography += r.times.homography;
+        summary.ms_appearance += r.times.appearance;
+        summary.ms_hmf += r.times.hmf;
+        summary.ms_assign += r.times.assign;
+        rows.extend(r.tracks.iter().map(|tr| to_row(r.index, tr)));
+        done += 1;
+        progress(done, n);
+    };
+    // Frames are decoded only when something looks at them.
+    let mut frames = pipeline
+        .needs_frames()
+        .then(|| FramePrefetcher::new(seq.frames.clone(), Some((seq.width, seq.height)), 8));
+    let mut ms_decode = 0.0;
+    for (i, d) in dets.into_iter().enumerate() {
+        let rgba = match &mut frames {
+            Some(frames) => {
+                let td = Instant::now();
+                let frame = frames
+                    .next()
+                    .ok_or_else(|| IoError::invalid(&seq.frames[i], "frame decoder stopped"))??;
+                ms_decode += td.elapsed().as_secs_f64() * 1e3;
+                pack_rgba(&frame.rgba)
+            }
+            None => Vec::new(),
+        };
+        pipeline.push(rgba, d, &mut sink)?;
+    }
+    pipeline.finish(&mut sink)?;
+    summary.seconds = start.elapsed().as_secs_f64();
+    let nf = n.max(1) as f64;
+    summary.ms_decode = ms_decode / nf;
+    summary.ms_homography /= nf;
+    summary.ms_hmf /= nf;
+    summary.ms_assign /= nf;
+    summary.ms_appearance /= nf;
+    summary.tracks = rows.iter().map(|r| r.id).max().unwrap_or(0);
+    if opts.tracker.interpolate_gaps > 0 {
+        rows = interpolate_gaps(
+            rows,
+            &frame_to_prev,
+            opts.tracker.interpolate_gaps,
+            w as f64,
+            h as f64,
+        );
+    }
+    rows.sort_by_key(|r| (r.frame, r.id));
+    Ok((rows, summary))
+}

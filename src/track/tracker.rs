@@ -1,0 +1,101 @@
+//! The tracker for embedding (a ground station, a live feed): one frame and its detections in,
+//! the frame's tracks out at once. Camera motion comes from online FHE (no look-ahead).
+
+use super::config::TrackerConfig;
+use super::lifecycle::Track;
+use super::pipeline::{Pipeline, TrackOptions};
+use crate::detection::Detection;
+use crate::features::pyramid::pack_rgba;
+use crate::fhe::Mode;
+use crate::geometry::Homography;
+use crate::gpu::Compute;
+
+/// The live tracker: [`Tracker::step`] takes one RGBA8 frame and its detections and returns the
+/// frame's tracks.
+///
+/// ```no_run
+/// use homview::geometry::BoxLTWH;
+/// use homview::gpu::{Backend, Compute};
+/// use homview::track::{Tracker, TrackerConfig};
+/// use homview::Detection;
+///
+/// let compute = Compute::open(Backend::Auto, None).unwrap();
+/// let (w, h) = (1280, 720);
+/// let mut tracker = Tracker::new(&compute, TrackerConfig::default(), w, h);
+/// let frame = vec![0u8; w * h * 4]; // RGBA8, from your camera
+/// let dets = vec![Detection {
+///     frame: 1,
+///     bbox: BoxLTWH { left: 100.0, top: 80.0, width: 40.0, height: 24.0 },
+///     score: 0.9,
+///     class: 4,
+/// }];
+/// for track in tracker.step(&frame, &dets).unwrap() {
+///     println!("id {} at {:?}", track.id, track.bbox);
+/// }
+/// ```
+pub struct Tracker<'a> {
+    pipeline: Pipeline<'a>,
+}
+
+impl<'a> Tracker<'a> {
+    /// A live tracker for `width` x `height` frames with the given tracker settings (FHE and
+    /// everything else at their defaults).
+    pub fn new(compute: &'a Compute, config: TrackerConfig, width: usize, height: usize) -> Self {
+        let opts = TrackOptions {
+            tracker: config,
+            ..TrackOptions::default()
+        };
+        Self::with_options(compute, &opts, width, height)
+    }
+
+    /// A live tracker with every option (FHE settings, external embeddings); FHE runs online
+    /// whatever `opts.fhe.mode` says.
+    pub fn with_options(
+        compute: &'a Compute,
+        opts: &TrackOptions,
+        width: usize,
+        height: usize,
+    ) -> Self {
+        Self {
+            pipeline: Pipeline::new(compute, opts, Mode::Online, width, height),
+        }
+    }
+
+    /// Tracks one RGBA8 frame (`width * height * 4` bytes) with its detections (their `frame`
+    /// field is not used: frames are numbered in the order they are stepped). An empty `rgba`
+    /// is accepted when nothing looks at the pixels (HMF and the built-in VCIL both off).
+    pub fn step(&mut self, rgba: &[u8], detections: &[Detection]) -> crate::Result<&[Track]> {
+        let (w, h) = self.pipeline.size();
+        let frame = self.pipeline.frames_pushed() + 1;
+        if rgba.len() != w * h * 4 && !(rgba.is_empty() && !self.pipeline.needs_frames()) {
+            return Err(crate::Error::Input(format!(
+                "frame {frame}: {} bytes, expected {w} x {h} x 4 = {} (RGBA8)",
+                rgba.len(),
+                w * h * 4
+            )));
+        }
+        for (k, d) in detections.iter().enumerate() {
+            let b = &d.bbox;
+            let coords = [b.left, b.top, b.width, b.height];
+            if coords.iter().any(|v| !v.is_finite() || v.abs() > 1e7)
+                || b.width < 0.0
+                || b.height < 0.0
+                || !d.score.is_finite()
+            {
+                return Err(crate::Error::Input(format!(
+                    "frame {frame}, detection {k}: box {coords:?} score {} is not a finite box of \
+                     non-negative size within 1e7 px",
+                    d.score
+                )));
+            }
+        }
+        self.pipeline
+            .push(pack_rgba(rgba), detections.to_vec(), &mut |_| {})?;
+        Ok(self.pipeline.last_tracks())
+    }
+
+    /// H(t-1 -> t) of the last frame stepped (the identity before the first, or without HMF).
+    pub fn homography(&self) -> Homography {
+        self.pipeline.last_homography()
+    }
+}
