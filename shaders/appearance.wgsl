@@ -9,6 +9,9 @@
 // axis-aligned region its samples can reach (clipped to the frame), described by `regions`.
 // CPU twin: appearance::describe_cpu (same f32 operations).
 
+// Mirrors homview::gpu::WORKGROUP_SIZE (checked by tests/shaders.rs).
+const WORKGROUP_SIZE: u32 = 64u;
+
 struct Params {
     width: u32,
     height: u32,
@@ -46,7 +49,7 @@ fn luma(c: vec3<f32>) -> f32 {
     return (c.x + c.y + c.z) / 3.0;
 }
 
-@compute @workgroup_size(64, 1, 1)
+@compute @workgroup_size(WORKGROUP_SIZE, 1, 1)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let i = gid.x;
     if (i >= p.count) {

@@ -7,6 +7,9 @@
 // Bit j = smooth(p1_j) < smooth(p2_j). Empty slots (score 0) get a zero descriptor.
 // Output per slot: 8 descriptor words and the orientation bin. CPU twin: features::brief::describe_cpu.
 
+// Mirrors homview::gpu::WORKGROUP_SIZE (checked by tests/shaders.rs).
+const WORKGROUP_SIZE: u32 = 64u;
+
 struct Params {
     width: u32,
     height: u32,
@@ -40,7 +43,7 @@ fn sx8(v: u32) -> i32 {
     return (i32(v << 24u)) >> 24;
 }
 
-@compute @workgroup_size(64, 1, 1)
+@compute @workgroup_size(WORKGROUP_SIZE, 1, 1)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (gid.x >= p.slots) {
         return;

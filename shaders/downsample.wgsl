@@ -4,6 +4,9 @@
 // output pixels, so an invocation reads 4 words and writes 1.
 // CPU twin: features::pyramid::downsample_cpu. Value = (a + b + c + d + 2) >> 2.
 
+// Mirrors homview::gpu::WORKGROUP_SIZE (checked by tests/shaders.rs).
+const WORKGROUP_SIZE: u32 = 64u;
+
 struct Params {
     src_width: u32,
     src_height: u32,
@@ -29,7 +32,7 @@ fn two_means(top: u32, bottom: u32) -> u32 {
     return (q & 0xffu) | ((q >> 8u) & 0xff00u);
 }
 
-@compute @workgroup_size(64, 1, 1)
+@compute @workgroup_size(WORKGROUP_SIZE, 1, 1)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let wx = gid.x;
     let y = gid.y;

@@ -6,6 +6,9 @@
 // exceed the threshold (Rosten's SAD score); else 0. Pixels within 3 of the border score 0.
 // CPU twin: features::fast::fast_scores_cpu.
 
+// Mirrors homview::gpu::WORKGROUP_SIZE (checked by tests/shaders.rs).
+const WORKGROUP_SIZE: u32 = 64u;
+
 struct Params {
     width: u32,
     height: u32,
@@ -114,7 +117,7 @@ fn row(wx: i32, y: i32) -> vec3<u32> {
     return vec3<u32>(load(wx - 1, y), load(wx, y), load(wx + 1, y));
 }
 
-@compute @workgroup_size(64, 1, 1)
+@compute @workgroup_size(WORKGROUP_SIZE, 1, 1)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let wx = gid.x;
     let y = gid.y;

@@ -4,6 +4,9 @@
 // each of 4 consecutive rows.
 // CPU twin: features::pyramid::gray_cpu. Luma = (77 R + 150 G + 29 B + 128) >> 8.
 
+// Mirrors homview::gpu::WORKGROUP_SIZE (checked by tests/shaders.rs).
+const WORKGROUP_SIZE: u32 = 64u;
+
 struct Params {
     width: u32,
     height: u32,
@@ -19,7 +22,7 @@ fn luma(v: u32) -> u32 {
     return (77u * (v & 255u) + 150u * ((v >> 8u) & 255u) + 29u * ((v >> 16u) & 255u) + 128u) >> 8u;
 }
 
-@compute @workgroup_size(64, 1, 1)
+@compute @workgroup_size(WORKGROUP_SIZE, 1, 1)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let wx = gid.x;
     if (wx >= p.stride) {

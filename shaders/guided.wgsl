@@ -7,6 +7,9 @@
 // A point whose template or window leaves the image is invalid. Ties keep the first in raster
 // order of (dy, dx). CPU twin: fhe::guided::guided_cpu.
 
+// Mirrors homview::gpu::WORKGROUP_SIZE (checked by tests/shaders.rs).
+const WORKGROUP_SIZE: u32 = 64u;
+
 struct Params {
     width: u32,
     height: u32,
@@ -50,7 +53,7 @@ fn sad(kx: i32, ky: i32, cx: i32, cy: i32, off: i32) -> u32 {
     return s;
 }
 
-@compute @workgroup_size(64, 1, 1)
+@compute @workgroup_size(WORKGROUP_SIZE, 1, 1)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let i = gid.x;
     if (i >= p.points) {

@@ -4,6 +4,9 @@
 // query. Output per query: best train index, best distance, second-best distance (257 = none).
 // Ties keep the lower train index. CPU twin: features::matcher::match_cpu.
 
+// Mirrors homview::gpu::WORKGROUP_SIZE (checked by tests/shaders.rs).
+const WORKGROUP_SIZE: u32 = 64u;
+
 struct Params {
     queries: u32,
     trains: u32,
@@ -16,10 +19,11 @@ struct Params {
 @group(0) @binding(2) var<storage, read> train: array<u32>;  // 8 words each
 @group(0) @binding(3) var<storage, read_write> result: array<u32>; // 3 words each
 
-const TILE: u32 = 64u;
-var<workgroup> tile: array<vec4<u32>, 128>; // 64 descriptors x 2 vec4
+// One train descriptor per invocation of the workgroup is staged per tile.
+const TILE: u32 = WORKGROUP_SIZE;
+var<workgroup> tile: array<vec4<u32>, 128>; // WORKGROUP_SIZE (64) descriptors x 2 vec4
 
-@compute @workgroup_size(64, 1, 1)
+@compute @workgroup_size(WORKGROUP_SIZE, 1, 1)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) li: u32) {
     let qi = gid.x;
     let live = qi < p.queries;

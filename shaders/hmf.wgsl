@@ -7,6 +7,9 @@
 // One invocation per pair, 16 x 16 pairs per workgroup; the output row is the track.
 // CPU twin: hmf::hmf_matrix_cpu (f32, same order of operations).
 
+// A TILE x TILE block of (detection, track) pairs per workgroup; mirrors homview::hmf::TILE.
+const TILE: u32 = 16u;
+
 struct Params {
     tracks: u32,
     dets: u32,
@@ -143,7 +146,7 @@ fn quad_iou(q: Quad, bx: vec4<f32>) -> f32 {
     return clamp(inter / uni, 0.0, 1.0);
 }
 
-@compute @workgroup_size(16, 16, 1)
+@compute @workgroup_size(TILE, TILE, 1)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let j = gid.x;
     let row = gid.y;

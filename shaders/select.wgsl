@@ -6,6 +6,9 @@
 // Output per slot (cell * 4 + k): position (x | y << 16) and score (0 = empty slot).
 // CPU twin: features::fast::select_cpu.
 
+// Mirrors homview::gpu::WORKGROUP_SIZE (checked by tests/shaders.rs).
+const WORKGROUP_SIZE: u32 = 64u;
+
 struct Params {
     width: u32,
     height: u32,
@@ -25,7 +28,7 @@ fn s(x: u32, y: u32) -> u32 {
     return scores[p.score_offset + y * p.width + x];
 }
 
-@compute @workgroup_size(64, 1, 1)
+@compute @workgroup_size(WORKGROUP_SIZE, 1, 1)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let cell = gid.x;
     if (cell >= p.cells_x * p.cells_y) {

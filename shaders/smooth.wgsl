@@ -4,6 +4,9 @@
 // Same packed layout as the pyramid (4 pixels per word). The vertical pass does two pixels per
 // u32 in 16-bit lanes (SWAR). CPU twin: features::brief::smooth_cpu.
 
+// Mirrors homview::gpu::WORKGROUP_SIZE (checked by tests/shaders.rs).
+const WORKGROUP_SIZE: u32 = 64u;
+
 struct Params {
     width: u32,
     height: u32,
@@ -27,7 +30,7 @@ fn mask_tail(word: u32, wx: u32) -> u32 {
     return word;
 }
 
-@compute @workgroup_size(64, 1, 1)
+@compute @workgroup_size(WORKGROUP_SIZE, 1, 1)
 fn horizontal(@builtin(global_invocation_id) gid: vec3<u32>) {
     let wx = gid.x;
     let y = gid.y;
@@ -58,7 +61,7 @@ fn lanes(w: u32) -> vec2<u32> {
     return vec2<u32>(w & 0x00ff00ffu, (w >> 8u) & 0x00ff00ffu);
 }
 
-@compute @workgroup_size(64, 1, 1)
+@compute @workgroup_size(WORKGROUP_SIZE, 1, 1)
 fn vertical(@builtin(global_invocation_id) gid: vec3<u32>) {
     let wx = gid.x;
     let y = gid.y;

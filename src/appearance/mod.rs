@@ -94,6 +94,21 @@ pub fn sample_region(b: &Ltrb, theta: f32, width: usize, height: usize) -> [u32;
     [x0, y0, x1 - x0 + 1, y1 - y0 + 1]
 }
 
+/// Parameters of `shaders/appearance.wgsl` (mirrors its `Params`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+struct AppearanceParams {
+    width: u32,
+    height: u32,
+    count: u32,
+    _pad: u32,
+    /// Cosine and sine of the sampling rotation.
+    cos_t: f32,
+    sin_t: f32,
+    _pad1: f32,
+    _pad2: f32,
+}
+
 /// GPU descriptors of all detections of a frame in one dispatch; only the pixels around the
 /// boxes are uploaded. Buffers grow as needed.
 pub struct GpuAppearance {
@@ -121,7 +136,7 @@ impl GpuAppearance {
             include_str!("../../shaders/appearance.wgsl"),
             "main",
         );
-        let params = StorageBuffer::uniform(ctx, "appearance params", 8);
+        let params = StorageBuffer::params::<AppearanceParams>(ctx, "appearance params");
         let crops = StorageBuffer::new(ctx, "appearance crops", crop_cap);
         let boxes = StorageBuffer::new(ctx, "appearance boxes", 4 * cap);
         let out = StorageBuffer::new(ctx, "appearance out", DIM * cap);
@@ -130,11 +145,11 @@ impl GpuAppearance {
         let bind = kernel.bind(
             ctx,
             &[
-                &params.buffer,
-                &crops.buffer,
-                &boxes.buffer,
-                &out.buffer,
-                &regions.buffer,
+                (0, &params.buffer),
+                (1, &crops.buffer),
+                (2, &boxes.buffer),
+                (3, &out.buffer),
+                (4, &regions.buffer),
             ],
         );
         Self {
@@ -181,17 +196,19 @@ impl GpuAppearance {
                 crops.len().next_power_of_two().max(self.crop_cap),
             );
         }
-        let params: [u32; 8] = [
-            width as u32,
-            height as u32,
-            boxes.len() as u32,
-            0,
-            theta.cos().to_bits(),
-            theta.sin().to_bits(),
-            0,
-            0,
-        ];
-        self.params.write(ctx, &params);
+        self.params.write_params(
+            ctx,
+            &AppearanceParams {
+                width: width as u32,
+                height: height as u32,
+                count: boxes.len() as u32,
+                _pad: 0,
+                cos_t: theta.cos(),
+                sin_t: theta.sin(),
+                _pad1: 0.0,
+                _pad2: 0.0,
+            },
+        );
         self.crops.write(ctx, &crops);
         self.regions.write(ctx, &regions);
         let flat: Vec<f32> = boxes.iter().flat_map(|b| b.iter().copied()).collect();
@@ -204,7 +221,7 @@ impl GpuAppearance {
         self.kernel.dispatch(
             &mut enc,
             &self.bind,
-            [boxes.len().div_ceil(64) as u32, 1, 1],
+            [crate::gpu::workgroups_for(boxes.len()), 1, 1],
         );
         self.readback
             .copy_from(&mut enc, &self.out.buffer, (4 * DIM * boxes.len()) as u64);
@@ -282,5 +299,20 @@ impl Describer {
                 .map(|b| describe_cpu(rgba, width, height, b, theta).to_vec())
                 .collect()),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gpu::layout::assert_mirrors_wgsl;
+
+    #[test]
+    fn params_mirror_the_shader() {
+        assert_mirrors_wgsl!(
+            AppearanceParams,
+            include_str!("../../shaders/appearance.wgsl"),
+            [width, height, count, _pad, cos_t, sin_t, _pad1, _pad2]
+        );
     }
 }

@@ -1,11 +1,13 @@
 //! Gaussian smoothing (`shaders/smooth.wgsl`) and orientation + rotated BRIEF
-//! (`shaders/brief.wgsl`): the CPU twins and the pattern table both sides use.
+//! (`shaders/brief.wgsl`): the CPU twins, the pattern table both sides use, and the GPU wrapper
+//! [`GpuDescriptors`].
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::fast::Candidate;
-use super::pyramid::GrayImage;
+use super::pyramid::{GrayImage, LevelLayout};
+use crate::gpu::{workgroups_for, GpuContext, Kernel, Profiler, StorageBuffer};
 
 /// Orientation bins (11.25 degrees each).
 pub const BINS: usize = 32;
@@ -148,4 +150,187 @@ pub fn describe_cpu(
         }
     }
     (d, bin as u32)
+}
+
+/// Parameters of `shaders/smooth.wgsl` (mirrors its `Params`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+struct SmoothParams {
+    width: u32,
+    height: u32,
+    stride: u32,
+    offset: u32,
+}
+
+/// Parameters of `shaders/brief.wgsl` (mirrors its `Params`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+struct BriefParams {
+    width: u32,
+    height: u32,
+    stride: u32,
+    offset: u32,
+    first_slot: u32,
+    slots: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+/// The smoothing and BRIEF kernels (GPU twins of [`smooth_cpu`] and [`describe_cpu`]).
+pub struct GpuDescriptors {
+    smooth_h: Kernel,
+    smooth_v: Kernel,
+    brief: Kernel,
+}
+
+/// Bind groups and dispatch sizes of the descriptor kernels for one pyramid level.
+pub struct DescriptorLevel {
+    smooth_h: wgpu::BindGroup,
+    smooth_v: wgpu::BindGroup,
+    brief: (wgpu::BindGroup, [u32; 3]),
+    /// One invocation per packed word of a row, for both smoothing passes.
+    smooth_groups: [u32; 3],
+    _params: [StorageBuffer; 2],
+}
+
+/// Where a level's descriptor kernels read and write.
+pub struct DescriptorBuffers<'a> {
+    /// The packed pyramid.
+    pub pyramid: &'a wgpu::Buffer,
+    /// Scratch for the horizontal pass, the pyramid's size.
+    pub smooth_tmp: &'a wgpu::Buffer,
+    /// The smoothed pyramid.
+    pub smoothed: &'a wgpu::Buffer,
+    /// Candidate slots written by the corner kernels.
+    pub candidates: &'a wgpu::Buffer,
+    /// The pattern table ([`pattern_table`]).
+    pub table: &'a wgpu::Buffer,
+    /// Descriptors (8 words and a bin per slot).
+    pub descriptors: &'a wgpu::Buffer,
+}
+
+impl GpuDescriptors {
+    /// Builds the three pipelines.
+    pub fn new(ctx: &GpuContext) -> Self {
+        let smooth = include_str!("../../shaders/smooth.wgsl");
+        Self {
+            smooth_h: Kernel::new(ctx, "smooth h", smooth, "horizontal"),
+            smooth_v: Kernel::new(ctx, "smooth v", smooth, "vertical"),
+            brief: Kernel::new(ctx, "brief", include_str!("../../shaders/brief.wgsl"), "main"),
+        }
+    }
+
+    /// The bindings of one level `l` whose `slots` candidate slots start at `first_slot`.
+    pub fn level(
+        &self,
+        ctx: &GpuContext,
+        l: &LevelLayout,
+        first_slot: usize,
+        slots: usize,
+        b: &DescriptorBuffers<'_>,
+    ) -> DescriptorLevel {
+        let (w, h, stride, offset) = (
+            l.width as u32,
+            l.height as u32,
+            l.stride as u32,
+            l.offset as u32,
+        );
+        let smooth_params = StorageBuffer::params_with(
+            ctx,
+            "smooth params",
+            &SmoothParams {
+                width: w,
+                height: h,
+                stride,
+                offset,
+            },
+        );
+        let brief_params = StorageBuffer::params_with(
+            ctx,
+            "brief params",
+            &BriefParams {
+                width: w,
+                height: h,
+                stride,
+                offset,
+                first_slot: first_slot as u32,
+                slots: slots as u32,
+                _pad0: 0,
+                _pad1: 0,
+            },
+        );
+        let sp = &smooth_params.buffer;
+        DescriptorLevel {
+            smooth_h: self
+                .smooth_h
+                .bind(ctx, &[(0, sp), (1, b.pyramid), (2, b.smooth_tmp)]),
+            smooth_v: self
+                .smooth_v
+                .bind(ctx, &[(0, sp), (1, b.smooth_tmp), (2, b.smoothed)]),
+            brief: (
+                self.brief.bind(
+                    ctx,
+                    &[
+                        (0, &brief_params.buffer),
+                        (1, b.pyramid),
+                        (2, b.smoothed),
+                        (3, b.candidates),
+                        (4, b.table),
+                        (5, b.descriptors),
+                    ],
+                ),
+                // One invocation per slot.
+                [workgroups_for(slots), 1, 1],
+            ),
+            smooth_groups: [workgroups_for(l.stride), h, 1],
+            _params: [smooth_params, brief_params],
+        }
+    }
+
+    /// Records the level's two smoothing passes.
+    pub fn encode_smooth(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        level: &DescriptorLevel,
+        profiler: Option<&Profiler>,
+    ) {
+        let label = "smooth+orientation+brief";
+        let g = level.smooth_groups;
+        self.smooth_h
+            .dispatch_timed(encoder, &level.smooth_h, g, profiler, label);
+        self.smooth_v
+            .dispatch_timed(encoder, &level.smooth_v, g, profiler, label);
+    }
+
+    /// Records the level's orientation + BRIEF dispatch (after the corners are selected).
+    pub fn encode_brief(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        level: &DescriptorLevel,
+        profiler: Option<&Profiler>,
+    ) {
+        let (bind, groups) = &level.brief;
+        self.brief
+            .dispatch_timed(encoder, bind, *groups, profiler, "smooth+orientation+brief");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gpu::layout::assert_mirrors_wgsl;
+
+    #[test]
+    fn params_mirror_the_shaders() {
+        assert_mirrors_wgsl!(
+            SmoothParams,
+            include_str!("../../shaders/smooth.wgsl"),
+            [width, height, stride, offset]
+        );
+        assert_mirrors_wgsl!(
+            BriefParams,
+            include_str!("../../shaders/brief.wgsl"),
+            [width, height, stride, offset, first_slot, slots, _pad0, _pad1]
+        );
+    }
 }

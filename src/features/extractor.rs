@@ -2,10 +2,15 @@
 //! selection, Gaussian smoothing, orientation and rotated BRIEF, all recorded into one GPU
 //! submission with one readback; or the same steps through the CPU twins.
 
-use super::brief::{describe_cpu, pattern_table, smooth_cpu, Descriptor, MARGIN};
-use super::fast::{fast_scores_cpu, grid, select_cpu, Candidate, PER_CELL};
+use super::brief::{
+    describe_cpu, pattern_table, smooth_cpu, Descriptor, DescriptorBuffers, DescriptorLevel,
+    GpuDescriptors, MARGIN,
+};
+use super::fast::{
+    fast_scores_cpu, grid, select_cpu, Candidate, CornerBuffers, CornerLevel, GpuCorners, PER_CELL,
+};
 use super::pyramid::{pyramid_cpu, GpuPyramid, PyramidLayout};
-use crate::gpu::{GpuContext, GpuError, Kernel, ReadbackBuffer, StorageBuffer};
+use crate::gpu::{GpuContext, GpuError, ReadbackBuffer, StorageBuffer};
 
 /// Settings of feature extraction on key frames.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -123,19 +128,23 @@ pub fn extract_cpu(rgba: &[u32], width: usize, height: usize, cfg: &FeatureConfi
     finish(levels, cfg.max_features)
 }
 
+/// One detection level's bindings.
 struct GpuLevel {
     level: usize,
     first_slot: usize,
     slots: usize,
-    binds: [wgpu::BindGroup; 5], // smooth h, smooth v, fast, select, brief
-    dispatch: [[u32; 3]; 5],
+    corners: CornerLevel,
+    descriptors: DescriptorLevel,
 }
 
 /// GPU feature extraction for one frame size; all buffers are created once.
 pub struct GpuFeatures {
+    /// The settings it was built for.
     pub cfg: FeatureConfig,
+    /// The frame's pyramid (FHE's guided search reads it too).
     pub pyramid: GpuPyramid,
-    kernels: [Kernel; 5],
+    corner_kernels: GpuCorners,
+    descriptor_kernels: GpuDescriptors,
     levels: Vec<GpuLevel>,
     candidates: StorageBuffer,
     descriptors: StorageBuffer,
@@ -145,29 +154,14 @@ pub struct GpuFeatures {
 }
 
 impl GpuFeatures {
+    /// Buffers and bindings for `width` x `height` frames.
     pub fn new(ctx: &GpuContext, width: usize, height: usize, cfg: &FeatureConfig) -> Self {
         let first = cfg.first_level_for(width);
         // Two levels more than detection uses: FHE's coarse-to-fine guided search starts there.
         let pyramid = GpuPyramid::new(ctx, width, height, first + cfg.levels + 2);
         let layout: PyramidLayout = pyramid.layout.clone();
-        let smooth_src = include_str!("../../shaders/smooth.wgsl");
-        let kernels = [
-            Kernel::new(ctx, "smooth h", smooth_src, "horizontal"),
-            Kernel::new(ctx, "smooth v", smooth_src, "vertical"),
-            Kernel::new(ctx, "fast", include_str!("../../shaders/fast.wgsl"), "main"),
-            Kernel::new(
-                ctx,
-                "select",
-                include_str!("../../shaders/select.wgsl"),
-                "main",
-            ),
-            Kernel::new(
-                ctx,
-                "brief",
-                include_str!("../../shaders/brief.wgsl"),
-                "main",
-            ),
-        ];
+        let corner_kernels = GpuCorners::new(ctx);
+        let descriptor_kernels = GpuDescriptors::new(ctx);
         let tmp = StorageBuffer::new(ctx, "smooth tmp", layout.total_words);
         let smooth = StorageBuffer::new(ctx, "smooth", layout.total_words);
         let det_levels: Vec<_> = layout
@@ -191,84 +185,52 @@ impl GpuFeatures {
         let table_words = pattern_table();
         let table = StorageBuffer::new(ctx, "brief table", table_words.len());
         table.write(ctx, &table_words);
-        let mut keep = Vec::new();
+        let corner_buffers = CornerBuffers {
+            pyramid: &pyramid.buffer.buffer,
+            scores: &scores.buffer,
+            candidates: &candidates.buffer,
+        };
+        let descriptor_buffers = DescriptorBuffers {
+            pyramid: &pyramid.buffer.buffer,
+            smooth_tmp: &tmp.buffer,
+            smoothed: &smooth.buffer,
+            candidates: &candidates.buffer,
+            table: &table.buffer,
+            descriptors: &descriptors.buffer,
+        };
         let mut levels = Vec::new();
         let (mut score_off, mut slot) = (0usize, 0usize);
         for (li, l) in det_levels {
             let (cx, cy) = grid(l.width, l.height, cfg.cell);
             let slots = cx * cy * PER_CELL;
-            let u = |words: Vec<u32>| {
-                let b = StorageBuffer::uniform(ctx, "level params", words.len());
-                b.write(ctx, &words);
-                b
-            };
-            let (w, h, s, o) = (
-                l.width as u32,
-                l.height as u32,
-                l.stride as u32,
-                l.offset as u32,
+            let corners = corner_kernels.level(
+                ctx,
+                l,
+                cfg.threshold,
+                cfg.cell,
+                MARGIN,
+                score_off,
+                slot,
+                &corner_buffers,
             );
-            let p_smooth = u(vec![w, h, s, o]);
-            let p_fast = u(vec![w, h, s, o, cfg.threshold, score_off as u32, 0, 0]);
-            let p_select = u(vec![
-                w,
-                h,
-                cfg.cell as u32,
-                cx as u32,
-                cy as u32,
-                score_off as u32,
-                slot as u32,
-                MARGIN as u32,
-            ]);
-            let p_brief = u(vec![w, h, s, o, slot as u32, slots as u32, 0, 0]);
-            let binds = [
-                kernels[0].bind(
-                    ctx,
-                    &[&p_smooth.buffer, &pyramid.buffer.buffer, &tmp.buffer],
-                ),
-                kernels[1].bind(ctx, &[&p_smooth.buffer, &tmp.buffer, &smooth.buffer]),
-                kernels[2].bind(
-                    ctx,
-                    &[&p_fast.buffer, &pyramid.buffer.buffer, &scores.buffer],
-                ),
-                kernels[3].bind(ctx, &[&p_select.buffer, &scores.buffer, &candidates.buffer]),
-                kernels[4].bind(
-                    ctx,
-                    &[
-                        &p_brief.buffer,
-                        &pyramid.buffer.buffer,
-                        &smooth.buffer,
-                        &candidates.buffer,
-                        &table.buffer,
-                        &descriptors.buffer,
-                    ],
-                ),
-            ];
-            let words_x = l.stride.div_ceil(64) as u32;
-            let dispatch = [
-                [words_x, h, 1],
-                [words_x, h, 1],
-                [words_x, h, 1],
-                [((cx * cy).div_ceil(64)) as u32, 1, 1],
-                [(slots.div_ceil(64)) as u32, 1, 1],
-            ];
+            let descriptors = descriptor_kernels.level(ctx, l, slot, slots, &descriptor_buffers);
             levels.push(GpuLevel {
                 level: li,
                 first_slot: slot,
                 slots,
-                binds,
-                dispatch,
+                corners,
+                descriptors,
             });
-            keep.extend([p_smooth, p_fast, p_select, p_brief]);
             score_off += l.width * l.height;
             slot += slots;
         }
-        keep.extend([tmp, smooth, scores, table]);
+        let keep = vec![tmp, smooth, scores, table];
         let readback = ReadbackBuffer::new(ctx, "features readback", (11 * total_slots * 4) as u64);
         Self {
             cfg: cfg.clone(),
             pyramid,
-            kernels,
+            corner_kernels,
+            descriptor_kernels,
             levels,
             candidates,
             descriptors,
@@ -287,23 +249,12 @@ impl GpuFeatures {
         profiler: Option<&crate::gpu::Profiler>,
     ) {
         self.pyramid.encode_timed(ctx, encoder, rgba, profiler);
-        const STAGE: [&str; 5] = [
-            "smooth+orientation+brief",
-            "smooth+orientation+brief",
-            "fast+nms",
-            "fast+nms",
-            "smooth+orientation+brief",
-        ];
         for l in &self.levels {
-            for k in 0..5 {
-                self.kernels[k].dispatch_timed(
-                    encoder,
-                    &l.binds[k],
-                    l.dispatch[k],
-                    profiler,
-                    STAGE[k],
-                );
-            }
+            self.descriptor_kernels
+                .encode_smooth(encoder, &l.descriptors, profiler);
+            self.corner_kernels.encode(encoder, &l.corners, profiler);
+            self.descriptor_kernels
+                .encode_brief(encoder, &l.descriptors, profiler);
         }
         if let Some(p) = profiler {
             p.resolve(encoder);

@@ -1,7 +1,8 @@
 //! FAST-9 corner scores and per-cell selection (`shaders/fast.wgsl`, `shaders/select.wgsl`):
-//! the CPU twins, which define the results exactly.
+//! the CPU twins, which define the results exactly, and the GPU wrapper [`GpuCorners`].
 
-use super::pyramid::GrayImage;
+use super::pyramid::{GrayImage, LevelLayout};
+use crate::gpu::{workgroups_for, GpuContext, Kernel, Profiler, StorageBuffer};
 
 /// Bresenham circle of radius 3, clockwise from the top (as in `fast.wgsl`).
 pub const CIRCLE: [(i32, i32); 16] = [
@@ -80,8 +81,11 @@ pub fn fast_scores_cpu(img: &GrayImage, threshold: u32) -> Vec<u32> {
 /// A corner candidate on one level: position in level pixels and score (0 = empty slot).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub struct Candidate {
+    /// Column, level pixels.
     pub x: u16,
+    /// Row, level pixels.
     pub y: u16,
+    /// FAST score (0: an empty slot).
     pub score: u32,
 }
 
@@ -143,4 +147,170 @@ pub fn select_cpu(
         }
     }
     out
+}
+
+/// Parameters of `shaders/fast.wgsl` (mirrors its `Params`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+struct FastParams {
+    width: u32,
+    height: u32,
+    /// Words per row of the level.
+    stride: u32,
+    /// Word offset of the level in the pyramid buffer.
+    offset: u32,
+    threshold: u32,
+    /// Offset of the level's scores (one u32 per pixel, rows `width` apart).
+    out_offset: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+/// Parameters of `shaders/select.wgsl` (mirrors its `Params`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+struct SelectParams {
+    width: u32,
+    height: u32,
+    /// Cell side, pixels of the level.
+    cell: u32,
+    cells_x: u32,
+    cells_y: u32,
+    score_offset: u32,
+    /// First slot of this level in the candidates buffer.
+    out_slot: u32,
+    margin: u32,
+}
+
+/// The FAST and selection kernels (GPU twins of [`fast_scores_cpu`] and [`select_cpu`]).
+pub struct GpuCorners {
+    fast: Kernel,
+    select: Kernel,
+}
+
+/// Bind groups and dispatch sizes of the corner kernels for one pyramid level.
+pub struct CornerLevel {
+    fast: (wgpu::BindGroup, [u32; 3]),
+    select: (wgpu::BindGroup, [u32; 3]),
+    _params: [StorageBuffer; 2],
+}
+
+/// Where a level's corner kernels read and write.
+pub struct CornerBuffers<'a> {
+    /// The packed pyramid.
+    pub pyramid: &'a wgpu::Buffer,
+    /// FAST scores of every detection level, one u32 per pixel.
+    pub scores: &'a wgpu::Buffer,
+    /// Candidate slots (two words each) of every detection level.
+    pub candidates: &'a wgpu::Buffer,
+}
+
+impl GpuCorners {
+    /// Builds both pipelines.
+    pub fn new(ctx: &GpuContext) -> Self {
+        Self {
+            fast: Kernel::new(ctx, "fast", include_str!("../../shaders/fast.wgsl"), "main"),
+            select: Kernel::new(
+                ctx,
+                "select",
+                include_str!("../../shaders/select.wgsl"),
+                "main",
+            ),
+        }
+    }
+
+    /// The bindings of one level `l`: its scores start at `score_offset`, its slots at
+    /// `first_slot`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn level(
+        &self,
+        ctx: &GpuContext,
+        l: &LevelLayout,
+        threshold: u32,
+        cell: usize,
+        margin: usize,
+        score_offset: usize,
+        first_slot: usize,
+        b: &CornerBuffers<'_>,
+    ) -> CornerLevel {
+        let (cx, cy) = grid(l.width, l.height, cell);
+        let fast_params = StorageBuffer::params_with(
+            ctx,
+            "fast params",
+            &FastParams {
+                width: l.width as u32,
+                height: l.height as u32,
+                stride: l.stride as u32,
+                offset: l.offset as u32,
+                threshold,
+                out_offset: score_offset as u32,
+                _pad0: 0,
+                _pad1: 0,
+            },
+        );
+        let select_params = StorageBuffer::params_with(
+            ctx,
+            "select params",
+            &SelectParams {
+                width: l.width as u32,
+                height: l.height as u32,
+                cell: cell as u32,
+                cells_x: cx as u32,
+                cells_y: cy as u32,
+                score_offset: score_offset as u32,
+                out_slot: first_slot as u32,
+                margin: margin as u32,
+            },
+        );
+        let fast = self.fast.bind(
+            ctx,
+            &[(0, &fast_params.buffer), (1, b.pyramid), (2, b.scores)],
+        );
+        let select = self.select.bind(
+            ctx,
+            &[(0, &select_params.buffer), (1, b.scores), (2, b.candidates)],
+        );
+        CornerLevel {
+            // One invocation per packed word (4 pixels) of a row.
+            fast: (fast, [workgroups_for(l.stride), l.height as u32, 1]),
+            // One invocation per grid cell.
+            select: (select, [workgroups_for(cx * cy), 1, 1]),
+            _params: [fast_params, select_params],
+        }
+    }
+
+    /// Records the level's FAST and selection dispatches.
+    pub fn encode(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        level: &CornerLevel,
+        profiler: Option<&Profiler>,
+    ) {
+        let (bind, groups) = &level.fast;
+        self.fast
+            .dispatch_timed(encoder, bind, *groups, profiler, "fast+nms");
+        let (bind, groups) = &level.select;
+        self.select
+            .dispatch_timed(encoder, bind, *groups, profiler, "fast+nms");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gpu::layout::assert_mirrors_wgsl;
+
+    #[test]
+    fn params_mirror_the_shaders() {
+        assert_mirrors_wgsl!(
+            FastParams,
+            include_str!("../../shaders/fast.wgsl"),
+            [width, height, stride, offset, threshold, out_offset, _pad0, _pad1]
+        );
+        assert_mirrors_wgsl!(
+            SelectParams,
+            include_str!("../../shaders/select.wgsl"),
+            [width, height, cell, cells_x, cells_y, score_offset, out_slot, margin]
+        );
+    }
 }

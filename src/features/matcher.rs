@@ -89,6 +89,16 @@ pub fn filter_matches(
         .collect()
 }
 
+/// Parameters of `shaders/hamming.wgsl` (mirrors its `Params`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+struct HammingParams {
+    queries: u32,
+    trains: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
 /// GPU matcher with buffers for up to `capacity` descriptors per side, made once.
 pub struct GpuMatcher {
     kernel: crate::gpu::Kernel,
@@ -110,14 +120,19 @@ impl GpuMatcher {
             include_str!("../../shaders/hamming.wgsl"),
             "main",
         );
-        let params = StorageBuffer::uniform(ctx, "hamming params", 4);
+        let params = StorageBuffer::params::<HammingParams>(ctx, "hamming params");
         let query = StorageBuffer::new(ctx, "query descriptors", 8 * capacity);
         let train = StorageBuffer::new(ctx, "train descriptors", 8 * capacity);
         let result = StorageBuffer::new(ctx, "hamming result", 3 * capacity);
         let readback = ReadbackBuffer::new(ctx, "hamming readback", (12 * capacity) as u64);
         let bind = kernel.bind(
             ctx,
-            &[&params.buffer, &query.buffer, &train.buffer, &result.buffer],
+            &[
+                (0, &params.buffer),
+                (1, &query.buffer),
+                (2, &train.buffer),
+                (3, &result.buffer),
+            ],
         );
         Self {
             kernel,
@@ -156,8 +171,15 @@ impl GpuMatcher {
         if query.is_empty() {
             return Ok(Vec::new());
         }
-        self.params
-            .write(ctx, &[query.len() as u32, train.len() as u32, 0, 0]);
+        self.params.write_params(
+            ctx,
+            &HammingParams {
+                queries: query.len() as u32,
+                trains: train.len() as u32,
+                _pad0: 0,
+                _pad1: 0,
+            },
+        );
         self.query.write(ctx, query);
         if !train.is_empty() {
             self.train.write(ctx, train);
@@ -173,7 +195,7 @@ impl GpuMatcher {
         self.kernel.dispatch_timed(
             &mut enc,
             &self.bind,
-            [query.len().div_ceil(64) as u32, 1, 1],
+            [crate::gpu::workgroups_for(query.len()), 1, 1],
             profiler,
             "matching",
         );
@@ -193,5 +215,20 @@ impl GpuMatcher {
                 second_dist: c[2],
             })
             .collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gpu::layout::assert_mirrors_wgsl;
+
+    #[test]
+    fn params_mirror_the_shader() {
+        assert_mirrors_wgsl!(
+            HammingParams,
+            include_str!("../../shaders/hamming.wgsl"),
+            [queries, trains, _pad0, _pad1]
+        );
     }
 }

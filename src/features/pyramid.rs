@@ -3,7 +3,7 @@
 //! On the GPU all levels live in one buffer of packed bytes (4 pixels per `u32`, rows padded to
 //! whole words) so later kernels read words, not bytes. The CPU twins compute the same integers.
 
-use crate::gpu::{GpuContext, GpuError, Kernel, ReadbackBuffer, StorageBuffer};
+use crate::gpu::{workgroups_for, GpuContext, GpuError, Kernel, ReadbackBuffer, StorageBuffer};
 
 /// An 8-bit single-channel image, row-major, no padding.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -154,7 +154,34 @@ pub struct GpuPyramid {
     readback: ReadbackBuffer,
 }
 
-const WORKGROUP_X: usize = 64;
+/// Parameters of `shaders/gray.wgsl` (mirrors its `Params`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+struct GrayParams {
+    width: u32,
+    height: u32,
+    /// Words per output row.
+    stride: u32,
+    /// Word offset of level 0 in the pyramid buffer.
+    offset: u32,
+}
+
+/// Parameters of `shaders/downsample.wgsl` (mirrors its `Params`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+struct DownsampleParams {
+    src_width: u32,
+    src_height: u32,
+    src_stride: u32,
+    src_offset: u32,
+    dst_width: u32,
+    dst_height: u32,
+    dst_stride: u32,
+    dst_offset: u32,
+}
+
+/// Output rows per invocation of the gray kernel.
+const GRAY_ROWS_PER_INVOCATION: usize = 4;
 
 impl GpuPyramid {
     pub fn new(ctx: &GpuContext, width: usize, height: usize, levels: usize) -> Self {
@@ -169,36 +196,39 @@ impl GpuPyramid {
         let rgba = StorageBuffer::new(ctx, "rgba", width * height);
         let buffer = StorageBuffer::new(ctx, "pyramid", layout.total_words);
         let l0 = layout.levels[0];
-        let p0 = StorageBuffer::uniform(ctx, "gray params", 4);
-        p0.write(
+        let p0 = StorageBuffer::params_with(
             ctx,
-            &[
-                l0.width as u32,
-                l0.height as u32,
-                l0.stride as u32,
-                l0.offset as u32,
-            ],
+            "gray params",
+            &GrayParams {
+                width: l0.width as u32,
+                height: l0.height as u32,
+                stride: l0.stride as u32,
+                offset: l0.offset as u32,
+            },
         );
-        let gray_bind = gray.bind(ctx, &[&p0.buffer, &rgba.buffer, &buffer.buffer]);
+        let gray_bind = gray.bind(
+            ctx,
+            &[(0, &p0.buffer), (1, &rgba.buffer), (2, &buffer.buffer)],
+        );
         let mut params = vec![p0];
         let mut down_binds = Vec::new();
         for pair in layout.levels.windows(2) {
             let (s, d) = (pair[0], pair[1]);
-            let p = StorageBuffer::uniform(ctx, "downsample params", 8);
-            p.write(
+            let p = StorageBuffer::params_with(
                 ctx,
-                &[
-                    s.width as u32,
-                    s.height as u32,
-                    s.stride as u32,
-                    s.offset as u32,
-                    d.width as u32,
-                    d.height as u32,
-                    d.stride as u32,
-                    d.offset as u32,
-                ],
+                "downsample params",
+                &DownsampleParams {
+                    src_width: s.width as u32,
+                    src_height: s.height as u32,
+                    src_stride: s.stride as u32,
+                    src_offset: s.offset as u32,
+                    dst_width: d.width as u32,
+                    dst_height: d.height as u32,
+                    dst_stride: d.stride as u32,
+                    dst_offset: d.offset as u32,
+                },
             );
-            down_binds.push(down.bind(ctx, &[&p.buffer, &buffer.buffer]));
+            down_binds.push(down.bind(ctx, &[(0, &p.buffer), (1, &buffer.buffer)]));
             params.push(p);
         }
         let readback =
@@ -240,8 +270,8 @@ impl GpuPyramid {
             encoder,
             &self.gray_bind,
             [
-                l0.stride.div_ceil(WORKGROUP_X) as u32,
-                l0.height.div_ceil(4) as u32,
+                workgroups_for(l0.stride),
+                l0.height.div_ceil(GRAY_ROWS_PER_INVOCATION) as u32,
                 1,
             ],
             profiler,
@@ -251,7 +281,7 @@ impl GpuPyramid {
             self.down.dispatch_timed(
                 encoder,
                 bind,
-                [d.stride.div_ceil(WORKGROUP_X) as u32, d.height as u32, 1],
+                [workgroups_for(d.stride), d.height as u32, 1],
                 profiler,
                 "pyramid",
             );
@@ -295,5 +325,25 @@ impl GpuPyramid {
             })
             .collect();
         Pyramid { levels }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gpu::layout::assert_mirrors_wgsl;
+
+    #[test]
+    fn params_mirror_the_shaders() {
+        assert_mirrors_wgsl!(
+            GrayParams,
+            include_str!("../../shaders/gray.wgsl"),
+            [width, height, stride, offset]
+        );
+        assert_mirrors_wgsl!(
+            DownsampleParams,
+            include_str!("../../shaders/downsample.wgsl"),
+            [src_width, src_height, src_stride, src_offset, dst_width, dst_height, dst_stride, dst_offset]
+        );
     }
 }

@@ -153,6 +153,21 @@ pub fn guided_cpu(
         .collect()
 }
 
+/// Parameters of `shaders/guided.wgsl` (mirrors its `Params`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+struct GuidedParams {
+    width: u32,
+    height: u32,
+    stride: u32,
+    key_offset: u32,
+    cur_offset: u32,
+    points: u32,
+    /// Search radius, level pixels (at most 8).
+    radius: i32,
+    _pad1: u32,
+}
+
 /// GPU guided matching between a stored key-frame pyramid and the current frame's pyramid.
 pub struct GpuGuided {
     kernel: Kernel,
@@ -184,18 +199,18 @@ impl GpuGuided {
             "main",
         );
         let key = StorageBuffer::new(ctx, "key pyramid", layout.total_words);
-        let params = StorageBuffer::uniform(ctx, "guided params", 8);
+        let params = StorageBuffer::params::<GuidedParams>(ctx, "guided params");
         let points = StorageBuffer::new(ctx, "guided points", 4 * capacity);
         let result = StorageBuffer::new(ctx, "guided result", 8 * capacity);
         let readback = ReadbackBuffer::new(ctx, "guided readback", (32 * capacity) as u64);
         let bind = kernel.bind(
             ctx,
             &[
-                &params.buffer,
-                &key.buffer,
-                pyramid,
-                &points.buffer,
-                &result.buffer,
+                (0, &params.buffer),
+                (1, &key.buffer),
+                (2, pyramid),
+                (3, &points.buffer),
+                (4, &result.buffer),
             ],
         );
         Self {
@@ -230,18 +245,18 @@ impl GpuGuided {
         assert!((1..=8).contains(&radius), "guided search radius 1..=8");
         let n = points.len().min(self.capacity);
         let l = self.layout.levels[level];
-        self.params.write(
+        self.params.write_params(
             ctx,
-            &[
-                l.width as u32,
-                l.height as u32,
-                l.stride as u32,
-                l.offset as u32,
-                l.offset as u32,
-                n as u32,
-                radius as u32,
-                0,
-            ],
+            &GuidedParams {
+                width: l.width as u32,
+                height: l.height as u32,
+                stride: l.stride as u32,
+                key_offset: l.offset as u32,
+                cur_offset: l.offset as u32,
+                points: n as u32,
+                radius,
+                _pad1: 0,
+            },
         );
         let flat: Vec<i32> = points[..n]
             .iter()
@@ -250,7 +265,7 @@ impl GpuGuided {
         if n > 0 {
             self.points.write(ctx, &flat);
             self.kernel
-                .dispatch(encoder, &self.bind, [n.div_ceil(64) as u32, 1, 1]);
+                .dispatch(encoder, &self.bind, [crate::gpu::workgroups_for(n), 1, 1]);
             self.readback
                 .copy_from(encoder, &self.result.buffer, (32 * n) as u64);
         }
@@ -271,5 +286,20 @@ impl GpuGuided {
     pub fn poison(&self, ctx: &GpuContext) {
         self.result
             .write(ctx, &vec![0xdead_beefu32; 8 * self.capacity]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gpu::layout::assert_mirrors_wgsl;
+
+    #[test]
+    fn params_mirror_the_shader() {
+        assert_mirrors_wgsl!(
+            GuidedParams,
+            include_str!("../../shaders/guided.wgsl"),
+            [width, height, stride, key_offset, cur_offset, points, radius, _pad1]
+        );
     }
 }

@@ -3,9 +3,20 @@
 
 use super::{GpuContext, GpuError};
 
+/// Invocations per workgroup of the 1-D kernels; every shader mirrors it in its header as
+/// `const WORKGROUP_SIZE: u32` (checked by `tests/shaders.rs`).
+pub const WORKGROUP_SIZE: u32 = 64;
+
+/// Workgroups covering `n` invocations of a 1-D kernel.
+pub fn workgroups_for(n: usize) -> u32 {
+    n.div_ceil(WORKGROUP_SIZE as usize) as u32
+}
+
 /// A compiled compute pipeline for one entry point of one WGSL module.
 pub struct Kernel {
+    /// The pipeline.
     pub pipeline: wgpu::ComputePipeline,
+    /// Its label in errors and profiles.
     pub name: &'static str,
 }
 
@@ -31,13 +42,13 @@ impl Kernel {
         Self { pipeline, name }
     }
 
-    /// A bind group for group 0 with the given buffers bound at bindings 0, 1, 2...
-    pub fn bind(&self, ctx: &GpuContext, buffers: &[&wgpu::Buffer]) -> wgpu::BindGroup {
+    /// A bind group for group 0: each (binding, buffer) pair binds the buffer at the
+    /// `@binding(n)` of the shader's declaration.
+    pub fn bind(&self, ctx: &GpuContext, buffers: &[(u32, &wgpu::Buffer)]) -> wgpu::BindGroup {
         let entries: Vec<wgpu::BindGroupEntry> = buffers
             .iter()
-            .enumerate()
-            .map(|(i, b)| wgpu::BindGroupEntry {
-                binding: i as u32,
+            .map(|&(binding, b)| wgpu::BindGroupEntry {
+                binding,
                 resource: b.as_entire_binding(),
             })
             .collect();
@@ -79,11 +90,14 @@ impl Kernel {
 
 /// A storage buffer of `u32` words that can be written from the host and copied out.
 pub struct StorageBuffer {
+    /// The buffer.
     pub buffer: wgpu::Buffer,
+    /// Its size in 4-byte words.
     pub words: usize,
 }
 
 impl StorageBuffer {
+    /// A storage buffer of `words` 4-byte words (at least one).
     pub fn new(ctx: &GpuContext, label: &str, words: usize) -> Self {
         let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some(label),
@@ -96,6 +110,26 @@ impl StorageBuffer {
         Self { buffer, words }
     }
 
+    /// A uniform buffer for a kernel's parameters `T` (a `#[repr(C)]` mirror of the shader's
+    /// `Params` struct), written with [`Self::write_params`].
+    pub fn params<T: bytemuck::Pod>(ctx: &GpuContext, label: &str) -> Self {
+        Self::uniform(ctx, label, std::mem::size_of::<T>().div_ceil(4))
+    }
+
+    /// A uniform buffer holding `params`.
+    pub fn params_with<T: bytemuck::Pod>(ctx: &GpuContext, label: &str, params: &T) -> Self {
+        let b = Self::params::<T>(ctx, label);
+        b.write_params(ctx, params);
+        b
+    }
+
+    /// Writes a kernel's parameters.
+    pub fn write_params<T: bytemuck::Pod>(&self, ctx: &GpuContext, params: &T) {
+        ctx.queue
+            .write_buffer(&self.buffer, 0, bytemuck::bytes_of(params));
+    }
+
+    /// A uniform buffer of `words` words (at least four).
     pub fn uniform(ctx: &GpuContext, label: &str, words: usize) -> Self {
         let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some(label),
@@ -106,6 +140,7 @@ impl StorageBuffer {
         Self { buffer, words }
     }
 
+    /// Writes `data` from the start of the buffer.
     pub fn write<T: bytemuck::Pod>(&self, ctx: &GpuContext, data: &[T]) {
         ctx.queue
             .write_buffer(&self.buffer, 0, bytemuck::cast_slice(data));
@@ -114,11 +149,14 @@ impl StorageBuffer {
 
 /// A host-visible buffer for reading results back, reused across frames.
 pub struct ReadbackBuffer {
+    /// The buffer.
     pub buffer: wgpu::Buffer,
+    /// Its size in bytes.
     pub bytes: u64,
 }
 
 impl ReadbackBuffer {
+    /// A readback buffer of `bytes` bytes (at least four).
     pub fn new(ctx: &GpuContext, label: &str, bytes: u64) -> Self {
         let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some(label),

@@ -6,8 +6,10 @@
 
 mod context;
 mod kernel;
+#[cfg(test)]
+pub(crate) mod layout;
 mod profiler;
 
 pub use context::{Backend, Compute, GpuContext, GpuError};
-pub use kernel::{Kernel, ReadbackBuffer, StorageBuffer};
+pub use kernel::{workgroups_for, Kernel, ReadbackBuffer, StorageBuffer, WORKGROUP_SIZE};
 pub use profiler::Profiler;

@@ -182,6 +182,20 @@ pub fn iou(a: &Ltrb, b: &Ltrb) -> f32 {
     }
 }
 
+/// Side of the square workgroup of `shaders/hmf.wgsl` (its `TILE`): detections x tracks.
+pub const TILE: u32 = 16;
+
+/// Parameters of `shaders/hmf.wgsl` (mirrors its `Params`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+struct HmfParams {
+    tracks: u32,
+    dets: u32,
+    /// Chunking: this dispatch covers tracks `first_track .. first_track + rows`.
+    first_track: u32,
+    rows: u32,
+}
+
 /// The GPU HMF with buffers that grow as needed and are reused across frames.
 pub struct GpuHmf {
     kernel: Kernel,
@@ -205,14 +219,19 @@ impl GpuHmf {
         let kernel = Kernel::new(ctx, "hmf", include_str!("../../shaders/hmf.wgsl"), "main");
         let max_entries = (ctx.limits.max_storage_buffer_binding_size as usize / 4).min(1 << 24);
         let rows = nt.min((max_entries / nd.max(1)).max(1));
-        let params = StorageBuffer::uniform(ctx, "hmf params", 4);
+        let params = StorageBuffer::params::<HmfParams>(ctx, "hmf params");
         let tracks = StorageBuffer::new(ctx, "hmf tracks", 22 * nt);
         let dets = StorageBuffer::new(ctx, "hmf dets", 4 * nd);
         let out = StorageBuffer::new(ctx, "hmf out", rows * nd);
         let readback = ReadbackBuffer::new(ctx, "hmf readback", (4 * rows * nd) as u64);
         let bind = kernel.bind(
             ctx,
-            &[&params.buffer, &tracks.buffer, &dets.buffer, &out.buffer],
+            &[
+                (0, &params.buffer),
+                (1, &tracks.buffer),
+                (2, &dets.buffer),
+                (3, &out.buffer),
+            ],
         );
         Self {
             kernel,
@@ -263,15 +282,22 @@ impl GpuHmf {
         let mut first = 0;
         while first < nt {
             let rows = rows_per.min(nt - first);
-            self.params
-                .write(ctx, &[nt as u32, nd as u32, first as u32, rows as u32]);
+            self.params.write_params(
+                ctx,
+                &HmfParams {
+                    tracks: nt as u32,
+                    dets: nd as u32,
+                    first_track: first as u32,
+                    rows: rows as u32,
+                },
+            );
             let mut enc = ctx
                 .device
                 .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("hmf") });
             self.kernel.dispatch(
                 &mut enc,
                 &self.bind,
-                [nd.div_ceil(16) as u32, rows.div_ceil(16) as u32, 1],
+                [nd.div_ceil(TILE as usize) as u32, rows.div_ceil(TILE as usize) as u32, 1],
             );
             self.readback
                 .copy_from(&mut enc, &self.out.buffer, (4 * rows * nd) as u64);
@@ -295,5 +321,22 @@ impl GpuHmf {
     pub fn poison(&self, ctx: &GpuContext) {
         self.out
             .write(ctx, &vec![f32::NAN.to_bits(); self.out.words]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gpu::layout::assert_mirrors_wgsl;
+
+    #[test]
+    fn params_mirror_the_shader() {
+        assert_mirrors_wgsl!(
+            HmfParams,
+            include_str!("../../shaders/hmf.wgsl"),
+            [tracks, dets, first_track, rows]
+        );
+        let src = include_str!("../../shaders/hmf.wgsl");
+        assert!(src.contains(&format!("const TILE: u32 = {TILE}u;")));
     }
 }
