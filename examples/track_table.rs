@@ -27,7 +27,8 @@ fn main() {
         .map(|s| s.split('|').map(str::to_string).collect());
     let compute = Compute::open(Backend::Auto, None).expect("compute");
     let root = std::env::temp_dir().join("homview-track-table");
-    let variants: Vec<(&str, Box<dyn Fn(&mut TrackOptions)>)> = vec![
+    type Variant = (&'static str, Box<dyn Fn(&mut TrackOptions)>);
+    let variants: Vec<Variant> = vec![
         ("HomView (h=10)", Box::new(|_o: &mut TrackOptions| {})),
         (
             "--no-hmf --no-vcil",

@@ -134,9 +134,10 @@ fn gpu_hamming_matches_cpu_twin() {
         let q = rand_desc(nq);
         let mut t = rand_desc(nt);
         // Near-copies so that best distances are small and ranks matter.
-        for i in 0..nt.min(nq) / 2 {
-            t[i] = q[i];
-            t[i][i % 8] ^= 1 << (i % 32);
+        let half = nt.min(nq) / 2;
+        t[..half].copy_from_slice(&q[..half]);
+        for (i, d) in t[..half].iter_mut().enumerate() {
+            d[i % 8] ^= 1 << (i % 32);
         }
         let got = matcher.run(&ctx, &q, &t).expect("gpu matching");
         let want = match_cpu(&q, &t);

@@ -8,17 +8,23 @@ use std::path::Path;
 
 use crate::io::{IoError, ParseError};
 
+/// The vectors of one frame: (left, top, width, height, vector) per detection.
+type FrameVectors = Vec<([f64; 4], Vec<f32>)>;
+
+/// A user's own appearance embeddings, one vector per detection, looked up by frame and box.
 #[derive(Debug)]
 pub struct Embeddings {
+    /// Length of every vector.
     pub dim: usize,
     /// frame -> (box, vector)
-    by_frame: HashMap<u32, Vec<([f64; 4], Vec<f32>)>>,
+    by_frame: HashMap<u32, FrameVectors>,
 }
 
 impl Embeddings {
+    /// Reads text lines `frame,left,top,width,height,v1,...,vD` (all lines the same D).
     pub fn read(path: &Path) -> Result<Self, IoError> {
         let text = std::fs::read_to_string(path).map_err(|e| IoError::file(path, e))?;
-        let mut by_frame: HashMap<u32, Vec<([f64; 4], Vec<f32>)>> = HashMap::new();
+        let mut by_frame: HashMap<u32, FrameVectors> = HashMap::new();
         let mut dim = None;
         for (i, raw) in text.lines().enumerate() {
             let l = raw.trim();

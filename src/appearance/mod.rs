@@ -261,6 +261,8 @@ pub fn view_change(h: &crate::geometry::Homography, width: usize, height: usize)
 }
 
 /// Descriptors for a frame's detections: the GPU kernel, or the CPU twin.
+// One per tracker: the size of the GPU variant does not matter.
+#[allow(clippy::large_enum_variant)]
 pub enum Describer {
     Gpu(Option<GpuAppearance>),
     Cpu,

@@ -52,7 +52,7 @@ pub fn smooth_cpu(img: &GrayImage) -> GrayImage {
 /// The table `brief.wgsl` reads: for each bin, 256 words of pre-rotated point pairs (bytes x1,
 /// y1, x2, y2 as i8), then each bin's unit direction as (cos, sin) * 4096, rounded.
 pub fn pattern_table() -> Vec<u32> {
-    let mut rng = ChaCha8Rng::seed_from_u64(0x6272_6965_66);
+    let mut rng = ChaCha8Rng::seed_from_u64(0x62_7269_6566);
     // Gaussian points (sigma 5) inside a disc of radius 13, so rotated points stay in the patch.
     let mut point = || loop {
         let u1: f64 = rng.random_range(1e-12..1.0);

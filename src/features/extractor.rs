@@ -69,6 +69,10 @@ pub struct Features {
     pub descriptors: Vec<Descriptor>,
 }
 
+/// One detection level's slots as the kernels write them (tests): level, candidates, and
+/// descriptors with their orientation bins.
+pub type RawLevelSlots = (usize, Vec<Candidate>, Vec<(Descriptor, u32)>);
+
 /// One detection level's slots, as read back.
 struct LevelSlots {
     level: usize,
@@ -342,7 +346,7 @@ impl GpuFeatures {
         &self,
         ctx: &GpuContext,
         rgba: &[u32],
-    ) -> Result<Vec<(usize, Vec<Candidate>, Vec<(Descriptor, u32)>)>, GpuError> {
+    ) -> Result<Vec<RawLevelSlots>, GpuError> {
         Ok(self
             .run_raw(ctx, rgba, None)?
             .into_iter()
@@ -367,7 +371,7 @@ pub fn raw_slots_cpu(
     width: usize,
     height: usize,
     cfg: &FeatureConfig,
-) -> Vec<(usize, Vec<Candidate>, Vec<(Descriptor, u32)>)> {
+) -> Vec<RawLevelSlots> {
     let first = cfg.first_level_for(width);
     let pyr = pyramid_cpu(rgba, width, height, first + cfg.levels);
     let table = pattern_table();

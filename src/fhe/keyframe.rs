@@ -92,6 +92,8 @@ impl Estimate {
     }
 }
 
+// One per estimator: the size of the GPU variant does not matter.
+#[allow(clippy::large_enum_variant)]
 enum Backend {
     Gpu {
         features: GpuFeatures,

@@ -163,8 +163,12 @@ impl GpuContext {
 
 /// Where kernels run: on a GPU device, or through their CPU twins.
 #[derive(Debug)]
+// One per run: the size of the GPU variant does not matter.
+#[allow(clippy::large_enum_variant)]
 pub enum Compute {
+    /// Kernels run as WGSL compute shaders on this device.
     Gpu(GpuContext),
+    /// Kernels run as their CPU twins.
     Cpu,
 }
 

@@ -46,8 +46,8 @@ pub fn detect(
             continue;
         }
         let (w, h) = (b.width, b.height);
-        let cx = b.left as f64 + w / 2.0 + 0.04 * w * gauss(rng);
-        let cy = b.top as f64 + h / 2.0 + 0.04 * h * gauss(rng);
+        let cx = b.left + w / 2.0 + 0.04 * w * gauss(rng);
+        let cy = b.top + h / 2.0 + 0.04 * h * gauss(rng);
         let nw = (w * (1.0 + 0.05 * gauss(rng))).max(1.0);
         let nh = (h * (1.0 + 0.05 * gauss(rng))).max(1.0);
         let p_low = 0.12 + 0.35 * (1.0 - v) + 0.2 * (1.0 - smoothstep(8.0, 30.0, small));

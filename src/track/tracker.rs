@@ -67,7 +67,8 @@ impl<'a> Tracker<'a> {
     pub fn step(&mut self, rgba: &[u8], detections: &[Detection]) -> crate::Result<&[Track]> {
         let (w, h) = self.pipeline.size();
         let frame = self.pipeline.frames_pushed() + 1;
-        if rgba.len() != w * h * 4 && !(rgba.is_empty() && !self.pipeline.needs_frames()) {
+        let empty_allowed = rgba.is_empty() && !self.pipeline.needs_frames();
+        if rgba.len() != w * h * 4 && !empty_allowed {
             return Err(crate::Error::Input(format!(
                 "frame {frame}: {} bytes, expected {w} x {h} x 4 = {} (RGBA8)",
                 rgba.len(),
