@@ -7,6 +7,7 @@ use homview::fhe::{HeConfig, KeyframeEstimator};
 use homview::geometry::Homography;
 use homview::gpu::{Backend, Compute};
 
+/// The published graf1 -> graf3 homography (assets/H1to3p.xml).
 pub const H1TO3P: [f64; 9] = [
     7.6285898e-01,
     -2.9922929e-01,

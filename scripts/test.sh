@@ -10,4 +10,8 @@ if ! ls /usr/share/vulkan/icd.d/*.json >/dev/null 2>&1; then
   $SUDO apt-get update
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y mesa-vulkan-drivers libvulkan1
 fi
+# Lint and documentation gates first (fast, and they fail loudly): no clippy warning anywhere,
+# and every public item documented.
+cargo clippy --release --all-targets -- -D warnings
+RUSTDOCFLAGS="-D missing_docs -D warnings" cargo doc --no-deps --quiet
 cargo test --release "$@"

@@ -125,6 +125,7 @@ pub struct GpuAppearance {
 }
 
 impl GpuAppearance {
+    /// Buffers for up to `cap` detections per frame (they grow as needed).
     pub fn new(ctx: &GpuContext, _width: usize, _height: usize, cap: usize) -> Self {
         Self::with_capacity(ctx, cap, 1 << 18)
     }
@@ -264,11 +265,14 @@ pub fn view_change(h: &crate::geometry::Homography, width: usize, height: usize)
 // One per tracker: the size of the GPU variant does not matter.
 #[allow(clippy::large_enum_variant)]
 pub enum Describer {
+    /// The GPU kernel, built on first use.
     Gpu(Option<GpuAppearance>),
+    /// The CPU twin.
     Cpu,
 }
 
 impl Describer {
+    /// The describer for `compute`.
     pub fn new(compute: &crate::gpu::Compute) -> Self {
         match compute {
             crate::gpu::Compute::Gpu(_) => Describer::Gpu(None),

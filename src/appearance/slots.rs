@@ -4,17 +4,23 @@
 //! the attention-weighted similarity. The slot of the nearest view is updated by a moving average
 //! when the descriptor is similar enough, else a new view takes a slot (the least used goes).
 
+/// One view of a track: a descriptor and the camera's view when it was seen.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Slot {
+    /// The (moving-average) descriptor, L2-normalized.
     pub descriptor: Vec<f32>,
     /// Camera rotation (radians) and zoom (log scale) when this view was seen.
     pub view: (f32, f32),
+    /// How often the slot was matched or updated (the least used is replaced first).
     pub uses: u32,
 }
 
+/// Settings of the view slots.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SlotConfig {
+    /// Slots per track.
     pub slots: usize,
+    /// Softmax temperature of the attention over slots.
     pub temperature: f32,
     /// Moving-average weight of a new descriptor in its slot.
     pub momentum: f32,
@@ -36,6 +42,7 @@ impl Default for SlotConfig {
     }
 }
 
+/// Cosine similarity; 0 when either vector is zero.
 pub fn cosine(a: &[f32], b: &[f32]) -> f32 {
     let (mut d, mut na, mut nb) = (0f32, 0f32, 0f32);
     for (x, y) in a.iter().zip(b) {
@@ -59,8 +66,10 @@ fn normalize(v: &mut [f32]) {
     }
 }
 
+/// A track's view slots.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ViewSlots {
+    /// The slots, at most `SlotConfig::slots`.
     pub slots: Vec<Slot>,
 }
 

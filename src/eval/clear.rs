@@ -3,22 +3,33 @@
 use super::data::SeqData;
 use crate::assign::maximize;
 
+/// CLEAR MOT counts of one sequence (or a sum of sequences), as TrackEval's `CLEAR` computes them.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Clear {
+    /// True positives: matched ground-truth boxes.
     pub tp: u64,
+    /// False negatives: unmatched ground-truth boxes.
     pub fn_: u64,
+    /// False positives: unmatched tracker boxes.
     pub fp: u64,
+    /// Identity switches.
     pub idsw: u64,
+    /// Mostly tracked ground-truth trajectories (matched at least 80% of their length).
     pub mt: u64,
+    /// Partly tracked trajectories.
     pub pt: u64,
+    /// Mostly lost trajectories (matched under 20% of their length).
     pub ml: u64,
+    /// Fragmentations: a tracked trajectory interrupted and resumed.
     pub frag: u64,
+    /// Sum of the similarity (IoU) of the matches, for MOTP.
     pub motp_sum: f64,
 }
 
 const EPS: f64 = f64::EPSILON;
 
 impl Clear {
+    /// Counts of one sequence; matches need a similarity of at least `threshold` (0.5).
     pub fn compute(d: &SeqData, threshold: f64) -> Self {
         let mut r = Clear::default();
         let n = d.num_gt_ids;
@@ -113,6 +124,7 @@ impl Clear {
         r
     }
 
+    /// Adds another sequence's counts.
     pub fn add(&mut self, o: &Clear) {
         self.tp += o.tp;
         self.fn_ += o.fn_;
@@ -125,10 +137,12 @@ impl Clear {
         self.motp_sum += o.motp_sum;
     }
 
+    /// MOTA = 1 - (FN + FP + IDSW) / ground-truth boxes.
     pub fn mota(&self) -> f64 {
         (self.tp as f64 - self.fp as f64 - self.idsw as f64) / ((self.tp + self.fn_).max(1) as f64)
     }
 
+    /// MOTP: the mean similarity of the matches.
     pub fn motp(&self) -> f64 {
         self.motp_sum / (self.tp.max(1) as f64)
     }

@@ -9,23 +9,33 @@ use crate::detection::TrackRow;
 /// One frame: gt ids, tracker ids and the gt x tracker IoU matrix (row-major).
 #[derive(Clone, Debug, Default)]
 pub struct Timestep {
+    /// Ground-truth ids present in this frame (dense, 0-based).
     pub gt_ids: Vec<usize>,
+    /// Tracker ids present in this frame (dense, 0-based).
     pub tracker_ids: Vec<usize>,
+    /// Similarity (IoU) of every ground-truth box to every tracker box, row-major.
     pub similarity: Vec<f64>,
 }
 
 impl Timestep {
+    /// Similarity of ground-truth box `g` to tracker box `t` of this frame.
     pub fn sim(&self, g: usize, t: usize) -> f64 {
         self.similarity[g * self.tracker_ids.len() + t]
     }
 }
 
+/// One sequence prepared for scoring: per-frame ids and similarities, ids made dense.
 #[derive(Clone, Debug, Default)]
 pub struct SeqData {
+    /// One entry per frame.
     pub steps: Vec<Timestep>,
+    /// Distinct ground-truth ids.
     pub num_gt_ids: usize,
+    /// Distinct tracker ids.
     pub num_tracker_ids: usize,
+    /// Ground-truth boxes in all.
     pub num_gt_dets: usize,
+    /// Tracker boxes in all.
     pub num_tracker_dets: usize,
 }
 

@@ -4,6 +4,7 @@
 use super::data::SeqData;
 use crate::assign::maximize;
 
+/// Localization thresholds alpha = 0.05, 0.10, ..., 0.95.
 pub const ALPHAS: usize = 19;
 
 /// TrackEval's `np.arange(0.05, 0.99, 0.05)`.
@@ -16,13 +17,19 @@ const EPS: f64 = f64::EPSILON;
 /// Per-alpha sums; final fields are derived from these, so sequences combine by adding.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Hota {
+    /// True positives per alpha.
     pub tp: [f64; ALPHAS],
+    /// False negatives per alpha.
     pub fn_: [f64; ALPHAS],
+    /// False positives per alpha.
     pub fp: [f64; ALPHAS],
     /// AssA, AssRe, AssPr and LocA per alpha, each already multiplied by tp (for combining).
     pub ass_a_w: [f64; ALPHAS],
+    /// Association recall per alpha, weighted by true positives.
     pub ass_re_w: [f64; ALPHAS],
+    /// Association precision per alpha, weighted by true positives.
     pub ass_pr_w: [f64; ALPHAS],
+    /// Localization accuracy per alpha, weighted by true positives.
     pub loc_a_w: [f64; ALPHAS],
 }
 
@@ -43,17 +50,26 @@ impl Default for Hota {
 /// The final per-alpha fields.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct HotaFields {
+    /// HOTA: the geometric mean of DetA and AssA, averaged over alpha.
     pub hota: f64,
+    /// Detection accuracy.
     pub det_a: f64,
+    /// Association accuracy.
     pub ass_a: f64,
+    /// Localization accuracy.
     pub loc_a: f64,
+    /// Detection recall.
     pub det_re: f64,
+    /// Detection precision.
     pub det_pr: f64,
+    /// Association recall.
     pub ass_re: f64,
+    /// Association precision.
     pub ass_pr: f64,
 }
 
 impl Hota {
+    /// Counts of one sequence.
     pub fn compute(d: &SeqData) -> Self {
         let mut r = Hota::default();
         if d.num_tracker_dets == 0 {
@@ -165,6 +181,7 @@ impl Hota {
         r
     }
 
+    /// Adds another sequence's counts (TrackEval's combination).
     pub fn add(&mut self, o: &Hota) {
         for a in 0..ALPHAS {
             self.tp[a] += o.tp[a];

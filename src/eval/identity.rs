@@ -4,14 +4,19 @@
 use super::data::SeqData;
 use crate::assign::maximize;
 
+/// Identity counts (IDF1) of one sequence or a sum of sequences.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Identity {
+    /// Identity true positives.
     pub idtp: u64,
+    /// Identity false negatives.
     pub idfn: u64,
+    /// Identity false positives.
     pub idfp: u64,
 }
 
 impl Identity {
+    /// Counts of one sequence; matches need a similarity of at least `threshold` (0.5).
     pub fn compute(d: &SeqData, threshold: f64) -> Self {
         let (ng, nt) = (d.num_gt_ids, d.num_tracker_ids);
         let mut potential = vec![0.0f64; ng * nt];
@@ -47,19 +52,23 @@ impl Identity {
         }
     }
 
+    /// Adds another sequence's counts.
     pub fn add(&mut self, o: &Identity) {
         self.idtp += o.idtp;
         self.idfn += o.idfn;
         self.idfp += o.idfp;
     }
 
+    /// IDF1 = 2 IDTP / (2 IDTP + IDFP + IDFN).
     pub fn idf1(&self) -> f64 {
         self.idtp as f64
             / (self.idtp as f64 + 0.5 * self.idfp as f64 + 0.5 * self.idfn as f64).max(1.0)
     }
+    /// Identity precision.
     pub fn idp(&self) -> f64 {
         self.idtp as f64 / ((self.idtp + self.idfp) as f64).max(1.0)
     }
+    /// Identity recall.
     pub fn idr(&self) -> f64 {
         self.idtp as f64 / ((self.idtp + self.idfn) as f64).max(1.0)
     }

@@ -22,12 +22,16 @@ pub const THRESHOLD: f64 = 0.5;
 /// The raw, additive statistics of one sequence (or a combination of them).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Stats {
+    /// CLEAR MOT counts.
     pub clear: Clear,
+    /// Identity counts.
     pub identity: Identity,
+    /// HOTA counts.
     pub hota: Hota,
 }
 
 impl Stats {
+    /// Every metric family of one sequence.
     pub fn compute(d: &SeqData) -> Self {
         Self {
             clear: Clear::compute(d, THRESHOLD),
@@ -36,12 +40,14 @@ impl Stats {
         }
     }
 
+    /// Adds another sequence's counts.
     pub fn add(&mut self, o: &Stats) {
         self.clear.add(&o.clear);
         self.identity.add(&o.identity);
         self.hota.add(&o.hota);
     }
 
+    /// The figures (fractions and counts) from the counts.
     pub fn summary(&self) -> Summary {
         let h = self.hota.mean();
         Summary {
@@ -73,44 +79,64 @@ impl Stats {
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Summary {
     #[serde(rename = "HOTA")]
+    /// Higher Order Tracking Accuracy.
     pub hota: f64,
     #[serde(rename = "DetA")]
+    /// Detection accuracy.
     pub det_a: f64,
     #[serde(rename = "AssA")]
+    /// Association accuracy.
     pub ass_a: f64,
     #[serde(rename = "LocA")]
+    /// Localization accuracy.
     pub loc_a: f64,
     #[serde(rename = "DetRe")]
+    /// Detection recall.
     pub det_re: f64,
     #[serde(rename = "DetPr")]
+    /// Detection precision.
     pub det_pr: f64,
     #[serde(rename = "AssRe")]
+    /// Association recall.
     pub ass_re: f64,
     #[serde(rename = "AssPr")]
+    /// Association precision.
     pub ass_pr: f64,
     #[serde(rename = "MOTA")]
+    /// Multiple Object Tracking Accuracy.
     pub mota: f64,
     #[serde(rename = "MOTP")]
+    /// Multiple Object Tracking Precision (mean IoU of matches).
     pub motp: f64,
     #[serde(rename = "IDF1")]
+    /// Identity F1.
     pub idf1: f64,
     #[serde(rename = "IDP")]
+    /// Identity precision.
     pub idp: f64,
     #[serde(rename = "IDR")]
+    /// Identity recall.
     pub idr: f64,
     #[serde(rename = "IDSW")]
+    /// Identity switches.
     pub idsw: u64,
     #[serde(rename = "FP")]
+    /// False positives.
     pub fp: u64,
     #[serde(rename = "FN")]
+    /// False negatives.
     pub fn_: u64,
     #[serde(rename = "MT")]
+    /// Mostly tracked trajectories.
     pub mt: u64,
     #[serde(rename = "PT")]
+    /// Partly tracked trajectories.
     pub pt: u64,
     #[serde(rename = "ML")]
+    /// Mostly lost trajectories.
     pub ml: u64,
     #[serde(rename = "Frag")]
+    /// Fragmentations.
     pub frag: u64,
 }
 

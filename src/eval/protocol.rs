@@ -7,6 +7,7 @@ use crate::io::mot::GtBox;
 use crate::geometry::BoxLTWH;
 use crate::detection::TrackRow;
 
+/// Which boxes count and how classes are treated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Protocol {
@@ -35,7 +36,9 @@ const MOT17_DISTRACTORS: [i32; 4] = [2, 7, 8, 12];
 /// One sequence's statistics; for VisDrone also per class.
 #[derive(Clone, Debug)]
 pub struct SequenceResult {
+    /// All classes together.
     pub stats: Stats,
+    /// Per class (the VisDrone protocol), by class name.
     pub per_class: Vec<(&'static str, Stats)>,
 }
 
@@ -62,6 +65,7 @@ fn covered(b: &BoxLTWH, r: &BoxLTWH) -> f64 {
     }
 }
 
+/// Scores one sequence's results against its ground truth under `protocol`.
 pub fn evaluate_sequence(
     name: &str,
     gt: &[GtBox],

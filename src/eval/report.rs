@@ -8,23 +8,33 @@ use super::{Stats, Summary};
 use crate::io::mot::{read_gt, read_results, SeqInfo};
 use crate::io::IoError;
 
+/// What `homview eval` scores: a ground-truth root, a results folder, which sequences, which protocol.
 pub struct EvalRequest {
+    /// Folder of sequences (`<seq>/gt/gt.txt`) or VisDrone annotations (`annotations/<seq>.txt`).
     pub gt_root: PathBuf,
+    /// Folder of results, `<seq>.txt`.
     pub res_dir: PathBuf,
+    /// Sequence names to score (default: every sequence under `gt_root`).
     pub seqs: Option<Vec<String>>,
+    /// How boxes and classes count.
     pub protocol: Protocol,
 }
 
+/// The scores of an evaluation run.
 #[derive(Debug, serde::Serialize)]
 pub struct EvalReport {
+    /// Per sequence.
     pub sequences: std::collections::BTreeMap<String, Summary>,
+    /// All sequences combined with TrackEval's rules.
     pub combined: Summary,
     /// VisDrone only: every class combined over the sequences.
     #[serde(skip_serializing_if = "std::collections::BTreeMap::is_empty")]
     pub classes: std::collections::BTreeMap<String, Summary>,
     #[serde(skip)]
+    /// Problems that did not stop the run (a missing results file scores as empty, ...).
     pub warnings: Vec<String>,
     #[serde(skip)]
+    /// Sequence names in the order they were scored.
     pub order: Vec<String>,
 }
 
@@ -75,6 +85,7 @@ fn discover(root: &Path) -> Result<Vec<String>, IoError> {
     Ok(seqs)
 }
 
+/// Scores every requested sequence of `req.gt_root` against `req.res_dir`.
 pub fn evaluate_dirs(req: &EvalRequest) -> Result<EvalReport, IoError> {
     let seqs = match &req.seqs {
         Some(s) => s.clone(),

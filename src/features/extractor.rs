@@ -42,6 +42,7 @@ impl Default for FeatureConfig {
 }
 
 impl FeatureConfig {
+    /// The first detection level for frames `width` pixels wide.
     pub fn first_level_for(&self, width: usize) -> usize {
         self.first_level.unwrap_or_else(|| {
             let mut l = 0;
@@ -56,16 +57,24 @@ impl FeatureConfig {
 /// A feature in full-resolution pixel coordinates.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Keypoint {
+    /// Column, full-resolution pixels.
     pub x: f32,
+    /// Row, full-resolution pixels.
     pub y: f32,
+    /// Pyramid level it was detected on.
     pub level: u8,
+    /// FAST score.
     pub score: u32,
+    /// Orientation bin (of `BINS`).
     pub bin: u8,
 }
 
+/// Keypoints of one frame and their descriptors (same order).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Features {
+    /// The keypoints.
     pub keypoints: Vec<Keypoint>,
+    /// One rBRIEF descriptor per keypoint.
     pub descriptors: Vec<Descriptor>,
 }
 

@@ -6,11 +6,15 @@ use super::brief::Descriptor;
 /// Best train index, best and second-best distance for one query (257 = none).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Nearest {
+    /// Index of the nearest train descriptor (`u32::MAX` when there is none).
     pub best: u32,
+    /// Hamming distance to the nearest.
     pub best_dist: u32,
+    /// Hamming distance to the second nearest.
     pub second_dist: u32,
 }
 
+/// Hamming distance of two descriptors.
 pub fn hamming(a: &Descriptor, b: &Descriptor) -> u32 {
     a.iter().zip(b).map(|(x, y)| (x ^ y).count_ones()).sum()
 }
@@ -108,10 +112,12 @@ pub struct GpuMatcher {
     result: crate::gpu::StorageBuffer,
     readback: crate::gpu::ReadbackBuffer,
     bind: wgpu::BindGroup,
+    /// Most descriptors per side.
     pub capacity: usize,
 }
 
 impl GpuMatcher {
+    /// Buffers for up to `capacity` descriptors per side.
     pub fn new(ctx: &crate::gpu::GpuContext, capacity: usize) -> Self {
         use crate::gpu::{Kernel, ReadbackBuffer, StorageBuffer};
         let kernel = Kernel::new(

@@ -8,12 +8,16 @@ use crate::gpu::{workgroups_for, GpuContext, GpuError, Kernel, ReadbackBuffer, S
 /// An 8-bit single-channel image, row-major, no padding.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct GrayImage {
+    /// Width, pixels.
     pub width: usize,
+    /// Height, pixels.
     pub height: usize,
+    /// Pixels, row-major.
     pub data: Vec<u8>,
 }
 
 impl GrayImage {
+    /// A black image.
     pub fn new(width: usize, height: usize) -> Self {
         Self {
             width,
@@ -23,6 +27,7 @@ impl GrayImage {
     }
 
     #[inline]
+    /// The pixel at (x, y).
     pub fn get(&self, x: usize, y: usize) -> u8 {
         self.data[y * self.width + x]
     }
@@ -31,24 +36,33 @@ impl GrayImage {
 /// The levels of a pyramid, level 0 at full resolution.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Pyramid {
+    /// Level 0 (full resolution) first, each half the size of the one before.
     pub levels: Vec<GrayImage>,
 }
 
 /// Sizes and word offsets of every level in the packed GPU buffer.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct PyramidLayout {
+    /// Width of level 0.
     pub width: usize,
+    /// Height of level 0.
     pub height: usize,
     /// (width, height, stride in words, offset in words) per level.
     pub levels: Vec<LevelLayout>,
+    /// Words of the whole packed buffer.
     pub total_words: usize,
 }
 
+/// Where one level lives in the packed pyramid buffer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct LevelLayout {
+    /// Width, pixels.
     pub width: usize,
+    /// Height, pixels.
     pub height: usize,
+    /// Words per row (4 pixels per word).
     pub stride: usize,
+    /// Word offset of the level's first row.
     pub offset: usize,
 }
 
@@ -141,6 +155,7 @@ pub fn pack_rgba(bytes: &[u8]) -> Vec<u32> {
 
 /// The GPU pyramid for one frame size; buffers and bind groups are made once and reused.
 pub struct GpuPyramid {
+    /// Where each level lives in the buffer.
     pub layout: PyramidLayout,
     gray: Kernel,
     down: Kernel,
@@ -184,6 +199,7 @@ struct DownsampleParams {
 const GRAY_ROWS_PER_INVOCATION: usize = 4;
 
 impl GpuPyramid {
+    /// Buffers and bind groups for `levels` levels of `width` x `height` frames.
     pub fn new(ctx: &GpuContext, width: usize, height: usize, levels: usize) -> Self {
         let layout = PyramidLayout::new(width, height, levels);
         let gray = Kernel::new(ctx, "gray", include_str!("../../shaders/gray.wgsl"), "main");

@@ -10,6 +10,7 @@ use crate::gpu::{GpuContext, GpuError, Kernel, ReadbackBuffer, StorageBuffer};
 pub const RADIUS: i32 = 4;
 /// Offset added to displacements in the kernel's output words.
 const BIAS: i32 = 16;
+/// Half side of the square SAD template (7x7).
 pub const HALF_PATCH: i32 = 3;
 const NONE: u32 = u32::MAX;
 
@@ -17,18 +18,24 @@ const NONE: u32 = u32::MAX;
 /// frame, both in pixels of the tracking level.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct GuidedPoint {
+    /// Position in the key frame, level pixels.
     pub key: (i32, i32),
+    /// Predicted position in the current frame, level pixels.
     pub predicted: (i32, i32),
 }
 
 /// Raw result of one point, as the kernel writes it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct GuidedRaw {
+    /// Best displacement from the prediction, level pixels.
     pub dx: i32,
+    /// Best displacement from the prediction, level pixels.
     pub dy: i32,
+    /// Sum of absolute differences at the best displacement (brightness offset removed).
     pub sad: u32,
     /// SADs at dx-1, dx+1, dy-1, dy+1 (u32::MAX past the window).
     pub around: [u32; 4],
+    /// Whether the template fitted inside both images.
     pub valid: bool,
 }
 
@@ -178,6 +185,7 @@ pub struct GpuGuided {
     result: StorageBuffer,
     readback: ReadbackBuffer,
     bind: wgpu::BindGroup,
+    /// Most points per search.
     pub capacity: usize,
     layout: PyramidLayout,
     words: usize,
@@ -271,6 +279,7 @@ impl GpuGuided {
         }
     }
 
+    /// Reads back the results of the last `n` points searched (after the submission).
     pub fn read(&self, ctx: &GpuContext, n: usize) -> Result<Vec<GuidedRaw>, GpuError> {
         let n = n.min(self.capacity);
         if n == 0 {

@@ -49,16 +49,22 @@ impl Default for HeConfig {
 /// The result of one estimate. `h` is the identity when `ok` is false.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Estimate {
+    /// The homography from frame a to frame b (the identity when rejected).
     pub h: Homography,
+    /// RANSAC inliers.
     pub inliers: usize,
+    /// Matches after the ratio test and the mutual check.
     pub matches: usize,
+    /// Why the estimate was rejected, if it was.
     pub rejection: Option<Rejection>,
     /// The matched points (pixels of a, pixels of b) and which of them are RANSAC inliers.
     pub correspondences: Vec<((f64, f64), (f64, f64))>,
+    /// Which correspondences are RANSAC inliers.
     pub inlier_mask: Vec<bool>,
 }
 
 impl Estimate {
+    /// True when the estimate passed every gate.
     pub fn ok(&self) -> bool {
         self.rejection.is_none()
     }
@@ -107,6 +113,7 @@ enum Backend {
 pub struct KeyframeEstimator<'a> {
     compute: &'a Compute,
     backend: Option<Backend>,
+    /// The settings in use.
     pub cfg: HeConfig,
 }
 
@@ -132,6 +139,7 @@ pub fn mask_boxes(f: &Features, boxes: &[BoxLTWH], dilation: f64) -> Features {
 }
 
 impl<'a> KeyframeEstimator<'a> {
+    /// An estimator on `compute`; GPU buffers are built on the first frame.
     pub fn new(compute: &'a Compute, cfg: HeConfig) -> Self {
         Self {
             compute,

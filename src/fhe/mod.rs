@@ -1,10 +1,10 @@
 //! Camera motion between frames. Key frames every `h` frames get a full estimate (HE,
 //! [`keyframe`]); every other frame gets H(t <- k1) derived from the key homography and the
-//! measured displacement of the key frame's inlier points (FHE: [`measure`] with [`guided`]),
+//! measured displacement of the key frame's inlier points (FHE: `measure.rs` with [`guided`]),
 //! and the tracker's H(t-1 -> t) follows by composition ([`chain`] for any two frames).
 //!
 //! Layout: [`config`] (settings), [`engine`] (the frame-by-frame engine and what offline and
-//! online share), `offline.rs` and `online.rs` (the two state machines), [`measure`] (guided
+//! online share), `offline.rs` and `online.rs` (the two state machines), `measure.rs` (guided
 //! search and fit), [`interp`] (the paper's alpha scaling, time and geodesic interpolation),
 //! [`frame`] (what comes out per frame), [`sequence`] (a whole sequence folder).
 

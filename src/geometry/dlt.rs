@@ -5,6 +5,7 @@ use nalgebra::{Matrix3, SMatrix, SVector, SymmetricEigen};
 
 use super::Homography;
 
+/// A point in pixels.
 pub type Point = (f64, f64);
 
 /// Similarity that moves the centroid to the origin and the mean distance to sqrt(2).

@@ -12,10 +12,12 @@ pub struct Homography(pub Matrix3<f64>);
 pub const MIN_W: f64 = 1e-9;
 
 impl Homography {
+    /// The identity.
     pub fn identity() -> Self {
         Self(Matrix3::identity())
     }
 
+    /// From rows of the 3x3 matrix.
     pub fn from_rows(r: [[f64; 3]; 3]) -> Self {
         Self(Matrix3::new(
             r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2],
@@ -38,6 +40,7 @@ impl Homography {
         ]
     }
 
+    /// From the nine entries in row-major order.
     pub fn from_row_major(v: &[f64; 9]) -> Self {
         Self(Matrix3::from_row_slice(v))
     }
@@ -57,10 +60,12 @@ impl Homography {
         }
     }
 
+    /// True when every entry is finite.
     pub fn is_finite(&self) -> bool {
         self.0.iter().all(|v| v.is_finite())
     }
 
+    /// The inverse; `None` when singular or not finite.
     pub fn inverse(&self) -> Option<Self> {
         self.0
             .try_inverse()

@@ -6,14 +6,18 @@ use rand_chacha::ChaCha8Rng;
 use super::dlt::{dlt, four_point, Point};
 use super::Homography;
 
+/// Settings of RANSAC.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RansacConfig {
     /// Inlier threshold on the forward transfer error, pixels.
     pub threshold: f64,
+    /// Most hypotheses drawn.
     pub max_iterations: usize,
     /// Iterations run even when the adaptive count says fewer suffice.
     pub min_iterations: usize,
+    /// Confidence of the adaptive stopping rule.
     pub confidence: f64,
+    /// Seed of the sampler (runs are reproducible).
     pub seed: u64,
     /// How many of the best raw hypotheses get local optimization at the end.
     pub local_optimizations: usize,
@@ -43,11 +47,16 @@ impl RansacConfig {
     }
 }
 
+/// The best model RANSAC found.
 #[derive(Clone, Debug)]
 pub struct RansacResult {
+    /// The refitted homography.
     pub h: Homography,
+    /// Which correspondences are inliers.
     pub inliers: Vec<bool>,
+    /// Number of inliers.
     pub count: usize,
+    /// Hypotheses drawn.
     pub iterations: usize,
 }
 

@@ -5,18 +5,28 @@ use super::Homography;
 /// Why an estimate was rejected.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub enum Rejection {
+    /// Fewer matches than the estimate needs.
     TooFewMatches {
+        /// Matches found.
         matches: usize,
+        /// Matches needed.
         needed: usize,
     },
+    /// Fewer RANSAC inliers than needed.
     TooFewInliers {
+        /// Inliers found.
         inliers: usize,
+        /// Inliers needed.
         needed: usize,
     },
+    /// Too small a share of the matches are inliers.
     LowInlierRatio {
+        /// Inlier share found.
         ratio: f64,
+        /// Inlier share needed.
         needed: f64,
     },
+    /// The homography has a non-finite entry.
     NotFinite,
     /// The upper-left 2x2 (local scale/rotation/shear) shrinks or grows area implausibly.
     Determinant(f64),

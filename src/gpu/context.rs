@@ -13,18 +13,30 @@ pub enum Backend {
     Cpu,
 }
 
+/// Why GPU work could not be done.
 #[derive(Debug, thiserror::Error)]
 pub enum GpuError {
     #[error("no GPU adapter found{0}; install a Vulkan driver (Debian: apt-get install mesa-vulkan-drivers libvulkan1) or use --backend cpu")]
+    /// No adapter at all (the text says which were looked for).
     NoAdapter(String),
     #[error("no adapter name contains {wanted:?}; adapters present: {present}")]
-    AdapterNotFound { wanted: String, present: String },
+    /// No adapter name contains the requested substring.
+    AdapterNotFound {
+        /// The substring asked for.
+        wanted: String,
+        /// The adapters there are.
+        present: String,
+    },
     #[error("could not create a device on {adapter}: {source}")]
+    /// The adapter refused a device.
     Device {
+        /// The adapter's name.
         adapter: String,
+        /// wgpu's error.
         source: wgpu::RequestDeviceError,
     },
     #[error("GPU readback failed: {0}")]
+    /// Mapping a readback buffer failed.
     Readback(String),
     /// A stage was asked for GPU work before its GPU buffers were built (a bug, not bad input).
     #[error("internal error: GPU state missing: {0}")]
@@ -33,10 +45,15 @@ pub enum GpuError {
 
 /// A device and queue on one adapter, with the facts about it that `homview info` prints.
 pub struct GpuContext {
+    /// The device.
     pub device: wgpu::Device,
+    /// Its queue.
     pub queue: wgpu::Queue,
+    /// Name, backend and driver of the adapter.
     pub info: wgpu::AdapterInfo,
+    /// The limits the device was created with.
     pub limits: wgpu::Limits,
+    /// Whether timestamp queries work (per-kernel timings).
     pub timestamps: bool,
 }
 
@@ -190,6 +207,7 @@ impl Compute {
         }
     }
 
+    /// The GPU context, when kernels run on a GPU.
     pub fn gpu(&self) -> Option<&GpuContext> {
         match self {
             Compute::Gpu(c) => Some(c),
@@ -197,6 +215,7 @@ impl Compute {
         }
     }
 
+    /// The adapter's name, or "CPU twins".
     pub fn name(&self) -> String {
         match self {
             Compute::Gpu(c) => format!("{} ({:?})", c.info.name, c.info.backend),

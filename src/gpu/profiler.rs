@@ -4,6 +4,7 @@ use std::cell::{Cell, RefCell};
 
 use super::{GpuContext, GpuError, ReadbackBuffer};
 
+/// GPU timestamps per compute pass, summed per label.
 pub struct Profiler {
     set: wgpu::QuerySet,
     resolve: wgpu::Buffer,

@@ -11,6 +11,7 @@ pub use crate::geometry::Ltrb;
 /// One track's input: its box in its own frame and the homographies to and from the current.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TrackInput {
+    /// The track's box in its own frame s.
     pub bbox: Ltrb,
     /// H(s -> t), row-major.
     pub fwd: [f32; 9],
@@ -19,6 +20,7 @@ pub struct TrackInput {
 }
 
 impl TrackInput {
+    /// A track with box `bbox` in frame s and `fwd` = H(s -> t) (its inverse is computed here).
     pub fn new(bbox: Ltrb, fwd: &Homography) -> Self {
         let inv = fwd.inverse().unwrap_or_else(Homography::identity);
         let f = fwd.normalized().to_row_major().map(|v| v as f32);
@@ -211,6 +213,7 @@ pub struct GpuHmf {
 }
 
 impl GpuHmf {
+    /// Buffers for 256 tracks x 256 detections (they grow as needed).
     pub fn new(ctx: &GpuContext) -> Self {
         Self::with_capacity(ctx, 256, 256)
     }

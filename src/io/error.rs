@@ -4,34 +4,57 @@ use std::path::PathBuf;
 #[derive(Debug, Clone, thiserror::Error, PartialEq)]
 #[error("{}:{line}: field `{field}`: {message}", file.display())]
 pub struct ParseError {
+    /// The file.
     pub file: PathBuf,
+    /// 1-based line number.
     pub line: usize,
+    /// The field that failed.
     pub field: &'static str,
+    /// What was wrong and what was expected.
     pub message: String,
 }
 
+/// Why reading or writing a file failed.
 #[derive(Debug, thiserror::Error)]
 pub enum IoError {
     #[error(transparent)]
+    /// A malformed line (file, line, field).
     Parse(#[from] ParseError),
     #[error("{}: {source}", path.display())]
+    /// The file could not be read or written.
     File {
+        /// The file.
         path: PathBuf,
+        /// The operating system's error.
         source: std::io::Error,
     },
     #[error("{}: cannot decode image: {message}", path.display())]
-    Image { path: PathBuf, message: String },
+    /// An image could not be decoded.
+    Image {
+        /// The image file.
+        path: PathBuf,
+        /// The decoder's error.
+        message: String,
+    },
     #[error("{}: {message}", path.display())]
-    Invalid { path: PathBuf, message: String },
+    /// A file or folder is not what was expected.
+    Invalid {
+        /// The file or folder.
+        path: PathBuf,
+        /// What is wrong and what was expected.
+        message: String,
+    },
 }
 
 impl IoError {
+    /// The file at `path` could not be read or written.
     pub fn file(path: &std::path::Path, source: std::io::Error) -> Self {
         IoError::File {
             path: path.to_path_buf(),
             source,
         }
     }
+    /// The file or folder at `path` is not what was expected.
     pub fn invalid(path: &std::path::Path, message: impl Into<String>) -> Self {
         IoError::Invalid {
             path: path.to_path_buf(),

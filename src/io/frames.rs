@@ -10,8 +10,11 @@ use super::IoError;
 pub struct LoadedFrame {
     /// 1-based frame number.
     pub number: u32,
+    /// Width, pixels.
     pub width: u32,
+    /// Height, pixels.
     pub height: u32,
+    /// RGBA8 pixels, row-major.
     pub rgba: Vec<u8>,
 }
 
@@ -53,6 +56,7 @@ pub fn decode_frame(
 }
 
 impl FramePrefetcher {
+    /// Decodes `paths` in order on a background thread, at most `depth` frames ahead; with `expect`, each frame must have that size.
     pub fn new(paths: Vec<PathBuf>, expect: Option<(u32, u32)>, depth: usize) -> Self {
         let (tx, rx) = sync_channel(depth.max(1));
         let handle = std::thread::spawn(move || {

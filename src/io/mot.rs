@@ -11,12 +11,17 @@ use super::{field, split_lines, IoError, ParseError};
 /// One ground-truth line: `frame,id,left,top,width,height,flag,class,visibility`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GtBox {
+    /// 1-based frame number.
     pub frame: u32,
+    /// Ground-truth identity.
     pub id: u32,
+    /// The box, pixels.
     pub bbox: BoxLTWH,
     /// 0 = ignore (MOTChallenge "consider" flag); VisDrone's score column.
     pub flag: i32,
+    /// Class (VisDrone numbering; -1 when the file gives none).
     pub class: i32,
+    /// Visible fraction of the object.
     pub visibility: f32,
 }
 
@@ -24,7 +29,9 @@ pub struct GtBox {
 /// lines that were dropped with the reason.
 #[derive(Clone, Debug)]
 pub struct Rows<T> {
+    /// The rows, sorted by frame.
     pub rows: Vec<T>,
+    /// (line, reason) of every line that was dropped.
     pub dropped: Vec<(usize, String)>,
 }
 
@@ -247,16 +254,24 @@ pub fn read_results(path: &Path, seq_len: Option<u32>) -> Result<Rows<TrackRow>,
 /// `seqinfo.ini` of a MOTChallenge sequence.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SeqInfo {
+    /// Sequence name.
     pub name: String,
+    /// Folder of the frames, relative to the sequence folder.
     pub im_dir: String,
+    /// Frames per second.
     pub frame_rate: f32,
+    /// Number of frames.
     pub length: u32,
+    /// Frame width, pixels.
     pub width: u32,
+    /// Frame height, pixels.
     pub height: u32,
+    /// Extension of the frame files, with the dot.
     pub im_ext: String,
 }
 
 impl SeqInfo {
+    /// Reads `seqinfo.ini`; errors name the file, line and key.
     pub fn read(path: &Path) -> Result<Self, IoError> {
         let text = read_text(path)?;
         let mut kv = std::collections::HashMap::new();
@@ -320,6 +335,7 @@ impl SeqInfo {
         })
     }
 
+    /// The `seqinfo.ini` text.
     pub fn to_ini(&self) -> String {
         format!(
             "[Sequence]\nname={}\nimDir={}\nframeRate={}\nseqLength={}\nimWidth={}\nimHeight={}\nimExt={}\n",
@@ -331,13 +347,21 @@ impl SeqInfo {
 /// A sequence on disk: its frames in order and where its annotations are.
 #[derive(Clone, Debug)]
 pub struct Sequence {
+    /// Sequence name (from `seqinfo.ini`, else the folder name).
     pub name: String,
+    /// The sequence folder.
     pub dir: PathBuf,
+    /// Frame width, pixels.
     pub width: u32,
+    /// Frame height, pixels.
     pub height: u32,
+    /// Frames per second.
     pub frame_rate: f32,
+    /// The frame files, in order.
     pub frames: Vec<PathBuf>,
+    /// `det/det.txt`, when present.
     pub det_path: Option<PathBuf>,
+    /// `gt/gt.txt`, when present.
     pub gt_path: Option<PathBuf>,
 }
 
@@ -397,10 +421,12 @@ impl Sequence {
         })
     }
 
+    /// Number of frames.
     pub fn len(&self) -> usize {
         self.frames.len()
     }
 
+    /// True without frames.
     pub fn is_empty(&self) -> bool {
         self.frames.is_empty()
     }

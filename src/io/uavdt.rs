@@ -18,6 +18,7 @@ pub fn visdrone_class(uavdt_category: i64) -> i32 {
     }
 }
 
+/// Reads UAVDT ground truth (`<seq>_gt_whole.txt`: frame, id, left, top, width, height, out-of-view, occlusion, category) as boxes with VisDrone classes.
 pub fn read_annotations(path: &Path) -> Result<Rows<GtBox>, IoError> {
     let text = read_text(path)?;
     let mut out = Rows::default();

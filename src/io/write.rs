@@ -61,6 +61,7 @@ pub fn mot_results_text(rows: &[TrackRow]) -> String {
     s
 }
 
+/// Writes MOTChallenge results (`frame,id,left,top,width,height,score,-1,-1,-1`) atomically (a temporary file, then a rename).
 pub fn write_mot_results(path: &Path, rows: &[TrackRow]) -> Result<(), IoError> {
     write_atomic(path, mot_results_text(rows).as_bytes())
 }

@@ -7,6 +7,7 @@ use crate::geometry::Homography;
 /// Where the camera is and where it looks.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pose {
+    /// Camera centre in ground coordinates, metres (z up).
     pub position: Vector3<f64>,
     /// Heading of the view direction, radians from +X towards +Y.
     pub yaw: f64,
@@ -19,8 +20,11 @@ pub struct Pose {
 /// Intrinsics: focal length in pixels and principal point at the image centre.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
+    /// Image width, pixels.
     pub width: u32,
+    /// Image height, pixels.
     pub height: u32,
+    /// Focal length, pixels.
     pub focal: f64,
 }
 
@@ -35,10 +39,12 @@ impl Camera {
         }
     }
 
+    /// Vertical field of view, radians.
     pub fn vfov(&self) -> f64 {
         2.0 * ((self.height as f64 / 2.0) / self.focal).atan()
     }
 
+    /// The intrinsic matrix K.
     pub fn k(&self) -> Matrix3<f64> {
         Matrix3::new(
             self.focal,

@@ -22,8 +22,11 @@ fn gauss(rng: &mut ChaCha8Rng) -> f64 {
 
 /// A true object as the detector sees it in one frame.
 pub struct Truth {
+    /// Its image box.
     pub bbox: BoxLTWH,
+    /// Share of the box that is seen.
     pub visibility: f32,
+    /// VisDrone class.
     pub class: i32,
 }
 

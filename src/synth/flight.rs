@@ -6,6 +6,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::camera::Pose;
 
+/// A camera flight: how the drone moves over the ground.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Preset {
@@ -24,6 +25,7 @@ pub enum Preset {
 }
 
 impl Preset {
+    /// Every preset.
     pub const ALL: [Preset; 6] = [
         Preset::Hover,
         Preset::Turn,
@@ -33,6 +35,7 @@ impl Preset {
         Preset::Jerky,
     ];
 
+    /// The preset's name (`hover`, `turn`, ...).
     pub fn name(&self) -> &'static str {
         match self {
             Preset::Hover => "hover",

@@ -9,39 +9,60 @@ use super::texture::{RoadGrid, ROAD_HALF_WIDTH};
 
 /// VisDrone class numbers.
 pub const PEDESTRIAN: i32 = 1;
+/// VisDrone class number of a car.
 pub const CAR: i32 = 4;
+/// VisDrone class number of a van.
 pub const VAN: i32 = 5;
+/// VisDrone class number of a truck.
 pub const TRUCK: i32 = 6;
+/// VisDrone class number of a bus.
 pub const BUS: i32 = 9;
 
+/// How an object moves.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Motion {
     /// Driving along a road: axis 0 = road along Y (X const), 1 = along X; `dir` is +1 or -1.
     Lane {
+        /// 0: the road runs along Y; 1: along X.
         axis: u8,
+        /// +1 or -1 along the road.
         dir: f64,
+        /// Speed the driver aims for, m/s.
         desired: f64,
     },
     /// Walking with a slowly wandering heading.
     Walk {
+        /// Walking speed, m/s.
         speed: f64,
+        /// Heading change rate, radians per second.
         turn: f64,
     },
+    /// Standing still.
     Parked,
 }
 
+/// A simulated object: a 3D box on the ground.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Object {
+    /// VisDrone class.
     pub class: i32,
     /// Centre of the footprint on the ground, metres.
     pub x: f64,
+    /// Centre of the footprint on the ground, metres (y).
     pub y: f64,
+    /// Heading, radians from +X.
     pub heading: f64,
+    /// Length, metres.
     pub length: f64,
+    /// Width, metres.
     pub width: f64,
+    /// Height, metres.
     pub height: f64,
+    /// Current speed, m/s.
     pub speed: f64,
+    /// How it moves.
     pub motion: Motion,
+    /// Body colour, linear RGB.
     pub colour: [f32; 3],
 }
 

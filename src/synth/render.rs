@@ -12,7 +12,9 @@ use crate::geometry::BoxLTWH;
 /// What the frame shows of one object.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Visible {
+    /// Index of the object.
     pub object: usize,
+    /// VisDrone class.
     pub class: i32,
     /// Bounding box of the projected 3D box, clipped to the image.
     pub bbox: BoxLTWH,
@@ -20,8 +22,11 @@ pub struct Visible {
     pub visibility: f32,
 }
 
+/// One rendered frame.
 pub struct Frame {
+    /// RGB8 pixels.
     pub rgb: Vec<u8>,
+    /// What it shows of each object in view.
     pub visible: Vec<Visible>,
 }
 
@@ -56,6 +61,7 @@ pub fn convex_hull(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
     lower
 }
 
+/// Area of a simple polygon (shoelace formula, absolute value).
 pub fn polygon_area(poly: &[(f64, f64)]) -> f64 {
     let n = poly.len();
     let mut a = 0.0;

@@ -89,8 +89,11 @@ impl Photo {
 /// Grid of roads: lines X = x0 + k * spacing and Y = y0 + k * spacing.
 #[derive(Clone, Copy, Debug)]
 pub struct RoadGrid {
+    /// Distance between neighbouring roads, metres.
     pub spacing: f64,
+    /// X of road 0, metres.
     pub x0: f64,
+    /// Y of road 0, metres.
     pub y0: f64,
 }
 
@@ -100,15 +103,18 @@ impl RoadGrid {
         let k = ((x - self.x0) / self.spacing).round();
         (x - (self.x0 + k * self.spacing), k as i64)
     }
+    /// Signed distance from Y to the nearest road along Y, and that road's index.
     pub fn nearest_y(&self, y: f64) -> (f64, i64) {
         let k = ((y - self.y0) / self.spacing).round();
         (y - (self.y0 + k * self.spacing), k as i64)
     }
 }
 
+/// The ground's appearance: tiles of aerial photographs and a grid of roads.
 pub struct GroundTexture {
     photos: Vec<Photo>,
     seed: u64,
+    /// The roads objects drive on.
     pub roads: RoadGrid,
 }
 
@@ -121,6 +127,7 @@ fn hash64(mut x: u64) -> u64 {
 }
 
 impl GroundTexture {
+    /// A ground for `seed` with roads `roads`.
     pub fn new(seed: u64, roads: RoadGrid) -> Self {
         let photos = vec![
             Photo::decode(include_bytes!("../../assets/aero1.jpg")),

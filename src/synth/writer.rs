@@ -20,13 +20,20 @@ use crate::io::mot::SeqInfo;
 use crate::geometry::BoxLTWH;
 use crate::io::IoError;
 
+/// What `homview synth` makes.
 #[derive(Clone, Debug)]
 pub struct SynthConfig {
+    /// The camera flight.
     pub preset: Preset,
+    /// Seed of every random draw (the same seed gives the same sequence).
     pub seed: u64,
+    /// Number of frames.
     pub frames: usize,
+    /// Frame width, pixels.
     pub width: u32,
+    /// Frame height, pixels.
     pub height: u32,
+    /// Frames per second.
     pub fps: f64,
     /// Horizontal field of view of the camera, degrees.
     pub hfov_deg: f64,
@@ -40,6 +47,7 @@ pub struct SynthConfig {
 }
 
 impl SynthConfig {
+    /// Settings for one sequence, everything else at its default.
     pub fn new(preset: Preset, seed: u64, frames: usize, width: u32, height: u32) -> Self {
         Self {
             preset,
@@ -62,17 +70,26 @@ impl SynthConfig {
     }
 }
 
+/// What was written.
 #[derive(Clone, Debug)]
 pub struct SynthSummary {
+    /// The sequence folder.
     pub dir: PathBuf,
+    /// Frames written.
     pub frames: usize,
+    /// Ground-truth lines.
     pub gt_rows: usize,
+    /// Detection lines.
     pub det_rows: usize,
+    /// Distinct ground-truth identities.
     pub ids: usize,
+    /// Fewest objects in a frame.
     pub min_objects: usize,
+    /// Most objects in a frame.
     pub max_objects: usize,
     /// Camera poses and the ground-to-image homography of every frame (for tests and tools).
     pub poses: Vec<Pose>,
+    /// The camera intrinsics.
     pub camera: Camera,
 }
 
