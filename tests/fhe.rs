@@ -240,3 +240,121 @@ fn derivation_follows_exact_homographies_on_a_short_sequence() {
     assert!(max_diff(&back[7], &fit.to_prev[7]) < 1e-6);
     let _ = std::fs::remove_dir_all(&root);
 }
+
+/// Frames cut from a real aerial photograph, the window moving 3 px right and 1 px down per
+/// frame (so H(t-1 -> t) is a translation by (-3, -1)); the frames in `blank` are uniform grey,
+/// where no key estimate can succeed.
+fn aerial_frames(n: usize, blank: &[usize]) -> Vec<Vec<u32>> {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/aero1.jpg");
+    let img = image::open(&path).expect("assets/aero1.jpg").to_rgba8();
+    let (w, h) = (320u32, 240u32);
+    (0..n)
+        .map(|i| {
+            if blank.contains(&i) {
+                return vec![0xff80_8080u32; (w * h) as usize];
+            }
+            let crop = image::imageops::crop_imm(&img, 20 + 3 * i as u32, 20 + i as u32, w, h);
+            homview::features::pyramid::pack_rgba(&crop.to_image().into_raw())
+        })
+        .collect()
+}
+
+/// Pushes every frame through an FHE engine and returns (source, H(t-1 -> t)) per frame.
+fn run_engine(mode: Mode, frames: Vec<Vec<u32>>) -> Vec<(homview::fhe::Source, Homography)> {
+    use homview::fhe::FheEngine;
+    let cfg = FheConfig {
+        h: 5,
+        mode,
+        ..FheConfig::default()
+    };
+    let compute = Compute::Cpu;
+    let mut engine = FheEngine::new(&compute, cfg, 320, 240);
+    let mut out = vec![None; frames.len()];
+    let n = frames.len();
+    for (i, f) in frames.into_iter().enumerate() {
+        for e in engine.push(i, f, Vec::new()).expect("push") {
+            out[e.index] = Some((e.diag.source, e.to_prev));
+        }
+    }
+    for e in engine.finish().expect("finish") {
+        out[e.index] = Some((e.diag.source, e.to_prev));
+    }
+    let out: Vec<_> = out.into_iter().map(|o| o.expect("every frame comes out")).collect();
+    assert_eq!(out.len(), n);
+    out
+}
+
+/// Largest error (px) tolerated on a measured frame: online extrapolation is looser.
+fn tolerance(mode: Mode) -> f64 {
+    match mode {
+        Mode::Offline => 0.5,
+        Mode::Online => 1.5,
+    }
+}
+
+/// Grid error (px) of `h` against the true translation by (-3, -1).
+fn translation_error(h: &Homography) -> f64 {
+    let truth = Homography::from_row_major(&[1.0, 0.0, -3.0, 0.0, 1.0, -1.0, 0.0, 0.0, 1.0]);
+    let mut worst = 0f64;
+    for &(x, y) in &[(40.0, 40.0), (280.0, 40.0), (160.0, 120.0), (40.0, 200.0), (280.0, 200.0)] {
+        let a = h.apply(x, y).expect("finite");
+        let b = truth.apply(x, y).expect("finite");
+        worst = worst.max(((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2)).sqrt());
+    }
+    worst
+}
+
+#[test]
+fn a_failed_key_frame_is_re_keyed_one_frame_later() {
+    use homview::fhe::Source;
+    for mode in [Mode::Offline, Mode::Online] {
+        // Clean run first: key frames at 5 and 10, every frame near the truth.
+        let clean = run_engine(mode, aerial_frames(12, &[]));
+        assert_eq!(clean[0].0, Source::First);
+        assert_eq!((clean[5].0, clean[10].0), (Source::Key, Source::Key), "{mode:?}");
+        for (t, (s, h)) in clean.iter().enumerate().skip(1) {
+            assert!(!s.is_fallback(), "{mode:?} frame {t}: {s:?}");
+            assert!(translation_error(h) < tolerance(mode), "{mode:?} frame {t}: {h:?}");
+        }
+        // Frame 5 blank: its key estimate fails and frame 6 is estimated instead.
+        let r = run_engine(mode, aerial_frames(12, &[5]));
+        assert_ne!(r[5].0, Source::Key, "{mode:?}: a blank frame cannot be a key");
+        assert_eq!(r[6].0, Source::Rekey, "{mode:?}");
+        // The re-keyed frame and the frames after it follow the camera again.
+        for t in [7, 8, 9] {
+            assert!(!r[t].0.is_fallback(), "{mode:?} frame {t}: {:?}", r[t].0);
+            assert!(translation_error(&r[t].1) < tolerance(mode), "{mode:?} frame {t}");
+        }
+        for (t, (_, h)) in r.iter().enumerate() {
+            assert!(h.is_finite(), "{mode:?} frame {t}");
+        }
+    }
+}
+
+#[test]
+fn two_failed_key_frames_take_a_visible_fallback() {
+    use homview::fhe::Source;
+    for mode in [Mode::Offline, Mode::Online] {
+        let r = run_engine(mode, aerial_frames(20, &[5, 6]));
+        // Both planned and late key fail: the identity stands in (no matches to fit a
+        // similarity to), and says so.
+        assert_eq!(r[6].0, Source::FallbackIdentity, "{mode:?}");
+        if mode == Mode::Offline {
+            // Offline, the frames of the failed interval are marked as fallbacks too.
+            for t in 1..=5 {
+                assert!(r[t].0.is_fallback(), "offline frame {t}: {:?}", r[t].0);
+            }
+        }
+        // The next interval is anchored on the blank frame 6, so its key (11) and re-key (12)
+        // fail too; anchored on frame 12 the one after recovers.
+        assert!(r[12].0.is_fallback(), "{mode:?}: {:?}", r[12].0);
+        assert_eq!(r[17].0, Source::Key, "{mode:?}");
+        for t in [18, 19] {
+            assert!(!r[t].0.is_fallback(), "{mode:?} frame {t}: {:?}", r[t].0);
+            assert!(translation_error(&r[t].1) < tolerance(mode), "{mode:?} frame {t}");
+        }
+        for (t, (_, h)) in r.iter().enumerate() {
+            assert!(h.is_finite(), "{mode:?} frame {t}: {h:?}");
+        }
+    }
+}

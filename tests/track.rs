@@ -171,3 +171,34 @@ use homview::detection::TrackRow;
         "centres at 620 and 630 are in the 640-wide frame, 640 and 650 are not"
     );
 }
+
+#[test]
+fn the_live_tracker_refuses_bad_input_with_an_error() {
+    use homview::geometry::BoxLTWH;
+    use homview::Detection;
+    let compute = Compute::Cpu;
+    let mut tracker = Tracker::new(&compute, TrackerConfig::default(), 64, 48);
+    let d = |left: f64, score: f32| Detection {
+        frame: 1,
+        bbox: BoxLTWH {
+            left,
+            top: 5.0,
+            width: 10.0,
+            height: 10.0,
+        },
+        score,
+        class: 1,
+    };
+    let short = vec![0u8; 64 * 48 * 4 - 4];
+    let err = tracker.step(&short, &[d(5.0, 0.9)]).unwrap_err().to_string();
+    assert!(err.contains("expected 64 x 48 x 4"), "{err}");
+    let frame = vec![90u8; 64 * 48 * 4];
+    for bad in [d(f64::NAN, 0.9), d(1e300, 0.9), d(5.0, f32::NAN)] {
+        let err = tracker.step(&frame, &[bad]).unwrap_err().to_string();
+        assert!(err.contains("not a finite box"), "{err}");
+    }
+    // Refused frames are not counted: the first good frame is frame 1 and tracks at once.
+    let tracks = tracker.step(&frame, &[d(5.0, 0.9)]).unwrap();
+    assert_eq!(tracks.len(), 1);
+    assert_eq!(tracker.homography(), homview::geometry::Homography::identity());
+}

@@ -160,11 +160,8 @@ mod tests {
 
     #[test]
     fn matches_brute_force_on_random_matrices() {
-        let mut state = 0x1234_5678_9abc_def1u64
-            ^ std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map(|d| d.as_nanos() as u64)
-                .unwrap_or(0);
+        // A fixed seed: the same 400 random matrices on every run.
+        let mut state = 0x1234_5678_9abc_def1u64;
         let mut rnd = || {
             state ^= state << 13;
             state ^= state >> 7;

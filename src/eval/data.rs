@@ -65,31 +65,36 @@ pub struct FramePrep<'a> {
     pub tracker: Vec<&'a TrackRow>,
 }
 
+/// Why a sequence cannot be scored (an id twice in one frame, as TrackEval refuses too).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct InvalidData(pub String);
+
 /// Builds the metric input from per-frame evaluated rows; relabels ids to be contiguous and
 /// rejects an id that appears twice in one frame, as TrackEval does.
-pub fn build(frames: &[FramePrep<'_>], seq: &str) -> Result<SeqData, String> {
+pub fn build(frames: &[FramePrep<'_>], seq: &str) -> Result<SeqData, InvalidData> {
     let mut gt_map = std::collections::BTreeMap::new();
     let mut tr_map = std::collections::BTreeMap::new();
     for (t, f) in frames.iter().enumerate() {
         let mut seen = std::collections::HashSet::new();
         for g in &f.gt {
             if !seen.insert(g.id) {
-                return Err(format!(
+                return Err(InvalidData(format!(
                     "{seq}: ground-truth id {} appears twice in frame {}",
                     g.id,
                     t + 1
-                ));
+                )));
             }
             gt_map.insert(g.id, 0usize);
         }
         seen.clear();
         for r in &f.tracker {
             if !seen.insert(r.id) {
-                return Err(format!(
+                return Err(InvalidData(format!(
                     "{seq}: tracker id {} appears twice in frame {}",
                     r.id,
                     t + 1
-                ));
+                )));
             }
             tr_map.insert(r.id, 0usize);
         }

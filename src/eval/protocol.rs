@@ -72,7 +72,7 @@ pub fn evaluate_sequence(
     tracker: &[TrackRow],
     frames: usize,
     protocol: Protocol,
-) -> Result<SequenceResult, String> {
+) -> Result<SequenceResult, super::data::InvalidData> {
     let gt_f = by_frame(gt, |g| g.frame, frames);
     let tr_f = by_frame(tracker, |r| r.frame, frames);
     match protocol {

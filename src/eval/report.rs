@@ -132,7 +132,7 @@ pub fn evaluate_dirs(req: &EvalRequest) -> Result<EvalReport, IoError> {
                 .unwrap_or(0) as usize
         });
         let r = evaluate_sequence(seq, &gt, &res, frames, req.protocol)
-            .map_err(|m| IoError::invalid(&res_file, m))?;
+            .map_err(|m| IoError::invalid(&res_file, m.0))?;
         if req.protocol == Protocol::Visdrone {
             let per: Vec<Summary> = r.per_class.iter().map(|(_, s)| s.summary()).collect();
             report

@@ -1,5 +1,7 @@
-//! Key-frame homography estimation, image side: the gray pyramid and (later) FAST corners,
-//! rotated BRIEF descriptors and Hamming matching. Each kernel has its CPU twin here.
+//! Key-frame homography estimation, image side: the gray pyramid ([`pyramid`]), FAST corners and
+//! per-cell selection ([`fast`]), smoothing and rotated BRIEF descriptors ([`brief`]), Hamming
+//! matching ([`matcher`]) and the whole extraction in one submission ([`extractor`]). Each
+//! kernel's wrapper sits beside its CPU twin.
 
 pub mod brief;
 pub mod extractor;

@@ -16,8 +16,9 @@ pub fn gpu() -> Option<GpuContext> {
     }
 }
 
-/// A small deterministic PRNG for test inputs (xorshift64*), seeded from the clock unless
-/// HOMVIEW_TEST_SEED is set, so every run sees fresh inputs; the seed is printed on failure.
+/// A small deterministic PRNG for test inputs (xorshift64*), with a fixed seed so a failure
+/// reproduces; HOMVIEW_TEST_SEED=N runs the same tests on other random inputs. The seed is
+/// printed (shown on failure).
 pub struct TestRng(pub u64);
 
 impl TestRng {
@@ -25,12 +26,7 @@ impl TestRng {
         let seed = std::env::var("HOMVIEW_TEST_SEED")
             .ok()
             .and_then(|s| s.parse().ok())
-            .unwrap_or_else(|| {
-                std::time::SystemTime::now()
-                    .duration_since(std::time::UNIX_EPOCH)
-                    .map(|d| d.as_nanos() as u64)
-                    .unwrap_or(1)
-            });
+            .unwrap_or(0x5eed_0f_40e5_u64);
         eprintln!("test seed (HOMVIEW_TEST_SEED): {seed}");
         Self(seed | 1)
     }
