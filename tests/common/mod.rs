@@ -26,7 +26,7 @@ impl TestRng {
         let seed = std::env::var("HOMVIEW_TEST_SEED")
             .ok()
             .and_then(|s| s.parse().ok())
-            .unwrap_or(0x5eed_0f_40e5_u64);
+            .unwrap_or(0x005e_ed0f_40e5_u64);
         eprintln!("test seed (HOMVIEW_TEST_SEED): {seed}");
         Self(seed | 1)
     }
