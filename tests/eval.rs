@@ -421,7 +421,7 @@ fn duplicate_ids_in_a_frame_are_an_error() {
             class: 1,
         },
     ];
-    let e = evaluate_sequence("dup", &gt, &res, 1, Protocol::Default).unwrap_err();
+    let e = evaluate_sequence("dup", &gt, &res, 1, Protocol::Default).unwrap_err().to_string();
     assert!(e.contains("id 4") && e.contains("frame 1"), "{e}");
 }
 
