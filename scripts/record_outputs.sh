@@ -19,7 +19,7 @@ for spec in jerky:3 pan:4 orbit:5 climb:6; do
   seqs+=("$data/$p-s$s")
 done
 # The clean-start check: removed so a stale file can never pass as a new one.
-rm -rf "$out"/*
+rm -rf "${out:?}"/*
 $bin --backend cpu track "${seqs[@]}" --out-dir "$out/track-cpu" >/dev/null
 $bin --backend cpu track "${seqs[@]:0:2}" --out-dir "$out/track-cpu-h5-nofhe" --h 5 --no-fhe >/dev/null
 $bin --backend cpu track "${seqs[@]:0:2}" --out-dir "$out/track-cpu-novcil" --no-vcil --set velocity=true >/dev/null

@@ -69,7 +69,94 @@ fn field_docs(source: &str, struct_name: &str) -> Vec<(String, String)> {
     out
 }
 
+/// Checks `value` of setting `[table] name` lies in `lo..=hi` (NaN never does).
+fn check<T: PartialOrd + std::fmt::Display>(
+    errors: &mut Vec<String>,
+    table: &str,
+    name: &str,
+    value: T,
+    lo: T,
+    hi: T,
+) {
+    if !(value >= lo && value <= hi) {
+        errors.push(format!("[{table}] {name} = {value}: must be from {lo} to {hi}"));
+    }
+}
+
 impl Config {
+    /// Checks every setting's range; the error names each setting out of range and its range.
+    pub fn validate(&self) -> Result<()> {
+        let mut e = Vec::new();
+        let t = &self.track;
+        for (name, v) in [
+            ("high_score", t.high_score),
+            ("low_score", t.low_score),
+            ("new_track_score", t.new_track_score),
+            ("match_high", t.match_high),
+            ("match_low", t.match_low),
+            ("match_tentative", t.match_tentative),
+            ("velocity_gain", t.velocity_gain),
+            ("lost_growth", t.lost_growth),
+            ("appearance_gate", t.appearance_gate),
+            ("slot_momentum", t.slot_momentum),
+        ] {
+            check(&mut e, "track", name, v, 0.0, 1.0);
+        }
+        // 1 would make the appearance bonus divide by zero; 1 would also freeze the box.
+        check(&mut e, "track", "appearance_threshold", t.appearance_threshold, 0.0, 0.999);
+        check(&mut e, "track", "box_smoothing", t.box_smoothing, 0.0, 0.999);
+        check(&mut e, "track", "appearance_weight", t.appearance_weight, 0.0, 10.0);
+        check(&mut e, "track", "min_box_area", t.min_box_area, 0.0, 1e12);
+        check(&mut e, "track", "reid_radius", t.reid_radius, 0.0, 100.0);
+        check(&mut e, "track", "reid_growth", t.reid_growth, 0.0, 10.0);
+        check(&mut e, "track", "slot_temperature", t.slot_temperature, 1e-3, 10.0);
+        check(&mut e, "track", "slot_same_view", t.slot_same_view, -1.0, 1.0);
+        check(&mut e, "track", "slot_view_radius", t.slot_view_radius, 0.0, 10.0);
+        check(&mut e, "track", "slots", t.slots, 1, 64);
+        check(&mut e, "track", "lost_buffer", t.lost_buffer, 0, 100_000);
+        check(&mut e, "track", "offscreen_buffer", t.offscreen_buffer, 0, 100_000);
+        check(&mut e, "track", "interpolate_gaps", t.interpolate_gaps, 0, 10_000);
+        if t.low_score > t.high_score {
+            e.push(format!(
+                "[track] low_score = {} must not exceed high_score = {}",
+                t.low_score, t.high_score
+            ));
+        }
+        let f = &self.fhe;
+        check(&mut e, "fhe", "h", f.h, 1, 10_000);
+        check(&mut e, "fhe", "max_points", f.max_points, 12, 4096);
+        check(&mut e, "fhe", "max_mean_abs", f.max_mean_abs, 0.0, 255.0);
+        check(&mut e, "fhe", "level", f.level, 0, 6);
+        let h = &self.he;
+        check(&mut e, "he", "ratio", h.ratio, 0.01, 1.0);
+        check(&mut e, "he", "max_distance", h.max_distance, 0, 256);
+        check(&mut e, "he", "threshold_px_720p", h.threshold_px_720p, 0.01, 100.0);
+        check(&mut e, "he", "box_dilation", h.box_dilation, 0.0, 10.0);
+        let p = &self.features;
+        check(&mut e, "features", "levels", p.levels, 1, 6);
+        check(&mut e, "features", "first_level", p.first_level.unwrap_or(0), 0, 6);
+        check(&mut e, "features", "threshold", p.threshold, 1, 254);
+        check(&mut e, "features", "cell", p.cell, 4, 1024);
+        check(&mut e, "features", "max_features", p.max_features, 16, 65_536);
+        let g = &self.gates;
+        check(&mut e, "gates", "min_matches", g.min_matches, 4, 1_000_000);
+        check(&mut e, "gates", "min_inliers", g.min_inliers, 4, 1_000_000);
+        check(&mut e, "gates", "min_inlier_ratio", g.min_inlier_ratio, 0.0, 1.0);
+        check(&mut e, "gates", "max_condition", g.max_condition, 1.0, 1e6);
+        check(&mut e, "gates", "max_perspective", g.max_perspective, 0.0, 1e6);
+        let (lo, hi) = g.det_range;
+        if !(lo > 0.0 && lo < hi && hi.is_finite()) {
+            e.push(format!(
+                "[gates] det_range = [{lo}, {hi}]: must be two finite numbers 0 < low < high"
+            ));
+        }
+        if e.is_empty() {
+            Ok(())
+        } else {
+            Err(Error::Config(e.join("; ")))
+        }
+    }
+
     /// The FHE settings with the key-frame, feature and gate tables filled in.
     pub fn fhe_config(&self) -> FheConfig {
         let mut f = self.fhe.clone();
@@ -108,9 +195,11 @@ impl Config {
             }
             table.insert("track".into(), toml::Value::Table(track));
         }
-        toml::Value::Table(table)
+        let config: Self = toml::Value::Table(table)
             .try_into()
-            .map_err(|e: toml::de::Error| Error::Config(e.to_string()))
+            .map_err(|e: toml::de::Error| Error::Config(e.to_string()))?;
+        config.validate()?;
+        Ok(config)
     }
 
     /// Applies `table.key=value` overrides (TOML values; a bare `key` is a `[track]` key).
@@ -140,9 +229,11 @@ impl Config {
                 t.insert(key.to_string(), value);
             }
         }
-        toml::Value::Table(root)
+        let config: Self = toml::Value::Table(root)
             .try_into()
-            .map_err(|e: toml::de::Error| Error::Config(format!("--set: {e}")))
+            .map_err(|e: toml::de::Error| Error::Config(format!("--set: {e}")))?;
+        config.validate()?;
+        Ok(config)
     }
 
     /// The full default settings as a TOML file, each field preceded by its documentation.
@@ -213,6 +304,27 @@ mod tests {
         let text = Config::documented_defaults();
         assert_eq!(Config::from_toml_str(&text).unwrap(), Config::default());
         assert!(text.contains("[gates]") && text.contains("# first_level = (unset)"));
+    }
+
+    #[test]
+    fn the_defaults_are_valid_and_bad_values_are_named() {
+        Config::default().validate().unwrap();
+        for (set, name) in [
+            ("high_score=nan", "high_score"),
+            ("box_smoothing=2", "box_smoothing"),
+            ("appearance_threshold=1", "appearance_threshold"),
+            ("fhe.h=0", "h"),
+            ("gates.det_range=[2.0, 1.0]", "det_range"),
+            ("features.threshold=0", "threshold"),
+            ("slots=0", "slots"),
+        ] {
+            let e = Config::default()
+                .with_overrides(&[set.into()])
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(name) && e.contains("must"), "{set}: {e}");
+        }
+        assert!(Config::from_toml_str("[track]\nhigh_score = 1.5\n").is_err());
     }
 
     #[test]

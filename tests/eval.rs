@@ -20,6 +20,7 @@ fn reproduces_published_tud_scores() {
         res_dir: fixture().join("res"),
         seqs: None,
         protocol: Protocol::Default,
+        allow_missing: false,
     })
     .unwrap();
     let close =
@@ -445,6 +446,7 @@ fn eval_on_a_synthetic_sequence_with_gt_and_perturbed_results() {
         res_dir: res_dir.clone(),
         seqs: None,
         protocol: Protocol::Default,
+        allow_missing: false,
     };
     let perfect = evaluate_dirs(&req).unwrap().combined;
     assert!(

@@ -116,16 +116,26 @@ fn seqinfo_and_sequence_folder() {
         &d.join("seqinfo.ini"),
         "[Sequence]\nname=abc\nimDir=img1\nframeRate=25\nseqLength=2\nimWidth=8\nimHeight=6\nimExt=.png\n",
     );
+    // seqLength must match the frames present: none yet, then one of two.
+    let msg = io::Sequence::open(&d).unwrap_err().to_string();
+    assert!(msg.contains("img1"), "{msg}");
+    std::fs::create_dir_all(d.join("img1")).unwrap();
+    image::RgbImage::from_pixel(8, 6, image::Rgb([1, 2, 3]))
+        .save(d.join("img1/000001.png"))
+        .unwrap();
+    let msg = io::Sequence::open(&d).unwrap_err().to_string();
+    assert!(msg.contains("seqLength=2") && msg.contains("holds 1 frames"), "{msg}");
+    image::RgbImage::from_pixel(8, 6, image::Rgb([1, 2, 3]))
+        .save(d.join("img1/000002.png"))
+        .unwrap();
     let seq = io::Sequence::open(&d).unwrap();
     assert_eq!(
         (seq.name.as_str(), seq.width, seq.height, seq.len()),
         ("abc", 8, 6, 2)
     );
     assert!(seq.frames[1].ends_with("img1/000002.png"));
-    std::fs::create_dir_all(d.join("img1")).unwrap();
-    image::RgbImage::from_pixel(8, 6, image::Rgb([1, 2, 3]))
-        .save(d.join("img1/000001.png"))
-        .unwrap();
+    // Frame 2 goes away after opening.
+    std::fs::remove_file(d.join("img1/000002.png")).unwrap();
     // Frame 2 is missing: the prefetcher yields frame 1, then an error naming frame 2's path.
     let mut it = io::FramePrefetcher::new(seq.frames.clone(), Some((8, 6)), 2);
     let f1 = it.next().unwrap().unwrap();

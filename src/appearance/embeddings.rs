@@ -20,10 +20,13 @@ pub struct Embeddings {
     by_frame: HashMap<u32, FrameVectors>,
 }
 
+/// Largest magnitude of an embedding value.
+pub const MAX_VALUE: f32 = 1e6;
+
 impl Embeddings {
     /// Reads text lines `frame,left,top,width,height,v1,...,vD` (all lines the same D).
     pub fn read(path: &Path) -> Result<Self, IoError> {
-        let text = std::fs::read_to_string(path).map_err(|e| IoError::file(path, e))?;
+        let text = crate::io::read_text(path)?;
         let mut by_frame: HashMap<u32, FrameVectors> = HashMap::new();
         let mut dim = None;
         for (i, raw) in text.lines().enumerate() {
@@ -59,8 +62,19 @@ impl Embeddings {
             }
             let v: Result<Vec<f32>, _> = parts[5..].iter().map(|x| x.parse::<f32>()).collect();
             let v = v.map_err(|_| err("vector", "a value is not a number".into()))?;
-            if v.iter().any(|x| !x.is_finite()) {
-                return Err(err("vector", "non-finite value".into()).into());
+            // Bounded so that similarities (sums of squares) stay finite in f32.
+            if let Some(x) = v.iter().find(|x| !x.is_finite() || x.abs() > MAX_VALUE) {
+                return Err(err(
+                    "vector",
+                    format!("value {x} is not a finite number of magnitude at most {MAX_VALUE:e}"),
+                )
+                .into());
+            }
+            if frame == 0 {
+                return Err(err("frame", "frame numbers start at 1".into()).into());
+            }
+            if b.iter().any(|x| !x.is_finite()) {
+                return Err(err("box", "not a finite number".into()).into());
             }
             match dim {
                 None => dim = Some(v.len()),

@@ -190,6 +190,13 @@ impl GpuAppearance {
                 crops.extend_from_slice(&rgba[row + r[0] as usize..row + (r[0] + r[2]) as usize]);
             }
         }
+        // Crops of huge boxes beyond what this GPU can bind: the CPU twin, same results.
+        if !ctx.fits(4 * crops.len().max(DIM * boxes.len())) {
+            return Ok(boxes
+                .iter()
+                .map(|b| describe_cpu(rgba, width, height, b, theta))
+                .collect());
+        }
         if boxes.len() > self.cap || crops.len() > self.crop_cap {
             *self = Self::with_capacity(
                 ctx,

@@ -76,6 +76,7 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
             res_dir: out.join("results").join(label),
             seqs: Some(vec![name.clone()]),
             protocol: Protocol::Default,
+            allow_missing: false,
         })?;
         let c = report.combined;
         println!(

@@ -21,6 +21,9 @@ pub struct Args {
     /// Also write the figures as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// Score a missing results file as an empty tracker (a warning) instead of an error.
+    #[arg(long)]
+    allow_missing: bool,
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
@@ -29,6 +32,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         res_dir: a.res_dir,
         seqs: a.seqs,
         protocol: a.protocol,
+        allow_missing: a.allow_missing,
     })?;
     for w in &report.warnings {
         eprintln!("homview: warning: {w}");

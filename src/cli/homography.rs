@@ -28,7 +28,7 @@ pub struct Args {
 }
 
 fn load(p: &Path) -> anyhow::Result<(Vec<u32>, usize, usize)> {
-    let f = homview::io::frames::decode_frame(p, 1, None)?;
+    let f = homview::io::frames::decode_image(p, None)?;
     Ok((
         homview::features::pyramid::pack_rgba(&f.rgba),
         f.width as usize,

@@ -21,7 +21,11 @@ pub struct ComputeChoice {
 impl ComputeChoice {
     /// Opens the chosen backend (saying once when `auto` falls back to the CPU twins).
     pub fn open(&self) -> anyhow::Result<Compute> {
-        Ok(Compute::open(self.backend, self.adapter.as_deref())?)
+        let (compute, note) = Compute::open_explained(self.backend, self.adapter.as_deref())?;
+        if let Some(note) = note {
+            eprintln!("homview: {note}");
+        }
+        Ok(compute)
     }
 }
 

@@ -24,11 +24,15 @@ pub struct Args {
     /// (the sequence is named <preset>-s<seed>-hard).
     #[arg(long)]
     degrade: bool,
+    /// Replace an existing folder of that name even if `homview synth` did not make it.
+    #[arg(long)]
+    force: bool,
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let mut cfg = SynthConfig::new(a.preset, a.seed, a.frames, a.size.0, a.size.1);
     cfg.degrade = a.degrade;
+    cfg.force = a.force;
     let bar = super::progress_bar(cfg.frames, format!("synth {}", cfg.name()));
     let s = synth::generate_with_progress(&cfg, &a.out, &|done, _| bar.set_position(done as u64))
         .with_context(|| format!("writing {}", a.out.join(cfg.name()).display()))?;

@@ -44,6 +44,49 @@ pub struct Args {
     /// text lines `frame,left,top,width,height,v1,...,vD` matching det.txt lines.
     #[arg(long)]
     embeddings: Option<PathBuf>,
+    /// Replace results files that already exist (without it, existing results are an error).
+    #[arg(long)]
+    force: bool,
+}
+
+/// Checks everything that can be checked before any tracking: the output folder, every
+/// sequence opens, results names are plain and distinct, nothing is overwritten without
+/// `--force`. Returns the sequences with their results file names.
+fn prepare(a: &Args) -> anyhow::Result<Vec<(homview::io::Sequence, String)>> {
+    if a.out_dir.exists() && !a.out_dir.is_dir() {
+        bail!("--out-dir {}: exists and is not a folder", a.out_dir.display());
+    }
+    std::fs::create_dir_all(&a.out_dir)
+        .with_context(|| format!("--out-dir {}: cannot create it", a.out_dir.display()))?;
+    let mut out = Vec::new();
+    let mut seen: std::collections::HashMap<String, PathBuf> = Default::default();
+    for dir in &a.seq_dirs {
+        let seq = homview::io::Sequence::open(dir)?;
+        let file = homview::io::results_file_name(&seq.name)
+            .map_err(|why| anyhow::anyhow!("{}: {why}", dir.display()))?;
+        if let Some(first) = seen.insert(file.clone(), dir.clone()) {
+            bail!(
+                "{} and {} are both named {:?}: the second would overwrite the first's results",
+                first.display(),
+                dir.display(),
+                seq.name
+            );
+        }
+        let targets = [
+            a.out_dir.join(&file),
+            a.out_dir.join("visdrone").join(&file),
+        ];
+        for t in &targets[..if a.visdrone { 2 } else { 1 }] {
+            if t.exists() && !a.force {
+                bail!(
+                    "{} exists (pass --force to replace results files)",
+                    t.display()
+                );
+            }
+        }
+        out.push((seq, file));
+    }
+    Ok(out)
 }
 
 pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
@@ -64,6 +107,7 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
     if a.no_vcil {
         config.track.vcil = false;
     }
+    let sequences = prepare(&a)?;
     let compute = choice.open()?;
     let opts = TrackOptions {
         tracker: config.track.clone(),
@@ -77,21 +121,21 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
         },
     };
     let mut totals = (0usize, 0f64);
-    for dir in &a.seq_dirs {
-        let seq = homview::io::Sequence::open(dir)?;
+    for (seq, file) in &sequences {
+        let dir = &seq.dir;
         let bar = super::progress_bar(seq.len(), format!("track {}", seq.name));
-        let (rows, s) = homview::track::track_sequence(&compute, &seq, &opts, &mut |done, _| {
+        let (rows, s) = homview::track::track_sequence(&compute, seq, &opts, &mut |done, _| {
             bar.set_position(done as u64)
         })
         .with_context(|| format!("tracking {}", dir.display()))?;
         bar.finish_and_clear();
-        let out = a.out_dir.join(format!("{}.txt", seq.name));
+        for note in &s.input_notes {
+            eprintln!("homview: warning: {note}");
+        }
+        let out = a.out_dir.join(file);
         homview::io::write_mot_results(&out, &rows)?;
         if a.visdrone {
-            homview::io::write_visdrone_results(
-                &a.out_dir.join("visdrone").join(format!("{}.txt", seq.name)),
-                &rows,
-            )?;
+            homview::io::write_visdrone_results(&a.out_dir.join("visdrone").join(file), &rows)?;
         }
         println!(
             "{}: {} frames in {:.2} s ({:.1} fps, decoding included), {} tracks, {} homography fallbacks; ms/frame: decode wait {:.2}, homography {:.2}, appearance {:.2}, hmf {:.2}, assign {:.2} -> {}",

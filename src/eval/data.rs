@@ -67,8 +67,13 @@ pub struct FramePrep<'a> {
 
 /// Why a sequence cannot be scored (an id twice in one frame, as TrackEval refuses too).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("{0}")]
-pub struct InvalidData(pub String);
+#[error("{message}")]
+pub struct InvalidData {
+    /// What is wrong.
+    pub message: String,
+    /// True when the ground truth is at fault, false for the tracker's results.
+    pub in_ground_truth: bool,
+}
 
 /// Builds the metric input from per-frame evaluated rows; relabels ids to be contiguous and
 /// rejects an id that appears twice in one frame, as TrackEval does.
@@ -79,22 +84,24 @@ pub fn build(frames: &[FramePrep<'_>], seq: &str) -> Result<SeqData, InvalidData
         let mut seen = std::collections::HashSet::new();
         for g in &f.gt {
             if !seen.insert(g.id) {
-                return Err(InvalidData(format!(
-                    "{seq}: ground-truth id {} appears twice in frame {}",
-                    g.id,
-                    t + 1
-                )));
+                return Err(InvalidData {
+                    message: format!(
+                        "{seq}: ground-truth id {} appears twice in frame {}",
+                        g.id,
+                        t + 1
+                    ),
+                    in_ground_truth: true,
+                });
             }
             gt_map.insert(g.id, 0usize);
         }
         seen.clear();
         for r in &f.tracker {
             if !seen.insert(r.id) {
-                return Err(InvalidData(format!(
-                    "{seq}: tracker id {} appears twice in frame {}",
-                    r.id,
-                    t + 1
-                )));
+                return Err(InvalidData {
+                    message: format!("{seq}: tracker id {} appears twice in frame {}", r.id, t + 1),
+                    in_ground_truth: false,
+                });
             }
             tr_map.insert(r.id, 0usize);
         }

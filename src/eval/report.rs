@@ -18,6 +18,8 @@ pub struct EvalRequest {
     pub seqs: Option<Vec<String>>,
     /// How boxes and classes count.
     pub protocol: Protocol,
+    /// Score a missing results file as an empty tracker (with a warning) instead of failing.
+    pub allow_missing: bool,
 }
 
 /// The scores of an evaluation run.
@@ -52,6 +54,11 @@ fn discover(root: &Path) -> Result<Vec<String>, IoError> {
     let rd = std::fs::read_dir(root).map_err(|e| IoError::file(root, e))?;
     for e in rd {
         let p = e.map_err(|e| IoError::file(root, e))?.path();
+        // Hidden folders (an interrupted `homview synth` leaves `.<seq>.tmp-PID/`) are not
+        // sequences.
+        if p.file_name().is_some_and(|n| n.to_string_lossy().starts_with('.')) {
+            continue;
+        }
         if p.join("gt").join("gt.txt").exists() {
             seqs.push(
                 p.file_name()
@@ -65,7 +72,8 @@ fn discover(root: &Path) -> Result<Vec<String>, IoError> {
     if seqs.is_empty() && ann.is_dir() {
         for e in std::fs::read_dir(&ann).map_err(|e| IoError::file(&ann, e))? {
             let p = e.map_err(|e| IoError::file(&ann, e))?.path();
-            if p.extension().and_then(|x| x.to_str()) == Some("txt") {
+            let hidden = p.file_name().is_some_and(|n| n.to_string_lossy().starts_with('.'));
+            if !hidden && p.extension().and_then(|x| x.to_str()) == Some("txt") {
                 seqs.push(
                     p.file_stem()
                         .unwrap_or_default()
@@ -87,8 +95,23 @@ fn discover(root: &Path) -> Result<Vec<String>, IoError> {
 
 /// Scores every requested sequence of `req.gt_root` against `req.res_dir`.
 pub fn evaluate_dirs(req: &EvalRequest) -> Result<EvalReport, IoError> {
+    if !req.res_dir.is_dir() {
+        return Err(IoError::invalid(
+            &req.res_dir,
+            "results folder not found (--res-dir)",
+        ));
+    }
     let seqs = match &req.seqs {
-        Some(s) => s.clone(),
+        Some(s) => {
+            let mut seen = std::collections::HashSet::new();
+            if let Some(d) = s.iter().find(|x| !seen.insert(x.as_str())) {
+                return Err(IoError::invalid(
+                    &req.gt_root,
+                    format!("sequence {d:?} named twice in --seqs"),
+                ));
+            }
+            s.clone()
+        }
         None => discover(&req.gt_root)?,
     };
     let mut report = EvalReport {
@@ -117,6 +140,11 @@ pub fn evaluate_dirs(req: &EvalRequest) -> Result<EvalReport, IoError> {
         let res_file = req.res_dir.join(format!("{seq}.txt"));
         let res = if res_file.exists() {
             read_results(&res_file, seq_len)?.rows
+        } else if !req.allow_missing {
+            return Err(IoError::invalid(
+                &res_file,
+                "results file missing (--allow-missing scores it as an empty tracker)",
+            ));
         } else {
             report.warnings.push(format!(
                 "{}: missing, scored as an empty tracker",
@@ -124,15 +152,18 @@ pub fn evaluate_dirs(req: &EvalRequest) -> Result<EvalReport, IoError> {
             ));
             Vec::new()
         };
-        let frames = seq_len.map(|n| n as usize).unwrap_or_else(|| {
-            gt.iter()
-                .map(|g| g.frame)
-                .chain(res.iter().map(|r| r.frame))
-                .max()
-                .unwrap_or(0) as usize
-        });
-        let r = evaluate_sequence(seq, &gt, &res, frames, req.protocol)
-            .map_err(|m| IoError::invalid(&res_file, m.0))?;
+        // Frames past the last box hold nothing and change no metric: the work (and memory) is
+        // sized by the files' contents, not by seqLength (which the readers checked rows against).
+        let frames = gt
+            .iter()
+            .map(|g| g.frame)
+            .chain(res.iter().map(|r| r.frame))
+            .max()
+            .unwrap_or(0) as usize;
+        let r = evaluate_sequence(seq, &gt, &res, frames, req.protocol).map_err(|m| {
+            let file = if m.in_ground_truth { &gt_file } else { &res_file };
+            IoError::invalid(file, m.message)
+        })?;
         if req.protocol == Protocol::Visdrone {
             let per: Vec<Summary> = r.per_class.iter().map(|(_, s)| s.summary()).collect();
             report

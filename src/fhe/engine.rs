@@ -82,9 +82,10 @@ impl Motion {
     }
 }
 
-/// The homography that stands in for a key estimate that failed twice, and its source.
-pub(super) fn fallback_for(e: &Estimate) -> (Homography, Source) {
-    match e.similarity() {
+/// The homography that stands in for a key estimate that failed twice, and its source: a
+/// similarity when the matches support one (gated like a real estimate), else the identity.
+pub(super) fn fallback_for(m: &Measurer<'_>, e: &Estimate) -> (Homography, Source) {
+    match m.similarity_fallback(e) {
         Some(s) => (s, Source::FallbackSimilarity),
         None => (Homography::identity(), Source::FallbackIdentity),
     }

@@ -79,11 +79,32 @@ impl Estimate {
             .collect()
     }
 
-    /// A similarity fitted to all the matches (a stand-in for a failed estimate), if one fits.
-    pub fn similarity(&self) -> Option<Homography> {
+    /// A similarity fitted to all the matches, the stand-in for a failed estimate — but only
+    /// when the evidence is trustworthy: gated like a real estimate (enough matches within
+    /// `threshold` px, a large enough share of them, and the geometric gates for a
+    /// `width` x `height` frame). Matches on noise fit some similarity; they do not pass.
+    pub fn similarity(
+        &self,
+        gates: &Gates,
+        threshold: f64,
+        width: usize,
+        height: usize,
+    ) -> Option<Homography> {
         let src: Vec<Point> = self.correspondences.iter().map(|c| c.0).collect();
         let dst: Vec<Point> = self.correspondences.iter().map(|c| c.1).collect();
-        fit_similarity(&src, &dst).filter(Homography::is_finite)
+        let h = fit_similarity(&src, &dst).filter(Homography::is_finite)?;
+        let support = src
+            .iter()
+            .zip(&dst)
+            .filter(|(a, b)| {
+                h.apply(a.0, a.1)
+                    .is_some_and(|p| ((p.0 - b.0).powi(2) + (p.1 - b.1).powi(2)).sqrt() <= threshold)
+            })
+            .count();
+        gates
+            .check(&h, width as f64, height as f64, support, src.len())
+            .is_ok()
+            .then_some(h)
     }
 
     fn failed(matches: usize, inliers: usize, why: Rejection) -> Self {
@@ -155,7 +176,7 @@ impl<'a> KeyframeEstimator<'a> {
         width: usize,
         height: usize,
     ) -> Result<Features, GpuError> {
-        match self.compute {
+        match self.compute.for_frame(width, height) {
             Compute::Cpu => Ok(extract_cpu(rgba, width, height, &self.cfg.features)),
             Compute::Gpu(ctx) => {
                 let rebuild = !matches!(&self.backend, Some(Backend::Gpu { size, .. }) if *size == (width, height));

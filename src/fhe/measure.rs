@@ -66,6 +66,8 @@ pub(super) struct Measurer<'a> {
 
 impl<'a> Measurer<'a> {
     pub fn new(compute: &'a Compute, cfg: FheConfig, width: usize, height: usize) -> Self {
+        // Frames too large for this GPU's buffers go through the CPU twins (same results).
+        let compute = compute.for_frame(width, height);
         let he = KeyframeEstimator::new(compute, cfg.he.clone());
         Self {
             cfg,
@@ -143,6 +145,13 @@ impl<'a> Measurer<'a> {
             points: subset(&points, self.cfg.max_points),
             step,
         })
+    }
+
+    /// A similarity standing in for the failed estimate `e`, when its matches support one.
+    pub fn similarity_fallback(&self, e: &Estimate) -> Option<Homography> {
+        let he = &self.cfg.he;
+        let rc = RansacConfig::for_size(self.width, self.height, he.threshold_px_720p);
+        e.similarity(&he.gates, rc.threshold, self.width, self.height)
     }
 
     /// The key-frame estimate of a new frame's (masked) features against the key's.

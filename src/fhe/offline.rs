@@ -52,7 +52,7 @@ impl FheEngine<'_> {
             *retry = true;
             return Ok(Vec::new());
         } else {
-            let (h, source) = fallback_for(&e);
+            let (h, source) = fallback_for(&self.measurer, &e);
             (h, source, Vec::new())
         };
         let key_ms = ms_since(t0);

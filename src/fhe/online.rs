@@ -42,7 +42,7 @@ impl FheEngine<'_> {
                 let (h, source) = if e.ok() {
                     (e.h, key_source(*retry))
                 } else {
-                    fallback_for(&e)
+                    fallback_for(&self.measurer, &e)
                 };
                 let ms = ms_since(t0);
                 let new_step = if source.is_fallback() {

@@ -43,6 +43,14 @@ pub enum GpuError {
     Missing(&'static str),
 }
 
+impl GpuContext {
+    /// Whether a buffer of `bytes` bytes can be created and bound whole as storage.
+    pub fn fits(&self, bytes: usize) -> bool {
+        let l = &self.limits;
+        (bytes as u64) <= l.max_buffer_size && (bytes as u64) <= l.max_storage_buffer_binding_size
+    }
+}
+
 /// A device and queue on one adapter, with the facts about it that `homview info` prints.
 pub struct GpuContext {
     /// The device.
@@ -189,21 +197,43 @@ pub enum Compute {
     Cpu,
 }
 
+/// The CPU twins, for stages that must not use the GPU (a frame beyond its buffer limits).
+pub static CPU_TWINS: Compute = Compute::Cpu;
+
 impl Compute {
-    /// Resolves `--backend` and `--adapter`. With `Auto` and no adapter, prints one clear line
-    /// to stderr and falls back to the CPU twins.
+    /// Resolves `--backend` and `--adapter`. With `Auto` and no adapter, falls back to the CPU
+    /// twins (see [`Self::open_explained`] for the reason).
     pub fn open(backend: Backend, adapter: Option<&str>) -> Result<Self, GpuError> {
+        Self::open_explained(backend, adapter).map(|(c, _)| c)
+    }
+
+    /// As [`Self::open`], with the reason when `Auto` fell back to the CPU twins (for the
+    /// caller to show; the library prints nothing).
+    pub fn open_explained(
+        backend: Backend,
+        adapter: Option<&str>,
+    ) -> Result<(Self, Option<String>), GpuError> {
         match backend {
-            Backend::Cpu => Ok(Compute::Cpu),
-            Backend::Gpu => GpuContext::new(adapter).map(Compute::Gpu),
+            Backend::Cpu => Ok((Compute::Cpu, None)),
+            Backend::Gpu => GpuContext::new(adapter).map(|c| (Compute::Gpu(c), None)),
             Backend::Auto => match GpuContext::new(adapter) {
-                Ok(ctx) => Ok(Compute::Gpu(ctx)),
+                Ok(ctx) => Ok((Compute::Gpu(ctx), None)),
                 Err(e @ GpuError::AdapterNotFound { .. }) => Err(e),
-                Err(e) => {
-                    eprintln!("homview: {e}; running the CPU backend instead");
-                    Ok(Compute::Cpu)
-                }
+                Err(e) => Ok((
+                    Compute::Cpu,
+                    Some(format!("{e}; running the CPU backend instead")),
+                )),
             },
+        }
+    }
+
+    /// The backend to use for `width` x `height` frames: this one, or the CPU twins when a
+    /// frame's buffers (its RGBA upload, the largest) exceed what the GPU can bind. The limit
+    /// differs per GPU; the twins give the same results.
+    pub fn for_frame(&self, width: usize, height: usize) -> &Compute {
+        match self {
+            Compute::Gpu(ctx) if !ctx.fits(width * height * 4) => &CPU_TWINS,
+            _ => self,
         }
     }
 

@@ -10,6 +10,6 @@ mod kernel;
 pub(crate) mod layout;
 mod profiler;
 
-pub use context::{Backend, Compute, GpuContext, GpuError};
+pub use context::{Backend, Compute, GpuContext, GpuError, CPU_TWINS};
 pub use kernel::{workgroups_for, Kernel, ReadbackBuffer, StorageBuffer, WORKGROUP_SIZE};
 pub use profiler::Profiler;

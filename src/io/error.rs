@@ -20,13 +20,14 @@ pub enum IoError {
     #[error(transparent)]
     /// A malformed line (file, line, field).
     Parse(#[from] ParseError),
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {error}", path.display())]
     /// The file could not be read or written.
     File {
         /// The file.
         path: PathBuf,
-        /// The operating system's error.
-        source: std::io::Error,
+        /// The operating system's error (in the message, not chained as a source, so it is
+        /// printed once).
+        error: std::io::Error,
     },
     #[error("{}: cannot decode image: {message}", path.display())]
     /// An image could not be decoded.
@@ -48,10 +49,10 @@ pub enum IoError {
 
 impl IoError {
     /// The file at `path` could not be read or written.
-    pub fn file(path: &std::path::Path, source: std::io::Error) -> Self {
+    pub fn file(path: &std::path::Path, error: std::io::Error) -> Self {
         IoError::File {
             path: path.to_path_buf(),
-            source,
+            error,
         }
     }
     /// The file or folder at `path` is not what was expected.
@@ -63,7 +64,11 @@ impl IoError {
     }
 }
 
-/// Reads a whole text file, naming it in the error.
+/// Reads a whole text file, naming it in the error; a UTF-8 byte-order mark is dropped.
 pub(crate) fn read_text(path: &std::path::Path) -> Result<String, IoError> {
-    std::fs::read_to_string(path).map_err(|e| IoError::file(path, e))
+    let text = std::fs::read_to_string(path).map_err(|e| IoError::file(path, e))?;
+    Ok(match text.strip_prefix('\u{feff}') {
+        Some(rest) => rest.to_string(),
+        None => text,
+    })
 }

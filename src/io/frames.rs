@@ -24,16 +24,23 @@ pub struct FramePrefetcher {
     handle: Option<JoinHandle<()>>,
 }
 
-/// Decodes one image file to RGBA8, checking its size when `expect` is given.
-pub fn decode_frame(
-    path: &std::path::Path,
-    number: u32,
-    expect: Option<(u32, u32)>,
-) -> Result<LoadedFrame, IoError> {
-    if !path.exists() {
-        return Err(IoError::invalid(path, format!("frame {number} is missing")));
+/// Decodes one image file to RGBA8, checking its size when `expect` is given. A JPEG without
+/// its end-of-image marker (a truncated file, which the decoder would pad silently) is an error.
+pub fn decode_image(path: &std::path::Path, expect: Option<(u32, u32)>) -> Result<LoadedFrame, IoError> {
+    let bytes = std::fs::read(path).map_err(|e| IoError::file(path, e))?;
+    let format = image::ImageFormat::from_path(path)
+        .or_else(|_| image::guess_format(&bytes))
+        .map_err(|e| IoError::Image {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+    if format == image::ImageFormat::Jpeg && !jpeg_is_complete(&bytes) {
+        return Err(IoError::Image {
+            path: path.to_path_buf(),
+            message: "truncated JPEG (no end-of-image marker)".into(),
+        });
     }
-    let img = image::open(path).map_err(|e| IoError::Image {
+    let img = image::load_from_memory_with_format(&bytes, format).map_err(|e| IoError::Image {
         path: path.to_path_buf(),
         message: e.to_string(),
     })?;
@@ -43,16 +50,37 @@ pub fn decode_frame(
         if (w, h) != (width, height) {
             return Err(IoError::invalid(
                 path,
-                format!("frame {number} is {width}x{height}, expected {w}x{h} (seqinfo.ini)"),
+                format!("image is {width}x{height}, expected {w}x{h} (seqinfo.ini or the first frame)"),
             ));
         }
     }
     Ok(LoadedFrame {
-        number,
+        number: 1,
         width,
         height,
         rgba: rgba.into_raw(),
     })
+}
+
+/// A JPEG ends with the end-of-image marker FF D9 (some writers pad after it with zeros).
+fn jpeg_is_complete(bytes: &[u8]) -> bool {
+    let end = bytes.iter().rposition(|&b| b != 0).map_or(0, |i| i + 1);
+    end >= 4 && bytes[end - 2..end] == [0xff, 0xd9]
+}
+
+/// Decodes frame `number` of a sequence (see [`decode_image`]); a missing file is named as the
+/// missing frame.
+pub fn decode_frame(
+    path: &std::path::Path,
+    number: u32,
+    expect: Option<(u32, u32)>,
+) -> Result<LoadedFrame, IoError> {
+    if !path.exists() {
+        return Err(IoError::invalid(path, format!("frame {number} is missing")));
+    }
+    let mut f = decode_image(path, expect)?;
+    f.number = number;
+    Ok(f)
 }
 
 impl FramePrefetcher {

@@ -9,12 +9,13 @@ pub mod visdrone;
 pub mod write;
 
 pub use error::{IoError, ParseError};
+pub(crate) use error::read_text;
 pub use frames::{FramePrefetcher, LoadedFrame};
 pub use mot::{
     homography_txt, read_detections, read_gt, read_homography_txt, read_results, GtBox, SeqInfo,
     Sequence,
 };
-pub use write::{write_atomic, write_mot_results, write_visdrone_results};
+pub use write::{results_file_name, write_atomic, write_mot_results, write_visdrone_results};
 
 /// Parses one comma-separated field; the error names file, line and field.
 pub(crate) fn field<T: std::str::FromStr>(

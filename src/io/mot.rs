@@ -33,6 +33,9 @@ pub struct Rows<T> {
     pub rows: Vec<T>,
     /// (line, reason) of every line that was dropped.
     pub dropped: Vec<(usize, String)>,
+    /// (line, what was changed) of every line that was kept after a correction (a score
+    /// clamped into [0, 1]).
+    pub warnings: Vec<(usize, String)>,
 }
 
 impl<T> Default for Rows<T> {
@@ -40,7 +43,38 @@ impl<T> Default for Rows<T> {
         Self {
             rows: Vec::new(),
             dropped: Vec::new(),
+            warnings: Vec::new(),
         }
+    }
+}
+
+impl<T> Rows<T> {
+    /// One line summing up the dropped and corrected lines of `file` (none when there are
+    /// none): their count and the first few line numbers with the reason.
+    pub fn report(&self, file: &Path) -> Vec<String> {
+        let mut out = Vec::new();
+        for (what, list) in [("dropped", &self.dropped), ("corrected", &self.warnings)] {
+            if list.is_empty() {
+                continue;
+            }
+            let first: Vec<String> = list
+                .iter()
+                .take(5)
+                .map(|(l, why)| format!("line {l}: {why}"))
+                .collect();
+            let more = if list.len() > 5 {
+                format!(", and {} more", list.len() - 5)
+            } else {
+                String::new()
+            };
+            out.push(format!(
+                "{}: {} lines {what} ({}{more})",
+                file.display(),
+                list.len(),
+                first.join("; ")
+            ));
+        }
+        out
     }
 }
 
@@ -61,6 +95,26 @@ fn int_field(
         });
     }
     Ok(v as i64)
+}
+
+/// An identity column: a non-negative integer that fits 32 bits.
+fn id_field(parts: &[&str], file: &Path, line: usize, what: &str) -> Result<u32, ParseError> {
+    let id = int_field(parts, 1, "id", file, line)?;
+    u32::try_from(id).map_err(|_| ParseError {
+        file: file.to_path_buf(),
+        line,
+        field: "id",
+        message: format!("{what} ids must be integers from 0 to {}, got {id}", u32::MAX),
+    })
+}
+
+/// A score column in [0, 1]: scores outside are clamped and the line is listed in `warnings`.
+fn score_in_unit_range(score: f32, line: usize, warnings: &mut Vec<(usize, String)>) -> f32 {
+    if (0.0..=1.0).contains(&score) {
+        return score;
+    }
+    warnings.push((line, format!("score {score} outside [0, 1], clamped")));
+    score.clamp(0.0, 1.0)
 }
 
 fn frame_field(
@@ -87,8 +141,12 @@ fn frame_field(
     Ok(f as u32)
 }
 
-/// Reads left, top, width, height from fields 2..6. Negative sizes and non-finite values are
-/// errors; a zero size is returned as is for the caller to judge.
+/// Largest box coordinate or size accepted (pixels): far beyond any frame, far inside f32.
+pub const MAX_BOX_COORD: f64 = 1e6;
+
+/// Reads left, top, width, height from fields 2..6. Negative sizes, non-finite values and
+/// coordinates beyond [`MAX_BOX_COORD`] are errors; a zero size is returned as is for the caller
+/// to judge.
 fn box_fields(parts: &[&str], file: &Path, line: usize) -> Result<BoxLTWH, ParseError> {
     let names = ["left", "top", "width", "height"];
     let mut v = [0f64; 4];
@@ -100,6 +158,14 @@ fn box_fields(parts: &[&str], file: &Path, line: usize) -> Result<BoxLTWH, Parse
                 line,
                 field: name,
                 message: format!("not a finite number: {x}"),
+            });
+        }
+        if x.abs() > MAX_BOX_COORD {
+            return Err(ParseError {
+                file: file.to_path_buf(),
+                line,
+                field: name,
+                message: format!("{x} is absurdly far outside any frame (at most {MAX_BOX_COORD:e} px)"),
             });
         }
         if k >= 2 && x < 0.0 {
@@ -162,6 +228,7 @@ pub fn read_detections(path: &Path, seq_len: Option<u32>) -> Result<Rows<Detecti
             out.dropped.push((line, "zero-size box".into()));
             continue;
         }
+        let score = score_in_unit_range(score, line, &mut out.warnings);
         out.rows.push(Detection {
             frame,
             bbox,
@@ -181,16 +248,7 @@ pub fn read_gt(path: &Path, seq_len: Option<u32>) -> Result<Rows<GtBox>, IoError
     let mut out = Rows::default();
     for (line, parts) in split_lines(&text) {
         let frame = frame_field(&parts, path, line, seq_len)?;
-        let id = int_field(&parts, 1, "id", path, line)?;
-        if id < 0 {
-            return Err(ParseError {
-                file: path.to_path_buf(),
-                line,
-                field: "id",
-                message: format!("ground-truth ids must not be negative, got {id}"),
-            }
-            .into());
-        }
+        let id = id_field(&parts, path, line, "ground-truth")?;
         let bbox = box_fields(&parts, path, line)?;
         let flag = if parts.len() > 6 {
             field::<f64>(&parts, 6, "flag", path, line)? as i32
@@ -205,7 +263,7 @@ pub fn read_gt(path: &Path, seq_len: Option<u32>) -> Result<Rows<GtBox>, IoError
         let visibility: f32 = opt_field(&parts, 8, "visibility", path, line, 1.0)?;
         out.rows.push(GtBox {
             frame,
-            id: id as u32,
+            id,
             bbox,
             flag,
             class,
@@ -222,16 +280,7 @@ pub fn read_results(path: &Path, seq_len: Option<u32>) -> Result<Rows<TrackRow>,
     let mut out = Rows::default();
     for (line, parts) in split_lines(&text) {
         let frame = frame_field(&parts, path, line, seq_len)?;
-        let id = int_field(&parts, 1, "id", path, line)?;
-        if id < 0 {
-            return Err(ParseError {
-                file: path.to_path_buf(),
-                line,
-                field: "id",
-                message: format!("track ids must not be negative, got {id}"),
-            }
-            .into());
-        }
+        let id = id_field(&parts, path, line, "track")?;
         let bbox = box_fields(&parts, path, line)?;
         let score: f32 = opt_field(&parts, 6, "score", path, line, 1.0)?;
         let class = if parts.len() > 7 {
@@ -241,7 +290,7 @@ pub fn read_results(path: &Path, seq_len: Option<u32>) -> Result<Rows<TrackRow>,
         };
         out.rows.push(TrackRow {
             frame,
-            id: id as u32,
+            id,
             bbox,
             score,
             class,
@@ -251,21 +300,22 @@ pub fn read_results(path: &Path, seq_len: Option<u32>) -> Result<Rows<TrackRow>,
     Ok(out)
 }
 
-/// `seqinfo.ini` of a MOTChallenge sequence.
+/// `seqinfo.ini` of a MOTChallenge sequence. Only `seqLength` is required (all TrackEval
+/// needs); the frame size, when absent, is read from the first image.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SeqInfo {
     /// Sequence name.
     pub name: String,
     /// Folder of the frames, relative to the sequence folder.
     pub im_dir: String,
-    /// Frames per second.
-    pub frame_rate: f32,
+    /// Frames per second, when given.
+    pub frame_rate: Option<f32>,
     /// Number of frames.
     pub length: u32,
-    /// Frame width, pixels.
-    pub width: u32,
-    /// Frame height, pixels.
-    pub height: u32,
+    /// Frame width in pixels, when given.
+    pub width: Option<u32>,
+    /// Frame height in pixels, when given.
+    pub height: Option<u32>,
     /// Extension of the frame files, with the dot.
     pub im_ext: String,
 }
@@ -291,24 +341,41 @@ impl SeqInfo {
             };
             kv.insert(k.trim().to_string(), (i + 1, v.trim().to_string()));
         }
-        let get = |k: &'static str| -> Result<&(usize, String), IoError> {
-            kv.get(k)
-                .ok_or_else(|| IoError::invalid(path, format!("missing key `{k}` in [Sequence]")))
+        let bad = |k: &'static str, line: usize, message: String| -> IoError {
+            ParseError {
+                file: path.to_path_buf(),
+                line,
+                field: k,
+                message,
+            }
+            .into()
         };
-        let num = |k: &'static str| -> Result<f64, IoError> {
-            let (line, v) = get(k)?;
-            v.parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite() && *x > 0.0)
-                .ok_or_else(|| {
-                    ParseError {
-                        file: path.to_path_buf(),
-                        line: *line,
-                        field: k,
-                        message: format!("expected a positive number, got {v:?}"),
-                    }
-                    .into()
-                })
+        // A positive whole number (no fraction, no exponent trickery beyond u32).
+        let count = |k: &'static str| -> Result<Option<u32>, IoError> {
+            let Some((line, v)) = kv.get(k) else {
+                return Ok(None);
+            };
+            match v.parse::<u32>() {
+                Ok(n) if n > 0 => Ok(Some(n)),
+                _ => Err(bad(
+                    k,
+                    *line,
+                    format!("expected a whole number from 1 to {}, got {v:?}", u32::MAX),
+                )),
+            }
+        };
+        let length = count("seqLength")?
+            .ok_or_else(|| IoError::invalid(path, "missing key `seqLength` in [Sequence]"))?;
+        let frame_rate = match kv.get("frameRate") {
+            None => None,
+            Some((line, v)) => Some(
+                v.parse::<f32>()
+                    .ok()
+                    .filter(|x| x.is_finite() && *x > 0.0)
+                    .ok_or_else(|| {
+                        bad("frameRate", *line, format!("expected a positive number, got {v:?}"))
+                    })?,
+            ),
         };
         let name = match kv.get("name") {
             Some((_, v)) => v.clone(),
@@ -324,10 +391,10 @@ impl SeqInfo {
                 .get("imDir")
                 .map(|v| v.1.clone())
                 .unwrap_or_else(|| "img1".into()),
-            frame_rate: num("frameRate")? as f32,
-            length: num("seqLength")? as u32,
-            width: num("imWidth")? as u32,
-            height: num("imHeight")? as u32,
+            frame_rate,
+            length,
+            width: count("imWidth")?,
+            height: count("imHeight")?,
             im_ext: kv
                 .get("imExt")
                 .map(|v| v.1.clone())
@@ -337,10 +404,19 @@ impl SeqInfo {
 
     /// The `seqinfo.ini` text.
     pub fn to_ini(&self) -> String {
-        format!(
-            "[Sequence]\nname={}\nimDir={}\nframeRate={}\nseqLength={}\nimWidth={}\nimHeight={}\nimExt={}\n",
-            self.name, self.im_dir, self.frame_rate, self.length, self.width, self.height, self.im_ext
-        )
+        let mut s = format!("[Sequence]\nname={}\nimDir={}\n", self.name, self.im_dir);
+        if let Some(r) = self.frame_rate {
+            s.push_str(&format!("frameRate={r}\n"));
+        }
+        s.push_str(&format!("seqLength={}\n", self.length));
+        if let Some(w) = self.width {
+            s.push_str(&format!("imWidth={w}\n"));
+        }
+        if let Some(h) = self.height {
+            s.push_str(&format!("imHeight={h}\n"));
+        }
+        s.push_str(&format!("imExt={}\n", self.im_ext));
+        s
     }
 }
 
@@ -371,53 +447,63 @@ impl Sequence {
     /// first image.
     pub fn open(dir: &Path) -> Result<Self, IoError> {
         let ini = dir.join("seqinfo.ini");
-        if ini.exists() {
-            let info = SeqInfo::read(&ini)?;
-            let frames = (1..=info.length)
-                .map(|k| {
-                    dir.join(&info.im_dir)
-                        .join(format!("{k:06}{}", info.im_ext))
-                })
-                .collect();
-            let det = dir.join("det").join("det.txt");
-            let gt = dir.join("gt").join("gt.txt");
-            return Ok(Self {
-                name: info.name,
-                dir: dir.to_path_buf(),
-                width: info.width,
-                height: info.height,
-                frame_rate: info.frame_rate,
-                frames,
-                det_path: det.exists().then_some(det),
-                gt_path: gt.exists().then_some(gt),
-            });
-        }
-        let img_dir = if dir.join("img1").is_dir() {
-            dir.join("img1")
-        } else {
-            dir.to_path_buf()
-        };
-        let frames = list_images(&img_dir)?;
-        let first = frames.first().ok_or_else(|| {
-            IoError::invalid(dir, "no seqinfo.ini and no .jpg/.png frames in the folder")
-        })?;
-        let (width, height) = image::image_dimensions(first).map_err(|e| IoError::Image {
-            path: first.clone(),
-            message: e.to_string(),
-        })?;
         let det = dir.join("det").join("det.txt");
-        Ok(Self {
-            name: dir
+        let gt = dir.join("gt").join("gt.txt");
+        let (name, frames, size, frame_rate) = if ini.exists() {
+            let info = SeqInfo::read(&ini)?;
+            let img_dir = dir.join(&info.im_dir);
+            // The frames are the numbered images there: seqLength must match what is present
+            // (a huge seqLength is an error, not an allocation).
+            let frames = numbered_images(&img_dir, Some(&info.im_ext))?;
+            if frames.len() != info.length as usize {
+                return Err(IoError::invalid(
+                    &ini,
+                    format!(
+                        "seqLength={} but {} holds {} frames {}",
+                        info.length,
+                        img_dir.display(),
+                        frames.len(),
+                        match frames.len() {
+                            0 => "(none)".to_string(),
+                            n => format!("(1 to {n})"),
+                        }
+                    ),
+                ));
+            }
+            let size = info.width.zip(info.height);
+            (info.name, frames, size, info.frame_rate)
+        } else {
+            let img_dir = if dir.join("img1").is_dir() {
+                dir.join("img1")
+            } else {
+                dir.to_path_buf()
+            };
+            let frames = numbered_images(&img_dir, None)?;
+            let name = dir
                 .file_name()
                 .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_else(|| "sequence".into()),
+                .unwrap_or_else(|| "sequence".into());
+            (name, frames, None, None)
+        };
+        let first = frames.first().ok_or_else(|| {
+            IoError::invalid(dir, "no frames: expected seqinfo.ini and img1/, or numbered .jpg/.png images")
+        })?;
+        let (width, height) = match size {
+            Some(s) => s,
+            None => image::image_dimensions(first).map_err(|e| IoError::Image {
+                path: first.clone(),
+                message: e.to_string(),
+            })?,
+        };
+        Ok(Self {
+            name,
             dir: dir.to_path_buf(),
             width,
             height,
-            frame_rate: 30.0,
+            frame_rate: frame_rate.unwrap_or(30.0),
             frames,
             det_path: det.exists().then_some(det),
-            gt_path: None,
+            gt_path: gt.exists().then_some(gt),
         })
     }
 
@@ -432,18 +518,25 @@ impl Sequence {
     }
 }
 
-/// Image files of a folder, sorted by the number in their name.
-fn list_images(dir: &Path) -> Result<Vec<PathBuf>, IoError> {
+/// The numbered image files of a folder (`.jpg`, `.jpeg`, `.png`, or only `ext` when given),
+/// frame k being the file whose name holds the number k: the numbers must run 1, 2, 3, ...
+/// without a gap or a duplicate (`5.jpg` beside `000005.jpg` is an error, not a renumbering).
+fn numbered_images(dir: &Path, ext: Option<&str>) -> Result<Vec<PathBuf>, IoError> {
     let rd = std::fs::read_dir(dir).map_err(|e| IoError::file(dir, e))?;
+    let wanted = ext.map(|e| e.trim_start_matches('.').to_lowercase());
     let mut v: Vec<(u64, PathBuf)> = Vec::new();
     for entry in rd {
         let p = entry.map_err(|e| IoError::file(dir, e))?.path();
-        let ext = p
+        let e = p
             .extension()
             .and_then(|e| e.to_str())
             .unwrap_or("")
             .to_lowercase();
-        if !matches!(ext.as_str(), "jpg" | "jpeg" | "png") {
+        let ok = match &wanted {
+            Some(w) => &e == w,
+            None => matches!(e.as_str(), "jpg" | "jpeg" | "png"),
+        };
+        if !ok {
             continue;
         }
         let stem = p.file_stem().and_then(|s| s.to_str()).unwrap_or("");
@@ -453,6 +546,27 @@ fn list_images(dir: &Path) -> Result<Vec<PathBuf>, IoError> {
         }
     }
     v.sort();
+    for (k, (n, p)) in v.iter().enumerate() {
+        let expected = k as u64 + 1;
+        if *n == expected {
+            continue;
+        }
+        let message = if k > 0 && v[k - 1].0 == *n {
+            format!(
+                "frame {n} twice: {} and {}",
+                v[k - 1].1.display(),
+                p.display()
+            )
+        } else if k == 0 {
+            format!(
+                "frames must be numbered from 1, the first is {n} ({})",
+                p.display()
+            )
+        } else {
+            format!("frame {expected} is missing (the next is {})", p.display())
+        };
+        return Err(IoError::invalid(dir, message));
+    }
     Ok(v.into_iter().map(|(_, p)| p).collect())
 }
 

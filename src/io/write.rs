@@ -7,7 +7,62 @@ use std::path::Path;
 use crate::detection::TrackRow;
 use super::IoError;
 
-/// Writes `contents` to `path` through a temporary file and a rename.
+/// The results file name `<name>.txt` for sequence `name`, which must be a plain file name:
+/// not empty, no path separator, not `.` or `..`, no leading dot, no control character (a
+/// sequence's name comes from its `seqinfo.ini`, which someone else wrote).
+pub fn results_file_name(name: &str) -> Result<String, String> {
+    let why = if name.is_empty() {
+        Some("is empty")
+    } else if name.contains(['/', '\\']) {
+        Some("contains a path separator")
+    } else if name.starts_with('.') {
+        Some("starts with a dot")
+    } else if name.chars().any(char::is_control) {
+        Some("contains a control character")
+    } else if name.len() > 200 {
+        Some("is longer than 200 bytes")
+    } else {
+        None
+    };
+    match why {
+        Some(w) => Err(format!(
+            "sequence name {name:?} {w}: it must be a plain file name"
+        )),
+        None => Ok(format!("{name}.txt")),
+    }
+}
+
+/// Whether process `pid` is running (Linux: /proc; elsewhere assumed running, so nothing of
+/// another live process is ever removed).
+pub fn process_alive(pid: u32) -> bool {
+    let proc = Path::new("/proc");
+    !proc.is_dir() || proc.join(pid.to_string()).exists()
+}
+
+/// Removes `.<name>.<pid>.tmp` files in `dir` left by killed HomView processes (this naming
+/// is ours; a file of a live process is left alone).
+fn remove_stale_temp_files(dir: &Path, name: &str) {
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return;
+    };
+    let prefix = format!(".{name}.");
+    for e in rd.flatten() {
+        let file = e.file_name().to_string_lossy().into_owned();
+        let Some(pid) = file
+            .strip_prefix(&prefix)
+            .and_then(|r| r.strip_suffix(".tmp"))
+            .and_then(|p| p.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        if pid != std::process::id() && !process_alive(pid) {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
+/// Writes `contents` to `path` through a temporary file and a rename; stale temporary files of
+/// killed runs for the same target are removed.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<(), IoError> {
     let dir = path
         .parent()
@@ -28,6 +83,27 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<(), IoError> {
     if let Err(e) = result {
         let _ = std::fs::remove_file(&tmp);
         return Err(IoError::file(path, e));
+    }
+    remove_stale_temp_files(dir, &name);
+    Ok(())
+}
+
+/// Every number of every row is finite (a results file never holds inf or NaN).
+fn check_finite(path: &Path, rows: &[TrackRow]) -> Result<(), IoError> {
+    for r in rows {
+        let b = &r.bbox;
+        if ![b.left, b.top, b.width, b.height, r.score as f64]
+            .iter()
+            .all(|v| v.is_finite())
+        {
+            return Err(IoError::invalid(
+                path,
+                format!(
+                    "refusing to write a non-finite box for track {} in frame {}: {:?} score {}",
+                    r.id, r.frame, b, r.score
+                ),
+            ));
+        }
     }
     Ok(())
 }
@@ -63,11 +139,13 @@ pub fn mot_results_text(rows: &[TrackRow]) -> String {
 
 /// Writes MOTChallenge results (`frame,id,left,top,width,height,score,-1,-1,-1`) atomically (a temporary file, then a rename).
 pub fn write_mot_results(path: &Path, rows: &[TrackRow]) -> Result<(), IoError> {
+    check_finite(path, rows)?;
     write_atomic(path, mot_results_text(rows).as_bytes())
 }
 
 /// VisDrone-MOT results: `frame,id,left,top,width,height,score,category,-1,-1`.
 pub fn write_visdrone_results(path: &Path, rows: &[TrackRow]) -> Result<(), IoError> {
+    check_finite(path, rows)?;
     let mut s = String::with_capacity(rows.len() * 40);
     for r in rows {
         s.push_str(&format!(

@@ -44,7 +44,12 @@ pub struct SynthConfig {
     pub degrade: bool,
     /// Objects per frame to aim for (default: a seeded draw between 45 and 100).
     pub density: Option<f64>,
+    /// Replace an existing folder of the same name even when `homview synth` did not make it.
+    pub force: bool,
 }
+
+/// Marks a sequence folder as made by `homview synth` (only such folders are replaced).
+pub const SYNTH_MARKER: &str = ".homview-synth";
 
 impl SynthConfig {
     /// Settings for one sequence, everything else at its default.
@@ -60,6 +65,7 @@ impl SynthConfig {
             jpeg_quality: 90,
             degrade: false,
             density: None,
+            force: false,
         }
     }
 
@@ -137,6 +143,13 @@ pub fn generate_with_progress(
     }
     let name = cfg.name();
     let final_dir = out_root.join(&name);
+    if final_dir.exists() && !final_dir.join(SYNTH_MARKER).exists() && !cfg.force {
+        return Err(IoError::invalid(
+            &final_dir,
+            "exists and was not made by homview synth: refusing to replace it (--force replaces it)",
+        ));
+    }
+    remove_stale_temp_dirs(out_root, &name);
     let tmp_dir = out_root.join(format!(".{name}.tmp-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp_dir);
     for sub in ["img1", "gt", "det"] {
@@ -156,6 +169,27 @@ pub fn generate_with_progress(
         Err(e) => {
             let _ = std::fs::remove_dir_all(&tmp_dir);
             Err(e)
+        }
+    }
+}
+
+/// Removes `.<name>.tmp-<pid>` folders of killed `homview synth` runs (our naming; a live
+/// process's folder is left alone).
+fn remove_stale_temp_dirs(root: &Path, name: &str) {
+    let Ok(rd) = std::fs::read_dir(root) else {
+        return;
+    };
+    let prefix = format!(".{name}.tmp-");
+    for e in rd.flatten() {
+        let file = e.file_name().to_string_lossy().into_owned();
+        let Some(pid) = file
+            .strip_prefix(&prefix)
+            .and_then(|p| p.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        if pid != std::process::id() && !crate::io::write::process_alive(pid) {
+            let _ = std::fs::remove_dir_all(e.path());
         }
     }
 }
@@ -417,10 +451,10 @@ fn write_annotations(
     let info = SeqInfo {
         name: cfg.name(),
         im_dir: "img1".into(),
-        frame_rate: cfg.fps as f32,
+        frame_rate: Some(cfg.fps as f32),
         length: cfg.frames as u32,
-        width: cfg.width,
-        height: cfg.height,
+        width: Some(cfg.width),
+        height: Some(cfg.height),
         im_ext: ".jpg".into(),
     };
     let write = |p: PathBuf, s: &str| std::fs::write(&p, s).map_err(|e| IoError::file(&p, e));
@@ -428,6 +462,10 @@ fn write_annotations(
     write(dir.join("det").join("det.txt"), &det)?;
     write(dir.join("homography.txt"), &homs)?;
     write(dir.join("seqinfo.ini"), &info.to_ini())?;
+    write(
+        dir.join(SYNTH_MARKER),
+        "made by homview synth: `homview synth` may replace this folder\n",
+    )?;
     Ok(SynthSummary {
         dir: dir.to_path_buf(),
         frames: cfg.frames,

@@ -14,9 +14,25 @@ pub struct Assignment {
     pub unmatched_cols: Vec<usize>,
 }
 
+/// Largest rows + columns of one dense assignment: its (rows + cols)^2 cost matrix of f64 is
+/// then at most 288 MB. Beyond it [`associate`] refuses rather than exhaust memory.
+pub const MAX_ASSIGNMENT_SIDE: usize = 6000;
+
 /// Assigns rows to columns of the row-major `similarity` block (`rows` x `cols`) so the total
 /// cost 1 - similarity is least, never accepting a pair below `min_similarity`.
-pub fn associate(similarity: &[f32], rows: usize, cols: usize, min_similarity: f32) -> Assignment {
+pub fn associate(
+    similarity: &[f32],
+    rows: usize,
+    cols: usize,
+    min_similarity: f32,
+) -> crate::Result<Assignment> {
+    if rows.min(cols) > 0 && rows + cols > MAX_ASSIGNMENT_SIDE {
+        return Err(crate::Error::Input(format!(
+            "{rows} tracks x {cols} detections in one assignment: the dense solver takes at most \
+             {MAX_ASSIGNMENT_SIDE} tracks and detections together (fewer detections per frame, or a \
+             higher track.low_score, keep within it)"
+        )));
+    }
     let cost: Vec<f32> = similarity.iter().map(|s| 1.0 - s).collect();
     let matches = assign_with_limit(&cost, rows, cols, 1.0 - min_similarity);
     let mut row_used = vec![false; rows];
@@ -25,11 +41,11 @@ pub fn associate(similarity: &[f32], rows: usize, cols: usize, min_similarity: f
         row_used[r] = true;
         col_used[c] = true;
     }
-    Assignment {
+    Ok(Assignment {
         matches,
         unmatched_rows: (0..rows).filter(|&r| !row_used[r]).collect(),
         unmatched_cols: (0..cols).filter(|&c| !col_used[c]).collect(),
-    }
+    })
 }
 
 /// Assignment with a cost limit (as lapjv's `cost_limit`): a row or column may stay unmatched

@@ -14,6 +14,9 @@ use crate::geometry::{project_ltrb, Homography, Ltrb};
 use crate::gpu::{Compute, GpuError};
 use crate::hmf::{hmf_matrix_cpu, iou, GpuHmf, TrackInput};
 
+/// Most track x detection pairs of one frame's dense similarity matrix (128 MB of f32).
+pub const MAX_PAIRS: usize = 1 << 25;
+
 /// Timings of one step, milliseconds.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct StepTimes {
@@ -166,6 +169,16 @@ impl TrackerCore {
         // GPU round trip); the stages below read their blocks of it. VCIL adds an appearance
         // bonus for the first stage.
         let t_hmf = Instant::now();
+        let pairs = self.tracks.len() * input.all.len();
+        if pairs > MAX_PAIRS {
+            return Err(crate::Error::Input(format!(
+                "frame {}: {} tracks x {} detections = {pairs} pairs, more than the {MAX_PAIRS} the \
+                 dense similarity matrix takes",
+                t + 1,
+                self.tracks.len(),
+                input.all.len()
+            )));
+        }
         let every: Vec<usize> = (0..self.tracks.len()).collect();
         let full = self.similarity(compute, &every, &input.all, t)?;
         let fused = match input.appearance {
@@ -178,7 +191,7 @@ impl TrackerCore {
 
         // Stage 1: high-score detections against tracked and lost tracks.
         let pool = self.in_state(|s| s != TrackState::Tentative);
-        let first_stage = self.stage(&fused, width, &pool, &high, self.cfg.match_high, &input, &mut assign_ms);
+        let first_stage = self.stage(&fused, width, &pool, &high, self.cfg.match_high, &input, &mut assign_ms)?;
         // Stage 2: low-score detections against the tracks tracked last frame and still unmatched.
         let rest: Vec<usize> = first_stage
             .unmatched_rows
@@ -186,7 +199,7 @@ impl TrackerCore {
             .map(|&r| pool[r])
             .filter(|&i| self.tracks[i].state == TrackState::Tracked)
             .collect();
-        let second_stage = self.stage(&full, width, &rest, &low, self.cfg.match_low, &input, &mut assign_ms);
+        let second_stage = self.stage(&full, width, &rest, &low, self.cfg.match_low, &input, &mut assign_ms)?;
         for &r in &second_stage.unmatched_rows {
             self.tracks[rest[r]].mark_lost();
         }
@@ -201,7 +214,7 @@ impl TrackerCore {
             self.cfg.match_tentative,
             &input,
             &mut assign_ms,
-        );
+        )?;
         for &r in &third_stage.unmatched_rows {
             self.tracks[tentative[r]].mark_removed();
         }
@@ -254,10 +267,10 @@ impl TrackerCore {
         min_similarity: f32,
         input: &FrameInput<'_>,
         assign_ms: &mut f64,
-    ) -> Assignment {
+    ) -> crate::Result<Assignment> {
         let sim = block(matrix, width, rows, cols);
         let ta = Instant::now();
-        let a = associate(&sim, rows.len(), cols.len(), min_similarity);
+        let a = associate(&sim, rows.len(), cols.len(), min_similarity)?;
         *assign_ms += ta.elapsed().as_secs_f64() * 1e3;
         let slot_cfg = self.cfg.slot_config();
         for &(r, c) in &a.matches {
@@ -267,7 +280,7 @@ impl TrackerCore {
             tr.update(&input.detections[di], b, input.t, &h, &self.cfg, &mut self.next_id);
             tr.observe(input.descriptor(di), input.view, &slot_cfg);
         }
-        a
+        Ok(a)
     }
 
     /// Lost tracks age; those lost too long are removed. With `offscreen_buffer`, only frames in

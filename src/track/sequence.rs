@@ -34,6 +34,9 @@ pub struct TrackSummary {
     pub ms_appearance: f64,
     /// Identities given out.
     pub tracks: u32,
+    /// What was dropped or corrected in the input (zero-size boxes, clamped scores), one line
+    /// per file.
+    pub input_notes: Vec<String>,
 }
 
 impl TrackSummary {
@@ -69,7 +72,9 @@ pub fn track_sequence(
         IoError::invalid(&seq.dir, "no det/det.txt: HomView tracks given detections")
     })?;
     let mut dets: Vec<Vec<Detection>> = vec![Vec::new(); n];
-    for d in crate::io::read_detections(det_path, Some(n as u32))?.rows {
+    let read = crate::io::read_detections(det_path, Some(n as u32))?;
+    let input_notes = read.report(det_path);
+    for d in read.rows {
         dets[d.frame as usize - 1].push(d);
     }
     let (w, h) = (seq.width as usize, seq.height as usize);
@@ -79,6 +84,7 @@ pub fn track_sequence(
     let mut frame_to_prev = vec![Homography::identity(); n];
     let mut summary = TrackSummary {
         frames: n,
+        input_notes,
         ..Default::default()
     };
     let mut done = 0;
