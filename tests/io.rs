@@ -140,7 +140,7 @@ fn seqinfo_and_sequence_folder() {
     let mut it = io::FramePrefetcher::new(seq.frames.clone(), Some((8, 6)), 2);
     let f1 = it.next().unwrap().unwrap();
     assert_eq!((f1.number, f1.width, f1.rgba.len()), (1, 8, 8 * 6 * 4));
-    let e = it.next().unwrap().err().expect("missing frame is an error");
+    let e = it.next().unwrap().expect_err("missing frame is an error");
     let msg = e.to_string();
     assert!(
         msg.contains("000002.png") && msg.contains("missing"),

@@ -89,10 +89,8 @@ impl Embeddings {
             }
             by_frame.entry(frame).or_default().push((b, v));
         }
-        Ok(Self {
-            dim: dim.unwrap_or(0),
-            by_frame,
-        })
+        let dim = dim.ok_or_else(|| IoError::invalid(path, "no embedding lines in the file"))?;
+        Ok(Self { dim, by_frame })
     }
 
     /// The vector of the detection with this frame and box, if the file has it.

@@ -7,6 +7,7 @@ use std::thread::JoinHandle;
 use super::IoError;
 
 /// One decoded frame, RGBA8.
+#[derive(Clone, Debug)]
 pub struct LoadedFrame {
     /// 1-based frame number.
     pub number: u32,

@@ -78,7 +78,7 @@ impl<T> Rows<T> {
     }
 }
 
-fn int_field(
+pub(crate) fn int_field(
     parts: &[&str],
     i: usize,
     name: &'static str,
@@ -95,6 +95,21 @@ fn int_field(
         });
     }
     Ok(v as i64)
+}
+
+/// The identity column of annotation formats that mark ignored regions with id -1 (VisDrone,
+/// UAVDT): -1 or an integer that fits 32 bits; -1 reads as 0.
+pub(crate) fn annotation_id(parts: &[&str], file: &Path, line: usize) -> Result<u32, ParseError> {
+    let id = int_field(parts, 1, "id", file, line)?;
+    if id == -1 {
+        return Ok(0);
+    }
+    u32::try_from(id).map_err(|_| ParseError {
+        file: file.to_path_buf(),
+        line,
+        field: "id",
+        message: format!("ids must be -1 or integers from 0 to {}, got {id}", u32::MAX),
+    })
 }
 
 /// An identity column: a non-negative integer that fits 32 bits.
@@ -117,7 +132,7 @@ fn score_in_unit_range(score: f32, line: usize, warnings: &mut Vec<(usize, Strin
     score.clamp(0.0, 1.0)
 }
 
-fn frame_field(
+pub(crate) fn frame_field(
     parts: &[&str],
     file: &Path,
     line: usize,
@@ -133,6 +148,11 @@ fn frame_field(
     if f < 1 {
         return Err(err(format!("frame numbers start at 1, got {f}")));
     }
+    if f > MAX_FRAME as i64 {
+        return Err(err(format!(
+            "frame {f} is beyond the largest frame number HomView reads ({MAX_FRAME})"
+        )));
+    }
     if let Some(n) = seq_len {
         if f > n as i64 {
             return Err(err(format!("frame {f} is past the sequence length {n}")));
@@ -141,13 +161,16 @@ fn frame_field(
     Ok(f as u32)
 }
 
+/// Largest frame number accepted in any file (92 hours at 30 fps): memory stays bounded.
+pub const MAX_FRAME: u32 = 10_000_000;
+
 /// Largest box coordinate or size accepted (pixels): far beyond any frame, far inside f32.
 pub const MAX_BOX_COORD: f64 = 1e6;
 
 /// Reads left, top, width, height from fields 2..6. Negative sizes, non-finite values and
 /// coordinates beyond [`MAX_BOX_COORD`] are errors; a zero size is returned as is for the caller
 /// to judge.
-fn box_fields(parts: &[&str], file: &Path, line: usize) -> Result<BoxLTWH, ParseError> {
+pub(crate) fn box_fields(parts: &[&str], file: &Path, line: usize) -> Result<BoxLTWH, ParseError> {
     let names = ["left", "top", "width", "height"];
     let mut v = [0f64; 4];
     for (k, name) in names.iter().enumerate() {

@@ -6,9 +6,8 @@
 use std::path::Path;
 
 use super::error::read_text;
-use super::mot::{GtBox, Rows};
-use crate::geometry::BoxLTWH;
-use super::{field, split_lines, IoError, ParseError};
+use super::mot::{annotation_id, box_fields, frame_field, int_field, GtBox, Rows};
+use super::{split_lines, IoError};
 
 /// Visibility implied by VisDrone's occlusion level (0 none, 1 partial 1-50%, 2 heavy 50-100%).
 fn visibility_of_occlusion(level: i64) -> f32 {
@@ -25,42 +24,10 @@ pub fn read_annotations(path: &Path) -> Result<Rows<GtBox>, IoError> {
     let text = read_text(path)?;
     let mut out = Rows::default();
     for (line, parts) in split_lines(&text) {
-        let num = |i: usize, name: &'static str| -> Result<i64, ParseError> {
-            let v: f64 = field(&parts, i, name, path, line)?;
-            if v.fract() != 0.0 || !v.is_finite() {
-                return Err(ParseError {
-                    file: path.to_path_buf(),
-                    line,
-                    field: name,
-                    message: format!("expected an integer, got {v}"),
-                });
-            }
-            Ok(v as i64)
-        };
-        let frame = num(0, "frame")?;
-        if frame < 1 {
-            return Err(ParseError {
-                file: path.to_path_buf(),
-                line,
-                field: "frame",
-                message: format!("frame numbers start at 1, got {frame}"),
-            }
-            .into());
-        }
-        let id = num(1, "id")?;
-        let mut b = [0f64; 4];
-        for (k, name) in ["left", "top", "width", "height"].iter().enumerate() {
-            b[k] = field(&parts, 2 + k, name, path, line)?;
-            if k >= 2 && b[k] < 0.0 {
-                return Err(ParseError {
-                    file: path.to_path_buf(),
-                    line,
-                    field: name,
-                    message: format!("box {name} must not be negative, got {}", b[k]),
-                }
-                .into());
-            }
-        }
+        let num = |i: usize, name: &'static str| int_field(&parts, i, name, path, line);
+        let frame = frame_field(&parts, path, line, None)?;
+        let id = annotation_id(&parts, path, line)?;
+        let bbox = box_fields(&parts, path, line)?;
         let flag = num(6, "score")? as i32;
         let class = num(7, "category")? as i32;
         let occlusion = if parts.len() > 9 {
@@ -69,14 +36,9 @@ pub fn read_annotations(path: &Path) -> Result<Rows<GtBox>, IoError> {
             0
         };
         out.rows.push(GtBox {
-            frame: frame as u32,
-            id: id.max(0) as u32,
-            bbox: BoxLTWH {
-                left: b[0],
-                top: b[1],
-                width: b[2],
-                height: b[3],
-            },
+            frame,
+            id,
+            bbox,
             flag,
             class,
             visibility: visibility_of_occlusion(occlusion),
