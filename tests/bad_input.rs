@@ -485,3 +485,26 @@ fn boms_os_errors_drops_and_missing_images() {
     assert_ne!(code, 0);
     assert!(err.contains("a.png") && err.contains("No such file") && !err.contains("frame 1"), "{err}");
 }
+
+// Issue 12, item 8: a healthy headless machine prints no `error:` line.
+#[test]
+fn info_on_a_headless_machine_prints_no_error_line() {
+    if common::gpu().is_none() {
+        return;
+    }
+    let o = Command::new(env!("CARGO_BIN_EXE_homview"))
+        .arg("info")
+        .env_remove("XDG_RUNTIME_DIR")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("DISPLAY")
+        .output()
+        .unwrap();
+    let all = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(o.status.success(), "{all}");
+    assert!(!all.contains("error:"), "{all}");
+    assert!(all.contains("adapter:"), "{all}");
+}

@@ -83,6 +83,7 @@ impl GpuContext {
             .ok()
             .filter(|s| !s.is_empty());
         let wanted = wanted.map(str::to_owned).or(env_wanted);
+        quiet_window_system_probe();
         let instance = wgpu::Instance::new(wgpu::InstanceDescriptor {
             backends: wgpu::Backends::VULKAN,
             ..wgpu::InstanceDescriptor::new_without_display_handle()
@@ -195,6 +196,28 @@ pub enum Compute {
     Gpu(GpuContext),
     /// Kernels run as their CPU twins.
     Cpu,
+}
+
+/// Mesa's Vulkan drivers probe for a Wayland display when loaded; with `XDG_RUNTIME_DIR` unset
+/// (any headless machine, CI) libwayland prints "error: XDG_RUNTIME_DIR is invalid or not set"
+/// twice, which reads as a failure. HomView computes without a window system, so when the
+/// variable is unset or not a folder it points it at a private empty folder, where the probe
+/// finds no display and stays quiet. Nothing else reads it.
+fn quiet_window_system_probe() {
+    let ok = std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| std::path::Path::new(&d).is_dir());
+    if ok {
+        return;
+    }
+    let user = std::env::var("USER").unwrap_or_else(|_| "user".into());
+    let dir = std::env::temp_dir().join(format!("homview-runtime-{user}"));
+    if std::fs::create_dir_all(&dir).is_ok() {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
+        }
+        std::env::set_var("XDG_RUNTIME_DIR", &dir);
+    }
 }
 
 /// The CPU twins, for stages that must not use the GPU (a frame beyond its buffer limits).
