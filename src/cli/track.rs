@@ -1,22 +1,35 @@
-//! `homview track`: tracks each sequence folder and writes `OUT_DIR/<seq>.txt`.
+//! `homview track`: tracks each sequence (or every sequence of a dataset root) and writes
+//! `OUT_DIR/<seq>.txt`. A batch carries on past a failed sequence and exits non-zero at the end.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{bail, Context};
+use homview::io::detections::{read_any, DetFormat, FrameSpace};
+use homview::io::Sequence;
 use homview::track::TrackOptions;
 
 use super::ComputeChoice;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Sequence folders (MOTChallenge layout with det/det.txt, or a folder of frames with
-    /// det/det.txt).
+    /// Sequence folders or dataset roots (a MOTChallenge split, a VisDrone-MOT split with
+    /// sequences/<seq>/, a UAVDT root with <seq>/ folders); every sequence inside is tracked.
     #[arg(required = true)]
     seq_dirs: Vec<PathBuf>,
     /// Where <seq>.txt results are written.
     #[arg(long)]
     out_dir: PathBuf,
+    /// Detections: a file (one sequence) or a folder with <seq>.txt, <seq>.json or <seq>/
+    /// (YOLO) per sequence. Default: each sequence's det/det.txt.
+    #[arg(long)]
+    det: Option<PathBuf>,
+    /// Layout of the detections (auto sniffs it and says what it chose).
+    #[arg(long, value_enum, default_value_t = DetFormat::Auto)]
+    det_format: DetFormat,
+    /// Keep only detections of these classes, e.g. --classes 1,4,5.
+    #[arg(long, value_delimiter = ',')]
+    classes: Option<Vec<i32>>,
     /// Key-frame interval (the same as --set fhe.h=N).
     #[arg(long)]
     h: Option<usize>,
@@ -34,34 +47,97 @@ pub struct Args {
     /// is a [track] setting); repeatable.
     #[arg(long = "set")]
     sets: Vec<String>,
-    /// Also write VisDrone-format results (with the class column).
+    /// Also write VisDrone-format results (with the class column) to OUT_DIR/visdrone/<seq>.txt.
     #[arg(long)]
     visdrone: bool,
     /// Turn VCIL (view-centric appearance) off.
     #[arg(long)]
     no_vcil: bool,
-    /// External embeddings from your own ReID model, replacing the built-in descriptor:
-    /// text lines `frame,left,top,width,height,v1,...,vD` matching det.txt lines.
+    /// External embeddings from your own ReID model, replacing the built-in descriptor: a file
+    /// (one sequence) or a folder of <seq>.txt, lines `frame,left,top,width,height,v1,...,vD`.
     #[arg(long)]
     embeddings: Option<PathBuf>,
     /// Replace results files that already exist (without it, existing results are an error).
     #[arg(long)]
     force: bool,
+    /// Leave sequences whose results exist alone (resume a batch).
+    #[arg(long, conflicts_with = "force")]
+    skip_existing: bool,
+    /// Track only shard I of N (0-based), every N-th sequence by name. Default: from
+    /// SLURM_ARRAY_TASK_ID / SLURM_ARRAY_TASK_COUNT, or JOB_COMPLETION_INDEX with
+    /// HOMVIEW_SHARD_COUNT (Kubernetes Indexed Job), else all.
+    #[arg(long, value_parser = parse_shard)]
+    shard: Option<(usize, usize)>,
 }
 
-/// Checks everything that can be checked before any tracking: the output folder, every
-/// sequence opens, results names are plain and distinct, nothing is overwritten without
-/// `--force`. Returns the sequences with their results file names.
-fn prepare(a: &Args) -> anyhow::Result<Vec<(homview::io::Sequence, String)>> {
+fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let (i, n) = s
+        .split_once('/')
+        .ok_or_else(|| format!("expected I/N such as 0/4, got {s:?}"))?;
+    let (i, n): (usize, usize) = (
+        i.trim().parse().map_err(|_| format!("bad shard index in {s:?}"))?,
+        n.trim().parse().map_err(|_| format!("bad shard count in {s:?}"))?,
+    );
+    if n == 0 || i >= n {
+        return Err(format!("shard {i}/{n}: need 0 <= I < N"));
+    }
+    Ok((i, n))
+}
+
+/// The shard from the environment of an array job, if any.
+fn shard_from_env() -> anyhow::Result<Option<(usize, usize)>> {
+    let var = |k: &str| std::env::var(k).ok().filter(|v| !v.is_empty());
+    let num = |k: &str, v: String| -> anyhow::Result<usize> {
+        v.trim().parse().with_context(|| format!("{k}={v:?} is not a whole number"))
+    };
+    if let (Some(id), Some(count)) = (var("SLURM_ARRAY_TASK_ID"), var("SLURM_ARRAY_TASK_COUNT")) {
+        let min = match var("SLURM_ARRAY_TASK_MIN") {
+            Some(m) => num("SLURM_ARRAY_TASK_MIN", m)?,
+            None => 0,
+        };
+        let (id, count) = (num("SLURM_ARRAY_TASK_ID", id)?, num("SLURM_ARRAY_TASK_COUNT", count)?);
+        let i = id.checked_sub(min).filter(|&i| i < count);
+        let i = i.with_context(|| format!("SLURM array task {id} outside {min}..{min}+{count}"))?;
+        return Ok(Some((i, count)));
+    }
+    if let Some(idx) = var("JOB_COMPLETION_INDEX") {
+        let count = var("HOMVIEW_SHARD_COUNT")
+            .context("JOB_COMPLETION_INDEX is set: set HOMVIEW_SHARD_COUNT to the job's completions")?;
+        let (i, n) = (num("JOB_COMPLETION_INDEX", idx)?, num("HOMVIEW_SHARD_COUNT", count)?);
+        anyhow::ensure!(n > 0 && i < n, "JOB_COMPLETION_INDEX {i} outside 0..{n}");
+        return Ok(Some((i, n)));
+    }
+    Ok(None)
+}
+
+/// One sequence to track and where its results go.
+struct Job {
+    dir: PathBuf,
+    seq: Sequence,
+    file: String,
+}
+
+/// Checks everything that can be checked before any tracking: the output folder, results
+/// names plain and distinct, nothing overwritten without `--force`. Sequences that do not open
+/// are returned as failures (the batch carries on without them).
+fn prepare(a: &Args, dirs: &[PathBuf]) -> anyhow::Result<(Vec<Job>, Vec<String>, usize)> {
     if a.out_dir.exists() && !a.out_dir.is_dir() {
         bail!("--out-dir {}: exists and is not a folder", a.out_dir.display());
     }
     std::fs::create_dir_all(&a.out_dir)
         .with_context(|| format!("--out-dir {}: cannot create it", a.out_dir.display()))?;
-    let mut out = Vec::new();
+    let mut jobs = Vec::new();
+    let mut failures = Vec::new();
+    let mut skipped = 0;
     let mut seen: std::collections::HashMap<String, PathBuf> = Default::default();
-    for dir in &a.seq_dirs {
-        let seq = homview::io::Sequence::open(dir)?;
+    for dir in dirs {
+        let seq = match Sequence::open(dir) {
+            Ok(s) => s,
+            Err(e) => {
+                failures.push(format!("{}: {e}", dir.display()));
+                continue;
+            }
+        };
         let file = homview::io::results_file_name(&seq.name)
             .map_err(|why| anyhow::anyhow!("{}: {why}", dir.display()))?;
         if let Some(first) = seen.insert(file.clone(), dir.clone()) {
@@ -72,21 +148,117 @@ fn prepare(a: &Args) -> anyhow::Result<Vec<(homview::io::Sequence, String)>> {
                 seq.name
             );
         }
-        let targets = [
-            a.out_dir.join(&file),
-            a.out_dir.join("visdrone").join(&file),
-        ];
-        for t in &targets[..if a.visdrone { 2 } else { 1 }] {
-            if t.exists() && !a.force {
+        let mut targets = vec![a.out_dir.join(&file)];
+        if a.visdrone {
+            targets.push(a.out_dir.join("visdrone").join(&file));
+        }
+        if targets.iter().all(|t| t.exists()) && a.skip_existing {
+            skipped += 1;
+            continue;
+        }
+        if let Some(t) = targets.iter().find(|t| t.exists()) {
+            if !a.force && !a.skip_existing {
                 bail!(
-                    "{} exists (pass --force to replace results files)",
+                    "{} exists (pass --force to replace results files, --skip-existing to keep them)",
                     t.display()
                 );
             }
         }
-        out.push((seq, file));
+        jobs.push(Job {
+            dir: dir.clone(),
+            seq,
+            file,
+        });
     }
-    Ok(out)
+    Ok((jobs, failures, skipped))
+}
+
+/// The detections file or folder of `seq` under `--det`, if one is there.
+fn detections_path(det: &Path, seq: &Sequence, single: bool) -> Option<PathBuf> {
+    if det.is_file() {
+        return single.then(|| det.to_path_buf());
+    }
+    let candidates = [
+        det.join(format!("{}.txt", seq.name)),
+        det.join(format!("{}.json", seq.name)),
+        det.join(&seq.name),
+    ];
+    candidates
+        .into_iter()
+        .find(|p| p.exists())
+        .or_else(|| single.then(|| det.to_path_buf()))
+}
+
+/// Tracks one job; returns the line to print.
+fn track_one(
+    compute: &homview::gpu::Compute,
+    a: &Args,
+    opts: &TrackOptions,
+    job: &Job,
+    single: bool,
+    label: &str,
+) -> anyhow::Result<String> {
+    let seq = &job.seq;
+    let mut opts = opts.clone();
+    if let Some(e) = &a.embeddings {
+        let file = if e.is_dir() {
+            e.join(format!("{}.txt", seq.name))
+        } else {
+            e.clone()
+        };
+        opts.embeddings = Some(std::sync::Arc::new(
+            homview::appearance::embeddings::Embeddings::read(&file)?,
+        ));
+    }
+    let space = FrameSpace {
+        frames: seq.len() as u32,
+        width: seq.width,
+        height: seq.height,
+    };
+    let (path, format) = match &a.det {
+        Some(det) => (
+            detections_path(det, seq, single).with_context(|| {
+                format!(
+                    "--det {}: no {1}.txt, {1}.json or {1}/ for this sequence",
+                    det.display(),
+                    seq.name
+                )
+            })?,
+            a.det_format,
+        ),
+        None => (
+            seq.det_path.clone().with_context(|| {
+                format!("{}: no det/det.txt (give detections with --det)", job.dir.display())
+            })?,
+            if a.det_format == DetFormat::Auto {
+                DetFormat::Mot
+            } else {
+                a.det_format
+            },
+        ),
+    };
+    let (rows, chosen) = read_any(&path, format, space, a.classes.as_deref())?;
+    if a.det_format == DetFormat::Auto && a.det.is_some() {
+        eprintln!("homview: {}: detections read as {}", path.display(), chosen.name());
+    }
+    let notes = rows.report(&path);
+    let bar = super::progress_bar(seq.len(), format!("{label} track {}", seq.name));
+    let (rows, s) = homview::track::track_detections(compute, seq, rows.rows, notes, &opts, &mut |done, _| {
+        bar.set_position(done as u64)
+    })?;
+    bar.finish_and_clear();
+    for note in &s.input_notes {
+        eprintln!("homview: warning: {note}");
+    }
+    let out = a.out_dir.join(&job.file);
+    homview::io::write_mot_results(&out, &rows)?;
+    if a.visdrone {
+        homview::io::write_visdrone_results(&a.out_dir.join("visdrone").join(&job.file), &rows)?;
+    }
+    Ok(format!(
+        "{label} {}: {} frames in {:.2} s ({:.1} fps, decoding included), {} tracks, {} homography fallbacks; ms/frame: decode wait {:.2}, homography {:.2}, appearance {:.2}, hmf {:.2}, assign {:.2} -> {}",
+        seq.name, s.frames, s.seconds, s.fps(), s.tracks, s.fallbacks, s.ms_decode, s.ms_homography, s.ms_appearance, s.ms_hmf, s.ms_assign, out.display()
+    ))
 }
 
 pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
@@ -107,44 +279,52 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
     if a.no_vcil {
         config.track.vcil = false;
     }
-    let sequences = prepare(&a)?;
+    // Every sequence of every root, sorted within each root; then this machine's shard.
+    let mut dirs = Vec::new();
+    for p in &a.seq_dirs {
+        let (layout, seqs) = homview::io::dataset::expand(p)?;
+        if layout != homview::io::dataset::Layout::Sequence {
+            eprintln!("homview: {}: {} with {} sequences", p.display(), layout.name(), seqs.len());
+        }
+        dirs.extend(seqs);
+    }
+    let shard = match a.shard {
+        Some(s) => Some(s),
+        None => shard_from_env()?,
+    };
+    if let Some((i, n)) = shard {
+        dirs = homview::io::dataset::shard(&dirs, i, n);
+        eprintln!("homview: shard {i}/{n}: {} sequences", dirs.len());
+    }
+    let (jobs, mut failures, skipped) = prepare(&a, &dirs)?;
+    if skipped > 0 {
+        eprintln!("homview: {skipped} sequences already have results (--skip-existing)");
+    }
     let compute = choice.open()?;
     let opts = TrackOptions {
         tracker: config.track.clone(),
         fhe: config.fhe_config(),
         use_fhe: !a.no_fhe,
-        embeddings: match &a.embeddings {
-            Some(p) => Some(std::sync::Arc::new(
-                homview::appearance::embeddings::Embeddings::read(p)?,
-            )),
-            None => None,
-        },
+        embeddings: None,
     };
+    let single = jobs.len() == 1 && dirs.len() == 1;
     let mut totals = (0usize, 0f64);
-    for (seq, file) in &sequences {
-        let dir = &seq.dir;
-        let bar = super::progress_bar(seq.len(), format!("track {}", seq.name));
-        let (rows, s) = homview::track::track_sequence(&compute, seq, &opts, &mut |done, _| {
-            bar.set_position(done as u64)
-        })
-        .with_context(|| format!("tracking {}", dir.display()))?;
-        bar.finish_and_clear();
-        for note in &s.input_notes {
-            eprintln!("homview: warning: {note}");
+    let started = std::time::Instant::now();
+    for (k, job) in jobs.iter().enumerate() {
+        let label = format!("[{}/{}]", k + 1, jobs.len());
+        match track_one(&compute, &a, &opts, job, single, &label) {
+            Ok(line) => {
+                println!("{line}");
+                totals.0 += job.seq.len();
+            }
+            Err(e) => {
+                eprintln!("homview: error: {}: {e:#}", job.dir.display());
+                failures.push(format!("{}: {e:#}", job.dir.display()));
+            }
         }
-        let out = a.out_dir.join(file);
-        homview::io::write_mot_results(&out, &rows)?;
-        if a.visdrone {
-            homview::io::write_visdrone_results(&a.out_dir.join("visdrone").join(file), &rows)?;
-        }
-        println!(
-            "{}: {} frames in {:.2} s ({:.1} fps, decoding included), {} tracks, {} homography fallbacks; ms/frame: decode wait {:.2}, homography {:.2}, appearance {:.2}, hmf {:.2}, assign {:.2} -> {}",
-            seq.name, s.frames, s.seconds, s.fps(), s.tracks, s.fallbacks, s.ms_decode, s.ms_homography, s.ms_appearance, s.ms_hmf, s.ms_assign, out.display()
-        );
-        totals.0 += s.frames;
-        totals.1 += s.seconds;
     }
-    if a.seq_dirs.len() > 1 {
+    totals.1 = started.elapsed().as_secs_f64();
+    if jobs.len() > 1 {
         println!(
             "all: {} frames in {:.2} s ({:.1} fps)",
             totals.0,
@@ -152,5 +332,12 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
             totals.0 as f64 / totals.1.max(1e-9)
         );
     }
-    Ok(ExitCode::SUCCESS)
+    if failures.is_empty() {
+        return Ok(ExitCode::SUCCESS);
+    }
+    eprintln!("homview: {} of {} sequences failed:", failures.len(), dirs.len());
+    for f in &failures {
+        eprintln!("  {f}");
+    }
+    Ok(ExitCode::FAILURE)
 }

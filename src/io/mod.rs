@@ -2,6 +2,8 @@
 //! results writers and a prefetching frame decoder. Knows nothing of tracking.
 
 mod error;
+pub mod dataset;
+pub mod detections;
 pub mod frames;
 pub mod mot;
 pub mod uavdt;

@@ -57,25 +57,45 @@ pub fn to_row(frame: usize, t: &Track) -> TrackRow {
     }
 }
 
-/// Tracks one sequence folder: its `det/det.txt` detections, frames decoded on a prefetch
-/// thread, offline FHE, HMF association, gap filling. Returns MOTChallenge result rows, sorted by
-/// frame and identity. `progress` is called with (frames done, frames in all).
+/// Tracks one sequence folder with its own `det/det.txt` detections (MOTChallenge columns);
+/// see [`track_detections`] for detections from anywhere else.
 pub fn track_sequence(
     compute: &Compute,
     seq: &Sequence,
     opts: &TrackOptions,
     progress: &mut dyn FnMut(usize, usize),
 ) -> crate::Result<(Vec<TrackRow>, TrackSummary)> {
+    let det_path = seq.det_path.as_ref().ok_or_else(|| {
+        IoError::invalid(&seq.dir, "no det/det.txt: HomView tracks given detections (--det)")
+    })?;
+    let read = crate::io::read_detections(det_path, Some(seq.len() as u32))?;
+    let notes = read.report(det_path);
+    track_detections(compute, seq, read.rows, notes, opts, progress)
+}
+
+/// Tracks one sequence with the given detections (every frame number within the sequence):
+/// frames decoded on a prefetch thread, offline FHE, HMF association, gap filling. Returns
+/// MOTChallenge result rows sorted by frame and identity; `input_notes` go into the summary.
+/// `progress` is called with (frames done, frames in all).
+pub fn track_detections(
+    compute: &Compute,
+    seq: &Sequence,
+    detections: Vec<Detection>,
+    input_notes: Vec<String>,
+    opts: &TrackOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> crate::Result<(Vec<TrackRow>, TrackSummary)> {
     let start = Instant::now();
     let n = seq.len();
-    let det_path = seq.det_path.as_ref().ok_or_else(|| {
-        IoError::invalid(&seq.dir, "no det/det.txt: HomView tracks given detections")
-    })?;
     let mut dets: Vec<Vec<Detection>> = vec![Vec::new(); n];
-    let read = crate::io::read_detections(det_path, Some(n as u32))?;
-    let input_notes = read.report(det_path);
-    for d in read.rows {
-        dets[d.frame as usize - 1].push(d);
+    for d in detections {
+        let slot = (d.frame as usize).checked_sub(1).filter(|&i| i < n).ok_or_else(|| {
+            crate::Error::Input(format!(
+                "{}: a detection in frame {}, the sequence has frames 1 to {n}",
+                seq.name, d.frame
+            ))
+        })?;
+        dets[slot].push(d);
     }
     let (w, h) = (seq.width as usize, seq.height as usize);
     let mut pipeline = Pipeline::new(compute, opts, Mode::Offline, w, h);
