@@ -1,0 +1,196 @@
+//! Detections from any detector and dataset layouts (issue 12): the same detections written as
+//! MOTChallenge, VisDrone, YOLO and COCO JSON give byte-identical tracking output; a dataset root
+//! tracks every sequence inside; batches carry on, resume and split into shards.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("homview-formats-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn homview(args: &[&str], envs: &[(&str, &str)]) -> (bool, String, String) {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_homview"));
+    c.args(["--backend", "cpu"]).args(args);
+    for (k, v) in envs {
+        c.env(k, v);
+    }
+    let o = c.output().unwrap();
+    let code = o.status.code().unwrap_or(-1);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(code != 101 && !err.contains("panicked"), "{args:?}: {err}");
+    (o.status.success(), String::from_utf8_lossy(&o.stdout).into_owned(), err)
+}
+
+fn synth(root: &Path, preset: &str, seed: u64, frames: usize) -> PathBuf {
+    let preset = match preset {
+        "pan" => homview::synth::Preset::Pan,
+        "turn" => homview::synth::Preset::Turn,
+        _ => homview::synth::Preset::Jerky,
+    };
+    let cfg = homview::synth::SynthConfig::new(preset, seed, frames, 320, 240);
+    homview::synth::generate(&cfg, root).unwrap().dir
+}
+
+fn track(seq: &Path, out: &Path, extra: &[&str]) -> String {
+    let mut a = vec![
+        "track",
+        seq.to_str().unwrap(),
+        "--out-dir",
+        out.to_str().unwrap(),
+        "--force",
+    ];
+    a.extend_from_slice(extra);
+    let (ok, _, err) = homview(&a, &[]);
+    assert!(ok, "{a:?}: {err}");
+    err
+}
+
+#[test]
+fn the_same_detections_in_every_format_track_identically() {
+    let d = tmpdir("same");
+    let seq = synth(&d.join("data"), "jerky", 2, 30);
+    let name = seq.file_name().unwrap().to_str().unwrap().to_string();
+    let (w, h) = (320.0, 240.0);
+    let dets = homview::io::read_detections(&seq.join("det/det.txt"), None).unwrap().rows;
+    assert!(dets.len() > 100);
+    // VisDrone columns (truncation, occlusion 0).
+    let mut vd = String::new();
+    // YOLO: one file per frame, normalised centre and size; COCO: a JSON list.
+    let yolo = d.join("yolo");
+    std::fs::create_dir_all(&yolo).unwrap();
+    let mut per_frame: std::collections::BTreeMap<u32, String> = Default::default();
+    let mut coco = Vec::new();
+    for x in &dets {
+        let b = x.bbox;
+        vd.push_str(&format!(
+            "{},-1,{},{},{},{},{},{},0,0\n",
+            x.frame, b.left, b.top, b.width, b.height, x.score, x.class
+        ));
+        per_frame.entry(x.frame).or_default().push_str(&format!(
+            "{} {:.15} {:.15} {:.15} {:.15} {}\n",
+            x.class,
+            (b.left + b.width / 2.0) / w,
+            (b.top + b.height / 2.0) / h,
+            b.width / w,
+            b.height / h,
+            x.score
+        ));
+        coco.push(serde_json::json!({
+            "image_id": x.frame, "bbox": [b.left, b.top, b.width, b.height],
+            "score": x.score, "category_id": x.class
+        }));
+    }
+    std::fs::write(d.join("vd.txt"), vd).unwrap();
+    for (f, text) in &per_frame {
+        std::fs::write(yolo.join(format!("{f:06}.txt")), text).unwrap();
+    }
+    std::fs::write(d.join("coco.json"), serde_json::to_string(&coco).unwrap()).unwrap();
+
+    let reference = d.join("out-mot");
+    track(&seq, &reference, &[]);
+    let expected = std::fs::read(reference.join(format!("{name}.txt"))).unwrap();
+    assert!(expected.len() > 1000);
+    for (det, fmt) in [
+        (d.join("vd.txt"), "visdrone"),
+        (yolo.clone(), "yolo"),
+        (d.join("coco.json"), "coco"),
+        (seq.join("det/det.txt"), "mot"),
+    ] {
+        for given in [fmt, "auto"] {
+            let out = d.join(format!("out-{fmt}-{given}"));
+            let err = track(&seq, &out, &["--det", det.to_str().unwrap(), "--det-format", given]);
+            if given == "auto" {
+                assert!(err.contains(&format!("read as {fmt}")), "{fmt}: {err}");
+            }
+            let got = std::fs::read(out.join(format!("{name}.txt"))).unwrap();
+            assert!(got == expected, "{fmt} ({given}) differs from det.txt");
+        }
+    }
+    // --classes keeps only the listed classes.
+    let out = d.join("out-classes");
+    track(&seq, &out, &["--classes", "4"]);
+    let text = std::fs::read_to_string(out.join(format!("{name}.txt"))).unwrap();
+    let only_cars = homview::io::read_detections(&seq.join("det/det.txt"), None)
+        .unwrap()
+        .rows
+        .iter()
+        .all(|x| x.class == 4);
+    assert!(!only_cars && !text.is_empty() && text.len() < expected.len());
+}
+
+#[test]
+fn dataset_roots_batches_and_shards() {
+    let d = tmpdir("roots");
+    // A VisDrone-MOT-style split: sequences/<seq>/0000001.jpg, detections in a folder.
+    let data = d.join("data");
+    let a = synth(&data, "pan", 3, 12);
+    let b = synth(&data, "turn", 4, 12);
+    let root = d.join("visdrone");
+    let dets = d.join("dets");
+    std::fs::create_dir_all(root.join("sequences")).unwrap();
+    std::fs::create_dir_all(&dets).unwrap();
+    for s in [&a, &b] {
+        let name = s.file_name().unwrap().to_str().unwrap();
+        let dst = root.join("sequences").join(name);
+        std::fs::create_dir_all(&dst).unwrap();
+        for e in std::fs::read_dir(s.join("img1")).unwrap().flatten() {
+            let n = e.file_name().to_string_lossy().replace("00", "0"); // 000001.jpg -> 0001.jpg style names
+            std::fs::copy(e.path(), dst.join(n)).unwrap();
+        }
+        std::fs::copy(s.join("det/det.txt"), dets.join(format!("{name}.txt"))).unwrap();
+    }
+    let out = d.join("out");
+    let (ok, stdout, err) = homview(
+        &["track", root.to_str().unwrap(), "--det", dets.to_str().unwrap(), "--out-dir", out.to_str().unwrap()],
+        &[],
+    );
+    assert!(ok, "{err}");
+    assert!(err.contains("VisDrone-MOT split with 2 sequences"), "{err}");
+    assert!(stdout.contains("[1/2]") && stdout.contains("[2/2]"), "{stdout}");
+    assert_eq!(std::fs::read_dir(&out).unwrap().count(), 2);
+    // Resume: nothing left to do.
+    let (ok, _, err) = homview(
+        &["track", root.to_str().unwrap(), "--det", dets.to_str().unwrap(), "--out-dir", out.to_str().unwrap(), "--skip-existing"],
+        &[],
+    );
+    assert!(ok && err.contains("2 sequences already have results"), "{err}");
+    // Shards: each of two machines takes one; SLURM's variables choose the same split.
+    for (i, env) in [(0, "1"), (1, "2")] {
+        let so = d.join(format!("shard{i}"));
+        let shard = format!("{i}/2");
+        let (ok, stdout, err) = homview(
+            &["track", root.to_str().unwrap(), "--det", dets.to_str().unwrap(), "--out-dir", so.to_str().unwrap(), "--shard", &shard],
+            &[],
+        );
+        assert!(ok && stdout.contains("[1/1]"), "{err}");
+        let se = d.join(format!("slurm{i}"));
+        let (ok, _, err) = homview(
+            &["track", root.to_str().unwrap(), "--det", dets.to_str().unwrap(), "--out-dir", se.to_str().unwrap()],
+            &[("SLURM_ARRAY_TASK_ID", env), ("SLURM_ARRAY_TASK_COUNT", "2"), ("SLURM_ARRAY_TASK_MIN", "1")],
+        );
+        assert!(ok, "{err}");
+        let names = |p: &Path| {
+            let mut v: Vec<_> = std::fs::read_dir(p).unwrap().flatten().map(|e| e.file_name()).collect();
+            v.sort();
+            v
+        };
+        assert_eq!(names(&so), names(&se));
+        assert_eq!(names(&so).len(), 1);
+    }
+    // One bad sequence does not stop the batch: it is reported and the exit status is 1.
+    let broken = root.join("sequences").join("zz-broken");
+    std::fs::create_dir_all(&broken).unwrap();
+    std::fs::write(broken.join("0000001.jpg"), b"not a jpeg").unwrap();
+    let out2 = d.join("out2");
+    let (ok, _, err) = homview(
+        &["track", root.to_str().unwrap(), "--det", dets.to_str().unwrap(), "--out-dir", out2.to_str().unwrap()],
+        &[],
+    );
+    assert!(!ok, "a failed sequence makes the batch fail");
+    assert!(err.contains("1 of 3 sequences failed") && err.contains("zz-broken"), "{err}");
+    assert_eq!(std::fs::read_dir(&out2).unwrap().count(), 2, "the others were tracked");
+}
