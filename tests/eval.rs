@@ -469,3 +469,97 @@ fn eval_on_a_synthetic_sequence_with_gt_and_perturbed_results() {
     assert!(worse.mota < 0.8 && worse.loc_a < 0.95);
     let _ = std::fs::remove_dir_all(&root);
 }
+
+/// The VisDrone toolkit's aggregate, worked by hand: counts are summed over classes and
+/// sequences (not averaged over classes).
+///
+/// Sequence v1, two frames: two pedestrians (ids 1, 2) tracked perfectly (4 TP); one car (id 3)
+/// matched in frame 1 only (1 TP, 1 FN) and a false car in frame 2 (1 FP, another track).
+/// Sequence v2: one car in one frame, not tracked (1 FN).
+/// Summed: 7 GT boxes, FN 2, FP 1, IDSW 0 -> MOTA = 1 - 3/7; IDTP 5, IDFN 2, IDFP 1 ->
+/// IDF1 = 10/13. The class mean would give MOTA (1 + 0)/2 = 0.5 on v1 alone.
+#[test]
+fn visdrone_aggregate_sums_counts_over_classes_and_sequences() {
+    let root = std::env::temp_dir().join(format!("homview-vd-agg-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let ann = root.join("gt/annotations");
+    let res = root.join("res");
+    std::fs::create_dir_all(&ann).unwrap();
+    std::fs::create_dir_all(&res).unwrap();
+    // frame,id,l,t,w,h,score(considered),category,truncation,occlusion
+    std::fs::write(
+        ann.join("v1.txt"),
+        "1,1,10,10,10,20,1,1,0,0\n1,2,40,10,10,20,1,1,0,0\n1,3,100,100,40,20,1,4,0,0\n\
+         2,1,11,10,10,20,1,1,0,0\n2,2,41,10,10,20,1,1,0,0\n2,3,102,100,40,20,1,4,0,0\n",
+    )
+    .unwrap();
+    std::fs::write(ann.join("v2.txt"), "1,1,50,50,40,20,1,4,0,0\n").unwrap();
+    std::fs::write(
+        res.join("v1.txt"),
+        "1,7,10,10,10,20,0.9,1,-1,-1\n1,8,40,10,10,20,0.9,1,-1,-1\n1,9,100,100,40,20,0.9,4,-1,-1\n\
+         2,7,11,10,10,20,0.9,1,-1,-1\n2,8,41,10,10,20,0.9,1,-1,-1\n2,10,300,300,40,20,0.9,4,-1,-1\n",
+    )
+    .unwrap();
+    std::fs::write(res.join("v2.txt"), "").unwrap();
+    let report = evaluate_dirs(&EvalRequest {
+        gt_root: root.join("gt"),
+        res_dir: res.clone(),
+        seqs: None,
+        protocol: Protocol::Default, // VisDrone ground truth: the toolkit's protocol is chosen
+        allow_missing: false,
+    })
+    .unwrap();
+    let c = &report.combined;
+    assert_eq!((c.fn_, c.fp, c.idsw), (2, 1, 0), "{c:?}");
+    assert!((c.mota - (1.0 - 3.0 / 7.0)).abs() < 1e-12, "MOTA {}", c.mota);
+    assert!((c.idf1 - 10.0 / 13.0).abs() < 1e-12, "IDF1 {}", c.idf1);
+    let v1 = &report.sequences["v1"];
+    assert!((v1.mota - (1.0 - 2.0 / 6.0)).abs() < 1e-12, "v1 MOTA {}", v1.mota);
+    assert!(report.table().contains("VisDrone-MOT"));
+    // Results without a class cannot be scored per class: an error, not zeros.
+    std::fs::write(res.join("v2.txt"), "1,4,50,50,40,20,0.9,-1,-1,-1\n").unwrap();
+    let e = evaluate_dirs(&EvalRequest {
+        gt_root: root.join("gt"),
+        res_dir: res,
+        seqs: None,
+        protocol: Protocol::Visdrone,
+        allow_missing: false,
+    })
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("v2.txt") && e.contains("no class"), "{e}");
+}
+
+/// UAVDT ground truth is read as UAVDT (not as VisDrone), with its ignore regions.
+#[test]
+fn uavdt_ground_truth_with_ignore_regions() {
+    let root = std::env::temp_dir().join(format!("homview-uavdt-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    std::fs::create_dir_all(root.join("gt/GT")).unwrap();
+    std::fs::create_dir_all(root.join("res")).unwrap();
+    // frame,id,l,t,w,h,out_of_view,occlusion,category (1 car)
+    std::fs::write(
+        root.join("gt/GT/M0101_gt_whole.txt"),
+        "1,1,10,10,40,20,1,1,1\n2,1,12,10,40,20,1,1,1\n",
+    )
+    .unwrap();
+    // An ignored region where the tracker reports a car nobody annotated.
+    std::fs::write(root.join("gt/GT/M0101_gt_ignore.txt"), "1,-1,200,200,100,100,1,1,1\n").unwrap();
+    std::fs::write(
+        root.join("res/M0101.txt"),
+        "1,5,10,10,40,20,0.9,4,-1,-1\n2,5,12,10,40,20,0.9,4,-1,-1\n1,6,220,220,30,30,0.9,4,-1,-1\n",
+    )
+    .unwrap();
+    let report = evaluate_dirs(&EvalRequest {
+        gt_root: root.join("gt"),
+        res_dir: root.join("res"),
+        seqs: None,
+        protocol: Protocol::Default,
+        allow_missing: false,
+    })
+    .unwrap();
+    let c = &report.combined;
+    assert_eq!((c.fn_, c.fp, c.idsw), (0, 0, 0), "the box in the ignored region is not an FP");
+    assert!((c.mota - 1.0).abs() < 1e-12);
+    assert!(report.table().contains("UAVDT"));
+}

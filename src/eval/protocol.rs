@@ -18,7 +18,8 @@ pub enum Protocol {
     /// removed, then only pedestrian (class 1) GT with flag != 0 evaluated.
     Mot17,
     /// VisDrone-MOT: classes 1, 4, 5, 6, 9 evaluated separately; boxes inside ignored regions
-    /// (class 0 and 11) dropped; results per class and their mean.
+    /// (class 0 and 11) dropped; counts summed over classes and sequences, as the toolkit's
+    /// `evaluateTrackB.m` aggregates (results need their class column).
     Visdrone,
 }
 
@@ -115,6 +116,16 @@ pub fn evaluate_sequence(
             })
         }
         Protocol::Visdrone => {
+            if let Some(r) = tracker.iter().find(|r| r.class < 0) {
+                return Err(super::data::InvalidData {
+                    message: format!(
+                        "{name}: track {} in frame {} has no class (-1): the VisDrone protocol \
+                         scores per class (write results with their class column, `--visdrone`)",
+                        r.id, r.frame
+                    ),
+                    in_ground_truth: false,
+                });
+            }
             let mut per_class = Vec::new();
             let mut total = Stats::default();
             for (class, cname) in VISDRONE_CLASSES {

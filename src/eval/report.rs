@@ -38,15 +38,75 @@ pub struct EvalReport {
     #[serde(skip)]
     /// Sequence names in the order they were scored.
     pub order: Vec<String>,
+    /// The ground truth's layout (MOTChallenge, VisDrone-MOT, UAVDT), shown in the table.
+    #[serde(skip)]
+    pub gt_format: Option<GtFormat>,
+    /// The protocol the figures were computed under, shown in the table.
+    #[serde(skip)]
+    pub protocol: Protocol,
 }
 
-fn gt_path(root: &Path, seq: &str) -> Option<PathBuf> {
+/// The layout of a ground-truth file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum GtFormat {
+    /// MOTChallenge `<seq>/gt/gt.txt`.
+    Mot,
+    /// VisDrone-MOT `annotations/<seq>.txt`.
+    Visdrone,
+    /// UAVDT `GT/<seq>_gt_whole.txt` (with `GT/<seq>_gt_ignore.txt`).
+    Uavdt,
+}
+
+impl GtFormat {
+    /// The name shown in reports.
+    pub fn name(&self) -> &'static str {
+        match self {
+            GtFormat::Mot => "MOTChallenge",
+            GtFormat::Visdrone => "VisDrone-MOT",
+            GtFormat::Uavdt => "UAVDT",
+        }
+    }
+}
+
+fn gt_path(root: &Path, seq: &str) -> Option<(PathBuf, GtFormat)> {
     let mot = root.join(seq).join("gt").join("gt.txt");
     if mot.exists() {
-        return Some(mot);
+        return Some((mot, GtFormat::Mot));
     }
     let vd = root.join("annotations").join(format!("{seq}.txt"));
-    vd.exists().then_some(vd)
+    if vd.exists() {
+        return Some((vd, GtFormat::Visdrone));
+    }
+    let ua = root.join("GT").join(format!("{seq}_gt_whole.txt"));
+    ua.exists().then_some((ua, GtFormat::Uavdt))
+}
+
+/// Ground truth of one sequence in its format; UAVDT's ignore regions join as class 0 rows
+/// (what the VisDrone protocol treats as ignored regions).
+fn read_ground_truth(
+    root: &Path,
+    seq: &str,
+    file: &Path,
+    format: GtFormat,
+    seq_len: Option<u32>,
+) -> Result<Vec<crate::io::mot::GtBox>, IoError> {
+    Ok(match format {
+        GtFormat::Mot => read_gt(file, seq_len)?.rows,
+        GtFormat::Visdrone => crate::io::visdrone::read_annotations(file)?.rows,
+        GtFormat::Uavdt => {
+            let mut rows = crate::io::uavdt::read_annotations(file)?.rows;
+            let ignore = root.join("GT").join(format!("{seq}_gt_ignore.txt"));
+            if ignore.exists() {
+                for mut g in crate::io::uavdt::read_annotations(&ignore)?.rows {
+                    g.class = 0;
+                    rows.push(g);
+                }
+                rows.sort_by_key(|g| g.frame);
+            }
+            rows
+        }
+    })
 }
 
 fn discover(root: &Path) -> Result<Vec<String>, IoError> {
@@ -83,11 +143,21 @@ fn discover(root: &Path) -> Result<Vec<String>, IoError> {
             }
         }
     }
+    let uavdt = root.join("GT");
+    if seqs.is_empty() && uavdt.is_dir() {
+        for e in std::fs::read_dir(&uavdt).map_err(|e| IoError::file(&uavdt, e))? {
+            let p = e.map_err(|e| IoError::file(&uavdt, e))?.path();
+            let name = p.file_name().unwrap_or_default().to_string_lossy().into_owned();
+            if let Some(seq) = name.strip_suffix("_gt_whole.txt") {
+                seqs.push(seq.to_string());
+            }
+        }
+    }
     seqs.sort();
     if seqs.is_empty() {
         return Err(IoError::invalid(
             root,
-            "no sequences found (expected <seq>/gt/gt.txt or annotations/<seq>.txt)",
+            "no sequences found (expected <seq>/gt/gt.txt, annotations/<seq>.txt or GT/<seq>_gt_whole.txt)",
         ));
     }
     Ok(seqs)
@@ -120,23 +190,36 @@ pub fn evaluate_dirs(req: &EvalRequest) -> Result<EvalReport, IoError> {
         classes: Default::default(),
         warnings: Vec::new(),
         order: seqs.clone(),
+        gt_format: None,
+        protocol: req.protocol,
     };
     let mut total = Stats::default();
     let mut class_totals: Vec<(&'static str, Stats)> = Vec::new();
     for seq in &seqs {
-        let gt_file = gt_path(&req.gt_root, seq).ok_or_else(|| {
+        let (gt_file, format) = gt_path(&req.gt_root, seq).ok_or_else(|| {
             IoError::invalid(
                 &req.gt_root.join(seq),
-                "no gt/gt.txt (nor annotations/<seq>.txt) for this sequence",
+                "no gt/gt.txt (nor annotations/<seq>.txt, GT/<seq>_gt_whole.txt) for this sequence",
             )
         })?;
+        if report.gt_format.is_some_and(|f| f != format) {
+            return Err(IoError::invalid(&gt_file, "ground truth of mixed layouts in one root"));
+        }
+        report.gt_format = Some(format);
+        // VisDrone and UAVDT have classes and ignored regions: scored as the VisDrone toolkit
+        // does unless a protocol was asked for.
+        let protocol = match (req.protocol, format) {
+            (Protocol::Default, GtFormat::Visdrone | GtFormat::Uavdt) => Protocol::Visdrone,
+            (p, _) => p,
+        };
+        report.protocol = protocol;
         let ini = req.gt_root.join(seq).join("seqinfo.ini");
         let seq_len = if ini.exists() {
             Some(SeqInfo::read(&ini)?.length)
         } else {
             None
         };
-        let gt = read_gt(&gt_file, seq_len)?.rows;
+        let gt = read_ground_truth(&req.gt_root, seq, &gt_file, format, seq_len)?;
         let res_file = req.res_dir.join(format!("{seq}.txt"));
         let res = if res_file.exists() {
             read_results(&res_file, seq_len)?.rows
@@ -160,15 +243,14 @@ pub fn evaluate_dirs(req: &EvalRequest) -> Result<EvalReport, IoError> {
             .chain(res.iter().map(|r| r.frame))
             .max()
             .unwrap_or(0) as usize;
-        let r = evaluate_sequence(seq, &gt, &res, frames, req.protocol).map_err(|m| {
+        let r = evaluate_sequence(seq, &gt, &res, frames, protocol).map_err(|m| {
             let file = if m.in_ground_truth { &gt_file } else { &res_file };
             IoError::invalid(file, m.message)
         })?;
-        if req.protocol == Protocol::Visdrone {
-            let per: Vec<Summary> = r.per_class.iter().map(|(_, s)| s.summary()).collect();
-            report
-                .sequences
-                .insert(seq.clone(), Summary::class_mean(&per));
+        // Per sequence (and combined, below) the counts are summed over classes, as the
+        // VisDrone toolkit aggregates.
+        report.sequences.insert(seq.clone(), r.stats.summary());
+        if protocol == Protocol::Visdrone {
             if class_totals.is_empty() {
                 class_totals = r
                     .per_class
@@ -179,27 +261,32 @@ pub fn evaluate_dirs(req: &EvalRequest) -> Result<EvalReport, IoError> {
             for (t, (_, s)) in class_totals.iter_mut().zip(&r.per_class) {
                 t.1.add(s);
             }
-        } else {
-            report.sequences.insert(seq.clone(), r.stats.summary());
         }
         total.add(&r.stats);
     }
-    if req.protocol == Protocol::Visdrone {
-        let per: Vec<Summary> = class_totals.iter().map(|(_, s)| s.summary()).collect();
-        report.combined = Summary::class_mean(&per);
-        for (n, s) in &class_totals {
-            report.classes.insert(n.to_string(), s.summary());
-        }
-    } else {
-        report.combined = total.summary();
+    for (n, s) in &class_totals {
+        report.classes.insert(n.to_string(), s.summary());
     }
+    report.combined = total.summary();
     Ok(report)
 }
 
 impl EvalReport {
     /// A readable table: one row per sequence, then COMBINED (and VisDrone's classes).
     pub fn table(&self) -> String {
-        let mut s = format!(
+        let mut s = match self.gt_format {
+            Some(f) => format!(
+                "ground truth: {}, protocol: {}\n",
+                f.name(),
+                match self.protocol {
+                    Protocol::Default => "default",
+                    Protocol::Mot17 => "mot17",
+                    Protocol::Visdrone => "visdrone (counts summed over classes and sequences)",
+                }
+            ),
+            None => String::new(),
+        };
+        s += &format!(
             "{:<24} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>7} {:>7} {:>7} {:>5} {:>5} {:>5} {:>6}\n",
             "sequence", "HOTA", "DetA", "AssA", "LocA", "MOTA", "MOTP", "IDF1", "IDP", "IDSW", "FP", "FN", "MT", "PT", "ML", "Frag"
         );
