@@ -116,6 +116,14 @@ impl Config {
         check(&mut e, "track", "lost_buffer", t.lost_buffer, 0, 100_000);
         check(&mut e, "track", "offscreen_buffer", t.offscreen_buffer, 0, 100_000);
         check(&mut e, "track", "interpolate_gaps", t.interpolate_gaps, 0, 10_000);
+        for (name, v) in [
+            ("lost_buffer_s", t.lost_buffer_s),
+            ("offscreen_buffer_s", t.offscreen_buffer_s),
+        ] {
+            if let Some(v) = v {
+                check(&mut e, "track", name, v, 0.0, 3600.0);
+            }
+        }
         if t.low_score > t.high_score {
             e.push(format!(
                 "[track] low_score = {} must not exceed high_score = {}",
@@ -214,6 +222,10 @@ impl Config {
                 .split_once('=')
                 .ok_or_else(|| bad(s, "expected table.key=value".into()))?;
             let (table, key) = k.trim().split_once('.').unwrap_or(("track", k.trim()));
+            let key = match crate::track::config::ALIASES.iter().find(|a| a.0 == key) {
+                Some(&(_, name)) if table == "track" => name,
+                _ => key,
+            };
             let Some((_, struct_name, source)) = TABLES.iter().find(|t| t.0 == table) else {
                 let names: Vec<&str> = TABLES.iter().map(|t| t.0).collect();
                 return Err(bad(s, format!("no table {table:?} (tables: {})", names.join(", "))));
@@ -295,7 +307,13 @@ mod tests {
                     "[{table}] {key} has no doc comment in {struct_name}"
                 );
             }
-            assert_eq!(docs.len(), values.len() + usize::from(table == "features"));
+            // Fields without a default value (None) are not serialized.
+            let unset = match table {
+                "features" => 1,
+                "track" => 2,
+                _ => 0,
+            };
+            assert_eq!(docs.len(), values.len() + unset, "[{table}]");
         }
     }
 
@@ -337,6 +355,13 @@ mod tests {
         for bad in ["fhe.nope=1", "nope.h=1", "fhe.h", "fhe.h=\"x\""] {
             assert!(Config::default().with_overrides(&[bad.into()]).is_err(), "{bad}");
         }
+        let byte = Config::default()
+            .with_overrides(&["track_buffer=60".into(), "track.track_high_thresh=0.7".into()])
+            .unwrap();
+        assert_eq!((byte.track.lost_buffer, byte.track.high_score), (60, 0.7));
+        let file = Config::from_toml_str("[track]\ntrack_buffer = 45\nlost_buffer_s = 2.0\n").unwrap();
+        assert_eq!(file.track.lost_buffer, 45);
+        assert_eq!(file.track.for_frame_rate(25.0).lost_buffer, 50);
         let old = Config::from_toml_str("high_score = 0.7\n[fhe]\nh = 5\n").unwrap();
         assert_eq!((old.track.high_score, old.fhe.h), (0.7, 5));
         assert!(Config::from_toml_str("[fhe]\nhh = 5\n").is_err());

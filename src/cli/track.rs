@@ -200,6 +200,7 @@ fn track_one(
 ) -> anyhow::Result<String> {
     let seq = &job.seq;
     let mut opts = opts.clone();
+    opts.tracker = opts.tracker.for_frame_rate(seq.frame_rate);
     if let Some(e) = &a.embeddings {
         let file = if e.is_dir() {
             e.join(format!("{}.txt", seq.name))

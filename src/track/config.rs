@@ -8,11 +8,14 @@ use serde::{Deserialize, Serialize};
 #[serde(default, deny_unknown_fields)]
 pub struct TrackerConfig {
     /// Detections at or above this score take part in the first association stage.
+    #[serde(alias = "track_high_thresh")]
     pub high_score: f32,
     /// Detections below this score are ignored; those between it and `high_score` take part
     /// in the second stage.
+    #[serde(alias = "track_low_thresh")]
     pub low_score: f32,
     /// An unmatched high-score detection starts a track only at or above this score.
+    #[serde(alias = "new_track_thresh")]
     pub new_track_score: f32,
     /// First stage: smallest HMF (IoU) of an accepted match.
     pub match_high: f32,
@@ -22,6 +25,7 @@ pub struct TrackerConfig {
     pub match_tentative: f32,
     /// Frames a lost track is kept for re-identification, counting only frames in which its
     /// projected box is inside the view ...
+    #[serde(alias = "track_buffer")]
     pub lost_buffer: usize,
     /// ... and at most this many frames in all (the camera may come back to an object that left
     /// the view; 0 counts every lost frame, as ByteTrack does).
@@ -69,6 +73,12 @@ pub struct TrackerConfig {
     pub slot_same_view: f32,
     /// Views closer than this (radians of rotation, or log-scale units) are the same view.
     pub slot_view_radius: f32,
+    /// `lost_buffer` in seconds instead of frames: when set, it replaces `lost_buffer` scaled by
+    /// each sequence's frame rate.
+    pub lost_buffer_s: Option<f32>,
+    /// `offscreen_buffer` in seconds instead of frames: when set, it replaces
+    /// `offscreen_buffer` scaled by each sequence's frame rate.
+    pub offscreen_buffer_s: Option<f32>,
 }
 
 impl Default for TrackerConfig {
@@ -101,11 +111,37 @@ impl Default for TrackerConfig {
             slot_momentum: 0.2,
             slot_same_view: 0.7,
             slot_view_radius: 0.35,
+            lost_buffer_s: None,
+            offscreen_buffer_s: None,
         }
     }
 }
 
+/// Names users know from ByteTrack and BoT-SORT that mean the same as HomView's (`[track]`
+/// keys, accepted in files and by `--set`). ByteTrack's `match_thresh` is not among them: it
+/// bounds the cost 1 - IoU, the inverse of `match_high`.
+pub const ALIASES: [(&str, &str); 4] = [
+    ("track_high_thresh", "high_score"),
+    ("track_low_thresh", "low_score"),
+    ("new_track_thresh", "new_track_score"),
+    ("track_buffer", "lost_buffer"),
+];
+
 impl TrackerConfig {
+    /// The settings for a sequence at `fps` frames per second: the buffers given in seconds
+    /// (`lost_buffer_s`, `offscreen_buffer_s`) become frames.
+    pub fn for_frame_rate(&self, fps: f32) -> Self {
+        let mut c = self.clone();
+        let frames = |s: f32| (s * fps).round().max(0.0) as usize;
+        if let Some(s) = self.lost_buffer_s {
+            c.lost_buffer = frames(s);
+        }
+        if let Some(s) = self.offscreen_buffer_s {
+            c.offscreen_buffer = frames(s);
+        }
+        c
+    }
+
     /// The view-slot settings (VCIL).
     pub fn slot_config(&self) -> crate::appearance::slots::SlotConfig {
         crate::appearance::slots::SlotConfig {
