@@ -10,6 +10,13 @@ if ! ls /usr/share/vulkan/icd.d/*.json >/dev/null 2>&1; then
   $SUDO apt-get update
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y mesa-vulkan-drivers libvulkan1
 fi
+if ! command -v ffmpeg >/dev/null 2>&1; then
+  echo "ffmpeg not found: installing it (the video input tests use it)"
+  SUDO=""
+  [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y ffmpeg
+fi
 # Lint and documentation gates first (fast, and they fail loudly): no clippy warning anywhere,
 # and every public item documented.
 cargo clippy --release --all-targets -- -D warnings

@@ -194,3 +194,55 @@ fn dataset_roots_batches_and_shards() {
     assert!(err.contains("1 of 3 sequences failed") && err.contains("zz-broken"), "{err}");
     assert_eq!(std::fs::read_dir(&out2).unwrap().count(), 2, "the others were tracked");
 }
+
+/// A video encoded from a synthetic sequence's frames tracks within 1 HOTA point of the JPEG
+/// folder (issue 12, video in).
+#[test]
+fn a_video_tracks_like_its_frames() {
+    let d = tmpdir("video");
+    let seq = synth(&d.join("data"), "pan", 5, 40);
+    let name = seq.file_name().unwrap().to_str().unwrap().to_string();
+    let video = d.join(format!("{name}.mp4"));
+    let st = Command::new("ffmpeg")
+        .args(["-v", "error", "-y", "-framerate", "30", "-i"])
+        .arg(seq.join("img1/%06d.jpg"))
+        .args(["-c:v", "libx264", "-crf", "12", "-pix_fmt", "yuv444p"])
+        .arg(&video)
+        .status()
+        .expect("ffmpeg is installed (scripts/test.sh installs it)");
+    assert!(st.success());
+    let s = homview::io::Sequence::open(&video).unwrap();
+    assert_eq!((s.len(), s.width, s.height), (40, 320, 240));
+    let det = seq.join("det/det.txt");
+    let (ok, _, err) = homview(
+        &["track", video.to_str().unwrap(), "--det", det.to_str().unwrap(), "--out-dir", d.join("v").to_str().unwrap()],
+        &[],
+    );
+    assert!(ok, "{err}");
+    track(&seq, &d.join("j"), &[]);
+    let score = |res: &Path| {
+        homview::eval::evaluate_dirs(&homview::eval::EvalRequest {
+            gt_root: d.join("data"),
+            res_dir: res.to_path_buf(),
+            seqs: Some(vec![name.clone()]),
+            protocol: homview::eval::Protocol::Default,
+            allow_missing: false,
+        })
+        .unwrap()
+        .combined
+        .hota
+    };
+    let (hv, hj) = (score(&d.join("v")), score(&d.join("j")));
+    assert!(hj > 0.3, "JPEG folder HOTA {hj}");
+    eprintln!("HOTA: video {hv:.4}, JPEG frames {hj:.4}");
+    assert!((hv - hj).abs() < 0.01, "video HOTA {hv} vs frames {hj}");
+    // A missing decoder is a clear error, not a panic.
+    let o = Command::new(env!("CARGO_BIN_EXE_homview"))
+        .args(["--backend", "cpu", "track", video.to_str().unwrap(), "--det", det.to_str().unwrap(), "--out-dir"])
+        .arg(d.join("x"))
+        .env("PATH", "/nonexistent")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("install ffmpeg"), "{err}");
+}

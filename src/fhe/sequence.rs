@@ -96,8 +96,7 @@ pub fn run_sequence(
     let mut engine = FheEngine::new(compute, cfg.clone(), w, h);
     let mut to_prev = vec![Homography::identity(); n];
     let mut diags = Vec::with_capacity(n);
-    let frames =
-        crate::io::FramePrefetcher::new(seq.frames.clone(), Some((seq.width, seq.height)), 4);
+    let frames = seq.prefetch(4);
     let mut take = |emitted: Vec<super::Emitted>, diags: &mut Vec<FrameDiag>| {
         for e in emitted {
             to_prev[e.index] = e.to_prev;

@@ -63,8 +63,14 @@ fn subfolders(dir: &Path) -> Result<Vec<PathBuf>, IoError> {
 
 /// The layout of `path` and the sequence folders it holds, sorted by name.
 pub fn expand(path: &Path) -> Result<(Layout, Vec<PathBuf>), IoError> {
+    if path.is_file() && super::video::is_video(path) {
+        return Ok((Layout::Sequence, vec![path.to_path_buf()]));
+    }
     if !path.is_dir() {
-        return Err(IoError::invalid(path, "not a folder (a sequence folder or a dataset root)"));
+        return Err(IoError::invalid(
+            path,
+            "not a video file nor a folder (a sequence folder or a dataset root)",
+        ));
     }
     if is_sequence(path) {
         return Ok((Layout::Sequence, vec![path.to_path_buf()]));

@@ -104,6 +104,21 @@ impl FramePrefetcher {
     }
 }
 
+impl FramePrefetcher {
+    /// Decodes the frames of a video (see [`super::video`]) on a background thread, at most
+    /// `depth` frames ahead.
+    pub fn video(path: PathBuf, info: super::video::VideoInfo, depth: usize) -> Self {
+        let (tx, rx) = sync_channel(depth.max(1));
+        let handle = std::thread::spawn(move || {
+            super::video::decode(&path, &info, |r| tx.send(r).is_ok());
+        });
+        Self {
+            rx,
+            handle: Some(handle),
+        }
+    }
+}
+
 impl Iterator for FramePrefetcher {
     type Item = Result<LoadedFrame, IoError>;
     fn next(&mut self) -> Option<Self::Item> {

@@ -7,6 +7,7 @@ pub mod detections;
 pub mod frames;
 pub mod mot;
 pub mod uavdt;
+pub mod video;
 pub mod visdrone;
 pub mod write;
 

@@ -462,6 +462,9 @@ pub struct Sequence {
     pub det_path: Option<PathBuf>,
     /// `gt/gt.txt`, when present.
     pub gt_path: Option<PathBuf>,
+    /// The video file and what ffprobe said of it, when the sequence is a video (then `frames`
+    /// is empty).
+    pub video: Option<(PathBuf, super::video::VideoInfo)>,
 }
 
 impl Sequence {
@@ -469,6 +472,9 @@ impl Sequence {
     /// (VisDrone-MOT `sequences/<seq>/`, UAVDT `img000001.jpg`), whose size is read from the
     /// first image.
     pub fn open(dir: &Path) -> Result<Self, IoError> {
+        if super::video::is_video(dir) {
+            return Self::open_video(dir);
+        }
         let ini = dir.join("seqinfo.ini");
         let det = dir.join("det").join("det.txt");
         let gt = dir.join("gt").join("gt.txt");
@@ -527,17 +533,51 @@ impl Sequence {
             frames,
             det_path: det.exists().then_some(det),
             gt_path: gt.exists().then_some(gt),
+            video: None,
         })
     }
 
+    /// A video file as a sequence (named by the file's stem; detections come with `--det`).
+    pub fn open_video(path: &Path) -> Result<Self, IoError> {
+        let info = super::video::probe(path)?;
+        Ok(Self {
+            name: path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "video".into()),
+            dir: path.to_path_buf(),
+            width: info.width,
+            height: info.height,
+            frame_rate: info.fps,
+            frames: Vec::new(),
+            det_path: None,
+            gt_path: None,
+            video: Some((path.to_path_buf(), info)),
+        })
+    }
+
+    /// Decodes the sequence's frames in order on a background thread, `depth` ahead.
+    pub fn prefetch(&self, depth: usize) -> super::FramePrefetcher {
+        match &self.video {
+            Some((path, info)) => super::FramePrefetcher::video(path.clone(), *info, depth),
+            None => super::FramePrefetcher::new(
+                self.frames.clone(),
+                Some((self.width, self.height)),
+                depth,
+            ),
+        }
+    }
     /// Number of frames.
     pub fn len(&self) -> usize {
-        self.frames.len()
+        match &self.video {
+            Some((_, info)) => info.frames,
+            None => self.frames.len(),
+        }
     }
 
     /// True without frames.
     pub fn is_empty(&self) -> bool {
-        self.frames.is_empty()
+        self.len() == 0
     }
 }
 

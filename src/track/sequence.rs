@@ -11,7 +11,7 @@ use crate::features::pyramid::pack_rgba;
 use crate::fhe::Mode;
 use crate::geometry::{BoxLTWH, Homography};
 use crate::gpu::Compute;
-use crate::io::{FramePrefetcher, IoError, Sequence};
+use crate::io::{IoError, Sequence};
 
 /// What a tracking run cost.
 #[derive(Clone, Debug, Default)]
@@ -124,7 +124,7 @@ pub fn track_detections(
     // Frames are decoded only when something looks at them.
     let mut frames = pipeline
         .needs_frames()
-        .then(|| FramePrefetcher::new(seq.frames.clone(), Some((seq.width, seq.height)), 8));
+        .then(|| seq.prefetch(8));
     let mut ms_decode = 0.0;
     for (i, d) in dets.into_iter().enumerate() {
         let rgba = match &mut frames {
@@ -132,7 +132,9 @@ pub fn track_detections(
                 let td = Instant::now();
                 let frame = frames
                     .next()
-                    .ok_or_else(|| IoError::invalid(&seq.frames[i], "frame decoder stopped"))??;
+                    .ok_or_else(|| {
+                        IoError::invalid(&seq.dir, format!("frame {}: the decoder stopped", i + 1))
+                    })??;
                 ms_decode += td.elapsed().as_secs_f64() * 1e3;
                 pack_rgba(&frame.rgba)
             }
