@@ -42,6 +42,9 @@ enum Command {
     Eval(cli::eval::Args),
     /// Print every setting with its default value and meaning, as a TOML file for --config.
     Config,
+    /// Draw a result: boxes with id and class and ground-fixed trails (PNG frames or MP4), or
+    /// the stabilized mosaic.
+    Render(cli::render::Args),
     /// Synthesize a short drone sequence, track it with and without HMF, score both, draw overlays.
     Demo(cli::demo::Args),
 }
@@ -60,6 +63,7 @@ fn main() -> ExitCode {
         Command::Fhe(a) => cli::fhe::run(&compute, a),
         Command::Eval(a) => cli::eval::run(a),
         Command::Config => cli::config::run(),
+        Command::Render(a) => cli::render::run(&compute, a),
         Command::Demo(a) => cli::demo::run(&compute, a),
     };
     match result {

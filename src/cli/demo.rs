@@ -57,16 +57,22 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
             sum.tracks
         );
         if hmf {
-            // 3. An overlay of every 30th frame.
-            let ov = out.join("overlay");
-            std::fs::create_dir_all(&ov).with_context(|| ov.display().to_string())?;
-            for f in (1..=seq.len() as u32).step_by(30) {
-                let mut img = image::open(&seq.frames[f as usize - 1])?.to_rgb8();
-                let these: Vec<_> = rows.iter().filter(|r| r.frame == f).copied().collect();
-                homview::render::draw_tracks(&mut img, &these);
-                img.save(ov.join(format!("{f:06}.png")))?;
+            // 3. Pictures: every frame with ids and ground-fixed trails as an MP4 (PNG
+            // frames when ffmpeg is missing), and the stabilized mosaic.
+            let video = out.join("homview.mp4");
+            match homview::render::render_sequence(&seq, &rows, &sum.homographies, 30, &video) {
+                Ok(()) => println!("video: {}", video.display()),
+                Err(e) => {
+                    let frames = out.join("overlay");
+                    eprintln!("homview: {e}; writing PNG frames to {} instead", frames.display());
+                    homview::render::render_sequence(&seq, &rows, &sum.homographies, 30, &frames)?;
+                }
             }
-            println!("overlays: {}", ov.display());
+            let mosaic = out.join("mosaic.png");
+            homview::render::render_mosaic(&seq, &rows, &sum.homographies, 5, 2048)?
+                .save(&mosaic)
+                .with_context(|| mosaic.display().to_string())?;
+            println!("stabilized mosaic: {}", mosaic.display());
         }
     }
     // 4. Score both with the evaluator.

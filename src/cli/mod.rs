@@ -7,6 +7,7 @@ pub mod eval;
 pub mod fhe;
 pub mod homography;
 pub mod info;
+pub mod render;
 pub mod synth;
 pub mod track;
 

@@ -63,6 +63,9 @@ pub struct Args {
     /// Leave sequences whose results exist alone (resume a batch).
     #[arg(long, conflicts_with = "force")]
     skip_existing: bool,
+    /// Also draw each result: OUT/<seq>.mp4 with ids, classes and ground-fixed trails.
+    #[arg(long)]
+    render: Option<PathBuf>,
     /// Track only shard I of N (0-based), every N-th sequence by name. Default: from
     /// SLURM_ARRAY_TASK_ID / SLURM_ARRAY_TASK_COUNT, or JOB_COMPLETION_INDEX with
     /// HOMVIEW_SHARD_COUNT (Kubernetes Indexed Job), else all.
@@ -255,6 +258,10 @@ fn track_one(
     homview::io::write_mot_results(&out, &rows)?;
     if a.visdrone {
         homview::io::write_visdrone_results(&a.out_dir.join("visdrone").join(&job.file), &rows)?;
+    }
+    if let Some(dir) = &a.render {
+        let video = dir.join(format!("{}.mp4", seq.name));
+        homview::render::render_sequence(seq, &rows, &s.homographies, 30, &video)?;
     }
     Ok(format!(
         "{label} {}: {} frames in {:.2} s ({:.1} fps, decoding included), {} tracks, {} homography fallbacks; ms/frame: decode wait {:.2}, homography {:.2}, appearance {:.2}, hmf {:.2}, assign {:.2} -> {}",

@@ -37,6 +37,8 @@ pub struct TrackSummary {
     /// What was dropped or corrected in the input (zero-size boxes, clamped scores), one line
     /// per file.
     pub input_notes: Vec<String>,
+    /// H(t-1 -> t) of every frame as the tracker used it (for rendering trails and mosaics).
+    pub homographies: Vec<Homography>,
 }
 
 impl TrackSummary {
@@ -161,5 +163,6 @@ pub fn track_detections(
         );
     }
     rows.sort_by_key(|r| (r.frame, r.id));
+    summary.homographies = frame_to_prev;
     Ok((rows, summary))
 }
