@@ -128,6 +128,9 @@ pub fn cumulative(to_prev: &[Homography]) -> Vec<Homography> {
     out
 }
 
+/// A track's ground path: (frame, bottom-centre of its box in frame 0's coordinates).
+pub type GroundPath = Vec<(usize, (f64, f64))>;
+
 /// Draws frames of a result: boxes, labels and ground-fixed trails.
 pub struct Renderer {
     /// Rows per frame (0-based index).
@@ -137,7 +140,7 @@ pub struct Renderer {
     /// Trail length, frames.
     trail: usize,
     /// Bottom-centre of each track's box per frame, in frame 0's coordinates.
-    ground: BTreeMap<u32, Vec<(usize, (f64, f64))>>,
+    ground: BTreeMap<u32, GroundPath>,
 }
 
 impl Renderer {
@@ -154,7 +157,7 @@ impl Renderer {
         let n = to_prev.len();
         let cum = cumulative(to_prev);
         let mut by_frame = vec![Vec::new(); n];
-        let mut ground: BTreeMap<u32, Vec<(usize, (f64, f64))>> = BTreeMap::new();
+        let mut ground: BTreeMap<u32, GroundPath> = BTreeMap::new();
         for r in rows {
             let t = r.frame as usize - 1;
             if t >= n {
