@@ -45,6 +45,9 @@ enum Command {
     /// Draw a result: boxes with id and class and ground-fixed trails (PNG frames or MP4), or
     /// the stabilized mosaic.
     Render(cli::render::Args),
+    /// The standard synthetic suite tracked offline and online and scored (report.json and
+    /// report.md); --baseline fails on a regression.
+    Bench(cli::bench::Args),
     /// Synthesize a short drone sequence, track it with and without HMF, score both, draw overlays.
     Demo(cli::demo::Args),
 }
@@ -65,6 +68,7 @@ fn main() -> ExitCode {
         Command::Config => cli::config::run(),
         Command::Render(a) => cli::render::run(&compute, a),
         Command::Demo(a) => cli::demo::run(&compute, a),
+        Command::Bench(a) => cli::bench::run(&compute, a),
     };
     match result {
         Ok(code) => code,

@@ -97,3 +97,38 @@ fn render_writes_frames_a_video_and_a_mosaic() {
     let m = image::open(&mosaic).unwrap();
     assert!(m.width() >= 320 && m.height() >= 240, "the mosaic covers the flight");
 }
+
+/// `homview bench`: a report with the named figures, and `--baseline` failing on a regression.
+#[test]
+fn bench_writes_a_report_and_catches_a_regression() {
+    let d = tmpdir("bench");
+    let out = d.join("b");
+    let run = |extra: &[&str]| {
+        let mut a = vec!["--backend", "cpu", "bench", "--quick", "--frames", "12", "--out", out.to_str().unwrap()];
+        a.extend_from_slice(extra);
+        Command::new(env!("CARGO_BIN_EXE_homview")).args(&a).output().unwrap()
+    };
+    let o = run(&[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    for mode in ["offline", "online"] {
+        for key in ["HOTA", "IDF1", "MOTA", "IDSW"] {
+            assert!(report["combined"][mode][key].is_number(), "{mode} {key}");
+        }
+    }
+    assert_eq!(report["presets"].as_object().unwrap().len(), 8);
+    assert!(std::fs::read_to_string(out.join("report.md")).unwrap().contains("| **all** |"));
+    // The same run against itself passes; against a better baseline it fails.
+    let same = d.join("same.json");
+    std::fs::copy(out.join("report.json"), &same).unwrap();
+    assert!(run(&["--baseline", same.to_str().unwrap()]).status.success());
+    let mut better = report.clone();
+    let h = better["combined"]["offline"]["HOTA"].as_f64().unwrap();
+    better["combined"]["offline"]["HOTA"] = serde_json::json!(h + 5.0);
+    let bp = d.join("better.json");
+    std::fs::write(&bp, serde_json::to_string(&better).unwrap()).unwrap();
+    let o = run(&["--baseline", bp.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("combined offline HOTA"));
+}

@@ -1,6 +1,7 @@
 //! The subcommands of the `homview` binary, one file each (this folder belongs to the binary,
 //! not the library). Each `run` returns the exit status; errors go back to `main`.
 
+pub mod bench;
 pub mod config;
 pub mod demo;
 pub mod eval;

@@ -17,4 +17,4 @@ mod writer;
 
 pub use camera::{Camera, Pose};
 pub use flight::Preset;
-pub use writer::{generate, generate_with_progress, SynthConfig, SynthSummary};
+pub use writer::{generate, generate_with_progress, SynthConfig, SynthSummary, SYNTH_MARKER};

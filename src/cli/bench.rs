@@ -1,0 +1,248 @@
+//! `homview bench`: the standard synthetic suite (every preset, held-out seeds, `--degrade`
+//! variants), tracked offline and online, scored, written as `OUT/report.json` and
+//! `OUT/report.md`; `--baseline` compares with an earlier report and fails on a regression.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::Context;
+use homview::eval::{evaluate_sequence, Protocol, Stats};
+use homview::synth::{Preset, SynthConfig};
+use homview::track::{TrackOptions, Tracker};
+use serde_json::{json, Value};
+
+use super::ComputeChoice;
+
+/// Seeds of the suite: held out, never used to tune a setting.
+const SEEDS: [u64; 3] = [1001, 1002, 1003];
+/// Largest drop (points of HOTA, IDF1, MOTA) not counted as a regression.
+const TOLERANCE_POINTS: f64 = 0.5;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Where report.json and report.md (and the synthetic data) go.
+    #[arg(long, default_value = "homview-bench")]
+    out: PathBuf,
+    /// The short suite (one seed, 60 frames at 640x360): about a minute on lavapipe.
+    #[arg(long)]
+    quick: bool,
+    /// An earlier report.json: exit 1 when HOTA, IDF1 or MOTA (offline or online, per preset or
+    /// combined) drops by more than 0.5 points.
+    #[arg(long)]
+    baseline: Option<PathBuf>,
+    /// Frames per sequence instead of the suite's (tests of the command itself).
+    #[arg(long, hide = true)]
+    frames: Option<usize>,
+}
+
+/// Scores rows of one sequence.
+fn score(dir: &std::path::Path, rows: &[homview::TrackRow], frames: usize) -> anyhow::Result<Stats> {
+    let gt = homview::io::read_gt(&dir.join("gt/gt.txt"), None)?.rows;
+    Ok(evaluate_sequence("bench", &gt, rows, frames, Protocol::Default)
+        .map_err(|e| anyhow::anyhow!("{}", e.message))?
+        .stats)
+}
+
+fn figures(s: &Stats, fps: f64, extra: Value) -> Value {
+    let m = s.summary();
+    let mut v = json!({
+        "HOTA": 100.0 * m.hota, "IDF1": 100.0 * m.idf1, "MOTA": 100.0 * m.mota, "IDSW": m.idsw,
+        "fps": fps,
+    });
+    if let (Value::Object(a), Value::Object(b)) = (&mut v, extra) {
+        a.extend(b);
+    }
+    v
+}
+
+/// The live path: `Tracker::step` frame by frame, no look-ahead.
+fn track_online(
+    compute: &homview::gpu::Compute,
+    seq: &homview::io::Sequence,
+) -> anyhow::Result<(Vec<homview::TrackRow>, f64)> {
+    let det = seq.det_path.as_ref().context("no det/det.txt")?;
+    let mut dets = vec![Vec::new(); seq.len()];
+    for d in homview::io::read_detections(det, Some(seq.len() as u32))?.rows {
+        dets[d.frame as usize - 1].push(d);
+    }
+    let mut tracker = Tracker::with_options(
+        compute,
+        &TrackOptions::default(),
+        seq.width as usize,
+        seq.height as usize,
+    );
+    let mut rows = Vec::new();
+    let t0 = Instant::now();
+    for (i, f) in seq.prefetch(4).enumerate() {
+        let f = f?;
+        for t in tracker.step(&f.rgba, &dets[i])? {
+            rows.push(homview::track::sequence::to_row(i, t));
+        }
+    }
+    Ok((rows, seq.len() as f64 / t0.elapsed().as_secs_f64().max(1e-9)))
+}
+
+pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
+    let compute = choice.open()?;
+    let (frames, size, seeds) = if a.quick {
+        (60, (640, 360), &SEEDS[..1])
+    } else {
+        (150, (1280, 720), &SEEDS[..])
+    };
+    let frames = a.frames.unwrap_or(frames);
+    let data = a.out.join("data");
+    let mut suite: Vec<SynthConfig> = Vec::new();
+    for &seed in seeds {
+        for p in Preset::ALL {
+            suite.push(SynthConfig::new(p, seed, frames, size.0, size.1));
+        }
+    }
+    // The hard variants: exposure changes, motion blur, JPEG 35.
+    for p in [Preset::Jerky, Preset::Pan] {
+        let mut c = SynthConfig::new(p, seeds[0], frames, size.0, size.1);
+        c.degrade = true;
+        suite.push(c);
+    }
+    let mut per_preset: BTreeMap<String, (Stats, Stats)> = BTreeMap::new();
+    let (mut all_off, mut all_on) = (Stats::default(), Stats::default());
+    let mut sequences = serde_json::Map::new();
+    let started = Instant::now();
+    for (k, cfg) in suite.iter().enumerate() {
+        let name = cfg.name();
+        eprintln!("[{}/{}] {name}", k + 1, suite.len());
+        let dir = data.join(&name);
+        if !dir.join(homview::synth::SYNTH_MARKER).exists() {
+            homview::synth::generate(cfg, &data)?;
+        }
+        let seq = homview::io::Sequence::open(&dir)?;
+        let (rows, sum) =
+            homview::track::track_sequence(&compute, &seq, &TrackOptions::default(), &mut |_, _| {})?;
+        let off = score(&dir, &rows, seq.len())?;
+        let (online_rows, online_fps) = track_online(&compute, &seq)?;
+        let on = score(&dir, &online_rows, seq.len())?;
+        sequences.insert(
+            name.clone(),
+            json!({
+                "offline": figures(&off, sum.fps(), json!({
+                    "ms_homography": sum.ms_homography, "ms_appearance": sum.ms_appearance,
+                    "ms_hmf": sum.ms_hmf, "ms_assign": sum.ms_assign, "ms_decode": sum.ms_decode,
+                    "fallbacks": sum.fallbacks,
+                })),
+                "online": figures(&on, online_fps, json!({})),
+            }),
+        );
+        let key = if cfg.degrade {
+            format!("{}-hard", cfg.preset.name())
+        } else {
+            cfg.preset.name().to_string()
+        };
+        let e = per_preset.entry(key).or_default();
+        e.0.add(&off);
+        e.1.add(&on);
+        all_off.add(&off);
+        all_on.add(&on);
+    }
+    let presets: serde_json::Map<String, Value> = per_preset
+        .iter()
+        .map(|(p, (off, on))| {
+            (p.clone(), json!({"offline": figures(off, 0.0, json!({})), "online": figures(on, 0.0, json!({}))}))
+        })
+        .collect();
+    let report = json!({
+        "suite": if a.quick { "quick" } else { "full" },
+        "seeds": seeds, "frames": frames, "size": format!("{}x{}", size.0, size.1),
+        "backend": compute.name(),
+        "seconds": started.elapsed().as_secs_f64(),
+        "combined": {"offline": figures(&all_off, 0.0, json!({})), "online": figures(&all_on, 0.0, json!({}))},
+        "presets": presets,
+        "sequences": sequences,
+    });
+    std::fs::create_dir_all(&a.out)?;
+    homview::io::write_atomic(&a.out.join("report.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+    homview::io::write_atomic(&a.out.join("report.md"), markdown(&report).as_bytes())?;
+    print!("{}", markdown(&report));
+    println!("wrote {}", a.out.join("report.json").display());
+    if let Some(b) = &a.baseline {
+        let text = std::fs::read_to_string(b).with_context(|| b.display().to_string())?;
+        let base: Value = serde_json::from_str(&text).with_context(|| format!("{}: not JSON", b.display()))?;
+        let regressions = compare(&base, &report);
+        if !regressions.is_empty() {
+            eprintln!("homview: {} regressions against {}:", regressions.len(), b.display());
+            for r in &regressions {
+                eprintln!("  {r}");
+            }
+            return Ok(ExitCode::FAILURE);
+        }
+        println!("no regression against {} (tolerance {TOLERANCE_POINTS} points)", b.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Every figure of `new` that dropped more than the tolerance below `base`.
+fn compare(base: &Value, new: &Value) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut groups: Vec<(String, &Value, &Value)> = vec![("combined".into(), &base["combined"], &new["combined"])];
+    if let Some(p) = base["presets"].as_object() {
+        for (k, v) in p {
+            groups.push((k.clone(), v, &new["presets"][k]));
+        }
+    }
+    for (name, b, n) in groups {
+        for mode in ["offline", "online"] {
+            for key in ["HOTA", "IDF1", "MOTA"] {
+                let (Some(was), Some(now)) = (b[mode][key].as_f64(), n[mode][key].as_f64()) else {
+                    continue;
+                };
+                if now < was - TOLERANCE_POINTS {
+                    out.push(format!("{name} {mode} {key}: {was:.2} -> {now:.2}"));
+                }
+            }
+        }
+    }
+    out
+}
+
+fn markdown(r: &Value) -> String {
+    let mut s = format!(
+        "# HomView bench ({} suite, {} frames at {}, seeds {}, {})\n\n| preset | offline HOTA / IDF1 / MOTA / IDSW | online HOTA / IDF1 / MOTA / IDSW |\n| --- | --- | --- |\n",
+        r["suite"].as_str().unwrap_or(""),
+        r["frames"],
+        r["size"].as_str().unwrap_or(""),
+        r["seeds"],
+        r["backend"].as_str().unwrap_or("")
+    );
+    let cell = |v: &Value| {
+        format!(
+            "{:.1} / {:.1} / {:.1} / {}",
+            v["HOTA"].as_f64().unwrap_or(0.0),
+            v["IDF1"].as_f64().unwrap_or(0.0),
+            v["MOTA"].as_f64().unwrap_or(0.0),
+            v["IDSW"]
+        )
+    };
+    if let Some(p) = r["presets"].as_object() {
+        for (k, v) in p {
+            s.push_str(&format!("| {k} | {} | {} |\n", cell(&v["offline"]), cell(&v["online"])));
+        }
+    }
+    let c = &r["combined"];
+    s.push_str(&format!("| **all** | {} | {} |\n\n", cell(&c["offline"]), cell(&c["online"])));
+    s.push_str("| sequence | offline fps | ms/frame homography / appearance / hmf / assign | online fps |\n| --- | --- | --- | --- |\n");
+    if let Some(q) = r["sequences"].as_object() {
+        for (k, v) in q {
+            let o = &v["offline"];
+            s.push_str(&format!(
+                "| {k} | {:.1} | {:.2} / {:.2} / {:.2} / {:.2} | {:.1} |\n",
+                o["fps"].as_f64().unwrap_or(0.0),
+                o["ms_homography"].as_f64().unwrap_or(0.0),
+                o["ms_appearance"].as_f64().unwrap_or(0.0),
+                o["ms_hmf"].as_f64().unwrap_or(0.0),
+                o["ms_assign"].as_f64().unwrap_or(0.0),
+                v["online"]["fps"].as_f64().unwrap_or(0.0)
+            ));
+        }
+    }
+    s
+}
