@@ -86,7 +86,8 @@ fn the_same_detections_in_every_format_track_identically() {
     }
     std::fs::write(d.join("vd.txt"), vd).unwrap();
     for (f, text) in &per_frame {
-        std::fs::write(yolo.join(format!("{f:06}.txt")), text).unwrap();
+        // ultralytics names video frames <stem>_<frame>.txt
+        std::fs::write(yolo.join(format!("clip2_{f}.txt")), text).unwrap();
     }
     std::fs::write(d.join("coco.json"), serde_json::to_string(&coco).unwrap()).unwrap();
 

@@ -163,11 +163,15 @@ fn bad(path: &Path, line: usize, field: &'static str, message: String) -> ParseE
     }
 }
 
-/// The frame number in a file name (`000042.txt`, `frame_42.txt`, `img000042.jpg`).
+/// The frame number in a file name: its last run of digits (`000042.txt`, `frame_42.txt`,
+/// ultralytics' `clip2_42.txt` for frame 42 of `clip2.mp4`).
 fn number_in_name(p: &Path) -> Option<u64> {
     let stem = p.file_stem()?.to_str()?;
-    let digits: String = stem.chars().filter(|c| c.is_ascii_digit()).collect();
-    digits.parse().ok()
+    let end = stem.rfind(|c: char| c.is_ascii_digit())? + 1;
+    let start = stem[..end]
+        .rfind(|c: char| !c.is_ascii_digit())
+        .map_or(0, |i| i + 1);
+    stem[start..end].parse().ok()
 }
 
 fn read_yolo(dir: &Path, space: FrameSpace) -> Result<Rows<Detection>, IoError> {
