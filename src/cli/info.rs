@@ -8,7 +8,17 @@ use homview::gpu::{Backend, Compute};
 use super::ComputeChoice;
 
 pub fn run(choice: &ComputeChoice) -> anyhow::Result<ExitCode> {
-    match choice.open()? {
+    let compute = if choice.backend == Backend::Auto {
+        // Describe the adapter there is even when auto passes it over.
+        println!("{}", Compute::explain_auto(choice.adapter.as_deref()));
+        match Compute::open(Backend::Gpu, choice.adapter.as_deref()) {
+            Ok(c) => c,
+            Err(_) => Compute::Cpu,
+        }
+    } else {
+        choice.open()?
+    };
+    match compute {
         Compute::Gpu(ctx) => println!("{}", ctx.describe()),
         Compute::Cpu => {
             if choice.backend == Backend::Cpu {

@@ -224,8 +224,8 @@ fn quiet_window_system_probe() {
 pub static CPU_TWINS: Compute = Compute::Cpu;
 
 impl Compute {
-    /// Resolves `--backend` and `--adapter`. With `Auto` and no adapter, falls back to the CPU
-    /// twins (see [`Self::open_explained`] for the reason).
+    /// Resolves `--backend` and `--adapter`. `Auto` takes a real GPU, else the CPU twins (a
+    /// software Vulkan adapter only when `adapter` names it); see [`Self::explain_auto`].
     pub fn open(backend: Backend, adapter: Option<&str>) -> Result<Self, GpuError> {
         Self::open_explained(backend, adapter).map(|(c, _)| c)
     }
@@ -239,7 +239,10 @@ impl Compute {
         match backend {
             Backend::Cpu => Ok((Compute::Cpu, None)),
             Backend::Gpu => GpuContext::new(adapter).map(|c| (Compute::Gpu(c), None)),
+            // A software Vulkan adapter (lavapipe, SwiftShader, WARP) is slower than the CPU
+            // twins; auto takes it only when asked for by name.
             Backend::Auto => match GpuContext::new(adapter) {
+                Ok(ctx) if ctx.is_software() && adapter.is_none() => Ok((Compute::Cpu, None)),
                 Ok(ctx) => Ok((Compute::Gpu(ctx), None)),
                 Err(e @ GpuError::AdapterNotFound { .. }) => Err(e),
                 Err(e) => Ok((
@@ -257,6 +260,19 @@ impl Compute {
         match self {
             Compute::Gpu(ctx) if !ctx.fits(width * height * 4) => &CPU_TWINS,
             _ => self,
+        }
+    }
+
+    /// What `--backend auto` picks here and why, in one line (for `homview info`).
+    pub fn explain_auto(adapter: Option<&str>) -> String {
+        match GpuContext::new(adapter) {
+            Ok(ctx) if ctx.is_software() && adapter.is_none() => format!(
+                "auto: the CPU twins, because the only adapter, {}, is software Vulkan (slower \
+                 than the twins; --backend gpu or --adapter uses it)",
+                ctx.info.name
+            ),
+            Ok(ctx) => format!("auto: the GPU, {} ({:?})", ctx.info.name, ctx.info.device_type),
+            Err(e) => format!("auto: the CPU twins, because {e}"),
         }
     }
 
