@@ -1,7 +1,7 @@
 //! Runs the live (online) tracker, `Tracker::step`, frame by frame over a sequence folder and
 //! writes its per-frame output in MOTChallenge results format. Used to record the online path's
 //! output before and after a change (byte-identical check):
-//! `cargo run --release --example online_dump -- SEQ_DIR OUT.txt [cpu|auto]`.
+//! `cargo run --release --example online_dump -- SEQ_DIR OUT.txt [cpu|gpu|auto]`.
 
 use homview::gpu::{Backend, Compute};
 use homview::geometry::BoxLTWH;
@@ -11,9 +11,10 @@ use homview::track::{Tracker, TrackerConfig};
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
-    anyhow::ensure!(args.len() >= 3, "usage: online_dump SEQ_DIR OUT.txt [cpu|auto]");
+    anyhow::ensure!(args.len() >= 3, "usage: online_dump SEQ_DIR OUT.txt [cpu|gpu|auto]");
     let backend = match args.get(3).map(String::as_str) {
         Some("cpu") => Backend::Cpu,
+        Some("gpu") => Backend::Gpu,
         _ => Backend::Auto,
     };
     let compute = Compute::open(backend, None)?;

@@ -32,7 +32,7 @@ for q in "${seqs[@]:0:2}"; do
   $dump "$q" "$out/online-cpu-$n.txt" cpu >/dev/null
 done
 $bin --backend gpu fhe "${seqs[0]}" --h 10 --out "$out/fhe-gpu-offline.txt" >/dev/null
-$dump "${seqs[0]}" "$out/online-gpu.txt" auto >/dev/null
+$dump "${seqs[0]}" "$out/online-gpu.txt" gpu >/dev/null
 $bin --backend cpu homography assets/graf1.png assets/graf3.png --json > "$out/homography-graf.json"
 $bin eval --gt-root "$data" --res-dir "$out/track-cpu" --json "$out/eval.json" >/dev/null
 echo "recorded $(find "$out" -type f | wc -l) files in $out"
