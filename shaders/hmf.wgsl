@@ -6,9 +6,14 @@
 // non-convex (or flipped) quad gives IoU 0 for that direction, never NaN.
 // One invocation per pair, 16 x 16 pairs per workgroup; the output row is the track.
 // CPU twin: hmf::hmf_matrix_cpu (f32, same order of operations).
+// Entry point `pairs`: the same value for a list of candidate (track, detection) pairs (the
+// sparse association), one invocation per pair; there p.first_track is the first pair of the
+// chunk and p.rows the pairs in it. CPU twin: hmf::hmf_pairs_cpu.
 
 // A TILE x TILE block of (detection, track) pairs per workgroup; mirrors homview::hmf::TILE.
 const TILE: u32 = 16u;
+// Mirrors homview::gpu::WORKGROUP_SIZE (checked by tests/shaders.rs); the `pairs` entry point.
+const WORKGROUP_SIZE: u32 = 64u;
 
 struct Params {
     tracks: u32,
@@ -23,6 +28,8 @@ struct Params {
 // Per detection 4 floats: l, t, r, b.
 @group(0) @binding(2) var<storage, read> dets: array<f32>;
 @group(0) @binding(3) var<storage, read_write> out: array<f32>;
+// Entry point `pairs` only: (track, detection) index pairs, 2 u32 each.
+@group(0) @binding(4) var<storage, read> pairs: array<u32>;
 
 struct Quad {
     p0: vec2<f32>,
@@ -160,4 +167,29 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let fwd = project_box(tb + 4u, track_box.x, track_box.y, track_box.z, track_box.w);
     let bwd = project_box(tb + 13u, det_box.x, det_box.y, det_box.z, det_box.w);
     out[row * p.dets + j] = 0.5 * (quad_iou(fwd, det_box) + quad_iou(bwd, track_box));
+}
+
+fn hmf_of(i: u32, j: u32) -> f32 {
+    let tb = 22u * i;
+    let track_box = vec4<f32>(tracks[tb], tracks[tb + 1u], tracks[tb + 2u], tracks[tb + 3u]);
+    let det_box = vec4<f32>(dets[4u * j], dets[4u * j + 1u], dets[4u * j + 2u], dets[4u * j + 3u]);
+    let fwd = project_box(tb + 4u, track_box.x, track_box.y, track_box.z, track_box.w);
+    let bwd = project_box(tb + 13u, det_box.x, det_box.y, det_box.z, det_box.w);
+    return 0.5 * (quad_iou(fwd, det_box) + quad_iou(bwd, track_box));
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE, 1, 1)
+fn pairs_main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let k = gid.x;
+    if (k >= p.rows) {
+        return;
+    }
+    let pk = p.first_track + k;
+    let i = pairs[2u * pk];
+    let j = pairs[2u * pk + 1u];
+    if (i >= p.tracks || j >= p.dets) {
+        out[k] = 0.0;
+        return;
+    }
+    out[k] = hmf_of(i, j);
 }

@@ -88,13 +88,19 @@ impl Config {
     pub fn validate(&self) -> Result<()> {
         let mut e = Vec::new();
         let t = &self.track;
+        // A match needs some overlap: with 0 a pair that cannot overlap would be acceptable,
+        // and the broad phase (which never lists such pairs) would differ from the dense path.
+        for (name, v) in [
+            ("match_high", t.match_high),
+            ("match_low", t.match_low),
+            ("match_tentative", t.match_tentative),
+        ] {
+            check(&mut e, "track", name, v, 0.001, 1.0);
+        }
         for (name, v) in [
             ("high_score", t.high_score),
             ("low_score", t.low_score),
             ("new_track_score", t.new_track_score),
-            ("match_high", t.match_high),
-            ("match_low", t.match_low),
-            ("match_tentative", t.match_tentative),
             ("velocity_gain", t.velocity_gain),
             ("lost_growth", t.lost_growth),
             ("appearance_gate", t.appearance_gate),

@@ -171,6 +171,14 @@ pub fn hmf_matrix_cpu(tracks: &[TrackInput], dets: &[Ltrb]) -> Vec<f32> {
     out
 }
 
+/// CPU twin of `hmf.wgsl`'s `pairs_main`: HMF of each (track, detection) pair.
+pub fn hmf_pairs_cpu(tracks: &[TrackInput], dets: &[Ltrb], pairs: &[(u32, u32)]) -> Vec<f32> {
+    pairs
+        .iter()
+        .map(|&(i, j)| hmf_pair(&tracks[i as usize], &dets[j as usize]))
+        .collect()
+}
+
 /// Plain IoU of two axis-aligned boxes (the `--no-hmf` ablation).
 pub fn iou(a: &Ltrb, b: &Ltrb) -> f32 {
     let iw = (a[2].min(b[2]) - a[0].max(b[0])).max(0.0);
@@ -317,6 +325,144 @@ impl GpuHmf {
     #[doc(hidden)]
     pub fn set_max_entries(&mut self, n: usize) {
         self.max_entries = n.max(1);
+    }
+
+    /// Sentinel in the output (tests).
+    #[doc(hidden)]
+    pub fn poison(&self, ctx: &GpuContext) {
+        self.out
+            .write(ctx, &vec![f32::NAN.to_bits(); self.out.words]);
+    }
+}
+
+/// The GPU HMF over a list of candidate pairs (the sparse association): one invocation per
+/// pair, buffers growing as needed, chunked so no binding exceeds the device limit.
+pub struct GpuHmfPairs {
+    kernel: Kernel,
+    params: StorageBuffer,
+    tracks: StorageBuffer,
+    dets: StorageBuffer,
+    pairs: StorageBuffer,
+    out: StorageBuffer,
+    readback: ReadbackBuffer,
+    bind: wgpu::BindGroup,
+    /// Capacity: tracks, detections, pairs.
+    cap: (usize, usize, usize),
+    /// Largest number of pairs one dispatch writes.
+    max_entries: usize,
+}
+
+impl GpuHmfPairs {
+    /// Buffers for 256 tracks, 256 detections and 4096 pairs (they grow as needed).
+    pub fn new(ctx: &GpuContext) -> Self {
+        Self::with_capacity(ctx, 256, 256, 4096)
+    }
+
+    fn with_capacity(ctx: &GpuContext, nt: usize, nd: usize, np: usize) -> Self {
+        let kernel = Kernel::new(
+            ctx,
+            "hmf pairs",
+            include_str!("../../shaders/hmf.wgsl"),
+            "pairs_main",
+        );
+        let max_entries = (ctx.limits.max_storage_buffer_binding_size as usize / 8).min(1 << 24);
+        let chunk = np.min(max_entries);
+        let params = StorageBuffer::params::<HmfParams>(ctx, "hmf pairs params");
+        let tracks = StorageBuffer::new(ctx, "hmf pairs tracks", 22 * nt);
+        let dets = StorageBuffer::new(ctx, "hmf pairs dets", 4 * nd);
+        let pairs = StorageBuffer::new(ctx, "hmf pairs", 2 * np);
+        let out = StorageBuffer::new(ctx, "hmf pairs out", chunk);
+        let readback = ReadbackBuffer::new(ctx, "hmf pairs readback", (4 * chunk) as u64);
+        let bind = kernel.bind(
+            ctx,
+            &[
+                (0, &params.buffer),
+                (1, &tracks.buffer),
+                (2, &dets.buffer),
+                (3, &out.buffer),
+                (4, &pairs.buffer),
+            ],
+        );
+        Self {
+            kernel,
+            params,
+            tracks,
+            dets,
+            pairs,
+            out,
+            readback,
+            bind,
+            cap: (nt, nd, np),
+            max_entries: chunk.max(1),
+        }
+    }
+
+    /// HMF of every (track, detection) pair, in order.
+    pub fn compute(
+        &mut self,
+        ctx: &GpuContext,
+        tracks: &[TrackInput],
+        dets: &[Ltrb],
+        pairs: &[(u32, u32)],
+    ) -> Result<Vec<f32>, GpuError> {
+        let (nt, nd, np) = (tracks.len(), dets.len(), pairs.len());
+        if np == 0 || nt == 0 || nd == 0 {
+            return Ok(vec![0.0; np]);
+        }
+        if nt > self.cap.0 || nd > self.cap.1 || np > self.cap.2 {
+            *self = Self::with_capacity(
+                ctx,
+                nt.max(self.cap.0).next_power_of_two(),
+                nd.max(self.cap.1).next_power_of_two(),
+                np.max(self.cap.2).next_power_of_two(),
+            );
+        }
+        let mut flat_t: Vec<f32> = Vec::with_capacity(22 * nt);
+        for t in tracks {
+            flat_t.extend_from_slice(&t.bbox);
+            flat_t.extend_from_slice(&t.fwd);
+            flat_t.extend_from_slice(&t.bwd);
+        }
+        let flat_d: Vec<f32> = dets.iter().flat_map(|d| d.iter().copied()).collect();
+        let flat_p: Vec<u32> = pairs.iter().flat_map(|&(i, j)| [i, j]).collect();
+        self.tracks.write(ctx, &flat_t);
+        self.dets.write(ctx, &flat_d);
+        self.pairs.write(ctx, &flat_p);
+        let mut out = Vec::with_capacity(np);
+        let mut first = 0;
+        while first < np {
+            let n = self.max_entries.min(np - first);
+            self.params.write_params(
+                ctx,
+                &HmfParams {
+                    tracks: nt as u32,
+                    dets: nd as u32,
+                    first_track: first as u32,
+                    rows: n as u32,
+                },
+            );
+            let mut enc = ctx
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("hmf pairs"),
+                });
+            self.kernel
+                .dispatch(&mut enc, &self.bind, [crate::gpu::workgroups_for(n), 1, 1]);
+            self.readback
+                .copy_from(&mut enc, &self.out.buffer, (4 * n) as u64);
+            ctx.queue.submit([enc.finish()]);
+            let mut words = vec![0u32; n];
+            self.readback.read_u32(ctx, &mut words)?;
+            out.extend(words.iter().map(|&w| f32::from_bits(w)));
+            first += n;
+        }
+        Ok(out)
+    }
+
+    /// Caps the pairs per dispatch (tests of the chunked path).
+    #[doc(hidden)]
+    pub fn set_max_entries(&mut self, n: usize) {
+        self.max_entries = n.clamp(1, self.cap.2.min(self.out.words));
     }
 
     /// Sentinel in the output (tests).

@@ -73,6 +73,10 @@ pub struct TrackerConfig {
     pub slot_same_view: f32,
     /// Views closer than this (radians of rotation, or log-scale units) are the same view.
     pub slot_view_radius: f32,
+    /// Score every track against every detection (the dense matrix and one assignment per
+    /// stage) instead of the broad phase and per-component assignments. The results are the
+    /// same (tests compare them); the dense path costs N x M and is kept as the reference.
+    pub dense_association: bool,
     /// `lost_buffer` in seconds instead of frames: when set, it replaces `lost_buffer` scaled by
     /// each sequence's frame rate.
     pub lost_buffer_s: Option<f32>,
@@ -111,6 +115,7 @@ impl Default for TrackerConfig {
             slot_momentum: 0.2,
             slot_same_view: 0.7,
             slot_view_radius: 0.35,
+            dense_association: false,
             lost_buffer_s: None,
             offscreen_buffer_s: None,
         }

@@ -8,6 +8,7 @@
 //! filling).
 
 pub mod associate;
+pub mod broad;
 pub mod config;
 pub mod core;
 pub mod gaps;

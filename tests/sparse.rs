@@ -1,0 +1,207 @@
+//! The sparse association (broad phase, candidate-pair HMF, per-component assignment) gives the
+//! same tracks as the dense reference path on random scenes, and the candidate-pair HMF kernel
+//! matches its CPU twin.
+
+mod common;
+
+use common::TestRng;
+use homview::geometry::{BoxLTWH, Homography};
+use homview::gpu::Compute;
+use homview::hmf::{hmf_pair, hmf_pairs_cpu, GpuHmfPairs, TrackInput};
+use homview::track::{TrackerConfig, TrackerCore};
+use homview::Detection;
+
+/// One frame of a scene: H(t-1 -> t), detections, their appearance vectors.
+type Frame = (Homography, Vec<Detection>, Vec<Vec<f32>>);
+/// A simulated object: left, top, width, height, velocity x, y, class, appearance.
+type Object = (f64, f64, f64, f64, f64, f64, i32, Vec<f32>);
+
+/// A random scene: `n` objects drifting on the ground, a camera translating, rotating and
+/// zooming a little each frame, detections with jitter, misses, false alarms and low scores,
+/// per-object appearance vectors; returns per frame (H(t-1 -> t), detections, appearance).
+fn scene(rng: &mut TestRng, n: usize, frames: usize) -> Vec<Frame> {
+    let mut objs: Vec<Object> = (0..n)
+        .map(|_| {
+            let class = [1, 4, 4, 5][(rng.next_u32() % 4) as usize];
+            let app: Vec<f32> = (0..8).map(|_| rng.uniform() as f32).collect();
+            (
+                rng.range(0.0, 1200.0),
+                rng.range(0.0, 700.0),
+                rng.range(8.0, 60.0),
+                rng.range(8.0, 40.0),
+                rng.range(-3.0, 3.0),
+                rng.range(-3.0, 3.0),
+                class,
+                app,
+            )
+        })
+        .collect();
+    let mut out = Vec::new();
+    for t in 0..frames {
+        let (a, dx, dy, s) = (
+            rng.range(-0.01, 0.01),
+            rng.range(-8.0, 8.0),
+            rng.range(-8.0, 8.0),
+            1.0 + rng.range(-0.01, 0.01),
+        );
+        let h = if t == 0 {
+            Homography::identity()
+        } else {
+            Homography::from_row_major(&[
+                s * a.cos(),
+                -s * a.sin(),
+                dx,
+                s * a.sin(),
+                s * a.cos(),
+                dy,
+                rng.range(-1e-6, 1e-6),
+                rng.range(-1e-6, 1e-6),
+                1.0,
+            ])
+        };
+        let mut dets = Vec::new();
+        let mut apps = Vec::new();
+        for o in objs.iter_mut() {
+            // Camera motion moves everything; objects also move on their own.
+            if t > 0 {
+                let (cx, cy) = h.apply(o.0 + o.2 / 2.0, o.1 + o.3 / 2.0).unwrap();
+                o.0 = cx - o.2 / 2.0 + o.4;
+                o.1 = cy - o.3 / 2.0 + o.5;
+            }
+            if rng.uniform() < 0.1 {
+                continue; // missed
+            }
+            let j = |rng: &mut TestRng, v: f64| v + rng.range(-1.5, 1.5);
+            dets.push(Detection {
+                frame: t as u32 + 1,
+                bbox: BoxLTWH {
+                    left: j(rng, o.0),
+                    top: j(rng, o.1),
+                    width: o.2,
+                    height: o.3,
+                },
+                score: rng.range(0.05, 1.0) as f32,
+                class: o.6,
+            });
+            apps.push(o.7.iter().map(|v| v + 0.05 * rng.uniform() as f32).collect());
+        }
+        for _ in 0..(rng.next_u32() % 6) {
+            dets.push(Detection {
+                frame: t as u32 + 1,
+                bbox: BoxLTWH {
+                    left: rng.range(0.0, 1200.0),
+                    top: rng.range(0.0, 700.0),
+                    width: rng.range(5.0, 50.0),
+                    height: rng.range(5.0, 50.0),
+                },
+                score: rng.range(0.1, 0.9) as f32,
+                class: 4,
+            });
+            apps.push((0..8).map(|_| rng.uniform() as f32).collect());
+        }
+        out.push((h, dets, apps));
+    }
+    out
+}
+
+fn run(
+    compute: &Compute,
+    cfg: &TrackerConfig,
+    frames: &[Frame],
+) -> Vec<Vec<(u32, [f32; 4])>> {
+    let mut core = TrackerCore::new(cfg.clone());
+    core.set_frame_size(1280, 720);
+    let mut view = (0.0f32, 0.0f32);
+    frames
+        .iter()
+        .enumerate()
+        .map(|(t, (h, d, a))| {
+            view.0 += 0.001;
+            let tracks = core
+                .step_with_appearance(compute, t, h, d, Some(a), view)
+                .unwrap();
+            let mut v: Vec<(u32, [f32; 4])> = tracks.iter().map(|tr| (tr.id, tr.bbox)).collect();
+            v.sort_by_key(|x| x.0);
+            v
+        })
+        .collect()
+}
+
+#[test]
+fn sparse_association_equals_the_dense_path_on_random_scenes() {
+    let mut rng = TestRng::fresh();
+    let compute = Compute::Cpu;
+    for (scene_no, n) in [40usize, 150, 400].into_iter().enumerate() {
+        let frames = scene(&mut rng, n, 40);
+        for variant in 0..3 {
+            let mut cfg = TrackerConfig::default();
+            match variant {
+                1 => cfg.hmf = false,
+                2 => {
+                    cfg.class_aware = false;
+                    cfg.velocity = true;
+                }
+                _ => {}
+            }
+            let sparse = run(&compute, &cfg, &frames);
+            cfg.dense_association = true;
+            let dense = run(&compute, &cfg, &frames);
+            let tracked: usize = dense.iter().map(Vec::len).sum();
+            assert!(tracked > n * 10, "scene {scene_no}: the scene is tracked ({tracked})");
+            for (t, (a, b)) in sparse.iter().zip(&dense).enumerate() {
+                assert_eq!(a, b, "scene {scene_no} ({n} objects), variant {variant}, frame {t}");
+            }
+        }
+    }
+}
+
+#[test]
+fn pairs_kernel_matches_its_cpu_twin() {
+    let Some(ctx) = common::gpu() else {
+        return;
+    };
+    let mut rng = TestRng::fresh();
+    let tracks: Vec<TrackInput> = (0..50)
+        .map(|_| {
+            let (x, y) = (rng.range(0.0, 600.0), rng.range(0.0, 400.0));
+            let b = [x as f32, y as f32, (x + rng.range(5.0, 60.0)) as f32, (y + rng.range(5.0, 60.0)) as f32];
+            let h = Homography::from_row_major(&[
+                1.0 + rng.range(-0.05, 0.05),
+                rng.range(-0.05, 0.05),
+                rng.range(-20.0, 20.0),
+                rng.range(-0.05, 0.05),
+                1.0 + rng.range(-0.05, 0.05),
+                rng.range(-20.0, 20.0),
+                rng.range(-1e-4, 1e-4),
+                rng.range(-1e-4, 1e-4),
+                1.0,
+            ]);
+            TrackInput::new(b, &h)
+        })
+        .collect();
+    let dets: Vec<[f32; 4]> = (0..70)
+        .map(|_| {
+            let (x, y) = (rng.range(0.0, 600.0) as f32, rng.range(0.0, 400.0) as f32);
+            [x, y, x + rng.range(5.0, 60.0) as f32, y + rng.range(5.0, 60.0) as f32]
+        })
+        .collect();
+    let pairs: Vec<(u32, u32)> = (0..3000)
+        .map(|_| (rng.next_u32() % 50, rng.next_u32() % 70))
+        .collect();
+    let cpu = hmf_pairs_cpu(&tracks, &dets, &pairs);
+    assert!(cpu.iter().filter(|v| **v > 0.0).count() > 20, "some pairs overlap");
+    let mut g = GpuHmfPairs::new(&ctx);
+    for chunk in [usize::MAX, 257] {
+        g.set_max_entries(chunk);
+        g.poison(&ctx);
+        let gpu = g.compute(&ctx, &tracks, &dets, &pairs).unwrap();
+        assert_eq!(gpu.len(), pairs.len());
+        for (k, (a, b)) in gpu.iter().zip(&cpu).enumerate() {
+            assert!(a.is_finite(), "pair {k} not written");
+            // As the matrix kernel (tests/hmf.rs): the same operations, f32 contraction may differ.
+            assert!((a - b).abs() < 1e-4, "pair {k}: {a} vs {b}");
+        }
+    }
+    // Matrix and pair list agree too.
+    assert_eq!(hmf_pair(&tracks[3], &dets[5]).to_bits(), hmf_pairs_cpu(&tracks, &dets, &[(3, 5)])[0].to_bits());
+}
