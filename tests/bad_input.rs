@@ -241,13 +241,10 @@ fn seq_length_must_match_the_frames_present() {
     assert_eq!((r.combined.fn_, r.combined.fp), (1, 0));
 }
 
-// 6. Tens of thousands of detections: a clear error with the limit, not an abort.
+// 6. Tens of thousands of detections: the sparse association keeps memory bounded (candidate
+// pairs, small components); the dense reference path refuses with its limit instead of aborting.
 #[test]
-fn too_many_detections_are_a_clear_error() {
-    let mut core = TrackerCore::new(TrackerConfig {
-        vcil: false,
-        ..TrackerConfig::default()
-    });
+fn tens_of_thousands_of_detections_track_or_fail_clearly() {
     let dets: Vec<Detection> = (0..25_000)
         .map(|k| Detection {
             frame: 1,
@@ -262,8 +259,19 @@ fn too_many_detections_are_a_clear_error() {
         })
         .collect();
     let h = Homography::identity();
+    let mut core = TrackerCore::new(TrackerConfig {
+        vcil: false,
+        ..TrackerConfig::default()
+    });
     assert_eq!(core.step(&Compute::Cpu, 0, &h, &dets).unwrap().len(), 25_000);
-    let e = core.step(&Compute::Cpu, 1, &h, &dets).unwrap_err().to_string();
+    assert_eq!(core.step(&Compute::Cpu, 1, &h, &dets).unwrap().len(), 25_000);
+    let mut dense = TrackerCore::new(TrackerConfig {
+        vcil: false,
+        dense_association: true,
+        ..TrackerConfig::default()
+    });
+    dense.step(&Compute::Cpu, 0, &h, &dets).unwrap();
+    let e = dense.step(&Compute::Cpu, 1, &h, &dets).unwrap_err().to_string();
     assert!(e.contains("25000 tracks x 25000 detections"), "{e}");
 }
 
