@@ -153,6 +153,19 @@ fn dataset_roots_batches_and_shards() {
     assert!(err.contains("VisDrone-MOT split with 2 sequences"), "{err}");
     assert!(stdout.contains("[1/2]") && stdout.contains("[2/2]"), "{stdout}");
     assert_eq!(std::fs::read_dir(&out).unwrap().count(), 2);
+    // Two sequences at once give the same files as one at a time.
+    for jobs in ["1", "2"] {
+        let o = d.join(format!("jobs{jobs}"));
+        let (ok, _, err) = homview(
+            &["track", root.to_str().unwrap(), "--det", dets.to_str().unwrap(), "--out-dir", o.to_str().unwrap(), "--jobs", jobs],
+            &[],
+        );
+        assert!(ok, "{err}");
+    }
+    for e in std::fs::read_dir(d.join("jobs1")).unwrap().flatten() {
+        let other = d.join("jobs2").join(e.file_name());
+        assert_eq!(std::fs::read(e.path()).unwrap(), std::fs::read(&other).unwrap());
+    }
     // Resume: nothing left to do.
     let (ok, _, err) = homview(
         &["track", root.to_str().unwrap(), "--det", dets.to_str().unwrap(), "--out-dir", out.to_str().unwrap(), "--skip-existing"],

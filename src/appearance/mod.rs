@@ -307,10 +307,14 @@ impl Describer {
                     .map(|d| d.to_vec())
                     .collect())
             }
-            _ => Ok(boxes
-                .iter()
-                .map(|b| describe_cpu(rgba, width, height, b, theta).to_vec())
-                .collect()),
+            _ => {
+                use rayon::prelude::*;
+                // Boxes are independent: data-parallel, the same result as one at a time.
+                Ok(boxes
+                    .par_iter()
+                    .map(|b| describe_cpu(rgba, width, height, b, theta).to_vec())
+                    .collect())
+            }
         }
     }
 }

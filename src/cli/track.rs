@@ -63,6 +63,10 @@ pub struct Args {
     /// Leave sequences whose results exist alone (resume a batch).
     #[arg(long, conflicts_with = "force")]
     skip_existing: bool,
+    /// Sequences tracked at once (default: the cores, fewer when their frames would take more
+    /// than 4 GiB); the results are the same as one at a time.
+    #[arg(long)]
+    jobs: Option<usize>,
     /// Also draw each result: OUT/<seq>.mp4 with ids, classes and ground-fixed trails.
     #[arg(long)]
     render: Option<PathBuf>,
@@ -200,6 +204,7 @@ fn track_one(
     job: &Job,
     single: bool,
     label: &str,
+    show_progress: bool,
 ) -> anyhow::Result<String> {
     let seq = &job.seq;
     let mut opts = opts.clone();
@@ -246,7 +251,11 @@ fn track_one(
         eprintln!("homview: {}: detections read as {}", path.display(), chosen.name());
     }
     let notes = rows.report(&path);
-    let bar = super::progress_bar(seq.len(), format!("{label} track {}", seq.name));
+    let bar = if show_progress {
+        super::progress_bar(seq.len(), format!("{label} track {}", seq.name))
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
     let (rows, s) = homview::track::track_detections(compute, seq, rows.rows, notes, &opts, &mut |done, _| {
         bar.set_position(done as u64)
     })?;
@@ -267,6 +276,19 @@ fn track_one(
         "{label} {}: {} frames in {:.2} s ({:.1} fps, decoding included), {} tracks, {} homography fallbacks; ms/frame: decode wait {:.2}, homography {:.2}, appearance {:.2}, hmf {:.2}, assign {:.2} -> {}",
         seq.name, s.frames, s.seconds, s.fps(), s.tracks, s.fallbacks, s.ms_decode, s.ms_homography, s.ms_appearance, s.ms_hmf, s.ms_assign, out.display()
     ))
+}
+
+/// How many sequences to track at once: `--jobs`, else the cores, fewer when that many
+/// sequences' frames in flight (about 16 frames each) would pass 4 GiB.
+fn worker_count(a: &Args, jobs: &[Job]) -> usize {
+    let frame_bytes = jobs
+        .iter()
+        .map(|j| j.seq.width as usize * j.seq.height as usize * 4)
+        .max()
+        .unwrap_or(1);
+    let by_memory = ((4usize << 30) / (16 * frame_bytes).max(1)).max(1);
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    a.jobs.unwrap_or(cores.min(by_memory)).clamp(1, jobs.len().max(1))
 }
 
 pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
@@ -318,19 +340,36 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
     let single = jobs.len() == 1 && dirs.len() == 1;
     let mut totals = (0usize, 0f64);
     let started = std::time::Instant::now();
-    for (k, job) in jobs.iter().enumerate() {
-        let label = format!("[{}/{}]", k + 1, jobs.len());
-        match track_one(&compute, &a, &opts, job, single, &label) {
-            Ok(line) => {
-                println!("{line}");
-                totals.0 += job.seq.len();
-            }
-            Err(e) => {
-                eprintln!("homview: error: {}: {e:#}", job.dir.display());
-                failures.push(format!("{}: {e:#}", job.dir.display()));
-            }
+    let workers = worker_count(&a, &jobs);
+    // Each worker takes the next sequence; lines are printed as sequences finish.
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let done = std::sync::Mutex::new((Vec::<String>::new(), 0usize));
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| loop {
+                let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(job) = jobs.get(k) else {
+                    return;
+                };
+                let label = format!("[{}/{}]", k + 1, jobs.len());
+                let r = track_one(&compute, &a, &opts, job, single, &label, workers == 1);
+                let mut d = done.lock().unwrap_or_else(|p| p.into_inner());
+                match r {
+                    Ok(line) => {
+                        println!("{line}");
+                        d.1 += job.seq.len();
+                    }
+                    Err(e) => {
+                        eprintln!("homview: error: {}: {e:#}", job.dir.display());
+                        d.0.push(format!("{}: {e:#}", job.dir.display()));
+                    }
+                }
+            });
         }
-    }
+    });
+    let (failed, frames) = done.into_inner().unwrap_or_else(|p| p.into_inner());
+    failures.extend(failed);
+    totals.0 = frames;
     totals.1 = started.elapsed().as_secs_f64();
     if jobs.len() > 1 {
         println!(

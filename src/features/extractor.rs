@@ -128,10 +128,14 @@ pub fn extract_cpu(rgba: &[u32], width: usize, height: usize, cfg: &FeatureConfi
         let scores = fast_scores_cpu(img, cfg.threshold);
         let candidates = select_cpu(&scores, img.width, img.height, cfg.cell, MARGIN);
         let smooth = smooth_cpu(img);
-        let descriptors = candidates
-            .iter()
-            .map(|c| describe_cpu(img, &smooth, c, &table))
-            .collect();
+        // Slots are independent: data-parallel, the same result as one at a time.
+        let descriptors = {
+            use rayon::prelude::*;
+            candidates
+                .par_iter()
+                .map(|c| describe_cpu(img, &smooth, c, &table))
+                .collect()
+        };
         levels.push(LevelSlots {
             level: l,
             candidates,

@@ -66,15 +66,20 @@ pub fn fast_score(img: &GrayImage, x: usize, y: usize, threshold: u32) -> u32 {
 /// CPU twin of `fast.wgsl`: one score per pixel, 0 within 3 pixels of the border.
 pub fn fast_scores_cpu(img: &GrayImage, threshold: u32) -> Vec<u32> {
     let (w, h) = (img.width, img.height);
+    use rayon::prelude::*;
     let mut out = vec![0u32; w * h];
     if w < 7 || h < 7 {
         return out;
     }
-    for y in 3..h - 3 {
-        for x in 3..w - 3 {
-            out[y * w + x] = fast_score(img, x, y, threshold);
-        }
-    }
+    // Rows are independent: data-parallel, the same result as one at a time.
+    out.par_chunks_mut(w)
+        .enumerate()
+        .filter(|(y, _)| *y >= 3 && *y < h - 3)
+        .for_each(|(y, row)| {
+            for (x, v) in row.iter_mut().enumerate().take(w - 3).skip(3) {
+                *v = fast_score(img, x, y, threshold);
+            }
+        });
     out
 }
 

@@ -21,8 +21,10 @@ pub fn hamming(a: &Descriptor, b: &Descriptor) -> u32 {
 
 /// CPU twin of `hamming.wgsl`.
 pub fn match_cpu(query: &[Descriptor], train: &[Descriptor]) -> Vec<Nearest> {
+    use rayon::prelude::*;
+    // Each query is independent: data-parallel, the same result as one at a time.
     query
-        .iter()
+        .par_iter()
         .map(|q| {
             let (mut best, mut second, mut bi) = (257u32, 257u32, u32::MAX);
             for (i, t) in train.iter().enumerate() {

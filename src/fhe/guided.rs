@@ -110,9 +110,11 @@ pub fn guided_cpu(
     points: &[GuidedPoint],
     radius: i32,
 ) -> Vec<GuidedRaw> {
+    use rayon::prelude::*;
     let (w, h) = (key.width as i32, key.height as i32);
+    // Each point is independent: data-parallel, the same result as one at a time.
     points
-        .iter()
+        .par_iter()
         .map(|pt| {
             let (kx, ky) = pt.key;
             let (px, py) = pt.predicted;

@@ -173,8 +173,10 @@ pub fn hmf_matrix_cpu(tracks: &[TrackInput], dets: &[Ltrb]) -> Vec<f32> {
 
 /// CPU twin of `hmf.wgsl`'s `pairs_main`: HMF of each (track, detection) pair.
 pub fn hmf_pairs_cpu(tracks: &[TrackInput], dets: &[Ltrb], pairs: &[(u32, u32)]) -> Vec<f32> {
+    use rayon::prelude::*;
+    // Pairs are independent: data-parallel, the same values as one at a time.
     pairs
-        .iter()
+        .par_iter()
         .map(|&(i, j)| hmf_pair(&tracks[i as usize], &dets[j as usize]))
         .collect()
 }
