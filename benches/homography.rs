@@ -100,24 +100,28 @@ fn main() {
             "ratio+mutual+ransac",
             median(ransac_ms)
         );
-        // The whole estimate as a user calls it, wall clock.
-        let mut he = KeyframeEstimator::new(&compute, cfg.clone());
-        let mut whole = Vec::new();
-        for iter in 0..12 {
-            let t = std::time::Instant::now();
-            let fa = he.features(&a, w as usize, h as usize).expect("features");
-            let fb = he.features(&b, w as usize, h as usize).expect("features");
-            let e = he
-                .estimate(&fa, &fb, &[], &[], w as usize, h as usize)
-                .expect("estimate");
-            if iter >= 2 {
-                whole.push(t.elapsed().as_secs_f64() * 1e3);
+        // The whole estimate as a user calls it, wall clock: through the GPU, then through the
+        // CPU twins (data-parallel with rayon) in the same run.
+        for (label, backend) in [("GPU", &compute), ("CPU twins", &Compute::Cpu)] {
+            let mut he = KeyframeEstimator::new(backend, cfg.clone());
+            let mut whole = Vec::new();
+            for iter in 0..12 {
+                let t = std::time::Instant::now();
+                let fa = he.features(&a, w as usize, h as usize).expect("features");
+                let fb = he.features(&b, w as usize, h as usize).expect("features");
+                let e = he
+                    .estimate(&fa, &fb, &[], &[], w as usize, h as usize)
+                    .expect("estimate");
+                if iter >= 2 {
+                    whole.push(t.elapsed().as_secs_f64() * 1e3);
+                }
+                assert!(e.ok());
             }
-            assert!(e.ok());
+            println!(
+                "  whole key-frame estimate, {label} (wall): median {:.1} ms",
+                median(whole)
+            );
         }
-        println!(
-            "  whole key-frame estimate (wall): median {:.1} ms",
-            median(whole)
-        );
+
     }
 }
