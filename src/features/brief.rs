@@ -22,30 +22,36 @@ pub type Descriptor = [u32; 8];
 /// CPU twin of `smooth.wgsl`: binomial [1 4 6 4 1]/16 horizontally, then vertically, borders
 /// replicated, each pass rounded.
 pub fn smooth_cpu(img: &GrayImage) -> GrayImage {
+    use rayon::prelude::*;
     let (w, h) = (img.width, img.height);
     let wts = [1u32, 4, 6, 4, 1];
     let mut tmp = GrayImage::new(w, h);
-    for y in 0..h {
-        for x in 0..w {
+    let mut out = GrayImage::new(w, h);
+    if w == 0 || h == 0 {
+        return out;
+    }
+    // Rows are independent in each pass: data-parallel, the same result.
+    tmp.data.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        for (x, v) in row.iter_mut().enumerate() {
             let mut acc = 8u32;
             for (k, wt) in wts.iter().enumerate() {
                 let xx = (x as i64 + k as i64 - 2).clamp(0, w as i64 - 1) as usize;
                 acc += wt * img.get(xx, y) as u32;
             }
-            tmp.data[y * w + x] = (acc >> 4) as u8;
+            *v = (acc >> 4) as u8;
         }
-    }
-    let mut out = GrayImage::new(w, h);
-    for y in 0..h {
-        for x in 0..w {
+    });
+    let tmp = &tmp;
+    out.data.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        for (x, v) in row.iter_mut().enumerate() {
             let mut acc = 8u32;
             for (k, wt) in wts.iter().enumerate() {
                 let yy = (y as i64 + k as i64 - 2).clamp(0, h as i64 - 1) as usize;
                 acc += wt * tmp.get(x, yy) as u32;
             }
-            out.data[y * w + x] = (acc >> 4) as u8;
+            *v = (acc >> 4) as u8;
         }
-    }
+    });
     out
 }
 

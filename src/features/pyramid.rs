@@ -110,27 +110,34 @@ pub fn luma(rgba: u32) -> u8 {
 
 /// CPU twin of `gray.wgsl`.
 pub fn gray_cpu(rgba: &[u32], width: usize, height: usize) -> GrayImage {
+    use rayon::prelude::*;
     assert_eq!(rgba.len(), width * height, "rgba buffer size");
     GrayImage {
         width,
         height,
-        data: rgba.iter().map(|&v| luma(v)).collect(),
+        // Pixels are independent: data-parallel, the same result.
+        data: rgba.par_iter().with_min_len(4096).map(|&v| luma(v)).collect(),
     }
 }
 
 /// CPU twin of `downsample.wgsl`: floor(w/2) x floor(h/2), rounded 2x2 means.
 pub fn downsample_cpu(src: &GrayImage) -> GrayImage {
+    use rayon::prelude::*;
     let (w, h) = (src.width / 2, src.height / 2);
     let mut out = GrayImage::new(w, h);
-    for y in 0..h {
-        for x in 0..w {
+    if w == 0 {
+        return out;
+    }
+    // Rows are independent: data-parallel, the same result.
+    out.data.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        for (x, v) in row.iter_mut().enumerate() {
             let s = src.get(2 * x, 2 * y) as u32
                 + src.get(2 * x + 1, 2 * y) as u32
                 + src.get(2 * x, 2 * y + 1) as u32
                 + src.get(2 * x + 1, 2 * y + 1) as u32;
-            out.data[y * w + x] = ((s + 2) >> 2) as u8;
+            *v = ((s + 2) >> 2) as u8;
         }
-    }
+    });
     out
 }
 
