@@ -202,3 +202,33 @@ fn the_live_tracker_refuses_bad_input_with_an_error() {
     assert_eq!(tracks.len(), 1);
     assert_eq!(tracker.homography(), homview::geometry::Homography::identity());
 }
+
+#[test]
+fn track_online_from_the_command_line_is_the_tracker_step_path() {
+    let compute = Compute::Cpu;
+    let root = std::env::temp_dir().join(format!("homview-online-cli-{}", std::process::id()));
+    let s = synth::generate(&SynthConfig::new(Preset::Turn, 8, 20, 320, 240), &root).unwrap();
+    let seq = homview::io::Sequence::open(&s.dir).unwrap();
+    let dets = homview::io::read_detections(&s.dir.join("det/det.txt"), None).unwrap().rows;
+    // Tracker::step frame by frame, by hand.
+    let mut tracker = Tracker::new(&compute, TrackerConfig::default(), 320, 240);
+    let mut by_hand = Vec::new();
+    for (i, p) in seq.frames.iter().enumerate() {
+        let f = homview::io::frames::decode_frame(p, i as u32 + 1, None).unwrap();
+        let d: Vec<_> = dets.iter().filter(|d| d.frame as usize == i + 1).copied().collect();
+        for t in tracker.step(&f.rgba, &d).unwrap() {
+            by_hand.push(homview::track::sequence::to_row(i, t));
+        }
+    }
+    by_hand.sort_by_key(|r| (r.frame, r.id));
+    let out = root.join("out");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_homview"))
+        .args(["--backend", "cpu", "track", s.dir.to_str().unwrap(), "--online", "--out-dir"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let cli = std::fs::read_to_string(out.join("turn-s8.txt")).unwrap();
+    assert_eq!(cli, homview::io::write::mot_results_text(&by_hand));
+    assert!(!by_hand.is_empty());
+}

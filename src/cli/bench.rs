@@ -10,7 +10,7 @@ use std::time::Instant;
 use anyhow::Context;
 use homview::eval::{evaluate_sequence, Protocol, Stats};
 use homview::synth::{Preset, SynthConfig};
-use homview::track::{TrackOptions, Tracker};
+use homview::track::TrackOptions;
 use serde_json::{json, Value};
 
 use super::ComputeChoice;
@@ -63,25 +63,16 @@ fn track_online(
     seq: &homview::io::Sequence,
 ) -> anyhow::Result<(Vec<homview::TrackRow>, f64)> {
     let det = seq.det_path.as_ref().context("no det/det.txt")?;
-    let mut dets = vec![Vec::new(); seq.len()];
-    for d in homview::io::read_detections(det, Some(seq.len() as u32))?.rows {
-        dets[d.frame as usize - 1].push(d);
-    }
-    let mut tracker = Tracker::with_options(
+    let dets = homview::io::read_detections(det, Some(seq.len() as u32))?.rows;
+    let (rows, s) = homview::track::track_online(
         compute,
+        seq,
+        dets,
+        Vec::new(),
         &TrackOptions::default(),
-        seq.width as usize,
-        seq.height as usize,
-    );
-    let mut rows = Vec::new();
-    let t0 = Instant::now();
-    for (i, f) in seq.prefetch(4).enumerate() {
-        let f = f?;
-        for t in tracker.step(&f.rgba, &dets[i])? {
-            rows.push(homview::track::sequence::to_row(i, t));
-        }
-    }
-    Ok((rows, seq.len() as f64 / t0.elapsed().as_secs_f64().max(1e-9)))
+        &mut |_, _| {},
+    )?;
+    Ok((rows, s.fps()))
 }
 
 pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {

@@ -63,6 +63,10 @@ pub struct Args {
     /// Leave sequences whose results exist alone (resume a batch).
     #[arg(long, conflicts_with = "force")]
     skip_existing: bool,
+    /// The live path: exactly what `Tracker::step` gives frame by frame (online FHE, no
+    /// look-ahead, no gap filling).
+    #[arg(long)]
+    online: bool,
     /// Sequences tracked at once (default: the cores, fewer when their frames would take more
     /// than 4 GiB); the results are the same as one at a time.
     #[arg(long)]
@@ -256,9 +260,12 @@ fn track_one(
     } else {
         indicatif::ProgressBar::hidden()
     };
-    let (rows, s) = homview::track::track_detections(compute, seq, rows.rows, notes, &opts, &mut |done, _| {
-        bar.set_position(done as u64)
-    })?;
+    let mut progress = |done: usize, _: usize| bar.set_position(done as u64);
+    let (rows, s) = if a.online {
+        homview::track::track_online(compute, seq, rows.rows, notes, &opts, &mut progress)?
+    } else {
+        homview::track::track_detections(compute, seq, rows.rows, notes, &opts, &mut progress)?
+    };
     bar.finish_and_clear();
     for note in &s.input_notes {
         eprintln!("homview: warning: {note}");

@@ -21,5 +21,5 @@ pub use config::TrackerConfig;
 pub use core::TrackerCore;
 pub use lifecycle::{Track, TrackState};
 pub use pipeline::{FrameResult, Pipeline, TrackOptions};
-pub use sequence::{track_detections, track_sequence, TrackSummary};
+pub use sequence::{track_detections, track_online, track_sequence, TrackSummary};
 pub use tracker::Tracker;

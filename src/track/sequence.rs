@@ -166,3 +166,56 @@ pub fn track_detections(
     summary.homographies = frame_to_prev;
     Ok((rows, summary))
 }
+
+/// Tracks one sequence with the live tracker ([`super::Tracker`], online FHE, no look-ahead,
+/// no gap filling) — exactly what a ground station calling `Tracker::step` frame by frame gets.
+pub fn track_online(
+    compute: &Compute,
+    seq: &Sequence,
+    detections: Vec<Detection>,
+    input_notes: Vec<String>,
+    opts: &TrackOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> crate::Result<(Vec<TrackRow>, TrackSummary)> {
+    let start = Instant::now();
+    let n = seq.len();
+    let mut dets: Vec<Vec<Detection>> = vec![Vec::new(); n];
+    for d in detections {
+        let slot = (d.frame as usize).checked_sub(1).filter(|&i| i < n).ok_or_else(|| {
+            crate::Error::Input(format!(
+                "{}: a detection in frame {}, the sequence has frames 1 to {n}",
+                seq.name, d.frame
+            ))
+        })?;
+        dets[slot].push(d);
+    }
+    let mut tracker =
+        super::Tracker::with_options(compute, opts, seq.width as usize, seq.height as usize);
+    let mut rows = Vec::new();
+    let mut homographies = Vec::with_capacity(n);
+    let mut frames = seq.prefetch(8);
+    let mut ms_decode = 0.0;
+    for (i, d) in dets.iter().enumerate() {
+        let td = Instant::now();
+        let frame = frames.next().ok_or_else(|| {
+            IoError::invalid(&seq.dir, format!("frame {}: the decoder stopped", i + 1))
+        })??;
+        ms_decode += td.elapsed().as_secs_f64() * 1e3;
+        for tr in tracker.step(&frame.rgba, d)? {
+            rows.push(to_row(i, tr));
+        }
+        homographies.push(tracker.homography());
+        progress(i + 1, n);
+    }
+    rows.sort_by_key(|r| (r.frame, r.id));
+    let summary = TrackSummary {
+        frames: n,
+        seconds: start.elapsed().as_secs_f64(),
+        ms_decode: ms_decode / n.max(1) as f64,
+        tracks: rows.iter().map(|r| r.id).max().unwrap_or(0),
+        input_notes,
+        homographies,
+        ..Default::default()
+    };
+    Ok((rows, summary))
+}
