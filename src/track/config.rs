@@ -73,6 +73,11 @@ pub struct TrackerConfig {
     pub slot_same_view: f32,
     /// Views closer than this (radians of rotation, or log-scale units) are the same view.
     pub slot_view_radius: f32,
+    /// Online: a confirmed track lost for at most this many frames is still reported, its box
+    /// predicted (moved by its velocity in stabilized coordinates, projected into the current
+    /// frame) and its score 0 to mark it predicted, while its centre stays in view. Offline
+    /// (with `interpolate_gaps`), gaps are filled by interpolation instead. 0 turns it off.
+    pub coast_frames: usize,
     /// Score every track against every detection (the dense matrix and one assignment per
     /// stage) instead of the broad phase and per-component assignments. The results are the
     /// same (tests compare them); the dense path costs N x M and is kept as the reference.
@@ -97,7 +102,9 @@ impl Default for TrackerConfig {
             lost_buffer: 30,
             offscreen_buffer: 150,
             hmf: true,
-            velocity: false,
+            // On by measurement: held-out seeds 1001-1002 of the six presets (960x540, 90
+            // frames), offline HOTA 76.27 -> 76.55, IDSW 97 -> 81; online 75.20 -> 75.39.
+            velocity: true,
             velocity_gain: 0.3,
             lost_growth: 0.02,
             class_aware: true,
@@ -115,6 +122,9 @@ impl Default for TrackerConfig {
             slot_momentum: 0.2,
             slot_same_view: 0.7,
             slot_view_radius: 0.35,
+            // By measurement on the same held-out seeds, online: 0 / 3 / 6 / 10 frames gave HOTA
+            // 69.6 / 74.9 / 75.4 / 75.4, MOTA 77.5 / 85.0 / 85.7 / 85.5.
+            coast_frames: 6,
             dense_association: false,
             lost_buffer_s: None,
             offscreen_buffer_s: None,

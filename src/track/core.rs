@@ -347,11 +347,52 @@ impl TrackerCore {
             .filter(|tr| tr.state == TrackState::Tracked && tr.frame == t)
             .cloned()
             .collect();
+        self.add_coasting(t);
         self.times = StepTimes {
             hmf: hmf_ms,
             assign: assign_ms,
         };
         Ok(&self.output)
+    }
+
+    /// Online coasting: confirmed tracks lost for at most `coast_frames` frames (and matched at
+    /// least 3 times, so a false start is not extended) are reported with their predicted box
+    /// and score 0 while the box's centre is in view.
+    fn add_coasting(&mut self, t: usize) {
+        let n = self.cfg.coast_frames;
+        if n == 0 {
+            return;
+        }
+        let Some((w, h)) = self.frame_size else {
+            return;
+        };
+        for tr in &self.tracks {
+            if tr.state != TrackState::Lost || tr.id == 0 || tr.hits < 3 || t - tr.frame > n {
+                continue;
+            }
+            let gap = (t - tr.frame) as f32;
+            let mut own = tr.bbox;
+            if self.cfg.velocity {
+                for k in 0..4 {
+                    own[k] += if k % 2 == 0 { tr.velocity.0 } else { tr.velocity.1 } * gap;
+                }
+            }
+            let Some(b) = self
+                .chain
+                .between(tr.frame, t)
+                .and_then(|hh| project_ltrb(&hh, &own))
+            else {
+                continue;
+            };
+            let c = centre(&b);
+            if !(c.0 >= 0.0 && c.1 >= 0.0 && c.0 < w && c.1 < h) {
+                continue;
+            }
+            let mut out = tr.clone();
+            out.bbox = b;
+            out.score = 0.0;
+            self.output.push(out);
+        }
     }
 
     /// Indices of the tracks whose state passes `keep`.

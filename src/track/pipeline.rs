@@ -106,7 +106,12 @@ impl<'a> Pipeline<'a> {
             .tracker
             .hmf
             .then(|| FheEngine::new(compute, fhe, width, height));
-        let mut core = TrackerCore::new(opts.tracker.clone());
+        let mut tracker_cfg = opts.tracker.clone();
+        if mode == Mode::Offline && tracker_cfg.interpolate_gaps > 0 {
+            // Offline, gaps are filled by interpolation (both ends known), not by coasting.
+            tracker_cfg.coast_frames = 0;
+        }
+        let mut core = TrackerCore::new(tracker_cfg);
         core.set_frame_size(width, height);
         Self {
             compute,
