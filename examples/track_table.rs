@@ -1,5 +1,6 @@
 //! The tracker's ablation table, measured: HOTA, IDF1, MOTA and IDSW per synthetic preset (over
-//! several seeds, combined with TrackEval's rules) for full HomView, --no-hmf --no-vcil (plain IoU), --no-vcil, --no-fhe, the
+//! several seeds, combined with TrackEval's rules) for full HomView, online (Tracker::step, with
+//! and without coasting), --no-hmf --no-vcil (plain IoU), --no-vcil, --no-fhe, the
 //! velocity model, and h in 1, 5, 10, 20. Run:
 //! `cargo run --release --example track_table -- [FRAMES] [WxH] [seeds e.g. 1,2] ['HomView (h=10)|--no-vcil']`
 //! (defaults: 150 frames, 1280x720, seeds 1,2).
@@ -46,8 +47,19 @@ fn main() {
             Box::new(|o: &mut TrackOptions| o.use_fhe = false),
         ),
         (
-            "velocity=true",
-            Box::new(|o: &mut TrackOptions| o.tracker.velocity = true),
+            "velocity off",
+            Box::new(|o: &mut TrackOptions| o.tracker.velocity = false),
+        ),
+        (
+            "online",
+            Box::new(|o: &mut TrackOptions| o.fhe.mode = homview::fhe::Mode::Online),
+        ),
+        (
+            "online, coast off",
+            Box::new(|o: &mut TrackOptions| {
+                o.fhe.mode = homview::fhe::Mode::Online;
+                o.tracker.coast_frames = 0;
+            }),
         ),
         ("h=1", Box::new(|o: &mut TrackOptions| o.fhe.h = 1)),
         ("h=5", Box::new(|o: &mut TrackOptions| o.fhe.h = 5)),
@@ -85,7 +97,16 @@ fn main() {
                 let seq = homview::io::Sequence::open(&s.dir).expect("seq");
                 let mut opts = TrackOptions::default();
                 apply(&mut opts);
-                let (rows, sum) = track_sequence(&compute, &seq, &opts, &mut |_, _| {}).expect("track");
+                // "online" variants run the live Tracker::step path (no look-ahead, no gap filling).
+                let (rows, sum) = if opts.fhe.mode == homview::fhe::Mode::Online {
+                    let dets = homview::io::read_detections(&s.dir.join("det/det.txt"), None)
+                        .expect("det")
+                        .rows;
+                    homview::track::track_online(&compute, &seq, dets, Vec::new(), &opts, &mut |_, _| {})
+                        .expect("track")
+                } else {
+                    track_sequence(&compute, &seq, &opts, &mut |_, _| {}).expect("track")
+                };
                 let gt = homview::io::read_gt(&s.dir.join("gt/gt.txt"), None)
                     .expect("gt")
                     .rows;

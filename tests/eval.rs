@@ -563,3 +563,55 @@ fn uavdt_ground_truth_with_ignore_regions() {
     assert!((c.mota - 1.0).abs() < 1e-12);
     assert!(report.table().contains("UAVDT"));
 }
+
+/// `--explain`: each identity switch by cause, worked by hand.
+/// Objects 1 and 2 are tracked by 11 and 12, which swap in frame 3 (two swaps while tracked).
+/// Object 3 is tracked by 13 in frames 1-2, missed in frame 3, and picked up in frame 4 by 14,
+/// which already tracked a false alarm in frame 1 (taken after a gap). Object 4 is tracked by 15
+/// in frames 1-2 and by 16, born in frame 3 (a new track).
+#[test]
+fn explain_classifies_identity_switches() {
+    let root = std::env::temp_dir().join(format!("homview-explain-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    std::fs::create_dir_all(root.join("gt/s/gt")).unwrap();
+    std::fs::create_dir_all(root.join("res")).unwrap();
+    let b = |x: u32| format!("{},10,20,20", 100 * x);
+    let mut gt = String::new();
+    for f in 1..=4 {
+        for o in 1..=4 {
+            gt.push_str(&format!("{f},{o},{},1,1,1\n", b(o)));
+        }
+    }
+    std::fs::write(root.join("gt/s/gt/gt.txt"), gt).unwrap();
+    let mut res = String::new();
+    let mut row = |f: u32, id: u32, at: u32| res.push_str(&format!("{f},{id},{},1,-1,-1,-1\n", b(at)));
+    for f in 1..=4 {
+        let (a, c) = if f < 3 { (11, 12) } else { (12, 11) };
+        row(f, a, 1);
+        row(f, c, 2);
+        if f <= 2 {
+            row(f, 13, 3);
+            row(f, 15, 4);
+        } else {
+            row(f, 16, 4);
+        }
+        if f == 4 {
+            row(f, 14, 3);
+        }
+    }
+    row(1, 14, 9); // 14's false alarm in frame 1
+    std::fs::write(root.join("res/s.txt"), res).unwrap();
+    let mut report = evaluate_dirs(&EvalRequest {
+        gt_root: root.join("gt"),
+        res_dir: root.join("res"),
+        seqs: None,
+        protocol: Protocol::Default,
+        allow_missing: false,
+    })
+    .unwrap();
+    let table = report.explain();
+    let e = &report.explain["s"];
+    assert_eq!((e.idsw, e.swap_while_tracked, e.taken_after_gap, e.new_track), (4, 2, 1, 1), "{table}");
+    assert_eq!(report.explain["COMBINED"], *e);
+    assert!(serde_json::to_string(&report).unwrap().contains("taken_after_gap"));
+}

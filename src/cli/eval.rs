@@ -24,10 +24,15 @@ pub struct Args {
     /// Score a missing results file as an empty tracker (a warning) instead of an error.
     #[arg(long)]
     allow_missing: bool,
+    /// Also classify each identity switch (swap while tracked / taken by an existing track
+    /// after a gap / a new track) and count fragmentations, per sequence (and class); in the
+    /// JSON too.
+    #[arg(long)]
+    explain: bool,
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
-    let report = evaluate_dirs(&EvalRequest {
+    let mut report = evaluate_dirs(&EvalRequest {
         gt_root: a.gt_root,
         res_dir: a.res_dir,
         seqs: a.seqs,
@@ -38,6 +43,9 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         eprintln!("homview: warning: {w}");
     }
     print!("{}", report.table());
+    if a.explain {
+        print!("\n{}", report.explain());
+    }
     if let Some(path) = a.json {
         let text = serde_json::to_string_pretty(&report)?;
         homview::io::write_atomic(&path, text.as_bytes())?;

@@ -24,6 +24,14 @@ pub struct Clear {
     pub frag: u64,
     /// Sum of the similarity (IoU) of the matches, for MOTP.
     pub motp_sum: f64,
+    /// Identity switches where the object was matched in the previous frame and another
+    /// existing track takes it (a swap while continuously tracked).
+    pub idsw_swap: u64,
+    /// Identity switches after a gap (the object unmatched in the previous frame) where an
+    /// existing track picks it up.
+    pub idsw_taken_after_gap: u64,
+    /// Identity switches to a track born in this frame (a lost track not recovered).
+    pub idsw_new_track: u64,
 }
 
 const EPS: f64 = f64::EPSILON;
@@ -38,7 +46,14 @@ impl Clear {
         let mut gt_frag_count = vec![0u64; n];
         let mut prev_tracker_id: Vec<Option<usize>> = vec![None; n];
         let mut prev_timestep_tracker_id: Vec<Option<usize>> = vec![None; n];
-        for s in &d.steps {
+        // The step in which each tracker id first appears (for classifying switches).
+        let mut first_seen: Vec<Option<usize>> = vec![None; d.num_tracker_ids];
+        for (step, s) in d.steps.iter().enumerate() {
+            for &t in &s.tracker_ids {
+                first_seen[t].get_or_insert(step);
+            }
+        }
+        for (step, s) in d.steps.iter().enumerate() {
             let (ng, nt) = (s.gt_ids.len(), s.tracker_ids.len());
             if ng == 0 {
                 r.fp += nt as u64;
@@ -73,6 +88,13 @@ impl Clear {
                 if let Some(p) = prev_tracker_id[g] {
                     if p != t {
                         r.idsw += 1;
+                        if first_seen[t] == Some(step) {
+                            r.idsw_new_track += 1;
+                        } else if prev_timestep_tracker_id[g].is_none() {
+                            r.idsw_taken_after_gap += 1;
+                        } else {
+                            r.idsw_swap += 1;
+                        }
                     }
                 }
             }
@@ -135,6 +157,9 @@ impl Clear {
         self.ml += o.ml;
         self.frag += o.frag;
         self.motp_sum += o.motp_sum;
+        self.idsw_swap += o.idsw_swap;
+        self.idsw_taken_after_gap += o.idsw_taken_after_gap;
+        self.idsw_new_track += o.idsw_new_track;
     }
 
     /// MOTA = 1 - (FN + FP + IDSW) / ground-truth boxes.

@@ -22,6 +22,33 @@ pub struct EvalRequest {
     pub allow_missing: bool,
 }
 
+/// Where identity switches and fragmentations come from, for one sequence (and class).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Explain {
+    /// Identity switches in all.
+    pub idsw: u64,
+    /// Two tracks exchange an object that was matched in the previous frame.
+    pub swap_while_tracked: u64,
+    /// After a gap, an existing track picks the object up.
+    pub taken_after_gap: u64,
+    /// A newly born track takes the object (the lost track was not recovered).
+    pub new_track: u64,
+    /// Fragmentations (a trajectory interrupted and resumed).
+    pub frag: u64,
+}
+
+impl Explain {
+    fn of(c: &super::clear::Clear) -> Self {
+        Self {
+            idsw: c.idsw,
+            swap_while_tracked: c.idsw_swap,
+            taken_after_gap: c.idsw_taken_after_gap,
+            new_track: c.idsw_new_track,
+            frag: c.frag,
+        }
+    }
+}
+
 /// The scores of an evaluation run.
 #[derive(Debug, serde::Serialize)]
 pub struct EvalReport {
@@ -44,6 +71,13 @@ pub struct EvalReport {
     /// The protocol the figures were computed under, shown in the table.
     #[serde(skip)]
     pub protocol: Protocol,
+    /// Per sequence (and "<seq> <class>" under the VisDrone protocol, and "COMBINED"): where
+    /// the identity switches come from. Filled by [`EvalReport::explain`].
+    #[serde(skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub explain: std::collections::BTreeMap<String, Explain>,
+    /// The counts behind `explain`, kept for [`EvalReport::explain`].
+    #[serde(skip)]
+    clear_counts: Vec<(String, super::clear::Clear)>,
 }
 
 /// The layout of a ground-truth file.
@@ -192,6 +226,8 @@ pub fn evaluate_dirs(req: &EvalRequest) -> Result<EvalReport, IoError> {
         order: seqs.clone(),
         gt_format: None,
         protocol: req.protocol,
+        explain: Default::default(),
+        clear_counts: Vec::new(),
     };
     let mut total = Stats::default();
     let mut class_totals: Vec<(&'static str, Stats)> = Vec::new();
@@ -250,6 +286,12 @@ pub fn evaluate_dirs(req: &EvalRequest) -> Result<EvalReport, IoError> {
         // Per sequence (and combined, below) the counts are summed over classes, as the
         // VisDrone toolkit aggregates.
         report.sequences.insert(seq.clone(), r.stats.summary());
+        report.clear_counts.push((seq.clone(), r.stats.clear.clone()));
+        for (cname, st) in &r.per_class {
+            report
+                .clear_counts
+                .push((format!("{seq} {cname}"), st.clear.clone()));
+        }
         if protocol == Protocol::Visdrone {
             if class_totals.is_empty() {
                 class_totals = r
@@ -268,10 +310,37 @@ pub fn evaluate_dirs(req: &EvalRequest) -> Result<EvalReport, IoError> {
         report.classes.insert(n.to_string(), s.summary());
     }
     report.combined = total.summary();
+    report.clear_counts.push(("COMBINED".into(), total.clear.clone()));
     Ok(report)
 }
 
 impl EvalReport {
+    /// Fills [`Self::explain`] (so the JSON has it) and returns it as a table: per sequence
+    /// (and class), identity switches by cause and fragmentations.
+    pub fn explain(&mut self) -> String {
+        self.explain = self
+            .clear_counts
+            .iter()
+            .map(|(k, c)| (k.clone(), Explain::of(c)))
+            .collect();
+        let mut s = format!(
+            "{:<32} {:>6} {:>8} {:>8} {:>8} {:>6}\n",
+            "identity switches", "IDSW", "swap", "gap+old", "new", "Frag"
+        );
+        for (k, _) in &self.clear_counts {
+            let e = &self.explain[k];
+            s.push_str(&format!(
+                "{:<32} {:>6} {:>8} {:>8} {:>8} {:>6}\n",
+                k, e.idsw, e.swap_while_tracked, e.taken_after_gap, e.new_track, e.frag
+            ));
+        }
+        s.push_str(
+            "swap: two tracks exchange an object matched in the previous frame; gap+old: after a \
+             gap an existing track picks it up; new: a newly born track takes it\n",
+        );
+        s
+    }
+
     /// A readable table: one row per sequence, then COMBINED (and VisDrone's classes).
     pub fn table(&self) -> String {
         let mut s = match self.gt_format {
