@@ -22,3 +22,7 @@ fi
 cargo clippy --release --all-targets -- -D warnings
 RUSTDOCFLAGS="-D missing_docs -D warnings" cargo doc --no-deps --quiet
 cargo test --release "$@"
+# The Python package (python/): built with maturin by pip, then its tests against the binary.
+cargo build --release --bin homview
+python3 -m pip install --quiet ./python pytest
+HOMVIEW_BIN="$PWD/target/release/homview" python3 -m pytest -q python/tests

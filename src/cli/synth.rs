@@ -27,12 +27,16 @@ pub struct Args {
     /// Replace an existing folder of that name even if `homview synth` did not make it.
     #[arg(long)]
     force: bool,
+    /// Objects per frame to aim for (default: a seeded draw between 45 and 100).
+    #[arg(long)]
+    density: Option<f64>,
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let mut cfg = SynthConfig::new(a.preset, a.seed, a.frames, a.size.0, a.size.1);
     cfg.degrade = a.degrade;
     cfg.force = a.force;
+    cfg.density = a.density;
     let bar = super::progress_bar(cfg.frames, format!("synth {}", cfg.name()));
     let s = synth::generate_with_progress(&cfg, &a.out, &|done, _| bar.set_position(done as u64))
         .with_context(|| format!("writing {}", a.out.join(cfg.name()).display()))?;

@@ -333,6 +333,7 @@ impl TrackerCore {
                 continue;
             }
             let mut tr = Track::tentative(det, b, t);
+            tr.detection = Some(di);
             tr.observe(input.descriptor(di), view, &self.cfg.slot_config());
             if first {
                 tr.confirm(&mut self.next_id);
@@ -391,6 +392,7 @@ impl TrackerCore {
             let mut out = tr.clone();
             out.bbox = b;
             out.score = 0.0;
+            out.detection = None;
             self.output.push(out);
         }
     }
@@ -429,6 +431,7 @@ impl TrackerCore {
             let h = self.between(self.tracks[i].frame, input.t);
             let tr = &mut self.tracks[i];
             tr.update(&input.detections[di], b, input.t, &h, &self.cfg, &mut self.next_id);
+            tr.detection = Some(di);
             tr.observe(input.descriptor(di), input.view, &slot_cfg);
         }
         Ok(a)

@@ -44,6 +44,9 @@ pub struct Track {
     pub velocity: (f32, f32),
     /// VCIL view slots.
     pub slots: ViewSlots,
+    /// Index (in the frame's detection list) of the detection matched in the last frame
+    /// stepped; `None` for a coasting (predicted) track.
+    pub detection: Option<usize>,
 }
 
 /// Centre of a box.
@@ -65,6 +68,7 @@ impl Track {
             lost_in_view: 0,
             velocity: (0.0, 0.0),
             slots: Default::default(),
+            detection: None,
         }
     }
 

@@ -65,14 +65,33 @@ impl<'a> Tracker<'a> {
     /// field is not used: frames are numbered in the order they are stepped). An empty `rgba`
     /// is accepted when nothing looks at the pixels (HMF and the built-in VCIL both off).
     pub fn step(&mut self, rgba: &[u8], detections: &[Detection]) -> crate::Result<&[Track]> {
+        self.check(rgba.len(), 4, detections)?;
+        let packed = if rgba.is_empty() { Vec::new() } else { pack_rgba(rgba) };
+        self.pipeline.push(packed, detections.to_vec(), &mut |_| {})?;
+        Ok(self.pipeline.last_tracks())
+    }
+
+    /// As [`Self::step`], with the frame already packed one RGBA pixel per `u32` (R in the low
+    /// byte, as [`pack_rgba`] makes it): no second copy of the frame.
+    pub fn step_packed(
+        &mut self,
+        packed: Vec<u32>,
+        detections: &[Detection],
+    ) -> crate::Result<&[Track]> {
+        self.check(packed.len(), 1, detections)?;
+        self.pipeline.push(packed, detections.to_vec(), &mut |_| {})?;
+        Ok(self.pipeline.last_tracks())
+    }
+
+    /// Checks a frame of `len` elements (`per_pixel` per pixel) and the detections.
+    fn check(&self, len: usize, per_pixel: usize, detections: &[Detection]) -> crate::Result<()> {
         let (w, h) = self.pipeline.size();
         let frame = self.pipeline.frames_pushed() + 1;
-        let empty_allowed = rgba.is_empty() && !self.pipeline.needs_frames();
-        if rgba.len() != w * h * 4 && !empty_allowed {
+        let empty_allowed = len == 0 && !self.pipeline.needs_frames();
+        if len != w * h * per_pixel && !empty_allowed {
             return Err(crate::Error::Input(format!(
-                "frame {frame}: {} bytes, expected {w} x {h} x 4 = {} (RGBA8)",
-                rgba.len(),
-                w * h * 4
+                "frame {frame}: {len} elements, expected {w} x {h} x {per_pixel} = {} (RGBA8)",
+                w * h * per_pixel
             )));
         }
         for (k, d) in detections.iter().enumerate() {
@@ -90,9 +109,7 @@ impl<'a> Tracker<'a> {
                 )));
             }
         }
-        self.pipeline
-            .push(pack_rgba(rgba), detections.to_vec(), &mut |_| {})?;
-        Ok(self.pipeline.last_tracks())
+        Ok(())
     }
 
     /// H(t-1 -> t) of the last frame stepped (the identity before the first, or without HMF).

@@ -1,0 +1,62 @@
+"""Type stubs of the homview package."""
+
+from os import PathLike
+from typing import Any, Dict, List, Optional, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+_Path = Union[str, "PathLike[str]"]
+
+class Tracker:
+    """The live tracker (online FHE, no look-ahead).
+
+    ``update(dets, frame)`` takes an (N, 6) array ``x1, y1, x2, y2, score, class`` and an
+    (H, W, 3) uint8 frame (BGR unless ``rgb=True``) and returns an (M, 8) float64 array
+    ``x1, y1, x2, y2, id, score, class, det_index`` (``det_index`` -1 and score 0 for a track
+    reported while briefly undetected).
+    """
+
+    def __init__(
+        self,
+        width: int,
+        height: int,
+        *,
+        frame_rate: float = 30.0,
+        backend: str = "auto",
+        config: Union[None, Dict[str, Any], _Path] = None,
+    ) -> None: ...
+    def update(
+        self, dets: npt.ArrayLike, frame: npt.NDArray[np.uint8], *, rgb: bool = False
+    ) -> npt.NDArray[np.float64]: ...
+    @property
+    def homography(self) -> npt.NDArray[np.float64]:
+        """H(t-1 -> t) of the last frame, 3x3."""
+    @property
+    def frames(self) -> int:
+        """Frames stepped so far."""
+
+def track_sequence(
+    path: _Path,
+    out_dir: _Path,
+    *,
+    backend: str = "auto",
+    det: Optional[_Path] = None,
+    online: bool = False,
+    **settings: Any,
+) -> Dict[str, Any]:
+    """Tracks a sequence folder or video; writes ``out_dir/<seq>.txt``; returns a summary."""
+
+def evaluate(
+    gt_root: _Path, res_dir: _Path, protocol: str = "default", seqs: Optional[List[str]] = None
+) -> Dict[str, Any]:
+    """The figures of ``homview eval --json``."""
+
+def homography(
+    img_a: npt.NDArray[np.uint8], img_b: npt.NDArray[np.uint8], *, backend: str = "auto"
+) -> Tuple[npt.NDArray[np.float64], Dict[str, Any]]:
+    """Key-frame homography mapping pixels of RGB image A to B, and ``ok``, ``inliers``,
+    ``matches``, ``reason``."""
+
+def load_image(path: _Path, *, bgr: bool = False) -> npt.NDArray[np.uint8]:
+    """An image file as an (H, W, 3) uint8 array."""

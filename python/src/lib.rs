@@ -1,0 +1,412 @@
+//! Python bindings of HomView: `homview.Tracker` (the live `Tracker::step` path, BoxMOT's array
+//! conventions), `track_sequence`, `evaluate`, `homography` and `load_image`. The engine runs with
+//! the GIL released; errors become Python exceptions carrying the Rust message (`ValueError` for
+//! bad arrays).
+
+use std::path::PathBuf;
+use std::sync::OnceLock;
+
+use homview::geometry::BoxLTWH;
+use homview::gpu::{Backend, Compute};
+use homview::track::{TrackOptions, Tracker as RustTracker};
+use homview::Detection;
+use numpy::{PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+fn err(e: impl std::fmt::Display) -> PyErr {
+    PyRuntimeError::new_err(e.to_string())
+}
+
+/// One backend per kind for the process: trackers borrow it for their whole life.
+fn compute(backend: &str) -> PyResult<&'static Compute> {
+    static AUTO: OnceLock<Compute> = OnceLock::new();
+    static GPU: OnceLock<Compute> = OnceLock::new();
+    let (cell, b) = match backend {
+        "cpu" => return Ok(&homview::gpu::CPU_TWINS),
+        "auto" => (&AUTO, Backend::Auto),
+        "gpu" => (&GPU, Backend::Gpu),
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "backend must be \"auto\", \"gpu\" or \"cpu\", got {other:?}"
+            )))
+        }
+    };
+    if let Some(c) = cell.get() {
+        return Ok(c);
+    }
+    let c = Compute::open(b, None).map_err(err)?;
+    Ok(cell.get_or_init(|| c))
+}
+
+/// Settings from None, a dict (tables or bare [track] keys) or a TOML file path.
+fn config(py: Python<'_>, config: Option<&Bound<'_, PyAny>>) -> PyResult<homview::Config> {
+    let Some(c) = config.filter(|c| !c.is_none()) else {
+        return Ok(homview::Config::default());
+    };
+    if c.downcast::<PyDict>().is_ok() {
+        let json: String = py
+            .import("json")?
+            .call_method1("dumps", (c,))?
+            .extract()?;
+        let value: serde_json::Value = serde_json::from_str(&json).map_err(err)?;
+        let text = toml::to_string(&value).map_err(|e| PyValueError::new_err(format!("config: {e}")))?;
+        return homview::Config::from_toml_str(&text).map_err(|e| PyValueError::new_err(e.to_string()));
+    }
+    let path: PathBuf = c.extract().map_err(|_| {
+        PyValueError::new_err("config must be None, a dict or the path of a TOML file")
+    })?;
+    homview::Config::from_toml_file(&path).map_err(|e| PyValueError::new_err(e.to_string()))
+}
+
+/// The live tracker (online FHE, no look-ahead), with BoxMOT's conventions.
+#[pyclass(unsendable, module = "homview")]
+struct Tracker {
+    inner: RustTracker<'static>,
+    width: usize,
+    height: usize,
+    frames: u32,
+}
+
+#[pymethods]
+impl Tracker {
+    #[new]
+    #[pyo3(signature = (width, height, *, frame_rate = 30.0, backend = "auto", config = None))]
+    fn new(
+        py: Python<'_>,
+        width: usize,
+        height: usize,
+        frame_rate: f32,
+        backend: &str,
+        config: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        if width < 16 || height < 16 || width > 16384 || height > 16384 {
+            return Err(PyValueError::new_err(format!(
+                "frame size {width}x{height} out of range (16 to 16384)"
+            )));
+        }
+        if !(frame_rate.is_finite() && frame_rate > 0.0) {
+            return Err(PyValueError::new_err("frame_rate must be a positive number"));
+        }
+        let cfg = self::config(py, config)?;
+        let compute = compute(backend)?;
+        let opts = TrackOptions {
+            tracker: cfg.track.for_frame_rate(frame_rate),
+            fhe: cfg.fhe_config(),
+            ..TrackOptions::default()
+        };
+        Ok(Self {
+            inner: RustTracker::with_options(compute, &opts, width, height),
+            width,
+            height,
+            frames: 0,
+        })
+    }
+
+    /// Tracks one frame. `dets`: (N, 6) float array x1, y1, x2, y2, score, class; `frame`:
+    /// (H, W, 3) uint8, BGR unless `rgb=True`. Returns (M, 8) float64: x1, y1, x2, y2, id, score,
+    /// class, det_index (-1 for a coasting track, whose score is 0).
+    #[pyo3(signature = (dets, frame, *, rgb = false))]
+    fn update<'py>(
+        &mut self,
+        py: Python<'py>,
+        dets: &Bound<'py, PyAny>,
+        frame: &Bound<'py, PyAny>,
+        rgb: bool,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let frame: PyReadonlyArray3<'py, u8> = frame.extract().map_err(|_| {
+            PyValueError::new_err(format!(
+                "frame must be a ({}, {}, 3) uint8 array",
+                self.height, self.width
+            ))
+        })?;
+        let shape = frame.shape();
+        if shape != [self.height, self.width, 3] {
+            return Err(PyValueError::new_err(format!(
+                "frame must be ({}, {}, 3) uint8, got {shape:?}",
+                self.height, self.width
+            )));
+        }
+        let dets: PyReadonlyArray2<'py, f64> = dets
+            .call_method1("astype", ("float64",))
+            .and_then(|a| a.extract())
+            .map_err(|_| PyValueError::new_err("dets must be a 2-D numeric array (N, 6)"))?;
+        let ds = dets.shape();
+        if ds.len() != 2 || (ds[0] > 0 && ds[1] != 6) {
+            return Err(PyValueError::new_err(format!(
+                "dets must be (N, 6): x1, y1, x2, y2, score, class; got {ds:?}"
+            )));
+        }
+        let d = dets.as_array();
+        let frame_no = self.frames + 1;
+        let mut detections = Vec::with_capacity(ds[0]);
+        for (k, r) in d.rows().into_iter().enumerate() {
+            if r.iter().any(|v| !v.is_finite()) {
+                return Err(PyValueError::new_err(format!("dets row {k} has NaN or infinity: {r}")));
+            }
+            if r[2] < r[0] || r[3] < r[1] {
+                return Err(PyValueError::new_err(format!("dets row {k}: x2 < x1 or y2 < y1")));
+            }
+            detections.push(Detection {
+                frame: frame_no,
+                bbox: BoxLTWH {
+                    left: r[0],
+                    top: r[1],
+                    width: r[2] - r[0],
+                    height: r[3] - r[1],
+                },
+                score: r[4] as f32,
+                class: r[5].round() as i32,
+            });
+        }
+        // BGR (or RGB) straight to packed RGBA words (R in the low byte), from a contiguous
+        // buffer when the array is one (the usual case): one pass, no second copy.
+        let word = |r: u8, g: u8, b: u8| u32::from_le_bytes([r, g, b, 255]);
+        let packed: Vec<u32> = match frame.as_slice() {
+            Ok(px) => {
+                use rayon::prelude::*;
+                px.par_chunks_exact(3)
+                    .with_min_len(4096)
+                    .map(|p| if rgb { word(p[0], p[1], p[2]) } else { word(p[2], p[1], p[0]) })
+                    .collect()
+            }
+            Err(_) => {
+                let px = frame.as_array();
+                (0..self.width * self.height)
+                    .map(|i| {
+                        let (y, x) = (i / self.width, i % self.width);
+                        let (a, b, c) = (px[[y, x, 0]], px[[y, x, 1]], px[[y, x, 2]]);
+                        if rgb { word(a, b, c) } else { word(c, b, a) }
+                    })
+                    .collect()
+            }
+        };
+        let inner = &mut self.inner;
+        let rows: Vec<[f64; 8]> = py
+            .allow_threads(|| {
+                inner.step_packed(packed, &detections).map(|tracks| {
+                    tracks
+                        .iter()
+                        .map(|t| {
+                            [
+                                t.bbox[0] as f64,
+                                t.bbox[1] as f64,
+                                t.bbox[2] as f64,
+                                t.bbox[3] as f64,
+                                t.id as f64,
+                                t.score as f64,
+                                t.class as f64,
+                                t.detection.map_or(-1.0, |d| d as f64),
+                            ]
+                        })
+                        .collect()
+                })
+            })
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        self.frames += 1;
+        let flat: Vec<f64> = rows.iter().flatten().copied().collect();
+        let out = numpy::PyArray1::from_vec(py, flat);
+        Ok(out.reshape([rows.len(), 8])?)
+    }
+
+    /// The last frame-to-frame homography H(t-1 -> t), 3x3.
+    #[getter]
+    fn homography<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let m = self.inner.homography().to_row_major();
+        Ok(numpy::PyArray1::from_vec(py, m.to_vec()).reshape([3, 3])?)
+    }
+
+    /// Frames stepped so far.
+    #[getter]
+    fn frames(&self) -> u32 {
+        self.frames
+    }
+}
+
+/// Tracks a sequence folder or video offline (or online with `online=True`) and writes
+/// `out_dir/<seq>.txt`; `det` gives detections (a file or folder), other keyword arguments are
+/// settings (`h=20`, `track_high_thresh=0.6`, `fhe__h=20` for table `fhe`). Returns a summary
+/// dict.
+#[pyfunction]
+#[pyo3(signature = (path, out_dir, *, backend = "auto", det = None, online = false, **settings))]
+fn track_sequence(
+    py: Python<'_>,
+    path: PathBuf,
+    out_dir: PathBuf,
+    backend: &str,
+    det: Option<PathBuf>,
+    online: bool,
+    settings: Option<&Bound<'_, PyDict>>,
+) -> PyResult<Py<PyDict>> {
+    let mut sets = Vec::new();
+    if let Some(s) = settings {
+        for (k, v) in s.iter() {
+            let key: String = k.extract()?;
+            let key = key.replacen("__", ".", 1);
+            let value = if let Ok(b) = v.extract::<bool>() {
+                b.to_string()
+            } else if let Ok(n) = v.extract::<i64>() {
+                n.to_string()
+            } else if let Ok(x) = v.extract::<f64>() {
+                format!("{x:?}")
+            } else if let Ok(t) = v.extract::<String>() {
+                format!("{t:?}")
+            } else {
+                return Err(PyValueError::new_err(format!("setting {key}: unsupported value")));
+            };
+            sets.push(format!("{key}={value}"));
+        }
+    }
+    let cfg = homview::Config::default()
+        .with_overrides(&sets)
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let compute = compute(backend)?;
+    let (rows, summary, out) = py
+        .allow_threads(|| -> homview::Result<_> {
+            let seq = homview::io::Sequence::open(&path)?;
+            let opts = TrackOptions {
+                tracker: cfg.track.for_frame_rate(seq.frame_rate),
+                fhe: cfg.fhe_config(),
+                ..TrackOptions::default()
+            };
+            let det_path = match &det {
+                Some(d) => d.clone(),
+                None => seq.det_path.clone().ok_or_else(|| {
+                    homview::Error::Input(format!("{}: no det/det.txt (pass det=)", path.display()))
+                })?,
+            };
+            let space = homview::io::detections::FrameSpace {
+                frames: seq.len() as u32,
+                width: seq.width,
+                height: seq.height,
+            };
+            let (dets, _) = homview::io::detections::read_any(
+                &det_path,
+                homview::io::detections::DetFormat::Auto,
+                space,
+                None,
+            )?;
+            let notes = dets.report(&det_path);
+            let (rows, s) = if online {
+                homview::track::track_online(compute, &seq, dets.rows, notes, &opts, &mut |_, _| {})?
+            } else {
+                homview::track::track_detections(compute, &seq, dets.rows, notes, &opts, &mut |_, _| {})?
+            };
+            let file = homview::io::results_file_name(&seq.name).map_err(homview::Error::Input)?;
+            let out = out_dir.join(file);
+            homview::io::write_mot_results(&out, &rows)?;
+            Ok((rows.len(), s, out))
+        })
+        .map_err(err)?;
+    let d = PyDict::new(py);
+    d.set_item("results", out.to_string_lossy().into_owned())?;
+    d.set_item("rows", rows)?;
+    d.set_item("frames", summary.frames)?;
+    d.set_item("fps", summary.fps())?;
+    d.set_item("tracks", summary.tracks)?;
+    d.set_item("fallbacks", summary.fallbacks)?;
+    Ok(d.unbind())
+}
+
+/// `homview eval --json` as a JSON string (the Python wrapper parses it).
+#[pyfunction]
+#[pyo3(signature = (gt_root, res_dir, protocol = "default", seqs = None))]
+fn evaluate_json(
+    py: Python<'_>,
+    gt_root: PathBuf,
+    res_dir: PathBuf,
+    protocol: &str,
+    seqs: Option<Vec<String>>,
+) -> PyResult<String> {
+    let protocol = match protocol {
+        "default" => homview::eval::Protocol::Default,
+        "mot17" => homview::eval::Protocol::Mot17,
+        "visdrone" => homview::eval::Protocol::Visdrone,
+        p => return Err(PyValueError::new_err(format!("protocol must be default, mot17 or visdrone, got {p:?}"))),
+    };
+    py.allow_threads(|| {
+        let report = homview::eval::evaluate_dirs(&homview::eval::EvalRequest {
+            gt_root,
+            res_dir,
+            seqs,
+            protocol,
+            allow_missing: false,
+        })?;
+        serde_json::to_string_pretty(&report).map_err(|e| homview::Error::Input(e.to_string()))
+    })
+    .map_err(err)
+}
+
+/// Packs an (H, W, 3) uint8 RGB array as the engine's RGBA words.
+fn packed(img: &PyReadonlyArray3<'_, u8>) -> PyResult<(Vec<u32>, usize, usize)> {
+    let s = img.shape();
+    if s.len() != 3 || s[2] != 3 || s[0] < 16 || s[1] < 16 {
+        return Err(PyValueError::new_err(format!("image must be (H, W, 3) uint8 RGB, got {s:?}")));
+    }
+    let a = img.as_array();
+    let mut rgba = Vec::with_capacity(s[0] * s[1] * 4);
+    for y in 0..s[0] {
+        for x in 0..s[1] {
+            rgba.extend_from_slice(&[a[[y, x, 0]], a[[y, x, 1]], a[[y, x, 2]], 255]);
+        }
+    }
+    Ok((homview::features::pyramid::pack_rgba(&rgba), s[1], s[0]))
+}
+
+/// Key-frame homography from RGB image A to B: (3x3 array, info dict).
+#[pyfunction]
+#[pyo3(signature = (img_a, img_b, *, backend = "auto"))]
+fn homography<'py>(
+    py: Python<'py>,
+    img_a: PyReadonlyArray3<'py, u8>,
+    img_b: PyReadonlyArray3<'py, u8>,
+    backend: &str,
+) -> PyResult<(Bound<'py, PyArray2<f64>>, Py<PyDict>)> {
+    let (a, wa, ha) = packed(&img_a)?;
+    let (b, wb, hb) = packed(&img_b)?;
+    let compute = compute(backend)?;
+    let e = py
+        .allow_threads(|| -> homview::Result<_> {
+            let mut he = homview::fhe::KeyframeEstimator::new(compute, Default::default());
+            let fa = he.features(&a, wa, ha)?;
+            let fb = he.features(&b, wb, hb)?;
+            Ok(he.estimate(&fa, &fb, &[], &[], wa, ha)?)
+        })
+        .map_err(err)?;
+    let h = numpy::PyArray1::from_vec(py, e.h.to_row_major().to_vec()).reshape([3, 3])?;
+    let info = PyDict::new(py);
+    info.set_item("ok", e.ok())?;
+    info.set_item("inliers", e.inliers)?;
+    info.set_item("matches", e.matches)?;
+    info.set_item("reason", e.rejection.as_ref().map(|r| r.to_string()))?;
+    Ok((h, info.unbind()))
+}
+
+/// Reads an image file as an (H, W, 3) uint8 array, RGB (or BGR with `bgr=True`).
+#[pyfunction]
+#[pyo3(signature = (path, *, bgr = false))]
+fn load_image<'py>(py: Python<'py>, path: PathBuf, bgr: bool) -> PyResult<Bound<'py, PyArray3<u8>>> {
+    let f = homview::io::frames::decode_image(&path, None).map_err(err)?;
+    let (w, h) = (f.width as usize, f.height as usize);
+    let mut rgb = Vec::with_capacity(w * h * 3);
+    for px in f.rgba.chunks_exact(4) {
+        if bgr {
+            rgb.extend_from_slice(&[px[2], px[1], px[0]]);
+        } else {
+            rgb.extend_from_slice(&px[..3]);
+        }
+    }
+    Ok(numpy::PyArray1::from_vec(py, rgb).reshape([h, w, 3])?)
+}
+
+/// The extension module behind the `homview` package.
+#[pymodule]
+fn _homview(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Tracker>()?;
+    m.add_function(wrap_pyfunction!(track_sequence, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluate_json, m)?)?;
+    m.add_function(wrap_pyfunction!(homography, m)?)?;
+    m.add_function(wrap_pyfunction!(load_image, m)?)?;
+    Ok(())
+}
