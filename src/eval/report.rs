@@ -71,7 +71,7 @@ pub struct EvalReport {
     /// The protocol the figures were computed under, shown in the table.
     #[serde(skip)]
     pub protocol: Protocol,
-    /// Per sequence (and "<seq> <class>" under the VisDrone protocol, and "COMBINED"): where
+    /// Per sequence (and `"<seq> <class>"` under the VisDrone protocol, and `"COMBINED"`): where
     /// the identity switches come from. Filled by [`EvalReport::explain`].
     #[serde(skip_serializing_if = "std::collections::BTreeMap::is_empty")]
     pub explain: std::collections::BTreeMap<String, Explain>,
