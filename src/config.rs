@@ -123,6 +123,7 @@ impl Config {
         check(&mut e, "track", "offscreen_buffer", t.offscreen_buffer, 0, 100_000);
         check(&mut e, "track", "interpolate_gaps", t.interpolate_gaps, 0, 10_000);
         check(&mut e, "track", "coast_frames", t.coast_frames, 0, 1000);
+        check(&mut e, "track", "velocity_horizon", t.velocity_horizon, 0, 1_000_000);
         for (name, v) in [
             ("lost_buffer_s", t.lost_buffer_s),
             ("offscreen_buffer_s", t.offscreen_buffer_s),

@@ -1,5 +1,5 @@
 //! `homview bench`: the standard synthetic suite (every preset, held-out seeds, `--degrade`
-//! variants), tracked offline and online, scored, written as `OUT/report.json` and
+//! and `--hard-detector` variants), tracked offline and online, scored, written as `OUT/report.json` and
 //! `OUT/report.md`; `--baseline` compares with an earlier report and fails on a regression.
 
 use std::collections::BTreeMap;
@@ -90,10 +90,16 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
             suite.push(SynthConfig::new(p, seed, frames, size.0, size.1));
         }
     }
-    // The hard variants: exposure changes, motion blur, JPEG 35.
+    // The hard variants: exposure changes, motion blur, JPEG 35; and the harder detector
+    // (misses correlated in time, more jitter on small boxes).
     for p in [Preset::Jerky, Preset::Pan] {
         let mut c = SynthConfig::new(p, seeds[0], frames, size.0, size.1);
         c.degrade = true;
+        suite.push(c);
+    }
+    for p in [Preset::Turn, Preset::Jerky, Preset::Orbit] {
+        let mut c = SynthConfig::new(p, seeds[0], frames, size.0, size.1);
+        c.hard_detector = true;
         suite.push(c);
     }
     let mut per_preset: BTreeMap<String, (Stats, Stats)> = BTreeMap::new();
@@ -124,10 +130,10 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
                 "online": figures(&on, online_fps, json!({})),
             }),
         );
-        let key = if cfg.degrade {
-            format!("{}-hard", cfg.preset.name())
-        } else {
-            cfg.preset.name().to_string()
+        let key = match (cfg.degrade, cfg.hard_detector) {
+            (true, _) => format!("{}-hard", cfg.preset.name()),
+            (_, true) => format!("{}-occl", cfg.preset.name()),
+            _ => cfg.preset.name().to_string(),
         };
         let e = per_preset.entry(key).or_default();
         e.0.add(&off);

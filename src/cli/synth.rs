@@ -27,6 +27,10 @@ pub struct Args {
     /// Replace an existing folder of that name even if `homview synth` did not make it.
     #[arg(long)]
     force: bool,
+    /// A harder detector: misses correlated in time (occlusion runs) and more jitter on small
+    /// boxes (the sequence is named <preset>-s<seed>-occl).
+    #[arg(long)]
+    hard_detector: bool,
     /// Objects per frame to aim for (default: a seeded draw between 45 and 100).
     #[arg(long)]
     density: Option<f64>,
@@ -37,6 +41,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     cfg.degrade = a.degrade;
     cfg.force = a.force;
     cfg.density = a.density;
+    cfg.hard_detector = a.hard_detector;
     let bar = super::progress_bar(cfg.frames, format!("synth {}", cfg.name()));
     let s = synth::generate_with_progress(&cfg, &a.out, &|done, _| bar.set_position(done as u64))
         .with_context(|| format!("writing {}", a.out.join(cfg.name()).display()))?;

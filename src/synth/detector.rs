@@ -20,6 +20,31 @@ fn gauss(rng: &mut ChaCha8Rng) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
+/// Misses correlated in time, as occlusion makes them: an object starts a run of missed frames
+/// with a small probability per frame (higher when small), and the run lasts a geometric number
+/// of frames (mean about 8). `state` maps an object to the frames of its run still to come.
+pub fn occlusion_misses(
+    rng: &mut ChaCha8Rng,
+    state: &mut std::collections::HashMap<usize, u32>,
+    object: usize,
+    small: f64,
+) -> bool {
+    if let Some(left) = state.get_mut(&object) {
+        if *left > 0 {
+            *left -= 1;
+            return true;
+        }
+    }
+    let p = 0.02 + 0.04 * (1.0 - smoothstep(8.0, 30.0, small));
+    if rng.random_bool(p) {
+        let u: f64 = rng.random_range(1e-9..1.0);
+        let run = 1 + (-u.ln() * 7.0) as u32;
+        state.insert(object, run.min(40) - 1);
+        return true;
+    }
+    false
+}
+
 /// A true object as the detector sees it in one frame.
 pub struct Truth {
     /// Its image box.
@@ -30,7 +55,8 @@ pub struct Truth {
     pub class: i32,
 }
 
-/// Detections of one frame.
+/// Detections of one frame. `small_jitter` (px, 0 for the standard detector) adds position
+/// and size noise that grows as boxes get smaller, as real detectors jitter on small objects.
 pub fn detect(
     rng: &mut ChaCha8Rng,
     frame: u32,
@@ -38,6 +64,7 @@ pub fn detect(
     recurring_fp: &[BoxLTWH],
     width: u32,
     height: u32,
+    small_jitter: f64,
 ) -> Vec<Detection> {
     let mut out = Vec::new();
     for t in truths {
@@ -49,8 +76,9 @@ pub fn detect(
             continue;
         }
         let (w, h) = (b.width, b.height);
-        let cx = b.left + w / 2.0 + 0.04 * w * gauss(rng);
-        let cy = b.top + h / 2.0 + 0.04 * h * gauss(rng);
+        let extra = small_jitter * (1.0 - smoothstep(8.0, 40.0, small));
+        let cx = b.left + w / 2.0 + (0.04 * w + extra) * gauss(rng);
+        let cy = b.top + h / 2.0 + (0.04 * h + extra) * gauss(rng);
         let nw = (w * (1.0 + 0.05 * gauss(rng))).max(1.0);
         let nh = (h * (1.0 + 0.05 * gauss(rng))).max(1.0);
         let p_low = 0.12 + 0.35 * (1.0 - v) + 0.2 * (1.0 - smoothstep(8.0, 30.0, small));

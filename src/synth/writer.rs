@@ -46,6 +46,9 @@ pub struct SynthConfig {
     pub density: Option<f64>,
     /// Replace an existing folder of the same name even when `homview synth` did not make it.
     pub force: bool,
+    /// A harder detector: misses correlated in time (occlusion runs, mean about 8 frames) and
+    /// more jitter on small boxes. The name gets an `-occl` suffix.
+    pub hard_detector: bool,
 }
 
 /// Marks a sequence folder as made by `homview synth` (only such folders are replaced).
@@ -66,13 +69,15 @@ impl SynthConfig {
             degrade: false,
             density: None,
             force: false,
+            hard_detector: false,
         }
     }
 
     /// Folder name of the sequence: `<preset>-s<seed>`.
     pub fn name(&self) -> String {
         let suffix = if self.degrade { "-hard" } else { "" };
-        format!("{}-s{}{suffix}", self.preset.name(), self.seed)
+        let occl = if self.hard_detector { "-occl" } else { "" };
+        format!("{}-s{}{suffix}{occl}", self.preset.name(), self.seed)
     }
 }
 
@@ -388,6 +393,10 @@ fn write_annotations(
     let (mut gt_rows, mut det_rows) = (0usize, 0usize);
     let (mut min_objects, mut max_objects) = (usize::MAX, 0usize);
     let mut det_rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x646574);
+    // The hard detector's occlusion runs draw from their own generator, so the standard
+    // detector's draws (and its sequences) stay as they were.
+    let mut occl_rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x6f63636c);
+    let mut occluded: std::collections::HashMap<usize, u32> = Default::default();
     for (i, vis) in visible.iter().enumerate() {
         let frame = i as u32 + 1;
         let mut vis = vis.clone();
@@ -406,6 +415,12 @@ fn write_annotations(
             )
             .expect("string write");
             gt_rows += 1;
+            let small = b.width.min(b.height);
+            if cfg.hard_detector
+                && crate::synth::detector::occlusion_misses(&mut occl_rng, &mut occluded, v.object, small)
+            {
+                continue;
+            }
             truths.push(Truth {
                 bbox: b,
                 visibility: v.visibility,
@@ -423,6 +438,7 @@ fn write_annotations(
             &fps,
             camera.width,
             camera.height,
+            if cfg.hard_detector { 1.5 } else { 0.0 },
         ) {
             let b = d.bbox;
             writeln!(

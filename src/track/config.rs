@@ -34,6 +34,9 @@ pub struct TrackerConfig {
     pub hmf: bool,
     /// Constant-velocity motion in stabilized coordinates (camera motion removed).
     pub velocity: bool,
+    /// The velocity moves a lost track's predicted box for at most this many frames (a noisy
+    /// velocity extrapolated over a long gap drifts away from the object).
+    pub velocity_horizon: usize,
     /// Gain of the velocity update (alpha-beta filter): 0 keeps the old velocity.
     pub velocity_gain: f32,
     /// A lost track's predicted box grows by this fraction per lost frame (position
@@ -106,6 +109,10 @@ impl Default for TrackerConfig {
             // frames), offline HOTA 76.27 -> 76.55, IDSW 97 -> 81; online 75.20 -> 75.39.
             velocity: true,
             velocity_gain: 0.3,
+            // Held-out seeds 1001-1002, 960x540, 90 frames, offline / online HOTA: horizon 1000,
+            // 3, 1 gave 76.55 / 75.39, 76.52 / 75.36, 76.30 / 75.35 with the standard detector and
+            // 59.15 / 53.09, 59.46 / 53.81, 59.60 / 54.89 with --hard-detector.
+            velocity_horizon: 3,
             lost_growth: 0.02,
             class_aware: true,
             min_box_area: 10.0,

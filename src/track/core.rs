@@ -371,7 +371,7 @@ impl TrackerCore {
             if tr.state != TrackState::Lost || tr.id == 0 || tr.hits < 3 || t - tr.frame > n {
                 continue;
             }
-            let gap = (t - tr.frame) as f32;
+            let gap = ((t - tr.frame) as f32).min(self.cfg.velocity_horizon as f32);
             let mut own = tr.bbox;
             if self.cfg.velocity {
                 for k in 0..4 {

@@ -98,10 +98,11 @@ impl Track {
         let gap = (t - self.frame) as f32;
         let mut b = self.bbox;
         if cfg.velocity {
-            b[0] += self.velocity.0 * gap;
-            b[2] += self.velocity.0 * gap;
-            b[1] += self.velocity.1 * gap;
-            b[3] += self.velocity.1 * gap;
+            let moved = gap.min(cfg.velocity_horizon as f32);
+            b[0] += self.velocity.0 * moved;
+            b[2] += self.velocity.0 * moved;
+            b[1] += self.velocity.1 * moved;
+            b[3] += self.velocity.1 * moved;
         }
         if gap > 1.0 && cfg.lost_growth > 0.0 {
             let g = 1.0 + cfg.lost_growth * (gap - 1.0);
