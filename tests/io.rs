@@ -161,13 +161,13 @@ fn seqinfo_and_sequence_folder() {
         &d.join("bad/seqinfo.ini"),
         "[Sequence]\nname=x\nframeRate=25\n",
     );
-    let msg = io::mot::SeqInfo::read(&bad).unwrap_err().to_string();
+    let msg = io::SeqInfo::read(&bad).unwrap_err().to_string();
     assert!(msg.contains("seqLength"), "{msg}");
     let bad = write(
         &d.join("bad2/seqinfo.ini"),
         "[Sequence]\nframeRate=fast\nseqLength=1\nimWidth=1\nimHeight=1\n",
     );
-    let e = parse_err(io::mot::SeqInfo::read(&bad).unwrap_err());
+    let e = parse_err(io::SeqInfo::read(&bad).unwrap_err());
     assert_eq!((e.line, e.field), (2, "frameRate"));
 }
 

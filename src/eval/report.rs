@@ -5,7 +5,8 @@ use std::path::{Path, PathBuf};
 
 use super::protocol::{evaluate_sequence, Protocol};
 use super::{Stats, Summary};
-use crate::io::mot::{read_gt, read_results, SeqInfo};
+use crate::io::mot::{read_gt, read_results};
+use crate::io::SeqInfo;
 use crate::io::IoError;
 
 /// What `homview eval` scores: a ground-truth root, a results folder, which sequences, which protocol.

@@ -6,6 +6,7 @@ pub mod dataset;
 pub mod detections;
 pub mod frames;
 pub mod mot;
+pub mod sequence;
 pub mod uavdt;
 pub mod video;
 pub mod visdrone;
@@ -14,10 +15,8 @@ pub mod write;
 pub use error::{IoError, ParseError};
 pub(crate) use error::read_text;
 pub use frames::{FramePrefetcher, LoadedFrame};
-pub use mot::{
-    homography_txt, read_detections, read_gt, read_homography_txt, read_results, GtBox, SeqInfo,
-    Sequence,
-};
+pub use mot::{homography_txt, read_detections, read_gt, read_homography_txt, read_results, GtBox};
+pub use sequence::{SeqInfo, Sequence};
 pub use write::{results_file_name, write_atomic, write_mot_results, write_visdrone_results};
 
 /// Parses one comma-separated field; the error names file, line and field.

@@ -16,7 +16,7 @@ use super::objects::{spawn, step, Object};
 use super::render::{render, Visible};
 use super::texture::{GroundTexture, RoadGrid};
 use crate::geometry::Homography;
-use crate::io::mot::SeqInfo;
+use crate::io::SeqInfo;
 use crate::geometry::BoxLTWH;
 use crate::io::IoError;
 

@@ -88,3 +88,91 @@ pub fn assign_with_limit(cost: &[f32], rows: usize, cols: usize, limit: f32) -> 
         .filter(|&(r, k)| r < rows && k < cols && cost[r * cols + k] <= limit)
         .collect()
 }
+
+/// [`associate`] on a sparse similarity: only pairs allowed by `min_similarity` are edges; the
+/// bipartite graph splits into connected components, each solved by the dense solver on its
+/// own rows and columns. The optimum is the dense one (no allowed edge joins two components).
+pub fn associate_sparse(
+    sim: &[Vec<(usize, f32)>],
+    rows: &[usize],
+    cols: &[usize],
+    min_similarity: f32,
+) -> crate::Result<Assignment> {
+    let limit = 1.0 - min_similarity;
+    let max_pos = cols.iter().copied().max().map_or(0, |m| m + 1);
+    let mut col_local = vec![usize::MAX; max_pos];
+    for (c, &pos) in cols.iter().enumerate() {
+        col_local[pos] = c;
+    }
+    // Union-find over rows (0..nr) and columns (nr..nr + nc).
+    let (nr, nc) = (rows.len(), cols.len());
+    let mut parent: Vec<usize> = (0..nr + nc).collect();
+    fn root(p: &mut [usize], mut x: usize) -> usize {
+        while p[x] != x {
+            p[x] = p[p[x]];
+            x = p[x];
+        }
+        x
+    }
+    let mut edges: Vec<(usize, usize, f32)> = Vec::new();
+    for (r, &i) in rows.iter().enumerate() {
+        for &(pos, s) in &sim[i] {
+            let Some(&c) = col_local.get(pos).filter(|&&c| c != usize::MAX) else {
+                continue;
+            };
+            // The dense path's test, in the same f32 arithmetic.
+            if 1.0 - s <= limit {
+                edges.push((r, c, s));
+                let (a, b) = (root(&mut parent, r), root(&mut parent, nr + c));
+                parent[a] = b;
+            }
+        }
+    }
+    let mut components: std::collections::BTreeMap<usize, (Vec<usize>, Vec<usize>)> =
+        Default::default();
+    for r in 0..nr {
+        let k = root(&mut parent, r);
+        components.entry(k).or_default().0.push(r);
+    }
+    for c in 0..nc {
+        let k = root(&mut parent, nr + c);
+        components.entry(k).or_default().1.push(c);
+    }
+    // Similarities of every listed pair (also those below the limit: the dense block has them).
+    let mut known: std::collections::HashMap<(usize, usize), f32> = Default::default();
+    for (r, &i) in rows.iter().enumerate() {
+        for &(pos, s) in &sim[i] {
+            if let Some(&c) = col_local.get(pos).filter(|&&c| c != usize::MAX) {
+                known.insert((r, c), s);
+            }
+        }
+    }
+    let _ = edges;
+    let mut matches = Vec::new();
+    for (rs, cs) in components.values() {
+        if rs.is_empty() || cs.is_empty() {
+            continue;
+        }
+        let mut block = Vec::with_capacity(rs.len() * cs.len());
+        for &r in rs {
+            for &c in cs {
+                block.push(known.get(&(r, c)).copied().unwrap_or(0.0));
+            }
+        }
+        let a = associate(&block, rs.len(), cs.len(), min_similarity)?;
+        matches.extend(a.matches.iter().map(|&(r, c)| (rs[r], cs[c])));
+    }
+    // The dense solver reports matches by row.
+    matches.sort_unstable();
+    let mut row_used = vec![false; nr];
+    let mut col_used = vec![false; nc];
+    for &(r, c) in &matches {
+        row_used[r] = true;
+        col_used[c] = true;
+    }
+    Ok(Assignment {
+        matches,
+        unmatched_rows: (0..nr).filter(|&r| !row_used[r]).collect(),
+        unmatched_cols: (0..nc).filter(|&c| !col_used[c]).collect(),
+    })
+}

@@ -5,7 +5,7 @@
 
 use std::time::Instant;
 
-use super::associate::{associate, Assignment};
+use super::associate::{associate, associate_sparse, Assignment};
 use super::config::TrackerConfig;
 use super::lifecycle::{centre, Track, TrackState};
 use crate::detection::Detection;
@@ -27,13 +27,13 @@ pub struct StepTimes {
 }
 
 /// One frame's input as the stages see it.
-struct FrameInput<'d> {
-    t: usize,
-    detections: &'d [Detection],
+pub(super) struct FrameInput<'d> {
+    pub t: usize,
+    pub detections: &'d [Detection],
     /// The detections taking part: (index into `detections`, box), score and size filtered.
-    all: Vec<(usize, Ltrb)>,
-    appearance: Option<&'d [Vec<f32>]>,
-    view: (f32, f32),
+    pub all: Vec<(usize, Ltrb)>,
+    pub appearance: Option<&'d [Vec<f32>]>,
+    pub view: (f32, f32),
 }
 
 impl FrameInput<'_> {
@@ -46,15 +46,15 @@ impl FrameInput<'_> {
 pub struct TrackerCore {
     /// The settings in use.
     pub cfg: TrackerConfig,
-    tracks: Vec<Track>,
-    chain: HomographyChain,
+    pub(super) tracks: Vec<Track>,
+    pub(super) chain: HomographyChain,
     next_id: u32,
     frame: Option<usize>,
     gpu_hmf: Option<GpuHmf>,
-    gpu_hmf_pairs: Option<crate::hmf::GpuHmfPairs>,
+    pub(super) gpu_hmf_pairs: Option<crate::hmf::GpuHmfPairs>,
     output: Vec<Track>,
     /// Classes of the current frame's detections.
-    det_class: Vec<i32>,
+    pub(super) det_class: Vec<i32>,
     frame_size: Option<(f32, f32)>,
     /// Timings of the last step.
     pub times: StepTimes,
@@ -66,94 +66,6 @@ pub struct TrackerCore {
 enum Sim {
     Dense(Vec<f32>, usize),
     Sparse(Vec<Vec<(usize, f32)>>),
-}
-
-/// [`associate`] on a sparse similarity: only pairs allowed by `min_similarity` are edges; the
-/// bipartite graph splits into connected components, each solved by the dense solver on its
-/// own rows and columns. The optimum is the dense one (no allowed edge joins two components).
-fn associate_sparse(
-    sim: &[Vec<(usize, f32)>],
-    rows: &[usize],
-    cols: &[usize],
-    min_similarity: f32,
-) -> crate::Result<Assignment> {
-    let limit = 1.0 - min_similarity;
-    let max_pos = cols.iter().copied().max().map_or(0, |m| m + 1);
-    let mut col_local = vec![usize::MAX; max_pos];
-    for (c, &pos) in cols.iter().enumerate() {
-        col_local[pos] = c;
-    }
-    // Union-find over rows (0..nr) and columns (nr..nr + nc).
-    let (nr, nc) = (rows.len(), cols.len());
-    let mut parent: Vec<usize> = (0..nr + nc).collect();
-    fn root(p: &mut [usize], mut x: usize) -> usize {
-        while p[x] != x {
-            p[x] = p[p[x]];
-            x = p[x];
-        }
-        x
-    }
-    let mut edges: Vec<(usize, usize, f32)> = Vec::new();
-    for (r, &i) in rows.iter().enumerate() {
-        for &(pos, s) in &sim[i] {
-            let Some(&c) = col_local.get(pos).filter(|&&c| c != usize::MAX) else {
-                continue;
-            };
-            // The dense path's test, in the same f32 arithmetic.
-            if 1.0 - s <= limit {
-                edges.push((r, c, s));
-                let (a, b) = (root(&mut parent, r), root(&mut parent, nr + c));
-                parent[a] = b;
-            }
-        }
-    }
-    let mut components: std::collections::BTreeMap<usize, (Vec<usize>, Vec<usize>)> =
-        Default::default();
-    for r in 0..nr {
-        let k = root(&mut parent, r);
-        components.entry(k).or_default().0.push(r);
-    }
-    for c in 0..nc {
-        let k = root(&mut parent, nr + c);
-        components.entry(k).or_default().1.push(c);
-    }
-    // Similarities of every listed pair (also those below the limit: the dense block has them).
-    let mut known: std::collections::HashMap<(usize, usize), f32> = Default::default();
-    for (r, &i) in rows.iter().enumerate() {
-        for &(pos, s) in &sim[i] {
-            if let Some(&c) = col_local.get(pos).filter(|&&c| c != usize::MAX) {
-                known.insert((r, c), s);
-            }
-        }
-    }
-    let _ = edges;
-    let mut matches = Vec::new();
-    for (rs, cs) in components.values() {
-        if rs.is_empty() || cs.is_empty() {
-            continue;
-        }
-        let mut block = Vec::with_capacity(rs.len() * cs.len());
-        for &r in rs {
-            for &c in cs {
-                block.push(known.get(&(r, c)).copied().unwrap_or(0.0));
-            }
-        }
-        let a = associate(&block, rs.len(), cs.len(), min_similarity)?;
-        matches.extend(a.matches.iter().map(|&(r, c)| (rs[r], cs[c])));
-    }
-    // The dense solver reports matches by row.
-    matches.sort_unstable();
-    let mut row_used = vec![false; nr];
-    let mut col_used = vec![false; nc];
-    for &(r, c) in &matches {
-        row_used[r] = true;
-        col_used[c] = true;
-    }
-    Ok(Assignment {
-        matches,
-        unmatched_rows: (0..nr).filter(|&r| !row_used[r]).collect(),
-        unmatched_cols: (0..nc).filter(|&c| !col_used[c]).collect(),
-    })
 }
 
 /// The block of `m` (row-major, `width` columns) at `rows` x `cols`.
@@ -514,150 +426,6 @@ impl TrackerCore {
             }
         }
         Ok(sim)
-    }
-
-    /// The broad phase and the similarity of every candidate pair (see [`super::broad`]): the
-    /// same values as [`Self::similarity`]'s matrix where they are not 0.
-    fn sparse_similarity(
-        &mut self,
-        compute: &Compute,
-        input: &FrameInput<'_>,
-    ) -> crate::Result<Vec<Vec<(usize, f32)>>> {
-        use super::broad::{grow, union, DetectionGrid};
-        let t = input.t;
-        let boxes: Vec<Ltrb> = input.all.iter().map(|d| d.1).collect();
-        let grid = DetectionGrid::new(&boxes);
-        let cfg = &self.cfg;
-        let reid = cfg.vcil && input.appearance.is_some();
-        let mut seen = Vec::new();
-        let mut candidates: Vec<Vec<usize>> = Vec::with_capacity(self.tracks.len());
-        let mut inputs = Vec::with_capacity(self.tracks.len());
-        for (k, tr) in self.tracks.iter().enumerate() {
-            let h = self.chain.between(tr.frame, t).unwrap_or_else(Homography::identity);
-            let own = tr.predicted_own(t, cfg);
-            // Where the track's box can overlap a detection; grown a little so float rounding
-            // at touching edges cannot drop a pair.
-            let region = if cfg.hmf {
-                project_ltrb(&h, &own)
-            } else {
-                Some(own)
-            }
-            .map(|b| grow(&b, 1.0 + 0.01 * (b[2] - b[0]).max(b[3] - b[1])));
-            // A lost track with views may be re-identified near its projected centre.
-            let region = match (region, reid && tr.state == TrackState::Lost && !tr.slots.slots.is_empty()) {
-                (Some(r), true) => match project_ltrb(&h, &tr.bbox) {
-                    Some(b) => {
-                        let (c, diag) = (centre(&b), ((b[2] - b[0]).powi(2) + (b[3] - b[1]).powi(2)).sqrt());
-                        let gap = (t - tr.frame) as f32;
-                        let rad = diag * (cfg.reid_radius + cfg.reid_growth * gap) * 1.01 + 1.0;
-                        Some(union(&r, &[c.0 - rad, c.1 - rad, c.0 + rad, c.1 + rad]))
-                    }
-                    None => Some(r),
-                },
-                (r, _) => r,
-            };
-            let mut list = grid.query(region.as_ref(), &mut seen, k as u32 + 1);
-            if cfg.class_aware {
-                list.retain(|&c| self.det_class[input.all[c].0] == tr.class);
-            }
-            candidates.push(list);
-            if cfg.hmf {
-                inputs.push(TrackInput::new(own, &h));
-            }
-        }
-        let total: usize = candidates.iter().map(Vec::len).sum();
-        if total > MAX_PAIRS {
-            return Err(crate::Error::Input(format!(
-                "frame {}: {total} candidate pairs, more than {MAX_PAIRS} (memory bound)",
-                t + 1
-            )));
-        }
-        let values: Vec<f32> = if cfg.hmf {
-            let pairs: Vec<(u32, u32)> = candidates
-                .iter()
-                .enumerate()
-                .flat_map(|(i, l)| l.iter().map(move |&c| (i as u32, c as u32)))
-                .collect();
-            match compute {
-                Compute::Gpu(ctx) => {
-                    let g = self
-                        .gpu_hmf_pairs
-                        .get_or_insert_with(|| crate::hmf::GpuHmfPairs::new(ctx));
-                    g.compute(ctx, &inputs, &boxes, &pairs)?
-                }
-                Compute::Cpu => crate::hmf::hmf_pairs_cpu(&inputs, &boxes, &pairs),
-            }
-        } else {
-            let mut v = Vec::with_capacity(total);
-            for (i, l) in candidates.iter().enumerate() {
-                let p = self.tracks[i].predicted_own(t, &self.cfg);
-                v.extend(l.iter().map(|&c| iou(&p, &boxes[c])));
-            }
-            v
-        };
-        let mut v = values.into_iter();
-        Ok(candidates
-            .into_iter()
-            .map(|l| l.into_iter().map(|c| (c, v.next().unwrap_or(0.0))).collect())
-            .collect())
-    }
-
-    /// [`Self::fuse_appearance`] on the candidate pairs.
-    fn fuse_appearance_sparse(
-        &self,
-        full: &[Vec<(usize, f32)>],
-        input: &FrameInput<'_>,
-        app: &[Vec<f32>],
-    ) -> Vec<Vec<(usize, f32)>> {
-        let cfg = &self.cfg;
-        let slot_cfg = cfg.slot_config();
-        let mut out = full.to_vec();
-        for (r, tr) in self.tracks.iter().enumerate() {
-            if tr.slots.slots.is_empty() {
-                continue;
-            }
-            let lost = tr.state == TrackState::Lost;
-            let gap = (input.t - tr.frame) as f32;
-            let proj = if lost {
-                self.chain
-                    .between(tr.frame, input.t)
-                    .and_then(|h| project_ltrb(&h, &tr.bbox))
-                    .map(|b| {
-                        (
-                            centre(&b),
-                            ((b[2] - b[0]).powi(2) + (b[3] - b[1]).powi(2)).sqrt(),
-                        )
-                    })
-            } else {
-                None
-            };
-            for entry in out[r].iter_mut() {
-                let (c, hmf) = *entry;
-                let (di, b) = input.all[c];
-                let Some(d) = app.get(di).filter(|d| !d.is_empty()) else {
-                    continue;
-                };
-                if cfg.class_aware && tr.class != self.det_class[di] {
-                    continue;
-                }
-                let near = hmf >= cfg.appearance_gate
-                    || proj.is_some_and(|(pc, diag)| {
-                        let dc = centre(&b);
-                        let dist = ((dc.0 - pc.0).powi(2) + (dc.1 - pc.1).powi(2)).sqrt();
-                        dist <= diag * (cfg.reid_radius + cfg.reid_growth * gap)
-                    });
-                if !near {
-                    continue;
-                }
-                if let Some(sim) = tr.slots.similarity(d, &slot_cfg) {
-                    let bonus = ((sim - cfg.appearance_threshold)
-                        / (1.0 - cfg.appearance_threshold))
-                        .clamp(0.0, 1.0);
-                    entry.1 += cfg.appearance_weight * bonus;
-                }
-            }
-        }
-        out
     }
 
     /// Appearance bonus on the HMF matrix (rows: every track; columns: `input.all`): only where

@@ -9,6 +9,7 @@
 
 pub mod associate;
 pub mod broad;
+mod candidates;
 pub mod config;
 pub mod core;
 pub mod gaps;
