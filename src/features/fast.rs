@@ -41,6 +41,19 @@ pub fn fast_score(img: &GrayImage, x: usize, y: usize, threshold: u32) -> u32 {
     let c = img.get(x, y) as u32;
     let hi = c + threshold;
     let lo = c as i32 - threshold as i32;
+    // Early rejection, exact: any run of 9 of the 16 circle pixels holds at least 2 of the four
+    // compass pixels (0, 4, 8, 12), so with fewer than 2 bright and fewer than 2 dark compass
+    // pixels there is no corner and the score is 0.
+    let (mut nb, mut nd) = (0, 0);
+    for k in [0usize, 4, 8, 12] {
+        let (dx, dy) = CIRCLE[k];
+        let v = img.get((x as i32 + dx) as usize, (y as i32 + dy) as usize) as u32;
+        nb += (v > hi) as u32;
+        nd += ((v as i32) < lo) as u32;
+    }
+    if nb < 2 && nd < 2 {
+        return 0;
+    }
     let (mut bright, mut dark, mut sb, mut sd) = (0u32, 0u32, 0u32, 0u32);
     for (bit, (dx, dy)) in CIRCLE.iter().enumerate() {
         let v = img.get((x as i32 + dx) as usize, (y as i32 + dy) as usize) as u32;

@@ -22,13 +22,22 @@ pub fn hamming(a: &Descriptor, b: &Descriptor) -> u32 {
 /// CPU twin of `hamming.wgsl`.
 pub fn match_cpu(query: &[Descriptor], train: &[Descriptor]) -> Vec<Nearest> {
     use rayon::prelude::*;
+    // 64-bit words: four popcounts per pair instead of eight (the same distances).
+    let wide = |d: &Descriptor| -> [u64; 4] {
+        std::array::from_fn(|i| d[2 * i] as u64 | (d[2 * i + 1] as u64) << 32)
+    };
+    let train64: Vec<[u64; 4]> = train.iter().map(wide).collect();
     // Each query is independent: data-parallel, the same result as one at a time.
     query
         .par_iter()
         .map(|q| {
+            let q = wide(q);
             let (mut best, mut second, mut bi) = (257u32, 257u32, u32::MAX);
-            for (i, t) in train.iter().enumerate() {
-                let d = hamming(q, t);
+            for (i, t) in train64.iter().enumerate() {
+                let d = (q[0] ^ t[0]).count_ones()
+                    + (q[1] ^ t[1]).count_ones()
+                    + (q[2] ^ t[2]).count_ones()
+                    + (q[3] ^ t[3]).count_ones();
                 if d < best {
                     second = best;
                     best = d;
