@@ -20,7 +20,14 @@ fn scene(n: usize, frames: usize) -> Vec<(Homography, Vec<Detection>)> {
     };
     let side = ((n as f64).sqrt() * 40.0).max(400.0);
     let mut objs: Vec<[f64; 4]> = (0..n)
-        .map(|_| [rnd() * side, rnd() * side, 8.0 + rnd() * 20.0, 8.0 + rnd() * 14.0])
+        .map(|_| {
+            [
+                rnd() * side,
+                rnd() * side,
+                8.0 + rnd() * 20.0,
+                8.0 + rnd() * 14.0,
+            ]
+        })
         .collect();
     let pan = Homography::from_row_major(&[1.0, 0.0, -2.0, 0.0, 1.0, -1.0, 0.0, 0.0, 1.0]);
     (0..frames)
@@ -35,7 +42,12 @@ fn scene(n: usize, frames: usize) -> Vec<(Homography, Vec<Detection>)> {
                     }
                     Detection {
                         frame: t as u32 + 1,
-                        bbox: BoxLTWH { left: o[0], top: o[1], width: o[2], height: o[3] },
+                        bbox: BoxLTWH {
+                            left: o[0],
+                            top: o[1],
+                            width: o[2],
+                            height: o[3],
+                        },
                         score: 0.6 + 0.4 * rnd() as f32,
                         class: 4,
                     }

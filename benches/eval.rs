@@ -1,10 +1,10 @@
 //! Scoring speed: 1000 frames with 100 objects per frame (HOTA + CLEAR + Identity).
 //! Run: `cargo bench --bench eval`. Prints the time per full evaluation (median of 5).
 
-use homview::eval::{evaluate_sequence, Protocol};
-use homview::io::mot::GtBox;
-use homview::geometry::BoxLTWH;
 use homview::detection::TrackRow;
+use homview::eval::{evaluate_sequence, Protocol};
+use homview::geometry::BoxLTWH;
+use homview::io::mot::GtBox;
 
 fn main() {
     let frames = 1000u32;

@@ -122,6 +122,5 @@ fn main() {
                 median(whole)
             );
         }
-
     }
 }

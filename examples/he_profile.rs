@@ -35,7 +35,10 @@ fn main() {
             let sm = smooth_cpu(img);
             t_smooth += ms(t);
             let t = Instant::now();
-            let _d: Vec<_> = c.iter().map(|c| describe_cpu(img, &sm, c, &table)).collect();
+            let _d: Vec<_> = c
+                .iter()
+                .map(|c| describe_cpu(img, &sm, c, &table))
+                .collect();
             t_desc += ms(t);
         }
         let t = Instant::now();

@@ -3,15 +3,18 @@
 //! output before and after a change (byte-identical check):
 //! `cargo run --release --example online_dump -- SEQ_DIR OUT.txt [cpu|gpu|auto]`.
 
-use homview::gpu::{Backend, Compute};
-use homview::geometry::BoxLTWH;
 use homview::detection::Detection;
 use homview::detection::TrackRow;
+use homview::geometry::BoxLTWH;
+use homview::gpu::{Backend, Compute};
 use homview::track::{Tracker, TrackerConfig};
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
-    anyhow::ensure!(args.len() >= 3, "usage: online_dump SEQ_DIR OUT.txt [cpu|gpu|auto]");
+    anyhow::ensure!(
+        args.len() >= 3,
+        "usage: online_dump SEQ_DIR OUT.txt [cpu|gpu|auto]"
+    );
     let backend = match args.get(3).map(String::as_str) {
         Some("cpu") => Backend::Cpu,
         Some("gpu") => Backend::Gpu,
@@ -19,7 +22,10 @@ fn main() -> anyhow::Result<()> {
     };
     let compute = Compute::open(backend, None)?;
     let seq = homview::io::Sequence::open(std::path::Path::new(&args[1]))?;
-    let det = seq.det_path.as_ref().ok_or_else(|| anyhow::anyhow!("no det/det.txt"))?;
+    let det = seq
+        .det_path
+        .as_ref()
+        .ok_or_else(|| anyhow::anyhow!("no det/det.txt"))?;
     let mut dets: Vec<Vec<Detection>> = vec![Vec::new(); seq.len()];
     for d in homview::io::read_detections(det, Some(seq.len() as u32))?.rows {
         dets[d.frame as usize - 1].push(d);
@@ -32,7 +38,8 @@ fn main() -> anyhow::Result<()> {
     );
     let mut rows = Vec::new();
     for (i, path) in seq.frames.iter().enumerate() {
-        let frame = homview::io::frames::decode_frame(path, i as u32 + 1, Some((seq.width, seq.height)))?;
+        let frame =
+            homview::io::frames::decode_frame(path, i as u32 + 1, Some((seq.width, seq.height)))?;
         for t in tracker.step(&frame.rgba, &dets[i])? {
             rows.push(TrackRow {
                 frame: i as u32 + 1,

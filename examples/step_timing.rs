@@ -15,7 +15,10 @@ fn main() -> anyhow::Result<()> {
     };
     let compute = Compute::open(backend, None)?;
     let seq = homview::io::Sequence::open(std::path::Path::new(&args[1]))?;
-    let det = seq.det_path.as_ref().ok_or_else(|| anyhow::anyhow!("no det/det.txt"))?;
+    let det = seq
+        .det_path
+        .as_ref()
+        .ok_or_else(|| anyhow::anyhow!("no det/det.txt"))?;
     let mut dets = vec![Vec::new(); seq.len()];
     for d in homview::io::read_detections(det, Some(seq.len() as u32))?.rows {
         dets[d.frame as usize - 1].push(d);
@@ -26,7 +29,12 @@ fn main() -> anyhow::Result<()> {
         .collect::<Result<_, _>>()?;
     let mut best = f64::MAX;
     for _ in 0..3 {
-        let mut tracker = Tracker::new(&compute, TrackerConfig::default(), seq.width as usize, seq.height as usize);
+        let mut tracker = Tracker::new(
+            &compute,
+            TrackerConfig::default(),
+            seq.width as usize,
+            seq.height as usize,
+        );
         let t0 = std::time::Instant::now();
         for (f, d) in frames.iter().zip(&dets) {
             tracker.step(f, d)?;

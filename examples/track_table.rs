@@ -102,8 +102,15 @@ fn main() {
                     let dets = homview::io::read_detections(&s.dir.join("det/det.txt"), None)
                         .expect("det")
                         .rows;
-                    homview::track::track_online(&compute, &seq, dets, Vec::new(), &opts, &mut |_, _| {})
-                        .expect("track")
+                    homview::track::track_online(
+                        &compute,
+                        &seq,
+                        dets,
+                        Vec::new(),
+                        &opts,
+                        &mut |_, _| {},
+                    )
+                    .expect("track")
                 } else {
                     track_sequence(&compute, &seq, &opts, &mut |_, _| {}).expect("track")
                 };

@@ -34,7 +34,11 @@ const TABLES: [(&str, &str, &str); 5] = [
     ("track", "TrackerConfig", include_str!("track/config.rs")),
     ("fhe", "FheConfig", include_str!("fhe/config.rs")),
     ("he", "HeConfig", include_str!("fhe/keyframe.rs")),
-    ("features", "FeatureConfig", include_str!("features/extractor.rs")),
+    (
+        "features",
+        "FeatureConfig",
+        include_str!("features/extractor.rs"),
+    ),
     ("gates", "Gates", include_str!("geometry/validity.rs")),
 ];
 
@@ -79,7 +83,9 @@ fn check<T: PartialOrd + std::fmt::Display>(
     hi: T,
 ) {
     if !(value >= lo && value <= hi) {
-        errors.push(format!("[{table}] {name} = {value}: must be from {lo} to {hi}"));
+        errors.push(format!(
+            "[{table}] {name} = {value}: must be from {lo} to {hi}"
+        ));
     }
 }
 
@@ -109,21 +115,84 @@ impl Config {
             check(&mut e, "track", name, v, 0.0, 1.0);
         }
         // 1 would make the appearance bonus divide by zero; 1 would also freeze the box.
-        check(&mut e, "track", "appearance_threshold", t.appearance_threshold, 0.0, 0.999);
-        check(&mut e, "track", "box_smoothing", t.box_smoothing, 0.0, 0.999);
-        check(&mut e, "track", "appearance_weight", t.appearance_weight, 0.0, 10.0);
+        check(
+            &mut e,
+            "track",
+            "appearance_threshold",
+            t.appearance_threshold,
+            0.0,
+            0.999,
+        );
+        check(
+            &mut e,
+            "track",
+            "box_smoothing",
+            t.box_smoothing,
+            0.0,
+            0.999,
+        );
+        check(
+            &mut e,
+            "track",
+            "appearance_weight",
+            t.appearance_weight,
+            0.0,
+            10.0,
+        );
         check(&mut e, "track", "min_box_area", t.min_box_area, 0.0, 1e12);
         check(&mut e, "track", "reid_radius", t.reid_radius, 0.0, 100.0);
         check(&mut e, "track", "reid_growth", t.reid_growth, 0.0, 10.0);
-        check(&mut e, "track", "slot_temperature", t.slot_temperature, 1e-3, 10.0);
-        check(&mut e, "track", "slot_same_view", t.slot_same_view, -1.0, 1.0);
-        check(&mut e, "track", "slot_view_radius", t.slot_view_radius, 0.0, 10.0);
+        check(
+            &mut e,
+            "track",
+            "slot_temperature",
+            t.slot_temperature,
+            1e-3,
+            10.0,
+        );
+        check(
+            &mut e,
+            "track",
+            "slot_same_view",
+            t.slot_same_view,
+            -1.0,
+            1.0,
+        );
+        check(
+            &mut e,
+            "track",
+            "slot_view_radius",
+            t.slot_view_radius,
+            0.0,
+            10.0,
+        );
         check(&mut e, "track", "slots", t.slots, 1, 64);
         check(&mut e, "track", "lost_buffer", t.lost_buffer, 0, 100_000);
-        check(&mut e, "track", "offscreen_buffer", t.offscreen_buffer, 0, 100_000);
-        check(&mut e, "track", "interpolate_gaps", t.interpolate_gaps, 0, 10_000);
+        check(
+            &mut e,
+            "track",
+            "offscreen_buffer",
+            t.offscreen_buffer,
+            0,
+            100_000,
+        );
+        check(
+            &mut e,
+            "track",
+            "interpolate_gaps",
+            t.interpolate_gaps,
+            0,
+            10_000,
+        );
         check(&mut e, "track", "coast_frames", t.coast_frames, 0, 1000);
-        check(&mut e, "track", "velocity_horizon", t.velocity_horizon, 0, 1_000_000);
+        check(
+            &mut e,
+            "track",
+            "velocity_horizon",
+            t.velocity_horizon,
+            0,
+            1_000_000,
+        );
         for (name, v) in [
             ("lost_buffer_s", t.lost_buffer_s),
             ("offscreen_buffer_s", t.offscreen_buffer_s),
@@ -146,20 +215,55 @@ impl Config {
         let h = &self.he;
         check(&mut e, "he", "ratio", h.ratio, 0.01, 1.0);
         check(&mut e, "he", "max_distance", h.max_distance, 0, 256);
-        check(&mut e, "he", "threshold_px_720p", h.threshold_px_720p, 0.01, 100.0);
+        check(
+            &mut e,
+            "he",
+            "threshold_px_720p",
+            h.threshold_px_720p,
+            0.01,
+            100.0,
+        );
         check(&mut e, "he", "box_dilation", h.box_dilation, 0.0, 10.0);
         let p = &self.features;
         check(&mut e, "features", "levels", p.levels, 1, 6);
-        check(&mut e, "features", "first_level", p.first_level.unwrap_or(0), 0, 6);
+        check(
+            &mut e,
+            "features",
+            "first_level",
+            p.first_level.unwrap_or(0),
+            0,
+            6,
+        );
         check(&mut e, "features", "threshold", p.threshold, 1, 254);
         check(&mut e, "features", "cell", p.cell, 4, 1024);
-        check(&mut e, "features", "max_features", p.max_features, 16, 65_536);
+        check(
+            &mut e,
+            "features",
+            "max_features",
+            p.max_features,
+            16,
+            65_536,
+        );
         let g = &self.gates;
         check(&mut e, "gates", "min_matches", g.min_matches, 4, 1_000_000);
         check(&mut e, "gates", "min_inliers", g.min_inliers, 4, 1_000_000);
-        check(&mut e, "gates", "min_inlier_ratio", g.min_inlier_ratio, 0.0, 1.0);
+        check(
+            &mut e,
+            "gates",
+            "min_inlier_ratio",
+            g.min_inlier_ratio,
+            0.0,
+            1.0,
+        );
         check(&mut e, "gates", "max_condition", g.max_condition, 1.0, 1e6);
-        check(&mut e, "gates", "max_perspective", g.max_perspective, 0.0, 1e6);
+        check(
+            &mut e,
+            "gates",
+            "max_perspective",
+            g.max_perspective,
+            0.0,
+            1e6,
+        );
         let (lo, hi) = g.det_range;
         if !(lo > 0.0 && lo < hi && hi.is_finite()) {
             e.push(format!(
@@ -236,7 +340,10 @@ impl Config {
             };
             let Some((_, struct_name, source)) = TABLES.iter().find(|t| t.0 == table) else {
                 let names: Vec<&str> = TABLES.iter().map(|t| t.0).collect();
-                return Err(bad(s, format!("no table {table:?} (tables: {})", names.join(", "))));
+                return Err(bad(
+                    s,
+                    format!("no table {table:?} (tables: {})", names.join(", ")),
+                ));
             };
             if !field_docs(source, struct_name).iter().any(|f| f.0 == key) {
                 return Err(bad(s, format!("no setting named {key:?} in [{table}]")));
@@ -356,18 +463,29 @@ mod tests {
     #[test]
     fn overrides_and_bare_keys() {
         let c = Config::default()
-            .with_overrides(&["fhe.h=20".into(), "high_score=0.6".into(), "he.ratio=0.8".into()])
+            .with_overrides(&[
+                "fhe.h=20".into(),
+                "high_score=0.6".into(),
+                "he.ratio=0.8".into(),
+            ])
             .unwrap();
         assert_eq!((c.fhe.h, c.track.high_score, c.he.ratio), (20, 0.6, 0.8));
         assert_eq!(c.fhe_config().he.ratio, 0.8);
         for bad in ["fhe.nope=1", "nope.h=1", "fhe.h", "fhe.h=\"x\""] {
-            assert!(Config::default().with_overrides(&[bad.into()]).is_err(), "{bad}");
+            assert!(
+                Config::default().with_overrides(&[bad.into()]).is_err(),
+                "{bad}"
+            );
         }
         let byte = Config::default()
-            .with_overrides(&["track_buffer=60".into(), "track.track_high_thresh=0.7".into()])
+            .with_overrides(&[
+                "track_buffer=60".into(),
+                "track.track_high_thresh=0.7".into(),
+            ])
             .unwrap();
         assert_eq!((byte.track.lost_buffer, byte.track.high_score), (60, 0.7));
-        let file = Config::from_toml_str("[track]\ntrack_buffer = 45\nlost_buffer_s = 2.0\n").unwrap();
+        let file =
+            Config::from_toml_str("[track]\ntrack_buffer = 45\nlost_buffer_s = 2.0\n").unwrap();
         assert_eq!(file.track.lost_buffer, 45);
         assert_eq!(file.track.for_frame_rate(25.0).lost_buffer, 50);
         let old = Config::from_toml_str("high_score = 0.7\n[fhe]\nh = 5\n").unwrap();

@@ -136,9 +136,18 @@ fn duplicate_names_and_a_bad_out_dir_fail_before_tracking() {
     ]);
     assert_ne!(code, 0);
     assert!(err.contains("both named"), "{err}");
-    assert!(files_under(&out).is_empty(), "nothing tracked: {:?}", files_under(&out));
+    assert!(
+        files_under(&out).is_empty(),
+        "nothing tracked: {:?}",
+        files_under(&out)
+    );
     let file = write(&d.join("not-a-dir"), "x");
-    let (code, err) = run(&["track", a.to_str().unwrap(), "--out-dir", file.to_str().unwrap()]);
+    let (code, err) = run(&[
+        "track",
+        a.to_str().unwrap(),
+        "--out-dir",
+        file.to_str().unwrap(),
+    ]);
     assert_ne!(code, 0);
     assert!(err.contains("not a folder"), "{err}");
 }
@@ -149,14 +158,22 @@ fn existing_results_and_foreign_folders_are_not_replaced_silently() {
     let d = tmpdir("overwrite");
     let seq = tiny_sequence(&d.join("seq"), Some("name=seq"), 2);
     let out = d.join("out");
-    let args = ["track", seq.to_str().unwrap(), "--out-dir", out.to_str().unwrap()];
+    let args = [
+        "track",
+        seq.to_str().unwrap(),
+        "--out-dir",
+        out.to_str().unwrap(),
+    ];
     assert_eq!(run(&args).0, 0);
     let first = std::fs::read_to_string(out.join("seq.txt")).unwrap();
     write(&out.join("seq.txt"), "mine\n");
     let (code, err) = run(&args);
     assert_ne!(code, 0);
     assert!(err.contains("--force"), "{err}");
-    assert_eq!(std::fs::read_to_string(out.join("seq.txt")).unwrap(), "mine\n");
+    assert_eq!(
+        std::fs::read_to_string(out.join("seq.txt")).unwrap(),
+        "mine\n"
+    );
     let mut forced = args.to_vec();
     forced.push("--force");
     assert_eq!(run(&forced).0, 0);
@@ -187,7 +204,10 @@ fn stale_temporary_files_are_removed_and_hidden_folders_not_scored() {
     let stale = write(&d.join(".res.txt.99999999.tmp"), "partial");
     let other = write(&d.join(".unrelated.99999999.tmp"), "not ours to judge");
     homview::io::write_atomic(&d.join("res.txt"), b"done\n").unwrap();
-    assert!(!stale.exists(), "stale temp file of the same target removed");
+    assert!(
+        !stale.exists(),
+        "stale temp file of the same target removed"
+    );
     assert!(other.exists(), "other names are left alone");
     let root = d.join("synth");
     let tmp = root.join(".hover-s1.tmp-99999999");
@@ -227,8 +247,14 @@ fn seq_length_must_match_the_frames_present() {
     }
     // eval with a huge (valid) seqLength and a small ground truth: sized by the files.
     let gt = d.join("gt");
-    write(&gt.join("g/seqinfo.ini"), "[Sequence]\nname=g\nseqLength=100000000\n");
-    write(&gt.join("g/gt/gt.txt"), "1,1,10,10,5,5,1,1,1\n2,1,11,10,5,5,1,1,1\n");
+    write(
+        &gt.join("g/seqinfo.ini"),
+        "[Sequence]\nname=g\nseqLength=100000000\n",
+    );
+    write(
+        &gt.join("g/gt/gt.txt"),
+        "1,1,10,10,5,5,1,1,1\n2,1,11,10,5,5,1,1,1\n",
+    );
     write(&d.join("res/g.txt"), "1,7,10,10,5,5,1,-1,-1,-1\n");
     let r = homview::eval::evaluate_dirs(&homview::eval::EvalRequest {
         gt_root: gt,
@@ -263,15 +289,24 @@ fn tens_of_thousands_of_detections_track_or_fail_clearly() {
         vcil: false,
         ..TrackerConfig::default()
     });
-    assert_eq!(core.step(&Compute::Cpu, 0, &h, &dets).unwrap().len(), 25_000);
-    assert_eq!(core.step(&Compute::Cpu, 1, &h, &dets).unwrap().len(), 25_000);
+    assert_eq!(
+        core.step(&Compute::Cpu, 0, &h, &dets).unwrap().len(),
+        25_000
+    );
+    assert_eq!(
+        core.step(&Compute::Cpu, 1, &h, &dets).unwrap().len(),
+        25_000
+    );
     let mut dense = TrackerCore::new(TrackerConfig {
         vcil: false,
         dense_association: true,
         ..TrackerConfig::default()
     });
     dense.step(&Compute::Cpu, 0, &h, &dets).unwrap();
-    let e = dense.step(&Compute::Cpu, 1, &h, &dets).unwrap_err().to_string();
+    let e = dense
+        .step(&Compute::Cpu, 1, &h, &dets)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("25000 tracks x 25000 detections"), "{e}");
 }
 
@@ -309,7 +344,9 @@ fn absurd_boxes_are_rejected_and_non_finite_results_never_written() {
             _ => format!("1,-1,10,10,{v},5,0.9"),
         };
         let p = write(&d.join("det.txt"), &format!("{line}\n"));
-        let e = homview::io::read_detections(&p, None).unwrap_err().to_string();
+        let e = homview::io::read_detections(&p, None)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains(":1:") && e.contains(field), "{v}: {e}");
     }
     let row = homview::TrackRow {
@@ -334,13 +371,16 @@ fn absurd_boxes_are_rejected_and_non_finite_results_never_written() {
 #[test]
 fn truncated_jpegs_are_errors() {
     let d = tmpdir("jpeg");
-    let img = image::RgbImage::from_fn(64, 48, |x, y| image::Rgb([(x * 4) as u8, (y * 5) as u8, 9]));
+    let img =
+        image::RgbImage::from_fn(64, 48, |x, y| image::Rgb([(x * 4) as u8, (y * 5) as u8, 9]));
     let p = d.join("000001.jpg");
     img.save(&p).unwrap();
     homview::io::frames::decode_image(&p, None).expect("the whole file decodes");
     let bytes = std::fs::read(&p).unwrap();
     std::fs::write(&p, &bytes[..bytes.len() * 2 / 3]).unwrap();
-    let e = homview::io::frames::decode_image(&p, None).unwrap_err().to_string();
+    let e = homview::io::frames::decode_image(&p, None)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("000001.jpg") && e.contains("truncated"), "{e}");
 }
 
@@ -372,10 +412,17 @@ fn noise_frames_fall_back_to_the_identity() {
     out.extend(engine.finish().unwrap());
     assert_eq!(out.len(), 12);
     for e in &out {
-        assert_ne!(e.diag.source, homview::fhe::Source::FallbackSimilarity, "frame {}", e.index);
+        assert_ne!(
+            e.diag.source,
+            homview::fhe::Source::FallbackSimilarity,
+            "frame {}",
+            e.index
+        );
         assert!(e.to_prev.is_finite());
     }
-    assert!(out.iter().any(|e| e.diag.source == homview::fhe::Source::FallbackIdentity));
+    assert!(out
+        .iter()
+        .any(|e| e.diag.source == homview::fhe::Source::FallbackIdentity));
 }
 
 // 11. Without seqinfo.ini, frame numbers come from the file names: gaps and duplicates are errors.
@@ -400,7 +447,12 @@ fn frame_numbers_come_from_file_names() {
 fn out_of_range_settings_embeddings_and_scores() {
     let d = tmpdir("ranges");
     let seq = tiny_sequence(&d.join("s"), Some("name=s"), 2);
-    for set in ["high_score=nan", "box_smoothing=2", "fhe.h=0", "he.ratio=-1"] {
+    for set in [
+        "high_score=nan",
+        "box_smoothing=2",
+        "fhe.h=0",
+        "he.ratio=-1",
+    ] {
         let (code, err) = run(&[
             "track",
             seq.to_str().unwrap(),
@@ -413,14 +465,26 @@ fn out_of_range_settings_embeddings_and_scores() {
         assert!(err.contains("must be from"), "{set}: {err}");
     }
     let p = write(&d.join("emb.txt"), "1,10,10,5,5,0.5,3e38\n");
-    let e = homview::appearance::embeddings::Embeddings::read(&p).unwrap_err().to_string();
-    assert!(e.contains("emb.txt:1") && e.contains("3e38") || e.contains("300000000"), "{e}");
-    let p = write(&d.join("det.txt"), "1,-1,10,10,5,5,1.7\n1,-1,20,10,5,5,-0.2\n1,-1,30,10,5,5,0.5\n");
+    let e = homview::appearance::embeddings::Embeddings::read(&p)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("emb.txt:1") && e.contains("3e38") || e.contains("300000000"),
+        "{e}"
+    );
+    let p = write(
+        &d.join("det.txt"),
+        "1,-1,10,10,5,5,1.7\n1,-1,20,10,5,5,-0.2\n1,-1,30,10,5,5,0.5\n",
+    );
     let rows = homview::io::read_detections(&p, None).unwrap();
     let scores: Vec<f32> = rows.rows.iter().map(|r| r.score).collect();
     assert_eq!(scores, vec![1.0, 0.0, 0.5]);
     assert_eq!(rows.warnings.len(), 2);
-    assert!(rows.report(&p)[0].contains("2 lines corrected"), "{:?}", rows.report(&p));
+    assert!(
+        rows.report(&p)[0].contains("2 lines corrected"),
+        "{:?}",
+        rows.report(&p)
+    );
 }
 
 // 13. eval refuses what TrackEval refuses, and accepts what it accepts.
@@ -429,7 +493,10 @@ fn eval_errors_and_minimal_seqinfo() {
     let d = tmpdir("eval");
     let gt = d.join("gt");
     // Only name and seqLength: all TrackEval needs.
-    write(&gt.join("a/seqinfo.ini"), "[Sequence]\nname=a\nseqLength=3\n");
+    write(
+        &gt.join("a/seqinfo.ini"),
+        "[Sequence]\nname=a\nseqLength=3\n",
+    );
     write(&gt.join("a/gt/gt.txt"), "1,1,10,10,5,5,1,1,1\n");
     let res = d.join("res");
     let eval = |res: &Path, extra: &[&str]| {
@@ -460,17 +527,26 @@ fn eval_errors_and_minimal_seqinfo() {
     let (code, err) = eval(&res, &["--seqs", "a,a"]);
     assert_ne!(code, 0);
     assert!(err.contains("twice"), "{err}");
-    write(&gt.join("a/gt/gt.txt"), "1,1,10,10,5,5,1,1,1\n1,1,30,10,5,5,1,1,1\n");
+    write(
+        &gt.join("a/gt/gt.txt"),
+        "1,1,10,10,5,5,1,1,1\n1,1,30,10,5,5,1,1,1\n",
+    );
     let (code, err) = eval(&res, &[]);
     assert_ne!(code, 0);
-    assert!(err.contains("gt.txt") && err.contains("ground-truth id 1"), "{err}");
+    assert!(
+        err.contains("gt.txt") && err.contains("ground-truth id 1"),
+        "{err}"
+    );
 }
 
 // 14. Smaller ones: BOMs, one OS error per message, listed drops, missing images named as such.
 #[test]
 fn boms_os_errors_drops_and_missing_images() {
     let d = tmpdir("small");
-    let p = write(&d.join("det.txt"), "\u{feff}1,-1,10,10,5,5,0.9\n1,-1,10,10,0,5,0.9\n");
+    let p = write(
+        &d.join("det.txt"),
+        "\u{feff}1,-1,10,10,5,5,0.9\n1,-1,10,10,0,5,0.9\n",
+    );
     let rows = homview::io::read_detections(&p, None).unwrap();
     assert_eq!((rows.rows.len(), rows.dropped.len()), (1, 1));
     let p = write(&d.join("res.txt"), "\u{feff}1,1,10,10,5,5,1,-1,-1,-1\n");
@@ -481,17 +557,41 @@ fn boms_os_errors_drops_and_missing_images() {
     assert_eq!(homview::io::Sequence::open(&seq).unwrap().name, "s");
     // A zero-size detection is listed on stderr.
     let det = std::fs::read_to_string(seq.join("det/det.txt")).unwrap();
-    write(&seq.join("det/det.txt"), &format!("{det}2,-1,5,5,0,4,0.9,1,-1,-1\n"));
-    let (code, err) = run(&["track", seq.to_str().unwrap(), "--out-dir", d.join("o").to_str().unwrap()]);
+    write(
+        &seq.join("det/det.txt"),
+        &format!("{det}2,-1,5,5,0,4,0.9,1,-1,-1\n"),
+    );
+    let (code, err) = run(&[
+        "track",
+        seq.to_str().unwrap(),
+        "--out-dir",
+        d.join("o").to_str().unwrap(),
+    ]);
     assert_eq!(code, 0, "{err}");
-    assert!(err.contains("1 lines dropped") && err.contains("zero-size"), "{err}");
+    assert!(
+        err.contains("1 lines dropped") && err.contains("zero-size"),
+        "{err}"
+    );
     // The OS error once; a missing image is named as a missing file.
-    let (code, err) = run(&["eval", "--gt-root", d.join("nope").to_str().unwrap(), "--res-dir", d.to_str().unwrap()]);
+    let (code, err) = run(&[
+        "eval",
+        "--gt-root",
+        d.join("nope").to_str().unwrap(),
+        "--res-dir",
+        d.to_str().unwrap(),
+    ]);
     assert_ne!(code, 0);
     assert_eq!(err.matches("No such file or directory").count(), 1, "{err}");
-    let (code, err) = run(&["homography", d.join("a.png").to_str().unwrap(), d.join("b.png").to_str().unwrap()]);
+    let (code, err) = run(&[
+        "homography",
+        d.join("a.png").to_str().unwrap(),
+        d.join("b.png").to_str().unwrap(),
+    ]);
     assert_ne!(code, 0);
-    assert!(err.contains("a.png") && err.contains("No such file") && !err.contains("frame 1"), "{err}");
+    assert!(
+        err.contains("a.png") && err.contains("No such file") && !err.contains("frame 1"),
+        "{err}"
+    );
 }
 
 // Issue 12, item 8: a healthy headless machine prints no `error:` line.

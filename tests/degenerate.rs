@@ -33,7 +33,10 @@ fn write_sequence(
             .save(dir.join(format!("img1/{f:06}.png")))
             .unwrap();
         for b in dets(f) {
-            det.push_str(&format!("{f},-1,{},{},{},{},0.9,1,-1,-1\n", b[0], b[1], b[2], b[3]));
+            det.push_str(&format!(
+                "{f},-1,{},{},{},{},0.9,1,-1,-1\n",
+                b[0], b[1], b[2], b[3]
+            ));
         }
     }
     std::fs::write(dir.join("det/det.txt"), det).unwrap();
@@ -77,11 +80,16 @@ fn walkers(f: u32) -> Vec<[f64; 4]> {
 #[test]
 fn black_uniform_and_noise_frames() {
     let black = write_sequence(&root("black"), 24, |_, _, _| [0, 0, 0], walkers);
-    assert!(track_and_check(&black) > 0, "black frames cannot be estimated");
+    assert!(
+        track_and_check(&black) > 0,
+        "black frames cannot be estimated"
+    );
     let grey = write_sequence(&root("grey"), 24, |_, _, _| [128, 128, 128], walkers);
     assert!(track_and_check(&grey) > 0);
     let mut rng = common::TestRng::fresh();
-    let noise: Vec<u8> = (0..24 * W * H).map(|_| (rng.next_u32() & 0xff) as u8).collect();
+    let noise: Vec<u8> = (0..24 * W * H)
+        .map(|_| (rng.next_u32() & 0xff) as u8)
+        .collect();
     let noisy = write_sequence(
         &root("noise"),
         24,
@@ -91,7 +99,10 @@ fn black_uniform_and_noise_frames() {
         },
         walkers,
     );
-    assert!(track_and_check(&noisy) > 0, "independent noise frames do not match");
+    assert!(
+        track_and_check(&noisy) > 0,
+        "independent noise frames do not match"
+    );
 }
 
 #[test]
@@ -112,7 +123,12 @@ fn blurred_and_all_moving_frames() {
         &root("covered"),
         24,
         |f, x, y| [((x * 7 + y * 3 + f) % 256) as u8, (x ^ y) as u8, 90],
-        |_| vec![[0.0, 0.0, W as f64 / 2.0, H as f64], [W as f64 / 2.0, 0.0, W as f64 / 2.0, H as f64]],
+        |_| {
+            vec![
+                [0.0, 0.0, W as f64 / 2.0, H as f64],
+                [W as f64 / 2.0, 0.0, W as f64 / 2.0, H as f64],
+            ]
+        },
     );
     track_and_check(&covered);
 }
@@ -129,5 +145,8 @@ fn a_ten_frame_blackout_in_a_real_sequence() {
         black.save(&seq.frames[f]).unwrap();
     }
     let out = track_and_check(&s.dir);
-    assert!(out > clean, "the blackout shows as fallbacks ({clean} -> {out})");
+    assert!(
+        out > clean,
+        "the blackout shows as fallbacks ({clean} -> {out})"
+    );
 }

@@ -4,10 +4,10 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use homview::eval::{evaluate_dirs, evaluate_sequence, EvalRequest, Protocol, Stats};
-use homview::io::mot::GtBox;
-use homview::geometry::BoxLTWH;
 use homview::detection::TrackRow;
+use homview::eval::{evaluate_dirs, evaluate_sequence, EvalRequest, Protocol, Stats};
+use homview::geometry::BoxLTWH;
+use homview::io::mot::GtBox;
 
 fn fixture() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/motmetrics-tud")
@@ -422,7 +422,9 @@ fn duplicate_ids_in_a_frame_are_an_error() {
             class: 1,
         },
     ];
-    let e = evaluate_sequence("dup", &gt, &res, 1, Protocol::Default).unwrap_err().to_string();
+    let e = evaluate_sequence("dup", &gt, &res, 1, Protocol::Default)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("id 4") && e.contains("frame 1"), "{e}");
 }
 
@@ -511,10 +513,18 @@ fn visdrone_aggregate_sums_counts_over_classes_and_sequences() {
     .unwrap();
     let c = &report.combined;
     assert_eq!((c.fn_, c.fp, c.idsw), (2, 1, 0), "{c:?}");
-    assert!((c.mota - (1.0 - 3.0 / 7.0)).abs() < 1e-12, "MOTA {}", c.mota);
+    assert!(
+        (c.mota - (1.0 - 3.0 / 7.0)).abs() < 1e-12,
+        "MOTA {}",
+        c.mota
+    );
     assert!((c.idf1 - 10.0 / 13.0).abs() < 1e-12, "IDF1 {}", c.idf1);
     let v1 = &report.sequences["v1"];
-    assert!((v1.mota - (1.0 - 2.0 / 6.0)).abs() < 1e-12, "v1 MOTA {}", v1.mota);
+    assert!(
+        (v1.mota - (1.0 - 2.0 / 6.0)).abs() < 1e-12,
+        "v1 MOTA {}",
+        v1.mota
+    );
     assert!(report.table().contains("VisDrone-MOT"));
     // Results without a class cannot be scored per class: an error, not zeros.
     std::fs::write(res.join("v2.txt"), "1,4,50,50,40,20,0.9,-1,-1,-1\n").unwrap();
@@ -544,7 +554,11 @@ fn uavdt_ground_truth_with_ignore_regions() {
     )
     .unwrap();
     // An ignored region where the tracker reports a car nobody annotated.
-    std::fs::write(root.join("gt/GT/M0101_gt_ignore.txt"), "1,-1,200,200,100,100,1,1,1\n").unwrap();
+    std::fs::write(
+        root.join("gt/GT/M0101_gt_ignore.txt"),
+        "1,-1,200,200,100,100,1,1,1\n",
+    )
+    .unwrap();
     std::fs::write(
         root.join("res/M0101.txt"),
         "1,5,10,10,40,20,0.9,4,-1,-1\n2,5,12,10,40,20,0.9,4,-1,-1\n1,6,220,220,30,30,0.9,4,-1,-1\n",
@@ -559,7 +573,11 @@ fn uavdt_ground_truth_with_ignore_regions() {
     })
     .unwrap();
     let c = &report.combined;
-    assert_eq!((c.fn_, c.fp, c.idsw), (0, 0, 0), "the box in the ignored region is not an FP");
+    assert_eq!(
+        (c.fn_, c.fp, c.idsw),
+        (0, 0, 0),
+        "the box in the ignored region is not an FP"
+    );
     assert!((c.mota - 1.0).abs() < 1e-12);
     assert!(report.table().contains("UAVDT"));
 }
@@ -584,7 +602,8 @@ fn explain_classifies_identity_switches() {
     }
     std::fs::write(root.join("gt/s/gt/gt.txt"), gt).unwrap();
     let mut res = String::new();
-    let mut row = |f: u32, id: u32, at: u32| res.push_str(&format!("{f},{id},{},1,-1,-1,-1\n", b(at)));
+    let mut row =
+        |f: u32, id: u32, at: u32| res.push_str(&format!("{f},{id},{},1,-1,-1,-1\n", b(at)));
     for f in 1..=4 {
         let (a, c) = if f < 3 { (11, 12) } else { (12, 11) };
         row(f, a, 1);
@@ -611,7 +630,13 @@ fn explain_classifies_identity_switches() {
     .unwrap();
     let table = report.explain();
     let e = &report.explain["s"];
-    assert_eq!((e.idsw, e.swap_while_tracked, e.taken_after_gap, e.new_track), (4, 2, 1, 1), "{table}");
+    assert_eq!(
+        (e.idsw, e.swap_while_tracked, e.taken_after_gap, e.new_track),
+        (4, 2, 1, 1),
+        "{table}"
+    );
     assert_eq!(report.explain["COMBINED"], *e);
-    assert!(serde_json::to_string(&report).unwrap().contains("taken_after_gap"));
+    assert!(serde_json::to_string(&report)
+        .unwrap()
+        .contains("taken_after_gap"));
 }

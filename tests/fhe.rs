@@ -279,7 +279,10 @@ fn run_engine(mode: Mode, frames: Vec<Vec<u32>>) -> Vec<(homview::fhe::Source, H
     for e in engine.finish().expect("finish") {
         out[e.index] = Some((e.diag.source, e.to_prev));
     }
-    let out: Vec<_> = out.into_iter().map(|o| o.expect("every frame comes out")).collect();
+    let out: Vec<_> = out
+        .into_iter()
+        .map(|o| o.expect("every frame comes out"))
+        .collect();
     assert_eq!(out.len(), n);
     out
 }
@@ -296,7 +299,13 @@ fn tolerance(mode: Mode) -> f64 {
 fn translation_error(h: &Homography) -> f64 {
     let truth = Homography::from_row_major(&[1.0, 0.0, -3.0, 0.0, 1.0, -1.0, 0.0, 0.0, 1.0]);
     let mut worst = 0f64;
-    for &(x, y) in &[(40.0, 40.0), (280.0, 40.0), (160.0, 120.0), (40.0, 200.0), (280.0, 200.0)] {
+    for &(x, y) in &[
+        (40.0, 40.0),
+        (280.0, 40.0),
+        (160.0, 120.0),
+        (40.0, 200.0),
+        (280.0, 200.0),
+    ] {
         let a = h.apply(x, y).expect("finite");
         let b = truth.apply(x, y).expect("finite");
         worst = worst.max(((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2)).sqrt());
@@ -311,19 +320,33 @@ fn a_failed_key_frame_is_re_keyed_one_frame_later() {
         // Clean run first: key frames at 5 and 10, every frame near the truth.
         let clean = run_engine(mode, aerial_frames(12, &[]));
         assert_eq!(clean[0].0, Source::First);
-        assert_eq!((clean[5].0, clean[10].0), (Source::Key, Source::Key), "{mode:?}");
+        assert_eq!(
+            (clean[5].0, clean[10].0),
+            (Source::Key, Source::Key),
+            "{mode:?}"
+        );
         for (t, (s, h)) in clean.iter().enumerate().skip(1) {
             assert!(!s.is_fallback(), "{mode:?} frame {t}: {s:?}");
-            assert!(translation_error(h) < tolerance(mode), "{mode:?} frame {t}: {h:?}");
+            assert!(
+                translation_error(h) < tolerance(mode),
+                "{mode:?} frame {t}: {h:?}"
+            );
         }
         // Frame 5 blank: its key estimate fails and frame 6 is estimated instead.
         let r = run_engine(mode, aerial_frames(12, &[5]));
-        assert_ne!(r[5].0, Source::Key, "{mode:?}: a blank frame cannot be a key");
+        assert_ne!(
+            r[5].0,
+            Source::Key,
+            "{mode:?}: a blank frame cannot be a key"
+        );
         assert_eq!(r[6].0, Source::Rekey, "{mode:?}");
         // The re-keyed frame and the frames after it follow the camera again.
         for t in [7, 8, 9] {
             assert!(!r[t].0.is_fallback(), "{mode:?} frame {t}: {:?}", r[t].0);
-            assert!(translation_error(&r[t].1) < tolerance(mode), "{mode:?} frame {t}");
+            assert!(
+                translation_error(&r[t].1) < tolerance(mode),
+                "{mode:?} frame {t}"
+            );
         }
         for (t, (_, h)) in r.iter().enumerate() {
             assert!(h.is_finite(), "{mode:?} frame {t}");
@@ -351,7 +374,10 @@ fn two_failed_key_frames_take_a_visible_fallback() {
         assert_eq!(r[17].0, Source::Key, "{mode:?}");
         for t in [18, 19] {
             assert!(!r[t].0.is_fallback(), "{mode:?} frame {t}: {:?}", r[t].0);
-            assert!(translation_error(&r[t].1) < tolerance(mode), "{mode:?} frame {t}");
+            assert!(
+                translation_error(&r[t].1) < tolerance(mode),
+                "{mode:?} frame {t}"
+            );
         }
         for (t, (_, h)) in r.iter().enumerate() {
             assert!(h.is_finite(), "{mode:?} frame {t}: {h:?}");

@@ -22,7 +22,11 @@ fn homview(args: &[&str], envs: &[(&str, &str)]) -> (bool, String, String) {
     let code = o.status.code().unwrap_or(-1);
     let err = String::from_utf8_lossy(&o.stderr).into_owned();
     assert!(code != 101 && !err.contains("panicked"), "{args:?}: {err}");
-    (o.status.success(), String::from_utf8_lossy(&o.stdout).into_owned(), err)
+    (
+        o.status.success(),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        err,
+    )
 }
 
 fn synth(root: &Path, preset: &str, seed: u64, frames: usize) -> PathBuf {
@@ -55,7 +59,9 @@ fn the_same_detections_in_every_format_track_identically() {
     let seq = synth(&d.join("data"), "jerky", 2, 30);
     let name = seq.file_name().unwrap().to_str().unwrap().to_string();
     let (w, h) = (320.0, 240.0);
-    let dets = homview::io::read_detections(&seq.join("det/det.txt"), None).unwrap().rows;
+    let dets = homview::io::read_detections(&seq.join("det/det.txt"), None)
+        .unwrap()
+        .rows;
     assert!(dets.len() > 100);
     // VisDrone columns (truncation, occlusion 0).
     let mut vd = String::new();
@@ -103,7 +109,11 @@ fn the_same_detections_in_every_format_track_identically() {
     ] {
         for given in [fmt, "auto"] {
             let out = d.join(format!("out-{fmt}-{given}"));
-            let err = track(&seq, &out, &["--det", det.to_str().unwrap(), "--det-format", given]);
+            let err = track(
+                &seq,
+                &out,
+                &["--det", det.to_str().unwrap(), "--det-format", given],
+            );
             if given == "auto" {
                 assert!(err.contains(&format!("read as {fmt}")), "{fmt}: {err}");
             }
@@ -146,49 +156,106 @@ fn dataset_roots_batches_and_shards() {
     }
     let out = d.join("out");
     let (ok, stdout, err) = homview(
-        &["track", root.to_str().unwrap(), "--det", dets.to_str().unwrap(), "--out-dir", out.to_str().unwrap()],
+        &[
+            "track",
+            root.to_str().unwrap(),
+            "--det",
+            dets.to_str().unwrap(),
+            "--out-dir",
+            out.to_str().unwrap(),
+        ],
         &[],
     );
     assert!(ok, "{err}");
     assert!(err.contains("VisDrone-MOT split with 2 sequences"), "{err}");
-    assert!(stdout.contains("[1/2]") && stdout.contains("[2/2]"), "{stdout}");
+    assert!(
+        stdout.contains("[1/2]") && stdout.contains("[2/2]"),
+        "{stdout}"
+    );
     assert_eq!(std::fs::read_dir(&out).unwrap().count(), 2);
     // Two sequences at once give the same files as one at a time.
     for jobs in ["1", "2"] {
         let o = d.join(format!("jobs{jobs}"));
         let (ok, _, err) = homview(
-            &["track", root.to_str().unwrap(), "--det", dets.to_str().unwrap(), "--out-dir", o.to_str().unwrap(), "--jobs", jobs],
+            &[
+                "track",
+                root.to_str().unwrap(),
+                "--det",
+                dets.to_str().unwrap(),
+                "--out-dir",
+                o.to_str().unwrap(),
+                "--jobs",
+                jobs,
+            ],
             &[],
         );
         assert!(ok, "{err}");
     }
     for e in std::fs::read_dir(d.join("jobs1")).unwrap().flatten() {
         let other = d.join("jobs2").join(e.file_name());
-        assert_eq!(std::fs::read(e.path()).unwrap(), std::fs::read(&other).unwrap());
+        assert_eq!(
+            std::fs::read(e.path()).unwrap(),
+            std::fs::read(&other).unwrap()
+        );
     }
     // Resume: nothing left to do.
     let (ok, _, err) = homview(
-        &["track", root.to_str().unwrap(), "--det", dets.to_str().unwrap(), "--out-dir", out.to_str().unwrap(), "--skip-existing"],
+        &[
+            "track",
+            root.to_str().unwrap(),
+            "--det",
+            dets.to_str().unwrap(),
+            "--out-dir",
+            out.to_str().unwrap(),
+            "--skip-existing",
+        ],
         &[],
     );
-    assert!(ok && err.contains("2 sequences already have results"), "{err}");
+    assert!(
+        ok && err.contains("2 sequences already have results"),
+        "{err}"
+    );
     // Shards: each of two machines takes one; SLURM's variables choose the same split.
     for (i, env) in [(0, "1"), (1, "2")] {
         let so = d.join(format!("shard{i}"));
         let shard = format!("{i}/2");
         let (ok, stdout, err) = homview(
-            &["track", root.to_str().unwrap(), "--det", dets.to_str().unwrap(), "--out-dir", so.to_str().unwrap(), "--shard", &shard],
+            &[
+                "track",
+                root.to_str().unwrap(),
+                "--det",
+                dets.to_str().unwrap(),
+                "--out-dir",
+                so.to_str().unwrap(),
+                "--shard",
+                &shard,
+            ],
             &[],
         );
         assert!(ok && stdout.contains("[1/1]"), "{err}");
         let se = d.join(format!("slurm{i}"));
         let (ok, _, err) = homview(
-            &["track", root.to_str().unwrap(), "--det", dets.to_str().unwrap(), "--out-dir", se.to_str().unwrap()],
-            &[("SLURM_ARRAY_TASK_ID", env), ("SLURM_ARRAY_TASK_COUNT", "2"), ("SLURM_ARRAY_TASK_MIN", "1")],
+            &[
+                "track",
+                root.to_str().unwrap(),
+                "--det",
+                dets.to_str().unwrap(),
+                "--out-dir",
+                se.to_str().unwrap(),
+            ],
+            &[
+                ("SLURM_ARRAY_TASK_ID", env),
+                ("SLURM_ARRAY_TASK_COUNT", "2"),
+                ("SLURM_ARRAY_TASK_MIN", "1"),
+            ],
         );
         assert!(ok, "{err}");
         let names = |p: &Path| {
-            let mut v: Vec<_> = std::fs::read_dir(p).unwrap().flatten().map(|e| e.file_name()).collect();
+            let mut v: Vec<_> = std::fs::read_dir(p)
+                .unwrap()
+                .flatten()
+                .map(|e| e.file_name())
+                .collect();
             v.sort();
             v
         };
@@ -201,12 +268,26 @@ fn dataset_roots_batches_and_shards() {
     std::fs::write(broken.join("0000001.jpg"), b"not a jpeg").unwrap();
     let out2 = d.join("out2");
     let (ok, _, err) = homview(
-        &["track", root.to_str().unwrap(), "--det", dets.to_str().unwrap(), "--out-dir", out2.to_str().unwrap()],
+        &[
+            "track",
+            root.to_str().unwrap(),
+            "--det",
+            dets.to_str().unwrap(),
+            "--out-dir",
+            out2.to_str().unwrap(),
+        ],
         &[],
     );
     assert!(!ok, "a failed sequence makes the batch fail");
-    assert!(err.contains("1 of 3 sequences failed") && err.contains("zz-broken"), "{err}");
-    assert_eq!(std::fs::read_dir(&out2).unwrap().count(), 2, "the others were tracked");
+    assert!(
+        err.contains("1 of 3 sequences failed") && err.contains("zz-broken"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_dir(&out2).unwrap().count(),
+        2,
+        "the others were tracked"
+    );
 }
 
 /// A video encoded from a synthetic sequence's frames tracks within 1 HOTA point of the JPEG
@@ -229,7 +310,14 @@ fn a_video_tracks_like_its_frames() {
     assert_eq!((s.len(), s.width, s.height), (40, 320, 240));
     let det = seq.join("det/det.txt");
     let (ok, _, err) = homview(
-        &["track", video.to_str().unwrap(), "--det", det.to_str().unwrap(), "--out-dir", d.join("v").to_str().unwrap()],
+        &[
+            "track",
+            video.to_str().unwrap(),
+            "--det",
+            det.to_str().unwrap(),
+            "--out-dir",
+            d.join("v").to_str().unwrap(),
+        ],
         &[],
     );
     assert!(ok, "{err}");
@@ -252,11 +340,22 @@ fn a_video_tracks_like_its_frames() {
     assert!((hv - hj).abs() < 0.01, "video HOTA {hv} vs frames {hj}");
     // A missing decoder is a clear error, not a panic.
     let o = Command::new(env!("CARGO_BIN_EXE_homview"))
-        .args(["--backend", "cpu", "track", video.to_str().unwrap(), "--det", det.to_str().unwrap(), "--out-dir"])
+        .args([
+            "--backend",
+            "cpu",
+            "track",
+            video.to_str().unwrap(),
+            "--det",
+            det.to_str().unwrap(),
+            "--out-dir",
+        ])
         .arg(d.join("x"))
         .env("PATH", "/nonexistent")
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && err.contains("install ffmpeg"), "{err}");
+    assert!(
+        !o.status.success() && err.contains("install ffmpeg"),
+        "{err}"
+    );
 }

@@ -11,10 +11,44 @@ use std::path::Path;
 use common::TestRng;
 
 const TOKENS: &[&str] = &[
-    "", " ", "nan", "NaN", "inf", "-inf", "1e300", "-1e300", "3e38", "-3e38", "1e-320", "-0",
-    "0", "-1", "1", "2", "0.5", "1.5", "4294967295", "4294967296", "18446744073709551616",
-    "-9223372036854775809", "99999999999999999999999999", "abc", "0x10", "1,2", "\u{feff}",
-    "\u{0}", "\u{7}", "é", "[", "]", "=", "\"", "#", "1e12", "100000000", "-100000000",
+    "",
+    " ",
+    "nan",
+    "NaN",
+    "inf",
+    "-inf",
+    "1e300",
+    "-1e300",
+    "3e38",
+    "-3e38",
+    "1e-320",
+    "-0",
+    "0",
+    "-1",
+    "1",
+    "2",
+    "0.5",
+    "1.5",
+    "4294967295",
+    "4294967296",
+    "18446744073709551616",
+    "-9223372036854775809",
+    "99999999999999999999999999",
+    "abc",
+    "0x10",
+    "1,2",
+    "\u{feff}",
+    "\u{0}",
+    "\u{7}",
+    "é",
+    "[",
+    "]",
+    "=",
+    "\"",
+    "#",
+    "1e12",
+    "100000000",
+    "-100000000",
 ];
 
 fn iterations() -> usize {
@@ -114,7 +148,10 @@ fn fuzz<T>(
                 ok += 1;
                 if !check(&v) {
                     bad_ok += 1;
-                    eprintln!("{name}: accepted bad output from {:?}", String::from_utf8_lossy(&input));
+                    eprintln!(
+                        "{name}: accepted bad output from {:?}",
+                        String::from_utf8_lossy(&input)
+                    );
                 }
             }
         }
@@ -123,7 +160,10 @@ fn fuzz<T>(
     println!("{name}: {n} inputs, {ok} accepted, {errors} clean errors, {panics} panics");
     assert_eq!(panics, 0, "{name}: panics");
     assert_eq!(bad_ok, 0, "{name}: accepted inputs with invalid output");
-    assert!(ok > 0 && errors > 0, "{name}: the mutations must hit both paths");
+    assert!(
+        ok > 0 && errors > 0,
+        "{name}: the mutations must hit both paths"
+    );
 }
 
 fn finite_box(b: &homview::geometry::BoxLTWH) -> bool {
@@ -134,7 +174,8 @@ fn finite_box(b: &homview::geometry::BoxLTWH) -> bool {
         && b.height >= 0.0
 }
 
-const DET: &str = "1,-1,10,20,30,40,0.9,1,-1,-1\n2,-1,11.5,20,30,40,0.4,4,-1,-1\n3,-1,0,0,5,5,0.2\n";
+const DET: &str =
+    "1,-1,10,20,30,40,0.9,1,-1,-1\n2,-1,11.5,20,30,40,0.4,4,-1,-1\n3,-1,0,0,5,5,0.2\n";
 const GT: &str = "1,1,10,20,30,40,1,1,1\n2,1,11,20,30,40,1,1,0.5\n2,2,50,60,10,10,0,4,1\n";
 const RES: &str = "1,1,10,20,30,40,0.9,-1,-1,-1\n2,1,11,20,30,40,0.8,-1,-1,-1\n";
 
@@ -160,7 +201,11 @@ fn detection_gt_and_results_readers() {
         "results",
         &[RES],
         |p| homview::io::read_results(p, Some(5)).map_err(|e| e.to_string()),
-        |r| r.rows.iter().all(|t| finite_box(&t.bbox) && (1..=5).contains(&t.frame)),
+        |r| {
+            r.rows
+                .iter()
+                .all(|t| finite_box(&t.bbox) && (1..=5).contains(&t.frame))
+        },
     );
     fuzz(
         "visdrone",

@@ -124,7 +124,10 @@ fn seqinfo_and_sequence_folder() {
         .save(d.join("img1/000001.png"))
         .unwrap();
     let msg = io::Sequence::open(&d).unwrap_err().to_string();
-    assert!(msg.contains("seqLength=2") && msg.contains("holds 1 frames"), "{msg}");
+    assert!(
+        msg.contains("seqLength=2") && msg.contains("holds 1 frames"),
+        "{msg}"
+    );
     image::RgbImage::from_pixel(8, 6, image::Rgb([1, 2, 3]))
         .save(d.join("img1/000002.png"))
         .unwrap();

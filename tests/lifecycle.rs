@@ -91,7 +91,10 @@ fn a_lost_track_in_view_is_kept_lost_buffer_frames_then_removed() {
     let mut c = core(cfg.clone());
     ids(&mut c, 0, &I(), &[det(50.0, 50.0, 4)]);
     for t in 1..=3 {
-        assert!(ids(&mut c, t, &I(), &[]).is_empty(), "lost tracks are not reported");
+        assert!(
+            ids(&mut c, t, &I(), &[]).is_empty(),
+            "lost tracks are not reported"
+        );
         assert_eq!(c.tracks()[0].state, TrackState::Lost);
         assert_eq!(c.tracks()[0].lost_in_view, t as u32);
     }
@@ -105,7 +108,10 @@ fn a_lost_track_in_view_is_kept_lost_buffer_frames_then_removed() {
         assert_eq!(c.tracks().len(), 1);
     }
     ids(&mut c, 4, &I(), &[]);
-    assert!(c.tracks().is_empty(), "removed after lost_buffer frames in view");
+    assert!(
+        c.tracks().is_empty(),
+        "removed after lost_buffer frames in view"
+    );
     // A detection there now starts a new (tentative) track.
     assert!(ids(&mut c, 5, &I(), &[det(50.0, 50.0, 4)]).is_empty());
 }
@@ -128,7 +134,10 @@ fn a_lost_track_out_of_view_ages_only_by_the_offscreen_buffer() {
         assert_eq!(c.tracks()[0].lost_in_view, 0);
     }
     ids(&mut c, 9, &I(), &[]);
-    assert!(c.tracks().is_empty(), "removed after offscreen_buffer frames in all");
+    assert!(
+        c.tracks().is_empty(),
+        "removed after offscreen_buffer frames in all"
+    );
     // With offscreen_buffer 0 (ByteTrack's rule) every lost frame counts.
     let mut c = core(TrackerConfig {
         lost_buffer: 2,

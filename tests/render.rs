@@ -39,7 +39,10 @@ fn trails_stay_on_the_ground_while_the_camera_moves() {
     let still = r.ground_path(1);
     assert_eq!(still.len(), 10);
     for (_, p) in still {
-        assert!((p.0 - 105.0).abs() < 1e-9 && (p.1 - 70.0).abs() < 1e-9, "{p:?}");
+        assert!(
+            (p.0 - 105.0).abs() < 1e-9 && (p.1 - 70.0).abs() < 1e-9,
+            "{p:?}"
+        );
     }
     let moving = r.ground_path(2);
     for w in moving.windows(2) {
@@ -48,7 +51,11 @@ fn trails_stay_on_the_ground_while_the_camera_moves() {
     // Drawn into frame 10, the standing track's trail is one point: no streak behind it.
     let mut img = image::RgbImage::new(200, 120);
     r.draw(9, &mut img);
-    let lit = |x0: u32, x1: u32, y: u32| (x0..x1).filter(|&x| img.get_pixel(x, y).0 != [0, 0, 0]).count();
+    let lit = |x0: u32, x1: u32, y: u32| {
+        (x0..x1)
+            .filter(|&x| img.get_pixel(x, y).0 != [0, 0, 0])
+            .count()
+    };
     assert_eq!(lit(75, 95, 71), 0, "no trail behind the parked car");
     assert!(lit(0, 200, 71) > 0, "the driving car's trail is drawn");
 }
@@ -66,7 +73,11 @@ fn homview(args: &[&str]) {
         .args(args)
         .output()
         .unwrap();
-    assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
 }
 
 #[test]
@@ -77,25 +88,62 @@ fn render_writes_frames_a_video_and_a_mosaic() {
     let seq_s = seq.to_str().unwrap();
     let out = d.join("res");
     let video_dir = d.join("videos");
-    homview(&["track", seq_s, "--out-dir", out.to_str().unwrap(), "--render", video_dir.to_str().unwrap()]);
+    homview(&[
+        "track",
+        seq_s,
+        "--out-dir",
+        out.to_str().unwrap(),
+        "--render",
+        video_dir.to_str().unwrap(),
+    ]);
     let res = out.join("turn-s6.txt");
     let frames = d.join("frames");
-    homview(&["render", seq_s, "--results", res.to_str().unwrap(), "--out", frames.to_str().unwrap()]);
+    homview(&[
+        "render",
+        seq_s,
+        "--results",
+        res.to_str().unwrap(),
+        "--out",
+        frames.to_str().unwrap(),
+    ]);
     assert_eq!(std::fs::read_dir(&frames).unwrap().count(), 12);
     let first = image::open(frames.join("000001.png")).unwrap().to_rgb8();
     let plain = image::open(seq.join("img1/000001.jpg")).unwrap().to_rgb8();
     assert_eq!(first.dimensions(), plain.dimensions());
     assert_ne!(first.as_raw(), plain.as_raw(), "boxes and labels drawn");
     let mp4 = d.join("out.mp4");
-    homview(&["render", seq_s, "--results", res.to_str().unwrap(), "--out", mp4.to_str().unwrap()]);
+    homview(&[
+        "render",
+        seq_s,
+        "--results",
+        res.to_str().unwrap(),
+        "--out",
+        mp4.to_str().unwrap(),
+    ]);
     for v in [mp4.clone(), video_dir.join("turn-s6.mp4")] {
         let info = homview::io::video::probe(&v).unwrap();
-        assert_eq!((info.frames, info.width, info.height), (12, 320, 240), "{}", v.display());
+        assert_eq!(
+            (info.frames, info.width, info.height),
+            (12, 320, 240),
+            "{}",
+            v.display()
+        );
     }
     let mosaic = d.join("mosaic.png");
-    homview(&["render", seq_s, "--results", res.to_str().unwrap(), "--out", mosaic.to_str().unwrap(), "--stabilized"]);
+    homview(&[
+        "render",
+        seq_s,
+        "--results",
+        res.to_str().unwrap(),
+        "--out",
+        mosaic.to_str().unwrap(),
+        "--stabilized",
+    ]);
     let m = image::open(&mosaic).unwrap();
-    assert!(m.width() >= 320 && m.height() >= 240, "the mosaic covers the flight");
+    assert!(
+        m.width() >= 320 && m.height() >= 240,
+        "the mosaic covers the flight"
+    );
 }
 
 /// `homview bench`: a report with the named figures, and `--baseline` failing on a regression.
@@ -104,9 +152,21 @@ fn bench_writes_a_report_and_catches_a_regression() {
     let d = tmpdir("bench");
     let out = d.join("b");
     let run = |extra: &[&str]| {
-        let mut a = vec!["--backend", "cpu", "bench", "--quick", "--frames", "12", "--out", out.to_str().unwrap()];
+        let mut a = vec![
+            "--backend",
+            "cpu",
+            "bench",
+            "--quick",
+            "--frames",
+            "12",
+            "--out",
+            out.to_str().unwrap(),
+        ];
         a.extend_from_slice(extra);
-        Command::new(env!("CARGO_BIN_EXE_homview")).args(&a).output().unwrap()
+        Command::new(env!("CARGO_BIN_EXE_homview"))
+            .args(&a)
+            .output()
+            .unwrap()
     };
     let o = run(&[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -118,11 +178,15 @@ fn bench_writes_a_report_and_catches_a_regression() {
         }
     }
     assert_eq!(report["presets"].as_object().unwrap().len(), 11);
-    assert!(std::fs::read_to_string(out.join("report.md")).unwrap().contains("| **all** |"));
+    assert!(std::fs::read_to_string(out.join("report.md"))
+        .unwrap()
+        .contains("| **all** |"));
     // The same run against itself passes; against a better baseline it fails.
     let same = d.join("same.json");
     std::fs::copy(out.join("report.json"), &same).unwrap();
-    assert!(run(&["--baseline", same.to_str().unwrap()]).status.success());
+    assert!(run(&["--baseline", same.to_str().unwrap()])
+        .status
+        .success());
     let mut better = report.clone();
     let h = better["combined"]["offline"]["HOTA"].as_f64().unwrap();
     better["combined"]["offline"]["HOTA"] = serde_json::json!(h + 5.0);

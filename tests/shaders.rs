@@ -55,5 +55,8 @@ fn workgroup_sizes_are_named_and_mirror_the_host() {
             }
         }
     }
-    assert!(checked >= 10, "only {checked} entry points use WORKGROUP_SIZE");
+    assert!(
+        checked >= 10,
+        "only {checked} entry points use WORKGROUP_SIZE"
+    );
 }

@@ -83,7 +83,11 @@ fn scene(rng: &mut TestRng, n: usize, frames: usize) -> Vec<Frame> {
                 score: rng.range(0.05, 1.0) as f32,
                 class: o.6,
             });
-            apps.push(o.7.iter().map(|v| v + 0.05 * rng.uniform() as f32).collect());
+            apps.push(
+                o.7.iter()
+                    .map(|v| v + 0.05 * rng.uniform() as f32)
+                    .collect(),
+            );
         }
         for _ in 0..(rng.next_u32() % 6) {
             dets.push(Detection {
@@ -104,11 +108,7 @@ fn scene(rng: &mut TestRng, n: usize, frames: usize) -> Vec<Frame> {
     out
 }
 
-fn run(
-    compute: &Compute,
-    cfg: &TrackerConfig,
-    frames: &[Frame],
-) -> Vec<Vec<(u32, [f32; 4])>> {
+fn run(compute: &Compute, cfg: &TrackerConfig, frames: &[Frame]) -> Vec<Vec<(u32, [f32; 4])>> {
     let mut core = TrackerCore::new(cfg.clone());
     core.set_frame_size(1280, 720);
     let mut view = (0.0f32, 0.0f32);
@@ -147,9 +147,15 @@ fn sparse_association_equals_the_dense_path_on_random_scenes() {
             cfg.dense_association = true;
             let dense = run(&compute, &cfg, &frames);
             let tracked: usize = dense.iter().map(Vec::len).sum();
-            assert!(tracked > n * 10, "scene {scene_no}: the scene is tracked ({tracked})");
+            assert!(
+                tracked > n * 10,
+                "scene {scene_no}: the scene is tracked ({tracked})"
+            );
             for (t, (a, b)) in sparse.iter().zip(&dense).enumerate() {
-                assert_eq!(a, b, "scene {scene_no} ({n} objects), variant {variant}, frame {t}");
+                assert_eq!(
+                    a, b,
+                    "scene {scene_no} ({n} objects), variant {variant}, frame {t}"
+                );
             }
         }
     }
@@ -164,7 +170,12 @@ fn pairs_kernel_matches_its_cpu_twin() {
     let tracks: Vec<TrackInput> = (0..50)
         .map(|_| {
             let (x, y) = (rng.range(0.0, 600.0), rng.range(0.0, 400.0));
-            let b = [x as f32, y as f32, (x + rng.range(5.0, 60.0)) as f32, (y + rng.range(5.0, 60.0)) as f32];
+            let b = [
+                x as f32,
+                y as f32,
+                (x + rng.range(5.0, 60.0)) as f32,
+                (y + rng.range(5.0, 60.0)) as f32,
+            ];
             let h = Homography::from_row_major(&[
                 1.0 + rng.range(-0.05, 0.05),
                 rng.range(-0.05, 0.05),
@@ -182,14 +193,22 @@ fn pairs_kernel_matches_its_cpu_twin() {
     let dets: Vec<[f32; 4]> = (0..70)
         .map(|_| {
             let (x, y) = (rng.range(0.0, 600.0) as f32, rng.range(0.0, 400.0) as f32);
-            [x, y, x + rng.range(5.0, 60.0) as f32, y + rng.range(5.0, 60.0) as f32]
+            [
+                x,
+                y,
+                x + rng.range(5.0, 60.0) as f32,
+                y + rng.range(5.0, 60.0) as f32,
+            ]
         })
         .collect();
     let pairs: Vec<(u32, u32)> = (0..3000)
         .map(|_| (rng.next_u32() % 50, rng.next_u32() % 70))
         .collect();
     let cpu = hmf_pairs_cpu(&tracks, &dets, &pairs);
-    assert!(cpu.iter().filter(|v| **v > 0.0).count() > 20, "some pairs overlap");
+    assert!(
+        cpu.iter().filter(|v| **v > 0.0).count() > 20,
+        "some pairs overlap"
+    );
     let mut g = GpuHmfPairs::new(&ctx);
     for chunk in [usize::MAX, 257] {
         g.set_max_entries(chunk);
@@ -203,5 +222,8 @@ fn pairs_kernel_matches_its_cpu_twin() {
         }
     }
     // Matrix and pair list agree too.
-    assert_eq!(hmf_pair(&tracks[3], &dets[5]).to_bits(), hmf_pairs_cpu(&tracks, &dets, &[(3, 5)])[0].to_bits());
+    assert_eq!(
+        hmf_pair(&tracks[3], &dets[5]).to_bits(),
+        hmf_pairs_cpu(&tracks, &dets, &[(3, 5)])[0].to_bits()
+    );
 }

@@ -21,9 +21,16 @@ fn config_from_toml_and_overrides() {
     let dir = std::env::temp_dir().join(format!("homview-cfg-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("t.toml");
-    std::fs::write(&p, "[track]\nhigh_score = 0.7\nlost_buffer = 12\n[fhe]\nh = 7\n").unwrap();
+    std::fs::write(
+        &p,
+        "[track]\nhigh_score = 0.7\nlost_buffer = 12\n[fhe]\nh = 7\n",
+    )
+    .unwrap();
     let c = Config::from_toml_file(&p).unwrap();
-    assert_eq!((c.track.high_score, c.track.lost_buffer, c.fhe.h), (0.7, 12, 7));
+    assert_eq!(
+        (c.track.high_score, c.track.lost_buffer, c.fhe.h),
+        (0.7, 12, 7)
+    );
     assert_eq!(
         c.track.low_score,
         TrackerConfig::default().low_score,
@@ -120,9 +127,9 @@ fn embedding_api_keeps_identities_across_frames() {
 
 #[test]
 fn gap_interpolation_follows_the_object_not_the_camera() {
-    use homview::geometry::Homography;
+    use homview::detection::TrackRow;
     use homview::geometry::BoxLTWH;
-use homview::detection::TrackRow;
+    use homview::geometry::Homography;
     use homview::track::gaps::interpolate_gaps;
     // The camera pans 10 px per frame to the left: image content moves +10 px in x per frame.
     // The object stands still on the ground, so in the image it moves with the content.
@@ -190,7 +197,10 @@ fn the_live_tracker_refuses_bad_input_with_an_error() {
         class: 1,
     };
     let short = vec![0u8; 64 * 48 * 4 - 4];
-    let err = tracker.step(&short, &[d(5.0, 0.9)]).unwrap_err().to_string();
+    let err = tracker
+        .step(&short, &[d(5.0, 0.9)])
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("expected 64 x 48 x 4"), "{err}");
     let frame = vec![90u8; 64 * 48 * 4];
     for bad in [d(f64::NAN, 0.9), d(1e300, 0.9), d(5.0, f32::NAN)] {
@@ -200,7 +210,10 @@ fn the_live_tracker_refuses_bad_input_with_an_error() {
     // Refused frames are not counted: the first good frame is frame 1 and tracks at once.
     let tracks = tracker.step(&frame, &[d(5.0, 0.9)]).unwrap();
     assert_eq!(tracks.len(), 1);
-    assert_eq!(tracker.homography(), homview::geometry::Homography::identity());
+    assert_eq!(
+        tracker.homography(),
+        homview::geometry::Homography::identity()
+    );
 }
 
 #[test]
@@ -209,13 +222,19 @@ fn track_online_from_the_command_line_is_the_tracker_step_path() {
     let root = std::env::temp_dir().join(format!("homview-online-cli-{}", std::process::id()));
     let s = synth::generate(&SynthConfig::new(Preset::Turn, 8, 20, 320, 240), &root).unwrap();
     let seq = homview::io::Sequence::open(&s.dir).unwrap();
-    let dets = homview::io::read_detections(&s.dir.join("det/det.txt"), None).unwrap().rows;
+    let dets = homview::io::read_detections(&s.dir.join("det/det.txt"), None)
+        .unwrap()
+        .rows;
     // Tracker::step frame by frame, by hand.
     let mut tracker = Tracker::new(&compute, TrackerConfig::default(), 320, 240);
     let mut by_hand = Vec::new();
     for (i, p) in seq.frames.iter().enumerate() {
         let f = homview::io::frames::decode_frame(p, i as u32 + 1, None).unwrap();
-        let d: Vec<_> = dets.iter().filter(|d| d.frame as usize == i + 1).copied().collect();
+        let d: Vec<_> = dets
+            .iter()
+            .filter(|d| d.frame as usize == i + 1)
+            .copied()
+            .collect();
         for t in tracker.step(&f.rgba, &d).unwrap() {
             by_hand.push(homview::track::sequence::to_row(i, t));
         }
@@ -223,7 +242,14 @@ fn track_online_from_the_command_line_is_the_tracker_step_path() {
     by_hand.sort_by_key(|r| (r.frame, r.id));
     let out = root.join("out");
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_homview"))
-        .args(["--backend", "cpu", "track", s.dir.to_str().unwrap(), "--online", "--out-dir"])
+        .args([
+            "--backend",
+            "cpu",
+            "track",
+            s.dir.to_str().unwrap(),
+            "--online",
+            "--out-dir",
+        ])
         .arg(&out)
         .output()
         .unwrap();

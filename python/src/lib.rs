@@ -10,7 +10,9 @@ use homview::geometry::BoxLTWH;
 use homview::gpu::{Backend, Compute};
 use homview::track::{TrackOptions, Tracker as RustTracker};
 use homview::Detection;
-use numpy::{PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
+use numpy::{
+    PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods,
+};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -46,13 +48,12 @@ fn config(py: Python<'_>, config: Option<&Bound<'_, PyAny>>) -> PyResult<homview
         return Ok(homview::Config::default());
     };
     if c.downcast::<PyDict>().is_ok() {
-        let json: String = py
-            .import("json")?
-            .call_method1("dumps", (c,))?
-            .extract()?;
+        let json: String = py.import("json")?.call_method1("dumps", (c,))?.extract()?;
         let value: serde_json::Value = serde_json::from_str(&json).map_err(err)?;
-        let text = toml::to_string(&value).map_err(|e| PyValueError::new_err(format!("config: {e}")))?;
-        return homview::Config::from_toml_str(&text).map_err(|e| PyValueError::new_err(e.to_string()));
+        let text =
+            toml::to_string(&value).map_err(|e| PyValueError::new_err(format!("config: {e}")))?;
+        return homview::Config::from_toml_str(&text)
+            .map_err(|e| PyValueError::new_err(e.to_string()));
     }
     let path: PathBuf = c.extract().map_err(|_| {
         PyValueError::new_err("config must be None, a dict or the path of a TOML file")
@@ -87,7 +88,9 @@ impl Tracker {
             )));
         }
         if !(frame_rate.is_finite() && frame_rate > 0.0) {
-            return Err(PyValueError::new_err("frame_rate must be a positive number"));
+            return Err(PyValueError::new_err(
+                "frame_rate must be a positive number",
+            ));
         }
         let cfg = self::config(py, config)?;
         let compute = compute(backend)?;
@@ -143,10 +146,14 @@ impl Tracker {
         let mut detections = Vec::with_capacity(ds[0]);
         for (k, r) in d.rows().into_iter().enumerate() {
             if r.iter().any(|v| !v.is_finite()) {
-                return Err(PyValueError::new_err(format!("dets row {k} has NaN or infinity: {r}")));
+                return Err(PyValueError::new_err(format!(
+                    "dets row {k} has NaN or infinity: {r}"
+                )));
             }
             if r[2] < r[0] || r[3] < r[1] {
-                return Err(PyValueError::new_err(format!("dets row {k}: x2 < x1 or y2 < y1")));
+                return Err(PyValueError::new_err(format!(
+                    "dets row {k}: x2 < x1 or y2 < y1"
+                )));
             }
             detections.push(Detection {
                 frame: frame_no,
@@ -168,7 +175,13 @@ impl Tracker {
                 use rayon::prelude::*;
                 px.par_chunks_exact(3)
                     .with_min_len(4096)
-                    .map(|p| if rgb { word(p[0], p[1], p[2]) } else { word(p[2], p[1], p[0]) })
+                    .map(|p| {
+                        if rgb {
+                            word(p[0], p[1], p[2])
+                        } else {
+                            word(p[2], p[1], p[0])
+                        }
+                    })
                     .collect()
             }
             Err(_) => {
@@ -177,7 +190,11 @@ impl Tracker {
                     .map(|i| {
                         let (y, x) = (i / self.width, i % self.width);
                         let (a, b, c) = (px[[y, x, 0]], px[[y, x, 1]], px[[y, x, 2]]);
-                        if rgb { word(a, b, c) } else { word(c, b, a) }
+                        if rgb {
+                            word(a, b, c)
+                        } else {
+                            word(c, b, a)
+                        }
                     })
                     .collect()
             }
@@ -253,7 +270,9 @@ fn track_sequence(
             } else if let Ok(t) = v.extract::<String>() {
                 format!("{t:?}")
             } else {
-                return Err(PyValueError::new_err(format!("setting {key}: unsupported value")));
+                return Err(PyValueError::new_err(format!(
+                    "setting {key}: unsupported value"
+                )));
             };
             sets.push(format!("{key}={value}"));
         }
@@ -289,9 +308,23 @@ fn track_sequence(
             )?;
             let notes = dets.report(&det_path);
             let (rows, s) = if online {
-                homview::track::track_online(compute, &seq, dets.rows, notes, &opts, &mut |_, _| {})?
+                homview::track::track_online(
+                    compute,
+                    &seq,
+                    dets.rows,
+                    notes,
+                    &opts,
+                    &mut |_, _| {},
+                )?
             } else {
-                homview::track::track_detections(compute, &seq, dets.rows, notes, &opts, &mut |_, _| {})?
+                homview::track::track_detections(
+                    compute,
+                    &seq,
+                    dets.rows,
+                    notes,
+                    &opts,
+                    &mut |_, _| {},
+                )?
             };
             let file = homview::io::results_file_name(&seq.name).map_err(homview::Error::Input)?;
             let out = out_dir.join(file);
@@ -323,7 +356,11 @@ fn evaluate_json(
         "default" => homview::eval::Protocol::Default,
         "mot17" => homview::eval::Protocol::Mot17,
         "visdrone" => homview::eval::Protocol::Visdrone,
-        p => return Err(PyValueError::new_err(format!("protocol must be default, mot17 or visdrone, got {p:?}"))),
+        p => {
+            return Err(PyValueError::new_err(format!(
+                "protocol must be default, mot17 or visdrone, got {p:?}"
+            )))
+        }
     };
     py.allow_threads(|| {
         let report = homview::eval::evaluate_dirs(&homview::eval::EvalRequest {
@@ -342,7 +379,9 @@ fn evaluate_json(
 fn packed(img: &PyReadonlyArray3<'_, u8>) -> PyResult<(Vec<u32>, usize, usize)> {
     let s = img.shape();
     if s.len() != 3 || s[2] != 3 || s[0] < 16 || s[1] < 16 {
-        return Err(PyValueError::new_err(format!("image must be (H, W, 3) uint8 RGB, got {s:?}")));
+        return Err(PyValueError::new_err(format!(
+            "image must be (H, W, 3) uint8 RGB, got {s:?}"
+        )));
     }
     let a = img.as_array();
     let mut rgba = Vec::with_capacity(s[0] * s[1] * 4);
@@ -386,7 +425,11 @@ fn homography<'py>(
 /// Reads an image file as an (H, W, 3) uint8 array, RGB (or BGR with `bgr=True`).
 #[pyfunction]
 #[pyo3(signature = (path, *, bgr = false))]
-fn load_image<'py>(py: Python<'py>, path: PathBuf, bgr: bool) -> PyResult<Bound<'py, PyArray3<u8>>> {
+fn load_image<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+    bgr: bool,
+) -> PyResult<Bound<'py, PyArray3<u8>>> {
     let f = homview::io::frames::decode_image(&path, None).map_err(err)?;
     let (w, h) = (f.width as usize, f.height as usize);
     let mut rgb = Vec::with_capacity(w * h * 3);

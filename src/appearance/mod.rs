@@ -6,8 +6,8 @@
 pub mod embeddings;
 pub mod slots;
 
-use crate::gpu::{GpuContext, GpuError, Kernel, ReadbackBuffer, StorageBuffer};
 use crate::geometry::Ltrb;
+use crate::gpu::{GpuContext, GpuError, Kernel, ReadbackBuffer, StorageBuffer};
 
 /// Length of the built-in descriptor.
 pub const DIM: usize = 56;

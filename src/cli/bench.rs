@@ -38,11 +38,17 @@ pub struct Args {
 }
 
 /// Scores rows of one sequence.
-fn score(dir: &std::path::Path, rows: &[homview::TrackRow], frames: usize) -> anyhow::Result<Stats> {
+fn score(
+    dir: &std::path::Path,
+    rows: &[homview::TrackRow],
+    frames: usize,
+) -> anyhow::Result<Stats> {
     let gt = homview::io::read_gt(&dir.join("gt/gt.txt"), None)?.rows;
-    Ok(evaluate_sequence("bench", &gt, rows, frames, Protocol::Default)
-        .map_err(|e| anyhow::anyhow!("{}", e.message))?
-        .stats)
+    Ok(
+        evaluate_sequence("bench", &gt, rows, frames, Protocol::Default)
+            .map_err(|e| anyhow::anyhow!("{}", e.message))?
+            .stats,
+    )
 }
 
 fn figures(s: &Stats, fps: f64, extra: Value) -> Value {
@@ -114,8 +120,12 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
             homview::synth::generate(cfg, &data)?;
         }
         let seq = homview::io::Sequence::open(&dir)?;
-        let (rows, sum) =
-            homview::track::track_sequence(&compute, &seq, &TrackOptions::default(), &mut |_, _| {})?;
+        let (rows, sum) = homview::track::track_sequence(
+            &compute,
+            &seq,
+            &TrackOptions::default(),
+            &mut |_, _| {},
+        )?;
         let off = score(&dir, &rows, seq.len())?;
         let (online_rows, online_fps) = track_online(&compute, &seq)?;
         let on = score(&dir, &online_rows, seq.len())?;
@@ -157,22 +167,33 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
         "sequences": sequences,
     });
     std::fs::create_dir_all(&a.out)?;
-    homview::io::write_atomic(&a.out.join("report.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+    homview::io::write_atomic(
+        &a.out.join("report.json"),
+        serde_json::to_string_pretty(&report)?.as_bytes(),
+    )?;
     homview::io::write_atomic(&a.out.join("report.md"), markdown(&report).as_bytes())?;
     print!("{}", markdown(&report));
     println!("wrote {}", a.out.join("report.json").display());
     if let Some(b) = &a.baseline {
         let text = std::fs::read_to_string(b).with_context(|| b.display().to_string())?;
-        let base: Value = serde_json::from_str(&text).with_context(|| format!("{}: not JSON", b.display()))?;
+        let base: Value =
+            serde_json::from_str(&text).with_context(|| format!("{}: not JSON", b.display()))?;
         let regressions = compare(&base, &report);
         if !regressions.is_empty() {
-            eprintln!("homview: {} regressions against {}:", regressions.len(), b.display());
+            eprintln!(
+                "homview: {} regressions against {}:",
+                regressions.len(),
+                b.display()
+            );
             for r in &regressions {
                 eprintln!("  {r}");
             }
             return Ok(ExitCode::FAILURE);
         }
-        println!("no regression against {} (tolerance {TOLERANCE_POINTS} points)", b.display());
+        println!(
+            "no regression against {} (tolerance {TOLERANCE_POINTS} points)",
+            b.display()
+        );
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -180,7 +201,8 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
 /// Every figure of `new` that dropped more than the tolerance below `base`.
 fn compare(base: &Value, new: &Value) -> Vec<String> {
     let mut out = Vec::new();
-    let mut groups: Vec<(String, &Value, &Value)> = vec![("combined".into(), &base["combined"], &new["combined"])];
+    let mut groups: Vec<(String, &Value, &Value)> =
+        vec![("combined".into(), &base["combined"], &new["combined"])];
     if let Some(p) = base["presets"].as_object() {
         for (k, v) in p {
             groups.push((k.clone(), v, &new["presets"][k]));
@@ -221,11 +243,19 @@ fn markdown(r: &Value) -> String {
     };
     if let Some(p) = r["presets"].as_object() {
         for (k, v) in p {
-            s.push_str(&format!("| {k} | {} | {} |\n", cell(&v["offline"]), cell(&v["online"])));
+            s.push_str(&format!(
+                "| {k} | {} | {} |\n",
+                cell(&v["offline"]),
+                cell(&v["online"])
+            ));
         }
     }
     let c = &r["combined"];
-    s.push_str(&format!("| **all** | {} | {} |\n\n", cell(&c["offline"]), cell(&c["online"])));
+    s.push_str(&format!(
+        "| **all** | {} | {} |\n\n",
+        cell(&c["offline"]),
+        cell(&c["online"])
+    ));
     s.push_str("| sequence | offline fps | ms/frame homography / appearance / hmf / assign | online fps |\n| --- | --- | --- | --- |\n");
     if let Some(q) = r["sequences"].as_object() {
         for (k, v) in q {

@@ -64,7 +64,10 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
                 Ok(()) => println!("video: {}", video.display()),
                 Err(e) => {
                     let frames = out.join("overlay");
-                    eprintln!("homview: {e}; writing PNG frames to {} instead", frames.display());
+                    eprintln!(
+                        "homview: {e}; writing PNG frames to {} instead",
+                        frames.display()
+                    );
                     homview::render::render_sequence(&seq, &rows, &sum.homographies, 30, &frames)?;
                 }
             }

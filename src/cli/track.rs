@@ -86,8 +86,12 @@ fn parse_shard(s: &str) -> Result<(usize, usize), String> {
         .split_once('/')
         .ok_or_else(|| format!("expected I/N such as 0/4, got {s:?}"))?;
     let (i, n): (usize, usize) = (
-        i.trim().parse().map_err(|_| format!("bad shard index in {s:?}"))?,
-        n.trim().parse().map_err(|_| format!("bad shard count in {s:?}"))?,
+        i.trim()
+            .parse()
+            .map_err(|_| format!("bad shard index in {s:?}"))?,
+        n.trim()
+            .parse()
+            .map_err(|_| format!("bad shard count in {s:?}"))?,
     );
     if n == 0 || i >= n {
         return Err(format!("shard {i}/{n}: need 0 <= I < N"));
@@ -99,22 +103,31 @@ fn parse_shard(s: &str) -> Result<(usize, usize), String> {
 fn shard_from_env() -> anyhow::Result<Option<(usize, usize)>> {
     let var = |k: &str| std::env::var(k).ok().filter(|v| !v.is_empty());
     let num = |k: &str, v: String| -> anyhow::Result<usize> {
-        v.trim().parse().with_context(|| format!("{k}={v:?} is not a whole number"))
+        v.trim()
+            .parse()
+            .with_context(|| format!("{k}={v:?} is not a whole number"))
     };
     if let (Some(id), Some(count)) = (var("SLURM_ARRAY_TASK_ID"), var("SLURM_ARRAY_TASK_COUNT")) {
         let min = match var("SLURM_ARRAY_TASK_MIN") {
             Some(m) => num("SLURM_ARRAY_TASK_MIN", m)?,
             None => 0,
         };
-        let (id, count) = (num("SLURM_ARRAY_TASK_ID", id)?, num("SLURM_ARRAY_TASK_COUNT", count)?);
+        let (id, count) = (
+            num("SLURM_ARRAY_TASK_ID", id)?,
+            num("SLURM_ARRAY_TASK_COUNT", count)?,
+        );
         let i = id.checked_sub(min).filter(|&i| i < count);
         let i = i.with_context(|| format!("SLURM array task {id} outside {min}..{min}+{count}"))?;
         return Ok(Some((i, count)));
     }
     if let Some(idx) = var("JOB_COMPLETION_INDEX") {
-        let count = var("HOMVIEW_SHARD_COUNT")
-            .context("JOB_COMPLETION_INDEX is set: set HOMVIEW_SHARD_COUNT to the job's completions")?;
-        let (i, n) = (num("JOB_COMPLETION_INDEX", idx)?, num("HOMVIEW_SHARD_COUNT", count)?);
+        let count = var("HOMVIEW_SHARD_COUNT").context(
+            "JOB_COMPLETION_INDEX is set: set HOMVIEW_SHARD_COUNT to the job's completions",
+        )?;
+        let (i, n) = (
+            num("JOB_COMPLETION_INDEX", idx)?,
+            num("HOMVIEW_SHARD_COUNT", count)?,
+        );
         anyhow::ensure!(n > 0 && i < n, "JOB_COMPLETION_INDEX {i} outside 0..{n}");
         return Ok(Some((i, n)));
     }
@@ -133,7 +146,10 @@ struct Job {
 /// are returned as failures (the batch carries on without them).
 fn prepare(a: &Args, dirs: &[PathBuf]) -> anyhow::Result<(Vec<Job>, Vec<String>, usize)> {
     if a.out_dir.exists() && !a.out_dir.is_dir() {
-        bail!("--out-dir {}: exists and is not a folder", a.out_dir.display());
+        bail!(
+            "--out-dir {}: exists and is not a folder",
+            a.out_dir.display()
+        );
     }
     std::fs::create_dir_all(&a.out_dir)
         .with_context(|| format!("--out-dir {}: cannot create it", a.out_dir.display()))?;
@@ -241,7 +257,10 @@ fn track_one(
         ),
         None => (
             seq.det_path.clone().with_context(|| {
-                format!("{}: no det/det.txt (give detections with --det)", job.dir.display())
+                format!(
+                    "{}: no det/det.txt (give detections with --det)",
+                    job.dir.display()
+                )
             })?,
             if a.det_format == DetFormat::Auto {
                 DetFormat::Mot
@@ -252,7 +271,11 @@ fn track_one(
     };
     let (rows, chosen) = read_any(&path, format, space, a.classes.as_deref())?;
     if a.det_format == DetFormat::Auto && a.det.is_some() {
-        eprintln!("homview: {}: detections read as {}", path.display(), chosen.name());
+        eprintln!(
+            "homview: {}: detections read as {}",
+            path.display(),
+            chosen.name()
+        );
     }
     let notes = rows.report(&path);
     let bar = if show_progress {
@@ -295,7 +318,9 @@ fn worker_count(a: &Args, jobs: &[Job]) -> usize {
         .unwrap_or(1);
     let by_memory = ((4usize << 30) / (16 * frame_bytes).max(1)).max(1);
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    a.jobs.unwrap_or(cores.min(by_memory)).clamp(1, jobs.len().max(1))
+    a.jobs
+        .unwrap_or(cores.min(by_memory))
+        .clamp(1, jobs.len().max(1))
 }
 
 pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
@@ -321,7 +346,12 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
     for p in &a.seq_dirs {
         let (layout, seqs) = homview::io::dataset::expand(p)?;
         if layout != homview::io::dataset::Layout::Sequence {
-            eprintln!("homview: {}: {} with {} sequences", p.display(), layout.name(), seqs.len());
+            eprintln!(
+                "homview: {}: {} with {} sequences",
+                p.display(),
+                layout.name(),
+                seqs.len()
+            );
         }
         dirs.extend(seqs);
     }
@@ -389,7 +419,11 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
     if failures.is_empty() {
         return Ok(ExitCode::SUCCESS);
     }
-    eprintln!("homview: {} of {} sequences failed:", failures.len(), dirs.len());
+    eprintln!(
+        "homview: {} of {} sequences failed:",
+        failures.len(),
+        dirs.len()
+    );
     for f in &failures {
         eprintln!("  {f}");
     }

@@ -2,9 +2,9 @@
 //! protocol's preprocessing. Mirrors TrackEval's `get_preprocessed_seq_data`.
 
 use crate::assign::maximize;
-use crate::io::mot::GtBox;
-use crate::geometry::BoxLTWH;
 use crate::detection::TrackRow;
+use crate::geometry::BoxLTWH;
+use crate::io::mot::GtBox;
 
 /// One frame: gt ids, tracker ids and the gt x tracker IoU matrix (row-major).
 #[derive(Clone, Debug, Default)]
@@ -99,7 +99,11 @@ pub fn build(frames: &[FramePrep<'_>], seq: &str) -> Result<SeqData, InvalidData
         for r in &f.tracker {
             if !seen.insert(r.id) {
                 return Err(InvalidData {
-                    message: format!("{seq}: tracker id {} appears twice in frame {}", r.id, t + 1),
+                    message: format!(
+                        "{seq}: tracker id {} appears twice in frame {}",
+                        r.id,
+                        t + 1
+                    ),
                     in_ground_truth: false,
                 });
             }

@@ -3,9 +3,9 @@
 
 use super::data::{build, distractor_matches, FramePrep};
 use super::Stats;
-use crate::io::mot::GtBox;
-use crate::geometry::BoxLTWH;
 use crate::detection::TrackRow;
+use crate::geometry::BoxLTWH;
+use crate::io::mot::GtBox;
 
 /// Which boxes count and how classes are treated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]

@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use super::protocol::{evaluate_sequence, Protocol};
 use super::{Stats, Summary};
 use crate::io::mot::{read_gt, read_results};
-use crate::io::SeqInfo;
 use crate::io::IoError;
+use crate::io::SeqInfo;
 
 /// What `homview eval` scores: a ground-truth root, a results folder, which sequences, which protocol.
 pub struct EvalRequest {
@@ -151,7 +151,9 @@ fn discover(root: &Path) -> Result<Vec<String>, IoError> {
         let p = e.map_err(|e| IoError::file(root, e))?.path();
         // Hidden folders (an interrupted `homview synth` leaves `.<seq>.tmp-PID/`) are not
         // sequences.
-        if p.file_name().is_some_and(|n| n.to_string_lossy().starts_with('.')) {
+        if p.file_name()
+            .is_some_and(|n| n.to_string_lossy().starts_with('.'))
+        {
             continue;
         }
         if p.join("gt").join("gt.txt").exists() {
@@ -167,7 +169,9 @@ fn discover(root: &Path) -> Result<Vec<String>, IoError> {
     if seqs.is_empty() && ann.is_dir() {
         for e in std::fs::read_dir(&ann).map_err(|e| IoError::file(&ann, e))? {
             let p = e.map_err(|e| IoError::file(&ann, e))?.path();
-            let hidden = p.file_name().is_some_and(|n| n.to_string_lossy().starts_with('.'));
+            let hidden = p
+                .file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with('.'));
             if !hidden && p.extension().and_then(|x| x.to_str()) == Some("txt") {
                 seqs.push(
                     p.file_stem()
@@ -182,7 +186,11 @@ fn discover(root: &Path) -> Result<Vec<String>, IoError> {
     if seqs.is_empty() && uavdt.is_dir() {
         for e in std::fs::read_dir(&uavdt).map_err(|e| IoError::file(&uavdt, e))? {
             let p = e.map_err(|e| IoError::file(&uavdt, e))?.path();
-            let name = p.file_name().unwrap_or_default().to_string_lossy().into_owned();
+            let name = p
+                .file_name()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .into_owned();
             if let Some(seq) = name.strip_suffix("_gt_whole.txt") {
                 seqs.push(seq.to_string());
             }
@@ -240,7 +248,10 @@ pub fn evaluate_dirs(req: &EvalRequest) -> Result<EvalReport, IoError> {
             )
         })?;
         if report.gt_format.is_some_and(|f| f != format) {
-            return Err(IoError::invalid(&gt_file, "ground truth of mixed layouts in one root"));
+            return Err(IoError::invalid(
+                &gt_file,
+                "ground truth of mixed layouts in one root",
+            ));
         }
         report.gt_format = Some(format);
         // VisDrone and UAVDT have classes and ignored regions: scored as the VisDrone toolkit
@@ -281,13 +292,19 @@ pub fn evaluate_dirs(req: &EvalRequest) -> Result<EvalReport, IoError> {
             .max()
             .unwrap_or(0) as usize;
         let r = evaluate_sequence(seq, &gt, &res, frames, protocol).map_err(|m| {
-            let file = if m.in_ground_truth { &gt_file } else { &res_file };
+            let file = if m.in_ground_truth {
+                &gt_file
+            } else {
+                &res_file
+            };
             IoError::invalid(file, m.message)
         })?;
         // Per sequence (and combined, below) the counts are summed over classes, as the
         // VisDrone toolkit aggregates.
         report.sequences.insert(seq.clone(), r.stats.summary());
-        report.clear_counts.push((seq.clone(), r.stats.clear.clone()));
+        report
+            .clear_counts
+            .push((seq.clone(), r.stats.clear.clone()));
         for (cname, st) in &r.per_class {
             report
                 .clear_counts
@@ -311,7 +328,9 @@ pub fn evaluate_dirs(req: &EvalRequest) -> Result<EvalReport, IoError> {
         report.classes.insert(n.to_string(), s.summary());
     }
     report.combined = total.summary();
-    report.clear_counts.push(("COMBINED".into(), total.clear.clone()));
+    report
+        .clear_counts
+        .push(("COMBINED".into(), total.clear.clone()));
     Ok(report)
 }
 

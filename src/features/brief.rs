@@ -222,7 +222,12 @@ impl GpuDescriptors {
         Self {
             smooth_h: Kernel::new(ctx, "smooth h", smooth, "horizontal"),
             smooth_v: Kernel::new(ctx, "smooth v", smooth, "vertical"),
-            brief: Kernel::new(ctx, "brief", include_str!("../../shaders/brief.wgsl"), "main"),
+            brief: Kernel::new(
+                ctx,
+                "brief",
+                include_str!("../../shaders/brief.wgsl"),
+                "main",
+            ),
         }
     }
 

@@ -328,7 +328,16 @@ mod tests {
         assert_mirrors_wgsl!(
             SelectParams,
             include_str!("../../shaders/select.wgsl"),
-            [width, height, cell, cells_x, cells_y, score_offset, out_slot, margin]
+            [
+                width,
+                height,
+                cell,
+                cells_x,
+                cells_y,
+                score_offset,
+                out_slot,
+                margin
+            ]
         );
     }
 }

@@ -116,7 +116,11 @@ pub fn gray_cpu(rgba: &[u32], width: usize, height: usize) -> GrayImage {
         width,
         height,
         // Pixels are independent: data-parallel, the same result.
-        data: rgba.par_iter().with_min_len(4096).map(|&v| luma(v)).collect(),
+        data: rgba
+            .par_iter()
+            .with_min_len(4096)
+            .map(|&v| luma(v))
+            .collect(),
     }
 }
 
@@ -366,7 +370,10 @@ mod tests {
         assert_mirrors_wgsl!(
             DownsampleParams,
             include_str!("../../shaders/downsample.wgsl"),
-            [src_width, src_height, src_stride, src_offset, dst_width, dst_height, dst_stride, dst_offset]
+            [
+                src_width, src_height, src_stride, src_offset, dst_width, dst_height, dst_stride,
+                dst_offset
+            ]
         );
     }
 }

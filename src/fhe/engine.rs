@@ -11,9 +11,9 @@ use super::config::{FheConfig, Mode};
 use super::frame::{Emitted, FrameDiag, Source};
 use super::keyframe::Estimate;
 use super::measure::{Key, Measurer};
+use crate::geometry::BoxLTWH;
 use crate::geometry::Homography;
 use crate::gpu::{Compute, GpuError};
-use crate::geometry::BoxLTWH;
 
 /// Where the engine stands in the sequence.
 pub(super) enum KeyState {
@@ -140,7 +140,9 @@ impl<'a> FheEngine<'a> {
         points: Vec<crate::geometry::dlt::Point>,
         step: Homography,
     ) -> Result<(), GpuError> {
-        let key = self.measurer.make_key(index, rgba, features, points, step)?;
+        let key = self
+            .measurer
+            .make_key(index, rgba, features, points, step)?;
         self.state = KeyState::Anchored { key, retry: false };
         self.motion = Motion::reset();
         Ok(())

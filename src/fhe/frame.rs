@@ -1,8 +1,8 @@
 //! What FHE hands out per frame: the homography to the previous frame, where it came from, and
 //! the frame itself (so the caller needs no second copy).
 
-use crate::geometry::Homography;
 use crate::geometry::BoxLTWH;
+use crate::geometry::Homography;
 
 /// Where a frame's homography came from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]

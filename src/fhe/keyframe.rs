@@ -9,9 +9,9 @@ use crate::geometry::dlt::Point;
 use crate::geometry::ransac::{ransac, RansacConfig};
 use crate::geometry::similarity::fit_similarity;
 use crate::geometry::validity::{Gates, Rejection};
+use crate::geometry::BoxLTWH;
 use crate::geometry::Homography;
 use crate::gpu::{Compute, GpuError};
-use crate::geometry::BoxLTWH;
 
 /// Settings of key-frame homography estimation.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -97,8 +97,9 @@ impl Estimate {
             .iter()
             .zip(&dst)
             .filter(|(a, b)| {
-                h.apply(a.0, a.1)
-                    .is_some_and(|p| ((p.0 - b.0).powi(2) + (p.1 - b.1).powi(2)).sqrt() <= threshold)
+                h.apply(a.0, a.1).is_some_and(|p| {
+                    ((p.0 - b.0).powi(2) + (p.1 - b.1).powi(2)).sqrt() <= threshold
+                })
             })
             .count();
         gates

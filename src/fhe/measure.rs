@@ -14,9 +14,9 @@ use crate::features::pyramid::{pyramid_cpu, Pyramid};
 use crate::features::Features;
 use crate::geometry::dlt::Point;
 use crate::geometry::ransac::{ransac, RansacConfig};
+use crate::geometry::BoxLTWH;
 use crate::geometry::Homography;
 use crate::gpu::{Compute, GpuError};
-use crate::geometry::BoxLTWH;
 
 /// Fewest guided matches (or key points) that a fit is made from.
 pub(super) const MIN_POINTS: usize = 12;
@@ -118,7 +118,9 @@ impl<'a> Measurer<'a> {
         step: Homography,
     ) -> Result<Key, GpuError> {
         let pyramid = match (self.compute, self.he.gpu_features(), &self.guided) {
-            (Compute::Cpu, _, _) => Some(pyramid_cpu(rgba, self.width, self.height, self.level() + 3)),
+            (Compute::Cpu, _, _) => {
+                Some(pyramid_cpu(rgba, self.width, self.height, self.level() + 3))
+            }
             (Compute::Gpu(ctx), Some(gf), Some(g)) => {
                 let mut enc = ctx.device.create_command_encoder(&Default::default());
                 gf.pyramid.encode(ctx, &mut enc, rgba);
@@ -193,7 +195,12 @@ impl<'a> Measurer<'a> {
                     .pyramid
                     .as_ref()
                     .ok_or(GpuError::Missing("CPU key pyramid"))?;
-                Ok(guided_cpu(&kp.levels[level], &cur.levels[level], pts, radius))
+                Ok(guided_cpu(
+                    &kp.levels[level],
+                    &cur.levels[level],
+                    pts,
+                    radius,
+                ))
             }
             (Compute::Gpu(ctx), Some(gf), Some(g)) => {
                 let mut enc = ctx.device.create_command_encoder(&Default::default());
@@ -384,7 +391,12 @@ impl<'a> Measurer<'a> {
         match ransac(&src, &dst, &rc) {
             Some(r)
                 if r.count >= MIN_POINTS
-                    && self.cfg.he.gates.check(&r.h, w, h, r.count, src.len()).is_ok() =>
+                    && self
+                        .cfg
+                        .he
+                        .gates
+                        .check(&r.h, w, h, r.count, src.len())
+                        .is_ok() =>
             {
                 Ok((r.h, Source::Derived, r.count))
             }

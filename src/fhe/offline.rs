@@ -8,9 +8,9 @@ use super::engine::{fallback_for, key_source, ms_since, FheEngine, KeyState, Pen
 use super::frame::Emitted;
 use super::interp::{geodesic, scale_rows};
 use super::measure::{subset, MIN_POINTS};
+use crate::geometry::BoxLTWH;
 use crate::geometry::Homography;
 use crate::gpu::{GpuError, GpuError::Missing};
-use crate::geometry::BoxLTWH;
 
 impl FheEngine<'_> {
     pub(super) fn push_offline(
@@ -91,9 +91,9 @@ impl FheEngine<'_> {
         }
         let step = geodesic(&hk, 1.0 / span).unwrap_or_else(Homography::identity);
         let inliers_in_new_key = e.inlier_points(true);
-        let emitted = self
-            .motion
-            .emit(last.index, hk, source, e.inliers, key_ms, last.rgba, last.boxes);
+        let emitted = self.motion.emit(
+            last.index, hk, source, e.inliers, key_ms, last.rgba, last.boxes,
+        );
         self.anchor(emitted.index, &emitted.rgba, f, inliers_in_new_key, step)?;
         out.push(emitted);
         Ok(out)

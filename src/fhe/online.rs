@@ -6,8 +6,8 @@ use std::time::Instant;
 use super::engine::{fallback_for, key_source, ms_since, FheEngine, KeyState};
 use super::frame::Emitted;
 use super::interp::geodesic;
-use crate::gpu::{GpuError, GpuError::Missing};
 use crate::geometry::BoxLTWH;
+use crate::gpu::{GpuError, GpuError::Missing};
 
 impl FheEngine<'_> {
     pub(super) fn push_online(

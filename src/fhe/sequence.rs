@@ -4,9 +4,9 @@
 use super::config::FheConfig;
 use super::engine::FheEngine;
 use super::frame::FrameDiag;
+use crate::geometry::BoxLTWH;
 use crate::geometry::Homography;
 use crate::gpu::{Compute, GpuError};
-use crate::geometry::BoxLTWH;
 
 /// Per-frame homographies of a whole sequence.
 pub struct SequenceFhe {
@@ -47,7 +47,11 @@ impl SequenceFhe {
             }
         };
         let ms = |keep: fn(&FrameDiag) -> bool| -> Vec<f64> {
-            self.diags.iter().filter(|d| keep(d)).map(|d| d.ms).collect()
+            self.diags
+                .iter()
+                .filter(|d| keep(d))
+                .map(|d| d.ms)
+                .collect()
         };
         let keys = ms(|d| d.source.is_key());
         let derived = ms(|d| d.source.is_derived());
@@ -107,7 +111,10 @@ pub fn run_sequence(
     for (i, frame) in frames.enumerate() {
         let frame = frame?;
         let rgba = crate::features::pyramid::pack_rgba(&frame.rgba);
-        take(engine.push(i, rgba, std::mem::take(&mut boxes[i]))?, &mut diags);
+        take(
+            engine.push(i, rgba, std::mem::take(&mut boxes[i]))?,
+            &mut diags,
+        );
     }
     take(engine.finish()?, &mut diags);
     diags.sort_by_key(|d| d.frame);

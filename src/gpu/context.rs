@@ -271,7 +271,10 @@ impl Compute {
                  than the twins; --backend gpu or --adapter uses it)",
                 ctx.info.name
             ),
-            Ok(ctx) => format!("auto: the GPU, {} ({:?})", ctx.info.name, ctx.info.device_type),
+            Ok(ctx) => format!(
+                "auto: the GPU, {} ({:?})",
+                ctx.info.name, ctx.info.device_type
+            ),
             Err(e) => format!("auto: the CPU twins, because {e}"),
         }
     }

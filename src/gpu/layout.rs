@@ -22,8 +22,14 @@ pub fn check_mirrors_wgsl(source: &str, size: usize, fields: &[(&str, usize)]) {
         .map(|m| (m.name.clone().unwrap_or_default(), m.offset as usize))
         .collect();
     let rust: Vec<(String, usize)> = fields.iter().map(|(n, o)| (n.to_string(), *o)).collect();
-    assert_eq!(rust, wgsl, "fields (name, offset) of the Rust params vs the WGSL Params");
-    assert_eq!(size, *span as usize, "size of the Rust params vs the WGSL Params");
+    assert_eq!(
+        rust, wgsl,
+        "fields (name, offset) of the Rust params vs the WGSL Params"
+    );
+    assert_eq!(
+        size, *span as usize,
+        "size of the Rust params vs the WGSL Params"
+    );
     assert_eq!(layouter[handle].size as usize, size);
 }
 

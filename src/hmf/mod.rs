@@ -310,7 +310,11 @@ impl GpuHmf {
             self.kernel.dispatch(
                 &mut enc,
                 &self.bind,
-                [nd.div_ceil(TILE as usize) as u32, rows.div_ceil(TILE as usize) as u32, 1],
+                [
+                    nd.div_ceil(TILE as usize) as u32,
+                    rows.div_ceil(TILE as usize) as u32,
+                    1,
+                ],
             );
             self.readback
                 .copy_from(&mut enc, &self.out.buffer, (4 * rows * nd) as u64);

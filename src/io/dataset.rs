@@ -37,7 +37,10 @@ fn has_images(dir: &Path) -> bool {
             let p = e.path();
             p.is_file()
                 && matches!(
-                    p.extension().and_then(|x| x.to_str()).map(str::to_lowercase).as_deref(),
+                    p.extension()
+                        .and_then(|x| x.to_str())
+                        .map(str::to_lowercase)
+                        .as_deref(),
                     Some("jpg" | "jpeg" | "png")
                 )
         })
@@ -55,7 +58,10 @@ fn subfolders(dir: &Path) -> Result<Vec<PathBuf>, IoError> {
         .flatten()
         .map(|e| e.path())
         .filter(|p| p.is_dir())
-        .filter(|p| !p.file_name().is_some_and(|n| n.to_string_lossy().starts_with('.')))
+        .filter(|p| {
+            !p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with('.'))
+        })
         .collect();
     v.sort();
     Ok(v)
@@ -77,10 +83,16 @@ pub fn expand(path: &Path) -> Result<(Layout, Vec<PathBuf>), IoError> {
     }
     let vd = path.join("sequences");
     if vd.is_dir() {
-        let seqs: Vec<PathBuf> = subfolders(&vd)?.into_iter().filter(|p| is_sequence(p)).collect();
+        let seqs: Vec<PathBuf> = subfolders(&vd)?
+            .into_iter()
+            .filter(|p| is_sequence(p))
+            .collect();
         return Ok((Layout::Visdrone, seqs));
     }
-    let seqs: Vec<PathBuf> = subfolders(path)?.into_iter().filter(|p| is_sequence(p)).collect();
+    let seqs: Vec<PathBuf> = subfolders(path)?
+        .into_iter()
+        .filter(|p| is_sequence(p))
+        .collect();
     if seqs.is_empty() {
         return Err(IoError::invalid(
             path,

@@ -134,7 +134,16 @@ fn read_visdrone(path: &Path, space: FrameSpace) -> Result<Rows<Detection>, IoEr
                 .push((line, format!("category {class} is a region, not an object")));
             continue;
         }
-        push_checked(&mut out, line, Detection { frame, bbox, score, class });
+        push_checked(
+            &mut out,
+            line,
+            Detection {
+                frame,
+                bbox,
+                score,
+                class,
+            },
+        );
     }
     out.rows.sort_by_key(|d| d.frame);
     Ok(out)
@@ -148,7 +157,16 @@ fn read_uavdt(path: &Path, space: FrameSpace) -> Result<Rows<Detection>, IoError
         let bbox = box_fields(&parts, path, line)?;
         let category = int_field(&parts, 8, "category", path, line)?;
         let class = super::uavdt::visdrone_class(category);
-        push_checked(&mut out, line, Detection { frame, bbox, score: 1.0, class });
+        push_checked(
+            &mut out,
+            line,
+            Detection {
+                frame,
+                bbox,
+                score: 1.0,
+                class,
+            },
+        );
     }
     out.rows.sort_by_key(|d| d.frame);
     Ok(out)
@@ -182,7 +200,10 @@ fn read_yolo(dir: &Path, space: FrameSpace) -> Result<Rows<Detection>, IoError> 
             continue;
         }
         let n = number_in_name(&p).ok_or_else(|| {
-            IoError::invalid(&p, "a YOLO file name must hold its frame number (000001.txt)")
+            IoError::invalid(
+                &p,
+                "a YOLO file name must hold its frame number (000001.txt)",
+            )
         })?;
         files.push((n, p));
     }
@@ -199,7 +220,10 @@ fn read_yolo(dir: &Path, space: FrameSpace) -> Result<Rows<Detection>, IoError> 
         if n < 1 || n > space.frames as u64 {
             return Err(IoError::invalid(
                 &p,
-                format!("frame {n} outside the sequence's frames 1 to {}", space.frames),
+                format!(
+                    "frame {n} outside the sequence's frames 1 to {}",
+                    space.frames
+                ),
             ));
         }
         let text = read_text(&p)?;
@@ -268,7 +292,9 @@ fn read_coco(path: &Path, space: FrameSpace) -> Result<Rows<Detection>, IoError>
         let entry = i + 1;
         let at = |message: String| IoError::invalid(path, format!("detection {entry}: {message}"));
         let frame = match (d.get("image_id"), d.get("file_name")) {
-            (Some(id), _) => id.as_u64().ok_or_else(|| at("image_id must be a whole number".into()))?,
+            (Some(id), _) => id
+                .as_u64()
+                .ok_or_else(|| at("image_id must be a whole number".into()))?,
             (None, Some(f)) => f
                 .as_str()
                 .and_then(|s| number_in_name(Path::new(s)))
@@ -285,7 +311,9 @@ fn read_coco(path: &Path, space: FrameSpace) -> Result<Rows<Detection>, IoError>
             .ok_or_else(|| at("bbox must be [x, y, width, height]".into()))?;
         let mut v = [0f64; 4];
         for (k, x) in b.iter().enumerate() {
-            let x = x.as_f64().filter(|x| x.is_finite() && x.abs() <= MAX_BOX_COORD);
+            let x = x
+                .as_f64()
+                .filter(|x| x.is_finite() && x.abs() <= MAX_BOX_COORD);
             v[k] = x.ok_or_else(|| at(format!("bbox value {k} is not a number within 1e6")))?;
         }
         if v[2] < 0.0 || v[3] < 0.0 {

@@ -27,7 +27,10 @@ pub struct FramePrefetcher {
 
 /// Decodes one image file to RGBA8, checking its size when `expect` is given. A JPEG without
 /// its end-of-image marker (a truncated file, which the decoder would pad silently) is an error.
-pub fn decode_image(path: &std::path::Path, expect: Option<(u32, u32)>) -> Result<LoadedFrame, IoError> {
+pub fn decode_image(
+    path: &std::path::Path,
+    expect: Option<(u32, u32)>,
+) -> Result<LoadedFrame, IoError> {
     let bytes = std::fs::read(path).map_err(|e| IoError::file(path, e))?;
     let format = image::ImageFormat::from_path(path)
         .or_else(|_| image::guess_format(&bytes))
@@ -51,7 +54,9 @@ pub fn decode_image(path: &std::path::Path, expect: Option<(u32, u32)>) -> Resul
         if (w, h) != (width, height) {
             return Err(IoError::invalid(
                 path,
-                format!("image is {width}x{height}, expected {w}x{h} (seqinfo.ini or the first frame)"),
+                format!(
+                    "image is {width}x{height}, expected {w}x{h} (seqinfo.ini or the first frame)"
+                ),
             ));
         }
     }

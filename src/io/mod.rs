@@ -1,9 +1,9 @@
 //! Sequence input and output: MOTChallenge folders, VisDrone-MOT and UAVDT annotations,
 //! results writers and a prefetching frame decoder. Knows nothing of tracking.
 
-mod error;
 pub mod dataset;
 pub mod detections;
+mod error;
 pub mod frames;
 pub mod mot;
 pub mod sequence;
@@ -12,8 +12,8 @@ pub mod video;
 pub mod visdrone;
 pub mod write;
 
-pub use error::{IoError, ParseError};
 pub(crate) use error::read_text;
+pub use error::{IoError, ParseError};
 pub use frames::{FramePrefetcher, LoadedFrame};
 pub use mot::{homography_txt, read_detections, read_gt, read_homography_txt, read_results, GtBox};
 pub use sequence::{SeqInfo, Sequence};

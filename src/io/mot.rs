@@ -4,9 +4,9 @@
 use std::path::Path;
 
 use super::error::read_text;
+use super::{field, split_lines, IoError, ParseError};
 use crate::detection::{Detection, TrackRow};
 use crate::geometry::BoxLTWH;
-use super::{field, split_lines, IoError, ParseError};
 
 /// One ground-truth line: `frame,id,left,top,width,height,flag,class,visibility`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -108,7 +108,10 @@ pub(crate) fn annotation_id(parts: &[&str], file: &Path, line: usize) -> Result<
         file: file.to_path_buf(),
         line,
         field: "id",
-        message: format!("ids must be -1 or integers from 0 to {}, got {id}", u32::MAX),
+        message: format!(
+            "ids must be -1 or integers from 0 to {}, got {id}",
+            u32::MAX
+        ),
     })
 }
 
@@ -119,7 +122,10 @@ fn id_field(parts: &[&str], file: &Path, line: usize, what: &str) -> Result<u32,
         file: file.to_path_buf(),
         line,
         field: "id",
-        message: format!("{what} ids must be integers from 0 to {}, got {id}", u32::MAX),
+        message: format!(
+            "{what} ids must be integers from 0 to {}, got {id}",
+            u32::MAX
+        ),
     })
 }
 
@@ -188,7 +194,9 @@ pub(crate) fn box_fields(parts: &[&str], file: &Path, line: usize) -> Result<Box
                 file: file.to_path_buf(),
                 line,
                 field: name,
-                message: format!("{x} is absurdly far outside any frame (at most {MAX_BOX_COORD:e} px)"),
+                message: format!(
+                    "{x} is absurdly far outside any frame (at most {MAX_BOX_COORD:e} px)"
+                ),
             });
         }
         if k >= 2 && x < 0.0 {

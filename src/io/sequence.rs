@@ -79,7 +79,11 @@ impl SeqInfo {
                     .ok()
                     .filter(|x| x.is_finite() && *x > 0.0)
                     .ok_or_else(|| {
-                        bad("frameRate", *line, format!("expected a positive number, got {v:?}"))
+                        bad(
+                            "frameRate",
+                            *line,
+                            format!("expected a positive number, got {v:?}"),
+                        )
                     })?,
             ),
         };
@@ -198,7 +202,10 @@ impl Sequence {
             (name, frames, None, None)
         };
         let first = frames.first().ok_or_else(|| {
-            IoError::invalid(dir, "no frames: expected seqinfo.ini and img1/, or numbered .jpg/.png images")
+            IoError::invalid(
+                dir,
+                "no frames: expected seqinfo.ini and img1/, or numbered .jpg/.png images",
+            )
         })?;
         let (width, height) = match size {
             Some(s) => s,

@@ -46,7 +46,10 @@ pub fn probe(path: &Path) -> Result<VideoInfo, IoError> {
     }
     let out = Command::new("ffprobe")
         .args(["-v", "error", "-select_streams", "v:0", "-count_packets"])
-        .args(["-show_entries", "stream=width,height,avg_frame_rate,nb_read_packets"])
+        .args([
+            "-show_entries",
+            "stream=width,height,avg_frame_rate,nb_read_packets",
+        ])
         .args(["-of", "default=noprint_wrappers=1"])
         .arg(path)
         .output()
@@ -54,7 +57,10 @@ pub fn probe(path: &Path) -> Result<VideoInfo, IoError> {
     if !out.status.success() {
         return Err(IoError::invalid(
             path,
-            format!("ffprobe cannot read it: {}", String::from_utf8_lossy(&out.stderr).trim()),
+            format!(
+                "ffprobe cannot read it: {}",
+                String::from_utf8_lossy(&out.stderr).trim()
+            ),
         ));
     }
     let text = String::from_utf8_lossy(&out.stdout);
@@ -63,11 +69,18 @@ pub fn probe(path: &Path) -> Result<VideoInfo, IoError> {
             .find_map(|l| l.strip_prefix(&format!("{k}=")))
             .map(str::trim)
     };
-    let num = |k: &str| get(k).and_then(|v| v.parse::<u64>().ok()).filter(|&v| v > 0);
+    let num = |k: &str| {
+        get(k)
+            .and_then(|v| v.parse::<u64>().ok())
+            .filter(|&v| v > 0)
+    };
     let (Some(width), Some(height), Some(frames)) =
         (num("width"), num("height"), num("nb_read_packets"))
     else {
-        return Err(IoError::invalid(path, format!("no video stream with a size and frames ({text:?})")));
+        return Err(IoError::invalid(
+            path,
+            format!("no video stream with a size and frames ({text:?})"),
+        ));
     };
     let fps = get("avg_frame_rate")
         .and_then(|r| {
@@ -77,7 +90,10 @@ pub fn probe(path: &Path) -> Result<VideoInfo, IoError> {
         })
         .unwrap_or(30.0);
     if width > 16384 || height > 16384 || frames > super::mot::MAX_FRAME as u64 {
-        return Err(IoError::invalid(path, format!("{width}x{height}, {frames} frames: too large")));
+        return Err(IoError::invalid(
+            path,
+            format!("{width}x{height}, {frames} frames: too large"),
+        ));
     }
     Ok(VideoInfo {
         width: width as u32,
@@ -124,7 +140,10 @@ pub fn decode(
             }),
             Err(e) => Err(IoError::invalid(
                 path,
-                format!("frame {number} of {} could not be decoded ({e})", info.frames),
+                format!(
+                    "frame {number} of {} could not be decoded ({e})",
+                    info.frames
+                ),
             )),
         };
         let stop = r.is_err();

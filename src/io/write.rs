@@ -4,8 +4,8 @@
 use std::io::Write;
 use std::path::Path;
 
-use crate::detection::TrackRow;
 use super::IoError;
+use crate::detection::TrackRow;
 
 /// The results file name `<name>.txt` for sequence `name`, which must be a plain file name:
 /// not empty, no path separator, not `.` or `..`, no leading dot, no control character (a

@@ -34,7 +34,10 @@ fn put(img: &mut RgbImage, x: i64, y: i64, c: Rgb<u8>) {
 
 /// A line of `thickness` pixels from `a` to `b`.
 fn line(img: &mut RgbImage, a: (f64, f64), b: (f64, f64), c: Rgb<u8>, thickness: i64) {
-    if ![a.0, a.1, b.0, b.1].iter().all(|v| v.is_finite() && v.abs() < 1e5) {
+    if ![a.0, a.1, b.0, b.1]
+        .iter()
+        .all(|v| v.is_finite() && v.abs() < 1e5)
+    {
         return;
     }
     let steps = ((b.0 - a.0).abs().max((b.1 - a.1).abs()).ceil() as i64).max(1);
@@ -233,15 +236,23 @@ pub fn mosaic(
     // Bounds of every warped frame in frame 0's coordinates.
     let (mut x0, mut y0, mut x1, mut y1) = (0.0f64, 0.0f64, w, h);
     for (t, _) in &frames {
-        let Some(inv) = cum[*t].inverse() else { continue };
+        let Some(inv) = cum[*t].inverse() else {
+            continue;
+        };
         for (x, y) in [(0.0, 0.0), (w, 0.0), (w, h), (0.0, h)] {
-            if let Some(p) = inv.apply(x, y).filter(|p| p.0.abs() < 1e5 && p.1.abs() < 1e5) {
+            if let Some(p) = inv
+                .apply(x, y)
+                .filter(|p| p.0.abs() < 1e5 && p.1.abs() < 1e5)
+            {
                 (x0, y0, x1, y1) = (x0.min(p.0), y0.min(p.1), x1.max(p.0), y1.max(p.1));
             }
         }
     }
     let scale = (max_side as f64 / (x1 - x0).max(y1 - y0)).min(1.0);
-    let (cw, ch) = (((x1 - x0) * scale).ceil() as u32, ((y1 - y0) * scale).ceil() as u32);
+    let (cw, ch) = (
+        ((x1 - x0) * scale).ceil() as u32,
+        ((y1 - y0) * scale).ceil() as u32,
+    );
     let mut canvas = RgbImage::from_pixel(cw.max(1), ch.max(1), Rgb([24, 24, 24]));
     for (t, img) in &frames {
         let h0t = cum[*t];
@@ -280,7 +291,12 @@ pub enum FrameSink {
 impl FrameSink {
     /// A sink for `out`: an `.mp4` file (written to a temporary name, renamed by `finish`), else a
     /// folder of PNG frames.
-    pub fn create(out: &std::path::Path, width: u32, height: u32, fps: f32) -> Result<Self, crate::io::IoError> {
+    pub fn create(
+        out: &std::path::Path,
+        width: u32,
+        height: u32,
+        fps: f32,
+    ) -> Result<Self, crate::io::IoError> {
         use crate::io::IoError;
         if out.extension().and_then(|e| e.to_str()) == Some("mp4") {
             if let Some(d) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -386,5 +402,11 @@ pub fn render_mosaic(
             .ok_or_else(|| crate::io::IoError::invalid(&seq.dir, "bad frame size"))?;
         frames.push(image::DynamicImage::ImageRgba8(img).to_rgb8());
     }
-    Ok(mosaic(&mut frames.into_iter(), rows, to_prev, step, max_side))
+    Ok(mosaic(
+        &mut frames.into_iter(),
+        rows,
+        to_prev,
+        step,
+        max_side,
+    ))
 }

@@ -15,10 +15,10 @@ use super::flight::{poses, Preset};
 use super::objects::{spawn, step, Object};
 use super::render::{render, Visible};
 use super::texture::{GroundTexture, RoadGrid};
-use crate::geometry::Homography;
-use crate::io::SeqInfo;
 use crate::geometry::BoxLTWH;
+use crate::geometry::Homography;
 use crate::io::IoError;
+use crate::io::SeqInfo;
 
 /// What `homview synth` makes.
 #[derive(Clone, Debug)]
@@ -417,7 +417,12 @@ fn write_annotations(
             gt_rows += 1;
             let small = b.width.min(b.height);
             if cfg.hard_detector
-                && crate::synth::detector::occlusion_misses(&mut occl_rng, &mut occluded, v.object, small)
+                && crate::synth::detector::occlusion_misses(
+                    &mut occl_rng,
+                    &mut occluded,
+                    v.object,
+                    small,
+                )
             {
                 continue;
             }

@@ -50,7 +50,12 @@ pub fn associate(
 
 /// Assignment with a cost limit (as lapjv's `cost_limit`): a row or column may stay unmatched
 /// at half the limit, so no pair above the limit is forced. Returns accepted (row, col) pairs.
-pub fn assign_with_limit(cost: &[f32], rows: usize, cols: usize, limit: f32) -> Vec<(usize, usize)> {
+pub fn assign_with_limit(
+    cost: &[f32],
+    rows: usize,
+    cols: usize,
+    limit: f32,
+) -> Vec<(usize, usize)> {
     if rows == 0 || cols == 0 {
         return Vec::new();
     }

@@ -113,5 +113,10 @@ pub fn grow(b: &Ltrb, m: f32) -> Ltrb {
 
 /// The bounding rectangle of two.
 pub fn union(a: &Ltrb, b: &Ltrb) -> Ltrb {
-    [a[0].min(b[0]), a[1].min(b[1]), a[2].max(b[2]), a[3].max(b[3])]
+    [
+        a[0].min(b[0]),
+        a[1].min(b[1]),
+        a[2].max(b[2]),
+        a[3].max(b[3]),
+    ]
 }

@@ -29,7 +29,10 @@ impl TrackerCore {
         let mut candidates: Vec<Vec<usize>> = Vec::with_capacity(self.tracks.len());
         let mut inputs = Vec::with_capacity(self.tracks.len());
         for (k, tr) in self.tracks.iter().enumerate() {
-            let h = self.chain.between(tr.frame, t).unwrap_or_else(Homography::identity);
+            let h = self
+                .chain
+                .between(tr.frame, t)
+                .unwrap_or_else(Homography::identity);
             let own = tr.predicted_own(t, cfg);
             // Where the track's box can overlap a detection; grown a little so float rounding
             // at touching edges cannot drop a pair.
@@ -40,10 +43,16 @@ impl TrackerCore {
             }
             .map(|b| grow(&b, 1.0 + 0.01 * (b[2] - b[0]).max(b[3] - b[1])));
             // A lost track with views may be re-identified near its projected centre.
-            let region = match (region, reid && tr.state == TrackState::Lost && !tr.slots.slots.is_empty()) {
+            let region = match (
+                region,
+                reid && tr.state == TrackState::Lost && !tr.slots.slots.is_empty(),
+            ) {
                 (Some(r), true) => match project_ltrb(&h, &tr.bbox) {
                     Some(b) => {
-                        let (c, diag) = (centre(&b), ((b[2] - b[0]).powi(2) + (b[3] - b[1]).powi(2)).sqrt());
+                        let (c, diag) = (
+                            centre(&b),
+                            ((b[2] - b[0]).powi(2) + (b[3] - b[1]).powi(2)).sqrt(),
+                        );
                         let gap = (t - tr.frame) as f32;
                         let rad = diag * (cfg.reid_radius + cfg.reid_growth * gap) * 1.01 + 1.0;
                         Some(union(&r, &[c.0 - rad, c.1 - rad, c.0 + rad, c.1 + rad]))
@@ -94,7 +103,11 @@ impl TrackerCore {
         let mut v = values.into_iter();
         Ok(candidates
             .into_iter()
-            .map(|l| l.into_iter().map(|c| (c, v.next().unwrap_or(0.0))).collect())
+            .map(|l| {
+                l.into_iter()
+                    .map(|c| (c, v.next().unwrap_or(0.0)))
+                    .collect()
+            })
             .collect())
     }
 

@@ -115,7 +115,9 @@ impl TrackerCore {
 
     /// H(s -> t) from the chain; the identity outside its window.
     fn between(&self, s: usize, t: usize) -> Homography {
-        self.chain.between(s, t).unwrap_or_else(Homography::identity)
+        self.chain
+            .between(s, t)
+            .unwrap_or_else(Homography::identity)
     }
 
     /// Processes frame `t` (0-based, in order) whose camera motion from the previous frame is
@@ -211,7 +213,14 @@ impl TrackerCore {
 
         // Stage 1: high-score detections against tracked and lost tracks.
         let pool = self.in_state(|s| s != TrackState::Tentative);
-        let first_stage = self.stage(&fused, &pool, &high, self.cfg.match_high, &input, &mut assign_ms)?;
+        let first_stage = self.stage(
+            &fused,
+            &pool,
+            &high,
+            self.cfg.match_high,
+            &input,
+            &mut assign_ms,
+        )?;
         // Stage 2: low-score detections against the tracks tracked last frame and still unmatched.
         let rest: Vec<usize> = first_stage
             .unmatched_rows
@@ -219,13 +228,24 @@ impl TrackerCore {
             .map(|&r| pool[r])
             .filter(|&i| self.tracks[i].state == TrackState::Tracked)
             .collect();
-        let second_stage = self.stage(&full, &rest, &low, self.cfg.match_low, &input, &mut assign_ms)?;
+        let second_stage = self.stage(
+            &full,
+            &rest,
+            &low,
+            self.cfg.match_low,
+            &input,
+            &mut assign_ms,
+        )?;
         for &r in &second_stage.unmatched_rows {
             self.tracks[rest[r]].mark_lost();
         }
         // Tentative tracks against the high-score detections left; the unconfirmed go.
         let tentative = self.in_state(|s| s == TrackState::Tentative);
-        let left: Vec<usize> = first_stage.unmatched_cols.iter().map(|&c| high[c]).collect();
+        let left: Vec<usize> = first_stage
+            .unmatched_cols
+            .iter()
+            .map(|&c| high[c])
+            .collect();
         let third_stage = self.stage(
             &full,
             &tentative,
@@ -287,7 +307,11 @@ impl TrackerCore {
             let mut own = tr.bbox;
             if self.cfg.velocity {
                 for k in 0..4 {
-                    own[k] += if k % 2 == 0 { tr.velocity.0 } else { tr.velocity.1 } * gap;
+                    own[k] += if k % 2 == 0 {
+                        tr.velocity.0
+                    } else {
+                        tr.velocity.1
+                    } * gap;
                 }
             }
             let Some(b) = self
@@ -342,7 +366,14 @@ impl TrackerCore {
             let (i, (di, b)) = (rows[r], input.all[cols[c]]);
             let h = self.between(self.tracks[i].frame, input.t);
             let tr = &mut self.tracks[i];
-            tr.update(&input.detections[di], b, input.t, &h, &self.cfg, &mut self.next_id);
+            tr.update(
+                &input.detections[di],
+                b,
+                input.t,
+                &h,
+                &self.cfg,
+                &mut self.next_id,
+            );
             tr.detection = Some(di);
             tr.observe(input.descriptor(di), input.view, &slot_cfg);
         }

@@ -43,7 +43,8 @@ pub fn interpolate_gaps(
             let Some(hb) = forward(u, fb).inverse() else {
                 continue;
             };
-            let (Some(pa), Some(pb)) = (project_ltwh(&ha, &a.bbox), project_ltwh(&hb, &b.bbox)) else {
+            let (Some(pa), Some(pb)) = (project_ltwh(&ha, &a.bbox), project_ltwh(&hb, &b.bbox))
+            else {
                 continue;
             };
             let s = (u - fa) as f64 / gap as f64;

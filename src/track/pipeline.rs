@@ -226,7 +226,10 @@ impl<'a> Pipeline<'a> {
         } else {
             let boxes: Vec<Ltrb> = detections.iter().map(|d| d.bbox.to_ltrb()).collect();
             let view = self.view.0;
-            Some(self.describer.describe(self.compute, rgba, w, h, &boxes, view)?)
+            Some(
+                self.describer
+                    .describe(self.compute, rgba, w, h, &boxes, view)?,
+            )
         };
         let appearance_ms = tv.elapsed().as_secs_f64() * 1e3;
         let ta = Instant::now();

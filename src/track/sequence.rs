@@ -68,7 +68,10 @@ pub fn track_sequence(
     progress: &mut dyn FnMut(usize, usize),
 ) -> crate::Result<(Vec<TrackRow>, TrackSummary)> {
     let det_path = seq.det_path.as_ref().ok_or_else(|| {
-        IoError::invalid(&seq.dir, "no det/det.txt: HomView tracks given detections (--det)")
+        IoError::invalid(
+            &seq.dir,
+            "no det/det.txt: HomView tracks given detections (--det)",
+        )
     })?;
     let read = crate::io::read_detections(det_path, Some(seq.len() as u32))?;
     let notes = read.report(det_path);
@@ -91,12 +94,15 @@ pub fn track_detections(
     let n = seq.len();
     let mut dets: Vec<Vec<Detection>> = vec![Vec::new(); n];
     for d in detections {
-        let slot = (d.frame as usize).checked_sub(1).filter(|&i| i < n).ok_or_else(|| {
-            crate::Error::Input(format!(
-                "{}: a detection in frame {}, the sequence has frames 1 to {n}",
-                seq.name, d.frame
-            ))
-        })?;
+        let slot = (d.frame as usize)
+            .checked_sub(1)
+            .filter(|&i| i < n)
+            .ok_or_else(|| {
+                crate::Error::Input(format!(
+                    "{}: a detection in frame {}, the sequence has frames 1 to {n}",
+                    seq.name, d.frame
+                ))
+            })?;
         dets[slot].push(d);
     }
     let (w, h) = (seq.width as usize, seq.height as usize);
@@ -124,19 +130,15 @@ pub fn track_detections(
         progress(done, n);
     };
     // Frames are decoded only when something looks at them.
-    let mut frames = pipeline
-        .needs_frames()
-        .then(|| seq.prefetch(8));
+    let mut frames = pipeline.needs_frames().then(|| seq.prefetch(8));
     let mut ms_decode = 0.0;
     for (i, d) in dets.into_iter().enumerate() {
         let rgba = match &mut frames {
             Some(frames) => {
                 let td = Instant::now();
-                let frame = frames
-                    .next()
-                    .ok_or_else(|| {
-                        IoError::invalid(&seq.dir, format!("frame {}: the decoder stopped", i + 1))
-                    })??;
+                let frame = frames.next().ok_or_else(|| {
+                    IoError::invalid(&seq.dir, format!("frame {}: the decoder stopped", i + 1))
+                })??;
                 ms_decode += td.elapsed().as_secs_f64() * 1e3;
                 pack_rgba(&frame.rgba)
             }
@@ -181,12 +183,15 @@ pub fn track_online(
     let n = seq.len();
     let mut dets: Vec<Vec<Detection>> = vec![Vec::new(); n];
     for d in detections {
-        let slot = (d.frame as usize).checked_sub(1).filter(|&i| i < n).ok_or_else(|| {
-            crate::Error::Input(format!(
-                "{}: a detection in frame {}, the sequence has frames 1 to {n}",
-                seq.name, d.frame
-            ))
-        })?;
+        let slot = (d.frame as usize)
+            .checked_sub(1)
+            .filter(|&i| i < n)
+            .ok_or_else(|| {
+                crate::Error::Input(format!(
+                    "{}: a detection in frame {}, the sequence has frames 1 to {n}",
+                    seq.name, d.frame
+                ))
+            })?;
         dets[slot].push(d);
     }
     let mut tracker =

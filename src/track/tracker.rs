@@ -66,8 +66,13 @@ impl<'a> Tracker<'a> {
     /// is accepted when nothing looks at the pixels (HMF and the built-in VCIL both off).
     pub fn step(&mut self, rgba: &[u8], detections: &[Detection]) -> crate::Result<&[Track]> {
         self.check(rgba.len(), 4, detections)?;
-        let packed = if rgba.is_empty() { Vec::new() } else { pack_rgba(rgba) };
-        self.pipeline.push(packed, detections.to_vec(), &mut |_| {})?;
+        let packed = if rgba.is_empty() {
+            Vec::new()
+        } else {
+            pack_rgba(rgba)
+        };
+        self.pipeline
+            .push(packed, detections.to_vec(), &mut |_| {})?;
         Ok(self.pipeline.last_tracks())
     }
 
@@ -79,7 +84,8 @@ impl<'a> Tracker<'a> {
         detections: &[Detection],
     ) -> crate::Result<&[Track]> {
         self.check(packed.len(), 1, detections)?;
-        self.pipeline.push(packed, detections.to_vec(), &mut |_| {})?;
+        self.pipeline
+            .push(packed, detections.to_vec(), &mut |_| {})?;
         Ok(self.pipeline.last_tracks())
     }
 
