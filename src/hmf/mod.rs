@@ -208,6 +208,18 @@ struct HmfParams {
     rows: u32,
 }
 
+/// The kernel's inputs: per track 22 floats (box, H(s -> t), H(t -> s)), per detection 4.
+fn flatten(tracks: &[TrackInput], dets: &[Ltrb]) -> (Vec<f32>, Vec<f32>) {
+    let mut flat_t: Vec<f32> = Vec::with_capacity(22 * tracks.len());
+    for t in tracks {
+        flat_t.extend_from_slice(&t.bbox);
+        flat_t.extend_from_slice(&t.fwd);
+        flat_t.extend_from_slice(&t.bwd);
+    }
+    let flat_d: Vec<f32> = dets.iter().flat_map(|d| d.iter().copied()).collect();
+    (flat_t, flat_d)
+}
+
 /// The GPU HMF with buffers that grow as needed and are reused across frames.
 pub struct GpuHmf {
     kernel: Kernel,
@@ -278,13 +290,7 @@ impl GpuHmf {
                 nd.max(self.cap.1).next_power_of_two(),
             );
         }
-        let mut flat_t: Vec<f32> = Vec::with_capacity(22 * nt);
-        for t in tracks {
-            flat_t.extend_from_slice(&t.bbox);
-            flat_t.extend_from_slice(&t.fwd);
-            flat_t.extend_from_slice(&t.bwd);
-        }
-        let flat_d: Vec<f32> = dets.iter().flat_map(|d| d.iter().copied()).collect();
+        let (flat_t, flat_d) = flatten(tracks, dets);
         self.tracks.write(ctx, &flat_t);
         self.dets.write(ctx, &flat_d);
         let rows_per = (self.max_entries / nd)
@@ -423,13 +429,7 @@ impl GpuHmfPairs {
                 np.max(self.cap.2).next_power_of_two(),
             );
         }
-        let mut flat_t: Vec<f32> = Vec::with_capacity(22 * nt);
-        for t in tracks {
-            flat_t.extend_from_slice(&t.bbox);
-            flat_t.extend_from_slice(&t.fwd);
-            flat_t.extend_from_slice(&t.bwd);
-        }
-        let flat_d: Vec<f32> = dets.iter().flat_map(|d| d.iter().copied()).collect();
+        let (flat_t, flat_d) = flatten(tracks, dets);
         let flat_p: Vec<u32> = pairs.iter().flat_map(|&(i, j)| [i, j]).collect();
         self.tracks.write(ctx, &flat_t);
         self.dets.write(ctx, &flat_d);

@@ -118,51 +118,19 @@ impl TrackerCore {
         input: &FrameInput<'_>,
         app: &[Vec<f32>],
     ) -> SparseSim {
-        let cfg = &self.cfg;
-        let slot_cfg = cfg.slot_config();
+        let slot_cfg = self.cfg.slot_config();
         let mut out = full.to_vec();
         for (r, tr) in self.tracks.iter().enumerate() {
             if tr.slots.slots.is_empty() {
                 continue;
             }
-            let lost = tr.state == TrackState::Lost;
-            let gap = (input.t - tr.frame) as f32;
-            let proj = if lost {
-                self.chain
-                    .between(tr.frame, input.t)
-                    .and_then(|h| project_ltrb(&h, &tr.bbox))
-                    .map(|b| {
-                        (
-                            centre(&b),
-                            ((b[2] - b[0]).powi(2) + (b[3] - b[1]).powi(2)).sqrt(),
-                        )
-                    })
-            } else {
-                None
-            };
+            let gate = self.lost_gate(tr, input.t);
             for entry in out[r].iter_mut() {
-                let (c, hmf) = *entry;
-                let (di, b) = input.all[c];
-                let Some(d) = app.get(di).filter(|d| !d.is_empty()) else {
-                    continue;
-                };
-                if cfg.class_aware && tr.class != self.det_class[di] {
-                    continue;
-                }
-                let near = hmf >= cfg.appearance_gate
-                    || proj.is_some_and(|(pc, diag)| {
-                        let dc = centre(&b);
-                        let dist = ((dc.0 - pc.0).powi(2) + (dc.1 - pc.1).powi(2)).sqrt();
-                        dist <= diag * (cfg.reid_radius + cfg.reid_growth * gap)
-                    });
-                if !near {
-                    continue;
-                }
-                if let Some(sim) = tr.slots.similarity(d, &slot_cfg) {
-                    let bonus = ((sim - cfg.appearance_threshold)
-                        / (1.0 - cfg.appearance_threshold))
-                        .clamp(0.0, 1.0);
-                    entry.1 += cfg.appearance_weight * bonus;
+                let (di, b) = input.all[entry.0];
+                if let Some(bonus) =
+                    self.appearance_bonus(tr, gate, input.t, di, &b, entry.1, app, &slot_cfg)
+                {
+                    entry.1 += bonus;
                 }
             }
         }

@@ -462,54 +462,76 @@ impl TrackerCore {
     /// Appearance bonus on the HMF matrix (rows: every track; columns: `input.all`): only where
     /// HMF says the boxes are near, or, for a lost track, near its projected centre.
     fn fuse_appearance(&self, full: &[f32], input: &FrameInput<'_>, app: &[Vec<f32>]) -> Vec<f32> {
-        let cfg = &self.cfg;
-        let slot_cfg = cfg.slot_config();
+        let slot_cfg = self.cfg.slot_config();
         let na = input.all.len();
         let mut out = full.to_vec();
         for (r, tr) in self.tracks.iter().enumerate() {
             if tr.slots.slots.is_empty() {
                 continue;
             }
-            let lost = tr.state == TrackState::Lost;
-            let gap = (input.t - tr.frame) as f32;
-            // The lost track's centre in frame t, and its gate radius.
-            let proj = if lost {
-                self.chain
-                    .between(tr.frame, input.t)
-                    .and_then(|h| project_ltrb(&h, &tr.bbox))
-                    .map(|b| {
-                        (
-                            centre(&b),
-                            ((b[2] - b[0]).powi(2) + (b[3] - b[1]).powi(2)).sqrt(),
-                        )
-                    })
-            } else {
-                None
-            };
+            let gate = self.lost_gate(tr, input.t);
             for (c, &(di, b)) in input.all.iter().enumerate() {
-                let Some(d) = app.get(di).filter(|d| !d.is_empty()) else {
-                    continue;
-                };
-                if cfg.class_aware && tr.class != self.det_class[di] {
-                    continue;
-                }
-                let near = full[r * na + c] >= cfg.appearance_gate
-                    || proj.is_some_and(|(pc, diag)| {
-                        let dc = centre(&b);
-                        let dist = ((dc.0 - pc.0).powi(2) + (dc.1 - pc.1).powi(2)).sqrt();
-                        dist <= diag * (cfg.reid_radius + cfg.reid_growth * gap)
-                    });
-                if !near {
-                    continue;
-                }
-                if let Some(sim) = tr.slots.similarity(d, &slot_cfg) {
-                    let bonus = ((sim - cfg.appearance_threshold)
-                        / (1.0 - cfg.appearance_threshold))
-                        .clamp(0.0, 1.0);
-                    out[r * na + c] += cfg.appearance_weight * bonus;
+                let hmf = full[r * na + c];
+                if let Some(bonus) =
+                    self.appearance_bonus(tr, gate, input.t, di, &b, hmf, app, &slot_cfg)
+                {
+                    out[r * na + c] += bonus;
                 }
             }
         }
         out
+    }
+
+    /// A lost track's centre projected into frame `t` and its box diagonal (where it may be
+    /// re-identified by appearance); `None` for other tracks.
+    pub(super) fn lost_gate(&self, tr: &Track, t: usize) -> Option<((f32, f32), f32)> {
+        if tr.state != TrackState::Lost {
+            return None;
+        }
+        self.chain
+            .between(tr.frame, t)
+            .and_then(|h| project_ltrb(&h, &tr.bbox))
+            .map(|b| {
+                (
+                    centre(&b),
+                    ((b[2] - b[0]).powi(2) + (b[3] - b[1]).powi(2)).sqrt(),
+                )
+            })
+    }
+
+    /// VCIL's bonus for track `tr` and detection `di` (box `b`, similarity `hmf`) in frame `t`:
+    /// only where HMF says the boxes are near or, for a lost track, near its projected centre
+    /// (`gate`, from [`Self::lost_gate`]).
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn appearance_bonus(
+        &self,
+        tr: &Track,
+        gate: Option<((f32, f32), f32)>,
+        t: usize,
+        di: usize,
+        b: &Ltrb,
+        hmf: f32,
+        app: &[Vec<f32>],
+        slot_cfg: &crate::appearance::slots::SlotConfig,
+    ) -> Option<f32> {
+        let cfg = &self.cfg;
+        let d = app.get(di).filter(|d| !d.is_empty())?;
+        if cfg.class_aware && tr.class != self.det_class[di] {
+            return None;
+        }
+        let gap = (t - tr.frame) as f32;
+        let near = hmf >= cfg.appearance_gate
+            || gate.is_some_and(|(pc, diag)| {
+                let dc = centre(b);
+                let dist = ((dc.0 - pc.0).powi(2) + (dc.1 - pc.1).powi(2)).sqrt();
+                dist <= diag * (cfg.reid_radius + cfg.reid_growth * gap)
+            });
+        if !near {
+            return None;
+        }
+        let sim = tr.slots.similarity(d, slot_cfg)?;
+        let bonus =
+            ((sim - cfg.appearance_threshold) / (1.0 - cfg.appearance_threshold)).clamp(0.0, 1.0);
+        Some(cfg.appearance_weight * bonus)
     }
 }

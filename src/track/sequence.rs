@@ -78,19 +78,8 @@ pub fn track_sequence(
     track_detections(compute, seq, read.rows, notes, opts, progress)
 }
 
-/// Tracks one sequence with the given detections (every frame number within the sequence):
-/// frames decoded on a prefetch thread, offline FHE, HMF association, gap filling. Returns
-/// MOTChallenge result rows sorted by frame and identity; `input_notes` go into the summary.
-/// `progress` is called with (frames done, frames in all).
-pub fn track_detections(
-    compute: &Compute,
-    seq: &Sequence,
-    detections: Vec<Detection>,
-    input_notes: Vec<String>,
-    opts: &TrackOptions,
-    progress: &mut dyn FnMut(usize, usize),
-) -> crate::Result<(Vec<TrackRow>, TrackSummary)> {
-    let start = Instant::now();
+/// The detections of each frame (0-based); a frame number outside the sequence is an error.
+fn by_frame(seq: &Sequence, detections: Vec<Detection>) -> crate::Result<Vec<Vec<Detection>>> {
     let n = seq.len();
     let mut dets: Vec<Vec<Detection>> = vec![Vec::new(); n];
     for d in detections {
@@ -105,6 +94,24 @@ pub fn track_detections(
             })?;
         dets[slot].push(d);
     }
+    Ok(dets)
+}
+
+/// Tracks one sequence with the given detections (every frame number within the sequence):
+/// frames decoded on a prefetch thread, offline FHE, HMF association, gap filling. Returns
+/// MOTChallenge result rows sorted by frame and identity; `input_notes` go into the summary.
+/// `progress` is called with (frames done, frames in all).
+pub fn track_detections(
+    compute: &Compute,
+    seq: &Sequence,
+    detections: Vec<Detection>,
+    input_notes: Vec<String>,
+    opts: &TrackOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> crate::Result<(Vec<TrackRow>, TrackSummary)> {
+    let start = Instant::now();
+    let n = seq.len();
+    let dets = by_frame(seq, detections)?;
     let (w, h) = (seq.width as usize, seq.height as usize);
     let mut pipeline = Pipeline::new(compute, opts, Mode::Offline, w, h);
     let mut rows = Vec::new();
@@ -181,19 +188,7 @@ pub fn track_online(
 ) -> crate::Result<(Vec<TrackRow>, TrackSummary)> {
     let start = Instant::now();
     let n = seq.len();
-    let mut dets: Vec<Vec<Detection>> = vec![Vec::new(); n];
-    for d in detections {
-        let slot = (d.frame as usize)
-            .checked_sub(1)
-            .filter(|&i| i < n)
-            .ok_or_else(|| {
-                crate::Error::Input(format!(
-                    "{}: a detection in frame {}, the sequence has frames 1 to {n}",
-                    seq.name, d.frame
-                ))
-            })?;
-        dets[slot].push(d);
-    }
+    let dets = by_frame(seq, detections)?;
     let mut tracker =
         super::Tracker::with_options(compute, opts, seq.width as usize, seq.height as usize);
     let mut rows = Vec::new();
