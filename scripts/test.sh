@@ -19,6 +19,7 @@ if ! command -v ffmpeg >/dev/null 2>&1; then
 fi
 # Lint and documentation gates first (fast, and they fail loudly): no clippy warning anywhere,
 # and every public item documented.
+cargo fmt --all --check
 cargo clippy --release --all-targets -- -D warnings
 RUSTDOCFLAGS="-D missing_docs -D warnings" cargo doc --no-deps --quiet
 cargo test --release "$@"
