@@ -184,6 +184,24 @@ impl<'a> Pipeline<'a> {
         self.drain(emitted, sink)
     }
 
+    /// Takes FHE out of the pipeline, so it can run on its own thread while this one
+    /// associates ([`super::track_sequence`] does). Frames then come in through
+    /// [`Self::associate_emitted`] instead of [`Self::push`].
+    pub fn take_camera(&mut self) -> Option<FheEngine<'a>> {
+        self.camera.take()
+    }
+
+    /// Association for one frame that came out of a camera taken with [`Self::take_camera`],
+    /// with that frame's detections; frames must come in order.
+    pub fn associate_emitted(
+        &mut self,
+        e: crate::fhe::Emitted,
+        detections: Vec<Detection>,
+        sink: &mut dyn FnMut(FrameResult<'_>),
+    ) -> crate::Result<()> {
+        self.associate(e.index, e.to_prev, Some(e.diag), &e.rgba, detections, sink)
+    }
+
     fn drain(
         &mut self,
         emitted: Vec<crate::fhe::Emitted>,

@@ -136,24 +136,32 @@ pub fn track_detections(
         done += 1;
         progress(done, n);
     };
-    // Frames are decoded only when something looks at them.
-    let mut frames = pipeline.needs_frames().then(|| seq.prefetch(8));
     let mut ms_decode = 0.0;
-    for (i, d) in dets.into_iter().enumerate() {
-        let rgba = match &mut frames {
-            Some(frames) => {
-                let td = Instant::now();
-                let frame = frames.next().ok_or_else(|| {
-                    IoError::invalid(&seq.dir, format!("frame {}: the decoder stopped", i + 1))
-                })??;
-                ms_decode += td.elapsed().as_secs_f64() * 1e3;
-                pack_rgba(&frame.rgba)
+    match pipeline.take_camera() {
+        // Homographies on their own thread, association on this one: the two overlap (and
+        // the decoder runs on a third). Same frames, same order: output identical to serial.
+        Some(engine) => {
+            ms_decode =
+                overlap_camera_and_association(seq, engine, dets, &mut pipeline, &mut sink)?;
+        }
+        None => {
+            // Frames are decoded only when something looks at them.
+            let mut frames = pipeline.needs_frames().then(|| seq.prefetch(8));
+            for (i, d) in dets.into_iter().enumerate() {
+                let rgba = match &mut frames {
+                    Some(frames) => {
+                        let td = Instant::now();
+                        let frame = next_frame(seq, frames, i)?;
+                        ms_decode += td.elapsed().as_secs_f64() * 1e3;
+                        pack_rgba(&frame.rgba)
+                    }
+                    None => Vec::new(),
+                };
+                pipeline.push(rgba, d, &mut sink)?;
             }
-            None => Vec::new(),
-        };
-        pipeline.push(rgba, d, &mut sink)?;
+            pipeline.finish(&mut sink)?;
+        }
     }
-    pipeline.finish(&mut sink)?;
     summary.seconds = start.elapsed().as_secs_f64();
     let nf = n.max(1) as f64;
     summary.ms_decode = ms_decode / nf;
@@ -174,6 +182,79 @@ pub fn track_detections(
     rows.sort_by_key(|r| (r.frame, r.id));
     summary.homographies = frame_to_prev;
     Ok((rows, summary))
+}
+
+/// The next decoded frame (index `i`, for the message) or why there is none.
+fn next_frame(
+    seq: &Sequence,
+    frames: &mut crate::io::FramePrefetcher,
+    i: usize,
+) -> crate::Result<crate::io::LoadedFrame> {
+    Ok(frames.next().ok_or_else(|| {
+        IoError::invalid(&seq.dir, format!("frame {}: the decoder stopped", i + 1))
+    })??)
+}
+
+/// Offline tracking with FHE on a thread of its own: it decodes (through the prefetcher) and
+/// measures homographies, sending every frame whose homography is known to this thread, which
+/// associates it. Returns the milliseconds per frame FHE waited for the decoder.
+fn overlap_camera_and_association(
+    seq: &Sequence,
+    mut engine: crate::fhe::FheEngine<'_>,
+    dets: Vec<Vec<Detection>>,
+    pipeline: &mut Pipeline<'_>,
+    sink: &mut dyn FnMut(FrameResult<'_>),
+) -> crate::Result<f64> {
+    let boxes: Vec<Vec<BoxLTWH>> = dets
+        .iter()
+        .map(|d| d.iter().map(|d| d.bbox).collect())
+        .collect();
+    let mut dets: Vec<Option<Vec<Detection>>> = dets.into_iter().map(Some).collect();
+    std::thread::scope(|scope| {
+        // A few frames of slack: FHE runs ahead by at most one key-frame interval anyway.
+        let (tx, rx) = std::sync::mpsc::sync_channel::<crate::fhe::Emitted>(4);
+        let camera = scope.spawn(move || -> crate::Result<f64> {
+            let mut frames = seq.prefetch(8);
+            let mut ms_decode = 0.0;
+            for (i, b) in boxes.into_iter().enumerate() {
+                let td = Instant::now();
+                let frame = next_frame(seq, &mut frames, i)?;
+                ms_decode += td.elapsed().as_secs_f64() * 1e3;
+                for e in engine.push(i, pack_rgba(&frame.rgba), b)? {
+                    if tx.send(e).is_err() {
+                        // Association stopped (its error is reported): stop too.
+                        return Ok(ms_decode);
+                    }
+                }
+            }
+            for e in engine.finish()? {
+                if tx.send(e).is_err() {
+                    break;
+                }
+            }
+            Ok(ms_decode)
+        });
+        let mut associated = Ok(());
+        for e in rx {
+            let index = e.index;
+            let step = match dets.get_mut(index).and_then(Option::take) {
+                Some(d) => pipeline.associate_emitted(e, d, sink),
+                None => Err(crate::Error::Input(format!(
+                    "frame {} came out of FHE twice",
+                    index + 1
+                ))),
+            };
+            if step.is_err() {
+                associated = step;
+                break;
+            }
+        }
+        let measured = camera
+            .join()
+            .map_err(|_| crate::Error::Input("the homography thread panicked".into()))?;
+        associated?;
+        measured
+    })
 }
 
 /// Tracks one sequence with the live tracker ([`super::Tracker`], online FHE, no look-ahead,
@@ -197,9 +278,7 @@ pub fn track_online(
     let mut ms_decode = 0.0;
     for (i, d) in dets.iter().enumerate() {
         let td = Instant::now();
-        let frame = frames.next().ok_or_else(|| {
-            IoError::invalid(&seq.dir, format!("frame {}: the decoder stopped", i + 1))
-        })??;
+        let frame = next_frame(seq, &mut frames, i)?;
         ms_decode += td.elapsed().as_secs_f64() * 1e3;
         for tr in tracker.step(&frame.rgba, d)? {
             rows.push(to_row(i, tr));
