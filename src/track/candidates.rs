@@ -101,11 +101,16 @@ impl TrackerCore {
             v
         };
         let mut v = values.into_iter();
+        let priors = self.motion_priors(0..self.tracks.len(), t);
         Ok(candidates
             .into_iter()
-            .map(|l| {
+            .zip(priors)
+            .map(|(l, prior)| {
                 l.into_iter()
-                    .map(|c| (c, v.next().unwrap_or(0.0)))
+                    .map(|c| {
+                        let sim = v.next().unwrap_or(0.0);
+                        (c, self.motion_adjusted(prior.as_ref(), &boxes[c], sim))
+                    })
                     .collect()
             })
             .collect())

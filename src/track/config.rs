@@ -37,8 +37,25 @@ pub struct TrackerConfig {
     /// The velocity moves a lost track's predicted box for at most this many frames (a noisy
     /// velocity extrapolated over a long gap drifts away from the object).
     pub velocity_horizon: usize,
-    /// Gain of the velocity update (alpha-beta filter): 0 keeps the old velocity.
+    /// Gain of the velocity update (alpha-beta filter, used when `kalman` is off): 0 keeps
+    /// the old velocity.
     pub velocity_gain: f32,
+    /// Estimate the velocity with a Kalman filter (constant velocity over box centre and size,
+    /// noise proportional to the box size, state carried through the homographies) instead of
+    /// the alpha-beta filter.
+    pub kalman: bool,
+    /// With `kalman`: a pair whose squared Mahalanobis distance (4 degrees of freedom) from the
+    /// track's predicted state exceeds this is not matched (9.49 is the 95% point); 0 turns
+    /// the gate off.
+    pub motion_gate: f32,
+    /// With `kalman` and `motion_gate`: motion consistency added to a pair's HMF, this weight
+    /// times 1 - distance / gate (so close to the prediction beats far from it when two
+    /// neighbours overlap one detection).
+    pub motion_weight: f32,
+    /// With `kalman`: after a gap, re-run the filter along a straight path from the last
+    /// observation to the new one (OC-SORT's observation-centric re-update), so the coasted
+    /// frames do not ruin the velocity.
+    pub reupdate: bool,
     /// A lost track's predicted box grows by this fraction per lost frame (position
     /// uncertainty), so re-identification tolerates drift.
     pub lost_growth: f32,
@@ -109,6 +126,10 @@ impl Default for TrackerConfig {
             // frames), offline HOTA 76.27 -> 76.55, IDSW 97 -> 81; online 75.20 -> 75.39.
             velocity: true,
             velocity_gain: 0.3,
+            kalman: false,
+            motion_gate: 0.0,
+            motion_weight: 0.0,
+            reupdate: true,
             // Held-out seeds 1001-1002, 960x540, 90 frames, offline / online HOTA: horizon 1000,
             // 3, 1 gave 76.55 / 75.39, 76.52 / 75.36, 76.30 / 75.35 with the standard detector and
             // 59.15 / 53.09, 59.46 / 53.81, 59.60 / 54.89 with --hard-detector.

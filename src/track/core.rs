@@ -7,6 +7,7 @@ use std::time::Instant;
 
 use super::associate::{associate, associate_sparse, Assignment};
 use super::config::TrackerConfig;
+use super::kalman::BoxKalman;
 use super::lifecycle::{centre, Track, TrackState};
 use crate::detection::Detection;
 use crate::fhe::HomographyChain;
@@ -447,6 +448,14 @@ impl TrackerCore {
             }
             m
         };
+        let priors = self.motion_priors(idx.iter().copied(), t);
+        for (r, prior) in priors.iter().enumerate() {
+            if prior.is_some() {
+                for (c, b) in boxes.iter().enumerate() {
+                    sim[r * nd + c] = self.motion_adjusted(prior.as_ref(), b, sim[r * nd + c]);
+                }
+            }
+        }
         if self.cfg.class_aware {
             for (r, &i) in idx.iter().enumerate() {
                 for (c, d) in dets.iter().enumerate() {
@@ -457,6 +466,40 @@ impl TrackerCore {
             }
         }
         Ok(sim)
+    }
+
+    /// Per track of `idx`, its motion model's prediction for frame `t` when the motion gate is
+    /// on (`kalman` and `motion_gate`), else `None`.
+    pub(super) fn motion_priors(
+        &self,
+        idx: impl Iterator<Item = usize>,
+        t: usize,
+    ) -> Vec<Option<BoxKalman>> {
+        let on = self.cfg.kalman && self.cfg.motion_gate > 0.0;
+        idx.map(|i| {
+            let tr = &self.tracks[i];
+            on.then(|| tr.motion_prior(t, &self.between(tr.frame, t)))
+                .flatten()
+        })
+        .collect()
+    }
+
+    /// A pair's similarity `sim` (HMF) after the motion gate: 0 beyond the gate, else raised
+    /// by `motion_weight` times the motion consistency. Pairs that do not overlap stay 0.
+    pub(super) fn motion_adjusted(&self, prior: Option<&BoxKalman>, b: &Ltrb, sim: f32) -> f32 {
+        let Some(p) = prior else {
+            return sim;
+        };
+        if sim <= 0.0 {
+            return sim;
+        }
+        let gate = self.cfg.motion_gate;
+        let d2 = p.distance2(b);
+        if d2 > gate {
+            0.0
+        } else {
+            sim + self.cfg.motion_weight * (1.0 - d2 / gate)
+        }
     }
 
     /// Appearance bonus on the HMF matrix (rows: every track; columns: `input.all`): only where

@@ -4,6 +4,7 @@
 //! that frame carries it into any later one.
 
 use super::config::TrackerConfig;
+use super::kalman::BoxKalman;
 use crate::appearance::slots::{SlotConfig, ViewSlots};
 use crate::detection::Detection;
 use crate::geometry::{project_ltrb, Homography, Ltrb};
@@ -42,6 +43,9 @@ pub struct Track {
     pub lost_in_view: u32,
     /// Centre velocity, pixels per frame in the coordinates of `frame`, camera motion removed.
     pub velocity: (f32, f32),
+    /// The motion model's state as of the last update, in the coordinates of `frame` (used
+    /// with `kalman`).
+    pub kalman: BoxKalman,
     /// VCIL view slots.
     pub slots: ViewSlots,
     /// Index (in the frame's detection list) of the detection matched in the last frame
@@ -67,6 +71,7 @@ impl Track {
             hits: 1,
             lost_in_view: 0,
             velocity: (0.0, 0.0),
+            kalman: BoxKalman::new(&bbox),
             slots: Default::default(),
             detection: None,
         }
@@ -113,6 +118,50 @@ impl Track {
         b
     }
 
+    /// The motion model's prediction for frame `t`, carried into its coordinates by `h`
+    /// (H(self.frame -> t)); `None` when the state does not map.
+    pub fn motion_prior(&self, t: usize, h: &Homography) -> Option<BoxKalman> {
+        let mut kf = self.kalman.carried(h)?;
+        kf.predict(t - self.frame);
+        Some(kf)
+    }
+
+    /// The Kalman update for detection box `b` in frame `t`, from `last` (the last observation
+    /// projected into frame t); returns the new velocity.
+    fn kalman_update(
+        &mut self,
+        b: &Ltrb,
+        last: &Ltrb,
+        t: usize,
+        h: &Homography,
+        cfg: &TrackerConfig,
+    ) {
+        let gap = t - self.frame;
+        let mut kf = self
+            .kalman
+            .carried(h)
+            .unwrap_or_else(|| BoxKalman::new(last));
+        // Observation-centric re-update: a virtual observation per missed frame on the straight
+        // path between the two real ones (bounded: beyond 60 frames one long prediction).
+        if cfg.reupdate && gap > 1 && gap <= 60 {
+            for k in 1..gap {
+                let a = k as f32 / gap as f32;
+                let mut v = *last;
+                for i in 0..4 {
+                    v[i] += a * (b[i] - last[i]);
+                }
+                kf.predict(1);
+                kf.update(&v);
+            }
+            kf.predict(1);
+        } else {
+            kf.predict(gap.max(1));
+        }
+        kf.update(b);
+        self.velocity = kf.velocity();
+        self.kalman = kf;
+    }
+
     /// Matches the track to detection `det` (box `b`) in frame `t`; `h` is H(self.frame -> t).
     /// Updates the stabilized velocity, the box and the lifecycle (a tentative track is
     /// confirmed and takes the next identity).
@@ -127,7 +176,10 @@ impl Track {
     ) {
         let gap = (t - self.frame).max(1) as f32;
         // Where the old box lands in frame t with camera motion only: the rest is object motion.
-        if let Some(old) = project_ltrb(h, &self.bbox) {
+        if let (true, Some(old)) = (cfg.kalman, project_ltrb(h, &self.bbox)) {
+            self.kalman_update(&b, &old, t, h, cfg);
+            self.bbox = b;
+        } else if let Some(old) = project_ltrb(h, &self.bbox) {
             let (oc, nc) = (centre(&old), centre(&b));
             let v = ((nc.0 - oc.0) / gap, (nc.1 - oc.1) / gap);
             // Carry the old velocity into frame t's coordinates (the homography's local map).
@@ -164,6 +216,7 @@ impl Track {
         } else {
             self.bbox = b;
             self.velocity = (0.0, 0.0);
+            self.kalman = BoxKalman::new(&b);
         }
         self.frame = t;
         self.score = det.score;

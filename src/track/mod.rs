@@ -3,7 +3,7 @@
 //! by frame) — which share one per-frame [`pipeline`].
 //!
 //! Layout: [`config`] (every setting), [`lifecycle`] (a track and its states), [`associate`]
-//! (one assignment step), [`core`] (the stages of one frame), [`pipeline`] (FHE, VCIL and the
+//! (one assignment step), [`kalman`] (the motion model), [`core`] (the stages of one frame), [`pipeline`] (FHE, VCIL and the
 //! core for one frame), [`sequence`] and [`tracker`] (the entry points), [`gaps`] (offline gap
 //! filling).
 
@@ -13,6 +13,7 @@ mod candidates;
 pub mod config;
 pub mod core;
 pub mod gaps;
+pub mod kalman;
 pub mod lifecycle;
 pub mod pipeline;
 pub mod sequence;

@@ -1,0 +1,297 @@
+//! A constant-velocity Kalman filter over a box (centre, width, height and their rates), with
+//! process and measurement noise proportional to the box size (BoT-SORT's choice: a 200 px
+//! truck jitters more in pixels than a 20 px pedestrian).
+//!
+//! The state lives in the coordinates of one frame (the frame of the track's last update):
+//! [`BoxKalman::carried`] carries it into another frame's coordinates through the homography
+//! between them, so camera motion never enters the velocity (stabilized coordinates).
+
+use nalgebra::{SMatrix, SVector};
+
+use crate::geometry::{Homography, Ltrb};
+
+type State = SVector<f64, 8>;
+type Cov = SMatrix<f64, 8, 8>;
+type Meas = SVector<f64, 4>;
+
+/// Position noise, in box sizes per frame (BoT-SORT's `_std_weight_position`).
+const STD_POSITION: f64 = 1.0 / 20.0;
+/// Velocity noise, in box sizes per frame per frame (BoT-SORT's `_std_weight_velocity`).
+const STD_VELOCITY: f64 = 1.0 / 160.0;
+/// The 95% point of the chi-square distribution with 4 degrees of freedom (DeepSORT's gate).
+pub const CHI2_95_4DOF: f32 = 9.4877;
+
+/// A Kalman filter over `[cx, cy, w, h, vx, vy, vw, vh]` (pixels, pixels per frame).
+#[derive(Clone, Debug, PartialEq)]
+pub struct BoxKalman {
+    mean: State,
+    cov: Cov,
+}
+
+/// Centre and size of a box.
+fn measurement(b: &Ltrb) -> Meas {
+    Meas::new(
+        0.5 * (b[0] + b[2]) as f64,
+        0.5 * (b[1] + b[3]) as f64,
+        ((b[2] - b[0]) as f64).max(1.0),
+        ((b[3] - b[1]) as f64).max(1.0),
+    )
+}
+
+/// Measurement noise of a box of size `w` x `h`.
+fn measurement_noise(w: f64, h: f64) -> SMatrix<f64, 4, 4> {
+    let s = [
+        STD_POSITION * w,
+        STD_POSITION * h,
+        STD_POSITION * w,
+        STD_POSITION * h,
+    ];
+    SMatrix::<f64, 4, 4>::from_diagonal(&SVector::<f64, 4>::from_iterator(s.iter().map(|v| v * v)))
+}
+
+impl BoxKalman {
+    /// A filter started at box `b`, velocity zero and uncertain.
+    pub fn new(b: &Ltrb) -> Self {
+        let z = measurement(b);
+        let (w, h) = (z[2], z[3]);
+        let mut mean = State::zeros();
+        mean.fixed_rows_mut::<4>(0).copy_from(&z);
+        let std = [
+            2.0 * STD_POSITION * w,
+            2.0 * STD_POSITION * h,
+            2.0 * STD_POSITION * w,
+            2.0 * STD_POSITION * h,
+            10.0 * STD_VELOCITY * w,
+            10.0 * STD_VELOCITY * h,
+            10.0 * STD_VELOCITY * w,
+            10.0 * STD_VELOCITY * h,
+        ];
+        let cov = Cov::from_diagonal(&State::from_iterator(std.iter().map(|v| v * v)));
+        Self { mean, cov }
+    }
+
+    /// Centre velocity, pixels per frame.
+    pub fn velocity(&self) -> (f32, f32) {
+        (self.mean[4] as f32, self.mean[5] as f32)
+    }
+
+    /// The box of the state's mean.
+    pub fn ltrb(&self) -> Ltrb {
+        let (cx, cy, w, h) = (self.mean[0], self.mean[1], self.mean[2], self.mean[3]);
+        [
+            (cx - w / 2.0) as f32,
+            (cy - h / 2.0) as f32,
+            (cx + w / 2.0) as f32,
+            (cy + h / 2.0) as f32,
+        ]
+    }
+
+    /// Advances the state by `frames` frames (closed form of as many constant-velocity steps,
+    /// the process noise taken at the current size).
+    pub fn predict(&mut self, frames: usize) {
+        if frames == 0 {
+            return;
+        }
+        let g = frames as f64;
+        let mut f = Cov::identity();
+        for k in 0..4 {
+            f[(k, k + 4)] = g;
+        }
+        let (w, h) = (self.mean[2].max(1.0), self.mean[3].max(1.0));
+        let size = [w, h, w, h];
+        // Sum over the g steps of F^k Q F^kT, per coordinate: position variance qp*g +
+        // qv*sum(k^2), cross term qv*sum(k), velocity variance qv*g (k = 0..g-1).
+        let sum_k = g * (g - 1.0) / 2.0;
+        let sum_k2 = (g - 1.0) * g * (2.0 * g - 1.0) / 6.0;
+        let mut q = Cov::zeros();
+        for k in 0..4 {
+            let qp = (STD_POSITION * size[k]).powi(2);
+            let qv = (STD_VELOCITY * size[k]).powi(2);
+            q[(k, k)] = qp * g + qv * sum_k2;
+            q[(k, k + 4)] = qv * sum_k;
+            q[(k + 4, k)] = qv * sum_k;
+            q[(k + 4, k + 4)] = qv * g;
+        }
+        self.mean = f * self.mean;
+        self.cov = f * self.cov * f.transpose() + q;
+        self.keep_sane();
+    }
+
+    /// The measurement's innovation and its covariance.
+    fn innovation(&self, b: &Ltrb) -> (Meas, SMatrix<f64, 4, 4>) {
+        let z = measurement(b);
+        let r = measurement_noise(self.mean[2].max(1.0), self.mean[3].max(1.0));
+        let s = self.cov.fixed_view::<4, 4>(0, 0) + r;
+        (z - self.mean.fixed_rows::<4>(0), s)
+    }
+
+    /// Corrects the state with the observed box `b`.
+    pub fn update(&mut self, b: &Ltrb) {
+        let (y, s) = self.innovation(b);
+        let Some(s_inv) = s.try_inverse() else {
+            return;
+        };
+        // K = P H^T S^-1, with H = [I 0].
+        let pht = self.cov.fixed_view::<8, 4>(0, 0).into_owned();
+        let k = pht * s_inv;
+        self.mean += k * y;
+        self.cov -= k * pht.transpose();
+        // Symmetric against rounding.
+        self.cov = 0.5 * (self.cov + self.cov.transpose());
+        self.keep_sane();
+    }
+
+    /// Squared Mahalanobis distance of box `b` from the state (4 degrees of freedom);
+    /// infinity-free: a singular covariance gives `f32::MAX`.
+    pub fn distance2(&self, b: &Ltrb) -> f32 {
+        let (y, s) = self.innovation(b);
+        match s.try_inverse() {
+            Some(s_inv) => {
+                let d = (y.transpose() * s_inv * y)[0];
+                if d.is_finite() {
+                    d.max(0.0).min(f32::MAX as f64) as f32
+                } else {
+                    f32::MAX
+                }
+            }
+            None => f32::MAX,
+        }
+    }
+
+    /// The state carried into another frame's coordinates by `h` (this frame -> that one):
+    /// the centre is mapped, sizes scale with the box's projected size, and velocities and the
+    /// covariance go through the homography's local linear map at the centre. `None` when the
+    /// centre does not map (behind the camera).
+    pub fn carried(&self, h: &Homography) -> Option<Self> {
+        let (cx, cy) = (self.mean[0], self.mean[1]);
+        let c = h.apply(cx, cy)?;
+        // Local linear map by central differences of one pixel.
+        let px = h.apply(cx + 1.0, cy)?;
+        let mx = h.apply(cx - 1.0, cy)?;
+        let py = h.apply(cx, cy + 1.0)?;
+        let my = h.apply(cx, cy - 1.0)?;
+        let j = [
+            [(px.0 - mx.0) / 2.0, (py.0 - my.0) / 2.0],
+            [(px.1 - mx.1) / 2.0, (py.1 - my.1) / 2.0],
+        ];
+        // Axis-aligned box sizes scale by the lengths of the mapped axes.
+        let sx = (j[0][0].powi(2) + j[1][0].powi(2)).sqrt();
+        let sy = (j[0][1].powi(2) + j[1][1].powi(2)).sqrt();
+        let mut a = Cov::zeros();
+        for base in [0, 4] {
+            a[(base, base)] = j[0][0];
+            a[(base, base + 1)] = j[0][1];
+            a[(base + 1, base)] = j[1][0];
+            a[(base + 1, base + 1)] = j[1][1];
+            a[(base + 2, base + 2)] = sx;
+            a[(base + 3, base + 3)] = sy;
+        }
+        let mut mean = a * self.mean;
+        mean[0] = c.0;
+        mean[1] = c.1;
+        let out = Self {
+            mean,
+            cov: a * self.cov * a.transpose(),
+        };
+        (out.mean.iter().all(|v| v.is_finite()) && out.cov.iter().all(|v| v.is_finite()))
+            .then_some(out)
+    }
+
+    /// Sizes stay at least one pixel, the state finite (a degenerate update restarts it).
+    fn keep_sane(&mut self) {
+        self.mean[2] = self.mean[2].max(1.0);
+        self.mean[3] = self.mean[3].max(1.0);
+        if !(self.mean.iter().all(|v| v.is_finite()) && self.cov.iter().all(|v| v.is_finite())) {
+            *self = Self::new(&[0.0, 0.0, 1.0, 1.0]);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn shifted(b: Ltrb, dx: f32, dy: f32) -> Ltrb {
+        [b[0] + dx, b[1] + dy, b[2] + dx, b[3] + dy]
+    }
+
+    #[test]
+    fn learns_a_constant_velocity() {
+        let b0: Ltrb = [100.0, 100.0, 140.0, 120.0];
+        let mut kf = BoxKalman::new(&b0);
+        for t in 1..40 {
+            kf.predict(1);
+            kf.update(&shifted(b0, 3.0 * t as f32, -1.0 * t as f32));
+        }
+        let (vx, vy) = kf.velocity();
+        assert!(
+            (vx - 3.0).abs() < 0.05 && (vy + 1.0).abs() < 0.05,
+            "{vx} {vy}"
+        );
+    }
+
+    #[test]
+    fn closed_form_prediction_equals_single_steps_at_constant_size() {
+        let b0: Ltrb = [10.0, 20.0, 50.0, 60.0];
+        let mut a = BoxKalman::new(&b0);
+        a.update(&shifted(b0, 2.0, 1.0));
+        let mut b = a.clone();
+        a.predict(5);
+        for _ in 0..5 {
+            b.predict(1);
+        }
+        for (x, y) in a.mean.iter().zip(b.mean.iter()) {
+            assert!((x - y).abs() < 1e-9);
+        }
+        for (x, y) in a.cov.iter().zip(b.cov.iter()) {
+            assert!((x - y).abs() < 1e-9 * x.abs().max(1.0), "{x} {y}");
+        }
+    }
+
+    #[test]
+    fn gate_separates_near_from_far_and_grows_with_time() {
+        let b0: Ltrb = [100.0, 100.0, 140.0, 140.0];
+        let mut kf = BoxKalman::new(&b0);
+        for _ in 0..10 {
+            kf.predict(1);
+            kf.update(&b0);
+        }
+        let mut one = kf.clone();
+        one.predict(1);
+        assert!(one.distance2(&shifted(b0, 1.0, 0.0)) < CHI2_95_4DOF);
+        assert!(one.distance2(&shifted(b0, 40.0, 0.0)) > CHI2_95_4DOF);
+        let mut many = kf.clone();
+        many.predict(30);
+        assert!(many.distance2(&shifted(b0, 20.0, 0.0)) < one.distance2(&shifted(b0, 20.0, 0.0)));
+    }
+
+    #[test]
+    fn carried_through_a_translation_and_zoom() {
+        let b0: Ltrb = [100.0, 100.0, 140.0, 120.0];
+        let mut kf = BoxKalman::new(&b0);
+        for t in 1..20 {
+            kf.predict(1);
+            kf.update(&shifted(b0, 2.0 * t as f32, 0.0));
+        }
+        // Zoom 2 about the origin, then shift by (5, 7).
+        let h = Homography::from_rows([[2.0, 0.0, 5.0], [0.0, 2.0, 7.0], [0.0, 0.0, 1.0]]);
+        let c = kf.carried(&h).unwrap();
+        let (b, cb) = (kf.ltrb(), c.ltrb());
+        assert!((cb[0] - (2.0 * b[0] + 5.0)).abs() < 1e-3);
+        assert!((cb[3] - (2.0 * b[3] + 7.0)).abs() < 1e-3);
+        assert!((c.velocity().0 - 2.0 * kf.velocity().0).abs() < 1e-4);
+        // The distance of the same box, carried, is unchanged (it is a change of coordinates).
+        let probe = shifted(b0, 41.0, 2.0);
+        let probe_c = crate::geometry::project_ltrb(&h, &probe).unwrap();
+        assert!((kf.distance2(&probe) - c.distance2(&probe_c)).abs() < 0.05 * kf.distance2(&probe));
+    }
+
+    #[test]
+    fn degenerate_inputs_stay_finite() {
+        let mut kf = BoxKalman::new(&[0.0, 0.0, 0.0, 0.0]);
+        kf.predict(1000);
+        kf.update(&[f32::MAX, 0.0, f32::MAX, 1.0]);
+        assert!(kf.ltrb().iter().all(|v| v.is_finite()));
+        assert!(kf.distance2(&[0.0, 0.0, 1.0, 1.0]).is_finite());
+    }
+}
