@@ -31,6 +31,11 @@ pub struct Args {
     /// boxes (the sequence is named <preset>-s<seed>-occl).
     #[arg(long)]
     hard_detector: bool,
+    /// The traffic scene: two lanes per direction with queues at traffic lights, overtaking,
+    /// speeds up to 15 m/s, similar colours, pedestrian groups crossing each other, trees
+    /// hiding what passes under them (the sequence is named <preset>-s<seed>-traffic).
+    #[arg(long)]
+    traffic: bool,
     /// Objects per frame to aim for (default: a seeded draw between 45 and 100).
     #[arg(long)]
     density: Option<f64>,
@@ -42,6 +47,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     cfg.force = a.force;
     cfg.density = a.density;
     cfg.hard_detector = a.hard_detector;
+    cfg.traffic = a.traffic;
     let bar = super::progress_bar(cfg.frames, format!("synth {}", cfg.name()));
     let s = synth::generate_with_progress(&cfg, &a.out, &|done, _| bar.set_position(done as u64))
         .with_context(|| format!("writing {}", a.out.join(cfg.name()).display()))?;

@@ -118,12 +118,28 @@ fn shade(c: [f32; 3], k: f32) -> [f32; 3] {
     [c[0] * k, c[1] * k, c[2] * k]
 }
 
-/// Renders one frame of `objects` seen from `pose`.
+/// A tree's crown: a disc of radius `radius` metres at `height` metres above ground point
+/// (`x`, `y`). Drawn over the objects, it hides what passes under it (and, standing above
+/// the ground plane, it moves with parallax, as real trees do).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Canopy {
+    /// Ground position of the trunk, metres.
+    pub x: f64,
+    /// Ground position of the trunk, metres (y).
+    pub y: f64,
+    /// Crown radius, metres.
+    pub radius: f64,
+    /// Crown height above ground, metres.
+    pub height: f64,
+}
+
+/// Renders one frame of `objects` seen from `pose`, tree crowns `canopies` over them.
 pub fn render(
     camera: &Camera,
     pose: &Pose,
     texture: &GroundTexture,
     objects: &[Object],
+    canopies: &[Canopy],
     noise_seed: u64,
 ) -> Frame {
     let (w, h) = (camera.width as usize, camera.height as usize);
@@ -219,6 +235,31 @@ pub fn render(
             height: maxy.min(h as f64) - miny.max(0.0),
         };
         candidates.push((i, o.class, bbox, area));
+    }
+    for c in canopies {
+        let ring: Option<Vec<(f64, f64)>> = (0..16)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::TAU / 16.0;
+                let p = Vector3::new(c.x + c.radius * a.cos(), c.y + c.radius * a.sin(), c.height);
+                camera.project(pose, &p)
+            })
+            .collect();
+        let Some(ring) = ring else {
+            continue;
+        };
+        let hull = convex_hull(&ring);
+        // Leaves: dark green with a little texture from the ground position.
+        let tone = 0.85 + 0.3 * ((c.x * 12.9898 + c.y * 78.233).sin() * 0.5 + 0.5) as f32;
+        let leaf = [38.0 * tone, 72.0 * tone, 34.0 * tone];
+        fill_convex(&hull, w, h, |x, y| {
+            ids[y * w + x] = 0;
+            let n = (((x * 7 + y * 13) % 9) as f32 - 4.0) * 3.0;
+            rgb[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&[
+                leaf[0] + n,
+                leaf[1] + n,
+                leaf[2] + n,
+            ]);
+        });
     }
     let mut seen = vec![0u32; objects.len() + 1];
     for &id in &ids {

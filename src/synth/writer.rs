@@ -12,8 +12,8 @@ use rand_chacha::ChaCha8Rng;
 use super::camera::{Camera, Pose};
 use super::detector::{detect, Truth};
 use super::flight::{poses, Preset};
-use super::objects::{spawn, step, Object};
-use super::render::{render, Visible};
+use super::objects::{spawn, spawn_traffic, step, step_traffic, Object};
+use super::render::{render, Canopy, Visible};
 use super::texture::{GroundTexture, RoadGrid};
 use crate::geometry::BoxLTWH;
 use crate::geometry::Homography;
@@ -49,6 +49,11 @@ pub struct SynthConfig {
     /// A harder detector: misses correlated in time (occlusion runs, mean about 8 frames) and
     /// more jitter on small boxes. The name gets an `-occl` suffix.
     pub hard_detector: bool,
+    /// The traffic scene instead of the default one: two lanes per direction with queues at
+    /// traffic lights (stop and go), overtaking, speeds up to 15 m/s, similar colours, groups
+    /// of pedestrians crossing each other, and trees whose crowns hide what passes under them.
+    /// The name gets a `-traffic` suffix.
+    pub traffic: bool,
 }
 
 /// Marks a sequence folder as made by `homview synth` (only such folders are replaced).
@@ -70,6 +75,7 @@ impl SynthConfig {
             density: None,
             force: false,
             hard_detector: false,
+            traffic: false,
         }
     }
 
@@ -77,7 +83,12 @@ impl SynthConfig {
     pub fn name(&self) -> String {
         let suffix = if self.degrade { "-hard" } else { "" };
         let occl = if self.hard_detector { "-occl" } else { "" };
-        format!("{}-s{}{suffix}{occl}", self.preset.name(), self.seed)
+        let traffic = if self.traffic { "-traffic" } else { "" };
+        format!(
+            "{}-s{}{traffic}{suffix}{occl}",
+            self.preset.name(),
+            self.seed
+        )
     }
 }
 
@@ -244,7 +255,32 @@ fn generate_into(
     let drawn = rng.random_range(45.0..100.0);
     let per_frame = cfg.density.unwrap_or(drawn);
     let count = ((per_frame * region_area / mean_area.max(1.0)) as usize).clamp(20, 6000);
-    let mut objects = spawn(cfg.seed, &roads, region, count);
+    let mut objects = if cfg.traffic {
+        spawn_traffic(cfg.seed, &roads, region, count)
+    } else {
+        spawn(cfg.seed, &roads, region, count)
+    };
+    // Trees (traffic scene): about one crown per 900 m^2, on the roadside and over the roads.
+    let canopies: Vec<Canopy> = if cfg.traffic {
+        let mut tree_rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x7472_6565);
+        let n = (region_area / 900.0).clamp(4.0, 4000.0) as usize;
+        (0..n)
+            .map(|_| Canopy {
+                x: tree_rng.random_range(region[0]..region[1]),
+                y: tree_rng.random_range(region[2]..region[3]),
+                radius: tree_rng.random_range(2.5..5.5),
+                height: tree_rng.random_range(5.0..9.0),
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    // Drawn only for the traffic scene, so the default scene's draws stay as they were.
+    let light_phase = if cfg.traffic {
+        rng.random_range(0.0..18.0)
+    } else {
+        0.0
+    };
     let recurring: Vec<Object> = (0..rng.random_range(4..10))
         .map(|_| {
             let mut o = objects[0];
@@ -272,14 +308,14 @@ fn generate_into(
         for _ in 0..workers {
             let job_rx = job_rx.clone();
             let res_tx = res_tx.clone();
-            let (camera, poses, texture) = (&camera, &poses, &texture);
+            let (camera, poses, texture, canopies) = (&camera, &poses, &texture, &canopies);
             s.spawn(move || loop {
                 let job = job_rx.lock().expect("job queue").recv();
                 let Ok((index, objs, original)) = job else {
                     return;
                 };
                 let noise_seed = cfg.seed ^ ((index as u64) << 20) ^ 0x5eed;
-                let mut frame = render(camera, &poses[index], texture, &objs, noise_seed);
+                let mut frame = render(camera, &poses[index], texture, &objs, canopies, noise_seed);
                 let mut quality = cfg.jpeg_quality;
                 if cfg.degrade {
                     // Exposure drifts and jumps; blur follows the image motion of the centre.
@@ -366,6 +402,9 @@ fn generate_into(
                 break;
             }
             step(&mut objects, dt, &mut sim_rng);
+            if cfg.traffic {
+                step_traffic(&mut objects, &roads, index as f64 * dt, dt, light_phase);
+            }
         }
         drop(job_tx);
         collector.join().expect("collector thread")
