@@ -133,13 +133,19 @@ fn sparse_association_equals_the_dense_path_on_random_scenes() {
     let compute = Compute::Cpu;
     for (scene_no, n) in [40usize, 150, 400].into_iter().enumerate() {
         let frames = scene(&mut rng, n, 40);
-        for variant in 0..3 {
+        for variant in 0..4 {
             let mut cfg = TrackerConfig::default();
             match variant {
                 1 => cfg.hmf = false,
                 2 => {
                     cfg.class_aware = false;
                     cfg.velocity = true;
+                }
+                3 => {
+                    // The Kalman model with its gate and motion term on.
+                    cfg.kalman = true;
+                    cfg.motion_gate = 9.49;
+                    cfg.motion_weight = 0.3;
                 }
                 _ => {}
             }

@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Accuracy on the synthetic sets, offline and online, with any extra `homview track` arguments:
+#   scripts/heldout.sh SET LABEL [track args...]     (SET: dev or heldout)
+# dev (seeds 21, 22) is for choosing settings; heldout (seeds 1001, 1002) is only reported.
+# Each set: the six camera presets x two seeds x three scenes — standard, --hard-detector
+# (occl), --traffic --hard-detector (traffic) — 90 frames at 960x540, made once under
+# $HOMVIEW_SETS (default /tmp/homview-sets). Prints one line per scene and mode: combined
+# HOTA IDF1 MOTA IDSW (TrackEval's rules over the 12 sequences).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+set_name=${1:?usage: heldout.sh dev|heldout LABEL [track args...]}
+label=${2:?label}
+shift 2
+case $set_name in
+  dev) seeds="21 22" ;;
+  heldout) seeds="1001 1002" ;;
+  *) echo "set must be dev or heldout" >&2; exit 2 ;;
+esac
+bin=${HOMVIEW_BIN:-target/release/homview}
+root=${HOMVIEW_SETS:-/tmp/homview-sets}/$set_name
+for scene in std occl traffic; do
+  case $scene in
+    std) flags=() ;;
+    occl) flags=(--hard-detector) ;;
+    traffic) flags=(--traffic --hard-detector) ;;
+  esac
+  mkdir -p "$root/$scene"
+  for p in hover turn climb pan orbit jerky; do
+    for s in $seeds; do
+      n=$(ls -d "$root/$scene/$p-s$s"* 2>/dev/null | head -1 || true)
+      [ -n "$n" ] || $bin synth --preset $p --seed $s --frames 90 --size 960x540 --out "$root/$scene" "${flags[@]}" >/dev/null
+    done
+  done
+done
+out=$(mktemp -d)
+trap 'rm -rf "$out"' EXIT
+for scene in std occl traffic; do
+  for mode in offline online; do
+    m=(); [ $mode = online ] && m=(--online)
+    $bin --backend cpu track "$root/$scene"/* --out-dir "$out/$scene-$mode" --force "${m[@]}" "$@" >/dev/null 2>&1
+    line=$($bin eval --gt-root "$root/$scene" --res-dir "$out/$scene-$mode" | grep '^COMBINED')
+    # COMBINED HOTA DetA AssA LocA MOTA MOTP IDF1 IDP IDSW ...
+    echo "$set_name $label $scene $mode" $(echo "$line" | awk '{print "HOTA", $2, "IDF1", $8, "MOTA", $6, "IDSW", $10}')
+  done
+done
