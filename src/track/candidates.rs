@@ -4,7 +4,7 @@
 
 use super::broad::{grow, union, DetectionGrid};
 use super::core::{FrameInput, TrackerCore, MAX_PAIRS};
-use super::lifecycle::{centre, TrackState};
+use super::lifecycle::TrackState;
 use crate::geometry::{project_ltrb, Homography, Ltrb};
 use crate::gpu::Compute;
 use crate::hmf::{iou, TrackInput};
@@ -47,12 +47,8 @@ impl TrackerCore {
                 region,
                 reid && tr.state == TrackState::Lost && !tr.slots.slots.is_empty(),
             ) {
-                (Some(r), true) => match project_ltrb(&h, &tr.bbox) {
-                    Some(b) => {
-                        let (c, diag) = (
-                            centre(&b),
-                            ((b[2] - b[0]).powi(2) + (b[3] - b[1]).powi(2)).sqrt(),
-                        );
+                (Some(r), true) => match self.lost_gate(tr, t) {
+                    Some((c, diag)) => {
                         let gap = (t - tr.frame) as f32;
                         let rad = diag * (cfg.reid_radius + cfg.reid_growth * gap) * 1.01 + 1.0;
                         Some(union(&r, &[c.0 - rad, c.1 - rad, c.0 + rad, c.1 + rad]))

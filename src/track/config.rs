@@ -83,6 +83,9 @@ pub struct TrackerConfig {
     pub reid_radius: f32,
     /// Growth of the re-identification radius per lost frame, box diagonals.
     pub reid_growth: f32,
+    /// Centre the re-identification radius where the track's motion predicts it (up to
+    /// `velocity_horizon` frames) instead of where it was last seen.
+    pub reid_at_prediction: bool,
     /// VCIL view slots per track.
     pub slots: usize,
     /// Temperature of the softmax attention over a track's view slots.
@@ -145,6 +148,7 @@ impl Default for TrackerConfig {
             appearance_gate: 0.05,
             reid_radius: 1.0,
             reid_growth: 0.05,
+            reid_at_prediction: false,
             slots: 4,
             slot_temperature: 0.1,
             slot_momentum: 0.2,

@@ -525,21 +525,22 @@ impl TrackerCore {
         out
     }
 
-    /// A lost track's centre projected into frame `t` and its box diagonal (where it may be
-    /// re-identified by appearance); `None` for other tracks.
+    /// A lost track's centre projected into frame `t` (where it was last seen, or with
+    /// `reid_at_prediction` where its motion puts it) and its box diagonal: where it may be
+    /// re-identified by appearance. `None` for other tracks.
     pub(super) fn lost_gate(&self, tr: &Track, t: usize) -> Option<((f32, f32), f32)> {
         if tr.state != TrackState::Lost {
             return None;
         }
-        self.chain
-            .between(tr.frame, t)
-            .and_then(|h| project_ltrb(&h, &tr.bbox))
-            .map(|b| {
-                (
-                    centre(&b),
-                    ((b[2] - b[0]).powi(2) + (b[3] - b[1]).powi(2)).sqrt(),
-                )
-            })
+        let h = self.chain.between(tr.frame, t)?;
+        let b = project_ltrb(&h, &tr.bbox)?;
+        let diag = ((b[2] - b[0]).powi(2) + (b[3] - b[1]).powi(2)).sqrt();
+        let c = if self.cfg.reid_at_prediction {
+            centre(&project_ltrb(&h, &tr.predicted_own(t, &self.cfg))?)
+        } else {
+            centre(&b)
+        };
+        Some((c, diag))
     }
 
     /// VCIL's bonus for track `tr` and detection `di` (box `b`, similarity `hmf`) in frame `t`:

@@ -18,6 +18,10 @@ type Meas = SVector<f64, 4>;
 const STD_POSITION: f64 = 1.0 / 20.0;
 /// Velocity noise, in box sizes per frame per frame (BoT-SORT's `_std_weight_velocity`).
 const STD_VELOCITY: f64 = 1.0 / 160.0;
+/// Smallest measurement noise, pixels: a detector's boxes are never better than about a pixel or
+/// two, however small the object (size-proportional noise alone would make a 10 px box's
+/// prediction far too sure of itself).
+const MIN_MEASUREMENT_STD: f64 = 2.0;
 /// The 95% point of the chi-square distribution with 4 degrees of freedom (DeepSORT's gate).
 pub const CHI2_95_4DOF: f32 = 9.4877;
 
@@ -40,12 +44,11 @@ fn measurement(b: &Ltrb) -> Meas {
 
 /// Measurement noise of a box of size `w` x `h`.
 fn measurement_noise(w: f64, h: f64) -> SMatrix<f64, 4, 4> {
-    let s = [
-        STD_POSITION * w,
-        STD_POSITION * h,
-        STD_POSITION * w,
-        STD_POSITION * h,
-    ];
+    let (sw, sh) = (
+        (STD_POSITION * w).max(MIN_MEASUREMENT_STD),
+        (STD_POSITION * h).max(MIN_MEASUREMENT_STD),
+    );
+    let s = [sw, sh, sw, sh];
     SMatrix::<f64, 4, 4>::from_diagonal(&SVector::<f64, 4>::from_iterator(s.iter().map(|v| v * v)))
 }
 
@@ -267,7 +270,8 @@ mod tests {
 
     #[test]
     fn carried_through_a_translation_and_zoom() {
-        let b0: Ltrb = [100.0, 100.0, 140.0, 120.0];
+        // Large enough that the noise is size-proportional (above the pixel floor).
+        let b0: Ltrb = [100.0, 100.0, 500.0, 300.0];
         let mut kf = BoxKalman::new(&b0);
         for t in 1..20 {
             kf.predict(1);
