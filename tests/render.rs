@@ -177,7 +177,7 @@ fn bench_writes_a_report_and_catches_a_regression() {
             assert!(report["combined"][mode][key].is_number(), "{mode} {key}");
         }
     }
-    assert_eq!(report["presets"].as_object().unwrap().len(), 11);
+    assert_eq!(report["presets"].as_object().unwrap().len(), 13);
     assert!(std::fs::read_to_string(out.join("report.md"))
         .unwrap()
         .contains("| **all** |"));

@@ -133,7 +133,7 @@ fn sparse_association_equals_the_dense_path_on_random_scenes() {
     let compute = Compute::Cpu;
     for (scene_no, n) in [40usize, 150, 400].into_iter().enumerate() {
         let frames = scene(&mut rng, n, 40);
-        for variant in 0..4 {
+        for variant in 0..5 {
             let mut cfg = TrackerConfig::default();
             match variant {
                 1 => cfg.hmf = false,
@@ -146,6 +146,13 @@ fn sparse_association_equals_the_dense_path_on_random_scenes() {
                     cfg.kalman = true;
                     cfg.motion_gate = 9.49;
                     cfg.motion_weight = 0.3;
+                }
+                4 => {
+                    // The motion term without the gate, and re-identification at the prediction.
+                    cfg.kalman = true;
+                    cfg.motion_weight = 0.3;
+                    cfg.reid_at_prediction = true;
+                    cfg.velocity_horizon = 1000;
                 }
                 _ => {}
             }

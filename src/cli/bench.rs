@@ -1,5 +1,5 @@
-//! `homview bench`: the standard synthetic suite (every preset, held-out seeds, `--degrade`
-//! and `--hard-detector` variants), tracked offline and online, scored, written as `OUT/report.json` and
+//! `homview bench`: the standard synthetic suite (every preset, held-out seeds, `--degrade`,
+//! `--hard-detector` and `--traffic` variants), tracked offline and online, scored, written as `OUT/report.json` and
 //! `OUT/report.md`; `--baseline` compares with an earlier report and fails on a regression.
 
 use std::collections::BTreeMap;
@@ -108,6 +108,13 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
         c.hard_detector = true;
         suite.push(c);
     }
+    // The traffic scene (queues, overtaking, pedestrian groups, trees) with the hard detector.
+    for p in [Preset::Hover, Preset::Pan] {
+        let mut c = SynthConfig::new(p, seeds[0], frames, size.0, size.1);
+        c.traffic = true;
+        c.hard_detector = true;
+        suite.push(c);
+    }
     let mut per_preset: BTreeMap<String, (Stats, Stats)> = BTreeMap::new();
     let (mut all_off, mut all_on) = (Stats::default(), Stats::default());
     let mut sequences = serde_json::Map::new();
@@ -140,9 +147,10 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
                 "online": figures(&on, online_fps, json!({})),
             }),
         );
-        let key = match (cfg.degrade, cfg.hard_detector) {
-            (true, _) => format!("{}-hard", cfg.preset.name()),
-            (_, true) => format!("{}-occl", cfg.preset.name()),
+        let key = match (cfg.traffic, cfg.degrade, cfg.hard_detector) {
+            (true, _, _) => format!("{}-traffic", cfg.preset.name()),
+            (_, true, _) => format!("{}-hard", cfg.preset.name()),
+            (_, _, true) => format!("{}-occl", cfg.preset.name()),
             _ => cfg.preset.name().to_string(),
         };
         let e = per_preset.entry(key).or_default();

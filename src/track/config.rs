@@ -48,9 +48,9 @@ pub struct TrackerConfig {
     /// track's predicted state exceeds this is not matched (9.49 is the 95% point); 0 turns
     /// the gate off.
     pub motion_gate: f32,
-    /// With `kalman` and `motion_gate`: motion consistency added to a pair's HMF, this weight
-    /// times 1 - distance / gate (so close to the prediction beats far from it when two
-    /// neighbours overlap one detection).
+    /// With `kalman`: motion consistency added to a pair's HMF, this weight times
+    /// 1 - distance / gate (the 95% point without a gate), at least 0 — so close to the
+    /// prediction beats far from it when two neighbours overlap one detection.
     pub motion_weight: f32,
     /// With `kalman`: after a gap, re-run the filter along a straight path from the last
     /// observation to the new one (OC-SORT's observation-centric re-update), so the coasted

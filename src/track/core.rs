@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use super::associate::{associate, associate_sparse, Assignment};
 use super::config::TrackerConfig;
-use super::kalman::BoxKalman;
+use super::kalman::{BoxKalman, CHI2_95_4DOF};
 use super::lifecycle::{centre, Track, TrackState};
 use crate::detection::Detection;
 use crate::fhe::HomographyChain;
@@ -468,14 +468,14 @@ impl TrackerCore {
         Ok(sim)
     }
 
-    /// Per track of `idx`, its motion model's prediction for frame `t` when the motion gate is
-    /// on (`kalman` and `motion_gate`), else `None`.
+    /// Per track of `idx`, its motion model's prediction for frame `t` when the gate or the
+    /// motion term is on (`kalman` and `motion_gate` or `motion_weight`), else `None`.
     pub(super) fn motion_priors(
         &self,
         idx: impl Iterator<Item = usize>,
         t: usize,
     ) -> Vec<Option<BoxKalman>> {
-        let on = self.cfg.kalman && self.cfg.motion_gate > 0.0;
+        let on = self.cfg.kalman && (self.cfg.motion_gate > 0.0 || self.cfg.motion_weight > 0.0);
         idx.map(|i| {
             let tr = &self.tracks[i];
             on.then(|| tr.motion_prior(t, &self.between(tr.frame, t)))
@@ -484,8 +484,8 @@ impl TrackerCore {
         .collect()
     }
 
-    /// A pair's similarity `sim` (HMF) after the motion gate: 0 beyond the gate, else raised
-    /// by `motion_weight` times the motion consistency. Pairs that do not overlap stay 0.
+    /// A pair's similarity `sim` (HMF) after the motion gate (0 beyond it) and raised by
+    /// `motion_weight` times the motion consistency. Pairs that do not overlap stay 0.
     pub(super) fn motion_adjusted(&self, prior: Option<&BoxKalman>, b: &Ltrb, sim: f32) -> f32 {
         let Some(p) = prior else {
             return sim;
@@ -495,11 +495,13 @@ impl TrackerCore {
         }
         let gate = self.cfg.motion_gate;
         let d2 = p.distance2(b);
-        if d2 > gate {
-            0.0
-        } else {
-            sim + self.cfg.motion_weight * (1.0 - d2 / gate)
+        if gate > 0.0 && d2 > gate {
+            return 0.0;
         }
+        // Consistency from 1 (on the prediction) to 0 (at the gate, or at the 95% point
+        // without one).
+        let scale = if gate > 0.0 { gate } else { CHI2_95_4DOF };
+        sim + self.cfg.motion_weight * (1.0 - d2 / scale).max(0.0)
     }
 
     /// Appearance bonus on the HMF matrix (rows: every track; columns: `input.all`): only where
