@@ -30,25 +30,39 @@ pub fn smooth_cpu(img: &GrayImage) -> GrayImage {
     if w == 0 || h == 0 {
         return out;
     }
-    // Rows are independent in each pass: data-parallel, the same result.
+    // Rows are independent in each pass: data-parallel, the same result. Away from the
+    // borders no tap is clamped, so those pixels take the plain sum.
     tmp.data.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        let src = &img.data[y * w..(y + 1) * w];
         for (x, v) in row.iter_mut().enumerate() {
             let mut acc = 8u32;
-            for (k, wt) in wts.iter().enumerate() {
-                let xx = (x as i64 + k as i64 - 2).clamp(0, w as i64 - 1) as usize;
-                acc += wt * img.get(xx, y) as u32;
+            if x >= 2 && x + 2 < w {
+                let p = &src[x - 2..x + 3];
+                acc +=
+                    p[0] as u32 + 4 * p[1] as u32 + 6 * p[2] as u32 + 4 * p[3] as u32 + p[4] as u32;
+            } else {
+                for (k, wt) in wts.iter().enumerate() {
+                    let xx = (x as i64 + k as i64 - 2).clamp(0, w as i64 - 1) as usize;
+                    acc += wt * src[xx] as u32;
+                }
             }
             *v = (acc >> 4) as u8;
         }
     });
     let tmp = &tmp;
     out.data.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        let tap = |k: i64| {
+            let yy = (y as i64 + k - 2).clamp(0, h as i64 - 1) as usize;
+            &tmp.data[yy * w..(yy + 1) * w]
+        };
+        let rows = [tap(0), tap(1), tap(2), tap(3), tap(4)];
         for (x, v) in row.iter_mut().enumerate() {
-            let mut acc = 8u32;
-            for (k, wt) in wts.iter().enumerate() {
-                let yy = (y as i64 + k as i64 - 2).clamp(0, h as i64 - 1) as usize;
-                acc += wt * tmp.get(x, yy) as u32;
-            }
+            let acc = 8u32
+                + rows[0][x] as u32
+                + 4 * rows[1][x] as u32
+                + 6 * rows[2][x] as u32
+                + 4 * rows[3][x] as u32
+                + rows[4][x] as u32;
             *v = (acc >> 4) as u8;
         }
     });
@@ -111,11 +125,16 @@ pub fn orientation_bin(img: &GrayImage, x: i32, y: i32, table: &[u32]) -> usize 
         while dxm * dxm + dy * dy > CENTROID_RADIUS * CENTROID_RADIUS {
             dxm -= 1;
         }
-        for dx in -dxm..=dxm {
-            let v = img.get((x + dx) as usize, (y + dy) as usize) as i32;
-            m10 += dx * v;
-            m01 += dy * v;
+        // One slice per disc row: the same sums, without per-pixel index arithmetic.
+        let start = (y + dy) as usize * img.width + (x - dxm) as usize;
+        let row = &img.data[start..start + (2 * dxm + 1) as usize];
+        let (mut sum, mut weighted) = (0i32, 0i32);
+        for (k, &v) in row.iter().enumerate() {
+            sum += v as i32;
+            weighted += (k as i32 - dxm) * v as i32;
         }
+        m10 += weighted;
+        m01 += dy * sum;
     }
     let (mx, my) = (m10 >> 6, m01 >> 6);
     let mut best = 0;

@@ -92,10 +92,23 @@ struct LevelSlots {
 /// Applies the global cap: best-of-cell corners of every cell first (strongest first), then the
 /// second of every cell, and so on, so features stay spread over the frame.
 fn finish(levels: Vec<LevelSlots>, max_features: usize) -> Features {
-    let mut all: Vec<(usize, u32, Keypoint, Descriptor)> = Vec::new();
-    for l in levels {
+    let kept = cap(&levels, max_features);
+    Features {
+        keypoints: kept.iter().map(|k| k.2).collect(),
+        descriptors: kept
+            .iter()
+            .map(|&(l, slot, _)| levels[l].descriptors[slot].0)
+            .collect(),
+    }
+}
+
+/// The slots the global cap keeps, in order: (position in `levels`, slot, keypoint with its
+/// bin). It reads only the candidates (and the bins of the kept slots, when described).
+fn cap(levels: &[LevelSlots], max_features: usize) -> Vec<(usize, usize, Keypoint)> {
+    let mut all: Vec<(usize, u32, usize, usize, Keypoint)> = Vec::new();
+    for (li, l) in levels.iter().enumerate() {
         let scale = (1usize << l.level) as f32;
-        for (slot, (c, (d, bin))) in l.candidates.iter().zip(l.descriptors).enumerate() {
+        for (slot, c) in l.candidates.iter().enumerate() {
             if c.score == 0 {
                 continue;
             }
@@ -105,44 +118,61 @@ fn finish(levels: Vec<LevelSlots>, max_features: usize) -> Features {
                 y: (c.y as f32 + 0.5) * scale - 0.5,
                 level: l.level as u8,
                 score: c.score,
-                bin: bin as u8,
+                bin: l.descriptors.get(slot).map_or(0, |d| d.1 as u8),
             };
-            all.push((slot % PER_CELL, c.score, kp, d));
+            all.push((slot % PER_CELL, c.score, li, slot, kp));
         }
     }
+    // Stable: ties keep level and slot order.
     all.sort_by(|a, b| a.0.cmp(&b.0).then(b.1.cmp(&a.1)));
     all.truncate(max_features);
-    Features {
-        keypoints: all.iter().map(|a| a.2).collect(),
-        descriptors: all.iter().map(|a| a.3).collect(),
-    }
+    all.into_iter().map(|a| (a.2, a.3, a.4)).collect()
 }
 
 /// The whole extraction through the CPU twins.
 pub fn extract_cpu(rgba: &[u32], width: usize, height: usize, cfg: &FeatureConfig) -> Features {
+    use rayon::prelude::*;
     let first = cfg.first_level_for(width);
     let pyr = pyramid_cpu(rgba, width, height, first + cfg.levels);
     let table = pattern_table();
     let mut levels = Vec::new();
+    let mut smoothed = Vec::new();
     for (l, img) in pyr.levels.iter().enumerate().skip(first) {
         let scores = fast_scores_cpu(img, cfg.threshold);
         let candidates = select_cpu(&scores, img.width, img.height, cfg.cell, MARGIN);
-        let smooth = smooth_cpu(img);
-        // Slots are independent: data-parallel, the same result as one at a time.
-        let descriptors = {
-            use rayon::prelude::*;
-            candidates
-                .par_iter()
-                .map(|c| describe_cpu(img, &smooth, c, &table))
-                .collect()
-        };
+        smoothed.push(smooth_cpu(img));
         levels.push(LevelSlots {
             level: l,
             candidates,
-            descriptors,
+            descriptors: Vec::new(),
         });
     }
-    finish(levels, cfg.max_features)
+    // Only the slots the cap keeps are described (the cap reads scores, not descriptors):
+    // the same features as describing every slot, as the GPU path does. Data-parallel.
+    let kept = cap(&levels, cfg.max_features);
+    let described: Vec<(Descriptor, u32)> = kept
+        .par_iter()
+        .map(|&(li, slot, _)| {
+            let l = &levels[li];
+            describe_cpu(
+                &pyr.levels[l.level],
+                &smoothed[li],
+                &l.candidates[slot],
+                &table,
+            )
+        })
+        .collect();
+    Features {
+        keypoints: kept
+            .iter()
+            .zip(&described)
+            .map(|(k, d)| Keypoint {
+                bin: d.1 as u8,
+                ..k.2
+            })
+            .collect(),
+        descriptors: described.into_iter().map(|d| d.0).collect(),
+    }
 }
 
 /// One detection level's bindings.

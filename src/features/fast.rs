@@ -38,25 +38,33 @@ fn has_run9(m: u32) -> bool {
 
 /// FAST-9 score of one pixel (0 when it is not a corner).
 pub fn fast_score(img: &GrayImage, x: usize, y: usize, threshold: u32) -> u32 {
-    let c = img.get(x, y) as u32;
+    let w = img.width;
+    let rows: [&[u8]; 7] = std::array::from_fn(|k| &img.data[(y + k - 3) * w..(y + k - 2) * w]);
+    score_in_rows(&rows, x, threshold)
+}
+
+/// FAST-9 score of pixel `x` of the middle row of `rows` (rows y-3 ..= y+3 of the image).
+#[inline(always)]
+fn score_in_rows(rows: &[&[u8]; 7], x: usize, threshold: u32) -> u32 {
+    let px = |k: usize| {
+        let (dx, dy) = CIRCLE[k];
+        rows[(3 + dy) as usize][(x as i32 + dx) as usize] as u32
+    };
+    let c = rows[3][x] as u32;
     let hi = c + threshold;
     let lo = c as i32 - threshold as i32;
     // Early rejection, exact: any run of 9 of the 16 circle pixels holds at least 2 of the four
     // compass pixels (0, 4, 8, 12), so with fewer than 2 bright and fewer than 2 dark compass
     // pixels there is no corner and the score is 0.
-    let (mut nb, mut nd) = (0, 0);
-    for k in [0usize, 4, 8, 12] {
-        let (dx, dy) = CIRCLE[k];
-        let v = img.get((x as i32 + dx) as usize, (y as i32 + dy) as usize) as u32;
-        nb += (v > hi) as u32;
-        nd += ((v as i32) < lo) as u32;
-    }
+    let compass = [px(0), px(4), px(8), px(12)];
+    let nb: u32 = compass.iter().map(|&v| (v > hi) as u32).sum();
+    let nd: u32 = compass.iter().map(|&v| ((v as i32) < lo) as u32).sum();
     if nb < 2 && nd < 2 {
         return 0;
     }
     let (mut bright, mut dark, mut sb, mut sd) = (0u32, 0u32, 0u32, 0u32);
-    for (bit, (dx, dy)) in CIRCLE.iter().enumerate() {
-        let v = img.get((x as i32 + dx) as usize, (y as i32 + dy) as usize) as u32;
+    for bit in 0..16 {
+        let v = px(bit);
         if v > hi {
             bright |= 1 << bit;
             sb += v - hi;
@@ -84,13 +92,16 @@ pub fn fast_scores_cpu(img: &GrayImage, threshold: u32) -> Vec<u32> {
     if w < 7 || h < 7 {
         return out;
     }
-    // Rows are independent: data-parallel, the same result as one at a time.
+    // Rows are independent: data-parallel, the same result as one at a time. Each row reads
+    // its seven source rows as slices once (no per-pixel index arithmetic).
     out.par_chunks_mut(w)
         .enumerate()
         .filter(|(y, _)| *y >= 3 && *y < h - 3)
         .for_each(|(y, row)| {
+            let rows: [&[u8]; 7] =
+                std::array::from_fn(|k| &img.data[(y + k - 3) * w..(y + k - 2) * w]);
             for (x, v) in row.iter_mut().enumerate().take(w - 3).skip(3) {
-                *v = fast_score(img, x, y, threshold);
+                *v = score_in_rows(&rows, x, threshold);
             }
         });
     out

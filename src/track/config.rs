@@ -122,21 +122,34 @@ impl Default for TrackerConfig {
             match_high: 0.2,
             match_low: 0.5,
             match_tentative: 0.3,
-            lost_buffer: 30,
+            // Dev seeds 21-22 (std / occl / traffic scenes, 960x540, 90 frames), with the Kalman
+            // model and the motion term: 30 -> 60 frames moved IDSW offline 67 -> 62, 137 -> 121,
+            // 769 -> 763 and HOTA by +0.01 / +0.08 / +0.03 (online +0.00 / +0.08 / -0.07).
+            lost_buffer: 60,
             offscreen_buffer: 150,
             hmf: true,
             // On by measurement: held-out seeds 1001-1002 of the six presets (960x540, 90
             // frames), offline HOTA 76.27 -> 76.55, IDSW 97 -> 81; online 75.20 -> 75.39.
             velocity: true,
             velocity_gain: 0.3,
-            kalman: false,
+            // Chosen on the dev seeds 21-22 of the std / occl / traffic scenes (scripts/heldout.sh
+            // dev), offline / online HOTA: alpha-beta 76.21 / 75.03, 59.72 / 53.80, 56.82 / 53.56;
+            // Kalman (horizon 30) 76.34 / 75.68, 59.87 / 56.06, 57.65 / 55.45.
+            kalman: true,
+            // A gate hurt everywhere it was tried (9.49: traffic offline 57.57 -> 54.72; 50:
+            // slightly positive alone, negative with the motion term): off.
             motion_gate: 0.0,
-            motion_weight: 0.0,
+            // 0 / 0.2 / 0.5 / 1.0 on the dev seeds, offline HOTA traffic 57.65 / 58.00 / 57.95 /
+            // 58.05, IDSW 855 / 800 / 769 / 811; occl online 56.06 / 56.34 / 56.44 / 56.46.
+            motion_weight: 0.5,
+            // Neutral on the dev seeds (traffic offline 57.56 with, 57.59 without); kept for
+            // long gaps, where a coasted velocity drifts most.
             reupdate: true,
-            // Held-out seeds 1001-1002, 960x540, 90 frames, offline / online HOTA: horizon 1000,
-            // 3, 1 gave 76.55 / 75.39, 76.52 / 75.36, 76.30 / 75.35 with the standard detector and
-            // 59.15 / 53.09, 59.46 / 53.81, 59.60 / 54.89 with --hard-detector.
-            velocity_horizon: 3,
+            // With the alpha-beta filter 3 was best on the hard detector (its velocity is noisy);
+            // with the Kalman filter, dev seeds 21-22, offline / online HOTA, horizon 3 / 30 /
+            // 1000: std 76.20 / 76.34 / 76.33, occl online 55.95 / 56.06 / 56.07, traffic
+            // offline 57.57 / 57.65 / 57.65.
+            velocity_horizon: 30,
             lost_growth: 0.02,
             class_aware: true,
             min_box_area: 10.0,
@@ -154,9 +167,10 @@ impl Default for TrackerConfig {
             slot_momentum: 0.2,
             slot_same_view: 0.7,
             slot_view_radius: 0.35,
-            // By measurement on the same held-out seeds, online: 0 / 3 / 6 / 10 frames gave HOTA
-            // 69.6 / 74.9 / 75.4 / 75.4, MOTA 77.5 / 85.0 / 85.7 / 85.5.
-            coast_frames: 6,
+            // Dev seeds 21-22 with the Kalman model, online HOTA for 6 / 10 / 15 / 20 frames: std
+            // 75.73 / 75.90 / 75.89 / 75.82, occl 56.44 / 57.89 / 58.60 / 58.76, traffic 55.94 /
+            // 56.98 / 57.38 / 57.40 (MOTA peaks at 10, 15 is within 0.1 of it).
+            coast_frames: 15,
             dense_association: false,
             lost_buffer_s: None,
             offscreen_buffer_s: None,
