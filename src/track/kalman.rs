@@ -224,7 +224,7 @@ mod tests {
         let mut kf = BoxKalman::new(&b0);
         for t in 1..40 {
             kf.predict(1);
-            kf.update(&shifted(b0, 3.0 * t as f32, -1.0 * t as f32));
+            kf.update(&shifted(b0, 3.0 * t as f32, -(t as f32)));
         }
         let (vx, vy) = kf.velocity();
         assert!(
