@@ -22,16 +22,27 @@ fn main() {
         s.gt_rows as f64 / s.frames as f64,
         s.det_rows as f64 / s.frames as f64
     );
-    for (label, hmf) in [
-        ("HomView (HMF, FHE h=10)", true),
-        ("plain IoU, no homographies", false),
-    ] {
+    // The motion model's cost, as a ratio in the same run: the Kalman filter with its motion
+    // term (the default) against the alpha-beta velocity it replaced.
+    type Variant = (&'static str, fn(&mut TrackOptions));
+    let variants: [Variant; 3] = [
+        ("HomView (HMF, FHE h=10, Kalman motion)", |_| {}),
+        ("HomView with the alpha-beta velocity instead", |o| {
+            o.tracker.kalman = false;
+            o.tracker.motion_weight = 0.0;
+        }),
+        ("plain IoU, no homographies", |o| {
+            o.tracker.hmf = false;
+            o.tracker.vcil = false;
+        }),
+    ];
+    let mut medians = Vec::new();
+    for (label, set) in variants {
         let mut fps = Vec::new();
         let mut last = None;
         for _ in 0..3 {
             let mut opts = TrackOptions::default();
-            opts.tracker.hmf = hmf;
-            opts.tracker.vcil = hmf;
+            set(&mut opts);
             let (_, sum) = track_sequence(&compute, &seq, &opts, &mut |_, _| {}).expect("track");
             fps.push(sum.fps());
             last = Some(sum);
@@ -42,5 +53,43 @@ fn main() {
             "{label}: median {:.1} fps end to end (runs {:.1} / {:.1} / {:.1}); ms/frame: decode wait {:.2}, homography {:.2}, hmf {:.2}, assign {:.2}",
             fps[1], fps[0], fps[1], fps[2], sum.ms_decode, sum.ms_homography, sum.ms_hmf, sum.ms_assign
         );
+        medians.push(fps[1]);
     }
+    println!(
+        "Kalman motion / alpha-beta: {:.3} of the speed",
+        medians[0] / medians[1]
+    );
+    // The live path (Tracker::step frame by frame, online FHE), the same two motion models.
+    let det_path = seq.det_path.clone().expect("det.txt");
+    let mut live = Vec::new();
+    for (label, set) in &variants[..2] {
+        let mut fps = Vec::new();
+        for _ in 0..3 {
+            let mut opts = TrackOptions::default();
+            set(&mut opts);
+            let dets = homview::io::read_detections(&det_path, Some(seq.len() as u32))
+                .expect("det.txt")
+                .rows;
+            let (_, sum) = homview::track::track_online(
+                &compute,
+                &seq,
+                dets,
+                Vec::new(),
+                &opts,
+                &mut |_, _| {},
+            )
+            .expect("track online");
+            fps.push(sum.fps());
+        }
+        fps.sort_by(f64::total_cmp);
+        println!(
+            "online, {label}: median {:.1} fps end to end (runs {:.1} / {:.1} / {:.1})",
+            fps[1], fps[0], fps[1], fps[2]
+        );
+        live.push(fps[1]);
+    }
+    println!(
+        "online: Kalman motion / alpha-beta: {:.3} of the speed",
+        live[0] / live[1]
+    );
 }
