@@ -14,6 +14,8 @@ fn main() {
     let s = homview::synth::generate(&cfg, &root).expect("synth");
     let f = homview::io::frames::decode_image(&s.dir.join("img1/000001.jpg"), None).expect("frame");
     let rgba = pack_rgba(&f.rgba);
+    let fb = homview::io::frames::decode_image(&s.dir.join("img1/000002.jpg"), None).expect("frame");
+    let rgba_b = pack_rgba(&fb.rgba);
     let (w, h) = (1920, 1080);
     let fc = FeatureConfig::default();
     let first = fc.first_level_for(w);
@@ -47,9 +49,39 @@ fn main() {
         let t = Instant::now();
         let _m = homview::features::matcher::match_cpu(&feats.descriptors, &feats.descriptors);
         let t_match = ms(t);
+        // The host part of a pair's estimate: ratio + mutual check, then RANSAC.
+        let fb = extract_cpu(&rgba_b, w, h, &fc);
+        let fwd = homview::features::matcher::match_cpu(&feats.descriptors, &fb.descriptors);
+        let t = Instant::now();
+        let pairs = homview::features::matcher::filter_matches(
+            &fwd,
+            &feats.descriptors,
+            &fb.descriptors,
+            0.8,
+            64,
+        );
+        let t_filter = ms(t);
+        let src: Vec<_> = pairs
+            .iter()
+            .map(|&(i, _)| (feats.keypoints[i].x as f64, feats.keypoints[i].y as f64))
+            .collect();
+        let dst: Vec<_> = pairs
+            .iter()
+            .map(|&(_, j)| (fb.keypoints[j].x as f64, fb.keypoints[j].y as f64))
+            .collect();
+        let t = Instant::now();
+        let r = homview::geometry::ransac::ransac(
+            &src,
+            &dst,
+            &homview::geometry::ransac::RansacConfig::for_size(w, h, 2.0),
+        );
+        let t_ransac = ms(t);
         println!(
-            "pyramid {t_pyr:.1}  fast {t_fast:.1}  select {t_sel:.1}  smooth {t_smooth:.1}  describe (serial) {t_desc:.1}  | extract_cpu {t_all:.1}  match {t_match:.1} ms ({} features)",
-            feats.keypoints.len()
+            "pyramid {t_pyr:.1}  fast {t_fast:.1}  select {t_sel:.1}  smooth {t_smooth:.1}  describe (serial) {t_desc:.1}  | extract_cpu {t_all:.1}  match {t_match:.1}  filter {t_filter:.1}  ransac {t_ransac:.1} ms ({} features, {} matches, {} inliers, {} iterations)",
+            feats.keypoints.len(),
+            pairs.len(),
+            r.as_ref().map_or(0, |r| r.count),
+            r.as_ref().map_or(0, |r| r.iterations)
         );
     }
 }

@@ -38,27 +38,30 @@ fn has_run9(m: u32) -> bool {
 
 /// FAST-9 score of one pixel (0 when it is not a corner).
 pub fn fast_score(img: &GrayImage, x: usize, y: usize, threshold: u32) -> u32 {
-    let w = img.width;
-    let rows: [&[u8]; 7] = std::array::from_fn(|k| &img.data[(y + k - 3) * w..(y + k - 2) * w]);
-    score_in_rows(&rows, x, threshold)
+    score_at(&img.data, y * img.width + x, &circle_offsets(img.width), threshold)
 }
 
-/// FAST-9 score of pixel `x` of the middle row of `rows` (rows y-3 ..= y+3 of the image).
+/// The circle's pixels as offsets in a row-major image `width` pixels wide.
+fn circle_offsets(width: usize) -> [isize; 16] {
+    CIRCLE.map(|(dx, dy)| dy as isize * width as isize + dx as isize)
+}
+
+/// FAST-9 score of the pixel at index `i` of `data` (`off`: [`circle_offsets`]).
 #[inline(always)]
-fn score_in_rows(rows: &[&[u8]; 7], x: usize, threshold: u32) -> u32 {
-    let px = |k: usize| {
-        let (dx, dy) = CIRCLE[k];
-        rows[(3 + dy) as usize][(x as i32 + dx) as usize] as u32
-    };
-    let c = rows[3][x] as u32;
+fn score_at(data: &[u8], i: usize, off: &[isize; 16], threshold: u32) -> u32 {
+    let px = |k: usize| data[(i as isize + off[k]) as usize] as u32;
+    let c = data[i] as u32;
     let hi = c + threshold;
     let lo = c as i32 - threshold as i32;
     // Early rejection, exact: any run of 9 of the 16 circle pixels holds at least 2 of the four
     // compass pixels (0, 4, 8, 12), so with fewer than 2 bright and fewer than 2 dark compass
     // pixels there is no corner and the score is 0.
-    let compass = [px(0), px(4), px(8), px(12)];
-    let nb: u32 = compass.iter().map(|&v| (v > hi) as u32).sum();
-    let nd: u32 = compass.iter().map(|&v| ((v as i32) < lo) as u32).sum();
+    let (a, b, cc, d) = (px(0), px(4), px(8), px(12));
+    let nb = (a > hi) as u32 + (b > hi) as u32 + (cc > hi) as u32 + (d > hi) as u32;
+    let nd = ((a as i32) < lo) as u32
+        + ((b as i32) < lo) as u32
+        + ((cc as i32) < lo) as u32
+        + ((d as i32) < lo) as u32;
     if nb < 2 && nd < 2 {
         return 0;
     }
@@ -92,16 +95,14 @@ pub fn fast_scores_cpu(img: &GrayImage, threshold: u32) -> Vec<u32> {
     if w < 7 || h < 7 {
         return out;
     }
-    // Rows are independent: data-parallel, the same result as one at a time. Each row reads
-    // its seven source rows as slices once (no per-pixel index arithmetic).
+    let off = circle_offsets(w);
+    // Rows are independent: data-parallel, the same result as one at a time.
     out.par_chunks_mut(w)
         .enumerate()
         .filter(|(y, _)| *y >= 3 && *y < h - 3)
         .for_each(|(y, row)| {
-            let rows: [&[u8]; 7] =
-                std::array::from_fn(|k| &img.data[(y + k - 3) * w..(y + k - 2) * w]);
             for (x, v) in row.iter_mut().enumerate().take(w - 3).skip(3) {
-                *v = score_in_rows(&rows, x, threshold);
+                *v = score_at(&img.data, y * w + x, &off, threshold);
             }
         });
     out

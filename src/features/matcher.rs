@@ -74,32 +74,44 @@ pub fn filter_matches(
         .collect();
     let dist =
         |a: &[u64; 4], b: &[u64; 4]| -> u32 { (0..4).map(|i| (a[i] ^ b[i]).count_ones()).sum() };
-    let mut back_best: std::collections::HashMap<usize, usize> = Default::default();
-    forward
+    // Ratio and distance tests first; then the mutual check, each distinct train descriptor's
+    // nearest query found once, data-parallel (the first nearest on ties, as one at a time).
+    let passing: Vec<(usize, usize)> = forward
         .iter()
         .enumerate()
-        .filter_map(|(q, n)| {
-            if n.best == u32::MAX || n.best_dist > max_dist {
-                return None;
-            }
-            if (n.best_dist as f32) >= ratio * n.second_dist as f32 {
-                return None;
-            }
-            let t = n.best as usize;
-            let best_q = *back_best.entry(t).or_insert_with(|| {
-                let d = &train[t];
-                let t64: [u64; 4] =
-                    std::array::from_fn(|i| d[2 * i] as u64 | (d[2 * i + 1] as u64) << 32);
-                let mut best = (u32::MAX, usize::MAX);
-                for (i, qd) in q64.iter().enumerate() {
-                    let x = dist(qd, &t64);
-                    if x < best.0 {
-                        best = (x, i);
-                    }
+        .filter(|(_, n)| {
+            n.best != u32::MAX
+                && n.best_dist <= max_dist
+                && (n.best_dist as f32) < ratio * n.second_dist as f32
+        })
+        .map(|(q, n)| (q, n.best as usize))
+        .collect();
+    let mut targets: Vec<usize> = passing.iter().map(|p| p.1).collect();
+    targets.sort_unstable();
+    targets.dedup();
+    use rayon::prelude::*;
+    let back: Vec<usize> = targets
+        .par_iter()
+        .map(|&t| {
+            let d = &train[t];
+            let t64: [u64; 4] =
+                std::array::from_fn(|i| d[2 * i] as u64 | (d[2 * i + 1] as u64) << 32);
+            let mut best = (u32::MAX, usize::MAX);
+            for (i, qd) in q64.iter().enumerate() {
+                let x = dist(qd, &t64);
+                if x < best.0 {
+                    best = (x, i);
                 }
-                best.1
-            });
-            (best_q == q).then_some((q, t))
+            }
+            best.1
+        })
+        .collect();
+    passing
+        .into_iter()
+        .filter(|&(q, t)| {
+            targets
+                .binary_search(&t)
+                .is_ok_and(|k| back[k] == q)
         })
         .collect()
 }

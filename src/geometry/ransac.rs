@@ -171,20 +171,29 @@ pub fn ransac(src: &[Point], dst: &[Point], cfg: &RansacConfig) -> Option<Ransac
             }
         }
     }
-    let mut best: Option<(Homography, f64, usize)> = None;
-    for (cost, count, h) in top {
-        let mut cand = (h, cost, count);
-        // Local optimization: refit on the inliers of a shrinking threshold (wide first, so a
-        // hypothesis from noisy points can reach the basin of the right model).
-        for scale in [3.0, 2.0, 1.5, 1.0, 1.0] {
-            let (mask, _) = inliers_of(&cand.0, src, dst, t2 * scale * scale);
-            let (ss, dd) = selected(src, dst, &mask);
-            let Some(refit) = dlt(&ss, &dd) else { continue };
-            let (c2, n2) = msac(&refit);
-            if c2 < cand.1 {
-                cand = (refit, c2, n2);
+    // Local optimization of each kept hypothesis: refit on the inliers of a shrinking threshold
+    // (wide first, so a hypothesis from noisy points can reach the basin of the right model).
+    // The hypotheses are independent (data-parallel); the best is then taken in their order,
+    // so the result is the one a serial loop gives.
+    use rayon::prelude::*;
+    let polished: Vec<(Homography, f64, usize)> = top
+        .into_par_iter()
+        .map(|(cost, count, h)| {
+            let mut cand = (h, cost, count);
+            for scale in [3.0, 2.0, 1.5, 1.0, 1.0] {
+                let (mask, _) = inliers_of(&cand.0, src, dst, t2 * scale * scale);
+                let (ss, dd) = selected(src, dst, &mask);
+                let Some(refit) = dlt(&ss, &dd) else { continue };
+                let (c2, n2) = msac(&refit);
+                if c2 < cand.1 {
+                    cand = (refit, c2, n2);
+                }
             }
-        }
+            cand
+        })
+        .collect();
+    let mut best: Option<(Homography, f64, usize)> = None;
+    for cand in polished {
         if best.as_ref().is_none_or(|b| cand.1 < b.1) {
             best = Some(cand);
         }
