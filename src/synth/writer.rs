@@ -254,7 +254,8 @@ fn generate_into(
     // that are missed, so spawn for somewhat more.
     let drawn = rng.random_range(45.0..100.0);
     let per_frame = cfg.density.unwrap_or(drawn);
-    let count = ((per_frame * region_area / mean_area.max(1.0)) as usize).clamp(20, 6000);
+    // Up to 200,000 objects, so `--density` reaches thousands per frame over a long flight.
+    let count = ((per_frame * region_area / mean_area.max(1.0)) as usize).clamp(20, 200_000);
     let mut objects = if cfg.traffic {
         spawn_traffic(cfg.seed, &roads, region, count)
     } else {
