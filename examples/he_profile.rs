@@ -14,7 +14,8 @@ fn main() {
     let s = homview::synth::generate(&cfg, &root).expect("synth");
     let f = homview::io::frames::decode_image(&s.dir.join("img1/000001.jpg"), None).expect("frame");
     let rgba = pack_rgba(&f.rgba);
-    let fb = homview::io::frames::decode_image(&s.dir.join("img1/000002.jpg"), None).expect("frame");
+    let fb =
+        homview::io::frames::decode_image(&s.dir.join("img1/000002.jpg"), None).expect("frame");
     let rgba_b = pack_rgba(&fb.rgba);
     let (w, h) = (1920, 1080);
     let fc = FeatureConfig::default();

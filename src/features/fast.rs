@@ -38,7 +38,12 @@ fn has_run9(m: u32) -> bool {
 
 /// FAST-9 score of one pixel (0 when it is not a corner).
 pub fn fast_score(img: &GrayImage, x: usize, y: usize, threshold: u32) -> u32 {
-    score_at(&img.data, y * img.width + x, &circle_offsets(img.width), threshold)
+    score_at(
+        &img.data,
+        y * img.width + x,
+        &circle_offsets(img.width),
+        threshold,
+    )
 }
 
 /// The circle's pixels as offsets in a row-major image `width` pixels wide.

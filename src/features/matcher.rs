@@ -108,11 +108,7 @@ pub fn filter_matches(
         .collect();
     passing
         .into_iter()
-        .filter(|&(q, t)| {
-            targets
-                .binary_search(&t)
-                .is_ok_and(|k| back[k] == q)
-        })
+        .filter(|&(q, t)| targets.binary_search(&t).is_ok_and(|k| back[k] == q))
         .collect()
 }
 
