@@ -28,7 +28,7 @@
 //! | [`fhe`] | key-frame estimation, guided matching, the offline and online FHE engine |
 //! | [`hmf`] | the HMF matrix (GPU kernel and CPU twin) |
 //! | [`appearance`] | VCIL descriptors (GPU kernel and CPU twin), view slots, external embeddings |
-//! | [`track`] | association, the track lifecycle, the per-frame pipeline, [`track::Tracker`] and [`track::track_sequence`] |
+//! | [`track`] | association, the track lifecycle, the Kalman motion model ([`track::kalman`]), the per-frame pipeline, [`track::Tracker`] and [`track::track_sequence`] |
 //! | [`assign`] | linear assignment (SciPy's shortest-augmenting-path variant) |
 //! | [`eval`] | HOTA, CLEAR and Identity metrics as TrackEval defines them (knows neither GPU nor tracker) |
 //! | [`io`] | sequence folders, detection and result files, frame prefetching (knows no tracking) |
