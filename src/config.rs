@@ -381,12 +381,28 @@ impl Config {
                     s.push_str(&format!("# {line}\n"));
                 }
                 match values.and_then(|t| t.get(&key)) {
-                    Some(v) => s.push_str(&format!("{key} = {v}\n")),
+                    Some(v) => s.push_str(&format!("{key} = {}\n", shown(v))),
                     None => s.push_str(&format!("# {key} = (unset)\n")),
                 }
             }
         }
         s
+    }
+}
+
+/// A value as the settings file shows it: an `f32` field (serialized through `f64`) with its
+/// shortest decimal, `0.02` rather than `0.019999999552965164`.
+fn shown(v: &toml::Value) -> String {
+    match v {
+        toml::Value::Float(f) if (*f as f32) as f64 == *f && f.is_finite() => {
+            let short = (*f as f32).to_string();
+            if short.contains(['.', 'e', 'i', 'N']) {
+                short
+            } else {
+                format!("{short}.0")
+            }
+        }
+        v => v.to_string(),
     }
 }
 
@@ -410,6 +426,15 @@ fn wrap(text: &str, width: usize) -> Vec<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn documented_defaults_show_short_floats_and_read_back() {
+        let text = Config::documented_defaults();
+        assert!(text.contains("lost_growth = 0.02\n"), "{text}");
+        assert!(!text.contains("99999"), "{text}");
+        let back: Config = toml::from_str(&text).unwrap();
+        assert_eq!(back, Config::default());
+    }
 
     #[test]
     fn every_serialized_field_is_documented() {
