@@ -154,7 +154,10 @@ impl Default for TrackerConfig {
             class_aware: true,
             min_box_area: 10.0,
             box_smoothing: 0.0,
-            interpolate_gaps: 20,
+            // Dev seeds 21-22, offline HOTA for 20 / 30 / 40 / 60 frames: std 76.39 / 76.33 /
+            // 76.26 / 76.11, occl 59.92 / 61.11 / 61.42 / 61.46, traffic 57.98 / 58.47 / 58.46 /
+            // 58.32: 30 takes nearly all of the gain on misses and costs least on std.
+            interpolate_gaps: 30,
             vcil: true,
             appearance_weight: 0.5,
             appearance_threshold: 0.8,
