@@ -2,9 +2,10 @@
 //! realistic speeds, pedestrian groups, trees that hide objects) checked on the simulation.
 
 use homview::synth::camera::{Camera, Pose};
-use homview::synth::objects::{spawn_traffic, step, step_traffic, Motion, Object, PEDESTRIAN};
+use homview::synth::objects::{step, Motion, Object, PEDESTRIAN};
 use homview::synth::render::{render, Canopy};
 use homview::synth::texture::{GroundTexture, RoadGrid};
+use homview::synth::traffic::{spawn_traffic, step_traffic};
 use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

@@ -13,6 +13,7 @@ pub mod flight;
 pub mod objects;
 pub mod render;
 pub mod texture;
+pub mod traffic;
 mod writer;
 
 pub use camera::{Camera, Pose};
