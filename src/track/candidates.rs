@@ -28,11 +28,13 @@ impl TrackerCore {
         let mut seen = Vec::new();
         let mut candidates: Vec<Vec<usize>> = Vec::with_capacity(self.tracks.len());
         let mut inputs = Vec::with_capacity(self.tracks.len());
+        let mut priors = Vec::with_capacity(self.tracks.len());
         for (k, tr) in self.tracks.iter().enumerate() {
             let h = self
                 .chain
                 .between(tr.frame, t)
                 .unwrap_or_else(Homography::identity);
+            priors.push(self.motion_prior_for(tr, t, &h));
             let own = tr.predicted_own(t, cfg);
             // Where the track's box can overlap a detection; grown a little so float rounding
             // at touching edges cannot drop a pair.
@@ -97,7 +99,6 @@ impl TrackerCore {
             v
         };
         let mut v = values.into_iter();
-        let priors = self.motion_priors(0..self.tracks.len(), t);
         Ok(candidates
             .into_iter()
             .zip(priors)

@@ -63,7 +63,8 @@ pub struct TrackerConfig {
     pub class_aware: bool,
     /// Detections with a smaller area (pixels) are ignored.
     pub min_box_area: f32,
-    /// Weight of the detection box against the motion prediction in a matched track's box.
+    /// Weight of the detection box against the motion prediction in a matched track's box
+    /// (with the alpha-beta velocity, `kalman` off; the Kalman path keeps the detection box).
     pub box_smoothing: f32,
     /// Offline: fill gaps of at most this many frames inside a track by interpolating its box
     /// in stabilized coordinates (both ends projected into the missing frame); 0 turns it off.

@@ -422,14 +422,16 @@ impl TrackerCore {
             return Ok(Vec::new());
         }
         let boxes: Vec<Ltrb> = dets.iter().map(|d| d.1).collect();
+        // H(s -> t) of each track, for HMF and for the motion model's prediction.
+        let hs: Vec<Homography> = idx
+            .iter()
+            .map(|&i| self.between(self.tracks[i].frame, t))
+            .collect();
         let mut sim = if self.cfg.hmf {
             let inputs: Vec<TrackInput> = idx
                 .iter()
-                .map(|&i| {
-                    let tr = &self.tracks[i];
-                    let h = self.between(tr.frame, t);
-                    TrackInput::new(tr.predicted_own(t, &self.cfg), &h)
-                })
+                .zip(&hs)
+                .map(|(&i, h)| TrackInput::new(self.tracks[i].predicted_own(t, &self.cfg), h))
                 .collect();
             match compute {
                 Compute::Gpu(ctx) => {
@@ -448,11 +450,10 @@ impl TrackerCore {
             }
             m
         };
-        let priors = self.motion_priors(idx.iter().copied(), t);
-        for (r, prior) in priors.iter().enumerate() {
-            if prior.is_some() {
+        for (r, (&i, h)) in idx.iter().zip(&hs).enumerate() {
+            if let Some(prior) = self.motion_prior_for(&self.tracks[i], t, h) {
                 for (c, b) in boxes.iter().enumerate() {
-                    sim[r * nd + c] = self.motion_adjusted(prior.as_ref(), b, sim[r * nd + c]);
+                    sim[r * nd + c] = self.motion_adjusted(Some(&prior), b, sim[r * nd + c]);
                 }
             }
         }
@@ -468,20 +469,20 @@ impl TrackerCore {
         Ok(sim)
     }
 
-    /// Per track of `idx`, its motion model's prediction for frame `t` when the gate or the
-    /// motion term is on (`kalman` and `motion_gate` or `motion_weight`), else `None`.
-    pub(super) fn motion_priors(
+    /// Track `tr`'s motion-model prediction for frame `t` (`h`: H(tr.frame -> t)) when the gate
+    /// or the motion term is on (`kalman` and `motion_gate` or `motion_weight`), else `None`.
+    pub(super) fn motion_prior_for(
         &self,
-        idx: impl Iterator<Item = usize>,
+        tr: &Track,
         t: usize,
-    ) -> Vec<Option<BoxKalman>> {
+        h: &Homography,
+    ) -> Option<BoxKalman> {
         let on = self.cfg.kalman && (self.cfg.motion_gate > 0.0 || self.cfg.motion_weight > 0.0);
-        idx.map(|i| {
-            let tr = &self.tracks[i];
-            on.then(|| tr.motion_prior(t, &self.between(tr.frame, t)))
-                .flatten()
-        })
-        .collect()
+        if on {
+            tr.motion_prior(t, h)
+        } else {
+            None
+        }
     }
 
     /// A pair's similarity `sim` (HMF) after the motion gate (0 beyond it) and raised by

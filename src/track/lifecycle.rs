@@ -162,6 +162,53 @@ impl Track {
         self.kalman = kf;
     }
 
+    /// The alpha-beta update (`kalman` off) for detection box `b` in frame `t`, from `old` (the
+    /// last box projected into frame t by `h`): velocity blended with `velocity_gain`, the box
+    /// optionally smoothed towards the prediction (`box_smoothing`).
+    fn alpha_beta_update(
+        &mut self,
+        b: Ltrb,
+        old: &Ltrb,
+        t: usize,
+        h: &Homography,
+        cfg: &TrackerConfig,
+    ) {
+        let gap = (t - self.frame).max(1) as f32;
+        let (oc, nc) = (centre(old), centre(&b));
+        let v = ((nc.0 - oc.0) / gap, (nc.1 - oc.1) / gap);
+        // Carry the old velocity into frame t's coordinates (the homography's local map).
+        let c0 = centre(&self.bbox);
+        let moved = h
+            .apply(
+                (c0.0 + self.velocity.0) as f64,
+                (c0.1 + self.velocity.1) as f64,
+            )
+            .map(|p| (p.0 as f32 - oc.0, p.1 as f32 - oc.1))
+            .unwrap_or(self.velocity);
+        let g = if self.hits <= 1 {
+            1.0
+        } else {
+            cfg.velocity_gain
+        };
+        self.velocity = (moved.0 + g * (v.0 - moved.0), moved.1 + g * (v.1 - moved.1));
+        if cfg.box_smoothing > 0.0 {
+            let s = cfg.box_smoothing;
+            let pred = [
+                old[0] + moved.0,
+                old[1] + moved.1,
+                old[2] + moved.0,
+                old[3] + moved.1,
+            ];
+            let mut nb = b;
+            for k in 0..4 {
+                nb[k] = (1.0 - s) * b[k] + s * pred[k];
+            }
+            self.bbox = nb;
+        } else {
+            self.bbox = b;
+        }
+    }
+
     /// Matches the track to detection `det` (box `b`) in frame `t`; `h` is H(self.frame -> t).
     /// Updates the stabilized velocity, the box and the lifecycle (a tentative track is
     /// confirmed and takes the next identity).
@@ -174,49 +221,18 @@ impl Track {
         cfg: &TrackerConfig,
         next_id: &mut u32,
     ) {
-        let gap = (t - self.frame).max(1) as f32;
         // Where the old box lands in frame t with camera motion only: the rest is object motion.
-        if let (true, Some(old)) = (cfg.kalman, project_ltrb(h, &self.bbox)) {
-            self.kalman_update(&b, &old, t, h, cfg);
-            self.bbox = b;
-        } else if let Some(old) = project_ltrb(h, &self.bbox) {
-            let (oc, nc) = (centre(&old), centre(&b));
-            let v = ((nc.0 - oc.0) / gap, (nc.1 - oc.1) / gap);
-            // Carry the old velocity into frame t's coordinates (the homography's local map).
-            let c0 = centre(&self.bbox);
-            let moved = h
-                .apply(
-                    (c0.0 + self.velocity.0) as f64,
-                    (c0.1 + self.velocity.1) as f64,
-                )
-                .map(|p| (p.0 as f32 - oc.0, p.1 as f32 - oc.1))
-                .unwrap_or(self.velocity);
-            let g = if self.hits <= 1 {
-                1.0
-            } else {
-                cfg.velocity_gain
-            };
-            self.velocity = (moved.0 + g * (v.0 - moved.0), moved.1 + g * (v.1 - moved.1));
-            if cfg.box_smoothing > 0.0 {
-                let s = cfg.box_smoothing;
-                let pred = [
-                    old[0] + moved.0,
-                    old[1] + moved.1,
-                    old[2] + moved.0,
-                    old[3] + moved.1,
-                ];
-                let mut nb = b;
-                for k in 0..4 {
-                    nb[k] = (1.0 - s) * b[k] + s * pred[k];
-                }
-                self.bbox = nb;
-            } else {
+        match project_ltrb(h, &self.bbox) {
+            Some(old) if cfg.kalman => {
+                self.kalman_update(&b, &old, t, h, cfg);
                 self.bbox = b;
             }
-        } else {
-            self.bbox = b;
-            self.velocity = (0.0, 0.0);
-            self.kalman = BoxKalman::new(&b);
+            Some(old) => self.alpha_beta_update(b, &old, t, h, cfg),
+            None => {
+                self.bbox = b;
+                self.velocity = (0.0, 0.0);
+                self.kalman = BoxKalman::new(&b);
+            }
         }
         self.frame = t;
         self.score = det.score;
