@@ -154,7 +154,7 @@ fn green(axis: u8, time: f64, phase: f64) -> bool {
 
 /// Advances the traffic-scene vehicles ([`Motion::Traffic`]) by `dt` seconds at `time`: car
 /// following per lane, red lights stopping the first car of each queue, lane changes to
-/// overtake a slower leader. Other objects are left to [`step`].
+/// overtake a slower leader. Other objects are left to [`super::objects::step`].
 pub fn step_traffic(objects: &mut [Object], roads: &RoadGrid, time: f64, dt: f64, phase: f64) {
     let along = |o: &Object| o.x * o.heading.cos() + o.y * o.heading.sin();
     // Vehicles per road and direction, front-most first.
