@@ -6,14 +6,15 @@ use std::process::ExitCode;
 
 use anyhow::{bail, Context};
 use homview::io::detections::{read_any, DetFormat, FrameSpace};
-use homview::io::Sequence;
+use homview::io::{Replace, Sequence};
 use homview::track::TrackOptions;
 
 use super::ComputeChoice;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Sequence folders or dataset roots (a MOTChallenge split, a VisDrone-MOT split with
+    /// Video files (.mp4, .mkv, .avi, .mov, .webm, ..., read with ffmpeg; detections with
+    /// --det), sequence folders or dataset roots (a MOTChallenge split, a VisDrone-MOT split with
     /// sequences/<seq>/, a UAVDT root with <seq>/ folders); every sequence inside is tracked.
     #[arg(required = true)]
     seq_dirs: Vec<PathBuf>,
@@ -99,7 +100,18 @@ fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     Ok((i, n))
 }
 
-/// The shard from the environment of an array job, if any.
+/// "1 sequence", "3 sequences".
+fn sequences(n: usize) -> String {
+    if n == 1 {
+        "1 sequence".into()
+    } else {
+        format!("{n} sequences")
+    }
+}
+
+/// The shard from the environment of an array job, if any. Slurm ranges with a step
+/// (`--array=0-8:2`) are supported; a list (`--array=1,3,7`) is not evenly spaced and is an
+/// error asking for `--shard`.
 fn shard_from_env() -> anyhow::Result<Option<(usize, usize)>> {
     let var = |k: &str| std::env::var(k).ok().filter(|v| !v.is_empty());
     let num = |k: &str, v: String| -> anyhow::Result<usize> {
@@ -108,17 +120,32 @@ fn shard_from_env() -> anyhow::Result<Option<(usize, usize)>> {
             .with_context(|| format!("{k}={v:?} is not a whole number"))
     };
     if let (Some(id), Some(count)) = (var("SLURM_ARRAY_TASK_ID"), var("SLURM_ARRAY_TASK_COUNT")) {
-        let min = match var("SLURM_ARRAY_TASK_MIN") {
-            Some(m) => num("SLURM_ARRAY_TASK_MIN", m)?,
-            None => 0,
-        };
+        let opt = |k: &str| var(k).map(|v| num(k, v)).transpose();
+        let min = opt("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
+        let step = opt("SLURM_ARRAY_TASK_STEP")?.unwrap_or(1);
+        let max = opt("SLURM_ARRAY_TASK_MAX")?;
         let (id, count) = (
             num("SLURM_ARRAY_TASK_ID", id)?,
             num("SLURM_ARRAY_TASK_COUNT", count)?,
         );
-        let i = id.checked_sub(min).filter(|&i| i < count);
-        let i = i.with_context(|| format!("SLURM array task {id} outside {min}..{min}+{count}"))?;
-        return Ok(Some((i, count)));
+        anyhow::ensure!(
+            step > 0 && count > 0,
+            "SLURM array with step {step} and {count} tasks"
+        );
+        if let Some(max) = max {
+            anyhow::ensure!(
+                max == min + (count - 1) * step,
+                "SLURM array {min}..{max} with {count} tasks is not evenly spaced by its step \
+                 {step} (a list such as --array=1,3,7?): give each task --shard I/{count} yourself"
+            );
+        }
+        let offset = id
+            .checked_sub(min)
+            .filter(|o| o % step == 0 && o / step < count);
+        let offset = offset.with_context(|| {
+            format!("SLURM array task {id} is not one of {min}, {min}+{step}, ... ({count} tasks)")
+        })?;
+        return Ok(Some((offset / step, count)));
     }
     if let Some(idx) = var("JOB_COMPLETION_INDEX") {
         let count = var("HOMVIEW_SHARD_COUNT").context(
@@ -131,6 +158,12 @@ fn shard_from_env() -> anyhow::Result<Option<(usize, usize)>> {
         anyhow::ensure!(n > 0 && i < n, "JOB_COMPLETION_INDEX {i} outside 0..{n}");
         return Ok(Some((i, n)));
     }
+    if let Some(n) = var("HOMVIEW_SHARD_COUNT") {
+        eprintln!(
+            "homview: warning: HOMVIEW_SHARD_COUNT={n} is set but no JOB_COMPLETION_INDEX (nor a \
+             Slurm array): tracking every sequence, not a shard"
+        );
+    }
     Ok(None)
 }
 
@@ -139,11 +172,123 @@ struct Job {
     dir: PathBuf,
     seq: Sequence,
     file: String,
+    /// The detections file (or YOLO folder) and its format.
+    det: (PathBuf, DetFormat),
+    /// Outputs that existed before the run (replaced only with --force or --skip-existing).
+    existing: Vec<PathBuf>,
 }
 
-/// Checks everything that can be checked before any tracking: the output folder, results
-/// names plain and distinct, nothing overwritten without `--force`. Sequences that do not open
-/// are returned as failures (the batch carries on without them).
+impl Job {
+    /// How a write to `target` may treat a file already there: replaced with --force, or
+    /// when it was there before the run and --skip-existing resumes; else the write fails if
+    /// one appeared meanwhile (another run's results are never replaced silently).
+    fn replace(&self, a: &Args, target: &Path) -> Replace {
+        if a.force || (a.skip_existing && self.existing.iter().any(|e| e == target)) {
+            Replace::Yes
+        } else {
+            Replace::No
+        }
+    }
+}
+
+/// Fails unless `dir` can be created and written (checked before any tracking, so a bad
+/// output path does not cost a run).
+fn check_writable(dir: &Path, what: &str) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("{what} {}: cannot create it", dir.display()))?;
+    let probe = homview::io::temp_path(&dir.join(".homview-probe"), "tmp");
+    std::fs::write(&probe, b"")
+        .with_context(|| format!("{what} {}: cannot write there", dir.display()))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
+/// The same file or folder (after following links), when both exist.
+fn same_path(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    }
+}
+
+/// Where the detections of `seq` are and in which format: `--det`, else the sequence's own
+/// `det/det.txt`. A folder given for one sequence is read as YOLO labels only when it holds
+/// label files of that sequence (`N.txt` or `<seq>_N.txt`).
+fn detections_of(a: &Args, seq: &Sequence, single: bool) -> Result<(PathBuf, DetFormat), String> {
+    let Some(det) = &a.det else {
+        let format = if a.det_format == DetFormat::Auto {
+            DetFormat::Mot
+        } else {
+            a.det_format
+        };
+        return match (&seq.det_path, &seq.video) {
+            (Some(p), _) => Ok((p.clone(), format)),
+            (None, Some(_)) => Err(
+                "a video brings no detections: give them with --det FILE (MOTChallenge, \
+                 VisDrone or UAVDT columns, COCO JSON, or a folder of YOLO labels)"
+                    .into(),
+            ),
+            (None, None) => {
+                Err("no det/det.txt in this sequence folder: give detections with --det".into())
+            }
+        };
+    };
+    if !det.exists() {
+        return Err(format!("--det {}: not found", det.display()));
+    }
+    if det.is_file() {
+        return if single {
+            Ok((det.clone(), a.det_format))
+        } else {
+            Err(format!(
+                "--det {} is one file, but several sequences are tracked: give a folder of \
+                 <seq>.txt files",
+                det.display()
+            ))
+        };
+    }
+    let name = &seq.name;
+    let candidates = [
+        det.join(format!("{name}.txt")),
+        det.join(format!("{name}.json")),
+        det.join(name),
+    ];
+    if let Some(p) = candidates.into_iter().find(|p| p.exists()) {
+        return Ok((p, a.det_format));
+    }
+    if single && (a.det_format == DetFormat::Yolo || holds_yolo_labels_of(det, name)) {
+        return Ok((det.clone(), a.det_format));
+    }
+    Err(format!(
+        "--det {}: no {name}.txt, {name}.json or {name}/ for this sequence, nor YOLO labels of it \
+         ({name}_N.txt or N.txt)",
+        det.display()
+    ))
+}
+
+/// Whether `dir` holds YOLO label files of sequence `name`: `000001.txt` (labels named after
+/// image frames) or `<name>_1.txt` (ultralytics' labels of video `<name>.mp4`).
+fn holds_yolo_labels_of(dir: &Path, name: &str) -> bool {
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return false;
+    };
+    let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
+    rd.flatten().any(|e| {
+        let p = e.path();
+        let stem = p.file_stem().and_then(|s| s.to_str()).unwrap_or("");
+        p.extension().and_then(|e| e.to_str()) == Some("txt")
+            && (digits(stem)
+                || stem
+                    .strip_prefix(name)
+                    .and_then(|r| r.strip_prefix('_'))
+                    .is_some_and(digits))
+    })
+}
+
+/// Checks everything that can be checked before any tracking: the output folders writable and
+/// none of them an input, results names plain and distinct, nothing overwritten without
+/// `--force`. Sequences that do not open, or have no detections, are returned as failures (the
+/// batch carries on without them).
 fn prepare(a: &Args, dirs: &[PathBuf]) -> anyhow::Result<(Vec<Job>, Vec<String>, usize)> {
     if a.out_dir.exists() && !a.out_dir.is_dir() {
         bail!(
@@ -151,8 +296,30 @@ fn prepare(a: &Args, dirs: &[PathBuf]) -> anyhow::Result<(Vec<Job>, Vec<String>,
             a.out_dir.display()
         );
     }
-    std::fs::create_dir_all(&a.out_dir)
-        .with_context(|| format!("--out-dir {}: cannot create it", a.out_dir.display()))?;
+    check_writable(&a.out_dir, "--out-dir")?;
+    if a.visdrone {
+        check_writable(&a.out_dir.join("visdrone"), "--out-dir")?;
+    }
+    if let Some(r) = &a.render {
+        check_writable(r, "--render")?;
+    }
+    let mut outputs = vec![("--out-dir", a.out_dir.clone())];
+    if let Some(r) = &a.render {
+        outputs.push(("--render", r.clone()));
+    }
+    for (what, out) in &outputs {
+        for (input, p) in [("--det", &a.det), ("--embeddings", &a.embeddings)] {
+            if let Some(p) = p.as_ref().filter(|p| p.is_dir() && same_path(p, out)) {
+                bail!(
+                    "{what} {} is the {input} folder {}: outputs would mix with (and could \
+                     replace) the inputs; write them elsewhere",
+                    out.display(),
+                    p.display()
+                );
+            }
+        }
+    }
+    let single = dirs.len() == 1;
     let mut jobs = Vec::new();
     let mut failures = Vec::new();
     let mut skipped = 0;
@@ -175,10 +342,35 @@ fn prepare(a: &Args, dirs: &[PathBuf]) -> anyhow::Result<(Vec<Job>, Vec<String>,
                 seq.name
             );
         }
+        let det = match detections_of(a, &seq, single) {
+            Ok(d) => d,
+            Err(why) => {
+                failures.push(format!("{}: {why}", dir.display()));
+                continue;
+            }
+        };
         let mut targets = vec![a.out_dir.join(&file)];
         if a.visdrone {
             targets.push(a.out_dir.join("visdrone").join(&file));
         }
+        if let Some(r) = &a.render {
+            targets.push(r.join(format!("{}.mp4", seq.name)));
+        }
+        let mut inputs = vec![det.0.clone()];
+        inputs.extend(a.embeddings.clone());
+        inputs.extend(seq.det_path.clone());
+        for t in &targets {
+            if let Some(i) = inputs.iter().find(|i| same_path(i, t)) {
+                bail!(
+                    "{}: the output {} is the input {}: refusing to overwrite an input",
+                    dir.display(),
+                    t.display(),
+                    i.display()
+                );
+            }
+        }
+        // A sequence is done only when every output asked for is there (results without
+        // their requested video are not).
         if targets.iter().all(|t| t.exists()) && a.skip_existing {
             skipped += 1;
             continue;
@@ -191,29 +383,16 @@ fn prepare(a: &Args, dirs: &[PathBuf]) -> anyhow::Result<(Vec<Job>, Vec<String>,
                 );
             }
         }
+        let existing = targets.into_iter().filter(|t| t.exists()).collect();
         jobs.push(Job {
             dir: dir.clone(),
             seq,
             file,
+            det,
+            existing,
         });
     }
     Ok((jobs, failures, skipped))
-}
-
-/// The detections file or folder of `seq` under `--det`, if one is there.
-fn detections_path(det: &Path, seq: &Sequence, single: bool) -> Option<PathBuf> {
-    if det.is_file() {
-        return single.then(|| det.to_path_buf());
-    }
-    let candidates = [
-        det.join(format!("{}.txt", seq.name)),
-        det.join(format!("{}.json", seq.name)),
-        det.join(&seq.name),
-    ];
-    candidates
-        .into_iter()
-        .find(|p| p.exists())
-        .or_else(|| single.then(|| det.to_path_buf()))
 }
 
 /// Tracks one job; returns the line to print.
@@ -222,7 +401,6 @@ fn track_one(
     a: &Args,
     opts: &TrackOptions,
     job: &Job,
-    single: bool,
     label: &str,
     show_progress: bool,
 ) -> anyhow::Result<String> {
@@ -244,38 +422,17 @@ fn track_one(
         width: seq.width,
         height: seq.height,
     };
-    let (path, format) = match &a.det {
-        Some(det) => (
-            detections_path(det, seq, single).with_context(|| {
-                format!(
-                    "--det {}: no {1}.txt, {1}.json or {1}/ for this sequence",
-                    det.display(),
-                    seq.name
-                )
-            })?,
-            a.det_format,
-        ),
-        None => (
-            seq.det_path.clone().with_context(|| {
-                format!(
-                    "{}: no det/det.txt (give detections with --det)",
-                    job.dir.display()
-                )
-            })?,
-            if a.det_format == DetFormat::Auto {
-                DetFormat::Mot
-            } else {
-                a.det_format
-            },
-        ),
-    };
-    let (rows, chosen) = read_any(&path, format, space, a.classes.as_deref())?;
-    if a.det_format == DetFormat::Auto && a.det.is_some() {
+    let (path, format) = &job.det;
+    let (rows, chosen, why) = read_any(path, *format, space, a.classes.as_deref())?;
+    if let Some(why) = why {
         eprintln!(
-            "homview: {}: detections read as {}",
+            "homview: {}: detections read as {} ({why})",
             path.display(),
             chosen.name()
         );
+    }
+    if let Some(note) = seq.video.as_ref().and_then(|(_, info)| info.timing_note()) {
+        eprintln!("homview: {}: {note}", job.dir.display());
     }
     let notes = rows.report(&path);
     let bar = if show_progress {
@@ -294,16 +451,19 @@ fn track_one(
         eprintln!("homview: warning: {note}");
     }
     let out = a.out_dir.join(&job.file);
-    homview::io::write_mot_results(&out, &rows)?;
+    homview::io::write_mot_results_as(&out, &rows, job.replace(a, &out))?;
     if a.visdrone {
-        homview::io::write_visdrone_results(&a.out_dir.join("visdrone").join(&job.file), &rows)?;
+        let vd = a.out_dir.join("visdrone").join(&job.file);
+        homview::io::write_visdrone_results_as(&vd, &rows, job.replace(a, &vd))?;
     }
+    let mut rendered = String::new();
     if let Some(dir) = &a.render {
         let video = dir.join(format!("{}.mp4", seq.name));
         homview::render::render_sequence(seq, &rows, &s.homographies, 30, &video)?;
+        rendered = format!(", rendered -> {}", video.display());
     }
     Ok(format!(
-        "{label} {}: {} frames in {:.2} s ({:.1} fps, decoding included), {} tracks, {} homography fallbacks; ms/frame: decode wait {:.2}, homography {:.2}, appearance {:.2}, hmf {:.2}, assign {:.2} -> {}",
+        "{label} {}: {} frames in {:.2} s ({:.1} fps, decoding included), {} tracks, {} homography fallbacks; ms/frame: decode wait {:.2}, homography {:.2}, appearance {:.2}, hmf {:.2}, assign {:.2} -> {}{rendered}",
         seq.name, s.frames, s.seconds, s.fps(), s.tracks, s.fallbacks, s.ms_decode, s.ms_homography, s.ms_appearance, s.ms_hmf, s.ms_assign, out.display()
     ))
 }
@@ -347,10 +507,10 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
         let (layout, seqs) = homview::io::dataset::expand(p)?;
         if layout != homview::io::dataset::Layout::Sequence {
             eprintln!(
-                "homview: {}: {} with {} sequences",
+                "homview: {}: {} with {}",
                 p.display(),
                 layout.name(),
-                seqs.len()
+                sequences(seqs.len())
             );
         }
         dirs.extend(seqs);
@@ -361,11 +521,15 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
     };
     if let Some((i, n)) = shard {
         dirs = homview::io::dataset::shard(&dirs, i, n);
-        eprintln!("homview: shard {i}/{n}: {} sequences", dirs.len());
+        eprintln!("homview: shard {i}/{n}: {}", sequences(dirs.len()));
     }
     let (jobs, mut failures, skipped) = prepare(&a, &dirs)?;
     if skipped > 0 {
-        eprintln!("homview: {skipped} sequences already have results (--skip-existing)");
+        eprintln!(
+            "homview: {} already {} results (--skip-existing)",
+            sequences(skipped),
+            if skipped == 1 { "has" } else { "have" }
+        );
     }
     let compute = choice.open()?;
     let opts = TrackOptions {
@@ -374,7 +538,6 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
         use_fhe: !a.no_fhe,
         embeddings: None,
     };
-    let single = jobs.len() == 1 && dirs.len() == 1;
     let mut totals = (0usize, 0f64);
     let started = std::time::Instant::now();
     let workers = worker_count(&a, &jobs);
@@ -389,7 +552,7 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
                     return;
                 };
                 let label = format!("[{}/{}]", k + 1, jobs.len());
-                let r = track_one(&compute, &a, &opts, job, single, &label, workers == 1);
+                let r = track_one(&compute, &a, &opts, job, &label, workers == 1);
                 let mut d = done.lock().unwrap_or_else(|p| p.into_inner());
                 match r {
                     Ok(line) => {
@@ -420,9 +583,9 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     eprintln!(
-        "homview: {} of {} sequences failed:",
+        "homview: {} of {} failed:",
         failures.len(),
-        dirs.len()
+        sequences(dirs.len())
     );
     for f in &failures {
         eprintln!("  {f}");

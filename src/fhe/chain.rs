@@ -8,6 +8,7 @@ use std::collections::VecDeque;
 use crate::geometry::Homography;
 
 /// H(a -> b) between any two frames of a sliding window of frames.
+#[derive(Clone)]
 pub struct HomographyChain {
     /// Frame index of `cum[0]`.
     first: usize,

@@ -105,6 +105,23 @@ pub(super) fn ms_since(t0: Instant) -> f64 {
     t0.elapsed().as_secs_f64() * 1e3
 }
 
+/// A new key frame found online, made the anchor only by [`FheEngine::commit`] once the rest of
+/// the frame's work succeeded (so a failed frame can be rolled back).
+pub(super) struct DeferredAnchor {
+    pub index: usize,
+    pub features: crate::features::Features,
+    pub points: Vec<crate::geometry::dlt::Point>,
+    pub step: Homography,
+}
+
+/// Online FHE's state before a frame, for [`FheEngine::rollback`].
+#[derive(Clone, Copy)]
+pub struct FheCheckpoint {
+    motion: Motion,
+    retry: Option<bool>,
+    prediction_good: bool,
+}
+
 /// Frame-by-frame FHE. Push frames in order; frames come out (in order) once their homography
 /// is known: at once online, at the next key frame offline.
 pub struct FheEngine<'a> {
@@ -113,6 +130,9 @@ pub struct FheEngine<'a> {
     /// Offline: the frames of the open interval, oldest first.
     pub(super) pending: Vec<Pending>,
     pub(super) motion: Motion,
+    /// With [`Self::defer_anchors`]: the key frame of the last push, until [`Self::commit`].
+    pub(super) deferred: Option<DeferredAnchor>,
+    defer: bool,
 }
 
 impl<'a> FheEngine<'a> {
@@ -123,6 +143,68 @@ impl<'a> FheEngine<'a> {
             state: KeyState::Start,
             pending: Vec::new(),
             motion: Motion::reset(),
+            deferred: None,
+            defer: false,
+        }
+    }
+
+    /// From now on a new key frame becomes the anchor only at [`Self::commit`], so the caller
+    /// can [`Self::rollback`] a frame whose later work failed (the live tracker does).
+    pub fn defer_anchors(&mut self) {
+        self.defer = true;
+    }
+
+    /// Anchors the new key frame now, or leaves it for [`Self::commit`] (see
+    /// [`Self::defer_anchors`]).
+    pub(super) fn anchor_or_defer(
+        &mut self,
+        index: usize,
+        rgba: &[u32],
+        features: crate::features::Features,
+        points: Vec<crate::geometry::dlt::Point>,
+        step: Homography,
+    ) -> Result<(), GpuError> {
+        if !self.defer {
+            return self.anchor(index, rgba, features, points, step);
+        }
+        self.deferred = Some(DeferredAnchor {
+            index,
+            features,
+            points,
+            step,
+        });
+        Ok(())
+    }
+
+    /// The state before the next push, to go back to with [`Self::rollback`].
+    pub fn checkpoint(&self) -> FheCheckpoint {
+        FheCheckpoint {
+            motion: self.motion,
+            retry: match &self.state {
+                KeyState::Start => None,
+                KeyState::Anchored { retry, .. } => Some(*retry),
+            },
+            prediction_good: self.measurer.prediction_good(),
+        }
+    }
+
+    /// Forgets the last online push (its key frame, if it found one, is not anchored); needs
+    /// [`Self::defer_anchors`].
+    pub fn rollback(&mut self, c: FheCheckpoint) {
+        self.deferred = None;
+        self.motion = c.motion;
+        if let (KeyState::Anchored { retry, .. }, Some(r)) = (&mut self.state, c.retry) {
+            *retry = r;
+        }
+        self.measurer.set_prediction_good(c.prediction_good);
+    }
+
+    /// Makes the key frame found by the last push (frame `rgba`) the anchor, with
+    /// [`Self::defer_anchors`]; a no-op without a new key frame.
+    pub fn commit(&mut self, rgba: &[u32]) -> Result<(), GpuError> {
+        match self.deferred.take() {
+            Some(d) => self.anchor(d.index, rgba, d.features, d.points, d.step),
+            None => Ok(()),
         }
     }
 
@@ -159,7 +241,7 @@ impl<'a> FheEngine<'a> {
         let t0 = Instant::now();
         if let KeyState::Start = self.state {
             let f = self.measurer.features(&rgba, &boxes)?;
-            self.anchor(index, &rgba, f, Vec::new(), Homography::identity())?;
+            self.anchor_or_defer(index, &rgba, f, Vec::new(), Homography::identity())?;
             let ms = ms_since(t0);
             let first = Homography::identity();
             let e = self

@@ -44,7 +44,7 @@ impl Source {
 }
 
 /// Diagnostics of one frame's homography.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Copy, Debug, serde::Serialize)]
 pub struct FrameDiag {
     /// 1-based frame number.
     pub frame: u32,

@@ -80,6 +80,16 @@ impl<'a> Measurer<'a> {
         }
     }
 
+    /// Whether the last guided search landed near its prediction (online state).
+    pub fn prediction_good(&self) -> bool {
+        self.prediction_good
+    }
+
+    /// Puts back [`Self::prediction_good`] (online rollback).
+    pub fn set_prediction_good(&mut self, good: bool) {
+        self.prediction_good = good;
+    }
+
     /// The tracking level: the configured one, or a finer one on small frames.
     fn level(&self) -> usize {
         let mut l = self.cfg.level;

@@ -22,7 +22,7 @@ pub mod sequence;
 
 pub use chain::HomographyChain;
 pub use config::{FheConfig, Interp, Mode};
-pub use engine::FheEngine;
+pub use engine::{FheCheckpoint, FheEngine};
 pub use frame::{Emitted, FrameDiag, Source};
 pub use keyframe::{Estimate, HeConfig, KeyframeEstimator};
 pub use sequence::{run_sequence, FheError, FheStats, SequenceFhe};

@@ -54,7 +54,7 @@ impl FheEngine<'_> {
                 let emitted = self
                     .motion
                     .emit(index, h, source, e.inliers, ms, rgba, boxes);
-                self.anchor(index, &emitted.rgba, f, inliers, new_step)?;
+                self.anchor_or_defer(index, &emitted.rgba, f, inliers, new_step)?;
                 return Ok(vec![emitted]);
             }
             // Derive this frame; the key estimate is tried again at the next.

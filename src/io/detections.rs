@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use super::error::read_text;
-use super::mot::{box_fields, frame_field, int_field, Rows, MAX_BOX_COORD};
+use super::mot::{box_fields, class_field, frame_field, int_field, Rows, MAX_BOX_COORD};
 use super::{field, split_lines, IoError, ParseError};
 use crate::detection::Detection;
 use crate::geometry::BoxLTWH;
@@ -58,38 +58,95 @@ pub struct FrameSpace {
     pub height: u32,
 }
 
-/// Guesses the format of `path`: a folder is YOLO, `.json` is COCO; text files by their columns
-/// (9 columns: UAVDT; 10 with small integers in the last two: VisDrone; else MOT).
-pub fn sniff(path: &Path) -> Result<DetFormat, IoError> {
+/// Guesses the format of `path`: a folder is YOLO, `.json` is COCO; text files by their columns.
+/// MOTChallenge is the default, because its columns are what `det.txt` files hold; another
+/// format is chosen only when the values prove it (a MOTChallenge score or visibility cannot be
+/// what they are). Returns the format and why it was chosen, in words.
+pub fn sniff(path: &Path) -> Result<(DetFormat, String), IoError> {
     if path.is_dir() {
-        return Ok(DetFormat::Yolo);
+        return Ok((
+            DetFormat::Yolo,
+            "a folder of per-frame YOLO label files".into(),
+        ));
     }
     if path.extension().and_then(|e| e.to_str()) == Some("json") {
-        return Ok(DetFormat::Coco);
+        return Ok((DetFormat::Coco, "a .json file".into()));
     }
     let text = read_text(path)?;
-    let Some((_, parts)) = split_lines(&text).next() else {
-        return Ok(DetFormat::Mot);
+    let rows: Vec<Vec<&str>> = split_lines(&text).map(|(_, p)| p).collect();
+    let Some(first) = rows.first() else {
+        return Ok((DetFormat::Mot, "empty file".into()));
     };
-    let small = |s: &str| matches!(s.trim(), "0" | "1" | "2");
-    Ok(match parts.len() {
-        9 => DetFormat::Uavdt,
-        10 if small(parts[8]) && small(parts[9]) => DetFormat::Visdrone,
-        _ => DetFormat::Mot,
-    })
+    let int = |s: &str| s.trim().parse::<f64>().ok().filter(|v| v.fract() == 0.0);
+    let columns = first.len();
+    let same_width = rows.iter().all(|r| r.len() == columns);
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+    if columns == 9 && same_width {
+        // UAVDT: out-of-view 1-3, occlusion 1-4, category 1-3, all whole numbers. MOTChallenge's
+        // 9-column det.txt: score, class, visibility in [0, 1]. A category of 2 or 3 in the last
+        // column is no visibility.
+        let uavdt_row = |r: &Vec<&str>| {
+            let v: Vec<Option<f64>> = r[6..9].iter().map(|s| int(s)).collect();
+            matches!(v[0], Some(x) if (1.0..=3.0).contains(&x))
+                && matches!(v[1], Some(x) if (1.0..=4.0).contains(&x))
+                && matches!(v[2], Some(x) if (1.0..=3.0).contains(&x))
+        };
+        let all_uavdt = rows.iter().all(uavdt_row);
+        let proof = rows.iter().any(|r| int(r[8]).is_some_and(|c| c >= 2.0));
+        if all_uavdt && (proof || name.contains("_gt")) {
+            return Ok((
+                DetFormat::Uavdt,
+                "9 columns whose last three are UAVDT's out-of-view, occlusion and category \
+                 codes on every line (a category above 1 is no MOTChallenge visibility)"
+                    .into(),
+            ));
+        }
+        return Ok((
+            DetFormat::Mot,
+            format!(
+                "9 columns read as MOTChallenge frame,id,left,top,width,height,score,class,visibility \
+                 (column 7 is {:?}; UAVDT would need its integer codes on every line)",
+                first[6]
+            ),
+        ));
+    }
+    if columns == 10 && same_width {
+        // VisDrone: category 0-11 and truncation / occlusion levels 0-2 on every line;
+        // MOTChallenge's 10 columns end in -1,-1,-1 (or 3D coordinates).
+        let level = |s: &str| int(s).is_some_and(|v| (0.0..=2.0).contains(&v));
+        let visdrone = rows.iter().all(|r| {
+            level(r[8]) && level(r[9]) && int(r[7]).is_some_and(|c| (0.0..=11.0).contains(&c))
+        });
+        if visdrone {
+            return Ok((
+                DetFormat::Visdrone,
+                "10 columns ending in VisDrone's category, truncation and occlusion codes on \
+                 every line"
+                    .into(),
+            ));
+        }
+    }
+    Ok((
+        DetFormat::Mot,
+        format!("{columns} columns, read as MOTChallenge frame,id,left,top,width,height,score,..."),
+    ))
 }
 
 /// Reads detections of one sequence in `format` (`Auto` sniffs) and returns them with the
-/// format used. Only classes in `classes` are kept when it is given.
+/// format used and, when it was sniffed, why. Only classes in `classes` are kept when it is
+/// given.
 pub fn read_any(
     path: &Path,
     format: DetFormat,
     space: FrameSpace,
     classes: Option<&[i32]>,
-) -> Result<(Rows<Detection>, DetFormat), IoError> {
-    let format = match format {
-        DetFormat::Auto => sniff(path)?,
-        f => f,
+) -> Result<(Rows<Detection>, DetFormat, Option<String>), IoError> {
+    let (format, why) = match format {
+        DetFormat::Auto => {
+            let (f, why) = sniff(path)?;
+            (f, Some(why))
+        }
+        f => (f, None),
     };
     let mut rows = match format {
         DetFormat::Auto | DetFormat::Mot => super::read_detections(path, Some(space.frames))?,
@@ -101,7 +158,7 @@ pub fn read_any(
     if let Some(keep) = classes {
         rows.rows.retain(|d| keep.contains(&d.class));
     }
-    Ok((rows, format))
+    Ok((rows, format, why))
 }
 
 fn push_checked(out: &mut Rows<Detection>, line: usize, d: Detection) {
@@ -125,7 +182,7 @@ fn read_visdrone(path: &Path, space: FrameSpace) -> Result<Rows<Detection>, IoEr
         let frame = frame_field(&parts, path, line, Some(space.frames))?;
         let bbox = box_fields(&parts, path, line)?;
         let score: f32 = field(&parts, 6, "score", path, line)?;
-        let class = int_field(&parts, 7, "category", path, line)? as i32;
+        let class = class_field(&parts, 7, "category", path, line)?;
         if !score.is_finite() {
             return Err(bad(path, line, "score", "not a finite number".into()).into());
         }
@@ -192,6 +249,9 @@ fn number_in_name(p: &Path) -> Option<u64> {
     stem[start..end].parse().ok()
 }
 
+/// How far outside [0, 1] a YOLO coordinate may be (rounding by the writer).
+const YOLO_TOLERANCE: f64 = 0.01;
+
 fn read_yolo(dir: &Path, space: FrameSpace) -> Result<Rows<Detection>, IoError> {
     let mut files: Vec<(u64, PathBuf)> = Vec::new();
     for e in std::fs::read_dir(dir).map_err(|e| IoError::file(dir, e))? {
@@ -228,16 +288,21 @@ fn read_yolo(dir: &Path, space: FrameSpace) -> Result<Rows<Detection>, IoError> 
         }
         let text = read_text(&p)?;
         for (line, parts) in split_lines(&text) {
-            let class = int_field(&parts, 0, "class", &p, line)? as i32;
+            let class = class_field(&parts, 0, "class", &p, line)?;
             let mut v = [0f64; 4];
             for (k, name) in ["cx", "cy", "w", "h"].iter().enumerate() {
                 let x: f64 = field(&parts, 1 + k, name, &p, line)?;
-                if !x.is_finite() || x.abs() > MAX_BOX_COORD / 1e3 || (k >= 2 && x < 0.0) {
+                // Normalised to the image: 0 to 1, with a little room for rounding.
+                let lo = if k >= 2 { 0.0 } else { -YOLO_TOLERANCE };
+                if !x.is_finite() || x < lo || x > 1.0 + YOLO_TOLERANCE {
                     return Err(bad(
                         &p,
                         line,
                         name,
-                        format!("expected a normalised coordinate (0 to 1), got {x}"),
+                        format!(
+                            "expected a coordinate normalised to the image (0 to 1), got {x} \
+                             (labels in pixels? YOLO labels divide by the image size)"
+                        ),
                     )
                     .into());
                 }
@@ -274,15 +339,46 @@ fn read_yolo(dir: &Path, space: FrameSpace) -> Result<Rows<Detection>, IoError> 
     Ok(out)
 }
 
+/// COCO's `images` table as image id -> frame number (the number in each `file_name`).
+fn coco_images(
+    path: &Path,
+    images: Option<&serde_json::Value>,
+) -> Result<Option<std::collections::HashMap<u64, u64>>, IoError> {
+    let Some(images) = images else {
+        return Ok(None);
+    };
+    let list = images
+        .as_array()
+        .ok_or_else(|| IoError::invalid(path, "images must be a list"))?;
+    let mut table = std::collections::HashMap::new();
+    for (i, im) in list.iter().enumerate() {
+        let at = |m: &str| IoError::invalid(path, format!("image {}: {m}", i + 1));
+        let id = im
+            .get("id")
+            .and_then(|v| v.as_u64())
+            .ok_or_else(|| at("needs a whole-number id"))?;
+        let frame = im
+            .get("file_name")
+            .and_then(|f| f.as_str())
+            .and_then(|f| number_in_name(Path::new(f)))
+            .ok_or_else(|| at("file_name must hold the frame number (000001.jpg)"))?;
+        if table.insert(id, frame).is_some() {
+            return Err(at(&format!("id {id} twice")));
+        }
+    }
+    Ok(Some(table))
+}
+
 fn read_coco(path: &Path, space: FrameSpace) -> Result<Rows<Detection>, IoError> {
     let text = read_text(path)?;
     let value: serde_json::Value = serde_json::from_str(&text)
         .map_err(|e| IoError::invalid(path, format!("not JSON: {e}")))?;
-    // A bare list, or COCO results under "annotations".
-    let list = match &value {
-        serde_json::Value::Array(a) => a,
+    // A bare list, or COCO's {images, annotations}: then image_id is looked up in the images
+    // table, whose file_name holds the frame number (ids are often not frame numbers).
+    let (list, images) = match &value {
+        serde_json::Value::Array(a) => (a, None),
         serde_json::Value::Object(o) => match o.get("annotations") {
-            Some(serde_json::Value::Array(a)) => a,
+            Some(serde_json::Value::Array(a)) => (a, coco_images(path, o.get("images"))?),
             _ => return Err(IoError::invalid(path, "expected a list of detections")),
         },
         _ => return Err(IoError::invalid(path, "expected a list of detections")),
@@ -291,11 +387,19 @@ fn read_coco(path: &Path, space: FrameSpace) -> Result<Rows<Detection>, IoError>
     for (i, d) in list.iter().enumerate() {
         let entry = i + 1;
         let at = |message: String| IoError::invalid(path, format!("detection {entry}: {message}"));
-        let frame = match (d.get("image_id"), d.get("file_name")) {
-            (Some(id), _) => id
+        let frame = match (d.get("image_id"), d.get("file_name"), &images) {
+            (Some(id), _, Some(table)) => {
+                let id = id
+                    .as_u64()
+                    .ok_or_else(|| at("image_id must be a whole number".into()))?;
+                *table
+                    .get(&id)
+                    .ok_or_else(|| at(format!("image_id {id} is not in the file's images table")))?
+            }
+            (Some(id), _, None) => id
                 .as_u64()
                 .ok_or_else(|| at("image_id must be a whole number".into()))?,
-            (None, Some(f)) => f
+            (None, Some(f), _) => f
                 .as_str()
                 .and_then(|s| number_in_name(Path::new(s)))
                 .ok_or_else(|| at("file_name must hold the frame number".into()))?,

@@ -64,9 +64,64 @@ impl IoError {
     }
 }
 
-/// Reads a whole text file, naming it in the error; a UTF-8 byte-order mark is dropped.
+/// Largest input file HomView reads whole (detections, annotations, results, images): 4 GiB.
+/// Far beyond any real sequence's files; `/dev/zero` or a runaway file stops here, not in the
+/// out-of-memory killer.
+pub const MAX_INPUT_BYTES: u64 = 4 << 30;
+
+/// Reads a whole regular file, naming it in the error. FIFOs, devices and sockets are refused
+/// (a FIFO would hang the run, `/dev/zero` fill the memory), and so is a file over
+/// [`MAX_INPUT_BYTES`].
+pub(crate) fn read_bytes(path: &std::path::Path) -> Result<Vec<u8>, IoError> {
+    use std::io::Read;
+    let meta = std::fs::metadata(path).map_err(|e| IoError::file(path, e))?;
+    if meta.is_dir() {
+        return Err(IoError::invalid(path, "is a folder, expected a file"));
+    }
+    if !meta.is_file() {
+        return Err(IoError::invalid(
+            path,
+            "not a regular file (a FIFO, device or socket): HomView reads inputs only from regular files",
+        ));
+    }
+    if meta.len() > MAX_INPUT_BYTES {
+        return Err(IoError::invalid(
+            path,
+            format!(
+                "{} bytes: larger than the {} bytes HomView reads from one input file",
+                meta.len(),
+                MAX_INPUT_BYTES
+            ),
+        ));
+    }
+    let file = std::fs::File::open(path).map_err(|e| IoError::file(path, e))?;
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    // `take` bounds a file that grows while it is read.
+    file.take(MAX_INPUT_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| IoError::file(path, e))?;
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
+        return Err(IoError::invalid(
+            path,
+            format!("grew past the {MAX_INPUT_BYTES} bytes HomView reads from one input file"),
+        ));
+    }
+    Ok(bytes)
+}
+
+/// Reads a whole text file (a regular file, see [`read_bytes`]), naming it in the error; a
+/// UTF-8 byte-order mark is dropped.
 pub(crate) fn read_text(path: &std::path::Path) -> Result<String, IoError> {
-    let text = std::fs::read_to_string(path).map_err(|e| IoError::file(path, e))?;
+    let bytes = read_bytes(path)?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        IoError::invalid(
+            path,
+            format!(
+                "not UTF-8 text (invalid byte at offset {})",
+                e.utf8_error().valid_up_to()
+            ),
+        )
+    })?;
     Ok(match text.strip_prefix('\u{feff}') {
         Some(rest) => rest.to_string(),
         None => text,

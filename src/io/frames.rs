@@ -31,7 +31,7 @@ pub fn decode_image(
     path: &std::path::Path,
     expect: Option<(u32, u32)>,
 ) -> Result<LoadedFrame, IoError> {
-    let bytes = std::fs::read(path).map_err(|e| IoError::file(path, e))?;
+    let bytes = super::error::read_bytes(path)?;
     let format = image::ImageFormat::from_path(path)
         .or_else(|_| image::guess_format(&bytes))
         .map_err(|e| IoError::Image {

@@ -17,7 +17,10 @@ pub use error::{IoError, ParseError};
 pub use frames::{FramePrefetcher, LoadedFrame};
 pub use mot::{homography_txt, read_detections, read_gt, read_homography_txt, read_results, GtBox};
 pub use sequence::{SeqInfo, Sequence};
-pub use write::{results_file_name, write_atomic, write_mot_results, write_visdrone_results};
+pub use write::{
+    results_file_name, temp_path, write_atomic, write_atomic_as, write_mot_results,
+    write_mot_results_as, write_visdrone_results, write_visdrone_results_as, Replace,
+};
 
 /// Parses one comma-separated field; the error names file, line and field.
 pub(crate) fn field<T: std::str::FromStr>(

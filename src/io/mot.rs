@@ -97,6 +97,49 @@ pub(crate) fn int_field(
     Ok(v as i64)
 }
 
+/// A class (or flag) column: an integer that fits HomView's 32-bit class ids. A value such as
+/// 4294967297 is an error, never wrapped to another class.
+pub(crate) fn class_field(
+    parts: &[&str],
+    i: usize,
+    name: &'static str,
+    file: &Path,
+    line: usize,
+) -> Result<i32, ParseError> {
+    let v = int_field(parts, i, name, file, line)?;
+    i32::try_from(v).map_err(|_| ParseError {
+        file: file.to_path_buf(),
+        line,
+        field: name,
+        message: format!(
+            "expected an integer from {} to {}, got {v}",
+            i32::MIN,
+            i32::MAX
+        ),
+    })
+}
+
+/// A number column that must be finite (a score, a visibility).
+fn finite_field(
+    parts: &[&str],
+    i: usize,
+    name: &'static str,
+    file: &Path,
+    line: usize,
+    default: f32,
+) -> Result<f32, ParseError> {
+    let v: f32 = opt_field(parts, i, name, file, line, default)?;
+    if !v.is_finite() {
+        return Err(ParseError {
+            file: file.to_path_buf(),
+            line,
+            field: name,
+            message: format!("expected a finite number, got {v}"),
+        });
+    }
+    Ok(v)
+}
+
 /// The identity column of annotation formats that mark ignored regions with id -1 (VisDrone,
 /// UAVDT): -1 or an integer that fits 32 bits; -1 reads as 0.
 pub(crate) fn annotation_id(parts: &[&str], file: &Path, line: usize) -> Result<u32, ParseError> {
@@ -251,7 +294,7 @@ pub fn read_detections(path: &Path, seq_len: Option<u32>) -> Result<Rows<Detecti
             .into());
         }
         let class = if parts.len() > 7 {
-            int_field(&parts, 7, "class", path, line)? as i32
+            class_field(&parts, 7, "class", path, line)?
         } else {
             -1
         };
@@ -282,16 +325,16 @@ pub fn read_gt(path: &Path, seq_len: Option<u32>) -> Result<Rows<GtBox>, IoError
         let id = id_field(&parts, path, line, "ground-truth")?;
         let bbox = box_fields(&parts, path, line)?;
         let flag = if parts.len() > 6 {
-            field::<f64>(&parts, 6, "flag", path, line)? as i32
+            class_field(&parts, 6, "flag", path, line)?
         } else {
             1
         };
         let class = if parts.len() > 7 {
-            field::<f64>(&parts, 7, "class", path, line)? as i32
+            class_field(&parts, 7, "class", path, line)?
         } else {
             -1
         };
-        let visibility: f32 = opt_field(&parts, 8, "visibility", path, line, 1.0)?;
+        let visibility = finite_field(&parts, 8, "visibility", path, line, 1.0)?;
         out.rows.push(GtBox {
             frame,
             id,
@@ -313,9 +356,9 @@ pub fn read_results(path: &Path, seq_len: Option<u32>) -> Result<Rows<TrackRow>,
         let frame = frame_field(&parts, path, line, seq_len)?;
         let id = id_field(&parts, path, line, "track")?;
         let bbox = box_fields(&parts, path, line)?;
-        let score: f32 = opt_field(&parts, 6, "score", path, line, 1.0)?;
+        let score = finite_field(&parts, 6, "score", path, line, 1.0)?;
         let class = if parts.len() > 7 {
-            field::<f64>(&parts, 7, "class", path, line)? as i32
+            class_field(&parts, 7, "class", path, line)?
         } else {
             -1
         };

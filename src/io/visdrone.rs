@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use super::error::read_text;
-use super::mot::{annotation_id, box_fields, frame_field, int_field, GtBox, Rows};
+use super::mot::{annotation_id, box_fields, class_field, frame_field, int_field, GtBox, Rows};
 use super::{split_lines, IoError};
 
 /// Visibility implied by VisDrone's occlusion level (0 none, 1 partial 1-50%, 2 heavy 50-100%).
@@ -28,8 +28,8 @@ pub fn read_annotations(path: &Path) -> Result<Rows<GtBox>, IoError> {
         let frame = frame_field(&parts, path, line, None)?;
         let id = annotation_id(&parts, path, line)?;
         let bbox = box_fields(&parts, path, line)?;
-        let flag = num(6, "score")? as i32;
-        let class = num(7, "category")? as i32;
+        let flag = class_field(&parts, 6, "score", path, line)?;
+        let class = class_field(&parts, 7, "category", path, line)?;
         let occlusion = if parts.len() > 9 {
             num(9, "occlusion")?
         } else {

@@ -39,9 +39,38 @@ pub fn process_alive(pid: u32) -> bool {
     !proc.is_dir() || proc.join(pid.to_string()).exists()
 }
 
-/// Removes `.<name>.<pid>.tmp` files in `dir` left by killed HomView processes (this naming
-/// is ours; a file of a live process is left alone).
+/// The temporary name beside `path` that this process writes before renaming into place:
+/// `.<name>.<pid>.tmp`, or `.<name>.<pid>.<suffix>` (`partial.mp4` for a video ffmpeg must
+/// recognise by its extension). One name per process, so concurrent runs never share one.
+pub fn temp_path(path: &Path, suffix: &str) -> std::path::PathBuf {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    dir.join(format!(".{name}.{}.{suffix}", std::process::id()))
+}
+
+/// Removes `.<name>.<pid>.<suffix>` files in `dir` left by killed HomView processes (this
+/// naming is ours; a file of a live process is left alone).
+pub fn remove_stale_temp_files_of(path: &Path, suffix: &str) {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    if let Some(name) = path.file_name() {
+        remove_stale(dir, &name.to_string_lossy(), suffix);
+    }
+}
+
 fn remove_stale_temp_files(dir: &Path, name: &str) {
+    remove_stale(dir, name, "tmp")
+}
+
+fn remove_stale(dir: &Path, name: &str, suffix: &str) {
     let Ok(rd) = std::fs::read_dir(dir) else {
         return;
     };
@@ -50,7 +79,7 @@ fn remove_stale_temp_files(dir: &Path, name: &str) {
         let file = e.file_name().to_string_lossy().into_owned();
         let Some(pid) = file
             .strip_prefix(&prefix)
-            .and_then(|r| r.strip_suffix(".tmp"))
+            .and_then(|r| r.strip_suffix(&format!(".{suffix}")))
             .and_then(|p| p.parse::<u32>().ok())
         else {
             continue;
@@ -64,6 +93,22 @@ fn remove_stale_temp_files(dir: &Path, name: &str) {
 /// Writes `contents` to `path` through a temporary file and a rename; stale temporary files of
 /// killed runs for the same target are removed.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<(), IoError> {
+    write_atomic_as(path, contents, Replace::Yes)
+}
+
+/// Whether a write may replace a file that exists.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Replace {
+    /// Replace it (`--force`).
+    Yes,
+    /// Fail if it exists when the new file is put in place, even if it appeared while the
+    /// work ran (another run's results are never replaced silently).
+    No,
+}
+
+/// As [`write_atomic`]; with [`Replace::No`] the temporary file is linked into place, which
+/// fails when `path` exists (an exclusive create: no check-then-write race).
+pub fn write_atomic_as(path: &Path, contents: &[u8], replace: Replace) -> Result<(), IoError> {
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
@@ -78,10 +123,20 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<(), IoError> {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(contents)?;
         f.sync_all()?;
-        std::fs::rename(&tmp, path)
+        match replace {
+            Replace::Yes => std::fs::rename(&tmp, path),
+            Replace::No => std::fs::hard_link(&tmp, path).and_then(|()| std::fs::remove_file(&tmp)),
+        }
     })();
     if let Err(e) = result {
         let _ = std::fs::remove_file(&tmp);
+        if e.kind() == std::io::ErrorKind::AlreadyExists {
+            return Err(IoError::invalid(
+                path,
+                "exists (it appeared while this run worked: another run?); left as it is \
+                 (pass --force to replace results files)",
+            ));
+        }
         return Err(IoError::file(path, e));
     }
     remove_stale_temp_files(dir, &name);
@@ -139,12 +194,30 @@ pub fn mot_results_text(rows: &[TrackRow]) -> String {
 
 /// Writes MOTChallenge results (`frame,id,left,top,width,height,score,-1,-1,-1`) atomically (a temporary file, then a rename).
 pub fn write_mot_results(path: &Path, rows: &[TrackRow]) -> Result<(), IoError> {
+    write_mot_results_as(path, rows, Replace::Yes)
+}
+
+/// As [`write_mot_results`], replacing an existing file only with [`Replace::Yes`].
+pub fn write_mot_results_as(
+    path: &Path,
+    rows: &[TrackRow],
+    replace: Replace,
+) -> Result<(), IoError> {
     check_finite(path, rows)?;
-    write_atomic(path, mot_results_text(rows).as_bytes())
+    write_atomic_as(path, mot_results_text(rows).as_bytes(), replace)
 }
 
 /// VisDrone-MOT results: `frame,id,left,top,width,height,score,category,-1,-1`.
 pub fn write_visdrone_results(path: &Path, rows: &[TrackRow]) -> Result<(), IoError> {
+    write_visdrone_results_as(path, rows, Replace::Yes)
+}
+
+/// As [`write_visdrone_results`], replacing an existing file only with [`Replace::Yes`].
+pub fn write_visdrone_results_as(
+    path: &Path,
+    rows: &[TrackRow],
+    replace: Replace,
+) -> Result<(), IoError> {
     check_finite(path, rows)?;
     let mut s = String::with_capacity(rows.len() * 40);
     for r in rows {
@@ -160,5 +233,5 @@ pub fn write_visdrone_results(path: &Path, rows: &[TrackRow]) -> Result<(), IoEr
             r.class
         ));
     }
-    write_atomic(path, s.as_bytes())
+    write_atomic_as(path, s.as_bytes(), replace)
 }

@@ -302,13 +302,16 @@ impl FrameSink {
             if let Some(d) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
                 std::fs::create_dir_all(d).map_err(|e| IoError::file(d, e))?;
             }
-            let tmp = out.with_extension("partial.mp4");
+            // A name of this process's own: concurrent renders never share a temporary file, and
+            // those of killed runs are removed.
+            crate::io::write::remove_stale_temp_files_of(out, "partial.mp4");
+            let tmp = crate::io::temp_path(out, "partial.mp4");
             let child = std::process::Command::new("ffmpeg")
                 .args(["-v", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s"])
                 .arg(format!("{width}x{height}"))
                 .args(["-r", &format!("{fps}"), "-i", "-", "-c:v", "libx264", "-pix_fmt", "yuv420p"])
                 .args(["-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2"])
-                .arg(&tmp)
+                .arg(crate::io::video::ffmpeg_input(&tmp))
                 .stdin(std::process::Stdio::piped())
                 .spawn()
                 .map_err(|e| {
@@ -342,6 +345,15 @@ impl FrameSink {
         }
     }
 
+    /// Gives up the output: ffmpeg is stopped and the temporary video removed.
+    pub fn abort(self) {
+        if let FrameSink::Mp4(mut child, out) = self {
+            let _ = child.kill();
+            let _ = child.wait();
+            let _ = std::fs::remove_file(crate::io::temp_path(&out, "partial.mp4"));
+        }
+    }
+
     /// Completes the output (waits for ffmpeg and renames the video into place).
     pub fn finish(self) -> Result<(), crate::io::IoError> {
         use crate::io::IoError;
@@ -350,7 +362,7 @@ impl FrameSink {
             FrameSink::Mp4(mut child, out) => {
                 drop(child.stdin.take());
                 let st = child.wait().map_err(|e| IoError::file(&out, e))?;
-                let tmp = out.with_extension("partial.mp4");
+                let tmp = crate::io::temp_path(&out, "partial.mp4");
                 if !st.success() {
                     let _ = std::fs::remove_file(&tmp);
                     return Err(IoError::invalid(&out, "ffmpeg failed to encode the video"));
@@ -372,18 +384,27 @@ pub fn render_sequence(
 ) -> Result<(), crate::io::IoError> {
     let r = Renderer::new(rows, to_prev, trail);
     let mut sink = FrameSink::create(out, seq.width, seq.height, seq.frame_rate)?;
-    for (t, f) in seq.prefetch(4).enumerate() {
-        let f = f?;
-        let mut img = image::DynamicImage::ImageRgba8(
-            RgbaImage::from_raw(f.width, f.height, f.rgba).ok_or_else(|| {
-                crate::io::IoError::invalid(&seq.dir, format!("frame {}: bad size", t + 1))
-            })?,
-        )
-        .to_rgb8();
-        r.draw(t, &mut img);
-        sink.push(&img)?;
+    let mut draw_all = || -> Result<(), crate::io::IoError> {
+        for (t, f) in seq.prefetch(4).enumerate() {
+            let f = f?;
+            let mut img = image::DynamicImage::ImageRgba8(
+                RgbaImage::from_raw(f.width, f.height, f.rgba).ok_or_else(|| {
+                    crate::io::IoError::invalid(&seq.dir, format!("frame {}: bad size", t + 1))
+                })?,
+            )
+            .to_rgb8();
+            r.draw(t, &mut img);
+            sink.push(&img)?;
+        }
+        Ok(())
+    };
+    match draw_all() {
+        Ok(()) => sink.finish(),
+        Err(e) => {
+            sink.abort();
+            Err(e)
+        }
     }
-    sink.finish()
 }
 
 /// The stabilized mosaic of `seq` (every `step`-th frame warped into frame 0's view) with the

@@ -86,6 +86,11 @@ pub struct Pipeline<'a> {
     waiting: VecDeque<Vec<Detection>>,
     pushed: usize,
     last_to_prev: Homography,
+    /// Online: a frame whose work fails leaves no trace (see [`Self::push`]).
+    atomic: bool,
+    /// A device error struck after a frame's tracks were updated but before FHE took its key
+    /// frame: the state is inconsistent and no further frame is accepted.
+    broken: Option<String>,
 }
 
 impl<'a> Pipeline<'a> {
@@ -102,10 +107,14 @@ impl<'a> Pipeline<'a> {
         if !opts.use_fhe {
             fhe.interp = Interp::Time;
         }
-        let camera = opts
-            .tracker
-            .hmf
-            .then(|| FheEngine::new(compute, fhe, width, height));
+        let atomic = mode == Mode::Online;
+        let camera = opts.tracker.hmf.then(|| {
+            let mut engine = FheEngine::new(compute, fhe, width, height);
+            if atomic {
+                engine.defer_anchors();
+            }
+            engine
+        });
         let mut tracker_cfg = opts.tracker.clone();
         if mode == Mode::Offline && tracker_cfg.interpolate_gaps > 0 {
             // Offline, gaps are filled by interpolation (both ends known), not by coasting.
@@ -124,6 +133,8 @@ impl<'a> Pipeline<'a> {
             waiting: VecDeque::new(),
             pushed: 0,
             last_to_prev: Homography::identity(),
+            atomic,
+            broken: None,
         }
     }
 
@@ -156,7 +167,38 @@ impl<'a> Pipeline<'a> {
     /// Pushes the next frame (packed RGBA, see [`crate::features::pyramid::pack_rgba`]) with
     /// its detections. Every frame whose homography became known goes through association and
     /// is handed to `sink`, in order: at once online, at the next key frame offline.
+    ///
+    /// Online a push either succeeds or changes nothing: when any stage fails (the assignment's
+    /// limits, a device error) the camera motion, the tracks and the frame count are as before,
+    /// so the same frame can be pushed again.
     pub fn push(
+        &mut self,
+        rgba: Vec<u32>,
+        detections: Vec<Detection>,
+        sink: &mut dyn FnMut(FrameResult<'_>),
+    ) -> crate::Result<()> {
+        if let Some(why) = &self.broken {
+            return Err(crate::Error::Input(why.clone()));
+        }
+        if !self.atomic {
+            return self.push_unchecked(rgba, detections, sink);
+        }
+        let camera = self.camera.as_ref().map(FheEngine::checkpoint);
+        let core = self.core.snapshot();
+        let (view, pushed, last) = (self.view, self.pushed, self.last_to_prev);
+        let result = self.push_unchecked(rgba, detections, sink);
+        if result.is_err() && self.broken.is_none() {
+            if let (Some(engine), Some(c)) = (self.camera.as_mut(), camera) {
+                engine.rollback(c);
+            }
+            self.core.restore(core);
+            (self.view, self.pushed, self.last_to_prev) = (view, pushed, last);
+            self.waiting.clear();
+        }
+        result
+    }
+
+    fn push_unchecked(
         &mut self,
         rgba: Vec<u32>,
         detections: Vec<Detection>,
@@ -212,6 +254,18 @@ impl<'a> Pipeline<'a> {
                 crate::Error::Input(format!("frame {} came out of FHE twice", e.index + 1))
             })?;
             self.associate(e.index, e.to_prev, Some(e.diag), &e.rgba, detections, sink)?;
+            // Online, FHE takes a new key frame only now that the frame's association succeeded.
+            if let Some(engine) = self.camera.as_mut() {
+                if let Err(err) = engine.commit(&e.rgba) {
+                    let why = format!(
+                        "frame {}: a device error after the frame's tracks were updated ({err}): \
+                         this tracker cannot go on; make a new one",
+                        e.index + 1
+                    );
+                    self.broken = Some(why.clone());
+                    return Err(crate::Error::Input(why));
+                }
+            }
         }
         Ok(())
     }

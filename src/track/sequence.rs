@@ -276,6 +276,7 @@ pub fn track_online(
     let mut homographies = Vec::with_capacity(n);
     let mut frames = seq.prefetch(8);
     let mut ms_decode = 0.0;
+    let (mut fallbacks, mut ms) = (0usize, [0f64; 4]);
     for (i, d) in dets.iter().enumerate() {
         let td = Instant::now();
         let frame = next_frame(seq, &mut frames, i)?;
@@ -284,17 +285,30 @@ pub fn track_online(
             rows.push(to_row(i, tr));
         }
         homographies.push(tracker.homography());
+        let times = tracker.last_times();
+        if tracker.last_diag().is_some_and(|d| d.source.is_fallback()) {
+            fallbacks += 1;
+        }
+        ms[0] += times.homography;
+        ms[1] += times.appearance;
+        ms[2] += times.hmf;
+        ms[3] += times.assign;
         progress(i + 1, n);
     }
     rows.sort_by_key(|r| (r.frame, r.id));
+    let nf = n.max(1) as f64;
     let summary = TrackSummary {
         frames: n,
         seconds: start.elapsed().as_secs_f64(),
-        ms_decode: ms_decode / n.max(1) as f64,
+        fallbacks,
+        ms_decode: ms_decode / nf,
+        ms_homography: ms[0] / nf,
+        ms_appearance: ms[1] / nf,
+        ms_hmf: ms[2] / nf,
+        ms_assign: ms[3] / nf,
         tracks: rows.iter().map(|r| r.id).max().unwrap_or(0),
         input_notes,
         homographies,
-        ..Default::default()
     };
     Ok((rows, summary))
 }

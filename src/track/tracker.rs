@@ -3,10 +3,10 @@
 
 use super::config::TrackerConfig;
 use super::lifecycle::Track;
-use super::pipeline::{Pipeline, TrackOptions};
+use super::pipeline::{FrameTimes, Pipeline, TrackOptions};
 use crate::detection::Detection;
 use crate::features::pyramid::pack_rgba;
-use crate::fhe::Mode;
+use crate::fhe::{FrameDiag, Mode};
 use crate::geometry::Homography;
 use crate::gpu::Compute;
 
@@ -35,6 +35,8 @@ use crate::gpu::Compute;
 /// ```
 pub struct Tracker<'a> {
     pipeline: Pipeline<'a>,
+    /// What the last frame cost and where its homography came from.
+    last: (FrameTimes, Option<FrameDiag>),
 }
 
 impl<'a> Tracker<'a> {
@@ -58,6 +60,7 @@ impl<'a> Tracker<'a> {
     ) -> Self {
         Self {
             pipeline: Pipeline::new(compute, opts, Mode::Online, width, height),
+            last: Default::default(),
         }
     }
 
@@ -71,9 +74,7 @@ impl<'a> Tracker<'a> {
         } else {
             pack_rgba(rgba)
         };
-        self.pipeline
-            .push(packed, detections.to_vec(), &mut |_| {})?;
-        Ok(self.pipeline.last_tracks())
+        self.push(packed, detections)
     }
 
     /// As [`Self::step`], with the frame already packed one RGBA pixel per `u32` (R in the low
@@ -84,9 +85,30 @@ impl<'a> Tracker<'a> {
         detections: &[Detection],
     ) -> crate::Result<&[Track]> {
         self.check(packed.len(), 1, detections)?;
-        self.pipeline
-            .push(packed, detections.to_vec(), &mut |_| {})?;
+        self.push(packed, detections)
+    }
+
+    /// One frame through the pipeline (which leaves no trace when it fails), keeping its cost.
+    fn push(&mut self, packed: Vec<u32>, detections: &[Detection]) -> crate::Result<&[Track]> {
+        let mut last = None;
+        self.pipeline.push(packed, detections.to_vec(), &mut |r| {
+            last = Some((r.times, r.diag));
+        })?;
+        if let Some(l) = last {
+            self.last = l;
+        }
         Ok(self.pipeline.last_tracks())
+    }
+
+    /// What each stage of the last frame cost, milliseconds.
+    pub fn last_times(&self) -> FrameTimes {
+        self.last.0
+    }
+
+    /// Where the last frame's homography came from (`None` without homographies): its source
+    /// (a key estimate, derived, a fallback) and the points it rests on.
+    pub fn last_diag(&self) -> Option<FrameDiag> {
+        self.last.1
     }
 
     /// Checks a frame of `len` elements (`per_pixel` per pixel) and the detections.
