@@ -42,17 +42,57 @@ fn compute(backend: &str) -> PyResult<&'static Compute> {
     Ok(cell.get_or_init(|| c))
 }
 
-/// Settings from None, a dict (tables or bare [track] keys) or a TOML file path.
-fn config(py: Python<'_>, config: Option<&Bound<'_, PyAny>>) -> PyResult<homview::Config> {
+/// A Python value as a TOML value for a `table.key=value` override: NaN and infinities as TOML
+/// spells them, so the range checks (not a JSON parser) judge them.
+fn setting_value(key: &str, v: &Bound<'_, PyAny>) -> PyResult<String> {
+    Ok(if let Ok(b) = v.extract::<bool>() {
+        b.to_string()
+    } else if let Ok(n) = v.extract::<i64>() {
+        n.to_string()
+    } else if let Ok(x) = v.extract::<f64>() {
+        if x.is_nan() {
+            "nan".into()
+        } else if x.is_infinite() {
+            if x > 0.0 { "inf" } else { "-inf" }.into()
+        } else {
+            format!("{x:?}")
+        }
+    } else if let Ok(t) = v.extract::<String>() {
+        toml::Value::String(t).to_string()
+    } else {
+        return Err(PyValueError::new_err(format!(
+            "setting {key}: unsupported value {v} (numbers, booleans and strings only)"
+        )));
+    })
+}
+
+/// Settings from None, a dict (tables or bare [track] keys) or a TOML file path. Every value
+/// goes through the same range checks as the command line's `--set` (a ValueError names the
+/// setting and its range).
+fn config(config: Option<&Bound<'_, PyAny>>) -> PyResult<homview::Config> {
     let Some(c) = config.filter(|c| !c.is_none()) else {
         return Ok(homview::Config::default());
     };
-    if c.downcast::<PyDict>().is_ok() {
-        let json: String = py.import("json")?.call_method1("dumps", (c,))?.extract()?;
-        let value: serde_json::Value = serde_json::from_str(&json).map_err(err)?;
-        let text =
-            toml::to_string(&value).map_err(|e| PyValueError::new_err(format!("config: {e}")))?;
-        return homview::Config::from_toml_str(&text)
+    if let Ok(d) = c.downcast::<PyDict>() {
+        let mut sets = Vec::new();
+        for (k, v) in d.iter() {
+            let key: String = k
+                .extract()
+                .map_err(|_| PyValueError::new_err("config keys must be strings"))?;
+            if let Ok(table) = v.downcast::<PyDict>() {
+                for (k2, v2) in table.iter() {
+                    let k2: String = k2
+                        .extract()
+                        .map_err(|_| PyValueError::new_err("config keys must be strings"))?;
+                    let full = format!("{key}.{k2}");
+                    sets.push(format!("{full}={}", setting_value(&full, &v2)?));
+                }
+            } else {
+                sets.push(format!("{key}={}", setting_value(&key, &v)?));
+            }
+        }
+        return homview::Config::default()
+            .with_overrides(&sets)
             .map_err(|e| PyValueError::new_err(e.to_string()));
     }
     let path: PathBuf = c.extract().map_err(|_| {
@@ -61,13 +101,27 @@ fn config(py: Python<'_>, config: Option<&Bound<'_, PyAny>>) -> PyResult<homview
     homview::Config::from_toml_file(&path).map_err(|e| PyValueError::new_err(e.to_string()))
 }
 
-/// The live tracker (online FHE, no look-ahead), with BoxMOT's conventions.
-#[pyclass(unsendable, module = "homview")]
-struct Tracker {
+/// What a `Tracker` changes frame by frame, behind its lock.
+struct TrackerState {
     inner: RustTracker<'static>,
+    frames: u32,
+}
+
+/// The live tracker (online FHE, no look-ahead), with BoxMOT's conventions. Usable from any
+/// thread, one call at a time (a second thread's `update` waits for the first).
+#[pyclass(module = "homview")]
+struct Tracker {
+    state: std::sync::Mutex<TrackerState>,
     width: usize,
     height: usize,
-    frames: u32,
+}
+
+impl Tracker {
+    /// The state, under the lock (a panic in an earlier call leaves it usable: every update
+    /// either succeeds or changes nothing).
+    fn lock(&self) -> std::sync::MutexGuard<'_, TrackerState> {
+        self.state.lock().unwrap_or_else(|p| p.into_inner())
+    }
 }
 
 #[pymethods]
@@ -75,7 +129,6 @@ impl Tracker {
     #[new]
     #[pyo3(signature = (width, height, *, frame_rate = 30.0, backend = "auto", config = None))]
     fn new(
-        py: Python<'_>,
         width: usize,
         height: usize,
         frame_rate: f32,
@@ -92,7 +145,7 @@ impl Tracker {
                 "frame_rate must be a positive number",
             ));
         }
-        let cfg = self::config(py, config)?;
+        let cfg = self::config(config)?;
         let compute = compute(backend)?;
         let opts = TrackOptions {
             tracker: cfg.track.for_frame_rate(frame_rate),
@@ -100,19 +153,23 @@ impl Tracker {
             ..TrackOptions::default()
         };
         Ok(Self {
-            inner: RustTracker::with_options(compute, &opts, width, height),
+            state: std::sync::Mutex::new(TrackerState {
+                inner: RustTracker::with_options(compute, &opts, width, height),
+                frames: 0,
+            }),
             width,
             height,
-            frames: 0,
         })
     }
 
     /// Tracks one frame. `dets`: (N, 6) float array x1, y1, x2, y2, score, class; `frame`:
     /// (H, W, 3) uint8, BGR unless `rgb=True`. Returns (M, 8) float64: x1, y1, x2, y2, id, score,
-    /// class, det_index (-1 for a coasting track, whose score is 0).
+    /// class, det_index (-1 for a coasting track, whose score is 0). Scores outside [0, 1] are
+    /// clamped with a warning; a class must be a whole number that fits 32 bits. A failed
+    /// update changes nothing: the same frame can be given again.
     #[pyo3(signature = (dets, frame, *, rgb = false))]
     fn update<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         dets: &Bound<'py, PyAny>,
         frame: &Bound<'py, PyAny>,
@@ -142,8 +199,8 @@ impl Tracker {
             )));
         }
         let d = dets.as_array();
-        let frame_no = self.frames + 1;
         let mut detections = Vec::with_capacity(ds[0]);
+        let mut clamped = Vec::new();
         for (k, r) in d.rows().into_iter().enumerate() {
             if r.iter().any(|v| !v.is_finite()) {
                 return Err(PyValueError::new_err(format!(
@@ -155,23 +212,51 @@ impl Tracker {
                     "dets row {k}: x2 < x1 or y2 < y1"
                 )));
             }
+            if r[5].fract() != 0.0 || r[5] < i32::MIN as f64 || r[5] > i32::MAX as f64 {
+                return Err(PyValueError::new_err(format!(
+                    "dets row {k}: class {} is not a whole number that fits 32 bits",
+                    r[5]
+                )));
+            }
+            let mut score = r[4];
+            if !(0.0..=1.0).contains(&score) {
+                clamped.push(k);
+                score = score.clamp(0.0, 1.0);
+            }
             detections.push(Detection {
-                frame: frame_no,
+                frame: 0,
                 bbox: BoxLTWH {
                     left: r[0],
                     top: r[1],
                     width: r[2] - r[0],
                     height: r[3] - r[1],
                 },
-                score: r[4] as f32,
-                class: r[5].round() as i32,
+                score: score as f32,
+                class: r[5] as i32,
             });
+        }
+        if !clamped.is_empty() {
+            let first: Vec<String> = clamped.iter().take(5).map(|k| k.to_string()).collect();
+            let msg = std::ffi::CString::new(format!(
+                "homview: {} detection scores outside [0, 1] clamped (rows {}{})",
+                clamped.len(),
+                first.join(", "),
+                if clamped.len() > 5 { ", ..." } else { "" }
+            ))
+            .unwrap_or_default();
+            PyErr::warn(py, &py.get_type::<pyo3::exceptions::PyUserWarning>(), &msg, 1)?;
         }
         // BGR (or RGB) straight to packed RGBA words (R in the low byte), from a contiguous
         // buffer when the array is one (the usual case): one pass, no second copy.
         let word = |r: u8, g: u8, b: u8| u32::from_le_bytes([r, g, b, 255]);
-        let packed: Vec<u32> = match frame.as_slice() {
-            Ok(px) => {
+        // `as_slice` also accepts Fortran order: only a C-ordered array is read as one buffer.
+        let c_order = if frame.is_c_contiguous() {
+            frame.as_slice().ok()
+        } else {
+            None
+        };
+        let packed: Vec<u32> = match c_order {
+            Some(px) => {
                 use rayon::prelude::*;
                 px.par_chunks_exact(3)
                     .with_min_len(4096)
@@ -184,7 +269,7 @@ impl Tracker {
                     })
                     .collect()
             }
-            Err(_) => {
+            None => {
                 let px = frame.as_array();
                 (0..self.width * self.height)
                     .map(|i| {
@@ -199,10 +284,16 @@ impl Tracker {
                     .collect()
             }
         };
-        let inner = &mut self.inner;
+        // The lock is taken without the GIL, so a second thread waits here without blocking
+        // the first's return.
         let rows: Vec<[f64; 8]> = py
             .allow_threads(|| {
-                inner.step_packed(packed, &detections).map(|tracks| {
+                let mut state = self.lock();
+                let frame_no = state.frames + 1;
+                for d in &mut detections {
+                    d.frame = frame_no;
+                }
+                let r = state.inner.step_packed(packed, &detections).map(|tracks| {
                     tracks
                         .iter()
                         .map(|t| {
@@ -217,11 +308,14 @@ impl Tracker {
                                 t.detection.map_or(-1.0, |d| d as f64),
                             ]
                         })
-                        .collect()
-                })
+                        .collect::<Vec<_>>()
+                });
+                if r.is_ok() {
+                    state.frames += 1;
+                }
+                r
             })
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
-        self.frames += 1;
         let flat: Vec<f64> = rows.iter().flatten().copied().collect();
         let out = numpy::PyArray1::from_vec(py, flat);
         Ok(out.reshape([rows.len(), 8])?)
@@ -230,14 +324,14 @@ impl Tracker {
     /// The last frame-to-frame homography H(t-1 -> t), 3x3.
     #[getter]
     fn homography<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let m = self.inner.homography().to_row_major();
+        let m = self.lock().inner.homography().to_row_major();
         Ok(numpy::PyArray1::from_vec(py, m.to_vec()).reshape([3, 3])?)
     }
 
     /// Frames stepped so far.
     #[getter]
     fn frames(&self) -> u32 {
-        self.frames
+        self.lock().frames
     }
 }
 
@@ -261,19 +355,7 @@ fn track_sequence(
         for (k, v) in s.iter() {
             let key: String = k.extract()?;
             let key = key.replacen("__", ".", 1);
-            let value = if let Ok(b) = v.extract::<bool>() {
-                b.to_string()
-            } else if let Ok(n) = v.extract::<i64>() {
-                n.to_string()
-            } else if let Ok(x) = v.extract::<f64>() {
-                format!("{x:?}")
-            } else if let Ok(t) = v.extract::<String>() {
-                format!("{t:?}")
-            } else {
-                return Err(PyValueError::new_err(format!(
-                    "setting {key}: unsupported value"
-                )));
-            };
+            let value = setting_value(&key, &v)?;
             sets.push(format!("{key}={value}"));
         }
     }
@@ -300,7 +382,7 @@ fn track_sequence(
                 width: seq.width,
                 height: seq.height,
             };
-            let (dets, _) = homview::io::detections::read_any(
+            let (dets, _, _) = homview::io::detections::read_any(
                 &det_path,
                 homview::io::detections::DetFormat::Auto,
                 space,

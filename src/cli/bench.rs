@@ -78,7 +78,23 @@ fn track_online(
         &TrackOptions::default(),
         &mut |_, _| {},
     )?;
-    Ok((rows, s.fps()))
+    Ok((rows, s.seconds))
+}
+
+/// Frames per second over (frames, seconds) summed across sequences.
+fn fps_of(t: &Timing) -> f64 {
+    t.0 / t.1.max(1e-9)
+}
+
+/// (frames, seconds) summed over sequences, for a set's end-to-end frames per second.
+#[derive(Clone, Copy, Default)]
+struct Timing(f64, f64);
+
+impl Timing {
+    fn add(&mut self, frames: usize, seconds: f64) {
+        self.0 += frames as f64;
+        self.1 += seconds;
+    }
 }
 
 pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
@@ -115,8 +131,9 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
         c.hard_detector = true;
         suite.push(c);
     }
-    let mut per_preset: BTreeMap<String, (Stats, Stats)> = BTreeMap::new();
-    let (mut all_off, mut all_on) = (Stats::default(), Stats::default());
+    type Set = (Stats, Stats, Timing, Timing);
+    let mut per_preset: BTreeMap<String, Set> = BTreeMap::new();
+    let mut all: Set = Default::default();
     let mut sequences = serde_json::Map::new();
     let started = Instant::now();
     for (k, cfg) in suite.iter().enumerate() {
@@ -134,7 +151,8 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
             &mut |_, _| {},
         )?;
         let off = score(&dir, &rows, seq.len())?;
-        let (online_rows, online_fps) = track_online(&compute, &seq)?;
+        let (online_rows, online_seconds) = track_online(&compute, &seq)?;
+        let online_fps = seq.len() as f64 / online_seconds.max(1e-9);
         let on = score(&dir, &online_rows, seq.len())?;
         sequences.insert(
             name.clone(),
@@ -153,24 +171,27 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
             (_, _, true) => format!("{}-occl", cfg.preset.name()),
             _ => cfg.preset.name().to_string(),
         };
-        let e = per_preset.entry(key).or_default();
-        e.0.add(&off);
-        e.1.add(&on);
-        all_off.add(&off);
-        all_on.add(&on);
+        for e in [per_preset.entry(key).or_default(), &mut all] {
+            e.0.add(&off);
+            e.1.add(&on);
+            e.2.add(seq.len(), sum.seconds);
+            e.3.add(seq.len(), online_seconds);
+        }
     }
+    // A set's fps: its frames over its seconds, end to end (decoding included).
+    let set_figures = |(off, on, t_off, t_on): &Set| {
+        json!({"offline": figures(off, fps_of(t_off), json!({})), "online": figures(on, fps_of(t_on), json!({}))})
+    };
     let presets: serde_json::Map<String, Value> = per_preset
         .iter()
-        .map(|(p, (off, on))| {
-            (p.clone(), json!({"offline": figures(off, 0.0, json!({})), "online": figures(on, 0.0, json!({}))}))
-        })
+        .map(|(p, set)| (p.clone(), set_figures(set)))
         .collect();
     let report = json!({
         "suite": if a.quick { "quick" } else { "full" },
         "seeds": seeds, "frames": frames, "size": format!("{}x{}", size.0, size.1),
         "backend": compute.name(),
         "seconds": started.elapsed().as_secs_f64(),
-        "combined": {"offline": figures(&all_off, 0.0, json!({})), "online": figures(&all_on, 0.0, json!({}))},
+        "combined": set_figures(&all),
         "presets": presets,
         "sequences": sequences,
     });

@@ -25,9 +25,15 @@ pub struct Args {
     /// as ground paths.
     #[arg(long)]
     stabilized: bool,
+    /// How classes are named: coco (0-based, a COCO-trained detector), visdrone, numbers (the
+    /// default), or a file (one name per line, or ultralytics' data.yaml). Rows without a class
+    /// (-1, as MOTChallenge results have) show the id alone.
+    #[arg(long, default_value = "numbers")]
+    class_names: String,
 }
 
 pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
+    let names = homview::render::ClassNames::parse(&a.class_names)?;
     let seq = homview::io::Sequence::open(&a.seq)?;
     let rows = homview::io::read_results(&a.results, Some(seq.len() as u32))?.rows;
     let compute = choice.open()?;
@@ -42,7 +48,7 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
         img.save(&a.out)
             .with_context(|| format!("writing {}", a.out.display()))?;
     } else {
-        homview::render::render_sequence(&seq, &rows, &fhe.to_prev, a.trail, &a.out)?;
+        homview::render::render_sequence(&seq, &rows, &fhe.to_prev, a.trail, &names, &a.out)?;
     }
     println!("wrote {}", a.out.display());
     Ok(ExitCode::SUCCESS)

@@ -75,6 +75,11 @@ pub struct Args {
     /// Also draw each result: OUT/<seq>.mp4 with ids, classes and ground-fixed trails.
     #[arg(long)]
     render: Option<PathBuf>,
+    /// How --render names classes: coco (a COCO-trained detector, 0-based), visdrone, numbers,
+    /// or a file (one name per line, or ultralytics' data.yaml). Default: VisDrone's names for
+    /// VisDrone and UAVDT detections, else the numbers.
+    #[arg(long)]
+    class_names: Option<String>,
     /// Track only shard I of N (0-based), every N-th sequence by name. Default: from
     /// SLURM_ARRAY_TASK_ID / SLURM_ARRAY_TASK_COUNT, or JOB_COMPLETION_INDEX with
     /// HOMVIEW_SHARD_COUNT (Kubernetes Indexed Job), else all.
@@ -303,6 +308,9 @@ fn prepare(a: &Args, dirs: &[PathBuf]) -> anyhow::Result<(Vec<Job>, Vec<String>,
     if let Some(r) = &a.render {
         check_writable(r, "--render")?;
     }
+    if let Some(spec) = &a.class_names {
+        homview::render::ClassNames::parse(spec)?;
+    }
     let mut outputs = vec![("--out-dir", a.out_dir.clone())];
     if let Some(r) = &a.render {
         outputs.push(("--render", r.clone()));
@@ -459,7 +467,14 @@ fn track_one(
     let mut rendered = String::new();
     if let Some(dir) = &a.render {
         let video = dir.join(format!("{}.mp4", seq.name));
-        homview::render::render_sequence(seq, &rows, &s.homographies, 30, &video)?;
+        let names = match &a.class_names {
+            Some(spec) => homview::render::ClassNames::parse(spec)?,
+            None if matches!(chosen, DetFormat::Visdrone | DetFormat::Uavdt) => {
+                homview::render::ClassNames::Visdrone
+            }
+            None => homview::render::ClassNames::Numbers,
+        };
+        homview::render::render_sequence(seq, &rows, &s.homographies, 30, &names, &video)?;
         rendered = format!(", rendered -> {}", video.display());
     }
     Ok(format!(

@@ -2,7 +2,8 @@
 //! and trails of the last positions drawn through the homographies, so a trail stays on the
 //! ground while the camera moves ([`Renderer`]); and a stabilized mosaic in the first frame's
 //! view with the trajectories as ground paths ([`mosaic`]). Labels use the `font8x8` bitmap
-//! font (public domain), drawn at twice its size.
+//! font (public domain) at 8 pixels (larger only on frames wider than 2560), kept inside the
+//! frame and clear of each other where there is room ([`Renderer::labels`]).
 
 use std::collections::BTreeMap;
 
@@ -10,6 +11,37 @@ use image::{Rgb, RgbImage, RgbaImage};
 
 use crate::detection::TrackRow;
 use crate::geometry::Homography;
+
+pub mod names;
+pub use names::ClassNames;
+
+/// A label placed on a frame: its text and its rectangle (left, top, width, height), pixels.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Label {
+    /// The track's id, then its class name when it has one.
+    pub text: String,
+    /// The track it belongs to.
+    pub id: u32,
+    /// Left edge.
+    pub x: i64,
+    /// Top edge.
+    pub y: i64,
+    /// Width.
+    pub w: i64,
+    /// Height.
+    pub h: i64,
+}
+
+impl Label {
+    fn overlaps(&self, o: &Label) -> bool {
+        self.x < o.x + o.w && o.x < self.x + self.w && self.y < o.y + o.h && o.y < self.y + self.h
+    }
+}
+
+/// The font scale for a frame `width` pixels wide: 8-pixel glyphs up to 2560 px, then larger.
+pub fn label_scale(width: u32) -> i64 {
+    (width as i64 / 2560 + 1).clamp(1, 4)
+}
 
 fn colour(id: u32) -> [u8; 3] {
     // Golden-ratio hue steps give neighbouring ids distinct colours.
@@ -84,23 +116,6 @@ pub fn draw_text(img: &mut RgbImage, x: i64, y: i64, text: &str, c: [u8; 3], sca
     }
 }
 
-/// The VisDrone class name of `class` (the number itself when unknown).
-pub fn class_name(class: i32) -> String {
-    match class {
-        1 => "pedestrian".into(),
-        2 => "people".into(),
-        3 => "bicycle".into(),
-        4 => "car".into(),
-        5 => "van".into(),
-        6 => "truck".into(),
-        7 => "tricycle".into(),
-        8 => "awning-tricycle".into(),
-        9 => "bus".into(),
-        10 => "motor".into(),
-        c => format!("class {c}"),
-    }
-}
-
 /// Draws 2-pixel box outlines of `rows` into an RGB image.
 pub fn draw_tracks(img: &mut RgbImage, rows: &[TrackRow]) {
     for r in rows {
@@ -144,6 +159,8 @@ pub struct Renderer {
     trail: usize,
     /// Bottom-centre of each track's box per frame, in frame 0's coordinates.
     ground: BTreeMap<u32, GroundPath>,
+    /// How class ids are named on labels.
+    names: ClassNames,
 }
 
 impl Renderer {
@@ -180,7 +197,58 @@ impl Renderer {
             cum,
             trail,
             ground,
+            names: ClassNames::Numbers,
         }
+    }
+
+    /// Labels name classes with `names` (default: the numbers).
+    pub fn with_class_names(mut self, names: ClassNames) -> Self {
+        self.names = names;
+        self
+    }
+
+    /// The labels of frame `t` on a `width` x `height` frame: "id class" (or "id" without a
+    /// class), each placed above its box, else inside its top edge, else below it, whichever
+    /// first stays inside the frame and clear of the labels placed before (larger boxes
+    /// first); when none is clear, above the box. Always inside the frame.
+    pub fn labels(&self, t: usize, width: u32, height: u32) -> Vec<Label> {
+        let Some(rows) = self.by_frame.get(t) else {
+            return Vec::new();
+        };
+        let scale = label_scale(width);
+        let glyph = 8 * scale;
+        let mut order: Vec<&TrackRow> = rows.iter().collect();
+        order.sort_by(|a, b| {
+            let area = |r: &TrackRow| r.bbox.width * r.bbox.height;
+            area(b).total_cmp(&area(a)).then(a.id.cmp(&b.id))
+        });
+        let mut placed: Vec<Label> = Vec::with_capacity(order.len());
+        for r in order {
+            let text = match self.names.name(r.class) {
+                Some(c) => format!("{} {c}", r.id),
+                None => r.id.to_string(),
+            };
+            let w = glyph * text.chars().count() as i64 + 2;
+            let h = glyph + 2;
+            let left = r.bbox.left.round() as i64;
+            let (top, bottom) = (r.bbox.top.round() as i64, (r.bbox.top + r.bbox.height).round() as i64);
+            let fit = |x: i64, y: i64| Label {
+                text: text.clone(),
+                id: r.id,
+                x: x.clamp(0, (width as i64 - w).max(0)),
+                y: y.clamp(0, (height as i64 - h).max(0)),
+                w,
+                h,
+            };
+            let candidates = [fit(left, top - h), fit(left, top), fit(left, bottom)];
+            let chosen = candidates
+                .iter()
+                .find(|c| !placed.iter().any(|p| p.overlaps(c)))
+                .unwrap_or(&candidates[0])
+                .clone();
+            placed.push(chosen);
+        }
+        placed
     }
 
     /// Draws frame `t` (0-based) over `img`: trails (projected from frame 0 into t, so they stay
@@ -204,12 +272,9 @@ impl Renderer {
             }
         }
         draw_tracks(img, rows);
-        // Labels twice the font's size on large frames.
-        let scale = if img.width() >= 1280 { 2 } else { 1 };
-        for r in rows {
-            let label = format!("{} {}", r.id, class_name(r.class));
-            let y = (r.bbox.top - 10.0 * scale as f64).max(0.0) as i64;
-            draw_text(img, r.bbox.left as i64, y, &label, colour(r.id), scale);
+        let scale = label_scale(img.width());
+        for l in self.labels(t, img.width(), img.height()) {
+            draw_text(img, l.x + 1, l.y + 1, &l.text, colour(l.id), scale);
         }
     }
 }
@@ -373,16 +438,17 @@ impl FrameSink {
     }
 }
 
-/// Renders every frame of `seq` with `rows` (trails of `trail` frames) into `out` (a folder of
-/// PNGs, or an `.mp4`).
+/// Renders every frame of `seq` with `rows` (trails of `trail` frames, classes named by
+/// `names`) into `out` (a folder of PNGs, or an `.mp4`).
 pub fn render_sequence(
     seq: &crate::io::Sequence,
     rows: &[TrackRow],
     to_prev: &[Homography],
     trail: usize,
+    names: &ClassNames,
     out: &std::path::Path,
 ) -> Result<(), crate::io::IoError> {
-    let r = Renderer::new(rows, to_prev, trail);
+    let r = Renderer::new(rows, to_prev, trail).with_class_names(names.clone());
     let mut sink = FrameSink::create(out, seq.width, seq.height, seq.frame_rate)?;
     let mut draw_all = || -> Result<(), crate::io::IoError> {
         for (t, f) in seq.prefetch(4).enumerate() {
