@@ -23,7 +23,10 @@ cargo fmt --all --check
 cargo clippy --release --all-targets -- -D warnings
 RUSTDOCFLAGS="-D missing_docs -D warnings" cargo doc --no-deps --quiet
 cargo test --release "$@"
-# The Python package (python/): built with maturin by pip, then its tests against the binary.
+# The Python package (python/): built with maturin by pip into a virtual environment under
+# target/ (never the system's Python), then its tests against the binary.
 cargo build --release --bin homview
-python3 -m pip install --quiet ./python pytest
-HOMVIEW_BIN="$PWD/target/release/homview" python3 -m pytest -q python/tests
+VENV="$PWD/target/python-venv"
+[ -x "$VENV/bin/python" ] || python3 -m venv "$VENV"
+"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check ./python pytest
+HOMVIEW_BIN="$PWD/target/release/homview" "$VENV/bin/python" -m pytest -q python/tests

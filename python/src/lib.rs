@@ -244,7 +244,12 @@ impl Tracker {
                 if clamped.len() > 5 { ", ..." } else { "" }
             ))
             .unwrap_or_default();
-            PyErr::warn(py, &py.get_type::<pyo3::exceptions::PyUserWarning>(), &msg, 1)?;
+            PyErr::warn(
+                py,
+                &py.get_type::<pyo3::exceptions::PyUserWarning>(),
+                &msg,
+                1,
+            )?;
         }
         // BGR (or RGB) straight to packed RGBA words (R in the low byte), from a contiguous
         // buffer when the array is one (the usual case): one pass, no second copy.

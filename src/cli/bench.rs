@@ -179,9 +179,7 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
         }
     }
     // A set's fps: its frames over its seconds, end to end (decoding included).
-    let set_figures = |(off, on, t_off, t_on): &Set| {
-        json!({"offline": figures(off, fps_of(t_off), json!({})), "online": figures(on, fps_of(t_on), json!({}))})
-    };
+    let set_figures = |(off, on, t_off, t_on): &Set| json!({"offline": figures(off, fps_of(t_off), json!({})), "online": figures(on, fps_of(t_on), json!({}))});
     let presets: serde_json::Map<String, Value> = per_preset
         .iter()
         .map(|(p, set)| (p.clone(), set_figures(set)))

@@ -6,8 +6,8 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use homview::eval::{evaluate_dirs, EvalRequest, Protocol};
-use homview::synth::{self, Preset, SynthConfig};
 use homview::render::ClassNames;
+use homview::synth::{self, Preset, SynthConfig};
 use homview::track::TrackOptions;
 
 use super::ComputeChoice;
@@ -61,7 +61,14 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
             // 3. Pictures: every frame with ids and ground-fixed trails as an MP4 (PNG
             // frames when ffmpeg is missing), and the stabilized mosaic.
             let video = out.join("homview.mp4");
-            match homview::render::render_sequence(&seq, &rows, &sum.homographies, 30, &ClassNames::Visdrone, &video) {
+            match homview::render::render_sequence(
+                &seq,
+                &rows,
+                &sum.homographies,
+                30,
+                &ClassNames::Visdrone,
+                &video,
+            ) {
                 Ok(()) => println!("video: {}", video.display()),
                 Err(e) => {
                     let frames = out.join("overlay");
@@ -69,7 +76,14 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
                         "homview: {e}; writing PNG frames to {} instead",
                         frames.display()
                     );
-                    homview::render::render_sequence(&seq, &rows, &sum.homographies, 30, &ClassNames::Visdrone, &frames)?;
+                    homview::render::render_sequence(
+                        &seq,
+                        &rows,
+                        &sum.homographies,
+                        30,
+                        &ClassNames::Visdrone,
+                        &frames,
+                    )?;
                 }
             }
             let mosaic = out.join("mosaic.png");

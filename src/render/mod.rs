@@ -231,7 +231,10 @@ impl Renderer {
             let w = glyph * text.chars().count() as i64 + 2;
             let h = glyph + 2;
             let left = r.bbox.left.round() as i64;
-            let (top, bottom) = (r.bbox.top.round() as i64, (r.bbox.top + r.bbox.height).round() as i64);
+            let (top, bottom) = (
+                r.bbox.top.round() as i64,
+                (r.bbox.top + r.bbox.height).round() as i64,
+            );
             let fit = |x: i64, y: i64| Label {
                 text: text.clone(),
                 id: r.id,

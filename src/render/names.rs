@@ -148,7 +148,9 @@ impl ClassNames {
         let names = if yaml {
             yaml_names(path, &text)?
         } else {
-            text.lines().map(|l| l.trim().to_string()).collect::<Vec<_>>()
+            text.lines()
+                .map(|l| l.trim().to_string())
+                .collect::<Vec<_>>()
         };
         let mut names = names;
         while names.last().is_some_and(|n| n.is_empty()) {
@@ -168,7 +170,10 @@ impl ClassNames {
         let k = class as usize;
         let named = match self {
             Self::Numbers => None,
-            Self::Visdrone => k.checked_sub(1).and_then(|i| VISDRONE_NAMES.get(i)).map(|s| s.to_string()),
+            Self::Visdrone => k
+                .checked_sub(1)
+                .and_then(|i| VISDRONE_NAMES.get(i))
+                .map(|s| s.to_string()),
             Self::Coco => COCO_NAMES.get(k).map(|s| s.to_string()),
             Self::Custom(v) => v.get(k).filter(|s| !s.is_empty()).cloned(),
         };
@@ -180,14 +185,20 @@ impl ClassNames {
 /// (`[person, car]`) or a map (`0: person`).
 fn yaml_names(path: &Path, text: &str) -> Result<Vec<String>, IoError> {
     let unquote = |s: &str| s.trim().trim_matches(|c| c == '\'' || c == '"').to_string();
-    let mut lines = text.lines().skip_while(|l| !l.trim_start().starts_with("names:"));
+    let mut lines = text
+        .lines()
+        .skip_while(|l| !l.trim_start().starts_with("names:"));
     let Some(first) = lines.next() else {
         return Err(IoError::invalid(path, "no `names:` in this YAML file"));
     };
     let rest = first.trim_start().trim_start_matches("names:").trim();
     if let Some(inline) = rest.strip_prefix('[') {
         let inner = inline.trim_end().trim_end_matches(']');
-        return Ok(inner.split(',').map(unquote).filter(|s| !s.is_empty()).collect());
+        return Ok(inner
+            .split(',')
+            .map(unquote)
+            .filter(|s| !s.is_empty())
+            .collect());
     }
     let mut names: Vec<String> = Vec::new();
     for l in lines {
@@ -205,7 +216,10 @@ fn yaml_names(path: &Path, text: &str) -> Result<Vec<String>, IoError> {
                 IoError::invalid(path, format!("names: {k:?} is not a class number"))
             })?;
             if k >= 100_000 {
-                return Err(IoError::invalid(path, format!("names: class {k} is too large")));
+                return Err(IoError::invalid(
+                    path,
+                    format!("names: class {k} is too large"),
+                ));
             }
             if names.len() <= k {
                 names.resize(k + 1, String::new());
