@@ -640,9 +640,10 @@ fn item20_online_reports_stage_times() {
         "--online",
     ]);
     assert_eq!(code, 0, "{err}");
+    let times = &stdout[stdout.find("ms/frame").expect(&stdout)..];
     let ms = |name: &str| -> f64 {
-        let at = stdout.find(&format!("{name} ")).expect(name) + name.len() + 1;
-        stdout[at..]
+        let at = times.find(&format!("{name} ")).expect(name) + name.len() + 1;
+        times[at..]
             .split([',', ' '])
             .next()
             .unwrap()

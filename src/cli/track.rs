@@ -241,7 +241,8 @@ fn detections_of(a: &Args, seq: &Sequence, single: bool) -> Result<(PathBuf, Det
     if !det.exists() {
         return Err(format!("--det {}: not found", det.display()));
     }
-    if det.is_file() {
+    // Anything but a folder is read as a file (a FIFO or device is then refused by the reader).
+    if !det.is_dir() {
         return if single {
             Ok((det.clone(), a.det_format))
         } else {
