@@ -443,7 +443,7 @@ fn track_one(
     if let Some(note) = seq.video.as_ref().and_then(|(_, info)| info.timing_note()) {
         eprintln!("homview: {}: {note}", job.dir.display());
     }
-    let notes = rows.report(&path);
+    let notes = rows.report(path);
     let bar = if show_progress {
         super::progress_bar(seq.len(), format!("{label} track {}", seq.name))
     } else {

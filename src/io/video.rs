@@ -183,7 +183,7 @@ fn variable_rate(mut pts: Vec<i64>, time_base: f64) -> Option<(f64, f64)> {
     let gaps: Vec<i64> = pts.windows(2).map(|w| w[1] - w[0]).collect();
     let (lo, hi) = (*gaps.iter().min()?, *gaps.iter().max()?);
     (time_base > 0.0 && hi as f64 > lo as f64 * 1.01 + 1.0)
-        .then(|| (lo as f64 * time_base, hi as f64 * time_base))
+        .then_some((lo as f64 * time_base, hi as f64 * time_base))
 }
 
 /// Decodes every frame of `path` in order, calling `each` with frame 1, 2, ... until it
