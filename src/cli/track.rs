@@ -218,7 +218,7 @@ fn same_path(a: &Path, b: &Path) -> bool {
 
 /// Where the detections of `seq` are and in which format: `--det`, else the sequence's own
 /// `det/det.txt`. A folder given for one sequence is read as YOLO labels only when it holds
-/// label files of that sequence (`N.txt` or `<seq>_N.txt`).
+/// label files (`N.txt` or `<stem>_N.txt`).
 fn detections_of(a: &Args, seq: &Sequence, single: bool) -> Result<(PathBuf, DetFormat), String> {
     let Some(det) = &a.det else {
         let format = if a.det_format == DetFormat::Auto {
@@ -262,19 +262,20 @@ fn detections_of(a: &Args, seq: &Sequence, single: bool) -> Result<(PathBuf, Det
     if let Some(p) = candidates.into_iter().find(|p| p.exists()) {
         return Ok((p, a.det_format));
     }
-    if single && (a.det_format == DetFormat::Yolo || holds_yolo_labels_of(det, name)) {
+    if single && (a.det_format == DetFormat::Yolo || holds_yolo_labels(det)) {
         return Ok((det.clone(), a.det_format));
     }
     Err(format!(
-        "--det {}: no {name}.txt, {name}.json or {name}/ for this sequence, nor YOLO labels of it \
-         ({name}_N.txt or N.txt)",
+        "--det {}: no {name}.txt, {name}.json or {name}/ for this sequence, nor YOLO labels \
+         (N.txt or {name}_N.txt)",
         det.display()
     ))
 }
 
-/// Whether `dir` holds YOLO label files of sequence `name`: `000001.txt` (labels named after
-/// image frames) or `<name>_1.txt` (ultralytics' labels of video `<name>.mp4`).
-fn holds_yolo_labels_of(dir: &Path, name: &str) -> bool {
+/// Whether `dir` holds YOLO label files: `000001.txt` (labels named after image frames) or
+/// `<stem>_1.txt` (ultralytics' labels of video `<stem>.mp4`, also when the sequence has another
+/// name). Another sequence's `<seq>.txt` is not one.
+fn holds_yolo_labels(dir: &Path) -> bool {
     let Ok(rd) = std::fs::read_dir(dir) else {
         return false;
     };
@@ -283,11 +284,7 @@ fn holds_yolo_labels_of(dir: &Path, name: &str) -> bool {
         let p = e.path();
         let stem = p.file_stem().and_then(|s| s.to_str()).unwrap_or("");
         p.extension().and_then(|e| e.to_str()) == Some("txt")
-            && (digits(stem)
-                || stem
-                    .strip_prefix(name)
-                    .and_then(|r| r.strip_prefix('_'))
-                    .is_some_and(digits))
+            && (digits(stem) || stem.rsplit_once('_').is_some_and(|(_, n)| digits(n)))
     })
 }
 

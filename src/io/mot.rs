@@ -119,6 +119,32 @@ pub(crate) fn class_field(
     })
 }
 
+/// A flag or class column of ground truth and results: finite and within 32 bits, truncated to
+/// an integer. MOT15 files hold world coordinates (4.4852) where later files hold the class,
+/// which TrackEval reads the same way; NaN, infinities and 4294967297 are errors.
+fn truncated_int_field(
+    parts: &[&str],
+    i: usize,
+    name: &'static str,
+    file: &Path,
+    line: usize,
+) -> Result<i32, ParseError> {
+    let v: f64 = field(parts, i, name, file, line)?;
+    if !v.is_finite() || v.trunc() < i32::MIN as f64 || v.trunc() > i32::MAX as f64 {
+        return Err(ParseError {
+            file: file.to_path_buf(),
+            line,
+            field: name,
+            message: format!(
+                "expected a finite number from {} to {}, got {v}",
+                i32::MIN,
+                i32::MAX
+            ),
+        });
+    }
+    Ok(v as i32)
+}
+
 /// A number column that must be finite (a score, a visibility).
 fn finite_field(
     parts: &[&str],
@@ -325,12 +351,12 @@ pub fn read_gt(path: &Path, seq_len: Option<u32>) -> Result<Rows<GtBox>, IoError
         let id = id_field(&parts, path, line, "ground-truth")?;
         let bbox = box_fields(&parts, path, line)?;
         let flag = if parts.len() > 6 {
-            class_field(&parts, 6, "flag", path, line)?
+            truncated_int_field(&parts, 6, "flag", path, line)?
         } else {
             1
         };
         let class = if parts.len() > 7 {
-            class_field(&parts, 7, "class", path, line)?
+            truncated_int_field(&parts, 7, "class", path, line)?
         } else {
             -1
         };
@@ -358,7 +384,7 @@ pub fn read_results(path: &Path, seq_len: Option<u32>) -> Result<Rows<TrackRow>,
         let bbox = box_fields(&parts, path, line)?;
         let score = finite_field(&parts, 6, "score", path, line, 1.0)?;
         let class = if parts.len() > 7 {
-            class_field(&parts, 7, "class", path, line)?
+            truncated_int_field(&parts, 7, "class", path, line)?
         } else {
             -1
         };
