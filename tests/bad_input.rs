@@ -12,19 +12,10 @@ use homview::gpu::Compute;
 use homview::track::{TrackerConfig, TrackerCore};
 use homview::Detection;
 
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("homview-bad-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use common::write;
 
-fn write(p: &Path, s: &str) -> PathBuf {
-    if let Some(d) = p.parent() {
-        std::fs::create_dir_all(d).unwrap();
-    }
-    std::fs::write(p, s).unwrap();
-    p.to_path_buf()
+fn tmpdir(name: &str) -> PathBuf {
+    common::tmpdir("bad", name)
 }
 
 fn homview(args: &[&str]) -> Output {

@@ -1,23 +1,16 @@
 //! Issue 19: what a new user and a hostile-input probe found. Each test is named after the item
 //! it covers and runs the binary as a user would; every one failed before its fix.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("homview-field-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use common::write;
 
-fn write(p: &Path, s: &str) -> PathBuf {
-    if let Some(d) = p.parent() {
-        std::fs::create_dir_all(d).unwrap();
-    }
-    std::fs::write(p, s).unwrap();
-    p.to_path_buf()
+fn tmpdir(name: &str) -> PathBuf {
+    common::tmpdir("field", name)
 }
 
 fn homview_cmd() -> Command {
@@ -69,6 +62,17 @@ fn run_in(dir: Option<&Path>, env: &[(&str, &str)], args: &[&str]) -> (i32, Stri
 
 fn run(args: &[&str]) -> (i32, String, String) {
     run_in(None, &[], args)
+}
+
+/// `homview track SEQ [--det DET] --out-dir OUT EXTRA...`.
+fn track(seq: &Path, det: Option<&Path>, out: &Path, extra: &[&str]) -> (i32, String, String) {
+    let mut args = vec!["track", seq.to_str().unwrap()];
+    if let Some(d) = det {
+        args.extend(["--det", d.to_str().unwrap()]);
+    }
+    args.extend(["--out-dir", out.to_str().unwrap()]);
+    args.extend_from_slice(extra);
+    run(&args)
 }
 
 /// A MOTChallenge sequence of `frames` textured `w` x `h` PNGs named `name`, with a detection
@@ -168,14 +172,7 @@ fn item02_variable_frame_rate_video_numbers_frames_as_stored() {
     }
     // track says what it did with the timing.
     let det = write(&d.join("det.txt"), "1,-1,10,10,12,14,0.9,1,-1,-1\n");
-    let (code, _, err) = run(&[
-        "track",
-        video.to_str().unwrap(),
-        "--det",
-        det.to_str().unwrap(),
-        "--out-dir",
-        d.join("res").to_str().unwrap(),
-    ]);
+    let (code, _, err) = track(&video, Some(&det), &d.join("res"), &[]);
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("variable frame rate"), "{err}");
     assert!(err.contains("none duplicated or dropped"), "{err}");
@@ -202,14 +199,7 @@ fn item03_video_whose_frame_size_changes_is_refused() {
     both.extend(std::fs::read(d.join("b.ts")).unwrap());
     std::fs::write(d.join("ab.ts"), both).unwrap();
     let det = write(&d.join("det.txt"), "1,-1,10,10,12,14,0.9,1,-1,-1\n");
-    let (code, _, err) = run(&[
-        "track",
-        d.join("ab.ts").to_str().unwrap(),
-        "--det",
-        det.to_str().unwrap(),
-        "--out-dir",
-        d.join("res").to_str().unwrap(),
-    ]);
+    let (code, _, err) = track(&d.join("ab.ts"), Some(&det), &d.join("res"), &[]);
     assert_ne!(code, 0);
     assert!(
         err.contains("frame size changes mid-stream, from 96x64 to 64x48"),
@@ -228,14 +218,7 @@ fn item04_det_folder_without_the_sequence_is_an_error() {
     let other = d.join("other");
     write(&other.join("seqB.txt"), "1,-1,10,10,12,14,0.9,1,-1,-1\n");
     for det in [&empty, &other] {
-        let (code, _, err) = run(&[
-            "track",
-            seq.to_str().unwrap(),
-            "--det",
-            det.to_str().unwrap(),
-            "--out-dir",
-            d.join("res").to_str().unwrap(),
-        ]);
+        let (code, _, err) = track(&seq, Some(det), &d.join("res"), &[]);
         assert_ne!(code, 0, "{err}");
         assert!(err.contains("no seqA.txt, seqA.json or seqA/"), "{err}");
         assert!(!d.join("res/seqA.txt").exists());
@@ -243,14 +226,7 @@ fn item04_det_folder_without_the_sequence_is_an_error() {
     // YOLO labels of this sequence are still read from a folder.
     let yolo = d.join("labels");
     write(&yolo.join("000001.txt"), "0 0.3 0.4 0.2 0.3 0.9\n");
-    let (code, _, err) = run(&[
-        "track",
-        seq.to_str().unwrap(),
-        "--det",
-        yolo.to_str().unwrap(),
-        "--out-dir",
-        d.join("res").to_str().unwrap(),
-    ]);
+    let (code, _, err) = track(&seq, Some(&yolo), &d.join("res"), &[]);
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("read as yolo"), "{err}");
 }
@@ -265,20 +241,19 @@ fn item05_nine_column_mot_detections_are_not_uavdt() {
         det.push_str(&format!("{f},-1,{},10,12,14,0.{f}7,1,0.8\n", 10 + f));
     }
     let det = write(&d.join("det9.txt"), &det);
-    let (code, _, err) = run(&[
-        "track",
-        seq.to_str().unwrap(),
-        "--det",
-        det.to_str().unwrap(),
-        "--out-dir",
-        d.join("res").to_str().unwrap(),
-        "--set",
-        "low_score=0.05",
-        "--set",
-        "high_score=0.1",
-        "--set",
-        "new_track_score=0.1",
-    ]);
+    let (code, _, err) = track(
+        &seq,
+        Some(&det),
+        &d.join("res"),
+        &[
+            "--set",
+            "low_score=0.05",
+            "--set",
+            "high_score=0.1",
+            "--set",
+            "new_track_score=0.1",
+        ],
+    );
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("detections read as mot (9 columns"), "{err}");
     let rows = results(&d.join("res/s.txt"));
@@ -289,14 +264,7 @@ fn item05_nine_column_mot_detections_are_not_uavdt() {
         &d.join("M0101_gt_whole.txt"),
         "1,1,10,10,12,14,1,1,1\n2,1,11,10,12,14,1,2,3\n",
     );
-    let (code, _, err) = run(&[
-        "track",
-        seq.to_str().unwrap(),
-        "--det",
-        uavdt.to_str().unwrap(),
-        "--out-dir",
-        d.join("res2").to_str().unwrap(),
-    ]);
+    let (code, _, err) = track(&seq, Some(&uavdt), &d.join("res2"), &[]);
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("read as uavdt"), "{err}");
 }
@@ -314,14 +282,7 @@ fn item06_coco_image_ids_map_through_the_images_table() {
                     {"image_id": 20, "bbox": [7, 6, 12, 14], "score": 0.9, "category_id": 1},
                     {"image_id": 30, "bbox": [9, 6, 12, 14], "score": 0.9, "category_id": 1}]}"#;
     let det = write(&d.join("s.json"), json);
-    let (code, _, err) = run(&[
-        "track",
-        seq.to_str().unwrap(),
-        "--det",
-        det.to_str().unwrap(),
-        "--out-dir",
-        d.join("res").to_str().unwrap(),
-    ]);
+    let (code, _, err) = track(&seq, Some(&det), &d.join("res"), &[]);
     assert_eq!(code, 0, "{err}");
     let rows = results(&d.join("res/s.txt"));
     let first = rows
@@ -337,14 +298,7 @@ fn item06_coco_image_ids_map_through_the_images_table() {
         &d.join("bad.json"),
         r#"{"images": [{"id": 1, "file_name": "000001.jpg"}], "annotations": [{"image_id": 2, "bbox": [1, 1, 5, 5]}]}"#,
     );
-    let (code, _, err) = run(&[
-        "track",
-        seq.to_str().unwrap(),
-        "--det",
-        bad.to_str().unwrap(),
-        "--out-dir",
-        d.join("res3").to_str().unwrap(),
-    ]);
+    let (code, _, err) = track(&seq, Some(&bad), &d.join("res3"), &[]);
     assert_ne!(code, 0);
     assert!(
         err.contains("image_id 2 is not in the file's images table"),
@@ -363,27 +317,13 @@ fn item07_yolo_coordinates_outside_the_unit_range_are_errors() {
         &labels.join("s_2.txt"),
         "0 0.5 0.5 0.2 0.2\n0 32 24 12 10 0.9\n",
     );
-    let (code, _, err) = run(&[
-        "track",
-        seq.to_str().unwrap(),
-        "--det",
-        labels.to_str().unwrap(),
-        "--out-dir",
-        d.join("res").to_str().unwrap(),
-    ]);
+    let (code, _, err) = track(&seq, Some(&labels), &d.join("res"), &[]);
     assert_ne!(code, 0);
     assert!(err.contains("s_2.txt:2: field `cx`"), "{err}");
     assert!(err.contains("normalised"), "{err}");
     // Rounding just past the edge is fine.
     write(&labels.join("s_2.txt"), "0 1.004 0.5 0.2 0.2\n");
-    let (code, _, err) = run(&[
-        "track",
-        seq.to_str().unwrap(),
-        "--det",
-        labels.to_str().unwrap(),
-        "--out-dir",
-        d.join("res").to_str().unwrap(),
-    ]);
+    let (code, _, err) = track(&seq, Some(&labels), &d.join("res"), &[]);
     assert_eq!(code, 0, "{err}");
 }
 
@@ -591,14 +531,7 @@ fn item16_fifos_and_devices_are_refused() {
         .unwrap()
         .success());
     for det in [fifo.as_path(), Path::new("/dev/zero")] {
-        let (code, _, err) = run(&[
-            "track",
-            seq.to_str().unwrap(),
-            "--det",
-            det.to_str().unwrap(),
-            "--out-dir",
-            d.join("res").to_str().unwrap(),
-        ]);
+        let (code, _, err) = track(&seq, Some(det), &d.join("res"), &[]);
         assert_ne!(code, 0);
         assert!(err.contains("not a regular file"), "{err}");
     }

@@ -9,6 +9,7 @@ pub mod fhe;
 pub mod homography;
 pub mod info;
 pub mod render;
+pub mod shard;
 pub mod synth;
 pub mod track;
 

@@ -7,6 +7,7 @@ use std::process::ExitCode;
 use anyhow::{bail, Context};
 use homview::io::detections::{read_any, DetFormat, FrameSpace};
 use homview::io::{Replace, Sequence};
+use homview::render::ClassNames;
 use homview::track::TrackOptions;
 
 use super::ComputeChoice;
@@ -83,26 +84,8 @@ pub struct Args {
     /// Track only shard I of N (0-based), every N-th sequence by name. Default: from
     /// SLURM_ARRAY_TASK_ID / SLURM_ARRAY_TASK_COUNT, or JOB_COMPLETION_INDEX with
     /// HOMVIEW_SHARD_COUNT (Kubernetes Indexed Job), else all.
-    #[arg(long, value_parser = parse_shard)]
+    #[arg(long, value_parser = super::shard::parse_shard)]
     shard: Option<(usize, usize)>,
-}
-
-fn parse_shard(s: &str) -> Result<(usize, usize), String> {
-    let (i, n) = s
-        .split_once('/')
-        .ok_or_else(|| format!("expected I/N such as 0/4, got {s:?}"))?;
-    let (i, n): (usize, usize) = (
-        i.trim()
-            .parse()
-            .map_err(|_| format!("bad shard index in {s:?}"))?,
-        n.trim()
-            .parse()
-            .map_err(|_| format!("bad shard count in {s:?}"))?,
-    );
-    if n == 0 || i >= n {
-        return Err(format!("shard {i}/{n}: need 0 <= I < N"));
-    }
-    Ok((i, n))
 }
 
 /// "1 sequence", "3 sequences".
@@ -112,64 +95,6 @@ fn sequences(n: usize) -> String {
     } else {
         format!("{n} sequences")
     }
-}
-
-/// The shard from the environment of an array job, if any. Slurm ranges with a step
-/// (`--array=0-8:2`) are supported; a list (`--array=1,3,7`) is not evenly spaced and is an
-/// error asking for `--shard`.
-fn shard_from_env() -> anyhow::Result<Option<(usize, usize)>> {
-    let var = |k: &str| std::env::var(k).ok().filter(|v| !v.is_empty());
-    let num = |k: &str, v: String| -> anyhow::Result<usize> {
-        v.trim()
-            .parse()
-            .with_context(|| format!("{k}={v:?} is not a whole number"))
-    };
-    if let (Some(id), Some(count)) = (var("SLURM_ARRAY_TASK_ID"), var("SLURM_ARRAY_TASK_COUNT")) {
-        let opt = |k: &str| var(k).map(|v| num(k, v)).transpose();
-        let min = opt("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
-        let step = opt("SLURM_ARRAY_TASK_STEP")?.unwrap_or(1);
-        let max = opt("SLURM_ARRAY_TASK_MAX")?;
-        let (id, count) = (
-            num("SLURM_ARRAY_TASK_ID", id)?,
-            num("SLURM_ARRAY_TASK_COUNT", count)?,
-        );
-        anyhow::ensure!(
-            step > 0 && count > 0,
-            "SLURM array with step {step} and {count} tasks"
-        );
-        if let Some(max) = max {
-            anyhow::ensure!(
-                max == min + (count - 1) * step,
-                "SLURM array {min}..{max} with {count} tasks is not evenly spaced by its step \
-                 {step} (a list such as --array=1,3,7?): give each task --shard I/{count} yourself"
-            );
-        }
-        let offset = id
-            .checked_sub(min)
-            .filter(|o| o % step == 0 && o / step < count);
-        let offset = offset.with_context(|| {
-            format!("SLURM array task {id} is not one of {min}, {min}+{step}, ... ({count} tasks)")
-        })?;
-        return Ok(Some((offset / step, count)));
-    }
-    if let Some(idx) = var("JOB_COMPLETION_INDEX") {
-        let count = var("HOMVIEW_SHARD_COUNT").context(
-            "JOB_COMPLETION_INDEX is set: set HOMVIEW_SHARD_COUNT to the job's completions",
-        )?;
-        let (i, n) = (
-            num("JOB_COMPLETION_INDEX", idx)?,
-            num("HOMVIEW_SHARD_COUNT", count)?,
-        );
-        anyhow::ensure!(n > 0 && i < n, "JOB_COMPLETION_INDEX {i} outside 0..{n}");
-        return Ok(Some((i, n)));
-    }
-    if let Some(n) = var("HOMVIEW_SHARD_COUNT") {
-        eprintln!(
-            "homview: warning: HOMVIEW_SHARD_COUNT={n} is set but no JOB_COMPLETION_INDEX (nor a \
-             Slurm array): tracking every sequence, not a shard"
-        );
-    }
-    Ok(None)
 }
 
 /// One sequence to track and where its results go.
@@ -306,9 +231,6 @@ fn prepare(a: &Args, dirs: &[PathBuf]) -> anyhow::Result<(Vec<Job>, Vec<String>,
     if let Some(r) = &a.render {
         check_writable(r, "--render")?;
     }
-    if let Some(spec) = &a.class_names {
-        homview::render::ClassNames::parse(spec)?;
-    }
     let mut outputs = vec![("--out-dir", a.out_dir.clone())];
     if let Some(r) = &a.render {
         outputs.push(("--render", r.clone()));
@@ -407,6 +329,7 @@ fn track_one(
     a: &Args,
     opts: &TrackOptions,
     job: &Job,
+    names: Option<&ClassNames>,
     label: &str,
     show_progress: bool,
 ) -> anyhow::Result<String> {
@@ -465,12 +388,13 @@ fn track_one(
     let mut rendered = String::new();
     if let Some(dir) = &a.render {
         let video = dir.join(format!("{}.mp4", seq.name));
-        let names = match &a.class_names {
-            Some(spec) => homview::render::ClassNames::parse(spec)?,
+        // The data's own convention unless --class-names says otherwise.
+        let names = match names {
+            Some(n) => n.clone(),
             None if matches!(chosen, DetFormat::Visdrone | DetFormat::Uavdt) => {
-                homview::render::ClassNames::Visdrone
+                ClassNames::Visdrone
             }
-            None => homview::render::ClassNames::Numbers,
+            None => ClassNames::Numbers,
         };
         homview::render::render_sequence(seq, &rows, &s.homographies, 30, &names, &video)?;
         rendered = format!(", rendered -> {}", video.display());
@@ -530,12 +454,18 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
     }
     let shard = match a.shard {
         Some(s) => Some(s),
-        None => shard_from_env()?,
+        None => super::shard::shard_from_env()?,
     };
     if let Some((i, n)) = shard {
         dirs = homview::io::dataset::shard(&dirs, i, n);
         eprintln!("homview: shard {i}/{n}: {}", sequences(dirs.len()));
     }
+    // A bad --class-names fails here, before any tracking.
+    let names = a
+        .class_names
+        .as_deref()
+        .map(ClassNames::parse)
+        .transpose()?;
     let (jobs, mut failures, skipped) = prepare(&a, &dirs)?;
     if skipped > 0 {
         eprintln!(
@@ -565,7 +495,15 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
                     return;
                 };
                 let label = format!("[{}/{}]", k + 1, jobs.len());
-                let r = track_one(&compute, &a, &opts, job, &label, workers == 1);
+                let r = track_one(
+                    &compute,
+                    &a,
+                    &opts,
+                    job,
+                    names.as_ref(),
+                    &label,
+                    workers == 1,
+                );
                 let mut d = done.lock().unwrap_or_else(|p| p.into_inner());
                 match r {
                     Ok(line) => {

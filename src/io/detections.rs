@@ -73,26 +73,22 @@ pub fn sniff(path: &Path) -> Result<(DetFormat, String), IoError> {
         return Ok((DetFormat::Coco, "a .json file".into()));
     }
     let text = read_text(path)?;
-    let rows: Vec<Vec<&str>> = split_lines(&text).map(|(_, p)| p).collect();
-    let Some(first) = rows.first() else {
+    // Every line is looked at, lazily: a detections file can hold millions of lines.
+    let rows = || split_lines(&text).map(|(_, p)| p);
+    let Some(first) = rows().next() else {
         return Ok((DetFormat::Mot, "empty file".into()));
     };
     let int = |s: &str| s.trim().parse::<f64>().ok().filter(|v| v.fract() == 0.0);
     let columns = first.len();
-    let same_width = rows.iter().all(|r| r.len() == columns);
+    let same_width = rows().all(|r| r.len() == columns);
     let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
     if columns == 9 && same_width {
         // UAVDT: out-of-view 1-3, occlusion 1-4, category 1-3, all whole numbers. MOTChallenge's
         // 9-column det.txt: score, class, visibility in [0, 1]. A category of 2 or 3 in the last
         // column is no visibility.
-        let uavdt_row = |r: &Vec<&str>| {
-            let v: Vec<Option<f64>> = r[6..9].iter().map(|s| int(s)).collect();
-            matches!(v[0], Some(x) if (1.0..=3.0).contains(&x))
-                && matches!(v[1], Some(x) if (1.0..=4.0).contains(&x))
-                && matches!(v[2], Some(x) if (1.0..=3.0).contains(&x))
-        };
-        let all_uavdt = rows.iter().all(uavdt_row);
-        let proof = rows.iter().any(|r| int(r[8]).is_some_and(|c| c >= 2.0));
+        let code = |s: &str, max: f64| int(s).is_some_and(|x| (1.0..=max).contains(&x));
+        let all_uavdt = rows().all(|r| code(r[6], 3.0) && code(r[7], 4.0) && code(r[8], 3.0));
+        let proof = rows().any(|r| int(r[8]).is_some_and(|c| c >= 2.0));
         if all_uavdt && (proof || name.contains("_gt")) {
             return Ok((
                 DetFormat::Uavdt,
@@ -114,7 +110,7 @@ pub fn sniff(path: &Path) -> Result<(DetFormat, String), IoError> {
         // VisDrone: category 0-11 and truncation / occlusion levels 0-2 on every line;
         // MOTChallenge's 10 columns end in -1,-1,-1 (or 3D coordinates).
         let level = |s: &str| int(s).is_some_and(|v| (0.0..=2.0).contains(&v));
-        let visdrone = rows.iter().all(|r| {
+        let visdrone = rows().all(|r| {
             level(r[8]) && level(r[9]) && int(r[7]).is_some_and(|c| (0.0..=11.0).contains(&c))
         });
         if visdrone {

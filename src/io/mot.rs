@@ -97,8 +97,25 @@ pub(crate) fn int_field(
     Ok(v as i64)
 }
 
-/// A class (or flag) column: an integer that fits HomView's 32-bit class ids. A value such as
-/// 4294967297 is an error, never wrapped to another class.
+/// `v` as a 32-bit class id, or an error naming the field: NaN, infinities and values such as
+/// 4294967297 are never wrapped to another class.
+fn fits_i32(v: f64, name: &'static str, file: &Path, line: usize) -> Result<i32, ParseError> {
+    if v.is_finite() && (i32::MIN as f64..=i32::MAX as f64).contains(&v) {
+        return Ok(v as i32);
+    }
+    Err(ParseError {
+        file: file.to_path_buf(),
+        line,
+        field: name,
+        message: format!(
+            "expected a finite number from {} to {}, got {v}",
+            i32::MIN,
+            i32::MAX
+        ),
+    })
+}
+
+/// A class (or flag) column of detections: an integer that fits HomView's 32-bit class ids.
 pub(crate) fn class_field(
     parts: &[&str],
     i: usize,
@@ -106,22 +123,17 @@ pub(crate) fn class_field(
     file: &Path,
     line: usize,
 ) -> Result<i32, ParseError> {
-    let v = int_field(parts, i, name, file, line)?;
-    i32::try_from(v).map_err(|_| ParseError {
-        file: file.to_path_buf(),
+    fits_i32(
+        int_field(parts, i, name, file, line)? as f64,
+        name,
+        file,
         line,
-        field: name,
-        message: format!(
-            "expected an integer from {} to {}, got {v}",
-            i32::MIN,
-            i32::MAX
-        ),
-    })
+    )
 }
 
 /// A flag or class column of ground truth and results: finite and within 32 bits, truncated to
 /// an integer. MOT15 files hold world coordinates (4.4852) where later files hold the class,
-/// which TrackEval reads the same way; NaN, infinities and 4294967297 are errors.
+/// which TrackEval reads the same way.
 fn truncated_int_field(
     parts: &[&str],
     i: usize,
@@ -130,19 +142,7 @@ fn truncated_int_field(
     line: usize,
 ) -> Result<i32, ParseError> {
     let v: f64 = field(parts, i, name, file, line)?;
-    if !v.is_finite() || v.trunc() < i32::MIN as f64 || v.trunc() > i32::MAX as f64 {
-        return Err(ParseError {
-            file: file.to_path_buf(),
-            line,
-            field: name,
-            message: format!(
-                "expected a finite number from {} to {}, got {v}",
-                i32::MIN,
-                i32::MAX
-            ),
-        });
-    }
-    Ok(v as i32)
+    fits_i32(v.trunc(), name, file, line)
 }
 
 /// A number column that must be finite (a score, a visibility).

@@ -49,8 +49,8 @@ pub struct TrackerCore {
     pub cfg: TrackerConfig,
     pub(super) tracks: Vec<Track>,
     pub(super) chain: HomographyChain,
-    next_id: u32,
-    frame: Option<usize>,
+    pub(super) next_id: u32,
+    pub(super) frame: Option<usize>,
     gpu_hmf: Option<GpuHmf>,
     pub(super) gpu_hmf_pairs: Option<crate::hmf::GpuHmfPairs>,
     output: Vec<Track>,
@@ -59,16 +59,6 @@ pub struct TrackerCore {
     frame_size: Option<(f32, f32)>,
     /// Timings of the last step.
     pub times: StepTimes,
-}
-
-/// The tracking state of a [`TrackerCore`] before a step ([`TrackerCore::snapshot`]).
-pub struct CoreSnapshot {
-    tracks: Vec<Track>,
-    chain: HomographyChain,
-    next_id: u32,
-    frame: Option<usize>,
-    output: Vec<Track>,
-    det_class: Vec<i32>,
 }
 
 /// Similarities of every track against the frame's taking-part detections: a dense row-major
@@ -107,29 +97,6 @@ impl TrackerCore {
             times: StepTimes::default(),
             frame_size: None,
         }
-    }
-
-    /// What one frame's step may change, to be put back with [`Self::restore`] when the step
-    /// fails (the live tracker's update either succeeds or changes nothing).
-    pub fn snapshot(&self) -> CoreSnapshot {
-        CoreSnapshot {
-            tracks: self.tracks.clone(),
-            chain: self.chain.clone(),
-            next_id: self.next_id,
-            frame: self.frame,
-            output: self.output.clone(),
-            det_class: self.det_class.clone(),
-        }
-    }
-
-    /// Puts back the state of [`Self::snapshot`].
-    pub fn restore(&mut self, s: CoreSnapshot) {
-        self.tracks = s.tracks;
-        self.chain = s.chain;
-        self.next_id = s.next_id;
-        self.frame = s.frame;
-        self.output = s.output;
-        self.det_class = s.det_class;
     }
 
     /// The frame size, so lost tracks out of view do not age (see `offscreen_buffer`).

@@ -5,7 +5,7 @@
 //! Layout: [`config`] (every setting), [`lifecycle`] (a track and its states), [`associate`]
 //! (one assignment step), [`kalman`] (the motion model), [`core`] (the stages of one frame), [`pipeline`] (FHE, VCIL and the
 //! core for one frame), [`sequence`] and [`tracker`] (the entry points), [`gaps`] (offline gap
-//! filling).
+//! filling), [`snapshot`] (a failed live step rolled back).
 
 pub mod associate;
 pub mod broad;
@@ -17,6 +17,7 @@ pub mod kalman;
 pub mod lifecycle;
 pub mod pipeline;
 pub mod sequence;
+pub mod snapshot;
 pub mod tracker;
 
 pub use config::TrackerConfig;

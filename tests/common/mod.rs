@@ -1,5 +1,24 @@
 #![allow(dead_code)]
+use std::path::{Path, PathBuf};
+
 use homview::gpu::GpuContext;
+
+/// A fresh, empty folder `homview-<suite>-<name>-<pid>` under the temporary directory.
+pub fn tmpdir(suite: &str, name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("homview-{suite}-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Writes `s` to `p`, making its folder first; returns `p`.
+pub fn write(p: &Path, s: &str) -> PathBuf {
+    if let Some(d) = p.parent() {
+        std::fs::create_dir_all(d).unwrap();
+    }
+    std::fs::write(p, s).unwrap();
+    p.to_path_buf()
+}
 
 /// The GPU for tests that need one. Under `CI=true` a missing adapter fails the test loudly;
 /// elsewhere the test is skipped with a message.
