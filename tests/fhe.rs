@@ -141,12 +141,12 @@ fn guided_kernel_matches_cpu_twin() {
     let mut enc = ctx.device.create_command_encoder(&Default::default());
     gp.encode(&ctx, &mut enc, &a);
     guided.store_key(&mut enc, &gp.buffer.buffer);
-    ctx.queue.submit([enc.finish()]);
+    ctx.submit(enc);
     guided.poison(&ctx);
     let mut enc = ctx.device.create_command_encoder(&Default::default());
     gp.encode(&ctx, &mut enc, &b);
     guided.encode(&ctx, &mut enc, &pts, 0, 4);
-    ctx.queue.submit([enc.finish()]);
+    ctx.submit(enc);
     let got = guided.read(&ctx, pts.len()).unwrap();
     let want = guided_cpu(&pa.levels[0], &pb.levels[0], &pts, 4);
     assert_eq!(got, want);

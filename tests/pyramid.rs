@@ -63,7 +63,7 @@ fn gpu_pyramid_matches_cpu_on_random_odd_sizes() {
         gpu.encode(&ctx, &mut enc, &rgba);
         let rb = homview::gpu::ReadbackBuffer::new(&ctx, "test", (words.len() * 4) as u64);
         rb.copy_from(&mut enc, &gpu.buffer.buffer, (words.len() * 4) as u64);
-        ctx.queue.submit([enc.finish()]);
+        ctx.submit(enc);
         rb.read_u32(&ctx, &mut words).expect("readback");
         let got = gpu.unpack(&words);
         let want = pyramid_cpu(&rgba, w, h, levels);

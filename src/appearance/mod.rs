@@ -7,7 +7,7 @@ pub mod embeddings;
 pub mod slots;
 
 use crate::geometry::Ltrb;
-use crate::gpu::{GpuContext, GpuError, Kernel, ReadbackBuffer, StorageBuffer};
+use crate::gpu::{GpuContext, GpuError, Kernel, KernelId, ReadbackBuffer, StorageBuffer};
 
 /// Length of the built-in descriptor.
 pub const DIM: usize = 56;
@@ -131,12 +131,7 @@ impl GpuAppearance {
     }
 
     fn with_capacity(ctx: &GpuContext, cap: usize, crop_cap: usize) -> Self {
-        let kernel = Kernel::new(
-            ctx,
-            "appearance",
-            include_str!("../../shaders/appearance.wgsl"),
-            "main",
-        );
+        let kernel = ctx.kernel(KernelId::Appearance);
         let params = StorageBuffer::params::<AppearanceParams>(ctx, "appearance params");
         let crops = StorageBuffer::new(ctx, "appearance crops", crop_cap);
         let boxes = StorageBuffer::new(ctx, "appearance boxes", 4 * cap);
@@ -233,7 +228,7 @@ impl GpuAppearance {
         );
         self.readback
             .copy_from(&mut enc, &self.out.buffer, (4 * DIM * boxes.len()) as u64);
-        ctx.queue.submit([enc.finish()]);
+        ctx.submit(enc);
         let mut words = vec![0u32; DIM * boxes.len()];
         self.readback.read_u32(ctx, &mut words)?;
         Ok(words

@@ -7,7 +7,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::fast::Candidate;
 use super::pyramid::{GrayImage, LevelLayout};
-use crate::gpu::{workgroups_for, GpuContext, Kernel, Profiler, StorageBuffer};
+use crate::gpu::{workgroups_for, GpuContext, Kernel, KernelId, Profiler, StorageBuffer};
 
 /// Orientation bins (11.25 degrees each).
 pub const BINS: usize = 32;
@@ -237,16 +237,10 @@ pub struct DescriptorBuffers<'a> {
 impl GpuDescriptors {
     /// Builds the three pipelines.
     pub fn new(ctx: &GpuContext) -> Self {
-        let smooth = include_str!("../../shaders/smooth.wgsl");
         Self {
-            smooth_h: Kernel::new(ctx, "smooth h", smooth, "horizontal"),
-            smooth_v: Kernel::new(ctx, "smooth v", smooth, "vertical"),
-            brief: Kernel::new(
-                ctx,
-                "brief",
-                include_str!("../../shaders/brief.wgsl"),
-                "main",
-            ),
+            smooth_h: ctx.kernel(KernelId::SmoothHorizontal),
+            smooth_v: ctx.kernel(KernelId::SmoothVertical),
+            brief: ctx.kernel(KernelId::Brief),
         }
     }
 

@@ -353,7 +353,7 @@ impl GpuFeatures {
                 label: Some("features"),
             });
         self.encode(ctx, &mut encoder, rgba, profiler);
-        ctx.queue.submit([encoder.finish()]);
+        ctx.submit(encoder);
         let mut words = vec![0u32; 11 * self.total_slots];
         self.readback.read_u32(ctx, &mut words)?;
         let (cand, desc) = words.split_at(2 * self.total_slots);

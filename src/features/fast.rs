@@ -2,7 +2,7 @@
 //! the CPU twins, which define the results exactly, and the GPU wrapper [`GpuCorners`].
 
 use super::pyramid::{GrayImage, LevelLayout};
-use crate::gpu::{workgroups_for, GpuContext, Kernel, Profiler, StorageBuffer};
+use crate::gpu::{workgroups_for, GpuContext, Kernel, KernelId, Profiler, StorageBuffer};
 
 /// Bresenham circle of radius 3, clockwise from the top (as in `fast.wgsl`).
 pub const CIRCLE: [(i32, i32); 16] = [
@@ -244,13 +244,8 @@ impl GpuCorners {
     /// Builds both pipelines.
     pub fn new(ctx: &GpuContext) -> Self {
         Self {
-            fast: Kernel::new(ctx, "fast", include_str!("../../shaders/fast.wgsl"), "main"),
-            select: Kernel::new(
-                ctx,
-                "select",
-                include_str!("../../shaders/select.wgsl"),
-                "main",
-            ),
+            fast: ctx.kernel(KernelId::Fast),
+            select: ctx.kernel(KernelId::Select),
         }
     }
 

@@ -138,13 +138,8 @@ pub struct GpuMatcher {
 impl GpuMatcher {
     /// Buffers for up to `capacity` descriptors per side.
     pub fn new(ctx: &crate::gpu::GpuContext, capacity: usize) -> Self {
-        use crate::gpu::{Kernel, ReadbackBuffer, StorageBuffer};
-        let kernel = Kernel::new(
-            ctx,
-            "hamming",
-            include_str!("../../shaders/hamming.wgsl"),
-            "main",
-        );
+        use crate::gpu::{ReadbackBuffer, StorageBuffer};
+        let kernel = ctx.kernel(crate::gpu::KernelId::Hamming);
         let params = StorageBuffer::params::<HammingParams>(ctx, "hamming params");
         let query = StorageBuffer::new(ctx, "query descriptors", 8 * capacity);
         let train = StorageBuffer::new(ctx, "train descriptors", 8 * capacity);
@@ -229,7 +224,7 @@ impl GpuMatcher {
         }
         self.readback
             .copy_from(&mut enc, &self.result.buffer, (12 * query.len()) as u64);
-        ctx.queue.submit([enc.finish()]);
+        ctx.submit(enc);
         let mut words = vec![0u32; 3 * query.len()];
         self.readback.read_u32(ctx, &mut words)?;
         Ok(words

@@ -3,7 +3,9 @@
 //! On the GPU all levels live in one buffer of packed bytes (4 pixels per `u32`, rows padded to
 //! whole words) so later kernels read words, not bytes. The CPU twins compute the same integers.
 
-use crate::gpu::{workgroups_for, GpuContext, GpuError, Kernel, ReadbackBuffer, StorageBuffer};
+use crate::gpu::{
+    workgroups_for, GpuContext, GpuError, Kernel, KernelId, ReadbackBuffer, StorageBuffer,
+};
 
 /// An 8-bit single-channel image, row-major, no padding.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -213,13 +215,8 @@ impl GpuPyramid {
     /// Buffers and bind groups for `levels` levels of `width` x `height` frames.
     pub fn new(ctx: &GpuContext, width: usize, height: usize, levels: usize) -> Self {
         let layout = PyramidLayout::new(width, height, levels);
-        let gray = Kernel::new(ctx, "gray", include_str!("../../shaders/gray.wgsl"), "main");
-        let down = Kernel::new(
-            ctx,
-            "downsample",
-            include_str!("../../shaders/downsample.wgsl"),
-            "main",
-        );
+        let gray = ctx.kernel(KernelId::Gray);
+        let down = ctx.kernel(KernelId::Downsample);
         let rgba = StorageBuffer::new(ctx, "rgba", width * height);
         let buffer = StorageBuffer::new(ctx, "pyramid", layout.total_words);
         let l0 = layout.levels[0];
@@ -328,7 +325,7 @@ impl GpuPyramid {
             &self.buffer.buffer,
             (self.layout.total_words * 4) as u64,
         );
-        ctx.queue.submit([encoder.finish()]);
+        ctx.submit(encoder);
         let mut words = vec![0u32; self.layout.total_words];
         self.readback.read_u32(ctx, &mut words)?;
         Ok(self.unpack(&words))

@@ -202,12 +202,7 @@ impl GpuGuided {
         pyramid: &wgpu::Buffer,
         capacity: usize,
     ) -> Self {
-        let kernel = Kernel::new(
-            ctx,
-            "guided",
-            include_str!("../../shaders/guided.wgsl"),
-            "main",
-        );
+        let kernel = ctx.kernel(crate::gpu::KernelId::Guided);
         let key = StorageBuffer::new(ctx, "key pyramid", layout.total_words);
         let params = StorageBuffer::params::<GuidedParams>(ctx, "guided params");
         let points = StorageBuffer::new(ctx, "guided points", 4 * capacity);

@@ -135,7 +135,7 @@ impl<'a> Measurer<'a> {
                 let mut enc = ctx.device.create_command_encoder(&Default::default());
                 gf.pyramid.encode(ctx, &mut enc, rgba);
                 g.store_key(&mut enc, &gf.pyramid.buffer.buffer);
-                ctx.queue.submit([enc.finish()]);
+                ctx.submit(enc);
                 None
             }
             (Compute::Gpu(_), _, _) => return Err(GpuError::Missing("FHE key pyramid")),
@@ -220,7 +220,7 @@ impl<'a> Measurer<'a> {
                     *cur = Some(Pyramid { levels: Vec::new() });
                 }
                 g.encode(ctx, &mut enc, pts, level, radius);
-                ctx.queue.submit([enc.finish()]);
+                ctx.submit(enc);
                 g.read(ctx, pts.len())
             }
             (Compute::Gpu(_), _, _) => Err(GpuError::Missing("FHE guided search")),

@@ -1,5 +1,10 @@
 use std::fmt;
 
+use super::counters::{GpuCounters, GpuCounts};
+use super::pool::BufferPool;
+use super::registry::{KernelId, Kernels};
+use super::Kernel;
+
 /// Which compute backend the user asked for (`--backend`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
@@ -51,18 +56,42 @@ impl GpuContext {
     }
 }
 
-/// A device and queue on one adapter, with the facts about it that `homview info` prints.
-pub struct GpuContext {
+/// One adapter's device and queue with what every user of it shares: the compiled kernels, the
+/// buffer pool and the process-wide counters. Reached through a [`GpuContext`] handle.
+pub struct GpuDevice {
     /// The device.
     pub device: wgpu::Device,
-    /// Its queue.
-    pub queue: wgpu::Queue,
+    /// Its queue; private so that every upload and submission goes through the counted helpers
+    /// of [`GpuContext`].
+    queue: wgpu::Queue,
     /// Name, backend and driver of the adapter.
     pub info: wgpu::AdapterInfo,
     /// The limits the device was created with.
     pub limits: wgpu::Limits,
     /// Whether timestamp queries work (per-kernel timings).
     pub timestamps: bool,
+    /// Every WGSL entry point, compiled at most once on this device.
+    kernels: Kernels,
+    /// Buffers by size class and usage, reused across wrappers and sequences.
+    pub(super) pool: std::sync::Arc<BufferPool>,
+    /// What the whole process did on this device.
+    process: GpuCounters,
+}
+
+/// A cheap handle on a [`GpuDevice`] (cloning shares the device, its kernels and its pool) with
+/// counters of its own: [`GpuContext::scoped`] gives one per sequence, so a profile can say what
+/// each sequence cost while the process's totals keep counting.
+#[derive(Clone)]
+pub struct GpuContext {
+    shared: std::sync::Arc<GpuDevice>,
+    scope: std::sync::Arc<GpuCounters>,
+}
+
+impl std::ops::Deref for GpuContext {
+    type Target = GpuDevice;
+    fn deref(&self) -> &GpuDevice {
+        &self.shared
+    }
 }
 
 impl fmt::Debug for GpuContext {
@@ -152,12 +181,78 @@ impl GpuContext {
             source,
         })?;
         Ok(Self {
-            device,
-            queue,
-            info,
-            limits: required_limits,
-            timestamps,
+            shared: std::sync::Arc::new(GpuDevice {
+                device,
+                queue,
+                info,
+                limits: required_limits,
+                timestamps,
+                kernels: Kernels::default(),
+                pool: Default::default(),
+                process: GpuCounters::default(),
+            }),
+            scope: Default::default(),
         })
+    }
+
+    /// A handle on the same device, kernels and pool whose own counters start at zero.
+    pub fn scoped(&self) -> GpuContext {
+        GpuContext {
+            shared: self.shared.clone(),
+            scope: Default::default(),
+        }
+    }
+
+    /// What was done through this handle and the handles cloned from it.
+    pub fn counters(&self) -> GpuCounts {
+        self.scope.get()
+    }
+
+    /// What the whole process did on this device (every handle).
+    pub fn process_counters(&self) -> GpuCounts {
+        self.process.get()
+    }
+
+    /// The compiled pipeline of kernel `id`, compiled on first use and shared from then on.
+    pub fn kernel(&self, id: KernelId) -> Kernel {
+        self.kernels.get(self, id)
+    }
+
+    /// Counts one compiled pipeline (the registry calls it).
+    pub(super) fn count_compiled(&self) {
+        self.process.add(|c| &c.pipelines_compiled, 1);
+        self.scope.add(|c| &c.pipelines_compiled, 1);
+    }
+
+    /// Writes `bytes` into `buffer` at `offset` (queued before the next submission), counted.
+    pub fn upload(&self, buffer: &wgpu::Buffer, offset: u64, bytes: &[u8]) {
+        if bytes.is_empty() {
+            return;
+        }
+        self.queue.write_buffer(buffer, offset, bytes);
+        let n = bytes.len() as u64;
+        self.process.add(|c| &c.bytes_uploaded, n);
+        self.scope.add(|c| &c.bytes_uploaded, n);
+    }
+
+    /// Submits one recorded encoder, counted.
+    pub fn submit(&self, encoder: wgpu::CommandEncoder) {
+        self.queue.submit([encoder.finish()]);
+        self.process.add(|c| &c.submissions, 1);
+        self.scope.add(|c| &c.submissions, 1);
+    }
+
+    /// Counts one blocking wait for results of `bytes` bytes (readback buffers call it).
+    pub(super) fn count_readback(&self, bytes: u64) {
+        self.process.add(|c| &c.readbacks, 1);
+        self.scope.add(|c| &c.readbacks, 1);
+        self.process.add(|c| &c.bytes_read_back, bytes);
+        self.scope.add(|c| &c.bytes_read_back, bytes);
+    }
+
+    /// Nanoseconds per timestamp tick.
+    pub fn timestamp_period(&self) -> f32 {
+        self.queue.get_timestamp_period()
     }
 
     /// True for a software rasterizer such as Mesa lavapipe.
@@ -188,9 +283,7 @@ impl GpuContext {
 }
 
 /// Where kernels run: on a GPU device, or through their CPU twins.
-#[derive(Debug)]
-// One per run: the size of the GPU variant does not matter.
-#[allow(clippy::large_enum_variant)]
+#[derive(Clone, Debug)]
 pub enum Compute {
     /// Kernels run as WGSL compute shaders on this device.
     Gpu(GpuContext),
@@ -276,6 +369,14 @@ impl Compute {
                 ctx.info.name, ctx.info.device_type
             ),
             Err(e) => format!("auto: the CPU twins, because {e}"),
+        }
+    }
+
+    /// The same backend with counters of its own (see [`GpuContext::scoped`]).
+    pub fn scoped(&self) -> Compute {
+        match self {
+            Compute::Gpu(c) => Compute::Gpu(c.scoped()),
+            Compute::Cpu => Compute::Cpu,
         }
     }
 

@@ -1,6 +1,7 @@
-//! The kernel harness: one WGSL file per kernel, a pipeline built once, dispatches recorded into a
-//! caller's encoder, and buffers that live across frames.
+//! The kernel harness: a compiled pipeline (from the registry), dispatches recorded into a
+//! caller's encoder, and pooled buffers that live across frames and grow in place.
 
+use super::pool::PooledBuffer;
 use super::{GpuContext, GpuError};
 
 /// Invocations per workgroup of the 1-D kernels; every shader mirrors it in its header as
@@ -12,7 +13,9 @@ pub fn workgroups_for(n: usize) -> u32 {
     n.div_ceil(WORKGROUP_SIZE as usize) as u32
 }
 
-/// A compiled compute pipeline for one entry point of one WGSL module.
+/// A compiled compute pipeline for one entry point of one WGSL module; cloning shares it.
+/// Obtained from the registry with [`GpuContext::kernel`].
+#[derive(Clone)]
 pub struct Kernel {
     /// The pipeline.
     pub pipeline: wgpu::ComputePipeline,
@@ -21,8 +24,9 @@ pub struct Kernel {
 }
 
 impl Kernel {
-    /// Builds the pipeline with a layout derived from the shader (`layout: None`).
-    pub fn new(ctx: &GpuContext, name: &'static str, source: &str, entry: &str) -> Self {
+    /// Builds the pipeline with a layout derived from the shader (`layout: None`); only the
+    /// registry calls it, once per kernel and device.
+    pub(super) fn compile(ctx: &GpuContext, name: &'static str, source: &str, entry: &str) -> Self {
         let module = ctx
             .device
             .create_shader_module(wgpu::ShaderModuleDescriptor {
@@ -59,6 +63,37 @@ impl Kernel {
         })
     }
 
+    /// A bind group for group 0 where binding `uniform.0` sees `uniform.1` from byte `uniform.2`
+    /// on (`size` bytes: one slot of a params array) and the other pairs whole buffers.
+    pub fn bind_with_slot(
+        &self,
+        ctx: &GpuContext,
+        buffers: &[(u32, &wgpu::Buffer)],
+        uniform: (u32, &wgpu::Buffer, u64),
+        size: u64,
+    ) -> wgpu::BindGroup {
+        let mut entries: Vec<wgpu::BindGroupEntry> = buffers
+            .iter()
+            .map(|&(binding, b)| wgpu::BindGroupEntry {
+                binding,
+                resource: b.as_entire_binding(),
+            })
+            .collect();
+        entries.push(wgpu::BindGroupEntry {
+            binding: uniform.0,
+            resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                buffer: uniform.1,
+                offset: uniform.2,
+                size: std::num::NonZeroU64::new(size),
+            }),
+        });
+        ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(self.name),
+            layout: &self.pipeline.get_bind_group_layout(0),
+            entries: &entries,
+        })
+    }
+
     /// Records one dispatch into `encoder`.
     pub fn dispatch(
         &self,
@@ -88,36 +123,71 @@ impl Kernel {
     }
 }
 
-/// A storage buffer of `u32` words that can be written from the host and copied out.
+/// A storage (or uniform) buffer of 4-byte words from the device's pool, written from the host
+/// (counted) and copied out; [`Self::ensure`] grows it in place.
 pub struct StorageBuffer {
     /// The buffer.
     pub buffer: wgpu::Buffer,
-    /// Its size in 4-byte words.
+    /// Its size in 4-byte words as asked for (the pooled buffer may be larger).
     pub words: usize,
+    usage: wgpu::BufferUsages,
+    label: &'static str,
+    lease: PooledBuffer,
 }
 
+const STORAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE
+    .union(wgpu::BufferUsages::COPY_SRC)
+    .union(wgpu::BufferUsages::COPY_DST);
+const UNIFORM: wgpu::BufferUsages = wgpu::BufferUsages::UNIFORM.union(wgpu::BufferUsages::COPY_DST);
+
 impl StorageBuffer {
+    fn take(
+        ctx: &GpuContext,
+        label: &'static str,
+        words: usize,
+        usage: wgpu::BufferUsages,
+    ) -> Self {
+        let limit = ctx.limits.max_storage_buffer_binding_size;
+        let lease = ctx
+            .pool
+            .take(&ctx.device, limit, label, (words.max(1) * 4) as u64, usage);
+        Self {
+            buffer: lease.buffer.clone(),
+            words,
+            usage,
+            label,
+            lease,
+        }
+    }
+
     /// A storage buffer of `words` 4-byte words (at least one).
-    pub fn new(ctx: &GpuContext, label: &str, words: usize) -> Self {
-        let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some(label),
-            size: (words.max(1) * 4) as u64,
-            usage: wgpu::BufferUsages::STORAGE
-                | wgpu::BufferUsages::COPY_SRC
-                | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        Self { buffer, words }
+    pub fn new(ctx: &GpuContext, label: &'static str, words: usize) -> Self {
+        Self::take(ctx, label, words, STORAGE)
+    }
+
+    /// Makes room for `words` words: true when the buffer was replaced by a larger one (its
+    /// contents are not kept; rebuild the bind groups that use it). Nothing is recompiled.
+    pub fn ensure(&mut self, ctx: &GpuContext, words: usize) -> bool {
+        if (words.max(1) * 4) as u64 <= self.lease.bytes() {
+            self.words = self.words.max(words);
+            return false;
+        }
+        *self = Self::take(ctx, self.label, words, self.usage);
+        true
     }
 
     /// A uniform buffer for a kernel's parameters `T` (a `#[repr(C)]` mirror of the shader's
     /// `Params` struct), written with [`Self::write_params`].
-    pub fn params<T: bytemuck::Pod>(ctx: &GpuContext, label: &str) -> Self {
+    pub fn params<T: bytemuck::Pod>(ctx: &GpuContext, label: &'static str) -> Self {
         Self::uniform(ctx, label, std::mem::size_of::<T>().div_ceil(4))
     }
 
     /// A uniform buffer holding `params`.
-    pub fn params_with<T: bytemuck::Pod>(ctx: &GpuContext, label: &str, params: &T) -> Self {
+    pub fn params_with<T: bytemuck::Pod>(
+        ctx: &GpuContext,
+        label: &'static str,
+        params: &T,
+    ) -> Self {
         let b = Self::params::<T>(ctx, label);
         b.write_params(ctx, params);
         b
@@ -125,25 +195,40 @@ impl StorageBuffer {
 
     /// Writes a kernel's parameters.
     pub fn write_params<T: bytemuck::Pod>(&self, ctx: &GpuContext, params: &T) {
-        ctx.queue
-            .write_buffer(&self.buffer, 0, bytemuck::bytes_of(params));
+        ctx.upload(&self.buffer, 0, bytemuck::bytes_of(params));
+    }
+
+    /// Writes a kernel's parameters into slot `slot` of a params array (slots `slot_bytes`
+    /// apart, see [`Self::params_slots`]).
+    pub fn write_params_slot<T: bytemuck::Pod>(
+        &self,
+        ctx: &GpuContext,
+        slot: usize,
+        slot_bytes: u64,
+        params: &T,
+    ) {
+        ctx.upload(
+            &self.buffer,
+            slot as u64 * slot_bytes,
+            bytemuck::bytes_of(params),
+        );
+    }
+
+    /// The distance between params slots in one uniform buffer: the size of `T` rounded up to
+    /// the device's uniform offset alignment.
+    pub fn params_slot_bytes<T>(ctx: &GpuContext) -> u64 {
+        let align = ctx.limits.min_uniform_buffer_offset_alignment as u64;
+        (std::mem::size_of::<T>() as u64).div_ceil(align) * align
     }
 
     /// A uniform buffer of `words` words (at least four).
-    pub fn uniform(ctx: &GpuContext, label: &str, words: usize) -> Self {
-        let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some(label),
-            size: (words.max(4) * 4) as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        Self { buffer, words }
+    pub fn uniform(ctx: &GpuContext, label: &'static str, words: usize) -> Self {
+        Self::take(ctx, label, words.max(4), UNIFORM)
     }
 
     /// Writes `data` from the start of the buffer.
     pub fn write<T: bytemuck::Pod>(&self, ctx: &GpuContext, data: &[T]) {
-        ctx.queue
-            .write_buffer(&self.buffer, 0, bytemuck::cast_slice(data));
+        ctx.upload(&self.buffer, 0, bytemuck::cast_slice(data));
     }
 }
 
@@ -151,20 +236,39 @@ impl StorageBuffer {
 pub struct ReadbackBuffer {
     /// The buffer.
     pub buffer: wgpu::Buffer,
-    /// Its size in bytes.
+    /// Its size in bytes as asked for.
     pub bytes: u64,
+    lease: PooledBuffer,
 }
+
+const READBACK: wgpu::BufferUsages =
+    wgpu::BufferUsages::MAP_READ.union(wgpu::BufferUsages::COPY_DST);
 
 impl ReadbackBuffer {
     /// A readback buffer of `bytes` bytes (at least four).
-    pub fn new(ctx: &GpuContext, label: &str, bytes: u64) -> Self {
-        let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some(label),
-            size: bytes.max(4),
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        Self { buffer, bytes }
+    pub fn new(ctx: &GpuContext, label: &'static str, bytes: u64) -> Self {
+        let lease = ctx.pool.take(
+            &ctx.device,
+            ctx.limits.max_buffer_size,
+            label,
+            bytes.max(4),
+            READBACK,
+        );
+        Self {
+            buffer: lease.buffer.clone(),
+            bytes,
+            lease,
+        }
+    }
+
+    /// Makes room for `bytes` bytes: true when the buffer was replaced.
+    pub fn ensure(&mut self, ctx: &GpuContext, bytes: u64) -> bool {
+        if bytes <= self.lease.bytes() {
+            self.bytes = self.bytes.max(bytes);
+            return false;
+        }
+        *self = Self::new(ctx, "readback", bytes);
+        true
     }
 
     /// Records a copy of `bytes` bytes of `src` (from offset 0) into this buffer.
@@ -172,9 +276,23 @@ impl ReadbackBuffer {
         encoder.copy_buffer_to_buffer(src, 0, &self.buffer, 0, bytes);
     }
 
+    /// Records a copy of `bytes` bytes of `src` (from offset 0) into this buffer at `offset`.
+    pub fn copy_from_at(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        src: &wgpu::Buffer,
+        bytes: u64,
+        offset: u64,
+    ) {
+        encoder.copy_buffer_to_buffer(src, 0, &self.buffer, offset, bytes);
+    }
+
     /// Maps, waits once and copies `out.len()` words out. Call after the copy was submitted.
     pub fn read_u32(&self, ctx: &GpuContext, out: &mut [u32]) -> Result<(), GpuError> {
         let bytes = (out.len() * 4) as u64;
+        if bytes == 0 {
+            return Ok(());
+        }
         let slice = self.buffer.slice(0..bytes);
         let (tx, rx) = std::sync::mpsc::channel();
         slice.map_async(wgpu::MapMode::Read, move |r| {
@@ -183,6 +301,7 @@ impl ReadbackBuffer {
         ctx.device
             .poll(wgpu::PollType::wait_indefinitely())
             .map_err(|e| GpuError::Readback(e.to_string()))?;
+        ctx.count_readback(bytes);
         rx.recv()
             .map_err(|e| GpuError::Readback(e.to_string()))?
             .map_err(|e| GpuError::Readback(e.to_string()))?;

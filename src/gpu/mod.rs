@@ -1,15 +1,23 @@
 //! GPU runtime: adapter selection, device creation and the kernel harness.
 //!
-//! This module knows no pipeline stage. Stages own their kernels (a WGSL file in `shaders/`, a
-//! Rust wrapper built on [`Kernel`] and a CPU twin); this module only gives them a device, a way to
-//! build a pipeline once and helpers for buffers and readback.
+//! This module knows no pipeline stage. Stages own their wrappers (a Rust type that dispatches a
+//! kernel, beside its CPU twin); this module gives them a device ([`GpuContext`], a cheap handle
+//! with counters of its own), the registry that compiles every WGSL entry point once per device
+//! ([`KernelId`], [`KERNELS`]), pooled buffers that grow in place, and counted uploads,
+//! submissions and readbacks ([`GpuCounts`]).
 
 mod context;
+mod counters;
 mod kernel;
 #[cfg(test)]
 pub(crate) mod layout;
+mod pool;
 mod profiler;
+mod registry;
 
-pub use context::{Backend, Compute, GpuContext, GpuError, CPU_TWINS};
+pub use context::{Backend, Compute, GpuContext, GpuDevice, GpuError, CPU_TWINS};
+pub use counters::GpuCounts;
 pub use kernel::{workgroups_for, Kernel, ReadbackBuffer, StorageBuffer, WORKGROUP_SIZE};
+pub use pool::BufferPool;
 pub use profiler::Profiler;
+pub use registry::{KernelId, KernelSpec, KERNELS};

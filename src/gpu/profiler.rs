@@ -75,7 +75,7 @@ impl Profiler {
         if n > 0 {
             self.readback.read_u32(ctx, &mut words)?;
         }
-        let period_ms = ctx.queue.get_timestamp_period() as f64 * 1e-6;
+        let period_ms = ctx.timestamp_period() as f64 * 1e-6;
         let ts = |i: usize| words[2 * i] as u64 | (words[2 * i + 1] as u64) << 32;
         let mut out: Vec<(&'static str, f64)> = Vec::new();
         for &(label, i) in self.labels.borrow().iter() {

@@ -4,7 +4,7 @@
 //! order of operations as the kernel.
 
 use crate::geometry::Homography;
-use crate::gpu::{GpuContext, GpuError, Kernel, ReadbackBuffer, StorageBuffer};
+use crate::gpu::{GpuContext, GpuError, Kernel, KernelId, ReadbackBuffer, StorageBuffer};
 
 pub use crate::geometry::Ltrb;
 
@@ -241,7 +241,7 @@ impl GpuHmf {
     }
 
     fn with_capacity(ctx: &GpuContext, nt: usize, nd: usize) -> Self {
-        let kernel = Kernel::new(ctx, "hmf", include_str!("../../shaders/hmf.wgsl"), "main");
+        let kernel = ctx.kernel(KernelId::Hmf);
         let max_entries = (ctx.limits.max_storage_buffer_binding_size as usize / 4).min(1 << 24);
         let rows = nt.min((max_entries / nd.max(1)).max(1));
         let params = StorageBuffer::params::<HmfParams>(ctx, "hmf params");
@@ -324,7 +324,7 @@ impl GpuHmf {
             );
             self.readback
                 .copy_from(&mut enc, &self.out.buffer, (4 * rows * nd) as u64);
-            ctx.queue.submit([enc.finish()]);
+            ctx.submit(enc);
             let mut words = vec![0u32; rows * nd];
             self.readback.read_u32(ctx, &mut words)?;
             out.extend(words.iter().map(|&w| f32::from_bits(w)));
@@ -371,12 +371,7 @@ impl GpuHmfPairs {
     }
 
     fn with_capacity(ctx: &GpuContext, nt: usize, nd: usize, np: usize) -> Self {
-        let kernel = Kernel::new(
-            ctx,
-            "hmf pairs",
-            include_str!("../../shaders/hmf.wgsl"),
-            "pairs_main",
-        );
+        let kernel = ctx.kernel(KernelId::HmfPairs);
         let max_entries = (ctx.limits.max_storage_buffer_binding_size as usize / 8).min(1 << 24);
         let chunk = np.min(max_entries);
         let params = StorageBuffer::params::<HmfParams>(ctx, "hmf pairs params");
@@ -456,7 +451,7 @@ impl GpuHmfPairs {
                 .dispatch(&mut enc, &self.bind, [crate::gpu::workgroups_for(n), 1, 1]);
             self.readback
                 .copy_from(&mut enc, &self.out.buffer, (4 * n) as u64);
-            ctx.queue.submit([enc.finish()]);
+            ctx.submit(enc);
             let mut words = vec![0u32; n];
             self.readback.read_u32(ctx, &mut words)?;
             out.extend(words.iter().map(|&w| f32::from_bits(w)));
