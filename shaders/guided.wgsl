@@ -85,12 +85,43 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
     }
     let off = (sk - sc) / ((2 * P + 1) * (2 * P + 1));
+    // The key template once, and per search row dy the 7 current rows of the whole window,
+    // each read as whole words (4 pixels a load): the SADs then read private memory instead of
+    // gathering every pixel from the storage buffer again (49 reads per position).
+    var tmpl: array<i32, 49>;
+    for (var oy = 0; oy < 7; oy = oy + 1) {
+        for (var ox = 0; ox < 7; ox = ox + 1) {
+            tmpl[oy * 7 + ox] = key_px(kx + ox - P, ky + oy - P);
+        }
+    }
+    let x0 = px - R - P;
+    let span = 2 * R + 2 * P + 1;
+    var win: array<i32, 161>; // 7 rows x at most 23 columns
     var best = NONE;
     var bx = 0;
     var by = 0;
     for (var dy = -R; dy <= R; dy = dy + 1) {
+        for (var oy = 0; oy < 7; oy = oy + 1) {
+            let row = p.cur_offset + u32(py + dy + oy - P) * p.stride;
+            var wi = u32(x0) >> 2u;
+            var word = cur_pyramid[row + wi];
+            for (var c = 0; c < span; c = c + 1) {
+                let x = u32(x0 + c);
+                if ((x >> 2u) != wi) {
+                    wi = x >> 2u;
+                    word = cur_pyramid[row + wi];
+                }
+                win[oy * 23 + c] = i32((word >> ((x & 3u) * 8u)) & 255u);
+            }
+        }
         for (var dx = -R; dx <= R; dx = dx + 1) {
-            let s = sad(kx, ky, px + dx, py + dy, off);
+            let c0 = dx + R;
+            var s = 0u;
+            for (var oy = 0; oy < 7; oy = oy + 1) {
+                for (var ox = 0; ox < 7; ox = ox + 1) {
+                    s = s + u32(abs(tmpl[oy * 7 + ox] - win[oy * 23 + c0 + ox] - off));
+                }
+            }
             if (s < best) {
                 best = s;
                 bx = dx;

@@ -23,10 +23,17 @@ struct Params {
 }
 
 @group(0) @binding(0) var<uniform> p: Params;
-// Per track 22 floats: box l, t, r, b (in its own frame s), H(s->t) row-major 9, H(t->s) 9.
-@group(0) @binding(1) var<storage, read> tracks: array<f32>;
-// Per detection 4 floats: l, t, r, b.
-@group(0) @binding(2) var<storage, read> dets: array<f32>;
+// One track: its box l, t, r, b in its own frame s, H(s->t) and H(t->s) row-major. Mirrors
+// homview::hmf::TrackInput (checked through naga).
+struct TrackRecord {
+    bbox: array<f32, 4>,
+    fwd: array<f32, 9>,
+    bwd: array<f32, 9>,
+}
+
+@group(0) @binding(1) var<storage, read> tracks: array<TrackRecord>;
+// Per detection l, t, r, b.
+@group(0) @binding(2) var<storage, read> dets: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> out: array<f32>;
 // Entry point `pairs` only: (track, detection) index pairs, 2 u32 each.
 @group(0) @binding(4) var<storage, read> pairs: array<u32>;
@@ -39,11 +46,10 @@ struct Quad {
     ok: bool,
 }
 
-fn project_point(base: u32, x: f32, y: f32) -> vec3<f32> {
-    let h = base;
-    let u = tracks[h + 0u] * x + tracks[h + 1u] * y + tracks[h + 2u];
-    let v = tracks[h + 3u] * x + tracks[h + 4u] * y + tracks[h + 5u];
-    let w = tracks[h + 6u] * x + tracks[h + 7u] * y + tracks[h + 8u];
+fn project_point(h: array<f32, 9>, x: f32, y: f32) -> vec3<f32> {
+    let u = h[0] * x + h[1] * y + h[2];
+    let v = h[3] * x + h[4] * y + h[5];
+    let w = h[6] * x + h[7] * y + h[8];
     return vec3<f32>(u, v, w);
 }
 
@@ -56,13 +62,13 @@ fn cross2(o: vec2<f32>, a: vec2<f32>, b: vec2<f32>) -> f32 {
     return (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x);
 }
 
-// Corners in the order (l,t), (r,t), (r,b), (l,b) through the homography at `base`.
-fn project_box(base: u32, l: f32, t: f32, r: f32, b: f32) -> Quad {
+// Corners in the order (l,t), (r,t), (r,b), (l,b) through the homography `h`.
+fn project_box(h: array<f32, 9>, l: f32, t: f32, r: f32, b: f32) -> Quad {
     var q: Quad;
-    let a = project_point(base, l, t);
-    let c = project_point(base, r, t);
-    let d = project_point(base, r, b);
-    let e = project_point(base, l, b);
+    let a = project_point(h, l, t);
+    let c = project_point(h, r, t);
+    let d = project_point(h, r, b);
+    let e = project_point(h, l, b);
     q.ok = a.z > 1e-6 && c.z > 1e-6 && d.z > 1e-6 && e.z > 1e-6;
     if (!q.ok) {
         return q;
@@ -161,20 +167,15 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (j >= p.dets || row >= p.rows || i >= p.tracks) {
         return;
     }
-    let tb = 22u * i;
-    let track_box = vec4<f32>(tracks[tb], tracks[tb + 1u], tracks[tb + 2u], tracks[tb + 3u]);
-    let det_box = vec4<f32>(dets[4u * j], dets[4u * j + 1u], dets[4u * j + 2u], dets[4u * j + 3u]);
-    let fwd = project_box(tb + 4u, track_box.x, track_box.y, track_box.z, track_box.w);
-    let bwd = project_box(tb + 13u, det_box.x, det_box.y, det_box.z, det_box.w);
-    out[row * p.dets + j] = 0.5 * (quad_iou(fwd, det_box) + quad_iou(bwd, track_box));
+    out[row * p.dets + j] = hmf_of(i, j);
 }
 
 fn hmf_of(i: u32, j: u32) -> f32 {
-    let tb = 22u * i;
-    let track_box = vec4<f32>(tracks[tb], tracks[tb + 1u], tracks[tb + 2u], tracks[tb + 3u]);
-    let det_box = vec4<f32>(dets[4u * j], dets[4u * j + 1u], dets[4u * j + 2u], dets[4u * j + 3u]);
-    let fwd = project_box(tb + 4u, track_box.x, track_box.y, track_box.z, track_box.w);
-    let bwd = project_box(tb + 13u, det_box.x, det_box.y, det_box.z, det_box.w);
+    let tr = tracks[i];
+    let track_box = vec4<f32>(tr.bbox[0], tr.bbox[1], tr.bbox[2], tr.bbox[3]);
+    let det_box = dets[j];
+    let fwd = project_box(tr.fwd, track_box.x, track_box.y, track_box.z, track_box.w);
+    let bwd = project_box(tr.bwd, det_box.x, det_box.y, det_box.z, det_box.w);
     return 0.5 * (quad_iou(fwd, det_box) + quad_iou(bwd, track_box));
 }
 

@@ -110,7 +110,7 @@ struct AppearanceParams {
 }
 
 /// GPU descriptors of all detections of a frame in one dispatch; only the pixels around the
-/// boxes are uploaded. Buffers grow as needed.
+/// boxes are uploaded. Buffers grow in place (the kernel is the registry's, never recompiled).
 pub struct GpuAppearance {
     kernel: Kernel,
     params: StorageBuffer,
@@ -120,34 +120,19 @@ pub struct GpuAppearance {
     regions: StorageBuffer,
     readback: ReadbackBuffer,
     bind: wgpu::BindGroup,
-    cap: usize,
-    crop_cap: usize,
 }
 
 impl GpuAppearance {
     /// Buffers for up to `cap` detections per frame (they grow as needed).
     pub fn new(ctx: &GpuContext, _width: usize, _height: usize, cap: usize) -> Self {
-        Self::with_capacity(ctx, cap, 1 << 18)
-    }
-
-    fn with_capacity(ctx: &GpuContext, cap: usize, crop_cap: usize) -> Self {
         let kernel = ctx.kernel(KernelId::Appearance);
         let params = StorageBuffer::params::<AppearanceParams>(ctx, "appearance params");
-        let crops = StorageBuffer::new(ctx, "appearance crops", crop_cap);
+        let crops = StorageBuffer::new(ctx, "appearance crops", 1 << 18);
         let boxes = StorageBuffer::new(ctx, "appearance boxes", 4 * cap);
         let out = StorageBuffer::new(ctx, "appearance out", DIM * cap);
         let regions = StorageBuffer::new(ctx, "appearance regions", 5 * cap);
         let readback = ReadbackBuffer::new(ctx, "appearance readback", (4 * DIM * cap) as u64);
-        let bind = kernel.bind(
-            ctx,
-            &[
-                (0, &params.buffer),
-                (1, &crops.buffer),
-                (2, &boxes.buffer),
-                (3, &out.buffer),
-                (4, &regions.buffer),
-            ],
-        );
+        let bind = Self::bind(ctx, &kernel, [&params, &crops, &boxes, &out, &regions]);
         Self {
             kernel,
             params,
@@ -157,9 +142,20 @@ impl GpuAppearance {
             regions,
             readback,
             bind,
-            cap,
-            crop_cap,
         }
+    }
+
+    fn bind(ctx: &GpuContext, kernel: &Kernel, b: [&StorageBuffer; 5]) -> wgpu::BindGroup {
+        kernel.bind(
+            ctx,
+            &[
+                (0, &b[0].buffer),
+                (1, &b[1].buffer),
+                (2, &b[2].buffer),
+                (3, &b[3].buffer),
+                (4, &b[4].buffer),
+            ],
+        )
     }
 
     /// Descriptors of `boxes` in the frame `rgba` (`width * height` packed pixels).
@@ -192,12 +188,21 @@ impl GpuAppearance {
                 .map(|b| describe_cpu(rgba, width, height, b, theta))
                 .collect());
         }
-        if boxes.len() > self.cap || crops.len() > self.crop_cap {
-            *self = Self::with_capacity(
-                ctx,
-                boxes.len().next_power_of_two().max(self.cap),
-                crops.len().next_power_of_two().max(self.crop_cap),
-            );
+        let n = boxes.len();
+        let grown = self.crops.ensure(ctx, crops.len())
+            | self.boxes.ensure(ctx, 4 * n)
+            | self.out.ensure(ctx, DIM * n)
+            | self.regions.ensure(ctx, 5 * n);
+        self.readback.ensure(ctx, (4 * DIM * n) as u64);
+        if grown {
+            let b = [
+                &self.params,
+                &self.crops,
+                &self.boxes,
+                &self.out,
+                &self.regions,
+            ];
+            self.bind = Self::bind(ctx, &self.kernel, b);
         }
         self.params.write_params(
             ctx,
@@ -241,7 +246,7 @@ impl GpuAppearance {
     #[doc(hidden)]
     pub fn poison(&self, ctx: &GpuContext) {
         self.out
-            .write(ctx, &vec![f32::NAN.to_bits(); DIM * self.cap]);
+            .write(ctx, &vec![f32::NAN.to_bits(); self.out.words]);
     }
 }
 

@@ -11,6 +11,8 @@ use homview::render::ClassNames;
 use homview::track::TrackOptions;
 
 use super::ComputeChoice;
+use homview::track::profile::{Profile, SequenceProfile};
+use std::collections::BTreeMap;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -86,6 +88,11 @@ pub struct Args {
     /// HOMVIEW_SHARD_COUNT (Kubernetes Indexed Job), else all.
     #[arg(long, value_parser = super::shard::parse_shard)]
     shard: Option<(usize, usize)>,
+    /// Write what the run cost to this JSON file: per sequence and for the process, wall time,
+    /// ms per frame per stage and, on the GPU path, the engine's counters (pipelines compiled,
+    /// submissions, readbacks, bytes uploaded and read back).
+    #[arg(long)]
+    profile: Option<PathBuf>,
 }
 
 /// "1 sequence", "3 sequences".
@@ -323,7 +330,7 @@ fn prepare(a: &Args, dirs: &[PathBuf]) -> anyhow::Result<(Vec<Job>, Vec<String>,
     Ok((jobs, failures, skipped))
 }
 
-/// Tracks one job; returns the line to print.
+/// Tracks one job; returns the line to print and the sequence's profile.
 fn track_one(
     compute: &homview::gpu::Compute,
     a: &Args,
@@ -332,7 +339,9 @@ fn track_one(
     names: Option<&ClassNames>,
     label: &str,
     show_progress: bool,
-) -> anyhow::Result<String> {
+) -> anyhow::Result<(String, SequenceProfile)> {
+    // Counters of this sequence alone; the device, its kernels and its pool are shared.
+    let compute = &compute.scoped();
     let seq = &job.seq;
     let mut opts = opts.clone();
     opts.tracker = opts.tracker.for_frame_rate(seq.frame_rate);
@@ -399,10 +408,12 @@ fn track_one(
         homview::render::render_sequence(seq, &rows, &s.homographies, 30, &names, &video)?;
         rendered = format!(", rendered -> {}", video.display());
     }
-    Ok(format!(
+    let profile = SequenceProfile::new(&s, compute);
+    let line = format!(
         "{label} {}: {} frames in {:.2} s ({:.1} fps, decoding included), {} tracks, {} homography fallbacks; ms/frame: decode wait {:.2}, homography {:.2}, appearance {:.2}, hmf {:.2}, assign {:.2} -> {}{rendered}",
         seq.name, s.frames, s.seconds, s.fps(), s.tracks, s.fallbacks, s.ms_decode, s.ms_homography, s.ms_appearance, s.ms_hmf, s.ms_assign, out.display()
-    ))
+    );
+    Ok((line, profile))
 }
 
 /// How many sequences to track at once: `--jobs`, else the cores, fewer when that many
@@ -486,7 +497,11 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
     let workers = worker_count(&a, &jobs);
     // Each worker takes the next sequence; lines are printed as sequences finish.
     let next = std::sync::atomic::AtomicUsize::new(0);
-    let done = std::sync::Mutex::new((Vec::<String>::new(), 0usize));
+    let done = std::sync::Mutex::new((
+        Vec::<String>::new(),
+        0usize,
+        BTreeMap::<String, SequenceProfile>::new(),
+    ));
     std::thread::scope(|scope| {
         for _ in 0..workers {
             scope.spawn(|| loop {
@@ -506,9 +521,10 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
                 );
                 let mut d = done.lock().unwrap_or_else(|p| p.into_inner());
                 match r {
-                    Ok(line) => {
+                    Ok((line, profile)) => {
                         println!("{line}");
                         d.1 += job.seq.len();
+                        d.2.insert(job.seq.name.clone(), profile);
                     }
                     Err(e) => {
                         eprintln!("homview: error: {}: {e:#}", job.dir.display());
@@ -518,10 +534,15 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
             });
         }
     });
-    let (failed, frames) = done.into_inner().unwrap_or_else(|p| p.into_inner());
+    let (failed, frames, profiles) = done.into_inner().unwrap_or_else(|p| p.into_inner());
     failures.extend(failed);
     totals.0 = frames;
     totals.1 = started.elapsed().as_secs_f64();
+    if let Some(path) = &a.profile {
+        let p = Profile::new(&compute, totals.1, workers, profiles, failures.clone());
+        homview::io::write_atomic(path, p.to_json().as_bytes())?;
+        eprintln!("homview: profile -> {}", path.display());
+    }
     if jobs.len() > 1 {
         println!(
             "all: {} frames in {:.2} s ({:.1} fps)",

@@ -4,6 +4,11 @@
 /// Asserts that the struct `Params` of the WGSL `source` has exactly the members `fields`
 /// (name, byte offset), in order, and `size` bytes.
 pub fn check_mirrors_wgsl(source: &str, size: usize, fields: &[(&str, usize)]) {
+    check_struct_mirrors_wgsl(source, "Params", size, fields)
+}
+
+/// As [`check_mirrors_wgsl`] for the WGSL struct `name` (a storage record).
+pub fn check_struct_mirrors_wgsl(source: &str, name: &str, size: usize, fields: &[(&str, usize)]) {
     let module = naga::front::wgsl::parse_str(source).expect("shader parses");
     let mut layouter = naga::proc::Layouter::default();
     layouter
@@ -12,10 +17,10 @@ pub fn check_mirrors_wgsl(source: &str, size: usize, fields: &[(&str, usize)]) {
     let (handle, ty) = module
         .types
         .iter()
-        .find(|(_, t)| t.name.as_deref() == Some("Params"))
-        .expect("the shader declares struct Params");
+        .find(|(_, t)| t.name.as_deref() == Some(name))
+        .unwrap_or_else(|| panic!("the shader declares struct {name}"));
     let naga::TypeInner::Struct { members, span } = &ty.inner else {
-        panic!("Params is not a struct");
+        panic!("{name} is not a struct");
     };
     let wgsl: Vec<(String, usize)> = members
         .iter()
@@ -44,3 +49,16 @@ macro_rules! assert_mirrors_wgsl {
     };
 }
 pub(crate) use assert_mirrors_wgsl;
+
+/// `assert_struct_mirrors_wgsl!(RustRecord, "WgslName", include_str!(...), [field, ...])`.
+macro_rules! assert_struct_mirrors_wgsl {
+    ($ty:ty, $name:expr, $src:expr, [$($field:ident),* $(,)?]) => {
+        $crate::gpu::layout::check_struct_mirrors_wgsl(
+            $src,
+            $name,
+            std::mem::size_of::<$ty>(),
+            &[$((stringify!($field), std::mem::offset_of!($ty, $field))),*],
+        )
+    };
+}
+pub(crate) use assert_struct_mirrors_wgsl;

@@ -9,7 +9,10 @@ use crate::gpu::{GpuContext, GpuError, Kernel, KernelId, ReadbackBuffer, Storage
 pub use crate::geometry::Ltrb;
 
 /// One track's input: its box in its own frame and the homographies to and from the current.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// Also the kernel's per-track record (`TrackRecord` in `shaders/hmf.wgsl`, checked field by
+/// field through naga), uploaded as it is.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct TrackInput {
     /// The track's box in its own frame s.
     pub bbox: Ltrb,
@@ -208,28 +211,119 @@ struct HmfParams {
     rows: u32,
 }
 
-/// The kernel's inputs: per track 22 floats (box, H(s -> t), H(t -> s)), per detection 4.
-fn flatten(tracks: &[TrackInput], dets: &[Ltrb]) -> (Vec<f32>, Vec<f32>) {
-    let mut flat_t: Vec<f32> = Vec::with_capacity(22 * tracks.len());
-    for t in tracks {
-        flat_t.extend_from_slice(&t.bbox);
-        flat_t.extend_from_slice(&t.fwd);
-        flat_t.extend_from_slice(&t.bwd);
-    }
-    let flat_d: Vec<f32> = dets.iter().flat_map(|d| d.iter().copied()).collect();
-    (flat_t, flat_d)
-}
-
-/// The GPU HMF with buffers that grow as needed and are reused across frames.
-pub struct GpuHmf {
-    kernel: Kernel,
+/// Buffers shared by both HMF wrappers: the track records and detection boxes of one call, a
+/// params slot per chunk, the chunk output and one readback for the whole call.
+struct HmfBuffers {
     params: StorageBuffer,
     tracks: StorageBuffer,
     dets: StorageBuffer,
     out: StorageBuffer,
     readback: ReadbackBuffer,
-    bind: wgpu::BindGroup,
-    cap: (usize, usize),
+    /// Bytes between params slots (the uniform offset alignment).
+    slot_bytes: u64,
+}
+
+impl HmfBuffers {
+    fn new(ctx: &GpuContext, label: &'static str, nt: usize, nd: usize, out: usize) -> Self {
+        let slot_bytes = StorageBuffer::params_slot_bytes::<HmfParams>(ctx);
+        Self {
+            params: StorageBuffer::uniform(ctx, label, slot_bytes as usize / 4),
+            tracks: StorageBuffer::new(ctx, label, 22 * nt),
+            dets: StorageBuffer::new(ctx, label, 4 * nd),
+            out: StorageBuffer::new(ctx, label, out),
+            readback: ReadbackBuffer::new(ctx, label, (4 * out) as u64),
+            slot_bytes,
+        }
+    }
+
+    /// Room for `nt` tracks, `nd` detections, `chunks` params slots and `total` output words;
+    /// true when a bound buffer was replaced (the bind groups must be rebuilt).
+    fn ensure(&mut self, ctx: &GpuContext, nt: usize, nd: usize, chunks: usize) -> bool {
+        let a = self.tracks.ensure(ctx, 22 * nt);
+        let b = self.dets.ensure(ctx, 4 * nd);
+        let c = self
+            .params
+            .ensure(ctx, chunks * self.slot_bytes as usize / 4);
+        a | b | c
+    }
+
+    /// Uploads the records.
+    fn upload(&self, ctx: &GpuContext, tracks: &[TrackInput], dets: &[Ltrb]) {
+        self.tracks.write(ctx, tracks);
+        self.dets.write(ctx, dets);
+    }
+
+    /// Records chunk `k` (params in slot `k`, dispatch, copy of `words` output words into the
+    /// readback at word `at`), with the bind group of slot `k`.
+    #[allow(clippy::too_many_arguments)]
+    fn record_chunk(
+        &self,
+        ctx: &GpuContext,
+        enc: &mut wgpu::CommandEncoder,
+        kernel: &Kernel,
+        bind: &wgpu::BindGroup,
+        k: usize,
+        params: HmfParams,
+        workgroups: [u32; 3],
+        words: usize,
+        at: usize,
+    ) {
+        self.params
+            .write_params_slot(ctx, k, self.slot_bytes, &params);
+        kernel.dispatch(enc, bind, workgroups);
+        self.readback
+            .copy_from_at(enc, &self.out.buffer, (4 * words) as u64, (4 * at) as u64);
+    }
+
+    /// Reads `n` output words after the submission.
+    fn read(&self, ctx: &GpuContext, n: usize) -> Result<Vec<f32>, GpuError> {
+        let mut words = vec![0u32; n];
+        self.readback.read_u32(ctx, &mut words)?;
+        Ok(words.into_iter().map(f32::from_bits).collect())
+    }
+}
+
+/// Bind groups, one per params slot, rebuilt when a buffer is replaced.
+fn bind_slots(
+    ctx: &GpuContext,
+    kernel: &Kernel,
+    b: &HmfBuffers,
+    pairs: Option<&StorageBuffer>,
+    slots: usize,
+) -> Vec<wgpu::BindGroup> {
+    (0..slots)
+        .map(|k| {
+            let mut whole = vec![
+                (1, &b.tracks.buffer),
+                (2, &b.dets.buffer),
+                (3, &b.out.buffer),
+            ];
+            if let Some(p) = pairs {
+                whole.push((4, &p.buffer));
+            }
+            kernel.bind_with_slot(
+                ctx,
+                &whole,
+                (0, &b.params.buffer, k as u64 * b.slot_bytes),
+                std::mem::size_of::<HmfParams>() as u64,
+            )
+        })
+        .collect()
+}
+
+/// Chunks of `total` output entries, `per` at a time: (first, count).
+fn chunks(total: usize, per: usize) -> Vec<(usize, usize)> {
+    (0..total.div_ceil(per))
+        .map(|k| (k * per, per.min(total - k * per)))
+        .collect()
+}
+
+/// The GPU HMF with buffers that grow in place and are reused across frames; every chunk of one
+/// matrix goes in one submission with one readback.
+pub struct GpuHmf {
+    kernel: Kernel,
+    buffers: HmfBuffers,
+    binds: Vec<wgpu::BindGroup>,
     /// Largest number of matrix entries one dispatch may write (storage binding limit).
     max_entries: usize,
 }
@@ -237,42 +331,17 @@ pub struct GpuHmf {
 impl GpuHmf {
     /// Buffers for 256 tracks x 256 detections (they grow as needed).
     pub fn new(ctx: &GpuContext) -> Self {
-        Self::with_capacity(ctx, 256, 256)
-    }
-
-    fn with_capacity(ctx: &GpuContext, nt: usize, nd: usize) -> Self {
-        let kernel = ctx.kernel(KernelId::Hmf);
         let max_entries = (ctx.limits.max_storage_buffer_binding_size as usize / 4).min(1 << 24);
-        let rows = nt.min((max_entries / nd.max(1)).max(1));
-        let params = StorageBuffer::params::<HmfParams>(ctx, "hmf params");
-        let tracks = StorageBuffer::new(ctx, "hmf tracks", 22 * nt);
-        let dets = StorageBuffer::new(ctx, "hmf dets", 4 * nd);
-        let out = StorageBuffer::new(ctx, "hmf out", rows * nd);
-        let readback = ReadbackBuffer::new(ctx, "hmf readback", (4 * rows * nd) as u64);
-        let bind = kernel.bind(
-            ctx,
-            &[
-                (0, &params.buffer),
-                (1, &tracks.buffer),
-                (2, &dets.buffer),
-                (3, &out.buffer),
-            ],
-        );
         Self {
-            kernel,
-            params,
-            tracks,
-            dets,
-            out,
-            readback,
-            bind,
-            cap: (nt, nd),
+            kernel: ctx.kernel(KernelId::Hmf),
+            buffers: HmfBuffers::new(ctx, "hmf", 256, 256, 256 * 256),
+            binds: Vec::new(),
             max_entries,
         }
     }
 
     /// The tracks x detections HMF matrix, row-major. Large matrices are done in chunks of
-    /// track rows so no binding exceeds the device limit.
+    /// track rows so no binding exceeds the device limit, all in one submission.
     pub fn compute(
         &mut self,
         ctx: &GpuContext,
@@ -283,52 +352,55 @@ impl GpuHmf {
         if nt == 0 || nd == 0 {
             return Ok(Vec::new());
         }
-        if nt > self.cap.0 || nd > self.cap.1 {
-            *self = Self::with_capacity(
-                ctx,
-                nt.max(self.cap.0).next_power_of_two(),
-                nd.max(self.cap.1).next_power_of_two(),
-            );
+        let rows_per = (self.max_entries / nd).max(1).min(nt);
+        // One readback holds the whole matrix unless it passes the buffer limit; then several
+        // submissions, each of as many chunks as fit.
+        let max_rows_read = ((ctx.limits.max_buffer_size as usize / 4) / nd).max(rows_per);
+        let rows_per_read = max_rows_read / rows_per * rows_per;
+        let parts = chunks(nt, rows_per);
+        let per_read = rows_per_read / rows_per;
+        let b = &mut self.buffers;
+        let mut rebind = b.ensure(ctx, nt, nd, per_read.min(parts.len()));
+        rebind |= b.out.ensure(ctx, rows_per * nd);
+        b.readback
+            .ensure(ctx, (4 * rows_per_read.min(nt) * nd) as u64);
+        if rebind || self.binds.len() < per_read.min(parts.len()) {
+            self.binds = bind_slots(ctx, &self.kernel, b, None, per_read.min(parts.len()));
         }
-        let (flat_t, flat_d) = flatten(tracks, dets);
-        self.tracks.write(ctx, &flat_t);
-        self.dets.write(ctx, &flat_d);
-        let rows_per = (self.max_entries / nd)
-            .max(1)
-            .min(self.out.words / nd)
-            .max(1);
+        b.upload(ctx, tracks, dets);
         let mut out = Vec::with_capacity(nt * nd);
-        let mut first = 0;
-        while first < nt {
-            let rows = rows_per.min(nt - first);
-            self.params.write_params(
-                ctx,
-                &HmfParams {
+        for group in parts.chunks(per_read) {
+            let mut enc = ctx
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("hmf") });
+            let first_row = group[0].0;
+            for (k, &(first, rows)) in group.iter().enumerate() {
+                let params = HmfParams {
                     tracks: nt as u32,
                     dets: nd as u32,
                     first_track: first as u32,
                     rows: rows as u32,
-                },
-            );
-            let mut enc = ctx
-                .device
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("hmf") });
-            self.kernel.dispatch(
-                &mut enc,
-                &self.bind,
-                [
+                };
+                let wg = [
                     nd.div_ceil(TILE as usize) as u32,
                     rows.div_ceil(TILE as usize) as u32,
                     1,
-                ],
-            );
-            self.readback
-                .copy_from(&mut enc, &self.out.buffer, (4 * rows * nd) as u64);
+                ];
+                b.record_chunk(
+                    ctx,
+                    &mut enc,
+                    &self.kernel,
+                    &self.binds[k],
+                    k,
+                    params,
+                    wg,
+                    rows * nd,
+                    (first - first_row) * nd,
+                );
+            }
             ctx.submit(enc);
-            let mut words = vec![0u32; rows * nd];
-            self.readback.read_u32(ctx, &mut words)?;
-            out.extend(words.iter().map(|&w| f32::from_bits(w)));
-            first += rows;
+            let rows: usize = group.iter().map(|c| c.1).sum();
+            out.extend(b.read(ctx, rows * nd)?);
         }
         Ok(out)
     }
@@ -342,24 +414,19 @@ impl GpuHmf {
     /// Sentinel in the output (tests).
     #[doc(hidden)]
     pub fn poison(&self, ctx: &GpuContext) {
-        self.out
-            .write(ctx, &vec![f32::NAN.to_bits(); self.out.words]);
+        let out = &self.buffers.out;
+        out.write(ctx, &vec![f32::NAN.to_bits(); out.words]);
     }
 }
 
 /// The GPU HMF over a list of candidate pairs (the sparse association): one invocation per
-/// pair, buffers growing as needed, chunked so no binding exceeds the device limit.
+/// pair, buffers growing in place, chunked so no binding exceeds the device limit, every chunk
+/// in one submission.
 pub struct GpuHmfPairs {
     kernel: Kernel,
-    params: StorageBuffer,
-    tracks: StorageBuffer,
-    dets: StorageBuffer,
+    buffers: HmfBuffers,
     pairs: StorageBuffer,
-    out: StorageBuffer,
-    readback: ReadbackBuffer,
-    bind: wgpu::BindGroup,
-    /// Capacity: tracks, detections, pairs.
-    cap: (usize, usize, usize),
+    binds: Vec<wgpu::BindGroup>,
     /// Largest number of pairs one dispatch writes.
     max_entries: usize,
 }
@@ -367,40 +434,13 @@ pub struct GpuHmfPairs {
 impl GpuHmfPairs {
     /// Buffers for 256 tracks, 256 detections and 4096 pairs (they grow as needed).
     pub fn new(ctx: &GpuContext) -> Self {
-        Self::with_capacity(ctx, 256, 256, 4096)
-    }
-
-    fn with_capacity(ctx: &GpuContext, nt: usize, nd: usize, np: usize) -> Self {
-        let kernel = ctx.kernel(KernelId::HmfPairs);
         let max_entries = (ctx.limits.max_storage_buffer_binding_size as usize / 8).min(1 << 24);
-        let chunk = np.min(max_entries);
-        let params = StorageBuffer::params::<HmfParams>(ctx, "hmf pairs params");
-        let tracks = StorageBuffer::new(ctx, "hmf pairs tracks", 22 * nt);
-        let dets = StorageBuffer::new(ctx, "hmf pairs dets", 4 * nd);
-        let pairs = StorageBuffer::new(ctx, "hmf pairs", 2 * np);
-        let out = StorageBuffer::new(ctx, "hmf pairs out", chunk);
-        let readback = ReadbackBuffer::new(ctx, "hmf pairs readback", (4 * chunk) as u64);
-        let bind = kernel.bind(
-            ctx,
-            &[
-                (0, &params.buffer),
-                (1, &tracks.buffer),
-                (2, &dets.buffer),
-                (3, &out.buffer),
-                (4, &pairs.buffer),
-            ],
-        );
         Self {
-            kernel,
-            params,
-            tracks,
-            dets,
-            pairs,
-            out,
-            readback,
-            bind,
-            cap: (nt, nd, np),
-            max_entries: chunk.max(1),
+            kernel: ctx.kernel(KernelId::HmfPairs),
+            buffers: HmfBuffers::new(ctx, "hmf pairs", 256, 256, 4096),
+            pairs: StorageBuffer::new(ctx, "hmf pairs", 2 * 4096),
+            binds: Vec::new(),
+            max_entries,
         }
     }
 
@@ -416,46 +456,52 @@ impl GpuHmfPairs {
         if np == 0 || nt == 0 || nd == 0 {
             return Ok(vec![0.0; np]);
         }
-        if nt > self.cap.0 || nd > self.cap.1 || np > self.cap.2 {
-            *self = Self::with_capacity(
-                ctx,
-                nt.max(self.cap.0).next_power_of_two(),
-                nd.max(self.cap.1).next_power_of_two(),
-                np.max(self.cap.2).next_power_of_two(),
-            );
+        let per = self.max_entries.min(np);
+        let per_read = ((ctx.limits.max_buffer_size as usize / 4) / per).max(1);
+        let parts = chunks(np, per);
+        let slots = per_read.min(parts.len());
+        let b = &mut self.buffers;
+        let mut rebind = b.ensure(ctx, nt, nd, slots);
+        rebind |= b.out.ensure(ctx, per);
+        rebind |= self.pairs.ensure(ctx, 2 * np);
+        b.readback.ensure(ctx, (4 * per * slots) as u64);
+        if rebind || self.binds.len() < slots {
+            self.binds = bind_slots(ctx, &self.kernel, b, Some(&self.pairs), slots);
         }
-        let (flat_t, flat_d) = flatten(tracks, dets);
+        b.upload(ctx, tracks, dets);
         let flat_p: Vec<u32> = pairs.iter().flat_map(|&(i, j)| [i, j]).collect();
-        self.tracks.write(ctx, &flat_t);
-        self.dets.write(ctx, &flat_d);
         self.pairs.write(ctx, &flat_p);
         let mut out = Vec::with_capacity(np);
-        let mut first = 0;
-        while first < np {
-            let n = self.max_entries.min(np - first);
-            self.params.write_params(
-                ctx,
-                &HmfParams {
-                    tracks: nt as u32,
-                    dets: nd as u32,
-                    first_track: first as u32,
-                    rows: n as u32,
-                },
-            );
+        for group in parts.chunks(per_read) {
             let mut enc = ctx
                 .device
                 .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                     label: Some("hmf pairs"),
                 });
-            self.kernel
-                .dispatch(&mut enc, &self.bind, [crate::gpu::workgroups_for(n), 1, 1]);
-            self.readback
-                .copy_from(&mut enc, &self.out.buffer, (4 * n) as u64);
+            let first_pair = group[0].0;
+            for (k, &(first, n)) in group.iter().enumerate() {
+                let params = HmfParams {
+                    tracks: nt as u32,
+                    dets: nd as u32,
+                    first_track: first as u32,
+                    rows: n as u32,
+                };
+                let wg = [crate::gpu::workgroups_for(n), 1, 1];
+                b.record_chunk(
+                    ctx,
+                    &mut enc,
+                    &self.kernel,
+                    &self.binds[k],
+                    k,
+                    params,
+                    wg,
+                    n,
+                    first - first_pair,
+                );
+            }
             ctx.submit(enc);
-            let mut words = vec![0u32; n];
-            self.readback.read_u32(ctx, &mut words)?;
-            out.extend(words.iter().map(|&w| f32::from_bits(w)));
-            first += n;
+            let n: usize = group.iter().map(|c| c.1).sum();
+            out.extend(b.read(ctx, n)?);
         }
         Ok(out)
     }
@@ -463,14 +509,14 @@ impl GpuHmfPairs {
     /// Caps the pairs per dispatch (tests of the chunked path).
     #[doc(hidden)]
     pub fn set_max_entries(&mut self, n: usize) {
-        self.max_entries = n.clamp(1, self.cap.2.min(self.out.words));
+        self.max_entries = n.max(1);
     }
 
     /// Sentinel in the output (tests).
     #[doc(hidden)]
     pub fn poison(&self, ctx: &GpuContext) {
-        self.out
-            .write(ctx, &vec![f32::NAN.to_bits(); self.out.words]);
+        let out = &self.buffers.out;
+        out.write(ctx, &vec![f32::NAN.to_bits(); out.words]);
     }
 }
 
@@ -478,6 +524,16 @@ impl GpuHmfPairs {
 mod tests {
     use super::*;
     use crate::gpu::layout::assert_mirrors_wgsl;
+
+    #[test]
+    fn track_records_mirror_the_shader() {
+        crate::gpu::layout::assert_struct_mirrors_wgsl!(
+            TrackInput,
+            "TrackRecord",
+            include_str!("../../shaders/hmf.wgsl"),
+            [bbox, fwd, bwd]
+        );
+    }
 
     #[test]
     fn params_mirror_the_shader() {

@@ -5,7 +5,8 @@
 //! Layout: [`config`] (every setting), [`lifecycle`] (a track and its states), [`associate`]
 //! (one assignment step), [`kalman`] (the motion model), [`core`] (the stages of one frame), [`pipeline`] (FHE, VCIL and the
 //! core for one frame), [`sequence`] and [`tracker`] (the entry points), [`gaps`] (offline gap
-//! filling), [`snapshot`] (a failed live step rolled back).
+//! filling), [`snapshot`] (a failed live step rolled back), [`profile`] (what a run cost,
+//! `--profile`).
 
 pub mod associate;
 pub mod broad;
@@ -16,6 +17,7 @@ pub mod gaps;
 pub mod kalman;
 pub mod lifecycle;
 pub mod pipeline;
+pub mod profile;
 pub mod sequence;
 pub mod snapshot;
 pub mod tracker;
