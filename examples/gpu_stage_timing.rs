@@ -14,7 +14,43 @@ fn main() {
         .map(|i| (i as u32).wrapping_mul(2654435761))
         .collect();
     let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3;
-    for levels in [3usize, 4] {
+    let best_of = |f: &mut dyn FnMut()| {
+        let mut best = f64::INFINITY;
+        for _ in 0..5 {
+            let t = Instant::now();
+            f();
+            best = best.min(t.elapsed().as_secs_f64() * 1e3);
+        }
+        best
+    };
+    let fc = homview::features::FeatureConfig::default();
+    let ex = homview::features::GpuFeatures::new(&ctx, w, h, &fc);
+    let mut feats = Default::default();
+    let t = best_of(&mut || feats = ex.extract(&ctx, &rgba).expect("extract"));
+    println!("key-frame features: {t:.2} ms (best of 5)");
+    if let Some(prof) = homview::gpu::Profiler::new(&ctx, 64) {
+        for _ in 0..3 {
+            let t = Instant::now();
+            let f = ex.extract_profiled(&ctx, &rgba, &prof).expect("extract");
+            let wall = t.elapsed().as_secs_f64() * 1e3;
+            let per = prof.read(&ctx).expect("timestamps");
+            println!(
+                "  {} features, wall {wall:.2} ms, GPU: {per:?}",
+                f.keypoints.len()
+            );
+        }
+    }
+    let m = homview::features::matcher::GpuMatcher::new(&ctx, fc.max_features);
+    let f: &homview::features::Features = &feats;
+    let t = best_of(&mut || {
+        m.run(&ctx, &f.descriptors, &f.descriptors).expect("match");
+    });
+    println!(
+        "matching {} x {}: {t:.2} ms (best of 5)",
+        f.descriptors.len(),
+        f.descriptors.len()
+    );
+    for levels in [5usize] {
         let p = GpuPyramid::new(&ctx, w, h, levels);
         for _ in 0..3 {
             let t = Instant::now();

@@ -7,7 +7,9 @@ pub mod embeddings;
 pub mod slots;
 
 use crate::geometry::Ltrb;
-use crate::gpu::{GpuContext, GpuError, Kernel, KernelId, ReadbackBuffer, StorageBuffer};
+use crate::gpu::{
+    Batch, GpuContext, GpuError, Kernel, KernelId, Pending, ReadbackBuffer, StorageBuffer,
+};
 
 /// Length of the built-in descriptor.
 pub const DIM: usize = 56;
@@ -168,8 +170,31 @@ impl GpuAppearance {
         boxes: &[Ltrb],
         theta: f32,
     ) -> Result<Vec<[f32; DIM]>, GpuError> {
+        let mut batch = Batch::on(ctx, "appearance");
+        let p = self.encode(&mut batch, rgba, width, height, boxes, theta)?;
+        Ok(match p {
+            Pending::Ready(v) => v,
+            Pending::Gpu(t, _) => unpack(&batch.take(t)?),
+        })
+    }
+
+    /// Records the descriptors of `boxes` into `batch`: the crops are uploaded now, the
+    /// descriptors come with the batch's one readback.
+    pub fn encode(
+        &mut self,
+        batch: &mut Batch,
+        rgba: &[u32],
+        width: usize,
+        height: usize,
+        boxes: &[Ltrb],
+        theta: f32,
+    ) -> Result<Pending<Vec<[f32; DIM]>>, GpuError> {
+        let ctx = &batch
+            .gpu()
+            .ok_or(GpuError::Internal("GPU appearance on a CPU batch"))?
+            .clone();
         if boxes.is_empty() {
-            return Ok(Vec::new());
+            return Ok(Pending::Ready(Vec::new()));
         }
         let mut regions = Vec::with_capacity(5 * boxes.len());
         let mut crops: Vec<u32> = Vec::new();
@@ -183,10 +208,12 @@ impl GpuAppearance {
         }
         // Crops of huge boxes beyond what this GPU can bind: the CPU twin, same results.
         if !ctx.fits(4 * crops.len().max(DIM * boxes.len())) {
-            return Ok(boxes
-                .iter()
-                .map(|b| describe_cpu(rgba, width, height, b, theta))
-                .collect());
+            return Ok(Pending::Ready(
+                boxes
+                    .iter()
+                    .map(|b| describe_cpu(rgba, width, height, b, theta))
+                    .collect(),
+            ));
         }
         let n = boxes.len();
         let grown = self.crops.ensure(ctx, crops.len())
@@ -221,25 +248,13 @@ impl GpuAppearance {
         self.regions.write(ctx, &regions);
         let flat: Vec<f32> = boxes.iter().flat_map(|b| b.iter().copied()).collect();
         self.boxes.write(ctx, &flat);
-        let mut enc = ctx
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("appearance"),
-            });
-        self.kernel.dispatch(
-            &mut enc,
+        batch.dispatch(
+            &self.kernel,
             &self.bind,
             [crate::gpu::workgroups_for(boxes.len()), 1, 1],
         );
-        self.readback
-            .copy_from(&mut enc, &self.out.buffer, (4 * DIM * boxes.len()) as u64);
-        ctx.submit(enc);
-        let mut words = vec![0u32; DIM * boxes.len()];
-        self.readback.read_u32(ctx, &mut words)?;
-        Ok(words
-            .chunks_exact(DIM)
-            .map(|c| std::array::from_fn(|k| f32::from_bits(c[k])))
-            .collect())
+        let ticket = batch.download(&self.out.buffer, &self.readback, DIM * boxes.len());
+        Ok(Pending::Gpu(ticket, boxes.len()))
     }
 
     /// Sentinel in the output (tests).
@@ -268,12 +283,19 @@ pub fn view_change(h: &crate::geometry::Homography, width: usize, height: usize)
     (rot as f32, (0.5 * det.ln()) as f32)
 }
 
-/// Descriptors for a frame's detections: the GPU kernel, or the CPU twin.
-// One per tracker: the size of the GPU variant does not matter.
-#[allow(clippy::large_enum_variant)]
+/// Descriptors from the words of the kernel's output.
+fn unpack(words: &[u32]) -> Vec<[f32; DIM]> {
+    words
+        .chunks_exact(DIM)
+        .map(|c| std::array::from_fn(|k| f32::from_bits(c[k])))
+        .collect()
+}
+
+/// Descriptors for a frame's detections on the backend chosen once: the GPU kernel or the CPU
+/// twin. Stage code records into a [`Batch`] and reads after it ran, on either backend.
 pub enum Describer {
     /// The GPU kernel, built on first use.
-    Gpu(Option<GpuAppearance>),
+    Gpu(Option<Box<GpuAppearance>>),
     /// The CPU twin.
     Cpu,
 }
@@ -281,40 +303,55 @@ pub enum Describer {
 impl Describer {
     /// The describer for `compute`.
     pub fn new(compute: &crate::gpu::Compute) -> Self {
-        match compute {
-            crate::gpu::Compute::Gpu(_) => Describer::Gpu(None),
-            crate::gpu::Compute::Cpu => Describer::Cpu,
+        match compute.gpu() {
+            Some(_) => Describer::Gpu(None),
+            None => Describer::Cpu,
         }
     }
 
-    /// Descriptors of `boxes`; `view_rotation` is the camera's accumulated rotation.
-    pub fn describe(
+    /// Descriptors of `boxes` (`view_rotation` is the camera's accumulated rotation): computed
+    /// now on the CPU, recorded into `batch` on the GPU; [`Self::finish`] gives them.
+    pub fn begin(
         &mut self,
-        compute: &crate::gpu::Compute,
+        batch: &mut Batch,
         rgba: &[u32],
         width: usize,
         height: usize,
         boxes: &[Ltrb],
         view_rotation: f32,
-    ) -> Result<Vec<Vec<f32>>, GpuError> {
+    ) -> Result<Pending<Vec<Vec<f32>>>, GpuError> {
         // Undo the rotation: sample along the reference view's axes.
         let theta = -view_rotation;
-        match (self, compute) {
-            (Describer::Gpu(g), crate::gpu::Compute::Gpu(ctx)) => {
-                let g = g.get_or_insert_with(|| GpuAppearance::new(ctx, width, height, 256));
-                Ok(g.describe(ctx, rgba, width, height, boxes, theta)?
-                    .into_iter()
-                    .map(|d| d.to_vec())
-                    .collect())
+        match (self, batch.gpu().cloned()) {
+            (Describer::Gpu(g), Some(ctx)) => {
+                let g =
+                    g.get_or_insert_with(|| Box::new(GpuAppearance::new(&ctx, width, height, 256)));
+                Ok(match g.encode(batch, rgba, width, height, boxes, theta)? {
+                    Pending::Ready(v) => Pending::Ready(v.iter().map(|d| d.to_vec()).collect()),
+                    Pending::Gpu(t, n) => Pending::Gpu(t, n),
+                })
             }
             _ => {
                 use rayon::prelude::*;
                 // Boxes are independent: data-parallel, the same result as one at a time.
-                Ok(boxes
-                    .par_iter()
-                    .map(|b| describe_cpu(rgba, width, height, b, theta).to_vec())
-                    .collect())
+                Ok(Pending::Ready(
+                    boxes
+                        .par_iter()
+                        .map(|b| describe_cpu(rgba, width, height, b, theta).to_vec())
+                        .collect(),
+                ))
             }
+        }
+    }
+
+    /// The descriptors of a [`Self::begin`] (running `batch` if it has not run).
+    pub fn finish(batch: &mut Batch, p: Pending<Vec<Vec<f32>>>) -> Result<Vec<Vec<f32>>, GpuError> {
+        match p {
+            Pending::Ready(v) => Ok(v),
+            Pending::Gpu(t, _) => Ok(unpack(&batch.take(t)?)
+                .into_iter()
+                .map(|d| d.to_vec())
+                .collect()),
         }
     }
 }

@@ -138,7 +138,7 @@ impl<'a> Measurer<'a> {
                 ctx.submit(enc);
                 None
             }
-            (Compute::Gpu(_), _, _) => return Err(GpuError::Missing("FHE key pyramid")),
+            (Compute::Gpu(_), _, _) => return Err(GpuError::Internal("FHE key pyramid")),
         };
         let points = if points.len() >= MIN_POINTS {
             points
@@ -204,7 +204,7 @@ impl<'a> Measurer<'a> {
                 let kp = key
                     .pyramid
                     .as_ref()
-                    .ok_or(GpuError::Missing("CPU key pyramid"))?;
+                    .ok_or(GpuError::Internal("CPU key pyramid"))?;
                 Ok(guided_cpu(
                     &kp.levels[level],
                     &cur.levels[level],
@@ -223,7 +223,7 @@ impl<'a> Measurer<'a> {
                 ctx.submit(enc);
                 g.read(ctx, pts.len())
             }
-            (Compute::Gpu(_), _, _) => Err(GpuError::Missing("FHE guided search")),
+            (Compute::Gpu(_), _, _) => Err(GpuError::Internal("FHE guided search")),
         }
     }
 

@@ -10,7 +10,7 @@ use super::interp::{geodesic, scale_rows};
 use super::measure::{subset, MIN_POINTS};
 use crate::geometry::BoxLTWH;
 use crate::geometry::Homography;
-use crate::gpu::{GpuError, GpuError::Missing};
+use crate::gpu::{GpuError, GpuError::Internal};
 
 impl FheEngine<'_> {
     pub(super) fn push_offline(
@@ -21,7 +21,7 @@ impl FheEngine<'_> {
         t0: Instant,
     ) -> Result<Vec<Emitted>, GpuError> {
         let KeyState::Anchored { key, retry } = &self.state else {
-            return Err(Missing("FHE key frame"));
+            return Err(Internal("FHE key frame"));
         };
         let (k1, last_chance) = (key.index, *retry);
         self.pending.push(Pending { index, rgba, boxes });
@@ -38,9 +38,9 @@ impl FheEngine<'_> {
         t0: Instant,
         force: bool,
     ) -> Result<Vec<Emitted>, GpuError> {
-        let last = self.pending.pop().ok_or(Missing("FHE pending frame"))?;
+        let last = self.pending.pop().ok_or(Internal("FHE pending frame"))?;
         let KeyState::Anchored { key, retry } = &mut self.state else {
-            return Err(Missing("FHE key frame"));
+            return Err(Internal("FHE key frame"));
         };
         let f = self.measurer.features(&last.rgba, &last.boxes)?;
         let e = self.measurer.estimate_key(key, &f)?;

@@ -7,7 +7,7 @@ use super::engine::{fallback_for, key_source, ms_since, FheEngine, KeyState};
 use super::frame::Emitted;
 use super::interp::geodesic;
 use crate::geometry::BoxLTWH;
-use crate::gpu::{GpuError, GpuError::Missing};
+use crate::gpu::{GpuError, GpuError::Internal};
 
 impl FheEngine<'_> {
     pub(super) fn push_online(
@@ -18,7 +18,7 @@ impl FheEngine<'_> {
         t0: Instant,
     ) -> Result<Vec<Emitted>, GpuError> {
         let KeyState::Anchored { key, retry } = &mut self.state else {
-            return Err(Missing("FHE key frame"));
+            return Err(Internal("FHE key frame"));
         };
         let h_interval = self.measurer.cfg.h;
         let (k1, step) = (key.index, key.step);

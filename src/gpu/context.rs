@@ -43,9 +43,9 @@ pub enum GpuError {
     #[error("GPU readback failed: {0}")]
     /// Mapping a readback buffer failed.
     Readback(String),
-    /// A stage was asked for GPU work before its GPU buffers were built (a bug, not bad input).
-    #[error("internal error: GPU state missing: {0}")]
-    Missing(&'static str),
+    /// An internal state error: a bug, not bad input or the device.
+    #[error("internal error (a bug in HomView, please report it): {0}")]
+    Internal(&'static str),
 }
 
 impl GpuContext {
@@ -243,7 +243,7 @@ impl GpuContext {
     }
 
     /// Counts one blocking wait for results of `bytes` bytes (readback buffers call it).
-    pub(super) fn count_readback(&self, bytes: u64) {
+    pub(crate) fn count_readback(&self, bytes: u64) {
         self.process.add(|c| &c.readbacks, 1);
         self.scope.add(|c| &c.readbacks, 1);
         self.process.add(|c| &c.bytes_read_back, bytes);

@@ -6,6 +6,7 @@
 //! ([`KernelId`], [`KERNELS`]), pooled buffers that grow in place, and counted uploads,
 //! submissions and readbacks ([`GpuCounts`]).
 
+mod batch;
 mod context;
 mod counters;
 mod kernel;
@@ -15,6 +16,7 @@ mod pool;
 mod profiler;
 mod registry;
 
+pub use batch::{Batch, Pending, Ticket};
 pub use context::{Backend, Compute, GpuContext, GpuDevice, GpuError, CPU_TWINS};
 pub use counters::GpuCounts;
 pub use kernel::{workgroups_for, Kernel, ReadbackBuffer, StorageBuffer, WORKGROUP_SIZE};

@@ -4,7 +4,9 @@
 //! order of operations as the kernel.
 
 use crate::geometry::Homography;
-use crate::gpu::{GpuContext, GpuError, Kernel, KernelId, ReadbackBuffer, StorageBuffer};
+use crate::gpu::{
+    Batch, GpuContext, GpuError, Kernel, KernelId, Pending, ReadbackBuffer, StorageBuffer,
+};
 
 pub use crate::geometry::Ltrb;
 
@@ -274,12 +276,18 @@ impl HmfBuffers {
         self.readback
             .copy_from_at(enc, &self.out.buffer, (4 * words) as u64, (4 * at) as u64);
     }
+}
 
-    /// Reads `n` output words after the submission.
-    fn read(&self, ctx: &GpuContext, n: usize) -> Result<Vec<f32>, GpuError> {
-        let mut words = vec![0u32; n];
-        self.readback.read_u32(ctx, &mut words)?;
-        Ok(words.into_iter().map(f32::from_bits).collect())
+/// The HMF values of a [`GpuHmf::encode`] or [`GpuHmfPairs::encode`], after `batch` ran (it
+/// runs here if it has not).
+pub fn finish(batch: &mut Batch, p: Pending<Vec<f32>>) -> Result<Vec<f32>, GpuError> {
+    match p {
+        Pending::Ready(v) => Ok(v),
+        Pending::Gpu(ticket, _) => Ok(batch
+            .take(ticket)?
+            .into_iter()
+            .map(f32::from_bits)
+            .collect()),
     }
 }
 
@@ -348,31 +356,45 @@ impl GpuHmf {
         tracks: &[TrackInput],
         dets: &[Ltrb],
     ) -> Result<Vec<f32>, GpuError> {
+        let mut batch = Batch::on(ctx, "hmf");
+        let p = self.encode(&mut batch, tracks, dets)?;
+        finish(&mut batch, p)
+    }
+
+    /// Records the matrix into `batch` (read it with [`finish`] after the batch runs). A matrix
+    /// whose readback passes the device's buffer limit is computed now, in several round trips.
+    pub fn encode(
+        &mut self,
+        batch: &mut Batch,
+        tracks: &[TrackInput],
+        dets: &[Ltrb],
+    ) -> Result<Pending<Vec<f32>>, GpuError> {
+        let ctx = batch
+            .gpu()
+            .ok_or(GpuError::Internal("GPU HMF on a CPU batch"))?
+            .clone();
         let (nt, nd) = (tracks.len(), dets.len());
         if nt == 0 || nd == 0 {
-            return Ok(Vec::new());
+            return Ok(Pending::Ready(Vec::new()));
         }
         let rows_per = (self.max_entries / nd).max(1).min(nt);
         // One readback holds the whole matrix unless it passes the buffer limit; then several
-        // submissions, each of as many chunks as fit.
+        // round trips, each of as many chunks as fit.
         let max_rows_read = ((ctx.limits.max_buffer_size as usize / 4) / nd).max(rows_per);
-        let rows_per_read = max_rows_read / rows_per * rows_per;
+        let per_read = max_rows_read / rows_per;
         let parts = chunks(nt, rows_per);
-        let per_read = rows_per_read / rows_per;
+        let slots = per_read.min(parts.len());
         let b = &mut self.buffers;
-        let mut rebind = b.ensure(ctx, nt, nd, per_read.min(parts.len()));
-        rebind |= b.out.ensure(ctx, rows_per * nd);
-        b.readback
-            .ensure(ctx, (4 * rows_per_read.min(nt) * nd) as u64);
-        if rebind || self.binds.len() < per_read.min(parts.len()) {
-            self.binds = bind_slots(ctx, &self.kernel, b, None, per_read.min(parts.len()));
+        let mut rebind = b.ensure(&ctx, nt, nd, slots);
+        rebind |= b.out.ensure(&ctx, rows_per * nd);
+        b.readback.ensure(&ctx, (4 * slots * rows_per * nd) as u64);
+        if rebind || self.binds.len() < slots {
+            self.binds = bind_slots(&ctx, &self.kernel, b, None, slots);
         }
-        b.upload(ctx, tracks, dets);
-        let mut out = Vec::with_capacity(nt * nd);
-        for group in parts.chunks(per_read) {
-            let mut enc = ctx
-                .device
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("hmf") });
+        b.upload(&ctx, tracks, dets);
+        let groups: Vec<&[(usize, usize)]> = parts.chunks(per_read).collect();
+        let mut out = Vec::new();
+        for group in &groups {
             let first_row = group[0].0;
             for (k, &(first, rows)) in group.iter().enumerate() {
                 let params = HmfParams {
@@ -387,8 +409,8 @@ impl GpuHmf {
                     1,
                 ];
                 b.record_chunk(
-                    ctx,
-                    &mut enc,
+                    &ctx,
+                    batch.encoder(),
                     &self.kernel,
                     &self.binds[k],
                     k,
@@ -398,11 +420,17 @@ impl GpuHmf {
                     (first - first_row) * nd,
                 );
             }
-            ctx.submit(enc);
-            let rows: usize = group.iter().map(|c| c.1).sum();
-            out.extend(b.read(ctx, rows * nd)?);
+            let words = group.iter().map(|c| c.1).sum::<usize>() * nd;
+            let ticket = batch.expect(&b.readback, words);
+            if groups.len() == 1 {
+                return Ok(Pending::Gpu(ticket, words));
+            }
+            // Beyond one readback: this group's round trip now, before the next reuses the
+            // buffers.
+            batch.run()?;
+            out.extend(batch.take(ticket)?.into_iter().map(f32::from_bits));
         }
-        Ok(out)
+        Ok(Pending::Ready(out))
     }
 
     /// Caps the entries per dispatch (tests of the chunked path).
@@ -452,32 +480,46 @@ impl GpuHmfPairs {
         dets: &[Ltrb],
         pairs: &[(u32, u32)],
     ) -> Result<Vec<f32>, GpuError> {
+        let mut batch = Batch::on(ctx, "hmf pairs");
+        let p = self.encode(&mut batch, tracks, dets, pairs)?;
+        finish(&mut batch, p)
+    }
+
+    /// Records the HMF of every pair into `batch` (read it with [`finish`] after the batch
+    /// runs); beyond one readback's limit it is computed now, in several round trips.
+    pub fn encode(
+        &mut self,
+        batch: &mut Batch,
+        tracks: &[TrackInput],
+        dets: &[Ltrb],
+        pairs: &[(u32, u32)],
+    ) -> Result<Pending<Vec<f32>>, GpuError> {
+        let ctx = batch
+            .gpu()
+            .ok_or(GpuError::Internal("GPU HMF on a CPU batch"))?
+            .clone();
         let (nt, nd, np) = (tracks.len(), dets.len(), pairs.len());
         if np == 0 || nt == 0 || nd == 0 {
-            return Ok(vec![0.0; np]);
+            return Ok(Pending::Ready(vec![0.0; np]));
         }
         let per = self.max_entries.min(np);
         let per_read = ((ctx.limits.max_buffer_size as usize / 4) / per).max(1);
         let parts = chunks(np, per);
         let slots = per_read.min(parts.len());
         let b = &mut self.buffers;
-        let mut rebind = b.ensure(ctx, nt, nd, slots);
-        rebind |= b.out.ensure(ctx, per);
-        rebind |= self.pairs.ensure(ctx, 2 * np);
-        b.readback.ensure(ctx, (4 * per * slots) as u64);
+        let mut rebind = b.ensure(&ctx, nt, nd, slots);
+        rebind |= b.out.ensure(&ctx, per);
+        rebind |= self.pairs.ensure(&ctx, 2 * np);
+        b.readback.ensure(&ctx, (4 * per * slots) as u64);
         if rebind || self.binds.len() < slots {
-            self.binds = bind_slots(ctx, &self.kernel, b, Some(&self.pairs), slots);
+            self.binds = bind_slots(&ctx, &self.kernel, b, Some(&self.pairs), slots);
         }
-        b.upload(ctx, tracks, dets);
+        b.upload(&ctx, tracks, dets);
         let flat_p: Vec<u32> = pairs.iter().flat_map(|&(i, j)| [i, j]).collect();
-        self.pairs.write(ctx, &flat_p);
-        let mut out = Vec::with_capacity(np);
-        for group in parts.chunks(per_read) {
-            let mut enc = ctx
-                .device
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                    label: Some("hmf pairs"),
-                });
+        self.pairs.write(&ctx, &flat_p);
+        let groups: Vec<&[(usize, usize)]> = parts.chunks(per_read).collect();
+        let mut out = Vec::new();
+        for group in &groups {
             let first_pair = group[0].0;
             for (k, &(first, n)) in group.iter().enumerate() {
                 let params = HmfParams {
@@ -488,8 +530,8 @@ impl GpuHmfPairs {
                 };
                 let wg = [crate::gpu::workgroups_for(n), 1, 1];
                 b.record_chunk(
-                    ctx,
-                    &mut enc,
+                    &ctx,
+                    batch.encoder(),
                     &self.kernel,
                     &self.binds[k],
                     k,
@@ -499,11 +541,15 @@ impl GpuHmfPairs {
                     first - first_pair,
                 );
             }
-            ctx.submit(enc);
-            let n: usize = group.iter().map(|c| c.1).sum();
-            out.extend(b.read(ctx, n)?);
+            let words: usize = group.iter().map(|c| c.1).sum();
+            let ticket = batch.expect(&b.readback, words);
+            if groups.len() == 1 {
+                return Ok(Pending::Gpu(ticket, words));
+            }
+            batch.run()?;
+            out.extend(batch.take(ticket)?.into_iter().map(f32::from_bits));
         }
-        Ok(out)
+        Ok(Pending::Ready(out))
     }
 
     /// Caps the pairs per dispatch (tests of the chunked path).
@@ -517,6 +563,65 @@ impl GpuHmfPairs {
     pub fn poison(&self, ctx: &GpuContext) {
         let out = &self.buffers.out;
         out.write(ctx, &vec![f32::NAN.to_bits(); out.words]);
+    }
+}
+
+/// HMF on the backend chosen once: the GPU kernels (the dense matrix and the candidate pairs,
+/// each built on first use) or the CPU twins. Stage code records into a [`Batch`] and reads
+/// with [`finish`] after it ran, on either backend.
+pub enum Hmf {
+    /// The WGSL kernels.
+    Gpu {
+        /// The matrix kernel's wrapper.
+        dense: Option<Box<GpuHmf>>,
+        /// The pairs kernel's wrapper.
+        pairs: Option<Box<GpuHmfPairs>>,
+    },
+    /// The CPU twins.
+    Cpu,
+}
+
+impl Hmf {
+    /// HMF on `compute`.
+    pub fn new(compute: &crate::gpu::Compute) -> Self {
+        match compute.gpu() {
+            Some(_) => Hmf::Gpu {
+                dense: None,
+                pairs: None,
+            },
+            None => Hmf::Cpu,
+        }
+    }
+
+    /// The tracks x detections matrix, row-major.
+    pub fn matrix(
+        &mut self,
+        batch: &mut Batch,
+        tracks: &[TrackInput],
+        dets: &[Ltrb],
+    ) -> Result<Pending<Vec<f32>>, GpuError> {
+        match (self, batch.gpu().cloned()) {
+            (Hmf::Gpu { dense, .. }, Some(ctx)) => dense
+                .get_or_insert_with(|| Box::new(GpuHmf::new(&ctx)))
+                .encode(batch, tracks, dets),
+            _ => Ok(Pending::Ready(hmf_matrix_cpu(tracks, dets))),
+        }
+    }
+
+    /// The HMF of each (track, detection) pair, in order.
+    pub fn pairs(
+        &mut self,
+        batch: &mut Batch,
+        tracks: &[TrackInput],
+        dets: &[Ltrb],
+        pairs: &[(u32, u32)],
+    ) -> Result<Pending<Vec<f32>>, GpuError> {
+        match (self, batch.gpu().cloned()) {
+            (Hmf::Gpu { pairs: p, .. }, Some(ctx)) => p
+                .get_or_insert_with(|| Box::new(GpuHmfPairs::new(&ctx)))
+                .encode(batch, tracks, dets, pairs),
+            _ => Ok(Pending::Ready(hmf_pairs_cpu(tracks, dets, pairs))),
+        }
     }
 }
 

@@ -18,13 +18,14 @@ impl TrackerCore {
     pub(super) fn sparse_similarity(
         &mut self,
         compute: &Compute,
+        batch: &mut crate::gpu::Batch,
         input: &FrameInput<'_>,
     ) -> crate::Result<SparseSim> {
         let t = input.t;
         let boxes: Vec<Ltrb> = input.all.iter().map(|d| d.1).collect();
         let grid = DetectionGrid::new(&boxes);
         let cfg = &self.cfg;
-        let reid = cfg.vcil && input.appearance.is_some();
+        let reid = cfg.vcil && input.with_appearance;
         let mut seen = Vec::new();
         let mut candidates: Vec<Vec<usize>> = Vec::with_capacity(self.tracks.len());
         let mut inputs = Vec::with_capacity(self.tracks.len());
@@ -81,15 +82,11 @@ impl TrackerCore {
                 .enumerate()
                 .flat_map(|(i, l)| l.iter().map(move |&c| (i as u32, c as u32)))
                 .collect();
-            match compute {
-                Compute::Gpu(ctx) => {
-                    let g = self
-                        .gpu_hmf_pairs
-                        .get_or_insert_with(|| crate::hmf::GpuHmfPairs::new(ctx));
-                    g.compute(ctx, &inputs, &boxes, &pairs)?
-                }
-                Compute::Cpu => crate::hmf::hmf_pairs_cpu(&inputs, &boxes, &pairs),
-            }
+            let hmf = self
+                .hmf_kernels
+                .get_or_insert_with(|| crate::hmf::Hmf::new(compute));
+            let pending = hmf.pairs(batch, &inputs, &boxes, &pairs)?;
+            crate::hmf::finish(batch, pending)?
         } else {
             let mut v = Vec::with_capacity(total);
             for (i, l) in candidates.iter().enumerate() {

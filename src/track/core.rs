@@ -9,11 +9,13 @@ use super::associate::{associate, associate_sparse, Assignment};
 use super::config::TrackerConfig;
 use super::kalman::{BoxKalman, CHI2_95_4DOF};
 use super::lifecycle::{centre, Track, TrackState};
+use crate::appearance::Describer;
 use crate::detection::Detection;
 use crate::fhe::HomographyChain;
 use crate::geometry::{project_ltrb, Homography, Ltrb};
+use crate::gpu::Batch;
 use crate::gpu::{Compute, GpuError};
-use crate::hmf::{hmf_matrix_cpu, iou, GpuHmf, TrackInput};
+use crate::hmf::{iou, Hmf, TrackInput};
 
 /// Most track x detection pairs of one frame's dense similarity matrix (128 MB of f32).
 pub const MAX_PAIRS: usize = 1 << 25;
@@ -33,8 +35,21 @@ pub(super) struct FrameInput<'d> {
     pub detections: &'d [Detection],
     /// The detections taking part: (index into `detections`, box), score and size filtered.
     pub all: Vec<(usize, Ltrb)>,
+    /// The detections' descriptors; set once the frame's batch ran (after the similarity).
     pub appearance: Option<&'d [Vec<f32>]>,
+    /// Whether descriptors come this frame (known before they arrive).
+    pub with_appearance: bool,
     pub view: (f32, f32),
+}
+
+/// A frame's appearance descriptors as the tracker gets them.
+pub enum FrameAppearance<'a> {
+    /// None this frame (VCIL off).
+    Off,
+    /// Known now (the CPU twin, or the user's embeddings).
+    Ready(&'a [Vec<f32>]),
+    /// Recorded into the frame's batch; they arrive with its one round trip.
+    Pending(crate::gpu::Pending<Vec<Vec<f32>>>),
 }
 
 impl FrameInput<'_> {
@@ -51,8 +66,8 @@ pub struct TrackerCore {
     pub(super) chain: HomographyChain,
     pub(super) next_id: u32,
     pub(super) frame: Option<usize>,
-    gpu_hmf: Option<GpuHmf>,
-    pub(super) gpu_hmf_pairs: Option<crate::hmf::GpuHmfPairs>,
+    /// The HMF wrapper on this tracker's backend, made on first use.
+    pub(super) hmf_kernels: Option<Hmf>,
     output: Vec<Track>,
     /// Classes of the current frame's detections.
     pub(super) det_class: Vec<i32>,
@@ -90,8 +105,7 @@ impl TrackerCore {
             chain: HomographyChain::new(window),
             next_id: 1,
             frame: None,
-            gpu_hmf: None,
-            gpu_hmf_pairs: None,
+            hmf_kernels: None,
             output: Vec::new(),
             det_class: Vec::new(),
             times: StepTimes::default(),
@@ -144,6 +158,29 @@ impl TrackerCore {
         appearance: Option<&[Vec<f32>]>,
         view: (f32, f32),
     ) -> crate::Result<&[Track]> {
+        let mut batch = Batch::new(compute, "track step");
+        let appearance = match appearance {
+            Some(a) => FrameAppearance::Ready(a),
+            None => FrameAppearance::Off,
+        };
+        self.step_batched(
+            compute, &mut batch, t, to_prev, detections, appearance, view,
+        )
+    }
+
+    /// As [`Self::step_with_appearance`], with the GPU work of the frame recorded into `batch`:
+    /// descriptors recorded there by the caller and the HMF come back in one round trip.
+    #[allow(clippy::too_many_arguments)]
+    pub fn step_batched(
+        &mut self,
+        compute: &Compute,
+        batch: &mut Batch,
+        t: usize,
+        to_prev: &Homography,
+        detections: &[Detection],
+        appearance: FrameAppearance<'_>,
+        view: (f32, f32),
+    ) -> crate::Result<&[Track]> {
         if let Some(last) = self.frame {
             if t != last + 1 {
                 return Err(crate::Error::Input(format!(
@@ -153,6 +190,13 @@ impl TrackerCore {
             }
         }
         let first = self.frame.is_none();
+        let appearance = if self.cfg.vcil {
+            appearance
+        } else {
+            FrameAppearance::Off
+        };
+        // Descriptors arriving with the batch live here for the rest of the step.
+        let arrived: Vec<Vec<f32>>;
         self.chain.push(t, to_prev);
         self.frame = Some(t);
         let cfg = &self.cfg;
@@ -165,11 +209,12 @@ impl TrackerCore {
             })
             .map(|(i, d)| (i, d.bbox.to_ltrb()))
             .collect();
-        let input = FrameInput {
+        let mut input = FrameInput {
             t,
             detections,
             all,
-            appearance: if cfg.vcil { appearance } else { None },
+            appearance: None,
+            with_appearance: !matches!(appearance, FrameAppearance::Off),
             view,
         };
         self.det_class = detections.iter().map(|d| d.class).collect();
@@ -194,7 +239,15 @@ impl TrackerCore {
         }
         let (full, fused) = if self.cfg.dense_association {
             let every: Vec<usize> = (0..self.tracks.len()).collect();
-            let full = self.similarity(compute, &every, &input.all, t)?;
+            let full = self.similarity(compute, batch, &every, &input.all, t)?;
+            input.appearance = match appearance {
+                FrameAppearance::Off => None,
+                FrameAppearance::Ready(a) => Some(a),
+                FrameAppearance::Pending(p) => {
+                    arrived = Describer::finish(batch, p)?;
+                    Some(&arrived)
+                }
+            };
             let fused = match input.appearance {
                 Some(app) => self.fuse_appearance(&full, &input, app),
                 None => full.clone(),
@@ -202,7 +255,15 @@ impl TrackerCore {
             let width = input.all.len();
             (Sim::Dense(full, width), Sim::Dense(fused, width))
         } else {
-            let full = self.sparse_similarity(compute, &input)?;
+            let full = self.sparse_similarity(compute, batch, &input)?;
+            input.appearance = match appearance {
+                FrameAppearance::Off => None,
+                FrameAppearance::Ready(a) => Some(a),
+                FrameAppearance::Pending(p) => {
+                    arrived = Describer::finish(batch, p)?;
+                    Some(&arrived)
+                }
+            };
             let fused = match input.appearance {
                 Some(app) => self.fuse_appearance_sparse(&full, &input, app),
                 None => full.clone(),
@@ -413,6 +474,7 @@ impl TrackerCore {
     fn similarity(
         &mut self,
         compute: &Compute,
+        batch: &mut Batch,
         idx: &[usize],
         dets: &[(usize, Ltrb)],
         t: usize,
@@ -433,13 +495,9 @@ impl TrackerCore {
                 .zip(&hs)
                 .map(|(&i, h)| TrackInput::new(self.tracks[i].predicted_own(t, &self.cfg), h))
                 .collect();
-            match compute {
-                Compute::Gpu(ctx) => {
-                    let g = self.gpu_hmf.get_or_insert_with(|| GpuHmf::new(ctx));
-                    g.compute(ctx, &inputs, &boxes)?
-                }
-                Compute::Cpu => hmf_matrix_cpu(&inputs, &boxes),
-            }
+            let hmf = self.hmf_kernels.get_or_insert_with(|| Hmf::new(compute));
+            let pending = hmf.matrix(batch, &inputs, &boxes)?;
+            crate::hmf::finish(batch, pending)?
         } else {
             let mut m = Vec::with_capacity(nt * nd);
             for &i in idx {

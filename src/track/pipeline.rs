@@ -9,6 +9,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use super::config::TrackerConfig;
+use super::core::FrameAppearance;
 use super::core::TrackerCore;
 use super::lifecycle::Track;
 use crate::appearance::embeddings::Embeddings;
@@ -16,6 +17,7 @@ use crate::appearance::{view_change, Describer};
 use crate::detection::Detection;
 use crate::fhe::{FheConfig, FheEngine, FrameDiag, Interp, Mode};
 use crate::geometry::{Homography, Ltrb};
+use crate::gpu::Batch;
 use crate::gpu::Compute;
 
 /// Everything a tracking run needs to know besides its input.
@@ -285,32 +287,39 @@ impl<'a> Pipeline<'a> {
         let (rot, zoom) = view_change(&to_prev, w, h);
         self.view = (self.view.0 + rot, self.view.1 + zoom);
         let tv = Instant::now();
-        let appearance: Option<Vec<Vec<f32>>> = if !self.core.cfg.vcil {
-            None
-        } else if let Some(emb) = &self.embeddings {
-            let f = index as u32 + 1;
-            Some(
-                detections
-                    .iter()
-                    .map(|d| emb.get(f, &d.bbox).map(<[f32]>::to_vec).unwrap_or_default())
-                    .collect(),
-            )
+        // The frame's GPU work: descriptors recorded here, the HMF in the core; both come back
+        // in one round trip.
+        let mut batch = Batch::new(self.compute, "frame");
+        let embedded: Option<Vec<Vec<f32>>> = match &self.embeddings {
+            Some(emb) if self.core.cfg.vcil => {
+                let f = index as u32 + 1;
+                Some(
+                    detections
+                        .iter()
+                        .map(|d| emb.get(f, &d.bbox).map(<[f32]>::to_vec).unwrap_or_default())
+                        .collect(),
+                )
+            }
+            _ => None,
+        };
+        let appearance = if !self.core.cfg.vcil {
+            FrameAppearance::Off
+        } else if let Some(e) = &embedded {
+            FrameAppearance::Ready(e)
         } else {
             let boxes: Vec<Ltrb> = detections.iter().map(|d| d.bbox.to_ltrb()).collect();
             let view = self.view.0;
-            Some(
-                self.describer
-                    .describe(self.compute, rgba, w, h, &boxes, view)?,
-            )
+            FrameAppearance::Pending(self.describer.begin(&mut batch, rgba, w, h, &boxes, view)?)
         };
         let appearance_ms = tv.elapsed().as_secs_f64() * 1e3;
         let ta = Instant::now();
-        self.core.step_with_appearance(
+        self.core.step_batched(
             self.compute,
+            &mut batch,
             index,
             &to_prev,
             &detections,
-            appearance.as_deref(),
+            appearance,
             self.view,
         )?;
         let step_ms = ta.elapsed().as_secs_f64() * 1e3;
