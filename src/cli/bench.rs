@@ -97,8 +97,39 @@ impl Timing {
     }
 }
 
+/// The backend the bench measures: as asked, except that `auto` under `CI=true` means the
+/// WGSL kernels on whatever adapter exists (software Vulkan included), because a CI job that
+/// installs lavapipe to benchmark means the kernels; without an adapter that is an error.
+fn bench_compute(choice: &ComputeChoice) -> anyhow::Result<homview::gpu::Compute> {
+    use homview::gpu::{Backend, Compute};
+    let ci = std::env::var("CI").is_ok_and(|v| v == "true");
+    if choice.backend == Backend::Auto && ci {
+        eprintln!("homview: bench under CI=true: the WGSL kernels on any adapter (--backend gpu)");
+        return Compute::open(Backend::Gpu, choice.adapter.as_deref())
+            .context("CI=true: the bench runs the GPU path and needs an adapter");
+    }
+    choice.open()
+}
+
+/// Whether the GPU path's rows equal the CPU twins' on a sequence; `None` on the CPU twins.
+fn twins_agree(
+    compute: &homview::gpu::Compute,
+    seq: &homview::io::Sequence,
+    offline: &[homview::TrackRow],
+    online: &[homview::TrackRow],
+) -> anyhow::Result<Option<bool>> {
+    if compute.gpu().is_none() {
+        return Ok(None);
+    }
+    let cpu = homview::gpu::Compute::Cpu;
+    let (rows, _) =
+        homview::track::track_sequence(&cpu, seq, &TrackOptions::default(), &mut |_, _| {})?;
+    let (online_rows, _) = track_online(&cpu, seq)?;
+    Ok(Some(rows == offline && online_rows == online))
+}
+
 pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
-    let compute = choice.open()?;
+    let compute = bench_compute(choice)?;
     let (frames, size, seeds) = if a.quick {
         (60, (640, 360), &SEEDS[..1])
     } else {
@@ -135,6 +166,7 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
     let mut per_preset: BTreeMap<String, Set> = BTreeMap::new();
     let mut all: Set = Default::default();
     let mut sequences = serde_json::Map::new();
+    let mut disagree = Vec::new();
     let started = Instant::now();
     for (k, cfg) in suite.iter().enumerate() {
         let name = cfg.name();
@@ -144,16 +176,26 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
             homview::synth::generate(cfg, &data)?;
         }
         let seq = homview::io::Sequence::open(&dir)?;
+        // This sequence's own engine counters (the device and its kernels are shared).
+        let scoped = compute.scoped();
         let (rows, sum) = homview::track::track_sequence(
-            &compute,
+            &scoped,
             &seq,
             &TrackOptions::default(),
             &mut |_, _| {},
         )?;
         let off = score(&dir, &rows, seq.len())?;
-        let (online_rows, online_seconds) = track_online(&compute, &seq)?;
+        let (online_rows, online_seconds) = track_online(&scoped, &seq)?;
         let online_fps = seq.len() as f64 / online_seconds.max(1e-9);
         let on = score(&dir, &online_rows, seq.len())?;
+        let gpu = scoped
+            .gpu()
+            .map(|c| homview::track::profile::GpuProfile::new(c.counters(), 2 * seq.len()));
+        let agree = twins_agree(&compute, &seq, &rows, &online_rows)?;
+        if agree == Some(false) {
+            eprintln!("homview: {name}: the GPU path's results differ from the CPU twins'");
+            disagree.push(name.clone());
+        }
         sequences.insert(
             name.clone(),
             json!({
@@ -163,6 +205,8 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
                     "fallbacks": sum.fallbacks,
                 })),
                 "online": figures(&on, online_fps, json!({})),
+                "gpu": gpu,
+                "gpu_equals_cpu_twins": agree,
             }),
         );
         let key = match (cfg.traffic, cfg.degrade, cfg.hard_detector) {
@@ -187,7 +231,10 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
     let report = json!({
         "suite": if a.quick { "quick" } else { "full" },
         "seeds": seeds, "frames": frames, "size": format!("{}x{}", size.0, size.1),
-        "backend": compute.name(),
+        "backend": if compute.gpu().is_some() { "gpu" } else { "cpu" },
+        "adapter": compute.name(),
+        "gpu": compute.gpu().map(|c| c.process_counters()),
+        "gpu_differs_from_cpu_twins": disagree,
         "seconds": started.elapsed().as_secs_f64(),
         "combined": set_figures(&all),
         "presets": presets,
@@ -201,6 +248,14 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
     homview::io::write_atomic(&a.out.join("report.md"), markdown(&report).as_bytes())?;
     print!("{}", markdown(&report));
     println!("wrote {}", a.out.join("report.json").display());
+    if !disagree.is_empty() {
+        eprintln!(
+            "homview: the GPU path's results differ from the CPU twins' on {}: {}",
+            disagree.len(),
+            disagree.join(", ")
+        );
+        return Ok(ExitCode::FAILURE);
+    }
     if let Some(b) = &a.baseline {
         let text = std::fs::read_to_string(b).with_context(|| b.display().to_string())?;
         let base: Value =
@@ -257,7 +312,7 @@ fn markdown(r: &Value) -> String {
         r["frames"],
         r["size"].as_str().unwrap_or(""),
         r["seeds"],
-        r["backend"].as_str().unwrap_or("")
+        r["adapter"].as_str().unwrap_or("")
     );
     let cell = |v: &Value| {
         format!(

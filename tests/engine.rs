@@ -1,0 +1,184 @@
+//! The engine's own counters: every WGSL entry point compiled at most once per device however
+//! many sequences and wrappers use it, growing a buffer compiles nothing, a frame's descriptors
+//! and HMF come back in one round trip, and submissions and readbacks per frame stay within the
+//! issue-20 budget (3 each) on two sequences tracked in one process.
+
+mod common;
+
+use homview::gpu::{Compute, GpuContext, KernelId, KERNELS};
+use homview::hmf::{hmf_matrix_cpu, GpuHmf, TrackInput};
+use homview::track::{track_sequence, TrackOptions};
+
+/// Every `@compute` entry point of every shader, as (file, entry).
+fn entry_points() -> Vec<(String, String)> {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let path = e.unwrap().path();
+        if path.extension().is_none_or(|x| x != "wgsl") {
+            continue;
+        }
+        let src = std::fs::read_to_string(&path).unwrap();
+        let mut lines = src.lines();
+        while let Some(l) = lines.next() {
+            if l.trim_start().starts_with("@compute") {
+                let f = lines.next().unwrap();
+                let name = f.split("fn ").nth(1).unwrap().split('(').next().unwrap();
+                let file = path.file_name().unwrap().to_string_lossy().to_string();
+                out.push((file, name.trim().to_string()));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn the_registry_names_every_entry_point_once() {
+    let mut registered: Vec<(String, String)> = KERNELS
+        .iter()
+        .map(|k| (k.shader.to_string(), k.entry.to_string()))
+        .collect();
+    registered.sort();
+    assert_eq!(registered, entry_points());
+    for k in KERNELS {
+        assert!(
+            !k.wrapper.is_empty() && !k.cpu_twin.is_empty(),
+            "{}",
+            k.name
+        );
+    }
+}
+
+fn sequences(root: &std::path::Path) -> Vec<homview::io::Sequence> {
+    [
+        (homview::synth::Preset::Jerky, 7),
+        (homview::synth::Preset::Pan, 8),
+    ]
+    .into_iter()
+    .map(|(p, seed)| {
+        let cfg = homview::synth::SynthConfig::new(p, seed, 24, 320, 240);
+        let s = homview::synth::generate(&cfg, root).unwrap();
+        homview::io::Sequence::open(&s.dir).unwrap()
+    })
+    .collect()
+}
+
+#[test]
+fn kernels_compile_once_per_device_and_frames_stay_within_three_round_trips() {
+    let Some(ctx) = common::gpu() else { return };
+    let root = common::tmpdir("engine", "two-sequences");
+    let compute = Compute::Gpu(ctx);
+    let mut per_sequence = Vec::new();
+    for seq in sequences(&root) {
+        let scoped = compute.scoped();
+        let (rows, _) =
+            track_sequence(&scoped, &seq, &TrackOptions::default(), &mut |_, _| {}).unwrap();
+        assert!(!rows.is_empty());
+        let c = scoped.gpu().unwrap().counters();
+        per_sequence.push((seq.len(), c));
+    }
+    let process = compute.gpu().unwrap().process_counters();
+    // At most one compilation per entry point for the whole process; the second sequence
+    // compiles nothing.
+    assert!(process.pipelines_compiled >= 1);
+    assert!(process.pipelines_compiled as usize <= KERNELS.len());
+    assert_eq!(per_sequence[1].1.pipelines_compiled, 0);
+    for (frames, c) in &per_sequence {
+        assert!(c.submissions > 0 && c.readbacks > 0 && c.bytes_uploaded > 0);
+        assert!(
+            c.submissions as f64 / *frames as f64 <= 3.0,
+            "submissions per frame: {c:?} over {frames} frames"
+        );
+        assert!(
+            c.readbacks as f64 / *frames as f64 <= 3.0,
+            "readbacks per frame: {c:?} over {frames} frames"
+        );
+    }
+    // The process counts what the sequences counted.
+    let sum = |f: fn(&homview::gpu::GpuCounts) -> u64| {
+        per_sequence.iter().map(|(_, c)| f(c)).sum::<u64>()
+    };
+    assert_eq!(process.submissions, sum(|c| c.submissions));
+    assert_eq!(process.readbacks, sum(|c| c.readbacks));
+}
+
+/// GPU and CPU HMF agree to f32 rounding (the kernel may fuse multiply-adds), as in tests/hmf.rs;
+/// a NaN (an unwritten entry) fails.
+fn close(gpu: &[f32], cpu: &[f32]) {
+    assert_eq!(gpu.len(), cpu.len());
+    assert!(
+        cpu.iter().any(|&v| v > 0.0),
+        "no overlapping pair in the test"
+    );
+    for (i, (a, b)) in gpu.iter().zip(cpu).enumerate() {
+        assert!((a - b).abs() < 1e-4, "entry {i}: gpu {a} cpu {b}");
+    }
+}
+
+#[test]
+fn a_growing_buffer_compiles_nothing_and_one_matrix_is_one_round_trip() {
+    let Some(ctx) = common::gpu() else { return };
+    let mut rng = common::TestRng::fresh();
+    let make = |rng: &mut common::TestRng, n: usize| -> Vec<[f32; 4]> {
+        (0..n)
+            .map(|_| {
+                let x = rng.next_u32() as f32 / u32::MAX as f32 * 600.0;
+                let y = rng.next_u32() as f32 / u32::MAX as f32 * 400.0;
+                [x, y, x + 30.0, y + 50.0]
+            })
+            .collect()
+    };
+    let mut hmf = GpuHmf::new(&ctx);
+    // Registry lookups after the first compile nothing.
+    let _ = ctx.kernel(KernelId::Hmf);
+    let compiled = ctx.counters().pipelines_compiled;
+    for n in [10usize, 300, 700] {
+        let dets = make(&mut rng, n);
+        let boxes = make(&mut rng, n + 3);
+        let h = homview::geometry::Homography::identity();
+        let tracks: Vec<TrackInput> = boxes.iter().map(|b| TrackInput::new(*b, &h)).collect();
+        let before = ctx.counters();
+        let gpu = hmf.compute(&ctx, &tracks, &dets).unwrap();
+        let after = ctx.counters().since(&before);
+        close(&gpu, &hmf_matrix_cpu(&tracks, &dets));
+        assert_eq!((after.submissions, after.readbacks), (1, 1), "{n} boxes");
+        assert_eq!(
+            after.bytes_read_back,
+            (4 * tracks.len() * dets.len()) as u64
+        );
+        assert_eq!(after.pipelines_compiled, 0);
+    }
+    // Several chunks (a small binding limit) still make one submission and one readback.
+    hmf.set_max_entries(1000);
+    let dets = make(&mut rng, 100);
+    let boxes = make(&mut rng, 90);
+    let tracks: Vec<TrackInput> = boxes
+        .iter()
+        .map(|b| TrackInput::new(*b, &homview::geometry::Homography::identity()))
+        .collect();
+    let before = ctx.counters();
+    let gpu = hmf.compute(&ctx, &tracks, &dets).unwrap();
+    let after = ctx.counters().since(&before);
+    close(&gpu, &hmf_matrix_cpu(&tracks, &dets));
+    assert_eq!((after.submissions, after.readbacks), (1, 1));
+    assert_eq!(ctx.counters().pipelines_compiled, compiled);
+}
+
+#[test]
+fn handles_share_the_device_and_count_on_their_own() {
+    let Some(ctx) = common::gpu() else { return };
+    let a = ctx.scoped();
+    let b: GpuContext = ctx.scoped();
+    let mut hmf = GpuHmf::new(&a);
+    let d = [[1.0f32, 2.0, 30.0, 40.0]];
+    let t = [TrackInput::new(
+        [0.0, 0.0, 30.0, 40.0],
+        &homview::geometry::Homography::identity(),
+    )];
+    let before = ctx.process_counters();
+    hmf.compute(&a, &t, &d).unwrap();
+    assert_eq!(a.counters().submissions, 1);
+    assert_eq!(b.counters().submissions, 0);
+    assert_eq!(ctx.process_counters().since(&before).submissions, 1);
+}
