@@ -67,14 +67,11 @@ fn main() {
                 predicted: (21 + (i * 7) % 200, 19 + (i * 13) % 100),
             })
             .collect();
-        for (lv, r) in [(1usize, 8), (2, 2), (1, 4)] {
+        for (lv, r) in [(2usize, 4), (1, 2), (1, 4)] {
             let mut best = f64::INFINITY;
             for _ in 0..7 {
                 let t = Instant::now();
-                let mut enc = ctx.device.create_command_encoder(&Default::default());
-                g.encode(&ctx, &mut enc, &pts, lv, r);
-                ctx.submit(enc);
-                let _ = g.read(&ctx, pts.len());
+                let _ = g.run(&ctx, &pts, lv, r).expect("guided");
                 best = best.min(ms(t));
             }
             println!("guided level {lv} radius {r}: {best:.2} ms (best of 7)");

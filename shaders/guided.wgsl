@@ -24,7 +24,16 @@ struct Params {
 @group(0) @binding(0) var<uniform> p: Params;
 @group(0) @binding(1) var<storage, read> key_pyramid: array<u32>;
 @group(0) @binding(2) var<storage, read> cur_pyramid: array<u32>;
-@group(0) @binding(3) var<storage, read> points: array<i32>; // kx, ky, px, py per point
+// One point: its key-frame position and its predicted position, level pixels. Mirrors
+// homview::fhe::guided::PointRecord (checked through naga).
+struct PointRecord {
+    kx: i32,
+    ky: i32,
+    px: i32,
+    py: i32,
+}
+
+@group(0) @binding(3) var<storage, read> points: array<PointRecord>;
 @group(0) @binding(4) var<storage, read_write> result: array<u32>;
 
 const BIAS: i32 = 16;
@@ -59,10 +68,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (i >= p.points) {
         return;
     }
-    let kx = points[4u * i];
-    let ky = points[4u * i + 1u];
-    let px = points[4u * i + 2u];
-    let py = points[4u * i + 3u];
+    let pt = points[i];
+    let kx = pt.kx;
+    let ky = pt.ky;
+    let px = pt.px;
+    let py = pt.py;
     let o = 8u * i;
     let R = p.radius;
     let w = i32(p.width);

@@ -143,11 +143,10 @@ fn guided_kernel_matches_cpu_twin() {
     guided.store_key(&mut enc, &gp.buffer.buffer);
     ctx.submit(enc);
     guided.poison(&ctx);
-    let mut enc = ctx.device.create_command_encoder(&Default::default());
-    gp.encode(&ctx, &mut enc, &b);
-    guided.encode(&ctx, &mut enc, &pts, 0, 4);
-    ctx.submit(enc);
-    let got = guided.read(&ctx, pts.len()).unwrap();
+    let mut batch = homview::gpu::Batch::on(&ctx, "test");
+    gp.encode(&ctx, batch.encoder(), &b);
+    let ticket = guided.encode(&ctx, &mut batch, &pts, 0, 4);
+    let got = GpuGuided::unpack(&batch.take(ticket).unwrap());
     let want = guided_cpu(&pa.levels[0], &pb.levels[0], &pts, 4);
     assert_eq!(got, want);
     let found = want.iter().zip(&pts).filter(|(r, p)| {

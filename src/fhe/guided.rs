@@ -3,8 +3,10 @@
 //! (of that level) of the position the interpolated homography predicts, by SAD, with a
 //! sub-pixel parabola on the host. Cheap: a few hundred points, no features, no descriptors.
 
+use crate::features::pyramid::{pyramid_cpu, Pyramid};
 use crate::features::pyramid::{GrayImage, PyramidLayout};
-use crate::gpu::{GpuContext, GpuError, Kernel, ReadbackBuffer, StorageBuffer};
+use crate::features::GpuFeatures;
+use crate::gpu::{Batch, GpuContext, GpuError, Kernel, ReadbackBuffer, StorageBuffer, Ticket};
 
 /// Default search radius (pixels of the level).
 pub const RADIUS: i32 = 4;
@@ -162,6 +164,17 @@ pub fn guided_cpu(
         .collect()
 }
 
+/// One point to search (`PointRecord` in `shaders/guided.wgsl`, checked through naga): its
+/// position in the key frame and its predicted position, level pixels.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+struct PointRecord {
+    kx: i32,
+    ky: i32,
+    px: i32,
+    py: i32,
+}
+
 /// Parameters of `shaders/guided.wgsl` (mirrors its `Params`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
@@ -237,16 +250,16 @@ impl GpuGuided {
         encoder.copy_buffer_to_buffer(pyramid, 0, &self.key.buffer, 0, (self.words * 4) as u64);
     }
 
-    /// Records the search for `points` (at most `capacity`); read with [`Self::read`] after
-    /// submitting.
+    /// Records the search for `points` (at most `capacity`) into `batch`; the results come
+    /// from its download ([`Self::unpack`] the words).
     pub fn encode(
         &self,
         ctx: &GpuContext,
-        encoder: &mut wgpu::CommandEncoder,
+        batch: &mut Batch,
         points: &[GuidedPoint],
         level: usize,
         radius: i32,
-    ) {
+    ) -> Ticket {
         assert!((1..=8).contains(&radius), "guided search radius 1..=8");
         let n = points.len().min(self.capacity);
         let l = self.layout.levels[level];
@@ -263,28 +276,42 @@ impl GpuGuided {
                 _pad1: 0,
             },
         );
-        let flat: Vec<i32> = points[..n]
+        let records: Vec<PointRecord> = points[..n]
             .iter()
-            .flat_map(|p| [p.key.0, p.key.1, p.predicted.0, p.predicted.1])
+            .map(|p| PointRecord {
+                kx: p.key.0,
+                ky: p.key.1,
+                px: p.predicted.0,
+                py: p.predicted.1,
+            })
             .collect();
         if n > 0 {
-            self.points.write(ctx, &flat);
-            self.kernel
-                .dispatch(encoder, &self.bind, [crate::gpu::workgroups_for(n), 1, 1]);
-            self.readback
-                .copy_from(encoder, &self.result.buffer, (32 * n) as u64);
+            self.points.write(ctx, &records);
+            batch.dispatch(
+                &self.kernel,
+                &self.bind,
+                [crate::gpu::workgroups_for(n), 1, 1],
+            );
         }
+        batch.download(&self.result.buffer, &self.readback, 8 * n)
     }
 
-    /// Reads back the results of the last `n` points searched (after the submission).
-    pub fn read(&self, ctx: &GpuContext, n: usize) -> Result<Vec<GuidedRaw>, GpuError> {
-        let n = n.min(self.capacity);
-        if n == 0 {
-            return Ok(Vec::new());
-        }
-        let mut words = vec![0u32; 8 * n];
-        self.readback.read_u32(ctx, &mut words)?;
-        Ok(words.chunks_exact(8).map(GuidedRaw::from_words).collect())
+    /// The results of a search from its downloaded words.
+    pub fn unpack(words: &[u32]) -> Vec<GuidedRaw> {
+        words.chunks_exact(8).map(GuidedRaw::from_words).collect()
+    }
+
+    /// Searches `points` on `level` in one round trip (tests, tools).
+    pub fn run(
+        &self,
+        ctx: &GpuContext,
+        points: &[GuidedPoint],
+        level: usize,
+        radius: i32,
+    ) -> Result<Vec<GuidedRaw>, GpuError> {
+        let mut batch = Batch::on(ctx, "guided");
+        let t = self.encode(ctx, &mut batch, points, level, radius);
+        Ok(Self::unpack(&batch.take(t)?))
     }
 
     /// Writes a sentinel into the result buffer (tests).
@@ -295,10 +322,151 @@ impl GpuGuided {
     }
 }
 
+/// The guided search on the backend chosen once: the kernel over the GPU feature pipeline's
+/// pyramid buffer (built on first use), or the CPU twin over CPU pyramids.
+pub enum GuidedSearch {
+    /// `shaders/guided.wgsl`.
+    Gpu {
+        /// The device.
+        ctx: GpuContext,
+        /// The wrapper, made once the feature pipeline (and its pyramid buffer) exists.
+        kernel: Option<Box<GpuGuided>>,
+    },
+    /// [`guided_cpu`].
+    Cpu,
+}
+
+impl GuidedSearch {
+    /// The search on `compute`.
+    pub fn new(compute: &crate::gpu::Compute) -> Self {
+        match compute.gpu() {
+            Some(ctx) => GuidedSearch::Gpu {
+                ctx: ctx.clone(),
+                kernel: None,
+            },
+            None => GuidedSearch::Cpu,
+        }
+    }
+
+    /// On the GPU, builds the search over `features`' pyramid buffer the first time it exists.
+    pub fn attach(&mut self, features: Option<&GpuFeatures>, max_points: usize) {
+        if let (
+            GuidedSearch::Gpu {
+                ctx,
+                kernel: k @ None,
+            },
+            Some(gf),
+        ) = (self, features)
+        {
+            *k = Some(Box::new(GpuGuided::new(
+                ctx,
+                &gf.pyramid.layout,
+                &gf.pyramid.buffer.buffer,
+                max_points,
+            )));
+        }
+    }
+
+    /// Pyramid levels there are to search: the GPU pipeline's, else `cpu_levels`.
+    pub fn levels(&self, features: Option<&GpuFeatures>, cpu_levels: usize) -> usize {
+        match (self, features) {
+            (GuidedSearch::Gpu { .. }, Some(gf)) => gf.pyramid.layout.levels.len(),
+            _ => cpu_levels,
+        }
+    }
+
+    /// Makes frame `rgba` the key frame: on the CPU its pyramid (`levels` levels) is returned
+    /// for the key to keep; on the GPU it is built and copied into the search's key buffer.
+    pub fn store_key(
+        &self,
+        features: Option<&GpuFeatures>,
+        rgba: &[u32],
+        (width, height): (usize, usize),
+        levels: usize,
+    ) -> Result<Option<Pyramid>, GpuError> {
+        match (self, features) {
+            (GuidedSearch::Cpu, _) => Ok(Some(pyramid_cpu(rgba, width, height, levels))),
+            (
+                GuidedSearch::Gpu {
+                    ctx,
+                    kernel: Some(g),
+                },
+                Some(gf),
+            ) => {
+                let mut enc = ctx.device.create_command_encoder(&Default::default());
+                gf.pyramid.encode(ctx, &mut enc, rgba);
+                g.store_key(&mut enc, &gf.pyramid.buffer.buffer);
+                ctx.submit(enc);
+                Ok(None)
+            }
+            _ => Err(GpuError::Internal(
+                "FHE key pyramid before the GPU search exists",
+            )),
+        }
+    }
+
+    /// The search for `pts` on level `level` of frame `rgba` against the key (its CPU pyramid
+    /// `key`, on the CPU backend). `cur` is the current frame's pyramid, built on first use.
+    #[allow(clippy::too_many_arguments)]
+    pub fn search(
+        &self,
+        features: Option<&GpuFeatures>,
+        key: Option<&Pyramid>,
+        rgba: &[u32],
+        (width, height, levels): (usize, usize, usize),
+        pts: &[GuidedPoint],
+        level: usize,
+        radius: i32,
+        cur: &mut Option<Pyramid>,
+    ) -> Result<Vec<GuidedRaw>, GpuError> {
+        match (self, features) {
+            (GuidedSearch::Cpu, _) => {
+                let cur = cur.get_or_insert_with(|| pyramid_cpu(rgba, width, height, levels));
+                let kp = key.ok_or(GpuError::Internal("CPU key pyramid missing"))?;
+                Ok(guided_cpu(
+                    &kp.levels[level],
+                    &cur.levels[level],
+                    pts,
+                    radius,
+                ))
+            }
+            (
+                GuidedSearch::Gpu {
+                    ctx,
+                    kernel: Some(g),
+                },
+                Some(gf),
+            ) => {
+                let mut batch = Batch::on(ctx, "guided");
+                if cur.is_none() {
+                    gf.pyramid.encode(ctx, batch.encoder(), rgba);
+                    // Marks this frame's pyramid as uploaded (no CPU copy on the GPU path).
+                    *cur = Some(Pyramid { levels: Vec::new() });
+                }
+                let t = g.encode(ctx, &mut batch, pts, level, radius);
+                Ok(GpuGuided::unpack(&batch.take(t)?))
+            }
+            _ => Err(GpuError::Internal(
+                "FHE guided search before the GPU search exists",
+            )),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::gpu::layout::assert_mirrors_wgsl;
+
+    #[test]
+    fn point_records_mirror_the_shader() {
+        crate::gpu::layout::assert_struct_mirrors_wgsl!(
+            PointRecord,
+            "PointRecord",
+            include_str!("../../shaders/guided.wgsl"),
+            [kx, ky, px, py]
+        );
+    }
 
     #[test]
     fn params_mirror_the_shader() {

@@ -11,7 +11,7 @@ use crate::geometry::similarity::fit_similarity;
 use crate::geometry::validity::{Gates, Rejection};
 use crate::geometry::BoxLTWH;
 use crate::geometry::Homography;
-use crate::gpu::{Compute, GpuError};
+use crate::gpu::{Compute, GpuContext, GpuError};
 
 /// Settings of key-frame homography estimation.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -120,23 +120,29 @@ impl Estimate {
     }
 }
 
-// One per estimator: the size of the GPU variant does not matter.
-#[allow(clippy::large_enum_variant)]
+/// The feature pipeline and matcher for one frame size on the GPU.
+struct GpuBuilt {
+    features: GpuFeatures,
+    matcher: GpuMatcher,
+    size: (usize, usize),
+}
+
+/// Where HE's kernels run, chosen once: the GPU (buffers built for the first frame size, again
+/// when it changes) or the CPU twins.
 enum Backend {
     Gpu {
-        features: GpuFeatures,
-        matcher: GpuMatcher,
-        size: (usize, usize),
+        ctx: GpuContext,
+        built: Option<Box<GpuBuilt>>,
     },
     Cpu,
 }
 
 /// Estimates homographies between frames of one size, reusing its GPU buffers.
 pub struct KeyframeEstimator<'a> {
-    compute: &'a Compute,
-    backend: Option<Backend>,
+    backend: Backend,
     /// The settings in use.
     pub cfg: HeConfig,
+    _compute: std::marker::PhantomData<&'a Compute>,
 }
 
 /// Keeps the features outside every box (dilated).
@@ -163,10 +169,17 @@ pub fn mask_boxes(f: &Features, boxes: &[BoxLTWH], dilation: f64) -> Features {
 impl<'a> KeyframeEstimator<'a> {
     /// An estimator on `compute`; GPU buffers are built on the first frame.
     pub fn new(compute: &'a Compute, cfg: HeConfig) -> Self {
+        let backend = match compute.gpu() {
+            Some(ctx) => Backend::Gpu {
+                ctx: ctx.clone(),
+                built: None,
+            },
+            None => Backend::Cpu,
+        };
         Self {
-            compute,
-            backend: None,
+            backend,
             cfg,
+            _compute: std::marker::PhantomData,
         }
     }
 
@@ -177,29 +190,29 @@ impl<'a> KeyframeEstimator<'a> {
         width: usize,
         height: usize,
     ) -> Result<Features, GpuError> {
-        match self.compute.for_frame(width, height) {
-            Compute::Cpu => Ok(extract_cpu(rgba, width, height, &self.cfg.features)),
-            Compute::Gpu(ctx) => {
-                let rebuild = !matches!(&self.backend, Some(Backend::Gpu { size, .. }) if *size == (width, height));
-                if rebuild {
-                    self.backend = Some(Backend::Gpu {
+        match &mut self.backend {
+            // Frames beyond what this GPU can bind go through the CPU twins (same results).
+            Backend::Gpu { ctx, built } if ctx.fits(width * height * 4) => {
+                if built.as_ref().is_none_or(|b| b.size != (width, height)) {
+                    *built = Some(Box::new(GpuBuilt {
                         features: GpuFeatures::new(ctx, width, height, &self.cfg.features),
                         matcher: GpuMatcher::new(ctx, self.cfg.features.max_features),
                         size: (width, height),
-                    });
+                    }));
                 }
-                match &self.backend {
-                    Some(Backend::Gpu { features, .. }) => features.extract(ctx, rgba),
-                    _ => unreachable!("GPU backend was just built"),
+                match built {
+                    Some(b) => b.features.extract(ctx, rgba),
+                    None => Err(GpuError::Internal("HE features not built")),
                 }
             }
+            _ => Ok(extract_cpu(rgba, width, height, &self.cfg.features)),
         }
     }
 
     /// The GPU feature pipeline of the current frame size, once `features` has run on the GPU.
     pub fn gpu_features(&self) -> Option<&GpuFeatures> {
         match &self.backend {
-            Some(Backend::Gpu { features, .. }) => Some(features),
+            Backend::Gpu { built: Some(b), .. } => Some(&b.features),
             _ => None,
         }
     }
@@ -209,18 +222,14 @@ impl<'a> KeyframeEstimator<'a> {
         q: &[Descriptor],
         t: &[Descriptor],
     ) -> Result<Vec<crate::features::matcher::Nearest>, GpuError> {
-        match (self.compute, &self.backend) {
-            (Compute::Gpu(ctx), Some(Backend::Gpu { matcher, .. }))
-                if q.len() <= matcher.capacity && t.len() <= matcher.capacity =>
-            {
-                matcher.run(ctx, q, t)
+        match &self.backend {
+            Backend::Gpu {
+                ctx,
+                built: Some(b),
+            } if q.len() <= b.matcher.capacity && t.len() <= b.matcher.capacity => {
+                b.matcher.run(ctx, q, t)
             }
-            _ => {
-                if self.backend.is_none() {
-                    self.backend = Some(Backend::Cpu);
-                }
-                Ok(match_cpu(q, t))
-            }
+            _ => Ok(match_cpu(q, t)),
         }
     }
 

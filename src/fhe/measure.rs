@@ -7,10 +7,10 @@
 
 use super::config::{FheConfig, Interp};
 use super::frame::Source;
-use super::guided::{guided_cpu, GpuGuided, GuidedPoint, GuidedRaw};
+use super::guided::{GuidedPoint, GuidedRaw, GuidedSearch};
 use super::interp::{geodesic, paper_alphas, scale_rows};
 use super::keyframe::{mask_boxes, Estimate, KeyframeEstimator};
-use crate::features::pyramid::{pyramid_cpu, Pyramid};
+use crate::features::pyramid::Pyramid;
 use crate::features::Features;
 use crate::geometry::dlt::Point;
 use crate::geometry::ransac::{ransac, RansacConfig};
@@ -55,9 +55,8 @@ pub(super) fn subset(points: &[Point], n: usize) -> Vec<Point> {
 /// Key-frame estimation and guided search for one frame size.
 pub(super) struct Measurer<'a> {
     pub cfg: FheConfig,
-    compute: &'a Compute,
     he: KeyframeEstimator<'a>,
-    guided: Option<GpuGuided>,
+    search: GuidedSearch,
     width: usize,
     height: usize,
     /// The last guided search landed within `QUICK_SEARCH_PX` of its prediction.
@@ -71,9 +70,8 @@ impl<'a> Measurer<'a> {
         let he = KeyframeEstimator::new(compute, cfg.he.clone());
         Self {
             cfg,
-            compute,
             he,
-            guided: None,
+            search: GuidedSearch::new(compute),
             width,
             height,
             prediction_good: false,
@@ -103,16 +101,8 @@ impl<'a> Measurer<'a> {
     /// pyramid buffer (and builds the guided search on first use).
     pub fn features(&mut self, rgba: &[u32], boxes: &[BoxLTWH]) -> Result<Features, GpuError> {
         let f = self.he.features(rgba, self.width, self.height)?;
-        if let (Compute::Gpu(ctx), None, Some(gf)) =
-            (self.compute, &self.guided, self.he.gpu_features())
-        {
-            self.guided = Some(GpuGuided::new(
-                ctx,
-                &gf.pyramid.layout,
-                &gf.pyramid.buffer.buffer,
-                self.cfg.max_points,
-            ));
-        }
+        self.search
+            .attach(self.he.gpu_features(), self.cfg.max_points);
         Ok(mask_boxes(&f, boxes, self.cfg.he.box_dilation))
     }
 
@@ -127,19 +117,12 @@ impl<'a> Measurer<'a> {
         points: Vec<Point>,
         step: Homography,
     ) -> Result<Key, GpuError> {
-        let pyramid = match (self.compute, self.he.gpu_features(), &self.guided) {
-            (Compute::Cpu, _, _) => {
-                Some(pyramid_cpu(rgba, self.width, self.height, self.level() + 3))
-            }
-            (Compute::Gpu(ctx), Some(gf), Some(g)) => {
-                let mut enc = ctx.device.create_command_encoder(&Default::default());
-                gf.pyramid.encode(ctx, &mut enc, rgba);
-                g.store_key(&mut enc, &gf.pyramid.buffer.buffer);
-                ctx.submit(enc);
-                None
-            }
-            (Compute::Gpu(_), _, _) => return Err(GpuError::Internal("FHE key pyramid")),
-        };
+        let pyramid = self.search.store_key(
+            self.he.gpu_features(),
+            rgba,
+            (self.width, self.height),
+            self.level() + 3,
+        )?;
         let points = if points.len() >= MIN_POINTS {
             points
         } else {
@@ -175,10 +158,7 @@ impl<'a> Measurer<'a> {
     /// Levels above the tracking level for the coarse-to-fine search, coarsest first.
     fn coarse_levels(&self) -> Vec<usize> {
         let l = self.level();
-        let have = match self.he.gpu_features() {
-            Some(gf) => gf.pyramid.layout.levels.len(),
-            None => l + 3,
-        };
+        let have = self.search.levels(self.he.gpu_features(), l + 3);
         (l + 1..(l + 3).min(have))
             .rev()
             .filter(|&c| self.width >> c >= 40 && self.height >> c >= 40)
@@ -196,35 +176,16 @@ impl<'a> Measurer<'a> {
         radius: i32,
         cur: &mut Option<Pyramid>,
     ) -> Result<Vec<GuidedRaw>, GpuError> {
-        match (self.compute, self.he.gpu_features(), &self.guided) {
-            (Compute::Cpu, _, _) => {
-                let levels = self.level() + 3;
-                let cur =
-                    cur.get_or_insert_with(|| pyramid_cpu(rgba, self.width, self.height, levels));
-                let kp = key
-                    .pyramid
-                    .as_ref()
-                    .ok_or(GpuError::Internal("CPU key pyramid"))?;
-                Ok(guided_cpu(
-                    &kp.levels[level],
-                    &cur.levels[level],
-                    pts,
-                    radius,
-                ))
-            }
-            (Compute::Gpu(ctx), Some(gf), Some(g)) => {
-                let mut enc = ctx.device.create_command_encoder(&Default::default());
-                if cur.is_none() {
-                    gf.pyramid.encode(ctx, &mut enc, rgba);
-                    // Marks the pyramid of this frame as uploaded (no CPU copy on the GPU path).
-                    *cur = Some(Pyramid { levels: Vec::new() });
-                }
-                g.encode(ctx, &mut enc, pts, level, radius);
-                ctx.submit(enc);
-                g.read(ctx, pts.len())
-            }
-            (Compute::Gpu(_), _, _) => Err(GpuError::Internal("FHE guided search")),
-        }
+        self.search.search(
+            self.he.gpu_features(),
+            key.pyramid.as_ref(),
+            rgba,
+            (self.width, self.height, self.level() + 3),
+            pts,
+            level,
+            radius,
+            cur,
+        )
     }
 
     /// Where the key points went in frame `rgba`, predicted by `pred` (H(t <- k1)):
