@@ -372,51 +372,30 @@ fn track_sequence(
         .allow_threads(|| -> homview::Result<_> {
             let seq = homview::io::Sequence::open(&path)?;
             let opts = TrackOptions {
-                tracker: cfg.track.for_frame_rate(seq.frame_rate),
+                tracker: cfg.track.clone(),
                 fhe: cfg.fhe_config(),
                 ..TrackOptions::default()
             };
-            let det_path = match &det {
-                Some(d) => d.clone(),
-                None => seq.det_path.clone().ok_or_else(|| {
-                    homview::Error::Input(format!("{}: no det/det.txt (pass det=)", path.display()))
-                })?,
-            };
-            let space = homview::io::detections::FrameSpace {
-                frames: seq.len() as u32,
-                width: seq.width,
-                height: seq.height,
-            };
-            let (dets, _, _) = homview::io::detections::read_any(
-                &det_path,
+            // The command line's rule: det= or the sequence's own det/det.txt (MOTChallenge).
+            let detections = homview::track::job::locate_detections(
+                &seq,
+                det.as_deref(),
                 homview::io::detections::DetFormat::Auto,
-                space,
-                None,
-            )?;
-            let notes = dets.report(&det_path);
-            let (rows, s) = if online {
-                homview::track::track_online(
-                    compute,
-                    &seq,
-                    dets.rows,
-                    notes,
-                    &opts,
-                    &mut |_, _| {},
-                )?
-            } else {
-                homview::track::track_detections(
-                    compute,
-                    &seq,
-                    dets.rows,
-                    notes,
-                    &opts,
-                    &mut |_, _| {},
-                )?
-            };
+                true,
+            )
+            .map_err(|e| homview::Error::Input(format!("{}: {e}", path.display())))?;
             let file = homview::io::results_file_name(&seq.name).map_err(homview::Error::Input)?;
             let out = out_dir.join(file);
-            homview::io::write_mot_results(&out, &rows)?;
-            Ok((rows.len(), s, out))
+            let job = homview::track::job::TrackJob {
+                seq: &seq,
+                detections,
+                classes: None,
+                out: out.clone(),
+                replace: homview::io::Replace::Yes,
+                online,
+            };
+            let done = homview::track::job::track_to_file(compute, &job, &opts, &mut |_, _| {})?;
+            Ok((done.rows.len(), done.summary, out))
         })
         .map_err(err)?;
     let d = PyDict::new(py);

@@ -5,9 +5,10 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{bail, Context};
-use homview::io::detections::{read_any, DetFormat, FrameSpace};
+use homview::io::detections::DetFormat;
 use homview::io::{Replace, Sequence};
 use homview::render::ClassNames;
+use homview::track::job::{track_to_file, TrackJob};
 use homview::track::TrackOptions;
 
 use super::ComputeChoice;
@@ -148,76 +149,9 @@ fn same_path(a: &Path, b: &Path) -> bool {
     }
 }
 
-/// Where the detections of `seq` are and in which format: `--det`, else the sequence's own
-/// `det/det.txt`. A folder given for one sequence is read as YOLO labels only when it holds
-/// label files (`N.txt` or `<stem>_N.txt`).
+/// Where the detections of `seq` are and in which format (the library's one rule).
 fn detections_of(a: &Args, seq: &Sequence, single: bool) -> Result<(PathBuf, DetFormat), String> {
-    let Some(det) = &a.det else {
-        let format = if a.det_format == DetFormat::Auto {
-            DetFormat::Mot
-        } else {
-            a.det_format
-        };
-        return match (&seq.det_path, &seq.video) {
-            (Some(p), _) => Ok((p.clone(), format)),
-            (None, Some(_)) => Err(
-                "a video brings no detections: give them with --det FILE (MOTChallenge, \
-                 VisDrone or UAVDT columns, COCO JSON, or a folder of YOLO labels)"
-                    .into(),
-            ),
-            (None, None) => {
-                Err("no det/det.txt in this sequence folder: give detections with --det".into())
-            }
-        };
-    };
-    if !det.exists() {
-        return Err(format!("--det {}: not found", det.display()));
-    }
-    // Anything but a folder is read as a file (a FIFO or device is then refused by the reader).
-    if !det.is_dir() {
-        return if single {
-            Ok((det.clone(), a.det_format))
-        } else {
-            Err(format!(
-                "--det {} is one file, but several sequences are tracked: give a folder of \
-                 <seq>.txt files",
-                det.display()
-            ))
-        };
-    }
-    let name = &seq.name;
-    let candidates = [
-        det.join(format!("{name}.txt")),
-        det.join(format!("{name}.json")),
-        det.join(name),
-    ];
-    if let Some(p) = candidates.into_iter().find(|p| p.exists()) {
-        return Ok((p, a.det_format));
-    }
-    if single && (a.det_format == DetFormat::Yolo || holds_yolo_labels(det)) {
-        return Ok((det.clone(), a.det_format));
-    }
-    Err(format!(
-        "--det {}: no {name}.txt, {name}.json or {name}/ for this sequence, nor YOLO labels \
-         (N.txt or {name}_N.txt)",
-        det.display()
-    ))
-}
-
-/// Whether `dir` holds YOLO label files: `000001.txt` (labels named after image frames) or
-/// `<stem>_1.txt` (ultralytics' labels of video `<stem>.mp4`, also when the sequence has another
-/// name). Another sequence's `<seq>.txt` is not one.
-fn holds_yolo_labels(dir: &Path) -> bool {
-    let Ok(rd) = std::fs::read_dir(dir) else {
-        return false;
-    };
-    let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
-    rd.flatten().any(|e| {
-        let p = e.path();
-        let stem = p.file_stem().and_then(|s| s.to_str()).unwrap_or("");
-        p.extension().and_then(|e| e.to_str()) == Some("txt")
-            && (digits(stem) || stem.rsplit_once('_').is_some_and(|(_, n)| digits(n)))
-    })
+    homview::track::job::locate_detections(seq, a.det.as_deref(), a.det_format, single)
 }
 
 /// Checks everything that can be checked before any tracking: the output folders writable and
@@ -330,7 +264,9 @@ fn prepare(a: &Args, dirs: &[PathBuf]) -> anyhow::Result<(Vec<Job>, Vec<String>,
     Ok((jobs, failures, skipped))
 }
 
-/// Tracks one job; returns the line to print and the sequence's profile.
+/// Tracks one job through the library's [`homview::track::job::track_to_file`], then writes
+/// what only the command line adds (VisDrone results, rendering); returns the line to print
+/// and the sequence's profile.
 fn track_one(
     compute: &homview::gpu::Compute,
     a: &Args,
@@ -340,11 +276,8 @@ fn track_one(
     label: &str,
     show_progress: bool,
 ) -> anyhow::Result<(String, SequenceProfile)> {
-    // Counters of this sequence alone; the device, its kernels and its pool are shared.
-    let compute = &compute.scoped();
     let seq = &job.seq;
     let mut opts = opts.clone();
-    opts.tracker = opts.tracker.for_frame_rate(seq.frame_rate);
     if let Some(e) = &a.embeddings {
         let file = if e.is_dir() {
             e.join(format!("{}.txt", seq.name))
@@ -355,44 +288,34 @@ fn track_one(
             homview::appearance::embeddings::Embeddings::read(&file)?,
         ));
     }
-    let space = FrameSpace {
-        frames: seq.len() as u32,
-        width: seq.width,
-        height: seq.height,
-    };
-    let (path, format) = &job.det;
-    let (rows, chosen, why) = read_any(path, *format, space, a.classes.as_deref())?;
-    if let Some(why) = why {
-        eprintln!(
-            "homview: {}: detections read as {} ({why})",
-            path.display(),
-            chosen.name()
-        );
-    }
-    if let Some(note) = seq.video.as_ref().and_then(|(_, info)| info.timing_note()) {
-        eprintln!("homview: {}: {note}", job.dir.display());
-    }
-    let notes = rows.report(path);
     let bar = if show_progress {
         super::progress_bar(seq.len(), format!("{label} track {}", seq.name))
     } else {
         indicatif::ProgressBar::hidden()
     };
-    let mut progress = |done: usize, _: usize| bar.set_position(done as u64);
-    let (rows, s) = if a.online {
-        homview::track::track_online(compute, seq, rows.rows, notes, &opts, &mut progress)?
-    } else {
-        homview::track::track_detections(compute, seq, rows.rows, notes, &opts, &mut progress)?
+    let out = a.out_dir.join(&job.file);
+    let spec = TrackJob {
+        seq,
+        detections: job.det.clone(),
+        classes: a.classes.as_deref(),
+        out: out.clone(),
+        replace: job.replace(a, &out),
+        online: a.online,
     };
+    let mut progress = |done: usize, _: usize| bar.set_position(done as u64);
+    let done = track_to_file(compute, &spec, &opts, &mut progress);
     bar.finish_and_clear();
+    let done = done?;
+    for note in &done.notes {
+        eprintln!("homview: {note}");
+    }
+    let (rows, s) = (&done.rows, &done.summary);
     for note in &s.input_notes {
         eprintln!("homview: warning: {note}");
     }
-    let out = a.out_dir.join(&job.file);
-    homview::io::write_mot_results_as(&out, &rows, job.replace(a, &out))?;
     if a.visdrone {
         let vd = a.out_dir.join("visdrone").join(&job.file);
-        homview::io::write_visdrone_results_as(&vd, &rows, job.replace(a, &vd))?;
+        homview::io::write_visdrone_results_as(&vd, rows, job.replace(a, &vd))?;
     }
     let mut rendered = String::new();
     if let Some(dir) = &a.render {
@@ -400,20 +323,19 @@ fn track_one(
         // The data's own convention unless --class-names says otherwise.
         let names = match names {
             Some(n) => n.clone(),
-            None if matches!(chosen, DetFormat::Visdrone | DetFormat::Uavdt) => {
+            None if matches!(done.format, DetFormat::Visdrone | DetFormat::Uavdt) => {
                 ClassNames::Visdrone
             }
             None => ClassNames::Numbers,
         };
-        homview::render::render_sequence(seq, &rows, &s.homographies, 30, &names, &video)?;
+        homview::render::render_sequence(seq, rows, &s.homographies, 30, &names, &video)?;
         rendered = format!(", rendered -> {}", video.display());
     }
-    let profile = SequenceProfile::new(&s, compute);
     let line = format!(
         "{label} {}: {} frames in {:.2} s ({:.1} fps, decoding included), {} tracks, {} homography fallbacks; ms/frame: decode wait {:.2}, homography {:.2}, appearance {:.2}, hmf {:.2}, assign {:.2} -> {}{rendered}",
         seq.name, s.frames, s.seconds, s.fps(), s.tracks, s.fallbacks, s.ms_decode, s.ms_homography, s.ms_appearance, s.ms_hmf, s.ms_assign, out.display()
     );
-    Ok((line, profile))
+    Ok((line, done.profile))
 }
 
 /// How many sequences to track at once: `--jobs`, else the cores, fewer when that many

@@ -6,7 +6,7 @@
 //! (one assignment step), [`kalman`] (the motion model), [`core`] (the stages of one frame), [`pipeline`] (FHE, VCIL and the
 //! core for one frame), [`sequence`] and [`tracker`] (the entry points), [`gaps`] (offline gap
 //! filling), [`snapshot`] (a failed live step rolled back), [`profile`] (what a run cost,
-//! `--profile`).
+//! `--profile`), [`job`] (one sequence into one results file, for every front end).
 
 pub mod associate;
 pub mod broad;
@@ -14,6 +14,7 @@ mod candidates;
 pub mod config;
 pub mod core;
 pub mod gaps;
+pub mod job;
 pub mod kalman;
 pub mod lifecycle;
 pub mod pipeline;
