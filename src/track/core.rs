@@ -7,15 +7,15 @@ use std::time::Instant;
 
 use super::associate::{associate, associate_sparse, Assignment};
 use super::config::TrackerConfig;
-use super::kalman::{BoxKalman, CHI2_95_4DOF};
 use super::lifecycle::{centre, Track, TrackState};
+use super::similarity::{block, Scene, Sim};
 use crate::appearance::Describer;
 use crate::detection::Detection;
 use crate::fhe::HomographyChain;
 use crate::geometry::{project_ltrb, Homography, Ltrb};
 use crate::gpu::Batch;
-use crate::gpu::{Compute, GpuError};
-use crate::hmf::{iou, Hmf, TrackInput};
+use crate::gpu::Compute;
+use crate::hmf::Hmf;
 
 /// Most track x detection pairs of one frame's dense similarity matrix (128 MB of f32).
 pub const MAX_PAIRS: usize = 1 << 25;
@@ -76,25 +76,6 @@ pub struct TrackerCore {
     pub times: StepTimes,
 }
 
-/// Similarities of every track against the frame's taking-part detections: a dense row-major
-/// matrix (`dense_association`, the reference path) or, per track, its candidate pairs
-/// (position in `all`, similarity) ascending; a pair not listed has similarity 0.
-enum Sim {
-    Dense(Vec<f32>, usize),
-    Sparse(Vec<Vec<(usize, f32)>>),
-}
-
-/// The block of `m` (row-major, `width` columns) at `rows` x `cols`.
-fn block(m: &[f32], width: usize, rows: &[usize], cols: &[usize]) -> Vec<f32> {
-    let mut out = Vec::with_capacity(rows.len() * cols.len());
-    for &r in rows {
-        for &c in cols {
-            out.push(m[r * width + c]);
-        }
-    }
-    out
-}
-
 impl TrackerCore {
     /// A core with no tracks yet.
     pub fn new(cfg: TrackerConfig) -> Self {
@@ -126,6 +107,16 @@ impl TrackerCore {
     /// The tracks reported for the last frame stepped.
     pub fn output(&self) -> &[Track] {
         &self.output
+    }
+
+    /// The tracker as the similarity reads it.
+    fn scene(&self) -> Scene<'_> {
+        Scene {
+            cfg: &self.cfg,
+            tracks: &self.tracks,
+            chain: &self.chain,
+            det_class: &self.det_class,
+        }
     }
 
     /// H(s -> t) from the chain; the identity outside its window.
@@ -239,7 +230,15 @@ impl TrackerCore {
         }
         let (full, fused) = if self.cfg.dense_association {
             let every: Vec<usize> = (0..self.tracks.len()).collect();
-            let full = self.similarity(compute, batch, &every, &input.all, t)?;
+            // Spelled out, not `self.scene()`: the HMF wrapper is borrowed mutably beside it.
+            let hmf = self.hmf_kernels.get_or_insert_with(|| Hmf::new(compute));
+            let scene = Scene {
+                cfg: &self.cfg,
+                tracks: &self.tracks,
+                chain: &self.chain,
+                det_class: &self.det_class,
+            };
+            let full = scene.dense(hmf, batch, &every, &input.all, t)?;
             input.appearance = match appearance {
                 FrameAppearance::Off => None,
                 FrameAppearance::Ready(a) => Some(a),
@@ -249,13 +248,21 @@ impl TrackerCore {
                 }
             };
             let fused = match input.appearance {
-                Some(app) => self.fuse_appearance(&full, &input, app),
+                Some(app) => self.scene().fuse_dense(&full, &input, app),
                 None => full.clone(),
             };
             let width = input.all.len();
             (Sim::Dense(full, width), Sim::Dense(fused, width))
         } else {
-            let full = self.sparse_similarity(compute, batch, &input)?;
+            // Spelled out, not `self.scene()`: the HMF wrapper is borrowed mutably beside it.
+            let hmf = self.hmf_kernels.get_or_insert_with(|| Hmf::new(compute));
+            let scene = Scene {
+                cfg: &self.cfg,
+                tracks: &self.tracks,
+                chain: &self.chain,
+                det_class: &self.det_class,
+            };
+            let full = scene.sparse(hmf, batch, &input)?;
             input.appearance = match appearance {
                 FrameAppearance::Off => None,
                 FrameAppearance::Ready(a) => Some(a),
@@ -265,7 +272,7 @@ impl TrackerCore {
                 }
             };
             let fused = match input.appearance {
-                Some(app) => self.fuse_appearance_sparse(&full, &input, app),
+                Some(app) => self.scene().fuse_sparse(&full, &input, app),
                 None => full.clone(),
             };
             (Sim::Sparse(full), Sim::Sparse(fused))
@@ -467,176 +474,5 @@ impl TrackerCore {
                 tr.mark_removed();
             }
         }
-    }
-
-    /// The HMF (or plain IoU) matrix of tracks `idx` against `dets` in frame `t`; zero across
-    /// classes when tracks are class-aware.
-    fn similarity(
-        &mut self,
-        compute: &Compute,
-        batch: &mut Batch,
-        idx: &[usize],
-        dets: &[(usize, Ltrb)],
-        t: usize,
-    ) -> Result<Vec<f32>, GpuError> {
-        let (nt, nd) = (idx.len(), dets.len());
-        if nt == 0 || nd == 0 {
-            return Ok(Vec::new());
-        }
-        let boxes: Vec<Ltrb> = dets.iter().map(|d| d.1).collect();
-        // H(s -> t) of each track, for HMF and for the motion model's prediction.
-        let hs: Vec<Homography> = idx
-            .iter()
-            .map(|&i| self.between(self.tracks[i].frame, t))
-            .collect();
-        let mut sim = if self.cfg.hmf {
-            let inputs: Vec<TrackInput> = idx
-                .iter()
-                .zip(&hs)
-                .map(|(&i, h)| TrackInput::new(self.tracks[i].predicted_own(t, &self.cfg), h))
-                .collect();
-            let hmf = self.hmf_kernels.get_or_insert_with(|| Hmf::new(compute));
-            let pending = hmf.matrix(batch, &inputs, &boxes)?;
-            crate::hmf::finish(batch, pending)?
-        } else {
-            let mut m = Vec::with_capacity(nt * nd);
-            for &i in idx {
-                let p = self.tracks[i].predicted_own(t, &self.cfg);
-                for b in &boxes {
-                    m.push(iou(&p, b));
-                }
-            }
-            m
-        };
-        for (r, (&i, h)) in idx.iter().zip(&hs).enumerate() {
-            if let Some(prior) = self.motion_prior_for(&self.tracks[i], t, h) {
-                for (c, b) in boxes.iter().enumerate() {
-                    sim[r * nd + c] = self.motion_adjusted(Some(&prior), b, sim[r * nd + c]);
-                }
-            }
-        }
-        if self.cfg.class_aware {
-            for (r, &i) in idx.iter().enumerate() {
-                for (c, d) in dets.iter().enumerate() {
-                    if self.tracks[i].class != self.det_class[d.0] {
-                        sim[r * nd + c] = 0.0;
-                    }
-                }
-            }
-        }
-        Ok(sim)
-    }
-
-    /// Track `tr`'s motion-model prediction for frame `t` (`h`: H(tr.frame -> t)) when the gate
-    /// or the motion term is on (`kalman` and `motion_gate` or `motion_weight`), else `None`.
-    pub(super) fn motion_prior_for(
-        &self,
-        tr: &Track,
-        t: usize,
-        h: &Homography,
-    ) -> Option<BoxKalman> {
-        let on = self.cfg.kalman && (self.cfg.motion_gate > 0.0 || self.cfg.motion_weight > 0.0);
-        if on {
-            tr.motion_prior(t, h)
-        } else {
-            None
-        }
-    }
-
-    /// A pair's similarity `sim` (HMF) after the motion gate (0 beyond it) and raised by
-    /// `motion_weight` times the motion consistency. Pairs that do not overlap stay 0.
-    pub(super) fn motion_adjusted(&self, prior: Option<&BoxKalman>, b: &Ltrb, sim: f32) -> f32 {
-        let Some(p) = prior else {
-            return sim;
-        };
-        if sim <= 0.0 {
-            return sim;
-        }
-        let gate = self.cfg.motion_gate;
-        let d2 = p.distance2(b);
-        if gate > 0.0 && d2 > gate {
-            return 0.0;
-        }
-        // Consistency from 1 (on the prediction) to 0 (at the gate, or at the 95% point
-        // without one).
-        let scale = if gate > 0.0 { gate } else { CHI2_95_4DOF };
-        sim + self.cfg.motion_weight * (1.0 - d2 / scale).max(0.0)
-    }
-
-    /// Appearance bonus on the HMF matrix (rows: every track; columns: `input.all`): only where
-    /// HMF says the boxes are near, or, for a lost track, near its projected centre.
-    fn fuse_appearance(&self, full: &[f32], input: &FrameInput<'_>, app: &[Vec<f32>]) -> Vec<f32> {
-        let slot_cfg = self.cfg.slot_config();
-        let na = input.all.len();
-        let mut out = full.to_vec();
-        for (r, tr) in self.tracks.iter().enumerate() {
-            if tr.slots.slots.is_empty() {
-                continue;
-            }
-            let gate = self.lost_gate(tr, input.t);
-            for (c, &(di, b)) in input.all.iter().enumerate() {
-                let hmf = full[r * na + c];
-                if let Some(bonus) =
-                    self.appearance_bonus(tr, gate, input.t, di, &b, hmf, app, &slot_cfg)
-                {
-                    out[r * na + c] += bonus;
-                }
-            }
-        }
-        out
-    }
-
-    /// A lost track's centre projected into frame `t` (where it was last seen, or with
-    /// `reid_at_prediction` where its motion puts it) and its box diagonal: where it may be
-    /// re-identified by appearance. `None` for other tracks.
-    pub(super) fn lost_gate(&self, tr: &Track, t: usize) -> Option<((f32, f32), f32)> {
-        if tr.state != TrackState::Lost {
-            return None;
-        }
-        let h = self.chain.between(tr.frame, t)?;
-        let b = project_ltrb(&h, &tr.bbox)?;
-        let diag = ((b[2] - b[0]).powi(2) + (b[3] - b[1]).powi(2)).sqrt();
-        let c = if self.cfg.reid_at_prediction {
-            centre(&project_ltrb(&h, &tr.predicted_own(t, &self.cfg))?)
-        } else {
-            centre(&b)
-        };
-        Some((c, diag))
-    }
-
-    /// VCIL's bonus for track `tr` and detection `di` (box `b`, similarity `hmf`) in frame `t`:
-    /// only where HMF says the boxes are near or, for a lost track, near its projected centre
-    /// (`gate`, from [`Self::lost_gate`]).
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn appearance_bonus(
-        &self,
-        tr: &Track,
-        gate: Option<((f32, f32), f32)>,
-        t: usize,
-        di: usize,
-        b: &Ltrb,
-        hmf: f32,
-        app: &[Vec<f32>],
-        slot_cfg: &crate::appearance::slots::SlotConfig,
-    ) -> Option<f32> {
-        let cfg = &self.cfg;
-        let d = app.get(di).filter(|d| !d.is_empty())?;
-        if cfg.class_aware && tr.class != self.det_class[di] {
-            return None;
-        }
-        let gap = (t - tr.frame) as f32;
-        let near = hmf >= cfg.appearance_gate
-            || gate.is_some_and(|(pc, diag)| {
-                let dc = centre(b);
-                let dist = ((dc.0 - pc.0).powi(2) + (dc.1 - pc.1).powi(2)).sqrt();
-                dist <= diag * (cfg.reid_radius + cfg.reid_growth * gap)
-            });
-        if !near {
-            return None;
-        }
-        let sim = tr.slots.similarity(d, slot_cfg)?;
-        let bonus =
-            ((sim - cfg.appearance_threshold) / (1.0 - cfg.appearance_threshold)).clamp(0.0, 1.0);
-        Some(cfg.appearance_weight * bonus)
     }
 }

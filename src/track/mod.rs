@@ -3,14 +3,14 @@
 //! by frame) — which share one per-frame [`pipeline`].
 //!
 //! Layout: [`config`] (every setting), [`lifecycle`] (a track and its states), [`associate`]
-//! (one assignment step), [`kalman`] (the motion model), [`core`] (the stages of one frame), [`pipeline`] (FHE, VCIL and the
+//! (one assignment step), [`kalman`] (the motion model), [`core`] (the stages of one frame), `similarity` (its dense
+//! and sparse similarity, motion and appearance terms), [`pipeline`] (FHE, VCIL and the
 //! core for one frame), [`sequence`] and [`tracker`] (the entry points), [`gaps`] (offline gap
 //! filling), [`snapshot`] (a failed live step rolled back), [`profile`] (what a run cost,
 //! `--profile`), [`job`] (one sequence into one results file, for every front end).
 
 pub mod associate;
 pub mod broad;
-mod candidates;
 pub mod config;
 pub mod core;
 pub mod gaps;
@@ -20,6 +20,7 @@ pub mod lifecycle;
 pub mod pipeline;
 pub mod profile;
 pub mod sequence;
+mod similarity;
 pub mod snapshot;
 pub mod tracker;
 

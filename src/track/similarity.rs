@@ -1,0 +1,343 @@
+//! The similarity of one frame's tracks and detections, beside the stage logic of
+//! [`super::core`]: the dense HMF (or IoU) matrix, the sparse candidate pairs of the broad phase
+//! ([`super::broad`]) with the same values wherever those are not 0, the motion model's gate
+//! and term, and VCIL's appearance bonus. It reads the tracker through a [`Scene`] and computes
+//! HMF through the backend-neutral [`Hmf`] wrapper.
+
+use super::broad::{grow, union, DetectionGrid};
+use super::config::TrackerConfig;
+use super::core::{FrameInput, MAX_PAIRS};
+use super::kalman::{BoxKalman, CHI2_95_4DOF};
+use super::lifecycle::{centre, Track, TrackState};
+use crate::fhe::HomographyChain;
+use crate::geometry::{project_ltrb, Homography, Ltrb};
+use crate::gpu::{Batch, GpuError};
+use crate::hmf::{iou, Hmf, TrackInput};
+
+/// Per track, its candidate pairs (position in the frame's detections, similarity) ascending.
+pub(super) type SparseSim = Vec<Vec<(usize, f32)>>;
+
+/// Similarities of every track against the frame's taking-part detections: a dense row-major
+/// matrix (`dense_association`, the reference path) or, per track, its candidate pairs
+/// (position in `all`, similarity) ascending; a pair not listed has similarity 0.
+pub(super) enum Sim {
+    Dense(Vec<f32>, usize),
+    Sparse(SparseSim),
+}
+
+/// The block of `m` (row-major, `width` columns) at `rows` x `cols`.
+pub(super) fn block(m: &[f32], width: usize, rows: &[usize], cols: &[usize]) -> Vec<f32> {
+    let mut out = Vec::with_capacity(rows.len() * cols.len());
+    for &r in rows {
+        for &c in cols {
+            out.push(m[r * width + c]);
+        }
+    }
+    out
+}
+
+/// What the similarity reads of the tracker for one frame.
+pub(super) struct Scene<'a> {
+    /// The settings.
+    pub cfg: &'a TrackerConfig,
+    /// Every track.
+    pub tracks: &'a [Track],
+    /// The homographies between recent frames.
+    pub chain: &'a HomographyChain,
+    /// Classes of the frame's detections.
+    pub det_class: &'a [i32],
+}
+
+impl Scene<'_> {
+    /// H(s -> t) from the chain; the identity outside its window.
+    fn between(&self, s: usize, t: usize) -> Homography {
+        self.chain
+            .between(s, t)
+            .unwrap_or_else(Homography::identity)
+    }
+
+    /// The HMF (or plain IoU) matrix of tracks `idx` against `dets` in frame `t`; zero across
+    /// classes when tracks are class-aware.
+    pub fn dense(
+        &self,
+        hmf: &mut Hmf,
+        batch: &mut Batch,
+        idx: &[usize],
+        dets: &[(usize, Ltrb)],
+        t: usize,
+    ) -> Result<Vec<f32>, GpuError> {
+        let (nt, nd) = (idx.len(), dets.len());
+        if nt == 0 || nd == 0 {
+            return Ok(Vec::new());
+        }
+        let boxes: Vec<Ltrb> = dets.iter().map(|d| d.1).collect();
+        // H(s -> t) of each track, for HMF and for the motion model's prediction.
+        let hs: Vec<Homography> = idx
+            .iter()
+            .map(|&i| self.between(self.tracks[i].frame, t))
+            .collect();
+        let mut sim = if self.cfg.hmf {
+            let inputs: Vec<TrackInput> = idx
+                .iter()
+                .zip(&hs)
+                .map(|(&i, h)| TrackInput::new(self.tracks[i].predicted_own(t, self.cfg), h))
+                .collect();
+            let pending = hmf.matrix(batch, &inputs, &boxes)?;
+            crate::hmf::finish(batch, pending)?
+        } else {
+            let mut m = Vec::with_capacity(nt * nd);
+            for &i in idx {
+                let p = self.tracks[i].predicted_own(t, self.cfg);
+                for b in &boxes {
+                    m.push(iou(&p, b));
+                }
+            }
+            m
+        };
+        for (r, (&i, h)) in idx.iter().zip(&hs).enumerate() {
+            if let Some(prior) = self.motion_prior_for(&self.tracks[i], t, h) {
+                for (c, b) in boxes.iter().enumerate() {
+                    sim[r * nd + c] = self.motion_adjusted(Some(&prior), b, sim[r * nd + c]);
+                }
+            }
+        }
+        if self.cfg.class_aware {
+            for (r, &i) in idx.iter().enumerate() {
+                for (c, d) in dets.iter().enumerate() {
+                    if self.tracks[i].class != self.det_class[d.0] {
+                        sim[r * nd + c] = 0.0;
+                    }
+                }
+            }
+        }
+        Ok(sim)
+    }
+
+    /// Track `tr`'s motion-model prediction for frame `t` (`h`: H(tr.frame -> t)) when the gate
+    /// or the motion term is on (`kalman` and `motion_gate` or `motion_weight`), else `None`.
+    pub fn motion_prior_for(&self, tr: &Track, t: usize, h: &Homography) -> Option<BoxKalman> {
+        let on = self.cfg.kalman && (self.cfg.motion_gate > 0.0 || self.cfg.motion_weight > 0.0);
+        if on {
+            tr.motion_prior(t, h)
+        } else {
+            None
+        }
+    }
+
+    /// A pair's similarity `sim` (HMF) after the motion gate (0 beyond it) and raised by
+    /// `motion_weight` times the motion consistency. Pairs that do not overlap stay 0.
+    pub fn motion_adjusted(&self, prior: Option<&BoxKalman>, b: &Ltrb, sim: f32) -> f32 {
+        let Some(p) = prior else {
+            return sim;
+        };
+        if sim <= 0.0 {
+            return sim;
+        }
+        let gate = self.cfg.motion_gate;
+        let d2 = p.distance2(b);
+        if gate > 0.0 && d2 > gate {
+            return 0.0;
+        }
+        // Consistency from 1 (on the prediction) to 0 (at the gate, or at the 95% point
+        // without one).
+        let scale = if gate > 0.0 { gate } else { CHI2_95_4DOF };
+        sim + self.cfg.motion_weight * (1.0 - d2 / scale).max(0.0)
+    }
+
+    /// Appearance bonus on the HMF matrix (rows: every track; columns: `input.all`): only where
+    /// HMF says the boxes are near, or, for a lost track, near its projected centre.
+    pub fn fuse_dense(&self, full: &[f32], input: &FrameInput<'_>, app: &[Vec<f32>]) -> Vec<f32> {
+        let slot_cfg = self.cfg.slot_config();
+        let na = input.all.len();
+        let mut out = full.to_vec();
+        for (r, tr) in self.tracks.iter().enumerate() {
+            if tr.slots.slots.is_empty() {
+                continue;
+            }
+            let gate = self.lost_gate(tr, input.t);
+            for (c, &(di, b)) in input.all.iter().enumerate() {
+                let hmf = full[r * na + c];
+                if let Some(bonus) =
+                    self.appearance_bonus(tr, gate, input.t, di, &b, hmf, app, &slot_cfg)
+                {
+                    out[r * na + c] += bonus;
+                }
+            }
+        }
+        out
+    }
+
+    /// A lost track's centre projected into frame `t` (where it was last seen, or with
+    /// `reid_at_prediction` where its motion puts it) and its box diagonal: where it may be
+    /// re-identified by appearance. `None` for other tracks.
+    pub fn lost_gate(&self, tr: &Track, t: usize) -> Option<((f32, f32), f32)> {
+        if tr.state != TrackState::Lost {
+            return None;
+        }
+        let h = self.chain.between(tr.frame, t)?;
+        let b = project_ltrb(&h, &tr.bbox)?;
+        let diag = ((b[2] - b[0]).powi(2) + (b[3] - b[1]).powi(2)).sqrt();
+        let c = if self.cfg.reid_at_prediction {
+            centre(&project_ltrb(&h, &tr.predicted_own(t, self.cfg))?)
+        } else {
+            centre(&b)
+        };
+        Some((c, diag))
+    }
+
+    /// VCIL's bonus for track `tr` and detection `di` (box `b`, similarity `hmf`) in frame `t`:
+    /// only where HMF says the boxes are near or, for a lost track, near its projected centre
+    /// (`gate`, from [`Self::lost_gate`]).
+    #[allow(clippy::too_many_arguments)]
+    pub fn appearance_bonus(
+        &self,
+        tr: &Track,
+        gate: Option<((f32, f32), f32)>,
+        t: usize,
+        di: usize,
+        b: &Ltrb,
+        hmf: f32,
+        app: &[Vec<f32>],
+        slot_cfg: &crate::appearance::slots::SlotConfig,
+    ) -> Option<f32> {
+        let cfg = &self.cfg;
+        let d = app.get(di).filter(|d| !d.is_empty())?;
+        if cfg.class_aware && tr.class != self.det_class[di] {
+            return None;
+        }
+        let gap = (t - tr.frame) as f32;
+        let near = hmf >= cfg.appearance_gate
+            || gate.is_some_and(|(pc, diag)| {
+                let dc = centre(b);
+                let dist = ((dc.0 - pc.0).powi(2) + (dc.1 - pc.1).powi(2)).sqrt();
+                dist <= diag * (cfg.reid_radius + cfg.reid_growth * gap)
+            });
+        if !near {
+            return None;
+        }
+        let sim = tr.slots.similarity(d, slot_cfg)?;
+        let bonus =
+            ((sim - cfg.appearance_threshold) / (1.0 - cfg.appearance_threshold)).clamp(0.0, 1.0);
+        Some(cfg.appearance_weight * bonus)
+    }
+
+    /// The broad phase and the similarity of every candidate pair (see [`super::broad`]): the
+    /// same values as [`Self::dense`]'s matrix where they are not 0.
+    pub fn sparse(
+        &self,
+        hmf: &mut Hmf,
+        batch: &mut Batch,
+        input: &FrameInput<'_>,
+    ) -> crate::Result<SparseSim> {
+        let t = input.t;
+        let boxes: Vec<Ltrb> = input.all.iter().map(|d| d.1).collect();
+        let grid = DetectionGrid::new(&boxes);
+        let cfg = &self.cfg;
+        let reid = cfg.vcil && input.with_appearance;
+        let mut seen = Vec::new();
+        let mut candidates: Vec<Vec<usize>> = Vec::with_capacity(self.tracks.len());
+        let mut inputs = Vec::with_capacity(self.tracks.len());
+        let mut priors = Vec::with_capacity(self.tracks.len());
+        for (k, tr) in self.tracks.iter().enumerate() {
+            let h = self
+                .chain
+                .between(tr.frame, t)
+                .unwrap_or_else(Homography::identity);
+            priors.push(self.motion_prior_for(tr, t, &h));
+            let own = tr.predicted_own(t, cfg);
+            // Where the track's box can overlap a detection; grown a little so float rounding
+            // at touching edges cannot drop a pair.
+            let region = if cfg.hmf {
+                project_ltrb(&h, &own)
+            } else {
+                Some(own)
+            }
+            .map(|b| grow(&b, 1.0 + 0.01 * (b[2] - b[0]).max(b[3] - b[1])));
+            // A lost track with views may be re-identified near its projected centre.
+            let region = match (
+                region,
+                reid && tr.state == TrackState::Lost && !tr.slots.slots.is_empty(),
+            ) {
+                (Some(r), true) => match self.lost_gate(tr, t) {
+                    Some((c, diag)) => {
+                        let gap = (t - tr.frame) as f32;
+                        let rad = diag * (cfg.reid_radius + cfg.reid_growth * gap) * 1.01 + 1.0;
+                        Some(union(&r, &[c.0 - rad, c.1 - rad, c.0 + rad, c.1 + rad]))
+                    }
+                    None => Some(r),
+                },
+                (r, _) => r,
+            };
+            let mut list = grid.query(region.as_ref(), &mut seen, k as u32 + 1);
+            if cfg.class_aware {
+                list.retain(|&c| self.det_class[input.all[c].0] == tr.class);
+            }
+            candidates.push(list);
+            if cfg.hmf {
+                inputs.push(TrackInput::new(own, &h));
+            }
+        }
+        let total: usize = candidates.iter().map(Vec::len).sum();
+        if total > MAX_PAIRS {
+            return Err(crate::Error::Input(format!(
+                "frame {}: {total} candidate pairs, more than {MAX_PAIRS} (memory bound)",
+                t + 1
+            )));
+        }
+        let values: Vec<f32> = if cfg.hmf {
+            let pairs: Vec<(u32, u32)> = candidates
+                .iter()
+                .enumerate()
+                .flat_map(|(i, l)| l.iter().map(move |&c| (i as u32, c as u32)))
+                .collect();
+            let pending = hmf.pairs(batch, &inputs, &boxes, &pairs)?;
+            crate::hmf::finish(batch, pending)?
+        } else {
+            let mut v = Vec::with_capacity(total);
+            for (i, l) in candidates.iter().enumerate() {
+                let p = self.tracks[i].predicted_own(t, self.cfg);
+                v.extend(l.iter().map(|&c| iou(&p, &boxes[c])));
+            }
+            v
+        };
+        let mut v = values.into_iter();
+        Ok(candidates
+            .into_iter()
+            .zip(priors)
+            .map(|(l, prior)| {
+                l.into_iter()
+                    .map(|c| {
+                        let sim = v.next().unwrap_or(0.0);
+                        (c, self.motion_adjusted(prior.as_ref(), &boxes[c], sim))
+                    })
+                    .collect()
+            })
+            .collect())
+    }
+
+    /// [`Self::fuse_dense`] on the candidate pairs.
+    pub fn fuse_sparse(
+        &self,
+        full: &SparseSim,
+        input: &FrameInput<'_>,
+        app: &[Vec<f32>],
+    ) -> SparseSim {
+        let slot_cfg = self.cfg.slot_config();
+        let mut out = full.to_vec();
+        for (r, tr) in self.tracks.iter().enumerate() {
+            if tr.slots.slots.is_empty() {
+                continue;
+            }
+            let gate = self.lost_gate(tr, input.t);
+            for entry in out[r].iter_mut() {
+                let (di, b) = input.all[entry.0];
+                if let Some(bonus) =
+                    self.appearance_bonus(tr, gate, input.t, di, &b, entry.1, app, &slot_cfg)
+                {
+                    entry.1 += bonus;
+                }
+            }
+        }
+        out
+    }
+}
