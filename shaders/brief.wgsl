@@ -24,10 +24,24 @@ struct Params {
 @group(0) @binding(0) var<uniform> p: Params;
 @group(0) @binding(1) var<storage, read> pyramid: array<u32>;
 @group(0) @binding(2) var<storage, read> smoothed: array<u32>;
-@group(0) @binding(3) var<storage, read> candidates: array<u32>;
+// One corner slot: position (x | y << 16) and FAST score (0 = empty). Mirrors
+// homview::features::fast::CandidateRecord (checked through naga).
+struct CandidateRecord {
+    pos: u32,
+    score: u32,
+}
+
+// One slot's output: the 256-bit descriptor and the orientation bin. Mirrors
+// homview::features::brief::DescriptorRecord (checked through naga).
+struct DescriptorRecord {
+    bits: array<u32, 8>,
+    bin: u32,
+}
+
+@group(0) @binding(3) var<storage, read> candidates: array<CandidateRecord>;
 // 32 * 256 pattern words, then 32 (cos, sin) pairs as i32 bit patterns.
 @group(0) @binding(4) var<storage, read> table: array<u32>;
-@group(0) @binding(5) var<storage, read_write> descriptors: array<u32>;
+@group(0) @binding(5) var<storage, read_write> descriptors: array<DescriptorRecord>;
 
 const BINS: u32 = 32u;
 const RADIUS: i32 = 15;
@@ -49,15 +63,15 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let slot = p.first_slot + gid.x;
-    let out = slot * 9u;
-    let score = candidates[2u * slot + 1u];
-    if (score == 0u) {
-        for (var k = 0u; k < 9u; k = k + 1u) {
-            descriptors[out + k] = 0u;
+    let cand = candidates[slot];
+    if (cand.score == 0u) {
+        for (var k = 0u; k < 8u; k = k + 1u) {
+            descriptors[slot].bits[k] = 0u;
         }
+        descriptors[slot].bin = 0u;
         return;
     }
-    let pos = candidates[2u * slot];
+    let pos = cand.pos;
     let kx = i32(pos & 0xffffu);
     let ky = i32(pos >> 16u);
     var m10 = 0;
@@ -107,7 +121,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
                 bits = bits | (1u << j);
             }
         }
-        descriptors[out + w] = bits;
+        descriptors[slot].bits[w] = bits;
     }
-    descriptors[out + 8u] = best;
+    descriptors[slot].bin = best;
 }

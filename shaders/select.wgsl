@@ -22,7 +22,14 @@ struct Params {
 
 @group(0) @binding(0) var<uniform> p: Params;
 @group(0) @binding(1) var<storage, read> scores: array<u32>;
-@group(0) @binding(2) var<storage, read_write> candidates: array<u32>;
+// One corner slot: position (x | y << 16) and FAST score (0 = empty). Mirrors
+// homview::features::fast::CandidateRecord (checked through naga).
+struct CandidateRecord {
+    pos: u32,
+    score: u32,
+}
+
+@group(0) @binding(2) var<storage, read_write> candidates: array<CandidateRecord>;
 
 fn s(x: u32, y: u32) -> u32 {
     return scores[p.score_offset + y * p.width + x];
@@ -67,9 +74,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             }
         }
     }
-    let base = 2u * (p.out_slot + cell * 4u);
-    candidates[base + 0u] = q0; candidates[base + 1u] = b0;
-    candidates[base + 2u] = q1; candidates[base + 3u] = b1;
-    candidates[base + 4u] = q2; candidates[base + 5u] = b2;
-    candidates[base + 6u] = q3; candidates[base + 7u] = b3;
+    let base = p.out_slot + cell * 4u;
+    candidates[base + 0u] = CandidateRecord(q0, b0);
+    candidates[base + 1u] = CandidateRecord(q1, b1);
+    candidates[base + 2u] = CandidateRecord(q2, b2);
+    candidates[base + 3u] = CandidateRecord(q3, b3);
 }

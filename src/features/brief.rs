@@ -339,10 +339,31 @@ impl GpuDescriptors {
     }
 }
 
+/// One slot's output of `brief.wgsl` (`DescriptorRecord`, checked through naga): the
+/// descriptor and its orientation bin (zero for an empty slot).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct DescriptorRecord {
+    /// The 256 bits.
+    pub bits: [u32; 8],
+    /// Orientation bin (of `BINS`).
+    pub bin: u32,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::gpu::layout::assert_mirrors_wgsl;
+
+    #[test]
+    fn descriptor_records_mirror_the_shader() {
+        crate::gpu::layout::assert_struct_mirrors_wgsl!(
+            DescriptorRecord,
+            "DescriptorRecord",
+            include_str!("../../shaders/brief.wgsl"),
+            [bits, bin]
+        );
+    }
 
     #[test]
     fn params_mirror_the_shaders() {

@@ -2,15 +2,23 @@
 //! selection, Gaussian smoothing, orientation and rotated BRIEF, all recorded into one GPU
 //! submission with one readback; or the same steps through the CPU twins.
 
+use super::brief::DescriptorRecord;
 use super::brief::{
     describe_cpu, pattern_table, smooth_cpu, Descriptor, DescriptorBuffers, DescriptorLevel,
     GpuDescriptors, MARGIN,
 };
+use super::fast::CandidateRecord;
 use super::fast::{
     fast_scores_cpu, grid, select_cpu, Candidate, CornerBuffers, CornerLevel, GpuCorners, PER_CELL,
 };
 use super::pyramid::{pyramid_cpu, GpuPyramid, PyramidLayout};
 use crate::gpu::{GpuContext, GpuError, ReadbackBuffer, StorageBuffer};
+
+/// Words per slot of the candidates buffer, of the descriptors buffer, and of both together
+/// (the readback holds all candidates, then all descriptors).
+const CANDIDATE_WORDS: usize = std::mem::size_of::<CandidateRecord>() / 4;
+const DESCRIPTOR_WORDS: usize = std::mem::size_of::<DescriptorRecord>() / 4;
+const SLOT_WORDS: usize = CANDIDATE_WORDS + DESCRIPTOR_WORDS;
 
 /// Settings of feature extraction on key frames.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -227,8 +235,8 @@ impl GpuFeatures {
             })
             .sum();
         let scores = StorageBuffer::new(ctx, "fast scores", score_words);
-        let candidates = StorageBuffer::new(ctx, "candidates", 2 * total_slots);
-        let descriptors = StorageBuffer::new(ctx, "descriptors", 9 * total_slots);
+        let candidates = StorageBuffer::new(ctx, "candidates", CANDIDATE_WORDS * total_slots);
+        let descriptors = StorageBuffer::new(ctx, "descriptors", DESCRIPTOR_WORDS * total_slots);
         let table_words = pattern_table();
         let table = StorageBuffer::new(ctx, "brief table", table_words.len());
         table.write(ctx, &table_words);
@@ -272,7 +280,11 @@ impl GpuFeatures {
             slot += slots;
         }
         let keep = vec![tmp, smooth, scores, table];
-        let readback = ReadbackBuffer::new(ctx, "features readback", (11 * total_slots * 4) as u64);
+        let readback = ReadbackBuffer::new(
+            ctx,
+            "features readback",
+            (SLOT_WORDS * total_slots * 4) as u64,
+        );
         Self {
             cfg: cfg.clone(),
             pyramid,
@@ -306,7 +318,7 @@ impl GpuFeatures {
         if let Some(p) = profiler {
             p.resolve(encoder);
         }
-        let cand_bytes = (2 * self.total_slots * 4) as u64;
+        let cand_bytes = (CANDIDATE_WORDS * self.total_slots * 4) as u64;
         encoder.copy_buffer_to_buffer(
             &self.candidates.buffer,
             0,
@@ -319,7 +331,7 @@ impl GpuFeatures {
             0,
             &self.readback.buffer,
             cand_bytes,
-            (9 * self.total_slots * 4) as u64,
+            (DESCRIPTOR_WORDS * self.total_slots * 4) as u64,
         );
     }
 
@@ -354,25 +366,24 @@ impl GpuFeatures {
             });
         self.encode(ctx, &mut encoder, rgba, profiler);
         ctx.submit(encoder);
-        let mut words = vec![0u32; 11 * self.total_slots];
+        let mut words = vec![0u32; SLOT_WORDS * self.total_slots];
         self.readback.read_u32(ctx, &mut words)?;
-        let (cand, desc) = words.split_at(2 * self.total_slots);
+        let (cand, desc) = words.split_at(CANDIDATE_WORDS * self.total_slots);
+        let cand: &[CandidateRecord] = bytemuck::cast_slice(cand);
+        let desc: &[DescriptorRecord] = bytemuck::cast_slice(desc);
         Ok(self
             .levels
             .iter()
             .map(|l| {
                 let candidates = (l.first_slot..l.first_slot + l.slots)
                     .map(|s| Candidate {
-                        x: (cand[2 * s] & 0xffff) as u16,
-                        y: (cand[2 * s] >> 16) as u16,
-                        score: cand[2 * s + 1],
+                        x: (cand[s].pos & 0xffff) as u16,
+                        y: (cand[s].pos >> 16) as u16,
+                        score: cand[s].score,
                     })
                     .collect();
                 let descriptors = (l.first_slot..l.first_slot + l.slots)
-                    .map(|s| {
-                        let d: Descriptor = desc[9 * s..9 * s + 8].try_into().expect("8 words");
-                        (d, desc[9 * s + 8])
-                    })
+                    .map(|s| (desc[s].bits, desc[s].bin))
                     .collect();
                 LevelSlots {
                     level: l.level,
@@ -400,10 +411,14 @@ impl GpuFeatures {
     /// Fills the output buffers with a sentinel (tests: proves every element gets written).
     #[doc(hidden)]
     pub fn poison(&self, ctx: &GpuContext) {
-        self.candidates
-            .write(ctx, &vec![0xdead_beefu32; 2 * self.total_slots]);
-        self.descriptors
-            .write(ctx, &vec![0xdead_beefu32; 9 * self.total_slots]);
+        self.candidates.write(
+            ctx,
+            &vec![0xdead_beefu32; CANDIDATE_WORDS * self.total_slots],
+        );
+        self.descriptors.write(
+            ctx,
+            &vec![0xdead_beefu32; DESCRIPTOR_WORDS * self.total_slots],
+        );
     }
 }
 

@@ -325,10 +325,36 @@ impl GpuCorners {
     }
 }
 
+/// One corner slot as `select.wgsl` writes it (`CandidateRecord`, checked through naga):
+/// position `x | y << 16` and FAST score (0 = an empty slot).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct CandidateRecord {
+    /// `x | y << 16`, level pixels.
+    pub pos: u32,
+    /// FAST score; 0 for an empty slot.
+    pub score: u32,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::gpu::layout::assert_mirrors_wgsl;
+
+    #[test]
+    fn candidate_records_mirror_the_shaders() {
+        for src in [
+            include_str!("../../shaders/select.wgsl"),
+            include_str!("../../shaders/brief.wgsl"),
+        ] {
+            crate::gpu::layout::assert_struct_mirrors_wgsl!(
+                CandidateRecord,
+                "CandidateRecord",
+                src,
+                [pos, score]
+            );
+        }
+    }
 
     #[test]
     fn params_mirror_the_shaders() {
