@@ -122,6 +122,9 @@ struct HammingParams {
     _pad1: u32,
 }
 
+/// Queries per invocation of `shaders/hamming.wgsl` (its `QUERIES_PER_INVOCATION`).
+pub const QUERIES_PER_INVOCATION: usize = 4;
+
 /// GPU matcher with buffers for up to `capacity` descriptors per side, made once.
 pub struct GpuMatcher {
     kernel: crate::gpu::Kernel,
@@ -215,7 +218,14 @@ impl GpuMatcher {
         self.kernel.dispatch_timed(
             &mut enc,
             &self.bind,
-            [crate::gpu::workgroups_for(query.len()), 1, 1],
+            [
+                query
+                    .len()
+                    .div_ceil(QUERIES_PER_INVOCATION * crate::gpu::WORKGROUP_SIZE as usize)
+                    as u32,
+                1,
+                1,
+            ],
             profiler,
             "matching",
         );
@@ -250,5 +260,8 @@ mod tests {
             include_str!("../../shaders/hamming.wgsl"),
             [queries, trains, _pad0, _pad1]
         );
+        let src = include_str!("../../shaders/hamming.wgsl");
+        let line = format!("const QUERIES_PER_INVOCATION: u32 = {QUERIES_PER_INVOCATION}u;");
+        assert!(src.contains(&line));
     }
 }
