@@ -199,7 +199,7 @@ impl StorageBuffer {
     }
 
     /// Writes a kernel's parameters into slot `slot` of a params array (slots `slot_bytes`
-    /// apart, see [`Self::params_slots`]).
+    /// apart, see [`Self::params_slot_bytes`]).
     pub fn write_params_slot<T: bytemuck::Pod>(
         &self,
         ctx: &GpuContext,
