@@ -70,6 +70,9 @@ pub struct GpuDevice {
     pub limits: wgpu::Limits,
     /// Whether timestamp queries work (per-kernel timings).
     pub timestamps: bool,
+    /// The driver's pipeline cache, where the backend has one, with the file it is kept in
+    /// between runs.
+    pub(super) pipeline_cache: Option<(wgpu::PipelineCache, std::path::PathBuf)>,
     /// Every WGSL entry point, compiled at most once on this device.
     kernels: Kernels,
     /// Buffers by size class and usage, reused across wrappers and sequences.
@@ -159,6 +162,14 @@ impl GpuContext {
         if timestamps {
             required_features |= wgpu::Features::TIMESTAMP_QUERY;
         }
+        let cache_file = adapter
+            .features()
+            .contains(wgpu::Features::PIPELINE_CACHE)
+            .then(|| pipeline_cache_file(&info))
+            .flatten();
+        if cache_file.is_some() {
+            required_features |= wgpu::Features::PIPELINE_CACHE;
+        }
         // Ask for the adapter's own storage limits: HMF matrices and image pyramids are large.
         let required_limits = wgpu::Limits {
             max_storage_buffer_binding_size: adapter_limits.max_storage_buffer_binding_size,
@@ -180,9 +191,26 @@ impl GpuContext {
             adapter: info.name.clone(),
             source,
         })?;
+        let pipeline_cache = cache_file.map(|file| {
+            // A missing, stale or damaged file only means compiling from scratch.
+            let data = std::fs::read(&file).ok().filter(|d| d.len() < (256 << 20));
+            // SAFETY: the data is what `PipelineCache::get_data` returned on an adapter with the
+            // same `pipeline_cache_key` (the file is named after it and written only by
+            // `save_pipeline_cache`); wgpu checks its header, and `fallback` makes data it cannot
+            // use an empty cache instead of an error.
+            let cache = unsafe {
+                device.create_pipeline_cache(&wgpu::PipelineCacheDescriptor {
+                    label: Some("homview pipelines"),
+                    data: data.as_deref(),
+                    fallback: true,
+                })
+            };
+            (cache, file)
+        });
         Ok(Self {
             shared: std::sync::Arc::new(GpuDevice {
                 device,
+                pipeline_cache,
                 queue,
                 info,
                 limits: required_limits,
@@ -250,6 +278,28 @@ impl GpuContext {
         self.scope.add(|c| &c.bytes_read_back, bytes);
     }
 
+    /// The pipeline cache to compile with, where the backend has one.
+    pub(super) fn pipeline_cache(&self) -> Option<&wgpu::PipelineCache> {
+        self.pipeline_cache.as_ref().map(|c| &c.0)
+    }
+
+    /// Writes the pipeline cache to its file (after a compilation), atomically; a failure only
+    /// means the next run compiles again.
+    pub(super) fn save_pipeline_cache(&self) {
+        if let Some((cache, file)) = &self.pipeline_cache {
+            if let (Some(data), Some(dir)) = (cache.get_data(), file.parent()) {
+                if std::fs::create_dir_all(dir).is_ok() {
+                    let _ = crate::io::write_atomic(file, &data);
+                }
+            }
+        }
+    }
+
+    /// The file the pipeline cache is kept in, when there is one.
+    pub fn pipeline_cache_path(&self) -> Option<&std::path::Path> {
+        self.pipeline_cache.as_ref().map(|c| c.1.as_path())
+    }
+
     /// Nanoseconds per timestamp tick.
     pub fn timestamp_period(&self) -> f32 {
         self.queue.get_timestamp_period()
@@ -266,7 +316,7 @@ impl GpuContext {
         format!(
             "adapter:  {}\nbackend:  {:?}\ntype:     {:?}\ndriver:   {} {}\nlimits:   max_storage_buffer_binding_size = {} MiB, max_buffer_size = {} MiB, \
              max_compute_workgroups_per_dimension = {}, max_compute_invocations_per_workgroup = {}, \
-             max_compute_workgroup_storage_size = {} KiB\ntimestamp queries: {}",
+             max_compute_workgroup_storage_size = {} KiB\ntimestamp queries: {}\npipeline cache: {}",
             self.info.name,
             self.info.backend,
             self.info.device_type,
@@ -277,7 +327,11 @@ impl GpuContext {
             l.max_compute_workgroups_per_dimension,
             l.max_compute_invocations_per_workgroup,
             l.max_compute_workgroup_storage_size >> 10,
-            if self.timestamps { "yes" } else { "no" }
+            if self.timestamps { "yes" } else { "no" },
+            match self.pipeline_cache_path() {
+                Some(p) => format!("yes, {}", p.display()),
+                None => "no (the backend has none, or HOMVIEW_CACHE_DIR is empty)".into(),
+            }
         )
     }
 }
@@ -289,6 +343,34 @@ pub enum Compute {
     Gpu(GpuContext),
     /// Kernels run as their CPU twins.
     Cpu,
+}
+
+/// Where the pipeline cache of adapter `info` is kept: `$HOMVIEW_CACHE_DIR`, else
+/// `$XDG_CACHE_HOME/homview`, else `~/.cache/homview`, named after wgpu's cache key for the
+/// adapter and driver. `None` without a key or a home, or with `HOMVIEW_CACHE_DIR` empty (off).
+fn pipeline_cache_file(info: &wgpu::AdapterInfo) -> Option<std::path::PathBuf> {
+    let key = wgpu::util::pipeline_cache_key(info)?;
+    let dir = match std::env::var_os("HOMVIEW_CACHE_DIR") {
+        Some(d) if d.is_empty() => return None,
+        Some(d) => std::path::PathBuf::from(d),
+        None => match std::env::var_os("XDG_CACHE_HOME").filter(|d| !d.is_empty()) {
+            Some(x) => std::path::PathBuf::from(x).join("homview"),
+            None => std::path::PathBuf::from(std::env::var_os("HOME")?)
+                .join(".cache")
+                .join("homview"),
+        },
+    };
+    let safe: String = key
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    Some(dir.join(format!("pipelines-{safe}.bin")))
 }
 
 /// Mesa's Vulkan drivers probe for a Wayland display when loaded; with `XDG_RUNTIME_DIR` unset

@@ -41,7 +41,7 @@ impl Kernel {
                 module: &module,
                 entry_point: Some(entry),
                 compilation_options: Default::default(),
-                cache: None,
+                cache: ctx.pipeline_cache(),
             });
         Self { pipeline, name }
     }

@@ -1,6 +1,7 @@
 //! The kernel registry: every WGSL compute entry point of `shaders/`, named once with the
 //! wrapper that dispatches it and its CPU twin, compiled at most once per device (on first use)
-//! and shared by every wrapper, sequence and thread on that device.
+//! and shared by every wrapper, sequence and thread on that device; through the driver's pipeline
+//! cache, kept on disk where the backend has one, later runs compile faster.
 
 use std::sync::OnceLock;
 
@@ -81,7 +82,9 @@ impl Kernels {
             .get_or_init(|| {
                 let s = id.spec();
                 ctx.count_compiled();
-                Kernel::compile(ctx, s.name, s.source, s.entry)
+                let k = Kernel::compile(ctx, s.name, s.source, s.entry);
+                ctx.save_pipeline_cache();
+                k
             })
             .clone()
     }
