@@ -240,3 +240,85 @@ fn pairs_kernel_matches_its_cpu_twin() {
         hmf_pairs_cpu(&tracks, &dets, &[(3, 5)])[0].to_bits()
     );
 }
+
+/// A random cost-limited problem: `nr` x `nc`, each row with up to `deg` acceptable columns
+/// near its own index (so pairs chain into large components), costs continuous (no ties).
+fn random_problem(
+    rng: &mut TestRng,
+    nr: usize,
+    nc: usize,
+    deg: usize,
+    limit: f32,
+) -> (Vec<f32>, Vec<Vec<(usize, f64)>>) {
+    let mut dense = vec![1.0f32; nr * nc];
+    let mut lists = vec![Vec::new(); nr];
+    for (r, list) in lists.iter_mut().enumerate() {
+        let centre = r * nc / nr.max(1);
+        let mut cols: Vec<usize> = (0..deg)
+            .map(|_| (centre + (rng.next_u32() as usize % (2 * deg + 1))).saturating_sub(deg))
+            .filter(|&c| c < nc)
+            .collect();
+        cols.sort_unstable();
+        cols.dedup();
+        for c in cols {
+            let cost = (rng.uniform() as f32) * 1.2;
+            dense[r * nc + c] = cost;
+            if cost <= limit {
+                list.push((c, cost as f64));
+            }
+        }
+    }
+    (dense, lists)
+}
+
+#[test]
+fn the_sparse_solver_equals_the_dense_one() {
+    use homview::assign::assign_sparse_with_limit;
+    use homview::track::associate::assign_with_limit;
+    let mut rng = TestRng::fresh();
+    let mut matched = 0;
+    for trial in 0..300 {
+        let nr = 1 + rng.next_u32() as usize % if trial < 250 { 30 } else { 400 };
+        let nc = 1 + rng.next_u32() as usize % if trial < 250 { 30 } else { 400 };
+        let deg = 1 + rng.next_u32() as usize % 6;
+        let limit = [0.3f32, 0.5, 0.8][trial % 3];
+        let (dense, lists) = random_problem(&mut rng, nr, nc, deg, limit);
+        let want = assign_with_limit(&dense, nr, nc, limit);
+        let got = assign_sparse_with_limit(nr, nc, &lists, limit as f64);
+        assert_eq!(
+            got, want,
+            "trial {trial}: {nr} x {nc}, degree {deg}, limit {limit}"
+        );
+        matched += want.len();
+    }
+    assert!(
+        matched > 1000,
+        "too few matches to test anything: {matched}"
+    );
+}
+
+#[test]
+fn the_sparse_solver_takes_a_crowd_the_dense_one_cannot() {
+    // 30,000 x 30,000 with about 3 pairs a row: a dense (n + m)^2 matrix would be 28 GB.
+    let mut rng = TestRng::fresh();
+    let n = 30_000;
+    let (_, lists) = {
+        let mut lists = vec![Vec::new(); n];
+        for (r, list) in lists.iter_mut().enumerate() {
+            // Its own detection (cheap) and two neighbours (dearer, some acceptable).
+            list.push((r, 0.05 * rng.uniform()));
+            for c in [r.wrapping_sub(1), r + 1] {
+                if c < n {
+                    list.push((c, 0.3 + 0.6 * rng.uniform()));
+                }
+            }
+            list.retain(|p: &(usize, f64)| p.1 <= 0.8);
+            list.sort_by_key(|p| p.0);
+        }
+        ((), lists)
+    };
+    let got = homview::assign::assign_sparse_with_limit(n, n, &lists, 0.8);
+    // Every row takes its own column: any swap costs more than the two own pairs.
+    assert_eq!(got.len(), n);
+    assert!(got.iter().all(|&(r, c)| r == c));
+}

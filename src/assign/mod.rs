@@ -3,6 +3,10 @@
 //! The shortest-augmenting-path method of Jonker and Volgenant in the form of Crouse (2016), the
 //! one SciPy's `linear_sum_assignment` uses. It follows SciPy's order of operations, so ties
 //! break the same way, which keeps `eval` identical to TrackEval on degenerate inputs.
+//! [`sparse`] solves the tracker's cost-limited assignment on the acceptable pairs alone.
+
+pub mod sparse;
+pub use sparse::assign_sparse_with_limit;
 
 /// Minimum-cost assignment of a `rows x cols` row-major cost matrix. Returns `(row, col)` pairs,
 /// sorted by row, `min(rows, cols)` of them. Costs must be finite.

@@ -14,8 +14,8 @@ pub struct Assignment {
     pub unmatched_cols: Vec<usize>,
 }
 
-/// Largest rows + columns of one dense assignment: its (rows + cols)^2 cost matrix of f64 is
-/// then at most 288 MB. Beyond it [`associate`] refuses rather than exhaust memory.
+/// Largest rows + columns solved densely: its (rows + cols)^2 cost matrix of f64 is then at most
+/// 288 MB. Beyond it [`associate`] solves the same problem on the acceptable pairs alone.
 pub const MAX_ASSIGNMENT_SIDE: usize = 6000;
 
 /// Assigns rows to columns of the row-major `similarity` block (`rows` x `cols`) so the total
@@ -27,25 +27,22 @@ pub fn associate(
     min_similarity: f32,
 ) -> crate::Result<Assignment> {
     if rows.min(cols) > 0 && rows + cols > MAX_ASSIGNMENT_SIDE {
-        return Err(crate::Error::Input(format!(
-            "{rows} tracks x {cols} detections in one assignment: the dense solver takes at most \
-             {MAX_ASSIGNMENT_SIDE} tracks and detections together (fewer detections per frame, or a \
-             higher track.low_score, keep within it)"
-        )));
+        let lists: Vec<Vec<(usize, f32)>> = similarity
+            .chunks(cols)
+            .map(|row| {
+                row.iter()
+                    .copied()
+                    .enumerate()
+                    .filter(|p| p.1 > 0.0)
+                    .collect()
+            })
+            .collect();
+        let (rs, cs): (Vec<usize>, Vec<usize>) = ((0..rows).collect(), (0..cols).collect());
+        return associate_sparse(&lists, &rs, &cs, min_similarity);
     }
     let cost: Vec<f32> = similarity.iter().map(|s| 1.0 - s).collect();
     let matches = assign_with_limit(&cost, rows, cols, 1.0 - min_similarity);
-    let mut row_used = vec![false; rows];
-    let mut col_used = vec![false; cols];
-    for &(r, c) in &matches {
-        row_used[r] = true;
-        col_used[c] = true;
-    }
-    Ok(Assignment {
-        matches,
-        unmatched_rows: (0..rows).filter(|&r| !row_used[r]).collect(),
-        unmatched_cols: (0..cols).filter(|&c| !col_used[c]).collect(),
-    })
+    Ok(assignment(matches, rows, cols))
 }
 
 /// Assignment with a cost limit (as lapjv's `cost_limit`): a row or column may stay unmatched
@@ -94,9 +91,9 @@ pub fn assign_with_limit(
         .collect()
 }
 
-/// [`associate`] on a sparse similarity: only pairs allowed by `min_similarity` are edges; the
-/// bipartite graph splits into connected components, each solved by the dense solver on its
-/// own rows and columns. The optimum is the dense one (no allowed edge joins two components).
+/// [`associate`] on a sparse similarity: only pairs allowed by `min_similarity` are edges,
+/// solved by the sparse solver ([`crate::assign::assign_sparse_with_limit`]) in time and memory
+/// proportional to them, with no size limit. The optimum is the dense one.
 pub fn associate_sparse(
     sim: &[Vec<(usize, f32)>],
     rows: &[usize],
@@ -109,75 +106,36 @@ pub fn associate_sparse(
     for (c, &pos) in cols.iter().enumerate() {
         col_local[pos] = c;
     }
-    // Union-find over rows (0..nr) and columns (nr..nr + nc).
     let (nr, nc) = (rows.len(), cols.len());
-    let mut parent: Vec<usize> = (0..nr + nc).collect();
-    fn root(p: &mut [usize], mut x: usize) -> usize {
-        while p[x] != x {
-            p[x] = p[p[x]];
-            x = p[x];
-        }
-        x
-    }
-    let mut edges: Vec<(usize, usize, f32)> = Vec::new();
-    for (r, &i) in rows.iter().enumerate() {
-        for &(pos, s) in &sim[i] {
-            let Some(&c) = col_local.get(pos).filter(|&&c| c != usize::MAX) else {
-                continue;
-            };
-            // The dense path's test, in the same f32 arithmetic.
-            if 1.0 - s <= limit {
-                edges.push((r, c, s));
-                let (a, b) = (root(&mut parent, r), root(&mut parent, nr + c));
-                parent[a] = b;
-            }
-        }
-    }
-    let mut components: std::collections::BTreeMap<usize, (Vec<usize>, Vec<usize>)> =
-        Default::default();
-    for r in 0..nr {
-        let k = root(&mut parent, r);
-        components.entry(k).or_default().0.push(r);
-    }
-    for c in 0..nc {
-        let k = root(&mut parent, nr + c);
-        components.entry(k).or_default().1.push(c);
-    }
-    // Similarities of every listed pair (also those below the limit: the dense block has them).
-    let mut known: std::collections::HashMap<(usize, usize), f32> = Default::default();
-    for (r, &i) in rows.iter().enumerate() {
-        for &(pos, s) in &sim[i] {
-            if let Some(&c) = col_local.get(pos).filter(|&&c| c != usize::MAX) {
-                known.insert((r, c), s);
-            }
-        }
-    }
-    let _ = edges;
-    let mut matches = Vec::new();
-    for (rs, cs) in components.values() {
-        if rs.is_empty() || cs.is_empty() {
-            continue;
-        }
-        let mut block = Vec::with_capacity(rs.len() * cs.len());
-        for &r in rs {
-            for &c in cs {
-                block.push(known.get(&(r, c)).copied().unwrap_or(0.0));
-            }
-        }
-        let a = associate(&block, rs.len(), cs.len(), min_similarity)?;
-        matches.extend(a.matches.iter().map(|&(r, c)| (rs[r], cs[c])));
-    }
-    // The dense solver reports matches by row.
-    matches.sort_unstable();
+    let pairs: Vec<Vec<(usize, f64)>> = rows
+        .iter()
+        .map(|&i| {
+            sim[i]
+                .iter()
+                .filter_map(|&(pos, s)| {
+                    let c = *col_local.get(pos).filter(|&&c| c != usize::MAX)?;
+                    // The dense path's test and cost, in the same f32 arithmetic.
+                    let cost = 1.0 - s;
+                    (cost <= limit).then_some((c, cost as f64))
+                })
+                .collect()
+        })
+        .collect();
+    let matches = crate::assign::assign_sparse_with_limit(nr, nc, &pairs, limit as f64);
+    Ok(assignment(matches, nr, nc))
+}
+
+/// The matches with the rows and columns they leave unmatched.
+fn assignment(matches: Vec<(usize, usize)>, nr: usize, nc: usize) -> Assignment {
     let mut row_used = vec![false; nr];
     let mut col_used = vec![false; nc];
     for &(r, c) in &matches {
         row_used[r] = true;
         col_used[c] = true;
     }
-    Ok(Assignment {
+    Assignment {
         matches,
         unmatched_rows: (0..nr).filter(|&r| !row_used[r]).collect(),
         unmatched_cols: (0..nc).filter(|&c| !col_used[c]).collect(),
-    })
+    }
 }
