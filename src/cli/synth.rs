@@ -36,6 +36,10 @@ pub struct Args {
     /// hiding what passes under them (the sequence is named <preset>-s<seed>-traffic).
     #[arg(long)]
     traffic: bool,
+    /// The crowd scene: small static objects packed at --density per frame, every one
+    /// detected every frame (the sequence is named <preset>-s<seed>-crowd).
+    #[arg(long, requires = "density", conflicts_with = "traffic")]
+    crowd: bool,
     /// Objects per frame to aim for (default: a seeded draw between 45 and 100).
     #[arg(long)]
     density: Option<f64>,
@@ -48,6 +52,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     cfg.density = a.density;
     cfg.hard_detector = a.hard_detector;
     cfg.traffic = a.traffic;
+    cfg.crowd = a.crowd;
     let bar = super::progress_bar(cfg.frames, format!("synth {}", cfg.name()));
     let s = synth::generate_with_progress(&cfg, &a.out, &|done, _| bar.set_position(done as u64))
         .with_context(|| format!("writing {}", a.out.join(cfg.name()).display()))?;

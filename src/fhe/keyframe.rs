@@ -145,7 +145,9 @@ pub struct KeyframeEstimator<'a> {
     _compute: std::marker::PhantomData<&'a Compute>,
 }
 
-/// Keeps the features outside every box (dilated).
+/// Keeps the features outside every box (dilated) — unless that would leave fewer than a
+/// quarter of them: then the detections are most of the scene (a parking lot, a crowd seen from
+/// above), mostly static, and RANSAC is left to reject the ones that move.
 pub fn mask_boxes(f: &Features, boxes: &[BoxLTWH], dilation: f64) -> Features {
     if boxes.is_empty() {
         return f.clone();
@@ -162,6 +164,9 @@ pub fn mask_boxes(f: &Features, boxes: &[BoxLTWH], dilation: f64) -> Features {
             out.keypoints.push(*k);
             out.descriptors.push(*d);
         }
+    }
+    if out.keypoints.len() * 4 < f.keypoints.len() {
+        return f.clone();
     }
     out
 }

@@ -152,3 +152,31 @@ pub fn detect(
     }
     out
 }
+
+/// The crowd scene's detector: every true box in view, with the standard jitter (4% of the box
+/// in position, 5% in size) and a confident score; no misses, no false alarms.
+pub fn detect_every(rng: &mut ChaCha8Rng, frame: u32, truths: &[Truth]) -> Vec<Detection> {
+    truths
+        .iter()
+        .filter(|t| t.visibility > 0.3)
+        .map(|t| {
+            let b = t.bbox;
+            let (w, h) = (b.width, b.height);
+            let cx = b.left + w / 2.0 + 0.04 * w * gauss(rng);
+            let cy = b.top + h / 2.0 + 0.04 * h * gauss(rng);
+            let nw = (w * (1.0 + 0.05 * gauss(rng))).max(1.0);
+            let nh = (h * (1.0 + 0.05 * gauss(rng))).max(1.0);
+            Detection {
+                frame,
+                bbox: BoxLTWH {
+                    left: cx - nw / 2.0,
+                    top: cy - nh / 2.0,
+                    width: nw,
+                    height: nh,
+                },
+                score: (0.6 + 0.35 * rng.random::<f64>()) as f32,
+                class: t.class,
+            }
+        })
+        .collect()
+}

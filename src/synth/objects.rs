@@ -282,6 +282,50 @@ pub fn spawn(seed: u64, roads: &RoadGrid, area: [f64; 4], count: usize) -> Vec<O
     out
 }
 
+/// The crowd scene: `count` small static objects (square, 60% of the lattice spacing and at most
+/// 2 m, as tall as 0.6 of their side: parked cars or people seen from above) on a jittered
+/// lattice over `area`, never overlapping.
+pub fn spawn_crowd(seed: u64, area: [f64; 4], count: usize) -> Vec<Object> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x6372_6f77_64);
+    let [x0, x1, y0, y1] = area;
+    let spacing = ((x1 - x0) * (y1 - y0) / count.max(1) as f64).sqrt();
+    let side = (0.6 * spacing).min(2.0);
+    // Room to move inside a lattice cell without touching a neighbour (a 10% gap kept).
+    let play = ((spacing - 1.1 * side) / 2.0).max(0.0);
+    let (nx, ny) = (
+        ((x1 - x0) / spacing).ceil() as usize,
+        ((y1 - y0) / spacing).ceil() as usize,
+    );
+    let mut out = Vec::with_capacity(nx * ny);
+    for iy in 0..ny {
+        for ix in 0..nx {
+            let jitter = |rng: &mut ChaCha8Rng| {
+                if play > 0.0 {
+                    rng.random_range(-play..play)
+                } else {
+                    0.0
+                }
+            };
+            let x = x0 + (ix as f64 + 0.5) * spacing + jitter(&mut rng);
+            let y = y0 + (iy as f64 + 0.5) * spacing + jitter(&mut rng);
+            let colour = VEHICLE_COLOURS[rng.random_range(0..VEHICLE_COLOURS.len())];
+            out.push(Object {
+                class: CAR,
+                x,
+                y,
+                heading: 0.0,
+                length: side,
+                width: side,
+                height: 0.6 * side,
+                speed: 0.0,
+                motion: Motion::Parked,
+                colour,
+            });
+        }
+    }
+    out
+}
+
 /// Advances every object by `dt` seconds. Vehicles keep a gap to the one ahead in their lane
 /// (the traffic scene's vehicles move in [`super::traffic::step_traffic`]).
 pub fn step(objects: &mut [Object], dt: f64, rng: &mut ChaCha8Rng) {

@@ -55,6 +55,11 @@ pub struct SynthConfig {
     /// of pedestrians crossing each other, and trees whose crowns hide what passes under them.
     /// The name gets a `-traffic` suffix.
     pub traffic: bool,
+    /// The crowd scene instead of the default one: small static objects (square, packed as close as
+    /// the density needs: about 15 px at 2,000 per frame at 1280x720) packed at `density` per frame, every one detected in every frame it is seen, no
+    /// false alarms — a parking lot or a crowd seen from a drone. The name gets a `-crowd`
+    /// suffix.
+    pub crowd: bool,
 }
 
 /// Marks a sequence folder as made by `homview synth` (only such folders are replaced).
@@ -76,6 +81,7 @@ impl SynthConfig {
             density: None,
             force: false,
             hard_detector: false,
+            crowd: false,
             traffic: false,
         }
     }
@@ -85,8 +91,9 @@ impl SynthConfig {
         let suffix = if self.degrade { "-hard" } else { "" };
         let occl = if self.hard_detector { "-occl" } else { "" };
         let traffic = if self.traffic { "-traffic" } else { "" };
+        let crowd = if self.crowd { "-crowd" } else { "" };
         format!(
-            "{}-s{}{traffic}{suffix}{occl}",
+            "{}-s{}{traffic}{crowd}{suffix}{occl}",
             self.preset.name(),
             self.seed
         )
@@ -257,7 +264,11 @@ fn generate_into(
     let per_frame = cfg.density.unwrap_or(drawn);
     // Up to 200,000 objects, so `--density` reaches thousands per frame over a long flight.
     let count = ((per_frame * region_area / mean_area.max(1.0)) as usize).clamp(20, 200_000);
-    let mut objects = if cfg.traffic {
+    let mut objects = if cfg.crowd {
+        // Static: as many as the density asks for, without the moving scene's clamp.
+        let count = (per_frame * region_area / mean_area.max(1.0)) as usize;
+        super::objects::spawn_crowd(cfg.seed, region, count.clamp(20, 2_000_000))
+    } else if cfg.traffic {
         spawn_traffic(cfg.seed, &roads, region, count)
     } else {
         spawn(cfg.seed, &roads, region, count)
@@ -477,15 +488,20 @@ fn write_annotations(
             .iter()
             .filter_map(|o| projected_box(camera, &poses[i], o))
             .collect();
-        for d in detect(
-            &mut det_rng,
-            frame,
-            &truths,
-            &fps,
-            camera.width,
-            camera.height,
-            if cfg.hard_detector { 1.5 } else { 0.0 },
-        ) {
+        let dets = if cfg.crowd {
+            crate::synth::detector::detect_every(&mut det_rng, frame, &truths)
+        } else {
+            detect(
+                &mut det_rng,
+                frame,
+                &truths,
+                &fps,
+                camera.width,
+                camera.height,
+                if cfg.hard_detector { 1.5 } else { 0.0 },
+            )
+        };
+        for d in dets {
             let b = d.bbox;
             writeln!(
                 det,
