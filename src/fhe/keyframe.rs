@@ -152,15 +152,17 @@ pub fn mask_boxes(f: &Features, boxes: &[BoxLTWH], dilation: f64) -> Features {
     if boxes.is_empty() {
         return f.clone();
     }
-    let inside = |x: f64, y: f64| {
-        boxes.iter().any(|b| {
+    let dilated: Vec<[f64; 4]> = boxes
+        .iter()
+        .map(|b| {
             let (dx, dy) = (b.width * dilation / 2.0, b.height * dilation / 2.0);
-            x >= b.left - dx && x <= b.right() + dx && y >= b.top - dy && y <= b.bottom() + dy
+            [b.left - dx, b.top - dy, b.right() + dx, b.bottom() + dy]
         })
-    };
+        .collect();
+    let grid = BoxGrid::new(&dilated);
     let mut out = Features::default();
     for (k, d) in f.keypoints.iter().zip(&f.descriptors) {
-        if !inside(k.x as f64, k.y as f64) {
+        if !grid.covers(&dilated, k.x as f64, k.y as f64) {
             out.keypoints.push(*k);
             out.descriptors.push(*d);
         }
@@ -169,6 +171,53 @@ pub fn mask_boxes(f: &Features, boxes: &[BoxLTWH], dilation: f64) -> Features {
         return f.clone();
     }
     out
+}
+
+/// Boxes bucketed by 64-pixel cells, so a point is tested only against the boxes that reach
+/// its cell (a crowd has thousands); boxes spanning many cells are tested for every point.
+/// The same answer as testing every box.
+struct BoxGrid {
+    cells: std::collections::HashMap<(i64, i64), Vec<u32>>,
+    wide: Vec<u32>,
+}
+
+impl BoxGrid {
+    const CELL: f64 = 64.0;
+
+    fn new(boxes: &[[f64; 4]]) -> Self {
+        let mut g = BoxGrid {
+            cells: Default::default(),
+            wide: Vec::new(),
+        };
+        let cell = |v: f64| (v / Self::CELL).floor() as i64;
+        for (i, b) in boxes.iter().enumerate() {
+            let (x0, x1, y0, y1) = (cell(b[0]), cell(b[2]), cell(b[1]), cell(b[3]));
+            let fits = b.iter().all(|v| v.is_finite() && v.abs() < 1e9);
+            if !fits || (x1 - x0 + 1) * (y1 - y0 + 1) > 64 {
+                g.wide.push(i as u32);
+                continue;
+            }
+            for cy in y0..=y1 {
+                for cx in x0..=x1 {
+                    g.cells.entry((cx, cy)).or_default().push(i as u32);
+                }
+            }
+        }
+        g
+    }
+
+    /// Whether a box contains (x, y) (edges included).
+    fn covers(&self, boxes: &[[f64; 4]], x: f64, y: f64) -> bool {
+        let inside = |&i: &u32| {
+            let b = &boxes[i as usize];
+            x >= b[0] && x <= b[2] && y >= b[1] && y <= b[3]
+        };
+        let key = (
+            (x / Self::CELL).floor() as i64,
+            (y / Self::CELL).floor() as i64,
+        );
+        self.wide.iter().any(inside) || self.cells.get(&key).is_some_and(|l| l.iter().any(inside))
+    }
 }
 
 impl<'a> KeyframeEstimator<'a> {
