@@ -1,6 +1,8 @@
 //! Association cost against the number of objects per frame: the sparse path (broad phase,
 //! candidate-pair HMF, per-component assignment) and the dense reference (N x M matrix, one
-//! assignment per stage), same scenes, same run, CPU twins. `cargo bench --bench association`.
+//! assignment per stage), same scenes, same run, CPU twins; then the dense static crowd (16 px
+//! boxes 18 px apart, every one detected, a panning camera), where acceptable pairs of
+//! neighbours chain into large components, on the sparse path. `cargo bench --bench association`.
 
 use std::time::Instant;
 
@@ -58,6 +60,39 @@ fn scene(n: usize, frames: usize) -> Vec<(Homography, Vec<Detection>)> {
         .collect()
 }
 
+/// The dense static crowd: `n` 16 x 16 px boxes on a lattice 18 px apart, detected every frame
+/// with 1 px jitter, a camera panning 2 px a frame, 30 frames.
+fn crowd(n: usize, frames: usize) -> Vec<(Homography, Vec<Detection>)> {
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut rnd = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let per_row = (n as f64).sqrt().ceil() as usize;
+    let pan = Homography::from_row_major(&[1.0, 0.0, -2.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]);
+    (0..frames)
+        .map(|t| {
+            let h = if t == 0 { Homography::identity() } else { pan };
+            let dets = (0..n)
+                .map(|k| Detection {
+                    frame: t as u32 + 1,
+                    bbox: BoxLTWH {
+                        left: (k % per_row) as f64 * 18.0 - 2.0 * t as f64 + rnd() - 0.5,
+                        top: (k / per_row) as f64 * 18.0 + rnd() - 0.5,
+                        width: 16.0,
+                        height: 16.0,
+                    },
+                    score: 0.6 + 0.4 * rnd() as f32,
+                    class: 4,
+                })
+                .collect();
+            (h, dets)
+        })
+        .collect()
+}
+
 fn ms_per_frame(dense: bool, frames: &[(Homography, Vec<Detection>)]) -> f64 {
     let cfg = TrackerConfig {
         vcil: false,
@@ -83,5 +118,10 @@ fn main() {
             Some(d) => println!("{n:>7} | {sparse:>15.2} | {d:>14.2} | {:>6.1}x", d / sparse),
             None => println!("{n:>7} | {sparse:>15.2} | {:>14} |", "(too large)"),
         }
+    }
+    println!("static crowd objects | sparse ms/frame");
+    for n in [500usize, 2000, 5000, 25_000] {
+        let frames = crowd(n, 30);
+        println!("{n:>20} | {:>15.2}", ms_per_frame(false, &frames));
     }
 }
