@@ -286,7 +286,7 @@ pub fn spawn(seed: u64, roads: &RoadGrid, area: [f64; 4], count: usize) -> Vec<O
 /// 2 m, as tall as 0.6 of their side: parked cars or people seen from above) on a jittered
 /// lattice over `area`, never overlapping.
 pub fn spawn_crowd(seed: u64, area: [f64; 4], count: usize) -> Vec<Object> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x6372_6f77_64);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x0063_726f_7764);
     let [x0, x1, y0, y1] = area;
     let spacing = ((x1 - x0) * (y1 - y0) / count.max(1) as f64).sqrt();
     let side = (0.6 * spacing).min(2.0);
