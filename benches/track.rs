@@ -36,6 +36,31 @@ fn main() {
             o.tracker.vcil = false;
         }),
     ];
+    // Decoding alone, on one thread, with the tracker's own decoder: what the whole process is
+    // compared with (issue 21: at most 1.0x of it is the aim).
+    let mut decode_s = Vec::new();
+    for _ in 0..3 {
+        let t = std::time::Instant::now();
+        for (i, path) in seq.frames.iter().enumerate() {
+            let f = homview::io::frames::decode_frame(
+                path,
+                i as u32 + 1,
+                Some((seq.width, seq.height)),
+            )
+            .expect("decode");
+            std::hint::black_box(&f.rgba);
+        }
+        decode_s.push(t.elapsed().as_secs_f64());
+    }
+    decode_s.sort_by(f64::total_cmp);
+    println!(
+        "decoding alone, one thread: median {:.2} s ({:.1} fps; runs {:.2} / {:.2} / {:.2} s)",
+        decode_s[1],
+        seq.len() as f64 / decode_s[1],
+        decode_s[0],
+        decode_s[1],
+        decode_s[2]
+    );
     let mut medians = Vec::new();
     for (label, set) in variants {
         let mut fps = Vec::new();
@@ -54,6 +79,10 @@ fn main() {
             fps[1], fps[0], fps[1], fps[2], sum.ms_decode, sum.ms_homography, sum.ms_hmf, sum.ms_assign
         );
         medians.push(fps[1]);
+        println!(
+            "  whole process / decoding alone: {:.2}x the time",
+            (seq.len() as f64 / fps[1]) / decode_s[1]
+        );
     }
     println!(
         "Kalman motion / alpha-beta: {:.3} of the speed",
