@@ -60,20 +60,22 @@ def test_item01_any_frame_layout_gives_the_same_tracks(pan):
 # giving the frame again afterwards gives the tracks of a run that never saw the failure.
 def test_item17_a_failed_update_changes_nothing(pan):
     frames, boxes = pan
-    # 3,200 overlapping boxes: in frame 3 they start 3,200 tentative tracks; given again in
-    # frame 4 those tracks and boxes form one connected group past the assignment's limit.
+    # 6,000 overlapping boxes: in frame 3 they start 6,000 tentative tracks; given again in
+    # frame 4 every track overlaps every box, 36 million candidate pairs, past the memory bound
+    # on a frame's pairs (the assignment itself has no size limit).
+    n = 6000
     rng = np.random.default_rng(5)
     crowd = np.column_stack([
-        100 + rng.uniform(0, 2, 3200), 60 + rng.uniform(0, 2, 3200),
-        130 + rng.uniform(0, 2, 3200), 90 + rng.uniform(0, 2, 3200),
-        np.full(3200, 0.9), np.full(3200, 4.0)])
+        100 + rng.uniform(0, 2, n), 60 + rng.uniform(0, 2, n),
+        130 + rng.uniform(0, 2, n), 90 + rng.uniform(0, 2, n),
+        np.full(n, 0.9), np.full(n, 4.0)])
     with_crowd = list(boxes)
     with_crowd[2] = np.vstack([boxes[2], crowd])
     clean, clean_h = run(homview.Tracker(320, 180, backend="cpu"), frames[:12], with_crowd[:12])
     t = homview.Tracker(320, 180, backend="cpu")
     run(t, frames[:3], with_crowd[:3])
     h_before = t.homography.copy()
-    with pytest.raises(ValueError, match="6000|limit|at most"):
+    with pytest.raises(ValueError, match="candidate pairs, more than"):
         t.update(np.vstack([boxes[3], crowd]), frames[3])
     assert t.frames == 3
     np.testing.assert_array_equal(t.homography, h_before)
