@@ -35,9 +35,17 @@ const D: u32 = 56u;
 var<private> region: vec4<u32>;
 var<private> region_offset: u32;
 
+// Rust's f32::round (half away from zero), as the CPU twin rounds; WGSL's round() rounds half
+// to even, so a sample at an exact .5 (boxes with integer corners put many there) would read
+// the neighbouring pixel.
+fn round_half_away(v: f32) -> f32 {
+    let t = trunc(v);
+    return select(t, t + sign(v), abs(v - t) >= 0.5);
+}
+
 fn pixel(x: f32, y: f32) -> vec3<f32> {
-    let xi = u32(clamp(round(x), 0.0, f32(p.width - 1u)));
-    let yi = u32(clamp(round(y), 0.0, f32(p.height - 1u)));
+    let xi = u32(clamp(round_half_away(x), 0.0, f32(p.width - 1u)));
+    let yi = u32(clamp(round_half_away(y), 0.0, f32(p.height - 1u)));
     // The region covers every sample; the clamp only guards the buffer.
     let cx = min(xi - min(xi, region.x), region.z - 1u);
     let cy = min(yi - min(yi, region.y), region.w - 1u);

@@ -182,3 +182,61 @@ fn handles_share_the_device_and_count_on_their_own() {
     assert_eq!(b.counters().submissions, 0);
     assert_eq!(ctx.process_counters().since(&before).submissions, 1);
 }
+
+#[test]
+fn descriptors_and_hmf_share_one_round_trip() {
+    use homview::appearance::{describe_cpu, Describer};
+    use homview::gpu::{Batch, Pending};
+    let Some(ctx) = common::gpu() else { return };
+    let mut rng = common::TestRng::fresh();
+    let (w, h) = (320usize, 240usize);
+    let frame: Vec<u32> = (0..w * h).map(|_| rng.next_u32() | 0xff00_0000).collect();
+    let boxes: Vec<[f32; 4]> = (0..40)
+        .map(|_| {
+            let x = (rng.next_u32() % 260) as f32;
+            let y = (rng.next_u32() % 190) as f32;
+            [x, y, x + 20.0 + (rng.next_u32() % 30) as f32, y + 30.0]
+        })
+        .collect();
+    let id = homview::geometry::Homography::identity();
+    let tracks: Vec<TrackInput> = boxes
+        .iter()
+        .map(|b| TrackInput::new([b[0] + 3.0, b[1] - 2.0, b[2] + 3.0, b[3] - 2.0], &id))
+        .collect();
+    let compute = Compute::Gpu(ctx.scoped());
+    let gpu = compute.gpu().unwrap();
+    let mut describer = Describer::new(&compute);
+    let mut hmf = homview::hmf::Hmf::new(&compute);
+    // Warm up: buffers and pipelines made outside the counted round trip.
+    let mut warm = Batch::new(&compute, "warm");
+    let a = describer
+        .begin(&mut warm, &frame, w, h, &boxes, 0.0)
+        .unwrap();
+    let m = hmf.matrix(&mut warm, &tracks, &boxes).unwrap();
+    Describer::finish(&mut warm, a).unwrap();
+    homview::hmf::finish(&mut warm, m).unwrap();
+    let before = gpu.counters();
+    let mut batch = Batch::new(&compute, "frame");
+    let a = describer
+        .begin(&mut batch, &frame, w, h, &boxes, 0.0)
+        .unwrap();
+    let m = hmf.matrix(&mut batch, &tracks, &boxes).unwrap();
+    assert!(matches!(a, Pending::Gpu(..)) && matches!(m, Pending::Gpu(..)));
+    let matrix = homview::hmf::finish(&mut batch, m).unwrap();
+    let descriptors = Describer::finish(&mut batch, a).unwrap();
+    let used = gpu.counters().since(&before);
+    assert_eq!((used.submissions, used.readbacks), (1, 1), "{used:?}");
+    assert_eq!(used.pipelines_compiled, 0);
+    close(&matrix, &hmf_matrix_cpu(&tracks, &boxes));
+    // Integer corners and no rotation put samples on exact .5 positions and no fused
+    // multiply-add can move them: every descriptor equals the twin's (the kernel rounds half
+    // away from zero, as Rust does; WGSL's round() would not).
+    let mut exact = 0;
+    for (d, b) in descriptors.iter().zip(&boxes) {
+        let want = describe_cpu(&frame, w, h, b, 0.0);
+        let dot: f32 = d.iter().zip(want.iter()).map(|(x, y)| x * y).sum();
+        assert!(dot > 0.995, "cosine {dot}");
+        exact += d.iter().zip(want.iter()).all(|(x, y)| (x - y).abs() < 1e-5) as usize;
+    }
+    assert_eq!(exact, boxes.len(), "descriptors identical to the twin's");
+}
