@@ -6,6 +6,9 @@ use crate::detection::TrackRow;
 use crate::geometry::BoxLTWH;
 use crate::io::mot::GtBox;
 
+/// Most entries of the per-frame IoU tables together, and of the id alignment matrices, that
+/// an evaluation builds (2^28: 1 GB of f32, 2 GB of f64).
+pub const MAX_DENSE_ENTRIES: u128 = 1 << 28;
 /// One frame: gt ids, tracker ids and the gt x tracker IoU matrix (row-major).
 #[derive(Clone, Debug, Default)]
 pub struct Timestep {
@@ -115,6 +118,27 @@ pub fn build(frames: &[FramePrep<'_>], seq: &str) -> Result<SeqData, InvalidData
     }
     for (i, v) in tr_map.values_mut().enumerate() {
         *v = i;
+    }
+    // TrackEval's evaluation is dense: every frame's ground truth x tracker IoU table is kept,
+    // and HOTA and Identity align every ground-truth id with every tracker id. Past these
+    // bounds (1 GB of f32 tables, 2 GB per f64 alignment matrix) it would exhaust memory; say so
+    // rather than be killed.
+    let frame_pairs: u128 = frames
+        .iter()
+        .map(|f| f.gt.len() as u128 * f.tracker.len() as u128)
+        .sum();
+    let id_pairs = gt_map.len() as u128 * tr_map.len() as u128;
+    if frame_pairs > MAX_DENSE_ENTRIES || id_pairs > MAX_DENSE_ENTRIES {
+        return Err(InvalidData {
+            message: format!(
+                "{seq}: {} ground-truth ids x {} tracker ids and {frame_pairs} per-frame box pairs: \
+                 beyond what the dense evaluation (TrackEval's) holds in memory (at most \
+                 {MAX_DENSE_ENTRIES} of each); evaluate shorter or less crowded sequences",
+                gt_map.len(),
+                tr_map.len()
+            ),
+            in_ground_truth: false,
+        });
     }
     let mut out = SeqData {
         num_gt_ids: gt_map.len(),
