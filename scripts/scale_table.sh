@@ -9,8 +9,8 @@
 #   25,000 objects, every one detected every frame.
 # Each sequence is tracked offline by `homview track`; prints its summary line (fps, per-stage
 # ms), the peak resident memory from /usr/bin/time, and HOTA from `homview eval` where the
-# evaluation (TrackEval's dense per-frame matching) finishes within $HOMVIEW_EVAL_TIMEOUT seconds
-# (default 300). Sequences are made once under $HOMVIEW_SCALE (default /tmp/homview-scale).
+# evaluation (TrackEval's dense per-frame matching, refused past its memory bounds) finishes
+# within $HOMVIEW_EVAL_TIMEOUT seconds (default 300). Sequences are made once under $HOMVIEW_SCALE (default /tmp/homview-scale).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 backend=${1:-cpu}
@@ -38,7 +38,7 @@ for n in $densities; do
   if timeout "$eval_timeout" $bin eval --gt-root "$d" --res-dir "$out" > "$out/eval" 2>&1; then
     grep "^${name%%-*}" "$out/eval" | sed "s/^/density $n: /"
   else
-    echo "density $n: eval did not finish within ${eval_timeout} s (or ran out of memory)"
+    echo "density $n: no HOTA: $(tail -1 "$out/eval" | cut -c1-200) (or not within ${eval_timeout} s)"
   fi
   rm -rf "$out"
 done
