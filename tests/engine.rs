@@ -162,6 +162,14 @@ fn a_growing_buffer_compiles_nothing_and_one_matrix_is_one_round_trip() {
     let after = ctx.counters().since(&before);
     close(&gpu, &hmf_matrix_cpu(&tracks, &dets));
     assert_eq!((after.submissions, after.readbacks), (1, 1));
+    // Past one readback's limit (here 3,000 words: three chunks of 10 rows x 100 per readback),
+    // a round trip per group of chunks, the same matrix.
+    hmf.set_max_read_words(3000);
+    let before = ctx.counters();
+    let split = hmf.compute(&ctx, &tracks, &dets).unwrap();
+    let after = ctx.counters().since(&before);
+    assert_eq!(split, gpu);
+    assert_eq!((after.submissions, after.readbacks), (3, 3), "{after:?}");
     assert_eq!(ctx.counters().pipelines_compiled, compiled);
 }
 

@@ -13,6 +13,8 @@ pub struct Ticket(usize);
 struct Download {
     buffer: wgpu::Buffer,
     words: usize,
+    /// Read back (by a run); `data` is then taken once.
+    done: bool,
     data: Option<Vec<u32>>,
 }
 
@@ -86,6 +88,7 @@ impl Batch {
         self.downloads.push(Download {
             buffer: readback.buffer.clone(),
             words,
+            done: false,
             data: None,
         });
         Ticket(self.downloads.len() - 1)
@@ -101,7 +104,7 @@ impl Batch {
             ctx.submit(enc);
         }
         let pending: Vec<usize> = (0..self.downloads.len())
-            .filter(|&k| self.downloads[k].data.is_none() && self.downloads[k].words > 0)
+            .filter(|&k| !self.downloads[k].done && self.downloads[k].words > 0)
             .collect();
         for &k in &pending {
             let d = &self.downloads[k];
@@ -117,9 +120,10 @@ impl Batch {
             ctx.count_readback(bytes.sum());
         }
         for d in &mut self.downloads {
-            if d.data.is_some() {
+            if d.done {
                 continue;
             }
+            d.done = true;
             if d.words == 0 {
                 d.data = Some(Vec::new());
                 continue;
@@ -137,7 +141,7 @@ impl Batch {
 
     /// The words of a download (running the batch first if it has not run).
     pub fn take(&mut self, ticket: Ticket) -> Result<Vec<u32>, GpuError> {
-        if self.downloads[ticket.0].data.is_none() {
+        if !self.downloads[ticket.0].done {
             self.run()?;
         }
         self.downloads[ticket.0]
