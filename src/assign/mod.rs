@@ -101,17 +101,29 @@ fn solve(cost: &[f64], nr: usize, nc: usize) -> Vec<(usize, usize)> {
             }
         }
         // Augment along the path.
-        let mut j = sink;
-        loop {
-            let i = path[j];
-            row4col[j] = i;
-            std::mem::swap(&mut col4row[i], &mut j);
-            if i == cur_row {
-                break;
-            }
-        }
+        augment(&path, &mut row4col, &mut col4row, sink, cur_row);
     }
     (0..nr).map(|r| (r, col4row[r])).collect()
+}
+
+/// Flips the augmenting path ending at column `sink` (found from `cur_row`, `path[j]` the row
+/// before column j) into the matching. Shared by the dense and the sparse solver.
+pub(super) fn augment(
+    path: &[usize],
+    row4col: &mut [usize],
+    col4row: &mut [usize],
+    sink: usize,
+    cur_row: usize,
+) {
+    let mut j = sink;
+    loop {
+        let i = path[j];
+        row4col[j] = i;
+        std::mem::swap(&mut col4row[i], &mut j);
+        if i == cur_row {
+            break;
+        }
+    }
 }
 
 /// Maximum-score assignment (for similarity matrices).

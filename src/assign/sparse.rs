@@ -176,15 +176,7 @@ pub fn assign_sparse_with_limit(
         for &j in &cols_seen {
             v[j] -= min_val - shortest[j];
         }
-        let mut j = sink;
-        loop {
-            let i = path[j];
-            row4col[j] = i;
-            std::mem::swap(&mut col4row[i], &mut j);
-            if i == cur_row {
-                break;
-            }
-        }
+        super::augment(&path, &mut row4col, &mut col4row, sink, cur_row);
         for &j in &touched {
             shortest[j] = f64::INFINITY;
             scanned[j] = false;

@@ -228,54 +228,38 @@ impl TrackerCore {
                 input.all.len()
             )));
         }
-        let (full, fused) = if self.cfg.dense_association {
+        // Spelled out, not `self.scene()`: the HMF wrapper is borrowed mutably beside it.
+        let hmf = self.hmf_kernels.get_or_insert_with(|| Hmf::new(compute));
+        let scene = Scene {
+            cfg: &self.cfg,
+            tracks: &self.tracks,
+            chain: &self.chain,
+            det_class: &self.det_class,
+        };
+        let full = if self.cfg.dense_association {
             let every: Vec<usize> = (0..self.tracks.len()).collect();
-            // Spelled out, not `self.scene()`: the HMF wrapper is borrowed mutably beside it.
-            let hmf = self.hmf_kernels.get_or_insert_with(|| Hmf::new(compute));
-            let scene = Scene {
-                cfg: &self.cfg,
-                tracks: &self.tracks,
-                chain: &self.chain,
-                det_class: &self.det_class,
-            };
-            let full = scene.dense(hmf, batch, &every, &input.all, t)?;
-            input.appearance = match appearance {
-                FrameAppearance::Off => None,
-                FrameAppearance::Ready(a) => Some(a),
-                FrameAppearance::Pending(p) => {
-                    arrived = Describer::finish(batch, p)?;
-                    Some(&arrived)
-                }
-            };
-            let fused = match input.appearance {
-                Some(app) => self.scene().fuse_dense(&full, &input, app),
-                None => full.clone(),
-            };
-            let width = input.all.len();
-            (Sim::Dense(full, width), Sim::Dense(fused, width))
+            let m = scene.dense(hmf, batch, &every, &input.all, t)?;
+            Sim::Dense(m, input.all.len())
         } else {
-            // Spelled out, not `self.scene()`: the HMF wrapper is borrowed mutably beside it.
-            let hmf = self.hmf_kernels.get_or_insert_with(|| Hmf::new(compute));
-            let scene = Scene {
-                cfg: &self.cfg,
-                tracks: &self.tracks,
-                chain: &self.chain,
-                det_class: &self.det_class,
-            };
-            let full = scene.sparse(hmf, batch, &input)?;
-            input.appearance = match appearance {
-                FrameAppearance::Off => None,
-                FrameAppearance::Ready(a) => Some(a),
-                FrameAppearance::Pending(p) => {
-                    arrived = Describer::finish(batch, p)?;
-                    Some(&arrived)
-                }
-            };
-            let fused = match input.appearance {
-                Some(app) => self.scene().fuse_sparse(&full, &input, app),
-                None => full.clone(),
-            };
-            (Sim::Sparse(full), Sim::Sparse(fused))
+            Sim::Sparse(scene.sparse(hmf, batch, &input)?)
+        };
+        // The descriptors come with the frame's one round trip (run for HMF, or now).
+        input.appearance = match appearance {
+            FrameAppearance::Off => None,
+            FrameAppearance::Ready(a) => Some(a),
+            FrameAppearance::Pending(p) => {
+                arrived = Describer::finish(batch, p)?;
+                Some(&arrived)
+            }
+        };
+        let fused = match (input.appearance, &full) {
+            (None, _) => full.clone(),
+            (Some(app), Sim::Dense(m, width)) => {
+                Sim::Dense(self.scene().fuse_dense(m, &input, app), *width)
+            }
+            (Some(app), Sim::Sparse(pairs)) => {
+                Sim::Sparse(self.scene().fuse_sparse(pairs, &input, app))
+            }
         };
         let hmf_ms = t_hmf.elapsed().as_secs_f64() * 1e3;
         let mut assign_ms = 0.0;

@@ -20,6 +20,7 @@ pub(super) type SparseSim = Vec<Vec<(usize, f32)>>;
 /// Similarities of every track against the frame's taking-part detections: a dense row-major
 /// matrix (`dense_association`, the reference path) or, per track, its candidate pairs
 /// (position in `all`, similarity) ascending; a pair not listed has similarity 0.
+#[derive(Clone)]
 pub(super) enum Sim {
     Dense(Vec<f32>, usize),
     Sparse(SparseSim),
