@@ -20,6 +20,22 @@ fn gauss(rng: &mut ChaCha8Rng) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
+/// A true box as a detector reports it: the centre moved by (4% of the size + `extra` px) and
+/// the size by 5%, Gaussian (four draws, in this order).
+fn jittered(rng: &mut ChaCha8Rng, b: &BoxLTWH, extra: f64) -> BoxLTWH {
+    let (w, h) = (b.width, b.height);
+    let cx = b.left + w / 2.0 + (0.04 * w + extra) * gauss(rng);
+    let cy = b.top + h / 2.0 + (0.04 * h + extra) * gauss(rng);
+    let nw = (w * (1.0 + 0.05 * gauss(rng))).max(1.0);
+    let nh = (h * (1.0 + 0.05 * gauss(rng))).max(1.0);
+    BoxLTWH {
+        left: cx - nw / 2.0,
+        top: cy - nh / 2.0,
+        width: nw,
+        height: nh,
+    }
+}
+
 /// Misses correlated in time, as occlusion makes them: an object starts a run of missed frames
 /// with a small probability per frame (higher when small), and the run lasts a geometric number
 /// of frames (mean about 8). `state` maps an object to the frames of its run still to come.
@@ -75,12 +91,8 @@ pub fn detect(
         if !rng.random_bool(p.clamp(0.0, 1.0)) {
             continue;
         }
-        let (w, h) = (b.width, b.height);
         let extra = small_jitter * (1.0 - smoothstep(8.0, 40.0, small));
-        let cx = b.left + w / 2.0 + (0.04 * w + extra) * gauss(rng);
-        let cy = b.top + h / 2.0 + (0.04 * h + extra) * gauss(rng);
-        let nw = (w * (1.0 + 0.05 * gauss(rng))).max(1.0);
-        let nh = (h * (1.0 + 0.05 * gauss(rng))).max(1.0);
+        let bbox = jittered(rng, &b, extra);
         let p_low = 0.12 + 0.35 * (1.0 - v) + 0.2 * (1.0 - smoothstep(8.0, 30.0, small));
         let score = if rng.random_bool(p_low.clamp(0.0, 0.9)) {
             rng.random_range(0.1..0.5)
@@ -89,12 +101,7 @@ pub fn detect(
         };
         out.push(Detection {
             frame,
-            bbox: BoxLTWH {
-                left: cx - nw / 2.0,
-                top: cy - nh / 2.0,
-                width: nw,
-                height: nh,
-            },
+            bbox,
             score: score as f32,
             class: t.class,
         });
@@ -160,20 +167,10 @@ pub fn detect_every(rng: &mut ChaCha8Rng, frame: u32, truths: &[Truth]) -> Vec<D
         .iter()
         .filter(|t| t.visibility > 0.3)
         .map(|t| {
-            let b = t.bbox;
-            let (w, h) = (b.width, b.height);
-            let cx = b.left + w / 2.0 + 0.04 * w * gauss(rng);
-            let cy = b.top + h / 2.0 + 0.04 * h * gauss(rng);
-            let nw = (w * (1.0 + 0.05 * gauss(rng))).max(1.0);
-            let nh = (h * (1.0 + 0.05 * gauss(rng))).max(1.0);
+            let bbox = jittered(rng, &t.bbox, 0.0);
             Detection {
                 frame,
-                bbox: BoxLTWH {
-                    left: cx - nw / 2.0,
-                    top: cy - nh / 2.0,
-                    width: nw,
-                    height: nh,
-                },
+                bbox,
                 score: (0.6 + 0.35 * rng.random::<f64>()) as f32,
                 class: t.class,
             }
