@@ -104,37 +104,28 @@ impl Batch {
             ctx.submit(enc);
         }
         let pending: Vec<usize> = (0..self.downloads.len())
-            .filter(|&k| !self.downloads[k].done && self.downloads[k].words > 0)
+            .filter(|&k| !self.downloads[k].done)
             .collect();
+        let buffers: Vec<(&wgpu::Buffer, usize)> = pending
+            .iter()
+            .map(|&k| (&self.downloads[k].buffer, self.downloads[k].words))
+            .filter(|&(_, words)| words > 0)
+            .collect();
+        let mut read = if buffers.is_empty() {
+            Vec::new()
+        } else {
+            super::kernel::read_mapped(&ctx, &buffers)?
+        }
+        .into_iter();
         for &k in &pending {
-            let d = &self.downloads[k];
-            d.buffer
-                .slice(0..(4 * d.words) as u64)
-                .map_async(wgpu::MapMode::Read, |_| {});
-        }
-        if !pending.is_empty() {
-            ctx.device
-                .poll(wgpu::PollType::wait_indefinitely())
-                .map_err(|e| GpuError::Readback(e.to_string()))?;
-            let bytes = pending.iter().map(|&k| 4 * self.downloads[k].words as u64);
-            ctx.count_readback(bytes.sum());
-        }
-        for d in &mut self.downloads {
-            if d.done {
-                continue;
-            }
+            let d = &mut self.downloads[k];
             d.done = true;
-            if d.words == 0 {
-                d.data = Some(Vec::new());
-                continue;
-            }
-            let slice = d.buffer.slice(0..(4 * d.words) as u64);
-            let view = slice
-                .get_mapped_range()
-                .map_err(|e| GpuError::Readback(format!("{e:?}")))?;
-            d.data = Some(bytemuck::cast_slice(&view).to_vec());
-            drop(view);
-            d.buffer.unmap();
+            d.data = Some(if d.words == 0 {
+                Vec::new()
+            } else {
+                read.next()
+                    .ok_or(GpuError::Internal("a batch download was not read"))?
+            });
         }
         Ok(())
     }

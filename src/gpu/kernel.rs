@@ -289,29 +289,50 @@ impl ReadbackBuffer {
 
     /// Maps, waits once and copies `out.len()` words out. Call after the copy was submitted.
     pub fn read_u32(&self, ctx: &GpuContext, out: &mut [u32]) -> Result<(), GpuError> {
-        let bytes = (out.len() * 4) as u64;
-        if bytes == 0 {
+        if out.is_empty() {
             return Ok(());
         }
-        let slice = self.buffer.slice(0..bytes);
+        let mut read = read_mapped(ctx, &[(&self.buffer, out.len())])?;
+        out.copy_from_slice(&read.swap_remove(0));
+        Ok(())
+    }
+}
+
+/// Maps the first `words` words of each readback buffer, waits once (one counted readback of
+/// all their bytes), copies them out and unmaps: the one wait of a round trip. Call after the
+/// copies into them were submitted.
+pub(super) fn read_mapped(
+    ctx: &GpuContext,
+    buffers: &[(&wgpu::Buffer, usize)],
+) -> Result<Vec<Vec<u32>>, GpuError> {
+    let mut mapped = Vec::with_capacity(buffers.len());
+    for &(buffer, words) in buffers {
         let (tx, rx) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        ctx.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| GpuError::Readback(e.to_string()))?;
-        ctx.count_readback(bytes);
+        buffer
+            .slice(0..(4 * words) as u64)
+            .map_async(wgpu::MapMode::Read, move |r| {
+                let _ = tx.send(r);
+            });
+        mapped.push(rx);
+    }
+    ctx.device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map_err(|e| GpuError::Readback(e.to_string()))?;
+    ctx.count_readback(buffers.iter().map(|&(_, w)| 4 * w as u64).sum());
+    let mut out = Vec::with_capacity(buffers.len());
+    for (&(buffer, words), rx) in buffers.iter().zip(mapped) {
         rx.recv()
             .map_err(|e| GpuError::Readback(e.to_string()))?
             .map_err(|e| GpuError::Readback(e.to_string()))?;
-        {
+        let slice = buffer.slice(0..(4 * words) as u64);
+        let data = {
             let view = slice
                 .get_mapped_range()
                 .map_err(|e| GpuError::Readback(format!("{e:?}")))?;
-            out.copy_from_slice(bytemuck::cast_slice(&view));
-        }
-        self.buffer.unmap();
-        Ok(())
+            bytemuck::cast_slice(&view).to_vec()
+        };
+        buffer.unmap();
+        out.push(data);
     }
+    Ok(out)
 }
