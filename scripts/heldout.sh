@@ -2,8 +2,10 @@
 # Accuracy on the synthetic sets, offline and online, with any extra `homview track` arguments:
 #   scripts/heldout.sh SET LABEL [track args...]     (SET: dev or heldout)
 # dev (seeds 21, 22) is for choosing settings; heldout (seeds 1001, 1002) is only reported.
-# Each set: the six camera presets x two seeds x three scenes — standard, --hard-detector
-# (occl), --traffic --hard-detector (traffic) — 90 frames at 960x540, made once under
+# Each set: the six camera presets x two seeds x four scenes — standard, --hard-detector
+# (occl), --traffic --hard-detector (traffic), --traffic --buildings --hard-detector (city:
+# parallax, objects hidden behind buildings, stop-and-go queues, crossing groups) — 90 frames
+# at 960x540, made once under
 # $HOMVIEW_SETS (default /tmp/homview-sets). Prints one line per scene and mode: combined
 # HOTA IDF1 MOTA IDSW (TrackEval's rules over the 12 sequences).
 set -euo pipefail
@@ -18,11 +20,14 @@ case $set_name in
 esac
 bin=${HOMVIEW_BIN:-target/release/homview}
 root=${HOMVIEW_SETS:-/tmp/homview-sets}/$set_name
-for scene in std occl traffic; do
+scenes=${HOMVIEW_SCENES:-std occl traffic city}
+for scene in $scenes; do
   case $scene in
     std) flags=() ;;
     occl) flags=(--hard-detector) ;;
     traffic) flags=(--traffic --hard-detector) ;;
+    city) flags=(--traffic --buildings --hard-detector) ;;
+    *) echo "unknown scene $scene" >&2; exit 2 ;;
   esac
   mkdir -p "$root/$scene"
   for p in hover turn climb pan orbit jerky; do
@@ -34,7 +39,7 @@ for scene in std occl traffic; do
 done
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
-for scene in std occl traffic; do
+for scene in $scenes; do
   for mode in offline online; do
     m=(); [ $mode = online ] && m=(--online)
     $bin --backend cpu track "$root/$scene"/* --out-dir "$out/$scene-$mode" --force "${m[@]}" "$@" >/dev/null 2>&1

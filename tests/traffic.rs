@@ -1,6 +1,7 @@
 //! The traffic scene of `homview synth --traffic`: what it promises (stop and go, overtaking,
 //! realistic speeds, pedestrian groups, trees that hide objects) checked on the simulation.
 
+use homview::synth::buildings::Building;
 use homview::synth::camera::{Camera, Pose};
 use homview::synth::objects::{step, Motion, Object, PEDESTRIAN};
 use homview::synth::render::{render, Canopy};
@@ -116,7 +117,7 @@ fn a_tree_crown_hides_the_car_under_it() {
             o
         })
         .collect::<Vec<_>>();
-    let open = render(&camera, &pose, &texture, &car, &[], 1);
+    let open = render(&camera, &pose, &texture, &car, (&[], &[]), 1);
     let v_open = open.visible.first().map_or(0.0, |v| v.visibility);
     assert!(v_open > 0.9, "visible without the tree: {v_open}");
     let tree = Canopy {
@@ -125,9 +126,60 @@ fn a_tree_crown_hides_the_car_under_it() {
         radius: 4.0,
         height: 7.0,
     };
-    let hidden = render(&camera, &pose, &texture, &car, &[tree], 1);
+    let hidden = render(&camera, &pose, &texture, &car, (&[tree], &[]), 1);
     let v_hidden = hidden.visible.first().map_or(0.0, |v| v.visibility);
     assert!(v_hidden < 0.1, "under the crown: {v_hidden}");
     // The crown is drawn: the frame changed where the car was.
     assert_ne!(open.rgb, hidden.rgb);
+}
+
+#[test]
+fn a_building_hides_the_car_behind_it_and_not_the_car_in_front() {
+    // An oblique camera south of a building, looking north: a car just north of the building
+    // is behind its wall; a car just south of it is in front.
+    let camera = Camera::with_hfov(480, 320, 60.0);
+    let pose = Pose {
+        position: Vector3::new(0.0, -40.0, 30.0),
+        yaw: std::f64::consts::FRAC_PI_2,
+        tilt: 0.9,
+        roll: 0.0,
+    };
+    let texture = GroundTexture::new(1, ROADS);
+    let building = Building {
+        x0: -6.0,
+        x1: 6.0,
+        y0: -4.0,
+        y1: 4.0,
+        height: 15.0,
+    };
+    let car_at = |y: f64| {
+        spawn_traffic(5, &ROADS, [-30.0, 30.0, -30.0, 30.0], 10)
+            .into_iter()
+            .find(|o| o.class != PEDESTRIAN)
+            .map(|mut o| {
+                o.x = 0.0;
+                o.y = y;
+                o.heading = 0.0;
+                o
+            })
+            .unwrap()
+    };
+    let cars = [car_at(-8.0), car_at(7.0)];
+    let seen = |bs: &[Building]| {
+        let f = render(&camera, &pose, &texture, &cars, (&[], bs), 1);
+        let mut v = [0.0f32; 2];
+        for s in &f.visible {
+            v[s.object] = s.visibility;
+        }
+        (v, f.rgb)
+    };
+    let (open, rgb_open) = seen(&[]);
+    assert!(
+        open[0] > 0.9 && open[1] > 0.9,
+        "without the building: {open:?}"
+    );
+    let (with, rgb_with) = seen(&[building]);
+    assert!(with[0] > 0.9, "in front of the wall: {:?}", with);
+    assert!(with[1] < 0.1, "behind the wall: {:?}", with);
+    assert_ne!(rgb_open, rgb_with);
 }

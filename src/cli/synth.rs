@@ -40,6 +40,10 @@ pub struct Args {
     /// detected every frame (the sequence is named <preset>-s<seed>-crowd).
     #[arg(long, requires = "density", conflicts_with = "traffic")]
     crowd: bool,
+    /// Buildings on the blocks between the roads, 6 to 20 m tall: parallax, and objects
+    /// hidden behind them (the sequence is named <preset>-s<seed>-bldg...).
+    #[arg(long, conflicts_with = "crowd")]
+    buildings: bool,
     /// Objects per frame to aim for (default: a seeded draw between 45 and 100).
     #[arg(long)]
     density: Option<f64>,
@@ -53,6 +57,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     cfg.hard_detector = a.hard_detector;
     cfg.traffic = a.traffic;
     cfg.crowd = a.crowd;
+    cfg.buildings = a.buildings;
     let bar = super::progress_bar(cfg.frames, format!("synth {}", cfg.name()));
     let s = synth::generate_with_progress(&cfg, &a.out, &|done, _| bar.set_position(done as u64))
         .with_context(|| format!("writing {}", a.out.join(cfg.name()).display()))?;

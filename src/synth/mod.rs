@@ -7,6 +7,7 @@
 //! false positives. Everything is deterministic for a seed. This module knows nothing of the
 //! tracker.
 
+pub mod buildings;
 pub mod camera;
 pub mod detector;
 pub mod flight;

@@ -1,9 +1,11 @@
-//! Renders one frame: the textured ground through the inverse ground homography, then the
-//! objects far to near (painter's algorithm) into colour and an object-id buffer, from which each
-//! object's visibility is counted.
+//! Renders one frame: the textured ground through the inverse ground homography, the
+//! buildings' visible faces, then the objects far to near (painter's algorithm; a pixel of an
+//! object behind a building's face stays the building's) into colour and an object-id buffer,
+//! from which each object's visibility is counted; tree crowns last.
 
 use nalgebra::Vector3;
 
+use super::buildings::{Building, Rays};
 use super::camera::{Camera, Pose};
 use super::objects::{Object, PEDESTRIAN};
 use super::texture::GroundTexture;
@@ -133,13 +135,14 @@ pub struct Canopy {
     pub height: f64,
 }
 
-/// Renders one frame of `objects` seen from `pose`, tree crowns `canopies` over them.
+/// Renders one frame of `objects` seen from `pose`, among `buildings`, tree crowns
+/// `canopies` over them.
 pub fn render(
     camera: &Camera,
     pose: &Pose,
     texture: &GroundTexture,
     objects: &[Object],
-    canopies: &[Canopy],
+    (canopies, buildings): (&[Canopy], &[Building]),
     noise_seed: u64,
 ) -> Frame {
     let (w, h) = (camera.width as usize, camera.height as usize);
@@ -159,6 +162,9 @@ pub fn render(
             rgb[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&c);
         }
     }
+    // Which building's face each pixel shows (index + 1; 0: none).
+    let faces = draw_buildings(camera, pose, texture, buildings, &mut rgb);
+    let rays = Rays::new(camera, pose);
     // Objects far to near.
     let r = Camera::rotation(pose);
     let mut order: Vec<(f64, usize)> = objects
@@ -172,8 +178,15 @@ pub fn render(
     order.sort_by(|a, b| b.0.total_cmp(&a.0));
     let mut ids = vec![0u32; w * h];
     let mut candidates: Vec<(usize, i32, BoxLTWH, f64)> = Vec::new();
-    for &(_, i) in &order {
+    for &(depth, i) in &order {
         let o = &objects[i];
+        // A pixel showing a building's face nearer than the object keeps the building.
+        let hidden = |x: usize, y: usize| match faces.get(y * w + x).copied().unwrap_or(0) {
+            0 => false,
+            b => rays
+                .entry(&buildings[b as usize - 1], x as f64, y as f64)
+                .is_some_and(|t| t < depth),
+        };
         let mut pts = [(0.0, 0.0); 8];
         let mut ok = true;
         for (k, c) in o.corners().iter().enumerate() {
@@ -199,6 +212,9 @@ pub fn render(
         let id = i as u32 + 1;
         let side = shade(o.colour, 0.62);
         fill_convex(&hull, w, h, |x, y| {
+            if hidden(x, y) {
+                return;
+            }
             ids[y * w + x] = id;
             rgb[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&side);
         });
@@ -209,6 +225,9 @@ pub fn render(
             o.colour
         };
         fill_convex(&top, w, h, |x, y| {
+            if hidden(x, y) {
+                return;
+            }
             rgb[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&roof);
         });
         if o.class != PEDESTRIAN {
@@ -225,6 +244,9 @@ pub fn render(
             ];
             let glass = shade(o.colour, 0.25);
             fill_convex(&convex_hull(&band), w, h, |x, y| {
+                if hidden(x, y) {
+                    return;
+                }
                 rgb[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&glass);
             });
         }
@@ -293,6 +315,95 @@ pub fn render(
         rgb: bytes,
         visible,
     }
+}
+
+/// Draws the faces of `buildings` that face the camera, far buildings first: roofs textured
+/// (a photograph tile, fixed to the roof so its features move with the roof's parallax), walls
+/// a shaded concrete grey. Returns, per pixel, the index + 1 of the building shown (0: none).
+fn draw_buildings(
+    camera: &Camera,
+    pose: &Pose,
+    texture: &GroundTexture,
+    buildings: &[Building],
+    rgb: &mut [f32],
+) -> Vec<u16> {
+    let (w, h) = (camera.width as usize, camera.height as usize);
+    let mut faces = vec![0u16; if buildings.is_empty() { 0 } else { w * h }];
+    let c = pose.position;
+    let mut order: Vec<(f64, usize)> = buildings
+        .iter()
+        .enumerate()
+        .map(|(i, b)| {
+            let (x, y) = ((b.x0 + b.x1) / 2.0 - c.x, (b.y0 + b.y1) / 2.0 - c.y);
+            (x * x + y * y, i)
+        })
+        .collect();
+    order.sort_by(|a, b| b.0.total_cmp(&a.0));
+    for &(_, i) in &order {
+        let b = &buildings[i];
+        let corners = b.corners();
+        let pts: Option<Vec<(f64, f64)>> =
+            corners.iter().map(|p| camera.project(pose, p)).collect();
+        let Some(pts) = pts else {
+            continue;
+        };
+        let (minx, maxx, miny, maxy) = pts.iter().fold(
+            (
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+            ),
+            |a, p| (a.0.min(p.0), a.1.max(p.0), a.2.min(p.1), a.3.max(p.1)),
+        );
+        if maxx < 0.0 || maxy < 0.0 || minx > w as f64 || miny > h as f64 {
+            continue;
+        }
+        let id = i as u16 + 1;
+        // Walls facing the camera: (corner indices, faces it, shade).
+        let walls = [
+            ([0, 1, 5, 4], c.y < b.y0, 0.78),
+            ([1, 2, 6, 5], c.x > b.x1, 0.66),
+            ([2, 3, 7, 6], c.y > b.y1, 0.84),
+            ([3, 0, 4, 7], c.x < b.x0, 0.58),
+        ];
+        for (k, facing, tone) in walls {
+            if !facing {
+                continue;
+            }
+            let quad: Vec<(f64, f64)> = k.iter().map(|&j| pts[j]).collect();
+            let wall = [168.0 * tone, 162.0 * tone, 152.0 * tone];
+            fill_convex(&convex_hull(&quad), w, h, |x, y| {
+                faces[y * w + x] = id;
+                rgb[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&wall);
+            });
+        }
+        if c.z <= b.height {
+            continue;
+        }
+        // The roof plane z = height seen from the pose lowered by the height is a ground plane.
+        let mut lowered = *pose;
+        lowered.position.z -= b.height;
+        let Some(roof_inv) = camera.ground_to_image(&lowered).inverse() else {
+            continue;
+        };
+        let det = roof_inv.0.determinant().abs();
+        let roof: Vec<(f64, f64)> = pts[4..8].to_vec();
+        fill_convex(&convex_hull(&roof), w, h, |x, y| {
+            let p = roof_inv.0 * Vector3::new(x as f64, y as f64, 1.0);
+            let footprint = (det / p.z.abs().powi(3)).sqrt();
+            // Another part of the photographs than the ground under it, and greyer.
+            let t = texture.photo(p.x / p.z + 7_013.0, p.y / p.z - 5_011.0, footprint);
+            let g = (t[0] + t[1] + t[2]) / 3.0;
+            faces[y * w + x] = id;
+            rgb[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&[
+                0.5 * t[0] + 0.4 * g,
+                0.5 * t[1] + 0.4 * g,
+                0.5 * t[2] + 0.4 * g,
+            ]);
+        });
+    }
+    faces
 }
 
 /// Camera-side degradations of a rendered frame: exposure gain and motion blur along the

@@ -140,8 +140,9 @@ impl GroundTexture {
         }
     }
 
-    /// Colour of the ground at (X, Y) metres, for a pixel whose footprint is `footprint_m`.
-    pub fn sample(&self, x: f64, y: f64, footprint_m: f64) -> [f32; 3] {
+    /// Colour of the photographs alone (no roads) at (X, Y) metres, for a pixel whose
+    /// footprint is `footprint_m`.
+    pub fn photo(&self, x: f64, y: f64, footprint_m: f64) -> [f32; 3] {
         let level_f = (footprint_m / TEXEL_M).max(1.0).log2();
         let level = (level_f.round() as usize).min(5);
         let scale = (1usize << level) as f64;
@@ -159,7 +160,12 @@ impl GroundTexture {
         if h & 4 != 0 {
             v = base.height as f64 - v;
         }
-        let mut c = mip.sample(u / scale, v / scale);
+        mip.sample(u / scale, v / scale)
+    }
+
+    /// Colour of the ground at (X, Y) metres, for a pixel whose footprint is `footprint_m`.
+    pub fn sample(&self, x: f64, y: f64, footprint_m: f64) -> [f32; 3] {
+        let mut c = self.photo(x, y, footprint_m);
         // Roads: darkened photograph (so asphalt keeps texture) with painted markings.
         let (dx, kx) = self.roads.nearest_x(x);
         let (dy, ky) = self.roads.nearest_y(y);

@@ -9,6 +9,7 @@ use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use super::buildings::{place_buildings, Building};
 use super::camera::{Camera, Pose};
 use super::detector::{detect, Truth};
 use super::flight::{poses, Preset};
@@ -60,6 +61,9 @@ pub struct SynthConfig {
     /// false alarms — a parking lot or a crowd seen from a drone. The name gets a `-crowd`
     /// suffix.
     pub crowd: bool,
+    /// Buildings on the blocks between the roads (6 to 20 m tall): their roofs and walls move
+    /// with parallax, and they hide what passes behind them. The name gets a `-bldg` suffix.
+    pub buildings: bool,
 }
 
 /// Marks a sequence folder as made by `homview synth` (only such folders are replaced).
@@ -83,6 +87,7 @@ impl SynthConfig {
             hard_detector: false,
             crowd: false,
             traffic: false,
+            buildings: false,
         }
     }
 
@@ -92,8 +97,9 @@ impl SynthConfig {
         let occl = if self.hard_detector { "-occl" } else { "" };
         let traffic = if self.traffic { "-traffic" } else { "" };
         let crowd = if self.crowd { "-crowd" } else { "" };
+        let bldg = if self.buildings { "-bldg" } else { "" };
         format!(
-            "{}-s{}{traffic}{crowd}{suffix}{occl}",
+            "{}-s{}{traffic}{crowd}{bldg}{suffix}{occl}",
             self.preset.name(),
             self.seed
         )
@@ -288,6 +294,15 @@ fn generate_into(
     } else {
         Vec::new()
     };
+    // Buildings, from their own seeded draws; nothing starts inside one.
+    let buildings: Vec<Building> = if cfg.buildings {
+        place_buildings(cfg.seed, &roads, region)
+    } else {
+        Vec::new()
+    };
+    if !buildings.is_empty() {
+        objects.retain(|o| !buildings.iter().any(|b| b.covers(o.x, o.y, 1.5)));
+    }
     // Drawn only for the traffic scene, so the default scene's draws stay as they were.
     let light_phase = if cfg.traffic {
         rng.random_range(0.0..18.0)
@@ -321,14 +336,15 @@ fn generate_into(
         for _ in 0..workers {
             let job_rx = job_rx.clone();
             let res_tx = res_tx.clone();
-            let (camera, poses, texture, canopies) = (&camera, &poses, &texture, &canopies);
+            let (camera, poses, texture) = (&camera, &poses, &texture);
+            let scenery = (canopies.as_slice(), buildings.as_slice());
             s.spawn(move || loop {
                 let job = job_rx.lock().expect("job queue").recv();
                 let Ok((index, objs, original)) = job else {
                     return;
                 };
                 let noise_seed = cfg.seed ^ ((index as u64) << 20) ^ 0x5eed;
-                let mut frame = render(camera, &poses[index], texture, &objs, canopies, noise_seed);
+                let mut frame = render(camera, &poses[index], texture, &objs, scenery, noise_seed);
                 let mut quality = cfg.jpeg_quality;
                 if cfg.degrade {
                     // Exposure drifts and jumps; blur follows the image motion of the centre.
