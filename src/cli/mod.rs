@@ -8,6 +8,7 @@ pub mod eval;
 pub mod fhe;
 pub mod homography;
 pub mod info;
+pub mod live;
 pub mod render;
 pub mod shard;
 pub mod synth;

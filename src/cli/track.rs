@@ -20,11 +20,27 @@ pub struct Args {
     /// Video files (.mp4, .mkv, .avi, .mov, .webm, ..., read with ffmpeg; detections with
     /// --det), sequence folders or dataset roots (a MOTChallenge split, a VisDrone-MOT split with
     /// sequences/<seq>/, a UAVDT root with <seq>/ folders); every sequence inside is tracked.
+    /// Or live sources, tracked as they arrive, all at once: rtsp://, udp://, tcp://,
+    /// http(s)://, srt:// URLs, a V4L2 device (/dev/video0), or - (a stream on standard input);
+    /// stream k's results go to OUT_DIR/stream<k>.txt, flushed frame by frame.
     #[arg(required = true)]
     seq_dirs: Vec<PathBuf>,
-    /// Where <seq>.txt results are written.
+    /// Where <seq>.txt results are written (live sources: - writes one stream's rows to
+    /// standard output).
     #[arg(long)]
     out_dir: PathBuf,
+    /// Live sources: how each frame's rows are written (mot lines, or jsonl: one JSON object
+    /// per frame with its tracks).
+    #[arg(long, value_enum, default_value_t = super::live::OutFormat::Mot)]
+    out_format: super::live::OutFormat,
+    /// Live sources: after a source drops, keep reopening it for this many seconds without a
+    /// frame (tracks coast meanwhile), then end the stream cleanly.
+    #[arg(long, default_value_t = 5.0, value_name = "SECONDS")]
+    reconnect: f64,
+    /// Live sources: when more than N frames wait to be tracked, drop the oldest (counted on
+    /// stderr and in the profile). Default: never drop.
+    #[arg(long, value_name = "N")]
+    max_lag: Option<usize>,
     /// Detections: a file (one sequence) or a folder with <seq>.txt, <seq>.json or <seq>/
     /// (YOLO) per sequence. Default: each sequence's det/det.txt.
     #[arg(long)]
@@ -98,6 +114,52 @@ pub struct Args {
     /// submissions, readbacks, bytes uploaded and read back).
     #[arg(long)]
     profile: Option<PathBuf>,
+}
+
+/// Live sources: every input must be one; tracked online whatever the flags say.
+fn run_live(
+    choice: &ComputeChoice,
+    a: &Args,
+    config: &homview::Config,
+) -> anyhow::Result<ExitCode> {
+    if let Some(p) = a
+        .seq_dirs
+        .iter()
+        .find(|p| !p.to_str().is_some_and(homview::io::live::is_live))
+    {
+        bail!(
+            "{}: live sources and files cannot be tracked in one run (track the files separately)",
+            p.display()
+        );
+    }
+    if !a.online {
+        eprintln!("homview: live sources have no end: tracking online, as with --online");
+    }
+    let compute = choice.open()?;
+    let opts = TrackOptions {
+        tracker: config.track.clone(),
+        fhe: config.fhe_config(),
+        use_fhe: !a.no_fhe,
+        embeddings: None,
+        link: config.link.clone(),
+        latency: a.latency,
+    };
+    let live = super::live::LiveArgs {
+        inputs: a
+            .seq_dirs
+            .iter()
+            .map(|p| p.to_string_lossy().into_owned())
+            .collect(),
+        out_dir: a.out_dir.clone(),
+        det: a.det.clone(),
+        format: a.out_format,
+        reconnect: a.reconnect,
+        max_lag: a.max_lag,
+        latency: a.latency,
+        force: a.force,
+        profile: a.profile.clone(),
+    };
+    super::live::run(&compute, &opts, &live)
 }
 
 /// "1 sequence", "3 sequences".
@@ -380,6 +442,17 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
     }
     if a.no_vcil {
         config.track.vcil = false;
+    }
+    let live: Vec<&PathBuf> = a
+        .seq_dirs
+        .iter()
+        .filter(|p| p.to_str().is_some_and(homview::io::live::is_live))
+        .collect();
+    if !live.is_empty() {
+        return run_live(choice, &a, &config);
+    }
+    if a.out_format != super::live::OutFormat::Mot || a.max_lag.is_some() {
+        bail!("--out-format jsonl and --max-lag are for live sources (URLs, /dev/video*, -)");
     }
     // Every sequence of every root, sorted within each root; then this machine's shard.
     let mut dirs = Vec::new();

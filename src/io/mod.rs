@@ -5,6 +5,7 @@ pub mod dataset;
 pub mod detections;
 mod error;
 pub mod frames;
+pub mod live;
 pub mod mot;
 pub mod sequence;
 pub mod uavdt;

@@ -89,6 +89,13 @@ pub struct TrackerConfig {
     /// Centre the re-identification radius where the track's motion predicts it (up to
     /// `velocity_horizon` frames) instead of where it was last seen.
     pub reid_at_prediction: bool,
+    /// Re-appearance, motion: a lost track is matched only to a detection within this squared
+    /// Mahalanobis distance of its motion prediction (4 degrees of freedom; the prediction's
+    /// uncertainty, and so the gate, grows with the frames it was lost); 0 turns it off.
+    pub reappear_gate: f32,
+    /// Re-appearance, appearance: a lost track with views is matched only to a detection whose
+    /// appearance similarity to them is at least this; 0 turns it off.
+    pub reappear_appearance: f32,
     /// VCIL view slots per track.
     pub slots: usize,
     /// Temperature of the softmax attention over a track's view slots.
@@ -168,6 +175,14 @@ impl Default for TrackerConfig {
             appearance_gate: 0.05,
             reid_radius: 1.0,
             reid_growth: 0.05,
+            // The 99.9% point of chi-square with 4 degrees of freedom. Dev (seeds 21-22), HOTA
+            // off -> on, online: occl 58.77 -> 58.96, traffic 57.33 -> 58.48, city 58.55 ->
+            // 59.35 ("taken after a gap" switches 540 -> 466 on traffic); offline: 62.56 ->
+            // 62.77, 59.19 -> 60.72, 60.52 -> 61.39. 9.49 and 40 were each worse on two scenes.
+            reappear_gate: 18.47,
+            // 0.5: within 0.05 HOTA of off on every dev scene online (a take-over is rarely of
+            // a different-looking object here); off.
+            reappear_appearance: 0.0,
             reid_at_prediction: false,
             slots: 4,
             slot_temperature: 0.1,

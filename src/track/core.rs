@@ -263,6 +263,9 @@ impl TrackerCore {
                 Sim::Sparse(self.scene().fuse_sparse(pairs, &input, app))
             }
         };
+        let mut fused = fused;
+        self.scene()
+            .reappearance(&mut fused, &input, input.appearance);
         let hmf_ms = t_hmf.elapsed().as_secs_f64() * 1e3;
         let mut assign_ms = 0.0;
 

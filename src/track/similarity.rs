@@ -319,6 +319,61 @@ impl Scene<'_> {
             .collect())
     }
 
+    /// The re-appearance check on `sim` (rows: every track; columns: `input.all`): a lost
+    /// track's pair is set to 0 beyond `reappear_gate` of its motion prediction (whose
+    /// uncertainty grows with the frames lost) or below `reappear_appearance` of its views, so
+    /// a neighbour's detection does not take it over. Other tracks' pairs are left as they are.
+    pub fn reappearance(&self, sim: &mut Sim, input: &FrameInput<'_>, app: Option<&[Vec<f32>]>) {
+        let cfg = self.cfg;
+        if cfg.reappear_gate <= 0.0 && cfg.reappear_appearance <= 0.0 {
+            return;
+        }
+        let slot_cfg = cfg.slot_config();
+        let t = input.t;
+        for (r, tr) in self.tracks.iter().enumerate() {
+            if tr.state != TrackState::Lost {
+                continue;
+            }
+            let prior = if cfg.kalman && cfg.reappear_gate > 0.0 {
+                tr.motion_prior(t, &self.between(tr.frame, t))
+            } else {
+                None
+            };
+            let keep = |c: usize| -> bool {
+                let (di, b) = input.all[c];
+                if let Some(p) = &prior {
+                    let d2 = p.distance2(&border_extended(&b, &p.ltrb(), self.frame_size));
+                    if d2 > cfg.reappear_gate {
+                        return false;
+                    }
+                }
+                if cfg.reappear_appearance > 0.0 {
+                    let d = app.and_then(|a| a.get(di)).filter(|d| !d.is_empty());
+                    if let Some(s) = d.and_then(|d| tr.slots.similarity(d, &slot_cfg)) {
+                        return s >= cfg.reappear_appearance;
+                    }
+                }
+                true
+            };
+            match sim {
+                Sim::Dense(m, width) => {
+                    for c in 0..*width {
+                        if m[r * *width + c] > 0.0 && !keep(c) {
+                            m[r * *width + c] = 0.0;
+                        }
+                    }
+                }
+                Sim::Sparse(pairs) => {
+                    for e in pairs[r].iter_mut() {
+                        if e.1 > 0.0 && !keep(e.0) {
+                            e.1 = 0.0;
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     /// [`Self::fuse_dense`] on the candidate pairs.
     pub fn fuse_sparse(
         &self,

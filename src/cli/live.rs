@@ -1,0 +1,464 @@
+//! `homview track URL...`: live sources (see [`homview::io::live`]) tracked as frames arrive,
+//! each stream on its own thread with its own [`homview::track::Tracker`] on one shared
+//! engine. Each frame's rows are written and flushed as the frame completes, into
+//! `OUT_DIR/stream<k>.txt.live` (or `.jsonl.live`), renamed to `stream<k>.txt` when the stream
+//! ends or the run is stopped by SIGINT / SIGTERM (exit 130 / 143); `--out-dir -` writes one
+//! stream to standard output.
+
+use std::collections::VecDeque;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicI32, AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context};
+use homview::detection::{Detection, TrackRow};
+use homview::gpu::Compute;
+use homview::io::live::{LiveOptions, LiveSource};
+use homview::track::{TrackOptions, Tracker};
+
+/// How each frame's rows are written.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum OutFormat {
+    /// MOTChallenge lines, `frame,id,left,top,width,height,score,-1,-1,-1`.
+    Mot,
+    /// One JSON object per frame: `{"frame","time","tracks":[{"id","bbox","score","class"}]}`.
+    Jsonl,
+}
+
+/// What the live path needs of `homview track`'s arguments.
+pub struct LiveArgs {
+    /// The sources.
+    pub inputs: Vec<String>,
+    /// Output folder, or `-` for standard output.
+    pub out_dir: PathBuf,
+    /// Detections: a file (one stream) or a folder with `stream<k>.txt`.
+    pub det: Option<PathBuf>,
+    /// How rows are written.
+    pub format: OutFormat,
+    /// Seconds to keep reopening a dropped source.
+    pub reconnect: f64,
+    /// Frames that may wait; the oldest beyond are dropped.
+    pub max_lag: Option<usize>,
+    /// Frames of late decision (`--latency`).
+    pub latency: usize,
+    /// Replace results that exist.
+    pub force: bool,
+    /// Where the profile JSON goes.
+    pub profile: Option<PathBuf>,
+}
+
+/// The signal that stopped the run (0: none).
+static SIGNAL: AtomicI32 = AtomicI32::new(0);
+
+#[cfg(unix)]
+extern "C" fn on_signal(sig: libc::c_int) {
+    SIGNAL.store(sig, Ordering::SeqCst);
+}
+
+/// SIGINT and SIGTERM set [`SIGNAL`] instead of killing the process, so the current frame is
+/// finished and every file closed complete.
+fn catch_signals() {
+    #[cfg(unix)]
+    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+    unsafe {
+        libc::signal(libc::SIGINT, on_signal as *const () as libc::sighandler_t);
+        libc::signal(libc::SIGTERM, on_signal as *const () as libc::sighandler_t);
+    }
+}
+
+/// Latencies in 1 ms bins up to 60 s (memory flat however long the stream).
+struct LatencyHistogram {
+    bins: Vec<u64>,
+    count: u64,
+    max_ms: f64,
+}
+
+impl LatencyHistogram {
+    fn new() -> Self {
+        Self {
+            bins: vec![0; 60_001],
+            count: 0,
+            max_ms: 0.0,
+        }
+    }
+    fn add(&mut self, d: Duration) {
+        let ms = d.as_secs_f64() * 1e3;
+        let last = self.bins.len() - 1;
+        self.bins[(ms as usize).min(last)] += 1;
+        self.count += 1;
+        self.max_ms = self.max_ms.max(ms);
+    }
+    /// The `q` quantile, ms (the upper edge of its bin).
+    fn quantile(&self, q: f64) -> f64 {
+        let want = ((self.count as f64) * q).ceil().max(1.0) as u64;
+        let mut seen = 0;
+        for (ms, &n) in self.bins.iter().enumerate() {
+            seen += n;
+            if seen >= want {
+                return (ms + 1) as f64;
+            }
+        }
+        0.0
+    }
+}
+
+/// What one stream did, for the summary line and the profile.
+struct StreamReport {
+    name: String,
+    input: String,
+    arrived: u64,
+    tracked: u64,
+    dropped: u64,
+    reconnects: u64,
+    seconds: f64,
+    latency: LatencyHistogram,
+    error: Option<String>,
+}
+
+/// Where one stream's rows go: a `.live` file renamed into place at the end, or stdout.
+enum Sink {
+    File {
+        w: std::io::BufWriter<std::fs::File>,
+        live: PathBuf,
+        done: PathBuf,
+    },
+    Stdout(std::io::Stdout),
+}
+
+impl Sink {
+    fn open(out_dir: &Path, name: &str, format: OutFormat, force: bool) -> anyhow::Result<Self> {
+        if out_dir == Path::new("-") {
+            return Ok(Sink::Stdout(std::io::stdout()));
+        }
+        let ext = match format {
+            OutFormat::Mot => "txt",
+            OutFormat::Jsonl => "jsonl",
+        };
+        let done = out_dir.join(format!("{name}.{ext}"));
+        if done.exists() && !force {
+            bail!(
+                "{} exists (pass --force to replace results files)",
+                done.display()
+            );
+        }
+        let live = out_dir.join(format!("{name}.{ext}.live"));
+        let f = std::fs::File::create(&live)
+            .with_context(|| format!("{}: cannot create it", live.display()))?;
+        Ok(Sink::File {
+            w: std::io::BufWriter::new(f),
+            live,
+            done,
+        })
+    }
+
+    fn write_frame(&mut self, text: &str) -> std::io::Result<()> {
+        match self {
+            Sink::File { w, .. } => {
+                w.write_all(text.as_bytes())?;
+                w.flush()
+            }
+            Sink::Stdout(s) => {
+                let mut l = s.lock();
+                l.write_all(text.as_bytes())?;
+                l.flush()
+            }
+        }
+    }
+
+    /// Closes the file complete: flushed, synced and renamed to its final name.
+    fn finish(self) -> anyhow::Result<()> {
+        if let Sink::File { w, live, done } = self {
+            let f = w
+                .into_inner()
+                .map_err(|e| anyhow::anyhow!("{}: {}", live.display(), e.error()))?;
+            f.sync_all()
+                .with_context(|| format!("{}: cannot write it", live.display()))?;
+            std::fs::rename(&live, &done)
+                .with_context(|| format!("{}: cannot rename it", done.display()))?;
+        }
+        Ok(())
+    }
+}
+
+/// The rows of one frame in `format`.
+fn frame_text(format: OutFormat, frame: u32, time: f64, rows: &[TrackRow]) -> String {
+    match format {
+        OutFormat::Mot => homview::io::write::mot_results_text(rows),
+        OutFormat::Jsonl => {
+            let tracks: Vec<serde_json::Value> = rows
+                .iter()
+                .map(|r| {
+                    serde_json::json!({
+                        "id": r.id,
+                        "bbox": [r.bbox.left, r.bbox.top, r.bbox.width, r.bbox.height],
+                        "score": r.score,
+                        "class": r.class,
+                    })
+                })
+                .collect();
+            let v = serde_json::json!({"frame": frame, "time": time, "tracks": tracks});
+            format!("{v}\n")
+        }
+    }
+}
+
+/// Detections by frame number.
+struct DetIndex {
+    rows: Vec<Detection>,
+}
+
+impl DetIndex {
+    fn frame(&self, n: u32) -> &[Detection] {
+        let lo = self.rows.partition_point(|d| d.frame < n);
+        let hi = self.rows.partition_point(|d| d.frame <= n);
+        &self.rows[lo..hi]
+    }
+}
+
+/// Tracks every live input at once; see the module documentation.
+pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Result<ExitCode> {
+    let stdout = a.out_dir == Path::new("-");
+    if stdout && a.inputs.len() > 1 {
+        bail!("--out-dir - writes one stream to standard output; give a folder for several");
+    }
+    if !stdout {
+        std::fs::create_dir_all(&a.out_dir)
+            .with_context(|| format!("--out-dir {}: cannot create it", a.out_dir.display()))?;
+    }
+    let mut dets = Vec::new();
+    for k in 0..a.inputs.len() {
+        let name = format!("stream{}", k + 1);
+        let rows = match &a.det {
+            None => bail!("a live source has no det/det.txt: give its detections with --det"),
+            Some(d) if d.is_dir() => {
+                let f = d.join(format!("{name}.txt"));
+                homview::io::read_detections(&f, None)?
+            }
+            Some(f) if a.inputs.len() == 1 => homview::io::read_detections(f, None)?,
+            Some(f) => bail!(
+                "--det {}: with {} streams, give a folder with stream1.txt ... stream{}.txt",
+                f.display(),
+                a.inputs.len(),
+                a.inputs.len()
+            ),
+        };
+        dets.push(DetIndex { rows: rows.rows });
+    }
+    let mut sinks = Vec::new();
+    for k in 0..a.inputs.len() {
+        sinks.push(Sink::open(
+            &a.out_dir,
+            &format!("stream{}", k + 1),
+            a.format,
+            a.force,
+        )?);
+    }
+    let live_opts = LiveOptions {
+        reconnect: Duration::from_secs_f64(a.reconnect.max(0.0)),
+        max_lag: a.max_lag,
+    };
+    let mut sources = Vec::new();
+    for (k, input) in a.inputs.iter().enumerate() {
+        sources.push(LiveSource::open(input, live_opts)?);
+        if !stdout {
+            eprintln!("homview: stream{}: {input}", k + 1);
+        }
+    }
+    catch_signals();
+    let running = AtomicUsize::new(sources.len());
+    let reports = Mutex::new(Vec::new());
+    std::thread::scope(|s| {
+        for (k, ((source, sink), det)) in sources.iter().zip(sinks).zip(&dets).enumerate() {
+            let (running, reports) = (&running, &reports);
+            s.spawn(move || {
+                let r = track_stream(compute, opts, a, k, source, sink, det);
+                reports.lock().unwrap_or_else(|p| p.into_inner()).push(r);
+                running.fetch_sub(1, Ordering::SeqCst);
+            });
+        }
+        // Stops every source on a signal (the trackers finish the frame they are on).
+        s.spawn(|| {
+            while running.load(Ordering::SeqCst) > 0 {
+                if SIGNAL.load(Ordering::SeqCst) != 0 {
+                    for src in &sources {
+                        src.stop();
+                    }
+                    return;
+                }
+                std::thread::sleep(Duration::from_millis(20));
+            }
+        });
+    });
+    let mut reports = reports.into_inner().unwrap_or_else(|p| p.into_inner());
+    reports.sort_by(|x, y| x.name.cmp(&y.name));
+    let mut failed = false;
+    for r in &reports {
+        eprintln!(
+            "homview: {} ({}): {} frames arrived, {} tracked, {} dropped, {} reconnects, \
+             {:.1} s; latency p50 {:.0} ms, p99 {:.0} ms, max {:.0} ms{}",
+            r.name,
+            r.input,
+            r.arrived,
+            r.tracked,
+            r.dropped,
+            r.reconnects,
+            r.seconds,
+            r.latency.quantile(0.5),
+            r.latency.quantile(0.99),
+            r.latency.max_ms,
+            r.error
+                .as_ref()
+                .map(|e| format!("; error: {e}"))
+                .unwrap_or_default()
+        );
+        failed |= r.error.is_some();
+    }
+    if let Some(p) = &a.profile {
+        let streams: serde_json::Map<String, serde_json::Value> = reports
+            .iter()
+            .map(|r| {
+                (
+                    r.name.clone(),
+                    serde_json::json!({
+                        "input": r.input,
+                        "frames_arrived": r.arrived,
+                        "frames_tracked": r.tracked,
+                        "frames_dropped": r.dropped,
+                        "reconnects": r.reconnects,
+                        "seconds": r.seconds,
+                        "latency_ms": {
+                            "p50": r.latency.quantile(0.5),
+                            "p99": r.latency.quantile(0.99),
+                            "max": r.latency.max_ms,
+                        },
+                        "error": r.error,
+                    }),
+                )
+            })
+            .collect();
+        let v = serde_json::json!({ "live": streams });
+        homview::io::write_atomic(p, format!("{v:#}\n").as_bytes())?;
+        eprintln!("homview: profile -> {}", p.display());
+    }
+    Ok(match SIGNAL.load(Ordering::SeqCst) {
+        0 if failed => ExitCode::FAILURE,
+        0 => ExitCode::SUCCESS,
+        sig => ExitCode::from((128 + sig).clamp(0, 255) as u8),
+    })
+}
+
+/// One stream, from its first frame until it ends or is stopped.
+fn track_stream(
+    compute: &Compute,
+    opts: &TrackOptions,
+    a: &LiveArgs,
+    k: usize,
+    source: &LiveSource,
+    mut sink: Sink,
+    det: &DetIndex,
+) -> StreamReport {
+    let started = Instant::now();
+    let mut report = StreamReport {
+        name: format!("stream{}", k + 1),
+        input: source.name().to_string(),
+        arrived: 0,
+        tracked: 0,
+        dropped: 0,
+        reconnects: 0,
+        seconds: 0.0,
+        latency: LatencyHistogram::new(),
+        error: None,
+    };
+    let mut tracker: Option<Tracker<'_>> = None;
+    // Frame number and time of the steps a late decision can still give out.
+    let mut steps: VecDeque<(u32, f64)> = VecDeque::new();
+    let mut last_drop_note = (Instant::now(), 0u64);
+    let mut error = None;
+    while let Some(next) = source.next_frame() {
+        let lf = match next {
+            Ok(f) => f,
+            Err(e) => {
+                error = Some(e.to_string());
+                break;
+            }
+        };
+        let f = &lf.frame;
+        let tr = tracker.get_or_insert_with(|| {
+            Tracker::with_options(compute, opts, f.width as usize, f.height as usize)
+                .with_latency(a.latency)
+        });
+        if let Err(e) = tr.step(&f.rgba, det.frame(f.number)) {
+            error = Some(format!("frame {}: {e}", f.number));
+            break;
+        }
+        steps.push_back((f.number, lf.time));
+        while steps.len() > a.latency + 1 {
+            steps.pop_front();
+        }
+        let (number, time) = steps[steps.len().saturating_sub(a.latency + 1)];
+        let rows = renumber(tr.delayed(), number);
+        let ready = a.latency == 0 || steps.len() > a.latency;
+        if ready {
+            if let Err(e) = sink.write_frame(&frame_text(a.format, number, time, &rows)) {
+                error = Some(format!("writing results: {e}"));
+                break;
+            }
+        }
+        report.tracked += 1;
+        report.latency.add(lf.arrived.elapsed());
+        let dropped = source.counters().dropped.load(Ordering::Relaxed);
+        if dropped > last_drop_note.1 && last_drop_note.0.elapsed() >= Duration::from_secs(1) {
+            eprintln!(
+                "homview: {}: falling behind: {} frames dropped in the last second ({} in all, --max-lag)",
+                report.name,
+                dropped - last_drop_note.1,
+                dropped
+            );
+            last_drop_note = (Instant::now(), dropped);
+        }
+        if SIGNAL.load(Ordering::SeqCst) != 0 {
+            break;
+        }
+    }
+    // The frames still held back by a latency, decided with what is known.
+    if let Some(tr) = tracker.as_mut() {
+        let held = tr.finish_delayed();
+        let first_held = steps.len().saturating_sub(held.len());
+        for (rows, &(number, time)) in held.iter().zip(steps.iter().skip(first_held)) {
+            let rows = renumber(rows, number);
+            if let Err(e) = sink.write_frame(&frame_text(a.format, number, time, &rows)) {
+                error.get_or_insert(format!("writing results: {e}"));
+                break;
+            }
+        }
+    }
+    // A stream that failed keeps its `.live` name: its rows are not the whole stream.
+    if error.is_none() {
+        if let Err(e) = sink.finish() {
+            error = Some(format!("{e:#}"));
+        }
+    }
+    let c = source.counters();
+    report.arrived = c.arrived.load(Ordering::Relaxed);
+    report.dropped = c.dropped.load(Ordering::Relaxed);
+    report.reconnects = c.reconnects.load(Ordering::Relaxed);
+    report.seconds = started.elapsed().as_secs_f64();
+    report.error = error;
+    report
+}
+
+/// `rows` (numbered by tracker step) as rows of frame `number`, sorted by id, as the results of a file are.
+fn renumber(rows: &[TrackRow], number: u32) -> Vec<TrackRow> {
+    let mut out: Vec<TrackRow> = rows
+        .iter()
+        .map(|r| TrackRow {
+            frame: number,
+            ..*r
+        })
+        .collect();
+    out.sort_by_key(|r| r.id);
+    out
+}

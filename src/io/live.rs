@@ -1,0 +1,461 @@
+//! Live video through the `ffmpeg` program: anything it reads as it arrives (`rtsp://`,
+//! `udp://`, `tcp://`, `http(s)://`, `srt://`, a V4L2 device such as `/dev/video0`, or `-`
+//! for standard input), with no known length. ffmpeg writes each decoded frame as a PAM image
+//! (a small text header with the size, then RGBA), so the frame size needs no probing of a
+//! stream that can only be opened once. A reader thread numbers frames from 1 as they arrive,
+//! keeps at most `max_lag` waiting (the oldest dropped beyond it, and counted), and restarts
+//! ffmpeg when a network source drops, for up to `reconnect` seconds without a frame.
+
+use std::collections::VecDeque;
+use std::io::{BufRead, BufReader, Read};
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::{Duration, Instant};
+
+use super::frames::LoadedFrame;
+use super::IoError;
+
+/// Whether `input` names a live source rather than a file or folder: a URL with a scheme
+/// ffmpeg streams from, a device under `/dev/`, or `-` (standard input).
+pub fn is_live(input: &str) -> bool {
+    const SCHEMES: [&str; 9] = [
+        "rtsp://", "rtsps://", "rtmp://", "udp://", "tcp://", "http://", "https://", "srt://",
+        "rtp://",
+    ];
+    input == "-" || input.starts_with("/dev/") || SCHEMES.iter().any(|s| input.starts_with(s))
+}
+
+/// How a [`LiveSource`] behaves.
+#[derive(Clone, Copy, Debug)]
+pub struct LiveOptions {
+    /// After the source drops, keep restarting ffmpeg for this long without a frame before
+    /// ending (0: end at the first drop). Standard input is never restarted.
+    pub reconnect: Duration,
+    /// Frames that may wait to be tracked; beyond it the oldest waiting frame is dropped.
+    /// `None`: none is dropped (the queue grows when tracking is slower than the source).
+    pub max_lag: Option<usize>,
+}
+
+impl Default for LiveOptions {
+    fn default() -> Self {
+        Self {
+            reconnect: Duration::from_secs(5),
+            max_lag: None,
+        }
+    }
+}
+
+/// One frame as it arrived.
+pub struct LiveFrame {
+    /// The frame (its `number` counts from 1 in arrival order, dropped frames included).
+    pub frame: LoadedFrame,
+    /// When the reader had the whole frame.
+    pub arrived: Instant,
+    /// Seconds from the first frame's arrival.
+    pub time: f64,
+}
+
+/// What the reader has done so far.
+#[derive(Debug, Default)]
+pub struct LiveCounters {
+    /// Frames that arrived.
+    pub arrived: AtomicU64,
+    /// Frames dropped because more than `max_lag` were waiting.
+    pub dropped: AtomicU64,
+    /// Times the source was reopened after a drop.
+    pub reconnects: AtomicU64,
+}
+
+struct Shared {
+    queue: Mutex<Queue>,
+    ready: Condvar,
+    stop: AtomicBool,
+    child: Mutex<Option<Child>>,
+    counters: LiveCounters,
+}
+
+#[derive(Default)]
+struct Queue {
+    frames: VecDeque<LiveFrame>,
+    /// Set when the reader is done: `Some(Ok)` at a clean end, `Some(Err)` when it failed.
+    end: Option<Result<(), IoError>>,
+}
+
+/// A live source being read (see the module documentation). Dropping it stops ffmpeg.
+pub struct LiveSource {
+    name: String,
+    shared: Arc<Shared>,
+    reader: Option<std::thread::JoinHandle<()>>,
+}
+
+impl LiveSource {
+    /// Starts reading `input` (see [`is_live`]; any other ffmpeg input works too).
+    pub fn open(input: &str, opts: LiveOptions) -> Result<Self, IoError> {
+        // Fail now, not in the thread, when ffmpeg is missing.
+        Command::new("ffmpeg")
+            .arg("-version")
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .map_err(|e| {
+                IoError::invalid(
+                    Path::new(input),
+                    format!("cannot run `ffmpeg` to read the stream ({e}): install ffmpeg (Debian: apt-get install ffmpeg)"),
+                )
+            })?;
+        let shared = Arc::new(Shared {
+            queue: Mutex::new(Queue::default()),
+            ready: Condvar::new(),
+            stop: AtomicBool::new(false),
+            child: Mutex::new(None),
+            counters: LiveCounters::default(),
+        });
+        let (s, name) = (shared.clone(), input.to_string());
+        let reader = std::thread::Builder::new()
+            .name(format!("live {input}"))
+            .spawn(move || {
+                let end = read_loop(&name, opts, &s);
+                let mut q = s.queue.lock().unwrap_or_else(|p| p.into_inner());
+                q.end = Some(end);
+                s.ready.notify_all();
+            })
+            .map_err(|e| {
+                IoError::invalid(Path::new(input), format!("cannot start a thread: {e}"))
+            })?;
+        Ok(Self {
+            name: input.to_string(),
+            shared,
+            reader: Some(reader),
+        })
+    }
+
+    /// The input as given.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The next frame, waiting for it; `None` when the source has ended (cleanly, or
+    /// [`Self::stop`] was called); an error when it could not be read at all.
+    pub fn next_frame(&self) -> Option<Result<LiveFrame, IoError>> {
+        let mut q = self.shared.queue.lock().unwrap_or_else(|p| p.into_inner());
+        loop {
+            if let Some(f) = q.frames.pop_front() {
+                return Some(Ok(f));
+            }
+            match q.end.take() {
+                Some(Ok(())) => {
+                    q.end = Some(Ok(()));
+                    return None;
+                }
+                Some(Err(e)) => {
+                    q.end = Some(Ok(()));
+                    return Some(Err(e));
+                }
+                None => {}
+            }
+            q = self.shared.ready.wait(q).unwrap_or_else(|p| p.into_inner());
+        }
+    }
+
+    /// Frames waiting to be taken.
+    pub fn waiting(&self) -> usize {
+        let q = self.shared.queue.lock().unwrap_or_else(|p| p.into_inner());
+        q.frames.len()
+    }
+
+    /// What the reader has done so far.
+    pub fn counters(&self) -> &LiveCounters {
+        &self.shared.counters
+    }
+
+    /// Stops reading: ffmpeg is killed, frames still waiting are discarded, and
+    /// [`Self::next_frame`] gives `None`.
+    pub fn stop(&self) {
+        self.shared.stop.store(true, Ordering::SeqCst);
+        if let Some(c) = self
+            .shared
+            .child
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .as_mut()
+        {
+            let _ = c.kill();
+        }
+        let mut q = self.shared.queue.lock().unwrap_or_else(|p| p.into_inner());
+        q.frames.clear();
+        self.shared.ready.notify_all();
+    }
+}
+
+impl Drop for LiveSource {
+    fn drop(&mut self) {
+        self.stop();
+        if let Some(r) = self.reader.take() {
+            let _ = r.join();
+        }
+    }
+}
+
+/// ffmpeg's arguments for `input`: low-delay input, every frame once as a PAM image.
+fn ffmpeg_command(input: &str) -> Command {
+    let mut c = Command::new("ffmpeg");
+    // (`-fflags nobuffer` would cut the probing short: an MPEG-TS stream over TCP then opens
+    // with no video stream found.)
+    c.args(["-v", "error", "-flags", "low_delay"]);
+    if input == "-" {
+        c.args(["-i", "pipe:0"]).stdin(Stdio::inherit());
+    } else {
+        if input.starts_with("/dev/video") {
+            c.args(["-f", "v4l2"]);
+        }
+        c.arg("-nostdin").arg("-i").arg(input).stdin(Stdio::null());
+    }
+    c.args(["-map", "0:v:0", "-fps_mode", "passthrough"])
+        .args(["-f", "image2pipe", "-c:v", "pam", "-pix_fmt", "rgba", "-"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    c
+}
+
+/// Reads the source until it ends for good: ffmpeg restarted after each drop while frames
+/// keep coming within `opts.reconnect`.
+fn read_loop(input: &str, opts: LiveOptions, s: &Arc<Shared>) -> Result<(), IoError> {
+    let path = Path::new(input);
+    let mut number = 0u64;
+    let mut size: Option<(u32, u32)> = None;
+    let mut first: Option<Instant> = None;
+    let mut last_frame = Instant::now();
+    let mut last_error = String::new();
+    loop {
+        if s.stop.load(Ordering::SeqCst) {
+            return Ok(());
+        }
+        let mut child = ffmpeg_command(input)
+            .spawn()
+            .map_err(|e| IoError::invalid(path, format!("cannot run ffmpeg: {e}")))?;
+        let (Some(stdout), stderr) = (child.stdout.take(), child.stderr.take()) else {
+            return Err(IoError::invalid(path, "ffmpeg gave no output pipe"));
+        };
+        // ffmpeg's messages, kept for the error when the source never opens.
+        let messages = std::thread::spawn(move || {
+            let mut text = String::new();
+            if let Some(mut e) = stderr {
+                let _ = e.read_to_string(&mut text);
+            }
+            text
+        });
+        *s.child.lock().unwrap_or_else(|p| p.into_inner()) = Some(child);
+        // A reopened source (a listener waiting for its sender again, say) gets until the
+        // reconnect window closes to deliver a frame; then ffmpeg is stopped.
+        if number > 0 {
+            let deadline = last_frame + opts.reconnect;
+            let seen = s.counters.arrived.load(Ordering::SeqCst);
+            let watch = Arc::clone(s);
+            std::thread::spawn(move || {
+                while Instant::now() < deadline && !watch.stop.load(Ordering::SeqCst) {
+                    std::thread::sleep(Duration::from_millis(20));
+                }
+                if watch.counters.arrived.load(Ordering::SeqCst) == seen {
+                    if let Some(c) = watch
+                        .child
+                        .lock()
+                        .unwrap_or_else(|p| p.into_inner())
+                        .as_mut()
+                    {
+                        let _ = c.kill();
+                    }
+                }
+            });
+        }
+        let mut reader = BufReader::with_capacity(1 << 20, stdout);
+        loop {
+            match read_pam(&mut reader) {
+                Ok(Some(f)) => {
+                    if let Some((w, h)) = size.filter(|&wh| wh != (f.width, f.height)) {
+                        kill(s);
+                        return Err(IoError::invalid(
+                            path,
+                            format!(
+                                "the frame size changed from {w}x{h} to {}x{} at frame {}: \
+                                 HomView tracks one frame size per stream",
+                                f.width,
+                                f.height,
+                                number + 1
+                            ),
+                        ));
+                    }
+                    size = Some((f.width, f.height));
+                    number += 1;
+                    let now = Instant::now();
+                    last_frame = now;
+                    let t0 = *first.get_or_insert(now);
+                    let frame = LiveFrame {
+                        frame: LoadedFrame {
+                            number: number.min(u32::MAX as u64) as u32,
+                            width: f.width,
+                            height: f.height,
+                            rgba: f.rgba,
+                        },
+                        arrived: now,
+                        time: (now - t0).as_secs_f64(),
+                    };
+                    push(s, frame, opts.max_lag);
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    last_error = e;
+                    break;
+                }
+            }
+            if s.stop.load(Ordering::SeqCst) {
+                break;
+            }
+        }
+        kill(s);
+        let text = messages.join().unwrap_or_default();
+        if !text.trim().is_empty() {
+            last_error = text.trim().lines().last().unwrap_or_default().to_string();
+        }
+        if s.stop.load(Ordering::SeqCst) {
+            return Ok(());
+        }
+        // Standard input and files end when they end; a network source may come back.
+        if input == "-" || !is_live(input) || last_frame.elapsed() >= opts.reconnect {
+            return if number == 0 {
+                Err(IoError::invalid(
+                    path,
+                    format!("no frame could be read from the stream: {last_error}"),
+                ))
+            } else {
+                Ok(())
+            };
+        }
+        std::thread::sleep(Duration::from_millis(200).min(opts.reconnect));
+        if number > 0 {
+            s.counters.reconnects.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+}
+
+fn kill(s: &Shared) {
+    if let Some(mut c) = s.child.lock().unwrap_or_else(|p| p.into_inner()).take() {
+        let _ = c.kill();
+        let _ = c.wait();
+    }
+}
+
+/// Queues `frame`, dropping the oldest waiting frames beyond `max_lag`.
+fn push(s: &Shared, frame: LiveFrame, max_lag: Option<usize>) {
+    let mut q = s.queue.lock().unwrap_or_else(|p| p.into_inner());
+    q.frames.push_back(frame);
+    s.counters.arrived.fetch_add(1, Ordering::Relaxed);
+    if let Some(n) = max_lag {
+        while q.frames.len() > n.max(1) {
+            q.frames.pop_front();
+            s.counters.dropped.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+    s.ready.notify_all();
+}
+
+/// One PAM image as ffmpeg's `pam` encoder writes it (`P7`, WIDTH, HEIGHT, DEPTH 4, MAXVAL 255,
+/// TUPLTYPE, ENDHDR, then the RGBA bytes). `Ok(None)` at the end of the stream.
+pub fn read_pam(r: &mut impl BufRead) -> Result<Option<LoadedFrame>, String> {
+    let mut line = String::new();
+    let (mut w, mut h, mut depth, mut maxval) = (0u32, 0u32, 0u32, 0u32);
+    let mut started = false;
+    loop {
+        line.clear();
+        let n = r
+            .read_line(&mut line)
+            .map_err(|e| format!("reading a frame header: {e}"))?;
+        if n == 0 {
+            return if started {
+                Err("the stream ended inside a frame header".into())
+            } else {
+                Ok(None)
+            };
+        }
+        let l = line.trim_end();
+        if !started {
+            if l != "P7" {
+                return Err(format!("expected a PAM frame (P7), got {l:?}"));
+            }
+            started = true;
+            continue;
+        }
+        let mut it = l.split_whitespace();
+        let (key, value) = (it.next().unwrap_or(""), it.next().unwrap_or(""));
+        let num = || {
+            value
+                .parse::<u32>()
+                .map_err(|_| format!("bad PAM header line {l:?}"))
+        };
+        match key {
+            "WIDTH" => w = num()?,
+            "HEIGHT" => h = num()?,
+            "DEPTH" => depth = num()?,
+            "MAXVAL" => maxval = num()?,
+            "ENDHDR" => break,
+            _ => {}
+        }
+    }
+    if depth != 4 || maxval != 255 || w == 0 || h == 0 || w > 16384 || h > 16384 {
+        return Err(format!(
+            "expected an RGBA8 PAM frame of at most 16384x16384, got {w}x{h} depth {depth} maxval {maxval}"
+        ));
+    }
+    let mut rgba = vec![0u8; w as usize * h as usize * 4];
+    r.read_exact(&mut rgba)
+        .map_err(|e| format!("the stream ended inside a {w}x{h} frame ({e})"))?;
+    Ok(Some(LoadedFrame {
+        number: 0,
+        width: w,
+        height: h,
+        rgba,
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pam_frames_are_read_and_a_cut_frame_is_an_error() {
+        let mut bytes = Vec::new();
+        for k in 0..2u8 {
+            bytes.extend_from_slice(
+                b"P7\nWIDTH 3\nHEIGHT 2\nDEPTH 4\nMAXVAL 255\nTUPLTYPE RGB_ALPHA\nENDHDR\n",
+            );
+            bytes.extend((0..24).map(|i| i as u8 + k));
+        }
+        let mut r = std::io::Cursor::new(bytes.clone());
+        let a = read_pam(&mut r).unwrap().unwrap();
+        let b = read_pam(&mut r).unwrap().unwrap();
+        assert_eq!((a.width, a.height, a.rgba[5], b.rgba[5]), (3, 2, 5, 6));
+        assert!(read_pam(&mut r).unwrap().is_none());
+        let mut cut = std::io::Cursor::new(bytes[..bytes.len() - 3].to_vec());
+        read_pam(&mut cut).unwrap();
+        let e = read_pam(&mut cut).err().unwrap();
+        assert!(e.contains("ended inside a 3x2 frame"), "{e}");
+    }
+
+    #[test]
+    fn live_inputs_are_told_from_files() {
+        for s in [
+            "rtsp://cam/1",
+            "udp://127.0.0.1:5000",
+            "tcp://h:1?listen",
+            "-",
+            "/dev/video0",
+            "srt://x:1",
+        ] {
+            assert!(is_live(s), "{s}");
+        }
+        for s in ["clip.mp4", "data/seq", "./-"] {
+            assert!(!is_live(s), "{s}");
+        }
+    }
+}
