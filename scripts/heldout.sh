@@ -6,7 +6,8 @@
 # (occl), --traffic --hard-detector (traffic), --traffic --buildings --hard-detector (city:
 # parallax, objects hidden behind buildings, stop-and-go queues, crossing groups) — 90 frames
 # at 960x540, made once under
-# $HOMVIEW_SETS (default /tmp/homview-sets). Prints one line per scene and mode: combined
+# $HOMVIEW_SETS (default /tmp/homview-sets). HOMVIEW_SCENES and HOMVIEW_MODES pick a subset
+# (e.g. HOMVIEW_MODES=online for online-only arguments such as --latency 10). Prints one line per scene and mode: combined
 # HOTA IDF1 MOTA IDSW (TrackEval's rules over the 12 sequences).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -40,7 +41,7 @@ done
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 for scene in $scenes; do
-  for mode in offline online; do
+  for mode in ${HOMVIEW_MODES:-offline online}; do
     m=(); [ $mode = online ] && m=(--online)
     $bin --backend cpu track "$root/$scene"/* --out-dir "$out/$scene-$mode" --force "${m[@]}" "$@" >/dev/null 2>&1
     line=$($bin eval --gt-root "$root/$scene" --res-dir "$out/$scene-$mode" | grep '^COMBINED')

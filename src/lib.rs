@@ -34,6 +34,7 @@
 //! | [`io`] | sequence folders, detection and result files, frame prefetching (knows no tracking) |
 //! | [`synth`] | synthetic moving-camera sequences with exact ground truth (knows no tracker) |
 //! | [`render`] | overlays of tracks on frames |
+//! | [`Engine`] | one device and its kernels shared by many [`track::Tracker`]s on any threads |
 //! | [`Config`] | every setting, one TOML table per stage |
 //! | [`Detection`], [`TrackRow`] | the tracker's records in and out |
 //!
@@ -44,6 +45,7 @@ pub mod appearance;
 pub mod assign;
 mod config;
 pub mod detection;
+mod engine;
 mod error;
 pub mod eval;
 pub mod features;
@@ -58,4 +60,5 @@ pub mod track;
 
 pub use config::Config;
 pub use detection::{Detection, TrackRow};
+pub use engine::Engine;
 pub use error::{Error, Result};

@@ -35,7 +35,7 @@ enum Command {
     /// Estimate the homography mapping pixels of IMG_A to pixels of IMG_B (key-frame HE).
     Homography(cli::homography::Args),
     /// Track each sequence; writes OUT_DIR/<seq>.txt (MOTChallenge results).
-    Track(cli::track::Args),
+    Track(Box<cli::track::Args>),
     /// Write the per-frame homographies the tracker uses (homography.txt format).
     Fhe(cli::fhe::Args),
     /// Score tracker results with HOTA, CLEAR and Identity metrics (TrackEval's definitions).
@@ -62,7 +62,7 @@ fn main() -> ExitCode {
         Command::Info => cli::info::run(&compute),
         Command::Synth(a) => cli::synth::run(a),
         Command::Homography(a) => cli::homography::run(&compute, a),
-        Command::Track(a) => cli::track::run(&compute, a),
+        Command::Track(a) => cli::track::run(&compute, *a),
         Command::Fhe(a) => cli::fhe::run(&compute, a),
         Command::Eval(a) => cli::eval::run(a),
         Command::Config => cli::config::run(),

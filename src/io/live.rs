@@ -203,7 +203,16 @@ fn ffmpeg_command(input: &str) -> Command {
     let mut c = Command::new("ffmpeg");
     // (`-fflags nobuffer` would cut the probing short: an MPEG-TS stream over TCP then opens
     // with no video stream found.)
-    c.args(["-v", "error", "-flags", "low_delay"]);
+    // A live stream is probed for half a second, not ffmpeg's default 5 (which would hold
+    // back the first 5 s of frames of an MPEG-TS stream).
+    c.args([
+        "-v",
+        "error",
+        "-flags",
+        "low_delay",
+        "-analyzeduration",
+        "500000",
+    ]);
     if input == "-" {
         c.args(["-i", "pipe:0"]).stdin(Stdio::inherit());
     } else {

@@ -1,0 +1,70 @@
+//! [`Engine`]: the compute device, its compiled kernels and buffer pools, opened once and shared
+//! by any number of [`Tracker`]s on any threads (a ground station with several drones, one
+//! GPU). Each tracker's results are the same as with an engine of its own: trackers share the
+//! device's kernels and pooled buffers, never their state.
+
+use crate::gpu::{Backend, Compute, GpuError};
+use crate::track::{TrackOptions, Tracker, TrackerConfig};
+
+/// One compute device for many trackers (see the module documentation).
+///
+/// ```no_run
+/// use homview::gpu::Backend;
+/// use homview::track::TrackerConfig;
+/// use homview::Engine;
+///
+/// let engine = Engine::open(Backend::Auto).unwrap();
+/// std::thread::scope(|s| {
+///     for _drone in 0..2 {
+///         let engine = &engine;
+///         s.spawn(move || {
+///             let mut tracker = engine.tracker(TrackerConfig::default(), 1280, 720);
+///             // tracker.step(&rgba, &detections) for each frame of this drone's feed
+///             # let _ = &mut tracker;
+///         });
+///     }
+/// });
+/// ```
+pub struct Engine {
+    compute: Compute,
+}
+
+impl Engine {
+    /// Opens the device `backend` names (`Auto`: a real GPU, else the CPU twins).
+    pub fn open(backend: Backend) -> Result<Self, GpuError> {
+        Ok(Self {
+            compute: Compute::open(backend, None)?,
+        })
+    }
+
+    /// An engine on an already opened [`Compute`] (for example one with a chosen adapter).
+    pub fn from_compute(compute: Compute) -> Self {
+        Self { compute }
+    }
+
+    /// The device (or the CPU twins) the trackers run on.
+    pub fn compute(&self) -> &Compute {
+        &self.compute
+    }
+
+    /// A live tracker for `width` x `height` frames on this engine.
+    pub fn tracker(&self, config: TrackerConfig, width: usize, height: usize) -> Tracker<'_> {
+        Tracker::new(&self.compute, config, width, height)
+    }
+
+    /// A live tracker with every option (see [`Tracker::with_options`]) on this engine.
+    pub fn tracker_with_options(
+        &self,
+        opts: &TrackOptions,
+        width: usize,
+        height: usize,
+    ) -> Tracker<'_> {
+        Tracker::with_options(&self.compute, opts, width, height).with_latency(opts.latency)
+    }
+}
+
+/// The engine is shared across threads: this fails to compile if it ever stops being so.
+const _: fn() = || {
+    fn shared<T: Send + Sync>() {}
+    shared::<Engine>();
+};

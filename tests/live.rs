@@ -1,0 +1,295 @@
+//! Live sources on the loopback interface: ffmpeg sends a `homview synth` clip at its frame
+//! rate (`-re`) over TCP to 127.0.0.1, `homview track tcp://...?listen` tracks it as it
+//! arrives. Rows appear before the sender finishes; the results equal tracking the clip file
+//! with `--online`; a sender killed mid-stream and SIGINT to HomView both leave complete,
+//! valid files; two streams at once give each stream's own results.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn ffmpeg(args: &[&str]) {
+    let st = Command::new("ffmpeg")
+        .args(["-v", "error", "-y"])
+        .args(args)
+        .status()
+        .expect("ffmpeg runs (scripts/test.sh installs it)");
+    assert!(st.success(), "ffmpeg {args:?} failed");
+}
+
+/// A clip of `frames` frames at 30 fps (H.264 in MP4) with its detections.
+fn clip(root: &Path, seed: u64, frames: usize) -> (PathBuf, PathBuf) {
+    let cfg = homview::synth::SynthConfig::new(homview::synth::Preset::Pan, seed, frames, 320, 180);
+    let s = homview::synth::generate(&cfg, root).unwrap();
+    let mp4 = root.join(format!("clip{seed}.mp4"));
+    let pattern = s.dir.join("img1/%06d.jpg");
+    ffmpeg(&[
+        "-framerate",
+        "30",
+        "-i",
+        pattern.to_str().unwrap(),
+        "-c:v",
+        "libx264",
+        "-preset",
+        "ultrafast",
+        "-g",
+        "10",
+        "-pix_fmt",
+        "yuv420p",
+        mp4.to_str().unwrap(),
+    ]);
+    (mp4, s.dir.join("det/det.txt"))
+}
+
+/// The results of tracking the file itself with --online.
+fn file_results(root: &Path, mp4: &Path, det: &Path) -> String {
+    let out = root.join(format!(
+        "file-{}",
+        mp4.file_stem().unwrap().to_string_lossy()
+    ));
+    let o = Command::new(env!("CARGO_BIN_EXE_homview"))
+        .args(["--backend", "cpu", "track"])
+        .arg(mp4)
+        .arg("--det")
+        .arg(det)
+        .args(["--online", "--force", "--out-dir"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let name = mp4.file_stem().unwrap().to_string_lossy().to_string();
+    std::fs::read_to_string(out.join(format!("{name}.txt"))).unwrap()
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// `homview track` listening on each port, results into `out`.
+fn listen(ports: &[u16], det: &Path, out: &Path, extra: &[&str]) -> Child {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_homview"));
+    c.args(["--backend", "cpu", "track"]);
+    for p in ports {
+        c.arg(format!("tcp://127.0.0.1:{p}?listen"));
+    }
+    c.arg("--det")
+        .arg(det)
+        .args(["--online", "--force", "--reconnect", "1", "--out-dir"])
+        .arg(out)
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// ffmpeg sending `mp4` at its frame rate to the port (retrying until the listener is up).
+fn send(mp4: &Path, port: u16) -> Child {
+    std::thread::sleep(Duration::from_millis(700));
+    Command::new("ffmpeg")
+        .args(["-v", "error", "-re", "-i"])
+        .arg(mp4)
+        .args(["-c", "copy", "-f", "mpegts"])
+        .arg(format!("tcp://127.0.0.1:{port}"))
+        .stdin(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+fn wait_output(c: Child) -> (i32, String) {
+    let o = c.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    (o.status.code().unwrap_or(-1), err)
+}
+
+/// Every line a valid MOT result row; returns the frames seen.
+fn valid_rows(text: &str) -> Vec<u32> {
+    let mut frames: Vec<u32> = text
+        .lines()
+        .map(|l| {
+            let v: Vec<&str> = l.split(',').collect();
+            assert_eq!(v.len(), 10, "bad row {l:?}");
+            for x in &v[2..7] {
+                assert!(x.parse::<f64>().unwrap().is_finite(), "bad row {l:?}");
+            }
+            v[0].parse().unwrap()
+        })
+        .collect();
+    frames.dedup();
+    frames
+}
+
+#[test]
+fn a_stream_is_tracked_as_it_arrives_and_equals_the_file() {
+    let root = common::tmpdir("live", "one");
+    let (mp4, det) = clip(&root, 31, 150);
+    let expected = file_results(&root, &mp4, &det);
+    let out = root.join("out");
+    let port = free_port();
+    let hv = listen(&[port], &det, &out, &[]);
+    let mut sender = send(&mp4, port);
+    // Rows are in the file while the sender is still sending.
+    let live = out.join("stream1.txt.live");
+    let started = Instant::now();
+    let mut early = false;
+    while sender.try_wait().unwrap().is_none() {
+        if std::fs::metadata(&live).is_ok_and(|m| m.len() > 0) {
+            early = true;
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert!(
+        early,
+        "no row before the sender finished ({:?})",
+        started.elapsed()
+    );
+    assert!(sender.wait().unwrap().success());
+    let (code, err) = wait_output(hv);
+    assert_eq!(code, 0, "{err}");
+    assert!(!live.exists(), "the .live file was not renamed");
+    let got = std::fs::read_to_string(out.join("stream1.txt")).unwrap();
+    assert_eq!(got, expected, "{err}");
+    assert!(
+        err.contains("150 frames arrived, 150 tracked, 0 dropped"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_killed_sender_and_sigint_both_leave_complete_files() {
+    let root = common::tmpdir("live", "kill");
+    let (mp4, det) = clip(&root, 32, 300);
+    for how in ["sender", "sigint"] {
+        let out = root.join(format!("out-{how}"));
+        let port = free_port();
+        let mut hv = listen(&[port], &det, &out, &["--out-format", "mot"]);
+        let mut sender = send(&mp4, port);
+        // Let about 2 s of the 10 s clip through.
+        let live = out.join("stream1.txt.live");
+        let t = Instant::now();
+        while !std::fs::metadata(&live).is_ok_and(|m| m.len() > 0) && t.elapsed().as_secs() < 20 {
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        std::thread::sleep(Duration::from_millis(1000));
+        let expected_code = if how == "sender" {
+            sender.kill().unwrap();
+            0
+        } else {
+            // SAFETY: sending a signal to our own child process.
+            unsafe { libc::kill(hv.id() as i32, libc::SIGINT) };
+            130
+        };
+        let _ = sender.kill();
+        let _ = sender.wait();
+        let code = loop {
+            if let Some(s) = hv.try_wait().unwrap() {
+                break s.code().unwrap_or(-1);
+            }
+            assert!(t.elapsed().as_secs() < 60, "homview did not stop");
+            std::thread::sleep(Duration::from_millis(50));
+        };
+        assert_eq!(code, expected_code, "{how}");
+        assert!(!live.exists(), "{how}: the .live file was left");
+        let text = std::fs::read_to_string(out.join("stream1.txt")).unwrap();
+        let frames = valid_rows(&text);
+        assert!(
+            !frames.is_empty() && frames.len() < 300,
+            "{how}: {} frames",
+            frames.len()
+        );
+        assert!(text.ends_with('\n'), "{how}: a cut last line");
+    }
+}
+
+#[test]
+fn two_streams_at_once_give_each_its_own_results() {
+    let root = common::tmpdir("live", "two");
+    let (a, det_a) = clip(&root, 33, 90);
+    let (b, det_b) = clip(&root, 34, 90);
+    let dets = root.join("dets");
+    std::fs::create_dir_all(&dets).unwrap();
+    std::fs::copy(&det_a, dets.join("stream1.txt")).unwrap();
+    std::fs::copy(&det_b, dets.join("stream2.txt")).unwrap();
+    let (pa, pb) = (free_port(), free_port());
+    let out = root.join("out");
+    let profile = root.join("profile.json");
+    let hv = {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_homview"));
+        c.args(["--backend", "cpu", "track"])
+            .arg(format!("tcp://127.0.0.1:{pa}?listen"))
+            .arg(format!("tcp://127.0.0.1:{pb}?listen"))
+            .arg("--det")
+            .arg(&dets)
+            .args(["--online", "--force", "--reconnect", "1", "--out-dir"])
+            .arg(&out)
+            .arg("--profile")
+            .arg(&profile)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped());
+        c.spawn().unwrap()
+    };
+    let mut sa = send(&a, pa);
+    let mut sb = send(&b, pb);
+    assert!(sa.wait().unwrap().success() && sb.wait().unwrap().success());
+    let (code, err) = wait_output(hv);
+    assert_eq!(code, 0, "{err}");
+    for (k, (mp4, det)) in [(&a, &det_a), (&b, &det_b)].into_iter().enumerate() {
+        let got = std::fs::read_to_string(out.join(format!("stream{}.txt", k + 1))).unwrap();
+        assert_eq!(got, file_results(&root, mp4, det), "stream{}", k + 1);
+    }
+    let p: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&profile).unwrap()).unwrap();
+    for s in ["stream1", "stream2"] {
+        let l = &p["live"][s];
+        assert_eq!(l["frames_tracked"], 90, "{p}");
+        assert!(l["latency_ms"]["p99"].as_f64().unwrap() > 0.0, "{p}");
+    }
+}
+
+#[test]
+fn jsonl_rows_go_to_standard_output_frame_by_frame() {
+    let root = common::tmpdir("live", "jsonl");
+    let (mp4, det) = clip(&root, 35, 45);
+    // Standard input is a live source too (MPEG-TS: an MP4 cannot be read from a pipe).
+    let ts = root.join("clip.ts");
+    ffmpeg(&[
+        "-i",
+        mp4.to_str().unwrap(),
+        "-c",
+        "copy",
+        "-f",
+        "mpegts",
+        ts.to_str().unwrap(),
+    ]);
+    let o = Command::new(env!("CARGO_BIN_EXE_homview"))
+        .args(["--backend", "cpu", "track", "-", "--det"])
+        .arg(&det)
+        .args(["--online", "--out-dir", "-", "--out-format", "jsonl"])
+        .stdin(std::fs::File::open(&ts).unwrap())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8(o.stdout).unwrap();
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 45);
+    for (k, v) in lines.iter().enumerate() {
+        assert_eq!(v["frame"], k as u64 + 1);
+        assert!(v["time"].as_f64().is_some());
+    }
+    let tracks: usize = lines
+        .iter()
+        .map(|v| v["tracks"].as_array().unwrap().len())
+        .sum();
+    assert!(tracks > 100, "{tracks} track rows");
+    assert!(lines[44]["tracks"][0]["bbox"].as_array().unwrap().len() == 4);
+}
