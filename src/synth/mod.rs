@@ -10,6 +10,7 @@
 pub mod buildings;
 pub mod camera;
 pub mod detector;
+pub mod endless;
 pub mod flight;
 pub mod objects;
 pub mod render;
