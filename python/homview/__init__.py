@@ -7,15 +7,26 @@ The engine is Rust (``homview`` crate); this package is its Python face:
 - :func:`track_sequence` — a whole sequence folder or video, as ``homview track``;
 - :func:`evaluate` — HOTA, CLEAR and Identity metrics, the same numbers as ``homview eval --json``;
 - :func:`homography` — the key-frame homography between two images;
-- :func:`load_image` — an image file as an (H, W, 3) uint8 array (no OpenCV or Pillow needed).
+- :func:`load_image` — an image file as an (H, W, 3) uint8 array (no OpenCV or Pillow needed);
+- :class:`Engine` — one device and its kernels shared by many trackers (``Tracker(..., engine=e)``);
+- :class:`VideoSource` — a live stream (RTSP, UDP, TCP, HTTP, SRT, a V4L2 device, standard input)
+  read through ffmpeg, yielding ``(number, time, frame)``.
 """
 
 import json as _json
 
-from ._homview import Tracker, track_sequence, homography, load_image
+from ._homview import Engine, Tracker, VideoSource, track_sequence, homography, load_image
 from ._homview import evaluate_json as _evaluate_json
 
-__all__ = ["Tracker", "track_sequence", "evaluate", "homography", "load_image"]
+__all__ = [
+    "Engine",
+    "Tracker",
+    "VideoSource",
+    "track_sequence",
+    "evaluate",
+    "homography",
+    "load_image",
+]
 
 
 def evaluate(gt_root, res_dir, protocol="default", seqs=None):

@@ -8,6 +8,35 @@ import numpy.typing as npt
 
 _Path = Union[str, "PathLike[str]"]
 
+class Engine:
+    """One compute device and its compiled kernels, shared by every ``Tracker(..., engine=e)``
+    on any thread; engines of the same backend are the same device."""
+
+    def __init__(self, backend: str = "auto") -> None: ...
+    @property
+    def backend(self) -> str: ...
+    @property
+    def device(self) -> str:
+        """The adapter, or "CPU twins"."""
+
+class VideoSource:
+    """A live stream (rtsp://, udp://, tcp://, http(s)://, srt://, /dev/video0, "-" for
+    standard input, or a file) read through ffmpeg; iterating yields ``(number, time, frame)``:
+    the frame number from 1 in arrival order, seconds since the first frame, (H, W, 3) uint8
+    BGR."""
+
+    def __init__(
+        self, url: str, *, reconnect: float = 5.0, max_lag: Optional[int] = None
+    ) -> None: ...
+    def __iter__(self) -> "VideoSource": ...
+    def __next__(self) -> Tuple[int, float, npt.NDArray[np.uint8]]: ...
+    @property
+    def dropped(self) -> int:
+        """Frames dropped because more than ``max_lag`` were waiting."""
+    def close(self) -> None: ...
+    def __enter__(self) -> "VideoSource": ...
+    def __exit__(self, *args: Any) -> None: ...
+
 class Tracker:
     """The live tracker (online FHE, no look-ahead).
 
@@ -26,6 +55,7 @@ class Tracker:
         backend: str = "auto",
         config: Union[None, Dict[str, Any], _Path] = None,
         latency: int = 0,
+        engine: Optional["Engine"] = None,
     ) -> None: ...
     def update(
         self, dets: npt.ArrayLike, frame: npt.NDArray[np.uint8], *, rgb: bool = False

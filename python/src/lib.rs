@@ -3,6 +3,8 @@
 //! the GIL released; errors become Python exceptions carrying the Rust message (`ValueError` for
 //! bad arrays).
 
+mod live;
+
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
@@ -145,7 +147,7 @@ impl Tracker {
 #[pymethods]
 impl Tracker {
     #[new]
-    #[pyo3(signature = (width, height, *, frame_rate = 30.0, backend = "auto", config = None, latency = 0))]
+    #[pyo3(signature = (width, height, *, frame_rate = 30.0, backend = "auto", config = None, latency = 0, engine = None))]
     fn new(
         width: usize,
         height: usize,
@@ -153,6 +155,7 @@ impl Tracker {
         backend: &str,
         config: Option<&Bound<'_, PyAny>>,
         latency: usize,
+        engine: Option<PyRef<'_, live::Engine>>,
     ) -> PyResult<Self> {
         if latency > 10_000 {
             return Err(PyValueError::new_err(format!(
@@ -170,7 +173,10 @@ impl Tracker {
             ));
         }
         let cfg = self::config(config)?;
-        let compute = compute(backend)?;
+        let compute = match &engine {
+            Some(e) => e.compute,
+            None => compute(backend)?,
+        };
         let opts = TrackOptions {
             tracker: cfg.track.for_frame_rate(frame_rate),
             fhe: cfg.fhe_config(),
@@ -568,6 +574,8 @@ fn load_image<'py>(
 #[pymodule]
 fn _homview(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Tracker>()?;
+    m.add_class::<live::Engine>()?;
+    m.add_class::<live::VideoSource>()?;
     m.add_function(wrap_pyfunction!(track_sequence, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate_json, m)?)?;
     m.add_function(wrap_pyfunction!(homography, m)?)?;
