@@ -293,3 +293,36 @@ fn jsonl_rows_go_to_standard_output_frame_by_frame() {
     assert!(tracks > 100, "{tracks} track rows");
     assert!(lines[44]["tracks"][0]["bbox"].as_array().unwrap().len() == 4);
 }
+
+#[test]
+fn beyond_max_lag_the_oldest_frames_are_dropped_and_counted() {
+    use homview::io::live::{LiveOptions, LiveSource};
+    let root = common::tmpdir("live", "lag");
+    let (mp4, _) = clip(&root, 36, 60);
+    // A file is read as fast as ffmpeg decodes it; a consumer at 20 ms a frame falls behind.
+    let source = LiveSource::open(
+        mp4.to_str().unwrap(),
+        LiveOptions {
+            reconnect: Duration::ZERO,
+            max_lag: Some(2),
+        },
+    )
+    .unwrap();
+    let mut numbers = Vec::new();
+    while let Some(f) = source.next_frame() {
+        numbers.push(f.unwrap().frame.number);
+        assert!(source.waiting() <= 2);
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let c = source.counters();
+    let (arrived, dropped) = (
+        c.arrived.load(std::sync::atomic::Ordering::Relaxed),
+        c.dropped.load(std::sync::atomic::Ordering::Relaxed),
+    );
+    assert_eq!(arrived, 60);
+    assert!(dropped > 0, "nothing dropped");
+    assert_eq!(numbers.len() as u64 + dropped, arrived);
+    // Numbers are arrival numbers: increasing, with the dropped ones missing, the last kept.
+    assert!(numbers.windows(2).all(|w| w[0] < w[1]));
+    assert_eq!(*numbers.last().unwrap(), 60);
+}

@@ -74,6 +74,8 @@ struct LatencyHistogram {
     bins: Vec<u64>,
     count: u64,
     max_ms: f64,
+    /// The five slowest frames: (ms, frame number), slowest first.
+    slowest: Vec<(f64, u32)>,
 }
 
 impl LatencyHistogram {
@@ -82,23 +84,29 @@ impl LatencyHistogram {
             bins: vec![0; 60_001],
             count: 0,
             max_ms: 0.0,
+            slowest: Vec::new(),
         }
     }
-    fn add(&mut self, d: Duration) {
+    fn add(&mut self, d: Duration, frame: u32) {
         let ms = d.as_secs_f64() * 1e3;
+        if self.slowest.len() < 5 || ms > self.slowest[4].0 {
+            self.slowest.push((ms, frame));
+            self.slowest.sort_by(|a, b| b.0.total_cmp(&a.0));
+            self.slowest.truncate(5);
+        }
         let last = self.bins.len() - 1;
         self.bins[(ms as usize).min(last)] += 1;
         self.count += 1;
         self.max_ms = self.max_ms.max(ms);
     }
-    /// The `q` quantile, ms (the upper edge of its bin).
+    /// The `q` quantile, ms (the upper edge of its bin, at most the largest seen).
     fn quantile(&self, q: f64) -> f64 {
         let want = ((self.count as f64) * q).ceil().max(1.0) as u64;
         let mut seen = 0;
         for (ms, &n) in self.bins.iter().enumerate() {
             seen += n;
             if seen >= want {
-                return (ms + 1) as f64;
+                return ((ms + 1) as f64).min(self.max_ms);
             }
         }
         0.0
@@ -115,6 +123,9 @@ struct StreamReport {
     reconnects: u64,
     seconds: f64,
     latency: LatencyHistogram,
+    /// The same for frames that arrived 2 s or more after the first (past a source's start-up
+    /// burst: a stream's first second often arrives faster than real time).
+    steady: LatencyHistogram,
     error: Option<String>,
 }
 
@@ -298,7 +309,8 @@ pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Resu
     for r in &reports {
         eprintln!(
             "homview: {} ({}): {} frames arrived, {} tracked, {} dropped, {} reconnects, \
-             {:.1} s; latency p50 {:.0} ms, p99 {:.0} ms, max {:.0} ms{}",
+             {:.1} s; latency p50 {:.0} ms, p99 {:.0} ms, max {:.0} ms (after 2 s: p99 {:.0} ms, \
+             max {:.0} ms){}",
             r.name,
             r.input,
             r.arrived,
@@ -309,6 +321,8 @@ pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Resu
             r.latency.quantile(0.5),
             r.latency.quantile(0.99),
             r.latency.max_ms,
+            r.steady.quantile(0.99),
+            r.steady.max_ms,
             r.error
                 .as_ref()
                 .map(|e| format!("; error: {e}"))
@@ -333,6 +347,14 @@ pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Resu
                             "p50": r.latency.quantile(0.5),
                             "p99": r.latency.quantile(0.99),
                             "max": r.latency.max_ms,
+                            "slowest_frames": r.latency.slowest.iter()
+                                .map(|&(ms, frame)| serde_json::json!({"frame": frame, "ms": ms}))
+                                .collect::<Vec<_>>(),
+                        },
+                        "latency_after_2s_ms": {
+                            "p50": r.steady.quantile(0.5),
+                            "p99": r.steady.quantile(0.99),
+                            "max": r.steady.max_ms,
                         },
                         "error": r.error,
                     }),
@@ -370,6 +392,7 @@ fn track_stream(
         reconnects: 0,
         seconds: 0.0,
         latency: LatencyHistogram::new(),
+        steady: LatencyHistogram::new(),
         error: None,
     };
     let mut tracker: Option<Tracker<'_>> = None;
@@ -408,7 +431,11 @@ fn track_stream(
             }
         }
         report.tracked += 1;
-        report.latency.add(lf.arrived.elapsed());
+        let waited = lf.arrived.elapsed();
+        report.latency.add(waited, f.number);
+        if lf.time >= 2.0 {
+            report.steady.add(waited, f.number);
+        }
         let dropped = source.counters().dropped.load(Ordering::Relaxed);
         if dropped > last_drop_note.1 && last_drop_note.0.elapsed() >= Duration::from_secs(1) {
             eprintln!(

@@ -80,6 +80,18 @@ pub struct FrameResult<'a> {
     pub times: FrameTimes,
 }
 
+/// An accumulated camera rotation re-based into [-pi, pi] (views are compared modulo a turn),
+/// so hours of yaw never grow the angle into float precision loss; angles already in range
+/// are returned unchanged.
+fn rebase_turn(a: f32) -> f32 {
+    use std::f32::consts::{PI, TAU};
+    if a.abs() > PI {
+        a - TAU * (a / TAU).round()
+    } else {
+        a
+    }
+}
+
 /// The per-frame pipeline for one frame size.
 pub struct Pipeline<'a> {
     compute: &'a Compute,
@@ -289,7 +301,7 @@ impl<'a> Pipeline<'a> {
         let (w, h) = self.size;
         // The camera's view of this frame, for VCIL's rectification and view slots.
         let (rot, zoom) = view_change(&to_prev, w, h);
-        self.view = (self.view.0 + rot, self.view.1 + zoom);
+        self.view = (rebase_turn(self.view.0 + rot), self.view.1 + zoom);
         let tv = Instant::now();
         // The frame's GPU work: descriptors recorded here, the HMF in the core; both come back
         // in one round trip.
@@ -344,5 +356,27 @@ impl<'a> Pipeline<'a> {
             times,
         });
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::rebase_turn;
+
+    #[test]
+    fn a_camera_turning_for_hours_keeps_its_angle_within_one_turn() {
+        // 0.01 rad a frame for 10 hours at 30 fps: 10,800 rad of yaw in all.
+        let (mut view, mut exact) = (0.0f32, 0.0f64);
+        for _ in 0..1_080_000 {
+            view = rebase_turn(view + 0.01);
+            exact += 0.01f32 as f64;
+        }
+        assert!(view.abs() <= std::f32::consts::PI + 1e-6, "{view}");
+        // The same direction as the exact sum, to well within the slots' view radius.
+        let d = (view as f64 - exact).rem_euclid(std::f64::consts::TAU);
+        let d = d.min(std::f64::consts::TAU - d);
+        assert!(d < 1e-2, "{d}");
+        assert_eq!(rebase_turn(1.0), 1.0);
+        assert_eq!(rebase_turn(-3.0), -3.0);
     }
 }
