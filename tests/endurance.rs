@@ -59,3 +59,52 @@ fn an_endless_source_keeps_memory_flat_and_ids_growing() {
         "memory grew from {first} to {last} bytes: {memory:?}"
     );
 }
+
+/// A car moving 12 px a frame, detected in frames 1-12, then 5 frames dropped by the source:
+/// told of the gap (`skip`), the motion model predicts it 6 steps on and keeps its id; stepped
+/// as if the next frame came at once, the prediction lags 60 px behind and a new track starts.
+#[test]
+fn a_skipped_gap_is_a_longer_step_for_the_motion_model() {
+    use homview::geometry::BoxLTWH;
+    use homview::Detection;
+    let engine = Engine::from_compute(Compute::open(Backend::Cpu, None).unwrap());
+    let cfg = TrackerConfig {
+        hmf: false,
+        vcil: false,
+        ..TrackerConfig::default()
+    };
+    let car = |frame: u32| Detection {
+        frame,
+        bbox: BoxLTWH {
+            left: 20.0 + 12.0 * frame as f64,
+            top: 200.0,
+            width: 36.0,
+            height: 18.0,
+        },
+        score: 0.9,
+        class: 4,
+    };
+    let mut ids = Vec::new();
+    for told in [true, false] {
+        let mut tracker = engine.tracker(cfg.clone(), 640, 480);
+        let mut first = 0;
+        for f in 1..=12 {
+            let t = tracker.step(&[], &[car(f)]).unwrap();
+            if f == 12 {
+                first = t[0].id;
+            }
+        }
+        if told {
+            tracker.skip(5).unwrap();
+        }
+        let after = tracker.step(&[], &[car(18)]).unwrap();
+        let id = after.iter().find(|t| t.detection == Some(0)).map(|t| t.id);
+        ids.push((first, id));
+    }
+    let (told, untold) = (ids[0], ids[1]);
+    assert_eq!(told.1, Some(told.0), "told of the gap: {ids:?}");
+    assert_ne!(untold.1, Some(untold.0), "not told: {ids:?}");
+    // With a latency, skipping is refused (a late decision needs every frame).
+    let mut late = engine.tracker(cfg, 640, 480).with_latency(3);
+    assert!(late.skip(1).is_err());
+}

@@ -413,6 +413,17 @@ fn track_stream(
             Tracker::with_options(compute, opts, f.width as usize, f.height as usize)
                 .with_latency(a.latency)
         });
+        // Frames dropped since the last one tracked (--max-lag) are a longer step for the
+        // motion (not with a latency, which decides with every frame).
+        let gap = steps
+            .back()
+            .map_or(0, |&(n, _)| f.number.saturating_sub(n + 1));
+        if gap > 0 && a.latency == 0 {
+            if let Err(e) = tr.skip(gap as usize) {
+                error = Some(format!("frame {}: {e}", f.number));
+                break;
+            }
+        }
         if let Err(e) = tr.step(&f.rgba, det.frame(f.number)) {
             error = Some(format!("frame {}: {e}", f.number));
             break;

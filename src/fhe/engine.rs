@@ -39,6 +39,9 @@ pub(super) struct Motion {
     pub last_from_key: Homography,
     /// H(t-2 <- k1), for the constant-velocity prediction online.
     pub prev_from_key: Homography,
+    /// Frames skipped (dropped by a live source) since the last emitted one: the online
+    /// prediction continues the motion over them too.
+    pub skipped: usize,
 }
 
 impl Motion {
@@ -46,6 +49,7 @@ impl Motion {
         Self {
             last_from_key: Homography::identity(),
             prev_from_key: Homography::identity(),
+            skipped: 0,
         }
     }
 
@@ -67,6 +71,7 @@ impl Motion {
         };
         self.prev_from_key = self.last_from_key;
         self.last_from_key = from_key;
+        self.skipped = 0;
         Emitted {
             index,
             to_prev,
@@ -253,6 +258,13 @@ impl<'a> FheEngine<'a> {
             Mode::Offline => self.push_offline(index, rgba, boxes, t0),
             Mode::Online => self.push_online(index, rgba, boxes, t0),
         }
+    }
+
+    /// Online: the next `frames` frames will not come (a live source dropped them); the next
+    /// frame pushed has an index that many further on, and its prediction continues the
+    /// camera's motion over them.
+    pub fn skip(&mut self, frames: usize) {
+        self.motion.skipped += frames;
     }
 
     /// Ends the sequence: offline, the held frames are closed by a last key frame.

@@ -25,12 +25,24 @@ impl FheEngine<'_> {
         let n = index - k1;
         // Predict by continuing the last measured per-frame motion (the key interval's mean
         // motion for the first frame after a key).
+        // Over frames a live source dropped, the motion continues for each of them.
         let m = self.motion;
-        let pred = if n <= 1 {
-            step
+        let pred = if n <= 1 + m.skipped {
+            if m.skipped == 0 {
+                step
+            } else {
+                geodesic(&step, (1 + m.skipped) as f64).unwrap_or(step)
+            }
         } else {
             match m.prev_from_key.inverse() {
-                Some(inv) => m.last_from_key.after(&inv).after(&m.last_from_key),
+                Some(inv) => {
+                    let per_frame = m.last_from_key.after(&inv);
+                    let mut p = per_frame.after(&m.last_from_key);
+                    for _ in 0..m.skipped {
+                        p = per_frame.after(&p);
+                    }
+                    p
+                }
                 None => geodesic(&step, n as f64).unwrap_or(step),
             }
         };

@@ -160,6 +160,19 @@ impl TrackerCore {
         )
     }
 
+    /// The next `frames` frames will not come (a live source dropped them): the next step's
+    /// frame index is that many further on, so the motion model predicts over them and lost
+    /// tracks age by them. Their homographies are the identity in the chain; the next frame's
+    /// H(t-1 -> t) spans the whole gap.
+    pub fn skip(&mut self, frames: usize) {
+        if let Some(last) = self.frame {
+            for k in 1..=frames {
+                self.chain.push(last + k, &Homography::identity());
+            }
+            self.frame = Some(last + frames);
+        }
+    }
+
     /// As [`Self::step_with_appearance`], with the GPU work of the frame recorded into `batch`:
     /// descriptors recorded there by the caller and the HMF come back in one round trip.
     #[allow(clippy::too_many_arguments)]

@@ -167,6 +167,25 @@ impl<'a> Pipeline<'a> {
         self.size
     }
 
+    /// Online: the next `frames` frames will not be pushed (a live source dropped them); FHE
+    /// and the motion model take the gap as a longer step (see [`TrackerCore::skip`]).
+    pub fn skip(&mut self, frames: usize) -> crate::Result<()> {
+        if !self.atomic || !self.waiting.is_empty() {
+            return Err(crate::Error::Input(
+                "frames can be skipped only on the live path".into(),
+            ));
+        }
+        if frames == 0 {
+            return Ok(());
+        }
+        self.pushed += frames;
+        self.core.skip(frames);
+        if let Some(c) = self.camera.as_mut() {
+            c.skip(frames);
+        }
+        Ok(())
+    }
+
     /// Frames pushed so far.
     pub fn frames_pushed(&self) -> usize {
         self.pushed

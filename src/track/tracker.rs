@@ -150,6 +150,19 @@ impl<'a> Tracker<'a> {
         Ok(self.pipeline.last_tracks())
     }
 
+    /// The next `frames` frames will not come (a live source dropped them, `--max-lag`): the
+    /// next [`Self::step`] is that many frames further on, and FHE's prediction and the motion
+    /// model take the gap as a longer step (lost tracks age by it too). Not with a latency (a
+    /// late decision needs every frame): an error there.
+    pub fn skip(&mut self, frames: usize) -> crate::Result<()> {
+        if self.window.is_some() {
+            return Err(crate::Error::Input(
+                "frames cannot be skipped with a latency: a late decision needs every frame".into(),
+            ));
+        }
+        self.pipeline.skip(frames)
+    }
+
     /// What each stage of the last frame cost, milliseconds.
     pub fn last_times(&self) -> FrameTimes {
         self.last.0
