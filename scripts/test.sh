@@ -28,5 +28,6 @@ cargo test --release "$@"
 cargo build --release --bin homview
 VENV="$PWD/target/python-venv"
 [ -x "$VENV/bin/python" ] || python3 -m venv "$VENV"
-"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check ./python pytest
+# supervision (from the registry) for the homview.supervision adapter's tests.
+"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check ./python pytest supervision
 HOMVIEW_BIN="$PWD/target/release/homview" "$VENV/bin/python" -m pytest -q python/tests
