@@ -17,6 +17,13 @@ if ! command -v ffmpeg >/dev/null 2>&1; then
   $SUDO apt-get update
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y ffmpeg
 fi
+if ! command -v chromium >/dev/null 2>&1; then
+  echo "chromium not found: installing it (the HTML report test opens the page headless)"
+  SUDO=""
+  [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y chromium
+fi
 # Lint and documentation gates first (fast, and they fail loudly): no clippy warning anywhere,
 # and every public item documented.
 cargo fmt --all --check

@@ -29,11 +29,16 @@ pub struct Args {
     /// JSON too.
     #[arg(long)]
     explain: bool,
+    /// Also write a self-contained HTML report here: the metric table, bar charts per sequence
+    /// and of the switch classes, and a gallery of identity switches (crops from the
+    /// sequences' frames where they are there).
+    #[arg(long)]
+    html: Option<PathBuf>,
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let mut report = evaluate_dirs(&EvalRequest {
-        gt_root: a.gt_root,
+        gt_root: a.gt_root.clone(),
         res_dir: a.res_dir,
         seqs: a.seqs,
         protocol: a.protocol,
@@ -45,6 +50,11 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     print!("{}", report.table());
     if a.explain {
         print!("\n{}", report.explain());
+    }
+    if let Some(path) = &a.html {
+        let page = homview::eval::html::html_report(&report, &a.gt_root);
+        homview::io::write_atomic(path, page.as_bytes())?;
+        println!("wrote {}", path.display());
     }
     if let Some(path) = a.json {
         let text = serde_json::to_string_pretty(&report)?;

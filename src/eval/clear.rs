@@ -32,6 +32,47 @@ pub struct Clear {
     pub idsw_taken_after_gap: u64,
     /// Identity switches to a track born in this frame (a lost track not recovered).
     pub idsw_new_track: u64,
+    /// Each identity switch of the sequence, in frame order (kept per sequence: [`Self::add`]
+    /// does not gather them).
+    pub switches: Vec<Switch>,
+}
+
+/// Why an identity switch happened (the classes of `homview eval --explain`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum SwitchKind {
+    /// Two tracks exchange an object matched in the previous frame.
+    Swap,
+    /// After a gap, an existing track picks the object up.
+    TakenAfterGap,
+    /// A track born in this frame takes the object.
+    NewTrack,
+}
+
+impl SwitchKind {
+    /// The short name `--explain` prints.
+    pub fn name(&self) -> &'static str {
+        match self {
+            SwitchKind::Swap => "swap",
+            SwitchKind::TakenAfterGap => "gap+old",
+            SwitchKind::NewTrack => "new",
+        }
+    }
+}
+
+/// One identity switch: ground-truth object `gt` matched to track `to` in `frame`, after
+/// track `from`.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Switch {
+    /// 1-based frame of the switch.
+    pub frame: u32,
+    /// Ground-truth id (as in the file).
+    pub gt: u32,
+    /// The track that had the object (as in the results file).
+    pub from: u32,
+    /// The track that has it now.
+    pub to: u32,
+    /// Why.
+    pub kind: SwitchKind,
 }
 
 const EPS: f64 = f64::EPSILON;
@@ -88,13 +129,25 @@ impl Clear {
                 if let Some(p) = prev_tracker_id[g] {
                     if p != t {
                         r.idsw += 1;
-                        if first_seen[t] == Some(step) {
+                        let kind = if first_seen[t] == Some(step) {
                             r.idsw_new_track += 1;
+                            SwitchKind::NewTrack
                         } else if prev_timestep_tracker_id[g].is_none() {
                             r.idsw_taken_after_gap += 1;
+                            SwitchKind::TakenAfterGap
                         } else {
                             r.idsw_swap += 1;
-                        }
+                            SwitchKind::Swap
+                        };
+                        let name =
+                            |names: &[u32], i: usize| names.get(i).copied().unwrap_or(i as u32);
+                        r.switches.push(Switch {
+                            frame: step as u32 + 1,
+                            gt: name(&d.gt_names, g),
+                            from: name(&d.tracker_names, p),
+                            to: name(&d.tracker_names, t),
+                            kind,
+                        });
                     }
                 }
             }

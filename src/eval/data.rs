@@ -40,6 +40,10 @@ pub struct SeqData {
     pub num_gt_dets: usize,
     /// Tracker boxes in all.
     pub num_tracker_dets: usize,
+    /// The file's ground-truth id of each dense id (empty when not known).
+    pub gt_names: Vec<u32>,
+    /// The file's tracker id of each dense id (empty when not known).
+    pub tracker_names: Vec<u32>,
 }
 
 const EPS: f64 = f64::EPSILON;
@@ -143,6 +147,8 @@ pub fn build(frames: &[FramePrep<'_>], seq: &str) -> Result<SeqData, InvalidData
     let mut out = SeqData {
         num_gt_ids: gt_map.len(),
         num_tracker_ids: tr_map.len(),
+        gt_names: gt_map.keys().copied().collect(),
+        tracker_names: tr_map.keys().copied().collect(),
         ..Default::default()
     };
     for f in frames {

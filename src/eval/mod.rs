@@ -5,6 +5,7 @@
 pub mod clear;
 pub mod data;
 pub mod hota;
+pub mod html;
 pub mod identity;
 mod protocol;
 mod report;

@@ -411,6 +411,15 @@ pub fn evaluate_dirs(req: &EvalRequest) -> Result<EvalReport, IoError> {
 }
 
 impl EvalReport {
+    /// Each sequence's identity switches, in frame order (from the CLEAR matching).
+    pub fn switches(&self) -> Vec<(String, Vec<super::clear::Switch>)> {
+        self.clear_counts
+            .iter()
+            .filter(|(k, _)| self.sequences.contains_key(k))
+            .map(|(k, c)| (k.clone(), c.switches.clone()))
+            .collect()
+    }
+
     /// Fills [`Self::explain`] (so the JSON has it) and returns it as a table: per sequence
     /// (and class), identity switches by cause and fragmentations.
     pub fn explain(&mut self) -> String {
