@@ -30,11 +30,26 @@ cargo fmt --all --check
 cargo clippy --release --all-targets -- -D warnings
 RUSTDOCFLAGS="-D missing_docs -D warnings" cargo doc --no-deps --quiet
 cargo test --release "$@"
-# The Python package (python/): built with maturin by pip into a virtual environment under
-# target/ (never the system's Python), then its tests against the binary.
-cargo build --release --bin homview
-VENV="$PWD/target/python-venv"
-[ -x "$VENV/bin/python" ] || python3 -m venv "$VENV"
-# supervision (from the registry) for the homview.supervision adapter's tests.
-"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check ./python pytest supervision
-HOMVIEW_BIN="$PWD/target/release/homview" "$VENV/bin/python" -m pytest -q python/tests
+# The Python package as users install it: one abi3 wheel (scripts/build_wheel.sh, the
+# extension and the command line inside), installed into a fresh virtual environment and tested
+# with a PATH that holds no cargo (only the venv and the tools the tests call); the tests' CLI
+# calls go to the wheel's `homview` command.
+./scripts/build_wheel.sh
+WVENV="$PWD/target/wheel-venv"
+rm -rf "$WVENV"
+python3 -m venv "$WVENV"
+TOOLS="$PWD/target/wheel-test-tools"
+rm -rf "$TOOLS"
+mkdir -p "$TOOLS"
+for t in ffmpeg ffprobe chromium; do
+  if command -v "$t" >/dev/null 2>&1; then ln -s "$(command -v "$t")" "$TOOLS/$t"; fi
+done
+env -i HOME="$HOME" TMPDIR="${TMPDIR:-/tmp}" CI="${CI:-}" PATH="$WVENV/bin:$TOOLS" "$(command -v bash)" -c '
+  set -euo pipefail
+  if command -v cargo >/dev/null 2>&1; then echo "cargo is on the wheel test PATH" >&2; exit 1; fi
+  # supervision (from the registry) for the homview.supervision adapter tests.
+  python -m pip install --quiet --disable-pip-version-check target/wheels/homview-*.whl pytest supervision
+  homview --version
+  python -c "import homview; assert \"site-packages\" in homview.__file__, homview.__file__"
+  HOMVIEW_BIN="$(command -v homview)" python -m pytest -q python/tests
+'

@@ -5,6 +5,7 @@ import socket
 import subprocess
 import tempfile
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -36,14 +37,29 @@ def test_video_source_yields_a_tcp_stream_frame_by_frame_as_bgr():
     seq, mp4 = clip(root, 41, 45)
     port = free_port()
     source = homview.VideoSource(f"tcp://127.0.0.1:{port}?listen", reconnect=0.5)
-    sender = subprocess.Popen(
-        ["ffmpeg", "-v", "error", "-re", "-i", str(mp4), "-c", "copy", "-f", "mpegts", f"tcp://127.0.0.1:{port}"]
-    )
+    result = {}
+
+    def send():
+        # The listener may not be up yet: retry a refused connection for a few seconds.
+        for _ in range(50):
+            r = subprocess.run(
+                ["ffmpeg", "-v", "error", "-re", "-i", str(mp4), "-c", "copy", "-f", "mpegts",
+                 f"tcp://127.0.0.1:{port}"],
+                capture_output=True,
+            )
+            result["code"] = r.returncode
+            if r.returncode == 0:
+                return
+            time.sleep(0.1)
+
+    sender = threading.Thread(target=send)
+    sender.start()
     frames = []
     with source:
-        for number, time, frame in source:
-            frames.append((number, time, frame))
-    assert sender.wait() == 0
+        for number, t, frame in source:
+            frames.append((number, t, frame))
+    sender.join()
+    assert result["code"] == 0
     assert [n for n, _, _ in frames] == list(range(1, 46))
     times = [t for _, t, _ in frames]
     assert times[0] == 0.0 and times == sorted(times) and times[-1] > 0.5

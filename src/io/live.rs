@@ -203,7 +203,7 @@ fn ffmpeg_command(input: &str) -> Command {
     let mut c = Command::new("ffmpeg");
     // (`-fflags nobuffer` would cut the probing short: an MPEG-TS stream over TCP then opens
     // with no video stream found.)
-    // A live stream is probed for a tenth of a second, not ffmpeg's default 5 s (which would hold
+    // A live stream is probed for half a second, not ffmpeg's default 5 s (which would hold
     // back the first 5 s of frames of an MPEG-TS stream).
     c.args([
         "-v",
