@@ -3,27 +3,19 @@
 # driver is present, so the GPU-vs-CPU kernel tests run on any Debian machine.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-if ! ls /usr/share/vulkan/icd.d/*.json >/dev/null 2>&1; then
-  echo "no Vulkan driver found: installing Mesa lavapipe (mesa-vulkan-drivers libvulkan1)"
-  SUDO=""
-  [ "$(id -u)" -ne 0 ] && SUDO="sudo"
-  $SUDO apt-get update
-  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y mesa-vulkan-drivers libvulkan1
-fi
-if ! command -v ffmpeg >/dev/null 2>&1; then
-  echo "ffmpeg not found: installing it (the video input tests use it)"
-  SUDO=""
-  [ "$(id -u)" -ne 0 ] && SUDO="sudo"
-  $SUDO apt-get update
-  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y ffmpeg
-fi
-if ! command -v chromium >/dev/null 2>&1; then
-  echo "chromium not found: installing it (the HTML report test opens the page headless)"
-  SUDO=""
-  [ "$(id -u)" -ne 0 ] && SUDO="sudo"
-  $SUDO apt-get update
-  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y chromium
-fi
+# Installs Debian packages (as root, or with sudo) when what the tests need is missing.
+apt_install() {
+  echo "$1: installing ${*:2}"
+  local sudo=""
+  [ "$(id -u)" -ne 0 ] && sudo="sudo"
+  $sudo apt-get update
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y "${@:2}"
+}
+ls /usr/share/vulkan/icd.d/*.json >/dev/null 2>&1 ||
+  apt_install "no Vulkan driver found (the GPU-vs-CPU kernel tests need one)" mesa-vulkan-drivers libvulkan1
+command -v ffmpeg >/dev/null 2>&1 || apt_install "ffmpeg not found (the video and live tests use it)" ffmpeg
+command -v chromium >/dev/null 2>&1 ||
+  apt_install "chromium not found (the HTML report test opens the page headless)" chromium
 # Lint and documentation gates first (fast, and they fail loudly): no clippy warning anywhere,
 # and every public item documented.
 cargo fmt --all --check

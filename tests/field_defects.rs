@@ -836,5 +836,6 @@ fn item23_install_is_locked_and_python_tests_use_a_venv() {
         !script.contains("python3 -m pip install"),
         "no install into the system Python"
     );
-    assert!(script.contains("target/python-venv"));
+    // The Python tests run in a fresh venv under target/, against the installed wheel.
+    assert!(script.contains("target/wheel-venv"));
 }

@@ -116,6 +116,18 @@ pub struct Args {
     profile: Option<PathBuf>,
 }
 
+/// The tracking options the arguments and settings give (file and live runs alike).
+fn track_options(a: &Args, config: &homview::Config) -> TrackOptions {
+    TrackOptions {
+        tracker: config.track.clone(),
+        fhe: config.fhe_config(),
+        use_fhe: !a.no_fhe,
+        embeddings: None,
+        link: config.link.clone(),
+        latency: a.latency,
+    }
+}
+
 /// Live sources: every input must be one; tracked online whatever the flags say.
 fn run_live(
     choice: &ComputeChoice,
@@ -136,14 +148,7 @@ fn run_live(
         eprintln!("homview: live sources have no end: tracking online, as with --online");
     }
     let compute = choice.open()?;
-    let opts = TrackOptions {
-        tracker: config.track.clone(),
-        fhe: config.fhe_config(),
-        use_fhe: !a.no_fhe,
-        embeddings: None,
-        link: config.link.clone(),
-        latency: a.latency,
-    };
+    let opts = track_options(&a, &config);
     let live = super::live::LiveArgs {
         inputs: a
             .seq_dirs
@@ -491,14 +496,7 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
         );
     }
     let compute = choice.open()?;
-    let opts = TrackOptions {
-        tracker: config.track.clone(),
-        fhe: config.fhe_config(),
-        use_fhe: !a.no_fhe,
-        embeddings: None,
-        link: config.link.clone(),
-        latency: a.latency,
-    };
+    let opts = track_options(&a, &config);
     let mut totals = (0usize, 0f64);
     let started = std::time::Instant::now();
     let workers = worker_count(&a, &jobs);

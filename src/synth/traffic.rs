@@ -8,6 +8,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::objects::{road_line, vehicle_kind, Motion, Object, PEDESTRIAN};
+use super::render::Canopy;
 use super::texture::RoadGrid;
 
 /// Distance of lane `lane` (0 inner, 1 outer) from the road's centre line, metres.
@@ -23,6 +24,23 @@ const SIMILAR_COLOURS: [[f32; 3]; 5] = [
     [95.0, 96.0, 100.0],
     [32.0, 32.0, 35.0],
 ];
+
+/// Trees of the traffic scene over `[x0, x1] x [y0, y1]`: about one crown per 900 m^2
+/// (at least 4, at most 4,000), 2.5 to 5.5 m in radius, 5 to 9 m up, on the roadside and over
+/// the roads, from their own seeded draws.
+pub fn place_trees(seed: u64, area: [f64; 4]) -> Vec<Canopy> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x7472_6565);
+    let [x0, x1, y0, y1] = area;
+    let n = ((x1 - x0) * (y1 - y0) / 900.0).clamp(4.0, 4000.0) as usize;
+    (0..n)
+        .map(|_| Canopy {
+            x: rng.random_range(x0..x1),
+            y: rng.random_range(y0..y1),
+            radius: rng.random_range(2.5..5.5),
+            height: rng.random_range(5.0..9.0),
+        })
+        .collect()
+}
 
 /// The traffic scene over `[x0, x1] x [y0, y1]`, about `count` objects: roads with two lanes
 /// per direction, dense enough for queues, traffic lights that stop and release them (so

@@ -281,16 +281,7 @@ fn generate_into(
     };
     // Trees (traffic scene): about one crown per 900 m^2, on the roadside and over the roads.
     let canopies: Vec<Canopy> = if cfg.traffic {
-        let mut tree_rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x7472_6565);
-        let n = (region_area / 900.0).clamp(4.0, 4000.0) as usize;
-        (0..n)
-            .map(|_| Canopy {
-                x: tree_rng.random_range(region[0]..region[1]),
-                y: tree_rng.random_range(region[2]..region[3]),
-                radius: tree_rng.random_range(2.5..5.5),
-                height: tree_rng.random_range(5.0..9.0),
-            })
-            .collect()
+        super::traffic::place_trees(cfg.seed, region)
     } else {
         Vec::new()
     };
