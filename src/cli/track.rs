@@ -148,7 +148,7 @@ fn run_live(
         eprintln!("homview: live sources have no end: tracking online, as with --online");
     }
     let compute = choice.open()?;
-    let opts = track_options(&a, &config);
+    let opts = track_options(a, config);
     let live = super::live::LiveArgs {
         inputs: a
             .seq_dirs
