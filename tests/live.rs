@@ -326,3 +326,46 @@ fn beyond_max_lag_the_oldest_frames_are_dropped_and_counted() {
     assert!(numbers.windows(2).all(|w| w[0] < w[1]));
     assert_eq!(*numbers.last().unwrap(), 60);
 }
+
+#[test]
+fn a_udp_stream_ends_on_its_own_once_it_falls_silent() {
+    let root = common::tmpdir("live", "udp");
+    let (mp4, det) = clip(&root, 37, 90);
+    let out = root.join("out");
+    let port = free_port();
+    let url = format!("udp://127.0.0.1:{port}");
+    let hv = Command::new(env!("CARGO_BIN_EXE_homview"))
+        .args(["--backend", "cpu", "track", &url, "--det"])
+        .arg(&det)
+        .args(["--online", "--force", "--reconnect", "1", "--out-dir"])
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1000));
+    let sent = Command::new("ffmpeg")
+        .args(["-v", "error", "-re", "-i"])
+        .arg(&mp4)
+        .args(["-c", "copy", "-f", "mpegts"])
+        .arg(format!("{url}?pkt_size=1316"))
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    // UDP has no end of stream: the run ends when the source stays silent for --reconnect.
+    let t = Instant::now();
+    let (code, err) = wait_output(hv);
+    assert!(
+        t.elapsed() < Duration::from_secs(20),
+        "took {:?}",
+        t.elapsed()
+    );
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(out.join("stream1.txt")).unwrap();
+    let frames = valid_rows(&text);
+    assert!(
+        frames.len() >= 70,
+        "{} frames with rows: {err}",
+        frames.len()
+    );
+}

@@ -74,6 +74,9 @@ struct Shared {
     stop: AtomicBool,
     child: Mutex<Option<Child>>,
     counters: LiveCounters,
+    /// When the reader started, and the last frame's arrival in ms since then (MAX: none yet).
+    started: Instant,
+    last_frame_ms: AtomicU64,
 }
 
 #[derive(Default)]
@@ -111,6 +114,8 @@ impl LiveSource {
             stop: AtomicBool::new(false),
             child: Mutex::new(None),
             counters: LiveCounters::default(),
+            started: Instant::now(),
+            last_frame_ms: AtomicU64::new(u64::MAX),
         });
         let (s, name) = (shared.clone(), input.to_string());
         let reader = std::thread::Builder::new()
@@ -256,25 +261,28 @@ fn read_loop(input: &str, opts: LiveOptions, s: &Arc<Shared>) -> Result<(), IoEr
             text
         });
         *s.child.lock().unwrap_or_else(|p| p.into_inner()) = Some(child);
-        // A reopened source (a listener waiting for its sender again, say) gets until the
-        // reconnect window closes to deliver a frame; then ffmpeg is stopped.
-        if number > 0 {
-            let deadline = last_frame + opts.reconnect;
-            let seen = s.counters.arrived.load(Ordering::SeqCst);
-            let watch = Arc::clone(s);
+        // A network source silent for the reconnect window once frames have come (UDP has no
+        // end of stream; a reopened listener may wait forever for its sender) is stopped.
+        let done = Arc::new(AtomicBool::new(false));
+        if input != "-" && is_live(input) {
+            let (watch, done) = (Arc::clone(s), Arc::clone(&done));
+            let window = opts.reconnect.as_millis() as u64;
             std::thread::spawn(move || {
-                while Instant::now() < deadline && !watch.stop.load(Ordering::SeqCst) {
-                    std::thread::sleep(Duration::from_millis(20));
-                }
-                if watch.counters.arrived.load(Ordering::SeqCst) == seen {
-                    if let Some(c) = watch
-                        .child
-                        .lock()
-                        .unwrap_or_else(|p| p.into_inner())
-                        .as_mut()
-                    {
-                        let _ = c.kill();
+                while !done.load(Ordering::SeqCst) && !watch.stop.load(Ordering::SeqCst) {
+                    let last = watch.last_frame_ms.load(Ordering::SeqCst);
+                    let now = watch.started.elapsed().as_millis() as u64;
+                    if last != u64::MAX && now.saturating_sub(last) > window {
+                        if let Some(c) = watch
+                            .child
+                            .lock()
+                            .unwrap_or_else(|p| p.into_inner())
+                            .as_mut()
+                        {
+                            let _ = c.kill();
+                        }
+                        return;
                     }
+                    std::thread::sleep(Duration::from_millis(20));
                 }
             });
         }
@@ -322,6 +330,7 @@ fn read_loop(input: &str, opts: LiveOptions, s: &Arc<Shared>) -> Result<(), IoEr
                 break;
             }
         }
+        done.store(true, Ordering::SeqCst);
         kill(s);
         let text = messages.join().unwrap_or_default();
         if !text.trim().is_empty() {
@@ -360,6 +369,8 @@ fn push(s: &Shared, frame: LiveFrame, max_lag: Option<usize>) {
     let mut q = s.queue.lock().unwrap_or_else(|p| p.into_inner());
     q.frames.push_back(frame);
     s.counters.arrived.fetch_add(1, Ordering::Relaxed);
+    s.last_frame_ms
+        .store(s.started.elapsed().as_millis() as u64, Ordering::SeqCst);
     if let Some(n) = max_lag {
         while q.frames.len() > n.max(1) {
             q.frames.pop_front();

@@ -330,7 +330,7 @@ fn generate_into(
             let (camera, poses, texture) = (&camera, &poses, &texture);
             let scenery = (canopies.as_slice(), buildings.as_slice());
             s.spawn(move || loop {
-                let job = job_rx.lock().expect("job queue").recv();
+                let job = job_rx.lock().unwrap_or_else(|p| p.into_inner()).recv();
                 let Ok((index, objs, original)) = job else {
                     return;
                 };
@@ -384,6 +384,8 @@ fn generate_into(
                 }
             });
         }
+        // Only the workers hold the job queue now: if they all stop, sends fail (no hang).
+        drop(job_rx);
         drop(res_tx);
         let collector = s.spawn(move || {
             let mut per_frame: Vec<Vec<Visible>> = vec![Vec::new(); cfg.frames];
