@@ -59,7 +59,7 @@ impl Engine {
         width: usize,
         height: usize,
     ) -> Tracker<'_> {
-        Tracker::with_options(&self.compute, opts, width, height).with_latency(opts.latency)
+        Tracker::with_options(&self.compute, opts, width, height)
     }
 }
 

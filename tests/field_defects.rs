@@ -98,15 +98,6 @@ fn sequence(dir: &Path, name: &str, frames: u32, w: u32, h: u32) -> PathBuf {
     dir.to_path_buf()
 }
 
-fn ffmpeg(args: &[&str]) {
-    let st = Command::new("ffmpeg")
-        .args(["-v", "error", "-y", "-nostdin"])
-        .args(args)
-        .status()
-        .expect("ffmpeg runs (scripts/test.sh installs it)");
-    assert!(st.success(), "ffmpeg {args:?} failed");
-}
-
 fn results(p: &Path) -> Vec<Vec<f64>> {
     std::fs::read_to_string(p)
         .unwrap()
@@ -127,7 +118,7 @@ fn item02_variable_frame_rate_video_numbers_frames_as_stored() {
             .unwrap();
     }
     let video = d.join("vfr.mkv");
-    ffmpeg(&[
+    common::ffmpeg(&[
         "-framerate",
         "10",
         "-i",
@@ -183,7 +174,7 @@ fn item02_variable_frame_rate_video_numbers_frames_as_stored() {
 fn item03_video_whose_frame_size_changes_is_refused() {
     let d = tmpdir("resize");
     for (name, size) in [("a.ts", "96x64"), ("b.ts", "64x48")] {
-        ffmpeg(&[
+        common::ffmpeg(&[
             "-f",
             "lavfi",
             "-i",
@@ -592,7 +583,7 @@ fn item20_online_reports_stage_times() {
 fn item21_22_video_messages_and_odd_names() {
     let d = tmpdir("video-names");
     let video = d.join("-clip.mp4");
-    ffmpeg(&[
+    common::ffmpeg(&[
         "-f",
         "lavfi",
         "-i",

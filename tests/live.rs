@@ -10,22 +10,13 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn ffmpeg(args: &[&str]) {
-    let st = Command::new("ffmpeg")
-        .args(["-v", "error", "-y"])
-        .args(args)
-        .status()
-        .expect("ffmpeg runs (scripts/test.sh installs it)");
-    assert!(st.success(), "ffmpeg {args:?} failed");
-}
-
 /// A clip of `frames` frames at 30 fps (H.264 in MP4) with its detections.
 fn clip(root: &Path, seed: u64, frames: usize) -> (PathBuf, PathBuf) {
     let cfg = homview::synth::SynthConfig::new(homview::synth::Preset::Pan, seed, frames, 320, 180);
     let s = homview::synth::generate(&cfg, root).unwrap();
     let mp4 = root.join(format!("clip{seed}.mp4"));
     let pattern = s.dir.join("img1/%06d.jpg");
-    ffmpeg(&[
+    common::ffmpeg(&[
         "-framerate",
         "30",
         "-i",
@@ -259,7 +250,7 @@ fn jsonl_rows_go_to_standard_output_frame_by_frame() {
     let (mp4, det) = clip(&root, 35, 45);
     // Standard input is a live source too (MPEG-TS: an MP4 cannot be read from a pipe).
     let ts = root.join("clip.ts");
-    ffmpeg(&[
+    common::ffmpeg(&[
         "-i",
         mp4.to_str().unwrap(),
         "-c",

@@ -1,7 +1,8 @@
 //! Pictures out (issue 12): trails live on the ground, `homview render` writes PNG frames, an
 //! MP4 and the stabilized mosaic, `homview track --render` in the same run.
 
-use std::path::PathBuf;
+mod common;
+
 use std::process::Command;
 
 use homview::geometry::{BoxLTWH, Homography};
@@ -60,35 +61,15 @@ fn trails_stay_on_the_ground_while_the_camera_moves() {
     assert!(lit(0, 200, 71) > 0, "the driving car's trail is drawn");
 }
 
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("homview-render-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn homview(args: &[&str]) {
-    let o = Command::new(env!("CARGO_BIN_EXE_homview"))
-        .args(["--backend", "cpu"])
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-}
-
 #[test]
 fn render_writes_frames_a_video_and_a_mosaic() {
-    let d = tmpdir("cmd");
+    let d = common::tmpdir("render", "cmd");
     let cfg = homview::synth::SynthConfig::new(homview::synth::Preset::Turn, 6, 12, 320, 240);
     let seq = homview::synth::generate(&cfg, &d.join("data")).unwrap().dir;
     let seq_s = seq.to_str().unwrap();
     let out = d.join("res");
     let video_dir = d.join("videos");
-    homview(&[
+    common::homview_ok(&[
         "track",
         seq_s,
         "--out-dir",
@@ -98,7 +79,7 @@ fn render_writes_frames_a_video_and_a_mosaic() {
     ]);
     let res = out.join("turn-s6.txt");
     let frames = d.join("frames");
-    homview(&[
+    common::homview_ok(&[
         "render",
         seq_s,
         "--results",
@@ -112,7 +93,7 @@ fn render_writes_frames_a_video_and_a_mosaic() {
     assert_eq!(first.dimensions(), plain.dimensions());
     assert_ne!(first.as_raw(), plain.as_raw(), "boxes and labels drawn");
     let mp4 = d.join("out.mp4");
-    homview(&[
+    common::homview_ok(&[
         "render",
         seq_s,
         "--results",
@@ -130,7 +111,7 @@ fn render_writes_frames_a_video_and_a_mosaic() {
         );
     }
     let mosaic = d.join("mosaic.png");
-    homview(&[
+    common::homview_ok(&[
         "render",
         seq_s,
         "--results",
@@ -149,7 +130,7 @@ fn render_writes_frames_a_video_and_a_mosaic() {
 /// `homview bench`: a report with the named figures, and `--baseline` failing on a regression.
 #[test]
 fn bench_writes_a_report_and_catches_a_regression() {
-    let d = tmpdir("bench");
+    let d = common::tmpdir("render", "bench");
     let out = d.join("b");
     let run = |extra: &[&str]| {
         let mut a = vec![

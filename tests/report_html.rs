@@ -7,20 +7,6 @@ mod common;
 use std::path::Path;
 use std::process::Command;
 
-fn homview(args: &[&str]) -> String {
-    let o = Command::new(env!("CARGO_BIN_EXE_homview"))
-        .args(["--backend", "cpu"])
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    String::from_utf8_lossy(&o.stdout).to_string()
-}
-
 /// Debian's Chromium, or None (a skip outside CI; under CI=true a failure).
 fn chromium() -> Option<&'static str> {
     for c in ["chromium", "chromium-browser"] {
@@ -59,7 +45,7 @@ fn the_html_report_is_self_contained_and_renders_in_a_browser() {
     let root = common::tmpdir("html", "report");
     let gt = root.join("gt");
     for (p, seed) in [("pan", "61"), ("jerky", "62")] {
-        homview(&[
+        common::homview_ok(&[
             "synth",
             "--preset",
             p,
@@ -84,9 +70,9 @@ fn the_html_report_is_self_contained_and_renders_in_a_browser() {
     let mut args = vec!["track"];
     args.extend(seqs.iter().map(String::as_str));
     args.extend(["--no-hmf", "--no-vcil", "--out-dir", res.to_str().unwrap()]);
-    homview(&args);
+    common::homview_ok(&args);
     let page = root.join("report.html");
-    homview(&[
+    common::homview_ok(&[
         "eval",
         "--gt-root",
         gt.to_str().unwrap(),

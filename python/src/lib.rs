@@ -558,16 +558,26 @@ fn load_image<'py>(
     bgr: bool,
 ) -> PyResult<Bound<'py, PyArray3<u8>>> {
     let f = homview::io::frames::decode_image(&path, None).map_err(err)?;
-    let (w, h) = (f.width as usize, f.height as usize);
-    let mut rgb = Vec::with_capacity(w * h * 3);
-    for px in f.rgba.chunks_exact(4) {
+    image_array(py, &f.rgba, f.width as usize, f.height as usize, bgr)
+}
+
+/// RGBA8 pixels as an (H, W, 3) uint8 array, RGB (or BGR with `bgr`).
+pub(crate) fn image_array<'py>(
+    py: Python<'py>,
+    rgba: &[u8],
+    w: usize,
+    h: usize,
+    bgr: bool,
+) -> PyResult<Bound<'py, PyArray3<u8>>> {
+    let mut out = vec![0u8; w * h * 3];
+    for (o, px) in out.chunks_exact_mut(3).zip(rgba.chunks_exact(4)) {
         if bgr {
-            rgb.extend_from_slice(&[px[2], px[1], px[0]]);
+            o.copy_from_slice(&[px[2], px[1], px[0]]);
         } else {
-            rgb.extend_from_slice(&px[..3]);
+            o.copy_from_slice(&px[..3]);
         }
     }
-    numpy::PyArray1::from_vec(py, rgb).reshape([h, w, 3])
+    numpy::PyArray1::from_vec(py, out).reshape([h, w, 3])
 }
 
 /// The extension module behind the `homview` package.

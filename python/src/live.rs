@@ -3,7 +3,7 @@
 
 use homview::gpu::Compute;
 use homview::io::live::{LiveOptions, LiveSource};
-use numpy::{PyArray1, PyArray3, PyArrayMethods};
+use numpy::PyArray3;
 use pyo3::exceptions::{PyStopIteration, PyValueError};
 use pyo3::prelude::*;
 
@@ -96,11 +96,7 @@ impl VideoSource {
             Some(Ok(f)) => f,
         };
         let (w, h) = (f.frame.width as usize, f.frame.height as usize);
-        let mut bgr = Vec::with_capacity(w * h * 3);
-        for p in f.frame.rgba.chunks_exact(4) {
-            bgr.extend_from_slice(&[p[2], p[1], p[0]]);
-        }
-        let array = PyArray1::from_vec(py, bgr).reshape([h, w, 3])?;
+        let array = crate::image_array(py, &f.frame.rgba, w, h, true)?;
         Ok((f.frame.number, f.time, array))
     }
 

@@ -42,8 +42,6 @@ pub struct LiveArgs {
     pub reconnect: f64,
     /// Frames that may wait; the oldest beyond are dropped.
     pub max_lag: Option<usize>,
-    /// Frames of late decision (`--latency`).
-    pub latency: usize,
     /// Replace results that exist.
     pub force: bool,
     /// Where the profile JSON goes.
@@ -411,14 +409,13 @@ fn track_stream(
         let f = &lf.frame;
         let tr = tracker.get_or_insert_with(|| {
             Tracker::with_options(compute, opts, f.width as usize, f.height as usize)
-                .with_latency(a.latency)
         });
         // Frames dropped since the last one tracked (--max-lag) are a longer step for the
         // motion (not with a latency, which decides with every frame).
         let gap = steps
             .back()
             .map_or(0, |&(n, _)| f.number.saturating_sub(n + 1));
-        if gap > 0 && a.latency == 0 {
+        if gap > 0 && opts.latency == 0 {
             if let Err(e) = tr.skip(gap as usize) {
                 error = Some(format!("frame {}: {e}", f.number));
                 break;
@@ -429,12 +426,12 @@ fn track_stream(
             break;
         }
         steps.push_back((f.number, lf.time));
-        while steps.len() > a.latency + 1 {
+        while steps.len() > opts.latency + 1 {
             steps.pop_front();
         }
-        let (number, time) = steps[steps.len().saturating_sub(a.latency + 1)];
+        let (number, time) = steps[steps.len().saturating_sub(opts.latency + 1)];
         let rows = renumber(tr.delayed(), number);
-        let ready = a.latency == 0 || steps.len() > a.latency;
+        let ready = opts.latency == 0 || steps.len() > opts.latency;
         if ready {
             if let Err(e) = sink.write_frame(&frame_text(a.format, number, time, &rows)) {
                 error = Some(format!("writing results: {e}"));

@@ -160,7 +160,6 @@ fn run_live(
         format: a.out_format,
         reconnect: a.reconnect,
         max_lag: a.max_lag,
-        latency: a.latency,
         force: a.force,
         profile: a.profile.clone(),
     };

@@ -20,6 +20,32 @@ pub fn write(p: &Path, s: &str) -> PathBuf {
     p.to_path_buf()
 }
 
+/// Runs `homview --backend cpu ARGS`, failing the test with its stderr unless it succeeds;
+/// returns what it printed.
+pub fn homview_ok(args: &[&str]) -> String {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_homview"))
+        .args(["--backend", "cpu"])
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout).to_string()
+}
+
+/// Runs `ffmpeg -v error -y -nostdin ARGS`, failing the test unless it succeeds.
+pub fn ffmpeg(args: &[&str]) {
+    let st = std::process::Command::new("ffmpeg")
+        .args(["-v", "error", "-y", "-nostdin"])
+        .args(args)
+        .status()
+        .expect("ffmpeg runs (scripts/test.sh installs it)");
+    assert!(st.success(), "ffmpeg {args:?} failed");
+}
+
 /// The GPU for tests that need one. Under `CI=true` a missing adapter fails the test loudly;
 /// elsewhere the test is skipped with a message.
 pub fn gpu() -> Option<GpuContext> {

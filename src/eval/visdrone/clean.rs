@@ -4,6 +4,7 @@
 
 use std::path::Path;
 
+use crate::geometry::BoxLTWH;
 use crate::io::IoError;
 
 /// One row as the toolkit reads it: frame, id, left, top, width, height, score, class,
@@ -30,40 +31,23 @@ pub mod col {
     pub const CLASS: usize = 7;
 }
 
-/// A ground-truth box already read (UAVDT, or a library caller's rows) as the toolkit's row.
-pub fn gt_row(g: &crate::io::GtBox) -> Row {
-    let b = &g.bbox;
-    let (flag, class) = (g.flag as f64, g.class as f64);
+/// The toolkit's ten columns from a box and its other fields.
+fn row(frame: u32, id: u32, b: &BoxLTWH, score: f64, class: f64, tail: f64) -> Row {
+    let (f, i) = (frame as f64, id as f64);
     [
-        g.frame as f64,
-        g.id as f64,
-        b.left,
-        b.top,
-        b.width,
-        b.height,
-        flag,
-        class,
-        0.0,
-        0.0,
+        f, i, b.left, b.top, b.width, b.height, score, class, tail, tail,
     ]
 }
 
-/// A result row already read as the toolkit's row.
+/// A ground-truth box already read (UAVDT, or a library caller's rows) as the toolkit's row
+/// (truncation and occlusion 0).
+pub fn gt_row(g: &crate::io::GtBox) -> Row {
+    row(g.frame, g.id, &g.bbox, g.flag as f64, g.class as f64, 0.0)
+}
+
+/// A result row already read as the toolkit's row (the last two columns -1).
 pub fn result_row(r: &crate::detection::TrackRow) -> Row {
-    let b = &r.bbox;
-    let (score, class) = (r.score as f64, r.class as f64);
-    [
-        r.frame as f64,
-        r.id as f64,
-        b.left,
-        b.top,
-        b.width,
-        b.height,
-        score,
-        class,
-        -1.0,
-        -1.0,
-    ]
+    row(r.frame, r.id, &r.bbox, r.score as f64, r.class as f64, -1.0)
 }
 
 /// Classes the toolkit treats as ignored regions (0) and "others" (11).
