@@ -44,6 +44,17 @@ pub struct Args {
     /// hidden behind them (the sequence is named <preset>-s<seed>-bldg...).
     #[arg(long, conflicts_with = "crowd")]
     buildings: bool,
+    /// With --buildings: buildings 10 to 25 m tall (the name gets -tall).
+    #[arg(long, requires = "buildings")]
+    tall: bool,
+    /// The flight's altitude scaled by F (0.5: a low flight with strong parallax; never below
+    /// 8 m over the tallest roof). The name gets -alt<F>.
+    #[arg(long, default_value_t = 1.0, value_parser = parse_factor)]
+    altitude: f64,
+    /// The flight's speed scaled by F (2: the scripted camera motion twice as fast; objects
+    /// keep their speed). The name gets -spd<F>.
+    #[arg(long, default_value_t = 1.0, value_parser = parse_factor)]
+    speed: f64,
     /// Objects per frame to aim for (default: a seeded draw between 45 and 100).
     #[arg(long)]
     density: Option<f64>,
@@ -58,6 +69,9 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     cfg.traffic = a.traffic;
     cfg.crowd = a.crowd;
     cfg.buildings = a.buildings;
+    cfg.tall = a.tall;
+    cfg.altitude = a.altitude;
+    cfg.speed = a.speed;
     let bar = super::progress_bar(cfg.frames, format!("synth {}", cfg.name()));
     let s = synth::generate_with_progress(&cfg, &a.out, &|done, _| bar.set_position(done as u64))
         .with_context(|| format!("writing {}", a.out.join(cfg.name()).display()))?;
@@ -75,4 +89,16 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         s.det_rows
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// A scale factor between 0.1 and 10.
+fn parse_factor(s: &str) -> Result<f64, String> {
+    let f: f64 = s
+        .parse()
+        .map_err(|_| format!("expected a number such as 0.5, got {s:?}"))?;
+    if (0.1..=10.0).contains(&f) {
+        Ok(f)
+    } else {
+        Err(format!("expected a factor from 0.1 to 10, got {f}"))
+    }
 }

@@ -72,8 +72,13 @@ impl Building {
 }
 
 /// About two buildings in three blocks of the road grid over `[x0, x1] x [y0, y1]`, each a
-/// box of 6 to 20 m set back at least 3 m from the roads.
-pub fn place_buildings(seed: u64, roads: &RoadGrid, area: [f64; 4]) -> Vec<Building> {
+/// box `heights` (min, max: 6 to 20 m by default) tall set back at least 3 m from the roads.
+pub fn place_buildings(
+    seed: u64,
+    roads: &RoadGrid,
+    area: [f64; 4],
+    heights: (f64, f64),
+) -> Vec<Building> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x0062_7569_6c64);
     let [x0, x1, y0, y1] = area;
     let s = roads.spacing;
@@ -98,7 +103,7 @@ pub fn place_buildings(seed: u64, roads: &RoadGrid, area: [f64; 4]) -> Vec<Build
                 x1: cx + ox + hx,
                 y0: cy + oy - hy,
                 y1: cy + oy + hy,
-                height: rng.random_range(6.0..20.0),
+                height: rng.random_range(heights.0..heights.1),
             });
         }
     }
@@ -161,7 +166,7 @@ mod tests {
             x0: 3.0,
             y0: -7.0,
         };
-        let bs = place_buildings(4, &roads, [-200.0, 200.0, -150.0, 150.0]);
+        let bs = place_buildings(4, &roads, [-200.0, 200.0, -150.0, 150.0], (6.0, 20.0));
         assert!(bs.len() > 10, "{}", bs.len());
         for b in &bs {
             for k in 0..=20 {

@@ -64,6 +64,15 @@ pub struct SynthConfig {
     /// Buildings on the blocks between the roads (6 to 20 m tall): their roofs and walls move
     /// with parallax, and they hide what passes behind them. The name gets a `-bldg` suffix.
     pub buildings: bool,
+    /// Buildings 10 to 25 m tall instead of 6 to 20 m (with `buildings`). The name gets a
+    /// `-tall` suffix.
+    pub tall: bool,
+    /// The flight's altitude scaled by this factor (1: as scripted, 45 to 100 m; 0.5: a low
+    /// flight, where buildings show strong parallax). The name gets `-alt<F>` unless 1.
+    pub altitude: f64,
+    /// The flight's speed scaled by this factor (the scripted motion played faster or slower;
+    /// objects keep their speed). The name gets `-spd<F>` unless 1.
+    pub speed: f64,
 }
 
 /// Marks a sequence folder as made by `homview synth` (only such folders are replaced).
@@ -88,6 +97,18 @@ impl SynthConfig {
             crowd: false,
             traffic: false,
             buildings: false,
+            tall: false,
+            altitude: 1.0,
+            speed: 1.0,
+        }
+    }
+
+    /// The buildings' (lowest, tallest) heights, metres.
+    pub fn building_heights(&self) -> (f64, f64) {
+        if self.tall {
+            (10.0, 25.0)
+        } else {
+            (6.0, 20.0)
         }
     }
 
@@ -98,8 +119,17 @@ impl SynthConfig {
         let traffic = if self.traffic { "-traffic" } else { "" };
         let crowd = if self.crowd { "-crowd" } else { "" };
         let bldg = if self.buildings { "-bldg" } else { "" };
+        let tall = if self.tall { "-tall" } else { "" };
+        let factor = |tag: &str, f: f64| {
+            if f == 1.0 {
+                String::new()
+            } else {
+                format!("-{tag}{f}")
+            }
+        };
+        let (alt, spd) = (factor("alt", self.altitude), factor("spd", self.speed));
         format!(
-            "{}-s{}{traffic}{crowd}{bldg}{suffix}{occl}",
+            "{}-s{}{traffic}{crowd}{bldg}{tall}{alt}{spd}{suffix}{occl}",
             self.preset.name(),
             self.seed
         )
@@ -230,7 +260,22 @@ fn generate_into(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<SynthSummary, IoError> {
     let camera = Camera::with_hfov(cfg.width, cfg.height, cfg.hfov_deg);
-    let poses = poses(cfg.preset, cfg.seed, cfg.frames, cfg.fps, camera.vfov());
+    // A faster flight plays the scripted motion at a lower frame rate (objects keep theirs); a
+    // lower one scales every altitude.
+    let mut poses = poses(
+        cfg.preset,
+        cfg.seed,
+        cfg.frames,
+        cfg.fps / cfg.speed,
+        camera.vfov(),
+    );
+    if cfg.altitude != 1.0 {
+        // Never lower than 8 m above the tallest roof.
+        let floor = if cfg.buildings { cfg.building_heights().1 + 8.0 } else { 5.0 };
+        for p in poses.iter_mut() {
+            p.position.z = (p.position.z * cfg.altitude).max(floor);
+        }
+    }
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed.wrapping_mul(0x9e37_79b9) ^ cfg.preset as u64);
 
     // The region the flight sees, and the mean area of one frame's footprint.
@@ -287,7 +332,7 @@ fn generate_into(
     };
     // Buildings, from their own seeded draws; nothing starts inside one.
     let buildings: Vec<Building> = if cfg.buildings {
-        place_buildings(cfg.seed, &roads, region)
+        place_buildings(cfg.seed, &roads, region, cfg.building_heights())
     } else {
         Vec::new()
     };
