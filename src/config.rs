@@ -226,6 +226,7 @@ impl Config {
         check(&mut e, "fhe", "max_points", f.max_points, 12, 4096);
         check(&mut e, "fhe", "max_mean_abs", f.max_mean_abs, 0.0, 255.0);
         check(&mut e, "fhe", "level", f.level, 0, 6);
+        check(&mut e, "fhe", "ground_switch", f.ground_switch, 0.0, 1.0);
         let h = &self.he;
         check(&mut e, "he", "ratio", h.ratio, 0.01, 1.0);
         check(&mut e, "he", "max_distance", h.max_distance, 0, 256);

@@ -56,6 +56,28 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
         st.derived_ms,
         st.fallbacks
     );
+    // Where the key homographies were wrong around the objects (see fhe::ground).
+    let judged: Vec<(u32, f64, f64, bool)> = r
+        .diags
+        .iter()
+        .filter_map(|d| {
+            let f = d.footprint?;
+            Some((d.frame, f.inlier_ratio()?, f.median_residual_px, f.ground_plane))
+        })
+        .collect();
+    if let Some(worst) = judged.iter().min_by(|a, b| a.1.total_cmp(&b.1)) {
+        let mean = judged.iter().map(|j| j.1).sum::<f64>() / judged.len() as f64;
+        let median_px = judged.iter().map(|j| j.2).sum::<f64>() / judged.len() as f64;
+        println!(
+            "footprint support on {} key frames: mean share explained {:.3} (lowest {:.3} at frame {}), mean median residual {:.2} px; ground plane re-estimated on {}",
+            judged.len(),
+            mean,
+            worst.1,
+            worst.0,
+            median_px,
+            judged.iter().filter(|j| j.3).count()
+        );
+    }
     for d in r
         .diags
         .iter()

@@ -50,6 +50,12 @@ pub struct FheConfig {
     pub max_mean_abs: f64,
     /// Pyramid level of the guided search.
     pub level: usize,
+    /// Re-estimate a key homography from the matches around the detections' footprints (the
+    /// ground the objects stand on) when fewer than `ground_switch` of them agree with the
+    /// dominant plane (roofs, walls); see `fhe::ground`.
+    pub ground_plane: bool,
+    /// The share of footprint matches under which the dominant plane is judged wrong there.
+    pub ground_switch: f64,
 }
 
 impl Default for FheConfig {
@@ -62,6 +68,8 @@ impl Default for FheConfig {
             max_points: 128,
             max_mean_abs: 14.0,
             level: 1,
+            ground_plane: true,
+            ground_switch: 0.5,
         }
     }
 }

@@ -80,6 +80,7 @@ impl Motion {
                 source,
                 points,
                 ms,
+                footprint: None,
             },
             rgba,
             boxes,

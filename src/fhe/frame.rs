@@ -54,6 +54,9 @@ pub struct FrameDiag {
     pub points: usize,
     /// Milliseconds spent on this frame's homography.
     pub ms: f64,
+    /// Key frames: how well the homography explains the background around the detections'
+    /// footprints (`None` on other frames, or without detections).
+    pub footprint: Option<super::FootprintSupport>,
 }
 
 /// A frame whose homography is known: H(t-1 -> t) and what it came with.

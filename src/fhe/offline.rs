@@ -43,7 +43,7 @@ impl FheEngine<'_> {
             return Err(Internal("FHE key frame"));
         };
         let f = self.measurer.features(&last.rgba, &last.boxes)?;
-        let e = self.measurer.estimate_key(key, &f)?;
+        let (e, footprint) = self.measurer.estimate_key(key, &f, &last.boxes)?;
         let (hk, source, key_points) = if e.ok() {
             (e.h, key_source(*retry), e.inlier_points(false))
         } else if !force {
@@ -91,9 +91,12 @@ impl FheEngine<'_> {
         }
         let step = geodesic(&hk, 1.0 / span).unwrap_or_else(Homography::identity);
         let inliers_in_new_key = e.inlier_points(true);
-        let emitted = self.motion.emit(
+        let mut emitted = self.motion.emit(
             last.index, hk, source, e.inliers, key_ms, last.rgba, last.boxes,
         );
+        if !source.is_fallback() {
+            emitted.diag.footprint = footprint;
+        }
         self.anchor(emitted.index, &emitted.rgba, f, inliers_in_new_key, step)?;
         out.push(emitted);
         Ok(out)

@@ -49,7 +49,7 @@ impl FheEngine<'_> {
         let hk = geodesic(&step, h_interval as f64).unwrap_or(step);
         if n >= h_interval {
             let f = self.measurer.features(&rgba, &boxes)?;
-            let e = self.measurer.estimate_key(key, &f)?;
+            let (e, footprint) = self.measurer.estimate_key(key, &f, &boxes)?;
             if e.ok() || *retry {
                 let (h, source) = if e.ok() {
                     (e.h, key_source(*retry))
@@ -63,9 +63,12 @@ impl FheEngine<'_> {
                     geodesic(&h, 1.0 / n as f64).unwrap_or(step)
                 };
                 let inliers = e.inlier_points(true);
-                let emitted = self
+                let mut emitted = self
                     .motion
                     .emit(index, h, source, e.inliers, ms, rgba, boxes);
+                if !source.is_fallback() {
+                    emitted.diag.footprint = footprint;
+                }
                 self.anchor_or_defer(index, &emitted.rgba, f, inliers, new_step)?;
                 return Ok(vec![emitted]);
             }
