@@ -151,6 +151,14 @@ impl Config {
         check(
             &mut e,
             "track",
+            "image_fallback_margin",
+            t.image_fallback_margin,
+            0.0,
+            1.0,
+        );
+        check(
+            &mut e,
+            "track",
             "reappear_appearance",
             t.reappear_appearance,
             0.0,

@@ -62,7 +62,12 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
         .iter()
         .filter_map(|d| {
             let f = d.footprint?;
-            Some((d.frame, f.inlier_ratio()?, f.median_residual_px, f.ground_plane))
+            Some((
+                d.frame,
+                f.inlier_ratio()?,
+                f.median_residual_px,
+                f.ground_plane,
+            ))
         })
         .collect();
     if let Some(worst) = judged.iter().min_by(|a, b| a.1.total_cmp(&b.1)) {

@@ -57,7 +57,10 @@ pub fn near_footprints(points: &[Point], boxes: &[BoxLTWH]) -> Vec<bool> {
     let mut cells: std::collections::HashMap<(i64, i64), Vec<u32>> = Default::default();
     for (i, p) in points.iter().enumerate() {
         if p.0.is_finite() && p.1.is_finite() {
-            cells.entry((cell(p.0), cell(p.1))).or_default().push(i as u32);
+            cells
+                .entry((cell(p.0), cell(p.1)))
+                .or_default()
+                .push(i as u32);
         }
     }
     for b in boxes {
@@ -150,6 +153,40 @@ pub fn ground_estimate(
     })
 }
 
+/// A ground-plane estimate replaces the dominant one only when it explains at least this much
+/// more of the footprint matches.
+pub const GROUND_GAIN: f64 = 0.25;
+
+/// The key estimate `e` (accepted) judged on the footprints of `boxes` (detections in its
+/// frame b), and with `switch` = Some(share) re-made from the footprint matches when fewer
+/// than that share of them agree with it and the ground plane explains [`GROUND_GAIN`] more.
+/// Returns the estimate to use and its footprint support.
+pub fn choose_plane(
+    e: Estimate,
+    boxes: &[BoxLTWH],
+    rc: &RansacConfig,
+    gates: &Gates,
+    (width, height): (usize, usize),
+    switch: Option<f64>,
+) -> (Estimate, FootprintSupport) {
+    let in_b: Vec<Point> = e.correspondences.iter().map(|c| c.1).collect();
+    let near = near_footprints(&in_b, boxes);
+    let dominant = support(&e.correspondences, &near, &e.h, rc.threshold);
+    let share = dominant.inlier_ratio();
+    if let (Some(share), Some(switch)) = (share, switch) {
+        if share < switch {
+            if let Some(g) = ground_estimate(&e, &near, rc, gates, width, height) {
+                let mut on_ground = support(&g.correspondences, &near, &g.h, rc.threshold);
+                if on_ground.inlier_ratio().unwrap_or(0.0) >= share + GROUND_GAIN {
+                    on_ground.ground_plane = true;
+                    return (g, on_ground);
+                }
+            }
+        }
+    }
+    (e, dominant)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -163,7 +200,12 @@ mod tests {
             height: 40.0,
         };
         // Footprint (110, 140), reach 60.
-        let pts = [(110.0, 195.0), (171.0, 140.0), (110.0, 80.0), (500.0, 500.0)];
+        let pts = [
+            (110.0, 195.0),
+            (171.0, 140.0),
+            (110.0, 80.0),
+            (500.0, 500.0),
+        ];
         assert_eq!(near_footprints(&pts, &[b]), vec![true, false, true, false]);
         assert_eq!(near_footprints(&pts, &[]), vec![false; 4]);
     }
@@ -183,5 +225,97 @@ mod tests {
         let s = support(&c, &[false, false, true], &shift, 1.5);
         assert_eq!((s.matches, s.inliers), (1, 0));
         assert!((s.median_residual_px - 9.0).abs() < 1e-9);
+    }
+
+    /// Matches of two planes: roofs (most of them, moving 6 px right) and the ground (moving
+    /// 2 px right and 1 down), boxes standing on the ground.
+    fn two_planes() -> (Estimate, Vec<BoxLTWH>, Homography, Homography) {
+        let roof = Homography::from_rows([[1.0, 0.0, 6.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]);
+        let ground = Homography::from_rows([[1.0, 0.0, 2.0], [0.0, 1.0, 1.0], [0.0, 0.0, 1.0]]);
+        let mut c = Vec::new();
+        // Roofs: a dense grid over the upper part of a 960x540 frame.
+        for i in 0..30 {
+            for j in 0..10 {
+                let p = (20.0 + 30.0 * i as f64, 20.0 + 20.0 * j as f64);
+                c.push((p, roof.apply(p.0, p.1).unwrap()));
+            }
+        }
+        // The ground: a band along the bottom, where the boxes stand.
+        let mut boxes = Vec::new();
+        for i in 0..16 {
+            for j in 0..4 {
+                let p = (
+                    30.0 + 55.0 * i as f64 + 3.0 * j as f64,
+                    430.0 + 25.0 * j as f64,
+                );
+                c.push((p, ground.apply(p.0, p.1).unwrap()));
+            }
+            boxes.push(BoxLTWH {
+                left: 20.0 + 55.0 * i as f64,
+                top: 420.0,
+                width: 16.0,
+                height: 30.0,
+            });
+        }
+        let n = c.len();
+        let e = Estimate {
+            h: roof,
+            inliers: 300,
+            matches: n,
+            rejection: None,
+            inlier_mask: (0..n).map(|k| k < 300).collect(),
+            correspondences: c,
+        };
+        (e, boxes, roof, ground)
+    }
+
+    fn close(a: &Homography, b: &Homography) -> bool {
+        [(100.0, 450.0), (800.0, 500.0), (480.0, 300.0)]
+            .iter()
+            .all(|&(x, y)| {
+                let (p, q) = (a.apply(x, y).unwrap(), b.apply(x, y).unwrap());
+                (p.0 - q.0).hypot(p.1 - q.1) < 0.05
+            })
+    }
+
+    #[test]
+    fn boxes_on_the_lower_plane_are_carried_by_its_motion_not_the_dominant_one() {
+        let (e, boxes, roof, ground) = two_planes();
+        let rc = RansacConfig::for_size(960, 540, 2.5);
+        let gates = Gates::default();
+        // Judged only: the roofs' homography explains none of the footprint matches.
+        let (kept, s) = choose_plane(e.clone(), &boxes, &rc, &gates, (960, 540), None);
+        assert!(close(&kept.h, &roof));
+        assert_eq!(s.inlier_ratio(), Some(0.0));
+        assert!(!s.ground_plane && s.median_residual_px > 3.0);
+        // Chosen: the ground's.
+        let (g, s) = choose_plane(e, &boxes, &rc, &gates, (960, 540), Some(0.5));
+        assert!(close(&g.h, &ground), "{:?}", g.h);
+        assert!(s.ground_plane && s.inlier_ratio() == Some(1.0));
+        assert_eq!(
+            g.inliers, 64,
+            "the ground's matches are the inliers the search tracks"
+        );
+    }
+
+    #[test]
+    fn a_plane_that_explains_the_footprints_is_kept_as_it_is() {
+        let (mut e, boxes, roof, _) = two_planes();
+        // One plane: every match moves with the roofs' motion.
+        for c in e.correspondences.iter_mut() {
+            c.1 = roof.apply(c.0 .0, c.0 .1).unwrap();
+        }
+        let rc = RansacConfig::for_size(960, 540, 2.5);
+        let (kept, s) = choose_plane(
+            e.clone(),
+            &boxes,
+            &rc,
+            &Gates::default(),
+            (960, 540),
+            Some(0.5),
+        );
+        assert_eq!(kept, e, "the estimate is returned bit for bit");
+        assert_eq!(s.inlier_ratio(), Some(1.0));
+        assert!(!s.ground_plane);
     }
 }

@@ -7,7 +7,7 @@
 
 use super::config::{FheConfig, Interp};
 use super::frame::Source;
-use super::ground::{ground_estimate, near_footprints, support, FootprintSupport};
+use super::ground::{choose_plane, FootprintSupport};
 use super::guided::{GuidedPoint, GuidedRaw, GuidedSearch};
 use super::interp::{geodesic, paper_alphas, scale_rows};
 use super::keyframe::{mask_boxes, Estimate, KeyframeEstimator};
@@ -23,9 +23,6 @@ use crate::gpu::{Compute, GpuError};
 pub(super) const MIN_POINTS: usize = 12;
 /// Mean miss of the prediction (px) under which the next frame skips the coarse levels.
 const QUICK_SEARCH_PX: f64 = 2.0;
-/// A ground-plane estimate replaces the dominant one only when it explains at least this much
-/// more of the footprint matches.
-const GROUND_GAIN: f64 = 0.25;
 /// Search radius (level pixels) of the widest search, and of the refining levels below it.
 const WIDE_RADIUS: i32 = 4;
 const REFINE_RADIUS: i32 = 2;
@@ -171,24 +168,9 @@ impl<'a> Measurer<'a> {
         }
         let he = &self.cfg.he;
         let rc = RansacConfig::for_size(self.width, self.height, he.threshold_px_720p);
-        let in_b: Vec<Point> = e.correspondences.iter().map(|c| c.1).collect();
-        let near = near_footprints(&in_b, boxes);
-        let dominant = support(&e.correspondences, &near, &e.h, rc.threshold);
-        let contradicted = dominant
-            .inlier_ratio()
-            .is_some_and(|r| r < self.cfg.ground_switch);
-        if self.cfg.ground_plane && contradicted {
-            if let Some(g) = ground_estimate(&e, &near, &rc, &he.gates, self.width, self.height) {
-                let mut on_ground = support(&g.correspondences, &near, &g.h, rc.threshold);
-                let better = on_ground.inlier_ratio().unwrap_or(0.0)
-                    >= dominant.inlier_ratio().unwrap_or(0.0) + GROUND_GAIN;
-                if better {
-                    on_ground.ground_plane = true;
-                    return Ok((g, Some(on_ground)));
-                }
-            }
-        }
-        Ok((e, Some(dominant)))
+        let switch = self.cfg.ground_plane.then_some(self.cfg.ground_switch);
+        let (e, s) = choose_plane(e, boxes, &rc, &he.gates, (self.width, self.height), switch);
+        Ok((e, Some(s)))
     }
 
     /// Levels above the tracking level for the coarse-to-fine search, coarsest first.

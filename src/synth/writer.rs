@@ -271,7 +271,11 @@ fn generate_into(
     );
     if cfg.altitude != 1.0 {
         // Never lower than 8 m above the tallest roof.
-        let floor = if cfg.buildings { cfg.building_heights().1 + 8.0 } else { 5.0 };
+        let floor = if cfg.buildings {
+            cfg.building_heights().1 + 8.0
+        } else {
+            5.0
+        };
         for p in poses.iter_mut() {
             p.position.z = (p.position.z * cfg.altitude).max(floor);
         }

@@ -96,6 +96,15 @@ pub struct TrackerConfig {
     /// Re-appearance, appearance: a lost track with views is matched only to a detection whose
     /// appearance similarity to them is at least this; 0 turns it off.
     pub reappear_appearance: f32,
+    /// A track whose own matches the image explains better than the homography (its
+    /// [`super::Track::cue`] below `-image_fallback_margin`) is also scored by plain image-space
+    /// IoU, and a pair takes the larger of that and HMF: where the scene is not a plane (or the
+    /// camera barely moves) association leans on the image, where the homography is right on
+    /// HMF.
+    pub image_fallback: bool,
+    /// How much better (IoU) the image must have explained a track's matches, on average, for
+    /// the fallback.
+    pub image_fallback_margin: f32,
     /// VCIL view slots per track.
     pub slots: usize,
     /// Temperature of the softmax attention over a track's view slots.
@@ -184,6 +193,8 @@ impl Default for TrackerConfig {
             // a different-looking object here); off.
             reappear_appearance: 0.0,
             reid_at_prediction: false,
+            image_fallback: true,
+            image_fallback_margin: 0.0,
             slots: 4,
             slot_temperature: 0.1,
             slot_momentum: 0.2,

@@ -20,6 +20,9 @@ use crate::hmf::Hmf;
 /// Most track x detection pairs of one frame's dense similarity matrix (128 MB of f32).
 pub const MAX_PAIRS: usize = 1 << 25;
 
+/// Weight of a new match in a track's cue average ([`Track::cue`]): about the last ten matches.
+const CUE_RATE: f32 = 0.1;
+
 /// Timings of one step, milliseconds.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct StepTimes {
@@ -437,6 +440,9 @@ impl TrackerCore {
             let (i, (di, b)) = (rows[r], input.all[cols[c]]);
             let h = self.between(self.tracks[i].frame, input.t);
             let tr = &mut self.tracks[i];
+            if self.cfg.hmf {
+                tr.record_cue(&b, input.t, &h, CUE_RATE);
+            }
             tr.update(
                 &input.detections[di],
                 b,

@@ -55,6 +55,12 @@ pub struct Track {
     /// matched box, with a side cut by the frame border put back at the object's known extent
     /// (see [`border_extended`]). Equal to `bbox` away from the borders.
     pub observed: Ltrb,
+    /// Which cue explains this track's motion, from its own matches in consecutive frames: a
+    /// moving average of (IoU of the last box carried through the homography with the matched
+    /// detection) minus (IoU of the last box left where it was). Below 0, the image explains
+    /// it better than the homography (a scene that is not a plane, a camera that barely moves)
+    /// and association falls back to image-space IoU for it (`track.image_fallback`).
+    pub cue: f32,
 }
 
 /// How near (pixels) a box side must be to the frame border to count as cut by it.
@@ -109,6 +115,7 @@ impl Track {
             slots: Default::default(),
             detection: None,
             observed: bbox,
+            cue: 0.0,
         }
     }
 
@@ -291,6 +298,22 @@ impl Track {
             self.confirm(next_id);
         }
         self.state = TrackState::Tracked;
+    }
+
+    /// Records how the homography `h` (H(self.frame -> t)) and the image explained detection
+    /// box `b` in frame `t` (see [`Self::cue`]); only matches one frame apart count (longer gaps
+    /// mix in the object's own motion).
+    pub fn record_cue(&mut self, b: &Ltrb, t: usize, h: &Homography, rate: f32) {
+        if t != self.frame + 1 {
+            return;
+        }
+        let Some(carried) = project_ltrb(h, &self.bbox) else {
+            return;
+        };
+        let margin = crate::hmf::iou(&carried, b) - crate::hmf::iou(&self.bbox, b);
+        if margin.is_finite() {
+            self.cue += rate * (margin - self.cue);
+        }
     }
 
     /// Adds an appearance descriptor seen under `view` to the view slots (empty: none).

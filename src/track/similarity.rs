@@ -98,6 +98,14 @@ impl Scene<'_> {
             }
             m
         };
+        for (r, &i) in idx.iter().enumerate() {
+            if self.image_fallback(&self.tracks[i]) {
+                let p = self.tracks[i].predicted_own(t, self.cfg);
+                for (c, b) in boxes.iter().enumerate() {
+                    sim[r * nd + c] = sim[r * nd + c].max(iou(&p, b));
+                }
+            }
+        }
         for (r, (&i, h)) in idx.iter().zip(&hs).enumerate() {
             if let Some(prior) = self.motion_prior_for(&self.tracks[i], t, h) {
                 for (c, b) in boxes.iter().enumerate() {
@@ -115,6 +123,12 @@ impl Scene<'_> {
             }
         }
         Ok(sim)
+    }
+
+    /// Whether track `tr` is also scored by image-space IoU: its own matches say the image
+    /// explains its motion better than the homography (see `track.image_fallback`).
+    pub fn image_fallback(&self, tr: &Track) -> bool {
+        self.cfg.hmf && self.cfg.image_fallback && tr.cue < -self.cfg.image_fallback_margin
     }
 
     /// Track `tr`'s motion-model prediction for frame `t` (`h`: H(tr.frame -> t)) when the gate
@@ -257,6 +271,14 @@ impl Scene<'_> {
                 Some(own)
             }
             .map(|b| grow(&b, 1.0 + 0.01 * (b[2] - b[0]).max(b[3] - b[1])));
+            // Scored by image IoU too: its own box in the image can overlap detections.
+            let region = match region {
+                Some(r) if self.image_fallback(tr) => Some(union(
+                    &r,
+                    &grow(&own, 1.0 + 0.01 * (own[2] - own[0]).max(own[3] - own[1])),
+                )),
+                r => r,
+            };
             // A lost track with views may be re-identified near its projected centre.
             let region = match (
                 region,
@@ -308,10 +330,16 @@ impl Scene<'_> {
         Ok(candidates
             .into_iter()
             .zip(priors)
-            .map(|(l, prior)| {
+            .enumerate()
+            .map(|(k, (l, prior))| {
+                let tr = &self.tracks[k];
+                let image = self.image_fallback(tr).then(|| tr.predicted_own(t, cfg));
                 l.into_iter()
                     .map(|c| {
-                        let sim = v.next().unwrap_or(0.0);
+                        let mut sim = v.next().unwrap_or(0.0);
+                        if let Some(p) = &image {
+                            sim = sim.max(iou(p, &boxes[c]));
+                        }
                         (c, self.motion_adjusted(prior.as_ref(), &boxes[c], sim))
                     })
                     .collect()
