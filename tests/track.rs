@@ -280,3 +280,68 @@ fn track_online_from_the_command_line_is_the_tracker_step_path() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("--online"));
 }
+
+/// Two static objects side by side, and a homography that is wrong for them (it follows
+/// another plane): it moves them 8 px a frame for ten frames, then 25 px a frame, onto the
+/// neighbour. HMF alone hands the left object's track to the right object's detection; with
+/// `image_fallback` the track's own matches have shown that the image explains it better, and
+/// it keeps its object.
+#[test]
+fn a_track_the_homography_explains_badly_falls_back_to_image_iou() {
+    use homview::detection::Detection;
+    use homview::geometry::{BoxLTWH, Homography};
+    use homview::track::TrackerCore;
+    let run = |fallback: bool| -> Vec<(u32, u32)> {
+        let cfg = TrackerConfig {
+            image_fallback: fallback,
+            vcil: false,
+            ..TrackerConfig::default()
+        };
+        let mut core = TrackerCore::new(cfg);
+        core.set_frame_size(640, 360);
+        let mut ids = Vec::new();
+        for t in 0..16usize {
+            let shift = if t == 0 {
+                0.0
+            } else if t <= 10 {
+                8.0
+            } else {
+                25.0
+            };
+            let h = Homography::from_rows([[1.0, 0.0, shift], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]);
+            let dets: Vec<Detection> = [100.0, 130.0]
+                .iter()
+                .map(|&left| Detection {
+                    frame: t as u32 + 1,
+                    bbox: BoxLTWH {
+                        left,
+                        top: 100.0,
+                        width: 30.0,
+                        height: 60.0,
+                    },
+                    score: 0.9,
+                    class: 4,
+                })
+                .collect();
+            let tracks = core.step(&Compute::Cpu, t, &h, &dets).unwrap();
+            let id_at = |left: f32| {
+                tracks
+                    .iter()
+                    .find(|tr| (tr.bbox[0] - left).abs() < 0.5)
+                    .map_or(0, |tr| tr.id)
+            };
+            ids.push((id_at(100.0), id_at(130.0)));
+        }
+        ids
+    };
+    let with = run(true);
+    assert!(
+        with.iter().all(|&ids| ids == with[0]) && with[0].0 > 0 && with[0].1 > 0,
+        "identities kept with the fallback: {with:?}"
+    );
+    let without = run(false);
+    assert!(
+        without.iter().any(|&ids| ids != without[0]),
+        "HMF alone must lose an identity here, or the test shows nothing: {without:?}"
+    );
+}
