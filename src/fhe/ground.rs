@@ -40,6 +40,39 @@ impl FootprintSupport {
     }
 }
 
+/// The footprint support of a sequence's key frames, summed as they come (`--profile`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct FootprintSummary {
+    /// Key frames with enough footprint matches to judge.
+    pub key_frames_judged: usize,
+    /// Mean share of footprint matches the key homographies explain (1 where none was judged).
+    pub mean_share_explained: f64,
+    /// The lowest share of one key frame (1 where none was judged).
+    pub lowest_share_explained: f64,
+    /// Mean over the judged key frames of their footprint matches' median residual, pixels.
+    pub mean_residual_px: f64,
+    /// Key frames whose homography was re-estimated on the ground plane.
+    pub ground_plane_keys: usize,
+}
+
+impl FootprintSummary {
+    /// Adds one key frame's support.
+    pub fn add(&mut self, s: &FootprintSupport) {
+        let Some(share) = s.inlier_ratio() else {
+            return;
+        };
+        let n = self.key_frames_judged as f64;
+        if self.key_frames_judged == 0 {
+            self.lowest_share_explained = share;
+        }
+        self.mean_share_explained = (self.mean_share_explained * n + share) / (n + 1.0);
+        self.mean_residual_px = (self.mean_residual_px * n + s.median_residual_px) / (n + 1.0);
+        self.lowest_share_explained = self.lowest_share_explained.min(share);
+        self.key_frames_judged += 1;
+        self.ground_plane_keys += usize::from(s.ground_plane);
+    }
+}
+
 /// The reach of a box's footprint: one and a half times its larger side, at least 24 px.
 fn reach(b: &BoxLTWH) -> f64 {
     (1.5 * b.width.max(b.height)).max(24.0)
@@ -190,6 +223,25 @@ pub fn choose_plane(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_summary_averages_the_judged_key_frames() {
+        let mut sum = FootprintSummary::default();
+        let judged = |inliers, px, ground| FootprintSupport {
+            matches: 20,
+            inliers,
+            median_residual_px: px,
+            ground_plane: ground,
+        };
+        sum.add(&judged(20, 1.0, false));
+        sum.add(&FootprintSupport::default());
+        sum.add(&judged(10, 3.0, true));
+        assert_eq!(sum.key_frames_judged, 2);
+        assert!((sum.mean_share_explained - 0.75).abs() < 1e-12);
+        assert!((sum.lowest_share_explained - 0.5).abs() < 1e-12);
+        assert!((sum.mean_residual_px - 2.0).abs() < 1e-12);
+        assert_eq!(sum.ground_plane_keys, 1);
+    }
 
     #[test]
     fn points_near_a_footprint_and_only_those_are_marked() {

@@ -25,6 +25,6 @@ pub use chain::HomographyChain;
 pub use config::{FheConfig, Interp, Mode};
 pub use engine::{FheCheckpoint, FheEngine};
 pub use frame::{Emitted, FrameDiag, Source};
-pub use ground::FootprintSupport;
+pub use ground::{FootprintSummary, FootprintSupport};
 pub use keyframe::{Estimate, HeConfig, KeyframeEstimator};
 pub use sequence::{run_sequence, FheError, FheStats, SequenceFhe};

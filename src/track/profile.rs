@@ -59,6 +59,9 @@ pub struct SequenceProfile {
     pub fallbacks: usize,
     /// Milliseconds per frame per stage.
     pub ms_per_frame: StageMs,
+    /// How well the key homographies explained the background around the detections'
+    /// footprints (where the scene is not a plane, they do not).
+    pub footprint: crate::fhe::FootprintSummary,
     /// The GPU path's counters for this sequence; absent on the CPU twins.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gpu: Option<GpuProfile>,
@@ -73,6 +76,7 @@ impl SequenceProfile {
             wall_s: s.seconds,
             fps: s.fps(),
             fallbacks: s.fallbacks,
+            footprint: s.footprint,
             ms_per_frame: StageMs {
                 decode_wait: s.ms_decode,
                 homography: s.ms_homography,

@@ -41,6 +41,8 @@ pub struct TrackSummary {
     pub input_notes: Vec<String>,
     /// H(t-1 -> t) of every frame as the tracker used it (for rendering trails and mosaics).
     pub homographies: Vec<Homography>,
+    /// How well the key homographies explained the background around the detections.
+    pub footprint: crate::fhe::FootprintSummary,
 }
 
 impl TrackSummary {
@@ -134,6 +136,9 @@ pub fn track_detections(
         frame_to_prev[r.index] = r.to_prev;
         if r.diag.as_ref().is_some_and(|d| d.source.is_fallback()) {
             summary.fallbacks += 1;
+        }
+        if let Some(f) = r.diag.as_ref().and_then(|d| d.footprint.as_ref()) {
+            summary.footprint.add(f);
         }
         summary.ms_homography += r.times.homography;
         summary.ms_appearance += r.times.appearance;
@@ -294,6 +299,7 @@ pub fn track_online(
     let mut frames = seq.prefetch(8);
     let mut ms_decode = 0.0;
     let (mut fallbacks, mut ms) = (0usize, [0f64; 4]);
+    let mut footprint = crate::fhe::FootprintSummary::default();
     for (i, d) in dets.iter().enumerate() {
         let td = Instant::now();
         let frame = next_frame(seq, &mut frames, i)?;
@@ -304,6 +310,9 @@ pub fn track_online(
         let times = tracker.last_times();
         if tracker.last_diag().is_some_and(|d| d.source.is_fallback()) {
             fallbacks += 1;
+        }
+        if let Some(f) = tracker.last_diag().and_then(|d| d.footprint) {
+            footprint.add(&f);
         }
         ms[0] += times.homography;
         ms[1] += times.appearance;
@@ -327,6 +336,7 @@ pub fn track_online(
         links: 0,
         input_notes,
         homographies,
+        footprint,
     };
     Ok((rows, summary))
 }
