@@ -383,3 +383,42 @@ fn two_failed_key_frames_take_a_visible_fallback() {
         }
     }
 }
+
+/// A planar scene: every key homography explains the background around the detections'
+/// footprints, so the ground-plane re-estimate never fires and FHE's output is bit for bit the
+/// dominant plane's.
+#[test]
+fn a_planar_scene_keeps_its_homographies_bit_for_bit_and_is_judged_explained() {
+    use homview::synth::{self, Preset, SynthConfig};
+    let compute = match common::gpu() {
+        Some(c) => Compute::Gpu(c),
+        None => Compute::Cpu,
+    };
+    let root = std::env::temp_dir().join(format!("homview-planar-{}", std::process::id()));
+    let s = synth::generate(&SynthConfig::new(Preset::Pan, 5, 31, 640, 360), &root).unwrap();
+    let seq = homview::io::Sequence::open(&s.dir).unwrap();
+    let run = |ground_plane: bool| {
+        let cfg = FheConfig {
+            ground_plane,
+            ..FheConfig::default()
+        };
+        run_sequence(&compute, &seq, &cfg, &mut |_, _| {}).unwrap()
+    };
+    let (with, without) = (run(true), run(false));
+    assert_eq!(with.to_prev, without.to_prev);
+    let judged: Vec<_> = with
+        .diags
+        .iter()
+        .filter_map(|d| d.footprint?.inlier_ratio())
+        .collect();
+    assert!(judged.len() >= 2, "key frames judged: {judged:?}");
+    assert!(
+        judged.iter().all(|&r| r > 0.6),
+        "the one plane explains the footprints: {judged:?}"
+    );
+    assert!(with
+        .diags
+        .iter()
+        .all(|d| d.footprint.is_none_or(|f| !f.ground_plane)));
+    let _ = std::fs::remove_dir_all(&root);
+}
