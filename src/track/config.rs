@@ -98,9 +98,9 @@ pub struct TrackerConfig {
     pub reappear_appearance: f32,
     /// A track whose own matches the image explains better than the homography (its
     /// [`super::Track::cue`] below `-image_fallback_margin`) is also scored by plain image-space
-    /// IoU, and a pair takes the larger of that and HMF: where the scene is not a plane (or the
-    /// camera barely moves) association leans on the image, where the homography is right on
-    /// HMF.
+    /// IoU, a pair taking the larger of that and HMF, and its motion model (which predicts in
+    /// the homography's stabilized view) neither gates nor adds to its pairs: where the scene is
+    /// not a plane association leans on the image, where the homography is right on HMF.
     pub image_fallback: bool,
     /// How much better (IoU) the image must have explained a track's matches, on average, for
     /// the fallback.
@@ -194,7 +194,10 @@ impl Default for TrackerConfig {
             reappear_appearance: 0.0,
             reid_at_prediction: false,
             image_fallback: true,
-            image_fallback_margin: 0.0,
+            // Dev seeds 21-22, six scenes, HOTA against off: margin 0 lost 0.01-0.25 on every
+            // scene (city online 59.26 -> 59.01); 0.05 within 0.00 of off on every scene and
+            // mode (it fires only where a track's matches clearly contradict the homography).
+            image_fallback_margin: 0.05,
             slots: 4,
             slot_temperature: 0.1,
             slot_momentum: 0.2,

@@ -125,8 +125,9 @@ impl Scene<'_> {
         Ok(sim)
     }
 
-    /// Whether track `tr` is also scored by image-space IoU: its own matches say the image
-    /// explains its motion better than the homography (see `track.image_fallback`).
+    /// Whether track `tr` is also scored by image-space IoU, without the motion model's gate,
+    /// term and re-appearance gate: its own matches say the image explains its motion better
+    /// than the homography (see `track.image_fallback`).
     pub fn image_fallback(&self, tr: &Track) -> bool {
         self.cfg.hmf && self.cfg.image_fallback && tr.cue < -self.cfg.image_fallback_margin
     }
@@ -135,7 +136,9 @@ impl Scene<'_> {
     /// or the motion term is on (`kalman` and `motion_gate` or `motion_weight`), else `None`.
     pub fn motion_prior_for(&self, tr: &Track, t: usize, h: &Homography) -> Option<BoxKalman> {
         let on = self.cfg.kalman && (self.cfg.motion_gate > 0.0 || self.cfg.motion_weight > 0.0);
-        if on {
+        // The prediction lives in the homography's stabilized view: for a track the homography
+        // explains badly, it carries the homography's error, so neither gate nor term applies.
+        if on && !self.image_fallback(tr) {
             tr.motion_prior(t, h)
         } else {
             None
@@ -362,7 +365,8 @@ impl Scene<'_> {
             if tr.state != TrackState::Lost {
                 continue;
             }
-            let prior = if cfg.kalman && cfg.reappear_gate > 0.0 {
+            // Its motion prediction (stabilized view) is not trusted: see `motion_prior_for`.
+            let prior = if cfg.kalman && cfg.reappear_gate > 0.0 && !self.image_fallback(tr) {
                 tr.motion_prior(t, &self.between(tr.frame, t))
             } else {
                 None
