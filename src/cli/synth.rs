@@ -47,6 +47,10 @@ pub struct Args {
     /// With --buildings: buildings 10 to 25 m tall (the name gets -tall).
     #[arg(long, requires = "buildings")]
     tall: bool,
+    /// With --buildings: every block built and nearly filled, a town centre whose streets are
+    /// the only ground in view (the name gets -dense).
+    #[arg(long, requires = "buildings")]
+    dense_buildings: bool,
     /// The flight's altitude scaled by F (0.5: a low flight with strong parallax; never below
     /// 8 m over the tallest roof). The name gets -alt<F>.
     #[arg(long, default_value_t = 1.0, value_parser = parse_factor)]
@@ -70,6 +74,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     cfg.crowd = a.crowd;
     cfg.buildings = a.buildings;
     cfg.tall = a.tall;
+    cfg.dense_buildings = a.dense_buildings;
     cfg.altitude = a.altitude;
     cfg.speed = a.speed;
     let bar = super::progress_bar(cfg.frames, format!("synth {}", cfg.name()));

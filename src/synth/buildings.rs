@@ -73,11 +73,14 @@ impl Building {
 
 /// About two buildings in three blocks of the road grid over `[x0, x1] x [y0, y1]`, each a
 /// box `heights` (min, max: 6 to 20 m by default) tall set back at least 3 m from the roads.
+/// `dense` (a town centre): every block built, each building filling 80 to 100% of it, so the
+/// ground shows only in the streets and the largest plane in view is a roof.
 pub fn place_buildings(
     seed: u64,
     roads: &RoadGrid,
     area: [f64; 4],
     heights: (f64, f64),
+    dense: bool,
 ) -> Vec<Building> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x0062_7569_6c64);
     let [x0, x1, y0, y1] = area;
@@ -89,13 +92,16 @@ pub fn place_buildings(
     let mut out = Vec::new();
     for i in kx {
         for j in ky.clone() {
-            if free < 4.0 || !rng.random_bool(0.65) {
+            // The same draws in both modes, so the layout differs only by the rule.
+            let built = rng.random_bool(0.65);
+            if free < 4.0 || !(built || dense) {
                 continue;
             }
             let cx = roads.x0 + (i as f64 + 0.5) * s;
             let cy = roads.y0 + (j as f64 + 0.5) * s;
-            let hx = free * rng.random_range(0.3..0.75);
-            let hy = free * rng.random_range(0.3..0.75);
+            let fill = if dense { 0.8..1.0 } else { 0.3..0.75 };
+            let hx = free * rng.random_range(fill.clone());
+            let hy = free * rng.random_range(fill);
             let ox = rng.random_range(-(free - hx)..=(free - hx));
             let oy = rng.random_range(-(free - hy)..=(free - hy));
             out.push(Building {
@@ -166,7 +172,7 @@ mod tests {
             x0: 3.0,
             y0: -7.0,
         };
-        let bs = place_buildings(4, &roads, [-200.0, 200.0, -150.0, 150.0], (6.0, 20.0));
+        let bs = place_buildings(4, &roads, [-200.0, 200.0, -150.0, 150.0], (6.0, 20.0), false);
         assert!(bs.len() > 10, "{}", bs.len());
         for b in &bs {
             for k in 0..=20 {

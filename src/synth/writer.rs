@@ -67,6 +67,9 @@ pub struct SynthConfig {
     /// Buildings 10 to 25 m tall instead of 6 to 20 m (with `buildings`). The name gets a
     /// `-tall` suffix.
     pub tall: bool,
+    /// Every block built and nearly filled (with `buildings`): a town centre whose streets are
+    /// the only ground in view. The name gets a `-dense` suffix.
+    pub dense_buildings: bool,
     /// The flight's altitude scaled by this factor (1: as scripted, 45 to 100 m; 0.5: a low
     /// flight, where buildings show strong parallax). The name gets `-alt<F>` unless 1.
     pub altitude: f64,
@@ -98,6 +101,7 @@ impl SynthConfig {
             traffic: false,
             buildings: false,
             tall: false,
+            dense_buildings: false,
             altitude: 1.0,
             speed: 1.0,
         }
@@ -119,7 +123,12 @@ impl SynthConfig {
         let traffic = if self.traffic { "-traffic" } else { "" };
         let crowd = if self.crowd { "-crowd" } else { "" };
         let bldg = if self.buildings { "-bldg" } else { "" };
-        let tall = if self.tall { "-tall" } else { "" };
+        let tall = match (self.tall, self.dense_buildings) {
+            (false, false) => "",
+            (true, false) => "-tall",
+            (false, true) => "-dense",
+            (true, true) => "-tall-dense",
+        };
         let factor = |tag: &str, f: f64| {
             if f == 1.0 {
                 String::new()
@@ -336,7 +345,13 @@ fn generate_into(
     };
     // Buildings, from their own seeded draws; nothing starts inside one.
     let buildings: Vec<Building> = if cfg.buildings {
-        place_buildings(cfg.seed, &roads, region, cfg.building_heights())
+        place_buildings(
+            cfg.seed,
+            &roads,
+            region,
+            cfg.building_heights(),
+            cfg.dense_buildings,
+        )
     } else {
         Vec::new()
     };

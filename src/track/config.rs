@@ -97,7 +97,7 @@ pub struct TrackerConfig {
     /// appearance similarity to them is at least this; 0 turns it off.
     pub reappear_appearance: f32,
     /// A track whose own matches the image explains better than the homography (its
-    /// [`super::Track::cue`] below `-image_fallback_margin`) is also scored by plain image-space
+    /// `Track::cue` below `-image_fallback_margin`) is also scored by plain image-space
     /// IoU, a pair taking the larger of that and HMF, and its motion model (which predicts in
     /// the homography's stabilized view) neither gates nor adds to its pairs: where the scene is
     /// not a plane association leans on the image, where the homography is right on HMF.
