@@ -7,7 +7,9 @@
 # parallax, objects hidden behind buildings, stop-and-go queues, crossing groups), and two
 # parallax scenes: low (slow and low over tall buildings: --buildings --tall --altitude 0.5
 # --speed 0.5 --hard-detector) and fastbldg (fast over tall buildings: --traffic --buildings
-# --tall --altitude 0.7 --speed 2 --hard-detector) — 90 frames at 960x540, made once under
+# --tall --altitude 0.7 --speed 2 --hard-detector) and downtown (slow and low over a dense
+# town centre: --buildings --tall --dense-buildings --altitude 0.6 --speed 0.5
+# --hard-detector) — 90 frames at 960x540, made once under
 # $HOMVIEW_SETS (default /tmp/homview-sets). HOMVIEW_SCENES and HOMVIEW_MODES pick a subset
 # (e.g. HOMVIEW_MODES=online for online-only arguments such as --latency 10). Prints one line per scene and mode: combined
 # HOTA IDF1 MOTA IDSW (TrackEval's rules over the 12 sequences).
@@ -23,7 +25,7 @@ case $set_name in
 esac
 bin=${HOMVIEW_BIN:-target/release/homview}
 root=${HOMVIEW_SETS:-/tmp/homview-sets}/$set_name
-scenes=${HOMVIEW_SCENES:-std occl traffic city low fastbldg}
+scenes=${HOMVIEW_SCENES:-std occl traffic city low fastbldg downtown}
 for scene in $scenes; do
   case $scene in
     std) flags=() ;;
@@ -31,6 +33,7 @@ for scene in $scenes; do
     traffic) flags=(--traffic --hard-detector) ;;
     city) flags=(--traffic --buildings --hard-detector) ;;
     low) flags=(--buildings --tall --altitude 0.5 --speed 0.5 --hard-detector) ;;
+    downtown) flags=(--buildings --tall --dense-buildings --altitude 0.6 --speed 0.5 --hard-detector) ;;
     fastbldg) flags=(--traffic --buildings --tall --altitude 0.7 --speed 2 --hard-detector) ;;
     *) echo "unknown scene $scene" >&2; exit 2 ;;
   esac

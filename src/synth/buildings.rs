@@ -172,7 +172,13 @@ mod tests {
             x0: 3.0,
             y0: -7.0,
         };
-        let bs = place_buildings(4, &roads, [-200.0, 200.0, -150.0, 150.0], (6.0, 20.0), false);
+        let bs = place_buildings(
+            4,
+            &roads,
+            [-200.0, 200.0, -150.0, 150.0],
+            (6.0, 20.0),
+            false,
+        );
         assert!(bs.len() > 10, "{}", bs.len());
         for b in &bs {
             for k in 0..=20 {
