@@ -422,3 +422,45 @@ fn a_planar_scene_keeps_its_homographies_bit_for_bit_and_is_judged_explained() {
         .all(|d| d.footprint.is_none_or(|f| !f.ground_plane)));
     let _ = std::fs::remove_dir_all(&root);
 }
+
+/// When the camera barely moves, the error of a derived frame is the search's quantization: the
+/// quick search on the pyramid's finest level places the points to a fraction of a full-
+/// resolution pixel, where the tracking level (half resolution) cannot.
+#[test]
+fn the_quick_search_on_the_finest_level_halves_the_error_of_a_hovering_camera() {
+    use homview::synth::{self, Preset, SynthConfig};
+    let compute = match common::gpu() {
+        Some(c) => Compute::Gpu(c),
+        None => Compute::Cpu,
+    };
+    let root = std::env::temp_dir().join(format!("homview-hover-{}", std::process::id()));
+    let s = synth::generate(&SynthConfig::new(Preset::Hover, 21, 31, 640, 360), &root).unwrap();
+    let truth = homview::io::read_homography_txt(&s.dir.join("homography.txt")).unwrap();
+    let seq = homview::io::Sequence::open(&s.dir).unwrap();
+    let error = |quick_search_level0: bool| {
+        let cfg = FheConfig {
+            quick_search_level0,
+            ..FheConfig::default()
+        };
+        let r = run_sequence(&compute, &seq, &cfg, &mut |_, _| {}).unwrap();
+        let mut total = 0.0;
+        for i in 1..31 {
+            for gx in 0..20 {
+                for gy in 0..16 {
+                    let (x, y) = ((gx as f64 + 0.5) * 32.0, (gy as f64 + 0.5) * 22.5);
+                    let p = r.to_prev[i].apply(x, y).unwrap();
+                    let q = truth[i].apply(x, y).unwrap();
+                    total += ((p.0 - q.0).powi(2) + (p.1 - q.1).powi(2)).sqrt();
+                }
+            }
+        }
+        total / (30.0 * 320.0)
+    };
+    let (fine, tracking_level) = (error(true), error(false));
+    eprintln!("hover: mean error {fine:.3} px finest level, {tracking_level:.3} px tracking level");
+    assert!(
+        fine < 0.7 * tracking_level,
+        "finest level {fine:.3} px against the tracking level's {tracking_level:.3} px"
+    );
+    let _ = std::fs::remove_dir_all(&root);
+}

@@ -50,6 +50,11 @@ pub struct FheConfig {
     pub max_mean_abs: f64,
     /// Pyramid level of the guided search.
     pub level: usize,
+    /// When the last prediction was good (the quick search, no coarse levels), search on the
+    /// pyramid's finest level (full resolution) instead of `level`: a good prediction needs no
+    /// reach, and at full resolution the points are placed to a fraction of a pixel (half the
+    /// error of a hovering camera's derived frames).
+    pub quick_search_level0: bool,
     /// Re-estimate a key homography from the matches around the detections' footprints (the
     /// ground the objects stand on) when fewer than `ground_switch` of them agree with the
     /// dominant plane (roofs, walls); see `fhe::ground`.
@@ -68,6 +73,10 @@ impl Default for FheConfig {
             max_points: 128,
             max_mean_abs: 14.0,
             level: 1,
+            // Dev seeds 21-22, seven scenes, HOTA against off: -0.17 (low online) to +0.23
+            // (downtown offline); per-frame error of derived frames on dev std hover 0.337 ->
+            // 0.144 px, pan 0.350 -> 0.180 px, at the same cost.
+            quick_search_level0: true,
             ground_plane: true,
             ground_switch: 0.5,
         }

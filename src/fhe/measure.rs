@@ -266,6 +266,12 @@ impl<'a> Measurer<'a> {
                 }
             }
         }
+        // A good prediction needs no reach: the quick search runs on the finest level.
+        let l = if coarse.is_empty() && self.cfg.quick_search_level0 {
+            0
+        } else {
+            l
+        };
         let pts = on_level(&predicted, l);
         let radius = if coarse.is_empty() {
             WIDE_RADIUS
