@@ -181,7 +181,11 @@ impl Default for TrackerConfig {
             vcil: true,
             appearance_weight: 0.5,
             appearance_threshold: 0.8,
-            appearance_gate: 0.05,
+            // Dev seeds 21-22, seven scenes, HOTA offline / online against 0.05: std +0.10 /
+            // +0.08, occl +0.02 / 0.00, traffic +0.74 / +0.47, city +0.90 / +0.81, low +0.12 /
+            // +0.13, fastbldg +1.66 / +1.40, downtown 0.00 / +0.02 (0.1 and 0.3 lower on most):
+            // appearance on pairs that barely overlap took neighbours' identities.
+            appearance_gate: 0.2,
             reid_radius: 1.0,
             reid_growth: 0.05,
             // The 99.9% point of chi-square with 4 degrees of freedom. Dev (seeds 21-22), HOTA
