@@ -23,6 +23,9 @@ use crate::gpu::{Compute, GpuError};
 pub(super) const MIN_POINTS: usize = 12;
 /// Mean miss of the prediction (px) under which the next frame skips the coarse levels.
 const QUICK_SEARCH_PX: f64 = 2.0;
+/// The quick search on the finest level counts only when it finds at least this share of
+/// the points.
+const QUICK_FOUND_SHARE: f64 = 0.8;
 /// Search radius (level pixels) of the widest search, and of the refining levels below it.
 const WIDE_RADIUS: i32 = 4;
 const REFINE_RADIUS: i32 = 2;
@@ -267,11 +270,8 @@ impl<'a> Measurer<'a> {
             }
         }
         // A good prediction needs no reach: the quick search runs on the finest level.
-        let l = if coarse.is_empty() && self.cfg.quick_search_level0 {
-            0
-        } else {
-            l
-        };
+        let finest = coarse.is_empty() && self.cfg.quick_search_level0;
+        let l = if finest { 0 } else { l };
         let pts = on_level(&predicted, l);
         let radius = if coarse.is_empty() {
             WIDE_RADIUS
@@ -289,6 +289,12 @@ impl<'a> Measurer<'a> {
                     from_level(p.predicted.1 as f64 + dy, l),
                 ));
             }
+        }
+        // On the finest level the window reaches only a few pixels: a camera that changed its
+        // motion leaves many points at the window's edge, and the few found may be wrong. Then
+        // the search counts as failed, and the caller repeats it in full.
+        if finest && (src.len() as f64) < QUICK_FOUND_SHARE * pts.len() as f64 {
+            return Ok((Vec::new(), Vec::new()));
         }
         Ok((src, dst))
     }
