@@ -19,10 +19,10 @@ pub struct Args {
     /// How frames between key frames are derived.
     #[arg(long, value_enum, default_value_t = Interp::Fit)]
     interp: Interp,
-    /// Keep every key frame's dominant plane (no ground-plane re-estimate, `fhe.ground_plane`
-    /// false).
+    /// Re-estimate a key homography on the ground plane where the dominant plane does not
+    /// explain the footprints (`fhe.ground_plane`, off by default).
     #[arg(long)]
-    dominant_plane: bool,
+    ground_plane: bool,
     #[arg(long)]
     out: PathBuf,
 }
@@ -37,7 +37,7 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
         h: a.h,
         mode: a.mode,
         interp: a.interp,
-        ground_plane: !a.dominant_plane,
+        ground_plane: a.ground_plane,
         ..FheConfig::default()
     };
     let t = std::time::Instant::now();

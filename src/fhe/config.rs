@@ -77,7 +77,12 @@ impl Default for FheConfig {
             // (downtown offline); per-frame error of derived frames on dev std hover 0.337 ->
             // 0.144 px, pan 0.350 -> 0.180 px, at the same cost.
             quick_search_level0: true,
-            ground_plane: true,
+            // Off: where it fired it made the key homography follow the ground (dev city
+            // climb-s21: per-frame error against the exact ground homography 0.832 -> 0.555 px)
+            // but tracking there moved -0.02 / -0.09 HOTA, and on held-out fastbldg turn-s1002
+            // one re-estimate was a wrong plane (a frame off by 25 px). The footprint judgement
+            // itself runs either way.
+            ground_plane: false,
             ground_switch: 0.5,
         }
     }
