@@ -24,6 +24,35 @@ fn random_h(rng: &mut common::TestRng) -> Homography {
     ])
 }
 
+/// The GPU (lavapipe in CI) when an adapter exists, else the CPU twins.
+fn compute() -> Compute {
+    match common::gpu() {
+        Some(c) => Compute::Gpu(c),
+        None => Compute::Cpu,
+    }
+}
+
+/// Mean over frames 1.. of the mean error (px) of `to_prev` against the exact `truth` on a 20x16
+/// grid of a 640x360 frame.
+fn grid_error_640x360(to_prev: &[Homography], truth: &[Homography]) -> f64 {
+    let frames = 1..to_prev.len().min(truth.len());
+    let n = frames.len().max(1) as f64;
+    let mut total = 0.0;
+    for i in frames {
+        let mut s = 0.0;
+        for gx in 0..20 {
+            for gy in 0..16 {
+                let (x, y) = ((gx as f64 + 0.5) * 32.0, (gy as f64 + 0.5) * 22.5);
+                let p = to_prev[i].apply(x, y).unwrap();
+                let q = truth[i].apply(x, y).unwrap();
+                s += ((p.0 - q.0).powi(2) + (p.1 - q.1).powi(2)).sqrt();
+            }
+        }
+        total += s / 320.0;
+    }
+    total / n
+}
+
 fn max_diff(a: &Homography, b: &Homography) -> f64 {
     let mut m = 0.0f64;
     for (x, y) in [
@@ -165,31 +194,12 @@ fn guided_kernel_matches_cpu_twin() {
 #[test]
 fn derivation_follows_exact_homographies_on_a_short_sequence() {
     use homview::synth::{self, Preset, SynthConfig};
-    let compute = match common::gpu() {
-        Some(c) => Compute::Gpu(c),
-        None => Compute::Cpu,
-    };
+    let compute = compute();
     let root = std::env::temp_dir().join(format!("homview-fhe-{}", std::process::id()));
     let s = synth::generate(&SynthConfig::new(Preset::Jerky, 4, 23, 640, 360), &root).unwrap();
     let truth = homview::io::read_homography_txt(&s.dir.join("homography.txt")).unwrap();
     let seq = homview::io::Sequence::open(&s.dir).unwrap();
-    // Mean over frames of the mean error on a 20x16 grid of the 640x360 frame.
-    let err = |r: &homview::fhe::SequenceFhe| {
-        let mut total = 0.0;
-        for i in 1..23 {
-            let mut s = 0.0;
-            for gx in 0..20 {
-                for gy in 0..16 {
-                    let (x, y) = ((gx as f64 + 0.5) * 32.0, (gy as f64 + 0.5) * 22.5);
-                    let p = r.to_prev[i].apply(x, y).unwrap();
-                    let q = truth[i].apply(x, y).unwrap();
-                    s += ((p.0 - q.0).powi(2) + (p.1 - q.1).powi(2)).sqrt();
-                }
-            }
-            total += s / 320.0;
-        }
-        total / 22.0
-    };
+    let err = |r: &homview::fhe::SequenceFhe| grid_error_640x360(&r.to_prev, &truth);
     for mode in [Mode::Offline, Mode::Online] {
         let cfg = FheConfig {
             h: 5,
@@ -390,10 +400,7 @@ fn two_failed_key_frames_take_a_visible_fallback() {
 #[test]
 fn a_planar_scene_keeps_its_homographies_bit_for_bit_and_is_judged_explained() {
     use homview::synth::{self, Preset, SynthConfig};
-    let compute = match common::gpu() {
-        Some(c) => Compute::Gpu(c),
-        None => Compute::Cpu,
-    };
+    let compute = compute();
     let root = std::env::temp_dir().join(format!("homview-planar-{}", std::process::id()));
     let s = synth::generate(&SynthConfig::new(Preset::Pan, 5, 31, 640, 360), &root).unwrap();
     let seq = homview::io::Sequence::open(&s.dir).unwrap();
@@ -429,10 +436,7 @@ fn a_planar_scene_keeps_its_homographies_bit_for_bit_and_is_judged_explained() {
 #[test]
 fn the_quick_search_on_the_finest_level_halves_the_error_of_a_hovering_camera() {
     use homview::synth::{self, Preset, SynthConfig};
-    let compute = match common::gpu() {
-        Some(c) => Compute::Gpu(c),
-        None => Compute::Cpu,
-    };
+    let compute = compute();
     let root = std::env::temp_dir().join(format!("homview-hover-{}", std::process::id()));
     let s = synth::generate(&SynthConfig::new(Preset::Hover, 21, 31, 640, 360), &root).unwrap();
     let truth = homview::io::read_homography_txt(&s.dir.join("homography.txt")).unwrap();
@@ -443,18 +447,7 @@ fn the_quick_search_on_the_finest_level_halves_the_error_of_a_hovering_camera() 
             ..FheConfig::default()
         };
         let r = run_sequence(&compute, &seq, &cfg, &mut |_, _| {}).unwrap();
-        let mut total = 0.0;
-        for i in 1..31 {
-            for gx in 0..20 {
-                for gy in 0..16 {
-                    let (x, y) = ((gx as f64 + 0.5) * 32.0, (gy as f64 + 0.5) * 22.5);
-                    let p = r.to_prev[i].apply(x, y).unwrap();
-                    let q = truth[i].apply(x, y).unwrap();
-                    total += ((p.0 - q.0).powi(2) + (p.1 - q.1).powi(2)).sqrt();
-                }
-            }
-        }
-        total / (30.0 * 320.0)
+        grid_error_640x360(&r.to_prev, &truth)
     };
     let (fine, tracking_level) = (error(true), error(false));
     eprintln!("hover: mean error {fine:.3} px finest level, {tracking_level:.3} px tracking level");

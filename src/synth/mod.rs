@@ -9,6 +9,7 @@
 
 pub mod buildings;
 pub mod camera;
+mod config;
 pub mod detector;
 pub mod endless;
 pub mod flight;
@@ -19,5 +20,6 @@ pub mod traffic;
 mod writer;
 
 pub use camera::{Camera, Pose};
+pub use config::{SynthConfig, SynthSummary};
 pub use flight::Preset;
-pub use writer::{generate, generate_with_progress, SynthConfig, SynthSummary, SYNTH_MARKER};
+pub use writer::{generate, generate_with_progress, SYNTH_MARKER};

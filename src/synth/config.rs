@@ -1,0 +1,149 @@
+//! What `homview synth` is asked for ([`SynthConfig`]) and what it wrote ([`SynthSummary`]).
+
+use std::path::PathBuf;
+
+use super::camera::{Camera, Pose};
+use super::flight::Preset;
+
+/// What `homview synth` makes.
+#[derive(Clone, Debug)]
+pub struct SynthConfig {
+    /// The camera flight.
+    pub preset: Preset,
+    /// Seed of every random draw (the same seed gives the same sequence).
+    pub seed: u64,
+    /// Number of frames.
+    pub frames: usize,
+    /// Frame width, pixels.
+    pub width: u32,
+    /// Frame height, pixels.
+    pub height: u32,
+    /// Frames per second.
+    pub fps: f64,
+    /// Horizontal field of view of the camera, degrees.
+    pub hfov_deg: f64,
+    /// JPEG quality of the frames.
+    pub jpeg_quality: u8,
+    /// Hard conditions: exposure changes, motion blur from camera motion, heavy JPEG
+    /// compression (quality 35). The name gets a `-hard` suffix.
+    pub degrade: bool,
+    /// Objects per frame to aim for (default: a seeded draw between 45 and 100).
+    pub density: Option<f64>,
+    /// Replace an existing folder of the same name even when `homview synth` did not make it.
+    pub force: bool,
+    /// A harder detector: misses correlated in time (occlusion runs, mean about 8 frames) and
+    /// more jitter on small boxes. The name gets an `-occl` suffix.
+    pub hard_detector: bool,
+    /// The traffic scene instead of the default one: two lanes per direction with queues at
+    /// traffic lights (stop and go), overtaking, speeds up to 15 m/s, similar colours, groups
+    /// of pedestrians crossing each other, and trees whose crowns hide what passes under them.
+    /// The name gets a `-traffic` suffix.
+    pub traffic: bool,
+    /// The crowd scene instead of the default one: small static objects (square, packed as close as
+    /// the density needs: about 15 px at 2,000 per frame at 1280x720) packed at `density` per frame, every one detected in every frame it is seen, no
+    /// false alarms — a parking lot or a crowd seen from a drone. The name gets a `-crowd`
+    /// suffix.
+    pub crowd: bool,
+    /// Buildings on the blocks between the roads (6 to 20 m tall): their roofs and walls move
+    /// with parallax, and they hide what passes behind them. The name gets a `-bldg` suffix.
+    pub buildings: bool,
+    /// Buildings 10 to 25 m tall instead of 6 to 20 m (with `buildings`). The name gets a
+    /// `-tall` suffix.
+    pub tall: bool,
+    /// Every block built and nearly filled (with `buildings`): a town centre whose streets are
+    /// the only ground in view. The name gets a `-dense` suffix.
+    pub dense_buildings: bool,
+    /// The flight's altitude scaled by this factor (1: as scripted, 45 to 100 m; 0.5: a low
+    /// flight, where buildings show strong parallax). The name gets `-alt<F>` unless 1.
+    pub altitude: f64,
+    /// The flight's speed scaled by this factor (the scripted motion played faster or slower;
+    /// objects keep their speed). The name gets `-spd<F>` unless 1.
+    pub speed: f64,
+}
+
+impl SynthConfig {
+    /// Settings for one sequence, everything else at its default.
+    pub fn new(preset: Preset, seed: u64, frames: usize, width: u32, height: u32) -> Self {
+        Self {
+            preset,
+            seed,
+            frames,
+            width,
+            height,
+            fps: 30.0,
+            hfov_deg: 60.0,
+            jpeg_quality: 90,
+            degrade: false,
+            density: None,
+            force: false,
+            hard_detector: false,
+            crowd: false,
+            traffic: false,
+            buildings: false,
+            tall: false,
+            dense_buildings: false,
+            altitude: 1.0,
+            speed: 1.0,
+        }
+    }
+
+    /// The buildings' (lowest, tallest) heights, metres.
+    pub fn building_heights(&self) -> (f64, f64) {
+        if self.tall {
+            (10.0, 25.0)
+        } else {
+            (6.0, 20.0)
+        }
+    }
+
+    /// Folder name of the sequence: `<preset>-s<seed>`.
+    pub fn name(&self) -> String {
+        let suffix = if self.degrade { "-hard" } else { "" };
+        let occl = if self.hard_detector { "-occl" } else { "" };
+        let traffic = if self.traffic { "-traffic" } else { "" };
+        let crowd = if self.crowd { "-crowd" } else { "" };
+        let bldg = if self.buildings { "-bldg" } else { "" };
+        let tall = match (self.tall, self.dense_buildings) {
+            (false, false) => "",
+            (true, false) => "-tall",
+            (false, true) => "-dense",
+            (true, true) => "-tall-dense",
+        };
+        let factor = |tag: &str, f: f64| {
+            if f == 1.0 {
+                String::new()
+            } else {
+                format!("-{tag}{f}")
+            }
+        };
+        let (alt, spd) = (factor("alt", self.altitude), factor("spd", self.speed));
+        format!(
+            "{}-s{}{traffic}{crowd}{bldg}{tall}{alt}{spd}{suffix}{occl}",
+            self.preset.name(),
+            self.seed
+        )
+    }
+}
+
+/// What was written.
+#[derive(Clone, Debug)]
+pub struct SynthSummary {
+    /// The sequence folder.
+    pub dir: PathBuf,
+    /// Frames written.
+    pub frames: usize,
+    /// Ground-truth lines.
+    pub gt_rows: usize,
+    /// Detection lines.
+    pub det_rows: usize,
+    /// Distinct ground-truth identities.
+    pub ids: usize,
+    /// Fewest objects in a frame.
+    pub min_objects: usize,
+    /// Most objects in a frame.
+    pub max_objects: usize,
+    /// Camera poses and the ground-to-image homography of every frame (for tests and tools).
+    pub poses: Vec<Pose>,
+    /// The camera intrinsics.
+    pub camera: Camera,
+}
