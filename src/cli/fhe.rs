@@ -23,6 +23,10 @@ pub struct Args {
     /// explain the footprints (`fhe.ground_plane`, off by default).
     #[arg(long)]
     ground_plane: bool,
+    /// Run the quick guided search on the tracking level, as before issue 31
+    /// (`fhe.quick_search_level0` false).
+    #[arg(long)]
+    no_finest_quick_search: bool,
     #[arg(long)]
     out: PathBuf,
 }
@@ -38,6 +42,7 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
         mode: a.mode,
         interp: a.interp,
         ground_plane: a.ground_plane,
+        quick_search_level0: !a.no_finest_quick_search,
         ..FheConfig::default()
     };
     let t = std::time::Instant::now();
