@@ -9,10 +9,12 @@
 # --speed 0.5 --hard-detector) and fastbldg (fast over tall buildings: --traffic --buildings
 # --tall --altitude 0.7 --speed 2 --hard-detector) and downtown (slow and low over a dense
 # town centre: --buildings --tall --dense-buildings --altitude 0.6 --speed 0.5
-# --hard-detector) — 90 frames at 960x540, made once under
+# --hard-detector) — and two with detector noise that is not white (--det-bias 0.8: most of
+# the jitter a per-object bias drifting slowly): stdbias (the standard scene) and citybias
+# (the city scene) — 90 frames at 960x540, made once under
 # $HOMVIEW_SETS (default /tmp/homview-sets). HOMVIEW_SCENES and HOMVIEW_MODES pick a subset
 # (e.g. HOMVIEW_MODES=online for online-only arguments such as --latency 10). Prints one line per scene and mode: combined
-# HOTA IDF1 MOTA IDSW (TrackEval's rules over the 12 sequences).
+# HOTA IDF1 MOTA IDSW LocA (TrackEval's rules over the 12 sequences).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 set_name=${1:?usage: heldout.sh dev|heldout LABEL [track args...]}
@@ -25,7 +27,7 @@ case $set_name in
 esac
 bin=${HOMVIEW_BIN:-target/release/homview}
 root=${HOMVIEW_SETS:-/tmp/homview-sets}/$set_name
-scenes=${HOMVIEW_SCENES:-std occl traffic city low fastbldg downtown}
+scenes=${HOMVIEW_SCENES:-std occl traffic city low fastbldg downtown stdbias citybias}
 for scene in $scenes; do
   case $scene in
     std) flags=() ;;
@@ -35,6 +37,8 @@ for scene in $scenes; do
     low) flags=(--buildings --tall --altitude 0.5 --speed 0.5 --hard-detector) ;;
     downtown) flags=(--buildings --tall --dense-buildings --altitude 0.6 --speed 0.5 --hard-detector) ;;
     fastbldg) flags=(--traffic --buildings --tall --altitude 0.7 --speed 2 --hard-detector) ;;
+    stdbias) flags=(--det-bias 0.8) ;;
+    citybias) flags=(--traffic --buildings --hard-detector --det-bias 0.8) ;;
     *) echo "unknown scene $scene" >&2; exit 2 ;;
   esac
   mkdir -p "$root/$scene"
@@ -53,6 +57,6 @@ for scene in $scenes; do
     $bin --backend cpu track "$root/$scene"/* --out-dir "$out/$scene-$mode" --force "${m[@]}" "$@" >/dev/null 2>&1
     line=$($bin eval --gt-root "$root/$scene" --res-dir "$out/$scene-$mode" | grep '^COMBINED')
     # COMBINED HOTA DetA AssA LocA MOTA MOTP IDF1 IDP IDSW ...
-    echo "$set_name $label $scene $mode" $(echo "$line" | awk '{print "HOTA", $2, "IDF1", $8, "MOTA", $6, "IDSW", $10}')
+    echo "$set_name $label $scene $mode" $(echo "$line" | awk '{print "HOTA", $2, "IDF1", $8, "MOTA", $6, "IDSW", $10, "LocA", $5}')
   done
 done

@@ -137,6 +137,30 @@ impl Config {
         check(
             &mut e,
             "track",
+            "placement_position",
+            t.placement_position,
+            1e-4,
+            1.0,
+        );
+        check(
+            &mut e,
+            "track",
+            "placement_velocity",
+            t.placement_velocity,
+            0.0,
+            1.0,
+        );
+        check(
+            &mut e,
+            "track",
+            "placement_measurement",
+            t.placement_measurement,
+            1e-3,
+            1.0,
+        );
+        check(
+            &mut e,
+            "track",
             "appearance_weight",
             t.appearance_weight,
             0.0,

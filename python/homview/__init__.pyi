@@ -43,7 +43,9 @@ class Tracker:
     ``update(dets, frame)`` takes an (N, 6) array ``x1, y1, x2, y2, score, class`` and an
     (H, W, 3) uint8 frame (BGR unless ``rgb=True``) and returns an (M, 8) float64 array
     ``x1, y1, x2, y2, id, score, class, det_index`` (``det_index`` -1 and score 0 for a track
-    reported while briefly undetected).
+    reported while briefly undetected). A matched track's box is its filtered box (the motion
+    model's, clipped to the image); ``det_index`` names the detection it matched, and
+    ``raw_boxes=True`` reports the detections' boxes instead.
     """
 
     def __init__(
@@ -56,6 +58,7 @@ class Tracker:
         config: Union[None, Dict[str, Any], _Path] = None,
         latency: int = 0,
         engine: Optional["Engine"] = None,
+        raw_boxes: bool = False,
     ) -> None: ...
     def update(
         self, dets: npt.ArrayLike, frame: npt.NDArray[np.uint8], *, rgb: bool = False

@@ -126,7 +126,9 @@ struct TrackerState {
 }
 
 /// The live tracker (online FHE, no look-ahead), with BoxMOT's conventions. Usable from any
-/// thread, one call at a time (a second thread's `update` waits for the first).
+/// thread, one call at a time (a second thread's `update` waits for the first). A matched
+/// track's box is its filtered box (`track.filtered_boxes`); `raw_boxes=True` reports the
+/// detections' boxes (the detection index is in every row either way).
 #[pyclass(module = "homview")]
 struct Tracker {
     state: std::sync::Mutex<TrackerState>,
@@ -147,7 +149,8 @@ impl Tracker {
 #[pymethods]
 impl Tracker {
     #[new]
-    #[pyo3(signature = (width, height, *, frame_rate = 30.0, backend = "auto", config = None, latency = 0, engine = None))]
+    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (width, height, *, frame_rate = 30.0, backend = "auto", config = None, latency = 0, engine = None, raw_boxes = false))]
     fn new(
         width: usize,
         height: usize,
@@ -156,6 +159,7 @@ impl Tracker {
         config: Option<&Bound<'_, PyAny>>,
         latency: usize,
         engine: Option<PyRef<'_, live::Engine>>,
+        raw_boxes: bool,
     ) -> PyResult<Self> {
         if latency > 10_000 {
             return Err(PyValueError::new_err(format!(
@@ -172,7 +176,10 @@ impl Tracker {
                 "frame_rate must be a positive number",
             ));
         }
-        let cfg = self::config(config)?;
+        let mut cfg = self::config(config)?;
+        if raw_boxes {
+            cfg.track.filtered_boxes = false;
+        }
         let compute = match &engine {
             Some(e) => e.compute,
             None => compute(backend)?,
@@ -338,10 +345,10 @@ impl Tracker {
                         .iter()
                         .map(|t| {
                             [
-                                t.bbox[0] as f64,
-                                t.bbox[1] as f64,
-                                t.bbox[2] as f64,
-                                t.bbox[3] as f64,
+                                t.reported[0] as f64,
+                                t.reported[1] as f64,
+                                t.reported[2] as f64,
+                                t.reported[3] as f64,
                                 t.id as f64,
                                 t.score as f64,
                                 t.class as f64,

@@ -59,6 +59,12 @@ pub struct Args {
     /// keep their speed). The name gets -spd<F>.
     #[arg(long, default_value_t = 1.0, value_parser = parse_factor)]
     speed: f64,
+    /// Detector noise that is not white: this share (0 to 1) of the jitter's variance is a
+    /// per-object bias drifting slowly (AR(1), rho 0.95: a box that stays too tall for many
+    /// frames), the rest per-frame noise; the size of the errors stays the same. The name gets
+    /// -bias<F>.
+    #[arg(long, default_value_t = 0.0, value_parser = parse_share)]
+    det_bias: f64,
     /// Objects per frame to aim for (default: a seeded draw between 45 and 100).
     #[arg(long)]
     density: Option<f64>,
@@ -77,6 +83,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     cfg.dense_buildings = a.dense_buildings;
     cfg.altitude = a.altitude;
     cfg.speed = a.speed;
+    cfg.det_bias = a.det_bias;
     let bar = super::progress_bar(cfg.frames, format!("synth {}", cfg.name()));
     let s = synth::generate_with_progress(&cfg, &a.out, &|done, _| bar.set_position(done as u64))
         .with_context(|| format!("writing {}", a.out.join(cfg.name()).display()))?;
@@ -94,6 +101,14 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         s.det_rows
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// A share between 0 and 1.
+fn parse_share(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if (0.0..=1.0).contains(&v) => Ok(v),
+        _ => Err(format!("{s:?}: expected a number from 0 to 1")),
+    }
 }
 
 /// A scale factor between 0.1 and 10.

@@ -74,6 +74,10 @@ pub struct Args {
     /// Turn VCIL (view-centric appearance) off.
     #[arg(long)]
     no_vcil: bool,
+    /// Report the detections' boxes (coasted boxes predicted, gaps interpolated) instead of
+    /// the filtered / smoothed ones (`track.filtered_boxes=false`).
+    #[arg(long)]
+    raw_boxes: bool,
     /// External embeddings from your own ReID model, replacing the built-in descriptor: a file
     /// (one sequence) or a folder of <seq>.txt, lines `frame,left,top,width,height,v1,...,vD`.
     #[arg(long)]
@@ -446,6 +450,9 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
     }
     if a.no_vcil {
         config.track.vcil = false;
+    }
+    if a.raw_boxes {
+        config.track.filtered_boxes = false;
     }
     let live: Vec<&PathBuf> = a
         .seq_dirs

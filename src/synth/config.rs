@@ -59,6 +59,10 @@ pub struct SynthConfig {
     /// The flight's speed scaled by this factor (the scripted motion played faster or slower;
     /// objects keep their speed). The name gets `-spd<F>` unless 1.
     pub speed: f64,
+    /// The share of the detector's jitter variance that is a per-object bias drifting slowly
+    /// (AR(1), rho [`crate::synth::detector::BIAS_RHO`]) instead of per-frame noise (0: white
+    /// noise). The name gets `-bias<F>` unless 0.
+    pub det_bias: f64,
 }
 
 impl SynthConfig {
@@ -84,6 +88,7 @@ impl SynthConfig {
             dense_buildings: false,
             altitude: 1.0,
             speed: 1.0,
+            det_bias: 0.0,
         }
     }
 
@@ -117,8 +122,13 @@ impl SynthConfig {
             }
         };
         let (alt, spd) = (factor("alt", self.altitude), factor("spd", self.speed));
+        let bias = if self.det_bias == 0.0 {
+            String::new()
+        } else {
+            format!("-bias{}", self.det_bias)
+        };
         format!(
-            "{}-s{}{traffic}{crowd}{bldg}{tall}{alt}{spd}{suffix}{occl}",
+            "{}-s{}{traffic}{crowd}{bldg}{tall}{alt}{spd}{suffix}{occl}{bias}",
             self.preset.name(),
             self.seed
         )

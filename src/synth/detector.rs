@@ -20,14 +20,28 @@ fn gauss(rng: &mut ChaCha8Rng) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
+/// Correlation from one frame to the next of the correlated detector noise (`--det-bias`).
+pub const BIAS_RHO: f64 = 0.95;
+
+/// A slowly drifting per-object bias of unit variance (cx, cy, w, h): AR(1) with rho
+/// [`BIAS_RHO`], started from its stationary distribution.
+pub fn drift_bias(rng: &mut ChaCha8Rng, bias: Option<[f64; 4]>) -> [f64; 4] {
+    let innovation = (1.0 - BIAS_RHO * BIAS_RHO).sqrt();
+    match bias {
+        Some(b) => b.map(|v| BIAS_RHO * v + innovation * gauss(rng)),
+        None => std::array::from_fn(|_| gauss(rng)),
+    }
+}
+
 /// A true box as a detector reports it: the centre moved by (4% of the size + `extra` px) and
-/// the size by 5%, Gaussian (four draws, in this order).
-fn jittered(rng: &mut ChaCha8Rng, b: &BoxLTWH, extra: f64) -> BoxLTWH {
+/// the size by 5%, Gaussian (four draws, in this order), each error `white` times the
+/// per-frame draw plus the object's `bias` (the correlated part, already scaled).
+fn jittered(rng: &mut ChaCha8Rng, b: &BoxLTWH, extra: f64, white: f64, bias: &[f64; 4]) -> BoxLTWH {
     let (w, h) = (b.width, b.height);
-    let cx = b.left + w / 2.0 + (0.04 * w + extra) * gauss(rng);
-    let cy = b.top + h / 2.0 + (0.04 * h + extra) * gauss(rng);
-    let nw = (w * (1.0 + 0.05 * gauss(rng))).max(1.0);
-    let nh = (h * (1.0 + 0.05 * gauss(rng))).max(1.0);
+    let cx = b.left + w / 2.0 + (0.04 * w + extra) * (white * gauss(rng) + bias[0]);
+    let cy = b.top + h / 2.0 + (0.04 * h + extra) * (white * gauss(rng) + bias[1]);
+    let nw = (w * (1.0 + 0.05 * (white * gauss(rng) + bias[2]))).max(1.0);
+    let nh = (h * (1.0 + 0.05 * (white * gauss(rng) + bias[3]))).max(1.0);
     BoxLTWH {
         left: cx - nw / 2.0,
         top: cy - nh / 2.0,
@@ -69,10 +83,15 @@ pub struct Truth {
     pub visibility: f32,
     /// VisDrone class.
     pub class: i32,
+    /// The correlated part of the detector's error for this object (unit variance times the
+    /// square root of the share, see [`drift_bias`]); zeros for white noise.
+    pub bias: [f64; 4],
 }
 
 /// Detections of one frame. `small_jitter` (px, 0 for the standard detector) adds position
-/// and size noise that grows as boxes get smaller, as real detectors jitter on small objects.
+/// and size noise that grows as boxes get smaller, as real detectors jitter on small objects;
+/// `white` scales the per-frame part of the jitter (1 for white noise; each truth carries its
+/// correlated part).
 pub fn detect(
     rng: &mut ChaCha8Rng,
     frame: u32,
@@ -81,6 +100,7 @@ pub fn detect(
     width: u32,
     height: u32,
     small_jitter: f64,
+    white: f64,
 ) -> Vec<Detection> {
     let mut out = Vec::new();
     for t in truths {
@@ -92,7 +112,7 @@ pub fn detect(
             continue;
         }
         let extra = small_jitter * (1.0 - smoothstep(8.0, 40.0, small));
-        let bbox = jittered(rng, &b, extra);
+        let bbox = jittered(rng, &b, extra, white, &t.bias);
         let p_low = 0.12 + 0.35 * (1.0 - v) + 0.2 * (1.0 - smoothstep(8.0, 30.0, small));
         let score = if rng.random_bool(p_low.clamp(0.0, 0.9)) {
             rng.random_range(0.1..0.5)
@@ -162,12 +182,18 @@ pub fn detect(
 
 /// The crowd scene's detector: every true box in view, with the standard jitter (4% of the box
 /// in position, 5% in size) and a confident score; no misses, no false alarms.
-pub fn detect_every(rng: &mut ChaCha8Rng, frame: u32, truths: &[Truth]) -> Vec<Detection> {
+/// `white` as in [`detect`].
+pub fn detect_every(
+    rng: &mut ChaCha8Rng,
+    frame: u32,
+    truths: &[Truth],
+    white: f64,
+) -> Vec<Detection> {
     truths
         .iter()
         .filter(|t| t.visibility > 0.3)
         .map(|t| {
-            let bbox = jittered(rng, &t.bbox, 0.0);
+            let bbox = jittered(rng, &t.bbox, 0.0, white, &t.bias);
             Detection {
                 frame,
                 bbox,

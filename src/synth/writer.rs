@@ -380,6 +380,11 @@ fn write_annotations(
     // detector's draws (and its sequences) stay as they were.
     let mut occl_rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x6f63636c);
     let mut occluded: std::collections::HashMap<usize, u32> = Default::default();
+    // The correlated detector noise (`det_bias`): its own generator too, one drifting bias
+    // per object.
+    let mut bias_rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x62696173);
+    let mut biases: std::collections::HashMap<usize, [f64; 4]> = Default::default();
+    let (white, correlated) = ((1.0 - cfg.det_bias).sqrt(), cfg.det_bias.sqrt());
     for (i, vis) in visible.iter().enumerate() {
         let frame = i as u32 + 1;
         let mut vis = vis.clone();
@@ -409,10 +414,21 @@ fn write_annotations(
             {
                 continue;
             }
+            let bias = if cfg.det_bias > 0.0 {
+                let next = crate::synth::detector::drift_bias(
+                    &mut bias_rng,
+                    biases.get(&v.object).copied(),
+                );
+                biases.insert(v.object, next);
+                next.map(|x| correlated * x)
+            } else {
+                [0.0; 4]
+            };
             truths.push(Truth {
                 bbox: b,
                 visibility: v.visibility,
                 class: v.class,
+                bias,
             });
         }
         let fps: Vec<BoxLTWH> = recurring
@@ -420,7 +436,7 @@ fn write_annotations(
             .filter_map(|o| projected_box(camera, &poses[i], o))
             .collect();
         let dets = if cfg.crowd {
-            crate::synth::detector::detect_every(&mut det_rng, frame, &truths)
+            crate::synth::detector::detect_every(&mut det_rng, frame, &truths, white)
         } else {
             detect(
                 &mut det_rng,
@@ -430,6 +446,7 @@ fn write_annotations(
                 camera.width,
                 camera.height,
                 if cfg.hard_detector { 1.5 } else { 0.0 },
+                white,
             )
         };
         for d in dets {

@@ -66,6 +66,18 @@ pub struct TrackerConfig {
     /// Weight of the detection box against the motion prediction in a matched track's box
     /// (with the alpha-beta velocity, `kalman` off; the Kalman path keeps the detection box).
     pub box_smoothing: f32,
+    /// Report boxes where the motion model places them (in the stabilized view), not where the
+    /// detector drew them: online, a matched track's filtered box; with `--latency N`, a
+    /// fixed-lag smoother over the N frames; offline, a smoother over the whole track, which
+    /// also fills its gaps. Boxes are clipped to the image. Off: the detections' boxes.
+    pub filtered_boxes: bool,
+    /// With `filtered_boxes`: how far (box sizes per frame, standard deviation) the true box
+    /// may move or change size from the constant-velocity path in one frame ...
+    pub placement_position: f32,
+    /// ... how fast (box sizes per frame per frame) its velocity may change ...
+    pub placement_velocity: f32,
+    /// ... and how far (box sizes) a detection may be from the true box.
+    pub placement_measurement: f32,
     /// Offline: fill gaps of at most this many frames inside a track by interpolating its box
     /// in stabilized coordinates (both ends projected into the missing frame), also over the
     /// boxes it coasted through; 0 turns it off. Online with `--latency N`, the gaps found again
@@ -174,6 +186,10 @@ impl Default for TrackerConfig {
             class_aware: true,
             min_box_area: 10.0,
             box_smoothing: 0.0,
+            filtered_boxes: false,
+            placement_position: 0.05,
+            placement_velocity: 0.00625,
+            placement_measurement: 0.05,
             // Dev seeds 21-22, offline HOTA for 20 / 30 / 40 / 60 frames: std 76.39 / 76.33 /
             // 76.26 / 76.11, occl 59.92 / 61.11 / 61.42 / 61.46, traffic 57.98 / 58.47 / 58.46 /
             // 58.32: 30 takes nearly all of the gain on misses and costs least on std.
@@ -220,6 +236,9 @@ impl Default for TrackerConfig {
     }
 }
 
+/// Standard deviation of a new placement filter's velocity, box sizes per frame.
+pub const PLACEMENT_INITIAL_VELOCITY: f64 = 0.5;
+
 /// Names users know from ByteTrack and BoT-SORT that mean the same as HomView's (`[track]`
 /// keys, accepted in files and by `--set`). ByteTrack's `match_thresh` is not among them: it
 /// bounds the cost 1 - IoU, the inverse of `match_high`.
@@ -243,6 +262,18 @@ impl TrackerConfig {
             c.offscreen_buffer = frames(s);
         }
         c
+    }
+
+    /// The placement filter's noise, when boxes are reported filtered (`filtered_boxes`).
+    pub fn placement_noise(&self) -> Option<super::kalman::Noise> {
+        self.filtered_boxes.then(|| super::kalman::Noise {
+            position: self.placement_position as f64,
+            velocity: self.placement_velocity as f64,
+            measurement: self.placement_measurement as f64,
+            // Wide: a track's first boxes are placed by the detections that follow, not
+            // pulled towards standing still (half a box per frame is a fast car).
+            initial_velocity: PLACEMENT_INITIAL_VELOCITY,
+        })
     }
 
     /// The view-slot settings (VCIL).

@@ -401,6 +401,7 @@ impl TrackerCore {
             }
             let mut out = tr.clone();
             out.bbox = b;
+            out.reported = b;
             out.score = 0.0;
             out.detection = None;
             self.output.push(out);

@@ -10,8 +10,10 @@ use nalgebra::{SMatrix, SVector};
 
 use crate::geometry::{Homography, Ltrb};
 
-type State = SVector<f64, 8>;
-type Cov = SMatrix<f64, 8, 8>;
+/// `[cx, cy, w, h, vx, vy, vw, vh]`.
+pub(crate) type State = SVector<f64, 8>;
+/// A covariance, or a linear map of states.
+pub(crate) type Cov = SMatrix<f64, 8, 8>;
 type Meas = SVector<f64, 4>;
 
 /// Position noise, in box sizes per frame (BoT-SORT's `_std_weight_position`).
@@ -25,11 +27,37 @@ const MIN_MEASUREMENT_STD: f64 = 2.0;
 /// The 95% point of the chi-square distribution with 4 degrees of freedom (DeepSORT's gate).
 pub const CHI2_95_4DOF: f32 = 9.4877;
 
+/// The noise of a filter, each a standard deviation in box sizes (width for x and w, height for
+/// y and h): how far the true box may move per frame, how fast its velocity changes, and how
+/// far a detection may be from the true box.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Noise {
+    /// Process noise of position and size, box sizes per frame.
+    pub position: f64,
+    /// Process noise of the rates, box sizes per frame per frame.
+    pub velocity: f64,
+    /// Measurement noise, box sizes (never below 2 pixels).
+    pub measurement: f64,
+    /// Standard deviation of a new filter's velocity, box sizes per frame (its mean is 0).
+    pub initial_velocity: f64,
+}
+
+impl Noise {
+    /// The association filter's noise (BoT-SORT's weights).
+    pub const ASSOCIATION: Noise = Noise {
+        position: STD_POSITION,
+        velocity: STD_VELOCITY,
+        measurement: STD_POSITION,
+        initial_velocity: 10.0 * STD_VELOCITY,
+    };
+}
+
 /// A Kalman filter over `[cx, cy, w, h, vx, vy, vw, vh]` (pixels, pixels per frame).
 #[derive(Clone, Debug, PartialEq)]
 pub struct BoxKalman {
-    mean: State,
-    cov: Cov,
+    pub(crate) mean: State,
+    pub(crate) cov: Cov,
+    noise: Noise,
 }
 
 /// Centre and size of a box.
@@ -42,35 +70,32 @@ fn measurement(b: &Ltrb) -> Meas {
     )
 }
 
-/// Measurement noise of a box of size `w` x `h`.
-fn measurement_noise(w: f64, h: f64) -> SMatrix<f64, 4, 4> {
+/// Measurement noise of a box of size `w` x `h` (`std`: box sizes).
+fn measurement_noise(w: f64, h: f64, std: f64) -> SMatrix<f64, 4, 4> {
     let (sw, sh) = (
-        (STD_POSITION * w).max(MIN_MEASUREMENT_STD),
-        (STD_POSITION * h).max(MIN_MEASUREMENT_STD),
+        (std * w).max(MIN_MEASUREMENT_STD),
+        (std * h).max(MIN_MEASUREMENT_STD),
     );
     let s = [sw, sh, sw, sh];
     SMatrix::<f64, 4, 4>::from_diagonal(&SVector::<f64, 4>::from_iterator(s.iter().map(|v| v * v)))
 }
 
 impl BoxKalman {
-    /// A filter started at box `b`, velocity zero and uncertain.
+    /// A filter started at box `b`, velocity zero and uncertain, with the association noise.
     pub fn new(b: &Ltrb) -> Self {
+        Self::with_noise(b, Noise::ASSOCIATION)
+    }
+
+    /// A filter started at box `b` (its mean is `b` exactly), velocity zero and uncertain.
+    pub fn with_noise(b: &Ltrb, noise: Noise) -> Self {
         let z = measurement(b);
         let (w, h) = (z[2], z[3]);
         let mut mean = State::zeros();
         mean.fixed_rows_mut::<4>(0).copy_from(&z);
-        let std = [
-            2.0 * STD_POSITION * w,
-            2.0 * STD_POSITION * h,
-            2.0 * STD_POSITION * w,
-            2.0 * STD_POSITION * h,
-            10.0 * STD_VELOCITY * w,
-            10.0 * STD_VELOCITY * h,
-            10.0 * STD_VELOCITY * w,
-            10.0 * STD_VELOCITY * h,
-        ];
+        let (p, v) = (2.0 * noise.measurement, noise.initial_velocity);
+        let std = [p * w, p * h, p * w, p * h, v * w, v * h, v * w, v * h];
         let cov = Cov::from_diagonal(&State::from_iterator(std.iter().map(|v| v * v)));
-        Self { mean, cov }
+        Self { mean, cov, noise }
     }
 
     /// Centre velocity, pixels per frame.
@@ -96,10 +121,7 @@ impl BoxKalman {
             return;
         }
         let g = frames as f64;
-        let mut f = Cov::identity();
-        for k in 0..4 {
-            f[(k, k + 4)] = g;
-        }
+        let f = Self::transition(frames);
         let (w, h) = (self.mean[2].max(1.0), self.mean[3].max(1.0));
         let size = [w, h, w, h];
         // Sum over the g steps of F^k Q F^kT, per coordinate: position variance qp*g +
@@ -108,8 +130,8 @@ impl BoxKalman {
         let sum_k2 = (g - 1.0) * g * (2.0 * g - 1.0) / 6.0;
         let mut q = Cov::zeros();
         for k in 0..4 {
-            let qp = (STD_POSITION * size[k]).powi(2);
-            let qv = (STD_VELOCITY * size[k]).powi(2);
+            let qp = (self.noise.position * size[k]).powi(2);
+            let qv = (self.noise.velocity * size[k]).powi(2);
             q[(k, k)] = qp * g + qv * sum_k2;
             q[(k, k + 4)] = qv * sum_k;
             q[(k + 4, k)] = qv * sum_k;
@@ -123,7 +145,11 @@ impl BoxKalman {
     /// The measurement's innovation and its covariance.
     fn innovation(&self, b: &Ltrb) -> (Meas, SMatrix<f64, 4, 4>) {
         let z = measurement(b);
-        let r = measurement_noise(self.mean[2].max(1.0), self.mean[3].max(1.0));
+        let r = measurement_noise(
+            self.mean[2].max(1.0),
+            self.mean[3].max(1.0),
+            self.noise.measurement,
+        );
         let s = self.cov.fixed_view::<4, 4>(0, 0) + r;
         (z - self.mean.fixed_rows::<4>(0), s)
     }
@@ -166,6 +192,12 @@ impl BoxKalman {
     /// covariance go through the homography's local linear map at the centre. `None` when the
     /// centre does not map (behind the camera).
     pub fn carried(&self, h: &Homography) -> Option<Self> {
+        self.carried_with_map(h).map(|(kf, _)| kf)
+    }
+
+    /// As [`Self::carried`], with the linear map of states it applied (the Jacobian of the
+    /// carry, for a smoother's backward pass).
+    pub(crate) fn carried_with_map(&self, h: &Homography) -> Option<(Self, Cov)> {
         let (cx, cy) = (self.mean[0], self.mean[1]);
         let c = h.apply(cx, cy)?;
         // Local linear map by central differences of one pixel.
@@ -195,9 +227,19 @@ impl BoxKalman {
         let out = Self {
             mean,
             cov: a * self.cov * a.transpose(),
+            noise: self.noise,
         };
         (out.mean.iter().all(|v| v.is_finite()) && out.cov.iter().all(|v| v.is_finite()))
-            .then_some(out)
+            .then_some((out, a))
+    }
+
+    /// The constant-velocity transition over `frames` frames.
+    pub(crate) fn transition(frames: usize) -> Cov {
+        let mut f = Cov::identity();
+        for k in 0..4 {
+            f[(k, k + 4)] = frames as f64;
+        }
+        f
     }
 
     /// Sizes stay at least one pixel, the state finite (a degenerate update restarts it).
@@ -205,7 +247,7 @@ impl BoxKalman {
         self.mean[2] = self.mean[2].max(1.0);
         self.mean[3] = self.mean[3].max(1.0);
         if !(self.mean.iter().all(|v| v.is_finite()) && self.cov.iter().all(|v| v.is_finite())) {
-            *self = Self::new(&[0.0, 0.0, 1.0, 1.0]);
+            *self = Self::with_noise(&[0.0, 0.0, 1.0, 1.0], self.noise);
         }
     }
 }

@@ -7,10 +7,12 @@
 
 use std::collections::{HashMap, VecDeque};
 
+use super::kalman::Noise;
 use super::lifecycle::Track;
+use super::smooth::{clipped, TrackSmoother};
 use crate::detection::TrackRow;
 use crate::geometry::boxes::project_ltwh;
-use crate::geometry::Homography;
+use crate::geometry::{BoxLTWH, Homography};
 
 /// How many frames back a track's last matched box is kept for filling, beyond the latency:
 /// enough for the coasting of a lost track (`coast_frames`, 15 by default) and then some.
@@ -38,6 +40,11 @@ pub struct LatencyWindow {
     /// Each track's matched boxes still held in the window, in frame order (kept as frames
     /// come and go, so finding a track's next box costs no scan of the window).
     ahead: HashMap<u32, VecDeque<(usize, TrackRow)>>,
+    /// With box placement (`filtered_boxes`): the filter's noise, and each track's forward
+    /// pass over its frames in the window (a fixed-lag smoother: frame u is decided with the
+    /// backward pass from the newest detection).
+    placement: Option<Noise>,
+    smoothers: HashMap<u32, TrackSmoother>,
 }
 
 impl LatencyWindow {
@@ -53,7 +60,55 @@ impl LatencyWindow {
             first_index: 0,
             last_matched: HashMap::new(),
             ahead: HashMap::new(),
+            placement: None,
+            smoothers: HashMap::new(),
         }
+    }
+
+    /// The same window placing boxes with a fixed-lag smoother of this noise (`None`: the
+    /// detections' boxes, gaps filled by interpolation).
+    pub fn with_placement(mut self, noise: Option<Noise>) -> Self {
+        self.placement = noise;
+        self
+    }
+
+    fn image(&self) -> (f32, f32) {
+        (self.frame.0 as f32, self.frame.1 as f32)
+    }
+
+    /// Track `id`'s smoother stepped to frame `index` with its detection `b` there: the frames
+    /// since its last detection predicted only; a gap longer than `max_gap` (or out of reach)
+    /// starts a new one.
+    fn observe(&mut self, id: u32, index: usize, b: &BoxLTWH, noise: Noise) {
+        let image = Some(self.image());
+        let (max_gap, first) = (self.max_gap, self.first_index);
+        let b = b.to_ltrb();
+        let continued = self.smoothers.get(&id).map(|s| s.last_frame()).filter(|&last| {
+            last < index && index - last - 1 <= max_gap && last + 1 >= first
+        });
+        match continued {
+            Some(last) => {
+                let hs: Vec<Homography> = (last + 1..=index)
+                    .map(|k| self.to_prev[k - first])
+                    .collect();
+                let s = self.smoothers.get_mut(&id).expect("continued");
+                for (k, h) in hs.iter().enumerate() {
+                    let here = k + 1 == hs.len();
+                    s.step(h, here.then_some(&b), image);
+                }
+            }
+            None => {
+                self.smoothers
+                    .insert(id, TrackSmoother::new(index, &b, noise));
+            }
+        }
+    }
+
+    /// Track `id`'s smoothed box in frame `u`, where its smoother reaches (clipped).
+    fn smoothed(&self, id: u32, u: usize) -> Option<crate::geometry::Ltrb> {
+        let s = self.smoothers.get(&id)?;
+        let b = *s.smoothed_from(u).first()?;
+        Some(clipped(&b, self.image()))
     }
 
     /// The frames held back.
@@ -81,6 +136,9 @@ impl LatencyWindow {
         for (r, coasted) in &rows {
             if !coasted {
                 self.ahead.entry(r.id).or_default().push_back((index, *r));
+                if let Some(noise) = self.placement {
+                    self.observe(r.id, index, &r.bbox, noise);
+                }
             }
         }
         self.pending.push_back(Pending { index, rows });
@@ -123,6 +181,13 @@ impl LatencyWindow {
         if s - e - 1 > self.max_gap {
             return None;
         }
+        if self.placement.is_some() {
+            let q = self.smoothed(id, u)?;
+            let (cx, cy) = (0.5 * (q[0] + q[2]) as f64, 0.5 * (q[1] + q[3]) as f64);
+            let inside = cx >= 0.0 && cy >= 0.0 && cx < self.frame.0 && cy < self.frame.1;
+            let q = q.map(|v| v as f64);
+            return inside.then(|| super::gaps::filled_row(&q, u, &a, &b));
+        }
         let pa = project_ltwh(&self.between(e, u), &a.bbox)?;
         let pb = project_ltwh(&self.between(u, s).inverse()?, &b.bbox)?;
         let w = (u - e) as f64 / (s - e) as f64;
@@ -150,7 +215,13 @@ impl LatencyWindow {
             out.push(if *coasted {
                 self.fill(r.id, u).unwrap_or(*r)
             } else {
-                *r
+                match self.smoothed(r.id, u) {
+                    Some(b) => TrackRow {
+                        bbox: BoxLTWH::from_ltrb(&b),
+                        ..*r
+                    },
+                    None => *r,
+                }
             });
         }
         // Tracks missing from this frame altogether but found again within the window.
@@ -171,6 +242,13 @@ impl LatencyWindow {
                 self.last_matched.insert(r.id, (u, *r));
             }
         }
+        // The smoothers need nothing before the next frame to decide; one whose track cannot
+        // be continued (its gap would be too long) is dropped.
+        let max_gap = self.max_gap;
+        self.smoothers.retain(|_, s| {
+            s.forget_before(u + 1);
+            s.last_frame() + max_gap + 1 >= u
+        });
         // Forget what is out of reach: boxes and homographies older than the latency + REACH.
         let oldest = u.saturating_sub(self.latency + REACH);
         self.last_matched.retain(|_, (e, _)| *e >= oldest);

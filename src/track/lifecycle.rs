@@ -4,7 +4,7 @@
 //! that frame carries it into any later one.
 
 use super::config::TrackerConfig;
-use super::kalman::BoxKalman;
+use super::kalman::{BoxKalman, Noise};
 use crate::appearance::slots::{SlotConfig, ViewSlots};
 use crate::detection::Detection;
 use crate::geometry::{project_ltrb, Homography, Ltrb};
@@ -61,6 +61,12 @@ pub struct Track {
     /// it better than the homography (a scene that is not a plane, a camera that barely moves)
     /// and association falls back to image-space IoU for it (`track.image_fallback`).
     pub cue: f32,
+    /// The box as reported for `frame`: the detection's, or with `filtered_boxes` the placement
+    /// filter's (clipped to the image); a coasted track's predicted box.
+    pub reported: Ltrb,
+    /// With `filtered_boxes`: the placement filter, in the coordinates of `frame` (its own
+    /// noise, `placement_*`; the association filter is `kalman`).
+    pub placement: Option<BoxKalman>,
 }
 
 /// How near (pixels) a box side must be to the frame border to count as cut by it.
@@ -116,6 +122,8 @@ impl Track {
             detection: None,
             observed: bbox,
             cue: 0.0,
+            reported: bbox,
+            placement: None,
         }
     }
 
@@ -269,6 +277,7 @@ impl Track {
         cfg: &TrackerConfig,
         next_id: &mut u32,
     ) {
+        let previous = self.observed;
         // Where the old observation lands in frame t with camera motion only: the rest is
         // object motion.
         match project_ltrb(h, &self.observed) {
@@ -290,6 +299,10 @@ impl Track {
                 self.kalman = BoxKalman::new(&b);
             }
         }
+        self.reported = self.bbox;
+        if let Some(noise) = cfg.placement_noise() {
+            self.place(&previous, h, t, frame, noise);
+        }
         self.frame = t;
         self.score = det.score;
         self.hits += 1;
@@ -298,6 +311,38 @@ impl Track {
             self.confirm(next_id);
         }
         self.state = TrackState::Tracked;
+    }
+
+    /// The placement filter carried from `self.frame` to frame `t` by `h`, predicted and
+    /// corrected by the observation just made (`self.observed`, in frame t); the reported box
+    /// is its mean clipped to the image.
+    /// A track without one starts it at `previous` (its last observation, in the coordinates
+    /// of `self.frame`).
+    fn place(
+        &mut self,
+        previous: &Ltrb,
+        h: &Homography,
+        t: usize,
+        frame: Option<(f32, f32)>,
+        noise: Noise,
+    ) {
+        let start = match &self.placement {
+            Some(kf) => kf.carried(h),
+            None => BoxKalman::with_noise(previous, noise).carried(h),
+        };
+        let kf = match start {
+            Some(mut kf) => {
+                kf.predict(t - self.frame);
+                kf.update(&self.observed);
+                kf
+            }
+            None => BoxKalman::with_noise(&self.observed, noise),
+        };
+        self.reported = match frame {
+            Some(image) => super::smooth::clipped(&kf.ltrb(), image),
+            None => kf.ltrb(),
+        };
+        self.placement = Some(kf);
     }
 
     /// Records how the homography `h` (H(self.frame -> t)) and the image explained detection

@@ -6,7 +6,7 @@
 //! (one assignment step), [`kalman`] (the motion model), [`core`] (the stages of one frame), `similarity` (its dense
 //! and sparse similarity, motion and appearance terms), [`pipeline`] (FHE, VCIL and the
 //! core for one frame), [`sequence`] and [`tracker`] (the entry points), [`gaps`] (offline gap
-//! filling), [`snapshot`] (a failed live step rolled back), [`profile`] (what a run cost,
+//! filling), [`smooth`] (box placement: the filtered and smoothed boxes), [`snapshot`] (a failed live step rolled back), [`profile`] (what a run cost,
 //! `--profile`), [`job`] (one sequence into one results file, for every front end).
 
 pub mod associate;
@@ -23,6 +23,7 @@ pub mod pipeline;
 pub mod profile;
 pub mod sequence;
 mod similarity;
+pub mod smooth;
 pub mod snapshot;
 pub mod tracker;
 

@@ -52,7 +52,8 @@ impl TrackSummary {
     }
 }
 
-/// A track's box in frame `frame` (0-based) as a results line.
+/// A track's box in frame `frame` (0-based) as a results line: the detection's box (or a
+/// coasted track's prediction), as the late decisions and the offline smoother take it.
 pub fn to_row(frame: usize, t: &Track) -> TrackRow {
     TrackRow {
         frame: frame as u32 + 1,
@@ -60,6 +61,15 @@ pub fn to_row(frame: usize, t: &Track) -> TrackRow {
         bbox: BoxLTWH::from_ltrb(&t.bbox),
         score: t.score,
         class: t.class,
+    }
+}
+
+/// A track's reported box in frame `frame` (0-based) as a results line: with
+/// `filtered_boxes`, a matched track's filtered box ([`Track::reported`]).
+pub fn reported_row(frame: usize, t: &Track) -> TrackRow {
+    TrackRow {
+        bbox: BoxLTWH::from_ltrb(&t.reported),
+        ..to_row(frame, t)
     }
 }
 
@@ -131,7 +141,12 @@ pub fn track_detections(
     // box of a track found again within it becomes the interpolation (as `--latency` online).
     let fill = opts.tracker.interpolate_gaps;
     let size = (w as f64, h as f64);
-    let mut window = (fill > 0).then(|| super::latency::LatencyWindow::new(fill, fill, size));
+    // With box placement the smoother over whole tracks does the filling instead, after
+    // linking; the rows keep whether each was a detection.
+    let placement = opts.tracker.placement_noise();
+    let mut detected = Vec::new();
+    let mut window = (fill > 0 && placement.is_none())
+        .then(|| super::latency::LatencyWindow::new(fill, fill, size));
     let mut sink = |r: FrameResult<'_>| {
         frame_to_prev[r.index] = r.to_prev;
         if r.diag.as_ref().is_some_and(|d| d.source.is_fallback()) {
@@ -146,7 +161,10 @@ pub fn track_detections(
         summary.ms_assign += r.times.assign;
         match &mut window {
             Some(w) => rows.extend(w.push(r.index, r.to_prev, r.tracks).into_iter().flatten()),
-            None => rows.extend(r.tracks.iter().map(|tr| to_row(r.index, tr))),
+            None => {
+                rows.extend(r.tracks.iter().map(|tr| to_row(r.index, tr)));
+                detected.extend(r.tracks.iter().map(|tr| tr.detection.is_some()));
+            }
         }
         done += 1;
         progress(done, n);
@@ -189,10 +207,14 @@ pub fn track_detections(
     summary.ms_appearance /= nf;
     summary.tracks = rows.iter().map(|r| r.id).max().unwrap_or(0);
     // Tracks joined across gaps first, so that their gaps are filled below as any other.
+    // (Linking renames rows in place: `detected` still lines up.)
     let (linked, links) = super::link::link_tracklets(rows, &frame_to_prev, &opts.link);
     rows = linked;
     summary.links = links;
-    if opts.tracker.interpolate_gaps > 0 {
+    if let Some(noise) = placement {
+        let image = (w as f32, h as f32);
+        rows = super::smooth::smooth_rows(rows, &detected, &frame_to_prev, fill, image, noise);
+    } else if opts.tracker.interpolate_gaps > 0 {
         rows = interpolate_gaps(
             rows,
             &frame_to_prev,

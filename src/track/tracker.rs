@@ -30,7 +30,8 @@ use crate::gpu::Compute;
 ///     class: 4,
 /// }];
 /// for track in tracker.step(&frame, &dets).unwrap() {
-///     println!("id {} at {:?}", track.id, track.bbox);
+///     // The filtered box (`track.bbox` is the detection matched).
+///     println!("id {} at {:?}", track.id, track.reported);
 /// }
 /// ```
 pub struct Tracker<'a> {
@@ -42,6 +43,8 @@ pub struct Tracker<'a> {
     delayed: Vec<crate::detection::TrackRow>,
     /// The longest gap a late decision fills (the settings' `interpolate_gaps`).
     fill_gaps: usize,
+    /// The placement filter's noise (`filtered_boxes`), for a window made later.
+    placement: Option<super::kalman::Noise>,
 }
 
 impl<'a> Tracker<'a> {
@@ -73,9 +76,11 @@ impl<'a> Tracker<'a> {
                     opts.tracker.interpolate_gaps,
                     size,
                 )
+                .with_placement(opts.tracker.placement_noise())
             }),
             delayed: Vec::new(),
             fill_gaps: opts.tracker.interpolate_gaps,
+            placement: opts.tracker.placement_noise(),
         }
     }
 
@@ -85,8 +90,10 @@ impl<'a> Tracker<'a> {
         let max_gap = self.fill_gaps;
         let (w, h) = self.pipeline.size();
         let size = (w as f64, h as f64);
-        self.window =
-            (frames > 0).then(|| super::latency::LatencyWindow::new(frames, max_gap, size));
+        let placement = self.placement;
+        self.window = (frames > 0).then(|| {
+            super::latency::LatencyWindow::new(frames, max_gap, size).with_placement(placement)
+        });
         self
     }
 
@@ -144,7 +151,7 @@ impl<'a> Tracker<'a> {
                 .unwrap_or_default(),
             None => tracks
                 .iter()
-                .map(|t| super::sequence::to_row(index, t))
+                .map(|t| super::sequence::reported_row(index, t))
                 .collect(),
         };
         Ok(self.pipeline.last_tracks())
