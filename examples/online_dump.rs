@@ -44,11 +44,12 @@ fn main() -> anyhow::Result<()> {
             rows.push(TrackRow {
                 frame: i as u32 + 1,
                 id: t.id,
+                // The box as reported (filtered, with `track.filtered_boxes`).
                 bbox: BoxLTWH {
-                    left: t.bbox[0] as f64,
-                    top: t.bbox[1] as f64,
-                    width: (t.bbox[2] - t.bbox[0]) as f64,
-                    height: (t.bbox[3] - t.bbox[1]) as f64,
+                    left: t.reported[0] as f64,
+                    top: t.reported[1] as f64,
+                    width: (t.reported[2] - t.reported[0]) as f64,
+                    height: (t.reported[3] - t.reported[1]) as f64,
                 },
                 score: t.score,
                 class: t.class,

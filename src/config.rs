@@ -145,6 +145,14 @@ impl Config {
         check(
             &mut e,
             "track",
+            "smoother_position",
+            t.smoother_position,
+            1e-4,
+            1.0,
+        );
+        check(
+            &mut e,
+            "track",
             "placement_velocity",
             t.placement_velocity,
             0.0,

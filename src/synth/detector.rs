@@ -92,6 +92,7 @@ pub struct Truth {
 /// and size noise that grows as boxes get smaller, as real detectors jitter on small objects;
 /// `white` scales the per-frame part of the jitter (1 for white noise; each truth carries its
 /// correlated part).
+#[allow(clippy::too_many_arguments)]
 pub fn detect(
     rng: &mut ChaCha8Rng,
     frame: u32,

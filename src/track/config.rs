@@ -71,9 +71,12 @@ pub struct TrackerConfig {
     /// fixed-lag smoother over the N frames; offline, a smoother over the whole track, which
     /// also fills its gaps. Boxes are clipped to the image. Off: the detections' boxes.
     pub filtered_boxes: bool,
-    /// With `filtered_boxes`: how far (box sizes per frame, standard deviation) the true box
-    /// may move or change size from the constant-velocity path in one frame ...
+    /// With `filtered_boxes`, online: how far (box sizes per frame, standard deviation) the
+    /// true box may move or change size from the constant-velocity path in one frame ...
     pub placement_position: f32,
+    /// ... the same for the smoothers (offline, and `--latency N`): they see the detections
+    /// after a frame too, so they can trust the path more without lagging behind a turn ...
+    pub smoother_position: f32,
     /// ... how fast (box sizes per frame per frame) its velocity may change ...
     pub placement_velocity: f32,
     /// ... and how far (box sizes) a detection may be from the true box.
@@ -188,6 +191,7 @@ impl Default for TrackerConfig {
             box_smoothing: 0.0,
             filtered_boxes: false,
             placement_position: 0.05,
+            smoother_position: 0.01,
             placement_velocity: 0.00625,
             placement_measurement: 0.05,
             // Dev seeds 21-22, offline HOTA for 20 / 30 / 40 / 60 frames: std 76.39 / 76.33 /
@@ -264,10 +268,20 @@ impl TrackerConfig {
         c
     }
 
-    /// The placement filter's noise, when boxes are reported filtered (`filtered_boxes`).
+    /// The online placement filter's noise, when boxes are reported filtered
+    /// (`filtered_boxes`).
     pub fn placement_noise(&self) -> Option<super::kalman::Noise> {
-        self.filtered_boxes.then(|| super::kalman::Noise {
-            position: self.placement_position as f64,
+        self.noise_with(self.placement_position)
+    }
+
+    /// The smoothers' noise (offline and over a latency window), with `filtered_boxes`.
+    pub fn smoother_noise(&self) -> Option<super::kalman::Noise> {
+        self.noise_with(self.smoother_position)
+    }
+
+    fn noise_with(&self, position: f32) -> Option<super::kalman::Noise> {
+        self.filtered_boxes.then_some(super::kalman::Noise {
+            position: position as f64,
             velocity: self.placement_velocity as f64,
             measurement: self.placement_measurement as f64,
             // Wide: a track's first boxes are placed by the detections that follow, not

@@ -143,7 +143,7 @@ pub fn track_detections(
     let size = (w as f64, h as f64);
     // With box placement the smoother over whole tracks does the filling instead, after
     // linking; the rows keep whether each was a detection.
-    let placement = opts.tracker.placement_noise();
+    let placement = opts.tracker.smoother_noise();
     let mut detected = Vec::new();
     let mut window = (fill > 0 && placement.is_none())
         .then(|| super::latency::LatencyWindow::new(fill, fill, size));

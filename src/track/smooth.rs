@@ -277,7 +277,7 @@ mod tests {
             filtered_boxes: true,
             ..Default::default()
         };
-        cfg.placement_noise().expect("on")
+        cfg.smoother_noise().expect("on")
     }
 
     #[test]

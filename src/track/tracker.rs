@@ -43,7 +43,7 @@ pub struct Tracker<'a> {
     delayed: Vec<crate::detection::TrackRow>,
     /// The longest gap a late decision fills (the settings' `interpolate_gaps`).
     fill_gaps: usize,
-    /// The placement filter's noise (`filtered_boxes`), for a window made later.
+    /// The smoothers' noise (`filtered_boxes`), for a latency window made later.
     placement: Option<super::kalman::Noise>,
 }
 
@@ -76,11 +76,11 @@ impl<'a> Tracker<'a> {
                     opts.tracker.interpolate_gaps,
                     size,
                 )
-                .with_placement(opts.tracker.placement_noise())
+                .with_placement(opts.tracker.smoother_noise())
             }),
             delayed: Vec::new(),
             fill_gaps: opts.tracker.interpolate_gaps,
-            placement: opts.tracker.placement_noise(),
+            placement: opts.tracker.smoother_noise(),
         }
     }
 
