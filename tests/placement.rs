@@ -93,7 +93,10 @@ fn the_offline_smoother_halves_the_error_of_white_jitter() {
         assert_eq!(out.len(), frames);
         let (before, after) = (rms(&raw, truth), rms(&boxes_of(&out), truth));
         eprintln!("offline, seed {seed}: {after:.3} px vs the detections' {before:.3}");
-        assert!(after < 0.5 * before, "seed {seed}: {after:.3} vs raw {before:.3} px");
+        assert!(
+            after < 0.5 * before,
+            "seed {seed}: {after:.3} vs raw {before:.3} px"
+        );
     }
 }
 
@@ -123,7 +126,10 @@ fn the_fixed_lag_smoother_of_a_latency_window_beats_the_detections() {
         out.extend(w.finish().into_iter().flatten());
         out
     };
-    let raw = run(&TrackerConfig::default());
+    let raw = run(&TrackerConfig {
+        filtered_boxes: false,
+        ..Default::default()
+    });
     let placed = run(&config());
     assert_eq!((raw.len(), placed.len()), (frames, frames));
     let (before, after) = (rms(&boxes_of(&raw), truth), rms(&boxes_of(&placed), truth));
@@ -141,20 +147,15 @@ fn the_online_filtered_box_beats_the_detections_and_a_first_box_is_the_detection
     let dets = detections(frames, 2.0, 11);
     let cfg = config();
     let mut tr = Track::tentative(&detection(0, &dets[0]), dets[0], 0);
-    assert_eq!(tr.reported, dets[0], "a track of one detection is reported as detected");
+    assert_eq!(
+        tr.reported, dets[0],
+        "a track of one detection is reported as detected"
+    );
     let mut next_id = 1;
     let mut reported = Vec::new();
     for (t, b) in dets.iter().enumerate().skip(1) {
         let h = Homography::identity();
-        tr.update(
-            &detection(t, b),
-            *b,
-            t,
-            &h,
-            Some(IMAGE),
-            &cfg,
-            &mut next_id,
-        );
+        tr.update(&detection(t, b), *b, t, &h, Some(IMAGE), &cfg, &mut next_id);
         assert_eq!(tr.bbox, *b, "association keeps the detection");
         reported.push((t, tr.reported));
     }
@@ -226,7 +227,12 @@ fn under_a_panning_camera_the_smoothed_path_is_straight_in_the_stabilized_view()
                 .map(|p| if axis == 0 { p.0 } else { p.1 })
                 .collect();
             let vm = v.iter().sum::<f64>() / n;
-            let slope = ts.iter().zip(&v).map(|(t, x)| (t - tm) * (x - vm)).sum::<f64>() / stt;
+            let slope = ts
+                .iter()
+                .zip(&v)
+                .map(|(t, x)| (t - tm) * (x - vm))
+                .sum::<f64>()
+                / stt;
             sum += ts
                 .iter()
                 .zip(&v)
@@ -244,7 +250,9 @@ fn under_a_panning_camera_the_smoothed_path_is_straight_in_the_stabilized_view()
     let identity = vec![Homography::identity(); frames];
     let in_image = smooth_rows(rows, &vec![true; frames], &identity, 30, big, noise);
     let image_only = off_line(&stabilized(&in_image));
-    eprintln!("off the line: raw {raw:.3}, smoothed {smoothed:.3}, in the image {image_only:.3} px");
+    eprintln!(
+        "off the line: raw {raw:.3}, smoothed {smoothed:.3}, in the image {image_only:.3} px"
+    );
     assert!(
         image_only > 2.0 * smoothed,
         "smoothed in the image {image_only:.3} px vs in the stabilized view {smoothed:.3}"

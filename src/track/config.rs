@@ -189,8 +189,17 @@ impl Default for TrackerConfig {
             class_aware: true,
             min_box_area: 10.0,
             box_smoothing: 0.0,
-            filtered_boxes: false,
+            // On by measurement (issue 32): dev seeds 21-22, nine scenes, HOTA and LocA rose on
+            // every scene in both modes, MOTA, IDF1 and IDSW never worse (README, "Where boxes
+            // are placed"; held-out there too).
+            filtered_boxes: true,
+            // Dev, online placement_position 0.05 / 0.02 / 0.01: the white-noise scenes gain
+            // most at 0.01 (std 80.1 / 80.7 / 80.7 HOTA) but the correlated-noise ones least
+            // (stdbias 77.2 / 77.1 / 77.1, citybias 62.7 / 62.6 / 62.6): the worst scene
+            // decides, 0.05 (a causal filter that trusts the path lags behind turns).
             placement_position: 0.05,
+            // Dev, offline 0.05 / 0.02 / 0.01: 0.01 best on all nine (std 84.1 / 85.2 / 85.3,
+            // stdbias 79.1 / 79.3 / 79.4, citybias 66.0 / 66.4 / 66.5 HOTA).
             smoother_position: 0.01,
             placement_velocity: 0.00625,
             placement_measurement: 0.05,

@@ -83,9 +83,11 @@ impl LatencyWindow {
         let image = Some(self.image());
         let (max_gap, first) = (self.max_gap, self.first_index);
         let b = b.to_ltrb();
-        let continued = self.smoothers.get(&id).map(|s| s.last_frame()).filter(|&last| {
-            last < index && index - last - 1 <= max_gap && last + 1 >= first
-        });
+        let continued = self
+            .smoothers
+            .get(&id)
+            .map(|s| s.last_frame())
+            .filter(|&last| last < index && index - last - 1 <= max_gap && last + 1 >= first);
         match continued {
             Some(last) => {
                 let hs: Vec<Homography> = (last + 1..=index)

@@ -147,11 +147,14 @@ pub fn clipped(b: &Ltrb, image: (f32, f32)) -> Ltrb {
     }
 }
 
-/// Whether a filled-in box belongs in the frame: some area, its centre inside the image (an
-/// object that left the view is not put back into it).
+/// Whether a filled-in box belongs in the frame: some of it inside the image (an object that
+/// left the view is not put back into it). The smoothed box is the object's whole extent (the
+/// border rule restores the sides a detector cuts), so an object half out of view still counts,
+/// as the ground truth counts it.
 fn in_view(b: &Ltrb, image: (f32, f32)) -> bool {
-    let (cx, cy) = (0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3]));
-    b[2] > b[0] && b[3] > b[1] && cx >= 0.0 && cy >= 0.0 && cx < image.0 && cy < image.1
+    let c = clipped(b, image);
+    let (cx, cy) = (0.5 * (c[0] + c[2]), 0.5 * (c[1] + c[3]));
+    c[2] > c[0] && c[3] > c[1] && cx >= 0.0 && cy >= 0.0 && cx < image.0 && cy < image.1
 }
 
 /// A results row for frame `u` (0-based) with box `b`.
@@ -284,7 +287,14 @@ mod tests {
     fn a_single_detection_is_reported_as_detected_and_a_gap_is_filled() {
         let to_prev = vec![Homography::identity(); 20];
         let noise = placement();
-        let one = smooth_rows(vec![row(3, 50.0)], &[true], &to_prev, 30, (640.0, 480.0), noise);
+        let one = smooth_rows(
+            vec![row(3, 50.0)],
+            &[true],
+            &to_prev,
+            30,
+            (640.0, 480.0),
+            noise,
+        );
         assert_eq!(one, vec![row(3, 50.0)]);
         // Frames 1-4 and 8-10 seen, 5-7 missing: filled, on the straight path.
         let rows: Vec<TrackRow> = [1, 2, 3, 4, 8, 9, 10]
