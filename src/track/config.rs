@@ -69,7 +69,9 @@ pub struct TrackerConfig {
     /// Report boxes where the motion model places them (in the stabilized view), not where the
     /// detector drew them: online, a matched track's filtered box; with `--latency N`, a
     /// fixed-lag smoother over the N frames; offline, a smoother over the whole track, which
-    /// also fills its gaps. Boxes are clipped to the image. Off: the detections' boxes.
+    /// also fills its gaps. Boxes are clipped to the image. Off: the detections' boxes. Only
+    /// with `hmf`: without homographies there is no stabilized view, and smoothing in the
+    /// image follows the camera's motion (held-out `--no-hmf` lost up to 3.3 HOTA with it).
     pub filtered_boxes: bool,
     /// With `filtered_boxes`, online: how far (box sizes per frame, standard deviation) the
     /// true box may move or change size from the constant-velocity path in one frame ...
@@ -278,18 +280,19 @@ impl TrackerConfig {
     }
 
     /// The online placement filter's noise, when boxes are reported filtered
-    /// (`filtered_boxes`).
+    /// (`filtered_boxes`, with `hmf`).
     pub fn placement_noise(&self) -> Option<super::kalman::Noise> {
         self.noise_with(self.placement_position)
     }
 
-    /// The smoothers' noise (offline and over a latency window), with `filtered_boxes`.
+    /// The smoothers' noise (offline and over a latency window), with `filtered_boxes` and
+    /// `hmf`.
     pub fn smoother_noise(&self) -> Option<super::kalman::Noise> {
         self.noise_with(self.smoother_position)
     }
 
     fn noise_with(&self, position: f32) -> Option<super::kalman::Noise> {
-        self.filtered_boxes.then_some(super::kalman::Noise {
+        (self.filtered_boxes && self.hmf).then_some(super::kalman::Noise {
             position: position as f64,
             velocity: self.placement_velocity as f64,
             measurement: self.placement_measurement as f64,
