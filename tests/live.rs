@@ -360,3 +360,60 @@ fn a_udp_stream_ends_on_its_own_once_it_falls_silent() {
         frames.len()
     );
 }
+
+#[test]
+fn a_live_run_filters_classes_as_the_file_path_does_and_refuses_what_it_cannot_do() {
+    let root = common::tmpdir("live", "flags");
+    let (mp4, det) = clip(&root, 37, 60);
+    // The file path with --classes 4.
+    let file_out = root.join("file");
+    let o = Command::new(env!("CARGO_BIN_EXE_homview"))
+        .args(["--backend", "cpu", "track"])
+        .arg(&mp4)
+        .arg("--det")
+        .arg(&det)
+        .args(["--online", "--force", "--classes", "4", "--out-dir"])
+        .arg(&file_out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let expected = std::fs::read_to_string(file_out.join("clip37.txt")).unwrap();
+    // The filter bites: fewer rows than without it (and some).
+    let all = file_results(&root, &mp4, &det);
+    assert!(!expected.is_empty() && expected.lines().count() < all.lines().count());
+    let out = root.join("out");
+    let port = free_port();
+    let hv = listen(&[port], &det, &out, &["--classes", "4"]);
+    let mut sender = send(&mp4, port);
+    assert!(sender.wait().unwrap().success());
+    let (code, err) = wait_output(hv);
+    assert_eq!(code, 0, "{err}");
+    let got = std::fs::read_to_string(out.join("stream1.txt")).unwrap();
+    assert_eq!(got, expected, "{err}");
+    // Flags a live run cannot honour are errors that name them (before any connection).
+    for extra in [
+        vec!["--render", "r"],
+        vec!["--visdrone"],
+        vec!["--embeddings", "e.txt"],
+        vec!["--det-format", "yolo"],
+        vec!["--shard", "1/2"],
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_homview"))
+            .args([
+                "--backend",
+                "cpu",
+                "track",
+                "tcp://127.0.0.1:9?listen",
+                "--det",
+            ])
+            .arg(&det)
+            .arg("--out-dir")
+            .arg(root.join("refused"))
+            .args(&extra)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{extra:?} was accepted");
+        assert!(err.contains(extra[0]), "{extra:?}: {err}");
+    }
+}

@@ -236,7 +236,7 @@ fn track_online_from_the_command_line_is_the_tracker_step_path() {
             .copied()
             .collect();
         for t in tracker.step(&f.rgba, &d).unwrap() {
-            by_hand.push(homview::track::sequence::reported_row(i, t));
+            by_hand.push(t.reported_row(i));
         }
     }
     by_hand.sort_by_key(|r| (r.frame, r.id));

@@ -40,7 +40,8 @@ class VideoSource:
 class Tracker:
     """The live tracker (online FHE, no look-ahead).
 
-    ``update(dets, frame)`` takes an (N, 6) array ``x1, y1, x2, y2, score, class`` and an
+    ``update(dets, frame)`` takes an (N, 6) array ``x1, y1, x2, y2, score, class`` (or (N, 5)
+    without the class column, class 0) and an
     (H, W, 3) uint8 frame (BGR unless ``rgb=True``) and returns an (M, 8) float64 array
     ``x1, y1, x2, y2, id, score, class, det_index`` (``det_index`` -1 and score 0 for a track
     reported while briefly undetected). A matched track's box is its filtered box (the motion
@@ -82,9 +83,11 @@ def track_sequence(
     backend: str = "auto",
     det: Optional[_Path] = None,
     online: bool = False,
+    force: bool = False,
     **settings: Any,
 ) -> Dict[str, Any]:
-    """Tracks a sequence folder or video; writes ``out_dir/<seq>.txt``; returns a summary."""
+    """Tracks a sequence folder or video; writes ``out_dir/<seq>.txt`` (existing results are an
+    error unless ``force=True``, as on the command line); returns a summary."""
 
 def evaluate(
     gt_root: _Path, res_dir: _Path, protocol: str = "default", seqs: Optional[List[str]] = None

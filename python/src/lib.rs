@@ -185,10 +185,8 @@ impl Tracker {
             None => compute(backend)?,
         };
         let opts = TrackOptions {
-            tracker: cfg.track.for_frame_rate(frame_rate),
-            fhe: cfg.fhe_config(),
             latency,
-            ..TrackOptions::default()
+            ..TrackOptions::from_config(&cfg, Some(frame_rate))
         };
         Ok(Self {
             state: std::sync::Mutex::new(TrackerState {
@@ -234,9 +232,11 @@ impl Tracker {
             .and_then(|a| a.extract())
             .map_err(|_| PyValueError::new_err("dets must be a 2-D numeric array (N, 6)"))?;
         let ds = dets.shape();
-        if ds.len() != 2 || (ds[0] > 0 && ds[1] != 6) {
+        // (N, 5) without a class column, as ByteTrack and BoxMOT users pass them: class 0.
+        if ds.len() != 2 || (ds[0] > 0 && ds[1] != 6 && ds[1] != 5) {
             return Err(PyValueError::new_err(format!(
-                "dets must be (N, 6): x1, y1, x2, y2, score, class; got {ds:?}"
+                "dets must be (N, 6): x1, y1, x2, y2, score, class, or (N, 5) without the \
+                 class (class 0); got {ds:?}"
             )));
         }
         let d = dets.as_array();
@@ -253,10 +253,10 @@ impl Tracker {
                     "dets row {k}: x2 < x1 or y2 < y1"
                 )));
             }
-            if r[5].fract() != 0.0 || r[5] < i32::MIN as f64 || r[5] > i32::MAX as f64 {
+            let class = if r.len() > 5 { r[5] } else { 0.0 };
+            if class.fract() != 0.0 || class < i32::MIN as f64 || class > i32::MAX as f64 {
                 return Err(PyValueError::new_err(format!(
-                    "dets row {k}: class {} is not a whole number that fits 32 bits",
-                    r[5]
+                    "dets row {k}: class {class} is not a whole number that fits 32 bits"
                 )));
             }
             let mut score = r[4];
@@ -273,7 +273,7 @@ impl Tracker {
                     height: r[3] - r[1],
                 },
                 score: score as f32,
-                class: r[5] as i32,
+                class: class as i32,
             });
         }
         if !clamped.is_empty() {
@@ -408,11 +408,13 @@ impl Tracker {
 }
 
 /// Tracks a sequence folder or video offline (or online with `online=True`) and writes
-/// `out_dir/<seq>.txt`; `det` gives detections (a file or folder), other keyword arguments are
+/// `out_dir/<seq>.txt` (existing results are an error unless `force=True`, as on the command
+/// line); `det` gives detections (a file or folder), other keyword arguments are
 /// settings (`h=20`, `track_high_thresh=0.6`, `fhe__h=20` for table `fhe`). Returns a summary
 /// dict.
 #[pyfunction]
-#[pyo3(signature = (path, out_dir, *, backend = "auto", det = None, online = false, **settings))]
+#[pyo3(signature = (path, out_dir, *, backend = "auto", det = None, online = false, force = false, **settings))]
+#[allow(clippy::too_many_arguments)]
 fn track_sequence(
     py: Python<'_>,
     path: PathBuf,
@@ -420,6 +422,7 @@ fn track_sequence(
     backend: &str,
     det: Option<PathBuf>,
     online: bool,
+    force: bool,
     settings: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Py<PyDict>> {
     let mut sets = Vec::new();
@@ -438,12 +441,8 @@ fn track_sequence(
     let (rows, summary, out) = py
         .allow_threads(|| -> homview::Result<_> {
             let seq = homview::io::Sequence::open(&path)?;
-            let opts = TrackOptions {
-                tracker: cfg.track.clone(),
-                fhe: cfg.fhe_config(),
-                link: cfg.link.clone(),
-                ..TrackOptions::default()
-            };
+            // Each sequence's frame rate is applied by the job, as on the command line.
+            let opts = TrackOptions::from_config(&cfg, None);
             // The command line's rule: det= or the sequence's own det/det.txt (MOTChallenge).
             let detections = homview::track::job::locate_detections(
                 &seq,
@@ -454,12 +453,23 @@ fn track_sequence(
             .map_err(|e| homview::Error::Input(format!("{}: {e}", path.display())))?;
             let file = homview::io::results_file_name(&seq.name).map_err(homview::Error::Input)?;
             let out = out_dir.join(file);
+            // The command line's rule: existing results are an error unless replaced on purpose.
+            if out.exists() && !force {
+                return Err(homview::Error::Input(format!(
+                    "{}: results exist (force=True replaces them)",
+                    out.display()
+                )));
+            }
             let job = homview::track::job::TrackJob {
                 seq: &seq,
                 detections,
                 classes: None,
                 out: out.clone(),
-                replace: homview::io::Replace::Yes,
+                replace: if force {
+                    homview::io::Replace::Yes
+                } else {
+                    homview::io::Replace::No
+                },
                 online,
             };
             let done = homview::track::job::track_to_file(compute, &job, &opts, &mut |_, _| {})?;

@@ -104,6 +104,24 @@ def test_evaluate_equals_eval_json(sequence):
     cli("eval", "--gt-root", root, "--res-dir", out_dir, "--seqs", "turn-s21", "--json", root / "eval.json")
     assert report == json.loads((root / "eval.json").read_text())
     assert 0.3 < report["combined"]["HOTA"] <= 1.0
+    # Existing results are an error unless force=True, as on the command line.
+    with pytest.raises(RuntimeError, match="results exist"):
+        homview.track_sequence(seq, out_dir, backend="cpu")
+    assert homview.track_sequence(seq, out_dir, backend="cpu", force=True)["frames"] == 40
+
+
+def test_update_takes_detections_without_a_class_column():
+    frame = np.zeros((48, 64, 3), np.uint8)
+    five = np.array([[10, 10, 20, 22, 0.9]], dtype=np.float64)
+    six = np.array([[10, 10, 20, 22, 0.9, 0]], dtype=np.float64)
+    a = homview.Tracker(64, 48, backend="cpu", config={"track": {"hmf": False, "vcil": False}})
+    b = homview.Tracker(64, 48, backend="cpu", config={"track": {"hmf": False, "vcil": False}})
+    for _ in range(3):
+        ra, rb = a.update(five, frame), b.update(six, frame)
+        assert ra.shape == rb.shape and (ra == rb).all()
+    assert ra.shape[0] == 1 and ra[0, 6] == 0
+    with pytest.raises(ValueError):
+        a.update(np.zeros((1, 4)), frame)
 
 
 def test_bad_arrays_raise_value_errors():

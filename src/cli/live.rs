@@ -36,6 +36,8 @@ pub struct LiveArgs {
     pub out_dir: PathBuf,
     /// Detections: a file (one stream) or a folder with `stream<k>.txt`.
     pub det: Option<PathBuf>,
+    /// Keep only detections of these classes (`--classes`).
+    pub classes: Option<Vec<i32>>,
     /// How rows are written.
     pub format: OutFormat,
     /// Seconds to keep reopening a dropped source.
@@ -240,13 +242,10 @@ pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Resu
     let mut dets = Vec::new();
     for k in 0..a.inputs.len() {
         let name = format!("stream{}", k + 1);
-        let rows = match &a.det {
+        let file = match &a.det {
             None => bail!("a live source has no det/det.txt: give its detections with --det"),
-            Some(d) if d.is_dir() => {
-                let f = d.join(format!("{name}.txt"));
-                homview::io::read_detections(&f, None)?
-            }
-            Some(f) if a.inputs.len() == 1 => homview::io::read_detections(f, None)?,
+            Some(d) if d.is_dir() => d.join(format!("{name}.txt")),
+            Some(f) if a.inputs.len() == 1 => f.clone(),
             Some(f) => bail!(
                 "--det {}: with {} streams, give a folder with stream1.txt ... stream{}.txt",
                 f.display(),
@@ -254,6 +253,14 @@ pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Resu
                 a.inputs.len()
             ),
         };
+        let mut rows = homview::io::read_detections(&file, None)?;
+        // What the reader dropped or corrected is said, as on the file path.
+        for note in rows.report(&file) {
+            eprintln!("homview: {note}");
+        }
+        if let Some(keep) = &a.classes {
+            rows.rows.retain(|d| keep.contains(&d.class));
+        }
         dets.push(DetIndex { rows: rows.rows });
     }
     let mut sinks = Vec::new();

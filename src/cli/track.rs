@@ -123,12 +123,9 @@ pub struct Args {
 /// The tracking options the arguments and settings give (file and live runs alike).
 fn track_options(a: &Args, config: &homview::Config) -> TrackOptions {
     TrackOptions {
-        tracker: config.track.clone(),
-        fhe: config.fhe_config(),
         use_fhe: !a.no_fhe,
-        embeddings: None,
-        link: config.link.clone(),
         latency: a.latency,
+        ..TrackOptions::from_config(config, None)
     }
 }
 
@@ -148,6 +145,51 @@ fn run_live(
             p.display()
         );
     }
+    // What a live run cannot do is refused by name, never ignored.
+    for (flag, given, why) in [
+        (
+            "--embeddings",
+            a.embeddings.is_some(),
+            "embeddings files are indexed by the frames of a file",
+        ),
+        (
+            "--visdrone",
+            a.visdrone,
+            "VisDrone results are written for files",
+        ),
+        (
+            "--render",
+            a.render.is_some(),
+            "rendering reads the sequence's frames again",
+        ),
+        (
+            "--class-names",
+            a.class_names.is_some(),
+            "it names classes for --render",
+        ),
+        (
+            "--shard",
+            a.shard.is_some(),
+            "a shard splits a dataset of files",
+        ),
+        (
+            "--skip-existing",
+            a.skip_existing,
+            "a live stream's results are new by nature",
+        ),
+    ] {
+        if given {
+            bail!("{flag} is not available for live sources: {why}");
+        }
+    }
+    if !matches!(a.det_format, DetFormat::Auto | DetFormat::Mot) {
+        bail!(
+            "--det-format {}: live sources read MOTChallenge detections (frame,id,left,top,width,\
+             height,score,class,...) only: the other formats need the image size before the \
+             stream starts",
+            a.det_format.name()
+        );
+    }
     if !a.online {
         eprintln!("homview: live sources have no end: tracking online, as with --online");
     }
@@ -161,6 +203,7 @@ fn run_live(
             .collect(),
         out_dir: a.out_dir.clone(),
         det: a.det.clone(),
+        classes: a.classes.clone(),
         format: a.out_format,
         reconnect: a.reconnect,
         max_lag: a.max_lag,

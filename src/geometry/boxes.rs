@@ -103,3 +103,19 @@ pub fn project_ltrb(h: &Homography, b: &Ltrb) -> Option<Ltrb> {
 pub fn project_ltwh(h: &Homography, b: &BoxLTWH) -> Option<[f64; 4]> {
     project_bounds(h, [b.left, b.top, b.right(), b.bottom()])
 }
+
+/// Box `b` clipped to a `image` = (width, height) frame, as detectors clip their boxes; `b`
+/// itself when nothing of it is inside.
+pub fn clipped(b: &Ltrb, image: (f32, f32)) -> Ltrb {
+    let c = [
+        b[0].max(0.0),
+        b[1].max(0.0),
+        b[2].min(image.0),
+        b[3].min(image.1),
+    ];
+    if c[2] > c[0] && c[3] > c[1] {
+        c
+    } else {
+        *b
+    }
+}

@@ -110,12 +110,17 @@ impl FramePrefetcher {
 }
 
 impl FramePrefetcher {
-    /// Decodes the frames of a video (see [`super::video`]) on a background thread, at most
-    /// `depth` frames ahead.
-    pub fn video(path: PathBuf, info: super::video::VideoInfo, depth: usize) -> Self {
+    /// Runs `produce` on a background thread, which hands each decoded frame (or the error that
+    /// ends the stream) to the callback it is given and stops when that returns false (the
+    /// prefetcher was dropped); at most `depth` frames wait. How a video is read
+    /// (`super::video::prefetch`) without this file knowing videos.
+    pub fn spawn(
+        depth: usize,
+        produce: impl FnOnce(&mut dyn FnMut(Result<LoadedFrame, IoError>) -> bool) + Send + 'static,
+    ) -> Self {
         let (tx, rx) = sync_channel(depth.max(1));
         let handle = std::thread::spawn(move || {
-            super::video::decode(&path, &info, |r| tx.send(r).is_ok());
+            produce(&mut |r| tx.send(r).is_ok());
         });
         Self {
             rx,

@@ -249,7 +249,7 @@ impl Sequence {
     /// Decodes the sequence's frames in order on a background thread, `depth` ahead.
     pub fn prefetch(&self, depth: usize) -> super::FramePrefetcher {
         match &self.video {
-            Some((path, info)) => super::FramePrefetcher::video(path.clone(), *info, depth),
+            Some((path, info)) => super::video::prefetch(path.clone(), *info, depth),
             None => super::FramePrefetcher::new(
                 self.frames.clone(),
                 Some((self.width, self.height)),

@@ -4,7 +4,7 @@
 //! the frame rate varies.
 
 use std::io::Read;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
 use super::frames::LoadedFrame;
@@ -184,6 +184,12 @@ fn variable_rate(mut pts: Vec<i64>, time_base: f64) -> Option<(f64, f64)> {
     let (lo, hi) = (*gaps.iter().min()?, *gaps.iter().max()?);
     (time_base > 0.0 && hi as f64 > lo as f64 * 1.01 + 1.0)
         .then_some((lo as f64 * time_base, hi as f64 * time_base))
+}
+
+/// Decodes the frames of a video on a background thread (see [`decode`]), at most `depth`
+/// frames ahead.
+pub fn prefetch(path: PathBuf, info: VideoInfo, depth: usize) -> super::FramePrefetcher {
+    super::FramePrefetcher::spawn(depth, move |each| decode(&path, &info, each))
 }
 
 /// Decodes every frame of `path` in order, calling `each` with frame 1, 2, ... until it

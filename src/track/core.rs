@@ -7,6 +7,8 @@ use std::time::Instant;
 
 use super::associate::{associate, associate_sparse, Assignment};
 use super::config::TrackerConfig;
+use super::frame_input::FrameInput;
+pub use super::frame_input::{FrameAppearance, MAX_PAIRS};
 use super::lifecycle::{centre, Track, TrackState};
 use super::similarity::{block, Scene, Sim};
 use crate::appearance::Describer;
@@ -16,9 +18,6 @@ use crate::geometry::{project_ltrb, Homography, Ltrb};
 use crate::gpu::Batch;
 use crate::gpu::Compute;
 use crate::hmf::Hmf;
-
-/// Most track x detection pairs of one frame's dense similarity matrix (128 MB of f32).
-pub const MAX_PAIRS: usize = 1 << 25;
 
 /// Weight of a new match in a track's cue average ([`Track::cue`]): about the last ten matches.
 const CUE_RATE: f32 = 0.1;
@@ -30,35 +29,6 @@ pub struct StepTimes {
     pub hmf: f64,
     /// The assignments of all stages.
     pub assign: f64,
-}
-
-/// One frame's input as the stages see it.
-pub(super) struct FrameInput<'d> {
-    pub t: usize,
-    pub detections: &'d [Detection],
-    /// The detections taking part: (index into `detections`, box), score and size filtered.
-    pub all: Vec<(usize, Ltrb)>,
-    /// The detections' descriptors; set once the frame's batch ran (after the similarity).
-    pub appearance: Option<&'d [Vec<f32>]>,
-    /// Whether descriptors come this frame (known before they arrive).
-    pub with_appearance: bool,
-    pub view: (f32, f32),
-}
-
-/// A frame's appearance descriptors as the tracker gets them.
-pub enum FrameAppearance<'a> {
-    /// None this frame (VCIL off).
-    Off,
-    /// Known now (the CPU twin, or the user's embeddings).
-    Ready(&'a [Vec<f32>]),
-    /// Recorded into the frame's batch; they arrive with its one round trip.
-    Pending(crate::gpu::Pending<Vec<Vec<f32>>>),
-}
-
-impl FrameInput<'_> {
-    fn descriptor(&self, di: usize) -> Option<&[f32]> {
-        self.appearance.and_then(|a| a.get(di)).map(Vec::as_slice)
-    }
 }
 
 /// The tracking core: feed it each frame's detections with H(t-1 -> t).

@@ -130,8 +130,7 @@ pub fn track_to_file(
     // Counters of this sequence alone; the device, its kernels and its pool are shared.
     let compute = &compute.scoped();
     let seq = job.seq;
-    let mut opts = opts.clone();
-    opts.tracker = opts.tracker.for_frame_rate(seq.frame_rate);
+    let opts = opts.for_frame_rate(seq.frame_rate);
     let space = FrameSpace {
         frames: seq.len() as u32,
         width: seq.width,

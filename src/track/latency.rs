@@ -9,8 +9,9 @@ use std::collections::{HashMap, VecDeque};
 
 use super::kalman::Noise;
 use super::lifecycle::Track;
-use super::smooth::{clipped, TrackSmoother};
+use super::smooth::TrackSmoother;
 use crate::detection::TrackRow;
+use crate::geometry::boxes::clipped;
 use crate::geometry::boxes::project_ltwh;
 use crate::geometry::{BoxLTWH, Homography};
 
@@ -133,7 +134,7 @@ impl LatencyWindow {
         self.to_prev.push_back(to_prev);
         let rows: Vec<(TrackRow, bool)> = tracks
             .iter()
-            .map(|t| (super::sequence::to_row(index, t), t.detection.is_none()))
+            .map(|t| (t.row(index), t.detection.is_none()))
             .collect();
         for (r, coasted) in &rows {
             if !coasted {

@@ -6,8 +6,9 @@
 use super::config::TrackerConfig;
 use super::kalman::{BoxKalman, Noise};
 use crate::appearance::slots::{SlotConfig, ViewSlots};
-use crate::detection::Detection;
-use crate::geometry::{project_ltrb, Homography, Ltrb};
+use crate::detection::{Detection, TrackRow};
+use crate::geometry::boxes::clipped;
+use crate::geometry::{project_ltrb, BoxLTWH, Homography, Ltrb};
 
 /// Where a track is in its lifecycle.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -339,7 +340,7 @@ impl Track {
             None => BoxKalman::with_noise(&self.observed, noise),
         };
         self.reported = match frame {
-            Some(image) => super::smooth::clipped(&kf.ltrb(), image),
+            Some(image) => clipped(&kf.ltrb(), image),
             None => kf.ltrb(),
         };
         self.placement = Some(kf);
@@ -358,6 +359,27 @@ impl Track {
         let margin = crate::hmf::iou(&carried, b) - crate::hmf::iou(&self.bbox, b);
         if margin.is_finite() {
             self.cue += rate * (margin - self.cue);
+        }
+    }
+
+    /// The track's box in frame `frame` (0-based) as a results line: the detection's box (or a
+    /// coasted track's prediction), as the late decisions and the offline smoother take it.
+    pub fn row(&self, frame: usize) -> TrackRow {
+        TrackRow {
+            frame: frame as u32 + 1,
+            id: self.id,
+            bbox: BoxLTWH::from_ltrb(&self.bbox),
+            score: self.score,
+            class: self.class,
+        }
+    }
+
+    /// The track's reported box in frame `frame` (0-based) as a results line: with
+    /// `filtered_boxes`, a matched track's filtered box ([`Self::reported`]).
+    pub fn reported_row(&self, frame: usize) -> TrackRow {
+        TrackRow {
+            bbox: BoxLTWH::from_ltrb(&self.reported),
+            ..self.row(frame)
         }
     }
 

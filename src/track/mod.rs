@@ -13,6 +13,7 @@ pub mod associate;
 pub mod broad;
 pub mod config;
 pub mod core;
+mod frame_input;
 pub mod gaps;
 pub mod job;
 pub mod kalman;

@@ -9,8 +9,8 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use super::config::TrackerConfig;
-use super::core::FrameAppearance;
 use super::core::TrackerCore;
+use super::frame_input::FrameAppearance;
 use super::lifecycle::Track;
 use crate::appearance::embeddings::Embeddings;
 use crate::appearance::{view_change, Describer};

@@ -4,7 +4,6 @@
 use std::time::Instant;
 
 use super::gaps::interpolate_gaps;
-use super::lifecycle::Track;
 use super::pipeline::{FrameResult, Pipeline, TrackOptions};
 use crate::detection::{Detection, TrackRow};
 use crate::features::pyramid::pack_rgba;
@@ -49,27 +48,6 @@ impl TrackSummary {
     /// Frames per second, end to end.
     pub fn fps(&self) -> f64 {
         self.frames as f64 / self.seconds.max(1e-9)
-    }
-}
-
-/// A track's box in frame `frame` (0-based) as a results line: the detection's box (or a
-/// coasted track's prediction), as the late decisions and the offline smoother take it.
-pub fn to_row(frame: usize, t: &Track) -> TrackRow {
-    TrackRow {
-        frame: frame as u32 + 1,
-        id: t.id,
-        bbox: BoxLTWH::from_ltrb(&t.bbox),
-        score: t.score,
-        class: t.class,
-    }
-}
-
-/// A track's reported box in frame `frame` (0-based) as a results line: with
-/// `filtered_boxes`, a matched track's filtered box ([`Track::reported`]).
-pub fn reported_row(frame: usize, t: &Track) -> TrackRow {
-    TrackRow {
-        bbox: BoxLTWH::from_ltrb(&t.reported),
-        ..to_row(frame, t)
     }
 }
 
@@ -162,7 +140,7 @@ pub fn track_detections(
         match &mut window {
             Some(w) => rows.extend(w.push(r.index, r.to_prev, r.tracks).into_iter().flatten()),
             None => {
-                rows.extend(r.tracks.iter().map(|tr| to_row(r.index, tr)));
+                rows.extend(r.tracks.iter().map(|tr| tr.row(r.index)));
                 detected.extend(r.tracks.iter().map(|tr| tr.detection.is_some()));
             }
         }

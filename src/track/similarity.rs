@@ -1,12 +1,12 @@
 //! The similarity of one frame's tracks and detections, beside the stage logic of
-//! [`super::core`]: the dense HMF (or IoU) matrix, the sparse candidate pairs of the broad phase
+//! the tracking core: the dense HMF (or IoU) matrix, the sparse candidate pairs of the broad phase
 //! ([`super::broad`]) with the same values wherever those are not 0, the motion model's gate
 //! and term, and VCIL's appearance bonus. It reads the tracker through a [`Scene`] and computes
 //! HMF through the backend-neutral [`Hmf`] wrapper.
 
 use super::broad::{grow, union, DetectionGrid};
 use super::config::TrackerConfig;
-use super::core::{FrameInput, MAX_PAIRS};
+use super::frame_input::{FrameInput, MAX_PAIRS};
 use super::kalman::{BoxKalman, CHI2_95_4DOF};
 use super::lifecycle::{border_extended, centre, Track, TrackState};
 use crate::fhe::HomographyChain;

@@ -2,8 +2,8 @@
 //! them. A constant-velocity Kalman filter over the track's frames in the stabilized view (the
 //! state carried from frame to frame through the homography, so camera motion never enters it)
 //! and a Rauch-Tung-Striebel backward pass over it: over a whole track offline
-//! ([`smooth_rows`]), over the frames of a latency window online (a fixed-lag smoother,
-//! [`super::latency::LatencyWindow`]). Gaps inside a track are filled from the smoothed states.
+//! ([`smooth_rows`]), over the frames of a latency window online (a fixed-lag smoother, in
+//! the latency window). Gaps inside a track are filled from the smoothed states.
 //! Position, size and aspect are smoothed together (the state has all four and their rates).
 
 use std::collections::VecDeque;
@@ -11,6 +11,7 @@ use std::collections::VecDeque;
 use super::kalman::{BoxKalman, Cov, Noise, State};
 use super::lifecycle::border_extended;
 use crate::detection::TrackRow;
+use crate::geometry::boxes::clipped;
 use crate::geometry::{BoxLTWH, Homography, Ltrb};
 
 /// One frame of a track's forward pass.
@@ -128,22 +129,6 @@ impl TrackSmoother {
         while self.steps.len() > 1 && self.steps.front().is_some_and(|s| s.frame < frame) {
             self.steps.pop_front();
         }
-    }
-}
-
-/// Box `b` clipped to a `image` = (width, height) frame, as detectors clip their boxes; `b`
-/// itself when nothing of it is inside.
-pub fn clipped(b: &Ltrb, image: (f32, f32)) -> Ltrb {
-    let c = [
-        b[0].max(0.0),
-        b[1].max(0.0),
-        b[2].min(image.0),
-        b[3].min(image.1),
-    ];
-    if c[2] > c[0] && c[3] > c[1] {
-        c
-    } else {
-        *b
     }
 }
 

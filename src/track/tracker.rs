@@ -149,10 +149,7 @@ impl<'a> Tracker<'a> {
             Some(w) => w
                 .push(index, self.pipeline.last_homography(), tracks)
                 .unwrap_or_default(),
-            None => tracks
-                .iter()
-                .map(|t| super::sequence::reported_row(index, t))
-                .collect(),
+            None => tracks.iter().map(|t| t.reported_row(index)).collect(),
         };
         Ok(self.pipeline.last_tracks())
     }
