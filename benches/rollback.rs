@@ -69,7 +69,7 @@ fn main() {
         with[1] / plain[1],
         snap[1] * 1e3 / n
     );
-    let (_, sum) = homview::track::track_online(
+    let (_, sum) = homview::run::track_online(
         &compute,
         &seq,
         dets.clone(),

@@ -4,8 +4,9 @@
 //! Run: `cargo bench --bench track`.
 
 use homview::gpu::{Backend, Compute};
+use homview::run::track_sequence;
 use homview::synth::{self, Preset, SynthConfig};
-use homview::track::{track_sequence, TrackOptions};
+use homview::track::TrackOptions;
 
 fn main() {
     let compute = Compute::open(Backend::Auto, None).expect("compute");
@@ -99,15 +100,9 @@ fn main() {
             let dets = homview::io::read_detections(&det_path, Some(seq.len() as u32))
                 .expect("det.txt")
                 .rows;
-            let (_, sum) = homview::track::track_online(
-                &compute,
-                &seq,
-                dets,
-                Vec::new(),
-                &opts,
-                &mut |_, _| {},
-            )
-            .expect("track online");
+            let (_, sum) =
+                homview::run::track_online(&compute, &seq, dets, Vec::new(), &opts, &mut |_, _| {})
+                    .expect("track online");
             fps.push(sum.fps());
         }
         fps.sort_by(f64::total_cmp);

@@ -6,7 +6,7 @@ fn main() -> anyhow::Result<()> {
     let t = std::time::Instant::now();
     for dir in std::env::args().skip(1) {
         let seq = homview::io::Sequence::open(std::path::Path::new(&dir))?;
-        let (_rows, s) = homview::track::track_sequence(
+        let (_rows, s) = homview::run::track_sequence(
             &compute,
             &seq,
             &homview::track::TrackOptions::default(),

@@ -7,7 +7,8 @@ use homview::detection::Detection;
 use homview::detection::TrackRow;
 use homview::geometry::BoxLTWH;
 use homview::gpu::{Backend, Compute};
-use homview::track::{Tracker, TrackerConfig};
+use homview::run::Tracker;
+use homview::track::TrackerConfig;
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();

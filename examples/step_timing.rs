@@ -3,7 +3,8 @@
 //! `cargo run --release --example step_timing -- SEQ_DIR [cpu|gpu]`.
 
 use homview::gpu::{Backend, Compute};
-use homview::track::{Tracker, TrackerConfig};
+use homview::run::Tracker;
+use homview::track::TrackerConfig;
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();

@@ -7,8 +7,9 @@
 
 use homview::eval::{evaluate_sequence, Protocol, Stats};
 use homview::gpu::{Backend, Compute};
+use homview::run::track_sequence;
 use homview::synth::{self, Preset, SynthConfig};
-use homview::track::{track_sequence, TrackOptions};
+use homview::track::TrackOptions;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -102,7 +103,7 @@ fn main() {
                     let dets = homview::io::read_detections(&s.dir.join("det/det.txt"), None)
                         .expect("det")
                         .rows;
-                    homview::track::track_online(
+                    homview::run::track_online(
                         &compute,
                         &seq,
                         dets,

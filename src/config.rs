@@ -42,7 +42,7 @@ const TABLES: [(&str, &str, &str); 6] = [
         include_str!("features/extractor.rs"),
     ),
     ("gates", "Gates", include_str!("geometry/validity.rs")),
-    ("link", "LinkConfig", include_str!("track/link.rs")),
+    ("link", "LinkConfig", include_str!("track/config.rs")),
 ];
 
 /// (field, doc comment) of every configurable field of `struct_name` in `source`, in order;

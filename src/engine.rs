@@ -4,7 +4,8 @@
 //! device's kernels and pooled buffers, never their state.
 
 use crate::gpu::{Backend, Compute, GpuError};
-use crate::track::{TrackOptions, Tracker, TrackerConfig};
+use crate::run::Tracker;
+use crate::track::{TrackOptions, TrackerConfig};
 
 /// One compute device for many trackers (see the module documentation).
 ///

@@ -28,13 +28,14 @@
 //! | [`fhe`] | key-frame estimation, guided matching, the offline and online FHE engine |
 //! | [`hmf`] | the HMF matrix (GPU kernel and CPU twin) |
 //! | [`appearance`] | VCIL descriptors (GPU kernel and CPU twin), view slots, external embeddings |
-//! | [`track`] | association, the track lifecycle, the Kalman motion model ([`track::kalman`]), the per-frame pipeline, [`track::Tracker`] and [`track::track_sequence`] |
+//! | [`track`] | association, the track lifecycle, the Kalman motion model ([`track::kalman`]), the per-frame pipeline |
+//! | [`run`] | what drives it: [`run::Tracker`] (live, frame by frame), [`run::track_sequence`] (a sequence folder), the output policies (late decisions, gap filling, linking, box placement), `--profile` |
 //! | [`assign`] | linear assignment (SciPy's shortest-augmenting-path variant) |
 //! | [`eval`] | HOTA, CLEAR and Identity metrics as TrackEval defines them (knows neither GPU nor tracker) |
 //! | [`io`] | sequence folders, detection and result files, frame prefetching (knows no tracking) |
 //! | [`synth`] | synthetic moving-camera sequences with exact ground truth (knows no tracker) |
 //! | [`render`] | overlays of tracks on frames |
-//! | [`Engine`] | one device and its kernels shared by many [`track::Tracker`]s on any threads |
+//! | [`Engine`] | one device and its kernels shared by many [`run::Tracker`]s on any threads |
 //! | [`Config`] | every setting, one TOML table per stage |
 //! | [`Detection`], [`TrackRow`] | the tracker's records in and out |
 //!
@@ -55,6 +56,7 @@ pub mod gpu;
 pub mod hmf;
 pub mod io;
 pub mod render;
+pub mod run;
 pub mod synth;
 pub mod track;
 

@@ -7,7 +7,8 @@ mod common;
 use std::path::{Path, PathBuf};
 
 use homview::gpu::Compute;
-use homview::track::{track_sequence, TrackOptions};
+use homview::run::track_sequence;
+use homview::track::TrackOptions;
 
 const W: u32 = 160;
 const H: u32 = 120;

@@ -7,7 +7,8 @@ mod common;
 
 use homview::gpu::{Compute, GpuContext, KernelId, KERNELS};
 use homview::hmf::{hmf_matrix_cpu, GpuHmf, TrackInput};
-use homview::track::{track_sequence, TrackOptions};
+use homview::run::track_sequence;
+use homview::track::TrackOptions;
 
 /// Every `@compute` entry point of every shader, as (file, entry).
 fn entry_points() -> Vec<(String, String)> {

@@ -5,8 +5,8 @@
 
 use homview::detection::{Detection, TrackRow};
 use homview::geometry::{BoxLTWH, Homography, Ltrb};
-use homview::track::latency::LatencyWindow;
-use homview::track::smooth::smooth_rows;
+use homview::run::latency::LatencyWindow;
+use homview::run::smooth::smooth_rows;
 use homview::track::{Track, TrackerConfig};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -5,8 +5,9 @@ mod common;
 
 use homview::eval::{evaluate_sequence, Protocol};
 use homview::gpu::Compute;
+use homview::run::{track_sequence, Tracker};
 use homview::synth::{self, Preset, SynthConfig};
-use homview::track::{track_sequence, TrackOptions, Tracker, TrackerConfig};
+use homview::track::{TrackOptions, TrackerConfig};
 use homview::Config;
 
 fn compute() -> Compute {
@@ -130,7 +131,7 @@ fn gap_interpolation_follows_the_object_not_the_camera() {
     use homview::detection::TrackRow;
     use homview::geometry::BoxLTWH;
     use homview::geometry::Homography;
-    use homview::track::gaps::interpolate_gaps;
+    use homview::run::gaps::interpolate_gaps;
     // The camera pans 10 px per frame to the left: image content moves +10 px in x per frame.
     // The object stands still on the ground, so in the image it moves with the content.
     let pan = Homography::from_row_major(&[1.0, 0.0, 10.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]);

@@ -10,7 +10,8 @@ use std::sync::OnceLock;
 
 use homview::geometry::BoxLTWH;
 use homview::gpu::{Backend, Compute};
-use homview::track::{TrackOptions, Tracker as RustTracker};
+use homview::run::Tracker as RustTracker;
+use homview::track::TrackOptions;
 use homview::Detection;
 use numpy::{
     PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods,
@@ -444,7 +445,7 @@ fn track_sequence(
             // Each sequence's frame rate is applied by the job, as on the command line.
             let opts = TrackOptions::from_config(&cfg, None);
             // The command line's rule: det= or the sequence's own det/det.txt (MOTChallenge).
-            let detections = homview::track::job::locate_detections(
+            let detections = homview::run::job::locate_detections(
                 &seq,
                 det.as_deref(),
                 homview::io::detections::DetFormat::Auto,
@@ -460,7 +461,7 @@ fn track_sequence(
                     out.display()
                 )));
             }
-            let job = homview::track::job::TrackJob {
+            let job = homview::run::job::TrackJob {
                 seq: &seq,
                 detections,
                 classes: None,
@@ -472,7 +473,7 @@ fn track_sequence(
                 },
                 online,
             };
-            let done = homview::track::job::track_to_file(compute, &job, &opts, &mut |_, _| {})?;
+            let done = homview::run::job::track_to_file(compute, &job, &opts, &mut |_, _| {})?;
             Ok((done.rows.len(), done.summary, out))
         })
         .map_err(err)?;

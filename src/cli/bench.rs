@@ -70,7 +70,7 @@ fn track_online(
 ) -> anyhow::Result<(Vec<homview::TrackRow>, f64)> {
     let det = seq.det_path.as_ref().context("no det/det.txt")?;
     let dets = homview::io::read_detections(det, Some(seq.len() as u32))?.rows;
-    let (rows, s) = homview::track::track_online(
+    let (rows, s) = homview::run::track_online(
         compute,
         seq,
         dets,
@@ -123,7 +123,7 @@ fn twins_agree(
     }
     let cpu = homview::gpu::Compute::Cpu;
     let (rows, _) =
-        homview::track::track_sequence(&cpu, seq, &TrackOptions::default(), &mut |_, _| {})?;
+        homview::run::track_sequence(&cpu, seq, &TrackOptions::default(), &mut |_, _| {})?;
     let (online_rows, _) = track_online(&cpu, seq)?;
     Ok(Some(rows == offline && online_rows == online))
 }
@@ -178,19 +178,15 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
         let seq = homview::io::Sequence::open(&dir)?;
         // This sequence's own engine counters (the device and its kernels are shared).
         let scoped = compute.scoped();
-        let (rows, sum) = homview::track::track_sequence(
-            &scoped,
-            &seq,
-            &TrackOptions::default(),
-            &mut |_, _| {},
-        )?;
+        let (rows, sum) =
+            homview::run::track_sequence(&scoped, &seq, &TrackOptions::default(), &mut |_, _| {})?;
         let off = score(&dir, &rows, seq.len())?;
         let (online_rows, online_seconds) = track_online(&scoped, &seq)?;
         let online_fps = seq.len() as f64 / online_seconds.max(1e-9);
         let on = score(&dir, &online_rows, seq.len())?;
         let gpu = scoped
             .gpu()
-            .map(|c| homview::track::profile::GpuProfile::new(c.counters(), 2 * seq.len()));
+            .map(|c| homview::run::profile::GpuProfile::new(c.counters(), 2 * seq.len()));
         let agree = twins_agree(&compute, &seq, &rows, &online_rows)?;
         if agree == Some(false) {
             eprintln!("homview: {name}: the GPU path's results differ from the CPU twins'");

@@ -45,7 +45,7 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
         opts.tracker.hmf = hmf;
         opts.tracker.vcil = hmf;
         let bar = super::progress_bar(seq.len(), format!("track {label}"));
-        let (rows, sum) = homview::track::track_sequence(&compute, &seq, &opts, &mut |done, _| {
+        let (rows, sum) = homview::run::track_sequence(&compute, &seq, &opts, &mut |done, _| {
             bar.set_position(done as u64)
         })?;
         bar.finish_and_clear();

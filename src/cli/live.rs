@@ -1,5 +1,5 @@
 //! `homview track URL...`: live sources (see [`homview::io::live`]) tracked as frames arrive,
-//! each stream on its own thread with its own [`homview::track::Tracker`] on one shared
+//! each stream on its own thread with its own [`homview::run::Tracker`] on one shared
 //! engine. Each frame's rows are written and flushed as the frame completes, into
 //! `OUT_DIR/stream<k>.txt.live` (or `.jsonl.live`), renamed to `stream<k>.txt` when the stream
 //! ends or the run is stopped by SIGINT / SIGTERM (exit 130 / 143); `--out-dir -` writes one
@@ -17,7 +17,8 @@ use anyhow::{bail, Context};
 use homview::detection::{Detection, TrackRow};
 use homview::gpu::Compute;
 use homview::io::live::{LiveOptions, LiveSource};
-use homview::track::{TrackOptions, Tracker};
+use homview::run::Tracker;
+use homview::track::TrackOptions;
 
 /// How each frame's rows are written.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]

@@ -8,11 +8,11 @@ use anyhow::{bail, Context};
 use homview::io::detections::DetFormat;
 use homview::io::{Replace, Sequence};
 use homview::render::ClassNames;
-use homview::track::job::{track_to_file, TrackJob};
+use homview::run::job::{track_to_file, TrackJob};
 use homview::track::TrackOptions;
 
 use super::ComputeChoice;
-use homview::track::profile::{Profile, SequenceProfile};
+use homview::run::profile::{Profile, SequenceProfile};
 use std::collections::BTreeMap;
 
 #[derive(clap::Args)]
@@ -268,7 +268,7 @@ fn same_path(a: &Path, b: &Path) -> bool {
 
 /// Where the detections of `seq` are and in which format (the library's one rule).
 fn detections_of(a: &Args, seq: &Sequence, single: bool) -> Result<(PathBuf, DetFormat), String> {
-    homview::track::job::locate_detections(seq, a.det.as_deref(), a.det_format, single)
+    homview::run::job::locate_detections(seq, a.det.as_deref(), a.det_format, single)
 }
 
 /// Checks everything that can be checked before any tracking: the output folders writable and
@@ -387,7 +387,7 @@ fn prepare(a: &Args, dirs: &[PathBuf]) -> anyhow::Result<(Vec<Job>, Vec<String>,
     Ok((jobs, failures, skipped))
 }
 
-/// Tracks one job through the library's [`homview::track::job::track_to_file`], then writes
+/// Tracks one job through the library's [`homview::run::job::track_to_file`], then writes
 /// what only the command line adds (VisDrone results, rendering); returns the line to print
 /// and the sequence's profile.
 fn track_one(

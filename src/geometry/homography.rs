@@ -73,6 +73,16 @@ impl Homography {
             .filter(|h| h.is_finite())
     }
 
+    /// The composition of frame-to-frame steps, oldest first: for `steps` = H(a -> a+1), ...,
+    /// H(b-1 -> b), the homography H(a -> b) (the identity for no steps). The one way a window
+    /// of per-frame homographies is walked (late decisions, gap filling): step by step, in
+    /// order, so every caller gets the same bits.
+    pub fn composed<'a>(steps: impl IntoIterator<Item = &'a Homography>) -> Self {
+        steps
+            .into_iter()
+            .fold(Homography::identity(), |h, step| step.after(&h))
+    }
+
     /// `self` after `first`: maps through `first`, then through `self`.
     pub fn after(&self, first: &Homography) -> Self {
         Self(self.0 * first.0).normalized()

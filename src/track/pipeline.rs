@@ -1,7 +1,7 @@
 //! The per-frame pipeline, the one path every entry point takes: camera motion (FHE), the
 //! camera's view for VCIL, appearance descriptors (the built-in VCIL kernel or the user's own
-//! embeddings), then association. [`super::track_sequence`] (offline, look-ahead) and
-//! [`super::Tracker`] (online, live) differ only in FHE's mode and in what they do with the
+//! embeddings), then association. [`crate::run::track_sequence`] (offline, look-ahead) and
+//! [`crate::run::Tracker`] (online, live) differ only in FHE's mode and in what they do with the
 //! frames that come out.
 
 use std::collections::VecDeque;
@@ -26,7 +26,7 @@ pub struct TrackOptions {
     /// Association and lifecycle settings.
     pub tracker: TrackerConfig,
     /// Camera-motion settings (the mode is set by the entry point: offline for files, online
-    /// for [`super::Tracker`]).
+    /// for [`crate::run::Tracker`]).
     pub fhe: FheConfig,
     /// false: the paper's "w/o FHE": frames between key frames take the time-interpolated
     /// key homography, no measurement.
@@ -264,7 +264,7 @@ impl<'a> Pipeline<'a> {
     }
 
     /// Takes FHE out of the pipeline, so it can run on its own thread while this one
-    /// associates ([`super::track_sequence`] does). Frames then come in through
+    /// associates ([`crate::run::track_sequence`] does). Frames then come in through
     /// [`Self::associate_emitted`] instead of [`Self::push`].
     pub fn take_camera(&mut self) -> Option<FheEngine<'a>> {
         self.camera.take()

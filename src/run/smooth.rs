@@ -8,11 +8,11 @@
 
 use std::collections::VecDeque;
 
-use super::kalman::{BoxKalman, Cov, Noise, State};
-use super::lifecycle::border_extended;
 use crate::detection::TrackRow;
 use crate::geometry::boxes::clipped;
 use crate::geometry::{BoxLTWH, Homography, Ltrb};
+use crate::track::kalman::{BoxKalman, Cov, Noise, State};
+use crate::track::lifecycle::border_extended;
 
 /// One frame of a track's forward pass.
 #[derive(Clone, Debug)]

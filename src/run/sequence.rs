@@ -4,13 +4,13 @@
 use std::time::Instant;
 
 use super::gaps::interpolate_gaps;
-use super::pipeline::{FrameResult, Pipeline, TrackOptions};
 use crate::detection::{Detection, TrackRow};
 use crate::features::pyramid::pack_rgba;
-use crate::fhe::Mode;
+use crate::fhe::{FrameDiag, Mode};
 use crate::geometry::{BoxLTWH, Homography};
 use crate::gpu::Compute;
 use crate::io::{IoError, Sequence};
+use crate::track::pipeline::{FrameResult, Pipeline, TrackOptions};
 
 /// What a tracking run cost.
 #[derive(Clone, Debug, Default)]
@@ -45,6 +45,36 @@ pub struct TrackSummary {
 }
 
 impl TrackSummary {
+    /// Adds one frame's stage times (milliseconds, summed until the run ends and they become means per frame) and where
+    /// its homography came from: every frame loop keeps its accounts here.
+    pub fn add_frame(
+        &mut self,
+        times: &crate::track::pipeline::FrameTimes,
+        diag: Option<&FrameDiag>,
+    ) {
+        if diag.is_some_and(|d| d.source.is_fallback()) {
+            self.fallbacks += 1;
+        }
+        if let Some(f) = diag.and_then(|d| d.footprint.as_ref()) {
+            self.footprint.add(f);
+        }
+        self.ms_homography += times.homography;
+        self.ms_appearance += times.appearance;
+        self.ms_hmf += times.hmf;
+        self.ms_assign += times.assign;
+    }
+
+    /// The summed stage times (and `ms_decode`, the milliseconds spent waiting for decoded
+    /// frames in all) as means per frame over `self.frames`.
+    fn per_frame(&mut self, ms_decode: f64) {
+        let nf = self.frames.max(1) as f64;
+        self.ms_decode = ms_decode / nf;
+        self.ms_homography /= nf;
+        self.ms_hmf /= nf;
+        self.ms_assign /= nf;
+        self.ms_appearance /= nf;
+    }
+
     /// Frames per second, end to end.
     pub fn fps(&self) -> f64 {
         self.frames as f64 / self.seconds.max(1e-9)
@@ -127,16 +157,7 @@ pub fn track_detections(
         .then(|| super::latency::LatencyWindow::new(fill, fill, size));
     let mut sink = |r: FrameResult<'_>| {
         frame_to_prev[r.index] = r.to_prev;
-        if r.diag.as_ref().is_some_and(|d| d.source.is_fallback()) {
-            summary.fallbacks += 1;
-        }
-        if let Some(f) = r.diag.as_ref().and_then(|d| d.footprint.as_ref()) {
-            summary.footprint.add(f);
-        }
-        summary.ms_homography += r.times.homography;
-        summary.ms_appearance += r.times.appearance;
-        summary.ms_hmf += r.times.hmf;
-        summary.ms_assign += r.times.assign;
+        summary.add_frame(&r.times, r.diag.as_ref());
         match &mut window {
             Some(w) => rows.extend(w.push(r.index, r.to_prev, r.tracks).into_iter().flatten()),
             None => {
@@ -177,12 +198,7 @@ pub fn track_detections(
         rows.extend(w.finish().into_iter().flatten());
     }
     summary.seconds = start.elapsed().as_secs_f64();
-    let nf = n.max(1) as f64;
-    summary.ms_decode = ms_decode / nf;
-    summary.ms_homography /= nf;
-    summary.ms_hmf /= nf;
-    summary.ms_assign /= nf;
-    summary.ms_appearance /= nf;
+    summary.per_frame(ms_decode);
     summary.tracks = rows.iter().map(|r| r.id).max().unwrap_or(0);
     // Tracks joined across gaps first, so that their gaps are filled below as any other.
     // (Linking renames rows in place: `detected` still lines up.)
@@ -298,8 +314,11 @@ pub fn track_online(
     let mut homographies = Vec::with_capacity(n);
     let mut frames = seq.prefetch(8);
     let mut ms_decode = 0.0;
-    let (mut fallbacks, mut ms) = (0usize, [0f64; 4]);
-    let mut footprint = crate::fhe::FootprintSummary::default();
+    let mut summary = TrackSummary {
+        frames: n,
+        input_notes,
+        ..Default::default()
+    };
     for (i, d) in dets.iter().enumerate() {
         let td = Instant::now();
         let frame = next_frame(seq, &mut frames, i)?;
@@ -307,36 +326,14 @@ pub fn track_online(
         tracker.step(&frame.rgba, d)?;
         rows.extend_from_slice(tracker.delayed());
         homographies.push(tracker.homography());
-        let times = tracker.last_times();
-        if tracker.last_diag().is_some_and(|d| d.source.is_fallback()) {
-            fallbacks += 1;
-        }
-        if let Some(f) = tracker.last_diag().and_then(|d| d.footprint) {
-            footprint.add(&f);
-        }
-        ms[0] += times.homography;
-        ms[1] += times.appearance;
-        ms[2] += times.hmf;
-        ms[3] += times.assign;
+        summary.add_frame(&tracker.last_times(), tracker.last_diag().as_ref());
         progress(i + 1, n);
     }
     rows.extend(tracker.finish_delayed().into_iter().flatten());
     rows.sort_by_key(|r| (r.frame, r.id));
-    let nf = n.max(1) as f64;
-    let summary = TrackSummary {
-        frames: n,
-        seconds: start.elapsed().as_secs_f64(),
-        fallbacks,
-        ms_decode: ms_decode / nf,
-        ms_homography: ms[0] / nf,
-        ms_appearance: ms[1] / nf,
-        ms_hmf: ms[2] / nf,
-        ms_assign: ms[3] / nf,
-        tracks: rows.iter().map(|r| r.id).max().unwrap_or(0),
-        links: 0,
-        input_notes,
-        homographies,
-        footprint,
-    };
+    summary.seconds = start.elapsed().as_secs_f64();
+    summary.per_frame(ms_decode);
+    summary.tracks = rows.iter().map(|r| r.id).max().unwrap_or(0);
+    summary.homographies = homographies;
     Ok((rows, summary))
 }

@@ -5,61 +5,10 @@
 //! every (end, start) pair decides all links at once; the joined track keeps the earlier id,
 //! and the gap is filled afterwards as any other gap ([`super::gaps::interpolate_gaps`]).
 
-use serde::{Deserialize, Serialize};
-
 use crate::assign::assign_sparse_with_limit;
 use crate::detection::TrackRow;
 use crate::geometry::{BoxLTWH, Homography};
-
-/// `[link]`: offline tracklet linking across gaps.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct LinkConfig {
-    /// Join tracks across gaps after the frame-by-frame pass (offline runs only).
-    pub enabled: bool,
-    /// Longest gap, in frames, a link may bridge.
-    pub max_gap: usize,
-    /// Largest distance between a track's predicted centre and the other track's centre, in
-    /// box diagonals, over a gap of one frame.
-    pub gate: f32,
-    /// What the gate grows by per frame of gap (the object's own motion is unknown there).
-    pub gate_growth: f32,
-    /// Frames over which a track's velocity at its end (or start) is measured.
-    pub velocity_frames: usize,
-    /// Largest ratio between the two tracks' box areas (after carrying one into the other's
-    /// frame).
-    pub max_area_ratio: f32,
-    /// Also cut every track where it was not matched for a frame or more, and let the pieces
-    /// be linked again like any other: a track that took over another object after a gap is
-    /// undone when the pieces' motion says so.
-    pub split_at_gaps: bool,
-    /// What a piece's own continuation costs relative to another link at the same distance
-    /// (below 1: the frame-by-frame pass is trusted unless the motion clearly disagrees).
-    pub keep_bias: f32,
-}
-
-impl Default for LinkConfig {
-    fn default() -> Self {
-        Self {
-            // Dev seeds 21-22, offline HOTA on / off: std 76.34 / 76.36, occl 61.13 / 61.13,
-            // traffic 58.47 / 58.47 (0-2 links a sequence: the switches there are exchanges
-            // between two living tracks, not broken tracks); held-out 1001-1002 -0.01 to -0.03
-            // HOTA. No gain measured: off until scenes where tracks break show one.
-            enabled: false,
-            max_gap: 90,
-            gate: 0.5,
-            gate_growth: 0.05,
-            velocity_frames: 10,
-            max_area_ratio: 2.0,
-            // Dev seeds 21-22, offline HOTA / IDSW with / without cutting at gaps (keep_bias 0.5):
-            // occl 59.76 / 357 against 61.13 / 118, traffic 58.48 / 876 against 58.47 / 772:
-            // motion alone re-decides worse than the frame-by-frame pass (which had HMF and
-            // appearance), so off.
-            split_at_gaps: false,
-            keep_bias: 0.5,
-        }
-    }
-}
+pub use crate::track::config::LinkConfig;
 
 /// The part of a track linking reads: its first and last boxes and its velocity at each end.
 struct Tracklet {

@@ -1,14 +1,14 @@
 //! The tracker for embedding (a ground station, a live feed): one frame and its detections in,
 //! the frame's tracks out at once. Camera motion comes from online FHE (no look-ahead).
 
-use super::config::TrackerConfig;
-use super::lifecycle::Track;
-use super::pipeline::{FrameTimes, Pipeline, TrackOptions};
 use crate::detection::Detection;
 use crate::features::pyramid::pack_rgba;
 use crate::fhe::{FrameDiag, Mode};
 use crate::geometry::Homography;
 use crate::gpu::Compute;
+use crate::track::config::TrackerConfig;
+use crate::track::lifecycle::Track;
+use crate::track::pipeline::{FrameTimes, Pipeline, TrackOptions};
 
 /// The live tracker: [`Tracker::step`] takes one RGBA8 frame and its detections and returns the
 /// frame's tracks.
@@ -44,7 +44,7 @@ pub struct Tracker<'a> {
     /// The longest gap a late decision fills (the settings' `interpolate_gaps`).
     fill_gaps: usize,
     /// The smoothers' noise (`filtered_boxes`), for a latency window made later.
-    placement: Option<super::kalman::Noise>,
+    placement: Option<crate::track::kalman::Noise>,
 }
 
 impl<'a> Tracker<'a> {

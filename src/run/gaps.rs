@@ -20,13 +20,7 @@ pub fn interpolate_gaps(
     rows.sort_by_key(|r| (r.id, r.frame));
     let mut out = Vec::with_capacity(rows.len());
     // H(a -> b) for a < b from the per-frame homographies.
-    let forward = |a: usize, b: usize| -> Homography {
-        let mut h = Homography::identity();
-        for k in a + 1..=b {
-            h = to_prev[k].after(&h);
-        }
-        h
-    };
+    let forward = |a: usize, b: usize| Homography::composed(&to_prev[a + 1..=b]);
     for i in 0..rows.len() {
         out.push(rows[i]);
         if i + 1 == rows.len() || rows[i + 1].id != rows[i].id {

@@ -5,11 +5,12 @@
 use std::path::{Path, PathBuf};
 
 use super::profile::SequenceProfile;
-use super::{track_detections, track_online, TrackOptions, TrackSummary};
+use super::{track_detections, track_online, TrackSummary};
 use crate::detection::TrackRow;
 use crate::gpu::Compute;
 use crate::io::detections::{read_any, DetFormat, FrameSpace};
 use crate::io::{Replace, Sequence};
+use crate::track::TrackOptions;
 
 /// Where the detections of `seq` are and in which format: `det` (`--det`, Python's `det=`),
 /// else the sequence's own `det/det.txt`; `single` when one sequence is tracked. A folder given for one sequence is read as YOLO labels only when it holds

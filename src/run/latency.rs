@@ -7,13 +7,13 @@
 
 use std::collections::{HashMap, VecDeque};
 
-use super::kalman::Noise;
-use super::lifecycle::Track;
 use super::smooth::TrackSmoother;
 use crate::detection::TrackRow;
 use crate::geometry::boxes::clipped;
 use crate::geometry::boxes::project_ltwh;
 use crate::geometry::{BoxLTWH, Homography};
+use crate::track::kalman::Noise;
+use crate::track::lifecycle::Track;
 
 /// How many frames back a track's last matched box is kept for filling, beyond the latency:
 /// enough for the coasting of a lost track (`coast_frames`, 15 by default) and then some.
@@ -163,11 +163,7 @@ impl LatencyWindow {
 
     /// H(a -> b), a <= b, both in reach.
     fn between(&self, a: usize, b: usize) -> Homography {
-        let mut h = Homography::identity();
-        for k in a + 1..=b {
-            h = self.to_prev[k - self.first_index].after(&h);
-        }
-        h
+        Homography::composed((a + 1..=b).map(|k| &self.to_prev[k - self.first_index]))
     }
 
     /// The next matched row of track `id` in the window after the frame being decided.
