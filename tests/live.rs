@@ -417,3 +417,84 @@ fn a_live_run_filters_classes_as_the_file_path_does_and_refuses_what_it_cannot_d
         assert!(err.contains(extra[0]), "{extra:?}: {err}");
     }
 }
+
+/// Each frame's detections of a MOTChallenge det.txt as the JSON line a detector would send.
+fn det_lines(det: &Path, frames: u32) -> Vec<String> {
+    let text = std::fs::read_to_string(det).unwrap();
+    let mut by_frame: Vec<Vec<String>> = vec![Vec::new(); frames as usize + 1];
+    for l in text.lines() {
+        let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+        let (x, y, w, h) = (v[2], v[3], v[4], v[5]);
+        by_frame[v[0] as usize].push(format!(
+            "[{x}, {y}, {}, {}, {}, {}]",
+            x + w,
+            y + h,
+            v[6],
+            v[7] as i64
+        ));
+    }
+    (1..=frames as usize)
+        .map(|f| {
+            format!(
+                "{{\"frame\": {f}, \"detections\": [{}]}}",
+                by_frame[f].join(", ")
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn detections_streamed_in_by_a_detector_equal_the_file() {
+    let root = common::tmpdir("live", "detstream");
+    let (mp4, det) = clip(&root, 41, 60);
+    let expected = file_results(&root, &mp4, &det);
+    let (port, det_port) = (free_port(), free_port());
+    let out = root.join("out");
+    let hv = Command::new(env!("CARGO_BIN_EXE_homview"))
+        .args(["--backend", "cpu", "track"])
+        .arg(format!("tcp://127.0.0.1:{port}?listen"))
+        .arg("--det")
+        .arg(format!("tcp://127.0.0.1:{det_port}?listen"))
+        .args([
+            "--det-wait",
+            "5000",
+            "--online",
+            "--force",
+            "--reconnect",
+            "1",
+        ])
+        .arg("--out-dir")
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The detector: connects, sends a line it got wrong, then each frame's boxes as it would
+    // after detecting them, paced like the video.
+    let lines = det_lines(&det, 60);
+    let detector = std::thread::spawn(move || {
+        use std::io::Write;
+        let start = Instant::now();
+        let mut s = loop {
+            match std::net::TcpStream::connect(("127.0.0.1", det_port)) {
+                Ok(s) => break s,
+                Err(e) if start.elapsed() > Duration::from_secs(10) => panic!("{e}"),
+                Err(_) => std::thread::sleep(Duration::from_millis(50)),
+            }
+        };
+        writeln!(s, "{{\"frame\": \"one\"}}").unwrap();
+        for l in lines {
+            writeln!(s, "{l}").unwrap();
+            std::thread::sleep(Duration::from_millis(30));
+        }
+    });
+    let mut sender = send(&mp4, port);
+    assert!(sender.wait().unwrap().success());
+    detector.join().unwrap();
+    let (code, err) = wait_output(hv);
+    assert_eq!(code, 0, "{err}");
+    let got = std::fs::read_to_string(out.join("stream1.txt")).unwrap();
+    assert_eq!(got, expected, "{err}");
+    assert!(!err.contains("in time"), "{err}");
+    assert!(err.contains("1 detection lines not understood"), "{err}");
+}

@@ -13,9 +13,10 @@ use std::sync::atomic::{AtomicI32, AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use anyhow::{bail, Context};
-use homview::detection::{Detection, TrackRow};
+use anyhow::{anyhow, bail, Context};
+use homview::detection::TrackRow;
 use homview::gpu::Compute;
+use homview::io::det_stream::DetSource;
 use homview::io::live::{LiveOptions, LiveSource};
 use homview::run::Tracker;
 use homview::track::TrackOptions;
@@ -35,8 +36,11 @@ pub struct LiveArgs {
     pub inputs: Vec<String>,
     /// Output folder, or `-` for standard output.
     pub out_dir: PathBuf,
-    /// Detections: a file (one stream) or a folder with `stream<k>.txt`.
+    /// Detections: a file (one stream) or a folder with `stream<k>.txt`, or a detection
+    /// stream (`-`, a FIFO, `tcp://`, `udp://`: JSON lines, one per frame).
     pub det: Option<PathBuf>,
+    /// How long a frame waits for its streamed detections, milliseconds (`--det-wait`).
+    pub det_wait_ms: u64,
     /// Keep only detections of these classes (`--classes`).
     pub classes: Option<Vec<i32>>,
     /// How rows are written.
@@ -127,6 +131,10 @@ struct StreamReport {
     /// The same for frames that arrived 2 s or more after the first (past a source's start-up
     /// burst: a stream's first second often arrives faster than real time).
     steady: LatencyHistogram,
+    /// Frames whose streamed detections did not come within `--det-wait` (tracked with none).
+    det_late: u64,
+    /// Streamed detection lines that were not valid records, with the first one's problem.
+    det_bad: (u64, Option<String>),
     error: Option<String>,
 }
 
@@ -218,16 +226,46 @@ fn frame_text(format: OutFormat, frame: u32, time: f64, rows: &[TrackRow]) -> St
 }
 
 /// Detections by frame number.
-struct DetIndex {
-    rows: Vec<Detection>,
-}
+/// The file path's flags a live run cannot honour, in the order `given` lists them, with why.
+const FILE_ONLY: [(&str, &str); 6] = [
+    (
+        "--embeddings",
+        "embeddings files are indexed by the frames of a file",
+    ),
+    ("--visdrone", "VisDrone results are written for files"),
+    ("--render", "rendering reads the sequence's frames again"),
+    ("--class-names", "it names classes for --render"),
+    ("--shard", "a shard splits a dataset of files"),
+    (
+        "--skip-existing",
+        "a live stream's results are new by nature",
+    ),
+];
 
-impl DetIndex {
-    fn frame(&self, n: u32) -> &[Detection] {
-        let lo = self.rows.partition_point(|d| d.frame < n);
-        let hi = self.rows.partition_point(|d| d.frame <= n);
-        &self.rows[lo..hi]
+/// An error naming the first flag of [`FILE_ONLY`] that was `given`, or a detection format a
+/// live run cannot read (the other formats need the image size before the stream starts).
+pub fn refuse_file_only(
+    given: [bool; FILE_ONLY.len()],
+    det_format: homview::io::detections::DetFormat,
+) -> anyhow::Result<()> {
+    use homview::io::detections::DetFormat;
+    if let Some((flag, why)) = FILE_ONLY
+        .iter()
+        .zip(given)
+        .find(|(_, g)| *g)
+        .map(|(f, _)| f)
+    {
+        bail!("{flag} is not available for live sources: {why}");
     }
+    if !matches!(det_format, DetFormat::Auto | DetFormat::Mot) {
+        bail!(
+            "--det-format {}: live sources read MOTChallenge detections (frame,id,left,top,\
+             width,height,score,class,...) or a detection stream only: the other formats need \
+             the image size before the stream starts",
+            det_format.name()
+        );
+    }
+    Ok(())
 }
 
 /// Tracks every live input at once; see the module documentation.
@@ -243,6 +281,28 @@ pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Resu
     let mut dets = Vec::new();
     for k in 0..a.inputs.len() {
         let name = format!("stream{}", k + 1);
+        if let Some(d) = a
+            .det
+            .as_deref()
+            .filter(|d| homview::io::det_stream::is_stream(d))
+        {
+            if a.inputs.len() > 1 || (d == Path::new("-") && a.inputs.iter().any(|i| i == "-")) {
+                bail!(
+                    "--det {}: streamed detections feed one live source, and not from the \
+                     standard input the video comes from",
+                    d.display()
+                );
+            }
+            let stream = homview::io::det_stream::DetStream::open(d).map_err(|e| anyhow!(e))?;
+            let wait = Duration::from_millis(a.det_wait_ms);
+            let classes = a.classes.clone();
+            dets.push(DetSource::Stream {
+                stream,
+                wait,
+                classes,
+            });
+            continue;
+        }
         let file = match &a.det {
             None => bail!("a live source has no det/det.txt: give its detections with --det"),
             Some(d) if d.is_dir() => d.join(format!("{name}.txt")),
@@ -262,7 +322,7 @@ pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Resu
         if let Some(keep) = &a.classes {
             rows.rows.retain(|d| keep.contains(&d.class));
         }
-        dets.push(DetIndex { rows: rows.rows });
+        dets.push(DetSource::File(rows.rows));
     }
     let mut sinks = Vec::new();
     for k in 0..a.inputs.len() {
@@ -316,7 +376,7 @@ pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Resu
         eprintln!(
             "homview: {} ({}): {} frames arrived, {} tracked, {} dropped, {} reconnects, \
              {:.1} s; latency p50 {:.0} ms, p99 {:.0} ms, max {:.0} ms (after 2 s: p99 {:.0} ms, \
-             max {:.0} ms){}",
+             max {:.0} ms){}{}",
             r.name,
             r.input,
             r.arrived,
@@ -329,6 +389,7 @@ pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Resu
             r.latency.max_ms,
             r.steady.quantile(0.99),
             r.steady.max_ms,
+            det_note(r),
             r.error
                 .as_ref()
                 .map(|e| format!("; error: {e}"))
@@ -348,6 +409,8 @@ pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Resu
                         "frames_tracked": r.tracked,
                         "frames_dropped": r.dropped,
                         "reconnects": r.reconnects,
+                        "det_late": r.det_late,
+                        "det_bad_lines": r.det_bad.0,
                         "seconds": r.seconds,
                         "latency_ms": {
                             "p50": r.latency.quantile(0.5),
@@ -378,6 +441,21 @@ pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Resu
     })
 }
 
+/// What the report says of streamed detections (nothing for a file).
+fn det_note(r: &StreamReport) -> String {
+    let mut s = String::new();
+    if r.det_late > 0 {
+        s += &format!(
+            "; {} frames without detections in time (--det-wait)",
+            r.det_late
+        );
+    }
+    if let (n @ 1.., Some(first)) = &r.det_bad {
+        s += &format!("; {n} detection lines not understood, the first: {first}");
+    }
+    s
+}
+
 /// One stream, from its first frame until it ends or is stopped.
 fn track_stream(
     compute: &Compute,
@@ -386,7 +464,7 @@ fn track_stream(
     k: usize,
     source: &LiveSource,
     mut sink: Sink,
-    det: &DetIndex,
+    det: &DetSource,
 ) -> StreamReport {
     let started = Instant::now();
     let mut report = StreamReport {
@@ -399,6 +477,8 @@ fn track_stream(
         seconds: 0.0,
         latency: LatencyHistogram::new(),
         steady: LatencyHistogram::new(),
+        det_late: 0,
+        det_bad: (0, None),
         error: None,
     };
     let mut tracker: Option<Tracker<'_>> = None;
@@ -429,7 +509,11 @@ fn track_stream(
                 break;
             }
         }
-        if let Err(e) = tr.step(&f.rgba, det.frame(f.number)) {
+        let frame_dets = det.frame(f.number).unwrap_or_else(|| {
+            report.det_late += 1;
+            std::borrow::Cow::Owned(Vec::new())
+        });
+        if let Err(e) = tr.step(&f.rgba, &frame_dets) {
             error = Some(format!("frame {}: {e}", f.number));
             break;
         }
@@ -489,6 +573,9 @@ fn track_stream(
     report.dropped = c.dropped.load(Ordering::Relaxed);
     report.reconnects = c.reconnects.load(Ordering::Relaxed);
     report.seconds = started.elapsed().as_secs_f64();
+    if let DetSource::Stream { stream, .. } = det {
+        report.det_bad = stream.bad_lines();
+    }
     report.error = error;
     report
 }

@@ -42,9 +42,15 @@ pub struct Args {
     #[arg(long, value_name = "N")]
     max_lag: Option<usize>,
     /// Detections: a file (one sequence) or a folder with <seq>.txt, <seq>.json or <seq>/
-    /// (YOLO) per sequence. Default: each sequence's det/det.txt.
+    /// (YOLO) per sequence. Default: each sequence's det/det.txt. For a live source also a
+    /// detector's stream: JSON lines {"frame": N, "detections": [[x1, y1, x2, y2, score,
+    /// class], ...]} on `-` (stdin), a FIFO, tcp://HOST:PORT[?listen] or udp://HOST:PORT.
     #[arg(long)]
     det: Option<PathBuf>,
+    /// Streamed detections: how long (ms) a frame waits for its line; a frame whose line does
+    /// not come in time is tracked with none and counted.
+    #[arg(long, value_name = "MS", default_value_t = 1000)]
+    det_wait: u64,
     /// Layout of the detections (auto sniffs it and says what it chose).
     #[arg(long, value_enum, default_value_t = DetFormat::Auto)]
     det_format: DetFormat,
@@ -146,50 +152,15 @@ fn run_live(
         );
     }
     // What a live run cannot do is refused by name, never ignored.
-    for (flag, given, why) in [
-        (
-            "--embeddings",
-            a.embeddings.is_some(),
-            "embeddings files are indexed by the frames of a file",
-        ),
-        (
-            "--visdrone",
-            a.visdrone,
-            "VisDrone results are written for files",
-        ),
-        (
-            "--render",
-            a.render.is_some(),
-            "rendering reads the sequence's frames again",
-        ),
-        (
-            "--class-names",
-            a.class_names.is_some(),
-            "it names classes for --render",
-        ),
-        (
-            "--shard",
-            a.shard.is_some(),
-            "a shard splits a dataset of files",
-        ),
-        (
-            "--skip-existing",
-            a.skip_existing,
-            "a live stream's results are new by nature",
-        ),
-    ] {
-        if given {
-            bail!("{flag} is not available for live sources: {why}");
-        }
-    }
-    if !matches!(a.det_format, DetFormat::Auto | DetFormat::Mot) {
-        bail!(
-            "--det-format {}: live sources read MOTChallenge detections (frame,id,left,top,width,\
-             height,score,class,...) only: the other formats need the image size before the \
-             stream starts",
-            a.det_format.name()
-        );
-    }
+    let given = [
+        a.embeddings.is_some(),
+        a.visdrone,
+        a.render.is_some(),
+        a.class_names.is_some(),
+        a.shard.is_some(),
+        a.skip_existing,
+    ];
+    super::live::refuse_file_only(given, a.det_format)?;
     if !a.online {
         eprintln!("homview: live sources have no end: tracking online, as with --online");
     }
@@ -203,6 +174,7 @@ fn run_live(
             .collect(),
         out_dir: a.out_dir.clone(),
         det: a.det.clone(),
+        det_wait_ms: a.det_wait,
         classes: a.classes.clone(),
         format: a.out_format,
         reconnect: a.reconnect,
@@ -507,6 +479,16 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
     }
     if a.out_format != super::live::OutFormat::Mot || a.max_lag.is_some() {
         bail!("--out-format jsonl and --max-lag are for live sources (URLs, /dev/video*, -)");
+    }
+    if let Some(d) = a
+        .det
+        .as_deref()
+        .filter(|d| homview::io::det_stream::is_stream(d))
+    {
+        bail!(
+            "--det {}: streamed detections are for live sources",
+            d.display()
+        );
     }
     // Every sequence of every root, sorted within each root; then this machine's shard.
     let mut dirs = Vec::new();

@@ -1,0 +1,321 @@
+//! Detections streamed in while a live run goes, so that an external detector in any language
+//! can feed `homview track URL --det SOURCE`: JSON lines
+//! `{"frame": N, "detections": [[x1, y1, x2, y2, score, class], ...]}` (frames 1-based, in the
+//! order the video's frames arrive; a row of 5 numbers has class 0) from standard input (`-`),
+//! a FIFO, `tcp://HOST:PORT` (HomView connects) or `tcp://HOST:PORT?listen` (the detector
+//! connects), or `udp://HOST:PORT` (one or more lines per datagram). A reader thread keeps each
+//! frame's detections until that frame is tracked; [`DetStream::frame`] waits for them a bounded
+//! time.
+
+use std::collections::BTreeMap;
+use std::io::{BufRead, BufReader};
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::{Duration, Instant};
+
+use crate::detection::Detection;
+use crate::geometry::BoxLTWH;
+
+/// What the reader thread has received.
+#[derive(Default)]
+struct Received {
+    frames: BTreeMap<u32, Vec<Detection>>,
+    /// The highest frame number seen: frames below it that have no line have no detections.
+    newest: u32,
+    /// The stream ended (end of file, connection closed) or failed.
+    ended: bool,
+    /// Lines that were not a valid detection record: how many, and the first one's problem.
+    bad: (u64, Option<String>),
+}
+
+/// A live source of detections, one JSON line per frame (see the module documentation).
+pub struct DetStream {
+    name: String,
+    shared: Arc<(Mutex<Received>, Condvar)>,
+}
+
+/// Whether `spec` names a detection stream rather than a file: `-`, `tcp://`, `udp://`, or a
+/// FIFO.
+pub fn is_stream(spec: &std::path::Path) -> bool {
+    let s = spec.to_string_lossy();
+    if s == "-" || s.starts_with("tcp://") || s.starts_with("udp://") {
+        return true;
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if let Ok(m) = std::fs::metadata(spec) {
+            return m.file_type().is_fifo();
+        }
+    }
+    false
+}
+
+/// One JSON line as detections of a frame: (frame, detections) or what is wrong with it.
+pub fn parse_line(line: &str) -> Result<(u32, Vec<Detection>), String> {
+    let v: serde_json::Value = serde_json::from_str(line).map_err(|e| format!("not JSON ({e})"))?;
+    let frame = v
+        .get("frame")
+        .and_then(|f| f.as_u64())
+        .filter(|&f| f >= 1 && f <= u32::MAX as u64)
+        .ok_or("no \"frame\": a frame number from 1")? as u32;
+    let rows = v
+        .get("detections")
+        .and_then(|d| d.as_array())
+        .ok_or("no \"detections\" array")?;
+    let mut out = Vec::with_capacity(rows.len());
+    for (k, r) in rows.iter().enumerate() {
+        let nums: Option<Vec<f64>> = r
+            .as_array()
+            .map(|a| a.iter().map(|x| x.as_f64()).collect::<Option<Vec<f64>>>())
+            .unwrap_or(None);
+        let n = nums
+            .filter(|n| (n.len() == 5 || n.len() == 6) && n.iter().all(|x| x.is_finite()))
+            .ok_or_else(|| {
+                format!("detection {k}: expected [x1, y1, x2, y2, score, class] (finite numbers)")
+            })?;
+        if n[2] < n[0] || n[3] < n[1] {
+            return Err(format!("detection {k}: x2 < x1 or y2 < y1"));
+        }
+        let class = n.get(5).copied().unwrap_or(0.0);
+        if class.fract() != 0.0 || class.abs() > i32::MAX as f64 {
+            return Err(format!(
+                "detection {k}: class {class} is not a whole number"
+            ));
+        }
+        out.push(Detection {
+            frame,
+            bbox: BoxLTWH {
+                left: n[0],
+                top: n[1],
+                width: n[2] - n[0],
+                height: n[3] - n[1],
+            },
+            score: n[4].clamp(0.0, 1.0) as f32,
+            class: class as i32,
+        });
+    }
+    Ok((frame, out))
+}
+
+impl DetStream {
+    /// Opens the stream named `spec` and starts reading it; a `tcp://` connection is retried
+    /// for up to 10 s (the detector may start after HomView).
+    pub fn open(spec: &std::path::Path) -> Result<Self, String> {
+        let name = spec.to_string_lossy().into_owned();
+        let shared = Arc::new((Mutex::new(Received::default()), Condvar::new()));
+        let input = open_input(&name)?;
+        let sink = shared.clone();
+        std::thread::spawn(move || read_lines(input, &sink));
+        Ok(Self { name, shared })
+    }
+
+    /// Frame `n`'s detections, waiting at most `wait` for them: `None` when they did not come
+    /// in time (the frame is then tracked with none). A frame the stream passed without a line
+    /// has none (`Some` of nothing). Frames before `n` are forgotten.
+    pub fn frame(&self, n: u32, wait: Duration) -> Option<Vec<Detection>> {
+        let (lock, cvar) = &*self.shared;
+        let deadline = Instant::now() + wait;
+        let mut r = lock.lock().unwrap_or_else(|p| p.into_inner());
+        loop {
+            if let Some(d) = r.frames.remove(&n) {
+                r.frames = r.frames.split_off(&n);
+                return Some(d);
+            }
+            if r.newest > n || r.ended {
+                r.frames = r.frames.split_off(&n);
+                return Some(Vec::new());
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                return None;
+            }
+            r = cvar
+                .wait_timeout(r, deadline - now)
+                .unwrap_or_else(|p| p.into_inner())
+                .0;
+        }
+    }
+
+    /// Lines that were not valid detection records so far, with the first one's problem.
+    pub fn bad_lines(&self) -> (u64, Option<String>) {
+        let r = self.shared.0.lock().unwrap_or_else(|p| p.into_inner());
+        r.bad.clone()
+    }
+
+    /// The name it was opened with.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+}
+
+/// Where a stream's detections come from: a file read in advance, or a detector streaming
+/// them in as the run goes ([`DetStream`]), waited for at most `wait` per frame.
+pub enum DetSource {
+    /// Every frame's detections, sorted by frame.
+    File(Vec<Detection>),
+    /// A detector's stream, its wait per frame, and the classes kept (all: `None`).
+    Stream {
+        /// The stream.
+        stream: DetStream,
+        /// How long a frame waits for its line.
+        wait: Duration,
+        /// Keep only detections of these classes.
+        classes: Option<Vec<i32>>,
+    },
+}
+
+impl DetSource {
+    /// Frame `n`'s detections; `None` when a streamed frame's did not come in time.
+    pub fn frame(&self, n: u32) -> Option<std::borrow::Cow<'_, [Detection]>> {
+        match self {
+            DetSource::File(rows) => {
+                let lo = rows.partition_point(|d| d.frame < n);
+                let hi = rows.partition_point(|d| d.frame <= n);
+                Some(std::borrow::Cow::Borrowed(&rows[lo..hi]))
+            }
+            DetSource::Stream {
+                stream,
+                wait,
+                classes,
+            } => stream.frame(n, *wait).map(|mut d| {
+                if let Some(keep) = classes {
+                    d.retain(|d| keep.contains(&d.class));
+                }
+                std::borrow::Cow::Owned(d)
+            }),
+        }
+    }
+}
+
+/// The byte source behind a stream name.
+fn open_input(name: &str) -> Result<Box<dyn BufRead + Send>, String> {
+    if name == "-" {
+        return Ok(Box::new(BufReader::new(std::io::stdin())));
+    }
+    if let Some(rest) = name.strip_prefix("tcp://") {
+        let (addr, listen) = match rest.strip_suffix("?listen") {
+            Some(a) => (a, true),
+            None => (rest, false),
+        };
+        if listen {
+            let l = std::net::TcpListener::bind(addr).map_err(|e| format!("{name}: {e}"))?;
+            // The detector connects once the run is under way: accept on the reader thread.
+            let (tx, rx) = std::sync::mpsc::channel();
+            std::thread::spawn(move || {
+                let _ = tx.send(l.accept().map(|(s, _)| s));
+            });
+            return Ok(Box::new(BufReader::new(AcceptLater {
+                rx: Some(rx),
+                stream: None,
+            })));
+        }
+        let start = Instant::now();
+        loop {
+            match std::net::TcpStream::connect(addr) {
+                Ok(s) => return Ok(Box::new(BufReader::new(s))),
+                Err(e) if start.elapsed() > Duration::from_secs(10) => {
+                    return Err(format!("{name}: {e}"))
+                }
+                Err(_) => std::thread::sleep(Duration::from_millis(100)),
+            }
+        }
+    }
+    if let Some(addr) = name.strip_prefix("udp://") {
+        let s = std::net::UdpSocket::bind(addr).map_err(|e| format!("{name}: {e}"))?;
+        return Ok(Box::new(BufReader::new(Datagrams(s))));
+    }
+    let f = std::fs::File::open(name).map_err(|e| format!("{name}: {e}"))?;
+    Ok(Box::new(BufReader::new(f)))
+}
+
+/// A TCP connection accepted when the reader first reads.
+struct AcceptLater {
+    rx: Option<std::sync::mpsc::Receiver<std::io::Result<std::net::TcpStream>>>,
+    stream: Option<std::net::TcpStream>,
+}
+
+impl std::io::Read for AcceptLater {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        if let Some(rx) = self.rx.take() {
+            let s = rx
+                .recv()
+                .map_err(|_| std::io::Error::other("the listener stopped"))??;
+            self.stream = Some(s);
+        }
+        match &mut self.stream {
+            Some(s) => s.read(buf),
+            None => Ok(0),
+        }
+    }
+}
+
+/// UDP datagrams read as one byte stream (each datagram one or more whole lines).
+struct Datagrams(std::net::UdpSocket);
+
+impl std::io::Read for Datagrams {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        self.0.recv(buf)
+    }
+}
+
+/// The reader thread: every line into `shared` until the input ends.
+fn read_lines(input: Box<dyn BufRead + Send>, shared: &(Mutex<Received>, Condvar)) {
+    let (lock, cvar) = shared;
+    for line in input.lines() {
+        let Ok(line) = line else { break };
+        if line.trim().is_empty() {
+            continue;
+        }
+        let mut r = lock.lock().unwrap_or_else(|p| p.into_inner());
+        match parse_line(&line) {
+            Ok((frame, dets)) => {
+                r.newest = r.newest.max(frame);
+                r.frames.entry(frame).or_default().extend(dets);
+            }
+            Err(e) => {
+                r.bad.0 += 1;
+                if r.bad.1.is_none() {
+                    r.bad.1 = Some(format!("line {:?}: {e}", truncate(&line)));
+                }
+            }
+        }
+        cvar.notify_all();
+    }
+    let mut r = lock.lock().unwrap_or_else(|p| p.into_inner());
+    r.ended = true;
+    cvar.notify_all();
+}
+
+fn truncate(s: &str) -> String {
+    s.chars().take(80).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lines_are_read_and_bad_ones_named() {
+        let (f, d) = parse_line(
+            r#"{"frame": 3, "detections": [[1, 2, 11, 22, 0.9, 4], [0, 0, 5, 5, 0.5]]}"#,
+        )
+        .unwrap();
+        assert_eq!(f, 3);
+        assert_eq!(d.len(), 2);
+        assert_eq!(
+            (d[0].bbox.width, d[0].bbox.height, d[0].class),
+            (10.0, 20.0, 4)
+        );
+        assert_eq!(d[1].class, 0);
+        for bad in [
+            "not json",
+            r#"{"detections": []}"#,
+            r#"{"frame": 0, "detections": []}"#,
+            r#"{"frame": 1, "detections": [[1, 2, 3]]}"#,
+            r#"{"frame": 1, "detections": [[5, 2, 3, 4, 0.5, 1]]}"#,
+            r#"{"frame": 1, "detections": [[1, 2, 3, 4, 0.5, 1.5]]}"#,
+        ] {
+            assert!(parse_line(bad).is_err(), "{bad}");
+        }
+    }
+}
