@@ -6,10 +6,9 @@
 mod live;
 
 use std::path::PathBuf;
-use std::sync::OnceLock;
 
 use homview::geometry::BoxLTWH;
-use homview::gpu::{Backend, Compute};
+use homview::gpu::Compute;
 use homview::run::Tracker as RustTracker;
 use homview::track::TrackOptions;
 use homview::Detection;
@@ -24,25 +23,9 @@ fn err(e: impl std::fmt::Display) -> PyErr {
     PyRuntimeError::new_err(e.to_string())
 }
 
-/// One backend per kind for the process: trackers borrow it for their whole life.
+/// The device behind `backend` (see [`live::engine`]).
 fn compute(backend: &str) -> PyResult<&'static Compute> {
-    static AUTO: OnceLock<Compute> = OnceLock::new();
-    static GPU: OnceLock<Compute> = OnceLock::new();
-    let (cell, b) = match backend {
-        "cpu" => return Ok(&homview::gpu::CPU_TWINS),
-        "auto" => (&AUTO, Backend::Auto),
-        "gpu" => (&GPU, Backend::Gpu),
-        other => {
-            return Err(PyValueError::new_err(format!(
-                "backend must be \"auto\", \"gpu\" or \"cpu\", got {other:?}"
-            )))
-        }
-    };
-    if let Some(c) = cell.get() {
-        return Ok(c);
-    }
-    let c = Compute::open(b, None).map_err(err)?;
-    Ok(cell.get_or_init(|| c))
+    Ok(live::engine(backend)?.compute())
 }
 
 /// A Python value as a TOML value for a `table.key=value` override: NaN and infinities as TOML
@@ -181,9 +164,9 @@ impl Tracker {
         if raw_boxes {
             cfg.track.filtered_boxes = false;
         }
-        let compute = match &engine {
-            Some(e) => e.compute,
-            None => compute(backend)?,
+        let engine = match &engine {
+            Some(e) => e.engine,
+            None => live::engine(backend)?,
         };
         let opts = TrackOptions {
             latency,
@@ -191,7 +174,7 @@ impl Tracker {
         };
         Ok(Self {
             state: std::sync::Mutex::new(TrackerState {
-                inner: RustTracker::with_options(compute, &opts, width, height),
+                inner: engine.tracker_with_options(&opts, width, height),
                 frames: 0,
             }),
             width,

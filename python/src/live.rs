@@ -1,17 +1,47 @@
 //! `homview.Engine` (one device and its kernels shared by every `Tracker` given it) and
 //! `homview.VideoSource` (a live stream read through ffmpeg, frame by frame).
 
-use homview::gpu::Compute;
+use std::sync::OnceLock;
+
+use homview::gpu::Backend;
 use homview::io::live::{LiveOptions, LiveSource};
 use numpy::PyArray3;
 use pyo3::exceptions::{PyStopIteration, PyValueError};
 use pyo3::prelude::*;
 
-/// One compute device and its compiled kernels, shared by every `Tracker(..., engine=e)` on
-/// any thread. Engines of the same backend are the same device.
+/// One engine per backend for the process (`homview::Engine`: the device, its compiled kernels
+/// and buffer pool); trackers borrow it for their whole life.
+pub(crate) fn engine(backend: &str) -> PyResult<&'static homview::Engine> {
+    static CPU: OnceLock<homview::Engine> = OnceLock::new();
+    static AUTO: OnceLock<homview::Engine> = OnceLock::new();
+    static GPU: OnceLock<homview::Engine> = OnceLock::new();
+    let (cell, b) = match backend {
+        "cpu" => {
+            return Ok(
+                CPU.get_or_init(|| homview::Engine::from_compute(homview::gpu::CPU_TWINS.clone()))
+            )
+        }
+        "auto" => (&AUTO, Backend::Auto),
+        "gpu" => (&GPU, Backend::Gpu),
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "backend must be \"auto\", \"gpu\" or \"cpu\", got {other:?}"
+            )))
+        }
+    };
+    if let Some(e) = cell.get() {
+        return Ok(e);
+    }
+    let e = homview::Engine::open(b).map_err(crate::err)?;
+    Ok(cell.get_or_init(|| e))
+}
+
+/// `homview.Engine`: wraps `homview::Engine`, one compute device and its compiled kernels,
+/// shared by every `Tracker(..., engine=e)` on any thread. Engines of the same backend are the
+/// same device.
 #[pyclass(module = "homview", frozen)]
 pub struct Engine {
-    pub(crate) compute: &'static Compute,
+    pub(crate) engine: &'static homview::Engine,
     backend: String,
 }
 
@@ -21,7 +51,7 @@ impl Engine {
     #[pyo3(signature = (backend = "auto"))]
     fn new(backend: &str) -> PyResult<Self> {
         Ok(Self {
-            compute: crate::compute(backend)?,
+            engine: engine(backend)?,
             backend: backend.to_string(),
         })
     }
@@ -35,7 +65,7 @@ impl Engine {
     /// What the engine runs on, in words (the adapter, or the CPU twins).
     #[getter]
     fn device(&self) -> String {
-        match self.compute.gpu() {
+        match self.engine.compute().gpu() {
             Some(g) => format!("{} ({:?})", g.info.name, g.info.backend),
             None => "CPU twins".to_string(),
         }

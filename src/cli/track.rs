@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{bail, Context};
+use homview::io::det_stream::is_stream;
 use homview::io::detections::DetFormat;
 use homview::io::{Replace, Sequence};
 use homview::render::ClassNames;
@@ -480,15 +481,9 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
     if a.out_format != super::live::OutFormat::Mot || a.max_lag.is_some() {
         bail!("--out-format jsonl and --max-lag are for live sources (URLs, /dev/video*, -)");
     }
-    if let Some(d) = a
-        .det
-        .as_deref()
-        .filter(|d| homview::io::det_stream::is_stream(d))
-    {
-        bail!(
-            "--det {}: streamed detections are for live sources",
-            d.display()
-        );
+    if let Some(d) = a.det.as_deref().filter(|d| is_stream(d)) {
+        let d = d.display();
+        bail!("--det {d}: not a regular file (a detection stream feeds live sources)");
     }
     // Every sequence of every root, sorted within each root; then this machine's shard.
     let mut dirs = Vec::new();
