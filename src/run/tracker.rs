@@ -16,7 +16,8 @@ use crate::track::pipeline::{FrameTimes, Pipeline, TrackOptions};
 /// ```no_run
 /// use homview::geometry::BoxLTWH;
 /// use homview::gpu::{Backend, Compute};
-/// use homview::track::{Tracker, TrackerConfig};
+/// use homview::run::Tracker;
+/// use homview::track::TrackerConfig;
 /// use homview::Detection;
 ///
 /// let compute = Compute::open(Backend::Auto, None).unwrap();
