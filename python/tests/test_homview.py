@@ -130,7 +130,7 @@ def test_bad_arrays_raise_value_errors():
     good = np.array([[1, 1, 10, 10, 0.9, 1]], np.float64)
     t.update(good, frame)
     for dets, fr in [
-        (np.zeros((1, 5)), frame),                         # wrong shape
+        (np.zeros((1, 4)), frame),                         # wrong shape ((N, 5) is class 0)
         (np.array([[1, 1, np.nan, 10, 0.9, 1]]), frame),   # NaN
         (np.array([[5, 5, 1, 1, 0.9, 1]]), frame),         # x2 < x1
         (good, np.zeros((48, 63, 3), np.uint8)),           # wrong frame size

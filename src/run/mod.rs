@@ -1,6 +1,6 @@
 //! What drives the tracker ([`crate::track`]) over a sequence or a stream: the frame loops of
 //! the file paths ([`sequence`]: offline, and online as `Tracker::step` runs), the live
-//! [`Tracker`] for embedding, the output policies (late decisions in a [`latency`] window,
+//! [`Tracker`] for embedding, the output policy chosen once per run ([`outputs`]: late decisions in a [`latency`] window,
 //! [`gaps`] filling, tracklet [`link`]ing, box placement by the [`smooth`]ers), one sequence
 //! into one results file ([`job`]) and what a run cost ([`profile`], `--profile`).
 
@@ -8,6 +8,7 @@ pub mod gaps;
 pub mod job;
 pub mod latency;
 pub mod link;
+pub mod outputs;
 pub mod profile;
 pub mod sequence;
 pub mod smooth;

@@ -3,7 +3,6 @@
 
 use std::time::Instant;
 
-use super::gaps::interpolate_gaps;
 use crate::detection::{Detection, TrackRow};
 use crate::features::pyramid::pack_rgba;
 use crate::fhe::{FrameDiag, Mode};
@@ -136,35 +135,10 @@ pub fn track_detections(
     let dets = by_frame(seq, detections)?;
     let (w, h) = (seq.width as usize, seq.height as usize);
     let mut pipeline = Pipeline::new(compute, opts, Mode::Offline, w, h);
-    let mut rows = Vec::new();
-    // H(t-1 -> t) of every frame, for the gap interpolation.
-    let mut frame_to_prev = vec![Homography::identity(); n];
-    let mut summary = TrackSummary {
-        frames: n,
-        input_notes,
-        ..Default::default()
-    };
+    let mut outputs = super::outputs::Outputs::offline(opts, n, (w, h));
     let mut done = 0;
-    // Each frame decided once the gap-filling window after it is known: a coasted or missing
-    // box of a track found again within it becomes the interpolation (as `--latency` online).
-    let fill = opts.tracker.interpolate_gaps;
-    let size = (w as f64, h as f64);
-    // With box placement the smoother over whole tracks does the filling instead, after
-    // linking; the rows keep whether each was a detection.
-    let placement = opts.tracker.smoother_noise();
-    let mut detected = Vec::new();
-    let mut window = (fill > 0 && placement.is_none())
-        .then(|| super::latency::LatencyWindow::new(fill, fill, size));
     let mut sink = |r: FrameResult<'_>| {
-        frame_to_prev[r.index] = r.to_prev;
-        summary.add_frame(&r.times, r.diag.as_ref());
-        match &mut window {
-            Some(w) => rows.extend(w.push(r.index, r.to_prev, r.tracks).into_iter().flatten()),
-            None => {
-                rows.extend(r.tracks.iter().map(|tr| tr.row(r.index)));
-                detected.extend(r.tracks.iter().map(|tr| tr.detection.is_some()));
-            }
-        }
+        outputs.take(r.index, r.to_prev, &r.times, r.diag.as_ref(), r.tracks);
         done += 1;
         progress(done, n);
     };
@@ -194,31 +168,10 @@ pub fn track_detections(
             pipeline.finish(&mut sink)?;
         }
     }
-    if let Some(w) = &mut window {
-        rows.extend(w.finish().into_iter().flatten());
-    }
+    let (rows, mut summary) = outputs.finish_offline(opts, (w, h));
+    summary.input_notes = input_notes;
     summary.seconds = start.elapsed().as_secs_f64();
     summary.per_frame(ms_decode);
-    summary.tracks = rows.iter().map(|r| r.id).max().unwrap_or(0);
-    // Tracks joined across gaps first, so that their gaps are filled below as any other.
-    // (Linking renames rows in place: `detected` still lines up.)
-    let (linked, links) = super::link::link_tracklets(rows, &frame_to_prev, &opts.link);
-    rows = linked;
-    summary.links = links;
-    if let Some(noise) = placement {
-        let image = (w as f32, h as f32);
-        rows = super::smooth::smooth_rows(rows, &detected, &frame_to_prev, fill, image, noise);
-    } else if opts.tracker.interpolate_gaps > 0 {
-        rows = interpolate_gaps(
-            rows,
-            &frame_to_prev,
-            opts.tracker.interpolate_gaps,
-            w as f64,
-            h as f64,
-        );
-    }
-    rows.sort_by_key(|r| (r.frame, r.id));
-    summary.homographies = frame_to_prev;
     Ok((rows, summary))
 }
 

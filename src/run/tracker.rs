@@ -39,12 +39,11 @@ pub struct Tracker<'a> {
     pipeline: Pipeline<'a>,
     /// What the last frame cost and where its homography came from.
     last: (FrameTimes, Option<FrameDiag>),
-    /// With a latency: the frames held back, and the rows of the frame given out last.
-    window: Option<super::latency::LatencyWindow>,
-    delayed: Vec<crate::detection::TrackRow>,
-    /// The longest gap a late decision fills (the settings' `interpolate_gaps`).
+    /// The output policy (as tracked, or late by a latency) and what the last frame gave out.
+    outputs: super::outputs::Outputs,
+    /// The longest gap a late decision fills (the settings' `interpolate_gaps`) and the
+    /// smoothers' noise, for a latency set later ([`Self::with_latency`]).
     fill_gaps: usize,
-    /// The smoothers' noise (`filtered_boxes`), for a latency window made later.
     placement: Option<crate::track::kalman::Noise>,
 }
 
@@ -70,16 +69,12 @@ impl<'a> Tracker<'a> {
         Self {
             pipeline: Pipeline::new(compute, opts, Mode::Online, width, height),
             last: Default::default(),
-            window: (opts.latency > 0).then(|| {
-                let size = (width as f64, height as f64);
-                super::latency::LatencyWindow::new(
-                    opts.latency,
-                    opts.tracker.interpolate_gaps,
-                    size,
-                )
-                .with_placement(opts.tracker.smoother_noise())
-            }),
-            delayed: Vec::new(),
+            outputs: super::outputs::Outputs::online(
+                opts.latency,
+                opts.tracker.interpolate_gaps,
+                opts.tracker.smoother_noise(),
+                (width, height),
+            ),
             fill_gaps: opts.tracker.interpolate_gaps,
             placement: opts.tracker.smoother_noise(),
         }
@@ -88,13 +83,9 @@ impl<'a> Tracker<'a> {
     /// The same tracker deciding each frame `frames` frames late (see [`Self::delayed`]);
     /// 0 is the live tracker as it is.
     pub fn with_latency(mut self, frames: usize) -> Self {
-        let max_gap = self.fill_gaps;
-        let (w, h) = self.pipeline.size();
-        let size = (w as f64, h as f64);
-        let placement = self.placement;
-        self.window = (frames > 0).then(|| {
-            super::latency::LatencyWindow::new(frames, max_gap, size).with_placement(placement)
-        });
+        let size = self.pipeline.size();
+        self.outputs =
+            super::outputs::Outputs::online(frames, self.fill_gaps, self.placement, size);
         self
     }
 
@@ -103,12 +94,12 @@ impl<'a> Tracker<'a> {
     /// interpolation instead of its prediction); empty during the first N steps. Without a
     /// latency: the rows of the frame just tracked.
     pub fn delayed(&self) -> &[crate::detection::TrackRow] {
-        &self.delayed
+        self.outputs.last()
     }
 
     /// At the end of the stream: the frames still held back, decided with what is known.
     pub fn finish_delayed(&mut self) -> Vec<Vec<crate::detection::TrackRow>> {
-        self.window.as_mut().map(|w| w.finish()).unwrap_or_default()
+        self.outputs.flush()
     }
 
     /// Tracks one RGBA8 frame (`width * height * 4` bytes) with its detections (their `frame`
@@ -145,13 +136,10 @@ impl<'a> Tracker<'a> {
             self.last = l;
         }
         let index = self.pipeline.frames_pushed() - 1;
+        let (times, diag) = &self.last;
+        let h = self.pipeline.last_homography();
         let tracks = self.pipeline.last_tracks();
-        self.delayed = match &mut self.window {
-            Some(w) => w
-                .push(index, self.pipeline.last_homography(), tracks)
-                .unwrap_or_default(),
-            None => tracks.iter().map(|t| t.reported_row(index)).collect(),
-        };
+        self.outputs.take(index, h, times, diag.as_ref(), tracks);
         Ok(self.pipeline.last_tracks())
     }
 
@@ -160,7 +148,7 @@ impl<'a> Tracker<'a> {
     /// model take the gap as a longer step (lost tracks age by it too). Not with a latency (a
     /// late decision needs every frame): an error there.
     pub fn skip(&mut self, frames: usize) -> crate::Result<()> {
-        if self.window.is_some() {
+        if self.outputs.holds_frames() {
             return Err(crate::Error::Input(
                 "frames cannot be skipped with a latency: a late decision needs every frame".into(),
             ));
