@@ -498,3 +498,45 @@ fn detections_streamed_in_by_a_detector_equal_the_file() {
     assert!(!err.contains("in time"), "{err}");
     assert!(err.contains("1 detection lines not understood"), "{err}");
 }
+
+#[test]
+fn detections_piped_on_standard_input_equal_the_file() {
+    let root = common::tmpdir("live", "detstdin");
+    let (mp4, det) = clip(&root, 43, 40);
+    let expected = file_results(&root, &mp4, &det);
+    let port = free_port();
+    let out = root.join("out");
+    let mut hv = Command::new(env!("CARGO_BIN_EXE_homview"))
+        .args(["--backend", "cpu", "track"])
+        .arg(format!("tcp://127.0.0.1:{port}?listen"))
+        .args(["--det", "-", "--det-wait", "5000", "--online", "--force"])
+        .args(["--reconnect", "1", "--out-dir"])
+        .arg(&out)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // A detector writing to HomView's standard input (a pipe), a line per frame as it goes.
+    let mut stdin = hv.stdin.take().unwrap();
+    let lines = det_lines(&det, 40);
+    let detector = std::thread::spawn(move || {
+        use std::io::Write;
+        for l in lines {
+            writeln!(stdin, "{l}").unwrap();
+            stdin.flush().unwrap();
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    });
+    let mut sender = send(&mp4, port);
+    assert!(sender.wait().unwrap().success());
+    detector.join().unwrap();
+    let (code, err) = wait_output(hv);
+    assert_eq!(code, 0, "{err}");
+    let got = std::fs::read_to_string(out.join("stream1.txt")).unwrap();
+    assert_eq!(got, expected, "{err}");
+    assert!(
+        !err.contains("in time") && !err.contains("not understood"),
+        "{err}"
+    );
+}

@@ -295,6 +295,35 @@ mod tests {
     use super::*;
 
     #[test]
+    fn frames_wait_for_their_line_a_passed_frame_has_none_and_a_silent_stream_times_out() {
+        let path =
+            std::env::temp_dir().join(format!("homview-detstream-{}.jsonl", std::process::id()));
+        std::fs::write(
+            &path,
+            "{\"frame\": 1, \"detections\": [[1, 2, 11, 22, 0.9, 4]]}\nnot json\n\
+             {\"frame\": 3, \"detections\": [[5, 5, 9, 9, 0.8, 1], [0, 0, 4, 4, 0.7, 1]]}\n",
+        )
+        .unwrap();
+        let s = DetStream::open(&path).unwrap();
+        let wait = Duration::from_secs(5);
+        assert_eq!(s.frame(1, wait).map(|d| d.len()), Some(1));
+        // Frame 2 has no line, and frame 3's came: it has none.
+        assert_eq!(s.frame(2, wait).map(|d| d.len()), Some(0));
+        assert_eq!(s.frame(3, wait).map(|d| d.len()), Some(2));
+        // The file ended: nothing more comes, and nothing is waited for.
+        assert_eq!(s.frame(4, wait).map(|d| d.len()), Some(0));
+        let (bad, first) = s.bad_lines();
+        assert_eq!(bad, 1);
+        assert!(first.unwrap().contains("not JSON"));
+        let _ = std::fs::remove_file(&path);
+        // A listener nobody connects to: the frame's wait runs out.
+        let silent = DetStream::open(std::path::Path::new("tcp://127.0.0.1:0?listen")).unwrap();
+        let t = Instant::now();
+        assert!(silent.frame(1, Duration::from_millis(100)).is_none());
+        assert!(t.elapsed() >= Duration::from_millis(100));
+    }
+
+    #[test]
     fn lines_are_read_and_bad_ones_named() {
         let (f, d) = parse_line(
             r#"{"frame": 3, "detections": [[1, 2, 11, 22, 0.9, 4], [0, 0, 5, 5, 0.5]]}"#,
