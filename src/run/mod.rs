@@ -4,6 +4,7 @@
 //! [`gaps`] filling, tracklet [`link`]ing, box placement by the [`smooth`]ers), one sequence
 //! into one results file ([`job`]) and what a run cost ([`profile`], `--profile`).
 
+pub mod driver;
 pub mod gaps;
 pub mod job;
 pub mod latency;
@@ -14,5 +15,6 @@ pub mod sequence;
 pub mod smooth;
 pub mod tracker;
 
+pub use driver::Run;
 pub use sequence::{track_detections, track_online, track_sequence, TrackSummary};
 pub use tracker::Tracker;

@@ -5,11 +5,11 @@ use std::time::Instant;
 
 use crate::detection::{Detection, TrackRow};
 use crate::features::pyramid::pack_rgba;
-use crate::fhe::{FrameDiag, Mode};
+use crate::fhe::FrameDiag;
 use crate::geometry::{BoxLTWH, Homography};
 use crate::gpu::Compute;
 use crate::io::{IoError, Sequence};
-use crate::track::pipeline::{FrameResult, Pipeline, TrackOptions};
+use crate::track::pipeline::TrackOptions;
 
 /// What a tracking run cost.
 #[derive(Clone, Debug, Default)]
@@ -134,25 +134,17 @@ pub fn track_detections(
     let n = seq.len();
     let dets = by_frame(seq, detections)?;
     let (w, h) = (seq.width as usize, seq.height as usize);
-    let mut pipeline = Pipeline::new(compute, opts, Mode::Offline, w, h);
-    let mut outputs = super::outputs::Outputs::offline(opts, n, (w, h));
-    let mut done = 0;
-    let mut sink = |r: FrameResult<'_>| {
-        outputs.take(r.index, r.to_prev, &r.times, r.diag.as_ref(), r.tracks);
-        done += 1;
-        progress(done, n);
-    };
+    let mut run = super::driver::Run::offline(compute, opts, w, h, n);
     let mut ms_decode = 0.0;
-    match pipeline.take_camera() {
+    match run.take_camera() {
         // Homographies on their own thread, association on this one: the two overlap (and
         // the decoder runs on a third). Same frames, same order: output identical to serial.
         Some(engine) => {
-            ms_decode =
-                overlap_camera_and_association(seq, engine, dets, &mut pipeline, &mut sink)?;
+            ms_decode = overlap_camera_and_association(seq, engine, dets, &mut run, progress)?;
         }
         None => {
             // Frames are decoded only when something looks at them.
-            let mut frames = pipeline.needs_frames().then(|| seq.prefetch(8));
+            let mut frames = run.pipeline().needs_frames().then(|| seq.prefetch(8));
             for (i, d) in dets.into_iter().enumerate() {
                 let rgba = match &mut frames {
                     Some(frames) => {
@@ -163,12 +155,13 @@ pub fn track_detections(
                     }
                     None => Vec::new(),
                 };
-                pipeline.push(rgba, d, &mut sink)?;
+                run.push(rgba, d)?;
+                progress(run.frames_done(), n);
             }
-            pipeline.finish(&mut sink)?;
         }
     }
-    let (rows, mut summary) = outputs.finish_offline(opts, (w, h));
+    let (rows, mut summary) = run.finish_offline(opts)?;
+    progress(n, n);
     summary.input_notes = input_notes;
     summary.seconds = start.elapsed().as_secs_f64();
     summary.per_frame(ms_decode);
@@ -193,9 +186,10 @@ fn overlap_camera_and_association(
     seq: &Sequence,
     mut engine: crate::fhe::FheEngine<'_>,
     dets: Vec<Vec<Detection>>,
-    pipeline: &mut Pipeline<'_>,
-    sink: &mut dyn FnMut(FrameResult<'_>),
+    run: &mut super::driver::Run<'_>,
+    progress: &mut dyn FnMut(usize, usize),
 ) -> crate::Result<f64> {
+    let n = dets.len();
     let boxes: Vec<Vec<BoxLTWH>> = dets
         .iter()
         .map(|d| d.iter().map(|d| d.bbox).collect())
@@ -229,7 +223,9 @@ fn overlap_camera_and_association(
         for e in rx {
             let index = e.index;
             let step = match dets.get_mut(index).and_then(Option::take) {
-                Some(d) => pipeline.associate_emitted(e, d, sink),
+                Some(d) => run
+                    .associate_emitted(e, d)
+                    .map(|()| progress(run.frames_done(), n)),
                 None => Err(crate::Error::Input(format!(
                     "frame {} came out of FHE twice",
                     index + 1

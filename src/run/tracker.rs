@@ -3,12 +3,12 @@
 
 use crate::detection::Detection;
 use crate::features::pyramid::pack_rgba;
-use crate::fhe::{FrameDiag, Mode};
+use crate::fhe::FrameDiag;
 use crate::geometry::Homography;
 use crate::gpu::Compute;
 use crate::track::config::TrackerConfig;
 use crate::track::lifecycle::Track;
-use crate::track::pipeline::{FrameTimes, Pipeline, TrackOptions};
+use crate::track::pipeline::{FrameTimes, TrackOptions};
 
 /// The live tracker: [`Tracker::step`] takes one RGBA8 frame and its detections and returns the
 /// frame's tracks.
@@ -36,11 +36,9 @@ use crate::track::pipeline::{FrameTimes, Pipeline, TrackOptions};
 /// }
 /// ```
 pub struct Tracker<'a> {
-    pipeline: Pipeline<'a>,
-    /// What the last frame cost and where its homography came from.
-    last: (FrameTimes, Option<FrameDiag>),
-    /// The output policy (as tracked, or late by a latency) and what the last frame gave out.
-    outputs: super::outputs::Outputs,
+    /// The pipeline, the output policy (as tracked, or late by a latency) and the last frame's
+    /// cost.
+    run: super::driver::Run<'a>,
     /// The longest gap a late decision fills (the settings' `interpolate_gaps`) and the
     /// smoothers' noise, for a latency set later ([`Self::with_latency`]).
     fill_gaps: usize,
@@ -67,14 +65,7 @@ impl<'a> Tracker<'a> {
         height: usize,
     ) -> Self {
         Self {
-            pipeline: Pipeline::new(compute, opts, Mode::Online, width, height),
-            last: Default::default(),
-            outputs: super::outputs::Outputs::online(
-                opts.latency,
-                opts.tracker.interpolate_gaps,
-                opts.tracker.smoother_noise(),
-                (width, height),
-            ),
+            run: super::driver::Run::online(compute, opts, width, height),
             fill_gaps: opts.tracker.interpolate_gaps,
             placement: opts.tracker.smoother_noise(),
         }
@@ -83,9 +74,13 @@ impl<'a> Tracker<'a> {
     /// The same tracker deciding each frame `frames` frames late (see [`Self::delayed`]);
     /// 0 is the live tracker as it is.
     pub fn with_latency(mut self, frames: usize) -> Self {
-        let size = self.pipeline.size();
-        self.outputs =
-            super::outputs::Outputs::online(frames, self.fill_gaps, self.placement, size);
+        let size = self.run.pipeline().size();
+        self.run.set_outputs(super::outputs::Outputs::online(
+            frames,
+            self.fill_gaps,
+            self.placement,
+            size,
+        ));
         self
     }
 
@@ -94,12 +89,12 @@ impl<'a> Tracker<'a> {
     /// interpolation instead of its prediction); empty during the first N steps. Without a
     /// latency: the rows of the frame just tracked.
     pub fn delayed(&self) -> &[crate::detection::TrackRow] {
-        self.outputs.last()
+        self.run.outputs().last()
     }
 
     /// At the end of the stream: the frames still held back, decided with what is known.
     pub fn finish_delayed(&mut self) -> Vec<Vec<crate::detection::TrackRow>> {
-        self.outputs.flush()
+        self.run.outputs_mut().flush()
     }
 
     /// Tracks one RGBA8 frame (`width * height * 4` bytes) with its detections (their `frame`
@@ -128,19 +123,8 @@ impl<'a> Tracker<'a> {
 
     /// One frame through the pipeline (which leaves no trace when it fails), keeping its cost.
     fn push(&mut self, packed: Vec<u32>, detections: &[Detection]) -> crate::Result<&[Track]> {
-        let mut last = None;
-        self.pipeline.push(packed, detections.to_vec(), &mut |r| {
-            last = Some((r.times, r.diag));
-        })?;
-        if let Some(l) = last {
-            self.last = l;
-        }
-        let index = self.pipeline.frames_pushed() - 1;
-        let (times, diag) = &self.last;
-        let h = self.pipeline.last_homography();
-        let tracks = self.pipeline.last_tracks();
-        self.outputs.take(index, h, times, diag.as_ref(), tracks);
-        Ok(self.pipeline.last_tracks())
+        self.run.push(packed, detections.to_vec())?;
+        Ok(self.run.last_tracks())
     }
 
     /// The next `frames` frames will not come (a live source dropped them, `--max-lag`): the
@@ -148,30 +132,31 @@ impl<'a> Tracker<'a> {
     /// model take the gap as a longer step (lost tracks age by it too). Not with a latency (a
     /// late decision needs every frame): an error there.
     pub fn skip(&mut self, frames: usize) -> crate::Result<()> {
-        if self.outputs.holds_frames() {
+        if self.run.outputs().holds_frames() {
             return Err(crate::Error::Input(
                 "frames cannot be skipped with a latency: a late decision needs every frame".into(),
             ));
         }
-        self.pipeline.skip(frames)
+        self.run.pipeline_mut().skip(frames)
     }
 
     /// What each stage of the last frame cost, milliseconds.
     pub fn last_times(&self) -> FrameTimes {
-        self.last.0
+        self.run.last().0
     }
 
     /// Where the last frame's homography came from (`None` without homographies): its source
     /// (a key estimate, derived, a fallback) and the points it rests on.
     pub fn last_diag(&self) -> Option<FrameDiag> {
-        self.last.1
+        self.run.last().1
     }
 
     /// Checks a frame of `len` elements (`per_pixel` per pixel) and the detections.
     fn check(&self, len: usize, per_pixel: usize, detections: &[Detection]) -> crate::Result<()> {
-        let (w, h) = self.pipeline.size();
-        let frame = self.pipeline.frames_pushed() + 1;
-        let empty_allowed = len == 0 && !self.pipeline.needs_frames();
+        let pipeline = self.run.pipeline();
+        let (w, h) = pipeline.size();
+        let frame = pipeline.frames_pushed() + 1;
+        let empty_allowed = len == 0 && !pipeline.needs_frames();
         if len != w * h * per_pixel && !empty_allowed {
             return Err(crate::Error::Input(format!(
                 "frame {frame}: {len} elements, expected {w} x {h} x {per_pixel} = {} (RGBA8)",
@@ -198,6 +183,6 @@ impl<'a> Tracker<'a> {
 
     /// H(t-1 -> t) of the last frame stepped (the identity before the first, or without HMF).
     pub fn homography(&self) -> Homography {
-        self.pipeline.last_homography()
+        self.run.pipeline().last_homography()
     }
 }
