@@ -16,6 +16,33 @@ pub struct Detection {
     pub class: i32,
 }
 
+/// Largest box coordinate a detection may have, pixels (a box beyond it is a unit mistake).
+pub const MAX_COORDINATE: f64 = 1e7;
+
+impl Detection {
+    /// Why this detection cannot be tracked, in words (`None`: it can): a box that is not
+    /// finite, of negative size or beyond [`MAX_COORDINATE`] pixels, or a score that is not a
+    /// number. The one rule every in-memory input path applies (`Tracker::step`, Python's
+    /// `update`, streamed detections); files add their own line-level rules.
+    pub fn problem(&self) -> Option<String> {
+        let b = &self.bbox;
+        let coords = [b.left, b.top, b.width, b.height];
+        let bad = coords
+            .iter()
+            .any(|v| !v.is_finite() || v.abs() > MAX_COORDINATE)
+            || b.width < 0.0
+            || b.height < 0.0
+            || !self.score.is_finite();
+        bad.then(|| {
+            format!(
+                "box {coords:?} score {} is not a finite box of non-negative size within \
+                 {MAX_COORDINATE:e} px",
+                self.score
+            )
+        })
+    }
+}
+
 /// One results line: `frame,id,left,top,width,height,score,-1,-1,-1`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TrackRow {
@@ -29,4 +56,39 @@ pub struct TrackRow {
     pub score: f32,
     /// Class (VisDrone numbering; -1 when unknown).
     pub class: i32,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn det(left: f64, width: f64, score: f32) -> Detection {
+        Detection {
+            frame: 1,
+            bbox: BoxLTWH {
+                left,
+                top: 5.0,
+                width,
+                height: 8.0,
+            },
+            score,
+            class: 4,
+        }
+    }
+
+    #[test]
+    fn one_rule_names_every_box_that_cannot_be_tracked() {
+        assert_eq!(det(10.0, 20.0, 0.9).problem(), None);
+        assert_eq!(det(10.0, 0.0, 0.9).problem(), None, "zero size is a box");
+        for bad in [
+            det(f64::NAN, 20.0, 0.9),
+            det(10.0, -1.0, 0.9),
+            det(2e7, 20.0, 0.9),
+            det(10.0, f64::INFINITY, 0.9),
+            det(10.0, 20.0, f32::NAN),
+        ] {
+            let why = bad.problem().expect("refused");
+            assert!(why.contains("not a finite box"), "{why}");
+        }
+    }
 }

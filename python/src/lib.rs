@@ -227,16 +227,6 @@ impl Tracker {
         let mut detections = Vec::with_capacity(ds[0]);
         let mut clamped = Vec::new();
         for (k, r) in d.rows().into_iter().enumerate() {
-            if r.iter().any(|v| !v.is_finite()) {
-                return Err(PyValueError::new_err(format!(
-                    "dets row {k} has NaN or infinity: {r}"
-                )));
-            }
-            if r[2] < r[0] || r[3] < r[1] {
-                return Err(PyValueError::new_err(format!(
-                    "dets row {k}: x2 < x1 or y2 < y1"
-                )));
-            }
             let class = if r.len() > 5 { r[5] } else { 0.0 };
             if class.fract() != 0.0 || class < i32::MIN as f64 || class > i32::MAX as f64 {
                 return Err(PyValueError::new_err(format!(
@@ -248,7 +238,7 @@ impl Tracker {
                 clamped.push(k);
                 score = score.clamp(0.0, 1.0);
             }
-            detections.push(Detection {
+            let d = Detection {
                 frame: 0,
                 bbox: BoxLTWH {
                     left: r[0],
@@ -258,7 +248,12 @@ impl Tracker {
                 },
                 score: score as f32,
                 class: class as i32,
-            });
+            };
+            // The rule every in-memory input follows (NaN, x2 < x1, beyond 1e7 px).
+            if let Some(why) = d.problem() {
+                return Err(PyValueError::new_err(format!("dets row {k}: {why}")));
+            }
+            detections.push(d);
         }
         if !clamped.is_empty() {
             let first: Vec<String> = clamped.iter().take(5).map(|k| k.to_string()).collect();

@@ -73,16 +73,13 @@ pub fn parse_line(line: &str) -> Result<(u32, Vec<Detection>), String> {
             .ok_or_else(|| {
                 format!("detection {k}: expected [x1, y1, x2, y2, score, class] (finite numbers)")
             })?;
-        if n[2] < n[0] || n[3] < n[1] {
-            return Err(format!("detection {k}: x2 < x1 or y2 < y1"));
-        }
         let class = n.get(5).copied().unwrap_or(0.0);
         if class.fract() != 0.0 || class.abs() > i32::MAX as f64 {
             return Err(format!(
                 "detection {k}: class {class} is not a whole number"
             ));
         }
-        out.push(Detection {
+        let d = Detection {
             frame,
             bbox: BoxLTWH {
                 left: n[0],
@@ -92,7 +89,12 @@ pub fn parse_line(line: &str) -> Result<(u32, Vec<Detection>), String> {
             },
             score: n[4].clamp(0.0, 1.0) as f32,
             class: class as i32,
-        });
+        };
+        // The rule every in-memory input follows (x2 < x1 is a negative width).
+        if let Some(why) = d.problem() {
+            return Err(format!("detection {k}: {why}"));
+        }
+        out.push(d);
     }
     Ok((frame, out))
 }

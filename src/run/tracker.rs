@@ -164,17 +164,9 @@ impl<'a> Tracker<'a> {
             )));
         }
         for (k, d) in detections.iter().enumerate() {
-            let b = &d.bbox;
-            let coords = [b.left, b.top, b.width, b.height];
-            if coords.iter().any(|v| !v.is_finite() || v.abs() > 1e7)
-                || b.width < 0.0
-                || b.height < 0.0
-                || !d.score.is_finite()
-            {
+            if let Some(why) = d.problem() {
                 return Err(crate::Error::Input(format!(
-                    "frame {frame}, detection {k}: box {coords:?} score {} is not a finite box of \
-                     non-negative size within 1e7 px",
-                    d.score
+                    "frame {frame}, detection {k}: {why}"
                 )));
             }
         }
