@@ -354,12 +354,6 @@ impl Config {
         f
     }
 
-    /// What the tracker runs with, from these settings: every entry point builds its
-    /// [`crate::track::TrackOptions`] here ([`crate::track::TrackOptions::from_config`]).
-    pub fn track_options(&self, fps: Option<f32>) -> crate::track::TrackOptions {
-        crate::track::TrackOptions::from_config(self, fps)
-    }
-
     /// Reads a TOML file with any subset of the settings. Keys outside any table are taken as
     /// `[track]` settings (the layout of files written before the tables existed).
     pub fn from_toml_file(path: &std::path::Path) -> Result<Self> {
@@ -493,34 +487,6 @@ fn wrap(text: &str, width: usize) -> Vec<String> {
         }
     }
     lines
-}
-
-impl crate::track::TrackOptions {
-    /// The options from the settings (`[track]`, `[fhe]` with its tables, `[link]`), for a
-    /// stream at `fps` frames per second when known: the buffers given in seconds become frames
-    /// (`None` leaves that to [`crate::track::TrackOptions::for_frame_rate`], which the file
-    /// path calls with each sequence's rate). No embeddings, FHE on, no latency.
-    pub fn from_config(config: &Config, fps: Option<f32>) -> Self {
-        let opts = Self {
-            tracker: config.track.clone(),
-            fhe: config.fhe_config(),
-            link: config.link.clone(),
-            ..Self::default()
-        };
-        match fps {
-            Some(f) => opts.for_frame_rate(f),
-            None => opts,
-        }
-    }
-
-    /// The same options for a stream at `fps` frames per second (the settings given in seconds
-    /// become frames).
-    pub fn for_frame_rate(&self, fps: f32) -> Self {
-        Self {
-            tracker: self.tracker.for_frame_rate(fps),
-            ..self.clone()
-        }
-    }
 }
 
 #[cfg(test)]

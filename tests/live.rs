@@ -443,6 +443,26 @@ fn det_lines(det: &Path, frames: u32) -> Vec<String> {
         .collect()
 }
 
+/// Sends `mp4` to the port while `detector` sends its detections, waits for both and for
+/// HomView (`hv`), and checks its results in `out` equal `expected`; returns its stderr.
+fn sent_and_equal(
+    mp4: &Path,
+    port: u16,
+    detector: std::thread::JoinHandle<()>,
+    hv: Child,
+    out: &Path,
+    expected: &str,
+) -> String {
+    let mut sender = send(mp4, port);
+    assert!(sender.wait().unwrap().success());
+    detector.join().unwrap();
+    let (code, err) = wait_output(hv);
+    assert_eq!(code, 0, "{err}");
+    let got = std::fs::read_to_string(out.join("stream1.txt")).unwrap();
+    assert_eq!(got, expected, "{err}");
+    err
+}
+
 #[test]
 fn detections_streamed_in_by_a_detector_equal_the_file() {
     let root = common::tmpdir("live", "detstream");
@@ -488,13 +508,7 @@ fn detections_streamed_in_by_a_detector_equal_the_file() {
             std::thread::sleep(Duration::from_millis(30));
         }
     });
-    let mut sender = send(&mp4, port);
-    assert!(sender.wait().unwrap().success());
-    detector.join().unwrap();
-    let (code, err) = wait_output(hv);
-    assert_eq!(code, 0, "{err}");
-    let got = std::fs::read_to_string(out.join("stream1.txt")).unwrap();
-    assert_eq!(got, expected, "{err}");
+    let err = sent_and_equal(&mp4, port, detector, hv, &out, &expected);
     assert!(!err.contains("in time"), "{err}");
     assert!(err.contains("1 detection lines not understood"), "{err}");
 }
@@ -528,13 +542,7 @@ fn detections_piped_on_standard_input_equal_the_file() {
             std::thread::sleep(Duration::from_millis(20));
         }
     });
-    let mut sender = send(&mp4, port);
-    assert!(sender.wait().unwrap().success());
-    detector.join().unwrap();
-    let (code, err) = wait_output(hv);
-    assert_eq!(code, 0, "{err}");
-    let got = std::fs::read_to_string(out.join("stream1.txt")).unwrap();
-    assert_eq!(got, expected, "{err}");
+    let err = sent_and_equal(&mp4, port, detector, hv, &out, &expected);
     assert!(
         !err.contains("in time") && !err.contains("not understood"),
         "{err}"

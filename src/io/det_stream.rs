@@ -120,11 +120,11 @@ impl DetStream {
         let mut r = lock.lock().unwrap_or_else(|p| p.into_inner());
         loop {
             if let Some(d) = r.frames.remove(&n) {
-                r.frames = r.frames.split_off(&n);
+                forget_before(&mut r.frames, n);
                 return Some(d);
             }
             if r.newest > n || r.ended {
-                r.frames = r.frames.split_off(&n);
+                forget_before(&mut r.frames, n);
                 return Some(Vec::new());
             }
             let now = Instant::now();
@@ -186,6 +186,13 @@ impl DetSource {
                 std::borrow::Cow::Owned(d)
             }),
         }
+    }
+}
+
+/// Drops the frames before `n` (the tracker has passed them), without a new map.
+fn forget_before(frames: &mut BTreeMap<u32, Vec<Detection>>, n: u32) {
+    while frames.first_key_value().is_some_and(|(&k, _)| k < n) {
+        frames.pop_first();
     }
 }
 

@@ -110,7 +110,7 @@ impl LatencyWindow {
     /// Track `id`'s smoothed box in frame `u`, where its smoother reaches (clipped).
     fn smoothed(&self, id: u32, u: usize) -> Option<crate::geometry::Ltrb> {
         let s = self.smoothers.get(&id)?;
-        let b = *s.smoothed_from(u).first()?;
+        let b = s.smoothed_at(u)?;
         Some(clipped(&b, self.image()))
     }
 

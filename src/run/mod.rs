@@ -9,6 +9,7 @@ pub mod gaps;
 pub mod job;
 pub mod latency;
 pub mod link;
+pub mod options;
 pub mod outputs;
 pub mod profile;
 pub mod sequence;

@@ -124,6 +124,25 @@ impl TrackSmoother {
         out
     }
 
+    /// The smoothed box of frame `at` alone (the backward pass from the newest frame, as
+    /// [`Self::smoothed_from`] gives it, without keeping the other frames); `None` when `at` is
+    /// not kept.
+    pub fn smoothed_at(&self, at: usize) -> Option<Ltrb> {
+        let (first, last) = (self.first_frame(), self.last_frame());
+        if at < first || at > last {
+            return None;
+        }
+        let mut x = self.steps[self.steps.len() - 1].filtered.mean;
+        for k in (at - first..self.steps.len() - 1).rev() {
+            let s = &self.steps[k];
+            x = match &s.next {
+                Some((predicted, gain)) => s.filtered.mean + gain * (x - predicted),
+                None => s.filtered.mean,
+            };
+        }
+        Some(ltrb_of(&x))
+    }
+
     /// Forgets the frames before `frame`, keeping at least the newest (the forward filter).
     pub fn forget_before(&mut self, frame: usize) {
         while self.steps.len() > 1 && self.steps.front().is_some_and(|s| s.frame < frame) {
