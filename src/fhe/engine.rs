@@ -160,6 +160,13 @@ impl<'a> FheEngine<'a> {
         self.defer = true;
     }
 
+    /// Undoes [`Self::defer_anchors`]: a new key frame becomes the anchor at once (an engine on
+    /// a thread of its own, whose caller never rolls back). A key frame waiting for
+    /// [`Self::commit`] stays waiting.
+    pub fn anchor_at_once(&mut self) {
+        self.defer = false;
+    }
+
     /// Anchors the new key frame now, or leaves it for [`Self::commit`] (see
     /// [`Self::defer_anchors`]).
     pub(super) fn anchor_or_defer(

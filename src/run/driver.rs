@@ -72,6 +72,20 @@ impl<'a> Run<'a> {
         }
     }
 
+    /// An online run over a file of `frames` frames (what `--online` and `--latency` track):
+    /// as [`Self::online`], every frame's rows kept for [`Self::finish`].
+    pub fn online_file(
+        compute: &'a Compute,
+        opts: &TrackOptions,
+        width: usize,
+        height: usize,
+        frames: usize,
+    ) -> Self {
+        let mut run = Self::online(compute, opts, width, height);
+        run.outputs = run.outputs.keeping(frames);
+        run
+    }
+
     /// Replaces the output policy (a live tracker given a latency after it was made).
     pub fn set_outputs(&mut self, outputs: Outputs) {
         self.outputs = outputs;
@@ -102,8 +116,8 @@ impl<'a> Run<'a> {
         Ok(())
     }
 
-    /// Offline, with the camera on a thread of its own ([`Self::take_camera`]): association of
-    /// one frame it emitted, with that frame's detections.
+    /// With the camera on a thread of its own ([`Self::take_camera`]): association of one
+    /// frame it emitted, with that frame's detections.
     pub fn associate_emitted(
         &mut self,
         e: crate::fhe::Emitted,
@@ -113,18 +127,19 @@ impl<'a> Run<'a> {
         self.pipeline.associate_emitted(e, detections, &mut sink)
     }
 
-    /// Takes the camera stage out to run on its own thread (offline; see
-    /// [`Pipeline::take_camera`]).
+    /// Takes the camera stage out to run on its own thread (see
+    /// [`super::overlap::overlap_camera_and_association`] and [`Pipeline::take_camera`]).
     pub fn take_camera(&mut self) -> Option<FheEngine<'a>> {
         self.pipeline.take_camera()
     }
 
-    /// The end of an offline run: the frames still held come out, then linking and the gaps
-    /// (see [`Outputs::finish_offline`]).
-    pub fn finish_offline(
-        mut self,
-        opts: &TrackOptions,
-    ) -> crate::Result<(Vec<TrackRow>, TrackSummary)> {
+    /// The end of a run over a file ([`Self::offline`] or [`Self::online_file`]): the frames
+    /// still held come out; offline, then linking and the gaps (see
+    /// [`Outputs::finish_offline`]). The summary's stage times are still sums.
+    pub fn finish(mut self, opts: &TrackOptions) -> crate::Result<(Vec<TrackRow>, TrackSummary)> {
+        if self.mode == Mode::Online {
+            return Ok(self.outputs.finish_kept());
+        }
         {
             let mut sink = offline_sink(&mut self.outputs, &mut self.last, &mut self.done);
             self.pipeline.finish(&mut sink)?;

@@ -11,6 +11,7 @@ pub mod latency;
 pub mod link;
 pub mod options;
 pub mod outputs;
+pub mod overlap;
 pub mod profile;
 pub mod sequence;
 pub mod smooth;

@@ -91,6 +91,15 @@ impl Outputs {
         Self::with(policy, false)
     }
 
+    /// The same policy keeping every frame's rows and homographies, for a file of `frames`
+    /// frames tracked online (see [`Self::finish_kept`]).
+    pub fn keeping(mut self, frames: usize) -> Self {
+        self.keep = true;
+        self.to_prev = vec![Homography::identity(); frames];
+        self.summary.frames = frames;
+        self
+    }
+
     /// Whether frames are held back (a late decision needs every frame).
     pub fn holds_frames(&self) -> bool {
         matches!(self.policy, Policy::Late(_))
@@ -141,6 +150,19 @@ impl Outputs {
             Policy::Late(w) => w.finish(),
             _ => Vec::new(),
         }
+    }
+
+    /// The end of an online run over a file ([`Self::keeping`]): the frames still held back
+    /// decided with what is known, rows sorted by (frame, id), and the summary with its stage
+    /// times still summed (the caller divides) and the homographies.
+    pub fn finish_kept(mut self) -> (Vec<TrackRow>, TrackSummary) {
+        let held = self.flush();
+        let mut rows = std::mem::take(&mut self.rows);
+        rows.extend(held.into_iter().flatten());
+        rows.sort_by_key(|r| (r.frame, r.id));
+        self.summary.tracks = rows.iter().map(|r| r.id).max().unwrap_or(0);
+        self.summary.homographies = self.to_prev;
+        (rows, self.summary)
     }
 
     /// The end of an offline run: the frames held back, then tracklet linking, then the gaps

@@ -20,6 +20,14 @@ pub struct StageMs {
     pub hmf: f64,
     /// The assignment.
     pub assign: f64,
+    /// With the camera stage on a thread of its own: association waiting for it (the camera
+    /// is the slower stage).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub association_waited_for_camera: Option<f64>,
+    /// With the camera stage on a thread of its own: the camera waiting for association to
+    /// take a finished frame (association is the slower stage).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub camera_waited_for_association: Option<f64>,
 }
 
 /// The engine's counters for a scope, with the per-frame rates that matter for round trips.
@@ -83,6 +91,8 @@ impl SequenceProfile {
                 appearance: s.ms_appearance,
                 hmf: s.ms_hmf,
                 assign: s.ms_assign,
+                association_waited_for_camera: s.ms_stage_wait.map(|w| w.0),
+                camera_waited_for_association: s.ms_stage_wait.map(|w| w.1),
             },
             gpu: compute
                 .gpu()

@@ -6,7 +6,7 @@ use std::time::Instant;
 use crate::detection::{Detection, TrackRow};
 use crate::features::pyramid::pack_rgba;
 use crate::fhe::FrameDiag;
-use crate::geometry::{BoxLTWH, Homography};
+use crate::geometry::Homography;
 use crate::gpu::Compute;
 use crate::io::{IoError, Sequence};
 use crate::track::pipeline::TrackOptions;
@@ -22,6 +22,10 @@ pub struct TrackSummary {
     pub fallbacks: usize,
     /// Milliseconds per frame waiting for decoded frames.
     pub ms_decode: f64,
+    /// With the camera stage on its own thread: milliseconds per frame association waited
+    /// for the camera (the camera is the slower stage) and the camera waited for association
+    /// (association is); `None` when the stages took turns.
+    pub ms_stage_wait: Option<(f64, f64)>,
     /// Milliseconds per frame on homographies (HE + FHE).
     pub ms_homography: f64,
     /// Milliseconds per frame on the HMF matrix.
@@ -64,10 +68,13 @@ impl TrackSummary {
     }
 
     /// The summed stage times (and `ms_decode`, the milliseconds spent waiting for decoded
-    /// frames in all) as means per frame over `self.frames`.
-    fn per_frame(&mut self, ms_decode: f64) {
+    /// frames in all, and the stages' waits for each other) as means per frame over
+    /// `self.frames`.
+    fn per_frame(&mut self, ms_decode: f64, waits: Option<super::overlap::StageWaits>) {
         let nf = self.frames.max(1) as f64;
         self.ms_decode = ms_decode / nf;
+        self.ms_stage_wait =
+            waits.map(|w| (w.association_for_camera / nf, w.camera_for_association / nf));
         self.ms_homography /= nf;
         self.ms_hmf /= nf;
         self.ms_assign /= nf;
@@ -130,41 +137,73 @@ pub fn track_detections(
     opts: &TrackOptions,
     progress: &mut dyn FnMut(usize, usize),
 ) -> crate::Result<(Vec<TrackRow>, TrackSummary)> {
+    let (w, h) = (seq.width as usize, seq.height as usize);
+    let run = super::driver::Run::offline(compute, opts, w, h, seq.len());
+    track_file(run, seq, detections, input_notes, opts, progress)
+}
+
+/// Tracks one sequence online (online FHE, no look-ahead; each frame decided `opts.latency`
+/// frames late) — exactly the rows a ground station calling [`super::Tracker::step`] frame by
+/// frame gets, with the camera stage of the next frame overlapping association as on a live
+/// stream.
+pub fn track_online(
+    compute: &Compute,
+    seq: &Sequence,
+    detections: Vec<Detection>,
+    input_notes: Vec<String>,
+    opts: &TrackOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> crate::Result<(Vec<TrackRow>, TrackSummary)> {
+    let (w, h) = (seq.width as usize, seq.height as usize);
+    let run = super::driver::Run::online_file(compute, opts, w, h, seq.len());
+    track_file(run, seq, detections, input_notes, opts, progress)
+}
+
+/// One file through `run` (offline or online; see [`super::overlap::drive`]): decoding on a
+/// prefetch thread, with homographies the camera stage on its own thread while this one
+/// associates.
+fn track_file(
+    mut run: super::driver::Run<'_>,
+    seq: &Sequence,
+    detections: Vec<Detection>,
+    input_notes: Vec<String>,
+    opts: &TrackOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> crate::Result<(Vec<TrackRow>, TrackSummary)> {
     let start = Instant::now();
     let n = seq.len();
     let dets = by_frame(seq, detections)?;
-    let (w, h) = (seq.width as usize, seq.height as usize);
-    let mut run = super::driver::Run::offline(compute, opts, w, h, n);
-    let mut ms_decode = 0.0;
-    match run.take_camera() {
-        // Homographies on their own thread, association on this one: the two overlap (and
-        // the decoder runs on a third). Same frames, same order: output identical to serial.
-        Some(engine) => {
-            ms_decode = overlap_camera_and_association(seq, engine, dets, &mut run, progress)?;
-        }
-        None => {
-            // Frames are decoded only when something looks at them.
-            let mut frames = run.pipeline().needs_frames().then(|| seq.prefetch(8));
-            for (i, d) in dets.into_iter().enumerate() {
-                let rgba = match &mut frames {
-                    Some(frames) => {
-                        let td = Instant::now();
-                        let frame = next_frame(seq, frames, i)?;
-                        ms_decode += td.elapsed().as_secs_f64() * 1e3;
-                        pack_rgba(&frame.rgba)
-                    }
-                    None => Vec::new(),
-                };
-                run.push(rgba, d)?;
-                progress(run.frames_done(), n);
-            }
-        }
-    }
-    let (rows, mut summary) = run.finish_offline(opts)?;
+    // Frames are decoded only when something looks at them.
+    let mut frames = run.pipeline().needs_frames().then(|| seq.prefetch(8));
+    let mut dets = dets.into_iter().enumerate();
+    let mut next = || {
+        let (i, detections) = dets.next()?;
+        let rgba = match &mut frames {
+            Some(frames) => match next_frame(seq, frames, i) {
+                Ok(frame) => pack_rgba(&frame.rgba),
+                Err(e) => return Some(Err(e)),
+            },
+            None => Vec::new(),
+        };
+        Some(Ok(super::overlap::CameraFrame {
+            skipped: 0,
+            rgba,
+            detections,
+            meta: (),
+        }))
+    };
+    let mut done = |run: &mut super::driver::Run<'_>, (), associated: crate::Result<()>| {
+        associated?;
+        progress(run.frames_done(), n);
+        Ok(true)
+    };
+    let overlapped = run.pipeline().has_camera();
+    let waits = super::overlap::drive(&mut run, &mut next, &mut done)?;
+    let (rows, mut summary) = run.finish(opts)?;
     progress(n, n);
     summary.input_notes = input_notes;
     summary.seconds = start.elapsed().as_secs_f64();
-    summary.per_frame(ms_decode);
+    summary.per_frame(waits.camera_for_input, overlapped.then_some(waits));
     Ok((rows, summary))
 }
 
@@ -177,112 +216,4 @@ fn next_frame(
     Ok(frames.next().ok_or_else(|| {
         IoError::invalid(&seq.dir, format!("frame {}: the decoder stopped", i + 1))
     })??)
-}
-
-/// Offline tracking with FHE on a thread of its own: it decodes (through the prefetcher) and
-/// measures homographies, sending every frame whose homography is known to this thread, which
-/// associates it. Returns the milliseconds per frame FHE waited for the decoder.
-fn overlap_camera_and_association(
-    seq: &Sequence,
-    mut engine: crate::fhe::FheEngine<'_>,
-    dets: Vec<Vec<Detection>>,
-    run: &mut super::driver::Run<'_>,
-    progress: &mut dyn FnMut(usize, usize),
-) -> crate::Result<f64> {
-    let n = dets.len();
-    let boxes: Vec<Vec<BoxLTWH>> = dets
-        .iter()
-        .map(|d| d.iter().map(|d| d.bbox).collect())
-        .collect();
-    let mut dets: Vec<Option<Vec<Detection>>> = dets.into_iter().map(Some).collect();
-    std::thread::scope(|scope| {
-        // A few frames of slack: FHE runs ahead by at most one key-frame interval anyway.
-        let (tx, rx) = std::sync::mpsc::sync_channel::<crate::fhe::Emitted>(4);
-        let camera = scope.spawn(move || -> crate::Result<f64> {
-            let mut frames = seq.prefetch(8);
-            let mut ms_decode = 0.0;
-            for (i, b) in boxes.into_iter().enumerate() {
-                let td = Instant::now();
-                let frame = next_frame(seq, &mut frames, i)?;
-                ms_decode += td.elapsed().as_secs_f64() * 1e3;
-                for e in engine.push(i, pack_rgba(&frame.rgba), b)? {
-                    if tx.send(e).is_err() {
-                        // Association stopped (its error is reported): stop too.
-                        return Ok(ms_decode);
-                    }
-                }
-            }
-            for e in engine.finish()? {
-                if tx.send(e).is_err() {
-                    break;
-                }
-            }
-            Ok(ms_decode)
-        });
-        let mut associated = Ok(());
-        for e in rx {
-            let index = e.index;
-            let step = match dets.get_mut(index).and_then(Option::take) {
-                Some(d) => run
-                    .associate_emitted(e, d)
-                    .map(|()| progress(run.frames_done(), n)),
-                None => Err(crate::Error::Input(format!(
-                    "frame {} came out of FHE twice",
-                    index + 1
-                ))),
-            };
-            if step.is_err() {
-                associated = step;
-                break;
-            }
-        }
-        let measured = camera
-            .join()
-            .map_err(|_| crate::Error::Input("the homography thread panicked".into()))?;
-        associated?;
-        measured
-    })
-}
-
-/// Tracks one sequence with the live tracker ([`super::Tracker`], online FHE, no look-ahead,
-/// no gap filling) — exactly what a ground station calling `Tracker::step` frame by frame gets.
-pub fn track_online(
-    compute: &Compute,
-    seq: &Sequence,
-    detections: Vec<Detection>,
-    input_notes: Vec<String>,
-    opts: &TrackOptions,
-    progress: &mut dyn FnMut(usize, usize),
-) -> crate::Result<(Vec<TrackRow>, TrackSummary)> {
-    let start = Instant::now();
-    let n = seq.len();
-    let dets = by_frame(seq, detections)?;
-    let mut tracker =
-        super::Tracker::with_options(compute, opts, seq.width as usize, seq.height as usize);
-    let mut rows = Vec::new();
-    let mut homographies = Vec::with_capacity(n);
-    let mut frames = seq.prefetch(8);
-    let mut ms_decode = 0.0;
-    let mut summary = TrackSummary {
-        frames: n,
-        input_notes,
-        ..Default::default()
-    };
-    for (i, d) in dets.iter().enumerate() {
-        let td = Instant::now();
-        let frame = next_frame(seq, &mut frames, i)?;
-        ms_decode += td.elapsed().as_secs_f64() * 1e3;
-        tracker.step(&frame.rgba, d)?;
-        rows.extend_from_slice(tracker.delayed());
-        homographies.push(tracker.homography());
-        summary.add_frame(&tracker.last_times(), tracker.last_diag().as_ref());
-        progress(i + 1, n);
-    }
-    rows.extend(tracker.finish_delayed().into_iter().flatten());
-    rows.sort_by_key(|r| (r.frame, r.id));
-    summary.seconds = start.elapsed().as_secs_f64();
-    summary.per_frame(ms_decode);
-    summary.tracks = rows.iter().map(|r| r.id).max().unwrap_or(0);
-    summary.homographies = homographies;
-    Ok((rows, summary))
 }

@@ -162,6 +162,12 @@ impl<'a> Pipeline<'a> {
         self.camera.is_some() || (self.core.cfg.vcil && self.embeddings.is_none())
     }
 
+    /// Whether the camera stage (FHE) is here: homographies are on and it was not taken out
+    /// ([`Self::take_camera`]).
+    pub fn has_camera(&self) -> bool {
+        self.camera.is_some()
+    }
+
     /// The frame size.
     pub fn size(&self) -> (usize, usize) {
         self.size
@@ -266,8 +272,12 @@ impl<'a> Pipeline<'a> {
     /// Takes FHE out of the pipeline, so it can run on its own thread while this one
     /// associates ([`crate::run::track_sequence`] does). Frames then come in through
     /// [`Self::associate_emitted`] instead of [`Self::push`].
+    /// Online too: the engine anchors its key frames at once, so a frame whose association
+    /// fails is not rolled back (the file and stream paths end the run on an error).
     pub fn take_camera(&mut self) -> Option<FheEngine<'a>> {
-        self.camera.take()
+        let mut engine = self.camera.take()?;
+        engine.anchor_at_once();
+        Some(engine)
     }
 
     /// Association for one frame that came out of a camera taken with [`Self::take_camera`],
