@@ -36,6 +36,11 @@ fn clip(root: &Path, seed: u64, frames: usize) -> (PathBuf, PathBuf) {
 
 /// The results of tracking the file itself with --online.
 fn file_results(root: &Path, mp4: &Path, det: &Path) -> String {
+    file_results_with(root, mp4, det, &[])
+}
+
+/// The same with `extra` arguments.
+fn file_results_with(root: &Path, mp4: &Path, det: &Path, extra: &[&str]) -> String {
     let out = root.join(format!(
         "file-{}",
         mp4.file_stem().unwrap().to_string_lossy()
@@ -47,6 +52,7 @@ fn file_results(root: &Path, mp4: &Path, det: &Path) -> String {
         .arg(det)
         .args(["--online", "--force", "--out-dir"])
         .arg(&out)
+        .args(extra)
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -418,8 +424,9 @@ fn a_live_run_filters_classes_as_the_file_path_does_and_refuses_what_it_cannot_d
     }
 }
 
-/// Each frame's detections of a MOTChallenge det.txt as the JSON line a detector would send.
-fn det_lines(det: &Path, frames: u32) -> Vec<String> {
+/// Each frame's detections of a MOTChallenge det.txt as the JSON line a detector would send,
+/// keyed by frame number, or with `by_time` by presentation time (a 30 fps clip).
+fn det_lines(det: &Path, frames: u32, by_time: bool) -> Vec<String> {
     let text = std::fs::read_to_string(det).unwrap();
     let mut by_frame: Vec<Vec<String>> = vec![Vec::new(); frames as usize + 1];
     for l in text.lines() {
@@ -435,10 +442,12 @@ fn det_lines(det: &Path, frames: u32) -> Vec<String> {
     }
     (1..=frames as usize)
         .map(|f| {
-            format!(
-                "{{\"frame\": {f}, \"detections\": [{}]}}",
-                by_frame[f].join(", ")
-            )
+            let key = if by_time {
+                format!("\"pts\": {}", (f - 1) as f64 / 30.0)
+            } else {
+                format!("\"frame\": {f}")
+            };
+            format!("{{{key}, \"detections\": [{}]}}", by_frame[f].join(", "))
         })
         .collect()
 }
@@ -465,7 +474,18 @@ fn sent_and_equal(
 
 #[test]
 fn detections_streamed_in_by_a_detector_equal_the_file() {
-    let root = common::tmpdir("live", "detstream");
+    streamed_in_by_a_detector(false);
+}
+
+#[test]
+fn detections_keyed_by_presentation_time_equal_the_file() {
+    streamed_in_by_a_detector(true);
+}
+
+/// A detector sending each frame's boxes over TCP (keyed by frame number, or `by_time` by
+/// presentation time) feeds a live run whose results equal the file path's.
+fn streamed_in_by_a_detector(by_time: bool) {
+    let root = common::tmpdir("live", if by_time { "detpts" } else { "detstream" });
     let (mp4, det) = clip(&root, 41, 60);
     let expected = file_results(&root, &mp4, &det);
     let (port, det_port) = (free_port(), free_port());
@@ -491,7 +511,7 @@ fn detections_streamed_in_by_a_detector_equal_the_file() {
         .unwrap();
     // The detector: connects, sends a line it got wrong, then each frame's boxes as it would
     // after detecting them, paced like the video.
-    let lines = det_lines(&det, 60);
+    let lines = det_lines(&det, 60, by_time);
     let detector = std::thread::spawn(move || {
         use std::io::Write;
         let start = Instant::now();
@@ -533,7 +553,7 @@ fn detections_piped_on_standard_input_equal_the_file() {
         .unwrap();
     // A detector writing to HomView's standard input (a pipe), a line per frame as it goes.
     let mut stdin = hv.stdin.take().unwrap();
-    let lines = det_lines(&det, 40);
+    let lines = det_lines(&det, 40, false);
     let detector = std::thread::spawn(move || {
         use std::io::Write;
         for l in lines {
@@ -547,4 +567,73 @@ fn detections_piped_on_standard_input_equal_the_file() {
         !err.contains("in time") && !err.contains("not understood"),
         "{err}"
     );
+}
+
+#[test]
+fn a_sender_of_data_that_is_not_video_is_named_at_once_and_the_next_sender_is_tracked() {
+    let root = common::tmpdir("live", "garbage");
+    let (mp4, det) = clip(&root, 37, 30);
+    let expected = file_results(&root, &mp4, &det);
+    let out = root.join("out");
+    let port = free_port();
+    // (A reconnect window that outlasts the bad sender: a listener waits for the next.)
+    let hv = Command::new(env!("CARGO_BIN_EXE_homview"))
+        .args(["--backend", "cpu", "track"])
+        .arg(format!("tcp://127.0.0.1:{port}?listen"))
+        .arg("--det")
+        .arg(&det)
+        .args(["--online", "--force", "--reconnect", "5", "--out-dir"])
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // A sender of bytes that are not video, which then hangs up.
+    std::thread::sleep(Duration::from_millis(700));
+    let started = Instant::now();
+    let mut s = loop {
+        match std::net::TcpStream::connect(("127.0.0.1", port)) {
+            Ok(s) => break s,
+            Err(_) if started.elapsed() < Duration::from_secs(10) => {
+                std::thread::sleep(Duration::from_millis(50))
+            }
+            Err(e) => panic!("the listener never opened: {e}"),
+        }
+    };
+    let garbage: Vec<u8> = (0..100_000u32)
+        .map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8)
+        .collect();
+    std::io::Write::write_all(&mut s, &garbage).unwrap();
+    drop(s);
+    // Then a real one: its frames are tracked as if it had come first.
+    let mut sender = send(&mp4, port);
+    assert!(sender.wait().unwrap().success());
+    let (code, err) = wait_output(hv);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("no video in what was received"), "{err}");
+    let got = std::fs::read_to_string(out.join("stream1.txt")).unwrap();
+    assert_eq!(got, expected, "{err}");
+}
+
+#[test]
+fn a_live_run_takes_settings_in_seconds_at_the_stream_frame_rate() {
+    let root = common::tmpdir("live", "fps");
+    let (mp4, det) = clip(&root, 45, 90);
+    // 0.1 s is 3 frames of this 30 fps clip (the default keeps a lost track 30 frames).
+    let set = ["--set", "lost_buffer_s=0.1"];
+    let expected = file_results_with(&root, &mp4, &det, &set);
+    assert_ne!(
+        expected,
+        file_results(&root, &mp4, &det),
+        "the setting changes nothing on this clip: the test cannot tell"
+    );
+    let out = root.join("out");
+    let port = free_port();
+    let hv = listen(&[port], &det, &out, &set);
+    let mut sender = send(&mp4, port);
+    assert!(sender.wait().unwrap().success());
+    let (code, err) = wait_output(hv);
+    assert_eq!(code, 0, "{err}");
+    let got = std::fs::read_to_string(out.join("stream1.txt")).unwrap();
+    assert_eq!(got, expected, "{err}");
 }

@@ -15,10 +15,12 @@ use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, bail, Context};
 use homview::detection::TrackRow;
+use homview::features::pyramid::pack_rgba;
 use homview::gpu::Compute;
 use homview::io::det_stream::DetSource;
 use homview::io::live::{LiveOptions, LiveSource};
-use homview::run::Tracker;
+use homview::run::overlap::{drive, CameraFrame};
+use homview::run::Run;
 use homview::track::TrackOptions;
 
 /// How each frame's rows are written.
@@ -356,9 +358,15 @@ pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Resu
                 running.fetch_sub(1, Ordering::SeqCst);
             });
         }
-        // Stops every source on a signal (the trackers finish the frame they are on).
+        // Says what the sources noticed (data that is not video) as it happens, and stops
+        // every source on a signal (the trackers finish the frame they are on).
         s.spawn(|| {
             while running.load(Ordering::SeqCst) > 0 {
+                for (k, src) in sources.iter().enumerate() {
+                    for note in src.take_notes() {
+                        eprintln!("homview: stream{} ({}): {note}", k + 1, src.name());
+                    }
+                }
                 if SIGNAL.load(Ordering::SeqCst) != 0 {
                     for src in &sources {
                         src.stop();
@@ -369,6 +377,12 @@ pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Resu
             }
         });
     });
+    // What was noticed after the watcher's last look.
+    for (k, src) in sources.iter().enumerate() {
+        for note in src.take_notes() {
+            eprintln!("homview: stream{} ({}): {note}", k + 1, src.name());
+        }
+    }
     let mut reports = reports.into_inner().unwrap_or_else(|p| p.into_inner());
     reports.sort_by(|x, y| x.name.cmp(&y.name));
     let mut failed = false;
@@ -481,78 +495,42 @@ fn track_stream(
         det_bad: (0, None),
         error: None,
     };
-    let mut tracker: Option<Tracker<'_>> = None;
-    // Frame number and time of the steps a late decision can still give out.
-    let mut steps: VecDeque<(u32, f64)> = VecDeque::new();
-    let mut last_drop_note = (Instant::now(), 0u64);
     let mut error = None;
-    while let Some(next) = source.next_frame() {
-        let lf = match next {
-            Ok(f) => f,
-            Err(e) => {
-                error = Some(e.to_string());
-                break;
-            }
+    // The first frame gives the size the run is made for.
+    let first = match source.next_frame() {
+        Some(Ok(f)) => Some(f),
+        Some(Err(e)) => {
+            error = Some(e.to_string());
+            None
+        }
+        None => None,
+    };
+    if let Some(first) = first {
+        let (w, h) = (first.frame.width as usize, first.frame.height as usize);
+        // The settings given in seconds, in frames of this stream (as the file path does with
+        // a sequence's rate).
+        let opts = match source.frame_rate() {
+            Some(fps) => opts.for_frame_rate(fps as f32),
+            None => opts.clone(),
         };
-        let f = &lf.frame;
-        let tr = tracker.get_or_insert_with(|| {
-            Tracker::with_options(compute, opts, f.width as usize, f.height as usize)
-        });
-        // Frames dropped since the last one tracked (--max-lag) are a longer step for the
-        // motion (not with a latency, which decides with every frame).
-        let gap = steps
-            .back()
-            .map_or(0, |&(n, _)| f.number.saturating_sub(n + 1));
-        if gap > 0 && opts.latency == 0 {
-            if let Err(e) = tr.skip(gap as usize) {
-                error = Some(format!("frame {}: {e}", f.number));
-                break;
-            }
-        }
-        let frame_dets = det.frame(f.number).unwrap_or_else(|| {
-            report.det_late += 1;
-            std::borrow::Cow::Owned(Vec::new())
-        });
-        if let Err(e) = tr.step(&f.rgba, &frame_dets) {
-            error = Some(format!("frame {}: {e}", f.number));
-            break;
-        }
-        steps.push_back((f.number, lf.time));
-        while steps.len() > opts.latency + 1 {
-            steps.pop_front();
-        }
-        let (number, time) = steps[steps.len().saturating_sub(opts.latency + 1)];
-        let rows = renumber(tr.delayed(), number);
-        let ready = opts.latency == 0 || steps.len() > opts.latency;
-        if ready {
-            if let Err(e) = sink.write_frame(&frame_text(a.format, number, time, &rows)) {
-                error = Some(format!("writing results: {e}"));
-                break;
-            }
-        }
-        report.tracked += 1;
-        let waited = lf.arrived.elapsed();
-        report.latency.add(waited, f.number);
-        if lf.time >= 2.0 {
-            report.steady.add(waited, f.number);
-        }
-        let dropped = source.counters().dropped.load(Ordering::Relaxed);
-        if dropped > last_drop_note.1 && last_drop_note.0.elapsed() >= Duration::from_secs(1) {
-            eprintln!(
-                "homview: {}: falling behind: {} frames dropped in the last second ({} in all, --max-lag)",
-                report.name,
-                dropped - last_drop_note.1,
-                dropped
-            );
-            last_drop_note = (Instant::now(), dropped);
-        }
-        if SIGNAL.load(Ordering::SeqCst) != 0 {
-            break;
-        }
-    }
-    // The frames still held back by a latency, decided with what is known.
-    if let Some(tr) = tracker.as_mut() {
-        let held = tr.finish_delayed();
+        let opts = &opts;
+        let mut run = Run::online(compute, opts, w, h);
+        // Frame number and time of the steps a late decision can still give out.
+        let mut steps: VecDeque<(u32, f64)> = VecDeque::new();
+        let failed = drive_stream(
+            &mut run,
+            opts,
+            a,
+            first,
+            source,
+            &mut sink,
+            det,
+            &mut steps,
+            &mut report,
+        );
+        error = failed.err().map(|e| e.to_string());
+        // The frames still held back by a latency, decided with what is known.
+        let held = run.outputs_mut().flush();
         let first_held = steps.len().saturating_sub(held.len());
         for (rows, &(number, time)) in held.iter().zip(steps.iter().skip(first_held)) {
             let rows = renumber(rows, number);
@@ -578,6 +556,101 @@ fn track_stream(
     }
     report.error = error;
     report
+}
+
+/// What the camera thread hands on with each frame of a stream.
+struct Arrival {
+    number: u32,
+    time: f64,
+    arrived: Instant,
+    /// Its streamed detections did not come within `--det-wait`.
+    det_late: bool,
+}
+
+/// A stream's frames through `run` (see [`homview::run::overlap::drive`]: the camera stage of
+/// the next frame runs while this one is associated), each frame's rows written as soon as
+/// they are decided; `first` is the frame already read. Stops at the end of the stream, on a
+/// signal, or on the first error (reading, tracking, writing).
+#[allow(clippy::too_many_arguments)]
+fn drive_stream(
+    run: &mut Run<'_>,
+    opts: &TrackOptions,
+    a: &LiveArgs,
+    first: homview::io::live::LiveFrame,
+    source: &LiveSource,
+    sink: &mut Sink,
+    det: &DetSource,
+    steps: &mut VecDeque<(u32, f64)>,
+    report: &mut StreamReport,
+) -> anyhow::Result<()> {
+    let mut first = Some(first);
+    let mut previous: Option<u32> = None;
+    let mut next = || {
+        let lf = match first.take().map(Ok).or_else(|| source.next_frame())? {
+            Ok(f) => f,
+            Err(e) => return Some(Err(homview::Error::from(e))),
+        };
+        let number = lf.frame.number;
+        // Frames dropped since the last one (--max-lag) are a longer step for the motion (not
+        // with a latency, which decides with every frame).
+        let gap = previous.map_or(0, |p| number.saturating_sub(p + 1)) as usize;
+        previous = Some(number);
+        let skipped = if opts.latency == 0 { gap } else { 0 };
+        // A detection line keyed by time is this frame's within half a frame interval.
+        let tolerance = 0.5 / source.frame_rate().unwrap_or(30.0);
+        let (detections, det_late) = match det.frame(number, lf.pts, tolerance) {
+            Some(d) => (d.into_owned(), false),
+            None => (Vec::new(), true),
+        };
+        Some(Ok(CameraFrame {
+            skipped,
+            rgba: pack_rgba(&lf.frame.rgba),
+            detections,
+            meta: Arrival {
+                number,
+                time: lf.time,
+                arrived: lf.arrived,
+                det_late,
+            },
+        }))
+    };
+    let mut last_drop_note = (Instant::now(), 0u64);
+    let mut written = Ok(());
+    let mut done = |run: &mut Run<'_>, f: Arrival, associated: homview::Result<()>| {
+        associated.map_err(|e| homview::Error::Input(format!("frame {}: {e}", f.number)))?;
+        report.det_late += u64::from(f.det_late);
+        steps.push_back((f.number, f.time));
+        while steps.len() > opts.latency + 1 {
+            steps.pop_front();
+        }
+        let (number, time) = steps[steps.len().saturating_sub(opts.latency + 1)];
+        let rows = renumber(run.outputs().last(), number);
+        if opts.latency == 0 || steps.len() > opts.latency {
+            if let Err(e) = sink.write_frame(&frame_text(a.format, number, time, &rows)) {
+                written = Err(anyhow!("writing results: {e}"));
+                return Ok(false);
+            }
+        }
+        report.tracked += 1;
+        let waited = f.arrived.elapsed();
+        report.latency.add(waited, f.number);
+        if f.time >= 2.0 {
+            report.steady.add(waited, f.number);
+        }
+        let dropped = source.counters().dropped.load(Ordering::Relaxed);
+        if dropped > last_drop_note.1 && last_drop_note.0.elapsed() >= Duration::from_secs(1) {
+            eprintln!(
+                "homview: {}: falling behind: {} frames dropped in the last second ({} in all, --max-lag)",
+                report.name,
+                dropped - last_drop_note.1,
+                dropped
+            );
+            last_drop_note = (Instant::now(), dropped);
+        }
+        Ok(SIGNAL.load(Ordering::SeqCst) == 0)
+    };
+    drive(run, &mut next, &mut done)?;
+    written
 }
 
 /// `rows` (numbered by tracker step) as rows of frame `number`, sorted by id, as the results of a file are.

@@ -1,7 +1,9 @@
 //! Detections streamed in while a live run goes, so that an external detector in any language
 //! can feed `homview track URL --det SOURCE`: JSON lines
 //! `{"frame": N, "detections": [[x1, y1, x2, y2, score, class], ...]}` (frames 1-based, in the
-//! order the video's frames arrive; a row of 5 numbers has class 0) from standard input (`-`),
+//! order the video's frames arrive; a row of 5 numbers has class 0), or `"pts": T` instead of
+//! `"frame"` (the frame's presentation time in seconds from the stream's first frame, paired
+//! with the video frame within half a frame interval) from standard input (`-`),
 //! a FIFO, `tcp://HOST:PORT` (HomView connects) or `tcp://HOST:PORT?listen` (the detector
 //! connects), or `udp://HOST:PORT` (one or more lines per datagram). A reader thread keeps each
 //! frame's detections until that frame is tracked; [`DetStream::frame`] waits for them a bounded
@@ -21,6 +23,11 @@ struct Received {
     frames: BTreeMap<u32, Vec<Detection>>,
     /// The highest frame number seen: frames below it that have no line have no detections.
     newest: u32,
+    /// Lines keyed by presentation time, in the order they came.
+    by_pts: Vec<(f64, Vec<Detection>)>,
+    /// The latest presentation time seen (frames well before it that have no line have no
+    /// detections).
+    newest_pts: Option<f64>,
     /// The stream ended (end of file, connection closed) or failed.
     ended: bool,
     /// Lines that were not a valid detection record: how many, and the first one's problem.
@@ -50,14 +57,38 @@ pub fn is_stream(spec: &std::path::Path) -> bool {
     false
 }
 
-/// One JSON line as detections of a frame: (frame, detections) or what is wrong with it.
-pub fn parse_line(line: &str) -> Result<(u32, Vec<Detection>), String> {
+/// Which video frame a line is for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FrameKey {
+    /// Its number, from 1 in arrival order.
+    Number(u32),
+    /// Its presentation time, seconds from the stream's first frame.
+    Pts(f64),
+}
+
+/// One JSON line as detections of a frame: (which frame, detections; their `frame` field is
+/// 0 for a line keyed by time) or what is wrong with it.
+pub fn parse_line(line: &str) -> Result<(FrameKey, Vec<Detection>), String> {
     let v: serde_json::Value = serde_json::from_str(line).map_err(|e| format!("not JSON ({e})"))?;
-    let frame = v
-        .get("frame")
-        .and_then(|f| f.as_u64())
-        .filter(|&f| f >= 1 && f <= u32::MAX as u64)
-        .ok_or("no \"frame\": a frame number from 1")? as u32;
+    let key = match (v.get("frame"), v.get("pts")) {
+        (Some(f), _) => FrameKey::Number(
+            f.as_u64()
+                .filter(|&f| f >= 1 && f <= u32::MAX as u64)
+                .ok_or("\"frame\" is not a frame number from 1")? as u32,
+        ),
+        (None, Some(t)) => FrameKey::Pts(
+            t.as_f64()
+                .filter(|t| t.is_finite() && *t >= 0.0)
+                .ok_or("\"pts\" is not a time in seconds from 0")?,
+        ),
+        (None, None) => {
+            return Err("no \"frame\" (a frame number from 1) or \"pts\" (seconds)".into())
+        }
+    };
+    let frame = match key {
+        FrameKey::Number(n) => n,
+        FrameKey::Pts(_) => 0,
+    };
     let rows = v
         .get("detections")
         .and_then(|d| d.as_array())
@@ -96,7 +127,7 @@ pub fn parse_line(line: &str) -> Result<(u32, Vec<Detection>), String> {
         }
         out.push(d);
     }
-    Ok((frame, out))
+    Ok((key, out))
 }
 
 impl DetStream {
@@ -111,20 +142,42 @@ impl DetStream {
         Ok(Self { name, shared })
     }
 
-    /// Frame `n`'s detections, waiting at most `wait` for them: `None` when they did not come
-    /// in time (the frame is then tracked with none). A frame the stream passed without a line
-    /// has none (`Some` of nothing). Frames before `n` are forgotten.
-    pub fn frame(&self, n: u32, wait: Duration) -> Option<Vec<Detection>> {
+    /// The detections of frame `n` (presented at `pts` seconds, when known), waiting at most
+    /// `wait` for them: `None` when they did not come in time (the frame is then tracked with
+    /// none). A line keyed by time is this frame's when it is within `tolerance` seconds of
+    /// `pts`. A frame the stream passed without a line has none (`Some` of nothing). Frames
+    /// before it are forgotten.
+    pub fn frame(
+        &self,
+        n: u32,
+        pts: Option<f64>,
+        tolerance: f64,
+        wait: Duration,
+    ) -> Option<Vec<Detection>> {
         let (lock, cvar) = &*self.shared;
         let deadline = Instant::now() + wait;
         let mut r = lock.lock().unwrap_or_else(|p| p.into_inner());
         loop {
             if let Some(d) = r.frames.remove(&n) {
-                forget_before(&mut r.frames, n);
+                forget_before(&mut r, n, pts, tolerance);
                 return Some(d);
             }
-            if r.newest > n || r.ended {
-                forget_before(&mut r.frames, n);
+            if let Some(t) = pts {
+                if let Some(k) = r
+                    .by_pts
+                    .iter()
+                    .position(|(p, _)| (p - t).abs() <= tolerance)
+                {
+                    let (_, mut d) = r.by_pts.remove(k);
+                    d.iter_mut().for_each(|d| d.frame = n);
+                    forget_before(&mut r, n, pts, tolerance);
+                    return Some(d);
+                }
+            }
+            let passed_by_time =
+                matches!((pts, r.newest_pts), (Some(t), Some(p)) if p > t + tolerance);
+            if r.newest > n || passed_by_time || r.ended {
+                forget_before(&mut r, n, pts, tolerance);
                 return Some(Vec::new());
             }
             let now = Instant::now();
@@ -167,8 +220,15 @@ pub enum DetSource {
 }
 
 impl DetSource {
-    /// Frame `n`'s detections; `None` when a streamed frame's did not come in time.
-    pub fn frame(&self, n: u32) -> Option<std::borrow::Cow<'_, [Detection]>> {
+    /// The detections of frame `n` (presented at `pts`, seconds; lines keyed by time are paired
+    /// within `tolerance` seconds, half a frame interval); `None` when a streamed frame's did
+    /// not come in time.
+    pub fn frame(
+        &self,
+        n: u32,
+        pts: Option<f64>,
+        tolerance: f64,
+    ) -> Option<std::borrow::Cow<'_, [Detection]>> {
         match self {
             DetSource::File(rows) => {
                 let lo = rows.partition_point(|d| d.frame < n);
@@ -179,7 +239,7 @@ impl DetSource {
                 stream,
                 wait,
                 classes,
-            } => stream.frame(n, *wait).map(|mut d| {
+            } => stream.frame(n, pts, tolerance, *wait).map(|mut d| {
                 if let Some(keep) = classes {
                     d.retain(|d| keep.contains(&d.class));
                 }
@@ -189,10 +249,14 @@ impl DetSource {
     }
 }
 
-/// Drops the frames before `n` (the tracker has passed them), without a new map.
-fn forget_before(frames: &mut BTreeMap<u32, Vec<Detection>>, n: u32) {
-    while frames.first_key_value().is_some_and(|(&k, _)| k < n) {
-        frames.pop_first();
+/// Drops the lines of frames before `n` (presented before `pts`: the tracker has passed them),
+/// without a new map.
+fn forget_before(r: &mut Received, n: u32, pts: Option<f64>, tolerance: f64) {
+    while r.frames.first_key_value().is_some_and(|(&k, _)| k < n) {
+        r.frames.pop_first();
+    }
+    if let Some(t) = pts {
+        r.by_pts.retain(|(p, _)| *p > t - tolerance);
     }
 }
 
@@ -277,9 +341,16 @@ fn read_lines(input: Box<dyn BufRead + Send>, shared: &(Mutex<Received>, Condvar
         }
         let mut r = lock.lock().unwrap_or_else(|p| p.into_inner());
         match parse_line(&line) {
-            Ok((frame, dets)) => {
+            Ok((FrameKey::Number(frame), dets)) => {
                 r.newest = r.newest.max(frame);
                 r.frames.entry(frame).or_default().extend(dets);
+            }
+            Ok((FrameKey::Pts(t), dets)) => {
+                r.newest_pts = Some(r.newest_pts.map_or(t, |p| p.max(t)));
+                match r.by_pts.iter_mut().find(|(p, _)| *p == t) {
+                    Some((_, d)) => d.extend(dets),
+                    None => r.by_pts.push((t, dets)),
+                }
             }
             Err(e) => {
                 r.bad.0 += 1;
@@ -315,12 +386,13 @@ mod tests {
         .unwrap();
         let s = DetStream::open(&path).unwrap();
         let wait = Duration::from_secs(5);
-        assert_eq!(s.frame(1, wait).map(|d| d.len()), Some(1));
+        let at = |n| s.frame(n, None, 0.0, wait).map(|d| d.len());
+        assert_eq!(at(1), Some(1));
         // Frame 2 has no line, and frame 3's came: it has none.
-        assert_eq!(s.frame(2, wait).map(|d| d.len()), Some(0));
-        assert_eq!(s.frame(3, wait).map(|d| d.len()), Some(2));
+        assert_eq!(at(2), Some(0));
+        assert_eq!(at(3), Some(2));
         // The file ended: nothing more comes, and nothing is waited for.
-        assert_eq!(s.frame(4, wait).map(|d| d.len()), Some(0));
+        assert_eq!(at(4), Some(0));
         let (bad, first) = s.bad_lines();
         assert_eq!(bad, 1);
         assert!(first.unwrap().contains("not JSON"));
@@ -328,7 +400,9 @@ mod tests {
         // A listener nobody connects to: the frame's wait runs out.
         let silent = DetStream::open(std::path::Path::new("tcp://127.0.0.1:0?listen")).unwrap();
         let t = Instant::now();
-        assert!(silent.frame(1, Duration::from_millis(100)).is_none());
+        assert!(silent
+            .frame(1, Some(0.0), 0.01, Duration::from_millis(100))
+            .is_none());
         assert!(t.elapsed() >= Duration::from_millis(100));
     }
 
@@ -338,7 +412,7 @@ mod tests {
             r#"{"frame": 3, "detections": [[1, 2, 11, 22, 0.9, 4], [0, 0, 5, 5, 0.5]]}"#,
         )
         .unwrap();
-        assert_eq!(f, 3);
+        assert_eq!(f, FrameKey::Number(3));
         assert_eq!(d.len(), 2);
         assert_eq!(
             (d[0].bbox.width, d[0].bbox.height, d[0].class),
@@ -349,11 +423,40 @@ mod tests {
             "not json",
             r#"{"detections": []}"#,
             r#"{"frame": 0, "detections": []}"#,
+            r#"{"pts": -1, "detections": []}"#,
+            r#"{"pts": "soon", "detections": []}"#,
             r#"{"frame": 1, "detections": [[1, 2, 3]]}"#,
             r#"{"frame": 1, "detections": [[5, 2, 3, 4, 0.5, 1]]}"#,
             r#"{"frame": 1, "detections": [[1, 2, 3, 4, 0.5, 1.5]]}"#,
         ] {
             assert!(parse_line(bad).is_err(), "{bad}");
         }
+    }
+
+    #[test]
+    fn lines_keyed_by_time_pair_with_the_frame_presented_then() {
+        let path = std::env::temp_dir().join(format!(
+            "homview-detstream-pts-{}.jsonl",
+            std::process::id()
+        ));
+        // 30 fps: frames at 0, 0.0333, 0.0667, 0.1; the detector's clock is a little off, and
+        // it found nothing in the third frame (no line).
+        std::fs::write(
+            &path,
+            "{\"pts\": 0.001, \"detections\": [[1, 2, 11, 22, 0.9, 4]]}\n\
+             {\"pts\": 0.034, \"detections\": [[5, 5, 9, 9, 0.8, 1], [0, 0, 4, 4, 0.7, 1]]}\n\
+             {\"pts\": 0.099, \"detections\": [[0, 0, 4, 4, 0.7, 2]]}\n",
+        )
+        .unwrap();
+        let s = DetStream::open(&path).unwrap();
+        let (wait, tol) = (Duration::from_secs(5), 0.5 / 30.0);
+        let at = |n, t: f64| s.frame(n, Some(t), tol, wait).unwrap();
+        let first = at(1, 0.0);
+        assert_eq!((first.len(), first[0].frame), (1, 1));
+        assert_eq!(at(2, 1.0 / 30.0).len(), 2);
+        assert_eq!(at(3, 2.0 / 30.0).len(), 0);
+        let fourth = at(4, 3.0 / 30.0);
+        assert_eq!((fourth.len(), fourth[0].class, fourth[0].frame), (1, 2, 4));
+        let _ = std::fs::remove_file(&path);
     }
 }

@@ -7,7 +7,7 @@
 //! ffmpeg when a network source drops, for up to `reconnect` seconds without a frame.
 
 use std::collections::VecDeque;
-use std::io::{BufRead, BufReader, Read};
+use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -55,6 +55,10 @@ pub struct LiveFrame {
     pub arrived: Instant,
     /// Seconds from the first frame's arrival.
     pub time: f64,
+    /// Its presentation time, seconds from the stream's first frame, as the source stamped it
+    /// (ffmpeg's `pts_time`; after a reconnect the times go on from the last one); `None`
+    /// when the decoder gave none.
+    pub pts: Option<f64>,
 }
 
 /// What the reader has done so far.
@@ -77,6 +81,10 @@ struct Shared {
     /// When the reader started, and the last frame's arrival in ms since then (MAX: none yet).
     started: Instant,
     last_frame_ms: AtomicU64,
+    /// The stream's frame rate as ffmpeg reports it (once the first frame is decoded).
+    frame_rate: Arc<Mutex<Option<f64>>>,
+    /// What the caller should be told and has not been yet (see [`LiveSource::take_notes`]).
+    notes: Mutex<Vec<String>>,
 }
 
 #[derive(Default)]
@@ -116,6 +124,8 @@ impl LiveSource {
             counters: LiveCounters::default(),
             started: Instant::now(),
             last_frame_ms: AtomicU64::new(u64::MAX),
+            frame_rate: Arc::new(Mutex::new(None)),
+            notes: Mutex::new(Vec::new()),
         });
         let (s, name) = (shared.clone(), input.to_string());
         let reader = std::thread::Builder::new()
@@ -170,6 +180,21 @@ impl LiveSource {
         q.frames.len()
     }
 
+    /// The stream's frame rate as its decoder reports it; known once the first frame came.
+    pub fn frame_rate(&self) -> Option<f64> {
+        *self
+            .shared
+            .frame_rate
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// What happened that the user should hear of at once and was not said yet (a sender
+    /// whose data is not video, while the source waits for another): one line each.
+    pub fn take_notes(&self) -> Vec<String> {
+        std::mem::take(&mut *self.shared.notes.lock().unwrap_or_else(|p| p.into_inner()))
+    }
+
     /// What the reader has done so far.
     pub fn counters(&self) -> &LiveCounters {
         &self.shared.counters
@@ -210,14 +235,10 @@ fn ffmpeg_command(input: &str) -> Command {
     // with no video stream found.)
     // A live stream is probed for half a second, not ffmpeg's default 5 s (which would hold
     // back the first 5 s of frames of an MPEG-TS stream).
-    c.args([
-        "-v",
-        "error",
-        "-flags",
-        "low_delay",
-        "-analyzeduration",
-        "500000",
-    ]);
+    // Every line with its level, and a line per frame with its presentation time
+    // (see [`super::ffmpeg_log`]).
+    c.args(super::ffmpeg_log::LOG_ARGS);
+    c.args(["-flags", "low_delay", "-analyzeduration", "500000"]);
     if input == "-" {
         c.args(["-i", "pipe:0"]).stdin(Stdio::inherit());
     } else {
@@ -227,6 +248,7 @@ fn ffmpeg_command(input: &str) -> Command {
         c.arg("-nostdin").arg("-i").arg(input).stdin(Stdio::null());
     }
     c.args(["-map", "0:v:0", "-fps_mode", "passthrough"])
+        .args(["-vf", super::ffmpeg_log::SHOWINFO])
         .args(["-f", "image2pipe", "-c:v", "pam", "-pix_fmt", "rgba", "-"])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped());
@@ -242,6 +264,8 @@ fn read_loop(input: &str, opts: LiveOptions, s: &Arc<Shared>) -> Result<(), IoEr
     let mut first: Option<Instant> = None;
     let mut last_frame = Instant::now();
     let mut last_error = String::new();
+    // Where the next connection's presentation times start.
+    let mut pts_next = 0.0;
     loop {
         if s.stop.load(Ordering::SeqCst) {
             return Ok(());
@@ -252,14 +276,16 @@ fn read_loop(input: &str, opts: LiveOptions, s: &Arc<Shared>) -> Result<(), IoEr
         let (Some(stdout), stderr) = (child.stdout.take(), child.stderr.take()) else {
             return Err(IoError::invalid(path, "ffmpeg gave no output pipe"));
         };
-        // ffmpeg's messages, kept for the error when the source never opens.
-        let messages = std::thread::spawn(move || {
-            let mut text = String::new();
-            if let Some(mut e) = stderr {
-                let _ = e.read_to_string(&mut text);
-            }
-            text
+        // ffmpeg's log: each frame's presentation time, the frame rate, and the last error
+        // (kept for the message when the source never opens).
+        let (pts_tx, pts_rx) = std::sync::mpsc::channel::<f64>();
+        let rate = Arc::clone(&s.frame_rate);
+        let messages = std::thread::spawn(move || match stderr {
+            Some(e) => super::ffmpeg_log::read_log(e, &pts_tx, &rate),
+            None => String::new(),
         });
+        let frames_before = number;
+        let pts_offset = pts_next;
         *s.child.lock().unwrap_or_else(|p| p.into_inner()) = Some(child);
         // A network source silent for the reconnect window once frames have come (UDP has no
         // end of stream; a reopened listener may wait forever for its sender) is stopped.
@@ -305,6 +331,14 @@ fn read_loop(input: &str, opts: LiveOptions, s: &Arc<Shared>) -> Result<(), IoEr
                     }
                     size = Some((f.width, f.height));
                     number += 1;
+                    // Its log line comes before its pixels (showinfo logs as the frame passes).
+                    let pts = pts_rx
+                        .recv_timeout(Duration::from_millis(500))
+                        .ok()
+                        .map(|t| t + pts_offset);
+                    if let Some(t) = pts {
+                        pts_next = t + 1.0 / frame_rate(s).unwrap_or(30.0);
+                    }
                     let now = Instant::now();
                     last_frame = now;
                     let t0 = *first.get_or_insert(now);
@@ -317,6 +351,7 @@ fn read_loop(input: &str, opts: LiveOptions, s: &Arc<Shared>) -> Result<(), IoEr
                         },
                         arrived: now,
                         time: (now - t0).as_secs_f64(),
+                        pts,
                     };
                     push(s, frame, opts.max_lag);
                 }
@@ -334,7 +369,7 @@ fn read_loop(input: &str, opts: LiveOptions, s: &Arc<Shared>) -> Result<(), IoEr
         kill(s);
         let text = messages.join().unwrap_or_default();
         if !text.trim().is_empty() {
-            last_error = text.trim().lines().last().unwrap_or_default().to_string();
+            last_error = text.trim().to_string();
         }
         if s.stop.load(Ordering::SeqCst) {
             return Ok(());
@@ -350,11 +385,25 @@ fn read_loop(input: &str, opts: LiveOptions, s: &Arc<Shared>) -> Result<(), IoEr
                 Ok(())
             };
         }
+        // A connection that gave no frame and an error: a sender of something that is not
+        // video (or a broken one). Said now, not only when the reconnect window ends.
+        if number == frames_before && !last_error.is_empty() {
+            s.notes
+                .lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .push(format!(
+                    "no video in what was received ({last_error}); trying the source again"
+                ));
+        }
         std::thread::sleep(Duration::from_millis(200).min(opts.reconnect));
         if number > 0 {
             s.counters.reconnects.fetch_add(1, Ordering::Relaxed);
         }
     }
+}
+
+fn frame_rate(s: &Shared) -> Option<f64> {
+    *s.frame_rate.lock().unwrap_or_else(|p| p.into_inner())
 }
 
 fn kill(s: &Shared) {

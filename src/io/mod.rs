@@ -5,6 +5,7 @@ pub mod dataset;
 pub mod det_stream;
 pub mod detections;
 mod error;
+pub mod ffmpeg_log;
 pub mod frames;
 pub mod live;
 pub mod mot;

@@ -148,6 +148,11 @@ impl<'a> Run<'a> {
         Ok(self.outputs.finish_offline(opts, size))
     }
 
+    /// Whether this is an online run (no look-ahead).
+    pub fn is_online(&self) -> bool {
+        self.mode == Mode::Online
+    }
+
     /// Frames given out so far.
     pub fn frames_done(&self) -> usize {
         self.done

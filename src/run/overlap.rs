@@ -16,7 +16,6 @@ use super::driver::Run;
 use crate::detection::Detection;
 use crate::fhe::{Emitted, FheEngine};
 
-
 /// One frame for the camera stage, read on its thread.
 pub struct CameraFrame<M> {
     /// Frames the source dropped just before this one (a live source's `--max-lag`): the
@@ -54,7 +53,8 @@ struct Measured<M> {
 /// What the caller does with each frame once it is associated: `done(run, meta, result)`
 /// with the association's result (write the frame's rows, report progress; an error or
 /// `Ok(false)` stops the run).
-pub type FrameDone<'d, M> = dyn FnMut(&mut Run<'_>, M, crate::Result<()>) -> crate::Result<bool> + 'd;
+pub type FrameDone<'d, M> =
+    dyn FnMut(&mut Run<'_>, M, crate::Result<()>) -> crate::Result<bool> + 'd;
 
 /// Where the frames come from: called on the camera thread (decode or receive there); `None`
 /// at the end.
@@ -73,8 +73,12 @@ pub fn drive<M: Send>(
         return in_turns(run, next, done);
     };
     std::thread::scope(|scope| {
-        // A few frames of slack: offline FHE runs ahead by one key-frame interval anyway.
-        let (tx, rx) = sync_channel::<Measured<M>>(4);
+        // Offline, a few frames of slack (FHE gives out a key-frame interval at once anyway);
+        // online none: the camera measures the next frame and hands it over when association
+        // takes it, so a live source's frames wait in its own queue, where `--max-lag` bounds
+        // them.
+        let slack = if run.is_online() { 0 } else { 4 };
+        let (tx, rx) = sync_channel::<Measured<M>>(slack);
         let camera = scope.spawn(move || camera_stage(&mut engine, next, &tx));
         let (associated, waited) = association_stage(run, rx, done);
         let camera_waits = camera
@@ -124,8 +128,8 @@ fn camera_stage<M>(
     let mut index = 0;
     // Sends what came out; false when association stopped (its error is reported there).
     let send = |emitted: Vec<Emitted>,
-                    held: &mut VecDeque<(usize, Vec<Detection>, M)>,
-                    waits: &mut StageWaits|
+                held: &mut VecDeque<(usize, Vec<Detection>, M)>,
+                waits: &mut StageWaits|
      -> crate::Result<bool> {
         for e in emitted {
             let (skipped, detections, meta) = held.pop_front().ok_or_else(|| {
