@@ -398,7 +398,6 @@ fn a_live_run_filters_classes_as_the_file_path_does_and_refuses_what_it_cannot_d
     assert_eq!(got, expected, "{err}");
     // Flags a live run cannot honour are errors that name them (before any connection).
     for extra in [
-        vec!["--render", "r"],
         vec!["--visdrone"],
         vec!["--embeddings", "e.txt"],
         vec!["--det-format", "yolo"],
@@ -636,4 +635,52 @@ fn a_live_run_takes_settings_in_seconds_at_the_stream_frame_rate() {
     assert_eq!(code, 0, "{err}");
     let got = std::fs::read_to_string(out.join("stream1.txt")).unwrap();
     assert_eq!(got, expected, "{err}");
+}
+
+#[test]
+fn a_live_run_renders_its_video_as_it_goes_and_finishes_it_at_the_end() {
+    let root = common::tmpdir("live", "render");
+    let (mp4, det) = clip(&root, 47, 40);
+    for latency in ["0", "3"] {
+        let out = root.join(format!("out{latency}"));
+        let video_dir = root.join(format!("video{latency}"));
+        let port = free_port();
+        let hv = listen(
+            &[port],
+            &det,
+            &out,
+            &[
+                "--latency",
+                latency,
+                "--render",
+                video_dir.to_str().unwrap(),
+            ],
+        );
+        let mut sender = send(&mp4, port);
+        assert!(sender.wait().unwrap().success());
+        let (code, err) = wait_output(hv);
+        assert_eq!(code, 0, "{err}");
+        // One complete video, every frame in it, nothing partial left beside it.
+        let names: Vec<String> = std::fs::read_dir(&video_dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, vec!["stream1.mp4".to_string()], "{err}");
+        let o = Command::new("ffprobe")
+            .args(["-v", "error", "-count_frames", "-select_streams", "v:0"])
+            .args([
+                "-show_entries",
+                "stream=nb_read_frames,width,height",
+                "-of",
+                "csv=p=0",
+            ])
+            .arg(video_dir.join("stream1.mp4"))
+            .output()
+            .unwrap();
+        let info = String::from_utf8_lossy(&o.stdout).trim().to_string();
+        assert_eq!(info, "320,180,40", "latency {latency}");
+        // And the stream was tracked (the drawing itself is the renderer tests' business).
+        let rows = std::fs::read_to_string(out.join("stream1.txt")).unwrap();
+        assert!(rows.lines().count() > 40, "latency {latency}");
+    }
 }

@@ -1,12 +1,11 @@
 //! `homview track URL...`: live sources (see [`homview::io::live`]) tracked as frames arrive,
-//! each stream on its own thread with its own [`homview::run::Tracker`] on one shared
-//! engine. Each frame's rows are written and flushed as the frame completes, into
+//! each stream on its own thread with its own run ([`homview::run::Run`], the camera stage
+//! overlapping association) on one shared engine. Each frame's rows are written and flushed as the frame completes, into
 //! `OUT_DIR/stream<k>.txt.live` (or `.jsonl.live`), renamed to `stream<k>.txt` when the stream
 //! ends or the run is stopped by SIGINT / SIGTERM (exit 130 / 143); `--out-dir -` writes one
 //! stream to standard output.
 
 use std::collections::VecDeque;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicI32, AtomicUsize, Ordering};
@@ -14,23 +13,17 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, bail, Context};
-use homview::detection::TrackRow;
 use homview::features::pyramid::pack_rgba;
 use homview::gpu::Compute;
 use homview::io::det_stream::DetSource;
 use homview::io::live::{LiveOptions, LiveSource};
 use homview::run::overlap::{drive, CameraFrame};
 use homview::run::Run;
-use homview::track::TrackOptions;
 
-/// How each frame's rows are written.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum OutFormat {
-    /// MOTChallenge lines, `frame,id,left,top,width,height,score,-1,-1,-1`.
-    Mot,
-    /// One JSON object per frame: `{"frame","time","tracks":[{"id","bbox","score","class"}]}`.
-    Jsonl,
-}
+pub use super::live_out::OutFormat;
+use super::live_out::{Sink, StreamOut};
+use super::live_render::LiveRender;
+use homview::track::TrackOptions;
 
 /// What the live path needs of `homview track`'s arguments.
 pub struct LiveArgs {
@@ -55,6 +48,10 @@ pub struct LiveArgs {
     pub force: bool,
     /// Where the profile JSON goes.
     pub profile: Option<PathBuf>,
+    /// `--render DIR`: each stream drawn into `DIR/stream<k>.mp4` as it goes.
+    pub render: Option<PathBuf>,
+    /// How the rendered labels name classes.
+    pub class_names: homview::render::ClassNames,
 }
 
 /// The signal that stopped the run (0: none).
@@ -140,103 +137,13 @@ struct StreamReport {
     error: Option<String>,
 }
 
-/// Where one stream's rows go: a `.live` file renamed into place at the end, or stdout.
-enum Sink {
-    File {
-        w: std::io::BufWriter<std::fs::File>,
-        live: PathBuf,
-        done: PathBuf,
-    },
-    Stdout(std::io::Stdout),
-}
-
-impl Sink {
-    fn open(out_dir: &Path, name: &str, format: OutFormat, force: bool) -> anyhow::Result<Self> {
-        if out_dir == Path::new("-") {
-            return Ok(Sink::Stdout(std::io::stdout()));
-        }
-        let ext = match format {
-            OutFormat::Mot => "txt",
-            OutFormat::Jsonl => "jsonl",
-        };
-        let done = out_dir.join(format!("{name}.{ext}"));
-        if done.exists() && !force {
-            bail!(
-                "{} exists (pass --force to replace results files)",
-                done.display()
-            );
-        }
-        let live = out_dir.join(format!("{name}.{ext}.live"));
-        let f = std::fs::File::create(&live)
-            .with_context(|| format!("{}: cannot create it", live.display()))?;
-        Ok(Sink::File {
-            w: std::io::BufWriter::new(f),
-            live,
-            done,
-        })
-    }
-
-    fn write_frame(&mut self, text: &str) -> std::io::Result<()> {
-        match self {
-            Sink::File { w, .. } => {
-                w.write_all(text.as_bytes())?;
-                w.flush()
-            }
-            Sink::Stdout(s) => {
-                let mut l = s.lock();
-                l.write_all(text.as_bytes())?;
-                l.flush()
-            }
-        }
-    }
-
-    /// Closes the file complete: flushed, synced and renamed to its final name.
-    fn finish(self) -> anyhow::Result<()> {
-        if let Sink::File { w, live, done } = self {
-            let f = w
-                .into_inner()
-                .map_err(|e| anyhow::anyhow!("{}: {}", live.display(), e.error()))?;
-            f.sync_all()
-                .with_context(|| format!("{}: cannot write it", live.display()))?;
-            std::fs::rename(&live, &done)
-                .with_context(|| format!("{}: cannot rename it", done.display()))?;
-        }
-        Ok(())
-    }
-}
-
-/// The rows of one frame in `format`.
-fn frame_text(format: OutFormat, frame: u32, time: f64, rows: &[TrackRow]) -> String {
-    match format {
-        OutFormat::Mot => homview::io::write::mot_results_text(rows),
-        OutFormat::Jsonl => {
-            let tracks: Vec<serde_json::Value> = rows
-                .iter()
-                .map(|r| {
-                    serde_json::json!({
-                        "id": r.id,
-                        "bbox": [r.bbox.left, r.bbox.top, r.bbox.width, r.bbox.height],
-                        "score": r.score,
-                        "class": r.class,
-                    })
-                })
-                .collect();
-            let v = serde_json::json!({"frame": frame, "time": time, "tracks": tracks});
-            format!("{v}\n")
-        }
-    }
-}
-
-/// Detections by frame number.
 /// The file path's flags a live run cannot honour, in the order `given` lists them, with why.
-const FILE_ONLY: [(&str, &str); 6] = [
+const FILE_ONLY: [(&str, &str); 4] = [
     (
         "--embeddings",
         "embeddings files are indexed by the frames of a file",
     ),
     ("--visdrone", "VisDrone results are written for files"),
-    ("--render", "rendering reads the sequence's frames again"),
-    ("--class-names", "it names classes for --render"),
     ("--shard", "a shard splits a dataset of files"),
     (
         "--skip-existing",
@@ -325,6 +232,17 @@ pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Resu
             rows.rows.retain(|d| keep.contains(&d.class));
         }
         dets.push(DetSource::File(rows.rows));
+    }
+    if let Some(dir) = &a.render {
+        for k in 0..a.inputs.len() {
+            let video = dir.join(format!("stream{}.mp4", k + 1));
+            if video.exists() && !a.force {
+                bail!(
+                    "--render: {} exists (pass --force to replace it)",
+                    video.display()
+                );
+            }
+        }
     }
     let mut sinks = Vec::new();
     for k in 0..a.inputs.len() {
@@ -477,7 +395,7 @@ fn track_stream(
     a: &LiveArgs,
     k: usize,
     source: &LiveSource,
-    mut sink: Sink,
+    sink: Sink,
     det: &DetSource,
 ) -> StreamReport {
     let started = Instant::now();
@@ -505,6 +423,13 @@ fn track_stream(
         }
         None => None,
     };
+    let mut out = StreamOut {
+        sink: Some(sink),
+        render: None,
+        steps: VecDeque::new(),
+        format: a.format,
+        latency: opts.latency,
+    };
     if let Some(first) = first {
         let (w, h) = (first.frame.width as usize, first.frame.height as usize);
         // The settings given in seconds, in frames of this stream (as the file path does with
@@ -515,36 +440,29 @@ fn track_stream(
         };
         let opts = &opts;
         let mut run = Run::online(compute, opts, w, h);
-        // Frame number and time of the steps a late decision can still give out.
-        let mut steps: VecDeque<(u32, f64)> = VecDeque::new();
-        let failed = drive_stream(
-            &mut run,
-            opts,
-            a,
-            first,
-            source,
-            &mut sink,
-            det,
-            &mut steps,
-            &mut report,
-        );
-        error = failed.err().map(|e| e.to_string());
+        let mut failed = Ok(());
+        if let Some(dir) = &a.render {
+            let size = (first.frame.width, first.frame.height);
+            let fps = source.frame_rate().unwrap_or(30.0);
+            let names = a.class_names.clone();
+            match LiveRender::create(dir, &report.name, size, fps, names) {
+                Ok(r) => out.render = Some(r),
+                Err(e) => failed = Err(e),
+            }
+        }
+        if failed.is_ok() {
+            failed = drive_stream(&mut run, opts, first, source, &mut out, det, &mut report);
+        }
+        error = failed.err().map(|e| format!("{e:#}"));
         // The frames still held back by a latency, decided with what is known.
         let held = run.outputs_mut().flush();
-        let first_held = steps.len().saturating_sub(held.len());
-        for (rows, &(number, time)) in held.iter().zip(steps.iter().skip(first_held)) {
-            let rows = renumber(rows, number);
-            if let Err(e) = sink.write_frame(&frame_text(a.format, number, time, &rows)) {
-                error.get_or_insert(format!("writing results: {e}"));
-                break;
-            }
+        if let Err(e) = out.write_held(held) {
+            error.get_or_insert(format!("{e:#}"));
         }
     }
     // A stream that failed keeps its `.live` name: its rows are not the whole stream.
-    if error.is_none() {
-        if let Err(e) = sink.finish() {
-            error = Some(format!("{e:#}"));
-        }
+    if let Err(e) = out.finish(error.is_none()) {
+        error.get_or_insert(format!("{e:#}"));
     }
     let c = source.counters();
     report.arrived = c.arrived.load(Ordering::Relaxed);
@@ -565,24 +483,24 @@ struct Arrival {
     arrived: Instant,
     /// Its streamed detections did not come within `--det-wait`.
     det_late: bool,
+    /// Its pixels (RGBA), when it is rendered.
+    pixels: Option<Vec<u8>>,
 }
 
 /// A stream's frames through `run` (see [`homview::run::overlap::drive`]: the camera stage of
-/// the next frame runs while this one is associated), each frame's rows written as soon as
-/// they are decided; `first` is the frame already read. Stops at the end of the stream, on a
-/// signal, or on the first error (reading, tracking, writing).
-#[allow(clippy::too_many_arguments)]
+/// the next frame runs while this one is associated), each frame's rows written to `out` as
+/// soon as they are decided; `first` is the frame already read. Stops at the end of the
+/// stream, on a signal, or on the first error (reading, tracking, writing).
 fn drive_stream(
     run: &mut Run<'_>,
     opts: &TrackOptions,
-    a: &LiveArgs,
     first: homview::io::live::LiveFrame,
     source: &LiveSource,
-    sink: &mut Sink,
+    out: &mut StreamOut,
     det: &DetSource,
-    steps: &mut VecDeque<(u32, f64)>,
     report: &mut StreamReport,
 ) -> anyhow::Result<()> {
+    let rendering = out.render.is_some();
     let mut first = Some(first);
     let mut previous: Option<u32> = None;
     let mut next = || {
@@ -611,6 +529,7 @@ fn drive_stream(
                 time: lf.time,
                 arrived: lf.arrived,
                 det_late,
+                pixels: rendering.then_some(lf.frame.rgba),
             },
         }))
     };
@@ -619,17 +538,9 @@ fn drive_stream(
     let mut done = |run: &mut Run<'_>, f: Arrival, associated: homview::Result<()>| {
         associated.map_err(|e| homview::Error::Input(format!("frame {}: {e}", f.number)))?;
         report.det_late += u64::from(f.det_late);
-        steps.push_back((f.number, f.time));
-        while steps.len() > opts.latency + 1 {
-            steps.pop_front();
-        }
-        let (number, time) = steps[steps.len().saturating_sub(opts.latency + 1)];
-        let rows = renumber(run.outputs().last(), number);
-        if opts.latency == 0 || steps.len() > opts.latency {
-            if let Err(e) = sink.write_frame(&frame_text(a.format, number, time, &rows)) {
-                written = Err(anyhow!("writing results: {e}"));
-                return Ok(false);
-            }
+        if let Err(e) = out.tracked(f.number, f.time, f.pixels, run.outputs().last()) {
+            written = Err(e);
+            return Ok(false);
         }
         report.tracked += 1;
         let waited = f.arrived.elapsed();
@@ -649,19 +560,8 @@ fn drive_stream(
         }
         Ok(SIGNAL.load(Ordering::SeqCst) == 0)
     };
-    drive(run, &mut next, &mut done)?;
-    written
-}
-
-/// `rows` (numbered by tracker step) as rows of frame `number`, sorted by id, as the results of a file are.
-fn renumber(rows: &[TrackRow], number: u32) -> Vec<TrackRow> {
-    let mut out: Vec<TrackRow> = rows
-        .iter()
-        .map(|r| TrackRow {
-            frame: number,
-            ..*r
-        })
-        .collect();
-    out.sort_by_key(|r| r.id);
-    out
+    let driven = drive(run, &mut next, &mut done);
+    written?;
+    driven?;
+    Ok(())
 }

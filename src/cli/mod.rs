@@ -9,6 +9,8 @@ pub mod fhe;
 pub mod homography;
 pub mod info;
 pub mod live;
+pub mod live_out;
+pub mod live_render;
 pub mod render;
 pub mod shard;
 pub mod synth;

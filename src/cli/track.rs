@@ -156,8 +156,6 @@ fn run_live(
     let given = [
         a.embeddings.is_some(),
         a.visdrone,
-        a.render.is_some(),
-        a.class_names.is_some(),
         a.shard.is_some(),
         a.skip_existing,
     ];
@@ -182,6 +180,13 @@ fn run_live(
         max_lag: a.max_lag,
         force: a.force,
         profile: a.profile.clone(),
+        render: a.render.clone(),
+        class_names: a
+            .class_names
+            .as_deref()
+            .map(ClassNames::parse)
+            .transpose()?
+            .unwrap_or(ClassNames::Numbers),
     };
     super::live::run(&compute, &opts, &live)
 }
