@@ -33,6 +33,9 @@ class VideoSource:
     @property
     def dropped(self) -> int:
         """Frames dropped because more than ``max_lag`` were waiting."""
+    @property
+    def frame_rate(self) -> Optional[float]:
+        """The stream's frame rate as its decoder reports it (None until the first frame)."""
     def close(self) -> None: ...
     def __enter__(self) -> "VideoSource": ...
     def __exit__(self, *args: Any) -> None: ...

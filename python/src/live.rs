@@ -140,6 +140,12 @@ impl VideoSource {
         })
     }
 
+    /// The stream's frame rate as its decoder reports it (None until the first frame came).
+    #[getter]
+    fn frame_rate(&self) -> Option<f64> {
+        self.source.as_ref().and_then(LiveSource::frame_rate)
+    }
+
     /// Stops reading (ffmpeg is stopped; iteration ends).
     fn close(&mut self) {
         self.source = None;

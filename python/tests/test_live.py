@@ -101,3 +101,18 @@ def test_one_engine_serves_trackers_on_two_threads_with_their_own_results():
         assert len(a) == len(b) == 30 and sum(len(x) for x in a) > 100
         for x, y in zip(a, b):
             assert np.array_equal(x, y)
+
+
+def test_the_live_detector_example_tracks_a_stream_as_the_command_line_does_online():
+    import sys
+    root = Path(tempfile.mkdtemp(prefix="homview-py-livedet-"))
+    seq, mp4 = clip(root, 43, 40)
+    det = seq / "det" / "det.txt"
+    example = Path(__file__).resolve().parents[1] / "examples" / "live_detector.py"
+    r = subprocess.run([sys.executable, str(example), str(mp4), str(det), "cpu"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    got = [tuple(int(v) for v in l.split(",")[:2]) for l in r.stdout.splitlines()]
+    cli("track", mp4, "--det", det, "--online", "--out-dir", root / "cli")
+    want = [tuple(int(v) for v in l.split(",")[:2]) for l in (root / "cli" / "pan43.txt").read_text().splitlines()]
+    # The same tracks in the same frames (the CLI sorts each frame's rows by id).
+    assert len(got) > 100 and sorted(got) == sorted(want)
