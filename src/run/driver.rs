@@ -128,7 +128,7 @@ impl<'a> Run<'a> {
     }
 
     /// Takes the camera stage out to run on its own thread (see
-    /// [`super::overlap::overlap_camera_and_association`] and [`Pipeline::take_camera`]).
+    /// [`super::overlap::drive`] and [`Pipeline::take_camera`]).
     pub fn take_camera(&mut self) -> Option<FheEngine<'a>> {
         self.pipeline.take_camera()
     }
