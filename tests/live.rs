@@ -397,12 +397,7 @@ fn a_live_run_filters_classes_as_the_file_path_does_and_refuses_what_it_cannot_d
     let got = std::fs::read_to_string(out.join("stream1.txt")).unwrap();
     assert_eq!(got, expected, "{err}");
     // Flags a live run cannot honour are errors that name them (before any connection).
-    for extra in [
-        vec!["--visdrone"],
-        vec!["--embeddings", "e.txt"],
-        vec!["--det-format", "yolo"],
-        vec!["--shard", "1/2"],
-    ] {
+    for extra in [vec!["--visdrone"], vec!["--shard", "1/2"]] {
         let o = Command::new(env!("CARGO_BIN_EXE_homview"))
             .args([
                 "--backend",
@@ -682,5 +677,88 @@ fn a_live_run_renders_its_video_as_it_goes_and_finishes_it_at_the_end() {
         // And the stream was tracked (the drawing itself is the renderer tests' business).
         let rows = std::fs::read_to_string(out.join("stream1.txt")).unwrap();
         assert!(rows.lines().count() > 40, "latency {latency}");
+    }
+}
+
+/// The detections of a MOTChallenge det.txt as a folder of YOLO labels for a 320x180 clip
+/// (`000001.txt`: `class cx cy w h conf`, normalised to the image).
+fn yolo_labels(det: &Path, dir: &Path, frames: u32) {
+    std::fs::create_dir_all(dir).unwrap();
+    let mut by_frame: Vec<String> = vec![String::new(); frames as usize + 1];
+    for l in std::fs::read_to_string(det).unwrap().lines() {
+        let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+        let (x, y, w, h) = (v[2].max(0.0), v[3].max(0.0), v[4], v[5]);
+        let (w, h) = ((x + w).min(320.0) - x, (y + h).min(180.0) - y);
+        by_frame[v[0] as usize] += &format!(
+            "{} {} {} {} {} {}\n",
+            v[7] as i64,
+            (x + w / 2.0) / 320.0,
+            (y + h / 2.0) / 180.0,
+            w / 320.0,
+            h / 180.0,
+            v[6]
+        );
+    }
+    for f in 1..=frames as usize {
+        std::fs::write(dir.join(format!("{f:06}.txt")), &by_frame[f]).unwrap();
+    }
+}
+
+/// Embeddings for every detection of det.txt: `frame,left,top,width,height,v1..v8`, vectors
+/// made from the box (any vectors do: both paths read the same file).
+fn embeddings_file(det: &Path, out: &Path) {
+    let mut text = String::new();
+    for l in std::fs::read_to_string(det).unwrap().lines() {
+        let v: Vec<&str> = l.split(',').collect();
+        let (x, y): (f64, f64) = (v[2].parse().unwrap(), v[3].parse().unwrap());
+        let vec: Vec<String> = (0..8)
+            .map(|k| format!("{:.4}", ((x * 0.05 + y * 0.03) * (k + 1) as f64).sin()))
+            .collect();
+        text += &format!(
+            "{},{},{},{},{},{}\n",
+            v[0],
+            v[2],
+            v[3],
+            v[4],
+            v[5],
+            vec.join(",")
+        );
+    }
+    std::fs::write(out, text).unwrap();
+}
+
+#[test]
+fn a_live_run_reads_every_detection_format_and_takes_embeddings_as_the_file_path_does() {
+    let root = common::tmpdir("live", "formats");
+    let (mp4, det) = clip(&root, 49, 45);
+    let yolo = root.join("yolo");
+    yolo_labels(&det, &yolo, 45);
+    let emb = root.join("emb.txt");
+    embeddings_file(&det, &emb);
+    let cases: [(&str, Vec<&str>); 2] = [
+        ("yolo", vec!["--det-format", "yolo"]),
+        ("embeddings", vec!["--embeddings", emb.to_str().unwrap()]),
+    ];
+    for (what, extra) in cases {
+        let det_arg = if what == "yolo" { &yolo } else { &det };
+        let expected = file_results_with(&root, &mp4, det_arg, &extra);
+        let out = root.join(format!("out-{what}"));
+        let port = free_port();
+        let hv = listen(&[port], det_arg, &out, &extra);
+        let mut sender = send(&mp4, port);
+        assert!(sender.wait().unwrap().success());
+        let (code, err) = wait_output(hv);
+        assert_eq!(code, 0, "{what}: {err}");
+        let got = std::fs::read_to_string(out.join("stream1.txt")).unwrap();
+        assert_eq!(got, expected, "{what}: {err}");
+        assert!(got.lines().count() > 100, "{what}");
+        if what == "embeddings" {
+            // The vectors were used: without them the result differs.
+            assert_ne!(
+                got,
+                file_results(&root, &mp4, &det),
+                "embeddings changed nothing"
+            );
+        }
     }
 }

@@ -423,7 +423,7 @@ fn track_sequence(
             // Each sequence's frame rate is applied by the job, as on the command line.
             let opts = TrackOptions::from_config(&cfg, None);
             // The command line's rule: det= or the sequence's own det/det.txt (MOTChallenge).
-            let detections = homview::run::job::locate_detections(
+            let detections = homview::run::input::locate_detections(
                 &seq,
                 det.as_deref(),
                 homview::io::detections::DetFormat::Auto,

@@ -18,7 +18,7 @@ use homview::gpu::Compute;
 use homview::io::det_stream::DetSource;
 use homview::io::live::{LiveOptions, LiveSource};
 use homview::run::overlap::{drive, CameraFrame};
-use homview::run::Run;
+use homview::run::{input, Run};
 
 pub use super::live_out::OutFormat;
 use super::live_out::{Sink, StreamOut};
@@ -38,6 +38,10 @@ pub struct LiveArgs {
     pub det_wait_ms: u64,
     /// Keep only detections of these classes (`--classes`).
     pub classes: Option<Vec<i32>>,
+    /// How detection files are read (`--det-format`).
+    pub det_format: homview::io::detections::DetFormat,
+    /// External embeddings: a file (one stream) or a folder of `stream<k>.txt`.
+    pub embeddings: Option<PathBuf>,
     /// How rows are written.
     pub format: OutFormat,
     /// Seconds to keep reopening a dropped source.
@@ -138,11 +142,7 @@ struct StreamReport {
 }
 
 /// The file path's flags a live run cannot honour, in the order `given` lists them, with why.
-const FILE_ONLY: [(&str, &str); 4] = [
-    (
-        "--embeddings",
-        "embeddings files are indexed by the frames of a file",
-    ),
+const FILE_ONLY: [(&str, &str); 3] = [
     ("--visdrone", "VisDrone results are written for files"),
     ("--shard", "a shard splits a dataset of files"),
     (
@@ -151,13 +151,8 @@ const FILE_ONLY: [(&str, &str); 4] = [
     ),
 ];
 
-/// An error naming the first flag of [`FILE_ONLY`] that was `given`, or a detection format a
-/// live run cannot read (the other formats need the image size before the stream starts).
-pub fn refuse_file_only(
-    given: [bool; FILE_ONLY.len()],
-    det_format: homview::io::detections::DetFormat,
-) -> anyhow::Result<()> {
-    use homview::io::detections::DetFormat;
+/// An error naming the first flag of [`FILE_ONLY`] that was `given`.
+pub fn refuse_file_only(given: [bool; FILE_ONLY.len()]) -> anyhow::Result<()> {
     if let Some((flag, why)) = FILE_ONLY
         .iter()
         .zip(given)
@@ -165,14 +160,6 @@ pub fn refuse_file_only(
         .map(|(f, _)| f)
     {
         bail!("{flag} is not available for live sources: {why}");
-    }
-    if !matches!(det_format, DetFormat::Auto | DetFormat::Mot) {
-        bail!(
-            "--det-format {}: live sources read MOTChallenge detections (frame,id,left,top,\
-             width,height,score,class,...) or a detection stream only: the other formats need \
-             the image size before the stream starts",
-            det_format.name()
-        );
     }
     Ok(())
 }
@@ -205,33 +192,40 @@ pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Resu
             let stream = homview::io::det_stream::DetStream::open(d).map_err(|e| anyhow!(e))?;
             let wait = Duration::from_millis(a.det_wait_ms);
             let classes = a.classes.clone();
-            dets.push(DetSource::Stream {
+            dets.push(StreamDets::Ready(DetSource::Stream {
                 stream,
                 wait,
                 classes,
-            });
+            }));
             continue;
         }
-        let file = match &a.det {
-            None => bail!("a live source has no det/det.txt: give its detections with --det"),
-            Some(d) if d.is_dir() => d.join(format!("{name}.txt")),
-            Some(f) if a.inputs.len() == 1 => f.clone(),
-            Some(f) => bail!(
-                "--det {}: with {} streams, give a folder with stream1.txt ... stream{}.txt",
-                f.display(),
-                a.inputs.len(),
-                a.inputs.len()
-            ),
+        // The file path's input rule: located, read in any format, classes kept, notes said.
+        let Some(det) = &a.det else {
+            bail!("a live source has no det/det.txt: give its detections with --det")
         };
-        let mut rows = homview::io::read_detections(&file, None)?;
-        // What the reader dropped or corrected is said, as on the file path.
-        for note in rows.report(&file) {
-            eprintln!("homview: {note}");
+        let (file, format) = input::locate_named(&name, det, a.det_format, a.inputs.len() == 1)
+            .map_err(|e| anyhow!(e))?;
+        if input::needs_frame_size(&file, format)? {
+            // YOLO's coordinates are fractions of the image: read at the first frame.
+            dets.push(StreamDets::AtFirstFrame(file, format));
+        } else {
+            let space = homview::io::detections::FrameSpace {
+                frames: u32::MAX,
+                width: 0,
+                height: 0,
+            };
+            dets.push(StreamDets::Ready(read_file_dets(&file, format, space, a)?));
         }
-        if let Some(keep) = &a.classes {
-            rows.rows.retain(|d| keep.contains(&d.class));
-        }
-        dets.push(DetSource::File(rows.rows));
+    }
+    let mut embeddings = Vec::new();
+    for k in 0..a.inputs.len() {
+        embeddings.push(match &a.embeddings {
+            Some(spec) => Some(std::sync::Arc::new(input::read_embeddings(
+                spec,
+                &format!("stream{}", k + 1),
+            )?)),
+            None => None,
+        });
     }
     if let Some(dir) = &a.render {
         for k in 0..a.inputs.len() {
@@ -268,10 +262,13 @@ pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Resu
     let running = AtomicUsize::new(sources.len());
     let reports = Mutex::new(Vec::new());
     std::thread::scope(|s| {
-        for (k, ((source, sink), det)) in sources.iter().zip(sinks).zip(&dets).enumerate() {
+        let per_stream = sinks.into_iter().zip(&dets).zip(embeddings);
+        for (k, (source, ((sink, det), emb))) in sources.iter().zip(per_stream).enumerate() {
             let (running, reports) = (&running, &reports);
             s.spawn(move || {
-                let r = track_stream(compute, opts, a, k, source, sink, det);
+                let mut opts = opts.clone();
+                opts.embeddings = emb;
+                let r = track_stream(compute, &opts, a, k, source, sink, det);
                 reports.lock().unwrap_or_else(|p| p.into_inner()).push(r);
                 running.fetch_sub(1, Ordering::SeqCst);
             });
@@ -388,6 +385,33 @@ fn det_note(r: &StreamReport) -> String {
     s
 }
 
+/// A stream's detections: ready (read from a file, or streamed in), or a file to read once the
+/// first frame gives the image size.
+enum StreamDets {
+    Ready(DetSource),
+    AtFirstFrame(PathBuf, homview::io::detections::DetFormat),
+}
+
+/// No detections (a stream whose file could not be read ends before its first frame).
+static EMPTY: DetSource = DetSource::File(Vec::new());
+
+/// A stream's detections file read by the file path's rule (any format, `--classes`), sorted
+/// by frame, with what was chosen and what the reader dropped said on stderr.
+fn read_file_dets(
+    file: &Path,
+    format: homview::io::detections::DetFormat,
+    space: homview::io::detections::FrameSpace,
+    a: &LiveArgs,
+) -> anyhow::Result<DetSource> {
+    let read = input::read_detections(file, format, space, a.classes.as_deref())?;
+    for note in read.chosen.iter().chain(&read.notes) {
+        eprintln!("homview: {note}");
+    }
+    let mut rows = read.rows;
+    rows.sort_by_key(|d| d.frame);
+    Ok(DetSource::File(rows))
+}
+
 /// One stream, from its first frame until it ends or is stopped.
 fn track_stream(
     compute: &Compute,
@@ -396,7 +420,7 @@ fn track_stream(
     k: usize,
     source: &LiveSource,
     sink: Sink,
-    det: &DetSource,
+    det: &StreamDets,
 ) -> StreamReport {
     let started = Instant::now();
     let mut report = StreamReport {
@@ -441,6 +465,26 @@ fn track_stream(
         let opts = &opts;
         let mut run = Run::online(compute, opts, w, h);
         let mut failed = Ok(());
+        // Detections that needed the frame size are read now.
+        let read_now;
+        let det = match det {
+            StreamDets::Ready(d) => d,
+            StreamDets::AtFirstFrame(file, format) => {
+                let space = homview::io::detections::FrameSpace {
+                    frames: u32::MAX,
+                    width: first.frame.width,
+                    height: first.frame.height,
+                };
+                read_now = read_file_dets(file, *format, space, a);
+                match &read_now {
+                    Ok(d) => d,
+                    Err(e) => {
+                        failed = Err(anyhow!("{e:#}"));
+                        &EMPTY
+                    }
+                }
+            }
+        };
         if let Some(dir) = &a.render {
             let size = (first.frame.width, first.frame.height);
             let fps = source.frame_rate().unwrap_or(30.0);
@@ -469,7 +513,7 @@ fn track_stream(
     report.dropped = c.dropped.load(Ordering::Relaxed);
     report.reconnects = c.reconnects.load(Ordering::Relaxed);
     report.seconds = started.elapsed().as_secs_f64();
-    if let DetSource::Stream { stream, .. } = det {
+    if let StreamDets::Ready(DetSource::Stream { stream, .. }) = det {
         report.det_bad = stream.bad_lines();
     }
     report.error = error;

@@ -153,13 +153,8 @@ fn run_live(
         );
     }
     // What a live run cannot do is refused by name, never ignored.
-    let given = [
-        a.embeddings.is_some(),
-        a.visdrone,
-        a.shard.is_some(),
-        a.skip_existing,
-    ];
-    super::live::refuse_file_only(given, a.det_format)?;
+    let given = [a.visdrone, a.shard.is_some(), a.skip_existing];
+    super::live::refuse_file_only(given)?;
     if !a.online {
         eprintln!("homview: live sources have no end: tracking online, as with --online");
     }
@@ -175,6 +170,8 @@ fn run_live(
         det: a.det.clone(),
         det_wait_ms: a.det_wait,
         classes: a.classes.clone(),
+        det_format: a.det_format,
+        embeddings: a.embeddings.clone(),
         format: a.out_format,
         reconnect: a.reconnect,
         max_lag: a.max_lag,
@@ -246,7 +243,7 @@ fn same_path(a: &Path, b: &Path) -> bool {
 
 /// Where the detections of `seq` are and in which format (the library's one rule).
 fn detections_of(a: &Args, seq: &Sequence, single: bool) -> Result<(PathBuf, DetFormat), String> {
-    homview::run::job::locate_detections(seq, a.det.as_deref(), a.det_format, single)
+    homview::run::input::locate_detections(seq, a.det.as_deref(), a.det_format, single)
 }
 
 /// Checks everything that can be checked before any tracking: the output folders writable and
@@ -380,14 +377,9 @@ fn track_one(
     let seq = &job.seq;
     let mut opts = opts.clone();
     if let Some(e) = &a.embeddings {
-        let file = if e.is_dir() {
-            e.join(format!("{}.txt", seq.name))
-        } else {
-            e.clone()
-        };
-        opts.embeddings = Some(std::sync::Arc::new(
-            homview::appearance::embeddings::Embeddings::read(&file)?,
-        ));
+        opts.embeddings = Some(std::sync::Arc::new(homview::run::input::read_embeddings(
+            e, &seq.name,
+        )?));
     }
     let bar = if show_progress {
         super::progress_bar(seq.len(), format!("{label} track {}", seq.name))

@@ -6,6 +6,7 @@
 
 pub mod driver;
 pub mod gaps;
+pub mod input;
 pub mod job;
 pub mod latency;
 pub mod link;
