@@ -17,7 +17,8 @@ use homview::features::pyramid::pack_rgba;
 use homview::gpu::Compute;
 use homview::io::det_stream::DetSource;
 use homview::io::live::{LiveOptions, LiveSource};
-use homview::run::overlap::{drive, CameraFrame};
+use homview::run::overlap::{drive, CameraFrame, StageWaits};
+use homview::run::profile::{LatencyHistogram, LiveProfile, LiveStreamProfile, StageMs};
 use homview::run::{input, Run};
 
 pub use super::live_out::OutFormat;
@@ -77,50 +78,6 @@ fn catch_signals() {
     }
 }
 
-/// Latencies in 1 ms bins up to 60 s (memory flat however long the stream).
-struct LatencyHistogram {
-    bins: Vec<u64>,
-    count: u64,
-    max_ms: f64,
-    /// The five slowest frames: (ms, frame number), slowest first.
-    slowest: Vec<(f64, u32)>,
-}
-
-impl LatencyHistogram {
-    fn new() -> Self {
-        Self {
-            bins: vec![0; 60_001],
-            count: 0,
-            max_ms: 0.0,
-            slowest: Vec::new(),
-        }
-    }
-    fn add(&mut self, d: Duration, frame: u32) {
-        let ms = d.as_secs_f64() * 1e3;
-        if self.slowest.len() < 5 || ms > self.slowest[4].0 {
-            self.slowest.push((ms, frame));
-            self.slowest.sort_by(|a, b| b.0.total_cmp(&a.0));
-            self.slowest.truncate(5);
-        }
-        let last = self.bins.len() - 1;
-        self.bins[(ms as usize).min(last)] += 1;
-        self.count += 1;
-        self.max_ms = self.max_ms.max(ms);
-    }
-    /// The `q` quantile, ms (the upper edge of its bin, at most the largest seen).
-    fn quantile(&self, q: f64) -> f64 {
-        let want = ((self.count as f64) * q).ceil().max(1.0) as u64;
-        let mut seen = 0;
-        for (ms, &n) in self.bins.iter().enumerate() {
-            seen += n;
-            if seen >= want {
-                return ((ms + 1) as f64).min(self.max_ms);
-            }
-        }
-        0.0
-    }
-}
-
 /// What one stream did, for the summary line and the profile.
 struct StreamReport {
     name: String,
@@ -138,6 +95,8 @@ struct StreamReport {
     det_late: u64,
     /// Streamed detection lines that were not valid records, with the first one's problem.
     det_bad: (u64, Option<String>),
+    /// Milliseconds per tracked frame per stage.
+    stages: StageMs,
     error: Option<String>,
 }
 
@@ -315,9 +274,9 @@ pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Resu
             r.seconds,
             r.latency.quantile(0.5),
             r.latency.quantile(0.99),
-            r.latency.max_ms,
+            r.latency.max_ms(),
             r.steady.quantile(0.99),
-            r.steady.max_ms,
+            r.steady.max_ms(),
             det_note(r),
             r.error
                 .as_ref()
@@ -327,40 +286,27 @@ pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Resu
         failed |= r.error.is_some();
     }
     if let Some(p) = &a.profile {
-        let streams: serde_json::Map<String, serde_json::Value> = reports
+        let live = reports
             .iter()
             .map(|r| {
-                (
-                    r.name.clone(),
-                    serde_json::json!({
-                        "input": r.input,
-                        "frames_arrived": r.arrived,
-                        "frames_tracked": r.tracked,
-                        "frames_dropped": r.dropped,
-                        "reconnects": r.reconnects,
-                        "det_late": r.det_late,
-                        "det_bad_lines": r.det_bad.0,
-                        "seconds": r.seconds,
-                        "latency_ms": {
-                            "p50": r.latency.quantile(0.5),
-                            "p99": r.latency.quantile(0.99),
-                            "max": r.latency.max_ms,
-                            "slowest_frames": r.latency.slowest.iter()
-                                .map(|&(ms, frame)| serde_json::json!({"frame": frame, "ms": ms}))
-                                .collect::<Vec<_>>(),
-                        },
-                        "latency_after_2s_ms": {
-                            "p50": r.steady.quantile(0.5),
-                            "p99": r.steady.quantile(0.99),
-                            "max": r.steady.max_ms,
-                        },
-                        "error": r.error,
-                    }),
-                )
+                let stream = LiveStreamProfile {
+                    input: r.input.clone(),
+                    frames_arrived: r.arrived,
+                    frames_tracked: r.tracked,
+                    frames_dropped: r.dropped,
+                    reconnects: r.reconnects,
+                    det_late: r.det_late,
+                    det_bad_lines: r.det_bad.0,
+                    seconds: r.seconds,
+                    ms_per_frame: r.stages.clone(),
+                    latency_ms: r.latency.figures(true),
+                    latency_after_2s_ms: r.steady.figures(false),
+                    error: r.error.clone(),
+                };
+                (r.name.clone(), stream)
             })
             .collect();
-        let v = serde_json::json!({ "live": streams });
-        homview::io::write_atomic(p, format!("{v:#}\n").as_bytes())?;
+        homview::io::write_atomic(p, LiveProfile { live }.to_json().as_bytes())?;
         eprintln!("homview: profile -> {}", p.display());
     }
     Ok(match SIGNAL.load(Ordering::SeqCst) {
@@ -431,10 +377,11 @@ fn track_stream(
         dropped: 0,
         reconnects: 0,
         seconds: 0.0,
-        latency: LatencyHistogram::new(),
-        steady: LatencyHistogram::new(),
+        latency: LatencyHistogram::default(),
+        steady: LatencyHistogram::default(),
         det_late: 0,
         det_bad: (0, None),
+        stages: StageMs::default(),
         error: None,
     };
     let mut error = None;
@@ -495,7 +442,18 @@ fn track_stream(
             }
         }
         if failed.is_ok() {
-            failed = drive_stream(&mut run, opts, first, source, &mut out, det, &mut report);
+            // (The camera stage leaves the pipeline for its own thread during the run.)
+            let overlapped = run.pipeline().has_camera();
+            failed = drive_stream(&mut run, opts, first, source, &mut out, det, &mut report).map(
+                |waits| {
+                    let stage_waits = overlapped
+                        .then_some((waits.association_for_camera, waits.camera_for_association));
+                    let summary = run.outputs().summary();
+                    report.stages = StageMs::from_sums(summary, report.tracked, stage_waits);
+                    report.stages.decode_wait =
+                        waits.camera_for_input / report.tracked.max(1) as f64;
+                },
+            );
         }
         error = failed.err().map(|e| format!("{e:#}"));
         // The frames still held back by a latency, decided with what is known.
@@ -543,7 +501,7 @@ fn drive_stream(
     out: &mut StreamOut,
     det: &DetSource,
     report: &mut StreamReport,
-) -> anyhow::Result<()> {
+) -> anyhow::Result<StageWaits> {
     let rendering = out.render.is_some();
     let mut first = Some(first);
     let mut previous: Option<u32> = None;
@@ -588,9 +546,10 @@ fn drive_stream(
         }
         report.tracked += 1;
         let waited = f.arrived.elapsed();
-        report.latency.add(waited, f.number);
+        let waited_ms = waited.as_secs_f64() * 1e3;
+        report.latency.add(waited_ms, f.number);
         if f.time >= 2.0 {
-            report.steady.add(waited, f.number);
+            report.steady.add(waited_ms, f.number);
         }
         let dropped = source.counters().dropped.load(Ordering::Relaxed);
         if dropped > last_drop_note.1 && last_drop_note.0.elapsed() >= Duration::from_secs(1) {
@@ -606,6 +565,5 @@ fn drive_stream(
     };
     let driven = drive(run, &mut next, &mut done);
     written?;
-    driven?;
-    Ok(())
+    Ok(driven?)
 }

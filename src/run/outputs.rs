@@ -139,6 +139,11 @@ impl Outputs {
         }
     }
 
+    /// The accounts so far: stage times summed over the frames taken, fallbacks, footprint.
+    pub fn summary(&self) -> &TrackSummary {
+        &self.summary
+    }
+
     /// The rows the last frame gave out (a live tracker's; empty while a window fills).
     pub fn last(&self) -> &[TrackRow] {
         &self.rows

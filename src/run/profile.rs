@@ -158,3 +158,158 @@ impl Profile {
         serde_json::to_string_pretty(self).unwrap_or_else(|_| "{}".into()) + "\n"
     }
 }
+
+/// The latencies of a live stream (a frame's arrival to its rows written) in 1 ms bins up to
+/// 60 s, so memory stays flat however long the stream, with the five slowest frames.
+#[derive(Clone, Debug)]
+pub struct LatencyHistogram {
+    bins: Vec<u64>,
+    count: u64,
+    max_ms: f64,
+    /// The five slowest frames: (ms, frame number), slowest first.
+    slowest: Vec<(f64, u32)>,
+}
+
+impl Default for LatencyHistogram {
+    fn default() -> Self {
+        Self {
+            bins: vec![0; 60_001],
+            count: 0,
+            max_ms: 0.0,
+            slowest: Vec::new(),
+        }
+    }
+}
+
+impl LatencyHistogram {
+    /// Adds frame `frame`'s latency, milliseconds.
+    pub fn add(&mut self, ms: f64, frame: u32) {
+        if self.slowest.len() < 5 || ms > self.slowest[4].0 {
+            self.slowest.push((ms, frame));
+            self.slowest.sort_by(|a, b| b.0.total_cmp(&a.0));
+            self.slowest.truncate(5);
+        }
+        let last = self.bins.len() - 1;
+        self.bins[(ms as usize).min(last)] += 1;
+        self.count += 1;
+        self.max_ms = self.max_ms.max(ms);
+    }
+
+    /// The `q` quantile, ms (the upper edge of its bin, at most the largest seen; 0 when
+    /// empty).
+    pub fn quantile(&self, q: f64) -> f64 {
+        let want = ((self.count as f64) * q).ceil().max(1.0) as u64;
+        let mut seen = 0;
+        for (ms, &n) in self.bins.iter().enumerate() {
+            seen += n;
+            if seen >= want {
+                return ((ms + 1) as f64).min(self.max_ms);
+            }
+        }
+        0.0
+    }
+
+    /// The largest latency seen, ms.
+    pub fn max_ms(&self) -> f64 {
+        self.max_ms
+    }
+
+    /// The figures for the profile: p50, p99, max, and the slowest frames when asked.
+    pub fn figures(&self, with_slowest: bool) -> LatencyMs {
+        LatencyMs {
+            p50: self.quantile(0.5),
+            p99: self.quantile(0.99),
+            max: self.max_ms,
+            slowest_frames: with_slowest.then(|| {
+                self.slowest
+                    .iter()
+                    .map(|&(ms, frame)| SlowFrame { frame, ms })
+                    .collect()
+            }),
+        }
+    }
+}
+
+/// A live stream's latency figures, milliseconds.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct LatencyMs {
+    /// The median.
+    pub p50: f64,
+    /// The 99th percentile.
+    pub p99: f64,
+    /// The largest.
+    pub max: f64,
+    /// The five slowest frames, slowest first.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub slowest_frames: Option<Vec<SlowFrame>>,
+}
+
+/// One slow frame.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SlowFrame {
+    /// Its number (from 1 in arrival order).
+    pub frame: u32,
+    /// Its latency, ms.
+    pub ms: f64,
+}
+
+/// One live stream, as `--profile` writes it.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct LiveStreamProfile {
+    /// The source as given.
+    pub input: String,
+    /// Frames that arrived.
+    pub frames_arrived: u64,
+    /// Frames tracked.
+    pub frames_tracked: u64,
+    /// Frames dropped (`--max-lag`).
+    pub frames_dropped: u64,
+    /// Times the source was reopened.
+    pub reconnects: u64,
+    /// Frames whose streamed detections did not come within `--det-wait`.
+    pub det_late: u64,
+    /// Streamed detection lines that were not valid records.
+    pub det_bad_lines: u64,
+    /// Wall-clock seconds of the stream.
+    pub seconds: f64,
+    /// Milliseconds per tracked frame per stage, as for a file.
+    pub ms_per_frame: StageMs,
+    /// Arrival to rows written, every frame.
+    pub latency_ms: LatencyMs,
+    /// The same over the frames that arrived 2 s or more after the first (past a source's
+    /// start-up burst).
+    pub latency_after_2s_ms: LatencyMs,
+    /// Why the stream ended early, if it did.
+    pub error: Option<String>,
+}
+
+impl StageMs {
+    /// A run's stage times per frame: `s` with its times still summed over `frames` frames
+    /// (a live run's accounts), and the stages' waits for each other (summed too).
+    pub fn from_sums(s: &TrackSummary, frames: u64, waits: Option<(f64, f64)>) -> Self {
+        let f = frames.max(1) as f64;
+        Self {
+            decode_wait: s.ms_decode / f,
+            homography: s.ms_homography / f,
+            appearance: s.ms_appearance / f,
+            hmf: s.ms_hmf / f,
+            assign: s.ms_assign / f,
+            association_waited_for_camera: waits.map(|w| w.0 / f),
+            camera_waited_for_association: waits.map(|w| w.1 / f),
+        }
+    }
+}
+
+/// The file `--profile` writes for live sources.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct LiveProfile {
+    /// Each stream, by name (`stream1`, ...).
+    pub live: BTreeMap<String, LiveStreamProfile>,
+}
+
+impl LiveProfile {
+    /// Pretty JSON.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_else(|_| "{}".into()) + "\n"
+    }
+}
