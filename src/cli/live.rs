@@ -133,28 +133,30 @@ pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Resu
         std::fs::create_dir_all(&a.out_dir)
             .with_context(|| format!("--out-dir {}: cannot create it", a.out_dir.display()))?;
     }
+    // One detection stream carries the lines of every video stream ("stream": k).
+    let det_stream = match a
+        .det
+        .as_deref()
+        .filter(|d| homview::io::det_stream::is_stream(d))
+    {
+        Some(d) if d == Path::new("-") && a.inputs.iter().any(|i| i == "-") => bail!(
+            "--det -: the video comes from standard input: stream the detections over \
+             tcp://, udp:// or a FIFO"
+        ),
+        Some(d) => Some(std::sync::Arc::new(
+            homview::io::det_stream::DetStream::open(d, a.inputs.len()).map_err(|e| anyhow!(e))?,
+        )),
+        None => None,
+    };
     let mut dets = Vec::new();
     for k in 0..a.inputs.len() {
         let name = format!("stream{}", k + 1);
-        if let Some(d) = a
-            .det
-            .as_deref()
-            .filter(|d| homview::io::det_stream::is_stream(d))
-        {
-            if a.inputs.len() > 1 || (d == Path::new("-") && a.inputs.iter().any(|i| i == "-")) {
-                bail!(
-                    "--det {}: streamed detections feed one live source, and not from the \
-                     standard input the video comes from",
-                    d.display()
-                );
-            }
-            let stream = homview::io::det_stream::DetStream::open(d).map_err(|e| anyhow!(e))?;
-            let wait = Duration::from_millis(a.det_wait_ms);
-            let classes = a.classes.clone();
+        if let Some(stream) = &det_stream {
             dets.push(StreamDets::Ready(DetSource::Stream {
-                stream,
-                wait,
-                classes,
+                stream: std::sync::Arc::clone(stream),
+                index: k + 1,
+                wait: Duration::from_millis(a.det_wait_ms),
+                classes: a.classes.clone(),
             }));
             continue;
         }

@@ -3,7 +3,8 @@
 //! `{"frame": N, "detections": [[x1, y1, x2, y2, score, class], ...]}` (frames 1-based, in the
 //! order the video's frames arrive; a row of 5 numbers has class 0), or `"pts": T` instead of
 //! `"frame"` (the frame's presentation time in seconds from the stream's first frame, paired
-//! with the video frame within half a frame interval) from standard input (`-`),
+//! with the video frame within half a frame interval); with several video streams, `"stream": k`
+//! says whose (from 1; 1 when absent); from standard input (`-`),
 //! a FIFO, `tcp://HOST:PORT` (HomView connects) or `tcp://HOST:PORT?listen` (the detector
 //! connects), or `udp://HOST:PORT` (one or more lines per datagram). A reader thread keeps each
 //! frame's detections until that frame is tracked; [`DetStream::frame`] waits for them a bounded
@@ -17,9 +18,9 @@ use std::time::{Duration, Instant};
 use crate::detection::Detection;
 use crate::geometry::BoxLTWH;
 
-/// What the reader thread has received.
+/// What the reader thread has received for one video stream.
 #[derive(Default)]
-struct Received {
+struct Lines {
     frames: BTreeMap<u32, Vec<Detection>>,
     /// The highest frame number seen: frames below it that have no line have no detections.
     newest: u32,
@@ -28,6 +29,13 @@ struct Received {
     /// The latest presentation time seen (frames well before it that have no line have no
     /// detections).
     newest_pts: Option<f64>,
+}
+
+/// What the reader thread has received.
+#[derive(Default)]
+struct Received {
+    /// Per video stream (`"stream": k` is `streams[k - 1]`).
+    streams: Vec<Lines>,
     /// The stream ended (end of file, connection closed) or failed.
     ended: bool,
     /// Lines that were not a valid detection record: how many, and the first one's problem.
@@ -66,10 +74,27 @@ pub enum FrameKey {
     Pts(f64),
 }
 
-/// One JSON line as detections of a frame: (which frame, detections; their `frame` field is
-/// 0 for a line keyed by time) or what is wrong with it.
-pub fn parse_line(line: &str) -> Result<(FrameKey, Vec<Detection>), String> {
+/// One line of a detection stream.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DetLine {
+    /// The video stream it is for, from 1 (`"stream"`; 1 when absent).
+    pub stream: u32,
+    /// Which frame of it.
+    pub key: FrameKey,
+    /// The detections (their `frame` field is 0 for a line keyed by time).
+    pub detections: Vec<Detection>,
+}
+
+/// One JSON line as detections of a frame, or what is wrong with it.
+pub fn parse_line(line: &str) -> Result<DetLine, String> {
     let v: serde_json::Value = serde_json::from_str(line).map_err(|e| format!("not JSON ({e})"))?;
+    let stream = match v.get("stream") {
+        None => 1,
+        Some(k) => k
+            .as_u64()
+            .filter(|&k| k >= 1 && k <= u32::MAX as u64)
+            .ok_or("\"stream\" is not a stream number from 1")? as u32,
+    };
     let key = match (v.get("frame"), v.get("pts")) {
         (Some(f), _) => FrameKey::Number(
             f.as_u64()
@@ -127,28 +152,39 @@ pub fn parse_line(line: &str) -> Result<(FrameKey, Vec<Detection>), String> {
         }
         out.push(d);
     }
-    Ok((key, out))
+    Ok(DetLine {
+        stream,
+        key,
+        detections: out,
+    })
 }
 
 impl DetStream {
-    /// Opens the stream named `spec` and starts reading it; a `tcp://` connection is retried
-    /// for up to 10 s (the detector may start after HomView).
-    pub fn open(spec: &std::path::Path) -> Result<Self, String> {
+    /// Opens the stream named `spec`, carrying the detections of `streams` video streams
+    /// (lines with `"stream": 1` to `streams`), and starts reading it; a `tcp://` connection
+    /// is retried for up to 10 s (the detector may start after HomView).
+    pub fn open(spec: &std::path::Path, streams: usize) -> Result<Self, String> {
         let name = spec.to_string_lossy().into_owned();
-        let shared = Arc::new((Mutex::new(Received::default()), Condvar::new()));
+        let received = Received {
+            streams: (0..streams.max(1)).map(|_| Lines::default()).collect(),
+            ..Default::default()
+        };
+        let shared = Arc::new((Mutex::new(received), Condvar::new()));
         let input = open_input(&name)?;
         let sink = shared.clone();
         std::thread::spawn(move || read_lines(input, &sink));
         Ok(Self { name, shared })
     }
 
-    /// The detections of frame `n` (presented at `pts` seconds, when known), waiting at most
+    /// The detections of frame `n` of video stream `stream` (from 1; presented at `pts`
+    /// seconds, when known), waiting at most
     /// `wait` for them: `None` when they did not come in time (the frame is then tracked with
     /// none). A line keyed by time is this frame's when it is within `tolerance` seconds of
     /// `pts`. A frame the stream passed without a line has none (`Some` of nothing). Frames
     /// before it are forgotten.
     pub fn frame(
         &self,
+        stream: usize,
         n: u32,
         pts: Option<f64>,
         tolerance: f64,
@@ -156,10 +192,13 @@ impl DetStream {
     ) -> Option<Vec<Detection>> {
         let (lock, cvar) = &*self.shared;
         let deadline = Instant::now() + wait;
-        let mut r = lock.lock().unwrap_or_else(|p| p.into_inner());
+        let mut received = lock.lock().unwrap_or_else(|p| p.into_inner());
+        let k = stream.checked_sub(1)?;
         loop {
+            let ended = received.ended;
+            let r = received.streams.get_mut(k)?;
             if let Some(d) = r.frames.remove(&n) {
-                forget_before(&mut r, n, pts, tolerance);
+                forget_before(r, n, pts, tolerance);
                 return Some(d);
             }
             if let Some(t) = pts {
@@ -170,22 +209,22 @@ impl DetStream {
                 {
                     let (_, mut d) = r.by_pts.remove(k);
                     d.iter_mut().for_each(|d| d.frame = n);
-                    forget_before(&mut r, n, pts, tolerance);
+                    forget_before(r, n, pts, tolerance);
                     return Some(d);
                 }
             }
             let passed_by_time =
                 matches!((pts, r.newest_pts), (Some(t), Some(p)) if p > t + tolerance);
-            if r.newest > n || passed_by_time || r.ended {
-                forget_before(&mut r, n, pts, tolerance);
+            if r.newest > n || passed_by_time || ended {
+                forget_before(r, n, pts, tolerance);
                 return Some(Vec::new());
             }
             let now = Instant::now();
             if now >= deadline {
                 return None;
             }
-            r = cvar
-                .wait_timeout(r, deadline - now)
+            received = cvar
+                .wait_timeout(received, deadline - now)
                 .unwrap_or_else(|p| p.into_inner())
                 .0;
         }
@@ -208,10 +247,13 @@ impl DetStream {
 pub enum DetSource {
     /// Every frame's detections, sorted by frame.
     File(Vec<Detection>),
-    /// A detector's stream, its wait per frame, and the classes kept (all: `None`).
+    /// A detector's stream (shared by the video streams it carries lines for), which of them
+    /// this is, its wait per frame, and the classes kept (all: `None`).
     Stream {
         /// The stream.
-        stream: DetStream,
+        stream: Arc<DetStream>,
+        /// The video stream's number in its lines (`"stream"`, from 1).
+        index: usize,
         /// How long a frame waits for its line.
         wait: Duration,
         /// Keep only detections of these classes.
@@ -237,9 +279,10 @@ impl DetSource {
             }
             DetSource::Stream {
                 stream,
+                index,
                 wait,
                 classes,
-            } => stream.frame(n, pts, tolerance, *wait).map(|mut d| {
+            } => stream.frame(*index, n, pts, tolerance, *wait).map(|mut d| {
                 if let Some(keep) = classes {
                     d.retain(|d| keep.contains(&d.class));
                 }
@@ -251,7 +294,7 @@ impl DetSource {
 
 /// Drops the lines of frames before `n` (presented before `pts`: the tracker has passed them),
 /// without a new map.
-fn forget_before(r: &mut Received, n: u32, pts: Option<f64>, tolerance: f64) {
+fn forget_before(r: &mut Lines, n: u32, pts: Option<f64>, tolerance: f64) {
     while r.frames.first_key_value().is_some_and(|(&k, _)| k < n) {
         r.frames.pop_first();
     }
@@ -339,17 +382,34 @@ fn read_lines(input: Box<dyn BufRead + Send>, shared: &(Mutex<Received>, Condvar
         if line.trim().is_empty() {
             continue;
         }
-        let mut r = lock.lock().unwrap_or_else(|p| p.into_inner());
-        match parse_line(&line) {
-            Ok((FrameKey::Number(frame), dets)) => {
-                r.newest = r.newest.max(frame);
-                r.frames.entry(frame).or_default().extend(dets);
+        let mut received = lock.lock().unwrap_or_else(|p| p.into_inner());
+        let streams = received.streams.len();
+        let parsed = parse_line(&line).and_then(|l| {
+            if l.stream as usize > streams {
+                Err(format!(
+                    "\"stream\": {}, but {streams} video streams are tracked",
+                    l.stream
+                ))
+            } else {
+                Ok(l)
             }
-            Ok((FrameKey::Pts(t), dets)) => {
-                r.newest_pts = Some(r.newest_pts.map_or(t, |p| p.max(t)));
-                match r.by_pts.iter_mut().find(|(p, _)| *p == t) {
-                    Some((_, d)) => d.extend(dets),
-                    None => r.by_pts.push((t, dets)),
+        });
+        let r = &mut *received;
+        match parsed {
+            Ok(l) => {
+                let s = &mut r.streams[l.stream as usize - 1];
+                match l.key {
+                    FrameKey::Number(frame) => {
+                        s.newest = s.newest.max(frame);
+                        s.frames.entry(frame).or_default().extend(l.detections);
+                    }
+                    FrameKey::Pts(t) => {
+                        s.newest_pts = Some(s.newest_pts.map_or(t, |p| p.max(t)));
+                        match s.by_pts.iter_mut().find(|(p, _)| *p == t) {
+                            Some((_, d)) => d.extend(l.detections),
+                            None => s.by_pts.push((t, l.detections)),
+                        }
+                    }
                 }
             }
             Err(e) => {
@@ -384,9 +444,9 @@ mod tests {
              {\"frame\": 3, \"detections\": [[5, 5, 9, 9, 0.8, 1], [0, 0, 4, 4, 0.7, 1]]}\n",
         )
         .unwrap();
-        let s = DetStream::open(&path).unwrap();
+        let s = DetStream::open(&path, 1).unwrap();
         let wait = Duration::from_secs(5);
-        let at = |n| s.frame(n, None, 0.0, wait).map(|d| d.len());
+        let at = |n| s.frame(1, n, None, 0.0, wait).map(|d| d.len());
         assert_eq!(at(1), Some(1));
         // Frame 2 has no line, and frame 3's came: it has none.
         assert_eq!(at(2), Some(0));
@@ -398,21 +458,24 @@ mod tests {
         assert!(first.unwrap().contains("not JSON"));
         let _ = std::fs::remove_file(&path);
         // A listener nobody connects to: the frame's wait runs out.
-        let silent = DetStream::open(std::path::Path::new("tcp://127.0.0.1:0?listen")).unwrap();
+        let silent = DetStream::open(std::path::Path::new("tcp://127.0.0.1:0?listen"), 1).unwrap();
         let t = Instant::now();
         assert!(silent
-            .frame(1, Some(0.0), 0.01, Duration::from_millis(100))
+            .frame(1, 1, Some(0.0), 0.01, Duration::from_millis(100))
             .is_none());
         assert!(t.elapsed() >= Duration::from_millis(100));
     }
 
     #[test]
     fn lines_are_read_and_bad_ones_named() {
-        let (f, d) = parse_line(
+        let l = parse_line(
             r#"{"frame": 3, "detections": [[1, 2, 11, 22, 0.9, 4], [0, 0, 5, 5, 0.5]]}"#,
         )
         .unwrap();
-        assert_eq!(f, FrameKey::Number(3));
+        let d = l.detections;
+        assert_eq!((l.stream, l.key), (1, FrameKey::Number(3)));
+        let two = parse_line(r#"{"stream": 2, "pts": 0.5, "detections": []}"#).unwrap();
+        assert_eq!((two.stream, two.key), (2, FrameKey::Pts(0.5)));
         assert_eq!(d.len(), 2);
         assert_eq!(
             (d[0].bbox.width, d[0].bbox.height, d[0].class),
@@ -425,6 +488,7 @@ mod tests {
             r#"{"frame": 0, "detections": []}"#,
             r#"{"pts": -1, "detections": []}"#,
             r#"{"pts": "soon", "detections": []}"#,
+            r#"{"stream": 0, "frame": 1, "detections": []}"#,
             r#"{"frame": 1, "detections": [[1, 2, 3]]}"#,
             r#"{"frame": 1, "detections": [[5, 2, 3, 4, 0.5, 1]]}"#,
             r#"{"frame": 1, "detections": [[1, 2, 3, 4, 0.5, 1.5]]}"#,
@@ -448,9 +512,9 @@ mod tests {
              {\"pts\": 0.099, \"detections\": [[0, 0, 4, 4, 0.7, 2]]}\n",
         )
         .unwrap();
-        let s = DetStream::open(&path).unwrap();
+        let s = DetStream::open(&path, 1).unwrap();
         let (wait, tol) = (Duration::from_secs(5), 0.5 / 30.0);
-        let at = |n, t: f64| s.frame(n, Some(t), tol, wait).unwrap();
+        let at = |n, t: f64| s.frame(1, n, Some(t), tol, wait).unwrap();
         let first = at(1, 0.0);
         assert_eq!((first.len(), first[0].frame), (1, 1));
         assert_eq!(at(2, 1.0 / 30.0).len(), 2);

@@ -1,4 +1,6 @@
 #![allow(dead_code)]
+pub mod live;
+
 use std::path::{Path, PathBuf};
 
 use homview::gpu::GpuContext;
