@@ -1,7 +1,7 @@
 //! CLEAR MOT metrics (MOTA, MOTP, FP, FN, IDSW, Frag, MT, PT, ML), as TrackEval's `clear.py`.
 
 use super::data::SeqData;
-use crate::assign::maximize;
+use super::sparse::{max_score_matching, Entry};
 
 /// CLEAR MOT counts of one sequence (or a sum of sequences), as TrackEval's `CLEAR` computes them.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -107,23 +107,19 @@ impl Clear {
                 }
                 continue;
             }
-            // Prefer continuing last frame's matches (1000), then IoU.
-            let mut score = vec![0.0; ng * nt];
-            for gi in 0..ng {
-                for ti in 0..nt {
-                    let sim = s.sim(gi, ti);
-                    let cont = prev_timestep_tracker_id[s.gt_ids[gi]] == Some(s.tracker_ids[ti]);
-                    score[gi * nt + ti] = if sim < threshold - EPS {
-                        0.0
-                    } else {
-                        1000.0 * cont as u8 as f64 + sim
-                    };
-                }
-            }
-            let matches: Vec<(usize, usize)> = maximize(&score, ng, nt)
-                .into_iter()
-                .filter(|&(g, t)| score[g * nt + t] > EPS)
+            // Prefer continuing last frame's matches (1000), then IoU; pairs below the
+            // threshold score 0.
+            let score: Vec<Entry> = s
+                .pairs
+                .iter()
+                .filter(|p| p.2 >= threshold - EPS)
+                .map(|&(gi, ti, sim)| {
+                    let g = s.gt_ids[gi as usize];
+                    let cont = prev_timestep_tracker_id[g] == Some(s.tracker_ids[ti as usize]);
+                    (gi, ti, 1000.0 * cont as u8 as f64 + sim)
+                })
                 .collect();
+            let matches = max_score_matching(ng, nt, &score, d.dense_limit);
             for &(gi, ti) in &matches {
                 let (g, t) = (s.gt_ids[gi], s.tracker_ids[ti]);
                 if let Some(p) = prev_tracker_id[g] {

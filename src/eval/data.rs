@@ -1,29 +1,32 @@
-//! Per-timestep data the metrics read: ids (relabelled to 0..n) and the IoU matrix, after the
-//! protocol's preprocessing. Mirrors TrackEval's `get_preprocessed_seq_data`.
+//! Per-timestep data the metrics read: ids (relabelled to 0..n) and the IoU of every pair of
+//! boxes that overlap (the rest are 0; see [`super::sparse`]), after the protocol's
+//! preprocessing. Mirrors TrackEval's `get_preprocessed_seq_data`, in memory linear in the
+//! boxes.
 
-use crate::assign::maximize;
 use crate::detection::TrackRow;
 use crate::geometry::BoxLTWH;
 use crate::io::mot::GtBox;
 
-/// Most entries of the per-frame IoU tables together, and of the id alignment matrices, that
-/// an evaluation builds (2^28: 1 GB of f32, 2 GB of f64).
-pub const MAX_DENSE_ENTRIES: u128 = 1 << 28;
-/// One frame: gt ids, tracker ids and the gt x tracker IoU matrix (row-major).
+/// One frame: gt ids, tracker ids and the IoU of the pairs that overlap.
 #[derive(Clone, Debug, Default)]
 pub struct Timestep {
     /// Ground-truth ids present in this frame (dense, 0-based).
     pub gt_ids: Vec<usize>,
     /// Tracker ids present in this frame (dense, 0-based).
     pub tracker_ids: Vec<usize>,
-    /// Similarity (IoU) of every ground-truth box to every tracker box, row-major.
-    pub similarity: Vec<f64>,
+    /// (ground-truth box, tracker box, IoU) of every pair whose IoU is above 0 (indices into
+    /// `gt_ids` and `tracker_ids`), sorted by (gt, tracker).
+    pub pairs: Vec<super::sparse::Entry>,
 }
 
 impl Timestep {
-    /// Similarity of ground-truth box `g` to tracker box `t` of this frame.
+    /// Similarity of ground-truth box `g` to tracker box `t` of this frame (0 when they do not
+    /// overlap).
     pub fn sim(&self, g: usize, t: usize) -> f64 {
-        self.similarity[g * self.tracker_ids.len() + t]
+        let key = (g as u32, t as u32);
+        self.pairs
+            .binary_search_by(|p| (p.0, p.1).cmp(&key))
+            .map_or(0.0, |i| self.pairs[i].2)
     }
 }
 
@@ -44,6 +47,9 @@ pub struct SeqData {
     pub gt_names: Vec<u32>,
     /// The file's tracker id of each dense id (empty when not known).
     pub tracker_names: Vec<u32>,
+    /// Matchings over at most this many table entries are solved densely, as TrackEval
+    /// (see [`super::sparse::max_score_matching`]).
+    pub dense_limit: usize,
 }
 
 const EPS: f64 = f64::EPSILON;
@@ -123,49 +129,26 @@ pub fn build(frames: &[FramePrep<'_>], seq: &str) -> Result<SeqData, InvalidData
     for (i, v) in tr_map.values_mut().enumerate() {
         *v = i;
     }
-    // TrackEval's evaluation is dense: every frame's ground truth x tracker IoU table is kept,
-    // and HOTA and Identity align every ground-truth id with every tracker id. Past these
-    // bounds (1 GB of f32 tables, 2 GB per f64 alignment matrix) it would exhaust memory; say so
-    // rather than be killed.
-    let frame_pairs: u128 = frames
-        .iter()
-        .map(|f| f.gt.len() as u128 * f.tracker.len() as u128)
-        .sum();
-    let id_pairs = gt_map.len() as u128 * tr_map.len() as u128;
-    if frame_pairs > MAX_DENSE_ENTRIES || id_pairs > MAX_DENSE_ENTRIES {
-        return Err(InvalidData {
-            message: format!(
-                "{seq}: {} ground-truth ids x {} tracker ids and {frame_pairs} per-frame box pairs: \
-                 beyond what the dense evaluation (TrackEval's) holds in memory (at most \
-                 {MAX_DENSE_ENTRIES} of each); evaluate shorter or less crowded sequences",
-                gt_map.len(),
-                tr_map.len()
-            ),
-            in_ground_truth: false,
-        });
-    }
     let mut out = SeqData {
         num_gt_ids: gt_map.len(),
         num_tracker_ids: tr_map.len(),
         gt_names: gt_map.keys().copied().collect(),
         tracker_names: tr_map.keys().copied().collect(),
+        dense_limit: super::sparse::DENSE_LIMIT,
         ..Default::default()
     };
     for f in frames {
         let gt_ids: Vec<usize> = f.gt.iter().map(|g| gt_map[&g.id]).collect();
         let tracker_ids: Vec<usize> = f.tracker.iter().map(|r| tr_map[&r.id]).collect();
-        let mut similarity = Vec::with_capacity(gt_ids.len() * tracker_ids.len());
-        for g in &f.gt {
-            for r in &f.tracker {
-                similarity.push(box_iou(&g.bbox, &r.bbox));
-            }
-        }
+        let gt_boxes: Vec<BoxLTWH> = f.gt.iter().map(|g| g.bbox).collect();
+        let tracker_boxes: Vec<BoxLTWH> = f.tracker.iter().map(|r| r.bbox).collect();
+        let pairs = super::sparse::overlapping_pairs(&gt_boxes, &tracker_boxes);
         out.num_gt_dets += gt_ids.len();
         out.num_tracker_dets += tracker_ids.len();
         out.steps.push(Timestep {
             gt_ids,
             tracker_ids,
-            similarity,
+            pairs,
         });
     }
     Ok(out)
@@ -181,16 +164,14 @@ pub fn distractor_matches(
     if gt.is_empty() || tracker.is_empty() {
         return Vec::new();
     }
-    let mut score = Vec::with_capacity(gt.len() * tracker.len());
-    for g in gt {
-        for r in tracker {
-            let s = box_iou(&g.bbox, &r.bbox);
-            score.push(if s < 0.5 - EPS { 0.0 } else { s });
-        }
-    }
-    maximize(&score, gt.len(), tracker.len())
+    let gt_boxes: Vec<BoxLTWH> = gt.iter().map(|g| g.bbox).collect();
+    let tracker_boxes: Vec<BoxLTWH> = tracker.iter().map(|r| r.bbox).collect();
+    let mut pairs = super::sparse::overlapping_pairs(&gt_boxes, &tracker_boxes);
+    pairs.retain(|p| p.2 >= 0.5 - EPS);
+    let limit = super::sparse::DENSE_LIMIT;
+    super::sparse::max_score_matching(gt.len(), tracker.len(), &pairs, limit)
         .into_iter()
-        .filter(|&(g, t)| score[g * tracker.len() + t] > EPS && is_distractor(gt[g]))
+        .filter(|&(g, _)| is_distractor(gt[g]))
         .map(|(_, t)| t)
         .collect()
 }

@@ -1,8 +1,10 @@
 //! HOTA and its parts (DetA, AssA, LocA, DetRe, DetPr, AssRe, AssPr), as TrackEval's `hota.py`,
 //! at alpha = 0.05, 0.10, ..., 0.95.
 
+use std::collections::HashMap;
+
 use super::data::SeqData;
-use crate::assign::maximize;
+use super::sparse::{max_score_matching, Entry};
 
 /// Localization thresholds alpha = 0.05, 0.10, ..., 0.95.
 pub const ALPHAS: usize = 19;
@@ -82,27 +84,27 @@ impl Hota {
             return r;
         }
         let (ng, nt) = (d.num_gt_ids, d.num_tracker_ids);
-        let mut potential = vec![0.0f64; ng * nt];
+        // The alignment of every gt id with every tracker id, on the pairs that ever overlap
+        // (TrackEval's table is dense; its other entries are 0). Each entry sums its frames in
+        // order, as the dense table does.
+        let mut potential: HashMap<(usize, usize), f64> = HashMap::new();
         let mut gt_count = vec![0.0f64; ng];
         let mut tr_count = vec![0.0f64; nt];
         for s in &d.steps {
             let (g_n, t_n) = (s.gt_ids.len(), s.tracker_ids.len());
             let mut row_sum = vec![0.0; g_n];
             let mut col_sum = vec![0.0; t_n];
-            for gi in 0..g_n {
-                for ti in 0..t_n {
-                    let v = s.sim(gi, ti);
-                    row_sum[gi] += v;
-                    col_sum[ti] += v;
-                }
+            for &(gi, ti, v) in &s.pairs {
+                row_sum[gi as usize] += v;
+                col_sum[ti as usize] += v;
             }
-            for gi in 0..g_n {
-                for ti in 0..t_n {
-                    let v = s.sim(gi, ti);
-                    let denom = col_sum[ti] + row_sum[gi] - v;
-                    if denom > EPS {
-                        potential[s.gt_ids[gi] * nt + s.tracker_ids[ti]] += v / denom;
-                    }
+            for &(gi, ti, v) in &s.pairs {
+                let (gi, ti) = (gi as usize, ti as usize);
+                let denom = col_sum[ti] + row_sum[gi] - v;
+                if denom > EPS {
+                    *potential
+                        .entry((s.gt_ids[gi], s.tracker_ids[ti]))
+                        .or_insert(0.0) += v / denom;
                 }
             }
             for &g in &s.gt_ids {
@@ -112,13 +114,10 @@ impl Hota {
                 tr_count[t] += 1.0;
             }
         }
-        let mut global = vec![0.0f64; ng * nt];
-        for g in 0..ng {
-            for t in 0..nt {
-                let p = potential[g * nt + t];
-                global[g * nt + t] = p / (gt_count[g] + tr_count[t] - p);
-            }
-        }
+        let global: HashMap<(usize, usize), f64> = potential
+            .iter()
+            .map(|(&(g, t), &p)| ((g, t), p / (gt_count[g] + tr_count[t] - p)))
+            .collect();
         // matches[a] is sparse in practice: a map from (gt, tracker) to a count, ordered so the sums
         // below add up in the same order on every run (a HashMap made the last digit vary).
         let mut matches: Vec<std::collections::BTreeMap<(usize, usize), f64>> =
@@ -138,14 +137,15 @@ impl Hota {
                 }
                 continue;
             }
-            let mut score = vec![0.0; g_n * t_n];
-            for gi in 0..g_n {
-                for ti in 0..t_n {
-                    score[gi * t_n + ti] =
-                        global[s.gt_ids[gi] * nt + s.tracker_ids[ti]] * s.sim(gi, ti);
-                }
-            }
-            let pairs = maximize(&score, g_n, t_n);
+            let score: Vec<Entry> = s
+                .pairs
+                .iter()
+                .map(|&(gi, ti, v)| {
+                    let key = (s.gt_ids[gi as usize], s.tracker_ids[ti as usize]);
+                    (gi, ti, global.get(&key).copied().unwrap_or(0.0) * v)
+                })
+                .collect();
+            let pairs = max_score_matching(g_n, t_n, &score, d.dense_limit);
             for a in 0..ALPHAS {
                 let al = alpha(a);
                 let mut m = 0usize;

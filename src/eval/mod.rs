@@ -9,6 +9,7 @@ pub mod html;
 pub mod identity;
 mod protocol;
 mod report;
+pub mod sparse;
 pub mod visdrone;
 
 pub use clear::Clear;
