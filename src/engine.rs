@@ -43,6 +43,16 @@ impl Engine {
         Self { compute }
     }
 
+    /// Frames of up to `streams` trackers stepped on several threads at about the same time
+    /// go to the device in one submission with one wait (on a GPU; nothing changes on the CPU
+    /// twins): fewer round trips per frame, the same tracks. `window` bounds how long a frame
+    /// waits for the others (a few hundred microseconds is right).
+    pub fn batch_streams(&self, streams: usize, window: std::time::Duration) {
+        if let Some(g) = self.compute.gpu() {
+            g.gather_streams(streams, window);
+        }
+    }
+
     /// The device (or the CPU twins) the trackers run on.
     pub fn compute(&self) -> &Compute {
         &self.compute

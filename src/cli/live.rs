@@ -219,6 +219,10 @@ pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Resu
             eprintln!("homview: stream{}: {input}", k + 1);
         }
     }
+    // Streams tracked at once share the device: their frames go in shared submissions.
+    if let Some(g) = compute.gpu() {
+        g.gather_streams(sources.len(), super::track::GATHER_WINDOW);
+    }
     catch_signals();
     let running = AtomicUsize::new(sources.len());
     let reports = Mutex::new(Vec::new());

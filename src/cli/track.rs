@@ -188,6 +188,9 @@ fn run_live(
     super::live::run(&compute, &opts, &live)
 }
 
+/// How long a frame's GPU work waits for other sequences' to share a submission.
+pub const GATHER_WINDOW: std::time::Duration = std::time::Duration::from_micros(500);
+
 /// "1 sequence", "3 sequences".
 fn sequences(n: usize) -> String {
     if n == 1 {
@@ -523,6 +526,10 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
     let mut totals = (0usize, 0f64);
     let started = std::time::Instant::now();
     let workers = worker_count(&a, &jobs);
+    // Sequences tracked at once share the device: their frames go in shared submissions.
+    if let Some(g) = compute.gpu() {
+        g.gather_streams(workers, GATHER_WINDOW);
+    }
     // Each worker takes the next sequence; lines are printed as sequences finish.
     let next = std::sync::atomic::AtomicUsize::new(0);
     let done = std::sync::Mutex::new((

@@ -100,6 +100,9 @@ impl Batch {
         let Some(ctx) = self.ctx.clone() else {
             return Ok(());
         };
+        if ctx.gather.on() {
+            return self.run_gathered(&ctx);
+        }
         if let Some(enc) = self.encoder.take() {
             ctx.submit(enc);
         }
@@ -126,6 +129,28 @@ impl Batch {
                 read.next()
                     .ok_or(GpuError::Internal("a batch download was not read"))?
             });
+        }
+        Ok(())
+    }
+
+    /// [`Self::run`] in a round with other streams' batches (see [`super::gather`]).
+    fn run_gathered(&mut self, ctx: &GpuContext) -> Result<(), GpuError> {
+        let commands = self.encoder.take().map(wgpu::CommandEncoder::finish);
+        let pending: Vec<usize> = (0..self.downloads.len())
+            .filter(|&k| !self.downloads[k].done)
+            .collect();
+        if commands.is_none() && pending.is_empty() {
+            return Ok(());
+        }
+        let buffers = pending
+            .iter()
+            .map(|&k| (self.downloads[k].buffer.clone(), self.downloads[k].words))
+            .collect();
+        let words = ctx.gather.run(ctx, commands, buffers)?;
+        for (&k, w) in pending.iter().zip(words) {
+            let d = &mut self.downloads[k];
+            d.done = true;
+            d.data = Some(w);
         }
         Ok(())
     }

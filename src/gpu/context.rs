@@ -79,6 +79,8 @@ pub struct GpuDevice {
     pub(super) pool: std::sync::Arc<BufferPool>,
     /// What the whole process did on this device.
     process: GpuCounters,
+    /// Several streams' frame batches in one submission (see [`super::gather`]).
+    pub(super) gather: super::gather::Gatherer,
 }
 
 /// A cheap handle on a [`GpuDevice`] (cloning shares the device, its kernels and its pool) with
@@ -218,6 +220,7 @@ impl GpuContext {
                 kernels: Kernels::default(),
                 pool: Default::default(),
                 process: GpuCounters::default(),
+                gather: Default::default(),
             }),
             scope: Default::default(),
         })
@@ -265,9 +268,21 @@ impl GpuContext {
 
     /// Submits one recorded encoder, counted.
     pub fn submit(&self, encoder: wgpu::CommandEncoder) {
-        self.queue.submit([encoder.finish()]);
+        self.submit_buffers(vec![encoder.finish()]);
+    }
+
+    /// Submits finished command buffers (several streams' frames) as one submission.
+    pub(super) fn submit_buffers(&self, buffers: Vec<wgpu::CommandBuffer>) {
+        self.queue.submit(buffers);
         self.process.add(|c| &c.submissions, 1);
         self.scope.add(|c| &c.submissions, 1);
+    }
+
+    /// Frame batches of up to `streams` streams sharing this device, ready within `window` of
+    /// each other, go in one submission with one wait ([`super::gather`]); 1 (the default)
+    /// submits each at once. The results are the same either way.
+    pub fn gather_streams(&self, streams: usize, window: std::time::Duration) {
+        self.gather.set(streams, window);
     }
 
     /// Counts one blocking wait for results of `bytes` bytes (readback buffers call it).

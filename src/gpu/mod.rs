@@ -9,6 +9,7 @@
 mod batch;
 mod context;
 mod counters;
+mod gather;
 mod kernel;
 #[cfg(test)]
 pub(crate) mod layout;
