@@ -30,29 +30,51 @@ pub fn match_cpu(query: &[Descriptor], train: &[Descriptor]) -> Vec<Nearest> {
     // Each query is independent: data-parallel, the same result as one at a time.
     query
         .par_iter()
-        .map(|q| {
-            let q = wide(q);
-            let (mut best, mut second, mut bi) = (257u32, 257u32, u32::MAX);
-            for (i, t) in train64.iter().enumerate() {
-                let d = (q[0] ^ t[0]).count_ones()
-                    + (q[1] ^ t[1]).count_ones()
-                    + (q[2] ^ t[2]).count_ones()
-                    + (q[3] ^ t[3]).count_ones();
-                if d < best {
-                    second = best;
-                    best = d;
-                    bi = i as u32;
-                } else if d < second {
-                    second = d;
-                }
-            }
-            Nearest {
-                best: bi,
-                best_dist: best,
-                second_dist: second,
-            }
-        })
+        .map(|q| nearest(&wide(q), &train64))
         .collect()
+}
+
+/// The two nearest of `train` to `q` by Hamming distance (ties: the lower index). With the
+/// processor's popcount instruction where it has one (the x86-64 baseline lacks it, and the
+/// portable count is several instructions per word): the same distances either way.
+fn nearest(q: &[u64; 4], train: &[[u64; 4]]) -> Nearest {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("popcnt") {
+            // SAFETY: the processor has the instruction (checked just above).
+            return unsafe { nearest_popcnt(q, train) };
+        }
+    }
+    nearest_portable(q, train)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "popcnt")]
+unsafe fn nearest_popcnt(q: &[u64; 4], train: &[[u64; 4]]) -> Nearest {
+    nearest_portable(q, train)
+}
+
+#[inline(always)]
+fn nearest_portable(q: &[u64; 4], train: &[[u64; 4]]) -> Nearest {
+    let (mut best, mut second, mut bi) = (257u32, 257u32, u32::MAX);
+    for (i, t) in train.iter().enumerate() {
+        let d = (q[0] ^ t[0]).count_ones()
+            + (q[1] ^ t[1]).count_ones()
+            + (q[2] ^ t[2]).count_ones()
+            + (q[3] ^ t[3]).count_ones();
+        if d < best {
+            second = best;
+            best = d;
+            bi = i as u32;
+        } else if d < second {
+            second = d;
+        }
+    }
+    Nearest {
+        best: bi,
+        best_dist: best,
+        second_dist: second,
+    }
 }
 
 /// Matches that pass Lowe's ratio test in the forward direction (`forward[q]` is the 2-NN of
@@ -72,8 +94,6 @@ pub fn filter_matches(
         .iter()
         .map(|d| std::array::from_fn(|i| d[2 * i] as u64 | (d[2 * i + 1] as u64) << 32))
         .collect();
-    let dist =
-        |a: &[u64; 4], b: &[u64; 4]| -> u32 { (0..4).map(|i| (a[i] ^ b[i]).count_ones()).sum() };
     // Ratio and distance tests first; then the mutual check, each distinct train descriptor's
     // nearest query found once, data-parallel (the first nearest on ties, as one at a time).
     let passing: Vec<(usize, usize)> = forward
@@ -96,14 +116,11 @@ pub fn filter_matches(
             let d = &train[t];
             let t64: [u64; 4] =
                 std::array::from_fn(|i| d[2 * i] as u64 | (d[2 * i + 1] as u64) << 32);
-            let mut best = (u32::MAX, usize::MAX);
-            for (i, qd) in q64.iter().enumerate() {
-                let x = dist(qd, &t64);
-                if x < best.0 {
-                    best = (x, i);
-                }
+            // The first nearest on ties, as the loop over queries one at a time.
+            match nearest(&t64, &q64).best {
+                u32::MAX => usize::MAX,
+                q => q as usize,
             }
-            best.1
         })
         .collect();
     passing

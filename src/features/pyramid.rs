@@ -160,6 +160,13 @@ pub fn pyramid_cpu(rgba: &[u32], width: usize, height: usize, levels: usize) -> 
 
 /// Packs RGBA8 bytes (4 per pixel) into the `u32` layout the kernels read.
 pub fn pack_rgba(bytes: &[u8]) -> Vec<u32> {
+    let whole = bytes.len() / 4 * 4;
+    if cfg!(target_endian = "little") {
+        // R in the low byte is the bytes' own order here: one copy.
+        let mut out = vec![0u32; whole / 4];
+        bytemuck::cast_slice_mut::<u32, u8>(&mut out).copy_from_slice(&bytes[..whole]);
+        return out;
+    }
     bytes
         .chunks_exact(4)
         .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))

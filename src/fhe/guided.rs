@@ -136,32 +136,120 @@ pub fn guided_cpu(
                 };
             }
             let off = brightness_offset(key, cur, kx, ky, px, py);
-            let (mut best, mut bx, mut by) = (NONE, 0, 0);
-            for dy in -radius..=radius {
-                for dx in -radius..=radius {
-                    let s = sad(key, cur, kx, ky, px + dx, py + dy, off);
-                    if s < best {
-                        best = s;
-                        bx = dx;
-                        by = dy;
-                    }
-                }
-            }
-            let at = |dx: i32, dy: i32| sad(key, cur, kx, ky, px + dx, py + dy, off);
-            GuidedRaw {
-                dx: bx,
-                dy: by,
-                sad: best,
-                around: [
-                    if bx > -radius { at(bx - 1, by) } else { NONE },
-                    if bx < radius { at(bx + 1, by) } else { NONE },
-                    if by > -radius { at(bx, by - 1) } else { NONE },
-                    if by < radius { at(bx, by + 1) } else { NONE },
-                ],
-                valid: true,
-            }
+            search_point(key, cur, (kx, ky), (px, py), radius, off)
         })
         .collect()
+}
+
+/// Pixels of a patch side.
+const PATCH: usize = (2 * HALF_PATCH + 1) as usize;
+/// Widest search window side (radius 8).
+const MAX_WINDOW: usize = PATCH + 16;
+
+/// The best offset within `radius` of the prediction `p` for the key template at `k`, with
+/// the SAD around it: the key template (less `off`) and the search window copied once into
+/// small arrays, then every candidate's SAD read from those (the same sums as [`sad`]).
+fn search_point(
+    key: &GrayImage,
+    cur: &GrayImage,
+    (kx, ky): (i32, i32),
+    (px, py): (i32, i32),
+    radius: i32,
+    off: i32,
+) -> GuidedRaw {
+    if !(0..=8).contains(&radius) {
+        return search_point_direct(key, cur, (kx, ky), (px, py), radius, off);
+    }
+    let mut tpl = [[0i32; PATCH]; PATCH];
+    for (oy, row) in tpl.iter_mut().enumerate() {
+        let y = (ky - HALF_PATCH) as usize + oy;
+        let x0 = (kx - HALF_PATCH) as usize;
+        for (ox, v) in row.iter_mut().enumerate() {
+            *v = key.get(x0 + ox, y) as i32 - off;
+        }
+    }
+    let side = (2 * (radius + HALF_PATCH) + 1) as usize;
+    let mut win = [[0i32; MAX_WINDOW]; MAX_WINDOW];
+    let (wx0, wy0) = (
+        (px - radius - HALF_PATCH) as usize,
+        (py - radius - HALF_PATCH) as usize,
+    );
+    for (y, row) in win.iter_mut().enumerate().take(side) {
+        let src = &cur.data[(wy0 + y) * cur.width + wx0..][..side];
+        for (v, &b) in row.iter_mut().zip(src) {
+            *v = b as i32;
+        }
+    }
+    // SAD with the candidate at (dx, dy) from the prediction.
+    let at = |dx: i32, dy: i32| -> u32 {
+        let (x0, y0) = ((dx + radius) as usize, (dy + radius) as usize);
+        let mut s = 0u32;
+        for (oy, t) in tpl.iter().enumerate() {
+            let w = &win[y0 + oy][x0..x0 + PATCH];
+            for ox in 0..PATCH {
+                s += (t[ox] - w[ox]).unsigned_abs();
+            }
+        }
+        s
+    };
+    let (mut best, mut bx, mut by) = (NONE, 0, 0);
+    for dy in -radius..=radius {
+        for dx in -radius..=radius {
+            let s = at(dx, dy);
+            if s < best {
+                best = s;
+                bx = dx;
+                by = dy;
+            }
+        }
+    }
+    GuidedRaw {
+        dx: bx,
+        dy: by,
+        sad: best,
+        around: [
+            if bx > -radius { at(bx - 1, by) } else { NONE },
+            if bx < radius { at(bx + 1, by) } else { NONE },
+            if by > -radius { at(bx, by - 1) } else { NONE },
+            if by < radius { at(bx, by + 1) } else { NONE },
+        ],
+        valid: true,
+    }
+}
+
+/// [`search_point`] reading the images directly (any radius; the kernel takes at most 8).
+fn search_point_direct(
+    key: &GrayImage,
+    cur: &GrayImage,
+    (kx, ky): (i32, i32),
+    (px, py): (i32, i32),
+    radius: i32,
+    off: i32,
+) -> GuidedRaw {
+    let at = |dx: i32, dy: i32| sad(key, cur, kx, ky, px + dx, py + dy, off);
+    let (mut best, mut bx, mut by) = (NONE, 0, 0);
+    for dy in -radius..=radius {
+        for dx in -radius..=radius {
+            let s = at(dx, dy);
+            if s < best {
+                best = s;
+                bx = dx;
+                by = dy;
+            }
+        }
+    }
+    GuidedRaw {
+        dx: bx,
+        dy: by,
+        sad: best,
+        around: [
+            if bx > -radius { at(bx - 1, by) } else { NONE },
+            if bx < radius { at(bx + 1, by) } else { NONE },
+            if by > -radius { at(bx, by - 1) } else { NONE },
+            if by < radius { at(bx, by + 1) } else { NONE },
+        ],
+        valid: true,
+    }
 }
 
 /// One point to search (`PointRecord` in `shaders/guided.wgsl`, checked through naga): its
@@ -457,6 +545,38 @@ impl GuidedSearch {
 mod tests {
     use super::*;
     use crate::gpu::layout::assert_mirrors_wgsl;
+
+    #[test]
+    fn the_windowed_search_finds_what_the_direct_one_finds() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut img = |w: usize, h: usize| {
+            let mut g = GrayImage::new(w, h);
+            for v in g.data.iter_mut() {
+                seed ^= seed << 13;
+                seed ^= seed >> 7;
+                seed ^= seed << 17;
+                *v = (seed >> 56) as u8;
+            }
+            g
+        };
+        let (key, cur) = (img(64, 48), img(64, 48));
+        let mut compared = 0;
+        for radius in 0..=8 {
+            for (k, p) in [((20, 20), (24, 22)), ((30, 25), (31, 24)), ((12, 15), (16, 20))] {
+                let off = brightness_offset(&key, &cur, k.0, k.1, p.0, p.1);
+                let a = search_point(&key, &cur, k, p, radius, off);
+                let b = search_point_direct(&key, &cur, k, p, radius, off);
+                assert_eq!(
+                    (a.dx, a.dy, a.sad, a.around),
+                    (b.dx, b.dy, b.sad, b.around),
+                    "radius {radius}"
+                );
+                assert!(a.sad > 0 && a.sad != NONE);
+                compared += 1;
+            }
+        }
+        assert_eq!(compared, 27);
+    }
 
     #[test]
     fn point_records_mirror_the_shader() {
