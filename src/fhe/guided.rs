@@ -562,7 +562,11 @@ mod tests {
         let (key, cur) = (img(64, 48), img(64, 48));
         let mut compared = 0;
         for radius in 0..=8 {
-            for (k, p) in [((20, 20), (24, 22)), ((30, 25), (31, 24)), ((12, 15), (16, 20))] {
+            for (k, p) in [
+                ((20, 20), (24, 22)),
+                ((30, 25), (31, 24)),
+                ((12, 15), (16, 20)),
+            ] {
                 let off = brightness_offset(&key, &cur, k.0, k.1, p.0, p.1);
                 let a = search_point(&key, &cur, k, p, radius, off);
                 let b = search_point_direct(&key, &cur, k, p, radius, off);

@@ -44,12 +44,23 @@ pub fn decode_image(
             message: "truncated JPEG (no end-of-image marker)".into(),
         });
     }
-    let img = image::load_from_memory_with_format(&bytes, format).map_err(|e| IoError::Image {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })?;
-    let rgba = img.to_rgba8();
-    let (width, height) = rgba.dimensions();
+    let decoded = (format == image::ImageFormat::Jpeg)
+        .then(|| jpeg_rgba(&bytes))
+        .flatten();
+    let (width, height, rgba) = match decoded {
+        Some(d) => d,
+        None => {
+            let img = image::load_from_memory_with_format(&bytes, format).map_err(|e| {
+                IoError::Image {
+                    path: path.to_path_buf(),
+                    message: e.to_string(),
+                }
+            })?;
+            let rgba = img.to_rgba8();
+            let (width, height) = rgba.dimensions();
+            (width, height, rgba.into_raw())
+        }
+    };
     if let Some((w, h)) = expect {
         if (w, h) != (width, height) {
             return Err(IoError::invalid(
@@ -64,8 +75,64 @@ pub fn decode_image(
         number: 1,
         width,
         height,
-        rgba: rgba.into_raw(),
+        rgba,
     })
+}
+
+/// A colour JPEG (YCbCr) decoded to RGB exactly as `image` decodes it (the same decoder, the
+/// same options, RGB out), then widened to RGBA in one pass. `None` for anything else (grey,
+/// CMYK, a decoding error), which `image` then decodes or reports.
+fn jpeg_rgba(bytes: &[u8]) -> Option<(u32, u32, Vec<u8>)> {
+    use zune_core::colorspace::ColorSpace;
+    let options = zune_core::options::DecoderOptions::default()
+        .set_strict_mode(false)
+        .set_max_width(usize::MAX)
+        .set_max_height(usize::MAX);
+    let mut d = zune_jpeg::JpegDecoder::new_with_options(
+        zune_core::bytestream::ZCursor::new(bytes),
+        options,
+    );
+    d.decode_headers().ok()?;
+    if d.input_colorspace()? != ColorSpace::YCbCr {
+        return None;
+    }
+    d.set_options(d.options().jpeg_set_out_colorspace(ColorSpace::RGB));
+    let (w, h) = d.dimensions()?;
+    let rgb = d.decode().ok()?;
+    if rgb.len() != w * h * 3 {
+        return None;
+    }
+    let mut rgba = vec![255u8; w * h * 4];
+    for (o, i) in rgba.chunks_exact_mut(4).zip(rgb.chunks_exact(3)) {
+        o[..3].copy_from_slice(i);
+    }
+    Some((w as u32, h as u32, rgba))
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn colour_jpegs_decode_as_image_decodes_them() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
+        // A real photograph, and a synthetic frame as `homview synth` writes them.
+        let dir = std::env::temp_dir().join(format!("homview-jpeg-{}", std::process::id()));
+        let cfg = crate::synth::SynthConfig::new(crate::synth::Preset::Pan, 3, 1, 203, 117);
+        let s = crate::synth::generate(&cfg, &dir).unwrap();
+        for path in [root.join("aero1.jpg"), s.dir.join("img1/000001.jpg")] {
+            let bytes = std::fs::read(&path).unwrap();
+            let (w, h, fast) = super::jpeg_rgba(&bytes).expect("a colour JPEG");
+            let reference = image::load_from_memory(&bytes).unwrap().to_rgba8();
+            assert_eq!((w, h), reference.dimensions(), "{}", path.display());
+            assert!(
+                fast == reference.into_raw(),
+                "{}: pixels differ",
+                path.display()
+            );
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+        // Not a JPEG at all: left to `image`, which names the problem.
+        assert!(super::jpeg_rgba(b"not a jpeg").is_none());
+    }
 }
 
 /// A JPEG ends with the end-of-image marker FF D9 (some writers pad after it with zeros).
