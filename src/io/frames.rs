@@ -109,32 +109,6 @@ fn jpeg_rgba(bytes: &[u8]) -> Option<(u32, u32, Vec<u8>)> {
     Some((w as u32, h as u32, rgba))
 }
 
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn colour_jpegs_decode_as_image_decodes_them() {
-        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
-        // A real photograph, and a synthetic frame as `homview synth` writes them.
-        let dir = std::env::temp_dir().join(format!("homview-jpeg-{}", std::process::id()));
-        let cfg = crate::synth::SynthConfig::new(crate::synth::Preset::Pan, 3, 1, 203, 117);
-        let s = crate::synth::generate(&cfg, &dir).unwrap();
-        for path in [root.join("aero1.jpg"), s.dir.join("img1/000001.jpg")] {
-            let bytes = std::fs::read(&path).unwrap();
-            let (w, h, fast) = super::jpeg_rgba(&bytes).expect("a colour JPEG");
-            let reference = image::load_from_memory(&bytes).unwrap().to_rgba8();
-            assert_eq!((w, h), reference.dimensions(), "{}", path.display());
-            assert!(
-                fast == reference.into_raw(),
-                "{}: pixels differ",
-                path.display()
-            );
-        }
-        let _ = std::fs::remove_dir_all(&dir);
-        // Not a JPEG at all: left to `image`, which names the problem.
-        assert!(super::jpeg_rgba(b"not a jpeg").is_none());
-    }
-}
-
 /// A JPEG ends with the end-of-image marker FF D9 (some writers pad after it with zeros).
 fn jpeg_is_complete(bytes: &[u8]) -> bool {
     let end = bytes.iter().rposition(|&b| b != 0).map_or(0, |i| i + 1);
@@ -212,5 +186,31 @@ impl Drop for FramePrefetcher {
         if let Some(h) = self.handle.take() {
             let _ = h.join();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn colour_jpegs_decode_as_image_decodes_them() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
+        // A real photograph, and a synthetic frame as `homview synth` writes them.
+        let dir = std::env::temp_dir().join(format!("homview-jpeg-{}", std::process::id()));
+        let cfg = crate::synth::SynthConfig::new(crate::synth::Preset::Pan, 3, 1, 203, 117);
+        let s = crate::synth::generate(&cfg, &dir).unwrap();
+        for path in [root.join("aero1.jpg"), s.dir.join("img1/000001.jpg")] {
+            let bytes = std::fs::read(&path).unwrap();
+            let (w, h, fast) = super::jpeg_rgba(&bytes).expect("a colour JPEG");
+            let reference = image::load_from_memory(&bytes).unwrap().to_rgba8();
+            assert_eq!((w, h), reference.dimensions(), "{}", path.display());
+            assert!(
+                fast == reference.into_raw(),
+                "{}: pixels differ",
+                path.display()
+            );
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+        // Not a JPEG at all: left to `image`, which names the problem.
+        assert!(super::jpeg_rgba(b"not a jpeg").is_none());
     }
 }
