@@ -20,8 +20,13 @@ command -v chromium >/dev/null 2>&1 ||
 # and every public item documented.
 cargo fmt --all --check
 cargo clippy --release --all-targets -- -D warnings
+cargo clippy --release -p homview-capi --all-targets -- -D warnings
 RUSTDOCFLAGS="-D missing_docs -D warnings" cargo doc --no-deps --quiet
 cargo test --release "$@"
+# The C ABI: include/homview.h current, the C examples compiled with the system compiler and
+# equal to the command line, bad inputs answered with errors.
+command -v cc >/dev/null 2>&1 || apt_install "no C compiler (the C API tests compile examples/c)" gcc libc6-dev
+cargo test --release -p homview-capi
 # The Python package as users install it: one abi3 wheel (scripts/build_wheel.sh, the
 # extension and the command line inside), installed into a fresh virtual environment and tested
 # with a PATH that holds no cargo (only the venv and the tools the tests call); the tests' CLI

@@ -1,0 +1,734 @@
+//! The C ABI of HomView (`libhomview.so`, `libhomview.a`, `include/homview.h`): an engine (one
+//! device and its kernels, shared), trackers made on it, each stepped with one frame and its
+//! detections, and the rows it decided read back into a buffer the caller owns.
+//!
+//! Every call returns an [`HvStatus`]; on an error [`hv_last_error`] gives the message (per
+//! thread). Nothing panics across the boundary: a panic inside is caught and returned as
+//! `HV_ERROR_INTERNAL`. Threads: an engine may be used by any number of threads at once (its
+//! trackers share it); one tracker by one thread at a time (trackers of one engine on
+//! different threads at once is the intended use). A tracker keeps its engine's device alive,
+//! so engine and trackers may be freed in any order.
+
+use std::cell::RefCell;
+use std::ffi::{c_char, CStr, CString};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use homview_core::detection::{Detection, TrackRow};
+use homview_core::geometry::BoxLTWH;
+use homview_core::gpu::{Backend, Compute};
+use homview_core::run::Tracker;
+use homview_core::track::TrackOptions;
+
+/// What a call did.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum HvStatus {
+    /// Done.
+    HvOk = 0,
+    /// A required pointer was null.
+    HvErrorNull = 1,
+    /// An argument is out of range or malformed (a size, a stride, a box, a setting).
+    HvErrorInvalid = 2,
+    /// The device could not be opened or failed.
+    HvErrorDevice = 3,
+    /// The caller's buffer is too small; the count needed was written.
+    HvErrorBufferTooSmall = 4,
+    /// A bug in HomView (a caught panic); the object should not be used further.
+    HvErrorInternal = 5,
+}
+
+/// How a frame's pixels are laid out: 8 bits a channel, rows `stride` bytes apart.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum HvPixelFormat {
+    /// R, G, B.
+    HvRgb = 0,
+    /// B, G, R (OpenCV's order).
+    HvBgr = 1,
+    /// R, G, B, A (alpha ignored).
+    HvRgba = 2,
+}
+
+/// One detection: its box in pixels (left, top, width, height, as MOTChallenge files and
+/// DeepStream's `NvMOTRect` give it), a score in [0, 1], a class id.
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct HvDetection {
+    /// Left edge.
+    pub left: f64,
+    /// Top edge.
+    pub top: f64,
+    /// Width.
+    pub width: f64,
+    /// Height.
+    pub height: f64,
+    /// Confidence.
+    pub score: f32,
+    /// Class id (any integer; 0 when the detector has one class).
+    pub class_id: i32,
+}
+
+/// One row the tracker decided: the frame it is for (1-based, in step order), the track id,
+/// the box as HomView reports it, the detection's score and class.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct HvTrack {
+    /// The frame, counted from 1 in the order frames were stepped.
+    pub frame: u32,
+    /// The track's id (from 1).
+    pub id: u32,
+    /// Left.
+    pub left: f64,
+    /// Top.
+    pub top: f64,
+    /// Width.
+    pub width: f64,
+    /// Height.
+    pub height: f64,
+    /// The score of the detection matched (0 for a track reported while briefly missed).
+    pub score: f32,
+    /// Class id.
+    pub class_id: i32,
+}
+
+/// An open device (or the CPU twins) with its compiled kernels.
+pub struct HvEngine {
+    compute: Compute,
+}
+
+/// A live tracker (online camera motion, no look-ahead) for one stream.
+pub struct HvTracker {
+    // Declared first, dropped first: it borrows `compute` below.
+    tracker: Tracker<'static>,
+    /// The engine's device, owned here too so the tracker outlives a freed engine.
+    compute: Box<Compute>,
+    opts: TrackOptions,
+    size: (usize, usize),
+    /// The rows the last step decided, sorted by id.
+    rows: Vec<TrackRow>,
+}
+
+thread_local! {
+    static LAST_ERROR: RefCell<CString> = RefCell::new(CString::default());
+}
+
+fn set_error(message: &str) {
+    let text = CString::new(message.replace('\0', " ")).unwrap_or_default();
+    LAST_ERROR.with(|e| *e.borrow_mut() = text);
+}
+
+/// Runs `f`, turning its error and any panic into a status (the message kept for
+/// [`hv_last_error`]).
+fn guarded(f: impl FnOnce() -> Result<(), (HvStatus, String)>) -> HvStatus {
+    match catch_unwind(AssertUnwindSafe(f)) {
+        Ok(Ok(())) => {
+            set_error("");
+            HvStatus::HvOk
+        }
+        Ok(Err((status, message))) => {
+            set_error(&message);
+            status
+        }
+        Err(p) => {
+            let what = p
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| p.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "a panic".into());
+            set_error(&format!(
+                "internal error (a bug in HomView, please report it): {what}"
+            ));
+            HvStatus::HvErrorInternal
+        }
+    }
+}
+
+fn invalid(message: impl Into<String>) -> (HvStatus, String) {
+    (HvStatus::HvErrorInvalid, message.into())
+}
+
+fn null(what: &str) -> (HvStatus, String) {
+    (HvStatus::HvErrorNull, format!("{what} is a null pointer"))
+}
+
+/// # Safety
+/// `s` is null or a NUL-terminated string.
+unsafe fn opt_str<'a>(s: *const c_char, what: &str) -> Result<Option<&'a str>, (HvStatus, String)> {
+    if s.is_null() {
+        return Ok(None);
+    }
+    CStr::from_ptr(s)
+        .to_str()
+        .map(Some)
+        .map_err(|_| invalid(format!("{what} is not UTF-8")))
+}
+
+/// The message of the last failed call on this thread ("" after a success). The pointer stays
+/// valid until the next call on this thread.
+#[no_mangle]
+pub extern "C" fn hv_last_error() -> *const c_char {
+    LAST_ERROR.with(|e| e.borrow().as_ptr())
+}
+
+/// Opens an engine: `backend` "auto" (a real GPU, else the CPU twins), "gpu" or "cpu" (null:
+/// "auto"); `adapter` a substring of the adapter's name, or null. Free with
+/// [`hv_engine_free`].
+///
+/// # Safety
+/// `backend` and `adapter` are null or NUL-terminated strings; `out` points to writable
+/// storage for a pointer.
+#[no_mangle]
+pub unsafe extern "C" fn hv_engine_open(
+    backend: *const c_char,
+    adapter: *const c_char,
+    out: *mut *mut HvEngine,
+) -> HvStatus {
+    guarded(|| {
+        if out.is_null() {
+            return Err(null("out"));
+        }
+        let backend = match opt_str(backend, "backend")?.unwrap_or("auto") {
+            "auto" => Backend::Auto,
+            "gpu" => Backend::Gpu,
+            "cpu" => Backend::Cpu,
+            other => {
+                return Err(invalid(format!(
+                    "backend {other:?}: expected auto, gpu or cpu"
+                )))
+            }
+        };
+        let adapter = opt_str(adapter, "adapter")?;
+        let compute = Compute::open(backend, adapter)
+            .map_err(|e| (HvStatus::HvErrorDevice, e.to_string()))?;
+        *out = Box::into_raw(Box::new(HvEngine { compute }));
+        Ok(())
+    })
+}
+
+/// Frees an engine (null: nothing). Its trackers stay usable until freed.
+///
+/// # Safety
+/// `engine` is null or came from [`hv_engine_open`] and is not used again.
+#[no_mangle]
+pub unsafe extern "C" fn hv_engine_free(engine: *mut HvEngine) {
+    if !engine.is_null() {
+        drop(Box::from_raw(engine));
+    }
+}
+
+/// Makes a tracker for `width` x `height` frames at `fps` frames per second on `engine`, with
+/// the settings of `config_toml` (TOML text as `homview config` prints it, or null for the
+/// defaults) and each frame decided `latency` frames late (0: at once). Free with
+/// [`hv_tracker_free`].
+///
+/// # Safety
+/// `engine` came from [`hv_engine_open`]; `config_toml` is null or a NUL-terminated string;
+/// `out` points to writable storage for a pointer.
+#[no_mangle]
+pub unsafe extern "C" fn hv_tracker_new(
+    engine: *const HvEngine,
+    width: u32,
+    height: u32,
+    fps: f64,
+    config_toml: *const c_char,
+    latency: u32,
+    out: *mut *mut HvTracker,
+) -> HvStatus {
+    guarded(|| {
+        if engine.is_null() {
+            return Err(null("engine"));
+        }
+        if out.is_null() {
+            return Err(null("out"));
+        }
+        if !(16..=16384).contains(&width) || !(16..=16384).contains(&height) {
+            return Err(invalid(format!(
+                "frame size {width}x{height}: expected 16 to 16384 pixels a side"
+            )));
+        }
+        if !(fps.is_finite() && fps > 0.0) {
+            return Err(invalid(format!("fps {fps}: expected a positive number")));
+        }
+        if latency > 10_000 {
+            return Err(invalid(format!("latency {latency} frames: at most 10000")));
+        }
+        let config = match opt_str(config_toml, "config_toml")? {
+            Some(text) => homview_core::Config::from_toml_str(text)
+                .map_err(|e| invalid(format!("config_toml: {e}")))?,
+            None => homview_core::Config::default(),
+        };
+        let opts = TrackOptions {
+            latency: latency as usize,
+            ..TrackOptions::from_config(&config, Some(fps as f32))
+        };
+        let compute = Box::new((*engine).compute.clone());
+        let size = (width as usize, height as usize);
+        let tracker = new_tracker(&compute, &opts, size);
+        *out = Box::into_raw(Box::new(HvTracker {
+            tracker,
+            compute,
+            opts,
+            size,
+            rows: Vec::new(),
+        }));
+        Ok(())
+    })
+}
+
+/// A tracker borrowing `compute`, which its owner keeps at a fixed address (a box) for as
+/// long as the tracker lives.
+fn new_tracker(compute: &Compute, opts: &TrackOptions, (w, h): (usize, usize)) -> Tracker<'static> {
+    // SAFETY: the compute lives in a Box owned by the same HvTracker, dropped after the
+    // tracker (field order), and never moved or replaced while the tracker exists.
+    let compute: &'static Compute = unsafe { &*(compute as *const Compute) };
+    Tracker::with_options(compute, opts, w, h)
+}
+
+/// Frees a tracker (null: nothing).
+///
+/// # Safety
+/// `tracker` is null or came from [`hv_tracker_new`] and is not used again.
+#[no_mangle]
+pub unsafe extern "C" fn hv_tracker_free(tracker: *mut HvTracker) {
+    if !tracker.is_null() {
+        drop(Box::from_raw(tracker));
+    }
+}
+
+/// Tracks one frame: `pixels` (`height` rows of `stride` bytes each, laid out as `format`)
+/// and its `count` detections. Afterwards `*decided` (when not null) holds how many rows the
+/// frame decided (with a latency, those of the frame `latency` steps back; none while the
+/// window fills); read them with [`hv_tracker_rows`]. A failed step changes nothing: the same
+/// frame may be stepped again.
+///
+/// # Safety
+/// `tracker` came from [`hv_tracker_new`]; `pixels` points to `stride * height` readable
+/// bytes; `detections` to `count` readable detections (may be null when `count` is 0);
+/// `decided` is null or writable.
+#[no_mangle]
+pub unsafe extern "C" fn hv_tracker_step(
+    tracker: *mut HvTracker,
+    pixels: *const u8,
+    stride: usize,
+    format: HvPixelFormat,
+    detections: *const HvDetection,
+    count: usize,
+    decided: *mut usize,
+) -> HvStatus {
+    guarded(|| {
+        if tracker.is_null() {
+            return Err(null("tracker"));
+        }
+        if pixels.is_null() {
+            return Err(null("pixels"));
+        }
+        if detections.is_null() && count > 0 {
+            return Err(null("detections"));
+        }
+        let t = &mut *tracker;
+        let (w, h) = t.size;
+        let channels = match format {
+            HvPixelFormat::HvRgb | HvPixelFormat::HvBgr => 3,
+            HvPixelFormat::HvRgba => 4,
+        };
+        if stride < w * channels {
+            return Err(invalid(format!(
+                "stride {stride} bytes: a row of {w} pixels of {channels} bytes needs at least {}",
+                w * channels
+            )));
+        }
+        let src = std::slice::from_raw_parts(pixels, stride * (h - 1) + w * channels);
+        let rgba = to_rgba(src, stride, format, (w, h));
+        let dets: Vec<Detection> = if count == 0 {
+            Vec::new()
+        } else {
+            std::slice::from_raw_parts(detections, count)
+                .iter()
+                .map(|d| Detection {
+                    frame: 0,
+                    bbox: BoxLTWH {
+                        left: d.left,
+                        top: d.top,
+                        width: d.width,
+                        height: d.height,
+                    },
+                    score: d.score,
+                    class: d.class_id,
+                })
+                .collect()
+        };
+        t.tracker
+            .step(&rgba, &dets)
+            .map_err(|e| invalid(e.to_string()))?;
+        let mut rows = t.tracker.delayed().to_vec();
+        rows.sort_by_key(|r| r.id);
+        t.rows = rows;
+        if !decided.is_null() {
+            *decided = t.rows.len();
+        }
+        Ok(())
+    })
+}
+
+/// The frame `src` (rows `stride` bytes apart, laid out as `format`) as packed RGBA8 with
+/// alpha 255, as the tracker takes it.
+fn to_rgba(src: &[u8], stride: usize, format: HvPixelFormat, (w, h): (usize, usize)) -> Vec<u8> {
+    let channels = if format == HvPixelFormat::HvRgba {
+        4
+    } else {
+        3
+    };
+    let mut rgba = vec![255u8; w * h * 4];
+    for y in 0..h {
+        let row = &src[y * stride..y * stride + w * channels];
+        let out = &mut rgba[y * w * 4..(y + 1) * w * 4];
+        for (o, i) in out.chunks_exact_mut(4).zip(row.chunks_exact(channels)) {
+            match format {
+                HvPixelFormat::HvBgr => o[..3].copy_from_slice(&[i[2], i[1], i[0]]),
+                _ => o[..3].copy_from_slice(&i[..3]),
+            }
+        }
+    }
+    rgba
+}
+
+/// Copies the rows the last step decided into `out` (room for `capacity`), sorted by id, and
+/// writes how many to `*written`. With too little room nothing is copied, `*written` is the
+/// count needed and the status `HV_ERROR_BUFFER_TOO_SMALL`.
+///
+/// # Safety
+/// `tracker` came from [`hv_tracker_new`]; `out` points to `capacity` writable rows (may be
+/// null when `capacity` is 0); `written` is writable.
+#[no_mangle]
+pub unsafe extern "C" fn hv_tracker_rows(
+    tracker: *const HvTracker,
+    out: *mut HvTrack,
+    capacity: usize,
+    written: *mut usize,
+) -> HvStatus {
+    guarded(|| {
+        if tracker.is_null() {
+            return Err(null("tracker"));
+        }
+        if written.is_null() {
+            return Err(null("written"));
+        }
+        let rows = &(*tracker).rows;
+        *written = rows.len();
+        if rows.len() > capacity {
+            return Err((
+                HvStatus::HvErrorBufferTooSmall,
+                format!("{} rows, room for {capacity}", rows.len()),
+            ));
+        }
+        if rows.is_empty() {
+            return Ok(());
+        }
+        if out.is_null() {
+            return Err(null("out"));
+        }
+        let dst = std::slice::from_raw_parts_mut(out, rows.len());
+        for (d, r) in dst.iter_mut().zip(rows) {
+            *d = HvTrack {
+                frame: r.frame,
+                id: r.id,
+                left: r.bbox.left,
+                top: r.bbox.top,
+                width: r.bbox.width,
+                height: r.bbox.height,
+                score: r.score,
+                class_id: r.class,
+            };
+        }
+        Ok(())
+    })
+}
+
+/// At the end of a stream with a latency: decides the frames still held back, with what is
+/// known, and leaves all their rows (frame by frame, each sorted by id) for
+/// [`hv_tracker_rows`]; `*decided` gets how many.
+///
+/// # Safety
+/// `tracker` came from [`hv_tracker_new`]; `decided` is null or writable.
+#[no_mangle]
+pub unsafe extern "C" fn hv_tracker_flush(
+    tracker: *mut HvTracker,
+    decided: *mut usize,
+) -> HvStatus {
+    guarded(|| {
+        if tracker.is_null() {
+            return Err(null("tracker"));
+        }
+        let t = &mut *tracker;
+        let mut rows = Vec::new();
+        for mut frame in t.tracker.finish_delayed() {
+            frame.sort_by_key(|r| r.id);
+            rows.extend(frame);
+        }
+        t.rows = rows;
+        if !decided.is_null() {
+            *decided = t.rows.len();
+        }
+        Ok(())
+    })
+}
+
+/// Starts the tracker over (no tracks, frame numbering from 1), with the same settings.
+///
+/// # Safety
+/// `tracker` came from [`hv_tracker_new`].
+#[no_mangle]
+pub unsafe extern "C" fn hv_tracker_reset(tracker: *mut HvTracker) -> HvStatus {
+    guarded(|| {
+        if tracker.is_null() {
+            return Err(null("tracker"));
+        }
+        let t = &mut *tracker;
+        t.tracker = new_tracker(&t.compute, &t.opts, t.size);
+        t.rows.clear();
+        Ok(())
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::ptr::{null, null_mut};
+
+    fn last_error() -> String {
+        unsafe { CStr::from_ptr(hv_last_error()) }
+            .to_string_lossy()
+            .into_owned()
+    }
+
+    fn engine() -> *mut HvEngine {
+        let mut e = null_mut();
+        let st = unsafe { hv_engine_open(c"cpu".as_ptr(), null(), &mut e) };
+        assert_eq!(st, HvStatus::HvOk, "{}", last_error());
+        e
+    }
+
+    #[test]
+    fn bad_inputs_are_errors_with_messages_never_crashes() {
+        unsafe {
+            // Opening.
+            assert_eq!(
+                hv_engine_open(null(), null(), null_mut()),
+                HvStatus::HvErrorNull
+            );
+            assert!(last_error().contains("out"), "{}", last_error());
+            let mut e = null_mut();
+            assert_eq!(
+                hv_engine_open(c"tpu".as_ptr(), null(), &mut e),
+                HvStatus::HvErrorInvalid
+            );
+            assert!(last_error().contains("tpu"));
+            let e = engine();
+            let mut t = null_mut();
+            assert_eq!(
+                hv_tracker_new(null(), 64, 48, 30.0, null(), 0, &mut t),
+                HvStatus::HvErrorNull
+            );
+            assert_eq!(
+                hv_tracker_new(e, 8, 48, 30.0, null(), 0, &mut t),
+                HvStatus::HvErrorInvalid
+            );
+            assert!(last_error().contains("8x48"), "{}", last_error());
+            assert_eq!(
+                hv_tracker_new(e, 64, 48, f64::NAN, null(), 0, &mut t),
+                HvStatus::HvErrorInvalid
+            );
+            assert_eq!(
+                hv_tracker_new(
+                    e,
+                    64,
+                    48,
+                    30.0,
+                    c"[track]\nhigh_score = \"high\"".as_ptr(),
+                    0,
+                    &mut t
+                ),
+                HvStatus::HvErrorInvalid
+            );
+            assert!(last_error().contains("config_toml"), "{}", last_error());
+            assert!(t.is_null());
+            assert_eq!(
+                hv_tracker_new(e, 64, 48, 30.0, null(), 0, &mut t),
+                HvStatus::HvOk
+            );
+            assert_eq!(last_error(), "");
+            // Stepping.
+            let rgb = vec![90u8; 64 * 48 * 3];
+            let det = HvDetection {
+                left: 10.0,
+                top: 10.0,
+                width: 12.0,
+                height: 9.0,
+                score: 0.9,
+                class_id: 1,
+            };
+            let mut n = 0usize;
+            assert_eq!(
+                hv_tracker_step(t, null(), 64 * 3, HvPixelFormat::HvRgb, &det, 1, &mut n),
+                HvStatus::HvErrorNull
+            );
+            assert_eq!(
+                hv_tracker_step(
+                    t,
+                    rgb.as_ptr(),
+                    64 * 3,
+                    HvPixelFormat::HvRgb,
+                    null(),
+                    1,
+                    &mut n
+                ),
+                HvStatus::HvErrorNull
+            );
+            assert_eq!(
+                hv_tracker_step(
+                    t,
+                    rgb.as_ptr(),
+                    64 * 2,
+                    HvPixelFormat::HvRgb,
+                    &det,
+                    1,
+                    &mut n
+                ),
+                HvStatus::HvErrorInvalid
+            );
+            assert!(last_error().contains("stride 128"), "{}", last_error());
+            let nan = HvDetection {
+                left: f64::NAN,
+                ..det
+            };
+            assert_eq!(
+                hv_tracker_step(
+                    t,
+                    rgb.as_ptr(),
+                    64 * 3,
+                    HvPixelFormat::HvRgb,
+                    &nan,
+                    1,
+                    &mut n
+                ),
+                HvStatus::HvErrorInvalid
+            );
+            assert!(last_error().contains("detection 0"), "{}", last_error());
+            let negative = HvDetection { width: -3.0, ..det };
+            assert_eq!(
+                hv_tracker_step(
+                    t,
+                    rgb.as_ptr(),
+                    64 * 3,
+                    HvPixelFormat::HvRgb,
+                    &negative,
+                    1,
+                    &mut n
+                ),
+                HvStatus::HvErrorInvalid
+            );
+            // Nothing was changed by the failures: the first good step is frame 1.
+            let dets = [det, HvDetection { left: 40.0, ..det }];
+            assert_eq!(
+                hv_tracker_step(
+                    t,
+                    rgb.as_ptr(),
+                    64 * 3,
+                    HvPixelFormat::HvRgb,
+                    dets.as_ptr(),
+                    2,
+                    &mut n
+                ),
+                HvStatus::HvOk,
+                "{}",
+                last_error()
+            );
+            assert_eq!(n, 2);
+            // Reading back: too little room says how much, then the rows by id.
+            let mut written = 0usize;
+            let mut one = [HvTrack::default(); 1];
+            assert_eq!(
+                hv_tracker_rows(t, one.as_mut_ptr(), 1, &mut written),
+                HvStatus::HvErrorBufferTooSmall
+            );
+            assert_eq!(written, 2);
+            assert_eq!(
+                hv_tracker_rows(t, null_mut(), 0, null_mut()),
+                HvStatus::HvErrorNull
+            );
+            let mut rows = [HvTrack::default(); 4];
+            assert_eq!(
+                hv_tracker_rows(t, rows.as_mut_ptr(), 4, &mut written),
+                HvStatus::HvOk
+            );
+            assert_eq!(written, 2);
+            assert_eq!((rows[0].frame, rows[0].id, rows[1].id), (1, 1, 2));
+            assert_eq!((rows[0].left, rows[0].class_id), (10.0, 1));
+            // Reset starts over; freeing the engine first leaves the tracker working.
+            assert_eq!(hv_tracker_reset(t), HvStatus::HvOk);
+            hv_engine_free(e);
+            let bgra = vec![50u8; 64 * 48 * 4];
+            assert_eq!(
+                hv_tracker_step(
+                    t,
+                    bgra.as_ptr(),
+                    64 * 4,
+                    HvPixelFormat::HvRgba,
+                    dets.as_ptr(),
+                    2,
+                    &mut n
+                ),
+                HvStatus::HvOk
+            );
+            assert_eq!(
+                hv_tracker_rows(t, rows.as_mut_ptr(), 4, &mut written),
+                HvStatus::HvOk
+            );
+            assert_eq!(
+                (rows[0].frame, rows[0].id),
+                (1, 1),
+                "reset restarts frames and ids"
+            );
+            assert_eq!(
+                hv_tracker_step(
+                    null_mut(),
+                    null(),
+                    0,
+                    HvPixelFormat::HvBgr,
+                    null(),
+                    0,
+                    null_mut()
+                ),
+                HvStatus::HvErrorNull
+            );
+            hv_tracker_free(t);
+            hv_tracker_free(null_mut());
+            hv_engine_free(null_mut());
+        }
+    }
+
+    #[test]
+    fn rgb_bgr_and_rgba_with_padded_rows_become_the_same_frame() {
+        let (w, h) = (40usize, 30usize);
+        let rgb: Vec<u8> = (0..w * h * 3).map(|i| (i * 7 % 251) as u8).collect();
+        let stride = w * 3 + 8;
+        let (mut bgr, mut rgba_in) = (vec![0u8; stride * h], vec![0u8; w * 4 * h]);
+        for y in 0..h {
+            for x in 0..w {
+                let p = &rgb[(y * w + x) * 3..][..3];
+                bgr[y * stride + x * 3..][..3].copy_from_slice(&[p[2], p[1], p[0]]);
+                rgba_in[(y * w + x) * 4..][..4].copy_from_slice(&[p[0], p[1], p[2], 7]);
+            }
+        }
+        let want: Vec<u8> = rgb
+            .chunks_exact(3)
+            .flat_map(|p| [p[0], p[1], p[2], 255])
+            .collect();
+        assert_eq!(to_rgba(&rgb, w * 3, HvPixelFormat::HvRgb, (w, h)), want);
+        assert_eq!(to_rgba(&bgr, stride, HvPixelFormat::HvBgr, (w, h)), want);
+        assert_eq!(
+            to_rgba(&rgba_in, w * 4, HvPixelFormat::HvRgba, (w, h)),
+            want
+        );
+    }
+}
