@@ -59,6 +59,7 @@ pub mod render;
 pub mod run;
 pub mod synth;
 pub mod track;
+pub mod tune;
 
 pub use config::Config;
 pub use detection::{Detection, TrackRow};
