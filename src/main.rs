@@ -50,6 +50,9 @@ enum Command {
     Bench(cli::bench::Args),
     /// Synthesize a short drone sequence, track it with and without HMF, score both, draw overlays.
     Demo(cli::demo::Args),
+    /// Fit the settings to your own labelled sequences (TPE, early stopping, a journal for
+    /// --resume); writes the best as a TOML file for --config and reports held-out figures.
+    Tune(cli::tune::Args),
 }
 
 fn main() -> ExitCode {
@@ -69,6 +72,7 @@ fn main() -> ExitCode {
         Command::Render(a) => cli::render::run(&compute, a),
         Command::Demo(a) => cli::demo::run(&compute, a),
         Command::Bench(a) => cli::bench::run(&compute, a),
+        Command::Tune(a) => cli::tune::run(&compute, a),
     };
     match result {
         Ok(code) => code,

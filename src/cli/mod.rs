@@ -15,6 +15,7 @@ pub mod render;
 pub mod shard;
 pub mod synth;
 pub mod track;
+pub mod tune;
 
 use homview::gpu::{Backend, Compute};
 

@@ -118,9 +118,17 @@ pub struct Trial {
     pub scores: Vec<f64>,
     /// The mean of `scores`.
     pub objective: f64,
-    /// Stopped early: clearly worse than the others on the first sequences.
+    /// Stopped early: clearly worse than the others on the first sequences, or not a valid
+    /// combination of settings (see `invalid`).
     pub pruned: bool,
+    /// Why the values are not valid settings together (a low score above the high one, ...):
+    /// such a trial is not run and counts as the worst.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub invalid: Option<String>,
 }
+
+/// The objective a trial of invalid settings counts as (below any metric).
+pub const INVALID_OBJECTIVE: f64 = -1e9;
 
 /// Tracks `s` with `config` and scores it.
 pub fn score(
@@ -292,7 +300,24 @@ pub fn search(
                 tpe::suggest(space, &done, &mut rng)
             }
         };
-        let config = space::apply(base, space, &values)?;
+        let config = match space::apply(base, space, &values) {
+            Ok(c) => c,
+            Err(e) => {
+                let t = Trial {
+                    number,
+                    names: names.clone(),
+                    values,
+                    scores: Vec::new(),
+                    objective: INVALID_OBJECTIVE,
+                    pruned: true,
+                    invalid: Some(e.to_string()),
+                };
+                journal.append(&t)?;
+                on_trial(&t);
+                trials.push(t);
+                continue;
+            }
+        };
         let mut scores = Vec::new();
         let mut pruned = false;
         let mut from = 0;
@@ -322,6 +347,7 @@ pub fn search(
             scores,
             objective,
             pruned,
+            invalid: None,
         };
         journal.append(&t)?;
         on_trial(&t);
@@ -358,6 +384,7 @@ mod tests {
             objective: 0.0,
             scores: s,
             pruned: false,
+            invalid: None,
         };
         let earlier = vec![t(vec![0.5, 0.6]), t(vec![0.7, 0.7]), t(vec![0.6, 0.9])];
         assert!(below_median(&[0.4, 0.5], 1, &earlier));

@@ -1,0 +1,144 @@
+//! `homview tune` on small synthetic sequences: from a deliberately poor starting
+//! configuration, a small budget ends at least as good as the defaults on the held-out
+//! sequences; the TOML it writes is what `--config` reads; `--resume` continues a journal.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use homview::tune::space;
+use homview::tune::{LabelledSequence, Objective, TuneSettings};
+
+/// Six labelled sequences of different flights.
+fn sequences(root: &Path) -> PathBuf {
+    let data = root.join("data");
+    for (preset, seed) in [
+        (homview::synth::Preset::Pan, 31),
+        (homview::synth::Preset::Jerky, 32),
+        (homview::synth::Preset::Orbit, 33),
+        (homview::synth::Preset::Pan, 34),
+        (homview::synth::Preset::Climb, 35),
+        (homview::synth::Preset::Turn, 36),
+    ] {
+        let cfg = homview::synth::SynthConfig::new(preset, seed, 30, 320, 180);
+        homview::synth::generate(&cfg, &data).unwrap();
+    }
+    data
+}
+
+fn tune(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_homview"))
+        .args(["--backend", "cpu", "tune"])
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn a_small_search_from_poor_settings_ends_at_least_as_good_as_the_defaults_held_out() {
+    let root = common::tmpdir("tune", "poor");
+    let data = sequences(&root);
+    // Thresholds that drop most detections and start few tracks.
+    let poor = common::write(
+        &root.join("poor.toml"),
+        "[track]\nhigh_score = 0.9\nnew_track_score = 0.93\nmatch_high = 0.85\n",
+    );
+    let out = root.join("best.toml");
+    let o = tune(&[
+        data.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--trials",
+        "10",
+        "--config",
+        poor.to_str().unwrap(),
+        "--holdout",
+        "orbit-s33,turn-s36",
+    ]);
+    let report = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(report.contains("| orbit-s33 | held out |"), "{report}");
+    // Scored here, independently of the report: the written settings against the defaults
+    // and the poor start on the held-out sequences.
+    let held: Vec<LabelledSequence> = ["orbit-s33", "turn-s36"]
+        .iter()
+        .map(|n| LabelledSequence::open(&data.join(n)).unwrap())
+        .collect();
+    let refs: Vec<&LabelledSequence> = held.iter().collect();
+    let settings = TuneSettings {
+        objective: Objective::Hota,
+        trials: 0,
+        jobs: 2,
+        online: false,
+        latency: 0,
+        seed: 1,
+    };
+    let compute = homview::gpu::Compute::Cpu;
+    let mean = |c: &homview::Config| {
+        let s = homview::tune::score_all(&compute, c, &refs, &settings).unwrap();
+        s.iter().map(|s| s.hota).sum::<f64>() / s.len() as f64
+    };
+    let tuned = homview::Config::from_toml_file(&out).unwrap();
+    let (t, d) = (mean(&tuned), mean(&homview::Config::default()));
+    let p = mean(&homview::Config::from_toml_file(&poor).unwrap());
+    assert!(
+        d > p + 0.05,
+        "the poor start is not poor: {p:.4} vs defaults {d:.4}"
+    );
+    assert!(
+        t >= d,
+        "held-out HOTA: tuned {t:.4} below the defaults' {d:.4}"
+    );
+    // The file is the best trial's settings applied to the start, as --config reads them.
+    let journal = homview::tune::Journal::new(&root.join("best.toml.journal"));
+    let trials = journal.read(&space::default_space()).unwrap();
+    assert_eq!(trials.len(), 10);
+    let best = homview::tune::best(&trials).unwrap();
+    let start = homview::Config::from_toml_file(&poor).unwrap();
+    let again = space::apply(&start, &space::default_space(), &best.values).unwrap();
+    assert_eq!(
+        toml::to_string(&again).unwrap(),
+        toml::to_string(&tuned).unwrap()
+    );
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(text.starts_with("# homview tune: objective HOTA"), "{text}");
+}
+
+#[test]
+fn resume_continues_the_journal_and_an_existing_one_is_not_overwritten() {
+    let root = common::tmpdir("tune", "resume");
+    let data = sequences(&root);
+    let out = root.join("best.toml");
+    let journal = root.join("best.toml.journal");
+    let base = [
+        data.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--holdout-fraction",
+        "0",
+    ];
+    let o = tune(&[&base[..], &["--trials", "4"]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let first = std::fs::read_to_string(&journal).unwrap();
+    assert_eq!(first.lines().count(), 4);
+    // Without --resume the journal is not touched.
+    let o = tune(&[&base[..], &["--trials", "6"]].concat());
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
+    assert_eq!(std::fs::read_to_string(&journal).unwrap(), first);
+    let o = tune(&[&base[..], &["--trials", "6", "--resume"]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let both = std::fs::read_to_string(&journal).unwrap();
+    assert!(both.starts_with(&first), "the first trials were rewritten");
+    assert_eq!(both.lines().count(), 6);
+    let numbers: Vec<u64> = both
+        .lines()
+        .map(|l| {
+            serde_json::from_str::<serde_json::Value>(l).unwrap()["number"]
+                .as_u64()
+                .unwrap()
+        })
+        .collect();
+    assert_eq!(numbers, vec![0, 1, 2, 3, 4, 5]);
+}
