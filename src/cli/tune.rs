@@ -121,7 +121,7 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
                 bail!("--holdout-fraction {f}: expected 0 to below 1");
             }
             let k = (seqs.len() as f64 * f).round() as usize;
-            let step = if k == 0 { usize::MAX } else { seqs.len() / k };
+            let step = seqs.len().checked_div(k).unwrap_or(usize::MAX);
             (0..seqs.len())
                 .map(|i| k > 0 && (i + 1) % step == 0 && (i + 1) / step <= k)
                 .collect()

@@ -279,7 +279,7 @@ impl GpuContext {
     }
 
     /// Frame batches of up to `streams` streams sharing this device, ready within `window` of
-    /// each other, go in one submission with one wait ([`super::gather`]); 1 (the default)
+    /// each other, go in one submission with one wait (see `gpu/gather.rs`); 1 (the default)
     /// submits each at once. The results are the same either way.
     pub fn gather_streams(&self, streams: usize, window: std::time::Duration) {
         self.gather.set(streams, window);
