@@ -118,9 +118,9 @@ enum HvStatus hv_engine_open(const char *backend, const char *adapter, struct Hv
 void hv_engine_free(struct HvEngine *engine);
 
 // Makes a tracker for `width` x `height` frames at `fps` frames per second on `engine`, with
-// the settings of `config_toml` (TOML text as `homview config` prints it, or null for the
-// defaults) and each frame decided `latency` frames late (0: at once). Free with
-// [`hv_tracker_free`].
+// the settings of `config_toml` (TOML text as `homview config` prints it, or the path of such
+// a file, as `homview tune --out` writes; null for the defaults) and each frame decided
+// `latency` frames late (0: at once). Free with [`hv_tracker_free`].
 //
 // # Safety
 // `engine` came from [`hv_engine_open`]; `config_toml` is null or a NUL-terminated string;

@@ -217,9 +217,9 @@ pub unsafe extern "C" fn hv_engine_free(engine: *mut HvEngine) {
 }
 
 /// Makes a tracker for `width` x `height` frames at `fps` frames per second on `engine`, with
-/// the settings of `config_toml` (TOML text as `homview config` prints it, or null for the
-/// defaults) and each frame decided `latency` frames late (0: at once). Free with
-/// [`hv_tracker_free`].
+/// the settings of `config_toml` (TOML text as `homview config` prints it, or the path of such
+/// a file, as `homview tune --out` writes; null for the defaults) and each frame decided
+/// `latency` frames late (0: at once). Free with [`hv_tracker_free`].
 ///
 /// # Safety
 /// `engine` came from [`hv_engine_open`]; `config_toml` is null or a NUL-terminated string;
@@ -253,6 +253,11 @@ pub unsafe extern "C" fn hv_tracker_new(
             return Err(invalid(format!("latency {latency} frames: at most 10000")));
         }
         let config = match opt_str(config_toml, "config_toml")? {
+            // One line naming a file: the settings file.
+            Some(text) if !text.contains('\n') && std::path::Path::new(text).is_file() => {
+                homview_core::Config::from_toml_file(std::path::Path::new(text))
+                    .map_err(|e| invalid(format!("config_toml: {e}")))?
+            }
             Some(text) => homview_core::Config::from_toml_str(text)
                 .map_err(|e| invalid(format!("config_toml: {e}")))?,
             None => homview_core::Config::default(),
@@ -552,6 +557,27 @@ mod tests {
             );
             assert!(last_error().contains("config_toml"), "{}", last_error());
             assert!(t.is_null());
+            // A settings file by its path: read, and its errors name it.
+            let dir = std::env::temp_dir();
+            let good = dir.join(format!("homview-capi-good-{}.toml", std::process::id()));
+            let bad = dir.join(format!("homview-capi-bad-{}.toml", std::process::id()));
+            std::fs::write(&good, "[track]\nhigh_score = 0.7\n").unwrap();
+            std::fs::write(&bad, "[track]\nhigh_score = 7.0\n").unwrap();
+            let path = |p: &std::path::Path| CString::new(p.to_str().unwrap()).unwrap();
+            assert_eq!(
+                hv_tracker_new(e, 64, 48, 30.0, path(&bad).as_ptr(), 0, &mut t),
+                HvStatus::HvErrorInvalid
+            );
+            assert!(last_error().contains("high_score"), "{}", last_error());
+            assert_eq!(
+                hv_tracker_new(e, 64, 48, 30.0, path(&good).as_ptr(), 0, &mut t),
+                HvStatus::HvOk,
+                "{}",
+                last_error()
+            );
+            hv_tracker_free(t);
+            t = null_mut();
+            let _ = (std::fs::remove_file(&good), std::fs::remove_file(&bad));
             assert_eq!(
                 hv_tracker_new(e, 64, 48, 30.0, null(), 0, &mut t),
                 HvStatus::HvOk

@@ -196,9 +196,9 @@ mod tests {
 
     #[test]
     fn the_grid_finds_every_overlapping_pair_that_the_full_scan_finds() {
-        for (n, seed) in [(90, 1), (300, 2), (1500, 3)] {
-            let gt = random_boxes(n, seed, 400.0);
-            let tr = random_boxes(n + 7, seed + 100, 400.0);
+        for (n, seed, extent) in [(90, 1, 120.0), (300, 2, 250.0), (1500, 3, 550.0)] {
+            let gt = random_boxes(n, seed, extent);
+            let tr = random_boxes(n + 7, seed + 100, extent);
             let mut full = Vec::new();
             for g in 0..gt.len() {
                 for t in 0..tr.len() {
