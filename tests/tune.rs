@@ -63,7 +63,10 @@ fn a_small_search_from_poor_settings_ends_at_least_as_good_as_the_defaults_held_
     // and the poor start on the held-out sequences.
     let held: Vec<LabelledSequence> = ["orbit-s33", "turn-s36"]
         .iter()
-        .map(|n| LabelledSequence::open(&data.join(n)).unwrap())
+        .map(|n| {
+            let d = data.join(n);
+            LabelledSequence::open(&d, None, Default::default(), false).unwrap()
+        })
         .collect();
     let refs: Vec<&LabelledSequence> = held.iter().collect();
     let settings = TuneSettings {
@@ -141,4 +144,61 @@ fn resume_continues_the_journal_and_an_existing_one_is_not_overwritten() {
         })
         .collect();
     assert_eq!(numbers, vec![0, 1, 2, 3, 4, 5]);
+}
+
+#[test]
+fn a_visdrone_split_is_tuned_on_its_annotations_under_the_toolkit_rules() {
+    let root = common::tmpdir("tune", "visdrone");
+    let data = sequences(&root);
+    // sequences/<seq>/ frames, annotations/<seq>.txt (VisDrone columns), detections in a folder.
+    let split = root.join("visdrone");
+    let dets = root.join("dets");
+    std::fs::create_dir_all(split.join("annotations")).unwrap();
+    std::fs::create_dir_all(&dets).unwrap();
+    for name in ["pan-s31", "jerky-s32", "orbit-s33"] {
+        let src = data.join(name);
+        let dst = split.join("sequences").join(name);
+        std::fs::create_dir_all(&dst).unwrap();
+        for e in std::fs::read_dir(src.join("img1")).unwrap().flatten() {
+            std::fs::copy(e.path(), dst.join(e.file_name())).unwrap();
+        }
+        std::fs::copy(src.join("det/det.txt"), dets.join(format!("{name}.txt"))).unwrap();
+        // frame,id,left,top,width,height,score(1: evaluated),category,truncation,occlusion
+        let ann: String = std::fs::read_to_string(src.join("gt/gt.txt"))
+            .unwrap()
+            .lines()
+            .map(|l| {
+                let v: Vec<&str> = l.split(',').collect();
+                format!(
+                    "{},{},{},{},{},{},1,{},0,0\n",
+                    v[0], v[1], v[2], v[3], v[4], v[5], v[7]
+                )
+            })
+            .collect();
+        std::fs::write(split.join("annotations").join(format!("{name}.txt")), ann).unwrap();
+    }
+    let s = LabelledSequence::open(
+        &split.join("sequences/pan-s31"),
+        Some(&dets),
+        Default::default(),
+        false,
+    )
+    .unwrap();
+    assert_eq!(s.protocol, homview::eval::Protocol::Visdrone);
+    let out = root.join("best.toml");
+    let o = tune(&[
+        split.to_str().unwrap(),
+        "--det",
+        dets.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--trials",
+        "4",
+        "--holdout",
+        "orbit-s33",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report = String::from_utf8_lossy(&o.stdout);
+    assert!(report.contains("| orbit-s33 | held out |"), "{report}");
+    homview::Config::from_toml_file(&out).unwrap();
 }

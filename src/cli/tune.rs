@@ -57,6 +57,13 @@ pub struct Args {
     /// Seeds the sampler.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Detections of every sequence: a file (one sequence) or a folder of <seq>.txt (any format
+    /// `track --det` reads); default: each sequence's det/det.txt.
+    #[arg(long)]
+    det: Option<PathBuf>,
+    /// The format of --det (default: sniffed).
+    #[arg(long, value_enum, default_value_t = homview::io::detections::DetFormat::Auto)]
+    det_format: homview::io::detections::DetFormat,
 }
 
 /// Set by SIGINT: the trial under way is dropped, the finished ones are kept.
@@ -99,8 +106,14 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
         dirs.extend(seqs);
     }
     let mut seqs = Vec::new();
+    let single = dirs.len() == 1;
     for d in &dirs {
-        seqs.push(LabelledSequence::open(d)?);
+        seqs.push(LabelledSequence::open(
+            d,
+            a.det.as_deref(),
+            a.det_format,
+            single,
+        )?);
     }
     seqs.sort_by(|x, y| x.seq.name.cmp(&y.seq.name));
     if seqs.is_empty() {

@@ -60,30 +60,67 @@ impl Objective {
 pub struct LabelledSequence {
     /// The sequence.
     pub seq: Sequence,
-    /// Its detections (`det/det.txt`).
+    /// Its detections.
     pub detections: Vec<Detection>,
-    /// Its ground truth (`gt/gt.txt`).
+    /// Its ground truth.
     pub gt: Vec<GtBox>,
+    /// How it is scored: TrackEval's default for MOTChallenge ground truth, the VisDrone
+    /// toolkit's rules (classes, ignored regions) for VisDrone annotations.
+    pub protocol: Protocol,
 }
 
 impl LabelledSequence {
-    /// Opens the sequence folder `dir` with its detections and ground truth.
-    pub fn open(dir: &Path) -> crate::Result<Self> {
+    /// Opens the sequence folder `dir` with its detections and ground truth: the detections by
+    /// the file path's input rule (`det`, `--det`: a file when `single`, else a folder of
+    /// `<seq>.txt`; without it the sequence's `det/det.txt`), the ground truth from
+    /// `gt/gt.txt` (MOTChallenge) or, for a VisDrone-MOT split (`sequences/<seq>/`), its
+    /// `annotations/<seq>.txt`.
+    pub fn open(
+        dir: &Path,
+        det: Option<&Path>,
+        format: crate::io::detections::DetFormat,
+        single: bool,
+    ) -> crate::Result<Self> {
         let seq = Sequence::open(dir)?;
-        let det = seq
-            .det_path
-            .clone()
-            .ok_or_else(|| IoError::invalid(dir, "no det/det.txt: tune needs the detections"))?;
-        let detections = crate::io::read_detections(&det, Some(seq.len() as u32))?.rows;
-        let gt_path = dir.join("gt/gt.txt");
-        if !gt_path.is_file() {
-            return Err(IoError::invalid(dir, "no gt/gt.txt: tune needs ground truth").into());
-        }
-        let gt = crate::io::read_gt(&gt_path, Some(seq.len() as u32))?.rows;
+        let (det_path, det_format) =
+            crate::run::input::locate_detections(&seq, det, format, single)
+                .map_err(|e| IoError::invalid(dir, e))?;
+        let space = crate::io::detections::FrameSpace {
+            frames: seq.len() as u32,
+            width: seq.width,
+            height: seq.height,
+        };
+        let detections =
+            crate::run::input::read_detections(&det_path, det_format, space, None)?.rows;
+        let mot = dir.join("gt/gt.txt");
+        let visdrone = dir
+            .parent()
+            .filter(|p| p.file_name().is_some_and(|n| n == "sequences"))
+            .and_then(Path::parent)
+            .map(|root| root.join("annotations").join(format!("{}.txt", seq.name)));
+        let (gt, protocol) = if mot.is_file() {
+            (
+                crate::io::read_gt(&mot, Some(seq.len() as u32))?.rows,
+                Protocol::Default,
+            )
+        } else if let Some(v) = visdrone.filter(|v| v.is_file()) {
+            (
+                crate::io::visdrone::read_annotations(&v)?.rows,
+                Protocol::Visdrone,
+            )
+        } else {
+            return Err(IoError::invalid(
+                dir,
+                "no ground truth (gt/gt.txt, or annotations/<seq>.txt beside sequences/): tune \
+                 needs it",
+            )
+            .into());
+        };
         Ok(Self {
             seq,
             detections,
             gt,
+            protocol,
         })
     }
 }
@@ -147,7 +184,7 @@ pub fn score(
     } else {
         track_detections(compute, &s.seq, dets, Vec::new(), &opts, &mut |_, _| {})?
     };
-    let r = evaluate_sequence(&s.seq.name, &s.gt, &rows, s.seq.len(), Protocol::Default)
+    let r = evaluate_sequence(&s.seq.name, &s.gt, &rows, s.seq.len(), s.protocol)
         .map_err(|e| crate::Error::Input(e.message))?;
     Ok(r.stats.summary())
 }
@@ -253,15 +290,19 @@ fn rungs(n: usize) -> Vec<usize> {
     out
 }
 
+/// Earlier trials a rung needs before the median rule stops anything (Optuna's
+/// `MedianPruner` default).
+const PRUNE_AFTER: usize = 5;
+
 /// Whether a trial with `scores` on the first `upto` sequences is below the median of the
-/// earlier trials that were scored on as many (at least three of them).
+/// earlier trials that were scored on as many (at least [`PRUNE_AFTER`] of them).
 fn below_median(scores: &[f64], upto: usize, earlier: &[Trial]) -> bool {
     let mut means: Vec<f64> = earlier
         .iter()
         .filter(|t| t.scores.len() >= upto)
         .map(|t| t.scores[..upto].iter().sum::<f64>() / upto as f64)
         .collect();
-    if means.len() < 3 {
+    if means.len() < PRUNE_AFTER {
         return false;
     }
     means.sort_by(f64::total_cmp);
@@ -386,9 +427,16 @@ mod tests {
             pruned: false,
             invalid: None,
         };
-        let earlier = vec![t(vec![0.5, 0.6]), t(vec![0.7, 0.7]), t(vec![0.6, 0.9])];
-        assert!(below_median(&[0.4, 0.5], 1, &earlier));
-        assert!(!below_median(&[0.65, 0.5], 1, &earlier));
-        assert!(!below_median(&[0.1], 1, &earlier[..2]), "too few to judge");
+        let earlier = vec![
+            t(vec![0.5, 0.6]),
+            t(vec![0.7, 0.7]),
+            t(vec![0.6, 0.9]),
+            t(vec![0.55, 0.1]),
+            t(vec![0.65, 0.2]),
+        ];
+        // First-sequence scores 0.5 0.55 0.6 0.65 0.7: median 0.6.
+        assert!(below_median(&[0.58, 0.5], 1, &earlier));
+        assert!(!below_median(&[0.61, 0.5], 1, &earlier));
+        assert!(!below_median(&[0.1], 1, &earlier[..4]), "too few to judge");
     }
 }
