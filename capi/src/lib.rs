@@ -320,7 +320,23 @@ pub unsafe extern "C" fn hv_tracker_step(
     count: usize,
     decided: *mut usize,
 ) -> HvStatus {
-    guarded(|| {
+    guarded(|| step_one(tracker, pixels, stride, format, detections, count, decided))
+}
+
+/// [`hv_tracker_step`]'s work, its errors as (status, message).
+///
+/// # Safety
+/// As [`hv_tracker_step`].
+unsafe fn step_one(
+    tracker: *mut HvTracker,
+    pixels: *const u8,
+    stride: usize,
+    format: HvPixelFormat,
+    detections: *const HvDetection,
+    count: usize,
+    decided: *mut usize,
+) -> Result<(), (HvStatus, String)> {
+    {
         if tracker.is_null() {
             return Err(null("tracker"));
         }
@@ -372,7 +388,7 @@ pub unsafe extern "C" fn hv_tracker_step(
             *decided = t.rows.len();
         }
         Ok(())
-    })
+    }
 }
 
 /// The frame `src` (rows `stride` bytes apart, laid out as `format`) as packed RGBA8 with
@@ -395,6 +411,125 @@ fn to_rgba(src: &[u8], stride: usize, format: HvPixelFormat, (w, h): (usize, usi
         }
     }
     rgba
+}
+
+/// One tracker's frame in a batched step ([`hv_trackers_step`]).
+#[repr(C)]
+pub struct HvStepItem {
+    /// The tracker (each item a different one).
+    pub tracker: *mut HvTracker,
+    /// Its frame's pixels, as for [`hv_tracker_step`].
+    pub pixels: *const u8,
+    /// Bytes from one row to the next.
+    pub stride: usize,
+    /// How the pixels are laid out.
+    pub format: HvPixelFormat,
+    /// Its detections.
+    pub detections: *const HvDetection,
+    /// How many.
+    pub count: usize,
+    /// Out: how many rows the frame decided.
+    pub decided: usize,
+    /// Out: this item's status (its message is not kept: step it alone to read one).
+    pub status: HvStatus,
+}
+
+/// Steps several trackers, one frame each, in one call (the shape of DeepStream's
+/// `NvMOT_Process`): the frames are tracked at once on threads of their own, sharing the
+/// engine. Each item's `status` and `decided` are written; the call returns `HV_OK` when every
+/// item succeeded, else the first failed item's status (and its message in
+/// [`hv_last_error`]). The same tracker must not appear twice.
+///
+/// # Safety
+/// `items` points to `n` items, each valid for [`hv_tracker_step`], with distinct trackers.
+#[no_mangle]
+pub unsafe extern "C" fn hv_trackers_step(items: *mut HvStepItem, n: usize) -> HvStatus {
+    if items.is_null() {
+        set_error("items is a null pointer");
+        return HvStatus::HvErrorNull;
+    }
+    let items = std::slice::from_raw_parts_mut(items, n);
+    let mut seen: Vec<usize> = items.iter().map(|i| i.tracker as usize).collect();
+    seen.sort_unstable();
+    if seen.windows(2).any(|w| w[0] == w[1]) {
+        set_error("the same tracker appears twice in one batch");
+        return HvStatus::HvErrorInvalid;
+    }
+    // Raw pointers are not Send: each thread gets its item's address.
+    let results: Vec<(HvStatus, String)> = std::thread::scope(|s| {
+        let handles: Vec<_> = items
+            .iter_mut()
+            .map(|item| {
+                let at = item as *mut HvStepItem as usize;
+                s.spawn(move || {
+                    let item = &mut *(at as *mut HvStepItem);
+                    let mut decided = 0usize;
+                    let r = catch_unwind(AssertUnwindSafe(|| {
+                        step_one(
+                            item.tracker,
+                            item.pixels,
+                            item.stride,
+                            item.format,
+                            item.detections,
+                            item.count,
+                            &mut decided,
+                        )
+                    }));
+                    let (status, message) = match r {
+                        Ok(Ok(())) => (HvStatus::HvOk, String::new()),
+                        Ok(Err(e)) => e,
+                        Err(_) => (HvStatus::HvErrorInternal, "internal error (a panic)".into()),
+                    };
+                    item.status = status;
+                    item.decided = decided;
+                    (status, message)
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join()
+                    .unwrap_or((HvStatus::HvErrorInternal, "a step thread panicked".into()))
+            })
+            .collect()
+    });
+    match results.into_iter().find(|r| r.0 != HvStatus::HvOk) {
+        Some((status, message)) => {
+            set_error(&message);
+            status
+        }
+        None => {
+            set_error("");
+            HvStatus::HvOk
+        }
+    }
+}
+
+/// Frames of up to `streams` trackers of this engine stepped on several threads at about the
+/// same time go to the device in one submission, each waiting at most `window_us`
+/// microseconds for the others (a GPU engine; nothing changes on the CPU twins). The tracks
+/// are the same; 1 turns it off.
+///
+/// # Safety
+/// `engine` came from [`hv_engine_open`].
+#[no_mangle]
+pub unsafe extern "C" fn hv_engine_batch_streams(
+    engine: *const HvEngine,
+    streams: u32,
+    window_us: u32,
+) -> HvStatus {
+    guarded(|| {
+        if engine.is_null() {
+            return Err(null("engine"));
+        }
+        let e = homview_core::Engine::from_compute((*engine).compute.clone());
+        e.batch_streams(
+            streams as usize,
+            std::time::Duration::from_micros(window_us as u64),
+        );
+        Ok(())
+    })
 }
 
 /// Copies the rows the last step decided into `out` (room for `capacity`), sorted by id, and
@@ -730,6 +865,171 @@ mod tests {
             hv_tracker_free(t);
             hv_tracker_free(null_mut());
             hv_engine_free(null_mut());
+        }
+    }
+
+    #[test]
+    fn a_batched_step_gives_each_tracker_the_rows_it_gives_alone() {
+        unsafe {
+            let e = engine();
+            assert_eq!(hv_engine_batch_streams(e, 2, 200), HvStatus::HvOk);
+            let (w, h) = (96usize, 64usize);
+            let frame = |k: usize| -> Vec<u8> {
+                (0..w * h * 3)
+                    .map(|i| ((i * 31 + k * 7) % 253) as u8)
+                    .collect()
+            };
+            let dets = |k: usize, shift: f64| -> Vec<HvDetection> {
+                (0..3)
+                    .map(|j| HvDetection {
+                        left: 5.0 + 25.0 * j as f64 + shift * k as f64,
+                        top: 10.0 + 12.0 * j as f64,
+                        width: 14.0,
+                        height: 10.0,
+                        score: 0.9,
+                        class_id: j,
+                    })
+                    .collect()
+            };
+            let rows_of = |t: *mut HvTracker| -> Vec<(u32, u32, f64, f64)> {
+                let mut buf = [HvTrack::default(); 16];
+                let mut n = 0;
+                assert_eq!(
+                    hv_tracker_rows(t, buf.as_mut_ptr(), 16, &mut n),
+                    HvStatus::HvOk
+                );
+                buf[..n]
+                    .iter()
+                    .map(|r| (r.frame, r.id, r.left, r.top))
+                    .collect()
+            };
+            let new = || {
+                let mut t = null_mut();
+                assert_eq!(
+                    hv_tracker_new(e, w as u32, h as u32, 30.0, null(), 0, &mut t),
+                    HvStatus::HvOk
+                );
+                t
+            };
+            let (a, b, a1, b1) = (new(), new(), new(), new());
+            let (mut batched, mut alone) = (Vec::new(), Vec::new());
+            for k in 0..12 {
+                let (fa, fb) = (frame(k), frame(k + 50));
+                let (da, db) = (dets(k, 1.0), dets(k, -0.5));
+                let item = |t, f: &Vec<u8>, d: &Vec<HvDetection>| HvStepItem {
+                    tracker: t,
+                    pixels: f.as_ptr(),
+                    stride: w * 3,
+                    format: HvPixelFormat::HvRgb,
+                    detections: d.as_ptr(),
+                    count: d.len(),
+                    decided: 0,
+                    status: HvStatus::HvErrorInternal,
+                };
+                let mut items = [item(a, &fa, &da), item(b, &fb, &db)];
+                assert_eq!(
+                    hv_trackers_step(items.as_mut_ptr(), 2),
+                    HvStatus::HvOk,
+                    "{}",
+                    last_error()
+                );
+                assert!(items
+                    .iter()
+                    .all(|i| i.status == HvStatus::HvOk && i.decided == 3));
+                batched.push((rows_of(a), rows_of(b)));
+                let mut n = 0;
+                assert_eq!(
+                    hv_tracker_step(
+                        a1,
+                        fa.as_ptr(),
+                        w * 3,
+                        HvPixelFormat::HvRgb,
+                        da.as_ptr(),
+                        3,
+                        &mut n
+                    ),
+                    HvStatus::HvOk
+                );
+                assert_eq!(
+                    hv_tracker_step(
+                        b1,
+                        fb.as_ptr(),
+                        w * 3,
+                        HvPixelFormat::HvRgb,
+                        db.as_ptr(),
+                        3,
+                        &mut n
+                    ),
+                    HvStatus::HvOk
+                );
+                alone.push((rows_of(a1), rows_of(b1)));
+            }
+            assert_eq!(batched, alone);
+            // A tracker twice in one batch, and a bad item: errors, the good item still steps.
+            let f = frame(0);
+            let d = dets(0, 0.0);
+            let mut twice = [
+                HvStepItem {
+                    tracker: a,
+                    pixels: f.as_ptr(),
+                    stride: w * 3,
+                    format: HvPixelFormat::HvRgb,
+                    detections: d.as_ptr(),
+                    count: 3,
+                    decided: 0,
+                    status: HvStatus::HvOk,
+                },
+                HvStepItem {
+                    tracker: a,
+                    pixels: f.as_ptr(),
+                    stride: w * 3,
+                    format: HvPixelFormat::HvRgb,
+                    detections: d.as_ptr(),
+                    count: 3,
+                    decided: 0,
+                    status: HvStatus::HvOk,
+                },
+            ];
+            assert_eq!(
+                hv_trackers_step(twice.as_mut_ptr(), 2),
+                HvStatus::HvErrorInvalid
+            );
+            let mut mixed = [
+                HvStepItem {
+                    tracker: a,
+                    pixels: f.as_ptr(),
+                    stride: w * 3,
+                    format: HvPixelFormat::HvRgb,
+                    detections: d.as_ptr(),
+                    count: 3,
+                    decided: 0,
+                    status: HvStatus::HvOk,
+                },
+                HvStepItem {
+                    tracker: b,
+                    pixels: f.as_ptr(),
+                    stride: 1,
+                    format: HvPixelFormat::HvRgb,
+                    detections: d.as_ptr(),
+                    count: 3,
+                    decided: 0,
+                    status: HvStatus::HvOk,
+                },
+            ];
+            assert_eq!(
+                hv_trackers_step(mixed.as_mut_ptr(), 2),
+                HvStatus::HvErrorInvalid
+            );
+            assert_eq!(
+                (mixed[0].status, mixed[1].status),
+                (HvStatus::HvOk, HvStatus::HvErrorInvalid)
+            );
+            assert!(last_error().contains("stride 1"), "{}", last_error());
+            assert_eq!(hv_trackers_step(null_mut(), 0), HvStatus::HvErrorNull);
+            for t in [a, b, a1, b1] {
+                hv_tracker_free(t);
+            }
+            hv_engine_free(e);
         }
     }
 
