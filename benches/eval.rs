@@ -1,5 +1,7 @@
 //! Scoring speed: 1000 frames with 100 objects per frame (HOTA + CLEAR + Identity).
-//! Run: `cargo bench --bench eval`. Prints the time per full evaluation (median of 5).
+//! Run: `cargo bench --bench eval`. Prints the time per full evaluation (median of 5), then
+//! the metrics alone with every matching solved by the sparse solver against the dense one
+//! (SciPy's order, what every frame here gets by default), alternating, as a ratio.
 
 use homview::detection::TrackRow;
 use homview::eval::{evaluate_sequence, Protocol};
@@ -122,5 +124,34 @@ fn main() {
         times[0] * 1e3,
         times[4] * 1e3,
         hota
+    );
+    // The matchings: the sparse solver forced against the dense one on the same data.
+    let frame_rows = |f: u32| homview::eval::data::FramePrep {
+        gt: gt.iter().filter(|g| g.frame == f).collect(),
+        tracker: res.iter().filter(|r| r.frame == f).collect(),
+    };
+    let prep: Vec<_> = (1..=frames).map(frame_rows).collect();
+    let mut data = homview::eval::data::build(&prep, "bench").expect("valid");
+    let mut ratios = Vec::new();
+    for _ in 0..5 {
+        data.dense_limit = homview::eval::sparse::DENSE_LIMIT;
+        let t = std::time::Instant::now();
+        let dense = homview::eval::Stats::compute(&data);
+        let t_dense = t.elapsed().as_secs_f64();
+        data.dense_limit = 0;
+        let t = std::time::Instant::now();
+        let sparse = homview::eval::Stats::compute(&data);
+        let t_sparse = t.elapsed().as_secs_f64();
+        assert_eq!(
+            format!("{dense:?}"),
+            format!("{sparse:?}"),
+            "the two solvers disagree"
+        );
+        ratios.push(t_sparse / t_dense);
+    }
+    ratios.sort_by(f64::total_cmp);
+    println!(
+        "metrics with the sparse solver / the dense one: median {:.3} (min {:.3}, max {:.3}), same figures",
+        ratios[2], ratios[0], ratios[4]
     );
 }
