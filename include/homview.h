@@ -73,26 +73,6 @@ typedef struct HvDetection {
   int32_t class_id;
 } HvDetection;
 
-// One tracker's frame in a batched step ([`hv_trackers_step`]).
-typedef struct HvStepItem {
-  // The tracker (each item a different one).
-  struct HvTracker *tracker;
-  // Its frame's pixels, as for [`hv_tracker_step`].
-  const uint8_t *pixels;
-  // Bytes from one row to the next.
-  uintptr_t stride;
-  // How the pixels are laid out.
-  enum HvPixelFormat format;
-  // Its detections.
-  const struct HvDetection *detections;
-  // How many.
-  uintptr_t count;
-  // Out: how many rows the frame decided.
-  uintptr_t decided;
-  // Out: this item's status (its message is not kept: step it alone to read one).
-  enum HvStatus status;
-} HvStepItem;
-
 // One row the tracker decided: the frame it is for (1-based, in step order), the track id,
 // the box as HomView reports it, the detection's score and class.
 typedef struct HvTrack {
@@ -113,6 +93,26 @@ typedef struct HvTrack {
   // Class id.
   int32_t class_id;
 } HvTrack;
+
+// One tracker's frame in a batched step ([`hv_trackers_step`]).
+typedef struct HvStepItem {
+  // The tracker (each item a different one).
+  struct HvTracker *tracker;
+  // Its frame's pixels, as for [`hv_tracker_step`].
+  const uint8_t *pixels;
+  // Bytes from one row to the next.
+  uintptr_t stride;
+  // How the pixels are laid out.
+  enum HvPixelFormat format;
+  // Its detections.
+  const struct HvDetection *detections;
+  // How many.
+  uintptr_t count;
+  // Out: how many rows the frame decided.
+  uintptr_t decided;
+  // Out: this item's status (its message is not kept: step it alone to read one).
+  enum HvStatus status;
+} HvStepItem;
 
 #ifdef __cplusplus
 extern "C" {
@@ -177,27 +177,6 @@ enum HvStatus hv_tracker_step(struct HvTracker *tracker,
                               uintptr_t count,
                               uintptr_t *decided);
 
-// Steps several trackers, one frame each, in one call (the shape of DeepStream's
-// `NvMOT_Process`): the frames are tracked at once on threads of their own, sharing the
-// engine. Each item's `status` and `decided` are written; the call returns `HV_OK` when every
-// item succeeded, else the first failed item's status (and its message in
-// [`hv_last_error`]). The same tracker must not appear twice.
-//
-// # Safety
-// `items` points to `n` items, each valid for [`hv_tracker_step`], with distinct trackers.
-enum HvStatus hv_trackers_step(struct HvStepItem *items, uintptr_t n);
-
-// Frames of up to `streams` trackers of this engine stepped on several threads at about the
-// same time go to the device in one submission, each waiting at most `window_us`
-// microseconds for the others (a GPU engine; nothing changes on the CPU twins). The tracks
-// are the same; 1 turns it off.
-//
-// # Safety
-// `engine` came from [`hv_engine_open`].
-enum HvStatus hv_engine_batch_streams(const struct HvEngine *engine,
-                                      uint32_t streams,
-                                      uint32_t window_us);
-
 // Copies the rows the last step decided into `out` (room for `capacity`), sorted by id, and
 // writes how many to `*written`. With too little room nothing is copied, `*written` is the
 // count needed and the status `HV_ERROR_BUFFER_TOO_SMALL`.
@@ -223,6 +202,27 @@ enum HvStatus hv_tracker_flush(struct HvTracker *tracker, uintptr_t *decided);
 // # Safety
 // `tracker` came from [`hv_tracker_new`].
 enum HvStatus hv_tracker_reset(struct HvTracker *tracker);
+
+// Steps several trackers, one frame each, in one call (the shape of DeepStream's
+// `NvMOT_Process`): the frames are tracked at once on threads of their own, sharing the
+// engine. Each item's `status` and `decided` are written; the call returns `HV_OK` when every
+// item succeeded, else the first failed item's status (and its message in
+// [`hv_last_error`]). The same tracker must not appear twice.
+//
+// # Safety
+// `items` points to `n` items, each valid for [`hv_tracker_step`], with distinct trackers.
+enum HvStatus hv_trackers_step(struct HvStepItem *items, uintptr_t n);
+
+// Frames of up to `streams` trackers of this engine stepped on several threads at about the
+// same time go to the device in one submission, each waiting at most `window_us`
+// microseconds for the others (a GPU engine; nothing changes on the CPU twins). The tracks
+// are the same; 1 turns it off.
+//
+// # Safety
+// `engine` came from [`hv_engine_open`].
+enum HvStatus hv_engine_batch_streams(const struct HvEngine *engine,
+                                      uint32_t streams,
+                                      uint32_t window_us);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -28,38 +28,13 @@ fn streamed_in_by_a_detector(by_time: bool) {
     let expected = file_results(&root, &mp4, &det);
     let (port, det_port) = (free_port(), free_port());
     let out = root.join("out");
-    let hv = Command::new(env!("CARGO_BIN_EXE_homview"))
-        .args(["--backend", "cpu", "track"])
-        .arg(format!("tcp://127.0.0.1:{port}?listen"))
-        .arg("--det")
-        .arg(format!("tcp://127.0.0.1:{det_port}?listen"))
-        .args([
-            "--det-wait",
-            "5000",
-            "--online",
-            "--force",
-            "--reconnect",
-            "1",
-        ])
-        .arg("--out-dir")
-        .arg(&out)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let hv = listen_with_detector(&[port], det_port, &out);
     // The detector: connects, sends a line it got wrong, then each frame's boxes as it would
     // after detecting them, paced like the video.
     let lines = det_lines(&det, 60, by_time);
     let detector = std::thread::spawn(move || {
         use std::io::Write;
-        let start = Instant::now();
-        let mut s = loop {
-            match std::net::TcpStream::connect(("127.0.0.1", det_port)) {
-                Ok(s) => break s,
-                Err(e) if start.elapsed() > Duration::from_secs(10) => panic!("{e}"),
-                Err(_) => std::thread::sleep(Duration::from_millis(50)),
-            }
-        };
+        let mut s = connect(det_port);
         writeln!(s, "{{\"frame\": \"one\"}}").unwrap();
         for l in lines {
             writeln!(s, "{l}").unwrap();
@@ -150,26 +125,7 @@ fn one_detector_connection_feeds_two_streams_by_their_numbers() {
     let (b, det_b) = clip(&root, 52, 45);
     let (pa, pb, det_port) = (free_port(), free_port(), free_port());
     let out = root.join("out");
-    let hv = Command::new(env!("CARGO_BIN_EXE_homview"))
-        .args(["--backend", "cpu", "track"])
-        .arg(format!("tcp://127.0.0.1:{pa}?listen"))
-        .arg(format!("tcp://127.0.0.1:{pb}?listen"))
-        .arg("--det")
-        .arg(format!("tcp://127.0.0.1:{det_port}?listen"))
-        .args([
-            "--det-wait",
-            "5000",
-            "--online",
-            "--force",
-            "--reconnect",
-            "1",
-        ])
-        .arg("--out-dir")
-        .arg(&out)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let hv = listen_with_detector(&[pa, pb], det_port, &out);
     // One detector for both cameras: each line says whose frame it is, the two interleaved.
     let tag = |lines: Vec<String>, k: u32| -> Vec<String> {
         lines
@@ -183,14 +139,7 @@ fn one_detector_connection_feeds_two_streams_by_their_numbers() {
     );
     let detector = std::thread::spawn(move || {
         use std::io::Write;
-        let start = Instant::now();
-        let mut s = loop {
-            match std::net::TcpStream::connect(("127.0.0.1", det_port)) {
-                Ok(s) => break s,
-                Err(e) if start.elapsed() > Duration::from_secs(10) => panic!("{e}"),
-                Err(_) => std::thread::sleep(Duration::from_millis(50)),
-            }
-        };
+        let mut s = connect(det_port);
         writeln!(s, "{{\"stream\": 3, \"frame\": 1, \"detections\": []}}").unwrap();
         for (x, y) in la.iter().zip(&lb) {
             writeln!(s, "{x}\n{y}").unwrap();
@@ -209,4 +158,46 @@ fn one_detector_connection_feeds_two_streams_by_their_numbers() {
     }
     // The line for a third stream is named, not silently kept.
     assert!(err.contains("\"stream\": 3, but 2 video streams"), "{err}");
+}
+
+/// `homview track` listening on each video port, its detections streamed in on `det_port`
+/// (waiting up to 5 s a frame), results into `out`.
+fn listen_with_detector(
+    ports: &[u16],
+    det_port: u16,
+    out: &std::path::Path,
+) -> std::process::Child {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_homview"));
+    c.args(["--backend", "cpu", "track"]);
+    for p in ports {
+        c.arg(format!("tcp://127.0.0.1:{p}?listen"));
+    }
+    c.arg("--det")
+        .arg(format!("tcp://127.0.0.1:{det_port}?listen"))
+        .args([
+            "--det-wait",
+            "5000",
+            "--online",
+            "--force",
+            "--reconnect",
+            "1",
+        ])
+        .arg("--out-dir")
+        .arg(out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// A detector's connection to `port`, retried while the listener comes up.
+fn connect(port: u16) -> std::net::TcpStream {
+    let start = Instant::now();
+    loop {
+        match std::net::TcpStream::connect(("127.0.0.1", port)) {
+            Ok(s) => return s,
+            Err(e) if start.elapsed() > Duration::from_secs(10) => panic!("{e}"),
+            Err(_) => std::thread::sleep(Duration::from_millis(50)),
+        }
+    }
 }

@@ -181,7 +181,7 @@ fn search_point(
         }
     }
     // SAD with the candidate at (dx, dy) from the prediction.
-    let at = |dx: i32, dy: i32| -> u32 {
+    best_offset(radius, |dx, dy| {
         let (x0, y0) = ((dx + radius) as usize, (dy + radius) as usize);
         let mut s = 0u32;
         for (oy, t) in tpl.iter().enumerate() {
@@ -191,11 +191,16 @@ fn search_point(
             }
         }
         s
-    };
+    })
+}
+
+/// The offset within `radius` of the lowest `sad` (the first in row order on ties), with
+/// the SAD of its four neighbours (`NONE` past the edge), as the kernel reports it.
+fn best_offset(radius: i32, sad: impl Fn(i32, i32) -> u32) -> GuidedRaw {
     let (mut best, mut bx, mut by) = (NONE, 0, 0);
     for dy in -radius..=radius {
         for dx in -radius..=radius {
-            let s = at(dx, dy);
+            let s = sad(dx, dy);
             if s < best {
                 best = s;
                 bx = dx;
@@ -208,10 +213,10 @@ fn search_point(
         dy: by,
         sad: best,
         around: [
-            if bx > -radius { at(bx - 1, by) } else { NONE },
-            if bx < radius { at(bx + 1, by) } else { NONE },
-            if by > -radius { at(bx, by - 1) } else { NONE },
-            if by < radius { at(bx, by + 1) } else { NONE },
+            if bx > -radius { sad(bx - 1, by) } else { NONE },
+            if bx < radius { sad(bx + 1, by) } else { NONE },
+            if by > -radius { sad(bx, by - 1) } else { NONE },
+            if by < radius { sad(bx, by + 1) } else { NONE },
         ],
         valid: true,
     }
@@ -226,30 +231,9 @@ fn search_point_direct(
     radius: i32,
     off: i32,
 ) -> GuidedRaw {
-    let at = |dx: i32, dy: i32| sad(key, cur, kx, ky, px + dx, py + dy, off);
-    let (mut best, mut bx, mut by) = (NONE, 0, 0);
-    for dy in -radius..=radius {
-        for dx in -radius..=radius {
-            let s = at(dx, dy);
-            if s < best {
-                best = s;
-                bx = dx;
-                by = dy;
-            }
-        }
-    }
-    GuidedRaw {
-        dx: bx,
-        dy: by,
-        sad: best,
-        around: [
-            if bx > -radius { at(bx - 1, by) } else { NONE },
-            if bx < radius { at(bx + 1, by) } else { NONE },
-            if by > -radius { at(bx, by - 1) } else { NONE },
-            if by < radius { at(bx, by + 1) } else { NONE },
-        ],
-        valid: true,
-    }
+    best_offset(radius, |dx, dy| {
+        sad(key, cur, kx, ky, px + dx, py + dy, off)
+    })
 }
 
 /// One point to search (`PointRecord` in `shaders/guided.wgsl`, checked through naga): its

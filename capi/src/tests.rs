@@ -1,0 +1,427 @@
+//! The C ABI driven as C would drive it: bad inputs, pixel layouts, the batched step.
+
+use super::*;
+use std::ptr::{null, null_mut};
+
+fn last_error() -> String {
+    unsafe { CStr::from_ptr(hv_last_error()) }
+        .to_string_lossy()
+        .into_owned()
+}
+
+fn engine() -> *mut HvEngine {
+    let mut e = null_mut();
+    let st = unsafe { hv_engine_open(c"cpu".as_ptr(), null(), &mut e) };
+    assert_eq!(st, HvStatus::HvOk, "{}", last_error());
+    e
+}
+
+#[test]
+fn bad_inputs_are_errors_with_messages_never_crashes() {
+    unsafe {
+        // Opening.
+        assert_eq!(
+            hv_engine_open(null(), null(), null_mut()),
+            HvStatus::HvErrorNull
+        );
+        assert!(last_error().contains("out"), "{}", last_error());
+        let mut e = null_mut();
+        assert_eq!(
+            hv_engine_open(c"tpu".as_ptr(), null(), &mut e),
+            HvStatus::HvErrorInvalid
+        );
+        assert!(last_error().contains("tpu"));
+        let e = engine();
+        let mut t = null_mut();
+        assert_eq!(
+            hv_tracker_new(null(), 64, 48, 30.0, null(), 0, &mut t),
+            HvStatus::HvErrorNull
+        );
+        assert_eq!(
+            hv_tracker_new(e, 8, 48, 30.0, null(), 0, &mut t),
+            HvStatus::HvErrorInvalid
+        );
+        assert!(last_error().contains("8x48"), "{}", last_error());
+        assert_eq!(
+            hv_tracker_new(e, 64, 48, f64::NAN, null(), 0, &mut t),
+            HvStatus::HvErrorInvalid
+        );
+        assert_eq!(
+            hv_tracker_new(
+                e,
+                64,
+                48,
+                30.0,
+                c"[track]\nhigh_score = \"high\"".as_ptr(),
+                0,
+                &mut t
+            ),
+            HvStatus::HvErrorInvalid
+        );
+        assert!(last_error().contains("config_toml"), "{}", last_error());
+        assert!(t.is_null());
+        // A settings file by its path: read, and its errors name it.
+        let dir = std::env::temp_dir();
+        let good = dir.join(format!("homview-capi-good-{}.toml", std::process::id()));
+        let bad = dir.join(format!("homview-capi-bad-{}.toml", std::process::id()));
+        std::fs::write(&good, "[track]\nhigh_score = 0.7\n").unwrap();
+        std::fs::write(&bad, "[track]\nhigh_score = 7.0\n").unwrap();
+        let path = |p: &std::path::Path| CString::new(p.to_str().unwrap()).unwrap();
+        assert_eq!(
+            hv_tracker_new(e, 64, 48, 30.0, path(&bad).as_ptr(), 0, &mut t),
+            HvStatus::HvErrorInvalid
+        );
+        assert!(last_error().contains("high_score"), "{}", last_error());
+        assert_eq!(
+            hv_tracker_new(e, 64, 48, 30.0, path(&good).as_ptr(), 0, &mut t),
+            HvStatus::HvOk,
+            "{}",
+            last_error()
+        );
+        hv_tracker_free(t);
+        t = null_mut();
+        let _ = (std::fs::remove_file(&good), std::fs::remove_file(&bad));
+        assert_eq!(
+            hv_tracker_new(e, 64, 48, 30.0, null(), 0, &mut t),
+            HvStatus::HvOk
+        );
+        assert_eq!(last_error(), "");
+        // Stepping.
+        let rgb = vec![90u8; 64 * 48 * 3];
+        let det = HvDetection {
+            left: 10.0,
+            top: 10.0,
+            width: 12.0,
+            height: 9.0,
+            score: 0.9,
+            class_id: 1,
+        };
+        let mut n = 0usize;
+        assert_eq!(
+            hv_tracker_step(t, null(), 64 * 3, HvPixelFormat::HvRgb, &det, 1, &mut n),
+            HvStatus::HvErrorNull
+        );
+        assert_eq!(
+            hv_tracker_step(
+                t,
+                rgb.as_ptr(),
+                64 * 3,
+                HvPixelFormat::HvRgb,
+                null(),
+                1,
+                &mut n
+            ),
+            HvStatus::HvErrorNull
+        );
+        assert_eq!(
+            hv_tracker_step(
+                t,
+                rgb.as_ptr(),
+                64 * 2,
+                HvPixelFormat::HvRgb,
+                &det,
+                1,
+                &mut n
+            ),
+            HvStatus::HvErrorInvalid
+        );
+        assert!(last_error().contains("stride 128"), "{}", last_error());
+        let nan = HvDetection {
+            left: f64::NAN,
+            ..det
+        };
+        assert_eq!(
+            hv_tracker_step(
+                t,
+                rgb.as_ptr(),
+                64 * 3,
+                HvPixelFormat::HvRgb,
+                &nan,
+                1,
+                &mut n
+            ),
+            HvStatus::HvErrorInvalid
+        );
+        assert!(last_error().contains("detection 0"), "{}", last_error());
+        let negative = HvDetection { width: -3.0, ..det };
+        assert_eq!(
+            hv_tracker_step(
+                t,
+                rgb.as_ptr(),
+                64 * 3,
+                HvPixelFormat::HvRgb,
+                &negative,
+                1,
+                &mut n
+            ),
+            HvStatus::HvErrorInvalid
+        );
+        // Nothing was changed by the failures: the first good step is frame 1.
+        let dets = [det, HvDetection { left: 40.0, ..det }];
+        assert_eq!(
+            hv_tracker_step(
+                t,
+                rgb.as_ptr(),
+                64 * 3,
+                HvPixelFormat::HvRgb,
+                dets.as_ptr(),
+                2,
+                &mut n
+            ),
+            HvStatus::HvOk,
+            "{}",
+            last_error()
+        );
+        assert_eq!(n, 2);
+        // Reading back: too little room says how much, then the rows by id.
+        let mut written = 0usize;
+        let mut one = [HvTrack::default(); 1];
+        assert_eq!(
+            hv_tracker_rows(t, one.as_mut_ptr(), 1, &mut written),
+            HvStatus::HvErrorBufferTooSmall
+        );
+        assert_eq!(written, 2);
+        assert_eq!(
+            hv_tracker_rows(t, null_mut(), 0, null_mut()),
+            HvStatus::HvErrorNull
+        );
+        let mut rows = [HvTrack::default(); 4];
+        assert_eq!(
+            hv_tracker_rows(t, rows.as_mut_ptr(), 4, &mut written),
+            HvStatus::HvOk
+        );
+        assert_eq!(written, 2);
+        assert_eq!((rows[0].frame, rows[0].id, rows[1].id), (1, 1, 2));
+        assert_eq!((rows[0].left, rows[0].class_id), (10.0, 1));
+        // Reset starts over; freeing the engine first leaves the tracker working.
+        assert_eq!(hv_tracker_reset(t), HvStatus::HvOk);
+        hv_engine_free(e);
+        let bgra = vec![50u8; 64 * 48 * 4];
+        assert_eq!(
+            hv_tracker_step(
+                t,
+                bgra.as_ptr(),
+                64 * 4,
+                HvPixelFormat::HvRgba,
+                dets.as_ptr(),
+                2,
+                &mut n
+            ),
+            HvStatus::HvOk
+        );
+        assert_eq!(
+            hv_tracker_rows(t, rows.as_mut_ptr(), 4, &mut written),
+            HvStatus::HvOk
+        );
+        assert_eq!(
+            (rows[0].frame, rows[0].id),
+            (1, 1),
+            "reset restarts frames and ids"
+        );
+        assert_eq!(
+            hv_tracker_step(
+                null_mut(),
+                null(),
+                0,
+                HvPixelFormat::HvBgr,
+                null(),
+                0,
+                null_mut()
+            ),
+            HvStatus::HvErrorNull
+        );
+        hv_tracker_free(t);
+        hv_tracker_free(null_mut());
+        hv_engine_free(null_mut());
+    }
+}
+
+#[test]
+fn a_batched_step_gives_each_tracker_the_rows_it_gives_alone() {
+    unsafe {
+        let e = engine();
+        assert_eq!(hv_engine_batch_streams(e, 2, 200), HvStatus::HvOk);
+        let (w, h) = (96usize, 64usize);
+        let frame = |k: usize| -> Vec<u8> {
+            (0..w * h * 3)
+                .map(|i| ((i * 31 + k * 7) % 253) as u8)
+                .collect()
+        };
+        let dets = |k: usize, shift: f64| -> Vec<HvDetection> {
+            (0..3)
+                .map(|j| HvDetection {
+                    left: 5.0 + 25.0 * j as f64 + shift * k as f64,
+                    top: 10.0 + 12.0 * j as f64,
+                    width: 14.0,
+                    height: 10.0,
+                    score: 0.9,
+                    class_id: j,
+                })
+                .collect()
+        };
+        let rows_of = |t: *mut HvTracker| -> Vec<(u32, u32, f64, f64)> {
+            let mut buf = [HvTrack::default(); 16];
+            let mut n = 0;
+            assert_eq!(
+                hv_tracker_rows(t, buf.as_mut_ptr(), 16, &mut n),
+                HvStatus::HvOk
+            );
+            buf[..n]
+                .iter()
+                .map(|r| (r.frame, r.id, r.left, r.top))
+                .collect()
+        };
+        let new = || {
+            let mut t = null_mut();
+            assert_eq!(
+                hv_tracker_new(e, w as u32, h as u32, 30.0, null(), 0, &mut t),
+                HvStatus::HvOk
+            );
+            t
+        };
+        let (a, b, a1, b1) = (new(), new(), new(), new());
+        let (mut batched, mut alone) = (Vec::new(), Vec::new());
+        for k in 0..12 {
+            let (fa, fb) = (frame(k), frame(k + 50));
+            let (da, db) = (dets(k, 1.0), dets(k, -0.5));
+            let item = |t, f: &Vec<u8>, d: &Vec<HvDetection>| HvStepItem {
+                tracker: t,
+                pixels: f.as_ptr(),
+                stride: w * 3,
+                format: HvPixelFormat::HvRgb,
+                detections: d.as_ptr(),
+                count: d.len(),
+                decided: 0,
+                status: HvStatus::HvErrorInternal,
+            };
+            let mut items = [item(a, &fa, &da), item(b, &fb, &db)];
+            assert_eq!(
+                hv_trackers_step(items.as_mut_ptr(), 2),
+                HvStatus::HvOk,
+                "{}",
+                last_error()
+            );
+            assert!(items
+                .iter()
+                .all(|i| i.status == HvStatus::HvOk && i.decided == 3));
+            batched.push((rows_of(a), rows_of(b)));
+            let mut n = 0;
+            assert_eq!(
+                hv_tracker_step(
+                    a1,
+                    fa.as_ptr(),
+                    w * 3,
+                    HvPixelFormat::HvRgb,
+                    da.as_ptr(),
+                    3,
+                    &mut n
+                ),
+                HvStatus::HvOk
+            );
+            assert_eq!(
+                hv_tracker_step(
+                    b1,
+                    fb.as_ptr(),
+                    w * 3,
+                    HvPixelFormat::HvRgb,
+                    db.as_ptr(),
+                    3,
+                    &mut n
+                ),
+                HvStatus::HvOk
+            );
+            alone.push((rows_of(a1), rows_of(b1)));
+        }
+        assert_eq!(batched, alone);
+        // A tracker twice in one batch, and a bad item: errors, the good item still steps.
+        let f = frame(0);
+        let d = dets(0, 0.0);
+        let mut twice = [
+            HvStepItem {
+                tracker: a,
+                pixels: f.as_ptr(),
+                stride: w * 3,
+                format: HvPixelFormat::HvRgb,
+                detections: d.as_ptr(),
+                count: 3,
+                decided: 0,
+                status: HvStatus::HvOk,
+            },
+            HvStepItem {
+                tracker: a,
+                pixels: f.as_ptr(),
+                stride: w * 3,
+                format: HvPixelFormat::HvRgb,
+                detections: d.as_ptr(),
+                count: 3,
+                decided: 0,
+                status: HvStatus::HvOk,
+            },
+        ];
+        assert_eq!(
+            hv_trackers_step(twice.as_mut_ptr(), 2),
+            HvStatus::HvErrorInvalid
+        );
+        let mut mixed = [
+            HvStepItem {
+                tracker: a,
+                pixels: f.as_ptr(),
+                stride: w * 3,
+                format: HvPixelFormat::HvRgb,
+                detections: d.as_ptr(),
+                count: 3,
+                decided: 0,
+                status: HvStatus::HvOk,
+            },
+            HvStepItem {
+                tracker: b,
+                pixels: f.as_ptr(),
+                stride: 1,
+                format: HvPixelFormat::HvRgb,
+                detections: d.as_ptr(),
+                count: 3,
+                decided: 0,
+                status: HvStatus::HvOk,
+            },
+        ];
+        assert_eq!(
+            hv_trackers_step(mixed.as_mut_ptr(), 2),
+            HvStatus::HvErrorInvalid
+        );
+        assert_eq!(
+            (mixed[0].status, mixed[1].status),
+            (HvStatus::HvOk, HvStatus::HvErrorInvalid)
+        );
+        assert!(last_error().contains("stride 1"), "{}", last_error());
+        assert_eq!(hv_trackers_step(null_mut(), 0), HvStatus::HvErrorNull);
+        for t in [a, b, a1, b1] {
+            hv_tracker_free(t);
+        }
+        hv_engine_free(e);
+    }
+}
+
+#[test]
+fn rgb_bgr_and_rgba_with_padded_rows_become_the_same_frame() {
+    let (w, h) = (40usize, 30usize);
+    let rgb: Vec<u8> = (0..w * h * 3).map(|i| (i * 7 % 251) as u8).collect();
+    let stride = w * 3 + 8;
+    let (mut bgr, mut rgba_in) = (vec![0u8; stride * h], vec![0u8; w * 4 * h]);
+    for y in 0..h {
+        for x in 0..w {
+            let p = &rgb[(y * w + x) * 3..][..3];
+            bgr[y * stride + x * 3..][..3].copy_from_slice(&[p[2], p[1], p[0]]);
+            rgba_in[(y * w + x) * 4..][..4].copy_from_slice(&[p[0], p[1], p[2], 7]);
+        }
+    }
+    let want: Vec<u8> = rgb
+        .chunks_exact(3)
+        .flat_map(|p| [p[0], p[1], p[2], 255])
+        .collect();
+    assert_eq!(to_rgba(&rgb, w * 3, HvPixelFormat::HvRgb, (w, h)), want);
+    assert_eq!(to_rgba(&bgr, stride, HvPixelFormat::HvBgr, (w, h)), want);
+    assert_eq!(
+        to_rgba(&rgba_in, w * 4, HvPixelFormat::HvRgba, (w, h)),
+        want
+    );
+}
