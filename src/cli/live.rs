@@ -235,7 +235,11 @@ pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Resu
                 opts.embeddings = emb;
                 let r = track_stream(compute, &opts, a, k, source, sink, det);
                 reports.lock().unwrap_or_else(|p| p.into_inner()).push(r);
-                running.fetch_sub(1, Ordering::SeqCst);
+                // The other streams' frames no longer wait for this one's.
+                let left = running.fetch_sub(1, Ordering::SeqCst) - 1;
+                if let Some(g) = compute.gpu() {
+                    g.gather_streams(left.max(1), super::track::GATHER_WINDOW);
+                }
             });
         }
         // Says what the sources noticed (data that is not video) as it happens, and stops

@@ -532,6 +532,9 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
     }
     // Each worker takes the next sequence; lines are printed as sequences finish.
     let next = std::sync::atomic::AtomicUsize::new(0);
+    // Workers still tracking: a worker that runs out of sequences says so, so the others'
+    // frames no longer wait for its.
+    let active = std::sync::atomic::AtomicUsize::new(workers);
     let done = std::sync::Mutex::new((
         Vec::<String>::new(),
         0usize,
@@ -542,6 +545,10 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
             scope.spawn(|| loop {
                 let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 let Some(job) = jobs.get(k) else {
+                    let left = active.fetch_sub(1, std::sync::atomic::Ordering::SeqCst) - 1;
+                    if let Some(g) = compute.gpu() {
+                        g.gather_streams(left.max(1), GATHER_WINDOW);
+                    }
                     return;
                 };
                 let label = format!("[{}/{}]", k + 1, jobs.len());
