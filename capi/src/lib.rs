@@ -362,7 +362,7 @@ unsafe fn step_one(
             )));
         }
         let src = std::slice::from_raw_parts(pixels, stride * (h - 1) + w * channels);
-        let rgba = to_rgba(src, stride, format, (w, h));
+        let packed = to_packed(src, stride, format, (w, h));
         let dets: Vec<Detection> = if count == 0 {
             Vec::new()
         } else {
@@ -382,7 +382,7 @@ unsafe fn step_one(
                 .collect()
         };
         t.tracker
-            .step(&rgba, &dets)
+            .step_packed(packed, &dets)
             .map_err(|e| invalid(e.to_string()))?;
         let mut rows = t.tracker.delayed().to_vec();
         rows.sort_by_key(|r| r.id);
@@ -394,26 +394,32 @@ unsafe fn step_one(
     }
 }
 
-/// The frame `src` (rows `stride` bytes apart, laid out as `format`) as packed RGBA8 with
-/// alpha 255, as the tracker takes it.
-fn to_rgba(src: &[u8], stride: usize, format: HvPixelFormat, (w, h): (usize, usize)) -> Vec<u8> {
-    let channels = if format == HvPixelFormat::HvRgba {
-        4
-    } else {
-        3
-    };
-    let mut rgba = vec![255u8; w * h * 4];
+/// The frame `src` (rows `stride` bytes apart, laid out as `format`) packed one RGBA pixel
+/// per `u32` (R in the low byte, alpha 255), as the tracker takes it: one pass, no second
+/// copy.
+fn to_packed(src: &[u8], stride: usize, format: HvPixelFormat, (w, h): (usize, usize)) -> Vec<u32> {
+    let mut out = Vec::with_capacity(w * h);
     for y in 0..h {
-        let row = &src[y * stride..y * stride + w * channels];
-        let out = &mut rgba[y * w * 4..(y + 1) * w * 4];
-        for (o, i) in out.chunks_exact_mut(4).zip(row.chunks_exact(channels)) {
-            match format {
-                HvPixelFormat::HvBgr => o[..3].copy_from_slice(&[i[2], i[1], i[0]]),
-                _ => o[..3].copy_from_slice(&i[..3]),
-            }
+        let row = &src[y * stride..];
+        match format {
+            HvPixelFormat::HvRgb => out.extend(
+                row[..w * 3]
+                    .chunks_exact(3)
+                    .map(|p| u32::from_le_bytes([p[0], p[1], p[2], 255])),
+            ),
+            HvPixelFormat::HvBgr => out.extend(
+                row[..w * 3]
+                    .chunks_exact(3)
+                    .map(|p| u32::from_le_bytes([p[2], p[1], p[0], 255])),
+            ),
+            HvPixelFormat::HvRgba => out.extend(
+                row[..w * 4]
+                    .chunks_exact(4)
+                    .map(|p| u32::from_le_bytes([p[0], p[1], p[2], 255])),
+            ),
         }
     }
-    rgba
+    out
 }
 
 /// Copies the rows the last step decided into `out` (room for `capacity`), sorted by id, and

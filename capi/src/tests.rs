@@ -414,14 +414,14 @@ fn rgb_bgr_and_rgba_with_padded_rows_become_the_same_frame() {
             rgba_in[(y * w + x) * 4..][..4].copy_from_slice(&[p[0], p[1], p[2], 7]);
         }
     }
-    let want: Vec<u8> = rgb
+    let want: Vec<u32> = rgb
         .chunks_exact(3)
-        .flat_map(|p| [p[0], p[1], p[2], 255])
+        .map(|p| u32::from_le_bytes([p[0], p[1], p[2], 255]))
         .collect();
-    assert_eq!(to_rgba(&rgb, w * 3, HvPixelFormat::HvRgb, (w, h)), want);
-    assert_eq!(to_rgba(&bgr, stride, HvPixelFormat::HvBgr, (w, h)), want);
+    assert_eq!(to_packed(&rgb, w * 3, HvPixelFormat::HvRgb, (w, h)), want);
+    assert_eq!(to_packed(&bgr, stride, HvPixelFormat::HvBgr, (w, h)), want);
     assert_eq!(
-        to_rgba(&rgba_in, w * 4, HvPixelFormat::HvRgba, (w, h)),
+        to_packed(&rgba_in, w * 4, HvPixelFormat::HvRgba, (w, h)),
         want
     );
 }
