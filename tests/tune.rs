@@ -76,6 +76,7 @@ fn a_small_search_from_poor_settings_ends_at_least_as_good_as_the_defaults_held_
         online: false,
         latency: 0,
         seed: 1,
+        prune: true,
     };
     let compute = homview::gpu::Compute::Cpu;
     let mean = |c: &homview::Config| {

@@ -61,6 +61,9 @@ pub struct Args {
     /// `track --det` reads); default: each sequence's det/det.txt.
     #[arg(long)]
     det: Option<PathBuf>,
+    /// Score every trial on every sequence (no early stopping).
+    #[arg(long)]
+    no_prune: bool,
     /// The format of --det (default: sniffed).
     #[arg(long, value_enum, default_value_t = homview::io::detections::DetFormat::Auto)]
     det_format: homview::io::detections::DetFormat,
@@ -163,6 +166,7 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
         online: a.online,
         latency: a.latency,
         seed: a.seed,
+        prune: !a.no_prune,
     };
     let compute = choice.open()?;
     eprintln!(

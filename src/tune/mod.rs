@@ -140,6 +140,8 @@ pub struct TuneSettings {
     pub latency: usize,
     /// Seeds the sampler.
     pub seed: u64,
+    /// Stop trials clearly worse than the others after the first sequences (the median rule).
+    pub prune: bool,
 }
 
 /// One trial as the journal keeps it.
@@ -368,7 +370,7 @@ pub fn search(
                 scores.push(settings.objective.of(&s));
             }
             from = upto;
-            if k + 1 < rung_sizes.len() && below_median(&scores, upto, &trials) {
+            if settings.prune && k + 1 < rung_sizes.len() && below_median(&scores, upto, &trials) {
                 pruned = true;
                 break;
             }
