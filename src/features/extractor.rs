@@ -365,9 +365,8 @@ impl GpuFeatures {
                 label: Some("features"),
             });
         self.encode(ctx, &mut encoder, rgba, profiler);
-        ctx.submit(encoder);
         let mut words = vec![0u32; SLOT_WORDS * self.total_slots];
-        self.readback.read_u32(ctx, &mut words)?;
+        self.readback.submit_and_read(ctx, encoder, &mut words)?;
         let (cand, desc) = words.split_at(CANDIDATE_WORDS * self.total_slots);
         let cand: &[CandidateRecord] = bytemuck::cast_slice(cand);
         let desc: &[DescriptorRecord] = bytemuck::cast_slice(desc);

@@ -251,9 +251,8 @@ impl GpuMatcher {
         }
         self.readback
             .copy_from(&mut enc, &self.result.buffer, (12 * query.len()) as u64);
-        ctx.submit(enc);
         let mut words = vec![0u32; 3 * query.len()];
-        self.readback.read_u32(ctx, &mut words)?;
+        self.readback.submit_and_read(ctx, enc, &mut words)?;
         Ok(words
             .chunks_exact(3)
             .map(|c| Nearest {

@@ -332,9 +332,8 @@ impl GpuPyramid {
             &self.buffer.buffer,
             (self.layout.total_words * 4) as u64,
         );
-        ctx.submit(encoder);
         let mut words = vec![0u32; self.layout.total_words];
-        self.readback.read_u32(ctx, &mut words)?;
+        self.readback.submit_and_read(ctx, encoder, &mut words)?;
         Ok(self.unpack(&words))
     }
 

@@ -287,6 +287,32 @@ impl ReadbackBuffer {
         encoder.copy_buffer_to_buffer(src, 0, &self.buffer, offset, bytes);
     }
 
+    /// Submits `encoder` (which copies into this buffer) and reads `out.len()` words back: one
+    /// submission and one wait, shared with other streams' frames when the device gathers
+    /// them (`gpu/gather.rs`), the same words either way.
+    pub fn submit_and_read(
+        &self,
+        ctx: &GpuContext,
+        encoder: wgpu::CommandEncoder,
+        out: &mut [u32],
+    ) -> Result<(), GpuError> {
+        if !ctx.gather.on() {
+            ctx.submit(encoder);
+            return self.read_u32(ctx, out);
+        }
+        let words = ctx
+            .gather
+            .run(ctx, Some(encoder.finish()), vec![(self.buffer.clone(), out.len())])?;
+        let w = words
+            .into_iter()
+            .next()
+            .ok_or(GpuError::Internal("a gathered read came back empty"))?;
+        if !out.is_empty() {
+            out.copy_from_slice(&w);
+        }
+        Ok(())
+    }
+
     /// Maps, waits once and copies `out.len()` words out. Call after the copy was submitted.
     pub fn read_u32(&self, ctx: &GpuContext, out: &mut [u32]) -> Result<(), GpuError> {
         if out.is_empty() {
