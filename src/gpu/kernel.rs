@@ -300,9 +300,11 @@ impl ReadbackBuffer {
             ctx.submit(encoder);
             return self.read_u32(ctx, out);
         }
-        let words = ctx
-            .gather
-            .run(ctx, Some(encoder.finish()), vec![(self.buffer.clone(), out.len())])?;
+        let words = ctx.gather.run(
+            ctx,
+            Some(encoder.finish()),
+            vec![(self.buffer.clone(), out.len())],
+        )?;
         let w = words
             .into_iter()
             .next()
