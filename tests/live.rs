@@ -317,17 +317,7 @@ fn a_sender_of_data_that_is_not_video_is_named_at_once_and_the_next_sender_is_tr
     let out = root.join("out");
     let port = free_port();
     // (A reconnect window that outlasts the bad sender: a listener waits for the next.)
-    let hv = Command::new(env!("CARGO_BIN_EXE_homview"))
-        .args(["--backend", "cpu", "track"])
-        .arg(format!("tcp://127.0.0.1:{port}?listen"))
-        .arg("--det")
-        .arg(&det)
-        .args(["--online", "--force", "--reconnect", "5", "--out-dir"])
-        .arg(&out)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let hv = listen_reconnecting(&[port], &det, &out, "5", &[]);
     // A sender of bytes that are not video, which then hangs up.
     std::thread::sleep(Duration::from_millis(700));
     let started = Instant::now();

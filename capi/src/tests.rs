@@ -336,54 +336,22 @@ fn a_batched_step_gives_each_tracker_the_rows_it_gives_alone() {
         // A tracker twice in one batch, and a bad item: errors, the good item still steps.
         let f = frame(0);
         let d = dets(0, 0.0);
-        let mut twice = [
-            HvStepItem {
-                tracker: a,
-                pixels: f.as_ptr(),
-                stride: w * 3,
-                format: HvPixelFormat::HvRgb,
-                detections: d.as_ptr(),
-                count: 3,
-                decided: 0,
-                status: HvStatus::HvOk,
-            },
-            HvStepItem {
-                tracker: a,
-                pixels: f.as_ptr(),
-                stride: w * 3,
-                format: HvPixelFormat::HvRgb,
-                detections: d.as_ptr(),
-                count: 3,
-                decided: 0,
-                status: HvStatus::HvOk,
-            },
-        ];
+        let item = |t, f: &Vec<u8>, d: &Vec<HvDetection>, stride| HvStepItem {
+            tracker: t,
+            pixels: f.as_ptr(),
+            stride,
+            format: HvPixelFormat::HvRgb,
+            detections: d.as_ptr(),
+            count: d.len(),
+            decided: 0,
+            status: HvStatus::HvOk,
+        };
+        let mut twice = [item(a, &f, &d, w * 3), item(a, &f, &d, w * 3)];
         assert_eq!(
             hv_trackers_step(twice.as_mut_ptr(), 2),
             HvStatus::HvErrorInvalid
         );
-        let mut mixed = [
-            HvStepItem {
-                tracker: a,
-                pixels: f.as_ptr(),
-                stride: w * 3,
-                format: HvPixelFormat::HvRgb,
-                detections: d.as_ptr(),
-                count: 3,
-                decided: 0,
-                status: HvStatus::HvOk,
-            },
-            HvStepItem {
-                tracker: b,
-                pixels: f.as_ptr(),
-                stride: 1,
-                format: HvPixelFormat::HvRgb,
-                detections: d.as_ptr(),
-                count: 3,
-                decided: 0,
-                status: HvStatus::HvOk,
-            },
-        ];
+        let mut mixed = [item(a, &f, &d, w * 3), item(b, &f, &d, 1)];
         assert_eq!(
             hv_trackers_step(mixed.as_mut_ptr(), 2),
             HvStatus::HvErrorInvalid

@@ -66,6 +66,17 @@ pub fn free_port() -> u16 {
 
 /// `homview track` listening on each port, results into `out`.
 pub fn listen(ports: &[u16], det: &Path, out: &Path, extra: &[&str]) -> Child {
+    listen_reconnecting(ports, det, out, "1", extra)
+}
+
+/// [`listen`] keeping a dropped source open for `reconnect` seconds.
+pub fn listen_reconnecting(
+    ports: &[u16],
+    det: &Path,
+    out: &Path,
+    reconnect: &str,
+    extra: &[&str],
+) -> Child {
     let mut c = Command::new(env!("CARGO_BIN_EXE_homview"));
     c.args(["--backend", "cpu", "track"]);
     for p in ports {
@@ -73,7 +84,7 @@ pub fn listen(ports: &[u16], det: &Path, out: &Path, extra: &[&str]) -> Child {
     }
     c.arg("--det")
         .arg(det)
-        .args(["--online", "--force", "--reconnect", "1", "--out-dir"])
+        .args(["--online", "--force", "--reconnect", reconnect, "--out-dir"])
         .arg(out)
         .args(extra)
         .stdout(Stdio::piped())
