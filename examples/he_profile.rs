@@ -1,5 +1,5 @@
-//! Where the CPU twins' key-frame HE time goes at 1920x1080 (one synthetic frame pair):
-//! `cargo run --release --example he_profile`.
+//! Where the CPU twins' key-frame HE time goes (one synthetic frame pair, 1920x1080 unless a
+//! size is given): `cargo run --release --example he_profile [-- WxH]`.
 
 use std::time::Instant;
 
@@ -9,15 +9,22 @@ use homview::features::pyramid::{pack_rgba, pyramid_cpu};
 use homview::features::{extract_cpu, FeatureConfig};
 
 fn main() {
+    let (w, h) = std::env::args()
+        .nth(1)
+        .and_then(|s| {
+            let (a, b) = s.split_once('x')?;
+            Some((a.parse().ok()?, b.parse().ok()?))
+        })
+        .unwrap_or((1920usize, 1080usize));
     let root = std::env::temp_dir().join("homview-he-profile");
-    let cfg = homview::synth::SynthConfig::new(homview::synth::Preset::Jerky, 1, 2, 1920, 1080);
+    let cfg =
+        homview::synth::SynthConfig::new(homview::synth::Preset::Jerky, 1, 2, w as u32, h as u32);
     let s = homview::synth::generate(&cfg, &root).expect("synth");
     let f = homview::io::frames::decode_image(&s.dir.join("img1/000001.jpg"), None).expect("frame");
     let rgba = pack_rgba(&f.rgba);
     let fb =
         homview::io::frames::decode_image(&s.dir.join("img1/000002.jpg"), None).expect("frame");
     let rgba_b = pack_rgba(&fb.rgba);
-    let (w, h) = (1920, 1080);
     let fc = FeatureConfig::default();
     let first = fc.first_level_for(w);
     let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3;

@@ -11,7 +11,7 @@ use super::fast::CandidateRecord;
 use super::fast::{
     fast_scores_cpu, grid, select_cpu, Candidate, CornerBuffers, CornerLevel, GpuCorners, PER_CELL,
 };
-use super::pyramid::{pyramid_cpu, GpuPyramid, PyramidLayout};
+use super::pyramid::{pyramid_cpu, GpuPyramid, Pyramid, PyramidLayout};
 use crate::gpu::{GpuContext, GpuError, ReadbackBuffer, StorageBuffer};
 
 /// Words per slot of the candidates buffer, of the descriptors buffer, and of both together
@@ -139,13 +139,27 @@ fn cap(levels: &[LevelSlots], max_features: usize) -> Vec<(usize, usize, Keypoin
 
 /// The whole extraction through the CPU twins.
 pub fn extract_cpu(rgba: &[u32], width: usize, height: usize, cfg: &FeatureConfig) -> Features {
+    extract_cpu_with_pyramid(rgba, width, height, cfg, 0).0
+}
+
+/// [`extract_cpu`], also giving back the pyramid it was found on, with at least
+/// `pyramid_levels` levels (FHE keeps a key frame's pyramid for its guided search, so it is
+/// built once). The features are the same whatever `pyramid_levels` is.
+pub fn extract_cpu_with_pyramid(
+    rgba: &[u32],
+    width: usize,
+    height: usize,
+    cfg: &FeatureConfig,
+    pyramid_levels: usize,
+) -> (Features, Pyramid) {
     use rayon::prelude::*;
     let first = cfg.first_level_for(width);
-    let pyr = pyramid_cpu(rgba, width, height, first + cfg.levels);
+    let detect = first + cfg.levels;
+    let pyr = pyramid_cpu(rgba, width, height, detect.max(pyramid_levels));
     let table = pattern_table();
     let mut levels = Vec::new();
     let mut smoothed = Vec::new();
-    for (l, img) in pyr.levels.iter().enumerate().skip(first) {
+    for (l, img) in pyr.levels.iter().enumerate().take(detect).skip(first) {
         let scores = fast_scores_cpu(img, cfg.threshold);
         let candidates = select_cpu(&scores, img.width, img.height, cfg.cell, MARGIN);
         smoothed.push(smooth_cpu(img));
@@ -170,7 +184,7 @@ pub fn extract_cpu(rgba: &[u32], width: usize, height: usize, cfg: &FeatureConfi
             )
         })
         .collect();
-    Features {
+    let features = Features {
         keypoints: kept
             .iter()
             .zip(&described)
@@ -180,7 +194,8 @@ pub fn extract_cpu(rgba: &[u32], width: usize, height: usize, cfg: &FeatureConfi
             })
             .collect(),
         descriptors: described.into_iter().map(|d| d.0).collect(),
-    }
+    };
+    (features, pyr)
 }
 
 /// One detection level's bindings.

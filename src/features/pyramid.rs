@@ -114,15 +114,39 @@ pub fn luma(rgba: u32) -> u8 {
 pub fn gray_cpu(rgba: &[u32], width: usize, height: usize) -> GrayImage {
     use rayon::prelude::*;
     assert_eq!(rgba.len(), width * height, "rgba buffer size");
-    GrayImage {
-        width,
-        height,
-        // Pixels are independent: data-parallel, the same result.
-        data: rgba
-            .par_iter()
-            .with_min_len(4096)
-            .map(|&v| luma(v))
-            .collect(),
+    let mut out = GrayImage::new(width, height);
+    // Pixels are independent: blocks of rows in parallel, each a plain loop over slices that
+    // the compiler vectorises (a per-pixel parallel iterator cost 4x as much here).
+    const BLOCK: usize = 1 << 15;
+    out.data
+        .par_chunks_mut(BLOCK)
+        .zip(rgba.par_chunks(BLOCK))
+        .for_each(|(dst, src)| {
+            for (d, &v) in dst.iter_mut().zip(src) {
+                *d = luma(v);
+            }
+        });
+    out
+}
+
+/// Luma of the pixels of `rgba` (`width` pixels a row) inside the rectangle `x0..x1` x
+/// `y0..y1`, written into `out` (the same size as the frame): the pixels [`gray_cpu`] gives
+/// there, the rest of `out` untouched.
+pub fn gray_rect_cpu(
+    rgba: &[u32],
+    width: usize,
+    (x0, x1): (usize, usize),
+    (y0, y1): (usize, usize),
+    out: &mut GrayImage,
+) {
+    for y in y0..y1 {
+        let row = y * width;
+        for (d, &v) in out.data[row + x0..row + x1]
+            .iter_mut()
+            .zip(&rgba[row + x0..row + x1])
+        {
+            *d = luma(v);
+        }
     }
 }
 
@@ -134,13 +158,18 @@ pub fn downsample_cpu(src: &GrayImage) -> GrayImage {
     if w == 0 {
         return out;
     }
-    // Rows are independent: data-parallel, the same result.
+    // Rows are independent: data-parallel, the same result. Each output row reads two whole
+    // source rows as slices, so the loop has no bounds checks and vectorises.
+    let sw = src.width;
     out.data.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-        for (x, v) in row.iter_mut().enumerate() {
-            let s = src.get(2 * x, 2 * y) as u32
-                + src.get(2 * x + 1, 2 * y) as u32
-                + src.get(2 * x, 2 * y + 1) as u32
-                + src.get(2 * x + 1, 2 * y + 1) as u32;
+        let top = &src.data[2 * y * sw..][..2 * w];
+        let bottom = &src.data[(2 * y + 1) * sw..][..2 * w];
+        for ((v, t), b) in row
+            .iter_mut()
+            .zip(top.chunks_exact(2))
+            .zip(bottom.chunks_exact(2))
+        {
+            let s = t[0] as u32 + t[1] as u32 + b[0] as u32 + b[1] as u32;
             *v = ((s + 2) >> 2) as u8;
         }
     });

@@ -115,7 +115,7 @@ pub(super) fn ms_since(t0: Instant) -> f64 {
 /// the frame's work succeeded (so a failed frame can be rolled back).
 pub(super) struct DeferredAnchor {
     pub index: usize,
-    pub features: crate::features::Features,
+    pub features: super::measure::FrameFeatures,
     pub points: Vec<crate::geometry::dlt::Point>,
     pub step: Homography,
 }
@@ -173,7 +173,7 @@ impl<'a> FheEngine<'a> {
         &mut self,
         index: usize,
         rgba: &[u32],
-        features: crate::features::Features,
+        features: super::measure::FrameFeatures,
         points: Vec<crate::geometry::dlt::Point>,
         step: Homography,
     ) -> Result<(), GpuError> {
@@ -231,7 +231,7 @@ impl<'a> FheEngine<'a> {
         &mut self,
         index: usize,
         rgba: &[u32],
-        features: crate::features::Features,
+        features: super::measure::FrameFeatures,
         points: Vec<crate::geometry::dlt::Point>,
         step: Homography,
     ) -> Result<(), GpuError> {

@@ -3,7 +3,7 @@
 //! (of that level) of the position the interpolated homography predicts, by SAD, with a
 //! sub-pixel parabola on the host. Cheap: a few hundred points, no features, no descriptors.
 
-use crate::features::pyramid::{pyramid_cpu, Pyramid};
+use crate::features::pyramid::{gray_rect_cpu, pyramid_cpu, Pyramid};
 use crate::features::pyramid::{GrayImage, PyramidLayout};
 use crate::features::GpuFeatures;
 use crate::gpu::{Batch, GpuContext, GpuError, Kernel, ReadbackBuffer, StorageBuffer, Ticket};
@@ -139,6 +139,26 @@ pub fn guided_cpu(
             search_point(key, cur, (kx, ky), (px, py), radius, off)
         })
         .collect()
+}
+
+/// Level 0 of frame `rgba` with only the pixels [`guided_cpu`] reads for `points` at
+/// `radius` computed (each point's search window, clipped to the frame); the rest is 0.
+fn gray_windows(
+    rgba: &[u32],
+    (width, height): (usize, usize),
+    points: &[GuidedPoint],
+    radius: i32,
+) -> GrayImage {
+    let mut out = GrayImage::new(width, height);
+    let m = radius + HALF_PATCH;
+    let clip = |v: i32, n: usize| v.clamp(0, n as i32) as usize;
+    for p in points {
+        let (px, py) = p.predicted;
+        let xs = (clip(px - m, width), clip(px + m + 1, width));
+        let ys = (clip(py - m, height), clip(py + m + 1, height));
+        gray_rect_cpu(rgba, width, xs, ys, &mut out);
+    }
+    out
 }
 
 /// Pixels of a patch side.
@@ -455,9 +475,21 @@ impl GuidedSearch {
         rgba: &[u32],
         (width, height): (usize, usize),
         levels: usize,
+        built: Option<Pyramid>,
     ) -> Result<Option<Pyramid>, GpuError> {
         match (self, features) {
-            (GuidedSearch::Cpu, _) => Ok(Some(pyramid_cpu(rgba, width, height, levels))),
+            (GuidedSearch::Cpu, _) => {
+                // The pyramid the frame's features were found on, when it has the levels (the
+                // first levels of a taller pyramid are the same images).
+                let n = PyramidLayout::new(width, height, levels).levels.len();
+                Ok(Some(match built {
+                    Some(mut p) if p.levels.len() >= n => {
+                        p.levels.truncate(n);
+                        p
+                    }
+                    _ => pyramid_cpu(rgba, width, height, levels),
+                }))
+            }
             (
                 GuidedSearch::Gpu {
                     ctx,
@@ -493,8 +525,14 @@ impl GuidedSearch {
     ) -> Result<Vec<GuidedRaw>, GpuError> {
         match (self, features) {
             (GuidedSearch::Cpu, _) => {
-                let cur = cur.get_or_insert_with(|| pyramid_cpu(rgba, width, height, levels));
                 let kp = key.ok_or(GpuError::Internal("CPU key pyramid missing"))?;
+                if level == 0 && cur.is_none() {
+                    // The full-resolution search reads only the windows around the points:
+                    // their gray pixels alone are computed (the same values as the pyramid's).
+                    let gray = gray_windows(rgba, (width, height), pts, radius);
+                    return Ok(guided_cpu(&kp.levels[0], &gray, pts, radius));
+                }
+                let cur = cur.get_or_insert_with(|| pyramid_cpu(rgba, width, height, levels));
                 Ok(guided_cpu(
                     &kp.levels[level],
                     &cur.levels[level],

@@ -3,8 +3,9 @@
 //! validity gates on the host. A failed estimate carries its reason and is never `ok`.
 
 use crate::features::brief::Descriptor;
-use crate::features::extractor::{extract_cpu, FeatureConfig, Features, GpuFeatures};
+use crate::features::extractor::{extract_cpu_with_pyramid, FeatureConfig, Features, GpuFeatures};
 use crate::features::matcher::{filter_matches, match_cpu, GpuMatcher};
+use crate::features::pyramid::Pyramid;
 use crate::geometry::dlt::Point;
 use crate::geometry::ransac::{ransac, RansacConfig};
 use crate::geometry::similarity::fit_similarity;
@@ -244,6 +245,18 @@ impl<'a> KeyframeEstimator<'a> {
         width: usize,
         height: usize,
     ) -> Result<Features, GpuError> {
+        Ok(self.features_with_pyramid(rgba, width, height, 0)?.0)
+    }
+
+    /// [`Self::features`], and on the CPU twins the pyramid they were found on, with at least
+    /// `pyramid_levels` levels (on the GPU the pyramid stays in its buffer: `None`).
+    pub fn features_with_pyramid(
+        &mut self,
+        rgba: &[u32],
+        width: usize,
+        height: usize,
+        pyramid_levels: usize,
+    ) -> Result<(Features, Option<Pyramid>), GpuError> {
         match &mut self.backend {
             // Frames beyond what this GPU can bind go through the CPU twins (same results).
             Backend::Gpu { ctx, built } if ctx.fits(width * height * 4) => {
@@ -255,11 +268,20 @@ impl<'a> KeyframeEstimator<'a> {
                     }));
                 }
                 match built {
-                    Some(b) => b.features.extract(ctx, rgba),
+                    Some(b) => Ok((b.features.extract(ctx, rgba)?, None)),
                     None => Err(GpuError::Internal("HE features not built")),
                 }
             }
-            _ => Ok(extract_cpu(rgba, width, height, &self.cfg.features)),
+            _ => {
+                let (f, p) = extract_cpu_with_pyramid(
+                    rgba,
+                    width,
+                    height,
+                    &self.cfg.features,
+                    pyramid_levels,
+                );
+                Ok((f, Some(p)))
+            }
         }
     }
 

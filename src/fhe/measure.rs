@@ -44,6 +44,16 @@ pub(super) struct Key {
     pub step: Homography,
 }
 
+/// A frame's features (detections masked) and, on the CPU twins, the pyramid they were found
+/// on: a frame that becomes a key frame keeps it for the guided search instead of building it
+/// again.
+pub(super) struct FrameFeatures {
+    /// Features, detections masked.
+    pub features: Features,
+    /// The frame's CPU pyramid (CPU backend only).
+    pub pyramid: Option<Pyramid>,
+}
+
 /// A homography derived for one frame: H(t <- k1), where it came from, and how many points.
 pub(super) type Derived = (Homography, Source, usize);
 
@@ -103,11 +113,21 @@ impl<'a> Measurer<'a> {
 
     /// Features of a frame, detections masked; on the GPU this also leaves its pyramid in the
     /// pyramid buffer (and builds the guided search on first use).
-    pub fn features(&mut self, rgba: &[u32], boxes: &[BoxLTWH]) -> Result<Features, GpuError> {
-        let f = self.he.features(rgba, self.width, self.height)?;
+    pub fn features(&mut self, rgba: &[u32], boxes: &[BoxLTWH]) -> Result<FrameFeatures, GpuError> {
+        let (f, pyramid) =
+            self.he
+                .features_with_pyramid(rgba, self.width, self.height, self.key_levels())?;
         self.search
             .attach(self.he.gpu_features(), self.cfg.max_points);
-        Ok(mask_boxes(&f, boxes, self.cfg.he.box_dilation))
+        Ok(FrameFeatures {
+            features: mask_boxes(&f, boxes, self.cfg.he.box_dilation),
+            pyramid,
+        })
+    }
+
+    /// Pyramid levels a key frame keeps for the search: the tracking level and three above.
+    fn key_levels(&self) -> usize {
+        self.level() + 3
     }
 
     /// Makes frame `index` a key frame (on the GPU its pyramid is built and stored for the
@@ -117,15 +137,17 @@ impl<'a> Measurer<'a> {
         &mut self,
         index: usize,
         rgba: &[u32],
-        features: Features,
+        frame: FrameFeatures,
         points: Vec<Point>,
         step: Homography,
     ) -> Result<Key, GpuError> {
+        let FrameFeatures { features, pyramid } = frame;
         let pyramid = self.search.store_key(
             self.he.gpu_features(),
             rgba,
             (self.width, self.height),
-            self.level() + 3,
+            self.key_levels(),
+            pyramid,
         )?;
         let points = if points.len() >= MIN_POINTS {
             points
@@ -201,7 +223,7 @@ impl<'a> Measurer<'a> {
             self.he.gpu_features(),
             key.pyramid.as_ref(),
             rgba,
-            (self.width, self.height, self.level() + 3),
+            (self.width, self.height, self.key_levels()),
             pts,
             level,
             radius,

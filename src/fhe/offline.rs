@@ -43,7 +43,7 @@ impl FheEngine<'_> {
             return Err(Internal("FHE key frame"));
         };
         let f = self.measurer.features(&last.rgba, &last.boxes)?;
-        let (e, footprint) = self.measurer.estimate_key(key, &f, &last.boxes)?;
+        let (e, footprint) = self.measurer.estimate_key(key, &f.features, &last.boxes)?;
         let (hk, source, key_points) = if e.ok() {
             (e.h, key_source(*retry), e.inlier_points(false))
         } else if !force {

@@ -49,7 +49,7 @@ impl FheEngine<'_> {
         let hk = geodesic(&step, h_interval as f64).unwrap_or(step);
         if n >= h_interval {
             let f = self.measurer.features(&rgba, &boxes)?;
-            let (e, footprint) = self.measurer.estimate_key(key, &f, &boxes)?;
+            let (e, footprint) = self.measurer.estimate_key(key, &f.features, &boxes)?;
             if e.ok() || *retry {
                 let (h, source) = if e.ok() {
                     (e.h, key_source(*retry))
