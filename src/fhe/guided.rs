@@ -605,6 +605,46 @@ mod tests {
     }
 
     #[test]
+    fn windows_only_gray_gives_the_full_frame_search() {
+        use crate::features::pyramid::gray_cpu;
+        let (w, h) = (96usize, 64usize);
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        let frame = |next: &mut dyn FnMut() -> u64| -> Vec<u32> {
+            (0..w * h).map(|_| next() as u32).collect()
+        };
+        let (a, b) = (frame(&mut next), frame(&mut next));
+        let key = gray_cpu(&a, w, h);
+        let full = gray_cpu(&b, w, h);
+        // Points inside, at every edge and outside, so clipped windows are covered too.
+        let points: Vec<GuidedPoint> = (0..60)
+            .map(|_| {
+                let k = ((next() % w as u64) as i32, (next() % h as u64) as i32);
+                let p = (
+                    (next() % (w as u64 + 20)) as i32 - 10,
+                    (next() % (h as u64 + 20)) as i32 - 10,
+                );
+                GuidedPoint {
+                    key: k,
+                    predicted: p,
+                }
+            })
+            .collect();
+        for radius in [1, 4, 8] {
+            let windows = gray_windows(&b, (w, h), &points, radius);
+            let direct = guided_cpu(&key, &full, &points, radius);
+            let windowed = guided_cpu(&key, &windows, &points, radius);
+            assert_eq!(direct, windowed, "radius {radius}");
+            assert!(direct.iter().filter(|r| r.valid).count() >= 10);
+        }
+    }
+
+    #[test]
     fn point_records_mirror_the_shader() {
         crate::gpu::layout::assert_struct_mirrors_wgsl!(
             PointRecord,
