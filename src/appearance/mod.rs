@@ -33,25 +33,36 @@ fn nearest(x: f32, n: usize) -> usize {
     }
 }
 
-fn pixel(rgba: &[u32], w: usize, h: usize, x: f32, y: f32) -> [f32; 3] {
-    let xi = nearest(x, w);
-    let yi = nearest(y, h);
-    let v = rgba[yi * w + xi];
-    [
-        (v & 255) as f32,
-        ((v >> 8) & 255) as f32,
-        ((v >> 16) & 255) as f32,
-    ]
+/// The packed pixel nearest (x, y), clamped to the frame.
+#[inline(always)]
+fn pixel(rgba: &[u32], w: usize, h: usize, x: f32, y: f32) -> u32 {
+    rgba[nearest(y, h) * w + nearest(x, w)]
 }
 
-fn luma(c: [f32; 3]) -> f32 {
-    (c[0] + c[1] + c[2]) / 3.0
+/// R + G + B of a packed pixel.
+#[inline(always)]
+fn channel_sum(v: u32) -> u32 {
+    (v & 255) + ((v >> 8) & 255) + ((v >> 16) & 255)
+}
+
+/// Mean of the three channels, as the kernel computes it in f32: (r + g + b) / 3 (the sum of
+/// small integers is exact in f32, so it is summed as integers first).
+#[inline(always)]
+fn luma(v: u32) -> f32 {
+    channel_sum(v) as f32 / 3.0
 }
 
 /// CPU twin of `appearance.wgsl`: the descriptor of one box in a frame (packed RGBA), with the
 /// camera's accumulated rotation `theta` undone.
+///
+/// The colour bins are computed in integers: the kernel's f32 opponent values
+/// (r - g + 255) / 2, (r + g - 2b + 510) / 4 and (r + g + b) / 3 divided by 32 and truncated
+/// are exactly the integer quotients below (the first two are exact in f32; the third's
+/// rounding is far smaller than its distance to the next multiple of 32), and counts of 1.0
+/// are exact integers. The gradient bins keep the kernel's f32 arithmetic and order.
 pub fn describe_cpu(rgba: &[u32], width: usize, height: usize, b: &Ltrb, theta: f32) -> [f32; DIM] {
     let (cos_t, sin_t) = (theta.cos(), theta.sin());
+    let mut counts = [0u32; 48];
     let mut out = [0f32; DIM];
     let (cx, cy) = (0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3]));
     let (w, h) = (b[2] - b[0], b[3] - b[1]);
@@ -60,20 +71,18 @@ pub fn describe_cpu(rgba: &[u32], width: usize, height: usize, b: &Ltrb, theta: 
     for gy in 0..12 {
         let v = (gy as f32 + 0.5) / 12.0 - 0.5;
         let half = if gy < 6 { 0 } else { 1 };
+        let base = half * 24;
+        let dv = 0.8 * v * h;
         for gx in 0..8 {
             let u = (gx as f32 + 0.5) / 8.0 - 0.5;
             let du = 0.8 * u * w;
-            let dv = 0.8 * v * h;
             let x = cx + du * ax.0 + dv * ay.0;
             let y = cy + du * ax.1 + dv * ay.1;
             let c = pixel(rgba, width, height, x, y);
-            let o1 = (c[0] - c[1] + 255.0) * 0.5;
-            let o2 = (c[0] + c[1] - 2.0 * c[2] + 510.0) * 0.25;
-            let o3 = luma(c);
-            let base = half * 24;
-            out[base + ((o1 / 32.0) as usize).min(7)] += 1.0;
-            out[base + 8 + ((o2 / 32.0) as usize).min(7)] += 1.0;
-            out[base + 16 + ((o3 / 32.0) as usize).min(7)] += 1.0;
+            let (r, g, bl) = (c & 255, (c >> 8) & 255, (c >> 16) & 255);
+            counts[base + ((r + 255 - g) / 64).min(7) as usize] += 1;
+            counts[base + 8 + ((r + g + 510 - 2 * bl) / 128).min(7) as usize] += 1;
+            counts[base + 16 + ((r + g + bl) / 96).min(7) as usize] += 1;
             let gxv = luma(pixel(rgba, width, height, x + ax.0, y + ax.1))
                 - luma(pixel(rgba, width, height, x - ax.0, y - ax.1));
             let gyv = luma(pixel(rgba, width, height, x + ay.0, y + ay.1))
@@ -90,6 +99,9 @@ pub fn describe_cpu(rgba: &[u32], width: usize, height: usize, b: &Ltrb, theta: 
             };
             out[48 + half * 4 + bin] += (a + bb) / 64.0;
         }
+    }
+    for (o, &c) in out.iter_mut().zip(&counts) {
+        *o = c as f32;
     }
     let n: f32 = out.iter().map(|v| v * v).sum();
     let inv = if n > 0.0 { 1.0 / n.sqrt() } else { 0.0 };
@@ -156,10 +168,24 @@ fn describe_all_cpu(
     theta: f32,
 ) -> Vec<[f32; DIM]> {
     use rayon::prelude::*;
-    boxes
+    // In reading order of the boxes' centres: neighbouring boxes read the same frame rows, so
+    // a crowd's descriptors come from the cache instead of memory (each descriptor is
+    // independent; they are put back in the boxes' order).
+    let mut order: Vec<usize> = (0..boxes.len()).collect();
+    let key = |b: &Ltrb| ((b[1] + b[3]) * 0.5, (b[0] + b[2]) * 0.5);
+    order.sort_by(|&i, &j| {
+        let (a, c) = (key(&boxes[i]), key(&boxes[j]));
+        a.0.total_cmp(&c.0).then(a.1.total_cmp(&c.1))
+    });
+    let described: Vec<[f32; DIM]> = order
         .par_iter()
-        .map(|b| describe_cpu(rgba, width, height, b, theta))
-        .collect()
+        .map(|&i| describe_cpu(rgba, width, height, &boxes[i], theta))
+        .collect();
+    let mut out = vec![[0f32; DIM]; boxes.len()];
+    for (&i, d) in order.iter().zip(described) {
+        out[i] = d;
+    }
+    out
 }
 
 impl GpuAppearance {
@@ -429,6 +455,112 @@ mod tests {
             assert_eq!(nearest(x, 100), want, "x = {x}");
         }
     }
+    /// The descriptor as first written: every value in f32 as the kernel has it.
+    fn describe_f32_reference(
+        rgba: &[u32],
+        width: usize,
+        height: usize,
+        b: &Ltrb,
+        theta: f32,
+    ) -> [f32; DIM] {
+        let px = |x: f32, y: f32| -> [f32; 3] {
+            let v = rgba[nearest(y, height) * width + nearest(x, width)];
+            [
+                (v & 255) as f32,
+                ((v >> 8) & 255) as f32,
+                ((v >> 16) & 255) as f32,
+            ]
+        };
+        let luma = |c: [f32; 3]| (c[0] + c[1] + c[2]) / 3.0;
+        let (cos_t, sin_t) = (theta.cos(), theta.sin());
+        let mut out = [0f32; DIM];
+        let (cx, cy) = (0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3]));
+        let (w, h) = (b[2] - b[0], b[3] - b[1]);
+        let ax = (cos_t, -sin_t);
+        let ay = (sin_t, cos_t);
+        for gy in 0..12 {
+            let v = (gy as f32 + 0.5) / 12.0 - 0.5;
+            let half = if gy < 6 { 0 } else { 1 };
+            for gx in 0..8 {
+                let u = (gx as f32 + 0.5) / 8.0 - 0.5;
+                let du = 0.8 * u * w;
+                let dv = 0.8 * v * h;
+                let x = cx + du * ax.0 + dv * ay.0;
+                let y = cy + du * ax.1 + dv * ay.1;
+                let c = px(x, y);
+                let o1 = (c[0] - c[1] + 255.0) * 0.5;
+                let o2 = (c[0] + c[1] - 2.0 * c[2] + 510.0) * 0.25;
+                let o3 = luma(c);
+                let base = half * 24;
+                out[base + ((o1 / 32.0) as usize).min(7)] += 1.0;
+                out[base + 8 + ((o2 / 32.0) as usize).min(7)] += 1.0;
+                out[base + 16 + ((o3 / 32.0) as usize).min(7)] += 1.0;
+                let gxv = luma(px(x + ax.0, y + ax.1)) - luma(px(x - ax.0, y - ax.1));
+                let gyv = luma(px(x + ay.0, y + ay.1)) - luma(px(x - ay.0, y - ay.1));
+                let (a, bb) = (gxv.abs(), gyv.abs());
+                let bin = if bb < 0.414 * a {
+                    0
+                } else if a < 0.414 * bb {
+                    2
+                } else if gxv * gyv > 0.0 {
+                    1
+                } else {
+                    3
+                };
+                out[48 + half * 4 + bin] += (a + bb) / 64.0;
+            }
+        }
+        let n: f32 = out.iter().map(|v| v * v).sum();
+        let inv = if n > 0.0 { 1.0 / n.sqrt() } else { 0.0 };
+        for v in out.iter_mut() {
+            *v *= inv;
+        }
+        out
+    }
+
+    #[test]
+    fn integer_colour_bins_give_the_f32_descriptor_to_the_bit() {
+        let (w, h) = (160usize, 96usize);
+        let mut rng = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = move || {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            rng
+        };
+        // Random pixels, and a frame of every channel value so each bin edge is met.
+        let noise: Vec<u32> = (0..w * h).map(|_| next() as u32).collect();
+        let ramp: Vec<u32> = (0..w * h)
+            .map(|i| {
+                let v = i as u32;
+                (v % 256) | ((v / 3 % 256) << 8) | ((v * 7 % 256) << 16) | 0xff00_0000
+            })
+            .collect();
+        let mut compared = 0;
+        for frame in [&noise, &ramp] {
+            for _ in 0..400 {
+                let x = (next() % 200) as f32 - 20.0 + (next() % 8) as f32 / 8.0;
+                let y = (next() % 130) as f32 - 17.0;
+                let b = [
+                    x,
+                    y,
+                    x + 2.0 + (next() % 70) as f32,
+                    y + 2.0 + (next() % 50) as f32,
+                ];
+                let theta = (next() % 2000) as f32 / 1000.0 - 1.0;
+                for t in [0.0, theta] {
+                    let fast = describe_cpu(frame, w, h, &b, t);
+                    let want = describe_f32_reference(frame, w, h, &b, t);
+                    for (a, c) in fast.iter().zip(&want) {
+                        assert_eq!(a.to_bits(), c.to_bits(), "box {b:?} theta {t}");
+                    }
+                    compared += 1;
+                }
+            }
+        }
+        assert_eq!(compared, 1600);
+    }
+
     use crate::gpu::layout::assert_mirrors_wgsl;
 
     #[test]
