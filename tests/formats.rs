@@ -358,4 +358,38 @@ fn a_video_tracks_like_its_frames() {
         !o.status.success() && err.contains("install ffmpeg"),
         "{err}"
     );
+    // Software decoding only gives the same tracks as the default (`-hwaccel auto`, software
+    // here), and a hardware method ffmpeg does not know is refused with ffmpeg's own words.
+    let (ok, _, err) = homview(
+        &[
+            "track",
+            video.to_str().unwrap(),
+            "--det",
+            det.to_str().unwrap(),
+            "--out-dir",
+            d.join("sw").to_str().unwrap(),
+        ],
+        &[("HOMVIEW_HWACCEL", "none")],
+    );
+    assert!(ok, "{err}");
+    assert_eq!(
+        std::fs::read(d.join("sw").join(format!("{name}.txt"))).unwrap(),
+        std::fs::read(d.join("v").join(format!("{name}.txt"))).unwrap()
+    );
+    let (ok, _, err) = homview(
+        &[
+            "track",
+            video.to_str().unwrap(),
+            "--det",
+            det.to_str().unwrap(),
+            "--out-dir",
+            d.join("bogus").to_str().unwrap(),
+        ],
+        &[("HOMVIEW_HWACCEL", "no-such-method")],
+    );
+    assert!(
+        !ok && err.contains("ffmpeg said") && err.contains("no-such-method"),
+        "{err}"
+    );
+    assert!(!d.join("bogus").join(format!("{name}.txt")).exists());
 }

@@ -192,6 +192,19 @@ pub fn prefetch(path: PathBuf, info: VideoInfo, depth: usize) -> super::FramePre
     super::FramePrefetcher::spawn(depth, move |each| decode(&path, &info, each))
 }
 
+/// ffmpeg's hardware decoding flags: `-hwaccel auto` (a hardware decoder where ffmpeg finds
+/// one, else its software decoder on threads), or the method named by `HOMVIEW_HWACCEL`
+/// (`cuda`, `vaapi`, ...); `HOMVIEW_HWACCEL=none` decodes in software only. H.264 and HEVC
+/// decoding is bit-exact by the standards, so the frames are the same either way; `none`
+/// rules out a driver that is not.
+pub fn hwaccel_args() -> Vec<String> {
+    let method = std::env::var("HOMVIEW_HWACCEL").unwrap_or_else(|_| "auto".into());
+    match method.trim() {
+        "" | "none" | "off" => Vec::new(),
+        m => vec!["-hwaccel".into(), m.into()],
+    }
+}
+
 /// Decodes every frame of `path` in order, calling `each` with frame 1, 2, ... until it
 /// returns false; stops with an error naming the frame when the stream ends early.
 pub fn decode(
@@ -203,12 +216,14 @@ pub fn decode(
     // timestamp (the default constant-rate output would duplicate and drop frames of a
     // variable-rate video).
     let child = Command::new("ffmpeg")
-        .args(["-v", "error", "-nostdin", "-i"])
+        .args(["-v", "error", "-nostdin"])
+        .args(hwaccel_args())
+        .arg("-i")
         .arg(ffmpeg_input(path))
         .args(["-map", "0:v:0", "-fps_mode", "passthrough"])
         .args(["-f", "rawvideo", "-pix_fmt", "rgba", "-"])
         .stdout(Stdio::piped())
-        .stderr(Stdio::null())
+        .stderr(Stdio::piped())
         .spawn();
     let mut child = match child {
         Ok(c) => c,
@@ -221,6 +236,27 @@ pub fn decode(
         each(Err(IoError::invalid(path, "ffmpeg gave no output pipe")));
         return;
     };
+    // ffmpeg's messages, drained as they come (a full pipe would stop it) and kept to say why
+    // a frame could not be had.
+    let messages = child.stderr.take().map(|mut e| {
+        std::thread::spawn(move || {
+            let mut all = Vec::new();
+            let _ = e.read_to_end(&mut all);
+            String::from_utf8_lossy(&all).into_owned()
+        })
+    });
+    let said = |messages: Option<std::thread::JoinHandle<String>>| -> String {
+        let text = messages.and_then(|m| m.join().ok()).unwrap_or_default();
+        // The last lines name the cause; hardware probing notes come first.
+        let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
+        let tail = lines[lines.len().saturating_sub(3)..].join("; ");
+        if tail.is_empty() {
+            String::new()
+        } else {
+            format!("; ffmpeg said: {tail}")
+        }
+    };
+    let mut messages = messages;
     let bytes = info.width as usize * info.height as usize * 4;
     for number in 1..=info.frames {
         let mut rgba = vec![0u8; bytes];
@@ -231,13 +267,19 @@ pub fn decode(
                 height: info.height,
                 rgba,
             }),
-            Err(e) => Err(IoError::invalid(
-                path,
-                format!(
-                    "frame {number} of {} could not be decoded ({e})",
-                    info.frames
-                ),
-            )),
+            Err(e) => {
+                // Ended (or stuck): stop ffmpeg so its messages are complete.
+                let _ = child.kill();
+                let _ = child.wait();
+                Err(IoError::invalid(
+                    path,
+                    format!(
+                        "frame {number} of {} could not be decoded ({e}){}",
+                        info.frames,
+                        said(messages.take())
+                    ),
+                ))
+            }
         };
         let stop = r.is_err();
         if !each(r) || stop {
