@@ -55,7 +55,23 @@ enum Command {
     Tune(cli::tune::Args),
 }
 
+/// Frames are a few MiB each, allocated and freed at the frame rate. glibc's defaults hand
+/// such blocks back to the kernel (mmap, heap trim) and fault every page of the next frame in
+/// again; keeping them in the heap halved `track`'s system time (jerky 720p: 0.37 -> 0.15 s).
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn keep_frame_buffers() {
+    // SAFETY: plain settings of the allocator, made before any thread starts.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 256 << 20);
+    }
+}
+
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+fn keep_frame_buffers() {}
+
 fn main() -> ExitCode {
+    keep_frame_buffers();
     let args = Cli::parse();
     let compute = cli::ComputeChoice {
         backend: args.backend,

@@ -19,10 +19,15 @@ pub struct LoadedFrame {
     pub rgba: Vec<u8>,
 }
 
-/// Decodes `paths` in order on a background thread, at most `depth` frames ahead.
+/// Decodes frames in order on background threads, a bounded number ahead.
 pub struct FramePrefetcher {
-    rx: Receiver<Result<LoadedFrame, IoError>>,
-    handle: Option<JoinHandle<()>>,
+    /// One channel per decoding thread; frame `i` (0-based) comes from `rx[i % rx.len()]`.
+    rx: Vec<Receiver<Result<LoadedFrame, IoError>>>,
+    handles: Vec<JoinHandle<()>>,
+    /// Frames handed out so far.
+    next: usize,
+    /// An error was handed out: the stream has ended.
+    ended: bool,
 }
 
 /// Decodes one image file to RGBA8, checking its size when `expect` is given. A JPEG without
@@ -131,21 +136,37 @@ pub fn decode_frame(
 }
 
 impl FramePrefetcher {
-    /// Decodes `paths` in order on a background thread, at most `depth` frames ahead; with `expect`, each frame must have that size.
+    /// Decodes `paths` in order, at most `depth` frames ahead; with `expect`, each frame must
+    /// have that size. Image files are decoded on several threads (frame `i` on thread
+    /// `i % threads`; one JPEG decoder alone is slower than tracking on two cores), handed out
+    /// in order: the same frames as one thread gives.
     pub fn new(paths: Vec<PathBuf>, expect: Option<(u32, u32)>, depth: usize) -> Self {
-        let (tx, rx) = sync_channel(depth.max(1));
-        let handle = std::thread::spawn(move || {
-            for (i, p) in paths.iter().enumerate() {
-                let r = decode_frame(p, i as u32 + 1, expect);
-                let stop = r.is_err();
-                if tx.send(r).is_err() || stop {
-                    return;
+        let threads = std::thread::available_parallelism()
+            .map_or(1, |n| n.get())
+            .clamp(1, 4)
+            .min(paths.len().max(1));
+        let paths = std::sync::Arc::new(paths);
+        let per_thread = depth.max(1).div_ceil(threads);
+        let (mut rx, mut handles) = (Vec::new(), Vec::new());
+        for k in 0..threads {
+            let (tx, r) = sync_channel(per_thread);
+            let paths = paths.clone();
+            handles.push(std::thread::spawn(move || {
+                for i in (k..paths.len()).step_by(threads) {
+                    let r = decode_frame(&paths[i], i as u32 + 1, expect);
+                    let stop = r.is_err();
+                    if tx.send(r).is_err() || stop {
+                        return;
+                    }
                 }
-            }
-        });
+            }));
+            rx.push(r);
+        }
         Self {
             rx,
-            handle: Some(handle),
+            handles,
+            next: 0,
+            ended: false,
         }
     }
 }
@@ -164,8 +185,10 @@ impl FramePrefetcher {
             produce(&mut |r| tx.send(r).is_ok());
         });
         Self {
-            rx,
-            handle: Some(handle),
+            rx: vec![rx],
+            handles: vec![handle],
+            next: 0,
+            ended: false,
         }
     }
 }
@@ -173,17 +196,22 @@ impl FramePrefetcher {
 impl Iterator for FramePrefetcher {
     type Item = Result<LoadedFrame, IoError>;
     fn next(&mut self) -> Option<Self::Item> {
-        self.rx.recv().ok()
+        if self.ended || self.rx.is_empty() {
+            return None;
+        }
+        let r = self.rx[self.next % self.rx.len()].recv().ok()?;
+        self.next += 1;
+        // Nothing after an error, whatever the other threads decoded beyond it.
+        self.ended = r.is_err();
+        Some(r)
     }
 }
 
 impl Drop for FramePrefetcher {
     fn drop(&mut self) {
-        // Unblock the producer (it fails to send) and wait for it.
-        let (_, dummy) = sync_channel(1);
-        let rx = std::mem::replace(&mut self.rx, dummy);
-        drop(rx);
-        if let Some(h) = self.handle.take() {
+        // Unblock the producers (they fail to send) and wait for them.
+        self.rx.clear();
+        for h in self.handles.drain(..) {
             let _ = h.join();
         }
     }
@@ -191,6 +219,32 @@ impl Drop for FramePrefetcher {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn frames_come_in_order_and_stop_at_the_first_error() {
+        let dir = std::env::temp_dir().join(format!("homview-prefetch-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut paths = Vec::new();
+        for i in 0..12u32 {
+            let p = dir.join(format!("{:06}.png", i + 1));
+            // Frame 8 is missing; each frame's first pixel says which it is.
+            if i != 7 {
+                image::RgbaImage::from_pixel(5, 4, image::Rgba([i as u8, 0, 0, 255]))
+                    .save(&p)
+                    .unwrap();
+            }
+            paths.push(p);
+        }
+        let got: Vec<_> = super::FramePrefetcher::new(paths, Some((5, 4)), 3).collect();
+        assert_eq!(got.len(), 8, "seven frames, then the error, then nothing");
+        for (i, f) in got[..7].iter().enumerate() {
+            let f = f.as_ref().unwrap();
+            assert_eq!((f.number, f.rgba[0]), (i as u32 + 1, i as u8));
+        }
+        let e = got[7].as_ref().unwrap_err().to_string();
+        assert!(e.contains("frame 8 is missing"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
     #[test]
     fn colour_jpegs_decode_as_image_decodes_them() {
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
