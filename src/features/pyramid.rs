@@ -110,6 +110,17 @@ pub fn luma(rgba: u32) -> u8 {
     ((77 * r + 150 * g + 29 * b + 128) >> 8) as u8
 }
 
+/// [`luma`] in 16-bit arithmetic, which vectorises on every x86-64 (a 32-bit multiply needs
+/// SSE4.1): 77 + 150 + 29 = 256, so the largest sum, 256 * 255 + 128, fits in 16 bits and the
+/// result is the same integer.
+#[inline(always)]
+fn luma_u16(rgba: u32) -> u8 {
+    let r = (rgba & 255) as u16;
+    let g = ((rgba >> 8) & 255) as u16;
+    let b = ((rgba >> 16) & 255) as u16;
+    ((77 * r + 150 * g + 29 * b + 128) >> 8) as u8
+}
+
 /// CPU twin of `gray.wgsl`.
 pub fn gray_cpu(rgba: &[u32], width: usize, height: usize) -> GrayImage {
     use rayon::prelude::*;
@@ -123,7 +134,7 @@ pub fn gray_cpu(rgba: &[u32], width: usize, height: usize) -> GrayImage {
         .zip(rgba.par_chunks(BLOCK))
         .for_each(|(dst, src)| {
             for (d, &v) in dst.iter_mut().zip(src) {
-                *d = luma(v);
+                *d = luma_u16(v);
             }
         });
     out
@@ -389,6 +400,15 @@ impl GpuPyramid {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn sixteen_bit_luma_is_the_shader_formula_for_every_colour() {
+        use super::{luma, luma_u16};
+        for rgb in 0..1u32 << 24 {
+            let v = rgb | 0xff00_0000;
+            assert_eq!(luma_u16(v), luma(v), "{v:08x}");
+        }
+    }
+
     use super::*;
     use crate::gpu::layout::assert_mirrors_wgsl;
 
