@@ -17,20 +17,14 @@ pub const DIM: usize = 56;
 /// `x.round().clamp(0.0, (n - 1) as f32) as usize` (half away from zero, as WGSL's `round`
 /// is used in the kernel), without the libm call `round` costs on x86-64 (a quarter of the
 /// descriptor's time at crowd scale). Exact: below 2^24 `x - trunc(x)` has no rounding error.
+#[inline(always)]
 fn nearest(x: f32, n: usize) -> usize {
     let last = n - 1;
-    if x.is_nan() || x <= 0.0 {
-        return 0; // round(x) <= 0 here (and NaN casts to 0)
-    }
-    if x >= last as f32 {
-        return last;
-    }
-    let i = x as usize;
-    if x - i as f32 >= 0.5 {
-        (i + 1).min(last)
-    } else {
-        i
-    }
+    // Clamped first (NaN stays NaN and casts to 0), then rounded up where the fraction is at
+    // least a half: no branches, so a row of samples is computed side by side.
+    let c = x.clamp(0.0, last as f32);
+    let i = c as usize;
+    (i + (c - i as f32 >= 0.5) as usize).min(last)
 }
 
 /// The packed pixel nearest (x, y), clamped to the frame.
@@ -73,20 +67,35 @@ pub fn describe_cpu(rgba: &[u32], width: usize, height: usize, b: &Ltrb, theta: 
         let half = if gy < 6 { 0 } else { 1 };
         let base = half * 24;
         let dv = 0.8 * v * h;
+        // The row's eight sample positions, then each of the five pixels read per sample
+        // (centre, and one step either way along both axes) for the whole row.
+        let mut xs = [0f32; 8];
+        let mut ys = [0f32; 8];
         for gx in 0..8 {
             let u = (gx as f32 + 0.5) / 8.0 - 0.5;
             let du = 0.8 * u * w;
-            let x = cx + du * ax.0 + dv * ay.0;
-            let y = cy + du * ax.1 + dv * ay.1;
-            let c = pixel(rgba, width, height, x, y);
+            xs[gx] = cx + du * ax.0 + dv * ay.0;
+            ys[gx] = cy + du * ax.1 + dv * ay.1;
+        }
+        let row = |f: &dyn Fn(f32, f32) -> (f32, f32)| -> [u32; 8] {
+            std::array::from_fn(|k| {
+                let (x, y) = f(xs[k], ys[k]);
+                pixel(rgba, width, height, x, y)
+            })
+        };
+        let centre = row(&|x, y| (x, y));
+        let east = row(&|x, y| (x + ax.0, y + ax.1));
+        let west = row(&|x, y| (x - ax.0, y - ax.1));
+        let south = row(&|x, y| (x + ay.0, y + ay.1));
+        let north = row(&|x, y| (x - ay.0, y - ay.1));
+        for k in 0..8 {
+            let c = centre[k];
             let (r, g, bl) = (c & 255, (c >> 8) & 255, (c >> 16) & 255);
             counts[base + ((r + 255 - g) / 64).min(7) as usize] += 1;
             counts[base + 8 + ((r + g + 510 - 2 * bl) / 128).min(7) as usize] += 1;
             counts[base + 16 + ((r + g + bl) / 96).min(7) as usize] += 1;
-            let gxv = luma(pixel(rgba, width, height, x + ax.0, y + ax.1))
-                - luma(pixel(rgba, width, height, x - ax.0, y - ax.1));
-            let gyv = luma(pixel(rgba, width, height, x + ay.0, y + ay.1))
-                - luma(pixel(rgba, width, height, x - ay.0, y - ay.1));
+            let gxv = luma(east[k]) - luma(west[k]);
+            let gyv = luma(south[k]) - luma(north[k]);
             let (a, bb) = (gxv.abs(), gyv.abs());
             let bin = if bb < 0.414 * a {
                 0

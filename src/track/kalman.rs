@@ -80,6 +80,90 @@ fn measurement_noise(w: f64, h: f64, std: f64) -> SMatrix<f64, 4, 4> {
     SMatrix::<f64, 4, 4>::from_diagonal(&SVector::<f64, 4>::from_iterator(s.iter().map(|v| v * v)))
 }
 
+/// A linear map of states with at most two entries in a row, as the transition and the
+/// homography's local map are, applied without the dense product's zero terms.
+///
+/// The same numbers as nalgebra's dense product, which sums a row's terms in column order,
+/// the first term as it is: with every entry finite, a zero term (±0) added to a sum leaves
+/// it unchanged, so the sum is the non-zero terms' in that order. A result of exactly zero is
+/// taken as +0, which the dense sum gives too wherever a variance on the diagonal is positive
+/// (a test compares them bit for bit on random filters).
+#[derive(Clone, Copy)]
+struct SparseMap {
+    /// Per row: (column, value) of up to two entries, ascending by column; `len` are used.
+    rows: [[(usize, f64); 2]; 8],
+    len: [usize; 8],
+}
+
+impl SparseMap {
+    /// The constant-velocity transition over `g` frames: x' = x + g v.
+    fn transition(g: f64) -> Self {
+        let mut m = SparseMap {
+            rows: [[(0, 0.0); 2]; 8],
+            len: [1; 8],
+        };
+        for i in 0..8 {
+            m.rows[i][0] = (i, 1.0);
+        }
+        for i in 0..4 {
+            m.rows[i][1] = (i + 4, g);
+            m.len[i] = 2;
+        }
+        m
+    }
+
+    /// The map of [`BoxKalman::carried_with_map`]: the centre (and its rate) through the
+    /// 2x2 Jacobian `j`, the sizes (and theirs) scaled by `sx`, `sy`.
+    fn local(j: [[f64; 2]; 2], sx: f64, sy: f64) -> Self {
+        let mut m = SparseMap {
+            rows: [[(0, 0.0); 2]; 8],
+            len: [1; 8],
+        };
+        for base in [0, 4] {
+            m.rows[base] = [(base, j[0][0]), (base + 1, j[0][1])];
+            m.rows[base + 1] = [(base, j[1][0]), (base + 1, j[1][1])];
+            m.len[base] = 2;
+            m.len[base + 1] = 2;
+            m.rows[base + 2][0] = (base + 2, sx);
+            m.rows[base + 3][0] = (base + 3, sy);
+        }
+        m
+    }
+
+    /// Row `i` of this map dotted with `value(k)`, in the dense product's order.
+    #[inline(always)]
+    fn dot(&self, i: usize, value: impl Fn(usize) -> f64) -> f64 {
+        let row = &self.rows[i];
+        let mut y = row[0].1 * value(row[0].0);
+        if self.len[i] == 2 {
+            y += row[1].1 * value(row[1].0);
+        }
+        y + 0.0
+    }
+
+    /// This map times `v`.
+    fn apply(&self, v: &State) -> State {
+        State::from_fn(|i, _| self.dot(i, |k| v[k]))
+    }
+
+    /// This map times `p` times its transpose, as `(m * p) * m.transpose()`.
+    fn sandwich(&self, p: &Cov) -> Cov {
+        let mp = Cov::from_fn(|i, j| self.dot(i, |k| p[(k, j)]));
+        Cov::from_fn(|i, j| self.dot(j, |k| mp[(i, k)]))
+    }
+
+    /// The dense matrix.
+    fn dense(&self) -> Cov {
+        let mut a = Cov::zeros();
+        for i in 0..8 {
+            for &(k, v) in &self.rows[i][..self.len[i]] {
+                a[(i, k)] = v;
+            }
+        }
+        a
+    }
+}
+
 impl BoxKalman {
     /// A filter started at box `b`, velocity zero and uncertain, with the association noise.
     pub fn new(b: &Ltrb) -> Self {
@@ -121,7 +205,7 @@ impl BoxKalman {
             return;
         }
         let g = frames as f64;
-        let f = Self::transition(frames);
+        let f = SparseMap::transition(g);
         let (w, h) = (self.mean[2].max(1.0), self.mean[3].max(1.0));
         let size = [w, h, w, h];
         // Sum over the g steps of F^k Q F^kT, per coordinate: position variance qp*g +
@@ -137,8 +221,8 @@ impl BoxKalman {
             q[(k + 4, k)] = qv * sum_k;
             q[(k + 4, k + 4)] = qv * g;
         }
-        self.mean = f * self.mean;
-        self.cov = f * self.cov * f.transpose() + q;
+        self.mean = f.apply(&self.mean);
+        self.cov = f.sandwich(&self.cov) + q;
         self.keep_sane();
     }
 
@@ -212,21 +296,14 @@ impl BoxKalman {
         // Axis-aligned box sizes scale by the lengths of the mapped axes.
         let sx = (j[0][0].powi(2) + j[1][0].powi(2)).sqrt();
         let sy = (j[0][1].powi(2) + j[1][1].powi(2)).sqrt();
-        let mut a = Cov::zeros();
-        for base in [0, 4] {
-            a[(base, base)] = j[0][0];
-            a[(base, base + 1)] = j[0][1];
-            a[(base + 1, base)] = j[1][0];
-            a[(base + 1, base + 1)] = j[1][1];
-            a[(base + 2, base + 2)] = sx;
-            a[(base + 3, base + 3)] = sy;
-        }
-        let mut mean = a * self.mean;
+        let map = SparseMap::local(j, sx, sy);
+        let mut mean = map.apply(&self.mean);
         mean[0] = c.0;
         mean[1] = c.1;
+        let a = map.dense();
         let out = Self {
             mean,
-            cov: a * self.cov * a.transpose(),
+            cov: map.sandwich(&self.cov),
             noise: self.noise,
         };
         (out.mean.iter().all(|v| v.is_finite()) && out.cov.iter().all(|v| v.is_finite()))
@@ -255,6 +332,75 @@ impl BoxKalman {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sparse_maps_give_the_dense_products_to_the_bit() {
+        let mut seed = 0x853c_49e6_748f_ea9bu64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let same = |a: &Cov, b: &Cov, what: &str| {
+            for (x, y) in a.iter().zip(b.iter()) {
+                assert_eq!(x.to_bits(), y.to_bits(), "{what}: {x} vs {y}");
+            }
+        };
+        let mut checked = 0;
+        for _ in 0..300 {
+            // A filter as tracking makes them: started, predicted, updated, carried.
+            let x = 1200.0 * rnd() as f32;
+            let y = 700.0 * rnd() as f32;
+            let b: Ltrb = [
+                x,
+                y,
+                x + 5.0 + 60.0 * rnd() as f32,
+                y + 5.0 + 60.0 * rnd() as f32,
+            ];
+            let mut kf = BoxKalman::new(&b);
+            for step in 0..6 {
+                let g = 1 + (rnd() * 4.0) as usize;
+                let f = SparseMap::transition(g as f64);
+                let dense = f.dense();
+                assert_eq!(dense, BoxKalman::transition(g));
+                same(
+                    &f.sandwich(&kf.cov),
+                    &(dense * kf.cov * dense.transpose()),
+                    "F P F'",
+                );
+                let m = f.apply(&kf.mean);
+                let want = dense * kf.mean;
+                assert!(m
+                    .iter()
+                    .zip(want.iter())
+                    .all(|(a, b)| a.to_bits() == b.to_bits()));
+                let j = [
+                    [0.9 + 0.2 * rnd(), 0.2 * rnd() - 0.1],
+                    [0.2 * rnd() - 0.1, 0.9 + 0.2 * rnd()],
+                ];
+                let local = SparseMap::local(j, 0.9 + 0.2 * rnd(), 0.9 + 0.2 * rnd());
+                let a = local.dense();
+                same(
+                    &local.sandwich(&kf.cov),
+                    &(a * kf.cov * a.transpose()),
+                    "A P A'",
+                );
+                kf.predict(g);
+                let d = [
+                    (rnd() * 6.0 - 3.0) as f32,
+                    (rnd() * 6.0 - 3.0) as f32,
+                    (rnd() * 2.0) as f32,
+                ];
+                if step % 3 != 2 {
+                    let m = kf.ltrb();
+                    kf.update(&[m[0] + d[0], m[1] + d[1], m[2] + d[0] + d[2], m[3] + d[1]]);
+                }
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, 1800);
+    }
 
     fn shifted(b: Ltrb, dx: f32, dy: f32) -> Ltrb {
         [b[0] + dx, b[1] + dy, b[2] + dx, b[3] + dy]
