@@ -318,12 +318,11 @@ impl TrackerCore {
         }
         self.age_lost(t);
         self.tracks.retain(|tr| tr.state != TrackState::Removed);
-        self.output = self
-            .tracks
-            .iter()
-            .filter(|tr| tr.state == TrackState::Tracked && tr.frame == t)
-            .cloned()
-            .collect();
+        // Sized first: a track is large, and growing the vector would copy them again.
+        let reported = |tr: &&Track| tr.state == TrackState::Tracked && tr.frame == t;
+        let mut output = Vec::with_capacity(self.tracks.iter().filter(reported).count());
+        output.extend(self.tracks.iter().filter(reported).cloned());
+        self.output = output;
         self.add_coasting(t);
         self.times = StepTimes {
             hmf: hmf_ms,
