@@ -39,11 +39,23 @@ fn channel_sum(v: u32) -> u32 {
     (v & 255) + ((v >> 8) & 255) + ((v >> 16) & 255)
 }
 
+/// (r + g + b) / 3 in f32 for every channel sum: the kernel's division, looked up (a table of
+/// 766 values in the first-level cache instead of four divisions per sample).
+const LUMA_OF_SUM: [f32; 766] = {
+    let mut t = [0f32; 766];
+    let mut i = 0;
+    while i < 766 {
+        t[i] = i as f32 / 3.0;
+        i += 1;
+    }
+    t
+};
+
 /// Mean of the three channels, as the kernel computes it in f32: (r + g + b) / 3 (the sum of
 /// small integers is exact in f32, so it is summed as integers first).
 #[inline(always)]
 fn luma(v: u32) -> f32 {
-    channel_sum(v) as f32 / 3.0
+    LUMA_OF_SUM[channel_sum(v) as usize]
 }
 
 /// CPU twin of `appearance.wgsl`: the descriptor of one box in a frame (packed RGBA), with the
@@ -525,6 +537,14 @@ mod tests {
             *v *= inv;
         }
         out
+    }
+
+    #[test]
+    fn the_luma_table_is_the_division() {
+        for s in 0..766u32 {
+            let runtime = std::hint::black_box(s) as f32 / std::hint::black_box(3.0f32);
+            assert_eq!(LUMA_OF_SUM[s as usize].to_bits(), runtime.to_bits(), "{s}");
+        }
     }
 
     #[test]
