@@ -9,22 +9,8 @@ use std::time::Instant;
 
 use homview::features::pyramid::pack_rgba;
 use homview::fhe::{FheConfig, FheEngine, Mode};
-use homview::geometry::Homography;
 use homview::gpu::Compute;
 use homview::synth::{self, Preset, SynthConfig};
-
-fn grid_error(a: &Homography, b: &Homography, w: f64, h: f64) -> f64 {
-    let mut s = 0.0;
-    for i in 0..20 {
-        for j in 0..16 {
-            let (x, y) = ((i as f64 + 0.5) * w / 20.0, (j as f64 + 0.5) * h / 16.0);
-            let p = a.apply(x, y).unwrap_or((1e9, 1e9));
-            let q = b.apply(x, y).unwrap_or((0.0, 0.0));
-            s += ((p.0 - q.0).powi(2) + (p.1 - q.1).powi(2)).sqrt().min(1e3);
-        }
-    }
-    s / 320.0
-}
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -105,7 +91,7 @@ fn main() {
                 err = out
                     .iter()
                     .skip(1)
-                    .map(|e| grid_error(&e.to_prev, &exact[e.index], w as f64, h as f64))
+                    .map(|e| e.to_prev.grid_error(&exact[e.index], w as f64, h as f64))
                     .sum::<f64>()
                     / (out.len() - 1) as f64;
             }

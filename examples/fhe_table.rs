@@ -4,22 +4,8 @@
 //! (defaults: 90 frames, 1280x720, h = 1,2,5,10,20,30, all interpolations, all presets).
 
 use homview::fhe::{run_sequence, FheConfig, Interp, Mode};
-use homview::geometry::Homography;
 use homview::gpu::{Backend, Compute};
 use homview::synth::{self, Preset, SynthConfig};
-
-fn grid_error(a: &Homography, b: &Homography, w: f64, h: f64) -> f64 {
-    let mut s = 0.0;
-    for i in 0..20 {
-        for j in 0..16 {
-            let (x, y) = ((i as f64 + 0.5) * w / 20.0, (j as f64 + 0.5) * h / 16.0);
-            let p = a.apply(x, y).unwrap_or((1e9, 1e9));
-            let q = b.apply(x, y).unwrap_or((0.0, 0.0));
-            s += ((p.0 - q.0).powi(2) + (p.1 - q.1).powi(2)).sqrt().min(1e3);
-        }
-    }
-    s / 320.0
-}
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -90,7 +76,7 @@ fn main() {
                 let r = run_sequence(&compute, &seq, &cfg, &mut |_, _| {}).expect("fhe");
                 let secs = t.elapsed().as_secs_f64();
                 let mut errs: Vec<f64> = (1..frames)
-                    .map(|i| grid_error(&r.to_prev[i], &truth[i], w as f64, h as f64))
+                    .map(|i| r.to_prev[i].grid_error(&truth[i], w as f64, h as f64))
                     .collect();
                 let mean = errs.iter().sum::<f64>() / errs.len() as f64;
                 errs.sort_by(f64::total_cmp);

@@ -99,4 +99,23 @@ impl Homography {
         let p = (v.x / v.z, v.y / v.z);
         (p.0.is_finite() && p.1.is_finite()).then_some(p)
     }
+
+    /// Mean distance (pixels) between where `self` and `other` put a 20 x 16 grid of cell
+    /// centres over a `width` x `height` frame, each distance capped at 1000 px (a point that
+    /// maps to infinity counts as the cap): the grid error the FHE tables and benches report.
+    pub fn grid_error(&self, other: &Homography, width: f64, height: f64) -> f64 {
+        let mut s = 0.0;
+        for i in 0..20 {
+            for j in 0..16 {
+                let (x, y) = (
+                    (i as f64 + 0.5) * width / 20.0,
+                    (j as f64 + 0.5) * height / 16.0,
+                );
+                let p = self.apply(x, y).unwrap_or((1e9, 1e9));
+                let q = other.apply(x, y).unwrap_or((0.0, 0.0));
+                s += ((p.0 - q.0).powi(2) + (p.1 - q.1).powi(2)).sqrt().min(1e3);
+            }
+        }
+        s / 320.0
+    }
 }
