@@ -255,56 +255,67 @@ impl Scene<'_> {
         let grid = DetectionGrid::new(&boxes);
         let cfg = &self.cfg;
         let reid = cfg.vcil && input.with_appearance;
-        let mut seen = Vec::new();
-        let mut candidates: Vec<Vec<usize>> = Vec::with_capacity(self.tracks.len());
-        let mut inputs = Vec::with_capacity(self.tracks.len());
-        let mut priors = Vec::with_capacity(self.tracks.len());
-        for (k, tr) in self.tracks.iter().enumerate() {
-            let h = self
-                .chain
-                .between(tr.frame, t)
-                .unwrap_or_else(Homography::identity);
-            priors.push(self.motion_prior_for(tr, t, &h));
-            let own = tr.predicted_own(t, cfg);
-            // Where the track's box can overlap a detection; grown a little so float rounding
-            // at touching edges cannot drop a pair.
-            let region = if cfg.hmf {
-                project_ltrb(&h, &own)
-            } else {
-                Some(own)
-            }
-            .map(|b| grow(&b, 1.0 + 0.01 * (b[2] - b[0]).max(b[3] - b[1])));
-            // Scored by image IoU too: its own box in the image can overlap detections.
-            let region = match region {
-                Some(r) if self.image_fallback(tr) => Some(union(
-                    &r,
-                    &grow(&own, 1.0 + 0.01 * (own[2] - own[0]).max(own[3] - own[1])),
-                )),
-                r => r,
-            };
-            // A lost track with views may be re-identified near its projected centre.
-            let region = match (
-                region,
-                reid && tr.state == TrackState::Lost && !tr.slots.slots.is_empty(),
-            ) {
-                (Some(r), true) => match self.lost_gate(tr, t) {
-                    Some((c, diag)) => {
-                        let gap = (t - tr.frame) as f32;
-                        let rad = diag * (cfg.reid_radius + cfg.reid_growth * gap) * 1.01 + 1.0;
-                        Some(union(&r, &[c.0 - rad, c.1 - rad, c.0 + rad, c.1 + rad]))
-                    }
-                    None => Some(r),
-                },
-                (r, _) => r,
-            };
-            let mut list = grid.query(region.as_ref(), &mut seen, k as u32 + 1);
-            if cfg.class_aware {
-                list.retain(|&c| self.det_class[input.all[c].0] == tr.class);
-            }
+        // Each track's prior, region and candidates are its own: data-parallel (in track
+        // order, each thread with its own scratch for the grid), the same lists as one at a time.
+        use rayon::prelude::*;
+        let per_track: Vec<(Option<BoxKalman>, Vec<usize>, Option<TrackInput>)> = self
+            .tracks
+            .par_iter()
+            .enumerate()
+            .with_min_len(64)
+            .map_init(Vec::new, |seen, (k, tr)| {
+                let h = self
+                    .chain
+                    .between(tr.frame, t)
+                    .unwrap_or_else(Homography::identity);
+                let prior = self.motion_prior_for(tr, t, &h);
+                let own = tr.predicted_own(t, cfg);
+                // Where the track's box can overlap a detection; grown a little so float rounding
+                // at touching edges cannot drop a pair.
+                let region = if cfg.hmf {
+                    project_ltrb(&h, &own)
+                } else {
+                    Some(own)
+                }
+                .map(|b| grow(&b, 1.0 + 0.01 * (b[2] - b[0]).max(b[3] - b[1])));
+                // Scored by image IoU too: its own box in the image can overlap detections.
+                let region = match region {
+                    Some(r) if self.image_fallback(tr) => Some(union(
+                        &r,
+                        &grow(&own, 1.0 + 0.01 * (own[2] - own[0]).max(own[3] - own[1])),
+                    )),
+                    r => r,
+                };
+                // A lost track with views may be re-identified near its projected centre.
+                let region = match (
+                    region,
+                    reid && tr.state == TrackState::Lost && !tr.slots.slots.is_empty(),
+                ) {
+                    (Some(r), true) => match self.lost_gate(tr, t) {
+                        Some((c, diag)) => {
+                            let gap = (t - tr.frame) as f32;
+                            let rad = diag * (cfg.reid_radius + cfg.reid_growth * gap) * 1.01 + 1.0;
+                            Some(union(&r, &[c.0 - rad, c.1 - rad, c.0 + rad, c.1 + rad]))
+                        }
+                        None => Some(r),
+                    },
+                    (r, _) => r,
+                };
+                let mut list = grid.query(region.as_ref(), seen, k as u32 + 1);
+                if cfg.class_aware {
+                    list.retain(|&c| self.det_class[input.all[c].0] == tr.class);
+                }
+                let hmf_input = cfg.hmf.then(|| TrackInput::new(own, &h));
+                (prior, list, hmf_input)
+            })
+            .collect();
+        let mut candidates: Vec<Vec<usize>> = Vec::with_capacity(per_track.len());
+        let mut inputs = Vec::with_capacity(per_track.len());
+        let mut priors = Vec::with_capacity(per_track.len());
+        for (prior, list, hmf_input) in per_track {
+            priors.push(prior);
             candidates.push(list);
-            if cfg.hmf {
-                inputs.push(TrackInput::new(own, &h));
-            }
+            inputs.extend(hmf_input);
         }
         let total: usize = candidates.iter().map(Vec::len).sum();
         if total > MAX_PAIRS {
@@ -329,17 +340,27 @@ impl Scene<'_> {
             }
             v
         };
-        let mut v = values.into_iter();
+        // Track k's values start where the lists before it end; each track's pairs are then
+        // adjusted on their own (data-parallel, in track order).
+        let mut starts = Vec::with_capacity(candidates.len());
+        let mut at = 0;
+        for l in &candidates {
+            starts.push(at);
+            at += l.len();
+        }
         Ok(candidates
-            .into_iter()
+            .into_par_iter()
             .zip(priors)
+            .zip(starts)
             .enumerate()
-            .map(|(k, (l, prior))| {
+            .with_min_len(64)
+            .map(|(k, ((l, prior), start))| {
                 let tr = &self.tracks[k];
                 let image = self.image_fallback(tr).then(|| tr.predicted_own(t, cfg));
                 l.into_iter()
-                    .map(|c| {
-                        let mut sim = v.next().unwrap_or(0.0);
+                    .enumerate()
+                    .map(|(j, c)| {
+                        let mut sim = values.get(start + j).copied().unwrap_or(0.0);
                         if let Some(p) = &image {
                             sim = sim.max(iou(p, &boxes[c]));
                         }
