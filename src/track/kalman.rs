@@ -164,6 +164,41 @@ impl SparseMap {
     }
 }
 
+/// Squared Mahalanobis distance of residual `y` under the inverted innovation covariance
+/// `s_inv`; infinity-free: a singular covariance gives `f32::MAX`.
+fn distance2_from(y: &Meas, s_inv: Option<SMatrix<f64, 4, 4>>) -> f32 {
+    match s_inv {
+        Some(s_inv) => {
+            let d = (y.transpose() * s_inv * y)[0];
+            if d.is_finite() {
+                d.max(0.0).min(f32::MAX as f64) as f32
+            } else {
+                f32::MAX
+            }
+        }
+        None => f32::MAX,
+    }
+}
+
+/// A filter's prediction with its innovation covariance inverted once, to gate many boxes
+/// ([`BoxKalman::prepared`]).
+pub(crate) struct PreparedGate<'a> {
+    kf: &'a BoxKalman,
+    s_inv: Option<SMatrix<f64, 4, 4>>,
+}
+
+impl PreparedGate<'_> {
+    /// [`BoxKalman::distance2`] of box `b`.
+    pub(crate) fn distance2(&self, b: &Ltrb) -> f32 {
+        distance2_from(&self.kf.residual(b), self.s_inv)
+    }
+
+    /// The prediction's box.
+    pub(crate) fn ltrb(&self) -> Ltrb {
+        self.kf.ltrb()
+    }
+}
+
 impl BoxKalman {
     /// A filter started at box `b`, velocity zero and uncertain, with the association noise.
     pub fn new(b: &Ltrb) -> Self {
@@ -228,14 +263,31 @@ impl BoxKalman {
 
     /// The measurement's innovation and its covariance.
     fn innovation(&self, b: &Ltrb) -> (Meas, SMatrix<f64, 4, 4>) {
-        let z = measurement(b);
+        (self.residual(b), self.innovation_cov())
+    }
+
+    /// The measurement's residual from the state's box.
+    fn residual(&self, b: &Ltrb) -> Meas {
+        measurement(b) - self.mean.fixed_rows::<4>(0)
+    }
+
+    /// The innovation covariance (the same for every box).
+    fn innovation_cov(&self) -> SMatrix<f64, 4, 4> {
         let r = measurement_noise(
             self.mean[2].max(1.0),
             self.mean[3].max(1.0),
             self.noise.measurement,
         );
-        let s = self.cov.fixed_view::<4, 4>(0, 0) + r;
-        (z - self.mean.fixed_rows::<4>(0), s)
+        self.cov.fixed_view::<4, 4>(0, 0) + r
+    }
+
+    /// This prediction prepared to gate many boxes: [`Self::distance2`] with the innovation
+    /// covariance inverted once instead of once a box (the same numbers).
+    pub(crate) fn prepared(&self) -> PreparedGate<'_> {
+        PreparedGate {
+            kf: self,
+            s_inv: self.innovation_cov().try_inverse(),
+        }
     }
 
     /// Corrects the state with the observed box `b`.
@@ -257,18 +309,7 @@ impl BoxKalman {
     /// Squared Mahalanobis distance of box `b` from the state (4 degrees of freedom);
     /// infinity-free: a singular covariance gives `f32::MAX`.
     pub fn distance2(&self, b: &Ltrb) -> f32 {
-        let (y, s) = self.innovation(b);
-        match s.try_inverse() {
-            Some(s_inv) => {
-                let d = (y.transpose() * s_inv * y)[0];
-                if d.is_finite() {
-                    d.max(0.0).min(f32::MAX as f64) as f32
-                } else {
-                    f32::MAX
-                }
-            }
-            None => f32::MAX,
-        }
+        distance2_from(&self.residual(b), self.innovation_cov().try_inverse())
     }
 
     /// The state carried into another frame's coordinates by `h` (this frame -> that one):

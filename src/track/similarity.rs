@@ -7,7 +7,7 @@
 use super::broad::{grow, union, DetectionGrid};
 use super::config::TrackerConfig;
 use super::frame_input::{FrameInput, MAX_PAIRS};
-use super::kalman::{BoxKalman, CHI2_95_4DOF};
+use super::kalman::{BoxKalman, PreparedGate, CHI2_95_4DOF};
 use super::lifecycle::{border_extended, centre, Track, TrackState};
 use crate::fhe::HomographyChain;
 use crate::geometry::{project_ltrb, Homography, Ltrb};
@@ -148,6 +148,14 @@ impl Scene<'_> {
     /// A pair's similarity `sim` (HMF) after the motion gate (0 beyond it) and raised by
     /// `motion_weight` times the motion consistency. Pairs that do not overlap stay 0.
     pub fn motion_adjusted(&self, prior: Option<&BoxKalman>, b: &Ltrb, sim: f32) -> f32 {
+        if sim <= 0.0 {
+            return sim;
+        }
+        self.motion_adjusted_by(prior.map(BoxKalman::prepared).as_ref(), b, sim)
+    }
+
+    /// [`Self::motion_adjusted`] with the prior prepared once for all of a track's pairs.
+    fn motion_adjusted_by(&self, prior: Option<&PreparedGate<'_>>, b: &Ltrb, sim: f32) -> f32 {
         let Some(p) = prior else {
             return sim;
         };
@@ -357,6 +365,7 @@ impl Scene<'_> {
             .map(|(k, ((l, prior), start))| {
                 let tr = &self.tracks[k];
                 let image = self.image_fallback(tr).then(|| tr.predicted_own(t, cfg));
+                let gate = prior.as_ref().map(BoxKalman::prepared);
                 l.into_iter()
                     .enumerate()
                     .map(|(j, c)| {
@@ -364,7 +373,7 @@ impl Scene<'_> {
                         if let Some(p) = &image {
                             sim = sim.max(iou(p, &boxes[c]));
                         }
-                        (c, self.motion_adjusted(prior.as_ref(), &boxes[c], sim))
+                        (c, self.motion_adjusted_by(gate.as_ref(), &boxes[c], sim))
                     })
                     .collect()
             })
