@@ -309,17 +309,21 @@ fn a_video_tracks_like_its_frames() {
     let s = homview::io::Sequence::open(&video).unwrap();
     assert_eq!((s.len(), s.width, s.height), (40, 320, 240));
     let det = seq.join("det/det.txt");
-    let (ok, _, err) = homview(
-        &[
-            "track",
-            video.to_str().unwrap(),
-            "--det",
-            det.to_str().unwrap(),
-            "--out-dir",
-            d.join("v").to_str().unwrap(),
-        ],
-        &[],
-    );
+    // `homview track VIDEO --det DET --out-dir d/OUT` with `envs`.
+    let track_video = |out: &str, envs: &[(&str, &str)]| {
+        homview(
+            &[
+                "track",
+                video.to_str().unwrap(),
+                "--det",
+                det.to_str().unwrap(),
+                "--out-dir",
+                d.join(out).to_str().unwrap(),
+            ],
+            envs,
+        )
+    };
+    let (ok, _, err) = track_video("v", &[]);
     assert!(ok, "{err}");
     track(&seq, &d.join("j"), &[]);
     let score = |res: &Path| {
@@ -360,33 +364,13 @@ fn a_video_tracks_like_its_frames() {
     );
     // Software decoding only gives the same tracks as the default (`-hwaccel auto`, software
     // here), and a hardware method ffmpeg does not know is refused with ffmpeg's own words.
-    let (ok, _, err) = homview(
-        &[
-            "track",
-            video.to_str().unwrap(),
-            "--det",
-            det.to_str().unwrap(),
-            "--out-dir",
-            d.join("sw").to_str().unwrap(),
-        ],
-        &[("HOMVIEW_HWACCEL", "none")],
-    );
+    let (ok, _, err) = track_video("sw", &[("HOMVIEW_HWACCEL", "none")]);
     assert!(ok, "{err}");
     assert_eq!(
         std::fs::read(d.join("sw").join(format!("{name}.txt"))).unwrap(),
         std::fs::read(d.join("v").join(format!("{name}.txt"))).unwrap()
     );
-    let (ok, _, err) = homview(
-        &[
-            "track",
-            video.to_str().unwrap(),
-            "--det",
-            det.to_str().unwrap(),
-            "--out-dir",
-            d.join("bogus").to_str().unwrap(),
-        ],
-        &[("HOMVIEW_HWACCEL", "no-such-method")],
-    );
+    let (ok, _, err) = track_video("bogus", &[("HOMVIEW_HWACCEL", "no-such-method")]);
     assert!(
         !ok && err.contains("ffmpeg said") && err.contains("no-such-method"),
         "{err}"

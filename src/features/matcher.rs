@@ -19,13 +19,15 @@ pub fn hamming(a: &Descriptor, b: &Descriptor) -> u32 {
     a.iter().zip(b).map(|(x, y)| (x ^ y).count_ones()).sum()
 }
 
+/// A descriptor as four 64-bit words: four popcounts per pair instead of eight (the same
+/// distances).
+fn wide(d: &Descriptor) -> [u64; 4] {
+    std::array::from_fn(|i| d[2 * i] as u64 | (d[2 * i + 1] as u64) << 32)
+}
+
 /// CPU twin of `hamming.wgsl`.
 pub fn match_cpu(query: &[Descriptor], train: &[Descriptor]) -> Vec<Nearest> {
     use rayon::prelude::*;
-    // 64-bit words: four popcounts per pair instead of eight (the same distances).
-    let wide = |d: &Descriptor| -> [u64; 4] {
-        std::array::from_fn(|i| d[2 * i] as u64 | (d[2 * i + 1] as u64) << 32)
-    };
     let train64: Vec<[u64; 4]> = train.iter().map(wide).collect();
     // Each query is independent: data-parallel, the same result as one at a time.
     query
@@ -90,10 +92,7 @@ pub fn filter_matches(
     ratio: f32,
     max_dist: u32,
 ) -> Vec<(usize, usize)> {
-    let q64: Vec<[u64; 4]> = query
-        .iter()
-        .map(|d| std::array::from_fn(|i| d[2 * i] as u64 | (d[2 * i + 1] as u64) << 32))
-        .collect();
+    let q64: Vec<[u64; 4]> = query.iter().map(wide).collect();
     // Ratio and distance tests first; then the mutual check, each distinct train descriptor's
     // nearest query found once, data-parallel (the first nearest on ties, as one at a time).
     let passing: Vec<(usize, usize)> = forward
@@ -113,11 +112,8 @@ pub fn filter_matches(
     let back: Vec<usize> = targets
         .par_iter()
         .map(|&t| {
-            let d = &train[t];
-            let t64: [u64; 4] =
-                std::array::from_fn(|i| d[2 * i] as u64 | (d[2 * i + 1] as u64) << 32);
             // The first nearest on ties, as the loop over queries one at a time.
-            match nearest(&t64, &q64).best {
+            match nearest(&wide(&train[t]), &q64).best {
                 u32::MAX => usize::MAX,
                 q => q as usize,
             }

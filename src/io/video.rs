@@ -238,7 +238,7 @@ pub fn decode(
     };
     // ffmpeg's messages, drained as they come (a full pipe would stop it) and kept to say why
     // a frame could not be had.
-    let messages = child.stderr.take().map(|mut e| {
+    let mut messages = child.stderr.take().map(|mut e| {
         std::thread::spawn(move || {
             let mut all = Vec::new();
             let _ = e.read_to_end(&mut all);
@@ -256,7 +256,6 @@ pub fn decode(
             format!("; ffmpeg said: {tail}")
         }
     };
-    let mut messages = messages;
     let bytes = info.width as usize * info.height as usize * 4;
     for number in 1..=info.frames {
         let mut rgba = vec![0u8; bytes];
