@@ -151,8 +151,19 @@ fn quad_iou(q: Quad, bx: vec4<f32>) -> f32 {
     if (hi.x <= bx.x || hi.y <= bx.y || lo.x >= bx.z || lo.y >= bx.w) {
         return 0.0;
     }
-    let inter = clipped_area(q, bx);
-    let uni = shoelace4(q) + (bx.z - bx.x) * (bx.w - bx.y) - inter;
+    // Areas in coordinates relative to the box's top-left corner: the shoelace sums of
+    // absolute coordinates (hundreds of pixels) lose a small box's area to cancellation, enough
+    // (1e-4) for the kernel and its twin to order two candidates differently.
+    let o = bx.xy;
+    var rel: Quad;
+    rel.p0 = q.p0 - o;
+    rel.p1 = q.p1 - o;
+    rel.p2 = q.p2 - o;
+    rel.p3 = q.p3 - o;
+    rel.ok = true;
+    let size = bx.zw - o;
+    let inter = clipped_area(rel, vec4<f32>(0.0, 0.0, size.x, size.y));
+    let uni = shoelace4(rel) + size.x * size.y - inter;
     if (!(uni > 0.0)) {
         return 0.0;
     }

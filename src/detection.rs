@@ -16,8 +16,10 @@ pub struct Detection {
     pub class: i32,
 }
 
-/// Largest box coordinate a detection may have, pixels (a box beyond it is a unit mistake).
-pub const MAX_COORDINATE: f64 = 1e7;
+/// Largest box coordinate or size a detection may have, pixels (a box beyond it is a unit
+/// mistake): far beyond any frame, far inside f32. The one bound of every input path (files,
+/// streamed lines, `Tracker::step`, Python's `update`, the C API).
+pub const MAX_COORDINATE: f64 = 1e6;
 
 impl Detection {
     /// Why this detection cannot be tracked, in words (`None`: it can): a box that is not
@@ -36,10 +38,32 @@ impl Detection {
         bad.then(|| {
             format!(
                 "box {coords:?} score {} is not a finite box of non-negative size within \
-                 {MAX_COORDINATE:e} px",
+                 {MAX_COORDINATE:e} px with a finite score",
                 self.score
             )
         })
+    }
+
+    /// Clamps a score outside [0, 1] into it, saying so (`None`: it was inside). Files,
+    /// streamed lines and Python's `update` all correct a score this way, with this message.
+    pub fn clamp_score(&mut self) -> Option<String> {
+        if (0.0..=1.0).contains(&self.score) {
+            return None;
+        }
+        let note = format!("score {} outside [0, 1], clamped", self.score);
+        self.score = self.score.clamp(0.0, 1.0);
+        Some(note)
+    }
+
+    /// The one rule for a detection given in memory or streamed: refused with
+    /// [`Self::problem`]'s reason, else kept with its score clamped ([`Self::clamp_score`]'s
+    /// note, when it was).
+    pub fn checked(mut self) -> Result<(Detection, Option<String>), String> {
+        if let Some(why) = self.problem() {
+            return Err(why);
+        }
+        let note = self.clamp_score();
+        Ok((self, note))
     }
 }
 
@@ -83,12 +107,19 @@ mod tests {
         for bad in [
             det(f64::NAN, 20.0, 0.9),
             det(10.0, -1.0, 0.9),
-            det(2e7, 20.0, 0.9),
+            det(2e6, 20.0, 0.9),
             det(10.0, f64::INFINITY, 0.9),
             det(10.0, 20.0, f32::NAN),
         ] {
             let why = bad.problem().expect("refused");
             assert!(why.contains("not a finite box"), "{why}");
+            assert_eq!(bad.checked().unwrap_err(), why);
         }
+        let (kept, note) = det(10.0, 20.0, 1.7).checked().unwrap();
+        assert_eq!(kept.score, 1.0);
+        assert_eq!(note.unwrap(), "score 1.7 outside [0, 1], clamped");
+        assert_eq!(det(10.0, 20.0, -0.3).checked().unwrap().0.score, 0.0);
+        assert_eq!(det(10.0, 20.0, 0.5).checked().unwrap().1, None);
+        assert!(det(10.0, 20.0, f32::INFINITY).checked().is_err());
     }
 }

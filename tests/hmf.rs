@@ -219,3 +219,76 @@ fn gpu_hmf_handles_2000_by_2000_and_chunks() {
     let chunked = gpu.compute(&ctx, &tracks, &dets).unwrap();
     assert_eq!(chunked, full);
 }
+
+/// Small boxes far from the origin, as a drone's cars and people are: a track's box and a
+/// detection a pixel or two away, through a homography close to a frame-to-frame one.
+fn small_far_pairs(rng: &mut common::TestRng, n: usize) -> (Vec<TrackInput>, Vec<Ltrb>) {
+    let mut tracks = Vec::new();
+    let mut dets = Vec::new();
+    for _ in 0..n {
+        let (x, y) = (rng.range(300.0, 1800.0), rng.range(200.0, 1000.0));
+        let (w, h) = (rng.range(5.0, 14.0), rng.range(5.0, 14.0));
+        let b = [x as f32, y as f32, (x + w) as f32, (y + h) as f32];
+        let (dx, dy) = (rng.range(-2.0, 2.0), rng.range(-2.0, 2.0));
+        let d = [
+            b[0] + dx as f32,
+            b[1] + dy as f32,
+            b[2] + dx as f32,
+            b[3] + dy as f32,
+        ];
+        tracks.push(TrackInput::new(b, &random_h(rng, 0.05)));
+        dets.push(d);
+    }
+    (tracks, dets)
+}
+
+/// The HMF of a pair in f64 through the reference clipper, both directions as the kernel.
+fn reference_hmf(t: &TrackInput, d: &Ltrb) -> f64 {
+    let h = |m: &[f32; 9]| Homography::from_row_major(&m.map(|v| v as f64));
+    0.5 * (reference_iou(&h(&t.fwd), &t.bbox, d) + reference_iou(&h(&t.bwd), d, &t.bbox))
+}
+
+#[test]
+fn small_boxes_far_from_the_origin_keep_their_area() {
+    // Shoelace sums of absolute coordinates lost a 8-pixel box's area to cancellation (errors
+    // of 1.5e-3 here, and 6e-4 between kernel and twin: enough for them to order two
+    // candidates differently); areas relative to the box corner leave the f32 rounding of
+    // the projected corners (2e-5 here).
+    let mut rng = common::TestRng::fresh();
+    let (tracks, dets) = small_far_pairs(&mut rng, 4000);
+    let mut worst = 0f64;
+    let mut overlapping = 0;
+    for (t, d) in tracks.iter().zip(&dets) {
+        let want = reference_hmf(t, d);
+        overlapping += (want > 0.1) as usize;
+        worst = worst.max((hmf_pair(t, d) as f64 - want).abs());
+    }
+    assert!(overlapping > 1500, "{overlapping} overlapping pairs");
+    assert!(
+        worst < 1e-4,
+        "largest error against the f64 reference: {worst:e}"
+    );
+}
+
+#[test]
+fn gpu_hmf_agrees_with_its_twin_on_small_boxes_far_from_the_origin() {
+    let Some(ctx) = common::gpu() else { return };
+    let mut rng = common::TestRng::fresh();
+    let (tracks, dets) = small_far_pairs(&mut rng, 300);
+    let mut gpu = GpuHmf::new(&ctx);
+    gpu.poison(&ctx);
+    let got = gpu.compute(&ctx, &tracks, &dets).unwrap();
+    let want = hmf_matrix_cpu(&tracks, &dets);
+    assert_eq!(got.len(), want.len());
+    assert!(
+        got.iter().all(|v| v.is_finite()),
+        "an element was left unwritten"
+    );
+    let worst = got
+        .iter()
+        .zip(&want)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0f32, f32::max);
+    assert!(want.iter().filter(|&&v| v > 0.1).count() >= 150);
+    assert!(worst < 1e-5, "kernel against twin: {worst:e}");
+}

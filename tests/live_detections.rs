@@ -43,7 +43,10 @@ fn streamed_in_by_a_detector(by_time: bool) {
     });
     let err = sent_and_equal(&mp4, port, detector, hv, &out, &expected);
     assert!(!err.contains("in time"), "{err}");
-    assert!(err.contains("1 detection lines not understood"), "{err}");
+    assert!(
+        err.contains("1 detection lines refused (1 malformed"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -77,7 +80,7 @@ fn detections_piped_on_standard_input_equal_the_file() {
     });
     let err = sent_and_equal(&mp4, port, detector, hv, &out, &expected);
     assert!(
-        !err.contains("in time") && !err.contains("not understood"),
+        !err.contains("in time") && !err.contains("lines refused"),
         "{err}"
     );
 }

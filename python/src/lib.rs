@@ -233,11 +233,6 @@ impl Tracker {
                     "dets row {k}: class {class} is not a whole number that fits 32 bits"
                 )));
             }
-            let mut score = r[4];
-            if !(0.0..=1.0).contains(&score) {
-                clamped.push(k);
-                score = score.clamp(0.0, 1.0);
-            }
             let d = Detection {
                 frame: 0,
                 bbox: BoxLTWH {
@@ -246,12 +241,16 @@ impl Tracker {
                     width: r[2] - r[0],
                     height: r[3] - r[1],
                 },
-                score: score as f32,
+                score: r[4] as f32,
                 class: class as i32,
             };
-            // The rule every in-memory input follows (NaN, x2 < x1, beyond 1e7 px).
-            if let Some(why) = d.problem() {
-                return Err(PyValueError::new_err(format!("dets row {k}: {why}")));
+            // The rule every input follows (NaN or infinite values, x2 < x1, beyond 1e6 px;
+            // a score outside [0, 1] clamped and said).
+            let (d, note) = d
+                .checked()
+                .map_err(|why| PyValueError::new_err(format!("dets row {k}: {why}")))?;
+            if note.is_some() {
+                clamped.push(k);
             }
             detections.push(d);
         }

@@ -94,7 +94,9 @@ struct StreamReport {
     /// Frames whose streamed detections did not come within `--det-wait` (tracked with none).
     det_late: u64,
     /// Streamed detection lines that were not valid records, with the first one's problem.
-    det_bad: (u64, Option<String>),
+    det_refused: homview::io::det_stream::Refused,
+    det_clamped: u64,
+    det_ended_at: Option<u32>,
     /// Milliseconds per tracked frame per stage.
     stages: StageMs,
     error: Option<String>,
@@ -251,9 +253,14 @@ pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Resu
                         eprintln!("homview: stream{} ({}): {note}", k + 1, src.name());
                     }
                 }
+                say_det_notes(det_stream.as_deref());
                 if SIGNAL.load(Ordering::SeqCst) != 0 {
                     for src in &sources {
                         src.stop();
+                    }
+                    // Frames waiting for their detection lines stop waiting.
+                    if let Some(d) = &det_stream {
+                        d.cancel();
                     }
                     return;
                 }
@@ -267,6 +274,7 @@ pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Resu
             eprintln!("homview: stream{} ({}): {note}", k + 1, src.name());
         }
     }
+    say_det_notes(det_stream.as_deref());
     let mut reports = reports.into_inner().unwrap_or_else(|p| p.into_inner());
     reports.sort_by(|x, y| x.name.cmp(&y.name));
     let mut failed = false;
@@ -306,7 +314,12 @@ pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Resu
                     frames_dropped: r.dropped,
                     reconnects: r.reconnects,
                     det_late: r.det_late,
-                    det_bad_lines: r.det_bad.0,
+                    det_bad_lines: r.det_refused.malformed,
+                    det_repeated_lines: r.det_refused.repeated,
+                    det_ahead_lines: r.det_refused.too_far_ahead,
+                    det_late_lines: r.det_refused.late,
+                    det_clamped_scores: r.det_clamped,
+                    det_ended_at: r.det_ended_at,
                     seconds: r.seconds,
                     ms_per_frame: r.stages.clone(),
                     latency_ms: r.latency.figures(true),
@@ -326,6 +339,15 @@ pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Resu
     })
 }
 
+/// Says what the detection stream noticed (refused lines, its end, a detector that left).
+fn say_det_notes(det: Option<&homview::io::det_stream::DetStream>) {
+    if let Some(d) = det {
+        for note in d.take_notes() {
+            eprintln!("homview: --det {}: {note}", d.name());
+        }
+    }
+}
+
 /// What the report says of streamed detections (nothing for a file).
 fn det_note(r: &StreamReport) -> String {
     let mut s = String::new();
@@ -335,8 +357,22 @@ fn det_note(r: &StreamReport) -> String {
             r.det_late
         );
     }
-    if let (n @ 1.., Some(first)) = &r.det_bad {
-        s += &format!("; {n} detection lines not understood, the first: {first}");
+    let d = &r.det_refused;
+    if let (n @ 1.., Some(first)) = (d.lines, &d.first) {
+        s += &format!(
+            "; {n} detection lines refused ({} malformed, {} repeating a frame, {} too far \
+             ahead, {} after their frame), the first: {first}",
+            d.malformed, d.repeated, d.too_far_ahead, d.late
+        );
+    }
+    if r.det_clamped > 0 {
+        s += &format!(
+            "; {} detection scores outside [0, 1] clamped",
+            r.det_clamped
+        );
+    }
+    if let Some(n) = r.det_ended_at {
+        s += &format!("; the detection stream ended before frame {n}");
     }
     s
 }
@@ -390,7 +426,9 @@ fn track_stream(
         latency: LatencyHistogram::default(),
         steady: LatencyHistogram::default(),
         det_late: 0,
-        det_bad: (0, None),
+        det_refused: Default::default(),
+        det_clamped: 0,
+        det_ended_at: None,
         stages: StageMs::default(),
         error: None,
     };
@@ -482,7 +520,9 @@ fn track_stream(
     report.reconnects = c.reconnects.load(Ordering::Relaxed);
     report.seconds = started.elapsed().as_secs_f64();
     if let StreamDets::Ready(DetSource::Stream { stream, .. }) = det {
-        report.det_bad = stream.bad_lines();
+        report.det_refused = stream.refused();
+        report.det_clamped = stream.clamped().0;
+        report.det_ended_at = stream.ended_at();
     }
     report.error = error;
     report

@@ -50,9 +50,10 @@ pub struct Args {
     /// class], ...]} on `-` (stdin), a FIFO, tcp://HOST:PORT[?listen] or udp://HOST:PORT.
     #[arg(long)]
     det: Option<PathBuf>,
-    /// Streamed detections: how long (ms) a frame waits for its line; a frame whose line does
-    /// not come in time is tracked with none and counted.
-    #[arg(long, value_name = "MS", default_value_t = 1000)]
+    /// Streamed detections: how long (ms) a frame waits for its line, at most 600000 (ten
+    /// minutes); a frame whose line does not come in time is tracked with none and counted.
+    #[arg(long, value_name = "MS", default_value_t = 1000,
+          value_parser = clap::value_parser!(u64).range(0..=600_000))]
     det_wait: u64,
     /// Layout of the detections (auto sniffs it and says what it chose).
     #[arg(long, value_enum, default_value_t = DetFormat::Auto)]

@@ -151,8 +151,15 @@ fn quad_iou(q: &Quad, b: &Ltrb) -> f32 {
     if hi.0 <= b[0] || hi.1 <= b[1] || lo.0 >= b[2] || lo.1 >= b[3] {
         return 0.0;
     }
-    let inter = clipped_area(q, b);
-    let uni = shoelace4(q) + (b[2] - b[0]) * (b[3] - b[1]) - inter;
+    // Areas relative to the box's top-left corner, as the kernel (shaders/hmf.wgsl says why).
+    let (ox, oy) = (b[0], b[1]);
+    let rel = Quad {
+        p: q.p.map(|(x, y)| (x - ox, y - oy)),
+        ok: true,
+    };
+    let size = (b[2] - ox, b[3] - oy);
+    let inter = clipped_area(&rel, &[0.0, 0.0, size.0, size.1]);
+    let uni = shoelace4(&rel) + size.0 * size.1 - inter;
     if !(uni > 0.0) {
         return 0.0;
     }

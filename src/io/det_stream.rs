@@ -18,6 +18,14 @@ use std::time::{Duration, Instant};
 use crate::detection::Detection;
 use crate::geometry::BoxLTWH;
 
+/// Most frames a line may be ahead of the frame being tracked: a line further ahead is refused
+/// (counted and said), so one wrong frame number cannot make every later frame pass unwaited.
+pub const MAX_FRAMES_AHEAD: u32 = 1000;
+/// Most seconds a line keyed by time may be ahead of the frame being tracked.
+pub const MAX_SECONDS_AHEAD: f64 = 60.0;
+/// Longest line read, bytes: a longer one (binary noise, a missing newline) is refused.
+pub const MAX_LINE_BYTES: usize = 1 << 20;
+
 /// What the reader thread has received for one video stream.
 #[derive(Default)]
 struct Lines {
@@ -29,6 +37,30 @@ struct Lines {
     /// The latest presentation time seen (frames well before it that have no line have no
     /// detections).
     newest_pts: Option<f64>,
+    /// The frame being tracked (the last one asked for; 0 before the first).
+    asked: u32,
+    /// Its presentation time, when known.
+    asked_pts: Option<f64>,
+    /// The last frame whose line was handed to the tracker.
+    served: Option<u32>,
+}
+
+/// Lines refused, by why: each kind counted, the first of each quoted.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Refused {
+    /// Every refused line.
+    pub lines: u64,
+    /// The first refused line's problem (with the line quoted).
+    pub first: Option<String>,
+    /// Lines that were not a valid record (not UTF-8, not JSON, a bad field, too long).
+    pub malformed: u64,
+    /// A second line for a frame that already had one (or was already tracked).
+    pub repeated: u64,
+    /// Lines for a frame more than [`MAX_FRAMES_AHEAD`] frames (or [`MAX_SECONDS_AHEAD`]
+    /// seconds) ahead of the one being tracked.
+    pub too_far_ahead: u64,
+    /// Lines that came after their frame was tracked (without them).
+    pub late: u64,
 }
 
 /// What the reader thread has received.
@@ -36,10 +68,53 @@ struct Lines {
 struct Received {
     /// Per video stream (`"stream": k` is `streams[k - 1]`).
     streams: Vec<Lines>,
-    /// The stream ended (end of file, connection closed) or failed.
-    ended: bool,
-    /// Lines that were not a valid detection record: how many, and the first one's problem.
-    bad: (u64, Option<String>),
+    /// The stream ended (end of file, connection closed) or failed, and why.
+    ended: Option<String>,
+    /// The frame at which the end was noticed (said once).
+    ended_at: Option<u32>,
+    /// A detector has connected (a FIFO's writer, a listener's peer); false while waiting.
+    connected: bool,
+    /// That no detector had connected yet was said.
+    said_unconnected: bool,
+    /// The waits were cancelled (a signal): no frame waits any more.
+    cancelled: bool,
+    /// Lines refused so far.
+    refused: Refused,
+    /// Scores outside [0, 1] clamped: how many, and the first.
+    clamped: (u64, Option<String>),
+    /// What the user should hear of at once, not said yet: one line each.
+    notes: Vec<String>,
+}
+
+impl Received {
+    /// Counts a refused line of `kind` and says the first of each kind.
+    fn refuse(&mut self, kind: Kind, line: &str, why: &str) {
+        let quoted = format!("line {:?}: {why}", truncate(line));
+        let r = &mut self.refused;
+        r.lines += 1;
+        let count = match kind {
+            Kind::Malformed => &mut r.malformed,
+            Kind::Repeated => &mut r.repeated,
+            Kind::Ahead => &mut r.too_far_ahead,
+            Kind::Late => &mut r.late,
+        };
+        *count += 1;
+        if *count == 1 {
+            self.notes.push(format!(
+                "detection {quoted} (skipped; later lines like it are counted)"
+            ));
+        }
+        r.first.get_or_insert(quoted);
+    }
+}
+
+/// Why a line was refused.
+#[derive(Clone, Copy)]
+enum Kind {
+    Malformed,
+    Repeated,
+    Ahead,
+    Late,
 }
 
 /// A live source of detections, one JSON line per frame (see the module documentation).
@@ -83,6 +158,8 @@ pub struct DetLine {
     pub key: FrameKey,
     /// The detections (their `frame` field is 0 for a line keyed by time).
     pub detections: Vec<Detection>,
+    /// What was corrected (scores outside [0, 1] clamped), one note per detection.
+    pub clamped: Vec<String>,
 }
 
 /// One JSON line as detections of a frame, or what is wrong with it.
@@ -119,6 +196,7 @@ pub fn parse_line(line: &str) -> Result<DetLine, String> {
         .and_then(|d| d.as_array())
         .ok_or("no \"detections\" array")?;
     let mut out = Vec::with_capacity(rows.len());
+    let mut clamped = Vec::new();
     for (k, r) in rows.iter().enumerate() {
         let nums: Option<Vec<f64>> = r
             .as_array()
@@ -143,12 +221,14 @@ pub fn parse_line(line: &str) -> Result<DetLine, String> {
                 width: n[2] - n[0],
                 height: n[3] - n[1],
             },
-            score: n[4].clamp(0.0, 1.0) as f32,
+            score: n[4] as f32,
             class: class as i32,
         };
-        // The rule every in-memory input follows (x2 < x1 is a negative width).
-        if let Some(why) = d.problem() {
-            return Err(format!("detection {k}: {why}"));
+        // The rule every input follows (x2 < x1 is a negative width; a score outside [0, 1]
+        // is clamped and said).
+        let (d, note) = d.checked().map_err(|why| format!("detection {k}: {why}"))?;
+        if let Some(note) = note {
+            clamped.push(format!("detection {k}: {note}"));
         }
         out.push(d);
     }
@@ -156,13 +236,16 @@ pub fn parse_line(line: &str) -> Result<DetLine, String> {
         stream,
         key,
         detections: out,
+        clamped,
     })
 }
 
 impl DetStream {
     /// Opens the stream named `spec`, carrying the detections of `streams` video streams
     /// (lines with `"stream": 1` to `streams`), and starts reading it; a `tcp://` connection
-    /// is retried for up to 10 s (the detector may start after HomView).
+    /// is retried for up to 10 s (the detector may start after HomView). A FIFO is opened on
+    /// the reader thread (opening one blocks until a writer comes, and the video must not wait
+    /// for that); a `?listen` socket accepts its detector again after each disconnection.
     pub fn open(spec: &std::path::Path, streams: usize) -> Result<Self, String> {
         let name = spec.to_string_lossy().into_owned();
         let received = Received {
@@ -172,7 +255,7 @@ impl DetStream {
         let shared = Arc::new((Mutex::new(received), Condvar::new()));
         let input = open_input(&name)?;
         let sink = shared.clone();
-        std::thread::spawn(move || read_lines(input, &sink));
+        std::thread::spawn(move || read_input(input, &sink));
         Ok(Self { name, shared })
     }
 
@@ -180,8 +263,9 @@ impl DetStream {
     /// seconds, when known), waiting at most
     /// `wait` for them: `None` when they did not come in time (the frame is then tracked with
     /// none). A line keyed by time is this frame's when it is within `tolerance` seconds of
-    /// `pts`. A frame the stream passed without a line has none (`Some` of nothing). Frames
-    /// before it are forgotten.
+    /// `pts`. A frame the stream passed without a line has none (`Some` of nothing), and so
+    /// has every frame once the stream ended (said once, in [`Self::take_notes`]). Frames
+    /// before it are forgotten. After [`Self::cancel`] nothing waits.
     pub fn frame(
         &self,
         stream: usize,
@@ -191,13 +275,20 @@ impl DetStream {
         wait: Duration,
     ) -> Option<Vec<Detection>> {
         let (lock, cvar) = &*self.shared;
-        let deadline = Instant::now() + wait;
-        let mut received = lock.lock().unwrap_or_else(|p| p.into_inner());
+        // A wait too long for the clock is a wait without end (the command line bounds it).
+        let deadline = Instant::now().checked_add(wait);
+        let mut guard = lock.lock().unwrap_or_else(|p| p.into_inner());
         let k = stream.checked_sub(1)?;
         loop {
-            let ended = received.ended;
+            let received = &mut *guard;
+            let ended = received.ended.is_some();
             let r = received.streams.get_mut(k)?;
+            r.asked = r.asked.max(n);
+            if pts.is_some() {
+                r.asked_pts = pts;
+            }
             if let Some(d) = r.frames.remove(&n) {
+                r.served = Some(n);
                 forget_before(r, n, pts, tolerance);
                 return Some(d);
             }
@@ -217,23 +308,73 @@ impl DetStream {
                 matches!((pts, r.newest_pts), (Some(t), Some(p)) if p > t + tolerance);
             if r.newest > n || passed_by_time || ended {
                 forget_before(r, n, pts, tolerance);
+                if ended && received.ended_at.is_none() {
+                    received.ended_at = Some(n);
+                    let why = received.ended.clone().unwrap_or_default();
+                    received.notes.push(format!(
+                        "the detection stream ended ({why}) before frame {n}: it and the \
+                         frames after it are tracked without detections"
+                    ));
+                }
                 return Some(Vec::new());
             }
             let now = Instant::now();
-            if now >= deadline {
+            if received.cancelled || deadline.is_some_and(|d| now >= d) {
+                if !received.connected && !received.said_unconnected && !received.cancelled {
+                    received.said_unconnected = true;
+                    received.notes.push(format!(
+                        "no detector has connected yet (frame {n} waited {} ms): frames are \
+                         tracked without detections until one does",
+                        wait.as_millis()
+                    ));
+                }
                 return None;
             }
-            received = cvar
-                .wait_timeout(received, deadline - now)
-                .unwrap_or_else(|p| p.into_inner())
-                .0;
+            guard = match deadline {
+                Some(d) => {
+                    cvar.wait_timeout(guard, d - now)
+                        .unwrap_or_else(|p| p.into_inner())
+                        .0
+                }
+                None => cvar.wait(guard).unwrap_or_else(|p| p.into_inner()),
+            };
         }
     }
 
-    /// Lines that were not valid detection records so far, with the first one's problem.
-    pub fn bad_lines(&self) -> (u64, Option<String>) {
+    /// Ends every wait at once, now and later (a signal stops the run): frames whose line has
+    /// not come are tracked with none.
+    pub fn cancel(&self) {
+        let (lock, cvar) = &*self.shared;
+        lock.lock().unwrap_or_else(|p| p.into_inner()).cancelled = true;
+        cvar.notify_all();
+    }
+
+    /// The frame before which the stream was noticed to have ended, if it ended.
+    pub fn ended_at(&self) -> Option<u32> {
+        self.shared
+            .0
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .ended_at
+    }
+
+    /// Lines refused so far, by why.
+    pub fn refused(&self) -> Refused {
         let r = self.shared.0.lock().unwrap_or_else(|p| p.into_inner());
-        r.bad.clone()
+        r.refused.clone()
+    }
+
+    /// Scores outside [0, 1] clamped so far, with the first one's note.
+    pub fn clamped(&self) -> (u64, Option<String>) {
+        let r = self.shared.0.lock().unwrap_or_else(|p| p.into_inner());
+        r.clamped.clone()
+    }
+
+    /// What the user should hear of at once and was not said yet (a refused line of a new
+    /// kind, the stream's end, a detector that disconnected or never came): one line each.
+    pub fn take_notes(&self) -> Vec<String> {
+        let mut r = self.shared.0.lock().unwrap_or_else(|p| p.into_inner());
+        std::mem::take(&mut r.notes)
     }
 
     /// The name it was opened with.
@@ -303,32 +444,34 @@ fn forget_before(r: &mut Lines, n: u32, pts: Option<f64>, tolerance: f64) {
     }
 }
 
+/// Where a stream's bytes come from, opened on the reader thread where opening blocks.
+enum Input {
+    /// Standard input.
+    Stdin,
+    /// A file or FIFO, by path.
+    Path(String),
+    /// A connection HomView made.
+    Connected(std::net::TcpStream),
+    /// A socket the detector connects to, again after each disconnection.
+    Listen(std::net::TcpListener),
+    /// Datagrams, each one or more whole lines.
+    Udp(std::net::UdpSocket),
+}
+
 /// The byte source behind a stream name.
-fn open_input(name: &str) -> Result<Box<dyn BufRead + Send>, String> {
+fn open_input(name: &str) -> Result<Input, String> {
     if name == "-" {
-        return Ok(Box::new(BufReader::new(std::io::stdin())));
+        return Ok(Input::Stdin);
     }
     if let Some(rest) = name.strip_prefix("tcp://") {
-        let (addr, listen) = match rest.strip_suffix("?listen") {
-            Some(a) => (a, true),
-            None => (rest, false),
-        };
-        if listen {
+        if let Some(addr) = rest.strip_suffix("?listen") {
             let l = std::net::TcpListener::bind(addr).map_err(|e| format!("{name}: {e}"))?;
-            // The detector connects once the run is under way: accept on the reader thread.
-            let (tx, rx) = std::sync::mpsc::channel();
-            std::thread::spawn(move || {
-                let _ = tx.send(l.accept().map(|(s, _)| s));
-            });
-            return Ok(Box::new(BufReader::new(AcceptLater {
-                rx: Some(rx),
-                stream: None,
-            })));
+            return Ok(Input::Listen(l));
         }
         let start = Instant::now();
         loop {
-            match std::net::TcpStream::connect(addr) {
-                Ok(s) => return Ok(Box::new(BufReader::new(s))),
+            match std::net::TcpStream::connect(rest) {
+                Ok(s) => return Ok(Input::Connected(s)),
                 Err(e) if start.elapsed() > Duration::from_secs(10) => {
                     return Err(format!("{name}: {e}"))
                 }
@@ -338,53 +481,136 @@ fn open_input(name: &str) -> Result<Box<dyn BufRead + Send>, String> {
     }
     if let Some(addr) = name.strip_prefix("udp://") {
         let s = std::net::UdpSocket::bind(addr).map_err(|e| format!("{name}: {e}"))?;
-        return Ok(Box::new(BufReader::new(Datagrams(s))));
+        return Ok(Input::Udp(s));
     }
-    let f = std::fs::File::open(name).map_err(|e| format!("{name}: {e}"))?;
-    Ok(Box::new(BufReader::new(f)))
+    // Named now, opened on the reader thread: a missing file is an error at once.
+    if !std::path::Path::new(name).exists() {
+        return Err(format!("{name}: not found"));
+    }
+    Ok(Input::Path(name.to_string()))
 }
 
-/// A TCP connection accepted when the reader first reads.
-struct AcceptLater {
-    rx: Option<std::sync::mpsc::Receiver<std::io::Result<std::net::TcpStream>>>,
-    stream: Option<std::net::TcpStream>,
-}
-
-impl std::io::Read for AcceptLater {
-    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
-        if let Some(rx) = self.rx.take() {
-            let s = rx
-                .recv()
-                .map_err(|_| std::io::Error::other("the listener stopped"))??;
-            self.stream = Some(s);
+/// The reader thread: every line of `input` into `shared` until the input ends.
+fn read_input(input: Input, shared: &(Mutex<Received>, Condvar)) {
+    let set = |f: &mut dyn FnMut(&mut Received)| {
+        let mut r = shared.0.lock().unwrap_or_else(|p| p.into_inner());
+        f(&mut r);
+        shared.1.notify_all();
+    };
+    let ended = match input {
+        Input::Stdin => {
+            set(&mut |r| r.connected = true);
+            read_stream(std::io::stdin().lock(), shared)
         }
-        match &mut self.stream {
-            Some(s) => s.read(buf),
-            None => Ok(0),
+        Input::Path(p) => match std::fs::File::open(&p) {
+            Ok(f) => {
+                set(&mut |r| r.connected = true);
+                read_stream(BufReader::new(f), shared)
+            }
+            Err(e) => format!("cannot open it: {e}"),
+        },
+        Input::Connected(s) => {
+            set(&mut |r| r.connected = true);
+            read_stream(BufReader::new(s), shared)
+        }
+        Input::Listen(l) => loop {
+            match l.accept() {
+                Ok((s, peer)) => {
+                    set(&mut |r| r.connected = true);
+                    let why = read_stream(BufReader::new(s), shared);
+                    set(&mut |r| {
+                        r.notes.push(format!(
+                            "the detector at {peer} disconnected ({why}); waiting for it to \
+                             connect again (frames wait --det-wait for their lines meanwhile)"
+                        ))
+                    });
+                }
+                Err(e) => break format!("the listener failed: {e}"),
+            }
+        },
+        Input::Udp(sock) => {
+            let mut buf = vec![0u8; 65536];
+            loop {
+                match sock.recv(&mut buf) {
+                    Ok(n) => {
+                        set(&mut |r| r.connected = true);
+                        // A datagram holds whole lines: the last needs no newline.
+                        for line in buf[..n].split(|&b| b == b'\n') {
+                            take_line(line, false, shared);
+                        }
+                    }
+                    Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                    Err(e) => break format!("the socket failed: {e}"),
+                }
+            }
+        }
+    };
+    set(&mut |r| r.ended = Some(ended.clone()));
+}
+
+/// Reads `input` line by line into `shared` (lines longer than [`MAX_LINE_BYTES`] refused,
+/// never held whole) until it ends; returns why it ended.
+fn read_stream(mut input: impl BufRead, shared: &(Mutex<Received>, Condvar)) -> String {
+    let mut line = Vec::new();
+    loop {
+        line.clear();
+        let mut too_long = false;
+        let mut any = false;
+        let end = loop {
+            let available = match input.fill_buf() {
+                Ok(b) => b,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                Err(e) => break Some(format!("read error: {e}")),
+            };
+            if available.is_empty() {
+                break Some("end of input".to_string());
+            }
+            any = true;
+            let (part, used, done) = match available.iter().position(|&b| b == b'\n') {
+                Some(i) => (&available[..i], i + 1, true),
+                None => (available, available.len(), false),
+            };
+            let room = MAX_LINE_BYTES.saturating_sub(line.len());
+            too_long |= part.len() > room;
+            line.extend_from_slice(&part[..part.len().min(room)]);
+            input.consume(used);
+            if done {
+                break None;
+            }
+        };
+        if any {
+            take_line(&line, too_long, shared);
+        }
+        if let Some(why) = end {
+            return why;
         }
     }
 }
 
-/// UDP datagrams read as one byte stream (each datagram one or more whole lines).
-struct Datagrams(std::net::UdpSocket);
-
-impl std::io::Read for Datagrams {
-    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
-        self.0.recv(buf)
-    }
-}
-
-/// The reader thread: every line into `shared` until the input ends.
-fn read_lines(input: Box<dyn BufRead + Send>, shared: &(Mutex<Received>, Condvar)) {
+/// One line's bytes into `shared`: kept, or refused with its reason (counted and said).
+fn take_line(bytes: &[u8], too_long: bool, shared: &(Mutex<Received>, Condvar)) {
     let (lock, cvar) = shared;
-    for line in input.lines() {
-        let Ok(line) = line else { break };
-        if line.trim().is_empty() {
-            continue;
-        }
-        let mut received = lock.lock().unwrap_or_else(|p| p.into_inner());
+    let text = String::from_utf8_lossy(bytes);
+    if text.trim().is_empty() {
+        return;
+    }
+    let mut guard = lock.lock().unwrap_or_else(|p| p.into_inner());
+    let received = &mut *guard;
+    if too_long {
+        received.refuse(
+            Kind::Malformed,
+            &text,
+            &format!("longer than {MAX_LINE_BYTES} bytes (a line ends with a newline)"),
+        );
+    } else if let Err(e) = std::str::from_utf8(bytes) {
+        received.refuse(
+            Kind::Malformed,
+            &text,
+            &format!("not UTF-8 text (byte {} is not)", e.valid_up_to()),
+        );
+    } else {
         let streams = received.streams.len();
-        let parsed = parse_line(&line).and_then(|l| {
+        let parsed = parse_line(&text).and_then(|l| {
             if l.stream as usize > streams {
                 Err(format!(
                     "\"stream\": {}, but {streams} video streams are tracked",
@@ -394,36 +620,81 @@ fn read_lines(input: Box<dyn BufRead + Send>, shared: &(Mutex<Received>, Condvar
                 Ok(l)
             }
         });
-        let r = &mut *received;
         match parsed {
-            Ok(l) => {
-                let s = &mut r.streams[l.stream as usize - 1];
-                match l.key {
-                    FrameKey::Number(frame) => {
-                        s.newest = s.newest.max(frame);
-                        s.frames.entry(frame).or_default().extend(l.detections);
-                    }
-                    FrameKey::Pts(t) => {
-                        s.newest_pts = Some(s.newest_pts.map_or(t, |p| p.max(t)));
-                        match s.by_pts.iter_mut().find(|(p, _)| *p == t) {
-                            Some((_, d)) => d.extend(l.detections),
-                            None => s.by_pts.push((t, l.detections)),
-                        }
-                    }
-                }
-            }
-            Err(e) => {
-                r.bad.0 += 1;
-                if r.bad.1.is_none() {
-                    r.bad.1 = Some(format!("line {:?}: {e}", truncate(&line)));
-                }
-            }
+            Ok(l) => keep_line(received, l, &text),
+            Err(e) => received.refuse(Kind::Malformed, &text, &e),
         }
-        cvar.notify_all();
     }
-    let mut r = lock.lock().unwrap_or_else(|p| p.into_inner());
-    r.ended = true;
+    drop(guard);
     cvar.notify_all();
+}
+
+/// A valid line into its stream, unless it repeats a frame or is too far ahead.
+fn keep_line(received: &mut Received, l: DetLine, text: &str) {
+    let k = l.stream as usize - 1;
+    let s = &received.streams[k];
+    let refusal = match l.key {
+        FrameKey::Number(frame) if frame > s.asked.saturating_add(MAX_FRAMES_AHEAD) => Some((
+            Kind::Ahead,
+            format!(
+                "frame {frame} is more than {MAX_FRAMES_AHEAD} frames ahead of frame {}, the \
+                 one being tracked",
+                s.asked
+            ),
+        )),
+        FrameKey::Number(frame) if s.frames.contains_key(&frame) || s.served == Some(frame) => {
+            Some((
+                Kind::Repeated,
+                format!("a second line for frame {frame} (the first is kept)"),
+            ))
+        }
+        FrameKey::Number(frame) if frame < s.asked => Some((
+            Kind::Late,
+            format!(
+                "frame {frame} was tracked before its line came (frame {} is being tracked)",
+                s.asked
+            ),
+        )),
+        FrameKey::Pts(t) if s.asked_pts.is_some_and(|a| t > a + MAX_SECONDS_AHEAD) => Some((
+            Kind::Ahead,
+            format!(
+                "pts {t} is more than {MAX_SECONDS_AHEAD} s ahead of the frame being tracked \
+                 (pts {})",
+                s.asked_pts.unwrap_or(0.0)
+            ),
+        )),
+        FrameKey::Pts(t) if s.by_pts.iter().any(|(p, _)| *p == t) => Some((
+            Kind::Repeated,
+            format!("a second line for pts {t} (the first is kept)"),
+        )),
+        _ => None,
+    };
+    if let Some((kind, why)) = refusal {
+        received.refuse(kind, text, &why);
+        return;
+    }
+    if !l.clamped.is_empty() {
+        let c = &mut received.clamped;
+        c.0 += l.clamped.len() as u64;
+        if c.1.is_none() {
+            let first = format!("line {:?}: {}", truncate(text), l.clamped[0]);
+            received
+                .notes
+                .push(format!("detection {first} (later ones are counted)"));
+            c.1 = Some(first);
+        }
+    }
+    let s = &mut received.streams[k];
+    match l.key {
+        FrameKey::Number(frame) => {
+            s.newest = s.newest.max(frame);
+            s.frames.insert(frame, l.detections);
+        }
+        FrameKey::Pts(t) => {
+            s.newest_pts = Some(s.newest_pts.map_or(t, |p| p.max(t)));
+            s.by_pts.push((t, l.detections));
+        }
+    }
 }
 
 fn truncate(s: &str) -> String {
@@ -453,9 +724,9 @@ mod tests {
         assert_eq!(at(3), Some(2));
         // The file ended: nothing more comes, and nothing is waited for.
         assert_eq!(at(4), Some(0));
-        let (bad, first) = s.bad_lines();
-        assert_eq!(bad, 1);
-        assert!(first.unwrap().contains("not JSON"));
+        let refused = s.refused();
+        assert_eq!((refused.lines, refused.malformed), (1, 1));
+        assert!(refused.first.unwrap().contains("not JSON"));
         let _ = std::fs::remove_file(&path);
         // A listener nobody connects to: the frame's wait runs out.
         let silent = DetStream::open(std::path::Path::new("tcp://127.0.0.1:0?listen"), 1).unwrap();

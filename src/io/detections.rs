@@ -163,10 +163,8 @@ fn push_checked(out: &mut Rows<Detection>, line: usize, d: Detection) {
         return;
     }
     let mut d = d;
-    if !(0.0..=1.0).contains(&d.score) {
-        out.warnings
-            .push((line, format!("score {} outside [0, 1], clamped", d.score)));
-        d.score = d.score.clamp(0.0, 1.0);
+    if let Some(note) = d.clamp_score() {
+        out.warnings.push((line, note));
     }
     out.rows.push(d);
 }

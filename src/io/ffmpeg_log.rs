@@ -15,10 +15,24 @@ pub const LOG_ARGS: [&str; 3] = ["-loglevel", "level+info", "-nostats"];
 /// The video filter that logs each frame's presentation time.
 pub const SHOWINFO: &str = "showinfo=checksum=0";
 
-/// Reads ffmpeg's log until it closes: each frame's presentation time (seconds from the
-/// stream's start) sent on `pts` in order, the stream's frame rate stored in `rate`. Returns
-/// the last error line, without its level tag (empty when there was none).
-pub fn read_log(log: impl Read, pts: &Sender<f64>, rate: &Arc<Mutex<Option<f64>>>) -> String {
+/// One decoded frame as the log describes it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoggedFrame {
+    /// Its presentation time, seconds from the stream's start.
+    pub pts: f64,
+    /// Its size as decoded (`s:WxH`), before ffmpeg scales it to the output's: a source whose
+    /// resolution changes mid-stream shows here, not in the pixels.
+    pub size: Option<(u32, u32)>,
+}
+
+/// Reads ffmpeg's log until it closes: each frame's presentation time and decoded size sent
+/// on `frames` in order, the stream's frame rate stored in `rate`. Returns the last error
+/// line, without its level tag (empty when there was none).
+pub fn read_log(
+    log: impl Read,
+    frames: &Sender<LoggedFrame>,
+    rate: &Arc<Mutex<Option<f64>>>,
+) -> String {
     let mut last_error = String::new();
     let mut r = BufReader::new(log);
     let mut raw = Vec::new();
@@ -32,7 +46,11 @@ pub fn read_log(log: impl Read, pts: &Sender<f64>, rate: &Arc<Mutex<Option<f64>>
         let line = line.trim_end();
         if line.contains("Parsed_showinfo") {
             if let Some(t) = field(line, "pts_time:").and_then(|v| v.parse::<f64>().ok()) {
-                let _ = pts.send(t);
+                let size = field(line, " s:").and_then(|v| {
+                    let (w, h) = v.split_once('x')?;
+                    Some((w.parse().ok()?, h.parse().ok()?))
+                });
+                let _ = frames.send(LoggedFrame { pts: t, size });
             } else if line.contains("config in") {
                 if let Some(fps) = field(line, "frame_rate:").and_then(ratio) {
                     *rate.lock().unwrap_or_else(|p| p.into_inner()) = Some(fps);
@@ -72,7 +90,7 @@ mod tests {
         let log = "[info] Input #0, mpegts, from 'x.ts':\n\
             [Parsed_showinfo_0 @ 0x55] [info] config in time_base: 1/90000, frame_rate: 25/1\n\
             [Parsed_showinfo_0 @ 0x55] [info] config out time_base: 0/0, frame_rate: 0/0\n\
-            [Parsed_showinfo_0 @ 0x55] [info] n:   0 pts:      0 pts_time:0       pos: 564\n\
+            [Parsed_showinfo_0 @ 0x55] [info] n:   0 pts:      0 pts_time:0       pos: 564 fmt:yuv420p sar:1/1 s:320x180 i:P\n\
             [Parsed_showinfo_0 @ 0x55] [info] color_range:tv color_space:bt470bg\n\
             [h264 @ 0x56] [error] a broken slice\n\
             [Parsed_showinfo_0 @ 0x55] [info] n:   1 pts:   3600 pts_time:0.04    pos: 999\n\
@@ -81,7 +99,20 @@ mod tests {
         let rate = Arc::new(Mutex::new(None));
         let last = read_log(log.as_bytes(), &tx, &rate);
         drop(tx);
-        assert_eq!(rx.iter().collect::<Vec<_>>(), vec![0.0, 0.04]);
+        let frames: Vec<LoggedFrame> = rx.iter().collect();
+        assert_eq!(
+            frames,
+            vec![
+                LoggedFrame {
+                    pts: 0.0,
+                    size: Some((320, 180))
+                },
+                LoggedFrame {
+                    pts: 0.04,
+                    size: None
+                }
+            ]
+        );
         assert_eq!(*rate.lock().unwrap(), Some(25.0));
         assert_eq!(last, "tcp://h:1: Invalid data found when processing input");
         assert_eq!(ratio("0/0"), None);

@@ -261,6 +261,8 @@ fn read_loop(input: &str, opts: LiveOptions, s: &Arc<Shared>) -> Result<(), IoEr
     let path = Path::new(input);
     let mut number = 0u64;
     let mut size: Option<(u32, u32)> = None;
+    // The decoded size ffmpeg logged for the first frame (see the size check below).
+    let mut decoded_size: Option<(u32, u32)> = None;
     let mut first: Option<Instant> = None;
     let mut last_frame = Instant::now();
     let mut last_error = String::new();
@@ -278,7 +280,7 @@ fn read_loop(input: &str, opts: LiveOptions, s: &Arc<Shared>) -> Result<(), IoEr
         };
         // ffmpeg's log: each frame's presentation time, the frame rate, and the last error
         // (kept for the message when the source never opens).
-        let (pts_tx, pts_rx) = std::sync::mpsc::channel::<f64>();
+        let (pts_tx, pts_rx) = std::sync::mpsc::channel::<super::ffmpeg_log::LoggedFrame>();
         let rate = Arc::clone(&s.frame_rate);
         let messages = std::thread::spawn(move || match stderr {
             Some(e) => super::ffmpeg_log::read_log(e, &pts_tx, &rate),
@@ -332,10 +334,30 @@ fn read_loop(input: &str, opts: LiveOptions, s: &Arc<Shared>) -> Result<(), IoEr
                     size = Some((f.width, f.height));
                     number += 1;
                     // Its log line comes before its pixels (showinfo logs as the frame passes).
-                    let pts = pts_rx
-                        .recv_timeout(Duration::from_millis(500))
-                        .ok()
-                        .map(|t| t + pts_offset);
+                    let logged = pts_rx.recv_timeout(Duration::from_millis(500)).ok();
+                    // ffmpeg scales a frame of a new resolution to the first one's without a
+                    // word: its log says the decoded size, and a change ends the stream (the
+                    // detector's boxes would be in the new size, the pixels in the old).
+                    let decoded = logged.and_then(|l| l.size);
+                    if let Some(now) = decoded {
+                        match decoded_size {
+                            Some(was) if was != now => {
+                                kill(s);
+                                return Err(IoError::invalid(
+                                    path,
+                                    format!(
+                                        "the frame size changed from {}x{} to {}x{} at frame \
+                                         {}: HomView tracks one frame size per stream (the \
+                                         rows so far are kept; start a new run for the new \
+                                         size)",
+                                        was.0, was.1, now.0, now.1, number
+                                    ),
+                                ));
+                            }
+                            _ => decoded_size = Some(now),
+                        }
+                    }
+                    let pts = logged.map(|l| l.pts + pts_offset);
                     if let Some(t) = pts {
                         pts_next = t + 1.0 / frame_rate(s).unwrap_or(30.0);
                     }

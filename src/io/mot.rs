@@ -240,7 +240,7 @@ pub(crate) fn frame_field(
 pub const MAX_FRAME: u32 = 10_000_000;
 
 /// Largest box coordinate or size accepted (pixels): far beyond any frame, far inside f32.
-pub const MAX_BOX_COORD: f64 = 1e6;
+pub const MAX_BOX_COORD: f64 = crate::detection::MAX_COORDINATE;
 
 /// Reads left, top, width, height from fields 2..6. Negative sizes, non-finite values and
 /// coordinates beyond [`MAX_BOX_COORD`] are errors; a zero size is returned as is for the caller

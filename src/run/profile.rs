@@ -268,8 +268,19 @@ pub struct LiveStreamProfile {
     pub reconnects: u64,
     /// Frames whose streamed detections did not come within `--det-wait`.
     pub det_late: u64,
-    /// Streamed detection lines that were not valid records.
+    /// Streamed detection lines that were not valid records (not UTF-8, not JSON, a bad
+    /// field, too long).
     pub det_bad_lines: u64,
+    /// Streamed lines refused as a second line for a frame.
+    pub det_repeated_lines: u64,
+    /// Streamed lines refused as too far ahead of the frame being tracked.
+    pub det_ahead_lines: u64,
+    /// Streamed lines that came after their frame was tracked.
+    pub det_late_lines: u64,
+    /// Streamed detection scores outside [0, 1], clamped.
+    pub det_clamped_scores: u64,
+    /// The frame at which the detection stream ended, when it ended before the video.
+    pub det_ended_at: Option<u32>,
     /// Wall-clock seconds of the stream.
     pub seconds: f64,
     /// Milliseconds per tracked frame per stage, as for a file.
