@@ -102,8 +102,8 @@ typedef struct HvStepItem {
   const uint8_t *pixels;
   // Bytes from one row to the next.
   uintptr_t stride;
-  // How the pixels are laid out.
-  enum HvPixelFormat format;
+  // How the pixels are laid out (an [`HvPixelFormat`]; other numbers are refused).
+  uint32_t format;
   // Its detections.
   const struct HvDetection *detections;
   // How many.
@@ -159,7 +159,8 @@ enum HvStatus hv_tracker_new(const struct HvEngine *engine,
 // `tracker` is null or came from [`hv_tracker_new`] and is not used again.
 void hv_tracker_free(struct HvTracker *tracker);
 
-// Tracks one frame: `pixels` (`height` rows of `stride` bytes each, laid out as `format`)
+// Tracks one frame: `pixels` (`height` rows of `stride` bytes each, laid out as `format`, an
+// `HvPixelFormat` value; any other number is refused)
 // and its `count` detections. Afterwards `*decided` (when not null) holds how many rows the
 // frame decided (with a latency, those of the frame `latency` steps back; none while the
 // window fills); read them with [`hv_tracker_rows`]. A failed step changes nothing: the same
@@ -172,7 +173,7 @@ void hv_tracker_free(struct HvTracker *tracker);
 enum HvStatus hv_tracker_step(struct HvTracker *tracker,
                               const uint8_t *pixels,
                               uintptr_t stride,
-                              enum HvPixelFormat format,
+                              uint32_t format,
                               const struct HvDetection *detections,
                               uintptr_t count,
                               uintptr_t *decided);

@@ -203,3 +203,95 @@ fn a_visdrone_split_is_tuned_on_its_annotations_under_the_toolkit_rules() {
     assert!(report.contains("| orbit-s33 | held out |"), "{report}");
     homview::Config::from_toml_file(&out).unwrap();
 }
+
+/// Issue 41, items 10-13: a bad space, output path or journal is refused before the first
+/// trial, naming the file (and line) and what was expected.
+#[test]
+fn bad_spaces_outputs_and_journals_are_refused_before_any_trial() {
+    let root = tempfile::Builder::new()
+        .prefix("homview-tune-refused-")
+        .tempdir()
+        .unwrap();
+    let data = root.path().join("data");
+    let cfg = homview::synth::SynthConfig::new(homview::synth::Preset::Pan, 37, 20, 320, 180);
+    let seq = homview::synth::generate(&cfg, &data).unwrap().dir;
+    let out = root.path().join("best.toml");
+    let refused = |args: &[&str], want: &str| {
+        let o = tune(args);
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert!(!o.status.success(), "{args:?} succeeded: {err}");
+        assert!(err.contains(want), "{args:?}: {err}");
+        // Nothing was tried: no trial reached a journal.
+        assert!(!err.contains("trial "), "{err}");
+        err
+    };
+    let space = |name: &str, text: &str| {
+        common::write(&root.path().join(name), text)
+            .to_string_lossy()
+            .into_owned()
+    };
+    let d = data.to_str().unwrap();
+    let o = out.to_str().unwrap();
+    // Item 10: lo above hi says so.
+    let s = space(
+        "a.toml",
+        "[\"track.high_score\"]\nkind = \"float\"\nlo = 0.9\nhi = 0.2\n",
+    );
+    refused(
+        &[d, "--out", o, "--space", &s],
+        "lo 0.9 must not be above hi 0.2",
+    );
+    // Item 11: wrong types and misspelt keys.
+    let s = space(
+        "b.toml",
+        "[\"track.high_score\"]\nkind = \"float\"\nlo = \"five\"\n",
+    );
+    refused(
+        &[d, "--out", o, "--space", &s],
+        "lo = \"five\" is not a number",
+    );
+    let s = space(
+        "c.toml",
+        "[\"track.high_score\"]\nkind = \"float\"\nlow = 0.3\n",
+    );
+    refused(&[d, "--out", o, "--space", &s], "unknown field `low`");
+    // Item 12: a folder, and a file of the sequence (its ground truth stays as it was).
+    refused(&[d, "--out", root.path().to_str().unwrap()], "a folder");
+    let gt = seq.join("gt/gt.txt");
+    let before = std::fs::read(&gt).unwrap();
+    refused(
+        &[d, "--out", gt.to_str().unwrap()],
+        "is one of the search's inputs",
+    );
+    assert_eq!(std::fs::read(&gt).unwrap(), before);
+    assert!(!seq.join("gt/gt.txt.journal").exists());
+    // Item 13: a journal record outside the search's ranges names the journal and its line.
+    let journal = root.path().join("best.toml.journal");
+    let names: Vec<String> = space::default_space().into_iter().map(|p| p.name).collect();
+    let mut values: Vec<serde_json::Value> =
+        space::values_of(&homview::Config::default(), &space::default_space())
+            .iter()
+            .map(|v| serde_json::to_value(v).unwrap())
+            .collect();
+    let k = names.iter().position(|n| n == "track.high_score").unwrap();
+    values[k] = serde_json::json!(7.5);
+    let record = serde_json::json!({
+        "number": 0, "names": names, "values": values, "scores": [0.5],
+        "objective": 0.5, "pruned": false,
+    });
+    common::write(&journal, &format!("{record}\n"));
+    let err = refused(
+        &[d, "--out", o, "--resume"],
+        "track.high_score = 7.5 is outside the search's range",
+    );
+    assert!(
+        err.contains("best.toml.journal") && err.contains("line 1"),
+        "{err}"
+    );
+    std::fs::remove_file(&journal).unwrap();
+    // --resume with no journal says it starts afresh (and then searches).
+    let o2 = tune(&[d, "--out", o, "--resume", "--trials", "1"]);
+    let err = String::from_utf8_lossy(&o2.stderr);
+    assert!(o2.status.success(), "{err}");
+    assert!(err.contains("the search starts afresh"), "{err}");
+}

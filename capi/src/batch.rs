@@ -3,9 +3,7 @@
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use crate::{
-    guarded, null, set_error, step_one, HvDetection, HvEngine, HvPixelFormat, HvStatus, HvTracker,
-};
+use crate::{guarded, null, set_error, step_one, HvDetection, HvEngine, HvStatus, HvTracker};
 
 /// One tracker's frame in a batched step ([`hv_trackers_step`]).
 #[repr(C)]
@@ -16,8 +14,8 @@ pub struct HvStepItem {
     pub pixels: *const u8,
     /// Bytes from one row to the next.
     pub stride: usize,
-    /// How the pixels are laid out.
-    pub format: HvPixelFormat,
+    /// How the pixels are laid out (an [`HvPixelFormat`]; other numbers are refused).
+    pub format: u32,
     /// Its detections.
     pub detections: *const HvDetection,
     /// How many.
@@ -43,6 +41,10 @@ pub unsafe extern "C" fn hv_trackers_step(items: *mut HvStepItem, n: usize) -> H
         return HvStatus::HvErrorNull;
     }
     let items = std::slice::from_raw_parts_mut(items, n);
+    if let Some(k) = items.iter().position(|i| i.tracker.is_null()) {
+        set_error(&format!("items[{k}].tracker is a null pointer"));
+        return HvStatus::HvErrorNull;
+    }
     let mut seen: Vec<usize> = items.iter().map(|i| i.tracker as usize).collect();
     seen.sort_unstable();
     if seen.windows(2).any(|w| w[0] == w[1]) {

@@ -261,6 +261,14 @@ pub unsafe extern "C" fn hv_tracker_new(
                 homview_core::Config::from_toml_file(std::path::Path::new(text))
                     .map_err(|e| invalid(format!("config_toml: {e}")))?
             }
+            // One line that reads as a path, not as settings (no `=`, no `[table]`): a file
+            // that is not there.
+            Some(text) if looks_like_path(text) => {
+                return Err(invalid(format!(
+                    "config_toml: {text}: no such settings file (give TOML text or the path \
+                     of a file that exists)"
+                )))
+            }
             Some(text) => homview_core::Config::from_toml_str(text)
                 .map_err(|e| invalid(format!("config_toml: {e}")))?,
             None => homview_core::Config::default(),
@@ -283,6 +291,16 @@ pub unsafe extern "C" fn hv_tracker_new(
     })
 }
 
+/// Whether `text` is one line that names a file rather than holding settings: no `=` and no
+/// `[table]` header, and something a path has (a `/`, or a `.toml` ending).
+fn looks_like_path(text: &str) -> bool {
+    let t = text.trim();
+    !t.is_empty()
+        && !t.contains(['\n', '='])
+        && !t.starts_with('[')
+        && (t.contains('/') || t.ends_with(".toml"))
+}
+
 /// A tracker borrowing `compute`, which its owner keeps at a fixed address (a box) for as
 /// long as the tracker lives.
 fn new_tracker(compute: &Compute, opts: &TrackOptions, (w, h): (usize, usize)) -> Tracker<'static> {
@@ -303,7 +321,8 @@ pub unsafe extern "C" fn hv_tracker_free(tracker: *mut HvTracker) {
     }
 }
 
-/// Tracks one frame: `pixels` (`height` rows of `stride` bytes each, laid out as `format`)
+/// Tracks one frame: `pixels` (`height` rows of `stride` bytes each, laid out as `format`, an
+/// `HvPixelFormat` value; any other number is refused)
 /// and its `count` detections. Afterwards `*decided` (when not null) holds how many rows the
 /// frame decided (with a latency, those of the frame `latency` steps back; none while the
 /// window fills); read them with [`hv_tracker_rows`]. A failed step changes nothing: the same
@@ -318,12 +337,25 @@ pub unsafe extern "C" fn hv_tracker_step(
     tracker: *mut HvTracker,
     pixels: *const u8,
     stride: usize,
-    format: HvPixelFormat,
+    format: u32,
     detections: *const HvDetection,
     count: usize,
     decided: *mut usize,
 ) -> HvStatus {
     guarded(|| step_one(tracker, pixels, stride, format, detections, count, decided))
+}
+
+/// The pixel format a caller passed as its number (C lets any integer through an enum
+/// parameter), or the error naming it.
+fn pixel_format(raw: u32) -> Result<HvPixelFormat, (HvStatus, String)> {
+    match raw {
+        0 => Ok(HvPixelFormat::HvRgb),
+        1 => Ok(HvPixelFormat::HvBgr),
+        2 => Ok(HvPixelFormat::HvRgba),
+        n => Err(invalid(format!(
+            "pixel format {n}: expected HV_RGB (0), HV_BGR (1) or HV_RGBA (2)"
+        ))),
+    }
 }
 
 /// [`hv_tracker_step`]'s work, its errors as (status, message).
@@ -334,7 +366,7 @@ unsafe fn step_one(
     tracker: *mut HvTracker,
     pixels: *const u8,
     stride: usize,
-    format: HvPixelFormat,
+    format: u32,
     detections: *const HvDetection,
     count: usize,
     decided: *mut usize,
@@ -351,6 +383,7 @@ unsafe fn step_one(
         }
         let t = &mut *tracker;
         let (w, h) = t.size;
+        let format = pixel_format(format)?;
         let channels = match format {
             HvPixelFormat::HvRgb | HvPixelFormat::HvBgr => 3,
             HvPixelFormat::HvRgba => 4,
@@ -361,7 +394,17 @@ unsafe fn step_one(
                 w * channels
             )));
         }
-        let src = std::slice::from_raw_parts(pixels, stride * (h - 1) + w * channels);
+        // The frame's extent in bytes, in checked arithmetic: an absurd stride is an error.
+        let extent = stride
+            .checked_mul(h - 1)
+            .and_then(|b| b.checked_add(w * channels))
+            .filter(|&b| b <= isize::MAX as usize)
+            .ok_or_else(|| {
+                invalid(format!(
+                    "stride {stride} bytes: {h} rows of it do not fit in memory"
+                ))
+            })?;
+        let src = std::slice::from_raw_parts(pixels, extent);
         let packed = to_packed(src, stride, format, (w, h));
         let dets: Vec<Detection> = if count == 0 {
             Vec::new()

@@ -98,7 +98,15 @@ fn bad_inputs_are_errors_with_messages_never_crashes() {
         };
         let mut n = 0usize;
         assert_eq!(
-            hv_tracker_step(t, null(), 64 * 3, HvPixelFormat::HvRgb, &det, 1, &mut n),
+            hv_tracker_step(
+                t,
+                null(),
+                64 * 3,
+                HvPixelFormat::HvRgb as u32,
+                &det,
+                1,
+                &mut n
+            ),
             HvStatus::HvErrorNull
         );
         assert_eq!(
@@ -106,7 +114,7 @@ fn bad_inputs_are_errors_with_messages_never_crashes() {
                 t,
                 rgb.as_ptr(),
                 64 * 3,
-                HvPixelFormat::HvRgb,
+                HvPixelFormat::HvRgb as u32,
                 null(),
                 1,
                 &mut n
@@ -118,7 +126,7 @@ fn bad_inputs_are_errors_with_messages_never_crashes() {
                 t,
                 rgb.as_ptr(),
                 64 * 2,
-                HvPixelFormat::HvRgb,
+                HvPixelFormat::HvRgb as u32,
                 &det,
                 1,
                 &mut n
@@ -135,7 +143,7 @@ fn bad_inputs_are_errors_with_messages_never_crashes() {
                 t,
                 rgb.as_ptr(),
                 64 * 3,
-                HvPixelFormat::HvRgb,
+                HvPixelFormat::HvRgb as u32,
                 &nan,
                 1,
                 &mut n
@@ -149,7 +157,7 @@ fn bad_inputs_are_errors_with_messages_never_crashes() {
                 t,
                 rgb.as_ptr(),
                 64 * 3,
-                HvPixelFormat::HvRgb,
+                HvPixelFormat::HvRgb as u32,
                 &negative,
                 1,
                 &mut n
@@ -163,7 +171,7 @@ fn bad_inputs_are_errors_with_messages_never_crashes() {
                 t,
                 rgb.as_ptr(),
                 64 * 3,
-                HvPixelFormat::HvRgb,
+                HvPixelFormat::HvRgb as u32,
                 dets.as_ptr(),
                 2,
                 &mut n
@@ -202,7 +210,7 @@ fn bad_inputs_are_errors_with_messages_never_crashes() {
                 t,
                 bgra.as_ptr(),
                 64 * 4,
-                HvPixelFormat::HvRgba,
+                HvPixelFormat::HvRgba as u32,
                 dets.as_ptr(),
                 2,
                 &mut n
@@ -223,7 +231,7 @@ fn bad_inputs_are_errors_with_messages_never_crashes() {
                 null_mut(),
                 null(),
                 0,
-                HvPixelFormat::HvBgr,
+                HvPixelFormat::HvBgr as u32,
                 null(),
                 0,
                 null_mut()
@@ -288,7 +296,7 @@ fn a_batched_step_gives_each_tracker_the_rows_it_gives_alone() {
                 tracker: t,
                 pixels: f.as_ptr(),
                 stride: w * 3,
-                format: HvPixelFormat::HvRgb,
+                format: HvPixelFormat::HvRgb as u32,
                 detections: d.as_ptr(),
                 count: d.len(),
                 decided: 0,
@@ -311,7 +319,7 @@ fn a_batched_step_gives_each_tracker_the_rows_it_gives_alone() {
                     a1,
                     fa.as_ptr(),
                     w * 3,
-                    HvPixelFormat::HvRgb,
+                    HvPixelFormat::HvRgb as u32,
                     da.as_ptr(),
                     3,
                     &mut n
@@ -323,7 +331,7 @@ fn a_batched_step_gives_each_tracker_the_rows_it_gives_alone() {
                     b1,
                     fb.as_ptr(),
                     w * 3,
-                    HvPixelFormat::HvRgb,
+                    HvPixelFormat::HvRgb as u32,
                     db.as_ptr(),
                     3,
                     &mut n
@@ -340,7 +348,7 @@ fn a_batched_step_gives_each_tracker_the_rows_it_gives_alone() {
             tracker: t,
             pixels: f.as_ptr(),
             stride,
-            format: HvPixelFormat::HvRgb,
+            format: HvPixelFormat::HvRgb as u32,
             detections: d.as_ptr(),
             count: d.len(),
             decided: 0,
@@ -392,4 +400,68 @@ fn rgb_bgr_and_rgba_with_padded_rows_become_the_same_frame() {
         to_packed(&rgba_in, w * 4, HvPixelFormat::HvRgba, (w, h)),
         want
     );
+}
+
+/// Issue 41, items 14-17: an absurd stride, an unknown pixel format, NULL trackers in a batch
+/// and a missing settings file are errors that name the argument.
+#[test]
+fn absurd_arguments_are_invalid_and_named() {
+    unsafe {
+        let e = engine();
+        let mut t = null_mut();
+        // Item 17: one line that is a path of a file that is not there.
+        assert_eq!(
+            hv_tracker_new(e, 64, 48, 30.0, c"/no/such/best.toml".as_ptr(), 0, &mut t),
+            HvStatus::HvErrorInvalid
+        );
+        assert!(
+            last_error().contains("/no/such/best.toml: no such settings file"),
+            "{}",
+            last_error()
+        );
+        assert_eq!(
+            hv_tracker_new(e, 64, 48, 30.0, null(), 0, &mut t),
+            HvStatus::HvOk
+        );
+        let rgb = vec![90u8; 64 * 48 * 3];
+        let mut n = 0usize;
+        // Item 14: a stride whose rows overflow.
+        let st = hv_tracker_step(t, rgb.as_ptr(), usize::MAX, 0, null(), 0, &mut n);
+        assert_eq!(st, HvStatus::HvErrorInvalid, "{}", last_error());
+        assert!(
+            last_error().contains(&format!("stride {}", usize::MAX)),
+            "{}",
+            last_error()
+        );
+        // Item 15: a format number outside the enum.
+        let st = hv_tracker_step(t, rgb.as_ptr(), 64 * 3, 7, null(), 0, &mut n);
+        assert_eq!(st, HvStatus::HvErrorInvalid);
+        assert!(last_error().contains("pixel format 7"), "{}", last_error());
+        // The tracker is unharmed: the same frame steps.
+        let st = hv_tracker_step(t, rgb.as_ptr(), 64 * 3, 0, null(), 0, &mut n);
+        assert_eq!(st, HvStatus::HvOk, "{}", last_error());
+        // Item 16: NULL trackers in a batch are named as such.
+        let item = || HvStepItem {
+            tracker: null_mut(),
+            pixels: rgb.as_ptr(),
+            stride: 64 * 3,
+            format: 0,
+            detections: null(),
+            count: 0,
+            decided: 0,
+            status: HvStatus::HvErrorInternal,
+        };
+        let mut items = [item(), item()];
+        assert_eq!(
+            hv_trackers_step(items.as_mut_ptr(), 2),
+            HvStatus::HvErrorNull
+        );
+        assert!(
+            last_error().contains("items[0].tracker is a null pointer"),
+            "{}",
+            last_error()
+        );
+        hv_tracker_free(t);
+        hv_engine_free(e);
+    }
 }

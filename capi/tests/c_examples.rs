@@ -36,8 +36,8 @@ fn compile(name: &str, out: &Path) -> PathBuf {
     );
     let exe = out.join(name);
     let o = Command::new(std::env::var("CC").unwrap_or_else(|_| "cc".into()))
-        .arg("-Wall")
-        .arg("-Werror")
+        // Strict C11 as a user's build may be: POSIX calls need their feature macro.
+        .args(["-std=c11", "-Wall", "-Wextra", "-Werror"])
         .arg("-O2")
         .arg(root.join(format!("examples/c/{name}.c")))
         .arg(format!("-I{}", root.join("include").display()))

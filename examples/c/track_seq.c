@@ -9,6 +9,8 @@
  * MOTChallenge detections file (frame,id,left,top,width,height,score,class,...). The mean time
  * per frame in hv_tracker_step goes to stderr.
  */
+/* clock_gettime and CLOCK_MONOTONIC are POSIX, not C11: ask for them before any header. */
+#define _POSIX_C_SOURCE 199309L
 #include "seq_io.h"
 
 int main(int argc, char **argv) {

@@ -6,6 +6,8 @@
  *      -Wl,-rpath,$PWD/target/release
  *   ./a.out FRAMES_A DET_A OUT_A FRAMES_B DET_B OUT_B WIDTH HEIGHT FPS [backend]
  */
+/* clock_gettime and CLOCK_MONOTONIC are POSIX, not C11: ask for them before any header. */
+#define _POSIX_C_SOURCE 199309L
 #include <pthread.h>
 
 #include "seq_io.h"

@@ -98,6 +98,13 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
             journal_path.display()
         );
     }
+    check_out(&out)?;
+    if a.resume && !journal_path.exists() {
+        eprintln!(
+            "homview: --resume: no journal at {}: the search starts afresh",
+            journal_path.display()
+        );
+    }
     let base = match &a.config {
         Some(p) => homview::Config::from_toml_file(p)?,
         None => homview::Config::default(),
@@ -121,6 +128,19 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
     seqs.sort_by(|x, y| x.seq.name.cmp(&y.seq.name));
     if seqs.is_empty() {
         bail!("no labelled sequences in {:?}", a.paths);
+    }
+    // The settings and journal must not overwrite what the search reads.
+    let mut inputs: Vec<PathBuf> = dirs.clone();
+    inputs.extend(a.config.iter().chain(&a.space).chain(&a.det).cloned());
+    for p in [&out, &journal_path] {
+        if let Some(i) = inputs.iter().find(|i| inside(p, i)) {
+            bail!(
+                "--out {}: {} is one of the search's inputs ({}): write the settings elsewhere",
+                out.display(),
+                p.display(),
+                i.display()
+            );
+        }
     }
     let held: Vec<bool> = match (&a.holdout, a.holdout_fraction) {
         (Some(names), _) => {
@@ -294,6 +314,49 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
     } else {
         ExitCode::SUCCESS
     })
+}
+
+/// Fails unless `out` can be written as a file: not a folder, its folder creatable and
+/// writable (checked before the first trial, so a bad path does not cost the search).
+fn check_out(out: &Path) -> anyhow::Result<()> {
+    if out.is_dir() {
+        bail!(
+            "--out {}: a folder; give the settings file's name (e.g. {})",
+            out.display(),
+            out.join("best.toml").display()
+        );
+    }
+    let dir = match out.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&dir)
+        .with_context(|| format!("--out {}: cannot create {}", out.display(), dir.display()))?;
+    let probe = homview::io::temp_path(&dir.join(".homview-probe"), "tmp");
+    std::fs::write(&probe, b"")
+        .with_context(|| format!("--out {}: cannot write in {}", out.display(), dir.display()))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
+/// Whether `p` is `input` or lies inside it (a file of an input sequence's folder), after
+/// following links; `p` need not exist yet.
+fn inside(p: &Path, input: &Path) -> bool {
+    let Ok(input) = input.canonicalize() else {
+        return false;
+    };
+    let resolved = match (p.parent(), p.file_name()) {
+        (Some(d), Some(name)) => {
+            let d = if d.as_os_str().is_empty() {
+                Path::new(".")
+            } else {
+                d
+            };
+            d.canonicalize().map(|d| d.join(name))
+        }
+        _ => p.canonicalize(),
+    };
+    resolved.is_ok_and(|p| p.starts_with(&input))
 }
 
 fn names(seqs: &[LabelledSequence]) -> String {

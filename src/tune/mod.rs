@@ -263,6 +263,32 @@ impl Journal {
                 )
                 .into());
             }
+            if t.values.len() != space.len() {
+                return Err(IoError::invalid(
+                    &self.path,
+                    format!(
+                        "line {}: {} values for {} settings",
+                        i + 1,
+                        t.values.len(),
+                        space.len()
+                    ),
+                )
+                .into());
+            }
+            if let Some(why) = space.iter().zip(&t.values).find_map(|(p, v)| p.refuse(v)) {
+                return Err(IoError::invalid(
+                    &self.path,
+                    format!("line {}: {why} (a journal of another search?)", i + 1),
+                )
+                .into());
+            }
+            if !(t.objective.is_finite() || t.pruned) || t.scores.iter().any(|s| !s.is_finite()) {
+                return Err(IoError::invalid(
+                    &self.path,
+                    format!("line {}: an objective or score that is not a number", i + 1),
+                )
+                .into());
+            }
             out.push(t);
         }
         Ok(out)

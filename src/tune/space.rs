@@ -129,8 +129,18 @@ pub fn template(space: &[Param]) -> String {
     s
 }
 
+/// One setting's entry in a space file: every key known, none misspelt.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RangeEntry {
+    kind: String,
+    lo: Option<toml::Value>,
+    hi: Option<toml::Value>,
+}
+
 /// Reads a space written as [`template`] writes it; every setting must be one of
-/// [`default_space`]'s and every range within its range.
+/// [`default_space`]'s, every key one of `kind`, `lo`, `hi` (of the setting's type), lo not
+/// above hi, and the range within the setting's.
 pub fn parse(text: &str) -> Result<Vec<Param>, String> {
     let table: toml::Table = toml::from_str(text).map_err(|e| e.to_string())?;
     let known = default_space();
@@ -140,35 +150,81 @@ pub fn parse(text: &str) -> Result<Vec<Param>, String> {
             .iter()
             .find(|p| &p.name == name)
             .ok_or_else(|| format!("{name:?} is not a tunable setting (see --space-template)"))?;
-        let t = v
-            .as_table()
-            .ok_or_else(|| format!("{name:?}: expected a table with kind, lo, hi"))?;
-        let num = |k: &str| {
-            t.get(k)
-                .and_then(|x| x.as_float().or(x.as_integer().map(|i| i as f64)))
+        if !v.is_table() {
+            return Err(format!("{name:?}: expected a table with kind, lo, hi"));
+        }
+        let entry: RangeEntry = v
+            .clone()
+            .try_into()
+            .map_err(|e| format!("{name:?}: {} (expected kind, lo, hi)", e.to_string().trim()))?;
+        let ordered = |a: String, b: String, inside: bool, lo: String, hi: String| {
+            if !inside {
+                Err(format!(
+                    "{name:?}: lo {a}, hi {b} must lie within {lo} to {hi}"
+                ))
+            } else {
+                Ok(())
+            }
         };
-        let kind = match (t.get("kind").and_then(|k| k.as_str()), base.kind) {
-            (Some("float"), Kind::Float { lo, hi }) => {
-                let (a, b) = (num("lo").unwrap_or(lo), num("hi").unwrap_or(hi));
-                if !(lo <= a && a <= b && b <= hi) {
-                    return Err(format!(
-                        "{name:?}: lo {a}, hi {b} must lie within {lo} to {hi}"
-                    ));
+        let kind = match (entry.kind.as_str(), base.kind) {
+            ("float", Kind::Float { lo, hi }) => {
+                let num = |k: &str, x: &Option<toml::Value>, d: f64| match x {
+                    None => Ok(d),
+                    Some(x) => x
+                        .as_float()
+                        .or(x.as_integer().map(|i| i as f64))
+                        .filter(|f| f.is_finite())
+                        .ok_or_else(|| format!("{name:?}: {k} = {x} is not a number")),
+                };
+                let (a, b) = (num("lo", &entry.lo, lo)?, num("hi", &entry.hi, hi)?);
+                if a > b {
+                    return Err(format!("{name:?}: lo {a} must not be above hi {b}"));
                 }
+                ordered(
+                    a.to_string(),
+                    b.to_string(),
+                    lo <= a && b <= hi,
+                    lo.to_string(),
+                    hi.to_string(),
+                )?;
                 Kind::Float { lo: a, hi: b }
             }
-            (Some("int"), Kind::Int { lo, hi }) => {
-                let get = |k: &str, d: i64| t.get(k).and_then(|x| x.as_integer()).unwrap_or(d);
-                let (a, b) = (get("lo", lo), get("hi", hi));
-                if !(lo <= a && a <= b && b <= hi) {
-                    return Err(format!(
-                        "{name:?}: lo {a}, hi {b} must lie within {lo} to {hi}"
-                    ));
+            ("int", Kind::Int { lo, hi }) => {
+                let int = |k: &str, x: &Option<toml::Value>, d: i64| match x {
+                    None => Ok(d),
+                    Some(x) => x
+                        .as_integer()
+                        .ok_or_else(|| format!("{name:?}: {k} = {x} is not a whole number")),
+                };
+                let (a, b) = (int("lo", &entry.lo, lo)?, int("hi", &entry.hi, hi)?);
+                if a > b {
+                    return Err(format!("{name:?}: lo {a} must not be above hi {b}"));
                 }
+                ordered(
+                    a.to_string(),
+                    b.to_string(),
+                    lo <= a && b <= hi,
+                    lo.to_string(),
+                    hi.to_string(),
+                )?;
                 Kind::Int { lo: a, hi: b }
             }
-            (Some("bool"), Kind::Bool) => Kind::Bool,
-            (k, _) => return Err(format!("{name:?}: kind {k:?} is not this setting's kind")),
+            ("bool", Kind::Bool) => {
+                if entry.lo.is_some() || entry.hi.is_some() {
+                    return Err(format!("{name:?}: a true/false setting has no lo or hi"));
+                }
+                Kind::Bool
+            }
+            (k, base) => {
+                return Err(format!(
+                    "{name:?}: kind {k:?} is not this setting's kind ({})",
+                    match base {
+                        Kind::Float { .. } => "float",
+                        Kind::Int { .. } => "int",
+                        Kind::Bool => "bool",
+                    }
+                ))
+            }
         };
         out.push(Param {
             name: name.clone(),
@@ -179,6 +235,29 @@ pub fn parse(text: &str) -> Result<Vec<Param>, String> {
         return Err("the space names no setting".into());
     }
     Ok(out)
+}
+
+impl Param {
+    /// Why `v` is not a value of this setting's range (`None`: it is).
+    pub fn refuse(&self, v: &Value) -> Option<String> {
+        let (name, shown) = (&self.name, v.toml());
+        match (self.kind, v) {
+            (Kind::Float { lo, hi }, Value::Float(x)) if !(lo <= *x && *x <= hi) => Some(format!(
+                "{name} = {shown} is outside the search's range {lo} to {hi}"
+            )),
+            (Kind::Float { lo, hi }, Value::Int(x)) if !(lo <= *x as f64 && *x as f64 <= hi) => {
+                Some(format!(
+                    "{name} = {shown} is outside the search's range {lo} to {hi}"
+                ))
+            }
+            (Kind::Float { .. }, Value::Float(_) | Value::Int(_)) => None,
+            (Kind::Int { lo, hi }, Value::Int(x)) if !(lo <= *x && *x <= hi) => Some(format!(
+                "{name} = {shown} is outside the search's range {lo} to {hi}"
+            )),
+            (Kind::Int { .. }, Value::Int(_)) | (Kind::Bool, Value::Bool(_)) => None,
+            _ => Some(format!("{name} = {shown} is not of this setting's kind")),
+        }
+    }
 }
 
 /// `base` with the trial's values applied.
@@ -218,6 +297,12 @@ pub fn values_of(config: &Config, space: &[Param]) -> Vec<Value> {
 mod tests {
     use super::*;
 
+    /// The name of the first setting of `space` of the same kind as `like`.
+    fn space_of(space: &[Param], like: Kind) -> String {
+        let same = |k: &Kind| std::mem::discriminant(k) == std::mem::discriminant(&like);
+        space.iter().find(|p| same(&p.kind)).unwrap().name.clone()
+    }
+
     #[test]
     fn both_ends_of_every_range_are_valid_settings_and_the_template_reads_back() {
         let space = default_space();
@@ -235,6 +320,22 @@ mod tests {
         });
         assert!(parse("[\"track.nonsense\"]\nkind = \"float\"").is_err());
         assert!(parse("[\"track.high_score\"]\nkind = \"float\"\nlo = 0.0\nhi = 2.0").is_err());
+        let refused = |text: &str| parse(text).unwrap_err();
+        let hs = "[\"track.high_score\"]\nkind = \"float\"\n";
+        let e = refused(&format!("{hs}lo = 0.9\nhi = 0.2"));
+        assert!(e.contains("lo 0.9 must not be above hi 0.2"), "{e}");
+        let e = refused(&format!("{hs}lo = \"five\""));
+        assert!(e.contains("lo = \"five\" is not a number"), "{e}");
+        let e = refused(&format!("{hs}low = 0.3\nhigh = 0.5"));
+        assert!(
+            e.contains("unknown field `high`, expected one of `kind`, `lo`, `hi`"),
+            "{e}"
+        );
+        let int = space_of(&default_space(), Kind::Int { lo: 0, hi: 0 });
+        let e = refused(&format!("[\"{int}\"]\nkind = \"int\"\nlo = 10.7"));
+        assert!(e.contains("lo = 10.7 is not a whole number"), "{e}");
+        let e = refused(&format!("{hs}kind2 = 1"));
+        assert!(e.contains("unknown field `kind2`"), "{e}");
         let values = values_of(&Config::default(), &space);
         let again = apply(&Config::default(), &space, &values).unwrap();
         assert_eq!(values_of(&again, &space), values);
