@@ -128,7 +128,7 @@ fn view_slots_attend_update_and_replace() {
 
 #[test]
 fn external_embeddings_file() {
-    let dir = std::env::temp_dir().join(format!("homview-emb-{}", std::process::id()));
+    let dir = common::tmpdir("emb", "");
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("emb.txt");
     std::fs::write(

@@ -14,7 +14,7 @@ use homview::Detection;
 
 use common::write;
 
-fn tmpdir(name: &str) -> PathBuf {
+fn tmpdir(name: &str) -> common::TestDir {
     common::tmpdir("bad", name)
 }
 

@@ -67,8 +67,8 @@ fn track_and_check(dir: &Path) -> usize {
     summary.fallbacks
 }
 
-fn root(name: &str) -> PathBuf {
-    std::env::temp_dir().join(format!("homview-degenerate-{}-{name}", std::process::id()))
+fn root(name: &str) -> common::TestDir {
+    common::tmpdir("degenerate", name)
 }
 
 fn walkers(f: u32) -> Vec<[f64; 4]> {
@@ -80,19 +80,20 @@ fn walkers(f: u32) -> Vec<[f64; 4]> {
 
 #[test]
 fn black_uniform_and_noise_frames() {
-    let black = write_sequence(&root("black"), 24, |_, _, _| [0, 0, 0], walkers);
+    let dirs = [root("black"), root("grey"), root("noise")];
+    let black = write_sequence(&dirs[0], 24, |_, _, _| [0, 0, 0], walkers);
     assert!(
         track_and_check(&black) > 0,
         "black frames cannot be estimated"
     );
-    let grey = write_sequence(&root("grey"), 24, |_, _, _| [128, 128, 128], walkers);
+    let grey = write_sequence(&dirs[1], 24, |_, _, _| [128, 128, 128], walkers);
     assert!(track_and_check(&grey) > 0);
     let mut rng = common::TestRng::fresh();
     let noise: Vec<u8> = (0..24 * W * H)
         .map(|_| (rng.next_u32() & 0xff) as u8)
         .collect();
     let noisy = write_sequence(
-        &root("noise"),
+        &dirs[2],
         24,
         |f, x, y| {
             let v = noise[((f - 1) * W * H + y * W + x) as usize];
@@ -108,9 +109,10 @@ fn black_uniform_and_noise_frames() {
 
 #[test]
 fn blurred_and_all_moving_frames() {
+    let dirs = [root("blur"), root("covered")];
     // A smooth blob pattern with almost no corners, drifting.
     let blurred = write_sequence(
-        &root("blur"),
+        &dirs[0],
         24,
         |f, x, y| {
             let v = 128.0 + 60.0 * ((x as f64 + f as f64) / 40.0).sin() * (y as f64 / 35.0).cos();
@@ -121,7 +123,7 @@ fn blurred_and_all_moving_frames() {
     track_and_check(&blurred);
     // Detections cover the whole frame: every feature is masked out.
     let covered = write_sequence(
-        &root("covered"),
+        &dirs[1],
         24,
         |f, x, y| [((x * 7 + y * 3 + f) % 256) as u8, (x ^ y) as u8, 90],
         |_| {

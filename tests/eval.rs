@@ -444,7 +444,7 @@ fn duplicate_ids_in_a_frame_are_an_error() {
 #[test]
 fn eval_on_a_synthetic_sequence_with_gt_and_perturbed_results() {
     use homview::synth::{self, Preset, SynthConfig};
-    let root = std::env::temp_dir().join(format!("homview-eval-synth-{}", std::process::id()));
+    let root = common::tmpdir("eval-synth", "");
     let s = synth::generate(
         &SynthConfig::new(Preset::Orbit, 5, 15, 320, 180),
         &root.join("gt"),
@@ -495,7 +495,7 @@ fn eval_on_a_synthetic_sequence_with_gt_and_perturbed_results() {
 /// IDF1 = 10/13. The class mean would give MOTA (1 + 0)/2 = 0.5 on v1 alone.
 #[test]
 fn visdrone_aggregate_sums_counts_over_classes_and_sequences() {
-    let root = std::env::temp_dir().join(format!("homview-vd-agg-{}", std::process::id()));
+    let root = common::tmpdir("vd-agg", "");
     let _ = std::fs::remove_dir_all(&root);
     let ann = root.join("gt/annotations");
     let res = root.join("res");
@@ -563,7 +563,7 @@ fn visdrone_aggregate_sums_counts_over_classes_and_sequences() {
 /// UAVDT ground truth is read as UAVDT (not as VisDrone), with its ignore regions.
 #[test]
 fn uavdt_ground_truth_with_ignore_regions() {
-    let root = std::env::temp_dir().join(format!("homview-uavdt-{}", std::process::id()));
+    let root = common::tmpdir("uavdt", "");
     let _ = std::fs::remove_dir_all(&root);
     std::fs::create_dir_all(root.join("gt/GT")).unwrap();
     std::fs::create_dir_all(root.join("res")).unwrap();
@@ -610,7 +610,7 @@ fn uavdt_ground_truth_with_ignore_regions() {
 /// in frames 1-2 and by 16, born in frame 3 (a new track).
 #[test]
 fn explain_classifies_identity_switches() {
-    let root = std::env::temp_dir().join(format!("homview-explain-{}", std::process::id()));
+    let root = common::tmpdir("explain", "");
     let _ = std::fs::remove_dir_all(&root);
     std::fs::create_dir_all(root.join("gt/s/gt")).unwrap();
     std::fs::create_dir_all(root.join("res")).unwrap();

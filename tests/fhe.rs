@@ -195,7 +195,7 @@ fn guided_kernel_matches_cpu_twin() {
 fn derivation_follows_exact_homographies_on_a_short_sequence() {
     use homview::synth::{self, Preset, SynthConfig};
     let compute = compute();
-    let root = std::env::temp_dir().join(format!("homview-fhe-{}", std::process::id()));
+    let root = common::tmpdir("fhe", "");
     let s = synth::generate(&SynthConfig::new(Preset::Jerky, 4, 23, 640, 360), &root).unwrap();
     let truth = homview::io::read_homography_txt(&s.dir.join("homography.txt")).unwrap();
     let seq = homview::io::Sequence::open(&s.dir).unwrap();
@@ -401,7 +401,7 @@ fn two_failed_key_frames_take_a_visible_fallback() {
 fn a_planar_scene_keeps_its_homographies_bit_for_bit_and_is_judged_explained() {
     use homview::synth::{self, Preset, SynthConfig};
     let compute = compute();
-    let root = std::env::temp_dir().join(format!("homview-planar-{}", std::process::id()));
+    let root = common::tmpdir("planar", "");
     let s = synth::generate(&SynthConfig::new(Preset::Pan, 5, 31, 640, 360), &root).unwrap();
     let seq = homview::io::Sequence::open(&s.dir).unwrap();
     let run = |ground_plane: bool| {
@@ -437,7 +437,7 @@ fn a_planar_scene_keeps_its_homographies_bit_for_bit_and_is_judged_explained() {
 fn the_quick_search_on_the_finest_level_halves_the_error_of_a_hovering_camera() {
     use homview::synth::{self, Preset, SynthConfig};
     let compute = compute();
-    let root = std::env::temp_dir().join(format!("homview-hover-{}", std::process::id()));
+    let root = common::tmpdir("hover", "");
     let s = synth::generate(&SynthConfig::new(Preset::Hover, 21, 31, 640, 360), &root).unwrap();
     let truth = homview::io::read_homography_txt(&s.dir.join("homography.txt")).unwrap();
     let seq = homview::io::Sequence::open(&s.dir).unwrap();

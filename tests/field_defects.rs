@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use common::write;
 
-fn tmpdir(name: &str) -> PathBuf {
+fn tmpdir(name: &str) -> common::TestDir {
     common::tmpdir("field", name)
 }
 

@@ -2,14 +2,13 @@
 //! MOTChallenge, VisDrone, YOLO and COCO JSON give byte-identical tracking output; a dataset root
 //! tracks every sequence inside; batches carry on, resume and split into shards.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("homview-formats-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmpdir(name: &str) -> common::TestDir {
+    common::tmpdir("formats", name)
 }
 
 fn homview(args: &[&str], envs: &[(&str, &str)]) -> (bool, String, String) {

@@ -123,7 +123,7 @@ fn fuzz<T>(
     check: impl Fn(&T) -> bool,
 ) {
     let mut rng = TestRng::fresh();
-    let dir = std::env::temp_dir().join(format!("homview-fuzz-{}-{name}", std::process::id()));
+    let dir = common::tmpdir("fuzz", name);
     std::fs::create_dir_all(&dir).unwrap();
     let file = dir.join("input.txt");
     let (mut panics, mut errors, mut ok, mut bad_ok) = (0, 0, 0, 0);

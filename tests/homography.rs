@@ -200,7 +200,7 @@ fn featureless_noisy_and_unrelated_pairs_fail() {
 fn synthetic_pairs_ten_frames_apart_on_every_preset() {
     use homview::synth::{self, Preset, SynthConfig};
     let compute = compute();
-    let root = std::env::temp_dir().join(format!("homview-he-{}", std::process::id()));
+    let root = common::tmpdir("he", "");
     let (w, h, frames) = (1280u32, 720u32, 21usize);
     let mut all = Vec::new();
     for preset in Preset::ALL {

@@ -1,14 +1,13 @@
 //! Sequence I/O: good files parse; malformed ones fail with file, line and field named.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
 use homview::io::{self, IoError};
 
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("homview-io-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmpdir(name: &str) -> common::TestDir {
+    common::tmpdir("io", name)
 }
 
 fn write(p: &Path, s: &str) -> PathBuf {

@@ -1,11 +1,13 @@
 //! The README's figures come from the code: the quick start's demo lines are what `homview
 //! demo` prints (CPU twins, as `auto` picks on the development machine), so they cannot drift.
 
+mod common;
+
 use std::process::Command;
 
 #[test]
 fn the_readme_shows_the_figures_the_demo_prints() {
-    let out = std::env::temp_dir().join(format!("homview-readme-demo-{}", std::process::id()));
+    let out = common::tmpdir("readme-demo", "");
     let o = Command::new(env!("CARGO_BIN_EXE_homview"))
         .args(["--backend", "cpu", "demo", "--out"])
         .arg(&out)

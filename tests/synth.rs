@@ -1,5 +1,7 @@
 //! Synthetic sequences: complete folders, exact homographies, realistic density, determinism.
 
+mod common;
+
 use homview::geometry::Homography;
 use homview::io;
 use homview::synth::{self, Preset, SynthConfig};
@@ -19,7 +21,7 @@ fn read_homographies(path: &std::path::Path) -> Vec<Homography> {
 
 #[test]
 fn homography_txt_maps_ground_points_between_frames_on_every_preset() {
-    let root = std::env::temp_dir().join(format!("homview-synth-{}", std::process::id()));
+    let root = common::tmpdir("synth", "");
     for preset in Preset::ALL {
         let cfg = SynthConfig::new(preset, 7, 12, 320, 180);
         let s = synth::generate(&cfg, &root).unwrap();
@@ -65,7 +67,7 @@ fn homography_txt_maps_ground_points_between_frames_on_every_preset() {
 
 #[test]
 fn generation_is_deterministic_and_detections_are_realistic() {
-    let root = std::env::temp_dir().join(format!("homview-synth-det-{}", std::process::id()));
+    let root = common::tmpdir("synth-det", "");
     let cfg = SynthConfig::new(Preset::Jerky, 3, 20, 640, 360);
     let a = synth::generate(&cfg, &root.join("a")).unwrap();
     let b = synth::generate(&cfg, &root.join("b")).unwrap();

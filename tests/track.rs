@@ -19,7 +19,7 @@ fn compute() -> Compute {
 
 #[test]
 fn config_from_toml_and_overrides() {
-    let dir = std::env::temp_dir().join(format!("homview-cfg-{}", std::process::id()));
+    let dir = common::tmpdir("cfg", "");
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("t.toml");
     std::fs::write(
@@ -55,7 +55,7 @@ fn config_from_toml_and_overrides() {
 #[test]
 fn hmf_beats_plain_iou_when_the_camera_moves() {
     let compute = compute();
-    let root = std::env::temp_dir().join(format!("homview-track-{}", std::process::id()));
+    let root = common::tmpdir("track", "");
     let s = synth::generate(&SynthConfig::new(Preset::Jerky, 5, 60, 640, 360), &root).unwrap();
     let seq = homview::io::Sequence::open(&s.dir).unwrap();
     let gt = homview::io::read_gt(&s.dir.join("gt/gt.txt"), None)
@@ -96,7 +96,7 @@ fn hmf_beats_plain_iou_when_the_camera_moves() {
 #[test]
 fn embedding_api_keeps_identities_across_frames() {
     let compute = compute();
-    let root = std::env::temp_dir().join(format!("homview-embed-{}", std::process::id()));
+    let root = common::tmpdir("embed", "");
     let s = synth::generate(&SynthConfig::new(Preset::Pan, 6, 20, 480, 270), &root).unwrap();
     let dets = homview::io::read_detections(&s.dir.join("det/det.txt"), None)
         .unwrap()
@@ -220,7 +220,7 @@ fn the_live_tracker_refuses_bad_input_with_an_error() {
 #[test]
 fn track_online_from_the_command_line_is_the_tracker_step_path() {
     let compute = Compute::Cpu;
-    let root = std::env::temp_dir().join(format!("homview-online-cli-{}", std::process::id()));
+    let root = common::tmpdir("online-cli", "");
     let s = synth::generate(&SynthConfig::new(Preset::Turn, 8, 20, 320, 240), &root).unwrap();
     let seq = homview::io::Sequence::open(&s.dir).unwrap();
     let dets = homview::io::read_detections(&s.dir.join("det/det.txt"), None)

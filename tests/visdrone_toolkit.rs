@@ -6,6 +6,8 @@
 //! TOOLKIT_DIR --record`, through `scripts/visdrone/run_toolkit.m`). The frames the toolkit read
 //! only for their size and count are made here. Counts must be equal, percentages within 0.005.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
 use homview::eval::{evaluate_dirs, EvalRequest, Protocol};
@@ -89,10 +91,10 @@ fn same(toolkit: f64, ours: f64, count: bool) -> bool {
 
 /// Compares one set; returns (cells compared, the cells that differ).
 fn compare(set: &str) -> (usize, Vec<String>) {
-    let dir = std::env::temp_dir().join(format!("homview-vdtk-{set}-{}", std::process::id()));
+    let dir = common::tmpdir("vdtk", set);
     materialize(&fixtures().join(set), &dir);
     let report = evaluate_dirs(&EvalRequest {
-        gt_root: dir.clone(),
+        gt_root: dir.to_path_buf(),
         res_dir: dir.join("results"),
         seqs: None,
         protocol: Protocol::Visdrone,

@@ -102,18 +102,20 @@ fn cli_online(seq: &Path) -> String {
     std::fs::read_to_string(out.join(format!("{name}.txt"))).unwrap()
 }
 
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("homview-capi-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A fresh folder, removed with its contents when the guard drops (the test ends).
+fn tmpdir(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("homview-capi-{name}-"))
+        .tempdir()
+        .unwrap()
 }
 
 #[test]
 fn the_c_example_tracks_a_sequence_as_the_command_line_does_online() {
-    let root = tmpdir("one");
-    let exe = compile("track_seq", &root);
-    let (seq, ppm) = sequence(&root, 71);
+    let guard = tmpdir("one");
+    let root = guard.path();
+    let exe = compile("track_seq", root);
+    let (seq, ppm) = sequence(root, 71);
     let o = Command::new(&exe)
         .arg(&ppm)
         .arg(seq.join("det/det.txt"))
@@ -134,10 +136,11 @@ fn the_c_example_tracks_a_sequence_as_the_command_line_does_online() {
 
 #[test]
 fn two_trackers_on_two_threads_of_one_engine_each_give_their_own_rows() {
-    let root = tmpdir("two");
-    let exe = compile("two_threads", &root);
-    let (a, ppm_a) = sequence(&root, 72);
-    let (b, ppm_b) = sequence(&root, 73);
+    let guard = tmpdir("two");
+    let root = guard.path();
+    let exe = compile("two_threads", root);
+    let (a, ppm_a) = sequence(root, 72);
+    let (b, ppm_b) = sequence(root, 73);
     let (out_a, out_b) = (root.join("a.txt"), root.join("b.txt"));
     let o = Command::new(&exe)
         .arg(&ppm_a)

@@ -221,8 +221,12 @@ impl Drop for FramePrefetcher {
 mod tests {
     #[test]
     fn frames_come_in_order_and_stop_at_the_first_error() {
-        let dir = std::env::temp_dir().join(format!("homview-prefetch-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        // Removed when the test ends, passed or failed.
+        let guard = tempfile::Builder::new()
+            .prefix("homview-prefetch-")
+            .tempdir()
+            .unwrap();
+        let dir = guard.path();
         let mut paths = Vec::new();
         for i in 0..12u32 {
             let p = dir.join(format!("{:06}.png", i + 1));
@@ -242,16 +246,19 @@ mod tests {
         }
         let e = got[7].as_ref().unwrap_err().to_string();
         assert!(e.contains("frame 8 is missing"), "{e}");
-        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
     fn colour_jpegs_decode_as_image_decodes_them() {
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
         // A real photograph, and a synthetic frame as `homview synth` writes them.
-        let dir = std::env::temp_dir().join(format!("homview-jpeg-{}", std::process::id()));
+        let guard = tempfile::Builder::new()
+            .prefix("homview-jpeg-")
+            .tempdir()
+            .unwrap();
+        let dir = guard.path();
         let cfg = crate::synth::SynthConfig::new(crate::synth::Preset::Pan, 3, 1, 203, 117);
-        let s = crate::synth::generate(&cfg, &dir).unwrap();
+        let s = crate::synth::generate(&cfg, dir).unwrap();
         for path in [root.join("aero1.jpg"), s.dir.join("img1/000001.jpg")] {
             let bytes = std::fs::read(&path).unwrap();
             let (w, h, fast) = super::jpeg_rgba(&bytes).expect("a colour JPEG");
@@ -263,7 +270,6 @@ mod tests {
                 path.display()
             );
         }
-        let _ = std::fs::remove_dir_all(&dir);
         // Not a JPEG at all: left to `image`, which names the problem.
         assert!(super::jpeg_rgba(b"not a jpeg").is_none());
     }

@@ -5,12 +5,38 @@ use std::path::{Path, PathBuf};
 
 use homview::gpu::GpuContext;
 
-/// A fresh, empty folder `homview-<suite>-<name>-<pid>` under the temporary directory.
-pub fn tmpdir(suite: &str, name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("homview-{suite}-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A fresh, empty folder `homview-<suite>-<name>-<random>` under the temporary directory,
+/// removed with everything in it when the guard drops (when the test ends, passed or failed:
+/// a panic unwinds through it), whatever the test's children left there.
+pub fn tmpdir(suite: &str, name: &str) -> TestDir {
+    TestDir(
+        tempfile::Builder::new()
+            .prefix(&format!("homview-{suite}-{name}-"))
+            .tempdir()
+            .unwrap(),
+    )
+}
+
+/// A test's folder (see [`tmpdir`]): a path while it lives, removed when it drops.
+pub struct TestDir(tempfile::TempDir);
+
+impl std::ops::Deref for TestDir {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        self.0.path()
+    }
+}
+
+impl AsRef<Path> for TestDir {
+    fn as_ref(&self) -> &Path {
+        self.0.path()
+    }
+}
+
+impl AsRef<std::ffi::OsStr> for TestDir {
+    fn as_ref(&self) -> &std::ffi::OsStr {
+        self.0.path().as_os_str()
+    }
 }
 
 /// Writes `s` to `p`, making its folder first; returns `p`.
