@@ -153,3 +153,21 @@ def test_item19_scores_classes_and_settings_validated(pan):
         homview.Tracker(320, 180, backend="cpu", config={"high_score": float("nan")})
     with pytest.raises(ValueError, match="high_score"):
         homview.Tracker(320, 180, backend="cpu", config={"track": {"high_score": float("inf")}})
+
+
+# Issue 41, item 8: one rule for every input: an infinite score is refused as a file refuses
+# it (it was clamped to 1), and a box beyond 1e6 px too.
+def test_issue41_infinite_scores_and_far_boxes_are_refused(pan):
+    frames, boxes = pan
+    t = homview.Tracker(320, 180, backend="cpu")
+    b = boxes[0].copy()
+    b[0, 4] = float("inf")
+    with pytest.raises(ValueError, match="finite score"):
+        t.update(b, frames[0])
+    b = boxes[0].copy()
+    b[0, 0] = 5e6
+    b[0, 2] = 5e6 + 10
+    with pytest.raises(ValueError, match="1e6 px"):
+        t.update(b, frames[0])
+    # The tracker is unharmed: the frame steps with good boxes.
+    assert len(t.update(boxes[0], frames[0])) >= 0 and t.frames == 1
