@@ -11,7 +11,10 @@
 # town centre: --buildings --tall --dense-buildings --altitude 0.6 --speed 0.5
 # --hard-detector) — and two with detector noise that is not white (--det-bias 0.8: most of
 # the jitter a per-object bias drifting slowly): stdbias (the standard scene) and citybias
-# (the city scene) — 90 frames at 960x540, made once under
+# (the city scene) — and two with a weak detector as real ones are (--weak-detector: half the
+# objects missed, loose boxes, duplicates, false boxes repeated on static clutter, scores of
+# true and false boxes overlapping): weak (the standard scene) and cityweak (the city scene)
+# — 90 frames at 960x540, made once under
 # $HOMVIEW_SETS (default /tmp/homview-sets). HOMVIEW_SCENES and HOMVIEW_MODES pick a subset
 # (e.g. HOMVIEW_MODES=online for online-only arguments such as --latency 10). Prints one line per scene and mode: combined
 # HOTA IDF1 MOTA IDSW LocA (TrackEval's rules over the 12 sequences).
@@ -27,7 +30,7 @@ case $set_name in
 esac
 bin=${HOMVIEW_BIN:-target/release/homview}
 root=${HOMVIEW_SETS:-/tmp/homview-sets}/$set_name
-scenes=${HOMVIEW_SCENES:-std occl traffic city low fastbldg downtown stdbias citybias}
+scenes=${HOMVIEW_SCENES:-std occl traffic city low fastbldg downtown stdbias citybias weak cityweak}
 for scene in $scenes; do
   case $scene in
     std) flags=() ;;
@@ -39,6 +42,8 @@ for scene in $scenes; do
     fastbldg) flags=(--traffic --buildings --tall --altitude 0.7 --speed 2 --hard-detector) ;;
     stdbias) flags=(--det-bias 0.8) ;;
     citybias) flags=(--traffic --buildings --hard-detector --det-bias 0.8) ;;
+    weak) flags=(--weak-detector) ;;
+    cityweak) flags=(--traffic --buildings --weak-detector) ;;
     *) echo "unknown scene $scene" >&2; exit 2 ;;
   esac
   mkdir -p "$root/$scene"

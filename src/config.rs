@@ -175,6 +175,14 @@ impl Config {
             10.0,
         );
         check(&mut e, "track", "min_box_area", t.min_box_area, 0.0, 1e12);
+        check(
+            &mut e,
+            "track",
+            "duplicate_overlap",
+            t.duplicate_overlap,
+            0.0,
+            1.0,
+        );
         check(&mut e, "track", "motion_gate", t.motion_gate, 0.0, 1e6);
         check(&mut e, "track", "motion_weight", t.motion_weight, 0.0, 10.0);
         check(&mut e, "track", "reid_radius", t.reid_radius, 0.0, 100.0);

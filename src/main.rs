@@ -40,6 +40,9 @@ enum Command {
     Fhe(cli::fhe::Args),
     /// Score tracker results with HOTA, CLEAR and Identity metrics (TrackEval's definitions).
     Eval(cli::eval::Args),
+    /// What a detector is like against the truth: recall and precision by score threshold,
+    /// the fit of its boxes, how its false boxes recur and sit near true objects, its scores.
+    Detstats(cli::detstats::Args),
     /// Print every setting with its default value and meaning, as a TOML file for --config.
     Config,
     /// Draw a result: boxes with id and class and ground-fixed trails (PNG frames or MP4), or
@@ -84,6 +87,7 @@ fn main() -> ExitCode {
         Command::Track(a) => cli::track::run(&compute, *a),
         Command::Fhe(a) => cli::fhe::run(&compute, a),
         Command::Eval(a) => cli::eval::run(a),
+        Command::Detstats(a) => cli::detstats::run(a),
         Command::Config => cli::config::run(),
         Command::Render(a) => cli::render::run(&compute, a),
         Command::Demo(a) => cli::demo::run(&compute, a),

@@ -126,3 +126,54 @@ fn generation_is_deterministic_and_detections_are_realistic() {
     );
     let _ = std::fs::remove_dir_all(&root);
 }
+
+/// Issue 42: the weak detector has the statistics of real ones (recall and precision with no
+/// threshold 0.25-0.49 / 0.2-0.48, a hit's IoU about 0.7, false boxes that recur, true and
+/// false scores overlapping), as `homview detstats` measures them; the standard detector does
+/// not. Seed 502 was used for nothing else.
+#[test]
+fn the_weak_detector_looks_like_a_real_one_to_detstats() {
+    let root = common::tmpdir("synth-weak", "");
+    let mut cfg = SynthConfig::new(Preset::Pan, 502, 45, 960, 540);
+    cfg.weak_detector = true;
+    let weak = synth::generate(&cfg, &root).unwrap();
+    assert!(
+        weak.dir.ends_with("pan-s502-weak"),
+        "{}",
+        weak.dir.display()
+    );
+    cfg.weak_detector = false;
+    let standard = synth::generate(&cfg, &root).unwrap();
+    let stats = |dir: &std::path::Path| -> serde_json::Value {
+        let json = root.join("stats.json");
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_homview"))
+            .arg("detstats")
+            .arg(dir)
+            .arg("--json")
+            .arg(&json)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(String::from_utf8_lossy(&o.stdout).contains("recall / precision"));
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap()
+    };
+    let w = stats(&weak.dir);
+    let f = |v: &serde_json::Value| v.as_f64().unwrap();
+    let every = &w["by_threshold"][0];
+    assert!((0.22..0.5).contains(&f(&every["recall"])), "{w}");
+    assert!((0.15..0.48).contains(&f(&every["precision"])), "{w}");
+    assert!((0.62..0.78).contains(&f(&w["mean_hit_iou"])), "{w}");
+    assert!(f(&w["false_recurring"]) > 0.2, "{w}");
+    assert!(f(&w["false_near_truth"]) > 0.1, "{w}");
+    // Scores overlap: false boxes score lower on average, but not far lower.
+    let (t, fa) = (f(&w["mean_score_true"]), f(&w["mean_score_false"]));
+    assert!(t > fa && t - fa < 0.3, "{w}");
+    // Precision rises with the threshold.
+    let p: Vec<f64> = (0..4)
+        .map(|k| f(&w["by_threshold"][k]["precision"]))
+        .collect();
+    assert!(p.windows(2).all(|x| x[1] > x[0]), "{p:?}");
+    let s = stats(&standard.dir);
+    assert!(f(&s["by_threshold"][0]["precision"]) > 0.85, "{s}");
+    assert!(f(&s["by_threshold"][0]["recall"]) > 0.7, "{s}");
+}

@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod config;
 pub mod demo;
+pub mod detstats;
 pub mod eval;
 pub mod fhe;
 pub mod homography;

@@ -31,6 +31,11 @@ pub struct Args {
     /// boxes (the sequence is named <preset>-s<seed>-occl).
     #[arg(long)]
     hard_detector: bool,
+    /// A weak detector as real ones are: about half the objects found (fewer small or
+    /// occluded ones), loose boxes, duplicates, false boxes repeated on static clutter, scores
+    /// of true and false boxes overlapping (the sequence is named <preset>-s<seed>-weak).
+    #[arg(long, conflicts_with = "hard_detector")]
+    weak_detector: bool,
     /// The traffic scene: two lanes per direction with queues at traffic lights, overtaking,
     /// speeds up to 15 m/s, similar colours, pedestrian groups crossing each other, trees
     /// hiding what passes under them (the sequence is named <preset>-s<seed>-traffic).
@@ -76,6 +81,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     cfg.force = a.force;
     cfg.density = a.density;
     cfg.hard_detector = a.hard_detector;
+    cfg.weak_detector = a.weak_detector;
     cfg.traffic = a.traffic;
     cfg.crowd = a.crowd;
     cfg.buildings = a.buildings;

@@ -4,6 +4,7 @@
 
 pub mod clear;
 pub mod data;
+pub mod detector;
 pub mod hota;
 pub mod html;
 pub mod identity;

@@ -63,6 +63,13 @@ pub struct SynthConfig {
     /// (AR(1), rho [`crate::synth::detector::BIAS_RHO`]) instead of per-frame noise (0: white
     /// noise). The name gets `-bias<F>` unless 0.
     pub det_bias: f64,
+    /// A weak detector, as real ones are (OpenCV's HOG, SSDLite on tiles): recall falling with
+    /// size and occlusion to about half, loose boxes (too tall and too wide), duplicates (a
+    /// part beside the whole), false boxes that persist on static clutter and move with the
+    /// ground beside random ones, and scores of true and false boxes overlapping (see
+    /// [`crate::synth::detector::detect_weak`]). Misses come in occlusion runs as with
+    /// `hard_detector`. The name gets a `-weak` suffix.
+    pub weak_detector: bool,
 }
 
 impl SynthConfig {
@@ -89,6 +96,7 @@ impl SynthConfig {
             altitude: 1.0,
             speed: 1.0,
             det_bias: 0.0,
+            weak_detector: false,
         }
     }
 
@@ -104,7 +112,11 @@ impl SynthConfig {
     /// Folder name of the sequence: `<preset>-s<seed>`.
     pub fn name(&self) -> String {
         let suffix = if self.degrade { "-hard" } else { "" };
-        let occl = if self.hard_detector { "-occl" } else { "" };
+        let occl = match (self.hard_detector, self.weak_detector) {
+            (_, true) => "-weak",
+            (true, false) => "-occl",
+            (false, false) => "",
+        };
         let traffic = if self.traffic { "-traffic" } else { "" };
         let crowd = if self.crowd { "-crowd" } else { "" };
         let bldg = if self.buildings { "-bldg" } else { "" };

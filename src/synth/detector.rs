@@ -181,6 +181,127 @@ pub fn detect(
     out
 }
 
+/// A Poisson draw of mean `lambda` (Knuth's method; small means only).
+fn poisson(rng: &mut ChaCha8Rng, lambda: f64) -> usize {
+    let mut k = 0;
+    let mut p = (-lambda).exp();
+    let mut s = p;
+    let u: f64 = rng.random();
+    while u > s && k < 200 {
+        k += 1;
+        p *= lambda / k as f64;
+        s += p;
+    }
+    k
+}
+
+/// A weak detector's detections of one frame, shaped after real ones (issue 42: OpenCV's HOG
+/// people detector and SSDLite on tiles, recall 0.25-0.49 and precision 0.2-0.48 with no score
+/// threshold, a hit's mean IoU 0.67-0.71, 41-74% of false boxes recurring in the next frame,
+/// 25-65% near a true object, true and false scores overlapping):
+/// - a true object is found with a probability that falls with its size and occlusion (at most
+///   0.85, for large unoccluded objects);
+/// - its box is loose: 4-24% taller and 0-20% wider than the object, its centre off by 7% of
+///   the size (and more on small boxes), so a hit's IoU is about 0.7;
+/// - 40% of the found objects get a duplicate: a part (the upper half) or a box half as large
+///   again around the whole, scored below the object's own;
+/// - `clutter` places (ground-fixed boxes in view, with their index) fire in 85% of the frames,
+///   each with a score of its own (0.2 to 0.7) plus noise: false boxes that persist and move
+///   with the ground;
+/// - random false boxes, about 3% of the objects in view, sized like them;
+/// - scores: a true box 0.66 on average (spread 0.17), a false one mostly 0.1 to 0.7.
+///
+/// `white` scales the per-frame jitter as in [`detect`] (the truths carry the correlated part).
+pub fn detect_weak(
+    rng: &mut ChaCha8Rng,
+    frame: u32,
+    truths: &[Truth],
+    clutter: &[(usize, BoxLTWH)],
+    (width, height): (u32, u32),
+    white: f64,
+) -> Vec<Detection> {
+    let mut out = Vec::new();
+    let push = |out: &mut Vec<Detection>, bbox: BoxLTWH, score: f64, class: i32| {
+        out.push(Detection {
+            frame,
+            bbox,
+            score: score.clamp(0.02, 0.99) as f32,
+            class,
+        })
+    };
+    for t in truths {
+        let b = t.bbox;
+        let small = b.width.min(b.height);
+        let v = t.visibility as f64;
+        let p = 0.85 * smoothstep(0.1, 0.6, v) * smoothstep(4.0, 24.0, small);
+        if !rng.random_bool(p.clamp(0.0, 1.0)) {
+            continue;
+        }
+        // Loose: larger, taller more than wider, and off-centre.
+        let (grow_h, grow_w) = (1.14 + 0.05 * gauss(rng), 1.1 + 0.05 * gauss(rng));
+        let extra = 2.0 * (1.0 - smoothstep(8.0, 40.0, small));
+        let loose = BoxLTWH {
+            left: b.left + b.width * (1.0 - grow_w) / 2.0,
+            top: b.top + b.height * (1.0 - grow_h) / 2.0,
+            width: b.width * grow_w,
+            height: b.height * grow_h,
+        };
+        let mut bias = t.bias;
+        bias.iter_mut().for_each(|x| *x *= 1.4);
+        let bbox = jittered(rng, &loose, extra, 1.4 * white, &bias);
+        let score = 0.66 + 0.17 * gauss(rng);
+        push(&mut out, bbox, score, t.class);
+        if rng.random_bool(0.4) {
+            let dup = if rng.random_bool(0.5) {
+                // A part: the upper half.
+                BoxLTWH {
+                    height: bbox.height * rng.random_range(0.45..0.6),
+                    ..bbox
+                }
+            } else {
+                // The whole and its surroundings.
+                let g = rng.random_range(1.4..1.7);
+                BoxLTWH {
+                    left: bbox.left - bbox.width * (g - 1.0) / 2.0,
+                    top: bbox.top - bbox.height * (g - 1.0) / 2.0,
+                    width: bbox.width * g,
+                    height: bbox.height * g,
+                }
+            };
+            push(&mut out, dup, score * rng.random_range(0.5..0.9), t.class);
+        }
+    }
+    for &(k, b) in clutter {
+        if !rng.random_bool(0.85) {
+            continue;
+        }
+        // Each place its own typical score (a function of its index, so it is the same every
+        // frame), plus noise.
+        let base = 0.2 + 0.5 * (((k as u64).wrapping_mul(0x9e37_79b9) % 1000) as f64 / 1000.0);
+        let bbox = jittered(rng, &b, 0.0, 0.6, &[0.0; 4]);
+        let class = truths.get(k % truths.len().max(1)).map_or(4, |t| t.class);
+        push(&mut out, bbox, base + 0.08 * gauss(rng), class);
+    }
+    for _ in 0..poisson(rng, 0.03 * truths.len() as f64 + 0.5) {
+        let (bw, bh, class) = match truths.get(rng.random_range(0..truths.len().max(1))) {
+            Some(t) => (t.bbox.width, t.bbox.height, t.class),
+            None => (30.0, 20.0, 4),
+        };
+        let s = rng.random_range(0.7..1.4);
+        let (bw, bh) = ((bw * s).max(4.0), (bh * s).max(4.0));
+        let left = rng.random_range(0.0..(width as f64 - bw).max(1.0));
+        let top = rng.random_range(0.0..(height as f64 - bh).max(1.0));
+        let bbox = BoxLTWH {
+            left,
+            top,
+            width: bw,
+            height: bh,
+        };
+        push(&mut out, bbox, rng.random_range(0.1..0.6), class);
+    }
+    out
+}
+
 /// The crowd scene's detector: every true box in view, with the standard jitter (4% of the box
 /// in position, 5% in size) and a confident score; no misses, no false alarms.
 /// `white` as in [`detect`].

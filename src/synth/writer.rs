@@ -233,6 +233,24 @@ fn generate_into(
             o
         })
         .collect();
+    // The weak detector's clutter: static places on the ground, sized like the objects, that
+    // it fires on again and again (drawn from their own generator, so every other scene's
+    // draws stay as they were).
+    let clutter: Vec<Object> = if cfg.weak_detector {
+        let mut r = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x636c_7574);
+        // Nearly as many places as objects: most of a weak detector's false boxes.
+        let n = (objects.len() as f64 * r.random_range(0.6..0.9)) as usize;
+        (0..n)
+            .map(|_| {
+                let mut o = objects[r.random_range(0..objects.len())];
+                o.x = r.random_range(region[0]..region[1]);
+                o.y = r.random_range(region[2]..region[3]);
+                o
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
     let texture = GroundTexture::new(cfg.seed, roads);
 
     // Render on worker threads while this thread simulates; a collector gathers the results.
@@ -356,7 +374,14 @@ fn generate_into(
     if let Some(e) = first_error {
         return Err(e);
     }
-    write_annotations(cfg, dir, &camera, &poses, &recurring, &visible_per_frame)
+    write_annotations(
+        cfg,
+        dir,
+        &camera,
+        &poses,
+        (&recurring, &clutter),
+        &visible_per_frame,
+    )
 }
 
 /// Writes gt.txt, det.txt, homography.txt and seqinfo.ini from the rendered frames.
@@ -365,7 +390,7 @@ fn write_annotations(
     dir: &Path,
     camera: &Camera,
     poses: &[Pose],
-    recurring: &[Object],
+    (recurring, clutter): (&[Object], &[Object]),
     visible: &[Vec<Visible>],
 ) -> Result<SynthSummary, IoError> {
     use std::fmt::Write as _;
@@ -404,7 +429,7 @@ fn write_annotations(
             .expect("string write");
             gt_rows += 1;
             let small = b.width.min(b.height);
-            if cfg.hard_detector
+            if (cfg.hard_detector || cfg.weak_detector)
                 && crate::synth::detector::occlusion_misses(
                     &mut occl_rng,
                     &mut occluded,
@@ -437,6 +462,20 @@ fn write_annotations(
             .collect();
         let dets = if cfg.crowd {
             crate::synth::detector::detect_every(&mut det_rng, frame, &truths, white)
+        } else if cfg.weak_detector {
+            let places: Vec<(usize, BoxLTWH)> = clutter
+                .iter()
+                .enumerate()
+                .filter_map(|(k, o)| projected_box(camera, &poses[i], o).map(|b| (k, b)))
+                .collect();
+            crate::synth::detector::detect_weak(
+                &mut det_rng,
+                frame,
+                &truths,
+                &places,
+                (camera.width, camera.height),
+                white,
+            )
         } else {
             detect(
                 &mut det_rng,

@@ -63,6 +63,10 @@ pub struct TrackerConfig {
     pub class_aware: bool,
     /// Detections with a smaller area (pixels) are ignored.
     pub min_box_area: f32,
+    /// Duplicates left out (0: off): a detection whose box and a higher-scored one of its class
+    /// overlap by at least this share of the smaller box (a part beside the whole, a loose box
+    /// around a tight one, as weak detectors give) takes no part in association or birth.
+    pub duplicate_overlap: f32,
     /// Weight of the detection box against the motion prediction in a matched track's box
     /// (with the alpha-beta velocity, `kalman` off; the Kalman path keeps the detection box).
     pub box_smoothing: f32,
@@ -190,6 +194,7 @@ impl Default for TrackerConfig {
             lost_growth: 0.02,
             class_aware: true,
             min_box_area: 10.0,
+            duplicate_overlap: 0.0,
             box_smoothing: 0.0,
             // On by measurement (issue 32): dev seeds 21-22, nine scenes, HOTA and LocA rose on
             // every scene in both modes, MOTA, IDF1 and IDSW never worse (README, "Where boxes

@@ -178,7 +178,7 @@ impl TrackerCore {
         self.chain.push(t, to_prev);
         self.frame = Some(t);
         let cfg = &self.cfg;
-        let all: Vec<(usize, Ltrb)> = detections
+        let mut all: Vec<(usize, Ltrb)> = detections
             .iter()
             .enumerate()
             .filter(|(_, d)| {
@@ -187,6 +187,15 @@ impl TrackerCore {
             })
             .map(|(i, d)| (i, d.bbox.to_ltrb()))
             .collect();
+        if cfg.duplicate_overlap > 0.0 {
+            let boxes: Vec<Ltrb> = all.iter().map(|a| a.1).collect();
+            let scores: Vec<f32> = all.iter().map(|a| detections[a.0].score).collect();
+            let classes: Vec<i32> = all.iter().map(|a| detections[a.0].class).collect();
+            let keep =
+                super::duplicates::keep_distinct(&boxes, &scores, &classes, cfg.duplicate_overlap);
+            let mut k = keep.iter();
+            all.retain(|_| *k.next().unwrap_or(&true));
+        }
         let mut input = FrameInput {
             t,
             detections,

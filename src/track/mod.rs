@@ -13,6 +13,7 @@ pub mod associate;
 pub mod broad;
 pub mod config;
 pub mod core;
+pub mod duplicates;
 mod frame_input;
 pub mod kalman;
 pub mod lifecycle;

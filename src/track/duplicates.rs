@@ -1,0 +1,129 @@
+//! Duplicate detections of one object: weak detectors report a part beside the whole (a
+//! person's upper body, a car's cab), or a loose box around a tighter one. Two such boxes of one
+//! class, the smaller mostly inside the larger, are one object: the lower-scored one is left
+//! out of association and track birth (`track.duplicate_overlap`).
+
+use crate::geometry::Ltrb;
+
+/// Which of `boxes` (with their `scores` and `classes`) to keep: a box is dropped when a kept,
+/// higher-scored box of its class covers at least `overlap` of the smaller of the two boxes
+/// (intersection over the smaller area). Boxes are taken by score, highest first (ties by
+/// index), and compared only with kept boxes near them (a grid of cells about two boxes wide),
+/// so a frame of thousands costs little more than its boxes.
+pub fn keep_distinct(boxes: &[Ltrb], scores: &[f32], classes: &[i32], overlap: f32) -> Vec<bool> {
+    let n = boxes.len();
+    let mut keep = vec![true; n];
+    if n < 2 || overlap <= 0.0 {
+        return keep;
+    }
+    let mut sizes: Vec<f32> = boxes
+        .iter()
+        .map(|b| (b[2] - b[0]).max(b[3] - b[1]))
+        .collect();
+    let mid = n / 2;
+    let (_, median, _) = sizes.select_nth_unstable_by(mid, f32::total_cmp);
+    let cell = (2.0 * *median).max(1.0);
+    let cell_of = |v: f32| (v / cell).floor() as i64;
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]).then(a.cmp(&b)));
+    let mut grid: std::collections::HashMap<(i64, i64), Vec<usize>> = Default::default();
+    for &i in &order {
+        let b = &boxes[i];
+        let (x0, x1, y0, y1) = (cell_of(b[0]), cell_of(b[2]), cell_of(b[1]), cell_of(b[3]));
+        let mut duplicate = false;
+        'cells: for cx in x0..=x1 {
+            for cy in y0..=y1 {
+                for &k in grid.get(&(cx, cy)).into_iter().flatten() {
+                    if classes[k] == classes[i] && covers(&boxes[k], b, overlap) {
+                        duplicate = true;
+                        break 'cells;
+                    }
+                }
+            }
+        }
+        if duplicate {
+            keep[i] = false;
+            continue;
+        }
+        for cx in x0..=x1 {
+            for cy in y0..=y1 {
+                grid.entry((cx, cy)).or_default().push(i);
+            }
+        }
+    }
+    keep
+}
+
+/// Whether the intersection of `a` and `b` is at least `overlap` of the smaller box's area.
+fn covers(a: &Ltrb, b: &Ltrb, overlap: f32) -> bool {
+    let iw = (a[2].min(b[2]) - a[0].max(b[0])).max(0.0);
+    let ih = (a[3].min(b[3]) - a[1].max(b[1])).max(0.0);
+    let area = |r: &Ltrb| (r[2] - r[0]).max(0.0) * (r[3] - r[1]).max(0.0);
+    let smaller = area(a).min(area(b));
+    smaller > 0.0 && iw * ih >= overlap * smaller
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_part_and_a_loose_box_around_an_object_are_one_and_neighbours_stay() {
+        let whole = [100.0, 100.0, 110.0, 120.0];
+        let part = [100.5, 100.0, 109.5, 110.0]; // the upper half
+        let around = [96.0, 95.0, 114.0, 125.0]; // the whole and its surroundings
+        let neighbour = [111.0, 100.0, 121.0, 120.0]; // touching, another object
+        let other_class = [101.0, 101.0, 109.0, 119.0]; // inside, but a different class
+        let boxes = [part, whole, around, neighbour, other_class];
+        let scores = [0.5, 0.9, 0.6, 0.7, 0.4];
+        let classes = [1, 1, 1, 1, 4];
+        let keep = keep_distinct(&boxes, &scores, &classes, 0.8);
+        assert_eq!(keep, vec![false, true, false, true, true]);
+        // Off, or a bar nothing reaches: all kept.
+        assert!(keep_distinct(&boxes, &scores, &classes, 0.0)
+            .iter()
+            .all(|&k| k));
+        assert!(keep_distinct(&boxes, &scores, &classes, 1.01)
+            .iter()
+            .all(|&k| k));
+    }
+
+    #[test]
+    fn the_grid_finds_what_every_pair_finds() {
+        // Random boxes: the grid's answer equals comparing every pair in score order.
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f32 / (1u64 << 53) as f32
+        };
+        let n = 400;
+        let boxes: Vec<Ltrb> = (0..n)
+            .map(|_| {
+                let (x, y) = (next() * 300.0, next() * 200.0);
+                let (w, h) = (4.0 + next() * 30.0, 4.0 + next() * 30.0);
+                [x, y, x + w, y + h]
+            })
+            .collect();
+        let scores: Vec<f32> = (0..n).map(|_| next()).collect();
+        let classes: Vec<i32> = (0..n).map(|_| (next() * 2.0) as i32).collect();
+        let got = keep_distinct(&boxes, &scores, &classes, 0.7);
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]).then(a.cmp(&b)));
+        let mut want = vec![true; n];
+        let mut kept: Vec<usize> = Vec::new();
+        for &i in &order {
+            let dup = kept
+                .iter()
+                .any(|&k| classes[k] == classes[i] && covers(&boxes[k], &boxes[i], 0.7));
+            if dup {
+                want[i] = false;
+            } else {
+                kept.push(i);
+            }
+        }
+        assert_eq!(got, want);
+        assert!(want.iter().filter(|&&k| !k).count() > 10, "some duplicates");
+    }
+}
