@@ -259,8 +259,8 @@ mod tests {
         // (0.4). Frame 2: the first object missed, the second hit (0.6), the clutter again.
         let (o1, o2) = (b(0.0, 0.0, 10.0, 10.0), b(50.0, 0.0, 10.0, 10.0));
         let clutter = b(100.0, 100.0, 8.0, 8.0);
-        let truth = vec![gt(1, 1, o1), gt(1, 2, o2), gt(2, 1, o1), gt(2, 2, o2)];
-        let dets = vec![
+        let truth = [gt(1, 1, o1), gt(1, 2, o2), gt(2, 1, o1), gt(2, 2, o2)];
+        let dets = [
             det(1, o1, 0.9),
             det(1, b(50.0, 0.0, 10.0, 4.0), 0.35),
             det(1, clutter, 0.4),
