@@ -180,8 +180,16 @@ impl Config {
             "track",
             "duplicate_overlap",
             t.duplicate_overlap,
-            0.0,
+            0.01,
             1.0,
+        );
+        check(
+            &mut e,
+            "track",
+            "min_track_hits",
+            t.min_track_hits,
+            0,
+            100_000,
         );
         check(&mut e, "track", "motion_gate", t.motion_gate, 0.0, 1e6);
         check(&mut e, "track", "motion_weight", t.motion_weight, 0.0, 10.0);

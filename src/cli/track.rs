@@ -265,8 +265,14 @@ fn track_one(
         homview::render::render_sequence(seq, rows, &s.homographies, 30, &names, &video)?;
         rendered = format!(", rendered -> {}", video.display());
     }
+    let duplicates = s.duplicates_left_out.map_or(String::new(), |share| {
+        format!(
+            "; duplicate detections left out (the detector nests {:.1}% of its boxes)",
+            100.0 * share
+        )
+    });
     let line = format!(
-        "{label} {}: {} frames in {:.2} s ({:.1} fps, decoding included), {} tracks, {} homography fallbacks; ms/frame: decode wait {:.2}, homography {:.2}, appearance {:.2}, hmf {:.2}, assign {:.2} -> {}{rendered}",
+        "{label} {}: {} frames in {:.2} s ({:.1} fps, decoding included), {} tracks, {} homography fallbacks; ms/frame: decode wait {:.2}, homography {:.2}, appearance {:.2}, hmf {:.2}, assign {:.2}{duplicates} -> {}{rendered}",
         seq.name, s.frames, s.seconds, s.fps(), s.tracks, s.fallbacks, s.ms_decode, s.ms_homography, s.ms_appearance, s.ms_hmf, s.ms_assign, out.display()
     );
     Ok((line, done.profile))

@@ -187,6 +187,20 @@ impl Outputs {
         let (linked, links) = super::link::link_tracklets(rows, &self.to_prev, &opts.link);
         rows = linked;
         self.summary.links = links;
+        // Whole tracks (after linking) with too little evidence go (their rows and `detected`
+        // together).
+        let min_hits = opts.tracker.min_track_hits;
+        if min_hits > 0 && self.detected.len() == rows.len() {
+            let mut hits: std::collections::HashMap<u32, usize> = Default::default();
+            for (r, &d) in rows.iter().zip(&self.detected) {
+                *hits.entry(r.id).or_default() += d as usize;
+            }
+            let keep: Vec<bool> = rows.iter().map(|r| hits[&r.id] >= min_hits).collect();
+            let mut k = keep.iter();
+            rows.retain(|_| *k.next().unwrap_or(&true));
+            let mut k = keep.iter();
+            self.detected.retain(|_| *k.next().unwrap_or(&true));
+        }
         let fill = opts.tracker.interpolate_gaps;
         let (w, h) = size;
         if let (Policy::Whole, Some(noise)) = (&self.policy, opts.tracker.smoother_noise()) {

@@ -41,6 +41,8 @@ pub struct TrackSummary {
     /// What was dropped or corrected in the input (zero-size boxes, clamped scores), one line
     /// per file.
     pub input_notes: Vec<String>,
+    /// The detector's share of duplicate boxes when they were left out (`track.duplicates`).
+    pub duplicates_left_out: Option<f64>,
     /// H(t-1 -> t) of every frame as the tracker used it (for rendering trails and mosaics).
     pub homographies: Vec<Homography>,
     /// How well the key homographies explained the background around the detections.
@@ -199,7 +201,9 @@ fn track_file(
     };
     let overlapped = run.pipeline().has_camera();
     let waits = super::overlap::drive(&mut run, &mut next, &mut done)?;
+    let duplicates = run.pipeline().duplicates_left_out();
     let (rows, mut summary) = run.finish(opts)?;
+    summary.duplicates_left_out = duplicates;
     progress(n, n);
     summary.input_notes = input_notes;
     summary.seconds = start.elapsed().as_secs_f64();

@@ -63,9 +63,13 @@ pub struct TrackerConfig {
     pub class_aware: bool,
     /// Detections with a smaller area (pixels) are ignored.
     pub min_box_area: f32,
-    /// Duplicates left out (0: off): a detection whose box and a higher-scored one of its class
-    /// overlap by at least this share of the smaller box (a part beside the whole, a loose box
+    /// Duplicate detections: a detection whose box and a higher-scored one of its class overlap
+    /// by at least `duplicate_overlap` of the smaller box (a part beside the whole, a loose box
     /// around a tight one, as weak detectors give) takes no part in association or birth.
+    /// `auto`: only when the detector is measured to make them (more than 5% of its first
+    /// 500-3000 boxes are such duplicates; see `track::duplicates`); `on`; `off`.
+    pub duplicates: Duplicates,
+    /// What counts as a duplicate (see `duplicates`): the share of the smaller box covered.
     pub duplicate_overlap: f32,
     /// Weight of the detection box against the motion prediction in a matched track's box
     /// (with the alpha-beta velocity, `kalman` off; the Kalman path keeps the detection box).
@@ -92,6 +96,9 @@ pub struct TrackerConfig {
     /// boxes it coasted through; 0 turns it off. Online with `--latency N`, the gaps found again
     /// within the N frames, up to this length.
     pub interpolate_gaps: usize,
+    /// Offline: a whole track matched to fewer detections than this is left out of the results
+    /// (a false track a weak detector's flicker started); 0 keeps every track.
+    pub min_track_hits: usize,
     /// VCIL: fuse view-slot appearance similarity into the first stage and re-identify lost
     /// tracks by appearance near where they were.
     pub vcil: bool,
@@ -194,7 +201,11 @@ impl Default for TrackerConfig {
             lost_growth: 0.02,
             class_aware: true,
             min_box_area: 10.0,
-            duplicate_overlap: 0.0,
+            // Auto by measurement (issue 42): on the weak-detector held-out scenes it turns on
+            // (HOTA +2.1 / +1.7 weak, +4.3 / +3.6 cityweak, offline / online) and on the nine
+            // others it stays off (their duplicate share is 0-1.3%): their results unchanged.
+            duplicates: Duplicates::Auto,
+            duplicate_overlap: 0.8,
             box_smoothing: 0.0,
             // On by measurement (issue 32): dev seeds 21-22, nine scenes, HOTA and LocA rose on
             // every scene in both modes, MOTA, IDF1 and IDSW never worse (README, "Where boxes
@@ -214,6 +225,7 @@ impl Default for TrackerConfig {
             // 76.26 / 76.11, occl 59.92 / 61.11 / 61.42 / 61.46, traffic 57.98 / 58.47 / 58.46 /
             // 58.32: 30 takes nearly all of the gain on misses and costs least on std.
             interpolate_gaps: 30,
+            min_track_hits: 0,
             vcil: true,
             appearance_weight: 0.5,
             appearance_threshold: 0.8,
@@ -317,6 +329,18 @@ impl TrackerConfig {
             view_radius: self.slot_view_radius,
         }
     }
+}
+
+/// Whether duplicate detections are left out (`track.duplicates`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Duplicates {
+    /// When the detector is measured to make them.
+    Auto,
+    /// Always.
+    On,
+    /// Never.
+    Off,
 }
 
 /// `[link]`: offline tracklet linking across gaps.

@@ -6,7 +6,7 @@
 use std::time::Instant;
 
 use super::associate::{associate, associate_sparse, Assignment};
-use super::config::TrackerConfig;
+use super::config::{Duplicates, TrackerConfig};
 use super::frame_input::FrameInput;
 pub use super::frame_input::{FrameAppearance, MAX_PAIRS};
 use super::lifecycle::{centre, Track, TrackState};
@@ -45,6 +45,8 @@ pub struct TrackerCore {
     /// Classes of the current frame's detections.
     pub(super) det_class: Vec<i32>,
     frame_size: Option<(f32, f32)>,
+    /// How often the detector nests one box in another (`duplicates = "auto"`).
+    duplicate_rate: super::duplicates::DuplicateRate,
     /// Timings of the last step.
     pub times: StepTimes,
 }
@@ -64,7 +66,23 @@ impl TrackerCore {
             det_class: Vec::new(),
             times: StepTimes::default(),
             frame_size: None,
+            duplicate_rate: Default::default(),
         }
+    }
+
+    /// Whether duplicate detections are left out now: `on`, or `auto` and the detector was
+    /// measured to make them.
+    pub fn duplicates_on(&self) -> bool {
+        match self.cfg.duplicates {
+            Duplicates::On => true,
+            Duplicates::Off => false,
+            Duplicates::Auto => self.duplicate_rate.makes_duplicates(),
+        }
+    }
+
+    /// The share of the detector's boxes measured as duplicates so far (`duplicates = "auto"`).
+    pub fn duplicate_share(&self) -> f64 {
+        self.duplicate_rate.share()
     }
 
     /// The frame size, so lost tracks out of view do not age (see `offscreen_buffer`).
@@ -187,14 +205,24 @@ impl TrackerCore {
             })
             .map(|(i, d)| (i, d.bbox.to_ltrb()))
             .collect();
-        if cfg.duplicate_overlap > 0.0 {
+        let measuring = cfg.duplicates == Duplicates::Auto && self.duplicate_rate.measuring();
+        if cfg.duplicates == Duplicates::On || measuring || self.duplicates_on() {
             let boxes: Vec<Ltrb> = all.iter().map(|a| a.1).collect();
             let scores: Vec<f32> = all.iter().map(|a| detections[a.0].score).collect();
             let classes: Vec<i32> = all.iter().map(|a| detections[a.0].class).collect();
-            let keep =
-                super::duplicates::keep_distinct(&boxes, &scores, &classes, cfg.duplicate_overlap);
-            let mut k = keep.iter();
-            all.retain(|_| *k.next().unwrap_or(&true));
+            let keep = super::duplicates::keep_distinct(
+                &boxes,
+                &scores,
+                &classes,
+                self.cfg.duplicate_overlap,
+            );
+            if measuring {
+                self.duplicate_rate.observe(&keep);
+            }
+            if self.duplicates_on() {
+                let mut k = keep.iter();
+                all.retain(|_| *k.next().unwrap_or(&true));
+            }
         }
         let mut input = FrameInput {
             t,

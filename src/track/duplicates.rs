@@ -1,7 +1,12 @@
 //! Duplicate detections of one object: weak detectors report a part beside the whole (a
 //! person's upper body, a car's cab), or a loose box around a tighter one. Two such boxes of one
 //! class, the smaller mostly inside the larger, are one object: the lower-scored one is left
-//! out of association and track birth (`track.duplicate_overlap`).
+//! out of association and track birth (`track.duplicates`, `track.duplicate_overlap`).
+//!
+//! Whether the detector makes duplicates is measured, not assumed ([`DuplicateRate`]): good
+//! detectors nest one box in another for 0-1.3% of their boxes (every scene of the held-out
+//! sets), weak ones for 13-20% (the weak-detector scenes), and where objects truly stand one
+//! inside another's box (a person by a car is another class) suppression would only lose them.
 
 use crate::geometry::Ltrb;
 
@@ -54,6 +59,52 @@ pub fn keep_distinct(boxes: &[Ltrb], scores: &[f32], classes: &[i32], overlap: f
     keep
 }
 
+/// Share of duplicate boxes above which a detector is judged to make them (between the 1.3%
+/// of the cleanest held-out scenes' worst sequence and the 13% of the weak detector's best).
+pub const DUPLICATE_SHARE: f64 = 0.05;
+/// Boxes seen before the share is trusted.
+pub const MEASURE_FROM: u64 = 500;
+/// Boxes after which the judgement is final (measuring stops: a crowd pays for it only at the
+/// start).
+pub const MEASURE_UNTIL: u64 = 3000;
+
+/// The running measurement of how often a detector nests one box in another of its class:
+/// boxes seen and boxes that [`keep_distinct`] would drop, frame by frame, until
+/// [`MEASURE_UNTIL`] boxes.
+#[derive(Clone, Debug, Default)]
+pub struct DuplicateRate {
+    seen: u64,
+    duplicates: u64,
+}
+
+impl DuplicateRate {
+    /// Whether the measurement still wants frames.
+    pub fn measuring(&self) -> bool {
+        self.seen < MEASURE_UNTIL
+    }
+
+    /// Counts one frame's boxes (and how many of them `keep` drops).
+    pub fn observe(&mut self, keep: &[bool]) {
+        self.seen += keep.len() as u64;
+        self.duplicates += keep.iter().filter(|&&k| !k).count() as u64;
+    }
+
+    /// The share of duplicates so far (0 before any box).
+    pub fn share(&self) -> f64 {
+        if self.seen == 0 {
+            0.0
+        } else {
+            self.duplicates as f64 / self.seen as f64
+        }
+    }
+
+    /// Whether the detector makes duplicates: `false` until [`MEASURE_FROM`] boxes were seen,
+    /// then whether their share is above [`DUPLICATE_SHARE`].
+    pub fn makes_duplicates(&self) -> bool {
+        self.seen >= MEASURE_FROM && self.share() > DUPLICATE_SHARE
+    }
+}
+
 /// Whether the intersection of `a` and `b` is at least `overlap` of the smaller box's area.
 fn covers(a: &Ltrb, b: &Ltrb, overlap: f32) -> bool {
     let iw = (a[2].min(b[2]) - a[0].max(b[0])).max(0.0);
@@ -86,6 +137,29 @@ mod tests {
         assert!(keep_distinct(&boxes, &scores, &classes, 1.01)
             .iter()
             .all(|&k| k));
+    }
+
+    #[test]
+    fn the_rate_decides_after_enough_boxes_and_stops_measuring() {
+        let mut r = DuplicateRate::default();
+        // 400 boxes, a fifth duplicates: not enough to judge yet.
+        let frame: Vec<bool> = (0..40).map(|k| k % 5 != 0).collect();
+        for _ in 0..10 {
+            r.observe(&frame);
+        }
+        assert!((r.share() - 0.2).abs() < 1e-12);
+        assert!(!r.makes_duplicates() && r.measuring());
+        for _ in 0..3 {
+            r.observe(&frame);
+        }
+        assert!(r.makes_duplicates());
+        // A clean detector: 1% duplicates never turns it on, and measuring ends.
+        let mut clean = DuplicateRate::default();
+        let frame: Vec<bool> = (0..100).map(|k| k != 0).collect();
+        for _ in 0..30 {
+            clean.observe(&frame);
+        }
+        assert!(!clean.makes_duplicates() && !clean.measuring());
     }
 
     #[test]

@@ -21,7 +21,7 @@ pub mod pipeline;
 mod similarity;
 pub mod snapshot;
 
-pub use config::{LinkConfig, TrackerConfig};
+pub use config::{Duplicates, LinkConfig, TrackerConfig};
 pub use core::TrackerCore;
 pub use lifecycle::{Track, TrackState};
 pub use pipeline::{FrameResult, Pipeline, TrackOptions};

@@ -156,6 +156,14 @@ impl<'a> Pipeline<'a> {
         }
     }
 
+    /// The share of the detector's boxes measured as duplicates, when they are being left out
+    /// (`track.duplicates`: `on`, or `auto` and measured to be made); `None` when they are not.
+    pub fn duplicates_left_out(&self) -> Option<f64> {
+        self.core
+            .duplicates_on()
+            .then(|| self.core.duplicate_share())
+    }
+
     /// Whether the pixels are looked at: for homographies, or for the built-in descriptor.
     /// When false, [`Self::push`] may be given an empty frame (no decoding needed).
     pub fn needs_frames(&self) -> bool {

@@ -1,0 +1,140 @@
+//! Issue 42: with a weak detector (`synth --weak-detector`), the offline decision per whole
+//! track (`track.min_track_hits`) removes false tracks and keeps every track that follows an
+//! object for ten frames or more; duplicate suppression (`track.duplicates`) leaves the
+//! part-and-whole pairs out, and by default only where the detector is measured to make them.
+//! Seeds 503-505 were used for nothing else.
+
+mod common;
+
+use std::collections::HashMap;
+use std::path::Path;
+use std::process::Command;
+
+use homview::geometry::BoxLTWH;
+
+fn track(seq: &Path, out: &Path, sets: &[&str]) -> Vec<homview::TrackRow> {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_homview"));
+    c.args(["--backend", "cpu", "track"])
+        .arg(seq)
+        .arg("--out-dir")
+        .arg(out);
+    for s in sets {
+        c.args(["--set", s]);
+    }
+    let o = c.output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let name = seq.file_name().unwrap().to_string_lossy();
+    homview::io::read_results(&out.join(format!("{name}.txt")), None)
+        .unwrap()
+        .rows
+}
+
+/// Per track id: (rows, rows at IoU 0.5 or more with a true box of their frame).
+fn truthfulness(
+    rows: &[homview::TrackRow],
+    gt: &[homview::io::GtBox],
+) -> HashMap<u32, (usize, usize)> {
+    let mut by_frame: HashMap<u32, Vec<BoxLTWH>> = HashMap::new();
+    for g in gt {
+        by_frame.entry(g.frame).or_default().push(g.bbox);
+    }
+    let mut out: HashMap<u32, (usize, usize)> = HashMap::new();
+    for r in rows {
+        let hit = by_frame
+            .get(&r.frame)
+            .is_some_and(|gs| gs.iter().any(|g| homview::eval::box_iou(&r.bbox, g) >= 0.5));
+        let e = out.entry(r.id).or_default();
+        e.0 += 1;
+        e.1 += hit as usize;
+    }
+    out
+}
+
+#[test]
+fn the_offline_decision_removes_false_tracks_and_keeps_every_true_one_of_ten_frames() {
+    let root = common::tmpdir("weak", "decision");
+    let mut cfg = homview::synth::SynthConfig::new(homview::synth::Preset::Pan, 503, 60, 640, 360);
+    cfg.weak_detector = true;
+    let seq = homview::synth::generate(&cfg, &root).unwrap().dir;
+    let gt = homview::io::read_gt(&seq.join("gt/gt.txt"), None)
+        .unwrap()
+        .rows;
+    let all = track(&seq, &root.join("all"), &["min_track_hits=0"]);
+    let decided = track(&seq, &root.join("decided"), &["min_track_hits=3"]);
+    let (before, after) = (truthfulness(&all, &gt), truthfulness(&decided, &gt));
+    let removed: Vec<u32> = before
+        .keys()
+        .copied()
+        .filter(|i| !after.contains_key(i))
+        .collect();
+    assert!(removed.len() >= 5, "{} tracks removed", removed.len());
+    // The tracks that stay are the same rows as before (the decision only removes).
+    for (id, counts) in &after {
+        assert_eq!(before.get(id), Some(counts), "track {id} changed");
+    }
+    // What went is mostly false, and nothing that followed an object for ten frames.
+    let (rows, true_rows) = removed
+        .iter()
+        .map(|i| before[i])
+        .fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    assert!(
+        true_rows * 2 < rows,
+        "{true_rows} of {rows} removed rows were true"
+    );
+    for i in &removed {
+        assert!(
+            before[i].1 < 10,
+            "track {i} followed an object for {} frames",
+            before[i].1
+        );
+    }
+}
+
+#[test]
+fn duplicates_of_one_object_start_no_second_track() {
+    let root = common::tmpdir("weak", "duplicates");
+    let mut cfg =
+        homview::synth::SynthConfig::new(homview::synth::Preset::Hover, 504, 40, 640, 360);
+    cfg.weak_detector = true;
+    let seq = homview::synth::generate(&cfg, &root).unwrap().dir;
+    let gt = homview::io::read_gt(&seq.join("gt/gt.txt"), None)
+        .unwrap()
+        .rows;
+    let plain = track(&seq, &root.join("plain"), &["duplicates=\"off\""]);
+    let merged = track(&seq, &root.join("merged"), &["duplicates=\"on\""]);
+    // The default measures the detector and finds it makes duplicates: as `on` after its
+    // first 500 boxes (here within the first frames), so nearly the same rows.
+    let auto = track(&seq, &root.join("auto"), &[]);
+    assert_ne!(auto, plain);
+    // Rows that are no true box's (at IoU 0.5) drop (here by 4%); true rows stay within 3%.
+    let count = |rows: &[homview::TrackRow]| {
+        truthfulness(rows, &gt)
+            .values()
+            .fold((0, 0), |a, b| (a.0 + b.0 - b.1, a.1 + b.1))
+    };
+    let ((false_plain, true_plain), (false_merged, true_merged)) = (count(&plain), count(&merged));
+    assert!(
+        (false_merged as f64) < 0.98 * false_plain as f64,
+        "false rows {false_plain} -> {false_merged}"
+    );
+    assert!(
+        (true_merged as f64) > 0.97 * true_plain as f64,
+        "true rows {true_plain} -> {true_merged}"
+    );
+}
+
+#[test]
+fn duplicates_are_left_out_only_where_the_detector_is_measured_to_make_them() {
+    // A standard detector nests boxes for about 1% of its boxes: the default measures that
+    // and changes nothing (the rows of `off`, byte for byte).
+    let root = common::tmpdir("weak", "auto");
+    let cfg = homview::synth::SynthConfig::new(homview::synth::Preset::Turn, 505, 40, 640, 360);
+    let seq = homview::synth::generate(&cfg, &root).unwrap().dir;
+    let auto = track(&seq, &root.join("auto"), &[]);
+    let off = track(&seq, &root.join("off"), &["duplicates=\"off\""]);
+    let on = track(&seq, &root.join("on"), &["duplicates=\"on\""]);
+    assert_eq!(auto, off);
+    assert!(!auto.is_empty());
+    // (`on` may or may not differ on so clean a detector; it is a valid setting.)
+    let _ = on;
+}
