@@ -383,6 +383,14 @@ impl Tracker {
     fn frames(&self) -> u32 {
         self.lock().frames
     }
+
+    /// The detector's share of duplicate boxes (a part beside the whole, a loose box around a
+    /// tight one) when they are being left out, as measured over its first boxes
+    /// (`track.duplicates = "auto"`), or with `duplicates="on"`; None when they are not.
+    #[getter]
+    fn duplicates_left_out(&self) -> Option<f64> {
+        self.lock().inner.duplicates_left_out()
+    }
 }
 
 /// Tracks a sequence folder or video offline (or online with `online=True`) and writes

@@ -171,3 +171,17 @@ def test_issue41_infinite_scores_and_far_boxes_are_refused(pan):
         t.update(b, frames[0])
     # The tracker is unharmed: the frame steps with good boxes.
     assert len(t.update(boxes[0], frames[0])) >= 0 and t.frames == 1
+
+
+# Issue 42: what the tracker measured of the detector is visible: duplicates are left out only
+# when the detector makes them (this standard detector does not), or when asked.
+def test_issue42_duplicate_decision_is_visible(pan):
+    frames, boxes = pan
+    auto = homview.Tracker(320, 180, backend="cpu")
+    on = homview.Tracker(320, 180, backend="cpu", config={"track": {"duplicates": "on"}})
+    for f, b in zip(frames, boxes):
+        auto.update(b, f)
+        on.update(b, f)
+    assert auto.duplicates_left_out is None
+    share = on.duplicates_left_out
+    assert share is not None and 0.0 <= share < 0.05

@@ -151,6 +151,12 @@ impl<'a> Tracker<'a> {
         self.run.last().1
     }
 
+    /// The detector's share of duplicate boxes when they are being left out
+    /// (`track.duplicates`: `on`, or `auto` once measured to be made); `None` when not.
+    pub fn duplicates_left_out(&self) -> Option<f64> {
+        self.run.pipeline().duplicates_left_out()
+    }
+
     /// Checks a frame of `len` elements (`per_pixel` per pixel) and the detections.
     fn check(&self, len: usize, per_pixel: usize, detections: &[Detection]) -> crate::Result<()> {
         let pipeline = self.run.pipeline();

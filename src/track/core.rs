@@ -205,7 +205,8 @@ impl TrackerCore {
             })
             .map(|(i, d)| (i, d.bbox.to_ltrb()))
             .collect();
-        let measuring = cfg.duplicates == Duplicates::Auto && self.duplicate_rate.measuring();
+        // Measured with `on` too, so what is reported is the detector's share.
+        let measuring = cfg.duplicates != Duplicates::Off && self.duplicate_rate.measuring();
         if cfg.duplicates == Duplicates::On || measuring || self.duplicates_on() {
             let boxes: Vec<Ltrb> = all.iter().map(|a| a.1).collect();
             let scores: Vec<f32> = all.iter().map(|a| detections[a.0].score).collect();
