@@ -71,8 +71,12 @@ def test_item17_a_failed_update_changes_nothing(pan):
         np.full(n, 0.9), np.full(n, 4.0)])
     with_crowd = list(boxes)
     with_crowd[2] = np.vstack([boxes[2], crowd])
-    clean, clean_h = run(homview.Tracker(320, 180, backend="cpu"), frames[:12], with_crowd[:12])
-    t = homview.Tracker(320, 180, backend="cpu")
+    # The crowd is 6,000 copies of one box: duplicates, which the default (measured) rule
+    # would leave out; kept here so that the pairs overflow.
+    keep = {"track": {"duplicates": "off"}}
+    clean, clean_h = run(homview.Tracker(320, 180, backend="cpu", config=keep), frames[:12],
+                         with_crowd[:12])
+    t = homview.Tracker(320, 180, backend="cpu", config=keep)
     run(t, frames[:3], with_crowd[:3])
     h_before = t.homography.copy()
     with pytest.raises(ValueError, match="candidate pairs, more than"):

@@ -73,6 +73,10 @@ pub struct SequenceProfile {
     /// The GPU path's counters for this sequence; absent on the CPU twins.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gpu: Option<GpuProfile>,
+    /// The detector's measured share of duplicate boxes, when they were left out
+    /// (`track.duplicates`); absent when they were not.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub duplicates_left_out: Option<f64>,
 }
 
 impl SequenceProfile {
@@ -97,6 +101,7 @@ impl SequenceProfile {
             gpu: compute
                 .gpu()
                 .map(|c| GpuProfile::new(c.counters(), s.frames)),
+            duplicates_left_out: s.duplicates_left_out,
         }
     }
 }
