@@ -19,10 +19,18 @@ use crate::detection::Detection;
 use crate::geometry::BoxLTWH;
 
 /// Most frames a line may be ahead of the frame being tracked: a line further ahead is refused
-/// (counted and said), so one wrong frame number cannot make every later frame pass unwaited.
-pub const MAX_FRAMES_AHEAD: u32 = 1000;
+/// (counted and said). Lines up to it are kept until their frame comes, so a detector may run
+/// far ahead of the video (a recorded flight's detections sent at once: about 55 minutes at 30
+/// fps).
+pub const MAX_FRAMES_AHEAD: u32 = 100_000;
 /// Most seconds a line keyed by time may be ahead of the frame being tracked.
-pub const MAX_SECONDS_AHEAD: f64 = 60.0;
+pub const MAX_SECONDS_AHEAD: f64 = 3600.0;
+/// A frame without a line has no detections once a line for one of the next this many frames
+/// has come (a detector leaves out frames with nothing to report); further ahead, a line says
+/// nothing of it, so one wrong frame number cannot make every later frame pass unwaited.
+pub const PASS_WINDOW: u32 = 300;
+/// The same for lines keyed by time, seconds.
+pub const PASS_SECONDS: f64 = 10.0;
 /// Longest line read, bytes: a longer one (binary noise, a missing newline) is refused.
 pub const MAX_LINE_BYTES: usize = 1 << 20;
 
@@ -30,13 +38,8 @@ pub const MAX_LINE_BYTES: usize = 1 << 20;
 #[derive(Default)]
 struct Lines {
     frames: BTreeMap<u32, Vec<Detection>>,
-    /// The highest frame number seen: frames below it that have no line have no detections.
-    newest: u32,
     /// Lines keyed by presentation time, in the order they came.
     by_pts: Vec<(f64, Vec<Detection>)>,
-    /// The latest presentation time seen (frames well before it that have no line have no
-    /// detections).
-    newest_pts: Option<f64>,
     /// The frame being tracked (the last one asked for; 0 before the first).
     asked: u32,
     /// Its presentation time, when known.
@@ -263,7 +266,8 @@ impl DetStream {
     /// seconds, when known), waiting at most
     /// `wait` for them: `None` when they did not come in time (the frame is then tracked with
     /// none). A line keyed by time is this frame's when it is within `tolerance` seconds of
-    /// `pts`. A frame the stream passed without a line has none (`Some` of nothing), and so
+    /// `pts`. A frame the stream passed without a line (a line for one of the next
+    /// [`PASS_WINDOW`] frames, or [`PASS_SECONDS`], came) has none (`Some` of nothing), and so
     /// has every frame once the stream ended (said once, in [`Self::take_notes`]). Frames
     /// before it are forgotten. After [`Self::cancel`] nothing waits.
     pub fn frame(
@@ -304,9 +308,18 @@ impl DetStream {
                     return Some(d);
                 }
             }
-            let passed_by_time =
-                matches!((pts, r.newest_pts), (Some(t), Some(p)) if p > t + tolerance);
-            if r.newest > n || passed_by_time || ended {
+            // A later line close enough to speak for this frame.
+            let passed = r
+                .frames
+                .range(n.saturating_add(1)..=n.saturating_add(PASS_WINDOW))
+                .next()
+                .is_some();
+            let passed_by_time = pts.is_some_and(|t| {
+                r.by_pts
+                    .iter()
+                    .any(|(p, _)| *p > t + tolerance && *p <= t + PASS_SECONDS)
+            });
+            if passed || passed_by_time || ended {
                 forget_before(r, n, pts, tolerance);
                 if ended && received.ended_at.is_none() {
                     received.ended_at = Some(n);
@@ -687,11 +700,9 @@ fn keep_line(received: &mut Received, l: DetLine, text: &str) {
     let s = &mut received.streams[k];
     match l.key {
         FrameKey::Number(frame) => {
-            s.newest = s.newest.max(frame);
             s.frames.insert(frame, l.detections);
         }
         FrameKey::Pts(t) => {
-            s.newest_pts = Some(s.newest_pts.map_or(t, |p| p.max(t)));
             s.by_pts.push((t, l.detections));
         }
     }
@@ -735,6 +746,47 @@ mod tests {
             .frame(1, 1, Some(0.0), 0.01, Duration::from_millis(100))
             .is_none());
         assert!(t.elapsed() >= Duration::from_millis(100));
+    }
+
+    #[test]
+    fn a_recorded_stream_sent_at_once_loses_nothing_and_a_wrong_frame_number_costs_nothing() {
+        // 5,000 frames' lines already there when tracking starts (a recorded flight's
+        // detections), every tenth frame left out (nothing to report), and a line for frame
+        // 4,000,000 (a wrong number) early on.
+        let dir = tempfile::Builder::new()
+            .prefix("homview-detstream-")
+            .tempdir()
+            .unwrap();
+        let path = dir.path().join("recorded.jsonl");
+        let mut text = String::from("{\"frame\": 4000000, \"detections\": [[1, 1, 5, 5, 0.9]]}\n");
+        for f in (1..=5000u32).filter(|f| f % 10 != 0) {
+            text += &format!(
+                "{{\"frame\": {f}, \"detections\": [[{f}, 1, {}, 9, 0.8]]}}\n",
+                f + 4
+            );
+        }
+        std::fs::write(&path, text).unwrap();
+        let s = DetStream::open(&path, 1).unwrap();
+        // Let the reader take every line before the first frame is asked for.
+        let start = Instant::now();
+        while s.shared.0.lock().unwrap().ended.is_none() {
+            assert!(start.elapsed() < Duration::from_secs(10));
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        for f in 1..=5000u32 {
+            let d = s.frame(1, f, None, 0.0, Duration::from_secs(5)).unwrap();
+            if f % 10 == 0 {
+                assert!(d.is_empty(), "frame {f}");
+            } else {
+                assert_eq!((d.len(), d[0].bbox.left), (1, f as f64), "frame {f}");
+            }
+        }
+        let r = s.refused();
+        assert_eq!((r.lines, r.too_far_ahead), (1, 1));
+        assert!(r
+            .first
+            .unwrap()
+            .contains("frame 4000000 is more than 100000 frames ahead"));
     }
 
     #[test]
