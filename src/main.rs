@@ -73,9 +73,30 @@ fn keep_frame_buffers() {
 #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
 fn keep_frame_buffers() {}
 
+/// The commands that only print what they computed (`homview eval ... | head`) end quietly,
+/// as other command-line tools do, when their reader goes: SIGPIPE at its default instead of a
+/// panic on the failed write. Not for the commands that feed ffmpeg or keep results files
+/// open (track, render, demo, bench, tune), which must see the error and finish their files.
+#[cfg(unix)]
+fn quiet_on_closed_pipe(command: &Command) {
+    if matches!(
+        command,
+        Command::Info | Command::Eval(_) | Command::Detstats(_) | Command::Config
+    ) {
+        // SAFETY: restores a signal's default disposition before any thread starts.
+        unsafe {
+            libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+        }
+    }
+}
+
+#[cfg(not(unix))]
+fn quiet_on_closed_pipe(_: &Command) {}
+
 fn main() -> ExitCode {
     keep_frame_buffers();
     let args = Cli::parse();
+    quiet_on_closed_pipe(&args.command);
     let compute = cli::ComputeChoice {
         backend: args.backend,
         adapter: args.adapter,

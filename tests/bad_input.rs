@@ -607,3 +607,27 @@ fn info_on_a_headless_machine_prints_no_error_line() {
     assert!(!all.contains("error:"), "{all}");
     assert!(all.contains("adapter:"), "{all}");
 }
+
+/// A reader that goes away (`homview config | head -1`, `homview eval ... | head`) ends the
+/// printing commands quietly, as other tools end: by SIGPIPE, with no panic message.
+#[test]
+fn printing_commands_end_quietly_when_their_reader_goes() {
+    use std::os::unix::process::ExitStatusExt;
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_homview"))
+        .arg("config")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The reader goes before a byte is read: the first write fails.
+    drop(c.stdout.take());
+    let o = c.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(
+        o.status.signal(),
+        Some(libc::SIGPIPE),
+        "{:?}: {err}",
+        o.status
+    );
+}
