@@ -17,7 +17,7 @@
 # — 90 frames at 960x540, made once under
 # $HOMVIEW_SETS (default /tmp/homview-sets). HOMVIEW_SCENES and HOMVIEW_MODES pick a subset
 # (e.g. HOMVIEW_MODES=online for online-only arguments such as --latency 10). Prints one line per scene and mode: combined
-# HOTA IDF1 MOTA IDSW LocA (TrackEval's rules over the 12 sequences).
+# HOTA IDF1 MOTA IDSW LocA FP (TrackEval's rules over the 12 sequences).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 set_name=${1:?usage: heldout.sh dev|heldout LABEL [track args...]}
@@ -61,7 +61,7 @@ for scene in $scenes; do
     m=(); [ $mode = online ] && m=(--online)
     $bin --backend cpu track "$root/$scene"/* --out-dir "$out/$scene-$mode" --force "${m[@]}" "$@" >/dev/null 2>&1
     line=$($bin eval --gt-root "$root/$scene" --res-dir "$out/$scene-$mode" | grep '^COMBINED')
-    # COMBINED HOTA DetA AssA LocA MOTA MOTP IDF1 IDP IDSW ...
-    echo "$set_name $label $scene $mode" $(echo "$line" | awk '{print "HOTA", $2, "IDF1", $8, "MOTA", $6, "IDSW", $10, "LocA", $5}')
+    # COMBINED HOTA DetA AssA LocA MOTA MOTP IDF1 IDP IDSW FP FN ...
+    echo "$set_name $label $scene $mode" $(echo "$line" | awk '{print "HOTA", $2, "IDF1", $8, "MOTA", $6, "IDSW", $10, "LocA", $5, "FP", $11}')
   done
 done
