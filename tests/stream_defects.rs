@@ -117,6 +117,17 @@ fn figure(o: &Outcome, key: &str) -> serde_json::Value {
     o.profile["live"]["stream1"][key].clone()
 }
 
+/// [`live`] with `lines` written to HomView's standard input, each frame waiting `wait` ms.
+fn on_stdin(c: &Clip, lines: &[String], wait: &str) -> Outcome {
+    live(c, "-", &["--det-wait", wait], Some(joined(lines)), || {})
+}
+
+/// The run ended well and tracked what the file path tracks.
+fn assert_as_the_file(c: &Clip, o: &Outcome) {
+    assert_eq!(o.code, 0, "{}", o.err);
+    assert_eq!(o.rows, c.expected, "{}", o.err);
+}
+
 fn joined(lines: &[String]) -> Vec<u8> {
     lines
         .iter()
@@ -147,8 +158,7 @@ fn item02_bytes_that_are_not_utf8_are_one_refused_line_each() {
         }
     }
     let o = live(&c, "-", &["--det-wait", "5000"], Some(bytes), || {});
-    assert_eq!(o.code, 0, "{}", o.err);
-    assert_eq!(o.rows, c.expected, "{}", o.err);
+    assert_as_the_file(&c, &o);
     assert!(o.err.contains("not UTF-8 text"), "{}", o.err);
     assert!(
         figure(&o, "det_bad_lines").as_u64().unwrap() >= 2,
@@ -179,21 +189,14 @@ fn item02_a_stray_datagram_does_not_end_a_udp_stream() {
             }
         },
     );
-    assert_eq!(o.code, 0, "{}", o.err);
-    assert_eq!(o.rows, c.expected, "{}", o.err);
+    assert_as_the_file(&c, &o);
     assert_eq!(figure(&o, "det_bad_lines"), 1, "{}", o.err);
 }
 
 #[test]
 fn item03_a_stream_that_ends_early_is_said_once_with_its_frame() {
     let c = clip40(53);
-    let o = live(
-        &c,
-        "-",
-        &["--det-wait", "5000"],
-        Some(joined(&c.lines[..10])),
-        || {},
-    );
+    let o = on_stdin(&c, &c.lines[..10], "5000");
     assert_eq!(o.code, 0, "{}", o.err);
     assert_eq!(
         o.err
@@ -255,15 +258,8 @@ fn item04_a_line_far_ahead_of_the_video_is_refused_and_counted() {
         3,
         "{\"frame\": 1000000, \"detections\": [[1, 1, 9, 9, 0.9, 1]]}".into(),
     );
-    let o = live(
-        &c,
-        "-",
-        &["--det-wait", "3000"],
-        Some(joined(&lines)),
-        || {},
-    );
-    assert_eq!(o.code, 0, "{}", o.err);
-    assert_eq!(o.rows, c.expected, "{}", o.err);
+    let o = on_stdin(&c, &lines, "3000");
+    assert_as_the_file(&c, &o);
     assert!(o.err.contains("frames ahead of frame"), "{}", o.err);
     assert_eq!(figure(&o, "det_ahead_lines"), 1, "{}", o.err);
 }
@@ -273,15 +269,8 @@ fn item05_a_second_line_for_a_frame_is_refused_and_counted() {
     let c = clip40(56);
     let mut lines = c.lines.clone();
     lines.insert(5, lines[4].clone());
-    let o = live(
-        &c,
-        "-",
-        &["--det-wait", "5000"],
-        Some(joined(&lines)),
-        || {},
-    );
-    assert_eq!(o.code, 0, "{}", o.err);
-    assert_eq!(o.rows, c.expected, "{}", o.err);
+    let o = on_stdin(&c, &lines, "5000");
+    assert_as_the_file(&c, &o);
     assert!(o.err.contains("a second line for frame 5"), "{}", o.err);
     assert_eq!(figure(&o, "det_repeated_lines"), 1, "{}", o.err);
 }
@@ -359,13 +348,7 @@ fn item08_a_streamed_line_follows_the_file_rule() {
     // and says so), for frame 41, after the clip's last frame.
     lines.push("{\"frame\": 39, \"detections\": [[5e6, 1, 5000010, 20, 0.5, 1]]}".into());
     lines.push("{\"frame\": 41, \"detections\": [[10, 10, 20, 20, 1.7, 1]]}".into());
-    let o = live(
-        &c,
-        "-",
-        &["--det-wait", "5000"],
-        Some(joined(&lines)),
-        || {},
-    );
+    let o = on_stdin(&c, &lines, "5000");
     assert_eq!(o.code, 0, "{}", o.err);
     assert!(o.err.contains("within 1e6 px"), "{}", o.err);
     assert!(

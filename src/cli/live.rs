@@ -18,12 +18,13 @@ use homview::gpu::Compute;
 use homview::io::det_stream::DetSource;
 use homview::io::live::{LiveOptions, LiveSource};
 use homview::run::overlap::{drive, CameraFrame, StageWaits};
-use homview::run::profile::{LatencyHistogram, LiveProfile, LiveStreamProfile, StageMs};
+use homview::run::profile::{LatencyHistogram, StageMs};
 use homview::run::{input, Run};
 
 pub use super::live_out::OutFormat;
 use super::live_out::{Sink, StreamOut};
 use super::live_render::LiveRender;
+use super::live_report::StreamReport;
 use homview::track::TrackOptions;
 
 /// What the live path needs of `homview track`'s arguments.
@@ -76,30 +77,6 @@ fn catch_signals() {
         libc::signal(libc::SIGINT, on_signal as *const () as libc::sighandler_t);
         libc::signal(libc::SIGTERM, on_signal as *const () as libc::sighandler_t);
     }
-}
-
-/// What one stream did, for the summary line and the profile.
-struct StreamReport {
-    name: String,
-    input: String,
-    arrived: u64,
-    tracked: u64,
-    dropped: u64,
-    reconnects: u64,
-    seconds: f64,
-    latency: LatencyHistogram,
-    /// The same for frames that arrived 2 s or more after the first (past a source's start-up
-    /// burst: a stream's first second often arrives faster than real time).
-    steady: LatencyHistogram,
-    /// Frames whose streamed detections did not come within `--det-wait` (tracked with none).
-    det_late: u64,
-    /// Streamed detection lines that were not valid records, with the first one's problem.
-    det_refused: homview::io::det_stream::Refused,
-    det_clamped: u64,
-    det_ended_at: Option<u32>,
-    /// Milliseconds per tracked frame per stage.
-    stages: StageMs,
-    error: Option<String>,
 }
 
 /// The file path's flags a live run cannot honour, in the order `given` lists them, with why.
@@ -277,61 +254,7 @@ pub fn run(compute: &Compute, opts: &TrackOptions, a: &LiveArgs) -> anyhow::Resu
     say_det_notes(det_stream.as_deref());
     let mut reports = reports.into_inner().unwrap_or_else(|p| p.into_inner());
     reports.sort_by(|x, y| x.name.cmp(&y.name));
-    let mut failed = false;
-    for r in &reports {
-        eprintln!(
-            "homview: {} ({}): {} frames arrived, {} tracked, {} dropped, {} reconnects, \
-             {:.1} s; latency p50 {:.0} ms, p99 {:.0} ms, max {:.0} ms (after 2 s: p99 {:.0} ms, \
-             max {:.0} ms){}{}",
-            r.name,
-            r.input,
-            r.arrived,
-            r.tracked,
-            r.dropped,
-            r.reconnects,
-            r.seconds,
-            r.latency.quantile(0.5),
-            r.latency.quantile(0.99),
-            r.latency.max_ms(),
-            r.steady.quantile(0.99),
-            r.steady.max_ms(),
-            det_note(r),
-            r.error
-                .as_ref()
-                .map(|e| format!("; error: {e}"))
-                .unwrap_or_default()
-        );
-        failed |= r.error.is_some();
-    }
-    if let Some(p) = &a.profile {
-        let live = reports
-            .iter()
-            .map(|r| {
-                let stream = LiveStreamProfile {
-                    input: r.input.clone(),
-                    frames_arrived: r.arrived,
-                    frames_tracked: r.tracked,
-                    frames_dropped: r.dropped,
-                    reconnects: r.reconnects,
-                    det_late: r.det_late,
-                    det_bad_lines: r.det_refused.malformed,
-                    det_repeated_lines: r.det_refused.repeated,
-                    det_ahead_lines: r.det_refused.too_far_ahead,
-                    det_late_lines: r.det_refused.late,
-                    det_clamped_scores: r.det_clamped,
-                    det_ended_at: r.det_ended_at,
-                    seconds: r.seconds,
-                    ms_per_frame: r.stages.clone(),
-                    latency_ms: r.latency.figures(true),
-                    latency_after_2s_ms: r.steady.figures(false),
-                    error: r.error.clone(),
-                };
-                (r.name.clone(), stream)
-            })
-            .collect();
-        homview::io::write_atomic(p, LiveProfile { live }.to_json().as_bytes())?;
-        eprintln!("homview: profile -> {}", p.display());
-    }
+    let failed = super::live_report::summarize(&reports, a.profile.as_deref())?;
     Ok(match SIGNAL.load(Ordering::SeqCst) {
         0 if failed => ExitCode::FAILURE,
         0 => ExitCode::SUCCESS,
@@ -346,35 +269,6 @@ fn say_det_notes(det: Option<&homview::io::det_stream::DetStream>) {
             eprintln!("homview: --det {}: {note}", d.name());
         }
     }
-}
-
-/// What the report says of streamed detections (nothing for a file).
-fn det_note(r: &StreamReport) -> String {
-    let mut s = String::new();
-    if r.det_late > 0 {
-        s += &format!(
-            "; {} frames without detections in time (--det-wait)",
-            r.det_late
-        );
-    }
-    let d = &r.det_refused;
-    if let (n @ 1.., Some(first)) = (d.lines, &d.first) {
-        s += &format!(
-            "; {n} detection lines refused ({} malformed, {} repeating a frame, {} too far \
-             ahead, {} after their frame), the first: {first}",
-            d.malformed, d.repeated, d.too_far_ahead, d.late
-        );
-    }
-    if r.det_clamped > 0 {
-        s += &format!(
-            "; {} detection scores outside [0, 1] clamped",
-            r.det_clamped
-        );
-    }
-    if let Some(n) = r.det_ended_at {
-        s += &format!("; the detection stream ended before frame {n}");
-    }
-    s
 }
 
 /// A stream's detections: ready (read from a file, or streamed in), or a file to read once the

@@ -12,6 +12,7 @@ pub mod info;
 pub mod live;
 pub mod live_out;
 pub mod live_render;
+pub mod live_report;
 pub mod render;
 pub mod shard;
 pub mod synth;

@@ -165,13 +165,9 @@ mod tests {
     #[test]
     fn the_grid_finds_what_every_pair_finds() {
         // Random boxes: the grid's answer equals comparing every pair in score order.
-        let mut s = 0x2545_f491_4f6c_dd1du64;
-        let mut next = move || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f32 / (1u64 << 53) as f32
-        };
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x2545_f491);
+        let mut next = move || rng.random::<f32>();
         let n = 400;
         let boxes: Vec<Ltrb> = (0..n)
             .map(|_| {

@@ -157,15 +157,6 @@ pub fn parse(text: &str) -> Result<Vec<Param>, String> {
             .clone()
             .try_into()
             .map_err(|e| format!("{name:?}: {} (expected kind, lo, hi)", e.to_string().trim()))?;
-        let ordered = |a: String, b: String, inside: bool, lo: String, hi: String| {
-            if !inside {
-                Err(format!(
-                    "{name:?}: lo {a}, hi {b} must lie within {lo} to {hi}"
-                ))
-            } else {
-                Ok(())
-            }
-        };
         let kind = match (entry.kind.as_str(), base.kind) {
             ("float", Kind::Float { lo, hi }) => {
                 let num = |k: &str, x: &Option<toml::Value>, d: f64| match x {
@@ -176,17 +167,8 @@ pub fn parse(text: &str) -> Result<Vec<Param>, String> {
                         .filter(|f| f.is_finite())
                         .ok_or_else(|| format!("{name:?}: {k} = {x} is not a number")),
                 };
-                let (a, b) = (num("lo", &entry.lo, lo)?, num("hi", &entry.hi, hi)?);
-                if a > b {
-                    return Err(format!("{name:?}: lo {a} must not be above hi {b}"));
-                }
-                ordered(
-                    a.to_string(),
-                    b.to_string(),
-                    lo <= a && b <= hi,
-                    lo.to_string(),
-                    hi.to_string(),
-                )?;
+                let given = (num("lo", &entry.lo, lo)?, num("hi", &entry.hi, hi)?);
+                let (a, b) = range_within(name, given, (lo, hi))?;
                 Kind::Float { lo: a, hi: b }
             }
             ("int", Kind::Int { lo, hi }) => {
@@ -196,17 +178,8 @@ pub fn parse(text: &str) -> Result<Vec<Param>, String> {
                         .as_integer()
                         .ok_or_else(|| format!("{name:?}: {k} = {x} is not a whole number")),
                 };
-                let (a, b) = (int("lo", &entry.lo, lo)?, int("hi", &entry.hi, hi)?);
-                if a > b {
-                    return Err(format!("{name:?}: lo {a} must not be above hi {b}"));
-                }
-                ordered(
-                    a.to_string(),
-                    b.to_string(),
-                    lo <= a && b <= hi,
-                    lo.to_string(),
-                    hi.to_string(),
-                )?;
+                let given = (int("lo", &entry.lo, lo)?, int("hi", &entry.hi, hi)?);
+                let (a, b) = range_within(name, given, (lo, hi))?;
                 Kind::Int { lo: a, hi: b }
             }
             ("bool", Kind::Bool) => {
@@ -235,6 +208,24 @@ pub fn parse(text: &str) -> Result<Vec<Param>, String> {
         return Err("the space names no setting".into());
     }
     Ok(out)
+}
+
+/// The range `(lo, hi)` a space file gives setting `name`, checked: lo not above hi, both
+/// within the setting's own range `(min, max)`.
+fn range_within<T: PartialOrd + std::fmt::Display + Copy>(
+    name: &str,
+    (lo, hi): (T, T),
+    (min, max): (T, T),
+) -> Result<(T, T), String> {
+    if lo > hi {
+        return Err(format!("{name:?}: lo {lo} must not be above hi {hi}"));
+    }
+    if !(min <= lo && hi <= max) {
+        return Err(format!(
+            "{name:?}: lo {lo}, hi {hi} must lie within {min} to {max}"
+        ));
+    }
+    Ok((lo, hi))
 }
 
 impl Param {
