@@ -89,7 +89,7 @@ fn the_offline_smoother_halves_the_error_of_white_jitter() {
         let dets = detections(frames, 2.0, seed);
         let raw: Vec<(usize, Ltrb)> = dets.iter().copied().enumerate().collect();
         let rows: Vec<TrackRow> = raw.iter().map(|(t, b)| row(*t, b)).collect();
-        let out = smooth_rows(rows, &vec![true; frames], &to_prev, 30, IMAGE, noise);
+        let out = smooth_rows(rows, &vec![true; frames], &to_prev, 30, false, IMAGE, noise);
         assert_eq!(out.len(), frames);
         let (before, after) = (rms(&raw, truth), rms(&boxes_of(&out), truth));
         eprintln!("offline, seed {seed}: {after:.3} px vs the detections' {before:.3}");
@@ -202,7 +202,7 @@ fn under_a_panning_camera_the_smoothed_path_is_straight_in_the_stabilized_view()
         .map(|t| row(t, &jittered(&image_box(t, &ground(t)), 2.0, &mut rng)))
         .collect();
     let noise = config().smoother_noise().unwrap();
-    let out = smooth_rows(rows.clone(), &vec![true; frames], &to_prev, 30, big, noise);
+    let out = smooth_rows(rows.clone(), &vec![true; frames], &to_prev, 30, false, big, noise);
     // Back into the ground's coordinates (the stabilized view): p = image + pan(t).
     let stabilized = |rs: &[TrackRow]| -> Vec<(f64, f64)> {
         rs.iter()
@@ -248,7 +248,7 @@ fn under_a_panning_camera_the_smoothed_path_is_straight_in_the_stabilized_view()
     );
     // Smoothing in the image instead (no homographies) follows the camera's jerks.
     let identity = vec![Homography::identity(); frames];
-    let in_image = smooth_rows(rows, &vec![true; frames], &identity, 30, big, noise);
+    let in_image = smooth_rows(rows, &vec![true; frames], &identity, 30, false, big, noise);
     let image_only = off_line(&stabilized(&in_image));
     eprintln!(
         "off the line: raw {raw:.3}, smoothed {smoothed:.3}, in the image {image_only:.3} px"

@@ -150,7 +150,7 @@ fn gap_interpolation_follows_the_object_not_the_camera() {
     };
     // Seen at frames 1 and 6 (x = 100 and 150); missing 2..5.
     let rows = vec![row(1, 100.0), row(6, 150.0), row(30, 200.0)];
-    let out = interpolate_gaps(rows, &to_prev, 20, 640.0, 480.0);
+    let out = interpolate_gaps(rows, &to_prev, 20, false, 640.0, 480.0);
     let filled: Vec<_> = out.iter().filter(|r| r.frame > 1 && r.frame < 6).collect();
     assert_eq!(filled.len(), 4);
     for r in &filled {
@@ -167,7 +167,7 @@ fn gap_interpolation_follows_the_object_not_the_camera() {
     assert!(!out.iter().any(|r| r.frame > 6 && r.frame < 30));
     // Boxes whose centre would leave the frame are not added.
     let rows = vec![row(1, 600.0), row(6, 650.0)];
-    let out = interpolate_gaps(rows, &to_prev, 20, 640.0, 480.0);
+    let out = interpolate_gaps(rows, &to_prev, 20, false, 640.0, 480.0);
     let added: Vec<u32> = out
         .iter()
         .filter(|r| r.frame > 1 && r.frame < 6)

@@ -2,7 +2,9 @@
 //! track (`track.min_track_hits`) removes false tracks and keeps every track that follows an
 //! object for ten frames or more; duplicate suppression (`track.duplicates`) leaves the
 //! part-and-whole pairs out, and by default only where the detector is measured to make them.
-//! Seeds 503-505 were used for nothing else.
+//! Births are calibrated to the detector (`track.birth = "auto"`): raised for a weak one,
+//! unchanged for a clean one; a flickering false box is never reported online. Seeds 503-508
+//! were used for nothing else.
 
 mod common;
 
@@ -13,11 +15,17 @@ use std::process::Command;
 use homview::geometry::BoxLTWH;
 
 fn track(seq: &Path, out: &Path, sets: &[&str]) -> Vec<homview::TrackRow> {
+    track_with(seq, out, sets, &[])
+}
+
+fn track_with(seq: &Path, out: &Path, sets: &[&str], args: &[&str]) -> Vec<homview::TrackRow> {
     let mut c = Command::new(env!("CARGO_BIN_EXE_homview"));
     c.args(["--backend", "cpu", "track"])
         .arg(seq)
         .arg("--out-dir")
-        .arg(out);
+        .arg(out)
+        .arg("--force")
+        .args(args);
     for s in sets {
         c.args(["--set", s]);
     }
@@ -137,4 +145,94 @@ fn duplicates_are_left_out_only_where_the_detector_is_measured_to_make_them() {
     assert!(!auto.is_empty());
     // (`on` may or may not differ on so clean a detector; it is a valid setting.)
     let _ = on;
+}
+
+/// (false rows, true rows) of a run: rows at IoU 0.5 or more with a true box of their frame
+/// are true.
+fn false_and_true(rows: &[homview::TrackRow], gt: &[homview::io::GtBox]) -> (usize, usize) {
+    truthfulness(rows, gt)
+        .values()
+        .fold((0, 0), |a, b| (a.0 + b.0 - b.1, a.1 + b.1))
+}
+
+#[test]
+fn births_calibrated_to_a_weak_detector_rise_and_a_clean_detector_keeps_the_fixed_rows() {
+    let root = common::tmpdir("weak", "birth");
+    let mut cfg = homview::synth::SynthConfig::new(homview::synth::Preset::Pan, 506, 150, 640, 360);
+    cfg.weak_detector = true;
+    let weak = homview::synth::generate(&cfg, &root.join("weak"))
+        .unwrap()
+        .dir;
+    let gt = homview::io::read_gt(&weak.join("gt/gt.txt"), None)
+        .unwrap()
+        .rows;
+    for mode in [&[][..], &["--online"][..]] {
+        let auto = track_with(&weak, &root.join("auto"), &[], mode);
+        let fixed = track_with(&weak, &root.join("fixed"), &["birth=\"fixed\""], mode);
+        let ((false_auto, true_auto), (false_fixed, true_fixed)) =
+            (false_and_true(&auto, &gt), false_and_true(&fixed, &gt));
+        // Fewer false rows by a tenth at least; the true rows within 5%.
+        assert!(
+            (false_auto as f64) < 0.9 * false_fixed as f64,
+            "{mode:?}: false rows {false_fixed} -> {false_auto}"
+        );
+        assert!(
+            (true_auto as f64) > 0.95 * true_fixed as f64,
+            "{mode:?}: true rows {true_fixed} -> {true_auto}"
+        );
+    }
+    // A clean detector: its confirmed tracks are mostly real, the threshold stays where it was
+    // and the rows are those of the fixed threshold, byte for byte.
+    let cfg = homview::synth::SynthConfig::new(homview::synth::Preset::Orbit, 507, 90, 640, 360);
+    let clean = homview::synth::generate(&cfg, &root.join("clean"))
+        .unwrap()
+        .dir;
+    for mode in [&[][..], &["--online"][..]] {
+        let auto = track_with(&clean, &root.join("auto"), &[], mode);
+        let fixed = track_with(&clean, &root.join("fixed"), &["birth=\"fixed\""], mode);
+        assert!(!auto.is_empty());
+        assert_eq!(auto, fixed, "{mode:?}");
+    }
+}
+
+#[test]
+fn a_flickering_false_box_on_static_clutter_is_never_reported_online() {
+    // A hovering camera over a weak detector's scene, and one more false box: confident (0.9),
+    // on the same spot of the ground, there every other frame from the second on.
+    let root = common::tmpdir("weak", "flicker");
+    let mut cfg =
+        homview::synth::SynthConfig::new(homview::synth::Preset::Hover, 508, 60, 640, 360);
+    cfg.weak_detector = true;
+    let seq = homview::synth::generate(&cfg, &root).unwrap().dir;
+    let det = seq.join("det/det.txt");
+    let mut text = std::fs::read_to_string(&det).unwrap();
+    let flicker = BoxLTWH {
+        left: 300.0,
+        top: 200.0,
+        width: 30.0,
+        height: 24.0,
+    };
+    for frame in (2..=60).step_by(2) {
+        text.push_str(&format!("{frame},-1,300,200,30,24,0.9,1,-1,-1\n"));
+    }
+    std::fs::write(&det, text).unwrap();
+    let rows = track_with(&seq, &root.join("out"), &[], &["--online"]);
+    assert!(!rows.is_empty());
+    let on_it: Vec<_> = rows
+        .iter()
+        .filter(|r| homview::eval::box_iou(&r.bbox, &flicker) >= 0.5)
+        .collect();
+    // Every track reported there must be a true object's (a box of the truth there too).
+    let gt = homview::io::read_gt(&seq.join("gt/gt.txt"), None)
+        .unwrap()
+        .rows;
+    for r in on_it {
+        assert!(
+            gt.iter()
+                .any(|g| g.frame == r.frame && homview::eval::box_iou(&r.bbox, &g.bbox) >= 0.3),
+            "frame {}: track {} reported on the flickering box",
+            r.frame,
+            r.id
+        );
+    }
 }

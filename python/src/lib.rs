@@ -391,6 +391,14 @@ impl Tracker {
     fn duplicates_left_out(&self) -> Option<f64> {
         self.lock().inner.duplicates_left_out()
     }
+
+    /// The score a detection needs to start a track now: the settings' `new_track_score`, or
+    /// higher once the tracker's calibration to the detector raised it (`birth="auto"`: from
+    /// what became of the tracks it started).
+    #[getter]
+    fn birth_score(&self) -> f32 {
+        self.lock().inner.birth_score()
+    }
 }
 
 /// Tracks a sequence folder or video offline (or online with `online=True`) and writes

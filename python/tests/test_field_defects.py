@@ -189,3 +189,18 @@ def test_issue42_duplicate_decision_is_visible(pan):
     assert auto.duplicates_left_out is None
     share = on.duplicates_left_out
     assert share is not None and 0.0 <= share < 0.05
+
+
+# Issue 42, item 2: the birth threshold the tracker uses is visible: a clean detector keeps
+# the settings' new_track_score; fixed births are the setting whatever the detector.
+def test_issue42_birth_score_is_visible(pan):
+    frames, boxes = pan
+    auto = homview.Tracker(320, 180, backend="cpu")
+    fixed = homview.Tracker(
+        320, 180, backend="cpu", config={"track": {"birth": "fixed", "new_track_score": 0.7}}
+    )
+    for f, b in zip(frames, boxes):
+        auto.update(b, f)
+        fixed.update(b, f)
+    assert auto.birth_score == pytest.approx(0.6)
+    assert fixed.birth_score == pytest.approx(0.7)

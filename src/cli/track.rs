@@ -271,8 +271,11 @@ fn track_one(
             100.0 * share
         )
     });
+    let births = s.births_raised_to.map_or(String::new(), |t| {
+        format!("; births from score {t:.2} (calibrated to the detector)")
+    });
     let line = format!(
-        "{label} {}: {} frames in {:.2} s ({:.1} fps, decoding included), {} tracks, {} homography fallbacks; ms/frame: decode wait {:.2}, homography {:.2}, appearance {:.2}, hmf {:.2}, assign {:.2}{duplicates} -> {}{rendered}",
+        "{label} {}: {} frames in {:.2} s ({:.1} fps, decoding included), {} tracks, {} homography fallbacks; ms/frame: decode wait {:.2}, homography {:.2}, appearance {:.2}, hmf {:.2}, assign {:.2}{duplicates}{births} -> {}{rendered}",
         seq.name, s.frames, s.seconds, s.fps(), s.tracks, s.fallbacks, s.ms_decode, s.ms_homography, s.ms_appearance, s.ms_hmf, s.ms_assign, out.display()
     );
     Ok((line, done.profile))

@@ -6,7 +6,9 @@ use crate::detection::TrackRow;
 use crate::geometry::boxes::project_ltwh;
 use crate::geometry::{BoxLTWH, Homography};
 
-/// Fills gaps of at most `max_gap` frames inside each track: both ends are projected into the
+/// Fills gaps of at most `max_gap` frames inside each track (with `earned`, and at most
+/// [`crate::track::config::EARNED_FRAMES_PER_MATCH`] times the number of its rows that are detections,
+/// score above 0: a track earns its gaps): both ends are projected into the
 /// missing frame through the homographies and blended linearly (camera motion removed, so the
 /// blend follows the object, not the camera). Boxes whose centre falls outside the frame are not
 /// added.
@@ -14,10 +16,15 @@ pub fn interpolate_gaps(
     mut rows: Vec<TrackRow>,
     to_prev: &[Homography],
     max_gap: usize,
+    earned: bool,
     width: f64,
     height: f64,
 ) -> Vec<TrackRow> {
     rows.sort_by_key(|r| (r.id, r.frame));
+    let mut hits: std::collections::HashMap<u32, usize> = Default::default();
+    for r in &rows {
+        *hits.entry(r.id).or_default() += usize::from(r.score > 0.0);
+    }
     let mut out = Vec::with_capacity(rows.len());
     // H(a -> b) for a < b from the per-frame homographies.
     let forward = |a: usize, b: usize| Homography::composed(&to_prev[a + 1..=b]);
@@ -29,6 +36,11 @@ pub fn interpolate_gaps(
         let (a, b) = (rows[i], rows[i + 1]);
         let (fa, fb) = (a.frame as usize - 1, b.frame as usize - 1);
         let gap = fb - fa;
+        let max_gap = if earned {
+            max_gap.min(crate::track::config::EARNED_FRAMES_PER_MATCH * hits[&a.id])
+        } else {
+            max_gap
+        };
         if gap < 2 || gap > max_gap + 1 {
             continue;
         }

@@ -205,10 +205,24 @@ impl Outputs {
         let (w, h) = size;
         if let (Policy::Whole, Some(noise)) = (&self.policy, opts.tracker.smoother_noise()) {
             let image = (w as f32, h as f32);
-            rows =
-                super::smooth::smooth_rows(rows, &self.detected, &self.to_prev, fill, image, noise);
+            rows = super::smooth::smooth_rows(
+                rows,
+                &self.detected,
+                &self.to_prev,
+                fill,
+                opts.tracker.earned_gaps,
+                image,
+                noise,
+            );
         } else if fill > 0 {
-            rows = super::gaps::interpolate_gaps(rows, &self.to_prev, fill, w as f64, h as f64);
+            rows = super::gaps::interpolate_gaps(
+                rows,
+                &self.to_prev,
+                fill,
+                opts.tracker.earned_gaps,
+                w as f64,
+                h as f64,
+            );
         }
         rows.sort_by_key(|r| (r.frame, r.id));
         self.summary.homographies = self.to_prev;

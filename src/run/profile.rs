@@ -77,6 +77,10 @@ pub struct SequenceProfile {
     /// (`track.duplicates`); absent when they were not.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub duplicates_left_out: Option<f64>,
+    /// The birth threshold the calibration to the detector chose, when it raised it above
+    /// `new_track_score` (`track.birth = "auto"`); absent when it did not.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub births_raised_to: Option<f32>,
 }
 
 impl SequenceProfile {
@@ -102,6 +106,7 @@ impl SequenceProfile {
                 .gpu()
                 .map(|c| GpuProfile::new(c.counters(), s.frames)),
             duplicates_left_out: s.duplicates_left_out,
+            births_raised_to: s.births_raised_to,
         }
     }
 }

@@ -43,6 +43,8 @@ pub struct TrackSummary {
     pub input_notes: Vec<String>,
     /// The detector's share of duplicate boxes when they were left out (`track.duplicates`).
     pub duplicates_left_out: Option<f64>,
+    /// The birth threshold when the calibration to the detector raised it (`track.birth`).
+    pub births_raised_to: Option<f32>,
     /// H(t-1 -> t) of every frame as the tracker used it (for rendering trails and mosaics).
     pub homographies: Vec<Homography>,
     /// How well the key homographies explained the background around the detections.
@@ -202,8 +204,10 @@ fn track_file(
     let overlapped = run.pipeline().has_camera();
     let waits = super::overlap::drive(&mut run, &mut next, &mut done)?;
     let duplicates = run.pipeline().duplicates_left_out();
+    let births = run.pipeline().births_raised_to();
     let (rows, mut summary) = run.finish(opts)?;
     summary.duplicates_left_out = duplicates;
+    summary.births_raised_to = births;
     progress(n, n);
     summary.input_notes = input_notes;
     summary.seconds = start.elapsed().as_secs_f64();

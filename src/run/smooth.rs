@@ -173,7 +173,9 @@ fn row_at(u: usize, b: &Ltrb, like: &TrackRow, score: f32) -> TrackRow {
 
 /// Offline box placement over whole tracks: `rows` (any order) with `detected[k]` saying
 /// whether row k is a matched detection (else a coasted, predicted box), `to_prev[t]` =
-/// H(t-1 -> t). Each track's run of detections with gaps of at most `max_gap` frames is
+/// H(t-1 -> t). Each track's run of detections with gaps of at most `max_gap` frames (with
+/// `earned`, and at most [`EARNED_FRAMES_PER_MATCH`](crate::track::config::EARNED_FRAMES_PER_MATCH) times the number of frames the track was
+/// matched in) is
 /// filtered forward and smoothed backward; its detected rows take the smoothed box (clipped to
 /// the `image`), its frames in between (coasted or missing) the smoothed state where it is in
 /// view, scored as the lower of the detections around. A run of one detection keeps its box;
@@ -183,6 +185,7 @@ pub fn smooth_rows(
     detected: &[bool],
     to_prev: &[Homography],
     max_gap: usize,
+    earned: bool,
     image: (f32, f32),
     noise: Noise,
 ) -> Vec<TrackRow> {
@@ -195,7 +198,13 @@ pub fn smooth_rows(
             .copied()
             .filter(|&k| detected.get(k).copied().unwrap_or(true))
             .collect();
-        // Runs of detections whose gaps are short enough to fill.
+        // Runs of detections whose gaps are short enough to fill (with `earned`, no longer than
+        // twice the frames the track was matched in).
+        let max_gap = if earned {
+            max_gap.min(crate::track::config::EARNED_FRAMES_PER_MATCH * obs.len())
+        } else {
+            max_gap
+        };
         let runs: Vec<&[usize]> = obs
             .chunk_by(|&a, &b| (rows[b].frame - rows[a].frame) as usize <= max_gap + 1)
             .collect();
@@ -296,6 +305,7 @@ mod tests {
             &[true],
             &to_prev,
             30,
+            false,
             (640.0, 480.0),
             noise,
         );
@@ -306,22 +316,71 @@ mod tests {
             .map(|&f| row(f, 10.0 * f as f64))
             .collect();
         let flags = vec![true; rows.len()];
-        let out = smooth_rows(rows, &flags, &to_prev, 30, (640.0, 480.0), noise);
+        let out = smooth_rows(rows, &flags, &to_prev, 30, false, (640.0, 480.0), noise);
         assert_eq!(out.len(), 10);
         for r in &out {
             assert!((r.bbox.left - 10.0 * r.frame as f64).abs() < 0.5, "{r:?}");
         }
         // A gap longer than max_gap is not filled.
         let rows = vec![row(1, 10.0), row(2, 20.0), row(9, 90.0)];
-        let out = smooth_rows(rows, &[true; 3], &to_prev, 3, (640.0, 480.0), noise);
+        let out = smooth_rows(rows, &[true; 3], &to_prev, 3, false, (640.0, 480.0), noise);
         assert_eq!(out.len(), 3);
+    }
+
+    #[test]
+    fn a_track_fills_only_the_gaps_it_earned() {
+        let to_prev = vec![Homography::identity(); 40];
+        let noise = placement();
+        let flags = |rows: &[TrackRow]| vec![true; rows.len()];
+        // Seen three times around 7 missing frames (more than 2 x 3): not filled when earned.
+        let short = vec![row(1, 10.0), row(2, 20.0), row(10, 100.0)];
+        let out = smooth_rows(
+            short.clone(),
+            &flags(&short),
+            &to_prev,
+            30,
+            true,
+            (640.0, 480.0),
+            noise,
+        );
+        assert_eq!(out.len(), 3);
+        let out = smooth_rows(
+            short.clone(),
+            &flags(&short),
+            &to_prev,
+            30,
+            false,
+            (640.0, 480.0),
+            noise,
+        );
+        assert_eq!(out.len(), 10);
+        // Seen four times around the same 7 (at most 2 x 4): filled.
+        let long = vec![row(1, 10.0), row(2, 20.0), row(10, 100.0), row(11, 110.0)];
+        let out = smooth_rows(
+            long.clone(),
+            &flags(&long),
+            &to_prev,
+            30,
+            true,
+            (640.0, 480.0),
+            noise,
+        );
+        assert_eq!(out.len(), 11);
     }
 
     #[test]
     fn boxes_are_clipped_to_the_image() {
         let to_prev = vec![Homography::identity(); 10];
         let rows: Vec<TrackRow> = (1..=5).map(|f| row(f, -10.0)).collect();
-        let out = smooth_rows(rows, &[true; 5], &to_prev, 30, (640.0, 480.0), placement());
+        let out = smooth_rows(
+            rows,
+            &[true; 5],
+            &to_prev,
+            30,
+            false,
+            (640.0, 480.0),
+            placement(),
+        );
         assert!(out.iter().all(|r| r.bbox.left >= 0.0 && r.bbox.width > 0.0));
     }
 }

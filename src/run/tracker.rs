@@ -157,6 +157,12 @@ impl<'a> Tracker<'a> {
         self.run.pipeline().duplicates_left_out()
     }
 
+    /// The score a detection needs to start a track now: `new_track_score`, or higher once the
+    /// calibration to the detector raised it (`track.birth = "auto"`).
+    pub fn birth_score(&self) -> f32 {
+        self.run.pipeline().birth_score()
+    }
+
     /// Checks a frame of `len` elements (`per_pixel` per pixel) and the detections.
     fn check(&self, len: usize, per_pixel: usize, detections: &[Detection]) -> crate::Result<()> {
         let pipeline = self.run.pipeline();

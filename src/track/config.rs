@@ -17,6 +17,11 @@ pub struct TrackerConfig {
     /// An unmatched high-score detection starts a track only at or above this score.
     #[serde(alias = "new_track_thresh")]
     pub new_track_score: f32,
+    /// Births calibrated to the detector: `auto` raises the birth threshold above
+    /// `new_track_score` to the lowest score at which the tracks started so far became real (5
+    /// matches) at least half the time, measured as births resolve (from 100 outcomes, final at
+    /// 1000; see `track::calibrate`); `fixed`: `new_track_score` as it is.
+    pub birth: Birth,
     /// First stage: smallest HMF (IoU) of an accepted match.
     pub match_high: f32,
     /// Second stage (low-score detections): smallest HMF of an accepted match.
@@ -96,6 +101,10 @@ pub struct TrackerConfig {
     /// boxes it coasted through; 0 turns it off. Online with `--latency N`, the gaps found again
     /// within the N frames, up to this length.
     pub interpolate_gaps: usize,
+    /// Gaps filled and lost tracks coasted only as far as the track has earned: two frames of
+    /// gap filled (offline) or coasted (online) per frame the track was matched in — a false track a weak detector's flicker started,
+    /// seen three times, is not carried through thirty frames.
+    pub earned_gaps: bool,
     /// Offline: a whole track matched to fewer detections than this is left out of the results
     /// (a false track a weak detector's flicker started); 0 keeps every track.
     pub min_track_hits: usize,
@@ -167,6 +176,7 @@ impl Default for TrackerConfig {
             high_score: 0.5,
             low_score: 0.1,
             new_track_score: 0.6,
+            birth: Birth::Auto,
             match_high: 0.2,
             match_low: 0.5,
             match_tentative: 0.3,
@@ -225,6 +235,7 @@ impl Default for TrackerConfig {
             // 76.26 / 76.11, occl 59.92 / 61.11 / 61.42 / 61.46, traffic 57.98 / 58.47 / 58.46 /
             // 58.32: 30 takes nearly all of the gain on misses and costs least on std.
             interpolate_gaps: 30,
+            earned_gaps: true,
             min_track_hits: 0,
             vcil: true,
             appearance_weight: 0.5,
@@ -341,6 +352,23 @@ pub enum Duplicates {
     On,
     /// Never.
     Off,
+}
+
+/// With `track.earned_gaps`: the frames a track may have filled or coasted per frame it was
+/// matched in. Dev seeds 21-22: offline HOTA of weak / cityweak with 1, 2, 3: 41.15 / 40.64,
+/// 41.58 / 40.60, 41.52 / 40.23 (1 lost 0.3 on weak against no rule); online coasting with 1
+/// and 2 against no rule: occl 62.94 / 63.20 against 63.20, citybias 62.47 / 62.59 against
+/// 62.65, downtown 67.79 / 67.96 against 67.93, weak 35.38 / 35.41 against 35.02.
+pub const EARNED_FRAMES_PER_MATCH: usize = 2;
+
+/// How the birth threshold is chosen (`track.birth`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Birth {
+    /// Calibrated to the detector's scores, `new_track_score` the floor.
+    Auto,
+    /// `new_track_score`.
+    Fixed,
 }
 
 /// `[link]`: offline tracklet linking across gaps.

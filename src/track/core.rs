@@ -6,7 +6,7 @@
 use std::time::Instant;
 
 use super::associate::{associate, associate_sparse, Assignment};
-use super::config::{Duplicates, TrackerConfig};
+use super::config::{Birth, Duplicates, TrackerConfig};
 use super::frame_input::FrameInput;
 pub use super::frame_input::{FrameAppearance, MAX_PAIRS};
 use super::lifecycle::{centre, Track, TrackState};
@@ -21,6 +21,12 @@ use crate::hmf::Hmf;
 
 /// Weight of a new match in a track's cue average ([`Track::cue`]): about the last ten matches.
 const CUE_RATE: f32 = 0.1;
+
+/// Whether a detection takes part in association: at least `low_score`, at least
+/// `min_box_area`.
+fn takes_part(cfg: &TrackerConfig, d: &Detection) -> bool {
+    d.score >= cfg.low_score && (d.bbox.width * d.bbox.height) as f32 >= cfg.min_box_area
+}
 
 /// Timings of one step, milliseconds.
 #[derive(Clone, Copy, Debug, Default)]
@@ -46,7 +52,9 @@ pub struct TrackerCore {
     pub(super) det_class: Vec<i32>,
     frame_size: Option<(f32, f32)>,
     /// How often the detector nests one box in another (`duplicates = "auto"`).
-    duplicate_rate: super::duplicates::DuplicateRate,
+    pub(super) duplicate_rate: super::duplicates::DuplicateRate,
+    /// What became of the tracks started (`birth = "auto"`).
+    pub(super) births: super::calibrate::BirthOutcomes,
     /// Timings of the last step.
     pub times: StepTimes,
 }
@@ -67,6 +75,16 @@ impl TrackerCore {
             times: StepTimes::default(),
             frame_size: None,
             duplicate_rate: Default::default(),
+            births: Default::default(),
+        }
+    }
+
+    /// The score a detection needs to start a track now: `new_track_score`, raised by the
+    /// calibration to the detector with `birth = "auto"` (see [`super::calibrate`]).
+    pub fn birth_score(&self) -> f32 {
+        match self.cfg.birth {
+            Birth::Fixed => self.cfg.new_track_score,
+            Birth::Auto => self.births.birth_threshold(self.cfg.new_track_score),
         }
     }
 
@@ -199,10 +217,7 @@ impl TrackerCore {
         let mut all: Vec<(usize, Ltrb)> = detections
             .iter()
             .enumerate()
-            .filter(|(_, d)| {
-                d.score >= cfg.low_score
-                    && (d.bbox.width * d.bbox.height) as f32 >= cfg.min_box_area
-            })
+            .filter(|(_, d)| takes_part(cfg, d))
             .map(|(i, d)| (i, d.bbox.to_ltrb()))
             .collect();
         // Measured with `on` too, so what is reported is the detector's share.
@@ -340,10 +355,11 @@ impl TrackerCore {
             self.tracks[tentative[r]].mark_removed();
         }
         // New tracks from the confident detections still unmatched.
+        let birth_score = self.birth_score();
         for &c in &third_stage.unmatched_cols {
             let (di, b) = input.all[left[c]];
             let det = &detections[di];
-            if det.score < self.cfg.new_track_score {
+            if det.score < birth_score {
                 continue;
             }
             let mut tr = Track::tentative(det, b, t);
@@ -355,6 +371,7 @@ impl TrackerCore {
             self.tracks.push(tr);
         }
         self.age_lost(t);
+        self.count_births(t);
         self.tracks.retain(|tr| tr.state != TrackState::Removed);
         // Sized first: a track is large, and growing the vector would copy them again.
         let reported = |tr: &&Track| tr.state == TrackState::Tracked && tr.frame == t;
@@ -370,7 +387,8 @@ impl TrackerCore {
     }
 
     /// Online coasting: confirmed tracks lost for at most `coast_frames` frames (and matched at
-    /// least 3 times, so a false start is not extended) are reported with their predicted box
+    /// least 3 times, so a false start is not extended; with `earned_gaps` for no more than
+    /// [`super::config::EARNED_FRAMES_PER_MATCH`] frames per match) are reported with their predicted box
     /// and score 0 while the box's centre is in view.
     fn add_coasting(&mut self, t: usize) {
         let n = self.cfg.coast_frames;
@@ -381,7 +399,12 @@ impl TrackerCore {
             return;
         };
         for tr in &self.tracks {
-            if tr.state != TrackState::Lost || tr.id == 0 || tr.hits < 3 || t - tr.frame > n {
+            let earned = if self.cfg.earned_gaps {
+                n.min(super::config::EARNED_FRAMES_PER_MATCH * tr.hits as usize)
+            } else {
+                n
+            };
+            if tr.state != TrackState::Lost || tr.id == 0 || tr.hits < 3 || t - tr.frame > earned {
                 continue;
             }
             let gap = ((t - tr.frame) as f32).min(self.cfg.velocity_horizon as f32);
@@ -412,6 +435,28 @@ impl TrackerCore {
             out.score = 0.0;
             out.detection = None;
             self.output.push(out);
+        }
+    }
+
+    /// `birth = "auto"`: what became of each confirmed track's birth, once known — real at
+    /// [`super::calibrate::REAL_HITS`] matches; not worth it when removed before, or lost for
+    /// longer than it was matched (a flicker is judged in a few frames, not `lost_buffer`).
+    fn count_births(&mut self, t: usize) {
+        if self.cfg.birth != Birth::Auto || !self.births.measuring() {
+            return;
+        }
+        let floor = self.cfg.new_track_score;
+        for tr in &mut self.tracks {
+            if tr.id == 0 || tr.birth_counted {
+                continue;
+            }
+            let real = tr.hits >= super::calibrate::REAL_HITS;
+            let gone = tr.state == TrackState::Removed
+                || (tr.state == TrackState::Lost && t - tr.frame > tr.hits as usize);
+            if real || gone {
+                tr.birth_counted = true;
+                self.births.record(tr.born_score, real, floor);
+            }
         }
     }
 

@@ -68,6 +68,10 @@ pub struct Track {
     /// With `filtered_boxes`: the placement filter, in the coordinates of `frame` (its own
     /// noise, `placement_*`; the association filter is `kalman`).
     pub placement: Option<BoxKalman>,
+    /// Score of the detection that started the track.
+    pub born_score: f32,
+    /// Whether what became of its birth was counted (`track.birth = "auto"`).
+    pub birth_counted: bool,
 }
 
 /// How near (pixels) a box side must be to the frame border to count as cut by it.
@@ -125,6 +129,8 @@ impl Track {
             cue: 0.0,
             reported: bbox,
             placement: None,
+            born_score: det.score,
+            birth_counted: false,
         }
     }
 

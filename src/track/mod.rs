@@ -4,13 +4,14 @@
 //! summaries) is in [`crate::run`], above this module.
 //!
 //! Layout: [`config`] (every setting), [`lifecycle`] (a track and its states), [`associate`]
-//! (one assignment step), [`broad`] (the broad phase), [`kalman`] (the motion model), [`core`]
+//! (one assignment step), [`broad`] (the broad phase), [`calibrate`] (births fitted to the detector's scores), [`kalman`] (the motion model), [`core`]
 //! (the stages of one frame), `frame_input` (one frame's input to the stages), `similarity`
 //! (their dense and sparse similarity, motion and appearance terms), [`pipeline`] (FHE, VCIL
 //! and the core for one frame), [`snapshot`] (a failed live step rolled back).
 
 pub mod associate;
 pub mod broad;
+pub mod calibrate;
 pub mod config;
 pub mod core;
 pub mod duplicates;
@@ -21,7 +22,7 @@ pub mod pipeline;
 mod similarity;
 pub mod snapshot;
 
-pub use config::{Duplicates, LinkConfig, TrackerConfig};
+pub use config::{Birth, Duplicates, LinkConfig, TrackerConfig};
 pub use core::TrackerCore;
 pub use lifecycle::{Track, TrackState};
 pub use pipeline::{FrameResult, Pipeline, TrackOptions};

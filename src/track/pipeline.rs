@@ -164,6 +164,19 @@ impl<'a> Pipeline<'a> {
             .then(|| self.core.duplicate_share())
     }
 
+    /// The score a detection needs to start a track now (`track.birth`; see
+    /// [`TrackerCore::birth_score`]).
+    pub fn birth_score(&self) -> f32 {
+        self.core.birth_score()
+    }
+
+    /// The birth threshold when the calibration to the detector raised it above
+    /// `new_track_score` (`track.birth = "auto"`); `None` when it did not.
+    pub fn births_raised_to(&self) -> Option<f32> {
+        let t = self.core.birth_score();
+        (t > self.core.cfg.new_track_score).then_some(t)
+    }
+
     /// Whether the pixels are looked at: for homographies, or for the built-in descriptor.
     /// When false, [`Self::push`] may be given an empty frame (no decoding needed).
     pub fn needs_frames(&self) -> bool {

@@ -13,6 +13,8 @@ pub struct CoreSnapshot {
     chain: HomographyChain,
     next_id: u32,
     frame: Option<usize>,
+    duplicate_rate: super::duplicates::DuplicateRate,
+    births: super::calibrate::BirthOutcomes,
 }
 
 impl TrackerCore {
@@ -23,6 +25,8 @@ impl TrackerCore {
             chain: self.chain.clone(),
             next_id: self.next_id,
             frame: self.frame,
+            duplicate_rate: self.duplicate_rate.clone(),
+            births: self.births.clone(),
         }
     }
 
@@ -32,5 +36,7 @@ impl TrackerCore {
         self.chain = s.chain;
         self.next_id = s.next_id;
         self.frame = s.frame;
+        self.duplicate_rate = s.duplicate_rate;
+        self.births = s.births;
     }
 }
