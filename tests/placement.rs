@@ -202,7 +202,15 @@ fn under_a_panning_camera_the_smoothed_path_is_straight_in_the_stabilized_view()
         .map(|t| row(t, &jittered(&image_box(t, &ground(t)), 2.0, &mut rng)))
         .collect();
     let noise = config().smoother_noise().unwrap();
-    let out = smooth_rows(rows.clone(), &vec![true; frames], &to_prev, 30, false, big, noise);
+    let out = smooth_rows(
+        rows.clone(),
+        &vec![true; frames],
+        &to_prev,
+        30,
+        false,
+        big,
+        noise,
+    );
     // Back into the ground's coordinates (the stabilized view): p = image + pan(t).
     let stabilized = |rs: &[TrackRow]| -> Vec<(f64, f64)> {
         rs.iter()

@@ -22,7 +22,10 @@
 const BINS: usize = 20;
 /// Matches after which a confirmed track counts as real (worth its birth).
 pub const REAL_HITS: u32 = 5;
-/// Outcomes seen before the threshold moves.
+/// Outcomes seen before the threshold moves. At 100, most 90-frame dev sequences (seeds 21-22,
+/// weak and cityweak) never got there; at 40 the dev weak scenes gained 0.3-0.7 HOTA and 6-11
+/// MOTA over no calibration, and the clean ones stayed at the floor (their births are worth it
+/// 82-91% of the time, the weak ones' 41-53% at 0.60-0.75).
 pub const MEASURE_FROM: u32 = 40;
 /// Outcomes after which the threshold is final.
 pub const MEASURE_UNTIL: u32 = 1000;

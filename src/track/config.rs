@@ -19,7 +19,7 @@ pub struct TrackerConfig {
     pub new_track_score: f32,
     /// Births calibrated to the detector: `auto` raises the birth threshold above
     /// `new_track_score` to the lowest score at which the tracks started so far became real (5
-    /// matches) at least half the time, measured as births resolve (from 100 outcomes, final at
+    /// matches) at least half the time, measured as births resolve (from 40 outcomes, final at
     /// 1000; see `track::calibrate`); `fixed`: `new_track_score` as it is.
     pub birth: Birth,
     /// First stage: smallest HMF (IoU) of an accepted match.
