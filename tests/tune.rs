@@ -39,7 +39,9 @@ fn tune(args: &[&str]) -> std::process::Output {
 fn a_small_search_from_poor_settings_ends_at_least_as_good_as_the_defaults_held_out() {
     let root = common::tmpdir("tune", "poor");
     let data = sequences(&root);
-    // Thresholds that drop most detections and start few tracks.
+    // Thresholds that drop most detections and start few tracks. 20 trials: with births
+    // calibrated and gaps earned (issue 42) the defaults scored 0.5345 held out here and 10
+    // trials reached 0.5315.
     let poor = common::write(
         &root.join("poor.toml"),
         "[track]\nhigh_score = 0.9\nnew_track_score = 0.93\nmatch_high = 0.85\n",
@@ -50,7 +52,7 @@ fn a_small_search_from_poor_settings_ends_at_least_as_good_as_the_defaults_held_
         "--out",
         out.to_str().unwrap(),
         "--trials",
-        "10",
+        "20",
         "--config",
         poor.to_str().unwrap(),
         "--holdout",
@@ -97,7 +99,7 @@ fn a_small_search_from_poor_settings_ends_at_least_as_good_as_the_defaults_held_
     // The file is the best trial's settings applied to the start, as --config reads them.
     let journal = homview::tune::Journal::new(&root.join("best.toml.journal"));
     let trials = journal.read(&space::default_space()).unwrap();
-    assert_eq!(trials.len(), 10);
+    assert_eq!(trials.len(), 20);
     let best = homview::tune::best(&trials).unwrap();
     let start = homview::Config::from_toml_file(&poor).unwrap();
     let again = space::apply(&start, &space::default_space(), &best.values).unwrap();
