@@ -65,6 +65,36 @@ impl Detection {
         let note = self.clamp_score();
         Ok((self, note))
     }
+
+    /// A detection of `frame` from corners and a score, as detectors hand them out
+    /// (`x1, y1, x2, y2, score`, and a class, 0 when absent), under [`Self::checked`]'s rule: the
+    /// class must be a whole number that fits 32 bits.
+    pub fn from_corners(
+        frame: u32,
+        corners: [f64; 4],
+        score: f64,
+        class: Option<f64>,
+    ) -> Result<(Detection, Option<String>), String> {
+        let class = class.unwrap_or(0.0);
+        if class.fract() != 0.0 || class < i32::MIN as f64 || class > i32::MAX as f64 {
+            return Err(format!(
+                "class {class} is not a whole number that fits 32 bits"
+            ));
+        }
+        let [x1, y1, x2, y2] = corners;
+        Detection {
+            frame,
+            bbox: BoxLTWH {
+                left: x1,
+                top: y1,
+                width: x2 - x1,
+                height: y2 - y1,
+            },
+            score: score as f32,
+            class: class as i32,
+        }
+        .checked()
+    }
 }
 
 /// One results line: `frame,id,left,top,width,height,score,-1,-1,-1`.
@@ -98,6 +128,29 @@ mod tests {
             score,
             class: 4,
         }
+    }
+
+    #[test]
+    fn corners_become_a_box_and_the_class_must_be_a_whole_32_bit_number() {
+        let (d, note) =
+            Detection::from_corners(3, [10.0, 5.0, 30.0, 13.0], 1.5, Some(4.0)).unwrap();
+        assert_eq!(
+            d,
+            Detection {
+                score: 1.0,
+                frame: 3,
+                ..det(10.0, 20.0, 0.0)
+            }
+        );
+        assert!(note.is_some(), "the score was clamped and said");
+        let (d, _) = Detection::from_corners(1, [0.0, 0.0, 1.0, 1.0], 0.5, None).unwrap();
+        assert_eq!(d.class, 0);
+        assert!(Detection::from_corners(1, [0.0; 4], 0.5, Some(i32::MIN as f64)).is_ok());
+        for bad in [2.5, 3e9, f64::NAN] {
+            let e = Detection::from_corners(1, [0.0; 4], 0.5, Some(bad)).unwrap_err();
+            assert!(e.contains("whole number"), "{e}");
+        }
+        assert!(Detection::from_corners(1, [10.0, 0.0, 5.0, 1.0], 0.5, None).is_err());
     }
 
     #[test]

@@ -7,7 +7,6 @@ mod live;
 
 use std::path::PathBuf;
 
-use homview::geometry::BoxLTWH;
 use homview::gpu::Compute;
 use homview::run::Tracker as RustTracker;
 use homview::track::TrackOptions;
@@ -227,27 +226,10 @@ impl Tracker {
         let mut detections = Vec::with_capacity(ds[0]);
         let mut clamped = Vec::new();
         for (k, r) in d.rows().into_iter().enumerate() {
-            let class = if r.len() > 5 { r[5] } else { 0.0 };
-            if class.fract() != 0.0 || class < i32::MIN as f64 || class > i32::MAX as f64 {
-                return Err(PyValueError::new_err(format!(
-                    "dets row {k}: class {class} is not a whole number that fits 32 bits"
-                )));
-            }
-            let d = Detection {
-                frame: 0,
-                bbox: BoxLTWH {
-                    left: r[0],
-                    top: r[1],
-                    width: r[2] - r[0],
-                    height: r[3] - r[1],
-                },
-                score: r[4] as f32,
-                class: class as i32,
-            };
             // The rule every input follows (NaN or infinite values, x2 < x1, beyond 1e6 px;
             // a score outside [0, 1] clamped and said).
-            let (d, note) = d
-                .checked()
+            let class = (r.len() > 5).then(|| r[5]);
+            let (d, note) = Detection::from_corners(0, [r[0], r[1], r[2], r[3]], r[4], class)
                 .map_err(|why| PyValueError::new_err(format!("dets row {k}: {why}")))?;
             if note.is_some() {
                 clamped.push(k);

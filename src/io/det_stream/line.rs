@@ -2,7 +2,6 @@
 //! read into detections by the rule every input follows ([`crate::Detection::checked`]).
 
 use crate::detection::Detection;
-use crate::geometry::BoxLTWH;
 
 /// Which video frame a line is for.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -71,26 +70,11 @@ pub fn parse_line(line: &str) -> Result<DetLine, String> {
             .ok_or_else(|| {
                 format!("detection {k}: expected [x1, y1, x2, y2, score, class] (finite numbers)")
             })?;
-        let class = n.get(5).copied().unwrap_or(0.0);
-        if class.fract() != 0.0 || class.abs() > i32::MAX as f64 {
-            return Err(format!(
-                "detection {k}: class {class} is not a whole number"
-            ));
-        }
-        let d = Detection {
-            frame,
-            bbox: BoxLTWH {
-                left: n[0],
-                top: n[1],
-                width: n[2] - n[0],
-                height: n[3] - n[1],
-            },
-            score: n[4] as f32,
-            class: class as i32,
-        };
         // The rule every input follows (x2 < x1 is a negative width; a score outside [0, 1]
         // is clamped and said).
-        let (d, note) = d.checked().map_err(|why| format!("detection {k}: {why}"))?;
+        let (d, note) =
+            Detection::from_corners(frame, [n[0], n[1], n[2], n[3]], n[4], n.get(5).copied())
+                .map_err(|why| format!("detection {k}: {why}"))?;
         if let Some(note) = note {
             clamped.push(format!("detection {k}: {note}"));
         }
