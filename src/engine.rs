@@ -38,6 +38,28 @@ impl Engine {
         })
     }
 
+    /// The process's engine for `backend`, opened on first use and kept for the life of the
+    /// process: every caller naming one backend (Python trackers, GStreamer elements, several
+    /// pipelines) shares one device and its compiled kernels. A failed open is not kept (the
+    /// next call tries again).
+    pub fn shared(backend: Backend) -> Result<&'static Engine, GpuError> {
+        static CPU: std::sync::OnceLock<Engine> = std::sync::OnceLock::new();
+        static AUTO: std::sync::OnceLock<Engine> = std::sync::OnceLock::new();
+        static GPU: std::sync::OnceLock<Engine> = std::sync::OnceLock::new();
+        let cell = match backend {
+            Backend::Cpu => {
+                return Ok(CPU.get_or_init(|| Engine::from_compute(crate::gpu::CPU_TWINS.clone())))
+            }
+            Backend::Auto => &AUTO,
+            Backend::Gpu => &GPU,
+        };
+        if let Some(e) = cell.get() {
+            return Ok(e);
+        }
+        let e = Engine::open(backend)?;
+        Ok(cell.get_or_init(|| e))
+    }
+
     /// An engine on an already opened [`Compute`] (for example one with a chosen adapter).
     pub fn from_compute(compute: Compute) -> Self {
         Self { compute }

@@ -1,8 +1,6 @@
 //! `homview.Engine` (one device and its kernels shared by every `Tracker` given it) and
 //! `homview.VideoSource` (a live stream read through ffmpeg, frame by frame).
 
-use std::sync::OnceLock;
-
 use homview::gpu::Backend;
 use homview::io::live::{LiveOptions, LiveSource};
 use numpy::PyArray3;
@@ -12,28 +10,17 @@ use pyo3::prelude::*;
 /// One engine per backend for the process (`homview::Engine`: the device, its compiled kernels
 /// and buffer pool); trackers borrow it for their whole life.
 pub(crate) fn engine(backend: &str) -> PyResult<&'static homview::Engine> {
-    static CPU: OnceLock<homview::Engine> = OnceLock::new();
-    static AUTO: OnceLock<homview::Engine> = OnceLock::new();
-    static GPU: OnceLock<homview::Engine> = OnceLock::new();
-    let (cell, b) = match backend {
-        "cpu" => {
-            return Ok(
-                CPU.get_or_init(|| homview::Engine::from_compute(homview::gpu::CPU_TWINS.clone()))
-            )
-        }
-        "auto" => (&AUTO, Backend::Auto),
-        "gpu" => (&GPU, Backend::Gpu),
+    let b = match backend {
+        "cpu" => Backend::Cpu,
+        "auto" => Backend::Auto,
+        "gpu" => Backend::Gpu,
         other => {
             return Err(PyValueError::new_err(format!(
                 "backend must be \"auto\", \"gpu\" or \"cpu\", got {other:?}"
             )))
         }
     };
-    if let Some(e) = cell.get() {
-        return Ok(e);
-    }
-    let e = homview::Engine::open(b).map_err(crate::err)?;
-    Ok(cell.get_or_init(|| e))
+    homview::Engine::shared(b).map_err(crate::err)
 }
 
 /// `homview.Engine`: wraps `homview::Engine`, one compute device and its compiled kernels,
