@@ -1,0 +1,543 @@
+//! The element's implementation: its properties, caps, events and the per-buffer step.
+
+use std::sync::{LazyLock, Mutex};
+
+use gst::glib;
+use gst::prelude::*;
+use gst::subclass::prelude::*;
+use gst_base::subclass::prelude::*;
+use gst_video::prelude::*;
+use gst_video::VideoRegionOfInterestMeta;
+
+use homview::gpu::Backend;
+use homview::io::detections::{DetFormat, FrameSpace};
+use homview::run::Tracker;
+use homview::track::TrackOptions;
+use homview::{Detection, Engine, TrackRow};
+
+use crate::rois::{self, TrackOut};
+
+static CAT: LazyLock<gst::DebugCategory> = LazyLock::new(|| {
+    gst::DebugCategory::new(
+        "homviewtrack",
+        gst::DebugColorFlags::empty(),
+        Some("HomView multi-object tracker"),
+    )
+});
+
+/// The properties, as set.
+#[derive(Clone, Debug)]
+struct Settings {
+    config: Option<String>,
+    backend: String,
+    detections: Option<String>,
+    results: Option<String>,
+    raw_boxes: bool,
+    classes: Option<String>,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            config: None,
+            backend: "auto".into(),
+            detections: None,
+            results: None,
+            raw_boxes: false,
+            classes: None,
+        }
+    }
+}
+
+/// What a running element keeps (from `start` to `stop`).
+struct State {
+    settings: Settings,
+    config: homview::Config,
+    engine: &'static Engine,
+    classes: Option<Vec<i32>>,
+    info: Option<gst_video::VideoInfo>,
+    /// Made at the first buffer of a size; dropped by a flush or a size change.
+    tracker: Option<Tracker<'static>>,
+    /// Detections read from the `detections` file, by 0-based frame.
+    file: Option<Vec<Vec<Detection>>>,
+    /// The 0-based frame number of the next buffer (`None` after a flush: from its timestamp).
+    next_frame: Option<u64>,
+    /// Rows for the `results` file.
+    rows: Vec<TrackRow>,
+    /// A bad ROI meta was said once already.
+    warned_meta: bool,
+}
+
+/// The `homviewtrack` element.
+#[derive(Default)]
+pub struct HomViewTrack {
+    settings: Mutex<Settings>,
+    state: Mutex<Option<State>>,
+}
+
+impl HomViewTrack {
+    /// The frame number of a buffer at `pts` after a flush: its time times the frame rate.
+    fn frame_at(info: &gst_video::VideoInfo, pts: Option<gst::ClockTime>) -> u64 {
+        let fps = info.fps();
+        match pts {
+            Some(t) if fps.numer() > 0 && fps.denom() > 0 => {
+                let n = t.nseconds() as u128 * fps.numer() as u128;
+                let d = 1_000_000_000u128 * fps.denom() as u128;
+                ((n + d / 2) / d) as u64
+            }
+            _ => 0,
+        }
+    }
+
+    /// Reads the detections file for a `width` x `height` stream, by 0-based frame.
+    fn read_file(
+        path: &str,
+        width: u32,
+        height: u32,
+        classes: Option<&[i32]>,
+    ) -> Result<Vec<Vec<Detection>>, String> {
+        let space = FrameSpace {
+            frames: u32::MAX,
+            width,
+            height,
+        };
+        let read = homview::run::input::read_detections(
+            std::path::Path::new(path),
+            DetFormat::Auto,
+            space,
+            classes,
+        )
+        .map_err(|e| e.to_string())?;
+        let last = read.rows.iter().map(|d| d.frame).max().unwrap_or(0) as usize;
+        let mut by_frame = vec![Vec::new(); last];
+        for d in read.rows {
+            by_frame[d.frame as usize - 1].push(d);
+        }
+        Ok(by_frame)
+    }
+}
+
+#[glib::object_subclass]
+impl ObjectSubclass for HomViewTrack {
+    const NAME: &'static str = "GstHomViewTrack";
+    type Type = super::HomViewTrack;
+    type ParentType = gst_base::BaseTransform;
+}
+
+impl ObjectImpl for HomViewTrack {
+    fn properties() -> &'static [glib::ParamSpec] {
+        static PROPERTIES: LazyLock<Vec<glib::ParamSpec>> = LazyLock::new(|| {
+            vec![
+                glib::ParamSpecString::builder("config")
+                    .nick("Settings file")
+                    .blurb("A TOML settings file, as homview track --config reads (homview config prints every setting)")
+                    .build(),
+                glib::ParamSpecString::builder("backend")
+                    .nick("Backend")
+                    .blurb("auto (a GPU when one exists, else the CPU twins), gpu or cpu")
+                    .default_value(Some("auto"))
+                    .build(),
+                glib::ParamSpecString::builder("detections")
+                    .nick("Detections file")
+                    .blurb("Detections for pipelines without a detector element: any file homview track --det reads, matched by frame number (ROI metas are then not read)")
+                    .build(),
+                glib::ParamSpecString::builder("results")
+                    .nick("Results file")
+                    .blurb("Write the tracks as MOTChallenge rows to this file at the end of the stream (written whole, then renamed)")
+                    .build(),
+                glib::ParamSpecBoolean::builder("raw-boxes")
+                    .nick("Raw boxes")
+                    .blurb("Report the detections' boxes instead of the motion model's placed boxes")
+                    .default_value(false)
+                    .build(),
+                glib::ParamSpecString::builder("classes")
+                    .nick("Classes")
+                    .blurb("Track only these classes, e.g. 1,4 (of the detections file's class numbers)")
+                    .build(),
+            ]
+        });
+        PROPERTIES.as_ref()
+    }
+
+    fn set_property(&self, _id: usize, value: &glib::Value, pspec: &glib::ParamSpec) {
+        let mut s = self.settings.lock().unwrap();
+        let text = || value.get::<Option<String>>().ok().flatten();
+        match pspec.name() {
+            "config" => s.config = text(),
+            "backend" => s.backend = text().unwrap_or_else(|| "auto".into()),
+            "detections" => s.detections = text(),
+            "results" => s.results = text(),
+            "raw-boxes" => s.raw_boxes = value.get().unwrap_or(false),
+            "classes" => s.classes = text(),
+            other => gst::warning!(CAT, imp = self, "no property {other}"),
+        }
+    }
+
+    fn property(&self, _id: usize, pspec: &glib::ParamSpec) -> glib::Value {
+        let s = self.settings.lock().unwrap();
+        match pspec.name() {
+            "config" => s.config.to_value(),
+            "backend" => s.backend.to_value(),
+            "detections" => s.detections.to_value(),
+            "results" => s.results.to_value(),
+            "raw-boxes" => s.raw_boxes.to_value(),
+            "classes" => s.classes.to_value(),
+            _ => None::<String>.to_value(),
+        }
+    }
+}
+
+impl GstObjectImpl for HomViewTrack {}
+
+impl ElementImpl for HomViewTrack {
+    fn metadata() -> Option<&'static gst::subclass::ElementMetadata> {
+        static META: LazyLock<gst::subclass::ElementMetadata> = LazyLock::new(|| {
+            gst::subclass::ElementMetadata::new(
+                "HomView tracker",
+                "Filter/Analyzer/Video",
+                "Tracks the objects of a video from a moving camera: detections from ROI metas or a file in, track ids on the ROI metas and an element message per frame out",
+                "HomView developers",
+            )
+        });
+        Some(&*META)
+    }
+
+    fn pad_templates() -> &'static [gst::PadTemplate] {
+        static TEMPLATES: LazyLock<Vec<gst::PadTemplate>> = LazyLock::new(|| {
+            let caps = gst_video::VideoCapsBuilder::new()
+                .format_list(crate::frame::FORMATS.iter().copied())
+                .build();
+            vec![
+                gst::PadTemplate::new(
+                    "src",
+                    gst::PadDirection::Src,
+                    gst::PadPresence::Always,
+                    &caps,
+                )
+                .unwrap(),
+                gst::PadTemplate::new(
+                    "sink",
+                    gst::PadDirection::Sink,
+                    gst::PadPresence::Always,
+                    &caps,
+                )
+                .unwrap(),
+            ]
+        });
+        TEMPLATES.as_ref()
+    }
+}
+
+impl BaseTransformImpl for HomViewTrack {
+    const MODE: gst_base::subclass::BaseTransformMode =
+        gst_base::subclass::BaseTransformMode::AlwaysInPlace;
+    const PASSTHROUGH_ON_SAME_CAPS: bool = false;
+    const TRANSFORM_IP_ON_PASSTHROUGH: bool = false;
+
+    fn start(&self) -> Result<(), gst::ErrorMessage> {
+        let settings = self.settings.lock().unwrap().clone();
+        let mut config = match &settings.config {
+            Some(p) => homview::Config::from_toml_file(std::path::Path::new(p))
+                .map_err(|e| gst::error_msg!(gst::ResourceError::Settings, ["config: {e}"]))?,
+            None => homview::Config::default(),
+        };
+        if settings.raw_boxes {
+            config.track.filtered_boxes = false;
+        }
+        let backend = match settings.backend.as_str() {
+            "auto" => Backend::Auto,
+            "gpu" => Backend::Gpu,
+            "cpu" => Backend::Cpu,
+            other => {
+                return Err(gst::error_msg!(
+                    gst::ResourceError::Settings,
+                    ["backend {other:?}: expected auto, gpu or cpu"]
+                ))
+            }
+        };
+        let classes = match &settings.classes {
+            None => None,
+            Some(c) => Some(
+                c.split(',')
+                    .map(|x| x.trim().parse::<i32>())
+                    .collect::<Result<Vec<_>, _>>()
+                    .map_err(|_| {
+                        gst::error_msg!(
+                            gst::ResourceError::Settings,
+                            ["classes {c:?}: expected whole numbers separated by commas, e.g. 1,4"]
+                        )
+                    })?,
+            ),
+        };
+        let engine = Engine::shared(backend)
+            .map_err(|e| gst::error_msg!(gst::ResourceError::OpenRead, ["backend: {e}"]))?;
+        *self.state.lock().unwrap() = Some(State {
+            settings,
+            config,
+            engine,
+            classes,
+            info: None,
+            tracker: None,
+            file: None,
+            next_frame: Some(0),
+            rows: Vec::new(),
+            warned_meta: false,
+        });
+        Ok(())
+    }
+
+    fn stop(&self) -> Result<(), gst::ErrorMessage> {
+        *self.state.lock().unwrap() = None;
+        Ok(())
+    }
+
+    fn set_caps(&self, incaps: &gst::Caps, _outcaps: &gst::Caps) -> Result<(), gst::LoggableError> {
+        let info = gst_video::VideoInfo::from_caps(incaps)
+            .map_err(|_| gst::loggable_error!(CAT, "caps {incaps} are not raw video"))?;
+        let mut guard = self.state.lock().unwrap();
+        let state = guard
+            .as_mut()
+            .ok_or_else(|| gst::loggable_error!(CAT, "caps before start"))?;
+        if let Some(old) = &state.info {
+            if (old.width(), old.height()) != (info.width(), info.height()) {
+                gst::element_imp_warning!(
+                    self,
+                    gst::StreamError::Format,
+                    [
+                        "the frame size changed from {}x{} to {}x{}: tracking starts again (tracks and ids reset, never rescaled)",
+                        old.width(),
+                        old.height(),
+                        info.width(),
+                        info.height()
+                    ]
+                );
+                state.tracker = None;
+            }
+        }
+        if state.file.is_none() {
+            if let Some(path) = state.settings.detections.clone() {
+                let read =
+                    Self::read_file(&path, info.width(), info.height(), state.classes.as_deref());
+                match read {
+                    Ok(f) => state.file = Some(f),
+                    Err(e) => {
+                        gst::element_imp_error!(
+                            self,
+                            gst::ResourceError::Read,
+                            ["detections: {e}"]
+                        );
+                        return Err(gst::loggable_error!(CAT, "detections: {e}"));
+                    }
+                }
+            }
+        }
+        state.info = Some(info);
+        Ok(())
+    }
+
+    fn sink_event(&self, event: gst::Event) -> bool {
+        match event.view() {
+            gst::EventView::FlushStop(_) => {
+                if let Some(state) = self.state.lock().unwrap().as_mut() {
+                    // A seek or a flush: the frames that come are not the next ones.
+                    state.tracker = None;
+                    state.next_frame = None;
+                }
+            }
+            gst::EventView::Eos(_) => {
+                let written = match self.state.lock().unwrap().as_ref() {
+                    Some(State {
+                        settings:
+                            Settings {
+                                results: Some(path),
+                                ..
+                            },
+                        rows,
+                        ..
+                    }) => homview::io::write::write_mot_results(std::path::Path::new(path), rows)
+                        .map_err(|e| format!("results: {e}")),
+                    _ => Ok(()),
+                };
+                if let Err(e) = written {
+                    gst::element_imp_error!(self, gst::ResourceError::Write, ["{e}"]);
+                }
+            }
+            _ => {}
+        }
+        self.parent_sink_event(event)
+    }
+
+    fn transform_ip(&self, buf: &mut gst::BufferRef) -> Result<gst::FlowSuccess, gst::FlowError> {
+        let mut guard = self.state.lock().unwrap();
+        let state = guard.as_mut().ok_or(gst::FlowError::NotNegotiated)?;
+        let info = state.info.clone().ok_or(gst::FlowError::NotNegotiated)?;
+        let (w, h) = (info.width(), info.height());
+        let frame_no = state
+            .next_frame
+            .unwrap_or_else(|| Self::frame_at(&info, buf.pts()));
+        state.next_frame = Some(frame_no + 1);
+
+        // The pixels, packed for the tracker.
+        let packed = {
+            let frame =
+                gst_video::VideoFrameRef::from_buffer_ref_readable(buf, &info).map_err(|_| {
+                    gst::element_imp_error!(
+                        self,
+                        gst::StreamError::Failed,
+                        ["cannot map frame {}", frame_no + 1]
+                    );
+                    gst::FlowError::Error
+                })?;
+            let planes: Vec<&[u8]> = (0..frame.n_planes())
+                .map(|p| frame.plane_data(p).unwrap_or(&[]))
+                .collect();
+            let strides: Vec<usize> = frame
+                .plane_stride()
+                .iter()
+                .map(|&s| s.max(0) as usize)
+                .collect();
+            crate::frame::packed_rgba(info.format(), w as usize, h as usize, &planes, &strides)
+                .ok_or_else(|| {
+                    gst::element_imp_error!(
+                        self,
+                        gst::StreamError::Format,
+                        [
+                            "frame {}: format {:?} not taken",
+                            frame_no + 1,
+                            info.format()
+                        ]
+                    );
+                    gst::FlowError::NotNegotiated
+                })?
+        };
+
+        // The detections: the file's for this frame, else the buffer's ROI metas.
+        let mut meta_ids = Vec::new();
+        let detections: Vec<Detection> = match &state.file {
+            Some(f) => f.get(frame_no as usize).cloned().unwrap_or_default(),
+            None => {
+                let mut out = Vec::new();
+                // Metas are told apart by their place on the buffer (a detector may leave
+                // every id 0).
+                for (k, meta) in buf.iter_meta::<VideoRegionOfInterestMeta>().enumerate() {
+                    match rois::detection_of(&meta) {
+                        Ok(d) if state.classes.as_ref().is_none_or(|c| c.contains(&d.class)) => {
+                            meta_ids.push(k);
+                            out.push(d);
+                        }
+                        Ok(_) => {}
+                        Err(why) => {
+                            if !state.warned_meta {
+                                state.warned_meta = true;
+                                gst::element_imp_warning!(self, gst::StreamError::Decode, ["frame {}: {why} (left out; later ones only in the debug log)", frame_no + 1]);
+                            }
+                            gst::debug!(CAT, imp = self, "frame {}: {why}", frame_no + 1);
+                        }
+                    }
+                }
+                out
+            }
+        };
+
+        let fps = info.fps();
+        let rate =
+            (fps.numer() > 0 && fps.denom() > 0).then(|| fps.numer() as f32 / fps.denom() as f32);
+        let (config, engine) = (&state.config, state.engine);
+        let tracker = state.tracker.get_or_insert_with(|| {
+            let opts = TrackOptions::from_config(config, rate);
+            engine.tracker_with_options(&opts, w as usize, h as usize)
+        });
+        let (tracks, matched): (Vec<TrackOut>, Vec<Option<usize>>) =
+            match tracker.step_packed(packed, &detections) {
+                Ok(tracks) => tracks
+                    .iter()
+                    .map(|t| {
+                        let state = if t.detection.is_some() {
+                            "tracked"
+                        } else {
+                            "coasted"
+                        };
+                        let out = TrackOut {
+                            id: t.id,
+                            class: t.class,
+                            score: t.score,
+                            state,
+                            ltrb: t.reported,
+                        };
+                        (out, t.detection)
+                    })
+                    .unzip(),
+                Err(e) => {
+                    gst::element_imp_error!(
+                        self,
+                        gst::StreamError::Failed,
+                        ["frame {}: {e}", frame_no + 1]
+                    );
+                    return Err(gst::FlowError::Error);
+                }
+            };
+        if state.settings.results.is_some() {
+            // In id order within the frame, as `homview track` writes its files.
+            let mut rows = tracker.delayed().to_vec();
+            rows.sort_by_key(|r| r.id);
+            state.rows.extend(rows);
+        }
+        let raw = state.settings.raw_boxes;
+        drop(guard);
+
+        // The tracks onto the metas: a matched detection's meta takes its track's id (and,
+        // unless raw boxes are asked for, the track's placed box), every other reported track a
+        // meta of its own.
+        let mut on_meta = vec![None; meta_ids.iter().max().map_or(0, |&k| k + 1)];
+        let mut own_meta = vec![false; tracks.len()];
+        for (t, det) in matched.iter().enumerate() {
+            if let Some(&k) = det.and_then(|i| meta_ids.get(i)) {
+                on_meta[k] = Some(t);
+                own_meta[t] = true;
+            }
+        }
+        for (k, mut meta) in buf.iter_meta_mut::<VideoRegionOfInterestMeta>().enumerate() {
+            let Some(t) = on_meta.get(k).copied().flatten() else {
+                continue;
+            };
+            for s in rois::track_params(&tracks[t]) {
+                meta.add_param(s);
+            }
+            if let (false, Some(r)) = (raw, rois::rect_of(&tracks[t].ltrb, w, h)) {
+                meta.set_rect(r);
+            }
+        }
+        for (t, _) in tracks.iter().enumerate().filter(|(t, _)| !own_meta[*t]) {
+            if let Some(r) = rois::rect_of(&tracks[t].ltrb, w, h) {
+                let mut meta = VideoRegionOfInterestMeta::add(buf, rois::TRACK_ROI_TYPE, r);
+                for s in rois::track_params(&tracks[t]) {
+                    meta.add_param(s);
+                }
+            }
+        }
+
+        // One message per frame for applications that do not read metas.
+        let f = |k: usize| -> gst::Array {
+            gst::Array::new(tracks.iter().map(|t| f64::from(t.ltrb[k])))
+        };
+        let s = gst::Structure::builder("homview-tracks")
+            .field("frame", frame_no + 1)
+            .field("pts", buf.pts().map(|t| t.nseconds()).unwrap_or(u64::MAX))
+            .field("ids", gst::Array::new(tracks.iter().map(|t| t.id as i32)))
+            .field("classes", gst::Array::new(tracks.iter().map(|t| t.class)))
+            .field(
+                "scores",
+                gst::Array::new(tracks.iter().map(|t| f64::from(t.score))),
+            )
+            .field("states", gst::Array::new(tracks.iter().map(|t| t.state)))
+            .field("left", f(0))
+            .field("top", f(1))
+            .field("right", f(2))
+            .field("bottom", f(3))
+            .build();
+        let _ = self
+            .obj()
+            .post_message(gst::message::Element::builder(s).src(&*self.obj()).build());
+        Ok(gst::FlowSuccess::Ok)
+    }
+}

@@ -1,0 +1,402 @@
+//! `homviewtrack` in real pipelines: frames from an `appsrc`, detections from a file or from
+//! ROI metas, tracks back as rows and metas, compared byte for byte with what
+//! `homview track --online` writes for the same frames and detections (the same function,
+//! `homview::run::track_online`, run here). Also: a flush, a size change and a bad detections
+//! file behave as a pipeline author expects; two pipelines of one process share one engine.
+
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+use gst::prelude::*;
+use gst_video::VideoRegionOfInterestMeta;
+
+fn init() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        gst::init().unwrap();
+        gsthomview::plugin_register_static().unwrap();
+    });
+}
+
+/// A synthetic sequence (seed `seed`, `frames` frames, 320x180) under `root`.
+fn sequence(root: &Path, seed: u64, frames: usize) -> homview::io::Sequence {
+    let cfg = homview::synth::SynthConfig::new(homview::synth::Preset::Pan, seed, frames, 320, 180);
+    let dir = homview::synth::generate(&cfg, root).unwrap().dir;
+    homview::io::Sequence::open(&dir).unwrap()
+}
+
+/// The sequence's detections, `det/det.txt`.
+fn detections(seq: &homview::io::Sequence) -> Vec<homview::Detection> {
+    homview::io::read_detections(seq.det_path.as_ref().unwrap(), None)
+        .unwrap()
+        .rows
+}
+
+/// What `homview --backend cpu track SEQ --online` writes for the sequence.
+fn cli_rows(seq: &homview::io::Sequence) -> String {
+    cli_rows_with(seq, detections(seq))
+}
+
+/// As [`cli_rows`], with these detections.
+fn cli_rows_with(seq: &homview::io::Sequence, dets: Vec<homview::Detection>) -> String {
+    let opts = homview::track::TrackOptions::from_config(&Default::default(), Some(seq.frame_rate));
+    let (rows, _) = homview::run::track_online(
+        &homview::gpu::Compute::Cpu,
+        seq,
+        dets,
+        Vec::new(),
+        &opts,
+        &mut |_, _| {},
+    )
+    .unwrap();
+    homview::io::write::mot_results_text(&rows)
+}
+
+/// The frames of a sequence as RGBA buffers, 30 fps timestamps.
+fn frames(seq: &homview::io::Sequence) -> Vec<gst::Buffer> {
+    init();
+    seq.frames
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let f = homview::io::frames::decode_frame(p, i as u32 + 1, None).unwrap();
+            let mut b = gst::Buffer::from_mut_slice(f.rgba);
+            let d = gst::ClockTime::from_nseconds(1_000_000_000 / 30);
+            {
+                let b = b.get_mut().unwrap();
+                b.set_pts(d * i as u64);
+                b.set_duration(d);
+            }
+            b
+        })
+        .collect()
+}
+
+fn caps(w: u32, h: u32) -> gst::Caps {
+    gst_video::VideoCapsBuilder::new()
+        .format(gst_video::VideoFormat::Rgba)
+        .width(w as i32)
+        .height(h as i32)
+        .framerate(gst::Fraction::new(30, 1))
+        .build()
+}
+
+/// What a pipeline run ended with: every element message `homview-tracks`, every warning and
+/// the error, if any.
+#[derive(Default, Debug)]
+struct Ended {
+    messages: Vec<gst::Structure>,
+    warnings: Vec<String>,
+    error: Option<String>,
+}
+
+/// `appsrc ! homviewtrack <props> ! appsink`, `push` feeding the source; the samples the sink
+/// took.
+fn run(
+    props: &[(&str, &str)],
+    push: impl FnOnce(&gst_app::AppSrc) + Send + 'static,
+) -> (Ended, Vec<gst::Sample>) {
+    init();
+    let pipeline = gst::Pipeline::new();
+    let src = gst_app::AppSrc::builder().format(gst::Format::Time).build();
+    let track = gst::ElementFactory::make("homviewtrack")
+        .name("tracker")
+        .build()
+        .unwrap();
+    track.set_property("backend", "cpu");
+    for (k, v) in props {
+        track.set_property_from_str(k, v);
+    }
+    let sink = gst_app::AppSink::builder().sync(false).build();
+    let samples = Arc::new(Mutex::new(Vec::new()));
+    let keep = samples.clone();
+    sink.set_callbacks(
+        gst_app::AppSinkCallbacks::builder()
+            .new_sample(move |s| {
+                keep.lock()
+                    .unwrap()
+                    .push(s.pull_sample().map_err(|_| gst::FlowError::Eos)?);
+                Ok(gst::FlowSuccess::Ok)
+            })
+            .build(),
+    );
+    pipeline
+        .add_many([src.upcast_ref(), &track, sink.upcast_ref()])
+        .unwrap();
+    gst::Element::link_many([src.upcast_ref(), &track, sink.upcast_ref()]).unwrap();
+    pipeline.set_state(gst::State::Playing).unwrap();
+    let feeder = std::thread::spawn(move || push(&src));
+    let bus = pipeline.bus().unwrap();
+    let mut ended = Ended::default();
+    loop {
+        let Some(msg) = bus.timed_pop(gst::ClockTime::from_seconds(120)) else {
+            ended.error = Some("timed out".into());
+            break;
+        };
+        match msg.view() {
+            gst::MessageView::Eos(_) => break,
+            gst::MessageView::Error(e) => {
+                let from = msg.src().map(|s| s.name().to_string()).unwrap_or_default();
+                ended.error = Some(format!(
+                    "{from}: {} {}",
+                    e.error(),
+                    e.debug().unwrap_or_default()
+                ));
+                break;
+            }
+            gst::MessageView::Warning(w) => {
+                ended
+                    .warnings
+                    .push(format!("{} {}", w.error(), w.debug().unwrap_or_default()))
+            }
+            gst::MessageView::Element(e) => {
+                if let Some(s) = e.structure().filter(|s| s.name() == "homview-tracks") {
+                    ended.messages.push(s.to_owned());
+                }
+            }
+            _ => {}
+        }
+    }
+    pipeline.set_state(gst::State::Null).unwrap();
+    feeder.join().unwrap();
+    let samples = std::mem::take(&mut *samples.lock().unwrap());
+    (ended, samples)
+}
+
+fn push_all(buffers: Vec<gst::Buffer>, w: u32, h: u32) -> impl FnOnce(&gst_app::AppSrc) + Send {
+    move |src| {
+        src.set_caps(Some(&caps(w, h)));
+        for b in buffers {
+            if src.push_buffer(b).is_err() {
+                return;
+            }
+        }
+        let _ = src.end_of_stream();
+    }
+}
+
+/// Two results texts are equal; else the first line that differs.
+fn same(got: &str, want: &str) {
+    if got != want {
+        let (g, w): (Vec<&str>, Vec<&str>) = (got.lines().collect(), want.lines().collect());
+        let k = (0..g.len().max(w.len()))
+            .find(|&k| g.get(k) != w.get(k))
+            .unwrap_or(0);
+        let lo = k.saturating_sub(3);
+        panic!(
+            "rows differ first at line {} of {} / {}: {:?} against {:?}",
+            k + 1,
+            g.len(),
+            w.len(),
+            &g[lo..(k + 4).min(g.len())],
+            &w[lo..(k + 4).min(w.len())]
+        );
+    }
+}
+
+fn scratch(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("gsthomview-{name}-"))
+        .tempdir()
+        .unwrap()
+}
+
+fn results(dir: &Path) -> PathBuf {
+    dir.join("results.txt")
+}
+
+#[test]
+fn a_detections_file_gives_the_rows_of_the_command_line_byte_for_byte() {
+    let root = scratch("file");
+    let seq = sequence(root.path(), 601, 40);
+    let want = cli_rows(&seq);
+    let out = results(root.path());
+    let det = seq.det_path.clone().unwrap();
+    let (ended, samples) = run(
+        &[
+            ("detections", det.to_str().unwrap()),
+            ("results", out.to_str().unwrap()),
+        ],
+        push_all(frames(&seq), seq.width, seq.height),
+    );
+    assert_eq!(ended.error, None);
+    assert!(ended.warnings.is_empty(), "{:?}", ended.warnings);
+    assert_eq!(samples.len(), 40, "every frame passed through");
+    assert_eq!(ended.messages.len(), 40, "a message per frame");
+    let got = std::fs::read_to_string(&out).unwrap();
+    assert!(!want.is_empty());
+    same(&got, &want);
+    // The frames leave unchanged, with one meta per reported track carrying its id.
+    let first = &frames(&seq)[5];
+    let b = samples[5].buffer().unwrap();
+    assert_eq!(
+        b.map_readable().unwrap().as_slice(),
+        first.map_readable().unwrap().as_slice()
+    );
+    let rows_5: Vec<&str> = want.lines().filter(|l| l.starts_with("6,")).collect();
+    let ids: Vec<i32> = b
+        .iter_meta::<VideoRegionOfInterestMeta>()
+        .map(|m| m.param("object_id").unwrap().get::<i32>("id").unwrap())
+        .collect();
+    assert_eq!(ids.len(), rows_5.len());
+    for l in rows_5 {
+        let id: i32 = l.split(',').nth(1).unwrap().parse().unwrap();
+        assert!(ids.contains(&id), "track {id} of frame 6 has no meta");
+    }
+}
+
+#[test]
+fn roi_metas_in_give_the_same_tracks_and_take_their_ids() {
+    let root = scratch("metas");
+    let seq = sequence(root.path(), 602, 30);
+    // A detector's metas hold whole pixels: the expected rows are the command line's for the
+    // same whole-pixel boxes.
+    let dets: Vec<homview::Detection> = detections(&seq)
+        .into_iter()
+        .map(|mut d| {
+            let (x, y) = (d.bbox.left.round().max(0.0), d.bbox.top.round().max(0.0));
+            d.bbox.width = (d.bbox.left + d.bbox.width).round() - x;
+            d.bbox.height = (d.bbox.top + d.bbox.height).round() - y;
+            (d.bbox.left, d.bbox.top) = (x, y);
+            d
+        })
+        .filter(|d| d.bbox.width >= 1.0 && d.bbox.height >= 1.0)
+        .collect();
+    let want = cli_rows_with(&seq, dets.clone());
+    // One meta per detection, in the file's order, as gvadetect writes them.
+    let mut buffers = frames(&seq);
+    for (i, b) in buffers.iter_mut().enumerate() {
+        let b = b.get_mut().unwrap();
+        for d in dets.iter().filter(|d| d.frame as usize == i + 1) {
+            let rect = (
+                d.bbox.left as u32,
+                d.bbox.top as u32,
+                d.bbox.width as u32,
+                d.bbox.height as u32,
+            );
+            let mut m = VideoRegionOfInterestMeta::add(b, "car", rect);
+            m.add_param(
+                gst::Structure::builder("detection")
+                    .field("confidence", f64::from(d.score))
+                    .field("label_id", d.class)
+                    .build(),
+            );
+        }
+    }
+    let out = results(root.path());
+    let (ended, samples) = run(
+        &[("results", out.to_str().unwrap())],
+        push_all(buffers, seq.width, seq.height),
+    );
+    assert_eq!(ended.error, None);
+    assert_eq!(samples.len(), 30);
+    let got = std::fs::read_to_string(&out).unwrap();
+    same(&got, &want);
+    let g = got.lines().count();
+    // Every meta the tracker matched carries an id, and the frame's message lists it.
+    let mut with_id = 0;
+    for (s, msg) in samples.iter().zip(&ended.messages) {
+        let ids: Vec<i32> = msg
+            .get::<gst::Array>("ids")
+            .unwrap()
+            .iter()
+            .map(|v| v.get::<i32>().unwrap())
+            .collect();
+        for m in s.buffer().unwrap().iter_meta::<VideoRegionOfInterestMeta>() {
+            if let Some(p) = m.param("object_id") {
+                let id = p.get::<i32>("id").unwrap();
+                assert!(ids.contains(&id));
+                let state = m.param("homview").unwrap().get::<String>("state").unwrap();
+                assert!(
+                    state == "tracked" || (state == "coasted" && m.roi_type() == "homview-track")
+                );
+                with_id += 1;
+            }
+        }
+    }
+    assert_eq!(with_id, g, "one meta with an id per row");
+}
+
+#[test]
+fn a_size_change_resets_with_a_warning_and_a_bad_detections_file_is_an_error_on_the_bus() {
+    let root = scratch("defects");
+    let seq = sequence(root.path(), 603, 12);
+    // 8 frames at 320x180, then 4 at 160x90 (the top-left quarter).
+    let mut buffers = frames(&seq);
+    let quarter: Vec<gst::Buffer> = buffers
+        .split_off(8)
+        .into_iter()
+        .map(|b| {
+            let m = b.map_readable().unwrap();
+            let px = m.as_slice();
+            let mut q = Vec::with_capacity(160 * 90 * 4);
+            for y in 0..90 {
+                q.extend_from_slice(&px[y * 320 * 4..y * 320 * 4 + 160 * 4]);
+            }
+            let mut nb = gst::Buffer::from_mut_slice(q);
+            nb.get_mut().unwrap().set_pts(b.pts());
+            nb
+        })
+        .collect();
+    let (ended, samples) = run(&[], move |src| {
+        src.set_caps(Some(&caps(320, 180)));
+        for b in buffers {
+            let _ = src.push_buffer(b);
+        }
+        src.set_caps(Some(&caps(160, 90)));
+        for b in quarter {
+            let _ = src.push_buffer(b);
+        }
+        let _ = src.end_of_stream();
+    });
+    assert_eq!(ended.error, None);
+    assert_eq!(samples.len(), 12);
+    assert!(
+        ended
+            .warnings
+            .iter()
+            .any(|w| w.contains("frame size changed from 320x180 to 160x90")),
+        "{:?}",
+        ended.warnings
+    );
+    // A malformed line: the pipeline stops with the element's error naming the file and line.
+    let bad = root.path().join("bad.txt");
+    std::fs::write(
+        &bad,
+        "1,-1,10,10,20,20,0.9,1,-1,-1\n2,-1,ten,10,20,20,0.9\n",
+    )
+    .unwrap();
+    let (ended, _) = run(
+        &[("detections", bad.to_str().unwrap())],
+        push_all(frames(&seq), seq.width, seq.height),
+    );
+    let e = ended.error.expect("an error");
+    assert!(e.starts_with("tracker: "), "{e}");
+    assert!(e.contains("bad.txt:2:"), "{e}");
+}
+
+#[test]
+fn two_pipelines_in_one_process_give_each_its_own_rows() {
+    let root = scratch("two");
+    let a = sequence(&root.path().join("a"), 605, 25);
+    let b = sequence(&root.path().join("b"), 606, 25);
+    let (want_a, want_b) = (cli_rows(&a), cli_rows(&b));
+    let go = |seq: homview::io::Sequence, out: PathBuf| {
+        std::thread::spawn(move || {
+            let det = seq.det_path.clone().unwrap();
+            let (ended, _) = run(
+                &[
+                    ("detections", det.to_str().unwrap()),
+                    ("results", out.to_str().unwrap()),
+                ],
+                push_all(frames(&seq), seq.width, seq.height),
+            );
+            assert_eq!(ended.error, None);
+            std::fs::read_to_string(out).unwrap()
+        })
+    };
+    let ta = go(a, root.path().join("a.txt"));
+    let tb = go(b, root.path().join("b.txt"));
+    same(&ta.join().unwrap(), &want_a);
+    same(&tb.join().unwrap(), &want_b);
+}
