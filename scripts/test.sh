@@ -27,6 +27,17 @@ cargo test --release "$@"
 # equal to the command line, bad inputs answered with errors.
 command -v cc >/dev/null 2>&1 || apt_install "no C compiler (the C API tests compile examples/c)" gcc libc6-dev
 cargo test --release -p homview-capi
+# The GStreamer element (gst/): built against the GStreamer that Debian ships, found by
+# gst-inspect-1.0 from the build, run in pipelines (decodebin needs -good and -libav).
+pkg-config --exists gstreamer-video-1.0 2>/dev/null && command -v gst-launch-1.0 >/dev/null 2>&1 &&
+  gst-inspect-1.0 avdec_h264 >/dev/null 2>&1 && gst-inspect-1.0 qtdemux >/dev/null 2>&1 ||
+  apt_install "GStreamer 1.22 development files or plugins not found (the homviewtrack tests use them)" \
+    pkg-config libgstreamer1.0-dev libgstreamer-plugins-base1.0-dev gstreamer1.0-tools \
+    gstreamer1.0-plugins-base gstreamer1.0-plugins-good gstreamer1.0-libav
+cargo clippy --release -p gst-homview --all-targets -- -D warnings
+RUSTDOCFLAGS="-D missing_docs -D warnings" cargo doc --no-deps --quiet -p gst-homview
+cargo build --release -p gst-homview
+cargo test --release -p gst-homview
 # The Python package as users install it: one abi3 wheel (scripts/build_wheel.sh, the
 # extension and the command line inside), installed into a fresh virtual environment and tested
 # with a PATH that holds no cargo (only the venv and the tools the tests call); the tests' CLI

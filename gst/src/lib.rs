@@ -19,14 +19,21 @@ fn plugin_init(plugin: &gst::Plugin) -> Result<(), glib::BoolError> {
     track::register(plugin)
 }
 
-gst::plugin_define!(
-    homview,
-    env!("CARGO_PKG_DESCRIPTION"),
-    plugin_init,
-    env!("CARGO_PKG_VERSION"),
-    "MIT/X11",
-    "gst-homview",
-    "gst-homview",
-    env!("CARGO_PKG_REPOSITORY"),
-    "2026-12-23"
-);
+// The macro's items (the plugin descriptor, `plugin_register_static`) carry no documentation
+// of their own.
+#[allow(missing_docs)]
+mod plugin {
+    use super::plugin_init;
+    gst::plugin_define!(
+        homview,
+        env!("CARGO_PKG_DESCRIPTION"),
+        plugin_init,
+        env!("CARGO_PKG_VERSION"),
+        "MIT/X11",
+        "gst-homview",
+        "gst-homview",
+        env!("CARGO_PKG_REPOSITORY"),
+        "2026-12-23"
+    );
+}
+pub use plugin::plugin_register_static;

@@ -400,3 +400,147 @@ fn two_pipelines_in_one_process_give_each_its_own_rows() {
     same(&ta.join().unwrap(), &want_a);
     same(&tb.join().unwrap(), &want_b);
 }
+
+#[test]
+fn a_flush_starts_tracking_again_from_the_timestamps() {
+    // Ten frames, a flush (as a seek makes), the same ten frames again: the second pass is a
+    // fresh tracker on the same frames, so its messages equal the first pass's.
+    let root = scratch("flush");
+    let seq = sequence(root.path(), 607, 10);
+    let det = seq.det_path.clone().unwrap();
+    let (w, h) = (seq.width, seq.height);
+    let (first, second) = (frames(&seq), frames(&seq));
+    let (ended, samples) = run(&[("detections", det.to_str().unwrap())], move |src| {
+        src.set_caps(Some(&caps(w, h)));
+        for b in first {
+            let _ = src.push_buffer(b);
+        }
+        // Let the first pass through before flushing it.
+        std::thread::sleep(std::time::Duration::from_millis(500));
+        src.send_event(gst::event::FlushStart::new());
+        src.send_event(gst::event::FlushStop::new(true));
+        for b in second {
+            let _ = src.push_buffer(b);
+        }
+        let _ = src.end_of_stream();
+    });
+    assert_eq!(ended.error, None);
+    assert_eq!(samples.len(), 20);
+    assert_eq!(ended.messages.len(), 20);
+    let frame = |s: &gst::Structure| s.get::<u64>("frame").unwrap();
+    for k in 0..10 {
+        let (a, b) = (&ended.messages[k], &ended.messages[k + 10]);
+        assert_eq!((frame(a), frame(b)), (k as u64 + 1, k as u64 + 1));
+        assert_eq!(a.to_string(), b.to_string(), "frame {}", k + 1);
+    }
+}
+
+/// The built plugin (`cargo build --release -p gst-homview`, as scripts/test.sh does before
+/// these tests), in a folder of its own for GST_PLUGIN_PATH.
+fn plugin_dir(root: &Path) -> PathBuf {
+    let exe = std::env::current_exe().unwrap();
+    let so = exe
+        .parent()
+        .unwrap()
+        .parent()
+        .unwrap()
+        .join("libgsthomview.so");
+    assert!(
+        so.exists(),
+        "{} is missing: run `cargo build --release -p gst-homview` first",
+        so.display()
+    );
+    let dir = root.join("plugins");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::os::unix::fs::symlink(&so, dir.join("libgsthomview.so")).unwrap();
+    dir
+}
+
+fn gst_tool(root: &Path, tool: &str) -> std::process::Command {
+    let mut c = std::process::Command::new(tool);
+    c.env("GST_PLUGIN_PATH", plugin_dir(root))
+        .env("GST_REGISTRY", root.join("registry.bin"));
+    c
+}
+
+#[test]
+fn gst_inspect_finds_the_element_from_the_build() {
+    let root = scratch("inspect");
+    let o = gst_tool(root.path(), "gst-inspect-1.0")
+        .arg("homviewtrack")
+        .output()
+        .expect("gst-inspect-1.0 (gstreamer1.0-tools) is installed");
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for want in [
+        "HomView tracker",
+        "detections",
+        "results",
+        "raw-boxes",
+        "NV12",
+    ] {
+        assert!(text.contains(want), "no {want:?} in:\n{text}");
+    }
+}
+
+#[test]
+fn gst_launch_tracks_an_h264_clip_as_well_as_the_command_line_tracks_its_frames() {
+    let root = scratch("launch");
+    let seq = sequence(root.path(), 608, 45);
+    let clip = root.path().join("clip.mp4");
+    let made = std::process::Command::new("ffmpeg")
+        .args(["-loglevel", "error", "-framerate", "30", "-i"])
+        .arg(seq.dir.join("img1/%06d.jpg"))
+        .args(["-c:v", "libx264", "-pix_fmt", "yuv420p"])
+        .arg(&clip)
+        .status()
+        .expect("ffmpeg is installed");
+    assert!(made.success());
+    let res = root.path().join("res");
+    std::fs::create_dir_all(&res).unwrap();
+    let out = res.join(format!("{}.txt", seq.name));
+    let o = gst_tool(root.path(), "gst-launch-1.0")
+        .arg("-q")
+        .args(["filesrc", &format!("location={}", clip.display())])
+        .args([
+            "!",
+            "decodebin",
+            "!",
+            "videoconvert",
+            "!",
+            "homviewtrack",
+            "backend=cpu",
+        ])
+        .arg(format!(
+            "detections={}",
+            seq.det_path.as_ref().unwrap().display()
+        ))
+        .arg(format!("results={}", out.display()))
+        .args(["!", "fakesink"])
+        .output()
+        .expect("gst-launch-1.0 (gstreamer1.0-tools) is installed");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Scored against the truth beside the command line on the JPEG frames: H.264 and the
+    // decoder's colour conversion move pixels, so not byte for byte; HOTA within 3 points.
+    let score = |dir: &Path| {
+        homview::eval::evaluate_dirs(&homview::eval::EvalRequest {
+            gt_root: root.path().to_path_buf(),
+            res_dir: dir.to_path_buf(),
+            seqs: Some(vec![seq.name.clone()]),
+            protocol: Default::default(),
+            allow_missing: false,
+        })
+        .unwrap()
+        .combined
+        .hota
+    };
+    let cli = root.path().join("cli");
+    std::fs::create_dir_all(&cli).unwrap();
+    std::fs::write(cli.join(format!("{}.txt", seq.name)), cli_rows(&seq)).unwrap();
+    let (g, c) = (score(&res), score(&cli));
+    assert!(c > 0.3, "the command line's HOTA {c}");
+    assert!(
+        (g - c).abs() < 0.03,
+        "HOTA from H.264 through GStreamer {g} against {c}"
+    );
+}
