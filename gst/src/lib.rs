@@ -7,8 +7,9 @@
 //!
 //! Layout: [`track`] (the element: properties, caps, events), [`frame`] (a mapped video frame
 //! to the tracker's packed RGBA), [`rois`] (region-of-interest metas to detections and tracks
-//! back).
+//! back), [`draw`] (tracks drawn onto frames by the command line's renderer).
 
+pub mod draw;
 pub mod frame;
 pub mod rois;
 pub mod track;

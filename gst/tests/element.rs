@@ -39,8 +39,16 @@ fn cli_rows(seq: &homview::io::Sequence) -> String {
 
 /// As [`cli_rows`], with these detections.
 fn cli_rows_with(seq: &homview::io::Sequence, dets: Vec<homview::Detection>) -> String {
+    homview::io::write::mot_results_text(&cli_run(seq, dets).0)
+}
+
+/// The online run's rows and per-frame homographies.
+fn cli_run(
+    seq: &homview::io::Sequence,
+    dets: Vec<homview::Detection>,
+) -> (Vec<homview::TrackRow>, Vec<homview::geometry::Homography>) {
     let opts = homview::track::TrackOptions::from_config(&Default::default(), Some(seq.frame_rate));
-    let (rows, _) = homview::run::track_online(
+    let (rows, summary) = homview::run::track_online(
         &homview::gpu::Compute::Cpu,
         seq,
         dets,
@@ -49,7 +57,7 @@ fn cli_rows_with(seq: &homview::io::Sequence, dets: Vec<homview::Detection>) -> 
         &mut |_, _| {},
     )
     .unwrap();
-    homview::io::write::mot_results_text(&rows)
+    (rows, summary.homographies)
 }
 
 /// The frames of a sequence as RGBA buffers, 30 fps timestamps.
@@ -543,4 +551,38 @@ fn gst_launch_tracks_an_h264_clip_as_well_as_the_command_line_tracks_its_frames(
         (g - c).abs() < 0.03,
         "HOTA from H.264 through GStreamer {g} against {c}"
     );
+}
+
+#[test]
+fn drawn_frames_are_what_the_command_line_s_renderer_draws() {
+    // draw=true on RGBA frames: each frame leaves as `homview track --render` draws it (boxes,
+    // labels, trails through the homographies), pixel for pixel; alpha untouched.
+    let root = scratch("draw");
+    let seq = sequence(root.path(), 609, 20);
+    let (rows, to_prev) = cli_run(&seq, detections(&seq));
+    let renderer = homview::render::Renderer::new(&rows, &to_prev, 30);
+    let det = seq.det_path.clone().unwrap();
+    let input = frames(&seq);
+    let (ended, samples) = run(
+        &[("detections", det.to_str().unwrap()), ("draw", "true")],
+        push_all(frames(&seq), seq.width, seq.height),
+    );
+    assert_eq!(ended.error, None);
+    assert_eq!(samples.len(), 20);
+    let mut changed = 0;
+    for (t, (s, b)) in samples.iter().zip(&input).enumerate() {
+        let inp = b.map_readable().unwrap();
+        let mut want = image::RgbImage::new(seq.width, seq.height);
+        for (k, p) in want.pixels_mut().enumerate() {
+            p.0 = [inp[4 * k], inp[4 * k + 1], inp[4 * k + 2]];
+        }
+        renderer.draw(t, &mut want);
+        let out = s.buffer().unwrap().map_readable().unwrap();
+        for (k, p) in want.pixels().enumerate() {
+            assert_eq!(&out[4 * k..4 * k + 3], &p.0, "frame {} pixel {k}", t + 1);
+            assert_eq!(out[4 * k + 3], inp[4 * k + 3], "alpha");
+        }
+        changed += (0..inp.len()).filter(|&k| inp[k] != out[k]).count();
+    }
+    assert!(changed > 1000, "{changed} bytes drawn");
 }

@@ -34,6 +34,7 @@ struct Settings {
     results: Option<String>,
     raw_boxes: bool,
     classes: Option<String>,
+    draw: bool,
 }
 
 impl Default for Settings {
@@ -45,6 +46,7 @@ impl Default for Settings {
             results: None,
             raw_boxes: false,
             classes: None,
+            draw: false,
         }
     }
 }
@@ -66,7 +68,12 @@ struct State {
     rows: Vec<TrackRow>,
     /// A bad ROI meta was said once already.
     warned_meta: bool,
+    /// With `draw`: the last [`TRAIL`] + 1 frames' rows and H(t-1 -> t), for the trails.
+    drawn: std::collections::VecDeque<(Vec<TrackRow>, homview::geometry::Homography)>,
 }
+
+/// Frames of trail drawn behind each track (as `homview track --render` draws them).
+const TRAIL: usize = 30;
 
 /// The `homviewtrack` element.
 #[derive(Default)]
@@ -150,6 +157,11 @@ impl ObjectImpl for HomViewTrack {
                     .blurb("Report the detections' boxes instead of the motion model's placed boxes")
                     .default_value(false)
                     .build(),
+                glib::ParamSpecBoolean::builder("draw")
+                    .nick("Draw")
+                    .blurb("Draw the tracks onto the frames: boxes, ids and classes, trails that stay on the ground, as homview track --render draws them (packed RGB formats: put videoconvert before it for YUV)")
+                    .default_value(false)
+                    .build(),
                 glib::ParamSpecString::builder("classes")
                     .nick("Classes")
                     .blurb("Track only these classes, e.g. 1,4 (of the detections file's class numbers)")
@@ -169,6 +181,7 @@ impl ObjectImpl for HomViewTrack {
             "results" => s.results = text(),
             "raw-boxes" => s.raw_boxes = value.get().unwrap_or(false),
             "classes" => s.classes = text(),
+            "draw" => s.draw = value.get().unwrap_or(false),
             other => gst::warning!(CAT, imp = self, "no property {other}"),
         }
     }
@@ -182,6 +195,7 @@ impl ObjectImpl for HomViewTrack {
             "results" => s.results.to_value(),
             "raw-boxes" => s.raw_boxes.to_value(),
             "classes" => s.classes.to_value(),
+            "draw" => s.draw.to_value(),
             _ => None::<String>.to_value(),
         }
     }
@@ -282,6 +296,7 @@ impl BaseTransformImpl for HomViewTrack {
             next_frame: Some(0),
             rows: Vec::new(),
             warned_meta: false,
+            drawn: Default::default(),
         });
         Ok(())
     }
@@ -312,7 +327,16 @@ impl BaseTransformImpl for HomViewTrack {
                     ]
                 );
                 state.tracker = None;
+                state.drawn.clear();
             }
+        }
+        if state.settings.draw && crate::draw::channels(info.format()).is_none() {
+            gst::element_imp_error!(
+                self,
+                gst::CoreError::Negotiation,
+                ["draw=true draws on packed RGB frames, not {:?}: put videoconvert ! video/x-raw,format=RGBA before homviewtrack", info.format()]
+            );
+            return Err(gst::loggable_error!(CAT, "draw on {:?}", info.format()));
         }
         if state.file.is_none() {
             if let Some(path) = state.settings.detections.clone() {
@@ -342,6 +366,7 @@ impl BaseTransformImpl for HomViewTrack {
                     // A seek or a flush: the frames that come are not the next ones.
                     state.tracker = None;
                     state.next_frame = None;
+                    state.drawn.clear();
                 }
             }
             gst::EventView::Eos(_) => {
@@ -476,14 +501,38 @@ impl BaseTransformImpl for HomViewTrack {
                     return Err(gst::FlowError::Error);
                 }
             };
+        // In id order within the frame, as `homview track` writes its files.
+        let mut rows = tracker.delayed().to_vec();
+        rows.sort_by_key(|r| r.id);
+        let drawing = state.settings.draw.then(|| {
+            state.drawn.push_back((rows.clone(), tracker.homography()));
+            // The newest frame and the TRAIL before it, as the renderer's trails reach back.
+            if state.drawn.len() > TRAIL + 1 {
+                state.drawn.pop_front();
+            }
+            crate::draw::renderer(&state.drawn, TRAIL)
+        });
         if state.settings.results.is_some() {
-            // In id order within the frame, as `homview track` writes its files.
-            let mut rows = tracker.delayed().to_vec();
-            rows.sort_by_key(|r| r.id);
             state.rows.extend(rows);
         }
         let raw = state.settings.raw_boxes;
         drop(guard);
+        if let Some((renderer, t)) = drawing {
+            let mut frame = gst_video::VideoFrameRef::from_buffer_ref_writable(buf, &info)
+                .map_err(|_| {
+                    gst::element_imp_error!(
+                        self,
+                        gst::StreamError::Failed,
+                        ["cannot map frame {} to draw", frame_no + 1]
+                    );
+                    gst::FlowError::Error
+                })?;
+            let stride = frame.plane_stride()[0].max(0) as usize;
+            let format = info.format();
+            if let Ok(plane) = frame.plane_data_mut(0) {
+                crate::draw::draw(plane, stride, format, w, h, |img| renderer.draw(t, img));
+            }
+        }
 
         // The tracks onto the metas: a matched detection's meta takes its track's id (and,
         // unless raw boxes are asked for, the track's placed box), every other reported track a
