@@ -47,7 +47,19 @@ fn cli_run(
     seq: &homview::io::Sequence,
     dets: Vec<homview::Detection>,
 ) -> (Vec<homview::TrackRow>, Vec<homview::geometry::Homography>) {
-    let opts = homview::track::TrackOptions::from_config(&Default::default(), Some(seq.frame_rate));
+    cli_run_late(seq, dets, 0)
+}
+
+/// As [`cli_run`], each frame decided `latency` frames late (`--online --latency N`).
+fn cli_run_late(
+    seq: &homview::io::Sequence,
+    dets: Vec<homview::Detection>,
+    latency: usize,
+) -> (Vec<homview::TrackRow>, Vec<homview::geometry::Homography>) {
+    let opts = homview::track::TrackOptions {
+        latency,
+        ..homview::track::TrackOptions::from_config(&Default::default(), Some(seq.frame_rate))
+    };
     let (rows, summary) = homview::run::track_online(
         &homview::gpu::Compute::Cpu,
         seq,
@@ -585,4 +597,40 @@ fn drawn_frames_are_what_the_command_line_s_renderer_draws() {
         changed += (0..inp.len()).filter(|&k| inp[k] != out[k]).count();
     }
     assert!(changed > 1000, "{changed} bytes drawn");
+}
+
+#[test]
+fn a_latency_holds_each_buffer_until_its_tracks_are_decided() {
+    // latency=5: the rows of `homview track --online --latency 5`, byte for byte; every buffer
+    // leaves, in order, with its own timestamp; some rows are filled in late.
+    let root = scratch("latency");
+    let seq = sequence(root.path(), 610, 40);
+    let (rows, _) = cli_run_late(&seq, detections(&seq), 5);
+    let want = homview::io::write::mot_results_text(&rows);
+    let out = results(root.path());
+    let det = seq.det_path.clone().unwrap();
+    let (ended, samples) = run(
+        &[
+            ("detections", det.to_str().unwrap()),
+            ("results", out.to_str().unwrap()),
+            ("latency", "5"),
+        ],
+        push_all(frames(&seq), seq.width, seq.height),
+    );
+    assert_eq!(ended.error, None);
+    same(&std::fs::read_to_string(&out).unwrap(), &want);
+    assert_eq!(samples.len(), 40);
+    let d = 1_000_000_000u64 / 30;
+    for (k, s) in samples.iter().enumerate() {
+        assert_eq!(s.buffer().unwrap().pts().unwrap().nseconds(), d * k as u64);
+    }
+    let frames: Vec<u64> = ended
+        .messages
+        .iter()
+        .map(|m| m.get::<u64>("frame").unwrap())
+        .collect();
+    assert_eq!(frames, (1..=40).collect::<Vec<u64>>());
+    // Against the live path (latency 0) the late decision changed some rows.
+    let live = homview::io::write::mot_results_text(&cli_run(&seq, detections(&seq)).0);
+    assert_ne!(live, want);
 }

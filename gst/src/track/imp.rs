@@ -35,6 +35,7 @@ struct Settings {
     raw_boxes: bool,
     classes: Option<String>,
     draw: bool,
+    latency: u32,
 }
 
 impl Default for Settings {
@@ -47,6 +48,7 @@ impl Default for Settings {
             raw_boxes: false,
             classes: None,
             draw: false,
+            latency: 0,
         }
     }
 }
@@ -70,6 +72,10 @@ struct State {
     warned_meta: bool,
     /// With `draw`: the last [`TRAIL`] + 1 frames' rows and H(t-1 -> t), for the trails.
     drawn: std::collections::VecDeque<(Vec<TrackRow>, homview::geometry::Homography)>,
+    /// Buffers tracked whose rows are not decided yet (`latency`).
+    held: std::collections::VecDeque<Held>,
+    /// Buffers whose rows are decided, to go out.
+    ready: std::collections::VecDeque<(Held, Vec<TrackRow>)>,
 }
 
 /// Frames of trail drawn behind each track (as `homview track --render` draws them).
@@ -162,6 +168,12 @@ impl ObjectImpl for HomViewTrack {
                     .blurb("Draw the tracks onto the frames: boxes, ids and classes, trails that stay on the ground, as homview track --render draws them (packed RGB formats: put videoconvert before it for YUV)")
                     .default_value(false)
                     .build(),
+                glib::ParamSpecUInt::builder("latency")
+                    .nick("Latency")
+                    .blurb("Frames each buffer is held so that it leaves with its decided tracks (a track missed and found again within them filled in, as homview track --online --latency N); timestamps kept; 0: as tracked")
+                    .maximum(1000)
+                    .default_value(0)
+                    .build(),
                 glib::ParamSpecString::builder("classes")
                     .nick("Classes")
                     .blurb("Track only these classes, e.g. 1,4 (of the detections file's class numbers)")
@@ -182,6 +194,7 @@ impl ObjectImpl for HomViewTrack {
             "raw-boxes" => s.raw_boxes = value.get().unwrap_or(false),
             "classes" => s.classes = text(),
             "draw" => s.draw = value.get().unwrap_or(false),
+            "latency" => s.latency = value.get().unwrap_or(0),
             other => gst::warning!(CAT, imp = self, "no property {other}"),
         }
     }
@@ -196,6 +209,7 @@ impl ObjectImpl for HomViewTrack {
             "raw-boxes" => s.raw_boxes.to_value(),
             "classes" => s.classes.to_value(),
             "draw" => s.draw.to_value(),
+            "latency" => s.latency.to_value(),
             _ => None::<String>.to_value(),
         }
     }
@@ -297,6 +311,8 @@ impl BaseTransformImpl for HomViewTrack {
             rows: Vec::new(),
             warned_meta: false,
             drawn: Default::default(),
+            held: Default::default(),
+            ready: Default::default(),
         });
         Ok(())
     }
@@ -367,9 +383,31 @@ impl BaseTransformImpl for HomViewTrack {
                     state.tracker = None;
                     state.next_frame = None;
                     state.drawn.clear();
+                    state.held.clear();
+                    state.ready.clear();
+                }
+            }
+            gst::EventView::Caps(c) => {
+                // Frames of the old size still held leave, decided, before the new size.
+                let resized = gst_video::VideoInfo::from_caps(c.caps())
+                    .ok()
+                    .is_some_and(|new| {
+                        let guard = self.state.lock().unwrap();
+                        guard
+                            .as_ref()
+                            .and_then(|s| s.info.as_ref())
+                            .is_some_and(|old| {
+                                (old.width(), old.height()) != (new.width(), new.height())
+                            })
+                    });
+                if resized && self.drain().is_err() {
+                    return false;
                 }
             }
             gst::EventView::Eos(_) => {
+                if self.drain().is_err() {
+                    return false;
+                }
                 let written = match self.state.lock().unwrap().as_ref() {
                     Some(State {
                         settings:
@@ -392,9 +430,54 @@ impl BaseTransformImpl for HomViewTrack {
         self.parent_sink_event(event)
     }
 
-    fn transform_ip(&self, buf: &mut gst::BufferRef) -> Result<gst::FlowSuccess, gst::FlowError> {
+    fn submit_input_buffer(
+        &self,
+        _is_discont: bool,
+        inbuf: gst::Buffer,
+    ) -> Result<gst::FlowSuccess, gst::FlowError> {
         let mut guard = self.state.lock().unwrap();
         let state = guard.as_mut().ok_or(gst::FlowError::NotNegotiated)?;
+        let held = self.track(state, inbuf)?;
+        state.held.push_back(held);
+        // With a latency of N, the rows just decided are those of the buffer N frames back.
+        let decided = state.tracker.as_ref().map(|t| t.delayed().to_vec());
+        if state.held.len() > state.settings.latency as usize {
+            let front = state.held.pop_front().expect("one held");
+            let rows = decided.unwrap_or_default();
+            state.ready.push_back((front, rows));
+        }
+        Ok(gst::FlowSuccess::Ok)
+    }
+
+    fn generate_output(
+        &self,
+    ) -> Result<gst_base::subclass::base_transform::GenerateOutputSuccess, gst::FlowError> {
+        use gst_base::subclass::base_transform::GenerateOutputSuccess;
+        let mut guard = self.state.lock().unwrap();
+        let state = guard.as_mut().ok_or(gst::FlowError::NotNegotiated)?;
+        let Some((held, rows)) = state.ready.pop_front() else {
+            return Ok(GenerateOutputSuccess::NoOutput);
+        };
+        let buf = self.decided(state, held, rows)?;
+        drop(guard);
+        Ok(GenerateOutputSuccess::Buffer(buf))
+    }
+}
+
+/// One buffer tracked and waiting for its rows to be decided (`latency` frames later).
+pub(super) struct Held {
+    buffer: gst::Buffer,
+    frame_no: u64,
+    /// (track id, the place of its detection's ROI meta on the buffer) for every track that
+    /// matched a meta in this frame.
+    matches: Vec<(u32, usize)>,
+    /// H(t-1 -> t) of this frame, for the drawn trails.
+    to_prev: homview::geometry::Homography,
+}
+
+impl HomViewTrack {
+    /// Tracks one buffer: its pixels and detections through the tracker.
+    fn track(&self, state: &mut State, buf: gst::Buffer) -> Result<Held, gst::FlowError> {
         let info = state.info.clone().ok_or(gst::FlowError::NotNegotiated)?;
         let (w, h) = (info.width(), info.height());
         let frame_no = state
@@ -405,7 +488,7 @@ impl BaseTransformImpl for HomViewTrack {
         // The pixels, packed for the tracker.
         let packed = {
             let frame =
-                gst_video::VideoFrameRef::from_buffer_ref_readable(buf, &info).map_err(|_| {
+                gst_video::VideoFrameRef::from_buffer_ref_readable(&buf, &info).map_err(|_| {
                     gst::element_imp_error!(
                         self,
                         gst::StreamError::Failed,
@@ -436,25 +519,31 @@ impl BaseTransformImpl for HomViewTrack {
                 })?
         };
 
-        // The detections: the file's for this frame, else the buffer's ROI metas.
-        let mut meta_ids = Vec::new();
+        // The detections: the file's for this frame, else the buffer's ROI metas (told apart by
+        // their place on the buffer: a detector may leave every id 0).
+        let mut meta_at = Vec::new();
         let detections: Vec<Detection> = match &state.file {
             Some(f) => f.get(frame_no as usize).cloned().unwrap_or_default(),
             None => {
                 let mut out = Vec::new();
-                // Metas are told apart by their place on the buffer (a detector may leave
-                // every id 0).
                 for (k, meta) in buf.iter_meta::<VideoRegionOfInterestMeta>().enumerate() {
                     match rois::detection_of(&meta) {
                         Ok(d) if state.classes.as_ref().is_none_or(|c| c.contains(&d.class)) => {
-                            meta_ids.push(k);
+                            meta_at.push(k);
                             out.push(d);
                         }
                         Ok(_) => {}
                         Err(why) => {
                             if !state.warned_meta {
                                 state.warned_meta = true;
-                                gst::element_imp_warning!(self, gst::StreamError::Decode, ["frame {}: {why} (left out; later ones only in the debug log)", frame_no + 1]);
+                                gst::element_imp_warning!(
+                                    self,
+                                    gst::StreamError::Decode,
+                                    [
+                                        "frame {}: {why} (left out; later ones only in the debug log)",
+                                        frame_no + 1
+                                    ]
+                                );
                             }
                             gst::debug!(CAT, imp = self, "frame {}: {why}", frame_no + 1);
                         }
@@ -467,45 +556,77 @@ impl BaseTransformImpl for HomViewTrack {
         let fps = info.fps();
         let rate =
             (fps.numer() > 0 && fps.denom() > 0).then(|| fps.numer() as f32 / fps.denom() as f32);
-        let (config, engine) = (&state.config, state.engine);
+        let (config, engine, latency) = (&state.config, state.engine, state.settings.latency);
         let tracker = state.tracker.get_or_insert_with(|| {
             let opts = TrackOptions::from_config(config, rate);
-            engine.tracker_with_options(&opts, w as usize, h as usize)
+            let t = engine.tracker_with_options(&opts, w as usize, h as usize);
+            if latency > 0 {
+                t.with_latency(latency as usize)
+            } else {
+                t
+            }
         });
-        let (tracks, matched): (Vec<TrackOut>, Vec<Option<usize>>) =
-            match tracker.step_packed(packed, &detections) {
-                Ok(tracks) => tracks
-                    .iter()
-                    .map(|t| {
-                        let state = if t.detection.is_some() {
-                            "tracked"
-                        } else {
-                            "coasted"
-                        };
-                        let out = TrackOut {
-                            id: t.id,
-                            class: t.class,
-                            score: t.score,
-                            state,
-                            ltrb: t.reported,
-                        };
-                        (out, t.detection)
-                    })
-                    .unzip(),
-                Err(e) => {
-                    gst::element_imp_error!(
-                        self,
-                        gst::StreamError::Failed,
-                        ["frame {}: {e}", frame_no + 1]
-                    );
-                    return Err(gst::FlowError::Error);
-                }
-            };
+        let matches = match tracker.step_packed(packed, &detections) {
+            Ok(tracks) => tracks
+                .iter()
+                .filter_map(|t| Some((t.id, *meta_at.get(t.detection?)?)))
+                .collect(),
+            Err(e) => {
+                gst::element_imp_error!(
+                    self,
+                    gst::StreamError::Failed,
+                    ["frame {}: {e}", frame_no + 1]
+                );
+                return Err(gst::FlowError::Error);
+            }
+        };
+        Ok(Held {
+            buffer: buf,
+            frame_no,
+            matches,
+            to_prev: tracker.homography(),
+        })
+    }
+
+    /// A held buffer with its decided `rows`: the rows onto its metas (a matched detection's
+    /// meta takes its track's id and, unless raw boxes are asked for, the track's placed box;
+    /// every other row a meta of its own), drawn when asked, a message for the frame, and the
+    /// rows kept for the results file.
+    fn decided(
+        &self,
+        state: &mut State,
+        held: Held,
+        mut rows: Vec<TrackRow>,
+    ) -> Result<gst::Buffer, gst::FlowError> {
+        let info = state.info.clone().ok_or(gst::FlowError::NotNegotiated)?;
+        let (w, h) = (info.width(), info.height());
         // In id order within the frame, as `homview track` writes its files.
-        let mut rows = tracker.delayed().to_vec();
         rows.sort_by_key(|r| r.id);
+        let tracks: Vec<TrackOut> = rows
+            .iter()
+            .map(|r| {
+                let matched = held.matches.iter().any(|m| m.0 == r.id);
+                let b = r.bbox;
+                TrackOut {
+                    id: r.id,
+                    class: r.class,
+                    score: r.score,
+                    state: match (matched, r.score > 0.0) {
+                        (true, _) => "tracked",
+                        (false, false) => "coasted",
+                        (false, true) => "filled",
+                    },
+                    ltrb: [
+                        b.left as f32,
+                        b.top as f32,
+                        (b.left + b.width) as f32,
+                        (b.top + b.height) as f32,
+                    ],
+                }
+            })
+            .collect();
         let drawing = state.settings.draw.then(|| {
-            state.drawn.push_back((rows.clone(), tracker.homography()));
+            state.drawn.push_back((rows.clone(), held.to_prev));
             // The newest frame and the TRAIL before it, as the renderer's trails reach back.
             if state.drawn.len() > TRAIL + 1 {
                 state.drawn.pop_front();
@@ -516,7 +637,9 @@ impl BaseTransformImpl for HomViewTrack {
             state.rows.extend(rows);
         }
         let raw = state.settings.raw_boxes;
-        drop(guard);
+        let frame_no = held.frame_no;
+        let mut buffer = held.buffer;
+        let buf = buffer.make_mut();
         if let Some((renderer, t)) = drawing {
             let mut frame = gst_video::VideoFrameRef::from_buffer_ref_writable(buf, &info)
                 .map_err(|_| {
@@ -528,19 +651,19 @@ impl BaseTransformImpl for HomViewTrack {
                     gst::FlowError::Error
                 })?;
             let stride = frame.plane_stride()[0].max(0) as usize;
-            let format = info.format();
             if let Ok(plane) = frame.plane_data_mut(0) {
-                crate::draw::draw(plane, stride, format, w, h, |img| renderer.draw(t, img));
+                crate::draw::draw(plane, stride, info.format(), w, h, |img| {
+                    renderer.draw(t, img)
+                });
             }
         }
-
-        // The tracks onto the metas: a matched detection's meta takes its track's id (and,
-        // unless raw boxes are asked for, the track's placed box), every other reported track a
-        // meta of its own.
-        let mut on_meta = vec![None; meta_ids.iter().max().map_or(0, |&k| k + 1)];
+        let mut on_meta: Vec<Option<usize>> = Vec::new();
         let mut own_meta = vec![false; tracks.len()];
-        for (t, det) in matched.iter().enumerate() {
-            if let Some(&k) = det.and_then(|i| meta_ids.get(i)) {
+        for (t, tr) in tracks.iter().enumerate() {
+            if let Some(&(_, k)) = held.matches.iter().find(|m| m.0 == tr.id) {
+                if on_meta.len() <= k {
+                    on_meta.resize(k + 1, None);
+                }
                 on_meta[k] = Some(t);
                 own_meta[t] = true;
             }
@@ -556,10 +679,13 @@ impl BaseTransformImpl for HomViewTrack {
                 meta.set_rect(r);
             }
         }
-        for (t, _) in tracks.iter().enumerate().filter(|(t, _)| !own_meta[*t]) {
-            if let Some(r) = rois::rect_of(&tracks[t].ltrb, w, h) {
+        for (t, tr) in tracks.iter().enumerate() {
+            if own_meta[t] {
+                continue;
+            }
+            if let Some(r) = rois::rect_of(&tr.ltrb, w, h) {
                 let mut meta = VideoRegionOfInterestMeta::add(buf, rois::TRACK_ROI_TYPE, r);
-                for s in rois::track_params(&tracks[t]) {
+                for s in rois::track_params(tr) {
                     meta.add_param(s);
                 }
             }
@@ -587,6 +713,35 @@ impl BaseTransformImpl for HomViewTrack {
         let _ = self
             .obj()
             .post_message(gst::message::Element::builder(s).src(&*self.obj()).build());
-        Ok(gst::FlowSuccess::Ok)
+        Ok(buffer)
+    }
+
+    /// The buffers still held (a latency), decided with what is known, pushed downstream: at
+    /// the end of the stream, and before a size change.
+    fn drain(&self) -> Result<(), gst::FlowError> {
+        let out = {
+            let mut guard = self.state.lock().unwrap();
+            let Some(state) = guard.as_mut() else {
+                return Ok(());
+            };
+            let mut late = state
+                .tracker
+                .as_mut()
+                .map(|t| t.finish_delayed())
+                .unwrap_or_default()
+                .into_iter();
+            let held: Vec<Held> = state.held.drain(..).collect();
+            let mut out = Vec::with_capacity(held.len());
+            for hb in held {
+                let rows = late.next().unwrap_or_default();
+                out.push(self.decided(state, hb, rows)?);
+            }
+            out
+        };
+        let src = self.obj().static_pad("src").expect("a src pad");
+        for b in out {
+            src.push(b)?;
+        }
+        Ok(())
     }
 }
