@@ -634,3 +634,63 @@ fn a_latency_holds_each_buffer_until_its_tracks_are_decided() {
     let live = homview::io::write::mot_results_text(&cli_run(&seq, detections(&seq)).0);
     assert_ne!(live, want);
 }
+
+#[test]
+fn detections_streamed_through_a_fifo_keyed_by_time_give_the_rows_of_the_file() {
+    // A detector writing one JSON line per frame, keyed by presentation time, into a FIFO:
+    // the rows of the same detections read from a file.
+    let root = scratch("fifo");
+    let seq = sequence(root.path(), 611, 30);
+    let dets = detections(&seq);
+    let mut lines = Vec::new();
+    let mut streamed = Vec::new();
+    for f in 1..=30u32 {
+        let mut boxes = Vec::new();
+        for d in dets.iter().filter(|d| d.frame == f) {
+            let (x, y) = (d.bbox.left, d.bbox.top);
+            let (x2, y2) = (x + d.bbox.width, y + d.bbox.height);
+            boxes.push(format!("[{x}, {y}, {x2}, {y2}, {}, {}]", d.score, d.class));
+            let (s, _) = homview::Detection::from_corners(
+                f,
+                [x, y, x2, y2],
+                f64::from(d.score),
+                Some(f64::from(d.class)),
+            )
+            .unwrap();
+            streamed.push(s);
+        }
+        let pts = (f - 1) as f64 / 30.0;
+        lines.push(format!(
+            "{{\"pts\": {pts}, \"detections\": [{}]}}",
+            boxes.join(", ")
+        ));
+    }
+    let want = cli_rows_with(&seq, streamed);
+    let fifo = root.path().join("dets.fifo");
+    let made = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap();
+    assert!(made.success());
+    let path = fifo.clone();
+    let detector = std::thread::spawn(move || {
+        use std::io::Write;
+        let mut f = std::fs::OpenOptions::new().write(true).open(path).unwrap();
+        for l in lines {
+            writeln!(f, "{l}").unwrap();
+        }
+    });
+    let out = results(root.path());
+    let (ended, samples) = run(
+        &[
+            ("detections", fifo.to_str().unwrap()),
+            ("det-wait", "10000"),
+            ("results", out.to_str().unwrap()),
+        ],
+        push_all(frames(&seq), seq.width, seq.height),
+    );
+    detector.join().unwrap();
+    assert_eq!(ended.error, None);
+    assert_eq!(samples.len(), 30);
+    same(&std::fs::read_to_string(&out).unwrap(), &want);
+}

@@ -10,6 +10,7 @@ use gst_video::prelude::*;
 use gst_video::VideoRegionOfInterestMeta;
 
 use homview::gpu::Backend;
+use homview::io::det_stream::DetSource;
 use homview::io::detections::{DetFormat, FrameSpace};
 use homview::run::Tracker;
 use homview::track::TrackOptions;
@@ -36,6 +37,7 @@ struct Settings {
     classes: Option<String>,
     draw: bool,
     latency: u32,
+    det_wait_ms: u32,
 }
 
 impl Default for Settings {
@@ -49,6 +51,7 @@ impl Default for Settings {
             classes: None,
             draw: false,
             latency: 0,
+            det_wait_ms: 1000,
         }
     }
 }
@@ -62,8 +65,9 @@ struct State {
     info: Option<gst_video::VideoInfo>,
     /// Made at the first buffer of a size; dropped by a flush or a size change.
     tracker: Option<Tracker<'static>>,
-    /// Detections read from the `detections` file, by 0-based frame.
-    file: Option<Vec<Vec<Detection>>>,
+    /// Where the `detections` property's come from: a file read whole, or a detector streaming
+    /// them (FIFO, tcp, udp), opened at the first caps.
+    source: Option<DetSource>,
     /// The 0-based frame number of the next buffer (`None` after a flush: from its timestamp).
     next_frame: Option<u64>,
     /// Rows for the `results` file.
@@ -102,31 +106,37 @@ impl HomViewTrack {
         }
     }
 
-    /// Reads the detections file for a `width` x `height` stream, by 0-based frame.
-    fn read_file(
+    /// The detections of the `detections` property for a `width` x `height` stream: a
+    /// detector's stream (`-`, a FIFO, `tcp://`, `udp://`), each frame waiting at most
+    /// `wait_ms` for its line, or a file in any format `homview track --det` reads.
+    fn open_source(
         path: &str,
         width: u32,
         height: u32,
         classes: Option<&[i32]>,
-    ) -> Result<Vec<Vec<Detection>>, String> {
+        wait_ms: u32,
+    ) -> Result<DetSource, String> {
+        let spec = std::path::Path::new(path);
+        if homview::io::det_stream::is_stream(spec) {
+            let stream = homview::io::det_stream::DetStream::open(spec, 1)?;
+            return Ok(DetSource::Stream {
+                stream: std::sync::Arc::new(stream),
+                index: 1,
+                wait: std::time::Duration::from_millis(u64::from(wait_ms)),
+                classes: classes.map(<[i32]>::to_vec),
+            });
+        }
         let space = FrameSpace {
             frames: u32::MAX,
             width,
             height,
         };
-        let read = homview::run::input::read_detections(
-            std::path::Path::new(path),
-            DetFormat::Auto,
-            space,
-            classes,
-        )
-        .map_err(|e| e.to_string())?;
-        let last = read.rows.iter().map(|d| d.frame).max().unwrap_or(0) as usize;
-        let mut by_frame = vec![Vec::new(); last];
-        for d in read.rows {
-            by_frame[d.frame as usize - 1].push(d);
-        }
-        Ok(by_frame)
+        let read = homview::run::input::read_detections(spec, DetFormat::Auto, space, classes)
+            .map_err(|e| e.to_string())?;
+        let mut rows = read.rows;
+        // By frame, each frame's in the file's order (the order the command line tracks).
+        rows.sort_by_key(|d| d.frame);
+        Ok(DetSource::File(rows))
     }
 }
 
@@ -152,7 +162,7 @@ impl ObjectImpl for HomViewTrack {
                     .build(),
                 glib::ParamSpecString::builder("detections")
                     .nick("Detections file")
-                    .blurb("Detections for pipelines without a detector element: any file homview track --det reads, matched by frame number (ROI metas are then not read)")
+                    .blurb("Detections for pipelines without a detector element: any file homview track --det reads, matched by frame number, or a detector's stream of JSON lines (-, a FIFO, tcp://HOST:PORT[?listen], udp://HOST:PORT) matched by frame number or time (ROI metas are then not read)")
                     .build(),
                 glib::ParamSpecString::builder("results")
                     .nick("Results file")
@@ -173,6 +183,12 @@ impl ObjectImpl for HomViewTrack {
                     .blurb("Frames each buffer is held so that it leaves with its decided tracks (a track missed and found again within them filled in, as homview track --online --latency N); timestamps kept; 0: as tracked")
                     .maximum(1000)
                     .default_value(0)
+                    .build(),
+                glib::ParamSpecUInt::builder("det-wait")
+                    .nick("Detections wait")
+                    .blurb("Streamed detections: how long (ms) a frame waits for its line; a frame whose line does not come in time is tracked with none")
+                    .maximum(600_000)
+                    .default_value(1000)
                     .build(),
                 glib::ParamSpecString::builder("classes")
                     .nick("Classes")
@@ -195,6 +211,7 @@ impl ObjectImpl for HomViewTrack {
             "classes" => s.classes = text(),
             "draw" => s.draw = value.get().unwrap_or(false),
             "latency" => s.latency = value.get().unwrap_or(0),
+            "det-wait" => s.det_wait_ms = value.get().unwrap_or(1000),
             other => gst::warning!(CAT, imp = self, "no property {other}"),
         }
     }
@@ -210,6 +227,7 @@ impl ObjectImpl for HomViewTrack {
             "classes" => s.classes.to_value(),
             "draw" => s.draw.to_value(),
             "latency" => s.latency.to_value(),
+            "det-wait" => s.det_wait_ms.to_value(),
             _ => None::<String>.to_value(),
         }
     }
@@ -306,7 +324,7 @@ impl BaseTransformImpl for HomViewTrack {
             classes,
             info: None,
             tracker: None,
-            file: None,
+            source: None,
             next_frame: Some(0),
             rows: Vec::new(),
             warned_meta: false,
@@ -318,6 +336,14 @@ impl BaseTransformImpl for HomViewTrack {
     }
 
     fn stop(&self) -> Result<(), gst::ErrorMessage> {
+        if let Some(State {
+            source: Some(DetSource::Stream { stream, .. }),
+            ..
+        }) = self.state.lock().unwrap().as_ref()
+        {
+            // Nothing waits for a line any more.
+            stream.cancel();
+        }
         *self.state.lock().unwrap() = None;
         Ok(())
     }
@@ -354,12 +380,17 @@ impl BaseTransformImpl for HomViewTrack {
             );
             return Err(gst::loggable_error!(CAT, "draw on {:?}", info.format()));
         }
-        if state.file.is_none() {
+        if state.source.is_none() {
             if let Some(path) = state.settings.detections.clone() {
-                let read =
-                    Self::read_file(&path, info.width(), info.height(), state.classes.as_deref());
-                match read {
-                    Ok(f) => state.file = Some(f),
+                let opened = Self::open_source(
+                    &path,
+                    info.width(),
+                    info.height(),
+                    state.classes.as_deref(),
+                    state.settings.det_wait_ms,
+                );
+                match opened {
+                    Ok(f) => state.source = Some(f),
                     Err(e) => {
                         gst::element_imp_error!(
                             self,
@@ -522,8 +553,29 @@ impl HomViewTrack {
         // The detections: the file's for this frame, else the buffer's ROI metas (told apart by
         // their place on the buffer: a detector may leave every id 0).
         let mut meta_at = Vec::new();
-        let detections: Vec<Detection> = match &state.file {
-            Some(f) => f.get(frame_no as usize).cloned().unwrap_or_default(),
+        let detections: Vec<Detection> = match &state.source {
+            Some(source) => {
+                // Lines keyed by time pair within half a frame interval.
+                let fps = info.fps();
+                let rate = if fps.numer() > 0 && fps.denom() > 0 {
+                    fps.numer() as f64 / fps.denom() as f64
+                } else {
+                    30.0
+                };
+                let pts = buf.pts().map(|t| t.nseconds() as f64 * 1e-9);
+                match source.frame(frame_no as u32 + 1, pts, 0.5 / rate) {
+                    Some(d) => d.into_owned(),
+                    None => {
+                        gst::debug!(
+                            CAT,
+                            imp = self,
+                            "frame {}: its detections did not come in time",
+                            frame_no + 1
+                        );
+                        Vec::new()
+                    }
+                }
+            }
             None => {
                 let mut out = Vec::new();
                 for (k, meta) in buf.iter_meta::<VideoRegionOfInterestMeta>().enumerate() {
