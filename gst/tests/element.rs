@@ -110,11 +110,14 @@ struct Ended {
     error: Option<String>,
 }
 
-/// `appsrc ! homviewtrack <props> ! appsink`, `push` feeding the source; the samples the sink
-/// took.
+/// How many samples the sink took so far.
+type Taken = Arc<Mutex<Vec<gst::Sample>>>;
+
+/// `appsrc ! homviewtrack <props> ! appsink`, `push` feeding the source (and seeing what the
+/// sink took so far); the samples the sink took.
 fn run(
     props: &[(&str, &str)],
-    push: impl FnOnce(&gst_app::AppSrc) + Send + 'static,
+    push: impl FnOnce(&gst_app::AppSrc, &Taken) + Send + 'static,
 ) -> (Ended, Vec<gst::Sample>) {
     init();
     let pipeline = gst::Pipeline::new();
@@ -128,8 +131,9 @@ fn run(
         track.set_property_from_str(k, v);
     }
     let sink = gst_app::AppSink::builder().sync(false).build();
-    let samples = Arc::new(Mutex::new(Vec::new()));
+    let samples: Taken = Arc::new(Mutex::new(Vec::new()));
     let keep = samples.clone();
+    let seen = samples.clone();
     sink.set_callbacks(
         gst_app::AppSinkCallbacks::builder()
             .new_sample(move |s| {
@@ -145,7 +149,7 @@ fn run(
         .unwrap();
     gst::Element::link_many([src.upcast_ref(), &track, sink.upcast_ref()]).unwrap();
     pipeline.set_state(gst::State::Playing).unwrap();
-    let feeder = std::thread::spawn(move || push(&src));
+    let feeder = std::thread::spawn(move || push(&src, &seen));
     let bus = pipeline.bus().unwrap();
     let mut ended = Ended::default();
     loop {
@@ -183,8 +187,12 @@ fn run(
     (ended, samples)
 }
 
-fn push_all(buffers: Vec<gst::Buffer>, w: u32, h: u32) -> impl FnOnce(&gst_app::AppSrc) + Send {
-    move |src| {
+fn push_all(
+    buffers: Vec<gst::Buffer>,
+    w: u32,
+    h: u32,
+) -> impl FnOnce(&gst_app::AppSrc, &Taken) + Send {
+    move |src, _| {
         src.set_caps(Some(&caps(w, h)));
         for b in buffers {
             if src.push_buffer(b).is_err() {
@@ -358,7 +366,7 @@ fn a_size_change_resets_with_a_warning_and_a_bad_detections_file_is_an_error_on_
             nb
         })
         .collect();
-    let (ended, samples) = run(&[], move |src| {
+    let (ended, samples) = run(&[], move |src, _| {
         src.set_caps(Some(&caps(320, 180)));
         for b in buffers {
             let _ = src.push_buffer(b);
@@ -430,20 +438,28 @@ fn a_flush_starts_tracking_again_from_the_timestamps() {
     let det = seq.det_path.clone().unwrap();
     let (w, h) = (seq.width, seq.height);
     let (first, second) = (frames(&seq), frames(&seq));
-    let (ended, samples) = run(&[("detections", det.to_str().unwrap())], move |src| {
-        src.set_caps(Some(&caps(w, h)));
-        for b in first {
-            let _ = src.push_buffer(b);
-        }
-        // Let the first pass through before flushing it.
-        std::thread::sleep(std::time::Duration::from_millis(500));
-        src.send_event(gst::event::FlushStart::new());
-        src.send_event(gst::event::FlushStop::new(true));
-        for b in second {
-            let _ = src.push_buffer(b);
-        }
-        let _ = src.end_of_stream();
-    });
+    let (ended, samples) = run(
+        &[("detections", det.to_str().unwrap())],
+        move |src, taken| {
+            src.set_caps(Some(&caps(w, h)));
+            for b in first {
+                let _ = src.push_buffer(b);
+            }
+            // The first pass through the sink before flushing (bounded: a minute).
+            for _ in 0..6000 {
+                if taken.lock().unwrap().len() >= 10 {
+                    break;
+                }
+                std::thread::sleep(std::time::Duration::from_millis(10));
+            }
+            src.send_event(gst::event::FlushStart::new());
+            src.send_event(gst::event::FlushStop::new(true));
+            for b in second {
+                let _ = src.push_buffer(b);
+            }
+            let _ = src.end_of_stream();
+        },
+    );
     assert_eq!(ended.error, None);
     assert_eq!(samples.len(), 20);
     assert_eq!(ended.messages.len(), 20);
@@ -693,4 +709,46 @@ fn detections_streamed_through_a_fifo_keyed_by_time_give_the_rows_of_the_file() 
     assert_eq!(ended.error, None);
     assert_eq!(samples.len(), 30);
     same(&std::fs::read_to_string(&out).unwrap(), &want);
+}
+
+#[test]
+fn a_live_pipeline_is_told_the_latency_the_element_adds() {
+    init();
+    let pipeline = gst::Pipeline::new();
+    let src = gst_app::AppSrc::builder()
+        .format(gst::Format::Time)
+        .is_live(true)
+        .caps(&caps(64, 48))
+        .build();
+    src.set_property("min-latency", 0i64);
+    let track = gst::ElementFactory::make("homviewtrack").build().unwrap();
+    track.set_property("backend", "cpu");
+    track.set_property("latency", 6u32);
+    let sink = gst::ElementFactory::make("fakesink").build().unwrap();
+    pipeline
+        .add_many([src.upcast_ref(), &track, &sink])
+        .unwrap();
+    gst::Element::link_many([src.upcast_ref(), &track, &sink]).unwrap();
+    pipeline.set_state(gst::State::Playing).unwrap();
+    let d = gst::ClockTime::from_nseconds(1_000_000_000 / 30);
+    for k in 0..3u64 {
+        let mut b = gst::Buffer::from_mut_slice(vec![128u8; 64 * 48 * 4]);
+        b.get_mut().unwrap().set_pts(d * k);
+        src.push_buffer(b).unwrap();
+    }
+    // Wait (bounded: a minute) until the caps have reached the element.
+    let sink_pad = track.static_pad("sink").unwrap();
+    for _ in 0..6000 {
+        if sink_pad.current_caps().is_some() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    let mut q = gst::query::Latency::new();
+    assert!(track.static_pad("src").unwrap().query(&mut q));
+    let (live, min, _) = q.result();
+    assert!(live);
+    // Six frames at 30 fps: 200 ms.
+    assert_eq!(min.nseconds(), 6 * 1_000_000_000 / 30);
+    pipeline.set_state(gst::State::Null).unwrap();
 }

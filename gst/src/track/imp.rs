@@ -461,6 +461,39 @@ impl BaseTransformImpl for HomViewTrack {
         self.parent_sink_event(event)
     }
 
+    fn query(&self, direction: gst::PadDirection, query: &mut gst::QueryRef) -> bool {
+        // With a latency, every buffer leaves `latency` frames late: a live pipeline's sink
+        // must know, or it drops them as late.
+        if direction == gst::PadDirection::Src {
+            if let gst::QueryViewMut::Latency(q) = query.view_mut() {
+                let mut upstream = gst::query::Latency::new();
+                let sink = self.obj().static_pad("sink").expect("a sink pad");
+                if !sink.peer_query(&mut upstream) {
+                    return false;
+                }
+                let (live, min, max) = upstream.result();
+                let held = {
+                    let guard = self.state.lock().unwrap();
+                    guard.as_ref().map_or(gst::ClockTime::ZERO, |s| {
+                        let frames = u64::from(s.settings.latency);
+                        let fps = s.info.as_ref().map(|i| i.fps());
+                        match fps {
+                            Some(f) if f.numer() > 0 && f.denom() > 0 => {
+                                gst::ClockTime::from_nseconds(
+                                    frames * 1_000_000_000 * f.denom() as u64 / f.numer() as u64,
+                                )
+                            }
+                            _ => gst::ClockTime::ZERO,
+                        }
+                    })
+                };
+                q.set(live, min + held, max.map(|m| m + held));
+                return true;
+            }
+        }
+        BaseTransformImplExt::parent_query(self, direction, query)
+    }
+
     fn submit_input_buffer(
         &self,
         _is_discont: bool,
