@@ -752,3 +752,69 @@ fn a_live_pipeline_is_told_the_latency_the_element_adds() {
     assert_eq!(min.nseconds(), 6 * 1_000_000_000 / 30);
     pipeline.set_state(gst::State::Null).unwrap();
 }
+
+/// The GPU engine (lavapipe in CI): `None`, said, when there is no adapter, and a failure when
+/// `CI=true` (the suite must not skip it there).
+fn gpu_engine() -> Option<&'static homview::Engine> {
+    match homview::Engine::shared(homview::gpu::Backend::Gpu) {
+        Ok(e) => Some(e),
+        Err(e) => {
+            assert!(
+                std::env::var("CI").map_or(true, |v| v != "true"),
+                "CI=true but no GPU adapter: {e}"
+            );
+            eprintln!("skipping GPU test: {e}");
+            None
+        }
+    }
+}
+
+#[test]
+fn two_pipelines_on_a_gpu_share_its_submissions_and_keep_their_rows() {
+    // On a GPU every homviewtrack of the process gathers its frames into shared submissions:
+    // each pipeline's rows are those it gives alone.
+    let Some(engine) = gpu_engine() else { return };
+    let root = scratch("gpu-two");
+    let a = sequence(&root.path().join("a"), 612, 20);
+    let b = sequence(&root.path().join("b"), 613, 20);
+    let go = |seq: &homview::io::Sequence, out: PathBuf| {
+        let seq = seq.clone();
+        std::thread::spawn(move || {
+            let det = seq.det_path.clone().unwrap();
+            let (ended, _) = run(
+                &[
+                    ("backend", "gpu"),
+                    ("detections", det.to_str().unwrap()),
+                    ("results", out.to_str().unwrap()),
+                ],
+                push_all(frames(&seq), seq.width, seq.height),
+            );
+            assert_eq!(ended.error, None);
+            std::fs::read_to_string(out).unwrap()
+        })
+    };
+    let counters = || {
+        engine
+            .compute()
+            .gpu()
+            .unwrap()
+            .process_counters()
+            .submissions
+    };
+    let before = counters();
+    let alone_a = go(&a, root.path().join("a1.txt")).join().unwrap();
+    let alone_b = go(&b, root.path().join("b1.txt")).join().unwrap();
+    eprintln!(
+        "{:.2} submissions a frame with one pipeline at a time",
+        (counters() - before) as f64 / 40.0
+    );
+    let before = counters();
+    let ta = go(&a, root.path().join("a2.txt"));
+    let tb = go(&b, root.path().join("b2.txt"));
+    same(&ta.join().unwrap(), &alone_a);
+    same(&tb.join().unwrap(), &alone_b);
+    eprintln!(
+        "{:.2} submissions a frame with two pipelines at once",
+        (counters() - before) as f64 / 40.0
+    );
+}

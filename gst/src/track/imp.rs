@@ -82,6 +82,24 @@ struct State {
     ready: std::collections::VecDeque<(Held, Vec<TrackRow>)>,
 }
 
+/// How long a frame waits for other elements' frames to share a GPU submission (as
+/// `homview track --jobs` waits).
+const GATHER_WINDOW: std::time::Duration = std::time::Duration::from_micros(500);
+
+/// Started `homviewtrack` elements per engine (by its address): on a GPU their frames are
+/// gathered into shared submissions ([`Engine::batch_streams`]).
+static STARTED: LazyLock<Mutex<std::collections::HashMap<usize, usize>>> =
+    LazyLock::new(Default::default);
+
+/// One more (`+1`) or one fewer (`-1`) element on `engine`; tells the engine how many streams
+/// to gather.
+fn started(engine: &'static Engine, change: isize) {
+    let mut m = STARTED.lock().unwrap();
+    let n = m.entry(engine as *const Engine as usize).or_default();
+    *n = n.saturating_add_signed(change);
+    engine.batch_streams((*n).max(1), GATHER_WINDOW);
+}
+
 /// Frames of trail drawn behind each track (as `homview track --render` draws them).
 const TRAIL: usize = 30;
 
@@ -317,6 +335,7 @@ impl BaseTransformImpl for HomViewTrack {
         };
         let engine = Engine::shared(backend)
             .map_err(|e| gst::error_msg!(gst::ResourceError::OpenRead, ["backend: {e}"]))?;
+        started(engine, 1);
         *self.state.lock().unwrap() = Some(State {
             settings,
             config,
@@ -344,7 +363,9 @@ impl BaseTransformImpl for HomViewTrack {
             // Nothing waits for a line any more.
             stream.cancel();
         }
-        *self.state.lock().unwrap() = None;
+        if let Some(state) = self.state.lock().unwrap().take() {
+            started(state.engine, -1);
+        }
         Ok(())
     }
 
