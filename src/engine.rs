@@ -60,6 +60,29 @@ impl Engine {
         Ok(cell.get_or_init(|| e))
     }
 
+    /// As [`Self::shared`], on the adapter whose name contains `adapter` (`None`: as
+    /// [`Self::shared`]); one engine per backend and adapter name for the process, kept for its
+    /// life.
+    pub fn shared_on(backend: Backend, adapter: Option<&str>) -> Result<&'static Engine, GpuError> {
+        let Some(name) = adapter else {
+            return Self::shared(backend);
+        };
+        type Opened = std::collections::HashMap<(u8, String), &'static Engine>;
+        static ON_ADAPTER: std::sync::Mutex<Option<Opened>> = std::sync::Mutex::new(None);
+        let key = (backend as u8, name.to_string());
+        let mut opened = ON_ADAPTER.lock().unwrap_or_else(|p| p.into_inner());
+        let opened = opened.get_or_insert_with(Default::default);
+        if let Some(e) = opened.get(&key) {
+            return Ok(e);
+        }
+        let e: &'static Engine = Box::leak(Box::new(Self::from_compute(Compute::open(
+            backend,
+            Some(name),
+        )?)));
+        opened.insert(key, e);
+        Ok(e)
+    }
+
     /// An engine on an already opened [`Compute`] (for example one with a chosen adapter).
     pub fn from_compute(compute: Compute) -> Self {
         Self { compute }

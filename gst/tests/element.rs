@@ -148,7 +148,8 @@ fn run(
         .add_many([src.upcast_ref(), &track, sink.upcast_ref()])
         .unwrap();
     gst::Element::link_many([src.upcast_ref(), &track, sink.upcast_ref()]).unwrap();
-    pipeline.set_state(gst::State::Playing).unwrap();
+    // A start that fails (bad settings) posts its error on the bus, read below.
+    let _ = pipeline.set_state(gst::State::Playing);
     let feeder = std::thread::spawn(move || push(&src, &seen));
     let bus = pipeline.bus().unwrap();
     let mut ended = Ended::default();
@@ -817,4 +818,26 @@ fn two_pipelines_on_a_gpu_share_its_submissions_and_keep_their_rows() {
         "{:.2} submissions a frame with two pipelines at once",
         (counters() - before) as f64 / 40.0
     );
+}
+
+#[test]
+fn settings_that_cannot_be_used_are_errors_on_the_bus_naming_them() {
+    let root = scratch("settings");
+    let seq = sequence(root.path(), 614, 3);
+    let bad_toml = root.path().join("bad.toml");
+    std::fs::write(&bad_toml, "[track]\nhigh_score = 7\n").unwrap();
+    for (props, want) in [
+        (vec![("backend", "quantum")], "backend \"quantum\""),
+        (vec![("classes", "1,car")], "classes \"1,car\""),
+        (vec![("config", bad_toml.to_str().unwrap())], "high_score"),
+        (
+            vec![("backend", "gpu"), ("adapter", "no-such-adapter-anywhere")],
+            "no-such-adapter-anywhere",
+        ),
+    ] {
+        let (ended, _) = run(&props, push_all(frames(&seq), seq.width, seq.height));
+        let e = ended.error.unwrap_or_else(|| panic!("{props:?}: no error"));
+        assert!(e.starts_with("tracker: "), "{e}");
+        assert!(e.contains(want), "{props:?}: {e}");
+    }
 }

@@ -31,6 +31,7 @@ static CAT: LazyLock<gst::DebugCategory> = LazyLock::new(|| {
 struct Settings {
     config: Option<String>,
     backend: String,
+    adapter: Option<String>,
     detections: Option<String>,
     results: Option<String>,
     raw_boxes: bool,
@@ -45,6 +46,7 @@ impl Default for Settings {
         Self {
             config: None,
             backend: "auto".into(),
+            adapter: None,
             detections: None,
             results: None,
             raw_boxes: false,
@@ -178,6 +180,10 @@ impl ObjectImpl for HomViewTrack {
                     .blurb("auto (a GPU when one exists, else the CPU twins), gpu or cpu")
                     .default_value(Some("auto"))
                     .build(),
+                glib::ParamSpecString::builder("adapter")
+                    .nick("Adapter")
+                    .blurb("The GPU adapter to use: a substring of its name (homview info lists it); default: the first, or HOMVIEW_ADAPTER")
+                    .build(),
                 glib::ParamSpecString::builder("detections")
                     .nick("Detections file")
                     .blurb("Detections for pipelines without a detector element: any file homview track --det reads, matched by frame number, or a detector's stream of JSON lines (-, a FIFO, tcp://HOST:PORT[?listen], udp://HOST:PORT) matched by frame number or time (ROI metas are then not read)")
@@ -223,6 +229,7 @@ impl ObjectImpl for HomViewTrack {
         match pspec.name() {
             "config" => s.config = text(),
             "backend" => s.backend = text().unwrap_or_else(|| "auto".into()),
+            "adapter" => s.adapter = text(),
             "detections" => s.detections = text(),
             "results" => s.results = text(),
             "raw-boxes" => s.raw_boxes = value.get().unwrap_or(false),
@@ -239,6 +246,7 @@ impl ObjectImpl for HomViewTrack {
         match pspec.name() {
             "config" => s.config.to_value(),
             "backend" => s.backend.to_value(),
+            "adapter" => s.adapter.to_value(),
             "detections" => s.detections.to_value(),
             "results" => s.results.to_value(),
             "raw-boxes" => s.raw_boxes.to_value(),
@@ -333,7 +341,7 @@ impl BaseTransformImpl for HomViewTrack {
                     })?,
             ),
         };
-        let engine = Engine::shared(backend)
+        let engine = Engine::shared_on(backend, settings.adapter.as_deref())
             .map_err(|e| gst::error_msg!(gst::ResourceError::OpenRead, ["backend: {e}"]))?;
         started(engine, 1);
         *self.state.lock().unwrap() = Some(State {
