@@ -56,9 +56,19 @@ fn cli_run_late(
     dets: Vec<homview::Detection>,
     latency: usize,
 ) -> (Vec<homview::TrackRow>, Vec<homview::geometry::Homography>) {
+    cli_run_with(seq, dets, latency, &Default::default())
+}
+
+/// As [`cli_run_late`], with these settings (`--config`).
+fn cli_run_with(
+    seq: &homview::io::Sequence,
+    dets: Vec<homview::Detection>,
+    latency: usize,
+    config: &homview::Config,
+) -> (Vec<homview::TrackRow>, Vec<homview::geometry::Homography>) {
     let opts = homview::track::TrackOptions {
         latency,
-        ..homview::track::TrackOptions::from_config(&Default::default(), Some(seq.frame_rate))
+        ..homview::track::TrackOptions::from_config(config, Some(seq.frame_rate))
     };
     let (rows, summary) = homview::run::track_online(
         &homview::gpu::Compute::Cpu,
@@ -840,4 +850,31 @@ fn settings_that_cannot_be_used_are_errors_on_the_bus_naming_them() {
         assert!(e.starts_with("tracker: "), "{e}");
         assert!(e.contains(want), "{props:?}: {e}");
     }
+}
+
+#[test]
+fn without_homographies_or_appearance_the_pixels_are_not_needed_and_the_rows_stay_the_cli_s() {
+    // ByteTrack's association (hmf and vcil off, as --no-hmf --no-vcil): nothing looks at the
+    // pixels, the element does not convert them, and the rows are the command line's with the
+    // same settings file.
+    let root = scratch("nopixels");
+    let seq = sequence(root.path(), 615, 25);
+    let toml = root.path().join("bytetrack.toml");
+    std::fs::write(&toml, "[track]\nhmf = false\nvcil = false\n").unwrap();
+    let config = homview::Config::from_toml_file(&toml).unwrap();
+    let want =
+        homview::io::write::mot_results_text(&cli_run_with(&seq, detections(&seq), 0, &config).0);
+    let out = results(root.path());
+    let det = seq.det_path.clone().unwrap();
+    let (ended, _) = run(
+        &[
+            ("config", toml.to_str().unwrap()),
+            ("detections", det.to_str().unwrap()),
+            ("results", out.to_str().unwrap()),
+        ],
+        push_all(frames(&seq), seq.width, seq.height),
+    );
+    assert_eq!(ended.error, None);
+    same(&std::fs::read_to_string(&out).unwrap(), &want);
+    assert_ne!(want, cli_rows(&seq), "the settings changed the tracking");
 }

@@ -157,6 +157,12 @@ impl<'a> Tracker<'a> {
         self.run.pipeline().duplicates_left_out()
     }
 
+    /// Whether [`Self::step`] looks at the pixels (homographies, or the built-in appearance
+    /// descriptor); when not, an empty frame is accepted and nothing needs decoding.
+    pub fn needs_frames(&self) -> bool {
+        self.run.pipeline().needs_frames()
+    }
+
     /// The score a detection needs to start a track now: `new_track_score`, or higher once the
     /// calibration to the detector raised it (`track.birth = "auto"`).
     pub fn birth_score(&self) -> f32 {

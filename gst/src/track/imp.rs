@@ -578,8 +578,26 @@ impl HomViewTrack {
             .unwrap_or_else(|| Self::frame_at(&info, buf.pts()));
         state.next_frame = Some(frame_no + 1);
 
-        // The pixels, packed for the tracker.
-        let packed = {
+        // The tracker, made at the first buffer of a size.
+        let fps = info.fps();
+        let rate =
+            (fps.numer() > 0 && fps.denom() > 0).then(|| fps.numer() as f32 / fps.denom() as f32);
+        let (config, engine, latency) = (&state.config, state.engine, state.settings.latency);
+        let tracker = state.tracker.get_or_insert_with(|| {
+            let opts = TrackOptions::from_config(config, rate);
+            let t = engine.tracker_with_options(&opts, w as usize, h as usize);
+            if latency > 0 {
+                t.with_latency(latency as usize)
+            } else {
+                t
+            }
+        });
+
+        // The pixels, packed for the tracker; converted only when it looks at them (without
+        // homographies and appearance it does not).
+        let packed = if !tracker.needs_frames() {
+            Vec::new()
+        } else {
             let frame =
                 gst_video::VideoFrameRef::from_buffer_ref_readable(&buf, &info).map_err(|_| {
                     gst::element_imp_error!(
@@ -667,19 +685,7 @@ impl HomViewTrack {
             }
         };
 
-        let fps = info.fps();
-        let rate =
-            (fps.numer() > 0 && fps.denom() > 0).then(|| fps.numer() as f32 / fps.denom() as f32);
-        let (config, engine, latency) = (&state.config, state.engine, state.settings.latency);
-        let tracker = state.tracker.get_or_insert_with(|| {
-            let opts = TrackOptions::from_config(config, rate);
-            let t = engine.tracker_with_options(&opts, w as usize, h as usize);
-            if latency > 0 {
-                t.with_latency(latency as usize)
-            } else {
-                t
-            }
-        });
+        let tracker = state.tracker.as_mut().expect("made above");
         let matches = match tracker.step_packed(packed, &detections) {
             Ok(tracks) => tracks
                 .iter()
