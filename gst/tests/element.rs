@@ -499,7 +499,10 @@ fn plugin_dir(root: &Path) -> PathBuf {
     );
     let dir = root.join("plugins");
     std::fs::create_dir_all(&dir).unwrap();
-    std::os::unix::fs::symlink(&so, dir.join("libgsthomview.so")).unwrap();
+    let link = dir.join("libgsthomview.so");
+    if !link.exists() {
+        std::os::unix::fs::symlink(&so, link).unwrap();
+    }
     dir
 }
 
@@ -877,4 +880,54 @@ fn without_homographies_or_appearance_the_pixels_are_not_needed_and_the_rows_sta
     assert_eq!(ended.error, None);
     same(&std::fs::read_to_string(&out).unwrap(), &want);
     assert_ne!(want, cli_rows(&seq), "the settings changed the tracking");
+}
+
+#[test]
+fn gst_launch_on_a_lossless_h264_clip_gives_the_command_line_s_rows_byte_for_byte() {
+    // `filesrc ! decodebin ! videoconvert ! homviewtrack` against `homview track clip.mp4
+    // --online [--latency 5] --det ...` on the same clip: lossless RGB H.264 (libx264rgb -qp
+    // 0), so both decoders give the same pixels, and the rows are equal byte for byte.
+    let root = scratch("lossless");
+    let seq = sequence(root.path(), 616, 30);
+    let clip = root.path().join("clip.mp4");
+    let made = std::process::Command::new("ffmpeg")
+        .args(["-loglevel", "error", "-framerate", "30", "-i"])
+        .arg(seq.dir.join("img1/%06d.jpg"))
+        .args(["-c:v", "libx264rgb", "-qp", "0", "-preset", "ultrafast"])
+        .arg(&clip)
+        .status()
+        .expect("ffmpeg is installed");
+    assert!(made.success());
+    // The command line's video path: the clip decoded by ffmpeg, its detections the sequence's.
+    let video = homview::io::Sequence::open(&clip).unwrap();
+    for latency in [0usize, 5] {
+        let want = homview::io::write::mot_results_text(
+            &cli_run_with(&video, detections(&seq), latency, &Default::default()).0,
+        );
+        let out = root.path().join(format!("gst-{latency}.txt"));
+        let o = gst_tool(root.path(), "gst-launch-1.0")
+            .arg("-q")
+            .args(["filesrc", &format!("location={}", clip.display())])
+            .args([
+                "!",
+                "decodebin",
+                "!",
+                "videoconvert",
+                "!",
+                "homviewtrack",
+                "backend=cpu",
+            ])
+            .arg(format!("latency={latency}"))
+            .arg(format!(
+                "detections={}",
+                seq.det_path.as_ref().unwrap().display()
+            ))
+            .arg(format!("results={}", out.display()))
+            .args(["!", "fakesink"])
+            .output()
+            .expect("gst-launch-1.0 (gstreamer1.0-tools) is installed");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(want.lines().count() > 300);
+        same(&std::fs::read_to_string(&out).unwrap(), &want);
+    }
 }
