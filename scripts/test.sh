@@ -16,6 +16,11 @@ ls /usr/share/vulkan/icd.d/*.json >/dev/null 2>&1 ||
 command -v ffmpeg >/dev/null 2>&1 || apt_install "ffmpeg not found (the video and live tests use it)" ffmpeg
 command -v chromium >/dev/null 2>&1 ||
   apt_install "chromium not found (the HTML report test opens the page headless)" chromium
+# The user guide's builder (tests/book.rs builds the guide and opens it in Chromium), pinned.
+command -v mdbook >/dev/null 2>&1 || {
+  echo "mdbook not found (the guide's tests build it): installing mdbook 0.5.4"
+  cargo install mdbook --locked --version 0.5.4
+}
 # Lint and documentation gates first (fast, and they fail loudly): no clippy warning anywhere,
 # and every public item documented.
 cargo fmt --all --check
