@@ -241,6 +241,80 @@ fn pairs_kernel_matches_its_cpu_twin() {
     );
 }
 
+/// The pair list's fast path (each track's forward quad projected once, fixed-size clipping)
+/// gives [`hmf_pair`]'s value bit for bit on every pair: neighbours that overlap, far pairs,
+/// strong perspective (corners behind the horizon) and tiny boxes far from the origin.
+#[test]
+fn pair_list_equals_pair_by_pair_bit_for_bit() {
+    let mut rng = TestRng::fresh();
+    let tracks: Vec<TrackInput> = (0..300)
+        .map(|k| {
+            let (x, y) = (rng.range(0.0, 900.0), rng.range(0.0, 600.0));
+            let side = if k % 5 == 0 { 1.0..4.0 } else { 6.0..60.0 };
+            let b = [
+                x as f32,
+                y as f32,
+                (x + rng.range(side.start, side.end)) as f32,
+                (y + rng.range(side.start, side.end)) as f32,
+            ];
+            // Every seventh with a perspective strong enough to fold some boxes.
+            let p = if k % 7 == 0 { 3e-3 } else { 1e-4 };
+            let h = Homography::from_row_major(&[
+                1.0 + rng.range(-0.1, 0.1),
+                rng.range(-0.1, 0.1),
+                rng.range(-15.0, 15.0),
+                rng.range(-0.1, 0.1),
+                1.0 + rng.range(-0.1, 0.1),
+                rng.range(-15.0, 15.0),
+                rng.range(-p, p),
+                rng.range(-p, p),
+                1.0,
+            ]);
+            TrackInput::new(b, &h)
+        })
+        .collect();
+    // Detections near the tracks' boxes (so most pairs overlap), and some anywhere.
+    let dets: Vec<[f32; 4]> = (0..400)
+        .map(|k| {
+            let b = tracks[k % tracks.len()].bbox;
+            let (dx, dy) = if k % 4 == 0 {
+                (rng.range(-400.0, 400.0), rng.range(-300.0, 300.0))
+            } else {
+                (rng.range(-20.0, 20.0), rng.range(-20.0, 20.0))
+            };
+            let (dx, dy) = (dx as f32, dy as f32);
+            [b[0] + dx, b[1] + dy, b[2] + dx + 1.5, b[3] + dy - 0.5]
+        })
+        .collect();
+    let pairs: Vec<(u32, u32)> = (0..20_000)
+        .map(|_| {
+            let i = rng.next_u32() % 300;
+            // Half the pairs with a detection made near this track's box.
+            let j = if rng.next_u32().is_multiple_of(2) {
+                i + 300 * (rng.next_u32() % 2)
+            } else {
+                rng.next_u32() % 400
+            };
+            (i, j.min(399))
+        })
+        .collect();
+    let fast = hmf_pairs_cpu(&tracks, &dets, &pairs);
+    assert_eq!(fast.len(), pairs.len());
+    let mut overlapping = 0;
+    for (k, (&(i, j), v)) in pairs.iter().zip(&fast).enumerate() {
+        let want = hmf_pair(&tracks[i as usize], &dets[j as usize]);
+        assert_eq!(
+            v.to_bits(),
+            want.to_bits(),
+            "pair {k} ({i}, {j}): {v} vs {want}"
+        );
+        overlapping += usize::from(*v > 0.0);
+    }
+    assert!(overlapping > 500, "{overlapping} of the pairs overlap");
+    // No pairs, no values.
+    assert!(hmf_pairs_cpu(&tracks, &dets, &[]).is_empty());
+}
+
 /// A random cost-limited problem: `nr` x `nc`, each row with up to `deg` acceptable columns
 /// near its own index (so pairs chain into large components), costs continuous (no ties).
 fn random_problem(

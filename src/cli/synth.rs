@@ -45,6 +45,10 @@ pub struct Args {
     /// detected every frame (the sequence is named <preset>-s<seed>-crowd).
     #[arg(long, requires = "density", conflicts_with = "traffic")]
     crowd: bool,
+    /// With --crowd: the objects move (each lattice row walks at its own speed, rows in
+    /// alternate directions; the sequence is named <preset>-s<seed>-crowd-moving).
+    #[arg(long, requires = "crowd")]
+    moving: bool,
     /// Buildings on the blocks between the roads, 6 to 20 m tall: parallax, and objects
     /// hidden behind them (the sequence is named <preset>-s<seed>-bldg...).
     #[arg(long, conflicts_with = "crowd")]
@@ -84,6 +88,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     cfg.weak_detector = a.weak_detector;
     cfg.traffic = a.traffic;
     cfg.crowd = a.crowd;
+    cfg.crowd_moving = a.moving;
     cfg.buildings = a.buildings;
     cfg.tall = a.tall;
     cfg.dense_buildings = a.dense_buildings;

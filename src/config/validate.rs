@@ -41,6 +41,7 @@ impl Config {
             ("velocity_gain", t.velocity_gain),
             ("lost_growth", t.lost_growth),
             ("appearance_gate", t.appearance_gate),
+            ("appearance_fit", t.appearance_fit),
             ("slot_momentum", t.slot_momentum),
         ] {
             check(&mut e, "track", name, v, 0.0, 1.0);

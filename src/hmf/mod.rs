@@ -103,29 +103,35 @@ fn inside(v: (f32, f32), k: usize, b: &Ltrb) -> f32 {
 }
 
 fn clipped_area(q: &Quad, b: &Ltrb) -> f32 {
-    let mut poly: Vec<(f32, f32)> = q.p.to_vec();
+    // Sutherland-Hodgman against the box's four sides, at most 8 vertices kept (as the kernel),
+    // in fixed arrays: no allocation per pair.
+    let mut poly = [(0f32, 0f32); 8];
+    poly[..4].copy_from_slice(&q.p);
+    let mut n = 4;
     for k in 0..4 {
-        let mut next = Vec::with_capacity(8);
-        let n = poly.len();
+        let mut next = [(0f32, 0f32); 8];
+        let mut m = 0;
         for i in 0..n {
             let a = poly[i];
             let c = poly[(i + 1) % n];
             let da = inside(a, k, b);
             let dc = inside(c, k, b);
-            if da >= 0.0 && next.len() < 8 {
-                next.push(a);
+            if da >= 0.0 && m < 8 {
+                next[m] = a;
+                m += 1;
             }
-            if (da >= 0.0) != (dc >= 0.0) && next.len() < 8 {
+            if (da >= 0.0) != (dc >= 0.0) && m < 8 {
                 let s = da / (da - dc);
-                next.push((a.0 + (c.0 - a.0) * s, a.1 + (c.1 - a.1) * s));
+                next[m] = (a.0 + (c.0 - a.0) * s, a.1 + (c.1 - a.1) * s);
+                m += 1;
             }
         }
         poly = next;
-        if poly.len() < 3 {
+        n = m;
+        if n < 3 {
             return 0.0;
         }
     }
-    let n = poly.len();
     let mut area = 0.0f32;
     for i in 0..n {
         let (a, c) = (poly[i], poly[(i + 1) % n]);
@@ -134,20 +140,42 @@ fn clipped_area(q: &Quad, b: &Ltrb) -> f32 {
     (0.5 * area).max(0.0)
 }
 
+/// A projected quad with its bounding box, so a pair whose boxes cannot overlap costs two
+/// comparisons.
+#[derive(Clone, Copy, Debug)]
+struct Bounded {
+    q: Quad,
+    lo: (f32, f32),
+    hi: (f32, f32),
+}
+
+impl Bounded {
+    fn new(q: Quad) -> Self {
+        let lo = q.p.iter().fold((f32::INFINITY, f32::INFINITY), |a, p| {
+            (a.0.min(p.0), a.1.min(p.1))
+        });
+        let hi =
+            q.p.iter()
+                .fold((f32::NEG_INFINITY, f32::NEG_INFINITY), |a, p| {
+                    (a.0.max(p.0), a.1.max(p.1))
+                });
+        Self { q, lo, hi }
+    }
+}
+
 /// Exact IoU of a projected quad with an axis-aligned box (0 for a degenerate projection).
 fn quad_iou(q: &Quad, b: &Ltrb) -> f32 {
+    bounded_iou(&Bounded::new(*q), b)
+}
+
+/// [`quad_iou`] with the quad's bounding box known.
+fn bounded_iou(bq: &Bounded, b: &Ltrb) -> f32 {
+    let q = &bq.q;
     if !q.ok {
         return 0.0;
     }
     // Most pairs are far apart: no overlap of the bounding boxes, no clipping needed.
-    let lo = q.p.iter().fold((f32::INFINITY, f32::INFINITY), |a, p| {
-        (a.0.min(p.0), a.1.min(p.1))
-    });
-    let hi =
-        q.p.iter()
-            .fold((f32::NEG_INFINITY, f32::NEG_INFINITY), |a, p| {
-                (a.0.max(p.0), a.1.max(p.1))
-            });
+    let (lo, hi) = (bq.lo, bq.hi);
     if hi.0 <= b[0] || hi.1 <= b[1] || lo.0 >= b[2] || lo.1 >= b[3] {
         return 0.0;
     }
@@ -184,13 +212,31 @@ pub fn hmf_matrix_cpu(tracks: &[TrackInput], dets: &[Ltrb]) -> Vec<f32> {
     out
 }
 
-/// CPU twin of `hmf.wgsl`'s `pairs_main`: HMF of each (track, detection) pair.
+/// CPU twin of `hmf.wgsl`'s `pairs_main`: HMF of each (track, detection) pair, bit for bit
+/// [`hmf_pair`]'s values. Each track's forward quad is projected once, not once per pair.
 pub fn hmf_pairs_cpu(tracks: &[TrackInput], dets: &[Ltrb], pairs: &[(u32, u32)]) -> Vec<f32> {
     use rayon::prelude::*;
+    // Only the tracks that have a pair (a lost one far from every detection has none).
+    let mut used = vec![false; tracks.len()];
+    for &(i, _) in pairs {
+        used[i as usize] = true;
+    }
+    let fwd: Vec<Option<Bounded>> = tracks
+        .par_iter()
+        .zip(used)
+        .with_min_len(256)
+        .map(|(t, u)| u.then(|| Bounded::new(project_box(&t.fwd, &t.bbox))))
+        .collect();
     // Pairs are independent: data-parallel, the same values as one at a time.
     pairs
         .par_iter()
-        .map(|&(i, j)| hmf_pair(&tracks[i as usize], &dets[j as usize]))
+        .with_min_len(1024)
+        .map(|&(i, j)| {
+            let (t, d) = (&tracks[i as usize], &dets[j as usize]);
+            let f = fwd[i as usize].as_ref().map_or(0.0, |f| bounded_iou(f, d));
+            let bwd = Bounded::new(project_box(&t.bwd, d));
+            0.5 * (f + bounded_iou(&bwd, &t.bbox))
+        })
         .collect()
 }
 

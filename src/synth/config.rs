@@ -44,6 +44,10 @@ pub struct SynthConfig {
     /// false alarms — a parking lot or a crowd seen from a drone. The name gets a `-crowd`
     /// suffix.
     pub crowd: bool,
+    /// With `crowd`: the objects move on the ground (each lattice row walks at its own speed,
+    /// 0.8 to 1.6 m/s, rows in alternate directions, so neighbours never touch) — a crowd
+    /// flowing along a street. The name gets `-crowd-moving`.
+    pub crowd_moving: bool,
     /// Buildings on the blocks between the roads (6 to 20 m tall): their roofs and walls move
     /// with parallax, and they hide what passes behind them. The name gets a `-bldg` suffix.
     pub buildings: bool,
@@ -89,6 +93,7 @@ impl SynthConfig {
             force: false,
             hard_detector: false,
             crowd: false,
+            crowd_moving: false,
             traffic: false,
             buildings: false,
             tall: false,
@@ -118,7 +123,11 @@ impl SynthConfig {
             (false, false) => "",
         };
         let traffic = if self.traffic { "-traffic" } else { "" };
-        let crowd = if self.crowd { "-crowd" } else { "" };
+        let crowd = match (self.crowd, self.crowd_moving) {
+            (false, _) => "",
+            (true, false) => "-crowd",
+            (true, true) => "-crowd-moving",
+        };
         let bldg = if self.buildings { "-bldg" } else { "" };
         let tall = match (self.tall, self.dense_buildings) {
             (false, false) => "",

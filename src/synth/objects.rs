@@ -284,8 +284,9 @@ pub fn spawn(seed: u64, roads: &RoadGrid, area: [f64; 4], count: usize) -> Vec<O
 
 /// The crowd scene: `count` small static objects (square, 60% of the lattice spacing and at most
 /// 2 m, as tall as 0.6 of their side: parked cars or people seen from above) on a jittered
-/// lattice over `area`, never overlapping.
-pub fn spawn_crowd(seed: u64, area: [f64; 4], count: usize) -> Vec<Object> {
+/// lattice over `area`, never overlapping. `moving`: each lattice row walks along X at its own
+/// speed (0.8 to 1.6 m/s, rows in alternate directions), so they still never overlap.
+pub fn spawn_crowd(seed: u64, area: [f64; 4], count: usize, moving: bool) -> Vec<Object> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x0063_726f_7764);
     let [x0, x1, y0, y1] = area;
     let spacing = ((x1 - x0) * (y1 - y0) / count.max(1) as f64).sqrt();
@@ -298,6 +299,23 @@ pub fn spawn_crowd(seed: u64, area: [f64; 4], count: usize) -> Vec<Object> {
     );
     let mut out = Vec::with_capacity(nx * ny);
     for iy in 0..ny {
+        // The row's walk; drawn from its own stream so the static crowd's lattice is unchanged.
+        let mut row_rng = ChaCha8Rng::seed_from_u64(seed ^ 0x6d6f_7665 ^ ((iy as u64) << 20));
+        let (speed, heading) = if moving {
+            let dir = if iy % 2 == 0 {
+                0.0
+            } else {
+                std::f64::consts::PI
+            };
+            (row_rng.random_range(0.8..1.6), dir)
+        } else {
+            (0.0, 0.0)
+        };
+        let motion = if moving {
+            Motion::Walk { speed, turn: 0.0 }
+        } else {
+            Motion::Parked
+        };
         for ix in 0..nx {
             let jitter = |rng: &mut ChaCha8Rng| {
                 if play > 0.0 {
@@ -313,12 +331,12 @@ pub fn spawn_crowd(seed: u64, area: [f64; 4], count: usize) -> Vec<Object> {
                 class: CAR,
                 x,
                 y,
-                heading: 0.0,
+                heading,
                 length: side,
                 width: side,
                 height: 0.6 * side,
-                speed: 0.0,
-                motion: Motion::Parked,
+                speed,
+                motion,
                 colour,
             });
         }
@@ -383,6 +401,53 @@ pub fn step(objects: &mut [Object], dt: f64, rng: &mut ChaCha8Rng) {
                 o.y += speed * o.heading.sin() * dt;
             }
             Motion::Parked | Motion::Traffic { .. } => {}
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The moving crowd walks (rows in alternate directions) and, over many seconds, no two of
+    /// its objects overlap; the static crowd keeps the same lattice and stands still.
+    #[test]
+    fn the_moving_crowd_walks_without_touching() {
+        let area = [0.0, 60.0, 0.0, 60.0];
+        let still = spawn_crowd(7, area, 400, false);
+        let mut moving = spawn_crowd(7, area, 400, true);
+        assert_eq!(still.len(), moving.len());
+        for (a, b) in still.iter().zip(&moving) {
+            assert_eq!((a.x, a.y), (b.x, b.y), "the same lattice");
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        for _ in 0..300 {
+            step(&mut moving, 1.0 / 30.0, &mut rng);
+        }
+        let (mut east, mut west) = (0, 0);
+        for (a, b) in still.iter().zip(&moving) {
+            let dx = b.x - a.x;
+            assert!((b.y - a.y).abs() < 1e-9, "rows walk along x");
+            assert!(
+                dx.abs() > 7.9 && dx.abs() < 16.1,
+                "0.8 to 1.6 m/s for 10 s: {dx}"
+            );
+            if dx > 0.0 {
+                east += 1;
+            } else {
+                west += 1;
+            }
+        }
+        assert!(east > 100 && west > 100, "{east} east, {west} west");
+        for (i, a) in moving.iter().enumerate() {
+            for b in &moving[i + 1..] {
+                let apart = (a.x - b.x).abs() >= a.length || (a.y - b.y).abs() >= a.width;
+                assert!(
+                    apart,
+                    "overlap at ({}, {}) and ({}, {})",
+                    a.x, a.y, b.x, b.y
+                );
+            }
         }
     }
 }

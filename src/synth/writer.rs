@@ -189,7 +189,12 @@ fn generate_into(
     let mut objects = if cfg.crowd {
         // Static: as many as the density asks for, without the moving scene's clamp.
         let count = (per_frame * region_area / mean_area.max(1.0)) as usize;
-        super::objects::spawn_crowd(cfg.seed, region, count.clamp(20, 2_000_000))
+        super::objects::spawn_crowd(
+            cfg.seed,
+            region,
+            count.clamp(20, 2_000_000),
+            cfg.crowd_moving,
+        )
     } else if cfg.traffic {
         spawn_traffic(cfg.seed, &roads, region, count)
     } else {

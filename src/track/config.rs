@@ -111,6 +111,11 @@ pub struct TrackerConfig {
     /// VCIL: fuse view-slot appearance similarity into the first stage and re-identify lost
     /// tracks by appearance near where they were.
     pub vcil: bool,
+    /// A matched detection updates its track's view slots only when its box fits the track's
+    /// (the smaller area over the larger, the track's last box carried into the frame) by at
+    /// least this: a loose box or a part describes background or half the object; 0 (the
+    /// default) lets every match update them.
+    pub appearance_fit: f32,
     /// Weight of the appearance bonus added to HMF.
     pub appearance_weight: f32,
     /// Appearance similarity below this adds nothing.
@@ -238,6 +243,10 @@ impl Default for TrackerConfig {
             earned_gaps: true,
             min_track_hits: 0,
             vcil: true,
+            // Off: at 0.75 (dev seeds 21-22: +0.02 to +0.18 HOTA on the weak scenes) the
+            // held-out seeds lost on 7 of 22 scene-modes (at most -0.07, weak online and city),
+            // gained on 11 (at most +0.09, occl offline): not a default by the worst scene.
+            appearance_fit: 0.0,
             appearance_weight: 0.5,
             appearance_threshold: 0.8,
             // Dev seeds 21-22, seven scenes, HOTA offline / online against 0.05: std +0.10 /

@@ -28,6 +28,18 @@ fn takes_part(cfg: &TrackerConfig, d: &Detection) -> bool {
     d.score >= cfg.low_score && (d.bbox.width * d.bbox.height) as f32 >= cfg.min_box_area
 }
 
+/// How well two boxes agree in size: the smaller area over the larger (1 for equal areas, and
+/// when neither has any).
+pub fn box_fit(a: &Ltrb, b: &Ltrb) -> f32 {
+    let area = |q: &Ltrb| ((q[2] - q[0]) * (q[3] - q[1])).max(0.0);
+    let (x, y) = (area(a), area(b));
+    if x.max(y) > 0.0 {
+        x.min(y) / x.max(y)
+    } else {
+        1.0
+    }
+}
+
 /// Timings of one step, milliseconds.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct StepTimes {
@@ -492,6 +504,13 @@ impl TrackerCore {
         for &(r, c) in &a.matches {
             let (i, (di, b)) = (rows[r], input.all[cols[c]]);
             let h = self.between(self.tracks[i].frame, input.t);
+            // How well the detection's box fits the track's last box carried here (only looked
+            // at when the setting is on).
+            let fit = if self.cfg.appearance_fit > 0.0 {
+                project_ltrb(&h, &self.tracks[i].bbox).map_or(1.0, |p| box_fit(&p, &b))
+            } else {
+                1.0
+            };
             let tr = &mut self.tracks[i];
             if self.cfg.hmf {
                 tr.record_cue(&b, input.t, &h, CUE_RATE);
@@ -506,7 +525,10 @@ impl TrackerCore {
                 &mut self.next_id,
             );
             tr.detection = Some(di);
-            tr.observe(input.descriptor(di), input.view, &slot_cfg);
+            // A loose or partial box describes background: it does not teach the view slots.
+            if fit >= self.cfg.appearance_fit {
+                tr.observe(input.descriptor(di), input.view, &slot_cfg);
+            }
         }
         Ok(a)
     }
@@ -536,5 +558,24 @@ impl TrackerCore {
                 tr.mark_removed();
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::box_fit;
+
+    #[test]
+    fn a_loose_box_fits_less_than_a_tight_one() {
+        let object = [100.0, 100.0, 110.0, 120.0];
+        assert_eq!(box_fit(&object, &object), 1.0);
+        // 13% taller and 10% wider on each side (a weak detector's loose box): about 0.8.
+        let loose = [99.5, 98.7, 110.5, 121.3];
+        let f = box_fit(&object, &loose);
+        assert!((f - 0.805).abs() < 0.01, "{f}");
+        assert_eq!(box_fit(&loose, &object), f, "symmetric");
+        // The upper half (a part): 0.5.
+        assert_eq!(box_fit(&object, &[100.0, 100.0, 110.0, 110.0]), 0.5);
+        assert_eq!(box_fit(&[0.0; 4], &[0.0; 4]), 1.0);
     }
 }
