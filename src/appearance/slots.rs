@@ -57,6 +57,43 @@ pub fn cosine(a: &[f32], b: &[f32]) -> f32 {
     }
 }
 
+/// [`cosine`] of `d` with each of up to four slots' descriptors, into `out`: the four sums run
+/// side by side (each in `cosine`'s order, so the same values), which hides the latency of a
+/// single sum's chain of additions.
+fn cosines4(slots: &[Slot], d: &[f32], out: &mut [f32]) {
+    let n = slots.len().min(4);
+    let len = slots[..n]
+        .iter()
+        .map(|s| s.descriptor.len())
+        .fold(d.len(), usize::min);
+    // Slots of other lengths than `d` (never made by the tracker) take the plain path.
+    if slots[..n].iter().any(|s| s.descriptor.len() != d.len()) || n < 4 {
+        for (o, s) in out.iter_mut().zip(&slots[..n]) {
+            *o = cosine(&s.descriptor, d);
+        }
+        return;
+    }
+    let a: [&[f32]; 4] = std::array::from_fn(|k| &slots[k].descriptor[..len]);
+    let (mut dot, mut na) = ([0f32; 4], [0f32; 4]);
+    let mut nb = 0f32;
+    for i in 0..len {
+        let y = d[i];
+        for k in 0..4 {
+            let x = a[k][i];
+            dot[k] += x * y;
+            na[k] += x * x;
+        }
+        nb += y * y;
+    }
+    for k in 0..4 {
+        out[k] = if na[k] > 0.0 && nb > 0.0 {
+            dot[k] / (na[k].sqrt() * nb.sqrt())
+        } else {
+            0.0
+        };
+    }
+}
+
 fn normalize(v: &mut [f32]) {
     let n: f32 = v.iter().map(|x| x * x).sum::<f32>().sqrt();
     if n > 0.0 {
@@ -73,24 +110,47 @@ pub struct ViewSlots {
     pub slots: Vec<Slot>,
 }
 
+/// Softmax-attention average of the similarities `sims` at `temperature` (`w`: scratch of the
+/// same length).
+fn attention(sims: &[f32], w: &mut [f32], temperature: f32) -> f32 {
+    let m = sims.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
+    for (a, s) in w.iter_mut().zip(sims) {
+        *a = ((s - m) / temperature).exp();
+    }
+    let z: f32 = w.iter().sum();
+    sims.iter().zip(w.iter()).map(|(s, a)| s * a / z).sum()
+}
+
 impl ViewSlots {
     /// Attention-weighted similarity of `d` to the track's views; `None` without any view.
     pub fn similarity(&self, d: &[f32], cfg: &SlotConfig) -> Option<f32> {
         if self.slots.is_empty() {
             return None;
         }
-        let sims: Vec<f32> = self
-            .slots
-            .iter()
-            .map(|s| cosine(&s.descriptor, d))
-            .collect();
-        let m = sims.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
-        let w: Vec<f32> = sims
-            .iter()
-            .map(|s| ((s - m) / cfg.temperature).exp())
-            .collect();
-        let z: f32 = w.iter().sum();
-        Some(sims.iter().zip(&w).map(|(s, a)| s * a / z).sum())
+        // Called for every candidate pair of a crowd: the usual few slots on the stack, their
+        // cosines four at a time (independent sums, each in `cosine`'s order: the same bits).
+        const ON_STACK: usize = 16;
+        let n = self.slots.len();
+        let mut sims_heap = Vec::new();
+        let mut sims_stack = [0f32; ON_STACK];
+        let sims: &mut [f32] = if n > ON_STACK {
+            sims_heap.resize(n, 0.0);
+            &mut sims_heap
+        } else {
+            &mut sims_stack[..n]
+        };
+        for (chunk, out) in self.slots.chunks(4).zip(sims.chunks_mut(4)) {
+            cosines4(chunk, d, out);
+        }
+        let mut w_heap = Vec::new();
+        let mut w_stack = [0f32; ON_STACK];
+        let w: &mut [f32] = if n > ON_STACK {
+            w_heap.resize(n, 0.0);
+            &mut w_heap
+        } else {
+            &mut w_stack[..n]
+        };
+        Some(attention(sims, w, cfg.temperature))
     }
 
     /// Adds a descriptor seen under `view`.
@@ -131,5 +191,75 @@ impl ViewSlots {
         } else if let Some((i, _)) = self.slots.iter().enumerate().min_by_key(|(_, s)| s.uses) {
             self.slots[i] = slot;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The similarity as it was written first (a cosine per slot, then the attention): what
+    /// the stack arrays and the four-at-a-time cosines must equal bit for bit.
+    fn reference(slots: &ViewSlots, d: &[f32], cfg: &SlotConfig) -> Option<f32> {
+        if slots.slots.is_empty() {
+            return None;
+        }
+        let sims: Vec<f32> = slots
+            .slots
+            .iter()
+            .map(|s| cosine(&s.descriptor, d))
+            .collect();
+        let m = sims.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
+        let w: Vec<f32> = sims
+            .iter()
+            .map(|s| ((s - m) / cfg.temperature).exp())
+            .collect();
+        let z: f32 = w.iter().sum();
+        Some(sims.iter().zip(&w).map(|(s, a)| s * a / z).sum())
+    }
+
+    #[test]
+    fn similarity_equals_the_reference_bit_for_bit() {
+        let mut state = 0x0123_4567_89ab_cdefu64 ^ std::process::id() as u64;
+        let mut rnd = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let cfg = SlotConfig::default();
+        for n in 0..=20 {
+            for _ in 0..20 {
+                let slots = ViewSlots {
+                    slots: (0..n)
+                        .map(|_| Slot {
+                            descriptor: (0..56).map(|_| rnd() - 0.3).collect(),
+                            view: (0.0, 0.0),
+                            uses: 1,
+                        })
+                        .collect(),
+                };
+                let d: Vec<f32> = (0..56).map(|_| rnd()).collect();
+                let (got, want) = (slots.similarity(&d, &cfg), reference(&slots, &d, &cfg));
+                assert_eq!(got.map(f32::to_bits), want.map(f32::to_bits), "{n} slots");
+                assert_eq!(got.is_some(), n > 0);
+            }
+        }
+        // A zero descriptor: cosine 0 on both paths.
+        let one = ViewSlots {
+            slots: vec![
+                Slot {
+                    descriptor: vec![0.0; 56],
+                    view: (0.0, 0.0),
+                    uses: 1,
+                };
+                5
+            ],
+        };
+        let d = vec![0.5; 56];
+        assert_eq!(
+            one.similarity(&d, &cfg).map(f32::to_bits),
+            reference(&one, &d, &cfg).map(f32::to_bits)
+        );
     }
 }

@@ -13,7 +13,7 @@ const MAX_CELLS: usize = 4096;
 pub struct DetectionGrid<'a> {
     boxes: &'a [Ltrb],
     cell: f32,
-    cells: std::collections::HashMap<(i32, i32), Vec<u32>>,
+    cells: rustc_hash::FxHashMap<(i32, i32), Vec<u32>>,
     /// Boxes too large for the grid: checked by every query.
     big: Vec<u32>,
 }
@@ -42,7 +42,7 @@ impl<'a> DetectionGrid<'a> {
                 / boxes.len() as f32
         };
         let cell = (2.0 * mean).clamp(16.0, 512.0);
-        let mut cells: std::collections::HashMap<(i32, i32), Vec<u32>> = Default::default();
+        let mut cells: rustc_hash::FxHashMap<(i32, i32), Vec<u32>> = Default::default();
         let mut big = Vec::new();
         for (k, b) in boxes.iter().enumerate() {
             let (x0, x1) = cell_range(b[0], b[2], cell);

@@ -501,33 +501,58 @@ impl TrackerCore {
         };
         *assign_ms += ta.elapsed().as_secs_f64() * 1e3;
         let slot_cfg = self.cfg.slot_config();
-        for &(r, c) in &a.matches {
-            let (i, (di, b)) = (rows[r], input.all[cols[c]]);
-            let h = self.between(self.tracks[i].frame, input.t);
-            // How well the detection's box fits the track's last box carried here (only looked
-            // at when the setting is on).
-            let fit = if self.cfg.appearance_fit > 0.0 {
-                project_ltrb(&h, &self.tracks[i].bbox).map_or(1.0, |p| box_fit(&p, &b))
-            } else {
-                1.0
-            };
-            let tr = &mut self.tracks[i];
-            if self.cfg.hmf {
-                tr.record_cue(&b, input.t, &h, CUE_RATE);
-            }
-            tr.update(
-                &input.detections[di],
-                b,
-                input.t,
-                &h,
-                self.frame_size,
-                &self.cfg,
-                &mut self.next_id,
-            );
-            tr.detection = Some(di);
-            // A loose or partial box describes background: it does not teach the view slots.
-            if fit >= self.cfg.appearance_fit {
-                tr.observe(input.descriptor(di), input.view, &slot_cfg);
+        // Each matched track's update is its own (the assignment is one-to-one): in parallel,
+        // each in the same order of operations as one at a time; the tracks confirmed now take
+        // their identities afterwards, in match order, as they would one at a time.
+        let mut todo: Vec<Option<(usize, Homography)>> = vec![None; self.tracks.len()];
+        let mut needs_id = Vec::with_capacity(a.matches.len());
+        for (k, &(r, _)) in a.matches.iter().enumerate() {
+            let tr = &self.tracks[rows[r]];
+            needs_id.push(tr.state == TrackState::Tentative || tr.id == 0);
+            todo[rows[r]] = Some((k, self.between(tr.frame, input.t)));
+        }
+        let (cfg, frame_size) = (&self.cfg, self.frame_size);
+        use rayon::prelude::*;
+        self.tracks
+            .par_iter_mut()
+            .zip(todo.par_iter())
+            .with_min_len(64)
+            .for_each(|(tr, todo)| {
+                let Some((k, h)) = todo else {
+                    return;
+                };
+                let (di, b) = input.all[cols[a.matches[*k].1]];
+                // How well the detection's box fits the track's last box carried here (only
+                // looked at when the setting is on).
+                let fit = if cfg.appearance_fit > 0.0 {
+                    project_ltrb(h, &tr.bbox).map_or(1.0, |p| box_fit(&p, &b))
+                } else {
+                    1.0
+                };
+                if cfg.hmf {
+                    tr.record_cue(&b, input.t, h, CUE_RATE);
+                }
+                // The identity is given below.
+                let mut unnumbered = 0;
+                tr.update(
+                    &input.detections[di],
+                    b,
+                    input.t,
+                    h,
+                    frame_size,
+                    cfg,
+                    &mut unnumbered,
+                );
+                tr.detection = Some(di);
+                // A loose or partial box describes background: it does not teach the view slots.
+                if fit >= cfg.appearance_fit {
+                    tr.observe(input.descriptor(di), input.view, &slot_cfg);
+                }
+            });
+        for (&(r, _), needs) in a.matches.iter().zip(needs_id) {
+            if needs {
+                self.tracks[rows[r]].id = self.next_id;
+                self.next_id += 1;
             }
         }
         Ok(a)

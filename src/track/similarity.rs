@@ -391,47 +391,68 @@ impl Scene<'_> {
         }
         let slot_cfg = cfg.slot_config();
         let t = input.t;
-        for (r, tr) in self.tracks.iter().enumerate() {
+        // A lost track's motion prediction, when it gates (see `motion_prior_for` for when its
+        // stabilized view is not trusted); `None` for a track that is not lost.
+        let prior_of = |tr: &Track| -> Option<Option<BoxKalman>> {
             if tr.state != TrackState::Lost {
-                continue;
+                return None;
             }
-            // Its motion prediction (stabilized view) is not trusted: see `motion_prior_for`.
-            let prior = if cfg.kalman && cfg.reappear_gate > 0.0 && !self.image_fallback(tr) {
-                tr.motion_prior(t, &self.between(tr.frame, t))
-            } else {
-                None
-            };
-            let keep = |c: usize| -> bool {
-                let (di, b) = input.all[c];
-                if let Some(p) = &prior {
-                    let d2 = p.distance2(&border_extended(&b, &p.ltrb(), self.frame_size));
-                    if d2 > cfg.reappear_gate {
-                        return false;
-                    }
+            Some(
+                if cfg.kalman && cfg.reappear_gate > 0.0 && !self.image_fallback(tr) {
+                    tr.motion_prior(t, &self.between(tr.frame, t))
+                } else {
+                    None
+                },
+            )
+        };
+        let keep = |tr: &Track, prior: Option<&PreparedGate<'_>>, c: usize| -> bool {
+            let (di, b) = input.all[c];
+            if let Some(p) = prior {
+                let d2 = p.distance2(&border_extended(&b, &p.ltrb(), self.frame_size));
+                if d2 > cfg.reappear_gate {
+                    return false;
                 }
-                if cfg.reappear_appearance > 0.0 {
-                    let d = app.and_then(|a| a.get(di)).filter(|d| !d.is_empty());
-                    if let Some(s) = d.and_then(|d| tr.slots.similarity(d, &slot_cfg)) {
-                        return s >= cfg.reappear_appearance;
-                    }
+            }
+            if cfg.reappear_appearance > 0.0 {
+                let d = app.and_then(|a| a.get(di)).filter(|d| !d.is_empty());
+                if let Some(s) = d.and_then(|d| tr.slots.similarity(d, &slot_cfg)) {
+                    return s >= cfg.reappear_appearance;
                 }
-                true
-            };
-            match sim {
-                Sim::Dense(m, width) => {
+            }
+            true
+        };
+        match sim {
+            Sim::Dense(m, width) => {
+                for (r, tr) in self.tracks.iter().enumerate() {
+                    let Some(prior) = prior_of(tr) else {
+                        continue;
+                    };
+                    let gate = prior.as_ref().map(BoxKalman::prepared);
                     for c in 0..*width {
-                        if m[r * *width + c] > 0.0 && !keep(c) {
+                        if m[r * *width + c] > 0.0 && !keep(tr, gate.as_ref(), c) {
                             m[r * *width + c] = 0.0;
                         }
                     }
                 }
-                Sim::Sparse(pairs) => {
-                    for e in pairs[r].iter_mut() {
-                        if e.1 > 0.0 && !keep(e.0) {
-                            e.1 = 0.0;
+            }
+            // Each track's pairs are its own: data-parallel, the same values as one at a time.
+            Sim::Sparse(pairs) => {
+                use rayon::prelude::*;
+                pairs
+                    .par_iter_mut()
+                    .zip(self.tracks.par_iter())
+                    .with_min_len(64)
+                    .for_each(|(row, tr)| {
+                        let Some(prior) = prior_of(tr) else {
+                            return;
+                        };
+                        let gate = prior.as_ref().map(BoxKalman::prepared);
+                        for e in row.iter_mut() {
+                            if e.1 > 0.0 && !keep(tr, gate.as_ref(), e.0) {
+                                e.1 = 0.0;
+                            }
                         }
-                    }
-                }
+                    });
             }
         }
     }
@@ -444,21 +465,27 @@ impl Scene<'_> {
         app: &[Vec<f32>],
     ) -> SparseSim {
         let slot_cfg = self.cfg.slot_config();
-        let mut out = full.to_vec();
-        for (r, tr) in self.tracks.iter().enumerate() {
-            if tr.slots.slots.is_empty() {
-                continue;
-            }
-            let gate = self.lost_gate(tr, input.t);
-            for entry in out[r].iter_mut() {
-                let (di, b) = input.all[entry.0];
-                if let Some(bonus) =
-                    self.appearance_bonus(tr, gate, input.t, di, &b, entry.1, app, &slot_cfg)
-                {
-                    entry.1 += bonus;
+        // Each track's pairs are its own: data-parallel, the same values as one at a time.
+        use rayon::prelude::*;
+        full.par_iter()
+            .zip(self.tracks.par_iter())
+            .with_min_len(64)
+            .map(|(pairs, tr)| {
+                let mut row = pairs.clone();
+                if tr.slots.slots.is_empty() {
+                    return row;
                 }
-            }
-        }
-        out
+                let gate = self.lost_gate(tr, input.t);
+                for entry in row.iter_mut() {
+                    let (di, b) = input.all[entry.0];
+                    if let Some(bonus) =
+                        self.appearance_bonus(tr, gate, input.t, di, &b, entry.1, app, &slot_cfg)
+                    {
+                        entry.1 += bonus;
+                    }
+                }
+                row
+            })
+            .collect()
     }
 }
