@@ -341,20 +341,38 @@ fn a_failed_key_frame_is_re_keyed_one_frame_later() {
                 "{mode:?} frame {t}: {h:?}"
             );
         }
-        // Frame 5 blank: its key estimate fails and frame 6 is estimated instead.
+        // Frame 5 blank: its key estimate fails. Online, frame 6 is estimated instead;
+        // offline, the interval is halved first: frame 2 (the middle of 1-4) becomes the key,
+        // and the next interval runs from it (key at 7).
         let r = run_engine(mode, aerial_frames(12, &[5]));
         assert_ne!(
             r[5].0,
             Source::Key,
             "{mode:?}: a blank frame cannot be a key"
         );
-        assert_eq!(r[6].0, Source::Rekey, "{mode:?}");
-        // The re-keyed frame and the frames after it follow the camera again.
+        match mode {
+            Mode::Online => assert_eq!(r[6].0, Source::Rekey),
+            Mode::Offline => {
+                assert_eq!(r[2].0, Source::Rekey, "offline: the earlier key");
+                // The interval that held (2 frames) is kept for the rest of the sequence.
+                for t in [6, 8, 10] {
+                    assert_eq!(r[t].0, Source::Key, "offline frame {t}");
+                }
+            }
+        }
+        // The re-keyed frame and the frames after it follow the camera again (offline within
+        // 1 px: frame 7 is derived from the key at 6, itself measured across the blank frame;
+        // 0.58 px measured).
+        let tol = match mode {
+            Mode::Online => tolerance(mode),
+            Mode::Offline => 1.0,
+        };
         for t in [7, 8, 9] {
             assert!(!r[t].0.is_fallback(), "{mode:?} frame {t}: {:?}", r[t].0);
             assert!(
-                translation_error(&r[t].1) < tolerance(mode),
-                "{mode:?} frame {t}"
+                translation_error(&r[t].1) < tol,
+                "{mode:?} frame {t}: {} px",
+                translation_error(&r[t].1)
             );
         }
         for (t, (_, h)) in r.iter().enumerate() {
@@ -367,7 +385,13 @@ fn a_failed_key_frame_is_re_keyed_one_frame_later() {
 fn two_failed_key_frames_take_a_visible_fallback() {
     use homview::fhe::Source;
     for mode in [Mode::Offline, Mode::Online] {
-        let r = run_engine(mode, aerial_frames(20, &[5, 6]));
+        // Offline, a failed key is first tried nearer (the interval halved): so that no frame
+        // can hold, every frame after the first key is blank up to the late key.
+        let blank: &[usize] = match mode {
+            Mode::Online => &[5, 6],
+            Mode::Offline => &[1, 2, 3, 4, 5, 6],
+        };
+        let r = run_engine(mode, aerial_frames(20, blank));
         // Both planned and late key fail: the identity stands in (no matches to fit a
         // similarity to), and says so.
         assert_eq!(r[6].0, Source::FallbackIdentity, "{mode:?}");
@@ -377,10 +401,11 @@ fn two_failed_key_frames_take_a_visible_fallback() {
                 assert!(r[t].0.is_fallback(), "offline frame {t}: {:?}", r[t].0);
             }
         }
-        // The next interval is anchored on the blank frame 6, so its key (11) and re-key (12)
-        // fail too; anchored on frame 12 the one after recovers.
-        assert!(r[12].0.is_fallback(), "{mode:?}: {:?}", r[12].0);
-        assert_eq!(r[17].0, Source::Key, "{mode:?}");
+        // The next interval is anchored on the blank frame 6, so its keys fail too (the
+        // interval halved at each fallback); anchored on a frame with texture, the keys hold
+        // again, now at the shorter interval: at least every other frame from 13 on.
+        let keys = (13..20).filter(|&t| r[t].0 == Source::Key).count();
+        assert!(keys >= 3, "{mode:?}: {keys} keys in frames 13-19");
         for t in [18, 19] {
             assert!(!r[t].0.is_fallback(), "{mode:?} frame {t}: {:?}", r[t].0);
             assert!(
@@ -456,4 +481,48 @@ fn the_quick_search_on_the_finest_level_halves_the_error_of_a_hovering_camera() 
         "finest level {fine:.3} px against the tracking level's {tracking_level:.3} px"
     );
     let _ = std::fs::remove_dir_all(&root);
+}
+
+/// A crowd walking under a jerky camera (rows in alternate directions, about 1,500 objects on
+/// 960x540): over a whole key interval the objects' own motion outvotes the ground and the key
+/// estimate fails; offline, the interval is halved until a nearer frame holds and that interval
+/// is kept, so no frame falls back and the homographies follow the camera (before this rule, 22
+/// of 24 frames fell back to the identity).
+#[test]
+fn a_walking_crowd_is_keyed_nearer_instead_of_falling_back() {
+    use homview::synth::{self, Preset, SynthConfig};
+    let compute = compute();
+    let root = common::tmpdir("fhe-crowd", "");
+    let mut cfg = SynthConfig::new(Preset::Jerky, 2001, 24, 960, 540);
+    cfg.crowd = true;
+    cfg.crowd_moving = true;
+    cfg.density = Some(1500.0);
+    let s = synth::generate(&cfg, &root).unwrap();
+    let truth = homview::io::read_homography_txt(&s.dir.join("homography.txt")).unwrap();
+    let seq = homview::io::Sequence::open(&s.dir).unwrap();
+    let r = run_sequence(&compute, &seq, &FheConfig::default(), &mut |_, _| {}).unwrap();
+    assert_eq!(r.fallbacks(), 0, "{:?}", r.diags);
+    use homview::fhe::Source;
+    let count = |s: Source| r.diags.iter().filter(|d| d.source == s).count();
+    let (rekeys, keys) = (count(Source::Rekey), count(Source::Key));
+    assert!(rekeys >= 1, "a key nearer than the interval");
+    // The interval that held is kept: more keys than h = 10 gives (2 in 24 frames).
+    assert!(rekeys + keys >= 4, "{rekeys} re-keys and {keys} keys");
+    // Every frame's camera motion against the truth, in pixels at the frame's corners.
+    // Every frame's camera motion against the truth, beside the identity's (what a fallback
+    // gives): the mean grid error (px) over the frames.
+    let (mut sum, mut identity) = (0.0f64, 0.0f64);
+    for (t, (h, want)) in r.to_prev.iter().zip(&truth).enumerate().skip(1) {
+        let e = h.grid_error(want, 960.0, 540.0);
+        assert!(e.is_finite(), "frame {}", t + 1);
+        sum += e;
+        identity += Homography::identity().grid_error(want, 960.0, 540.0);
+    }
+    let (mean, identity) = (sum / 23.0, identity / 23.0);
+    eprintln!("mean grid error {mean:.2} px (the identity's {identity:.2})");
+    assert!(mean < 1.5, "mean grid error {mean} px");
+    assert!(
+        mean < identity / 5.0,
+        "{mean} px against the identity's {identity}"
+    );
 }

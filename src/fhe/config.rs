@@ -33,7 +33,9 @@ pub enum Mode {
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct FheConfig {
-    /// Key-frame interval: every `h`-th frame gets a full estimate (1: per-frame HE).
+    /// Key-frame interval: every `h`-th frame gets a full estimate (1: per-frame HE). After a
+    /// key estimate fails the interval is shorter for the rest of the sequence (offline: the
+    /// nearer frame that held, found by halving; online: halved at each fallback).
     pub h: usize,
     /// Offline (look-ahead) or online; set by the entry point, not the settings file.
     #[serde(skip)]

@@ -126,6 +126,7 @@ pub struct FheCheckpoint {
     motion: Motion,
     retry: Option<bool>,
     prediction_good: bool,
+    interval: usize,
 }
 
 /// Frame-by-frame FHE. Push frames in order; frames come out (in order) once their homography
@@ -139,12 +140,16 @@ pub struct FheEngine<'a> {
     /// With [`Self::defer_anchors`]: the key frame of the last push, until [`Self::commit`].
     pub(super) deferred: Option<DeferredAnchor>,
     defer: bool,
+    /// The key interval in use: `h` until a key estimate fails, then shorter for the rest of
+    /// the sequence (online: halved at each fallback; offline: the nearer interval that held).
+    pub(super) interval: usize,
 }
 
 impl<'a> FheEngine<'a> {
     /// An engine for frames of `width` x `height` pixels.
     pub fn new(compute: &'a Compute, cfg: FheConfig, width: usize, height: usize) -> Self {
         Self {
+            interval: cfg.h.max(1),
             measurer: Measurer::new(compute, cfg, width, height),
             state: KeyState::Start,
             pending: Vec::new(),
@@ -198,6 +203,7 @@ impl<'a> FheEngine<'a> {
                 KeyState::Anchored { retry, .. } => Some(*retry),
             },
             prediction_good: self.measurer.prediction_good(),
+            interval: self.interval,
         }
     }
 
@@ -210,6 +216,7 @@ impl<'a> FheEngine<'a> {
             *retry = r;
         }
         self.measurer.set_prediction_good(c.prediction_good);
+        self.interval = c.interval;
     }
 
     /// Makes the key frame found by the last push (frame `rgba`) the anchor, with

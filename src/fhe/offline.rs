@@ -25,7 +25,7 @@ impl FheEngine<'_> {
         };
         let (k1, last_chance) = (key.index, *retry);
         self.pending.push(Pending { index, rgba, boxes });
-        if index - k1 < self.measurer.cfg.h {
+        if index - k1 < self.interval {
             return Ok(Vec::new());
         }
         self.close_interval(t0, last_chance)
@@ -38,14 +38,53 @@ impl FheEngine<'_> {
         t0: Instant,
         force: bool,
     ) -> Result<Vec<Emitted>, GpuError> {
-        let last = self.pending.pop().ok_or(Internal("FHE pending frame"))?;
+        let mut last = self.pending.pop().ok_or(Internal("FHE pending frame"))?;
         let KeyState::Anchored { key, retry } = &mut self.state else {
             return Err(Internal("FHE key frame"));
         };
-        let f = self.measurer.features(&last.rgba, &last.boxes)?;
-        let (e, footprint) = self.measurer.estimate_key(key, &f.features, &last.boxes)?;
+        let mut f = self.measurer.features(&last.rgba, &last.boxes)?;
+        let (mut e, mut footprint) = self.measurer.estimate_key(key, &f.features, &last.boxes)?;
+        // Frames after an earlier key found below: they wait for the next interval.
+        let mut later: Vec<Pending> = Vec::new();
+        let mut earlier_key = false;
+        if !e.ok() {
+            // Over h frames, objects that move (a crowd walking) can outvote the ground, and
+            // the ground's own look changes; a frame nearer the key often holds. Halve the
+            // interval until one does (at most log2(h) more estimates, on failures only).
+            later.push(last);
+            let mut found = None;
+            while !self.pending.is_empty() {
+                let mid = (self.pending.len() - 1) / 2;
+                let mut after = self.pending.split_off(mid + 1);
+                let cand = self.pending.pop().ok_or(Internal("FHE pending frame"))?;
+                after.append(&mut later);
+                later = after;
+                let fc = self.measurer.features(&cand.rgba, &cand.boxes)?;
+                let (ec, fpc) = self.measurer.estimate_key(key, &fc.features, &cand.boxes)?;
+                if ec.ok() {
+                    found = Some((cand, fc, ec, fpc));
+                    break;
+                }
+                later.insert(0, cand);
+            }
+            last = match found {
+                Some((cand, fc, ec, fpc)) => {
+                    (f, e, footprint, earlier_key) = (fc, ec, fpc, true);
+                    cand
+                }
+                None => {
+                    // None held: every frame back, in order, and the newest as before.
+                    self.pending.append(&mut later);
+                    self.pending.pop().ok_or(Internal("FHE pending frame"))?
+                }
+            };
+        }
         let (hk, source, key_points) = if e.ok() {
-            (e.h, key_source(*retry), e.inlier_points(false))
+            (
+                e.h,
+                key_source(*retry || earlier_key),
+                e.inlier_points(false),
+            )
         } else if !force {
             // Re-key at the next frame.
             self.pending.push(last);
@@ -57,6 +96,14 @@ impl FheEngine<'_> {
         };
         let key_ms = ms_since(t0);
         let k1 = key.index;
+        // The interval that held is the next one's length (a key that falls back halves it).
+        // It does not grow back: here the frames between keys are derived from the key's
+        // points, and over the longer interval that failed they are lost too.
+        if earlier_key {
+            self.interval = (last.index - k1).max(1);
+        } else if source.is_fallback() {
+            self.interval = (self.interval / 2).max(1);
+        }
         // Key points for this interval: the estimate's inliers in k1.
         if key_points.len() >= MIN_POINTS {
             key.points = subset(&key_points, self.measurer.cfg.max_points);
@@ -99,6 +146,8 @@ impl FheEngine<'_> {
         }
         self.anchor(emitted.index, &emitted.rgba, f, inliers_in_new_key, step)?;
         out.push(emitted);
+        // After an earlier key: the frames after it start the next interval.
+        self.pending = later;
         Ok(out)
     }
 }

@@ -1,5 +1,6 @@
 //! Online FHE (live feeds, no look-ahead): each frame is derived as it arrives, predicted by
-//! continuing the last measured per-frame motion; every `h` frames a key estimate re-anchors.
+//! continuing the last measured per-frame motion; every `h` frames a key estimate re-anchors
+//! (fewer after a key that fell back, see [`FheEngine::interval`]).
 
 use std::time::Instant;
 
@@ -20,7 +21,7 @@ impl FheEngine<'_> {
         let KeyState::Anchored { key, retry } = &mut self.state else {
             return Err(Internal("FHE key frame"));
         };
-        let h_interval = self.measurer.cfg.h;
+        let h_interval = self.interval;
         let (k1, step) = (key.index, key.step);
         let n = index - k1;
         // Predict by continuing the last measured per-frame motion (the key interval's mean
@@ -68,6 +69,13 @@ impl FheEngine<'_> {
                     .emit(index, h, source, e.inliers, ms, rgba, boxes);
                 if !source.is_fallback() {
                     emitted.diag.footprint = footprint;
+                }
+                // A fallback here is most often motion the interval was too long for (a crowd
+                // walking outvotes the ground over h frames): the intervals after it are half
+                // as long (they do not grow back: the derived frames of the longer interval
+                // were lost too).
+                if source.is_fallback() {
+                    self.interval = (self.interval / 2).max(1);
                 }
                 self.anchor_or_defer(index, &emitted.rgba, f, inliers, new_step)?;
                 return Ok(vec![emitted]);
