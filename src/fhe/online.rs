@@ -85,6 +85,11 @@ impl FheEngine<'_> {
         }
         let s = n as f64 / h_interval as f64;
         let (h, src, np) = self.measurer.derive(key, &rgba, &hk, s, &pred, &pred)?;
+        // A frame the key's points could not be found in: the interval is too long for this
+        // scene's motion too, so later intervals are half as long (as after a fallback).
+        if src == super::frame::Source::DerivedUnmeasured {
+            self.interval = (self.interval / 2).max(1);
+        }
         let ms = ms_since(t0);
         Ok(vec![self.motion.emit(index, h, src, np, ms, rgba, boxes)])
     }
