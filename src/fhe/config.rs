@@ -35,7 +35,7 @@ pub enum Mode {
 pub struct FheConfig {
     /// Key-frame interval: every `h`-th frame gets a full estimate (1: per-frame HE). After a
     /// key estimate fails the interval is shorter for the rest of the sequence (offline: the
-    /// nearer frame that held, found by halving; online: halved at each fallback and at each
+    /// nearer frame that held, found by halving; both: halved at each fallback and after a
     /// derived frame whose points were not found).
     pub h: usize,
     /// Offline (look-ahead) or online; set by the entry point, not the settings file.

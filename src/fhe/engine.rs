@@ -141,8 +141,8 @@ pub struct FheEngine<'a> {
     pub(super) deferred: Option<DeferredAnchor>,
     defer: bool,
     /// The key interval in use: `h` until a key estimate fails, then shorter for the rest of
-    /// the sequence (online: halved at each fallback and at each derived frame whose points
-    /// were not found; offline: the nearer interval that held).
+    /// the sequence (offline: the nearer interval that held; both: halved at each fallback and
+    /// after a derived frame whose points were not found).
     pub(super) interval: usize,
 }
 

@@ -115,6 +115,7 @@ impl FheEngine<'_> {
         // follows shake that a straight line to k2 misses; the first frame starts from time
         // interpolation.
         let mut prev: Option<(Homography, Homography)> = None;
+        let mut unmeasured = false;
         for p in pending {
             let t1 = Instant::now();
             let s = (p.index - k1) as f64 / span;
@@ -134,6 +135,11 @@ impl FheEngine<'_> {
             let ms = ms_since(t1);
             let before = prev.map(|x| x.1).unwrap_or_else(Homography::identity);
             prev = Some((before, h));
+            // A frame the key's points could not be found in: this scene's motion is too much
+            // for the interval, so later ones are half as long (as after a fallback).
+            if src == super::frame::Source::DerivedUnmeasured {
+                unmeasured = true;
+            }
             out.push(self.motion.emit(p.index, h, src, n, ms, p.rgba, p.boxes));
         }
         let step = geodesic(&hk, 1.0 / span).unwrap_or_else(Homography::identity);
@@ -146,6 +152,9 @@ impl FheEngine<'_> {
         }
         self.anchor(emitted.index, &emitted.rgba, f, inliers_in_new_key, step)?;
         out.push(emitted);
+        if unmeasured {
+            self.interval = (self.interval / 2).max(1);
+        }
         // After an earlier key: the frames after it start the next interval.
         self.pending = later;
         Ok(out)
