@@ -613,14 +613,17 @@ fn info_on_a_headless_machine_prints_no_error_line() {
 #[test]
 fn printing_commands_end_quietly_when_their_reader_goes() {
     use std::os::unix::process::ExitStatusExt;
-    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_homview"))
+    // The reader is gone before the command starts, so its first write fails whatever the
+    // timing (closing a piped stdout after spawning raced the child: the whole output can fit
+    // in the pipe's buffer before the parent closes it).
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let c = std::process::Command::new(env!("CARGO_BIN_EXE_homview"))
         .arg("config")
-        .stdout(std::process::Stdio::piped())
+        .stdout(writer)
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    // The reader goes before a byte is read: the first write fails.
-    drop(c.stdout.take());
     let o = c.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!err.contains("panicked"), "{err}");
