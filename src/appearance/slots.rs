@@ -62,17 +62,14 @@ pub fn cosine(a: &[f32], b: &[f32]) -> f32 {
 /// single sum's chain of additions.
 fn cosines4(slots: &[Slot], d: &[f32], out: &mut [f32]) {
     let n = slots.len().min(4);
-    let len = slots[..n]
-        .iter()
-        .map(|s| s.descriptor.len())
-        .fold(d.len(), usize::min);
     // Slots of other lengths than `d` (never made by the tracker) take the plain path.
-    if slots[..n].iter().any(|s| s.descriptor.len() != d.len()) || n < 4 {
+    if n < 4 || slots[..n].iter().any(|s| s.descriptor.len() != d.len()) {
         for (o, s) in out.iter_mut().zip(&slots[..n]) {
             *o = cosine(&s.descriptor, d);
         }
         return;
     }
+    let len = d.len();
     let a: [&[f32]; 4] = std::array::from_fn(|k| &slots[k].descriptor[..len]);
     let (mut dot, mut na) = ([0f32; 4], [0f32; 4]);
     let mut nb = 0f32;
@@ -131,25 +128,18 @@ impl ViewSlots {
         // cosines four at a time (independent sums, each in `cosine`'s order: the same bits).
         const ON_STACK: usize = 16;
         let n = self.slots.len();
-        let mut sims_heap = Vec::new();
-        let mut sims_stack = [0f32; ON_STACK];
-        let sims: &mut [f32] = if n > ON_STACK {
-            sims_heap.resize(n, 0.0);
-            &mut sims_heap
+        // One scratch for the cosines and their weights: on the stack for up to 16 slots.
+        let (mut stack, mut heap) = ([0f32; 2 * ON_STACK], Vec::new());
+        let scratch: &mut [f32] = if n > ON_STACK {
+            heap.resize(2 * n, 0.0);
+            &mut heap
         } else {
-            &mut sims_stack[..n]
+            &mut stack[..2 * n]
         };
+        let (sims, w) = scratch.split_at_mut(n);
         for (chunk, out) in self.slots.chunks(4).zip(sims.chunks_mut(4)) {
             cosines4(chunk, d, out);
         }
-        let mut w_heap = Vec::new();
-        let mut w_stack = [0f32; ON_STACK];
-        let w: &mut [f32] = if n > ON_STACK {
-            w_heap.resize(n, 0.0);
-            &mut w_heap
-        } else {
-            &mut w_stack[..n]
-        };
         Some(attention(sims, w, cfg.temperature))
     }
 

@@ -15,6 +15,7 @@ pub mod calibrate;
 pub mod config;
 pub mod core;
 pub mod duplicates;
+pub mod fit;
 mod frame_input;
 pub mod kalman;
 pub mod lifecycle;
