@@ -459,6 +459,7 @@ fn track_sequence(
     d.set_item("fps", summary.fps())?;
     d.set_item("tracks", summary.tracks)?;
     d.set_item("fallbacks", summary.fallbacks)?;
+    d.set_item("from_boxes", summary.from_boxes)?;
     Ok(d.unbind())
 }
 

@@ -21,6 +21,10 @@ pub enum Source {
     FallbackSimilarity,
     /// Both key estimates failed and no similarity could be fitted: the identity.
     FallbackIdentity,
+    /// The image gave a stand-in (any of the fallbacks above) or there are no frames: a
+    /// similarity fitted to how the boxes moved ([`crate::track::box_motion`]); `points` are
+    /// the boxes that agreed.
+    Boxes,
 }
 
 impl Source {
@@ -35,6 +39,11 @@ impl Source {
     /// True for frames with a full estimate of their own (key frames).
     pub fn is_key(&self) -> bool {
         matches!(self, Source::Key | Source::Rekey)
+    }
+
+    /// True where the boxes gave the motion ([`Source::Boxes`]).
+    pub fn is_boxes(&self) -> bool {
+        *self == Source::Boxes
     }
 
     /// True for frames derived between key frames.

@@ -63,8 +63,10 @@ pub struct SequenceProfile {
     pub wall_s: f64,
     /// Frames per second, decoding included.
     pub fps: f64,
-    /// Frames whose homography is a stand-in.
+    /// Frames whose homography is a stand-in (neither the image nor the boxes gave one).
     pub fallbacks: usize,
+    /// Frames whose camera motion came from the boxes (`track.box_motion`).
+    pub from_boxes: usize,
     /// Milliseconds per frame per stage.
     pub ms_per_frame: StageMs,
     /// How well the key homographies explained the background around the detections'
@@ -92,6 +94,7 @@ impl SequenceProfile {
             wall_s: s.seconds,
             fps: s.fps(),
             fallbacks: s.fallbacks,
+            from_boxes: s.from_boxes,
             footprint: s.footprint,
             ms_per_frame: StageMs {
                 decode_wait: s.ms_decode,

@@ -18,8 +18,11 @@ pub struct TrackSummary {
     pub frames: usize,
     /// Wall-clock seconds, decoding included.
     pub seconds: f64,
-    /// Frames whose homography is a stand-in.
+    /// Frames whose homography is a stand-in (neither the image nor the boxes gave one).
     pub fallbacks: usize,
+    /// Frames whose camera motion came from the boxes (`track.box_motion`: the image's was a
+    /// stand-in, or there are no frames).
+    pub from_boxes: usize,
     /// Milliseconds per frame waiting for decoded frames.
     pub ms_decode: f64,
     /// With the camera stage on its own thread: milliseconds per frame association waited
@@ -61,6 +64,9 @@ impl TrackSummary {
     ) {
         if diag.is_some_and(|d| d.source.is_fallback()) {
             self.fallbacks += 1;
+        }
+        if diag.is_some_and(|d| d.source.is_boxes()) {
+            self.from_boxes += 1;
         }
         if let Some(f) = diag.and_then(|d| d.footprint.as_ref()) {
             self.footprint.add(f);

@@ -37,6 +37,11 @@ pub struct TrackerConfig {
     pub offscreen_buffer: usize,
     /// Project boxes through the homographies (HMF); false is plain IoU (ByteTrack).
     pub hmf: bool,
+    /// With `hmf`: where the image's camera motion is a stand-in (a failed key estimate, a
+    /// derived frame without guided matches) or there are no frames, the camera motion from
+    /// the boxes (a similarity fitted to where the tracks were predicted and the detections
+    /// they land on; see `track::box_motion`); false keeps the stand-in.
+    pub box_motion: bool,
     /// Constant-velocity motion in stabilized coordinates (camera motion removed).
     pub velocity: bool,
     /// The velocity moves a lost track's predicted box for at most this many frames (a noisy
@@ -242,6 +247,7 @@ impl Default for TrackerConfig {
             interpolate_gaps: 30,
             earned_gaps: true,
             min_track_hits: 0,
+            box_motion: true,
             vcil: true,
             // Off: at 0.75 (dev seeds 21-22: +0.02 to +0.18 HOTA on the weak scenes) the
             // held-out seeds lost on 7 of 22 scene-modes (at most -0.07, weak online and city),

@@ -137,6 +137,25 @@ impl TrackerCore {
             .unwrap_or_else(Homography::identity)
     }
 
+    /// The camera motion into frame `t` (the next to be stepped) from how the boxes moved: the
+    /// tracks matched in the previous frame against the detections that take part (see
+    /// [`super::box_motion`]); `None` without an agreeing estimate.
+    pub fn camera_from_boxes(
+        &self,
+        t: usize,
+        detections: &[Detection],
+    ) -> Option<super::box_motion::BoxMotion> {
+        let src = super::box_motion::sources(&self.tracks, t, &self.cfg);
+        let dst: Vec<_> = detections
+            .iter()
+            .filter(|d| takes_part(&self.cfg, d))
+            .map(|d| super::box_motion::BoxPoint::of(&d.bbox.to_ltrb(), d.class))
+            .collect();
+        let (w, h) = self.frame_size.unwrap_or((1920.0, 1080.0));
+        let diagonal = (w as f64).hypot(h as f64);
+        super::box_motion::estimate(&src, &dst, diagonal, self.cfg.class_aware)
+    }
+
     /// Processes frame `t` (0-based, in order) whose camera motion from the previous frame is
     /// `to_prev`. Returns the tracks reported for this frame.
     pub fn step(

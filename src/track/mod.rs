@@ -10,6 +10,7 @@
 //! and the core for one frame), [`snapshot`] (a failed live step rolled back).
 
 pub mod associate;
+pub mod box_motion;
 pub mod broad;
 pub mod calibrate;
 pub mod config;

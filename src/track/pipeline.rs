@@ -15,7 +15,7 @@ use super::lifecycle::Track;
 use crate::appearance::embeddings::Embeddings;
 use crate::appearance::{view_change, Describer};
 use crate::detection::Detection;
-use crate::fhe::{FheConfig, FheEngine, FrameDiag, Interp, Mode};
+use crate::fhe::{FheConfig, FheEngine, FrameDiag, Interp, Mode, Source};
 use crate::geometry::{Homography, Ltrb};
 use crate::gpu::Batch;
 use crate::gpu::Compute;
@@ -38,6 +38,9 @@ pub struct TrackOptions {
     /// Live path only: frames each frame's tracks are held back to be decided late (0: given
     /// out as tracked).
     pub latency: usize,
+    /// No pixels at all (detections re-tracked from a log): no camera stage on images, no
+    /// built-in appearance; with `hmf` and `box_motion` the camera motion comes from the boxes.
+    pub frameless: bool,
 }
 
 impl Default for TrackOptions {
@@ -49,6 +52,7 @@ impl Default for TrackOptions {
             embeddings: None,
             link: Default::default(),
             latency: 0,
+            frameless: false,
         }
     }
 }
@@ -109,6 +113,8 @@ pub struct Pipeline<'a> {
     last_to_prev: Homography,
     /// Online: a frame whose work fails leaves no trace (see [`Self::push`]).
     atomic: bool,
+    /// No pixels: the camera motion from the boxes alone (see [`TrackOptions::frameless`]).
+    frameless: bool,
     /// A device error struck after a frame's tracks were updated but before FHE took its key
     /// frame: the state is inconsistent and no further frame is accepted.
     broken: Option<String>,
@@ -129,7 +135,7 @@ impl<'a> Pipeline<'a> {
             fhe.interp = Interp::Time;
         }
         let atomic = mode == Mode::Online;
-        let camera = opts.tracker.hmf.then(|| {
+        let camera = (opts.tracker.hmf && !opts.frameless).then(|| {
             let mut engine = FheEngine::new(compute, fhe, width, height);
             if atomic {
                 engine.defer_anchors();
@@ -138,7 +144,12 @@ impl<'a> Pipeline<'a> {
         });
         // Offline, tracks coast as online; the runner replaces a coasted box by the
         // interpolation when the track is found again (both ends known).
-        let mut core = TrackerCore::new(opts.tracker.clone());
+        let mut cfg = opts.tracker.clone();
+        // Without pixels the built-in descriptor has nothing to describe.
+        if opts.frameless && opts.embeddings.is_none() {
+            cfg.vcil = false;
+        }
+        let mut core = TrackerCore::new(cfg);
         core.set_frame_size(width, height);
         Self {
             compute,
@@ -152,6 +163,7 @@ impl<'a> Pipeline<'a> {
             pushed: 0,
             last_to_prev: Homography::identity(),
             atomic,
+            frameless: opts.frameless,
             broken: None,
         }
     }
@@ -180,7 +192,8 @@ impl<'a> Pipeline<'a> {
     /// Whether the pixels are looked at: for homographies, or for the built-in descriptor.
     /// When false, [`Self::push`] may be given an empty frame (no decoding needed).
     pub fn needs_frames(&self) -> bool {
-        self.camera.is_some() || (self.core.cfg.vcil && self.embeddings.is_none())
+        !self.frameless
+            && (self.camera.is_some() || (self.core.cfg.vcil && self.embeddings.is_none()))
     }
 
     /// Whether the camera stage (FHE) is here: homographies are on and it was not taken out
@@ -271,6 +284,23 @@ impl<'a> Pipeline<'a> {
         let index = self.pushed;
         self.pushed += 1;
         match &mut self.camera {
+            // Without frames the camera's motion is only what the boxes say (the first frame
+            // is the reference, as FHE's is).
+            None if self.frameless && self.core.cfg.hmf => {
+                let diag = FrameDiag {
+                    frame: index as u32 + 1,
+                    source: if index == 0 {
+                        Source::First
+                    } else {
+                        Source::FallbackIdentity
+                    },
+                    points: 0,
+                    ms: 0.0,
+                    footprint: None,
+                };
+                let id = Homography::identity();
+                self.associate(index, id, Some(diag), &rgba, detections, sink)
+            }
             None => self.associate(index, Homography::identity(), None, &rgba, detections, sink),
             Some(engine) => {
                 let boxes = detections.iter().map(|d| d.bbox).collect();
@@ -338,6 +368,34 @@ impl<'a> Pipeline<'a> {
         Ok(())
     }
 
+    /// Where the image's camera motion for frame `index` is a stand-in (or there are no
+    /// pixels), the motion the boxes give instead, when they agree on one
+    /// ([`TrackerCore::camera_from_boxes`]); said in the diagnostics as [`Source::Boxes`].
+    fn boxes_where_pixels_fail(
+        &self,
+        index: usize,
+        to_prev: Homography,
+        diag: Option<FrameDiag>,
+        detections: &[Detection],
+    ) -> (Homography, Option<FrameDiag>) {
+        let Some(mut d) = diag else {
+            return (to_prev, diag);
+        };
+        if !self.core.cfg.box_motion || index == 0 || !d.source.is_fallback() {
+            return (to_prev, diag);
+        }
+        let t0 = Instant::now();
+        match self.core.camera_from_boxes(index, detections) {
+            Some(m) => {
+                d.source = Source::Boxes;
+                d.points = m.inliers;
+                d.ms += t0.elapsed().as_secs_f64() * 1e3;
+                (m.to_prev, Some(d))
+            }
+            None => (to_prev, Some(d)),
+        }
+    }
+
     /// Appearance and association for one frame whose homography is known.
     fn associate(
         &mut self,
@@ -349,6 +407,7 @@ impl<'a> Pipeline<'a> {
         sink: &mut dyn FnMut(FrameResult<'_>),
     ) -> crate::Result<()> {
         let (w, h) = self.size;
+        let (to_prev, diag) = self.boxes_where_pixels_fail(index, to_prev, diag, &detections);
         // The camera's view of this frame, for VCIL's rectification and view slots.
         let (rot, zoom) = view_change(&to_prev, w, h);
         self.view = (rebase_turn(self.view.0 + rot), self.view.1 + zoom);

@@ -1,0 +1,474 @@
+//! Camera motion from the boxes themselves, for frames whose pixels say nothing (open water,
+//! snow, night, a blank frame) or that have no pixels at all (detections re-tracked from a log).
+//! When the camera pans every box moves together: between consecutive frames, a similarity
+//! (scale, rotation, translation) fitted to where the tracks are predicted to be (their own
+//! velocity applied, in the previous frame's coordinates) and the detections they land on.
+//!
+//! Robust in two steps: translations voted by candidate pairs (every source against the
+//! detections near it), the best one taken as a start; then a few rounds of re-pairing
+//! (nearest detection to each moved source, each detection used once) and a weighted
+//! least-squares similarity. Each source is weighted by how much its prediction is to be
+//! believed: its matches (a velocity from one match is none) and how static it is (a parked car
+//! carries the camera's motion and nothing else; a moving one its own too, and it may turn).
+
+use super::lifecycle::{centre, Track, TrackState};
+use crate::geometry::{Homography, Ltrb};
+
+/// One box as the fit sees it: its centre, its size and how much it counts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BoxPoint {
+    /// Centre, pixels.
+    pub x: f64,
+    /// Centre, pixels.
+    pub y: f64,
+    /// The box's size: the square root of its area, pixels.
+    pub size: f64,
+    /// Class (sources and detections pair only within a class when the tracker is class-aware).
+    pub class: i32,
+    /// Weight in the vote and the fit (sources); detections count 1.
+    pub weight: f64,
+}
+
+impl BoxPoint {
+    /// The centre and size of `b` with weight 1.
+    pub fn of(b: &Ltrb, class: i32) -> Self {
+        let (x, y) = centre(b);
+        let area = ((b[2] - b[0]).max(0.0) * (b[3] - b[1]).max(0.0)) as f64;
+        Self {
+            x: x as f64,
+            y: y as f64,
+            size: area.sqrt().max(1.0),
+            class,
+            weight: 1.0,
+        }
+    }
+}
+
+/// The camera motion the boxes gave for one frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BoxMotion {
+    /// H(t-1 -> t), a similarity.
+    pub to_prev: Homography,
+    /// Sources paired with a detection under it.
+    pub inliers: usize,
+    /// Sources that took part.
+    pub sources: usize,
+    /// Root mean square distance of the paired centres under it, pixels.
+    pub rms_px: f64,
+}
+
+/// Fewest pairs that make an estimate: fewer and one object's own motion could pass for the
+/// camera's.
+pub const MIN_INLIERS: usize = 4;
+/// At most this many sources vote (the most believed ones): a crowd of thousands says no more
+/// about the camera than a few hundred of its members.
+pub const MAX_SOURCES: usize = 400;
+/// Candidate detections per source in the translation vote.
+const CANDIDATES: usize = 12;
+/// How far (a share of the image diagonal) the camera may move a box between two frames.
+const SEARCH: f64 = 0.2;
+/// A pair agrees with a motion when the moved centre is within this share of the box size.
+const TOLERANCE: f64 = 0.35;
+/// Sizes of a pair within this ratio of each other (a frame's zoom is small).
+const SIZE_RATIO: f64 = 1.5;
+
+/// Whether `s` and `d` may be one object (class, size).
+fn compatible(s: &BoxPoint, d: &BoxPoint, class_aware: bool) -> bool {
+    let r = s.size / d.size;
+    (!class_aware || s.class == d.class) && r < SIZE_RATIO && r > 1.0 / SIZE_RATIO
+}
+
+/// Detections bucketed on a square grid, for "which detections are near this point".
+struct Grid {
+    cell: f64,
+    buckets: std::collections::HashMap<(i64, i64), Vec<usize>>,
+}
+
+impl Grid {
+    fn new(points: &[BoxPoint], cell: f64) -> Self {
+        let mut buckets: std::collections::HashMap<(i64, i64), Vec<usize>> = Default::default();
+        for (j, p) in points.iter().enumerate() {
+            buckets
+                .entry(((p.x / cell).floor() as i64, (p.y / cell).floor() as i64))
+                .or_default()
+                .push(j);
+        }
+        Self { cell, buckets }
+    }
+
+    /// Indices of points possibly within `r` of (x, y) (a superset: the cells touched).
+    fn near(&self, x: f64, y: f64, r: f64, out: &mut Vec<usize>) {
+        out.clear();
+        let (x0, x1) = (
+            ((x - r) / self.cell).floor() as i64,
+            ((x + r) / self.cell).floor() as i64,
+        );
+        let (y0, y1) = (
+            ((y - r) / self.cell).floor() as i64,
+            ((y + r) / self.cell).floor() as i64,
+        );
+        for gy in y0..=y1 {
+            for gx in x0..=x1 {
+                if let Some(b) = self.buckets.get(&(gx, gy)) {
+                    out.extend_from_slice(b);
+                }
+            }
+        }
+    }
+}
+
+/// A similarity x' = a x - b y + tx, y' = b x + a y + ty.
+#[derive(Clone, Copy, Debug)]
+struct Similarity {
+    a: f64,
+    b: f64,
+    tx: f64,
+    ty: f64,
+}
+
+impl Similarity {
+    fn translation(tx: f64, ty: f64) -> Self {
+        Self {
+            a: 1.0,
+            b: 0.0,
+            tx,
+            ty,
+        }
+    }
+
+    fn apply(&self, x: f64, y: f64) -> (f64, f64) {
+        (
+            self.a * x - self.b * y + self.tx,
+            self.b * x + self.a * y + self.ty,
+        )
+    }
+
+    fn scale(&self) -> f64 {
+        self.a.hypot(self.b)
+    }
+
+    fn homography(&self) -> Homography {
+        Homography::from_row_major(&[
+            self.a, -self.b, self.tx, self.b, self.a, self.ty, 0.0, 0.0, 1.0,
+        ])
+    }
+}
+
+/// Each source paired with at most one detection under `m` (within `tol` of its size, nearest
+/// first, each detection used once): (source, detection, distance).
+fn pair_under(
+    m: &Similarity,
+    src: &[BoxPoint],
+    dst: &[BoxPoint],
+    grid: &Grid,
+    tol: f64,
+    class_aware: bool,
+) -> Vec<(usize, usize, f64)> {
+    let mut cand = Vec::new();
+    let mut near = Vec::new();
+    for (i, s) in src.iter().enumerate() {
+        let (x, y) = m.apply(s.x, s.y);
+        let r = tol * s.size * m.scale();
+        grid.near(x, y, r, &mut near);
+        for &j in &near {
+            let d = &dst[j];
+            let dist = (d.x - x).hypot(d.y - y);
+            if dist <= r && compatible(s, d, class_aware) {
+                cand.push((i, j, dist / s.size));
+            }
+        }
+    }
+    cand.sort_by(|p, q| p.2.total_cmp(&q.2).then(p.0.cmp(&q.0)).then(p.1.cmp(&q.1)));
+    let (mut used_s, mut used_d) = (vec![false; src.len()], vec![false; dst.len()]);
+    let mut pairs = Vec::new();
+    for (i, j, rel) in cand {
+        if !used_s[i] && !used_d[j] {
+            used_s[i] = true;
+            used_d[j] = true;
+            pairs.push((i, j, rel * src[i].size));
+        }
+    }
+    pairs
+}
+
+/// Weighted least-squares similarity over `pairs`; a translation only where the sources are
+/// too close together to say anything of rotation and scale.
+fn fit(src: &[BoxPoint], dst: &[BoxPoint], pairs: &[(usize, usize, f64)]) -> Option<Similarity> {
+    let wsum: f64 = pairs.iter().map(|p| src[p.0].weight).sum();
+    if wsum <= 0.0 {
+        return None;
+    }
+    let (mut sx, mut sy, mut dx, mut dy) = (0.0, 0.0, 0.0, 0.0);
+    for &(i, j, _) in pairs {
+        let w = src[i].weight / wsum;
+        sx += w * src[i].x;
+        sy += w * src[i].y;
+        dx += w * dst[j].x;
+        dy += w * dst[j].y;
+    }
+    let (mut a, mut b, mut den) = (0.0, 0.0, 0.0);
+    for &(i, j, _) in pairs {
+        let w = src[i].weight / wsum;
+        let (px, py) = (src[i].x - sx, src[i].y - sy);
+        let (qx, qy) = (dst[j].x - dx, dst[j].y - dy);
+        a += w * (px * qx + py * qy);
+        b += w * (px * qy - py * qx);
+        den += w * (px * px + py * py);
+    }
+    // Spread below a few box sizes: rotation and scale are noise; keep the translation.
+    let size = pairs.iter().map(|p| src[p.0].size).sum::<f64>() / pairs.len() as f64;
+    let (a, b) = if den.sqrt() < 3.0 * size {
+        (1.0, 0.0)
+    } else {
+        (a / den, b / den)
+    };
+    let m = Similarity {
+        a,
+        b,
+        tx: dx - a * sx + b * sy,
+        ty: dy - b * sx - a * sy,
+    };
+    [m.a, m.b, m.tx, m.ty]
+        .iter()
+        .all(|v| v.is_finite())
+        .then_some(m)
+}
+
+/// The camera motion from `src` (where the tracks are predicted, in the previous frame's
+/// coordinates) to `dst` (this frame's detections) in an image whose diagonal is `diagonal`
+/// pixels; `None` when fewer than [`MIN_INLIERS`] pairs (and fewer than a quarter of the
+/// smaller side) agree, or the fit is not a plausible frame-to-frame motion.
+pub fn estimate(
+    src: &[BoxPoint],
+    dst: &[BoxPoint],
+    diagonal: f64,
+    class_aware: bool,
+) -> Option<BoxMotion> {
+    if src.len() < MIN_INLIERS || dst.len() < MIN_INLIERS {
+        return None;
+    }
+    // The most believed sources (ties by order, so the result is deterministic).
+    let mut order: Vec<usize> = (0..src.len()).collect();
+    order.sort_by(|&p, &q| src[q].weight.total_cmp(&src[p].weight).then(p.cmp(&q)));
+    order.truncate(MAX_SOURCES);
+    let src: Vec<BoxPoint> = order.iter().map(|&i| src[i]).collect();
+    let median_size = {
+        let mut s: Vec<f64> = dst.iter().map(|d| d.size).collect();
+        s.sort_by(f64::total_cmp);
+        s[s.len() / 2]
+    };
+    let grid = Grid::new(dst, (2.0 * median_size).max(4.0));
+    let search = SEARCH * diagonal;
+    // Translation hypotheses: each source's nearest candidates.
+    let mut near = Vec::new();
+    let mut hypotheses = Vec::new();
+    for s in &src {
+        grid.near(s.x, s.y, search, &mut near);
+        let mut c: Vec<(f64, usize)> = near
+            .iter()
+            .map(|&j| ((dst[j].x - s.x).hypot(dst[j].y - s.y), j))
+            .filter(|&(d, j)| d <= search && compatible(s, &dst[j], class_aware))
+            .collect();
+        c.sort_by(|p, q| p.0.total_cmp(&q.0).then(p.1.cmp(&q.1)));
+        hypotheses.extend(
+            c.iter()
+                .take(CANDIDATES)
+                .map(|&(_, j)| (dst[j].x - s.x, dst[j].y - s.y)),
+        );
+    }
+    // Vote: the weight of the sources that land on a detection under each translation.
+    let vote = |tx: f64, ty: f64, near: &mut Vec<usize>| -> f64 {
+        let mut score = 0.0;
+        for s in &src {
+            let (x, y) = (s.x + tx, s.y + ty);
+            let r = TOLERANCE * s.size;
+            grid.near(x, y, r, near);
+            if near.iter().any(|&j| {
+                (dst[j].x - x).hypot(dst[j].y - y) <= r && compatible(s, &dst[j], class_aware)
+            }) {
+                score += s.weight;
+            }
+        }
+        score
+    };
+    // A large scene votes with a stride over its hypotheses (deterministic).
+    let stride = (hypotheses.len() / 1500).max(1);
+    let mut best = (f64::NEG_INFINITY, 0.0, 0.0);
+    for &(tx, ty) in hypotheses.iter().step_by(stride) {
+        let s = vote(tx, ty, &mut near);
+        if s > best.0 {
+            best = (s, tx, ty);
+        }
+    }
+    if !best.0.is_finite() {
+        return None;
+    }
+    // Refinement: pair, fit, again (the tolerance wide at first for a rotation or zoom the
+    // translation missed, then tighter).
+    let mut m = Similarity::translation(best.1, best.2);
+    for tol in [2.0 * TOLERANCE, 1.5 * TOLERANCE, TOLERANCE, TOLERANCE] {
+        let pairs = pair_under(&m, &src, dst, &grid, tol, class_aware);
+        if pairs.len() < MIN_INLIERS {
+            return None;
+        }
+        m = fit(&src, dst, &pairs)?;
+    }
+    let pairs = pair_under(&m, &src, dst, &grid, TOLERANCE, class_aware);
+    let needed = MIN_INLIERS.max(src.len().min(dst.len()) / 4);
+    let scale = m.scale();
+    if pairs.len() < needed || !(0.8..=1.25).contains(&scale) {
+        return None;
+    }
+    let rms_px = (pairs.iter().map(|p| p.2 * p.2).sum::<f64>() / pairs.len() as f64).sqrt();
+    let to_prev = m.homography();
+    to_prev.is_finite().then_some(BoxMotion {
+        to_prev,
+        inliers: pairs.len(),
+        sources: src.len(),
+        rms_px,
+    })
+}
+
+/// The sources of frame `t`'s estimate: the tracks matched in frame `t - 1`, each at its box
+/// predicted for `t` in frame `t - 1`'s coordinates (its own velocity applied), weighted by its
+/// matches (up to five) and by how static it is (1 standing still, 1/2 moving a twentieth of its
+/// size a frame).
+pub fn sources(tracks: &[Track], t: usize, cfg: &super::TrackerConfig) -> Vec<BoxPoint> {
+    tracks
+        .iter()
+        .filter(|tr| t > 0 && tr.frame + 1 == t && tr.state != TrackState::Removed)
+        .map(|tr| {
+            let mut p = BoxPoint::of(&tr.predicted_own(t, cfg), tr.class);
+            let speed = (tr.velocity.0 as f64).hypot(tr.velocity.1 as f64);
+            let hits = tr.hits.min(5) as f64 / 5.0;
+            p.weight = hits / (1.0 + speed / (0.05 * p.size));
+            p
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    fn point(x: f64, y: f64, size: f64) -> BoxPoint {
+        BoxPoint {
+            x,
+            y,
+            size,
+            class: 1,
+            weight: 1.0,
+        }
+    }
+
+    fn moved(m: &Similarity, p: &BoxPoint) -> BoxPoint {
+        let (x, y) = m.apply(p.x, p.y);
+        BoxPoint {
+            x,
+            y,
+            size: p.size * m.scale(),
+            ..*p
+        }
+    }
+
+    #[test]
+    fn a_pan_with_a_turn_and_a_zoom_is_found_among_noise_and_false_boxes() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(46);
+        let truth = Similarity {
+            a: 1.02 * 0.03f64.cos(),
+            b: 1.02 * 0.03f64.sin(),
+            tx: -31.0,
+            ty: 12.0,
+        };
+        let src: Vec<BoxPoint> = (0..60)
+            .map(|_| {
+                point(
+                    rng.random_range(40.0..900.0),
+                    rng.random_range(40.0..500.0),
+                    rng.random_range(15.0..40.0),
+                )
+            })
+            .collect();
+        let mut dst: Vec<BoxPoint> = src
+            .iter()
+            .map(|p| {
+                let mut q = moved(&truth, p);
+                q.x += rng.random_range(-1.5..1.5);
+                q.y += rng.random_range(-1.5..1.5);
+                q
+            })
+            .collect();
+        // A fifth missed, and false boxes where nothing was.
+        dst.truncate(48);
+        dst.extend((0..20).map(|_| {
+            point(
+                rng.random_range(0.0..960.0),
+                rng.random_range(0.0..540.0),
+                25.0,
+            )
+        }));
+        let m = estimate(&src, &dst, 1101.0, true).expect("an estimate");
+        let err = m.to_prev.grid_error(&truth.homography(), 960.0, 540.0);
+        assert!(err < 1.5, "grid error {err} px");
+        assert!(m.inliers >= 44, "{m:?}");
+    }
+
+    #[test]
+    fn the_static_half_carries_the_estimate_when_the_other_half_moves() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let pan = Similarity::translation(18.0, -9.0);
+        let src: Vec<BoxPoint> = (0..40)
+            .map(|_| {
+                point(
+                    rng.random_range(40.0..900.0),
+                    rng.random_range(40.0..500.0),
+                    30.0,
+                )
+            })
+            .collect();
+        let dst: Vec<BoxPoint> = src
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                let mut q = moved(&pan, p);
+                if k % 2 == 1 {
+                    // Its own motion, in a direction of its own (more than the tolerance).
+                    let a = rng.random_range(0.0..std::f64::consts::TAU);
+                    q.x += 20.0 * a.cos();
+                    q.y += 20.0 * a.sin();
+                }
+                q
+            })
+            .collect();
+        let m = estimate(&src, &dst, 1101.0, true).expect("an estimate");
+        let err = m.to_prev.grid_error(&pan.homography(), 960.0, 540.0);
+        assert!(err < 0.5, "grid error {err} px");
+        assert!((18..=26).contains(&m.inliers), "{m:?}");
+    }
+
+    #[test]
+    fn too_few_boxes_or_no_agreement_give_no_estimate() {
+        let src = [
+            point(100.0, 100.0, 20.0),
+            point(300.0, 100.0, 20.0),
+            point(500.0, 300.0, 20.0),
+        ];
+        assert_eq!(estimate(&src, &src, 1000.0, true), None);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let scatter = |rng: &mut rand_chacha::ChaCha8Rng| -> Vec<BoxPoint> {
+            (0..30)
+                .map(|_| {
+                    point(
+                        rng.random_range(0.0..960.0),
+                        rng.random_range(0.0..540.0),
+                        20.0,
+                    )
+                })
+                .collect()
+        };
+        let (a, b) = (scatter(&mut rng), scatter(&mut rng));
+        // Unrelated boxes: chance pairs exist, a quarter of them agreeing does not.
+        assert_eq!(estimate(&a, &b, 1101.0, true), None);
+    }
+}
