@@ -106,7 +106,7 @@ fn a_tree_crown_hides_the_car_under_it() {
         tilt: 0.0,
         roll: 0.0,
     };
-    let texture = GroundTexture::new(1, ROADS);
+    let texture = GroundTexture::new(1, ROADS, homview::synth::Ground::Photo);
     let car = spawn_traffic(5, &ROADS, [-30.0, 30.0, -30.0, 30.0], 10)
         .into_iter()
         .filter(|o| o.class != PEDESTRIAN)
@@ -144,7 +144,7 @@ fn a_building_hides_the_car_behind_it_and_not_the_car_in_front() {
         tilt: 0.9,
         roll: 0.0,
     };
-    let texture = GroundTexture::new(1, ROADS);
+    let texture = GroundTexture::new(1, ROADS, homview::synth::Ground::Photo);
     let building = Building {
         x0: -6.0,
         x1: 6.0,

@@ -77,6 +77,11 @@ pub struct Args {
     /// Objects per frame to aim for (default: a seeded draw between 45 and 100).
     #[arg(long)]
     density: Option<f64>,
+    /// What the ground looks like: photo (aerial photographs with roads), or where the image
+    /// says little to the camera stage: snow (nearly uniform), water (ripples new every
+    /// frame), night (dark, heavy sensor noise). The name gets -snow, -water or -night.
+    #[arg(long, value_enum, default_value_t = homview::synth::Ground::Photo)]
+    ground: homview::synth::Ground,
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
@@ -95,6 +100,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     cfg.altitude = a.altitude;
     cfg.speed = a.speed;
     cfg.det_bias = a.det_bias;
+    cfg.ground = a.ground;
     let bar = super::progress_bar(cfg.frames, format!("synth {}", cfg.name()));
     let s = synth::generate_with_progress(&cfg, &a.out, &|done, _| bar.set_position(done as u64))
         .with_context(|| format!("writing {}", a.out.join(cfg.name()).display()))?;

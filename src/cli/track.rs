@@ -26,8 +26,15 @@ pub struct Args {
     /// Or live sources, tracked as they arrive, all at once: rtsp://, udp://, tcp://,
     /// http(s)://, srt:// URLs, a V4L2 device (/dev/video0), or - (a stream on standard input);
     /// stream k's results go to OUT_DIR/stream<k>.txt, flushed frame by frame.
-    #[arg(required = true)]
+    #[arg(required_unless_present = "size")]
     seq_dirs: Vec<PathBuf>,
+    /// Detections without frames: with --det FILE and no sequence, track the detections alone
+    /// as frames of this size (WIDTH x HEIGHT pixels, e.g. 1920x1080), as many frames as the
+    /// last detection's number; the camera motion comes from the boxes, and there is no
+    /// built-in appearance. (A sequence folder whose seqinfo.ini names an image folder that is
+    /// absent is tracked the same way, at the ini's imWidth x imHeight.)
+    #[arg(long, value_name = "WxH", value_parser = parse_size, requires = "det")]
+    size: Option<(u32, u32)>,
     /// Where <seq>.txt results are written (live sources: - writes one stream's rows to
     /// standard output).
     #[arg(long)]
@@ -128,6 +135,16 @@ pub struct Args {
     /// submissions, readbacks, bytes uploaded and read back).
     #[arg(long)]
     profile: Option<PathBuf>,
+}
+
+/// `WIDTHxHEIGHT` (both at least 1).
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let bad = || format!("expected WIDTHxHEIGHT in pixels, e.g. 1920x1080, got {s:?}");
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+    match (w.trim().parse::<u32>(), h.trim().parse::<u32>()) {
+        (Ok(w), Ok(h)) if w > 0 && h > 0 => Ok((w, h)),
+        _ => Err(bad()),
+    }
 }
 
 /// The tracking options the arguments and settings give (file and live runs alike).

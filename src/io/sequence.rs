@@ -152,6 +152,9 @@ pub struct Sequence {
     /// The video file and what ffprobe said of it, when the sequence is a video (then `frames`
     /// is empty).
     pub video: Option<(PathBuf, super::video::VideoInfo)>,
+    /// A sequence without pixels (detections only: a `seqinfo.ini` whose image folder is
+    /// absent, or `--det FILE --size WxH`): how many frames it has. `None` when it has frames.
+    pub frameless: Option<usize>,
 }
 
 impl Sequence {
@@ -168,6 +171,9 @@ impl Sequence {
         let (name, frames, size, frame_rate) = if ini.exists() {
             let info = SeqInfo::read(&ini)?;
             let img_dir = dir.join(&info.im_dir);
+            if !img_dir.exists() {
+                return Self::frameless_folder(dir, &ini, info, det, gt);
+            }
             // The frames are the numbered images there: seqLength must match what is present
             // (a huge seqLength is an error, not an allocation).
             let frames = numbered_images(&img_dir, Some(&info.im_ext))?;
@@ -224,7 +230,56 @@ impl Sequence {
             det_path: det.exists().then_some(det),
             gt_path: gt.exists().then_some(gt),
             video: None,
+            frameless: None,
         })
+    }
+
+    /// A sequence folder whose `seqinfo.ini` names an image folder that is not there: tracked
+    /// from its detections alone, at the size the ini gives.
+    fn frameless_folder(
+        dir: &Path,
+        ini: &Path,
+        info: SeqInfo,
+        det: PathBuf,
+        gt: PathBuf,
+    ) -> Result<Self, IoError> {
+        let (Some(width), Some(height)) = (info.width, info.height) else {
+            return Err(IoError::invalid(
+                ini,
+                format!(
+                    "no {}/ folder, so the sequence is tracked from its detections alone, and \
+                     that needs the frame size: expected imWidth and imHeight in [Sequence]",
+                    info.im_dir
+                ),
+            ));
+        };
+        let mut seq = Self::frameless(&info.name, dir, width, height, info.length as usize);
+        seq.frame_rate = info.frame_rate.unwrap_or(30.0);
+        seq.det_path = det.exists().then_some(det);
+        seq.gt_path = gt.exists().then_some(gt);
+        Ok(seq)
+    }
+
+    /// A sequence of `frames` frames of `width` x `height` without pixels (detections re-tracked
+    /// from a log): the camera motion comes from the boxes, and there is no built-in appearance.
+    pub fn frameless(name: &str, dir: &Path, width: u32, height: u32, frames: usize) -> Self {
+        Self {
+            name: name.to_string(),
+            dir: dir.to_path_buf(),
+            width,
+            height,
+            frame_rate: 30.0,
+            frames: Vec::new(),
+            det_path: None,
+            gt_path: None,
+            video: None,
+            frameless: Some(frames),
+        }
+    }
+
+    /// True for a sequence without pixels (see [`Self::frameless`]).
+    pub fn is_frameless(&self) -> bool {
+        self.frameless.is_some()
     }
 
     /// A video file as a sequence (named by the file's stem; detections come with `--det`).
@@ -243,6 +298,7 @@ impl Sequence {
             det_path: None,
             gt_path: None,
             video: Some((path.to_path_buf(), info)),
+            frameless: None,
         })
     }
 
@@ -259,9 +315,10 @@ impl Sequence {
     }
     /// Number of frames.
     pub fn len(&self) -> usize {
-        match &self.video {
-            Some((_, info)) => info.frames,
-            None => self.frames.len(),
+        match (&self.video, self.frameless) {
+            (Some((_, info)), _) => info.frames,
+            (None, Some(n)) => n,
+            (None, None) => self.frames.len(),
         }
     }
 

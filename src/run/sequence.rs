@@ -148,6 +148,7 @@ pub fn track_detections(
     progress: &mut dyn FnMut(usize, usize),
 ) -> crate::Result<(Vec<TrackRow>, TrackSummary)> {
     let (w, h) = (seq.width as usize, seq.height as usize);
+    let opts = &frameless_aware(opts, seq);
     let run = super::driver::Run::offline(compute, opts, w, h, seq.len());
     track_file(run, seq, detections, input_notes, opts, progress)
 }
@@ -165,8 +166,16 @@ pub fn track_online(
     progress: &mut dyn FnMut(usize, usize),
 ) -> crate::Result<(Vec<TrackRow>, TrackSummary)> {
     let (w, h) = (seq.width as usize, seq.height as usize);
+    let opts = &frameless_aware(opts, seq);
     let run = super::driver::Run::online_file(compute, opts, w, h, seq.len());
     track_file(run, seq, detections, input_notes, opts, progress)
+}
+
+/// `opts`, told when the sequence has no frames ([`TrackOptions::frameless`]).
+fn frameless_aware(opts: &TrackOptions, seq: &Sequence) -> TrackOptions {
+    let mut o = opts.clone();
+    o.frameless |= seq.is_frameless();
+    o
 }
 
 /// One file through `run` (offline or online; see [`super::overlap::drive`]): decoding on a

@@ -74,6 +74,9 @@ pub struct SynthConfig {
     /// [`crate::synth::detector::detect_weak`]). Misses come in occlusion runs as with
     /// `hard_detector`. The name gets a `-weak` suffix.
     pub weak_detector: bool,
+    /// What the ground looks like: the photographs, or snow, water or night, where the image
+    /// says little to the camera stage. The name gets `-snow`, `-water` or `-night`.
+    pub ground: super::texture::Ground,
 }
 
 impl SynthConfig {
@@ -102,6 +105,7 @@ impl SynthConfig {
             speed: 1.0,
             det_bias: 0.0,
             weak_detector: false,
+            ground: super::texture::Ground::Photo,
         }
     }
 
@@ -149,9 +153,10 @@ impl SynthConfig {
             format!("-bias{}", self.det_bias)
         };
         format!(
-            "{}-s{}{traffic}{crowd}{bldg}{tall}{alt}{spd}{suffix}{occl}{bias}",
+            "{}-s{}{traffic}{crowd}{bldg}{tall}{alt}{spd}{suffix}{occl}{bias}{}",
             self.preset.name(),
-            self.seed
+            self.seed,
+            self.ground.suffix()
         )
     }
 }

@@ -22,4 +22,5 @@ mod writer;
 pub use camera::{Camera, Pose};
 pub use config::{SynthConfig, SynthSummary};
 pub use flight::Preset;
+pub use texture::Ground;
 pub use writer::{generate, generate_with_progress, SYNTH_MARKER};

@@ -158,7 +158,7 @@ pub fn render(
             let (gx, gy) = (p.x / p.z, p.y / p.z);
             // Ground area of one pixel: |det(H)| / |w|^3 for the map x -> Hx / w.
             let footprint = (det / p.z.abs().powi(3)).sqrt();
-            let c = texture.sample(gx, gy, footprint);
+            let c = texture.sample(gx, gy, footprint, noise_seed);
             rgb[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&c);
         }
     }
@@ -404,6 +404,20 @@ fn draw_buildings(
         });
     }
     faces
+}
+
+/// Night: every pixel dark (a fifth of its level) under sensor noise (uniform, +-12 levels,
+/// new in every frame).
+pub fn darken_with_noise(rgb: &mut [u8], noise_seed: u64) {
+    let mut state = noise_seed | 1;
+    for v in rgb.iter_mut() {
+        // xorshift64
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        let noise = (state % 25) as f32 - 12.0;
+        *v = (*v as f32 * 0.2 + 8.0 + noise).clamp(0.0, 255.0) as u8;
+    }
 }
 
 /// Camera-side degradations of a rendered frame: exposure gain and motion blur along the

@@ -3,6 +3,48 @@
 //! differ, with a grid of asphalt roads and lane markings painted over them. Sampled bilinearly
 //! from a mip level chosen by the pixel's ground footprint, so high views do not alias.
 
+/// What the ground looks like: the aerial photographs, or a surface that says little to a
+/// feature detector (the camera stage fails there and the boxes must carry the motion).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum Ground {
+    /// Tiles of aerial photographs with roads.
+    #[default]
+    Photo,
+    /// Snow or sand: nearly uniform, with faint drifts metres wide.
+    Snow,
+    /// Open water: dark blue, its ripples new in every frame.
+    Water,
+    /// Night: the photographs dark, under heavy sensor noise (added to the whole frame).
+    Night,
+}
+
+impl Ground {
+    /// The sequence name's suffix (empty for the photographs).
+    pub fn suffix(&self) -> &'static str {
+        match self {
+            Ground::Photo => "",
+            Ground::Snow => "-snow",
+            Ground::Water => "-water",
+            Ground::Night => "-night",
+        }
+    }
+}
+
+/// Smooth value noise in [0, 1] at (x, y) in cells, from `seed` (bilinear between hashed
+/// corners, smoothstep-weighted).
+fn value_noise(seed: u64, x: f64, y: f64) -> f32 {
+    let (x0, y0) = (x.floor(), y.floor());
+    let (fx, fy) = (x - x0, y - y0);
+    let (sx, sy) = (fx * fx * (3.0 - 2.0 * fx), fy * fy * (3.0 - 2.0 * fy));
+    let corner = |i: f64, j: f64| -> f64 {
+        let h = hash64(seed ^ hash64((i as i64 as u64) ^ ((j as i64 as u64) << 32)));
+        (h >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let top = corner(x0, y0) * (1.0 - sx) + corner(x0 + 1.0, y0) * sx;
+    let bot = corner(x0, y0 + 1.0) * (1.0 - sx) + corner(x0 + 1.0, y0 + 1.0) * sx;
+    (top * (1.0 - sy) + bot * sy) as f32
+}
+
 /// Metres per texel of the photographs at full resolution.
 pub const TEXEL_M: f64 = 0.05;
 /// Half width of a road, metres.
@@ -114,6 +156,8 @@ impl RoadGrid {
 pub struct GroundTexture {
     photos: Vec<Photo>,
     seed: u64,
+    /// What the ground is.
+    pub ground: Ground,
     /// The roads objects drive on.
     pub roads: RoadGrid,
 }
@@ -128,7 +172,7 @@ fn hash64(mut x: u64) -> u64 {
 
 impl GroundTexture {
     /// A ground for `seed` with roads `roads`.
-    pub fn new(seed: u64, roads: RoadGrid) -> Self {
+    pub fn new(seed: u64, roads: RoadGrid, ground: Ground) -> Self {
         let photos = vec![
             Photo::decode(include_bytes!("../../assets/aero1.jpg")),
             Photo::decode(include_bytes!("../../assets/aero3.jpg")),
@@ -136,6 +180,7 @@ impl GroundTexture {
         Self {
             photos,
             seed,
+            ground,
             roads,
         }
     }
@@ -163,8 +208,23 @@ impl GroundTexture {
         mip.sample(u / scale, v / scale)
     }
 
-    /// Colour of the ground at (X, Y) metres, for a pixel whose footprint is `footprint_m`.
-    pub fn sample(&self, x: f64, y: f64, footprint_m: f64) -> [f32; 3] {
+    /// Colour of the ground at (X, Y) metres, for a pixel whose footprint is `footprint_m`, in
+    /// the frame whose noise seed is `frame_seed` (water changes from frame to frame).
+    pub fn sample(&self, x: f64, y: f64, footprint_m: f64, frame_seed: u64) -> [f32; 3] {
+        match self.ground {
+            Ground::Snow => {
+                // Drifts 25 m wide of a few grey levels, nothing a corner detector sees.
+                let v = 228.0 + 6.0 * value_noise(self.seed, x / 25.0, y / 25.0);
+                return [v, v, v + 4.0];
+            }
+            Ground::Water => {
+                // Slow colour changes 40 m wide, ripples 1.5 m wide drawn anew every frame.
+                let base = 5.0 * value_noise(self.seed, x / 40.0, y / 40.0);
+                let ripple = 6.0 * value_noise(frame_seed, x / 1.5, y / 1.5);
+                return [26.0 + base, 58.0 + base + ripple, 80.0 + base + ripple];
+            }
+            Ground::Photo | Ground::Night => {}
+        }
         let mut c = self.photo(x, y, footprint_m);
         // Roads: darkened photograph (so asphalt keeps texture) with painted markings.
         let (dx, kx) = self.roads.nearest_x(x);

@@ -256,7 +256,7 @@ fn generate_into(
     } else {
         Vec::new()
     };
-    let texture = GroundTexture::new(cfg.seed, roads);
+    let texture = GroundTexture::new(cfg.seed, roads, cfg.ground);
 
     // Render on worker threads while this thread simulates; a collector gathers the results.
     let workers = std::thread::available_parallelism()
@@ -281,6 +281,9 @@ fn generate_into(
                 };
                 let noise_seed = cfg.seed ^ ((index as u64) << 20) ^ 0x5eed;
                 let mut frame = render(camera, &poses[index], texture, &objs, scenery, noise_seed);
+                if cfg.ground == super::texture::Ground::Night {
+                    super::render::darken_with_noise(&mut frame.rgb, noise_seed);
+                }
                 let mut quality = cfg.jpeg_quality;
                 if cfg.degrade {
                     // Exposure drifts and jumps; blur follows the image motion of the centre.

@@ -63,8 +63,17 @@ pub const MIN_INLIERS: usize = 4;
 /// At most this many sources vote (the most believed ones): a crowd of thousands says no more
 /// about the camera than a few hundred of its members.
 pub const MAX_SOURCES: usize = 400;
-/// Candidate detections per source in the translation vote.
-const CANDIDATES: usize = 12;
+/// The most believed sources that propose translations (each its nearest candidates) ...
+const PROPOSERS: usize = 40;
+/// ... candidate detections per proposer ...
+const CANDIDATES: usize = 8;
+/// ... and the sources that vote on them (the refinement uses every source): a first round
+/// with fewer, then the best few hypotheses again with all of them.
+const VOTERS: usize = 150;
+/// Voters of the first round.
+const FIRST_VOTERS: usize = 40;
+/// Hypotheses that go on to the second round.
+const FINALISTS: usize = 6;
 /// How far (a share of the image diagonal) the camera may move a box between two frames.
 const SEARCH: f64 = 0.2;
 /// A pair agrees with a motion when the moved centre is within this share of the box size.
@@ -81,12 +90,12 @@ fn compatible(s: &BoxPoint, d: &BoxPoint, class_aware: bool) -> bool {
 /// Detections bucketed on a square grid, for "which detections are near this point".
 struct Grid {
     cell: f64,
-    buckets: std::collections::HashMap<(i64, i64), Vec<usize>>,
+    buckets: rustc_hash::FxHashMap<(i64, i64), Vec<usize>>,
 }
 
 impl Grid {
     fn new(points: &[BoxPoint], cell: f64) -> Self {
-        let mut buckets: std::collections::HashMap<(i64, i64), Vec<usize>> = Default::default();
+        let mut buckets: rustc_hash::FxHashMap<(i64, i64), Vec<usize>> = Default::default();
         for (j, p) in points.iter().enumerate() {
             buckets
                 .entry(((p.x / cell).floor() as i64, (p.y / cell).floor() as i64))
@@ -262,7 +271,7 @@ pub fn estimate(
     // Translation hypotheses: each source's nearest candidates.
     let mut near = Vec::new();
     let mut hypotheses = Vec::new();
-    for s in &src {
+    for s in src.iter().take(PROPOSERS) {
         grid.near(s.x, s.y, search, &mut near);
         let mut c: Vec<(f64, usize)> = near
             .iter()
@@ -277,9 +286,9 @@ pub fn estimate(
         );
     }
     // Vote: the weight of the sources that land on a detection under each translation.
-    let vote = |tx: f64, ty: f64, near: &mut Vec<usize>| -> f64 {
+    let vote = |tx: f64, ty: f64, voters: usize, near: &mut Vec<usize>| -> f64 {
         let mut score = 0.0;
-        for s in &src {
+        for s in src.iter().take(voters) {
             let (x, y) = (s.x + tx, s.y + ty);
             let r = TOLERANCE * s.size;
             grid.near(x, y, r, near);
@@ -291,11 +300,19 @@ pub fn estimate(
         }
         score
     };
-    // A large scene votes with a stride over its hypotheses (deterministic).
-    let stride = (hypotheses.len() / 1500).max(1);
+    // Static objects all propose the same translation: one vote per pixel of it.
+    let mut seen = rustc_hash::FxHashSet::default();
+    hypotheses.retain(|&(tx, ty)| seen.insert((tx.round() as i64, ty.round() as i64)));
+    let mut first: Vec<(f64, usize)> = hypotheses
+        .iter()
+        .enumerate()
+        .map(|(k, &(tx, ty))| (vote(tx, ty, FIRST_VOTERS, &mut near), k))
+        .collect();
+    first.sort_by(|p, q| q.0.total_cmp(&p.0).then(p.1.cmp(&q.1)));
     let mut best = (f64::NEG_INFINITY, 0.0, 0.0);
-    for &(tx, ty) in hypotheses.iter().step_by(stride) {
-        let s = vote(tx, ty, &mut near);
+    for &(_, k) in first.iter().take(FINALISTS) {
+        let (tx, ty) = hypotheses[k];
+        let s = vote(tx, ty, VOTERS, &mut near);
         if s > best.0 {
             best = (s, tx, ty);
         }

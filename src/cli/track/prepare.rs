@@ -59,6 +59,46 @@ fn detections_of(a: &Args, seq: &Sequence, single: bool) -> Result<(PathBuf, Det
     homview::run::input::locate_detections(seq, a.det.as_deref(), a.det_format, single)
 }
 
+/// The detections file `det` as a sequence without frames of `size` (width, height), named by
+/// the file's stem, as many frames as its last detection's number.
+fn frameless(a: &Args, det: &Path, size: (u32, u32)) -> anyhow::Result<Sequence> {
+    if det.is_dir() {
+        bail!(
+            "--det {} is a folder: --size tracks one detections file without frames",
+            det.display()
+        );
+    }
+    let space = homview::io::detections::FrameSpace {
+        frames: u32::MAX,
+        width: size.0,
+        height: size.1,
+    };
+    let read =
+        homview::run::input::read_detections(det, a.det_format, space, a.classes.as_deref())?;
+    let frames = read.rows.iter().map(|d| d.frame).max().unwrap_or(0) as usize;
+    if frames == 0 {
+        bail!(
+            "--det {}: no detections, so no frames to track",
+            det.display()
+        );
+    }
+    // Named by the file, or by its sequence folder for a MOTChallenge `<seq>/det/det.txt`.
+    let stem = |p: &Path| p.file_stem().map(|s| s.to_string_lossy().into_owned());
+    let folder = det
+        .parent()
+        .filter(|p| p.file_name().is_some_and(|n| n == "det"));
+    let name = match (
+        stem(det).as_deref(),
+        folder.and_then(Path::parent).and_then(stem),
+    ) {
+        (Some("det"), Some(seq)) => seq,
+        (Some(s), _) => s.to_string(),
+        (None, _) => "detections".into(),
+    };
+    let dir = det.parent().unwrap_or(Path::new("."));
+    Ok(Sequence::frameless(&name, dir, size.0, size.1, frames))
+}
+
 /// Checks everything that can be checked before any tracking: the output folders writable and
 /// none of them an input, results names plain and distinct, nothing overwritten without
 /// `--force`. Sequences that do not open, or have no detections, are returned as failures (the
@@ -102,13 +142,37 @@ pub(super) fn prepare(
             }
         }
     }
-    let single = dirs.len() == 1;
+    // The sequences: each folder opened, or the detections alone (--size).
+    let opened: Vec<(PathBuf, Result<Sequence, String>)> = match (a.size, a.det.as_deref()) {
+        (Some(_), _) if !dirs.is_empty() => bail!(
+            "--size is for detections without frames (--det FILE and no sequence); a sequence \
+             folder brings its own frames, or its seqinfo.ini's imWidth and imHeight"
+        ),
+        (Some(size), Some(det)) => vec![(det.to_path_buf(), Ok(frameless(a, det, size)?))],
+        _ => dirs
+            .iter()
+            .map(|d| (d.clone(), Sequence::open(d).map_err(|e| e.to_string())))
+            .collect(),
+    };
+    if a.render.is_some() {
+        if let Some((d, _)) = opened
+            .iter()
+            .find(|(_, s)| s.as_ref().is_ok_and(Sequence::is_frameless))
+        {
+            bail!(
+                "--render draws on the frames, and {} has none (detections only)",
+                d.display()
+            );
+        }
+    }
+    let single = opened.len() == 1;
     let mut jobs = Vec::new();
     let mut failures = Vec::new();
     let mut skipped = 0;
     let mut seen: std::collections::HashMap<String, PathBuf> = Default::default();
-    for dir in dirs {
-        let seq = match Sequence::open(dir) {
+    for (dir, seq) in opened {
+        let dir = &dir;
+        let seq = match seq {
             Ok(s) => s,
             Err(e) => {
                 failures.push(format!("{}: {e}", dir.display()));
