@@ -14,6 +14,9 @@
 # (the city scene) — and two with a weak detector as real ones are (--weak-detector: half the
 # objects missed, loose boxes, duplicates, false boxes repeated on static clutter, scores of
 # true and false boxes overlapping): weak (the standard scene) and cityweak (the city scene)
+# — three where the image says little to the camera stage (the standard scene over snow, water
+# and at night: --ground snow|water|night) and one without pixels (nopix: the standard scene's
+# detections alone, its img1/ removed, tracked from the boxes)
 # — 90 frames at 960x540, made once under
 # $HOMVIEW_SETS (default /tmp/homview-sets). HOMVIEW_SCENES and HOMVIEW_MODES pick a subset
 # (e.g. HOMVIEW_MODES=online for online-only arguments such as --latency 10). Prints one line per scene and mode: combined
@@ -30,7 +33,7 @@ case $set_name in
 esac
 bin=${HOMVIEW_BIN:-target/release/homview}
 root=${HOMVIEW_SETS:-/tmp/homview-sets}/$set_name
-scenes=${HOMVIEW_SCENES:-std occl traffic city low fastbldg downtown stdbias citybias weak cityweak}
+scenes=${HOMVIEW_SCENES:-std occl traffic city low fastbldg downtown stdbias citybias weak cityweak snow water night nopix}
 for scene in $scenes; do
   case $scene in
     std) flags=() ;;
@@ -44,6 +47,8 @@ for scene in $scenes; do
     citybias) flags=(--traffic --buildings --hard-detector --det-bias 0.8) ;;
     weak) flags=(--weak-detector) ;;
     cityweak) flags=(--traffic --buildings --weak-detector) ;;
+    snow|water|night) flags=(--ground "$scene") ;;
+    nopix) flags=() ;;
     *) echo "unknown scene $scene" >&2; exit 2 ;;
   esac
   mkdir -p "$root/$scene"
@@ -51,6 +56,7 @@ for scene in $scenes; do
     for s in $seeds; do
       n=$(ls -d "$root/$scene/$p-s$s"* 2>/dev/null | head -1 || true)
       [ -n "$n" ] || $bin synth --preset $p --seed $s --frames 90 --size 960x540 --out "$root/$scene" "${flags[@]}" >/dev/null
+      [ "$scene" != nopix ] || rm -rf "$root/$scene/$p-s$s"/img1
     done
   done
 done

@@ -55,6 +55,14 @@ pub struct BoxMotion {
     pub sources: usize,
     /// Root mean square distance of the paired centres under it, pixels.
     pub rms_px: f64,
+    /// Sources paired with a detection under the image's homography, when one was given to
+    /// compare (the same pairing rule): where the image's motion explains far fewer boxes than
+    /// this one, the image is wrong (water moving under the camera, features only on objects).
+    pub image_support: Option<usize>,
+    /// Root mean square distance of the centres under the image's homography over the pairs
+    /// this motion made, pixels (with `image`): the fit minimises it over them, so an image
+    /// motion that is right comes close to [`Self::rms_px`] and a wrong one does not.
+    pub image_rms_px: Option<f64>,
 }
 
 /// Fewest pairs that make an estimate: fewer and one object's own motion could pass for the
@@ -173,11 +181,28 @@ fn pair_under(
     tol: f64,
     class_aware: bool,
 ) -> Vec<(usize, usize, f64)> {
+    let map = |x: f64, y: f64| Some(m.apply(x, y));
+    pair_mapped(&map, m.scale(), src, dst, grid, tol, class_aware)
+}
+
+/// As [`pair_under`] for any map of points (`None`: the point does not map) whose local scale
+/// is about `scale`.
+fn pair_mapped(
+    map: &dyn Fn(f64, f64) -> Option<(f64, f64)>,
+    scale: f64,
+    src: &[BoxPoint],
+    dst: &[BoxPoint],
+    grid: &Grid,
+    tol: f64,
+    class_aware: bool,
+) -> Vec<(usize, usize, f64)> {
     let mut cand = Vec::new();
     let mut near = Vec::new();
     for (i, s) in src.iter().enumerate() {
-        let (x, y) = m.apply(s.x, s.y);
-        let r = tol * s.size * m.scale();
+        let Some((x, y)) = map(s.x, s.y) else {
+            continue;
+        };
+        let r = tol * s.size * scale;
         grid.near(x, y, r, &mut near);
         for &j in &near {
             let d = &dst[j];
@@ -246,12 +271,14 @@ fn fit(src: &[BoxPoint], dst: &[BoxPoint], pairs: &[(usize, usize, f64)]) -> Opt
 /// The camera motion from `src` (where the tracks are predicted, in the previous frame's
 /// coordinates) to `dst` (this frame's detections) in an image whose diagonal is `diagonal`
 /// pixels; `None` when fewer than [`MIN_INLIERS`] pairs (and fewer than a quarter of the
-/// smaller side) agree, or the fit is not a plausible frame-to-frame motion.
+/// smaller side) agree, or the fit is not a plausible frame-to-frame motion. With `image`, the
+/// image's H(t-1 -> t) is scored by the same pairing ([`BoxMotion::image_support`]).
 pub fn estimate(
     src: &[BoxPoint],
     dst: &[BoxPoint],
     diagonal: f64,
     class_aware: bool,
+    image: Option<&Homography>,
 ) -> Option<BoxMotion> {
     if src.len() < MIN_INLIERS || dst.len() < MIN_INLIERS {
         return None;
@@ -338,11 +365,30 @@ pub fn estimate(
     }
     let rms_px = (pairs.iter().map(|p| p.2 * p.2).sum::<f64>() / pairs.len() as f64).sqrt();
     let to_prev = m.homography();
+    let image_support = image.map(|h| {
+        let map = |x: f64, y: f64| h.apply(x, y);
+        let r = h.0;
+        let scale = (r[(0, 0)] * r[(1, 1)] - r[(0, 1)] * r[(1, 0)]).abs().sqrt()
+            / r[(2, 2)].abs().max(1e-9);
+        pair_mapped(&map, scale, &src, dst, &grid, TOLERANCE, class_aware).len()
+    });
+    let image_rms_px = image.map(|h| {
+        let sum: f64 = pairs
+            .iter()
+            .map(|&(i, j, _)| match h.apply(src[i].x, src[i].y) {
+                Some((x, y)) => (x - dst[j].x).powi(2) + (y - dst[j].y).powi(2),
+                None => f64::MAX / pairs.len() as f64,
+            })
+            .sum();
+        (sum / pairs.len() as f64).sqrt()
+    });
     to_prev.is_finite().then_some(BoxMotion {
         to_prev,
         inliers: pairs.len(),
         sources: src.len(),
         rms_px,
+        image_support,
+        image_rms_px,
     })
 }
 
@@ -425,7 +471,7 @@ mod tests {
                 25.0,
             )
         }));
-        let m = estimate(&src, &dst, 1101.0, true).expect("an estimate");
+        let m = estimate(&src, &dst, 1101.0, true, None).expect("an estimate");
         let err = m.to_prev.grid_error(&truth.homography(), 960.0, 540.0);
         assert!(err < 1.5, "grid error {err} px");
         assert!(m.inliers >= 44, "{m:?}");
@@ -458,7 +504,7 @@ mod tests {
                 q
             })
             .collect();
-        let m = estimate(&src, &dst, 1101.0, true).expect("an estimate");
+        let m = estimate(&src, &dst, 1101.0, true, None).expect("an estimate");
         let err = m.to_prev.grid_error(&pan.homography(), 960.0, 540.0);
         assert!(err < 0.5, "grid error {err} px");
         assert!((18..=26).contains(&m.inliers), "{m:?}");
@@ -471,7 +517,7 @@ mod tests {
             point(300.0, 100.0, 20.0),
             point(500.0, 300.0, 20.0),
         ];
-        assert_eq!(estimate(&src, &src, 1000.0, true), None);
+        assert_eq!(estimate(&src, &src, 1000.0, true, None), None);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         let scatter = |rng: &mut rand_chacha::ChaCha8Rng| -> Vec<BoxPoint> {
             (0..30)
@@ -486,6 +532,6 @@ mod tests {
         };
         let (a, b) = (scatter(&mut rng), scatter(&mut rng));
         // Unrelated boxes: chance pairs exist, a quarter of them agreeing does not.
-        assert_eq!(estimate(&a, &b, 1101.0, true), None);
+        assert_eq!(estimate(&a, &b, 1101.0, true, None), None);
     }
 }

@@ -139,11 +139,13 @@ impl TrackerCore {
 
     /// The camera motion into frame `t` (the next to be stepped) from how the boxes moved: the
     /// tracks matched in the previous frame against the detections that take part (see
-    /// [`super::box_motion`]); `None` without an agreeing estimate.
+    /// [`super::box_motion`]); `None` without an agreeing estimate. `image` (the image's
+    /// H(t-1 -> t)) is scored by the same boxes.
     pub fn camera_from_boxes(
         &self,
         t: usize,
         detections: &[Detection],
+        image: Option<&Homography>,
     ) -> Option<super::box_motion::BoxMotion> {
         let src = super::box_motion::sources(&self.tracks, t, &self.cfg);
         let dst: Vec<_> = detections
@@ -153,7 +155,7 @@ impl TrackerCore {
             .collect();
         let (w, h) = self.frame_size.unwrap_or((1920.0, 1080.0));
         let diagonal = (w as f64).hypot(h as f64);
-        super::box_motion::estimate(&src, &dst, diagonal, self.cfg.class_aware)
+        super::box_motion::estimate(&src, &dst, diagonal, self.cfg.class_aware, image)
     }
 
     /// Processes frame `t` (0-based, in order) whose camera motion from the previous frame is

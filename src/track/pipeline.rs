@@ -96,6 +96,24 @@ fn rebase_turn(a: f32) -> f32 {
     }
 }
 
+/// The boxes' camera motion replaces a measured image motion only when it pairs this many times
+/// as many tracks with detections (plus two) ...
+const BOXES_OVER_IMAGE: f64 = 1.5;
+/// ... or the image's motion misses the boxes' pairs by this many times the boxes' own fit
+/// (plus half a pixel; a right image motion comes within a few per cent of it).
+const IMAGE_RMS_OVER_BOXES: f64 = 1.25;
+
+/// Whether the boxes' motion `m` says the image's (which it was compared with) is wrong: at
+/// least twice the fewest pairs, and many more of them, or a much closer fit.
+fn boxes_contradict_image(m: &crate::track::box_motion::BoxMotion) -> bool {
+    let (Some(support), Some(rms)) = (m.image_support, m.image_rms_px) else {
+        return false;
+    };
+    m.inliers >= 2 * crate::track::box_motion::MIN_INLIERS
+        && (m.inliers as f64 >= BOXES_OVER_IMAGE * support as f64 + 2.0
+            || rms > IMAGE_RMS_OVER_BOXES * m.rms_px + 0.25)
+}
+
 /// The per-frame pipeline for one frame size.
 pub struct Pipeline<'a> {
     compute: &'a Compute,
@@ -381,11 +399,19 @@ impl<'a> Pipeline<'a> {
         let Some(mut d) = diag else {
             return (to_prev, diag);
         };
-        if !self.core.cfg.box_motion || index == 0 || !d.source.is_fallback() {
+        if !self.core.cfg.box_motion || index == 0 {
             return (to_prev, diag);
         }
+        let fallback = d.source.is_fallback();
         let t0 = Instant::now();
-        match self.core.camera_from_boxes(index, detections) {
+        let image = (!fallback).then_some(&to_prev);
+        match self.core.camera_from_boxes(index, detections, image) {
+            // A measured image motion stays unless the boxes contradict it: it explains far
+            // fewer of them than theirs does.
+            Some(m) if !fallback && !boxes_contradict_image(&m) => {
+                d.ms += t0.elapsed().as_secs_f64() * 1e3;
+                (to_prev, Some(d))
+            }
             Some(m) => {
                 d.source = Source::Boxes;
                 d.points = m.inliers;

@@ -1,0 +1,248 @@
+//! Issue 46: camera motion from the boxes, and detections tracked without frames. A pan over a
+//! ground with nothing to see is followed by the boxes to within a stated error of the true
+//! homography; a frameless run (`--det FILE --size WxH`, or a `seqinfo.ini` whose image folder
+//! is absent) gives exactly the rows of the same detections on blank frames (VCIL off: blank
+//! frames describe nothing); bad frameless input is a clear error. Seeds 4601-4603 were used for
+//! nothing else.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use homview::synth::{Preset, SynthConfig};
+
+/// A small synthetic sequence under `root` (its folder).
+fn sequence(
+    root: &Path,
+    preset: Preset,
+    seed: u64,
+    frames: usize,
+) -> (PathBuf, homview::synth::SynthSummary) {
+    let cfg = SynthConfig::new(preset, seed, frames, 640, 360);
+    let s = homview::synth::generate(&cfg, root).unwrap();
+    (s.dir.clone(), s)
+}
+
+/// A copy of `seq` under `root/name` with every frame a flat grey image (the detections, the
+/// truth and seqinfo.ini kept).
+fn blank_copy(seq: &Path, root: &Path, name: &str) -> PathBuf {
+    let dst = root.join(name);
+    for f in ["det", "gt"] {
+        std::fs::create_dir_all(dst.join(f)).unwrap();
+        let file = format!("{f}.txt");
+        std::fs::copy(seq.join(f).join(&file), dst.join(f).join(&file)).unwrap();
+    }
+    std::fs::copy(seq.join("seqinfo.ini"), dst.join("seqinfo.ini")).unwrap();
+    std::fs::create_dir_all(dst.join("img1")).unwrap();
+    let grey = image::RgbImage::from_pixel(640, 360, image::Rgb([128, 128, 128]));
+    for e in std::fs::read_dir(seq.join("img1")).unwrap() {
+        let name = e.unwrap().file_name();
+        grey.save(dst.join("img1").join(name)).unwrap();
+    }
+    dst
+}
+
+fn homview(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_homview"))
+        .args(["--backend", "cpu"])
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn a_pan_over_a_blank_ground_is_followed_by_the_boxes() {
+    let root = common::tmpdir("frameless", "pan");
+    let (dir, synth) = sequence(&root, Preset::Pan, 4601, 40);
+    let seq = homview::io::Sequence::open(&dir).unwrap();
+    let frameless = homview::io::Sequence::frameless("pan", &dir, 640, 360, seq.len());
+    let det = homview::io::read_detections(&dir.join("det/det.txt"), Some(40)).unwrap();
+    let opts = homview::track::TrackOptions::default();
+    let (_, summary) = homview::run::track_detections(
+        &homview::gpu::CPU_TWINS,
+        &frameless,
+        det.rows,
+        Vec::new(),
+        &opts,
+        &mut |_, _| {},
+    )
+    .unwrap();
+    // Every frame after the first has its motion from the boxes.
+    assert_eq!(summary.from_boxes, 39, "{summary:?}");
+    assert_eq!(summary.fallbacks, 0);
+    let truth = homview::io::mot::read_homography_txt(&dir.join("homography.txt")).unwrap();
+    assert_eq!(truth.len(), 40);
+    assert_eq!(synth.frames, 40);
+    // Within 2 px on average over the image, every frame (the true pan moves the ground 3 to 6
+    // px a frame here; the boxes' centres jitter by about a pixel).
+    let errors: Vec<f64> = (1..40)
+        .map(|t| summary.homographies[t].grid_error(&truth[t], 640.0, 360.0))
+        .collect();
+    let worst = errors.iter().cloned().fold(0.0, f64::max);
+    let still = (1..40)
+        .map(|t| homview::geometry::Homography::identity().grid_error(&truth[t], 640.0, 360.0))
+        .fold(f64::INFINITY, f64::min);
+    let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+    eprintln!("grid error from the boxes: mean {mean:.2} px, worst {worst:.2} px; identity at least {still:.2} px");
+    assert!(worst < 2.0, "grid errors {errors:?}");
+    // ... and the identity (no camera motion) is further off than that on every frame.
+    assert!(still > worst, "the camera barely moved: {still} px");
+}
+
+#[test]
+fn a_frameless_run_gives_the_rows_of_the_same_detections_on_blank_frames() {
+    let root = common::tmpdir("frameless", "equal");
+    let (dir, _) = sequence(&root.join("src"), Preset::Jerky, 4602, 30);
+    let blank = blank_copy(&dir, &root, "blank");
+    // The same folder without its image folder: the ini's size.
+    let nopix = root.join("nopix");
+    std::fs::create_dir_all(&nopix).unwrap();
+    for f in ["det", "gt"] {
+        std::fs::create_dir_all(nopix.join(f)).unwrap();
+        std::fs::copy(
+            blank.join(f).join(format!("{f}.txt")),
+            nopix.join(f).join(format!("{f}.txt")),
+        )
+        .unwrap();
+    }
+    std::fs::copy(blank.join("seqinfo.ini"), nopix.join("seqinfo.ini")).unwrap();
+    let name = dir.file_name().unwrap().to_string_lossy().to_string();
+    let out = |d: &str| root.join(d);
+    let (b, n, s) = (out("out-blank"), out("out-nopix"), out("out-size"));
+    let run = |args: &[&str]| {
+        let o = homview(args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr)
+    };
+    let bs = b.to_str().unwrap();
+    run(&[
+        "track",
+        blank.to_str().unwrap(),
+        "--out-dir",
+        bs,
+        "--no-vcil",
+    ]);
+    let log = run(&[
+        "track",
+        nopix.to_str().unwrap(),
+        "--out-dir",
+        n.to_str().unwrap(),
+    ]);
+    assert!(log.contains("29 from boxes"), "{log}");
+    let det = nopix.join("det/det.txt");
+    let det = det.to_str().unwrap();
+    run(&[
+        "track",
+        "--det",
+        det,
+        "--size",
+        "640x360",
+        "--out-dir",
+        s.to_str().unwrap(),
+    ]);
+    let rows = |p: PathBuf| std::fs::read_to_string(p).unwrap();
+    let on_blank = rows(b.join(format!("{name}.txt")));
+    assert!(
+        on_blank.lines().count() > 500,
+        "{}",
+        on_blank.lines().count()
+    );
+    // Named by its seqinfo.ini, as the blank copy.
+    assert_eq!(rows(n.join(format!("{name}.txt"))), on_blank);
+    // Named by the sequence folder of `<seq>/det/det.txt`.
+    assert_eq!(rows(s.join("nopix.txt")), on_blank);
+    // Online as well.
+    let (bo, no) = (out("on-blank"), out("on-nopix"));
+    run(&[
+        "track",
+        blank.to_str().unwrap(),
+        "--out-dir",
+        bo.to_str().unwrap(),
+        "--no-vcil",
+        "--online",
+    ]);
+    run(&[
+        "track",
+        nopix.to_str().unwrap(),
+        "--out-dir",
+        no.to_str().unwrap(),
+        "--online",
+    ]);
+    assert_eq!(
+        rows(no.join(format!("{name}.txt"))),
+        rows(bo.join(format!("{name}.txt")))
+    );
+}
+
+#[test]
+fn frameless_input_that_cannot_be_tracked_is_a_clear_error() {
+    let root = common::tmpdir("frameless", "errors");
+    let det = common::write(
+        &root.join("d.txt"),
+        "1,-1,10,10,20,20,0.9\n2,-1,12,10,20,20,0.9\n",
+    );
+    let det = det.to_str().unwrap();
+    let out = root.join("out");
+    let out = out.to_str().unwrap();
+    let fails = |args: &[&str], expected: &str| {
+        let o = homview(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?} succeeded");
+        assert!(err.contains(expected), "{args:?}: {err}");
+    };
+    fails(
+        &["track", "--det", det, "--size", "0x360", "--out-dir", out],
+        "expected WIDTHxHEIGHT",
+    );
+    fails(
+        &["track", "--det", det, "--size", "640", "--out-dir", out],
+        "expected WIDTHxHEIGHT",
+    );
+    let seq = root.join("seq");
+    let ini = common::write(
+        &seq.join("seqinfo.ini"),
+        "[Sequence]\nname=seq\nimDir=img1\nseqLength=2\n",
+    );
+    fails(
+        &[
+            "track",
+            seq.to_str().unwrap(),
+            "--det",
+            det,
+            "--size",
+            "640x360",
+            "--out-dir",
+            out,
+        ],
+        "--size is for detections without frames",
+    );
+    // No image folder and no size: the ini is named, and what it lacks.
+    fails(
+        &[
+            "track",
+            seq.to_str().unwrap(),
+            "--det",
+            det,
+            "--out-dir",
+            out,
+        ],
+        "imWidth and imHeight",
+    );
+    assert!(ini.exists());
+    let empty = common::write(&root.join("empty.txt"), "");
+    fails(
+        &[
+            "track",
+            "--det",
+            empty.to_str().unwrap(),
+            "--size",
+            "640x360",
+            "--out-dir",
+            out,
+        ],
+        "no detections",
+    );
+    // Nothing was written for any of them.
+    assert!(!Path::new(out).join("d.txt").exists());
+}
