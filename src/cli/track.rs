@@ -28,13 +28,6 @@ pub struct Args {
     /// stream k's results go to OUT_DIR/stream<k>.txt, flushed frame by frame.
     #[arg(required_unless_present = "size")]
     seq_dirs: Vec<PathBuf>,
-    /// Detections without frames: with --det FILE and no sequence, track the detections alone
-    /// as frames of this size (WIDTH x HEIGHT pixels, e.g. 1920x1080), as many frames as the
-    /// last detection's number; the camera motion comes from the boxes, and there is no
-    /// built-in appearance. (A sequence folder whose seqinfo.ini names an image folder that is
-    /// absent is tracked the same way, at the ini's imWidth x imHeight.)
-    #[arg(long, value_name = "WxH", value_parser = parse_size, requires = "det")]
-    size: Option<(u32, u32)>,
     /// Where <seq>.txt results are written (live sources: - writes one stream's rows to
     /// standard output).
     #[arg(long)]
@@ -65,6 +58,13 @@ pub struct Args {
     /// Layout of the detections (auto sniffs it and says what it chose).
     #[arg(long, value_enum, default_value_t = DetFormat::Auto)]
     det_format: DetFormat,
+    /// Detections without frames: with --det FILE and no sequence, track the detections alone
+    /// as frames of this size (WIDTH x HEIGHT pixels, e.g. 1920x1080), as many frames as the
+    /// last detection's number; the camera motion comes from the boxes, and there is no
+    /// built-in appearance. (A sequence folder whose seqinfo.ini names an image folder that is
+    /// absent is tracked the same way, at the ini's imWidth x imHeight.)
+    #[arg(long, value_name = "WxH", value_parser = parse_size, requires = "det")]
+    size: Option<(u32, u32)>,
     /// Keep only detections of these classes, e.g. --classes 1,4,5.
     #[arg(long, value_delimiter = ',')]
     classes: Option<Vec<i32>>,
