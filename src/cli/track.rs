@@ -292,8 +292,8 @@ fn track_one(
         format!("; births from score {t:.2} (calibrated to the detector)")
     });
     let line = format!(
-        "{label} {}: {} frames in {:.2} s ({:.1} fps, decoding included), {} tracks, {} homography fallbacks, {} from boxes; ms/frame: decode wait {:.2}, homography {:.2}, appearance {:.2}, hmf {:.2}, assign {:.2}{duplicates}{births} -> {}{rendered}",
-        seq.name, s.frames, s.seconds, s.fps(), s.tracks, s.fallbacks, s.from_boxes, s.ms_decode, s.ms_homography, s.ms_appearance, s.ms_hmf, s.ms_assign, out.display()
+        "{label} {}: {} frames in {:.2} s ({:.1} fps, decoding included), {} tracks, {} homography fallbacks, {} from boxes; ms/frame: decode wait {:.2}, homography {:.2}, boxes {:.2}, appearance {:.2}, hmf {:.2}, assign {:.2}{duplicates}{births} -> {}{rendered}",
+        seq.name, s.frames, s.seconds, s.fps(), s.tracks, s.fallbacks, s.from_boxes, s.ms_decode, s.ms_homography, s.ms_boxes, s.ms_appearance, s.ms_hmf, s.ms_assign, out.display()
     );
     Ok((line, done.profile))
 }

@@ -16,6 +16,8 @@ pub struct StageMs {
     pub homography: f64,
     /// VCIL descriptors.
     pub appearance: f64,
+    /// The camera motion from the boxes.
+    pub boxes: f64,
     /// The HMF similarity.
     pub hmf: f64,
     /// The assignment.
@@ -100,6 +102,7 @@ impl SequenceProfile {
                 decode_wait: s.ms_decode,
                 homography: s.ms_homography,
                 appearance: s.ms_appearance,
+                boxes: s.ms_boxes,
                 hmf: s.ms_hmf,
                 assign: s.ms_assign,
                 association_waited_for_camera: s.ms_stage_wait.map(|w| w.0),
@@ -316,6 +319,7 @@ impl StageMs {
             decode_wait: s.ms_decode / f,
             homography: s.ms_homography / f,
             appearance: s.ms_appearance / f,
+            boxes: s.ms_boxes / f,
             hmf: s.ms_hmf / f,
             assign: s.ms_assign / f,
             association_waited_for_camera: waits.map(|w| w.0 / f),

@@ -37,6 +37,8 @@ pub struct TrackSummary {
     pub ms_assign: f64,
     /// Milliseconds per frame on appearance descriptors (VCIL).
     pub ms_appearance: f64,
+    /// Milliseconds per frame on the camera motion from the boxes (`track.box_motion`).
+    pub ms_boxes: f64,
     /// Identities given out.
     pub tracks: u32,
     /// Tracks joined to an earlier one across a gap (offline tracklet linking, `[link]`).
@@ -73,6 +75,7 @@ impl TrackSummary {
         }
         self.ms_homography += times.homography;
         self.ms_appearance += times.appearance;
+        self.ms_boxes += times.boxes;
         self.ms_hmf += times.hmf;
         self.ms_assign += times.assign;
     }
@@ -89,6 +92,7 @@ impl TrackSummary {
         self.ms_hmf /= nf;
         self.ms_assign /= nf;
         self.ms_appearance /= nf;
+        self.ms_boxes /= nf;
     }
 
     /// Frames per second, end to end.

@@ -82,6 +82,9 @@ const VOTERS: usize = 150;
 const FIRST_VOTERS: usize = 40;
 /// Hypotheses that go on to the second round.
 const FINALISTS: usize = 6;
+/// A second translation (apart from the best) with this share of the best one's vote makes the
+/// estimate ambiguous.
+const AMBIGUOUS: f64 = 0.8;
 /// How far (a share of the image diagonal) the camera may move a box between two frames.
 const SEARCH: f64 = 0.2;
 /// A pair agrees with a motion when the moved centre is within this share of the box size.
@@ -206,9 +209,10 @@ fn pair_mapped(
         grid.near(x, y, r, &mut near);
         for &j in &near {
             let d = &dst[j];
-            let dist = (d.x - x).hypot(d.y - y);
-            if dist <= r && compatible(s, d, class_aware) {
-                cand.push((i, j, dist / s.size));
+            // Squared distances: `hypot` is slow, and this runs for every candidate.
+            let d2 = (d.x - x).powi(2) + (d.y - y).powi(2);
+            if d2 <= r * r && compatible(s, d, class_aware) {
+                cand.push((i, j, d2.sqrt() / s.size));
             }
         }
     }
@@ -302,10 +306,16 @@ pub fn estimate(
         grid.near(s.x, s.y, search, &mut near);
         let mut c: Vec<(f64, usize)> = near
             .iter()
-            .map(|&j| ((dst[j].x - s.x).hypot(dst[j].y - s.y), j))
-            .filter(|&(d, j)| d <= search && compatible(s, &dst[j], class_aware))
+            .map(|&j| ((dst[j].x - s.x).powi(2) + (dst[j].y - s.y).powi(2), j))
+            .filter(|&(d2, j)| d2 <= search * search && compatible(s, &dst[j], class_aware))
             .collect();
-        c.sort_by(|p, q| p.0.total_cmp(&q.0).then(p.1.cmp(&q.1)));
+        let by_distance =
+            |p: &(f64, usize), q: &(f64, usize)| p.0.total_cmp(&q.0).then(p.1.cmp(&q.1));
+        if c.len() > CANDIDATES {
+            c.select_nth_unstable_by(CANDIDATES, by_distance);
+            c.truncate(CANDIDATES);
+        }
+        c.sort_by(by_distance);
         hypotheses.extend(
             c.iter()
                 .take(CANDIDATES)
@@ -320,7 +330,8 @@ pub fn estimate(
             let r = TOLERANCE * s.size;
             grid.near(x, y, r, near);
             if near.iter().any(|&j| {
-                (dst[j].x - x).hypot(dst[j].y - y) <= r && compatible(s, &dst[j], class_aware)
+                (dst[j].x - x).powi(2) + (dst[j].y - y).powi(2) <= r * r
+                    && compatible(s, &dst[j], class_aware)
             }) {
                 score += s.weight;
             }
@@ -336,15 +347,27 @@ pub fn estimate(
         .map(|(k, &(tx, ty))| (vote(tx, ty, FIRST_VOTERS, &mut near), k))
         .collect();
     first.sort_by(|p, q| q.0.total_cmp(&p.0).then(p.1.cmp(&q.1)));
-    let mut best = (f64::NEG_INFINITY, 0.0, 0.0);
-    for &(_, k) in first.iter().take(FINALISTS) {
+    // The finalists, each at least half a box from the others (a near copy of one is the same
+    // answer, not a rival).
+    let apart = 0.5 * median_size;
+    let mut finalists: Vec<(f64, f64, f64)> = Vec::new();
+    for &(_, k) in &first {
         let (tx, ty) = hypotheses[k];
-        let s = vote(tx, ty, VOTERS, &mut near);
-        if s > best.0 {
-            best = (s, tx, ty);
+        if finalists
+            .iter()
+            .all(|f| (f.1 - tx).powi(2) + (f.2 - ty).powi(2) > apart * apart)
+        {
+            finalists.push((vote(tx, ty, VOTERS, &mut near), tx, ty));
+            if finalists.len() == FINALISTS {
+                break;
+            }
         }
     }
-    if !best.0.is_finite() {
+    finalists.sort_by(|p, q| q.0.total_cmp(&p.0));
+    let best = *finalists.first()?;
+    // A rival almost as good means a repeating pattern (a lattice of parked cars, a marching
+    // crowd): the boxes cannot tell one shift from the other, so they say nothing.
+    if finalists.get(1).is_some_and(|r| r.0 >= AMBIGUOUS * best.0) {
         return None;
     }
     // Refinement: pair, fit, again (the tolerance wide at first for a rotation or zoom the

@@ -68,6 +68,8 @@ pub struct FrameTimes {
     pub hmf: f64,
     /// Assignment and track updates.
     pub assign: f64,
+    /// The camera motion from the boxes (on the association's thread, before it).
+    pub boxes: f64,
 }
 
 /// One frame through the pipeline.
@@ -99,19 +101,20 @@ fn rebase_turn(a: f32) -> f32 {
 /// The boxes' camera motion replaces a measured image motion only when it pairs this many times
 /// as many tracks with detections (plus two) ...
 const BOXES_OVER_IMAGE: f64 = 1.5;
-/// ... or the image's motion misses the boxes' pairs by this many times the boxes' own fit
-/// (plus half a pixel; a right image motion comes within a few per cent of it).
+/// ... or, pairing at least as many, the image's motion misses the boxes' pairs by this many
+/// times the boxes' own fit (plus a quarter of a pixel; a right image motion comes within a few
+/// per cent of it).
 const IMAGE_RMS_OVER_BOXES: f64 = 1.25;
 
 /// Whether the boxes' motion `m` says the image's (which it was compared with) is wrong: at
-/// least twice the fewest pairs, and many more of them, or a much closer fit.
+/// least twice the fewest pairs, and many more of them, or as many and a much closer fit.
 fn boxes_contradict_image(m: &crate::track::box_motion::BoxMotion) -> bool {
     let (Some(support), Some(rms)) = (m.image_support, m.image_rms_px) else {
         return false;
     };
     m.inliers >= 2 * crate::track::box_motion::MIN_INLIERS
         && (m.inliers as f64 >= BOXES_OVER_IMAGE * support as f64 + 2.0
-            || rms > IMAGE_RMS_OVER_BOXES * m.rms_px + 0.25)
+            || (m.inliers >= support && rms > IMAGE_RMS_OVER_BOXES * m.rms_px + 0.25))
 }
 
 /// The per-frame pipeline for one frame size.
@@ -133,6 +136,8 @@ pub struct Pipeline<'a> {
     atomic: bool,
     /// No pixels: the camera motion from the boxes alone (see [`TrackOptions::frameless`]).
     frameless: bool,
+    /// Whether the last frame's motion was a stand-in (neither measured nor from the boxes).
+    last_stand_in: bool,
     /// A device error struck after a frame's tracks were updated but before FHE took its key
     /// frame: the state is inconsistent and no further frame is accepted.
     broken: Option<String>,
@@ -182,6 +187,7 @@ impl<'a> Pipeline<'a> {
             last_to_prev: Homography::identity(),
             atomic,
             frameless: opts.frameless,
+            last_stand_in: false,
             broken: None,
         }
     }
@@ -281,6 +287,7 @@ impl<'a> Pipeline<'a> {
         let camera = self.camera.as_ref().map(FheEngine::checkpoint);
         let core = self.core.snapshot();
         let (view, pushed, last) = (self.view, self.pushed, self.last_to_prev);
+        let stand_in = self.last_stand_in;
         let result = self.push_unchecked(rgba, detections, sink);
         if result.is_err() && self.broken.is_none() {
             if let (Some(engine), Some(c)) = (self.camera.as_mut(), camera) {
@@ -288,6 +295,7 @@ impl<'a> Pipeline<'a> {
             }
             self.core.restore(core);
             (self.view, self.pushed, self.last_to_prev) = (view, pushed, last);
+            self.last_stand_in = stand_in;
             self.waiting.clear();
         }
         result
@@ -395,30 +403,35 @@ impl<'a> Pipeline<'a> {
         to_prev: Homography,
         diag: Option<FrameDiag>,
         detections: &[Detection],
-    ) -> (Homography, Option<FrameDiag>) {
+    ) -> (Homography, Option<FrameDiag>, f64) {
         let Some(mut d) = diag else {
-            return (to_prev, diag);
+            return (to_prev, diag, 0.0);
         };
         if !self.core.cfg.box_motion || index == 0 {
-            return (to_prev, diag);
+            return (to_prev, diag, 0.0);
         }
         let fallback = d.source.is_fallback();
+        // The boxes judge a measured motion by the tracks' predictions, which a stand-in in the
+        // frame before (a motion neither measured nor from the boxes) has corrupted: no
+        // judgement then (the walking 2,000 crowd: a wrong derived frame, then a key frame
+        // whose own error cancels it; replacing the second alone cost 6 HOTA).
+        if !fallback && self.last_stand_in {
+            return (to_prev, diag, 0.0);
+        }
         let t0 = Instant::now();
         let image = (!fallback).then_some(&to_prev);
         match self.core.camera_from_boxes(index, detections, image) {
             // A measured image motion stays unless the boxes contradict it: it explains far
             // fewer of them than theirs does.
             Some(m) if !fallback && !boxes_contradict_image(&m) => {
-                d.ms += t0.elapsed().as_secs_f64() * 1e3;
-                (to_prev, Some(d))
+                (to_prev, Some(d), t0.elapsed().as_secs_f64() * 1e3)
             }
             Some(m) => {
                 d.source = Source::Boxes;
                 d.points = m.inliers;
-                d.ms += t0.elapsed().as_secs_f64() * 1e3;
-                (m.to_prev, Some(d))
+                (m.to_prev, Some(d), t0.elapsed().as_secs_f64() * 1e3)
             }
-            None => (to_prev, Some(d)),
+            None => (to_prev, Some(d), t0.elapsed().as_secs_f64() * 1e3),
         }
     }
 
@@ -433,7 +446,9 @@ impl<'a> Pipeline<'a> {
         sink: &mut dyn FnMut(FrameResult<'_>),
     ) -> crate::Result<()> {
         let (w, h) = self.size;
-        let (to_prev, diag) = self.boxes_where_pixels_fail(index, to_prev, diag, &detections);
+        let (to_prev, diag, boxes_ms) =
+            self.boxes_where_pixels_fail(index, to_prev, diag, &detections);
+        self.last_stand_in = diag.is_some_and(|d| d.source.is_fallback());
         // The camera's view of this frame, for VCIL's rectification and view slots.
         let (rot, zoom) = view_change(&to_prev, w, h);
         self.view = (rebase_turn(self.view.0 + rot), self.view.1 + zoom);
@@ -482,6 +497,7 @@ impl<'a> Pipeline<'a> {
             appearance: appearance_ms,
             hmf: hmf_ms,
             assign: step_ms - hmf_ms,
+            boxes: boxes_ms,
         };
         sink(FrameResult {
             index,
