@@ -5,7 +5,8 @@
 
 /// What the ground looks like: the aerial photographs, or a surface that says little to a
 /// feature detector (the camera stage fails there and the boxes must carry the motion).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Ground {
     /// Tiles of aerial photographs with roads.
     #[default]
