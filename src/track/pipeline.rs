@@ -102,8 +102,8 @@ fn rebase_turn(a: f32) -> f32 {
 /// as many tracks with detections (plus two) ...
 const BOXES_OVER_IMAGE: f64 = 1.5;
 /// ... or, pairing at least as many, the image's motion misses the boxes' pairs by this many
-/// times the boxes' own fit (plus a quarter of a pixel; a right image motion comes within a few
-/// per cent of it).
+/// times the boxes' own fit (corrected for the fit's parameters, plus a quarter of a pixel; a
+/// right image motion comes within a few per cent of it).
 const IMAGE_RMS_OVER_BOXES: f64 = 1.25;
 
 /// Whether the boxes' motion `m` says the image's (which it was compared with) is wrong: at
@@ -112,9 +112,13 @@ fn boxes_contradict_image(m: &crate::track::box_motion::BoxMotion) -> bool {
     let (Some(support), Some(rms)) = (m.image_support, m.image_rms_px) else {
         return false;
     };
+    // The fit's four parameters took up some of its pairs' scatter: a right image motion is
+    // sqrt(n / (n - 4)) further off them on average (16 pairs: 1.15).
+    let n = m.inliers as f64;
+    let overfit = (n / (n - 4.0)).sqrt();
     m.inliers >= 2 * crate::track::box_motion::MIN_INLIERS
-        && (m.inliers as f64 >= BOXES_OVER_IMAGE * support as f64 + 2.0
-            || (m.inliers >= support && rms > IMAGE_RMS_OVER_BOXES * m.rms_px + 0.25))
+        && (n >= BOXES_OVER_IMAGE * support as f64 + 2.0
+            || (m.inliers >= support && rms > IMAGE_RMS_OVER_BOXES * overfit * m.rms_px + 0.25))
 }
 
 /// The per-frame pipeline for one frame size.
