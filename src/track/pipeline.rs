@@ -106,6 +106,11 @@ const BOXES_OVER_IMAGE: f64 = 1.5;
 /// right image motion comes within a few per cent of it).
 const IMAGE_RMS_OVER_BOXES: f64 = 1.25;
 
+/// The RMS rule judges only with this many pairs: with fewer, a fast flight over tall buildings
+/// (11 to 13 pairs) gave fits 6 to 8 px off the truth that still missed their pairs by less than
+/// a right image motion (0.5 to 0.8 px off) did.
+const RMS_JUDGING_PAIRS: usize = 20;
+
 /// Whether the boxes' motion `m` says the image's (which it was compared with) is wrong: at
 /// least twice the fewest pairs, and many more of them, or as many and a much closer fit.
 fn boxes_contradict_image(m: &crate::track::box_motion::BoxMotion) -> bool {
@@ -118,7 +123,8 @@ fn boxes_contradict_image(m: &crate::track::box_motion::BoxMotion) -> bool {
     let overfit = (n / (n - 4.0)).sqrt();
     m.inliers >= 2 * crate::track::box_motion::MIN_INLIERS
         && (n >= BOXES_OVER_IMAGE * support as f64 + 2.0
-            || (m.inliers >= support && rms > IMAGE_RMS_OVER_BOXES * overfit * m.rms_px + 0.25))
+            || (m.inliers >= support.max(RMS_JUDGING_PAIRS)
+                && rms > IMAGE_RMS_OVER_BOXES * overfit * m.rms_px + 0.25))
 }
 
 /// The per-frame pipeline for one frame size.
