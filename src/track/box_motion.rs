@@ -98,41 +98,105 @@ fn compatible(s: &BoxPoint, d: &BoxPoint, class_aware: bool) -> bool {
     (!class_aware || s.class == d.class) && r < SIZE_RATIO && r > 1.0 / SIZE_RATIO
 }
 
-/// Detections bucketed on a square grid, for "which detections are near this point".
+/// Detections bucketed on a square grid over their bounds (cells in one array, each cell's
+/// points contiguous), for "which detections are near this point".
 struct Grid {
     cell: f64,
-    buckets: rustc_hash::FxHashMap<(i64, i64), Vec<usize>>,
+    origin: (f64, f64),
+    cells: (usize, usize),
+    /// Where each cell's points start in `items` (one more entry than cells).
+    start: Vec<u32>,
+    items: Vec<u32>,
 }
 
 impl Grid {
     fn new(points: &[BoxPoint], cell: f64) -> Self {
-        let mut buckets: rustc_hash::FxHashMap<(i64, i64), Vec<usize>> = Default::default();
-        for (j, p) in points.iter().enumerate() {
-            buckets
-                .entry(((p.x / cell).floor() as i64, (p.y / cell).floor() as i64))
-                .or_default()
-                .push(j);
+        let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+        for p in points {
+            (x0, y0, x1, y1) = (x0.min(p.x), y0.min(p.y), x1.max(p.x), y1.max(p.y));
         }
-        Self { cell, buckets }
+        if points.is_empty() {
+            (x0, y0, x1, y1) = (0.0, 0.0, 0.0, 0.0);
+        }
+        // A frame's detections span a few thousand pixels at most; the cap keeps a wild box
+        // from making the array huge.
+        let nx = (((x1 - x0) / cell).floor() as usize + 1).min(4096);
+        let ny = (((y1 - y0) / cell).floor() as usize + 1).min(4096);
+        let key = |p: &BoxPoint| -> usize {
+            let gx = (((p.x - x0) / cell) as usize).min(nx - 1);
+            let gy = (((p.y - y0) / cell) as usize).min(ny - 1);
+            gy * nx + gx
+        };
+        let mut start = vec![0u32; nx * ny + 1];
+        for p in points {
+            start[key(p) + 1] += 1;
+        }
+        for k in 1..start.len() {
+            start[k] += start[k - 1];
+        }
+        let mut fill = start.clone();
+        let mut items = vec![0u32; points.len()];
+        for (j, p) in points.iter().enumerate() {
+            let k = key(p);
+            items[fill[k] as usize] = j as u32;
+            fill[k] += 1;
+        }
+        Self {
+            cell,
+            origin: (x0, y0),
+            cells: (nx, ny),
+            start,
+            items,
+        }
+    }
+
+    /// The cells (first, last, inclusive) along one axis that a span [lo, hi] touches, or `None`
+    /// outside the grid.
+    fn span(&self, lo: f64, hi: f64, origin: f64, n: usize) -> Option<(usize, usize)> {
+        let a = (lo - origin) / self.cell;
+        let b = (hi - origin) / self.cell;
+        if b < 0.0 || a >= n as f64 {
+            return None;
+        }
+        // Truncation is the floor here: both are at least 0 once a is clamped.
+        let a = if a < 0.0 { 0 } else { a as usize };
+        Some((a, (b as usize).min(n - 1)))
+    }
+
+    /// Whether any point within the cells `r` around (x, y) passes `hit`.
+    fn any_near(&self, x: f64, y: f64, r: f64, mut hit: impl FnMut(usize) -> bool) -> bool {
+        let (nx, ny) = self.cells;
+        let Some((gx0, gx1)) = self.span(x - r, x + r, self.origin.0, nx) else {
+            return false;
+        };
+        let Some((gy0, gy1)) = self.span(y - r, y + r, self.origin.1, ny) else {
+            return false;
+        };
+        (gy0..=gy1).any(|gy| {
+            let (a, b) = (self.start[gy * nx + gx0], self.start[gy * nx + gx1 + 1]);
+            self.items[a as usize..b as usize]
+                .iter()
+                .any(|&j| hit(j as usize))
+        })
     }
 
     /// Indices of points possibly within `r` of (x, y) (a superset: the cells touched).
     fn near(&self, x: f64, y: f64, r: f64, out: &mut Vec<usize>) {
         out.clear();
-        let (x0, x1) = (
-            ((x - r) / self.cell).floor() as i64,
-            ((x + r) / self.cell).floor() as i64,
-        );
-        let (y0, y1) = (
-            ((y - r) / self.cell).floor() as i64,
-            ((y + r) / self.cell).floor() as i64,
-        );
-        for gy in y0..=y1 {
-            for gx in x0..=x1 {
-                if let Some(b) = self.buckets.get(&(gx, gy)) {
-                    out.extend_from_slice(b);
-                }
-            }
+        let (nx, ny) = self.cells;
+        let Some((gx0, gx1)) = self.span(x - r, x + r, self.origin.0, nx) else {
+            return;
+        };
+        let Some((gy0, gy1)) = self.span(y - r, y + r, self.origin.1, ny) else {
+            return;
+        };
+        for gy in gy0..=gy1 {
+            let (a, b) = (self.start[gy * nx + gx0], self.start[gy * nx + gx1 + 1]);
+            out.extend(
+                self.items[a as usize..b as usize]
+                    .iter()
+                    .map(|&j| j as usize),
+            );
         }
     }
 }
@@ -323,13 +387,12 @@ pub fn estimate(
         );
     }
     // Vote: the weight of the sources that land on a detection under each translation.
-    let vote = |tx: f64, ty: f64, voters: usize, near: &mut Vec<usize>| -> f64 {
+    let vote = |tx: f64, ty: f64, voters: usize| -> f64 {
         let mut score = 0.0;
         for s in src.iter().take(voters) {
             let (x, y) = (s.x + tx, s.y + ty);
             let r = TOLERANCE * s.size;
-            grid.near(x, y, r, near);
-            if near.iter().any(|&j| {
+            if grid.any_near(x, y, r, |j| {
                 (dst[j].x - x).powi(2) + (dst[j].y - y).powi(2) <= r * r
                     && compatible(s, &dst[j], class_aware)
             }) {
@@ -344,7 +407,7 @@ pub fn estimate(
     let mut first: Vec<(f64, usize)> = hypotheses
         .iter()
         .enumerate()
-        .map(|(k, &(tx, ty))| (vote(tx, ty, FIRST_VOTERS, &mut near), k))
+        .map(|(k, &(tx, ty))| (vote(tx, ty, FIRST_VOTERS), k))
         .collect();
     first.sort_by(|p, q| q.0.total_cmp(&p.0).then(p.1.cmp(&q.1)));
     // The finalists, each at least half a box from the others (a near copy of one is the same
@@ -357,7 +420,7 @@ pub fn estimate(
             .iter()
             .all(|f| (f.1 - tx).powi(2) + (f.2 - ty).powi(2) > apart * apart)
         {
-            finalists.push((vote(tx, ty, VOTERS, &mut near), tx, ty));
+            finalists.push((vote(tx, ty, VOTERS), tx, ty));
             if finalists.len() == FINALISTS {
                 break;
             }
