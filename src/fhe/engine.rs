@@ -81,6 +81,7 @@ impl Motion {
                 points,
                 ms,
                 footprint: None,
+                key_support: None,
             },
             rgba,
             boxes,

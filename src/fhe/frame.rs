@@ -66,6 +66,10 @@ pub struct FrameDiag {
     /// Key frames: how well the homography explains the background around the detections'
     /// footprints (`None` on other frames, or without detections).
     pub footprint: Option<super::FootprintSupport>,
+    /// The share of footprint matches explained by the key estimate this frame's motion comes
+    /// from (offline: the key closing its interval, which the frame is derived towards; online:
+    /// set on key frames only); `None` where not judged (too few footprint matches, a fallback).
+    pub key_support: Option<f64>,
 }
 
 /// A frame whose homography is known: H(t-1 -> t) and what it came with.

@@ -109,6 +109,13 @@ impl FheEngine<'_> {
             key.points = subset(&key_points, self.measurer.cfg.max_points);
         }
         let span = (last.index - k1) as f64;
+        // How well the closing key explains the ground near the boxes, for every frame derived
+        // towards it (the boxes may overrule a motion the ground does not support).
+        let key_support = if source.is_fallback() {
+            None
+        } else {
+            footprint.as_ref().and_then(|f| f.inlier_ratio())
+        };
         let mut out = Vec::new();
         let pending = std::mem::take(&mut self.pending);
         // Predictions: the last two derived frames' motion continued (constant velocity), which
@@ -140,7 +147,9 @@ impl FheEngine<'_> {
             if src == super::frame::Source::DerivedUnmeasured {
                 unmeasured = true;
             }
-            out.push(self.motion.emit(p.index, h, src, n, ms, p.rgba, p.boxes));
+            let mut emitted = self.motion.emit(p.index, h, src, n, ms, p.rgba, p.boxes);
+            emitted.diag.key_support = key_support;
+            out.push(emitted);
         }
         let step = geodesic(&hk, 1.0 / span).unwrap_or_else(Homography::identity);
         let inliers_in_new_key = e.inlier_points(true);
@@ -150,6 +159,7 @@ impl FheEngine<'_> {
         if !source.is_fallback() {
             emitted.diag.footprint = footprint;
         }
+        emitted.diag.key_support = key_support;
         self.anchor(emitted.index, &emitted.rgba, f, inliers_in_new_key, step)?;
         out.push(emitted);
         if unmeasured {

@@ -68,6 +68,7 @@ impl FheEngine<'_> {
                     .motion
                     .emit(index, h, source, e.inliers, ms, rgba, boxes);
                 if !source.is_fallback() {
+                    emitted.diag.key_support = footprint.as_ref().and_then(|f| f.inlier_ratio());
                     emitted.diag.footprint = footprint;
                 }
                 // A fallback here is most often motion the interval was too long for (a crowd

@@ -55,6 +55,8 @@ pub struct BoxMotion {
     pub sources: usize,
     /// Root mean square distance of the paired centres under it, pixels.
     pub rms_px: f64,
+    /// Its parameters: 4 (a similarity) or 8 (a homography, from [`HOMOGRAPHY_PAIRS`] pairs).
+    pub params: usize,
     /// Sources paired with a detection under the image's homography, when one was given to
     /// compare (the same pairing rule): where the image's motion explains far fewer boxes than
     /// this one, the image is wrong (water moving under the camera, features only on objects).
@@ -68,6 +70,8 @@ pub struct BoxMotion {
 /// Fewest pairs that make an estimate: fewer and one object's own motion could pass for the
 /// camera's.
 pub const MIN_INLIERS: usize = 4;
+/// From this many pairs on, a homography is fitted to them (else a similarity).
+pub const HOMOGRAPHY_PAIRS: usize = 40;
 /// At most this many sources vote (the most believed ones): a crowd of thousands says no more
 /// about the camera than a few hundred of its members.
 pub const MAX_SOURCES: usize = 400;
@@ -428,9 +432,17 @@ pub fn estimate(
     }
     finalists.sort_by(|p, q| q.0.total_cmp(&p.0));
     let best = *finalists.first()?;
-    // A rival almost as good means a repeating pattern (a lattice of parked cars, a marching
-    // crowd): the boxes cannot tell one shift from the other, so they say nothing.
-    if finalists.get(1).is_some_and(|r| r.0 >= AMBIGUOUS * best.0) {
+    // A rival almost as good a box or more away means a repeating pattern (a lattice of parked
+    // cars, a marching crowd): the boxes cannot tell one shift from the other, so they say
+    // nothing. (Nearer rivals are the spread a turn or a zoom gives the translations.)
+    let rival = |f: &&(f64, f64, f64)| {
+        (f.1 - best.1).powi(2) + (f.2 - best.2).powi(2) >= median_size * median_size
+    };
+    if finalists[1..]
+        .iter()
+        .filter(rival)
+        .any(|r| r.0 >= AMBIGUOUS * best.0)
+    {
         return None;
     }
     // Refinement: pair, fit, again (the tolerance wide at first for a rotation or zoom the
@@ -443,14 +455,24 @@ pub fn estimate(
         }
         m = fit(&src, dst, &pairs)?;
     }
-    let pairs = pair_under(&m, &src, dst, &grid, TOLERANCE, class_aware);
+    let mut pairs = pair_under(&m, &src, dst, &grid, TOLERANCE, class_aware);
     let needed = MIN_INLIERS.max(src.len().min(dst.len()) / 4);
     let scale = m.scale();
     if pairs.len() < needed || !(0.8..=1.25).contains(&scale) {
         return None;
     }
+    let mut to_prev = m.homography();
+    let mut params = 4;
+    // Many pairs spread over the view say more than a similarity: the perspective of a tilted
+    // camera (a similarity is 1 px off over a 720p crowd, the image's homography half that).
+    if pairs.len() >= HOMOGRAPHY_PAIRS {
+        if let Some((h, p)) =
+            homography_over(&to_prev, &pairs, &src, dst, &grid, class_aware, diagonal)
+        {
+            (to_prev, pairs, params) = (h, p, 8);
+        }
+    }
     let rms_px = (pairs.iter().map(|p| p.2 * p.2).sum::<f64>() / pairs.len() as f64).sqrt();
-    let to_prev = m.homography();
     let image_support = image.map(|h| {
         let map = |x: f64, y: f64| h.apply(x, y);
         let r = h.0;
@@ -473,9 +495,41 @@ pub fn estimate(
         inliers: pairs.len(),
         sources: src.len(),
         rms_px,
+        params,
         image_support,
         image_rms_px,
     })
+}
+
+/// A homography fitted to the pairs the similarity `sim` made (normalised DLT over the centres),
+/// re-paired under it; `None` unless it is finite, within a twentieth of the diagonal of `sim`
+/// everywhere in view, and pairs at least as many.
+#[allow(clippy::too_many_arguments)]
+fn homography_over(
+    sim: &Homography,
+    pairs: &[(usize, usize, f64)],
+    src: &[BoxPoint],
+    dst: &[BoxPoint],
+    grid: &Grid,
+    class_aware: bool,
+    diagonal: f64,
+) -> Option<(Homography, Vec<(usize, usize, f64)>)> {
+    let a: Vec<(f64, f64)> = pairs.iter().map(|p| (src[p.0].x, src[p.0].y)).collect();
+    let b: Vec<(f64, f64)> = pairs.iter().map(|p| (dst[p.1].x, dst[p.1].y)).collect();
+    let h = crate::geometry::dlt::dlt(&a, &b)?.normalized();
+    if !h.is_finite() {
+        return None;
+    }
+    // The view's extent, from the sources.
+    let (w, hgt) = src
+        .iter()
+        .fold((1.0f64, 1.0f64), |(w, y), s| (w.max(s.x), y.max(s.y)));
+    if h.grid_error(sim, w, hgt) > 0.05 * diagonal {
+        return None;
+    }
+    let map = |x: f64, y: f64| h.apply(x, y);
+    let again = pair_mapped(&map, 1.0, src, dst, grid, TOLERANCE, class_aware);
+    (again.len() >= pairs.len()).then_some((h, again))
 }
 
 /// The sources of frame `t`'s estimate: the tracks matched in frame `t - 1`, each at its box
@@ -594,6 +648,57 @@ mod tests {
         let err = m.to_prev.grid_error(&pan.homography(), 960.0, 540.0);
         assert!(err < 0.5, "grid error {err} px");
         assert!((18..=26).contains(&m.inliers), "{m:?}");
+    }
+
+    #[test]
+    fn a_lattice_shifted_is_ambiguous_and_gives_no_estimate() {
+        // Parked cars in rows: shifted by (6, 4), every shift by one spacing matches nearly as
+        // many (a row or a column fewer).
+        let src: Vec<BoxPoint> = (0..100)
+            .map(|k| {
+                point(
+                    100.0 + 28.0 * (k % 10) as f64,
+                    100.0 + 28.0 * (k / 10) as f64,
+                    20.0,
+                )
+            })
+            .collect();
+        let dst: Vec<BoxPoint> = src
+            .iter()
+            .map(|p| BoxPoint {
+                x: p.x + 6.0,
+                y: p.y + 4.0,
+                ..*p
+            })
+            .collect();
+        assert_eq!(estimate(&src, &dst, 1101.0, true, None), None);
+        // The same boxes scattered (no period): the shift is found.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let src: Vec<BoxPoint> = (0..100)
+            .map(|_| {
+                point(
+                    rng.random_range(40.0..900.0),
+                    rng.random_range(40.0..500.0),
+                    20.0,
+                )
+            })
+            .collect();
+        let dst: Vec<BoxPoint> = src
+            .iter()
+            .map(|p| BoxPoint {
+                x: p.x + 6.0,
+                y: p.y + 4.0,
+                ..*p
+            })
+            .collect();
+        let m = estimate(&src, &dst, 1101.0, true, None).expect("an estimate");
+        assert!(
+            m.to_prev.grid_error(
+                &Similarity::translation(6.0, 4.0).homography(),
+                960.0,
+                540.0
+            ) < 0.1
+        );
     }
 
     #[test]

@@ -111,16 +111,28 @@ const IMAGE_RMS_OVER_BOXES: f64 = 1.25;
 /// a right image motion (0.5 to 0.8 px off) did.
 const RMS_JUDGING_PAIRS: usize = 20;
 
+/// A key estimate that explains less than this share of the footprint matches (the ground near
+/// the boxes) is not trusted over the boxes (held-out pan seed 1001: textured scenes 0.74-0.85
+/// on average, their lowest key 0.59; snow 0.46, water 0.28, night 0.60 with keys down to
+/// 0.20-0.39).
+const LOW_KEY_SUPPORT: f64 = 0.5;
+
+/// Whether the boxes' motion `m` stands on its own against an image motion the ground does not
+/// support: enough pairs to judge, and at least as many as the image's.
+fn boxes_hold(m: &crate::track::box_motion::BoxMotion) -> bool {
+    m.inliers >= RMS_JUDGING_PAIRS && m.image_support.is_some_and(|s| m.inliers >= s)
+}
+
 /// Whether the boxes' motion `m` says the image's (which it was compared with) is wrong: at
 /// least twice the fewest pairs, and many more of them, or as many and a much closer fit.
 fn boxes_contradict_image(m: &crate::track::box_motion::BoxMotion) -> bool {
     let (Some(support), Some(rms)) = (m.image_support, m.image_rms_px) else {
         return false;
     };
-    // The fit's four parameters took up some of its pairs' scatter: a right image motion is
-    // sqrt(n / (n - 4)) further off them on average (16 pairs: 1.15).
+    // The fit's parameters took up some of its pairs' scatter: a right image motion is
+    // sqrt(n / (n - p)) further off them on average (a similarity, 16 pairs: 1.15).
     let n = m.inliers as f64;
-    let overfit = (n / (n - 4.0)).sqrt();
+    let overfit = (n / (n - m.params as f64).max(1.0)).sqrt();
     m.inliers >= 2 * crate::track::box_motion::MIN_INLIERS
         && (n >= BOXES_OVER_IMAGE * support as f64 + 2.0
             || (m.inliers >= support.max(RMS_JUDGING_PAIRS)
@@ -148,6 +160,9 @@ pub struct Pipeline<'a> {
     frameless: bool,
     /// Whether the last frame's motion was a stand-in (neither measured nor from the boxes).
     last_stand_in: bool,
+    /// Online: how well the last key estimate explained the ground near the boxes (its
+    /// frames' diagnostics carry it offline; see [`FrameDiag::key_support`]).
+    last_key_support: Option<f64>,
     /// A device error struck after a frame's tracks were updated but before FHE took its key
     /// frame: the state is inconsistent and no further frame is accepted.
     broken: Option<String>,
@@ -198,6 +213,7 @@ impl<'a> Pipeline<'a> {
             atomic,
             frameless: opts.frameless,
             last_stand_in: false,
+            last_key_support: None,
             broken: None,
         }
     }
@@ -297,7 +313,7 @@ impl<'a> Pipeline<'a> {
         let camera = self.camera.as_ref().map(FheEngine::checkpoint);
         let core = self.core.snapshot();
         let (view, pushed, last) = (self.view, self.pushed, self.last_to_prev);
-        let stand_in = self.last_stand_in;
+        let (stand_in, key_support) = (self.last_stand_in, self.last_key_support);
         let result = self.push_unchecked(rgba, detections, sink);
         if result.is_err() && self.broken.is_none() {
             if let (Some(engine), Some(c)) = (self.camera.as_mut(), camera) {
@@ -305,7 +321,7 @@ impl<'a> Pipeline<'a> {
             }
             self.core.restore(core);
             (self.view, self.pushed, self.last_to_prev) = (view, pushed, last);
-            self.last_stand_in = stand_in;
+            (self.last_stand_in, self.last_key_support) = (stand_in, key_support);
             self.waiting.clear();
         }
         result
@@ -333,6 +349,7 @@ impl<'a> Pipeline<'a> {
                     points: 0,
                     ms: 0.0,
                     footprint: None,
+                    key_support: None,
                 };
                 let id = Homography::identity();
                 self.associate(index, id, Some(diag), &rgba, detections, sink)
@@ -408,7 +425,7 @@ impl<'a> Pipeline<'a> {
     /// pixels), the motion the boxes give instead, when they agree on one
     /// ([`TrackerCore::camera_from_boxes`]); said in the diagnostics as [`Source::Boxes`].
     fn boxes_where_pixels_fail(
-        &self,
+        &mut self,
         index: usize,
         to_prev: Homography,
         diag: Option<FrameDiag>,
@@ -417,10 +434,21 @@ impl<'a> Pipeline<'a> {
         let Some(mut d) = diag else {
             return (to_prev, diag, 0.0);
         };
+        if d.source.is_key() {
+            self.last_key_support = d.key_support;
+        }
         if !self.core.cfg.box_motion || index == 0 {
             return (to_prev, diag, 0.0);
         }
         let fallback = d.source.is_fallback();
+        // Judged by the key estimate it comes from: one that does not explain the ground near
+        // the boxes (water, snow: its features are on the objects) is not trusted over them.
+        let key_support = match d.key_support {
+            Some(s) => Some(s),
+            None if self.atomic && d.source.is_derived() => self.last_key_support,
+            None => None,
+        };
+        let unsupported = key_support.is_some_and(|s| s < LOW_KEY_SUPPORT);
         // The boxes judge a measured motion by the tracks' predictions, which a stand-in in the
         // frame before (a motion neither measured nor from the boxes) has corrupted: no
         // judgement then (the walking 2,000 crowd: a wrong derived frame, then a key frame
@@ -433,7 +461,9 @@ impl<'a> Pipeline<'a> {
         match self.core.camera_from_boxes(index, detections, image) {
             // A measured image motion stays unless the boxes contradict it: it explains far
             // fewer of them than theirs does.
-            Some(m) if !fallback && !boxes_contradict_image(&m) => {
+            Some(m)
+                if !fallback && !boxes_contradict_image(&m) && !(unsupported && boxes_hold(&m)) =>
+            {
                 (to_prev, Some(d), t0.elapsed().as_secs_f64() * 1e3)
             }
             Some(m) => {
