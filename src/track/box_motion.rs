@@ -242,6 +242,9 @@ impl Similarity {
     }
 }
 
+/// A source paired with a detection: (source, detection, distance in pixels).
+type Pair = (usize, usize, f64);
+
 /// Each source paired with at most one detection under `m` (within `tol` of its size, nearest
 /// first, each detection used once): (source, detection, distance).
 fn pair_under(
@@ -513,7 +516,7 @@ fn homography_over(
     grid: &Grid,
     class_aware: bool,
     diagonal: f64,
-) -> Option<(Homography, Vec<(usize, usize, f64)>)> {
+) -> Option<(Homography, Vec<Pair>)> {
     let a: Vec<(f64, f64)> = pairs.iter().map(|p| (src[p.0].x, src[p.0].y)).collect();
     let b: Vec<(f64, f64)> = pairs.iter().map(|p| (dst[p.1].x, dst[p.1].y)).collect();
     let h = crate::geometry::dlt::dlt(&a, &b)?.normalized();

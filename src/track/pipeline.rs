@@ -462,7 +462,7 @@ impl<'a> Pipeline<'a> {
             // A measured image motion stays unless the boxes contradict it: it explains far
             // fewer of them than theirs does.
             Some(m)
-                if !fallback && !boxes_contradict_image(&m) && !(unsupported && boxes_hold(&m)) =>
+                if !(fallback || boxes_contradict_image(&m) || unsupported && boxes_hold(&m)) =>
             {
                 (to_prev, Some(d), t0.elapsed().as_secs_f64() * 1e3)
             }
