@@ -118,9 +118,22 @@ const RMS_JUDGING_PAIRS: usize = 20;
 const LOW_KEY_SUPPORT: f64 = 0.5;
 
 /// Whether the boxes' motion `m` stands on its own against an image motion the ground does not
-/// support: enough pairs to judge, and at least as many as the image's.
+/// support: enough pairs to judge, at least as many as the image's, and the image's motion
+/// further off them than a right one would be (a dense town centre's key explained 0.48 of its
+/// footprints yet was 0.4 px off the truth, the boxes 1.3-2.3 px: its RMS over their pairs was
+/// within their fit's parameter correction).
 fn boxes_hold(m: &crate::track::box_motion::BoxMotion) -> bool {
-    m.inliers >= RMS_JUDGING_PAIRS && m.image_support.is_some_and(|s| m.inliers >= s)
+    let (Some(support), Some(rms)) = (m.image_support, m.image_rms_px) else {
+        return false;
+    };
+    m.inliers >= RMS_JUDGING_PAIRS && m.inliers >= support && rms > overfit(m) * m.rms_px
+}
+
+/// How much further a right motion is from the fit's pairs than the fit (its parameters took
+/// up some of their scatter): sqrt(n / (n - p)) (a similarity, 16 pairs: 1.15).
+fn overfit(m: &crate::track::box_motion::BoxMotion) -> f64 {
+    let n = m.inliers as f64;
+    (n / (n - m.params as f64).max(1.0)).sqrt()
 }
 
 /// Whether the boxes' motion `m` says the image's (which it was compared with) is wrong: at
@@ -129,14 +142,11 @@ fn boxes_contradict_image(m: &crate::track::box_motion::BoxMotion) -> bool {
     let (Some(support), Some(rms)) = (m.image_support, m.image_rms_px) else {
         return false;
     };
-    // The fit's parameters took up some of its pairs' scatter: a right image motion is
-    // sqrt(n / (n - p)) further off them on average (a similarity, 16 pairs: 1.15).
     let n = m.inliers as f64;
-    let overfit = (n / (n - m.params as f64).max(1.0)).sqrt();
     m.inliers >= 2 * crate::track::box_motion::MIN_INLIERS
         && (n >= BOXES_OVER_IMAGE * support as f64 + 2.0
             || (m.inliers >= support.max(RMS_JUDGING_PAIRS)
-                && rms > IMAGE_RMS_OVER_BOXES * overfit * m.rms_px + 0.25))
+                && rms > IMAGE_RMS_OVER_BOXES * overfit(m) * m.rms_px + 0.25))
 }
 
 /// The per-frame pipeline for one frame size.
