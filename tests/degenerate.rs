@@ -45,11 +45,16 @@ fn write_sequence(
 }
 
 /// Tracks `dir` offline on the CPU twins; checks every number is finite and the summary counts
-/// exactly the fallbacks FHE reports for the same frames. Returns the fallback count.
+/// exactly the fallbacks FHE reports for the same frames (with the camera from the boxes off; on,
+/// the default, each such frame is either still a fallback or from the boxes). Returns the
+/// fallback count.
 fn track_and_check(dir: &Path) -> usize {
     let compute = Compute::Cpu;
     let seq = homview::io::Sequence::open(dir).unwrap();
-    let opts = TrackOptions::default();
+    let (_, with_boxes) =
+        track_sequence(&compute, &seq, &TrackOptions::default(), &mut |_, _| {}).unwrap();
+    let mut opts = TrackOptions::default();
+    opts.tracker.box_motion = false;
     let (rows, summary) = track_sequence(&compute, &seq, &opts, &mut |_, _| {}).unwrap();
     for r in &rows {
         let b = r.bbox;
@@ -64,6 +69,17 @@ fn track_and_check(dir: &Path) -> usize {
     let fhe = homview::fhe::run_sequence(&compute, &seq, &opts.fhe, &mut |_, _| {}).unwrap();
     assert!(fhe.to_prev.iter().all(|h| h.is_finite()));
     assert_eq!(summary.fallbacks, fhe.fallbacks(), "{}", dir.display());
+    assert_eq!(with_boxes.homographies.len(), summary.homographies.len());
+    assert!(with_boxes.homographies.iter().all(|h| h.is_finite()));
+    assert!(with_boxes.fallbacks <= fhe.fallbacks(), "{}", dir.display());
+    assert!(
+        with_boxes.fallbacks + with_boxes.from_boxes >= fhe.fallbacks(),
+        "{}: {} fallbacks and {} from boxes of {} the camera stage gave",
+        dir.display(),
+        with_boxes.fallbacks,
+        with_boxes.from_boxes,
+        fhe.fallbacks()
+    );
     summary.fallbacks
 }
 

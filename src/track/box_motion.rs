@@ -86,8 +86,9 @@ const VOTERS: usize = 150;
 const FIRST_VOTERS: usize = 40;
 /// Hypotheses that go on to the second round.
 const FINALISTS: usize = 6;
-/// A second translation (apart from the best) with this share of the best one's vote makes the
-/// estimate ambiguous.
+/// A second translation (half a box or more from the best) with this share of the best one's
+/// vote, and pairing this share as many added to the refined motion, makes the estimate
+/// ambiguous.
 const AMBIGUOUS: f64 = 0.8;
 /// How far (a share of the image diagonal) the camera may move a box between two frames.
 const SEARCH: f64 = 0.2;
@@ -435,19 +436,6 @@ pub fn estimate(
     }
     finalists.sort_by(|p, q| q.0.total_cmp(&p.0));
     let best = *finalists.first()?;
-    // A rival almost as good a box or more away means a repeating pattern (a lattice of parked
-    // cars, a marching crowd): the boxes cannot tell one shift from the other, so they say
-    // nothing. (Nearer rivals are the spread a turn or a zoom gives the translations.)
-    let rival = |f: &&(f64, f64, f64)| {
-        (f.1 - best.1).powi(2) + (f.2 - best.2).powi(2) >= median_size * median_size
-    };
-    if finalists[1..]
-        .iter()
-        .filter(rival)
-        .any(|r| r.0 >= AMBIGUOUS * best.0)
-    {
-        return None;
-    }
     // Refinement: pair, fit, again (the tolerance wide at first for a rotation or zoom the
     // translation missed, then tighter).
     let mut m = Similarity::translation(best.1, best.2);
@@ -459,6 +447,33 @@ pub fn estimate(
         m = fit(&src, dst, &pairs)?;
     }
     let mut pairs = pair_under(&m, &src, dst, &grid, TOLERANCE, class_aware);
+    // A rival translation that, added to the refined motion, pairs almost as many means a
+    // repeating pattern (a lattice of parked cars, a packed crowd): the boxes cannot tell one
+    // shift from the other, so they say nothing. (Asked of the refined motion: a turn or a
+    // zoom spreads the translations too, which the fit takes up and a lattice shift does not.)
+    for r in finalists
+        .iter()
+        .skip(1)
+        .filter(|r| r.0 >= AMBIGUOUS * best.0)
+    {
+        let (dx, dy) = (r.1 - best.1, r.2 - best.2);
+        let shifted = |x: f64, y: f64| {
+            let (u, v) = m.apply(x, y);
+            Some((u + dx, v + dy))
+        };
+        let rivals = pair_mapped(
+            &shifted,
+            m.scale(),
+            &src,
+            dst,
+            &grid,
+            TOLERANCE,
+            class_aware,
+        );
+        if rivals.len() as f64 >= AMBIGUOUS * pairs.len() as f64 {
+            return None;
+        }
+    }
     let needed = MIN_INLIERS.max(src.len().min(dst.len()) / 4);
     let scale = m.scale();
     if pairs.len() < needed || !(0.8..=1.25).contains(&scale) {
