@@ -115,9 +115,11 @@ fn seqinfo_and_sequence_folder() {
         &d.join("seqinfo.ini"),
         "[Sequence]\nname=abc\nimDir=img1\nframeRate=25\nseqLength=2\nimWidth=8\nimHeight=6\nimExt=.png\n",
     );
-    // seqLength must match the frames present: none yet, then one of two.
-    let msg = io::Sequence::open(&d).unwrap_err().to_string();
-    assert!(msg.contains("img1"), "{msg}");
+    // Without its image folder the sequence is frameless (detections alone, seqLength frames);
+    // with the folder, seqLength must match the frames present: one of two, then both.
+    let frameless = io::Sequence::open(&d).unwrap();
+    assert!(frameless.is_frameless() && frameless.frameless == Some(2));
+    assert_eq!((frameless.width, frameless.height), (8, 6));
     std::fs::create_dir_all(d.join("img1")).unwrap();
     image::RgbImage::from_pixel(8, 6, image::Rgb([1, 2, 3]))
         .save(d.join("img1/000001.png"))
