@@ -49,7 +49,9 @@ class Tracker:
     ``x1, y1, x2, y2, id, score, class, det_index`` (``det_index`` -1 and score 0 for a track
     reported while briefly undetected). A matched track's box is its filtered box (the motion
     model's, clipped to the image); ``det_index`` names the detection it matched, and
-    ``raw_boxes=True`` reports the detections' boxes instead.
+    ``raw_boxes=True`` reports the detections' boxes instead. ``frameless=True`` tracks from
+    the boxes alone (no pixels: the camera motion from the boxes, no appearance), as
+    ``homview track --det FILE --size WxH``; its ``update`` takes ``frame=None``.
     """
 
     def __init__(
@@ -63,9 +65,14 @@ class Tracker:
         latency: int = 0,
         engine: Optional["Engine"] = None,
         raw_boxes: bool = False,
+        frameless: bool = False,
     ) -> None: ...
     def update(
-        self, dets: npt.ArrayLike, frame: npt.NDArray[np.uint8], *, rgb: bool = False
+        self,
+        dets: npt.ArrayLike,
+        frame: Optional[npt.NDArray[np.uint8]] = None,
+        *,
+        rgb: bool = False,
     ) -> npt.NDArray[np.float64]: ...
     def flush(self) -> List[npt.NDArray[np.float64]]:
         """With ``latency=N``: the frames still held back at the end, in frame order."""

@@ -102,6 +102,52 @@ fn late_row(r: &homview::detection::TrackRow) -> [f64; 8] {
     ]
 }
 
+/// BGR (or RGB) straight to packed RGBA words (R in the low byte), from a contiguous buffer
+/// when the array is one (the usual case): one pass, no second copy.
+fn pack_frame(
+    frame: &PyReadonlyArray3<'_, u8>,
+    width: usize,
+    height: usize,
+    rgb: bool,
+) -> Vec<u32> {
+    let word = |r: u8, g: u8, b: u8| u32::from_le_bytes([r, g, b, 255]);
+    // `as_slice` also accepts Fortran order: only a C-ordered array is read as one buffer.
+    let c_order = if frame.is_c_contiguous() {
+        frame.as_slice().ok()
+    } else {
+        None
+    };
+    match c_order {
+        Some(px) => {
+            use rayon::prelude::*;
+            px.par_chunks_exact(3)
+                .with_min_len(4096)
+                .map(|p| {
+                    if rgb {
+                        word(p[0], p[1], p[2])
+                    } else {
+                        word(p[2], p[1], p[0])
+                    }
+                })
+                .collect()
+        }
+        None => {
+            let px = frame.as_array();
+            (0..width * height)
+                .map(|i| {
+                    let (y, x) = (i / width, i % width);
+                    let (a, b, c) = (px[[y, x, 0]], px[[y, x, 1]], px[[y, x, 2]]);
+                    if rgb {
+                        word(a, b, c)
+                    } else {
+                        word(c, b, a)
+                    }
+                })
+                .collect()
+        }
+    }
+}
+
 /// What a `Tracker` changes frame by frame, behind its lock.
 struct TrackerState {
     inner: RustTracker<'static>,
@@ -133,7 +179,7 @@ impl Tracker {
 impl Tracker {
     #[new]
     #[allow(clippy::too_many_arguments)]
-    #[pyo3(signature = (width, height, *, frame_rate = 30.0, backend = "auto", config = None, latency = 0, engine = None, raw_boxes = false))]
+    #[pyo3(signature = (width, height, *, frame_rate = 30.0, backend = "auto", config = None, latency = 0, engine = None, raw_boxes = false, frameless = false))]
     fn new(
         width: usize,
         height: usize,
@@ -143,6 +189,7 @@ impl Tracker {
         latency: usize,
         engine: Option<PyRef<'_, live::Engine>>,
         raw_boxes: bool,
+        frameless: bool,
     ) -> PyResult<Self> {
         if latency > 10_000 {
             return Err(PyValueError::new_err(format!(
@@ -169,6 +216,7 @@ impl Tracker {
         };
         let opts = TrackOptions {
             latency,
+            frameless,
             ..TrackOptions::from_config(&cfg, Some(frame_rate))
         };
         Ok(Self {
@@ -188,27 +236,42 @@ impl Tracker {
     /// are those of the frame given N calls earlier, decided late (det_index -1; empty for the
     /// first N calls; `flush()` gives the rest at the end). Scores outside [0, 1] are
     /// clamped with a warning; a class must be a whole number that fits 32 bits. A failed
-    /// update changes nothing: the same frame can be given again.
-    #[pyo3(signature = (dets, frame, *, rgb = false))]
+    /// update changes nothing: the same frame can be given again. `frame` may be `None` when
+    /// nothing looks at the pixels (`frameless=True`: the camera motion from the boxes); a
+    /// frame given to such a tracker is not read.
+    #[pyo3(signature = (dets, frame = None, *, rgb = false))]
     fn update<'py>(
         &self,
         py: Python<'py>,
         dets: &Bound<'py, PyAny>,
-        frame: &Bound<'py, PyAny>,
+        frame: Option<&Bound<'py, PyAny>>,
         rgb: bool,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let frame: PyReadonlyArray3<'py, u8> = frame.extract().map_err(|_| {
-            PyValueError::new_err(format!(
-                "frame must be a ({}, {}, 3) uint8 array",
-                self.height, self.width
-            ))
-        })?;
-        let shape = frame.shape();
-        if shape != [self.height, self.width, 3] {
-            return Err(PyValueError::new_err(format!(
-                "frame must be ({}, {}, 3) uint8, got {shape:?}",
-                self.height, self.width
-            )));
+        let needs_frames = self.lock().inner.needs_frames();
+        let frame: Option<PyReadonlyArray3<'py, u8>> = match frame {
+            Some(f) if needs_frames && !f.is_none() => Some(f.extract().map_err(|_| {
+                PyValueError::new_err(format!(
+                    "frame must be a ({}, {}, 3) uint8 array",
+                    self.height, self.width
+                ))
+            })?),
+            _ if needs_frames => {
+                return Err(PyValueError::new_err(
+                    "frame is None, but this tracker looks at the pixels (homographies or the \
+                     built-in appearance); Tracker(..., frameless=True) tracks from the boxes \
+                     alone",
+                ))
+            }
+            _ => None,
+        };
+        if let Some(frame) = &frame {
+            let shape = frame.shape();
+            if shape != [self.height, self.width, 3] {
+                return Err(PyValueError::new_err(format!(
+                    "frame must be ({}, {}, 3) uint8, got {shape:?}",
+                    self.height, self.width
+                )));
+            }
         }
         let dets: PyReadonlyArray2<'py, f64> = dets
             .call_method1("astype", ("float64",))
@@ -252,44 +315,10 @@ impl Tracker {
                 1,
             )?;
         }
-        // BGR (or RGB) straight to packed RGBA words (R in the low byte), from a contiguous
-        // buffer when the array is one (the usual case): one pass, no second copy.
-        let word = |r: u8, g: u8, b: u8| u32::from_le_bytes([r, g, b, 255]);
-        // `as_slice` also accepts Fortran order: only a C-ordered array is read as one buffer.
-        let c_order = if frame.is_c_contiguous() {
-            frame.as_slice().ok()
-        } else {
-            None
-        };
-        let packed: Vec<u32> = match c_order {
-            Some(px) => {
-                use rayon::prelude::*;
-                px.par_chunks_exact(3)
-                    .with_min_len(4096)
-                    .map(|p| {
-                        if rgb {
-                            word(p[0], p[1], p[2])
-                        } else {
-                            word(p[2], p[1], p[0])
-                        }
-                    })
-                    .collect()
-            }
-            None => {
-                let px = frame.as_array();
-                (0..self.width * self.height)
-                    .map(|i| {
-                        let (y, x) = (i / self.width, i % self.width);
-                        let (a, b, c) = (px[[y, x, 0]], px[[y, x, 1]], px[[y, x, 2]]);
-                        if rgb {
-                            word(a, b, c)
-                        } else {
-                            word(c, b, a)
-                        }
-                    })
-                    .collect()
-            }
-        };
+        // Without pixels to look at (frameless) the tracker takes an empty frame.
+        let packed = frame
+            .as_ref()
+            .map_or_else(Vec::new, |f| pack_frame(f, self.width, self.height, rgb));
         // The lock is taken without the GIL, so a second thread waits here without blocking
         // the first's return.
         let rows: Vec<[f64; 8]> = py

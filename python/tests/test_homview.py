@@ -95,6 +95,23 @@ def test_latency_gives_the_command_lines_late_decisions(sequence):
     assert_same_rows(rows, read_mot(out_dir / "turn-s21.txt"))
 
 
+def test_a_frameless_tracker_gives_the_command_lines_tracks_from_detections_alone(sequence):
+    root, seq = sequence
+    dets = np.loadtxt(seq / "det" / "det.txt", delimiter=",")
+    tracker = homview.Tracker(480, 270, backend="cpu", frameless=True)
+    with pytest.raises(ValueError, match="frameless=True"):
+        homview.Tracker(480, 270, backend="cpu").update(np.zeros((0, 6)), None)
+    rows = []
+    for f in range(1, 41):
+        d = dets[dets[:, 0] == f]
+        boxes = np.column_stack([d[:, 2], d[:, 3], d[:, 2] + d[:, 4], d[:, 3] + d[:, 5], d[:, 6], d[:, 7]])
+        for x1, y1, x2, y2, tid, score, cls, di in tracker.update(boxes):
+            rows.append((f, int(tid), round(x1, 2), round(y1, 2), round(x2 - x1, 2), round(y2 - y1, 2)))
+    out_dir = root / "cli-frameless"
+    cli("track", "--det", seq / "det" / "det.txt", "--size", "480x270", "--online", "--out-dir", out_dir)
+    assert_same_rows(rows, read_mot(out_dir / "turn-s21.txt"))
+
+
 def test_evaluate_equals_eval_json(sequence):
     root, seq = sequence
     out_dir = root / "py-offline"
