@@ -20,6 +20,7 @@ pub mod fit;
 mod frame_input;
 pub mod kalman;
 pub mod lifecycle;
+mod motion_choice;
 pub mod pipeline;
 mod similarity;
 pub mod snapshot;
