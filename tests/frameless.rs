@@ -246,3 +246,37 @@ fn frameless_input_that_cannot_be_tracked_is_a_clear_error() {
     // Nothing was written for any of them.
     assert!(!Path::new(out).join("d.txt").exists());
 }
+
+/// Boxes that lie wholly outside the frame size given (here width and height swapped) are
+/// tracked as given, but the user is told, with the count and the first frames.
+#[test]
+fn detections_outside_the_frame_size_are_said() {
+    let root = common::tmpdir("frameless", "outside");
+    let det = common::write(
+        &root.join("d.txt"),
+        "1,-1,500,10,20,20,0.9\n2,-1,502,10,20,20,0.9\n3,-1,10,10,20,20,0.9\n",
+    );
+    let out = root.join("out");
+    let track = |size: &str| {
+        let o = homview(&[
+            "track",
+            "--det",
+            det.to_str().unwrap(),
+            "--size",
+            size,
+            "--out-dir",
+            out.to_str().unwrap(),
+            "--force",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    let swapped = track("360x640");
+    assert!(
+        swapped.contains("2 of 3 detections lie wholly outside the 360x640 frame (frames 1, 2)"),
+        "{swapped}"
+    );
+    assert!(out.join("d.txt").exists());
+    let right = track("640x360");
+    assert!(!right.contains("wholly outside"), "{right}");
+}

@@ -130,12 +130,45 @@ pub fn read_detections(
             format.name()
         )
     });
-    let notes = read.report(path);
+    let mut notes = read.report(path);
+    notes.extend(outside_note(path, &read.rows, space));
     Ok(ReadDetections {
         rows: read.rows,
         format,
         chosen,
         notes,
+    })
+}
+
+/// A line for the user when detections lie wholly outside the `space.width` x `space.height`
+/// frame (a wrong `--size`, width and height swapped, or boxes of another resolution): they
+/// are tracked as given, but the user should know.
+fn outside_note(path: &Path, rows: &[Detection], space: FrameSpace) -> Option<String> {
+    if space.width == 0 || space.height == 0 {
+        return None; // the frame size is not known yet (a live stream before its first frame)
+    }
+    let (w, h) = (space.width as f64, space.height as f64);
+    let outside: Vec<u32> = rows
+        .iter()
+        .filter(|d| {
+            let b = &d.bbox;
+            b.left >= w || b.top >= h || b.left + b.width <= 0.0 || b.top + b.height <= 0.0
+        })
+        .map(|d| d.frame)
+        .collect();
+    let first: Vec<String> = outside.iter().take(3).map(|f| f.to_string()).collect();
+    (!outside.is_empty()).then(|| {
+        format!(
+            "{}: {} of {} detections lie wholly outside the {}x{} frame (frames {}{}): is the \
+             frame size right? They are tracked as given",
+            path.display(),
+            outside.len(),
+            rows.len(),
+            space.width,
+            space.height,
+            first.join(", "),
+            if outside.len() > 3 { ", ..." } else { "" }
+        )
     })
 }
 
