@@ -2,9 +2,11 @@
 """BoT-SORT (roboflow `trackers`, sparse optical-flow camera motion compensation) over a
 MOTChallenge sequence folder with its detections, as a yardstick for `homview track` on the
 same machine and the same detections: the whole process, JPEG decoding (OpenCV) included.
+`--tracker bytetrack` or `ocsort` runs `trackers`' ByteTrack or OC-SORT instead (no camera
+compensation; the frames are still decoded, as a user's loop would).
 
-    pip install trackers opencv-python-headless
-    python scripts/botsort_compare.py SEQ_DIR OUT.txt [--det DET.txt]
+    pip install trackers opencv-python-headless supervision
+    python scripts/botsort_compare.py SEQ_DIR OUT.txt [--det DET.txt] [--tracker NAME]
 
 Writes MOTChallenge rows (frame,id,left,top,width,height,score,-1,-1,-1) of confirmed tracks and
 prints frames, seconds and fps. Time it beside homview with
@@ -18,7 +20,9 @@ import time
 import cv2
 import numpy as np
 import supervision as sv
-from trackers import BoTSORTTracker
+from trackers import BoTSORTTracker, ByteTrackTracker, OCSORTTracker
+
+TRACKERS = {"botsort": BoTSORTTracker, "bytetrack": ByteTrackTracker, "ocsort": OCSORTTracker}
 
 
 def read_detections(path):
@@ -37,13 +41,14 @@ def main():
     p.add_argument("seq")
     p.add_argument("out")
     p.add_argument("--det")
+    p.add_argument("--tracker", choices=sorted(TRACKERS), default="botsort")
     a = p.parse_args()
     seq = pathlib.Path(a.seq)
     dets = read_detections(a.det or seq / "det" / "det.txt")
     frames = sorted((seq / "img1").glob("*.jpg"))
     if not frames:
         sys.exit(f"{seq}/img1: no JPEG frames")
-    tracker = BoTSORTTracker(frame_rate=30.0)
+    tracker = TRACKERS[a.tracker](frame_rate=30.0)
     rows = []
     t0 = time.perf_counter()
     for i, path in enumerate(frames, start=1):
@@ -51,7 +56,8 @@ def main():
         d = dets.get(i, np.zeros((0, 5), dtype=np.float32))
         xyxy = np.column_stack([d[:, 0], d[:, 1], d[:, 0] + d[:, 2], d[:, 1] + d[:, 3]])
         det = sv.Detections(xyxy=xyxy.reshape(-1, 4), confidence=d[:, 4])
-        out = tracker.update(det, frame=image)
+        # Only BoT-SORT looks at the frame (its camera compensation); the others warn if given it.
+        out = tracker.update(det, frame=image) if a.tracker == "botsort" else tracker.update(det)
         for box, tid, score in zip(out.xyxy, out.tracker_id, out.confidence):
             if tid is None or tid < 0:
                 continue

@@ -13,7 +13,9 @@
 # the jitter a per-object bias drifting slowly): stdbias (the standard scene) and citybias
 # (the city scene) — and two with a weak detector as real ones are (--weak-detector: half the
 # objects missed, loose boxes, duplicates, false boxes repeated on static clutter, scores of
-# true and false boxes overlapping): weak (the standard scene) and cityweak (the city scene)
+# true and false boxes overlapping): weak (the standard scene) and cityweak (the city scene),
+# and the same two with ranked scores (--weak-scores ranked: more boxes, its confident ones
+# mostly true, a long tail of low-scored false ones, as SSDLite on tiles): weakr and cityweakr
 # — three where the image says little to the camera stage (the standard scene over snow, water
 # and at night: --ground snow|water|night) and one without pixels (nopix: the standard scene's
 # detections alone, its img1/ removed, tracked from the boxes)
@@ -33,7 +35,7 @@ case $set_name in
 esac
 bin=${HOMVIEW_BIN:-target/release/homview}
 root=${HOMVIEW_SETS:-/tmp/homview-sets}/$set_name
-scenes=${HOMVIEW_SCENES:-std occl traffic city low fastbldg downtown stdbias citybias weak cityweak snow water night nopix}
+scenes=${HOMVIEW_SCENES:-std occl traffic city low fastbldg downtown stdbias citybias weak cityweak weakr cityweakr snow water night nopix}
 for scene in $scenes; do
   case $scene in
     std) flags=() ;;
@@ -47,6 +49,8 @@ for scene in $scenes; do
     citybias) flags=(--traffic --buildings --hard-detector --det-bias 0.8) ;;
     weak) flags=(--weak-detector) ;;
     cityweak) flags=(--traffic --buildings --weak-detector) ;;
+    weakr) flags=(--weak-detector --weak-scores ranked) ;;
+    cityweakr) flags=(--traffic --buildings --weak-detector --weak-scores ranked) ;;
     snow|water|night) flags=(--ground "$scene") ;;
     nopix) flags=() ;;
     *) echo "unknown scene $scene" >&2; exit 2 ;;

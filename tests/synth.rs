@@ -177,3 +177,65 @@ fn the_weak_detector_looks_like_a_real_one_to_detstats() {
     assert!(f(&s["by_threshold"][0]["precision"]) > 0.85, "{s}");
     assert!(f(&s["by_threshold"][0]["recall"]) > 0.7, "{s}");
 }
+
+/// Issue 42: the weak detector with ranked scores has SSDLite-on-tiles' statistics as the
+/// issue gives them (recall / precision about 0.49 / 0.20 at a score of 0.1, 0.34 / 0.52 at
+/// 0.5, 0.26 / 0.65 at 0.7; 41-74% of false boxes recurring, 25-65% near a true object), as
+/// `homview detstats` measures them (thresholds 0, 0.3, 0.5, 0.7) over two 60-frame
+/// sequences (seed 503, used for nothing else; the tolerances allow for so few frames).
+#[test]
+fn the_ranked_weak_detector_looks_like_ssdlite_on_tiles_to_detstats() {
+    let root = common::tmpdir("synth-weakr", "");
+    let mut dirs = Vec::new();
+    for preset in [Preset::Turn, Preset::Pan] {
+        let mut cfg = SynthConfig::new(preset, 503, 60, 960, 540);
+        cfg.weak_detector = true;
+        cfg.weak_scores = homview::synth::WeakScores::Ranked;
+        let seq = synth::generate(&cfg, &root).unwrap();
+        assert!(
+            seq.dir.to_string_lossy().ends_with("-s503-weakr"),
+            "{}",
+            seq.dir.display()
+        );
+        dirs.push(seq.dir);
+    }
+    let json = root.join("stats.json");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_homview"))
+        .arg("detstats")
+        .args(&dirs)
+        .arg("--json")
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let w: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let f = |v: &serde_json::Value| v.as_f64().unwrap();
+    let at = |k: usize| {
+        let b = &w["by_threshold"][k];
+        (f(&b["recall"]), f(&b["precision"]))
+    };
+    let ((r0, p0), (r5, p5), (r7, p7)) = (at(0), at(2), at(3));
+    assert!(
+        (0.35..0.58).contains(&r0) && (0.12..0.28).contains(&p0),
+        "{w}"
+    );
+    assert!(
+        (0.25..0.42).contains(&r5) && (0.4..0.62).contains(&p5),
+        "{w}"
+    );
+    assert!(
+        (0.18..0.33).contains(&r7) && (0.57..0.8).contains(&p7),
+        "{w}"
+    );
+    // Its confident boxes keep more of what it finds than the flat scores' do (0.41 there).
+    assert!(r7 / r0 > 0.48, "{w}");
+    assert!((0.25..0.74).contains(&f(&w["false_recurring"])), "{w}");
+    assert!((0.2..0.65).contains(&f(&w["false_near_truth"])), "{w}");
+    // Unlike the flat scores, the false boxes score far below the true ones on average.
+    assert!(
+        f(&w["mean_score_true"]) - f(&w["mean_score_false"]) > 0.25,
+        "{w}"
+    );
+    let _ = std::fs::remove_dir_all(&root);
+}

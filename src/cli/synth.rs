@@ -36,6 +36,11 @@ pub struct Args {
     /// of true and false boxes overlapping (the sequence is named <preset>-s<seed>-weak).
     #[arg(long, conflicts_with = "hard_detector")]
     weak_detector: bool,
+    /// With --weak-detector: flat (true and false boxes scored alike) or ranked (its confident
+    /// boxes mostly true, many low-scored false ones, as SSDLite on tiles; the name gets
+    /// -weakr instead of -weak).
+    #[arg(long, value_enum, default_value_t = homview::synth::WeakScores::Flat, requires = "weak_detector")]
+    weak_scores: homview::synth::WeakScores,
     /// The traffic scene: two lanes per direction with queues at traffic lights, overtaking,
     /// speeds up to 15 m/s, similar colours, pedestrian groups crossing each other, trees
     /// hiding what passes under them (the sequence is named <preset>-s<seed>-traffic).
@@ -91,6 +96,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     cfg.density = a.density;
     cfg.hard_detector = a.hard_detector;
     cfg.weak_detector = a.weak_detector;
+    cfg.weak_scores = a.weak_scores;
     cfg.traffic = a.traffic;
     cfg.crowd = a.crowd;
     cfg.crowd_moving = a.moving;

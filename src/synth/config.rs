@@ -74,6 +74,10 @@ pub struct SynthConfig {
     /// [`crate::synth::detector::detect_weak`]). Misses come in occlusion runs as with
     /// `hard_detector`. The name gets a `-weak` suffix.
     pub weak_detector: bool,
+    /// With `weak_detector`: how its scores rank its boxes (flat: true and false overlapping
+    /// throughout; ranked: its confident boxes mostly true, a long tail of low-scored false
+    /// ones, as SSDLite on tiles). The name gets `-weak` or `-weakr`.
+    pub weak_scores: WeakScores,
     /// What the ground looks like: the photographs, or snow, water or night, where the image
     /// says little to the camera stage. The name gets `-snow`, `-water` or `-night`.
     pub ground: super::texture::Ground,
@@ -105,6 +109,7 @@ impl SynthConfig {
             speed: 1.0,
             det_bias: 0.0,
             weak_detector: false,
+            weak_scores: WeakScores::Flat,
             ground: super::texture::Ground::Photo,
         }
     }
@@ -122,6 +127,7 @@ impl SynthConfig {
     pub fn name(&self) -> String {
         let suffix = if self.degrade { "-hard" } else { "" };
         let occl = match (self.hard_detector, self.weak_detector) {
+            (_, true) if self.weak_scores == WeakScores::Ranked => "-weakr",
             (_, true) => "-weak",
             (true, false) => "-occl",
             (false, false) => "",
@@ -182,4 +188,19 @@ pub struct SynthSummary {
     pub poses: Vec<Pose>,
     /// The camera intrinsics.
     pub camera: Camera,
+}
+
+/// How a weak detector's scores rank its boxes ([`SynthConfig::weak_scores`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+pub enum WeakScores {
+    /// True and false boxes scored alike from low to high (true 0.66 on average, false 0.46):
+    /// a score threshold keeps or loses both.
+    #[default]
+    Flat,
+    /// More boxes, most of the false ones scored low: its confident boxes are mostly true
+    /// (after SSDLite on tiles: recall / precision about 0.49 / 0.20 at a score of 0.1, 0.34 /
+    /// 0.52 at 0.5, 0.26 / 0.65 at 0.7); an object it sees is seen confidently or weakly
+    /// throughout.
+    Ranked,
 }

@@ -7,6 +7,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::detection::Detection;
 use crate::geometry::BoxLTWH;
+use crate::synth::config::WeakScores;
 
 fn smoothstep(e0: f64, e1: f64, x: f64) -> f64 {
     let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
@@ -77,6 +78,9 @@ pub fn occlusion_misses(
 
 /// A true object as the detector sees it in one frame.
 pub struct Truth {
+    /// Its object's index (a weak detector with ranked scores sees an object confidently or
+    /// weakly throughout).
+    pub object: usize,
     /// Its image box.
     pub bbox: BoxLTWH,
     /// Share of the box that is seen.
@@ -212,6 +216,12 @@ fn poisson(rng: &mut ChaCha8Rng, lambda: f64) -> usize {
 /// - scores: a true box 0.66 on average (spread 0.17), a false one mostly 0.1 to 0.7.
 ///
 /// `white` scales the per-frame jitter as in [`detect`] (the truths carry the correlated part).
+/// With [`WeakScores::Ranked`] it finds more (at most 0.95, falling later with size and
+/// occlusion), scores six objects in ten about 0.80 and the rest about 0.36 every frame, its
+/// clutter places fire in 80% of the frames (most of them scored 0.1 to 0.3, one in twelve
+/// 0.76) nearly every found object has a duplicate (some two), and it adds more random false boxes
+/// (0.1 per object in view, scored 0.1 to 0.45, most of them low), the duplicates scored
+/// 0.3 to 0.75 of the object's.
 pub fn detect_weak(
     rng: &mut ChaCha8Rng,
     frame: u32,
@@ -219,7 +229,9 @@ pub fn detect_weak(
     clutter: &[(usize, BoxLTWH)],
     (width, height): (u32, u32),
     white: f64,
+    scores: WeakScores,
 ) -> Vec<Detection> {
+    let ranked = scores == WeakScores::Ranked;
     let mut out = Vec::new();
     let push = |out: &mut Vec<Detection>, bbox: BoxLTWH, score: f64, class: i32| {
         out.push(Detection {
@@ -233,7 +245,11 @@ pub fn detect_weak(
         let b = t.bbox;
         let small = b.width.min(b.height);
         let v = t.visibility as f64;
-        let p = 0.85 * smoothstep(0.1, 0.6, v) * smoothstep(4.0, 24.0, small);
+        let p = if ranked {
+            0.95 * smoothstep(0.05, 0.5, v) * smoothstep(3.0, 18.0, small)
+        } else {
+            0.85 * smoothstep(0.1, 0.6, v) * smoothstep(4.0, 24.0, small)
+        };
         if !rng.random_bool(p.clamp(0.0, 1.0)) {
             continue;
         }
@@ -249,9 +265,22 @@ pub fn detect_weak(
         let mut bias = t.bias;
         bias.iter_mut().for_each(|x| *x *= 1.4);
         let bbox = jittered(rng, &loose, extra, 1.4 * white, &bias);
-        let score = 0.66 + 0.17 * gauss(rng);
+        let score = if ranked {
+            // Six objects in ten seen confidently, the rest weakly, every frame alike.
+            match unit_hash(t.object as u64 ^ 0x7363_6f72) < 0.6 {
+                true => 0.80 + 0.10 * gauss(rng),
+                false => 0.36 + 0.14 * gauss(rng),
+            }
+        } else {
+            0.66 + 0.17 * gauss(rng)
+        };
         push(&mut out, bbox, score, t.class);
-        if rng.random_bool(0.4) {
+        // Duplicates: ranked (tiles overlapping) nearly every object has one, some two.
+        let copies = match ranked {
+            false => rng.random_bool(0.4) as usize,
+            true => rng.random_bool(0.9) as usize + rng.random_bool(0.4) as usize,
+        };
+        for _ in 0..copies {
             let dup = if rng.random_bool(0.5) {
                 // A part: the upper half.
                 BoxLTWH {
@@ -268,21 +297,28 @@ pub fn detect_weak(
                     height: bbox.height * g,
                 }
             };
-            push(&mut out, dup, score * rng.random_range(0.5..0.9), t.class);
+            let below = if ranked { 0.3..0.75 } else { 0.5..0.9 };
+            push(&mut out, dup, score * rng.random_range(below), t.class);
         }
     }
     for &(k, b) in clutter {
-        if !rng.random_bool(0.85) {
+        if !rng.random_bool(if ranked { 0.8 } else { 0.85 }) {
             continue;
         }
         // Each place its own typical score (a function of its index, so it is the same every
-        // frame), plus noise.
-        let base = 0.2 + 0.5 * (((k as u64).wrapping_mul(0x9e37_79b9) % 1000) as f64 / 1000.0);
+        // frame), plus noise; ranked, most places low, one in twelve as confident as an object.
+        let u = ((k as u64).wrapping_mul(0x9e37_79b9) % 1000) as f64 / 1000.0;
+        let base = match ranked {
+            false => 0.2 + 0.5 * u,
+            true if u > 11.0 / 12.0 => 0.76,
+            true => 0.1 + 0.45 * u * u,
+        };
         let bbox = jittered(rng, &b, 0.0, 0.6, &[0.0; 4]);
         let class = truths.get(k % truths.len().max(1)).map_or(4, |t| t.class);
         push(&mut out, bbox, base + 0.08 * gauss(rng), class);
     }
-    for _ in 0..poisson(rng, 0.03 * truths.len() as f64 + 0.5) {
+    let random = if ranked { 0.1 } else { 0.03 };
+    for _ in 0..poisson(rng, random * truths.len() as f64 + 0.5) {
         let (bw, bh, class) = match truths.get(rng.random_range(0..truths.len().max(1))) {
             Some(t) => (t.bbox.width, t.bbox.height, t.class),
             None => (30.0, 20.0, 4),
@@ -297,9 +333,22 @@ pub fn detect_weak(
             width: bw,
             height: bh,
         };
-        push(&mut out, bbox, rng.random_range(0.1..0.6), class);
+        let score = match ranked {
+            false => rng.random_range(0.1..0.6),
+            true => 0.1 + 0.35 * rng.random::<f64>().powi(2),
+        };
+        push(&mut out, bbox, score, class);
     }
     out
+}
+
+/// A number in [0, 1) from `k`, the same every time (a per-object or per-place draw).
+fn unit_hash(k: u64) -> f64 {
+    let mut x = k.wrapping_mul(0x9e37_79b9_7f4a_7c15);
+    x ^= x >> 31;
+    x = x.wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    x ^= x >> 29;
+    (x % 1_000_000) as f64 / 1_000_000.0
 }
 
 /// The crowd scene's detector: every true box in view, with the standard jitter (4% of the box

@@ -20,7 +20,7 @@ pub mod traffic;
 mod writer;
 
 pub use camera::{Camera, Pose};
-pub use config::{SynthConfig, SynthSummary};
+pub use config::{SynthConfig, SynthSummary, WeakScores};
 pub use flight::Preset;
 pub use texture::Ground;
 pub use writer::{generate, generate_with_progress, SYNTH_MARKER};

@@ -244,7 +244,12 @@ fn generate_into(
     let clutter: Vec<Object> = if cfg.weak_detector {
         let mut r = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x636c_7574);
         // Nearly as many places as objects: most of a weak detector's false boxes.
-        let n = (objects.len() as f64 * r.random_range(0.6..0.9)) as usize;
+        // Ranked scores (SSDLite on tiles): 1.6 times as many, most of them scored low.
+        let per_object = match cfg.weak_scores {
+            crate::synth::WeakScores::Flat => 1.0,
+            crate::synth::WeakScores::Ranked => 1.6,
+        };
+        let n = (objects.len() as f64 * r.random_range(0.6..0.9) * per_object) as usize;
         (0..n)
             .map(|_| {
                 let mut o = objects[r.random_range(0..objects.len())];
@@ -458,6 +463,7 @@ fn write_annotations(
                 [0.0; 4]
             };
             truths.push(Truth {
+                object: v.object,
                 bbox: b,
                 visibility: v.visibility,
                 class: v.class,
@@ -483,6 +489,7 @@ fn write_annotations(
                 &places,
                 (camera.width, camera.height),
                 white,
+                cfg.weak_scores,
             )
         } else {
             detect(
