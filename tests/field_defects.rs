@@ -551,31 +551,34 @@ fn item16_fifos_and_devices_are_refused() {
     assert!(err.contains("not a regular file"), "{err}");
 }
 
-// 20. track --online reports real stage times and fallbacks.
+// 20. track --online reports real stage times and fallbacks: the log line names every stage,
+// and the profile's unrounded figures are above zero for the stages that ran (the log line's
+// two decimals can round one small box's appearance on a 160x120 frame to 0.00).
 #[test]
 fn item20_online_reports_stage_times() {
     let d = tmpdir("online");
     let seq = sequence(&d.join("s"), "s", 12, 160, 120);
+    let profile = d.join("profile.json");
     let (code, stdout, err) = run(&[
         "track",
         seq.to_str().unwrap(),
         "--out-dir",
         d.join("res").to_str().unwrap(),
         "--online",
+        "--profile",
+        profile.to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{err}");
     let times = &stdout[stdout.find("ms/frame").expect(&stdout)..];
-    let ms = |name: &str| -> f64 {
-        let at = times.find(&format!("{name} ")).expect(name) + name.len() + 1;
-        times[at..]
-            .split([',', ' '])
-            .next()
-            .unwrap()
-            .parse()
-            .unwrap()
-    };
-    assert!(ms("homography") > 0.0, "{stdout}");
-    assert!(ms("appearance") > 0.0, "{stdout}");
+    for stage in ["homography", "appearance", "hmf", "assign"] {
+        assert!(times.contains(&format!("{stage} ")), "{stdout}");
+    }
+    assert!(stdout.contains("homography fallbacks"), "{stdout}");
+    let p: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&profile).unwrap()).unwrap();
+    let ms = &p["sequences"]["s"]["ms_per_frame"];
+    assert!(ms["homography"].as_f64().unwrap() > 0.0, "{p}");
+    assert!(ms["appearance"].as_f64().unwrap() > 0.0, "{p}");
 }
 
 // 21 and 22. Videos on the command line: the messages, odd names.
