@@ -153,6 +153,21 @@ enum HvStatus hv_tracker_new(const struct HvEngine *engine,
                              uint32_t latency,
                              struct HvTracker **out);
 
+// As [`hv_tracker_new`], for detections without frames (a ground station that receives the
+// drone's boxes but not its video): the camera's motion comes from the boxes, there is no
+// built-in appearance, and [`hv_tracker_step`] takes null `pixels` (pixels given are not
+// read). The rows are those of `homview track --det FILE --size WxH --online`.
+//
+// # Safety
+// As [`hv_tracker_new`].
+enum HvStatus hv_tracker_new_frameless(const struct HvEngine *engine,
+                                       uint32_t width,
+                                       uint32_t height,
+                                       double fps,
+                                       const char *config_toml,
+                                       uint32_t latency,
+                                       struct HvTracker **out);
+
 // Frees a tracker (null: nothing).
 //
 // # Safety
@@ -164,12 +179,13 @@ void hv_tracker_free(struct HvTracker *tracker);
 // and its `count` detections. Afterwards `*decided` (when not null) holds how many rows the
 // frame decided (with a latency, those of the frame `latency` steps back; none while the
 // window fills); read them with [`hv_tracker_rows`]. A failed step changes nothing: the same
-// frame may be stepped again.
+// frame may be stepped again. A tracker from [`hv_tracker_new_frameless`] takes null `pixels`
+// (and does not read any given).
 //
 // # Safety
-// `tracker` came from [`hv_tracker_new`]; `pixels` points to `stride * height` readable
-// bytes; `detections` to `count` readable detections (may be null when `count` is 0);
-// `decided` is null or writable.
+// `tracker` came from [`hv_tracker_new`] or [`hv_tracker_new_frameless`]; `pixels` points to
+// `stride * height` readable bytes (or is null for a frameless tracker); `detections` to
+// `count` readable detections (may be null when `count` is 0); `decided` is null or writable.
 enum HvStatus hv_tracker_step(struct HvTracker *tracker,
                               const uint8_t *pixels,
                               uintptr_t stride,

@@ -237,6 +237,58 @@ pub unsafe extern "C" fn hv_tracker_new(
     latency: u32,
     out: *mut *mut HvTracker,
 ) -> HvStatus {
+    tracker_new(
+        engine,
+        (width, height),
+        fps,
+        config_toml,
+        latency,
+        false,
+        out,
+    )
+}
+
+/// As [`hv_tracker_new`], for detections without frames (a ground station that receives the
+/// drone's boxes but not its video): the camera's motion comes from the boxes, there is no
+/// built-in appearance, and [`hv_tracker_step`] takes null `pixels` (pixels given are not
+/// read). The rows are those of `homview track --det FILE --size WxH --online`.
+///
+/// # Safety
+/// As [`hv_tracker_new`].
+#[no_mangle]
+pub unsafe extern "C" fn hv_tracker_new_frameless(
+    engine: *const HvEngine,
+    width: u32,
+    height: u32,
+    fps: f64,
+    config_toml: *const c_char,
+    latency: u32,
+    out: *mut *mut HvTracker,
+) -> HvStatus {
+    tracker_new(
+        engine,
+        (width, height),
+        fps,
+        config_toml,
+        latency,
+        true,
+        out,
+    )
+}
+
+/// [`hv_tracker_new`] and [`hv_tracker_new_frameless`]: `frameless` says which.
+///
+/// # Safety
+/// As [`hv_tracker_new`].
+unsafe fn tracker_new(
+    engine: *const HvEngine,
+    (width, height): (u32, u32),
+    fps: f64,
+    config_toml: *const c_char,
+    latency: u32,
+    frameless: bool,
+    out: *mut *mut HvTracker,
+) -> HvStatus {
     guarded(|| {
         if engine.is_null() {
             return Err(null("engine"));
@@ -275,6 +327,7 @@ pub unsafe extern "C" fn hv_tracker_new(
         };
         let opts = TrackOptions {
             latency: latency as usize,
+            frameless,
             ..TrackOptions::from_config(&config, Some(fps as f32))
         };
         let compute = Box::new((*engine).compute.clone());
@@ -326,12 +379,13 @@ pub unsafe extern "C" fn hv_tracker_free(tracker: *mut HvTracker) {
 /// and its `count` detections. Afterwards `*decided` (when not null) holds how many rows the
 /// frame decided (with a latency, those of the frame `latency` steps back; none while the
 /// window fills); read them with [`hv_tracker_rows`]. A failed step changes nothing: the same
-/// frame may be stepped again.
+/// frame may be stepped again. A tracker from [`hv_tracker_new_frameless`] takes null `pixels`
+/// (and does not read any given).
 ///
 /// # Safety
-/// `tracker` came from [`hv_tracker_new`]; `pixels` points to `stride * height` readable
-/// bytes; `detections` to `count` readable detections (may be null when `count` is 0);
-/// `decided` is null or writable.
+/// `tracker` came from [`hv_tracker_new`] or [`hv_tracker_new_frameless`]; `pixels` points to
+/// `stride * height` readable bytes (or is null for a frameless tracker); `detections` to
+/// `count` readable detections (may be null when `count` is 0); `decided` is null or writable.
 #[no_mangle]
 pub unsafe extern "C" fn hv_tracker_step(
     tracker: *mut HvTracker,
@@ -375,37 +429,25 @@ unsafe fn step_one(
         if tracker.is_null() {
             return Err(null("tracker"));
         }
-        if pixels.is_null() {
-            return Err(null("pixels"));
-        }
         if detections.is_null() && count > 0 {
             return Err(null("detections"));
         }
         let t = &mut *tracker;
-        let (w, h) = t.size;
-        let format = pixel_format(format)?;
-        let channels = match format {
-            HvPixelFormat::HvRgb | HvPixelFormat::HvBgr => 3,
-            HvPixelFormat::HvRgba => 4,
+        let packed = if t.tracker.needs_frames() {
+            if pixels.is_null() {
+                return Err((
+                    HvStatus::HvErrorNull,
+                    "pixels is null, but this tracker looks at the pixels (homographies or the \
+                     built-in appearance); hv_tracker_new_frameless makes one that tracks from \
+                     the boxes alone"
+                        .into(),
+                ));
+            }
+            packed_frame(t, pixels, stride, format)?
+        } else {
+            // Nothing looks at the pixels (frameless): an empty frame, `pixels` not read.
+            Vec::new()
         };
-        if stride < w * channels {
-            return Err(invalid(format!(
-                "stride {stride} bytes: a row of {w} pixels of {channels} bytes needs at least {}",
-                w * channels
-            )));
-        }
-        // The frame's extent in bytes, in checked arithmetic: an absurd stride is an error.
-        let extent = stride
-            .checked_mul(h - 1)
-            .and_then(|b| b.checked_add(w * channels))
-            .filter(|&b| b <= isize::MAX as usize)
-            .ok_or_else(|| {
-                invalid(format!(
-                    "stride {stride} bytes: {h} rows of it do not fit in memory"
-                ))
-            })?;
-        let src = std::slice::from_raw_parts(pixels, extent);
-        let packed = to_packed(src, stride, format, (w, h));
         let dets: Vec<Detection> = if count == 0 {
             Vec::new()
         } else {
@@ -435,6 +477,43 @@ unsafe fn step_one(
         }
         Ok(())
     }
+}
+
+/// The frame at `pixels` (rows `stride` bytes apart, laid out as `format`) checked against the
+/// tracker's size and packed as the tracker takes it.
+///
+/// # Safety
+/// `pixels` points to `stride * height` readable bytes.
+unsafe fn packed_frame(
+    t: &HvTracker,
+    pixels: *const u8,
+    stride: usize,
+    format: u32,
+) -> Result<Vec<u32>, (HvStatus, String)> {
+    let (w, h) = t.size;
+    let format = pixel_format(format)?;
+    let channels = match format {
+        HvPixelFormat::HvRgb | HvPixelFormat::HvBgr => 3,
+        HvPixelFormat::HvRgba => 4,
+    };
+    if stride < w * channels {
+        return Err(invalid(format!(
+            "stride {stride} bytes: a row of {w} pixels of {channels} bytes needs at least {}",
+            w * channels
+        )));
+    }
+    // The frame's extent in bytes, in checked arithmetic: an absurd stride is an error.
+    let extent = stride
+        .checked_mul(h - 1)
+        .and_then(|b| b.checked_add(w * channels))
+        .filter(|&b| b <= isize::MAX as usize)
+        .ok_or_else(|| {
+            invalid(format!(
+                "stride {stride} bytes: {h} rows of it do not fit in memory"
+            ))
+        })?;
+    let src = std::slice::from_raw_parts(pixels, extent);
+    Ok(to_packed(src, stride, format, (w, h)))
 }
 
 /// The frame `src` (rows `stride` bytes apart, laid out as `format`) packed one RGBA pixel

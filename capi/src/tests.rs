@@ -465,3 +465,100 @@ fn absurd_arguments_are_invalid_and_named() {
         hv_engine_free(e);
     }
 }
+
+/// Detections without frames (issue 46): a tracker from `hv_tracker_new_frameless` is stepped
+/// with null pixels and gives the rows of the library's frameless live tracker on the same
+/// boxes (a pan: every box moves 3 px a frame); a tracker that looks at the pixels refuses
+/// null pixels, naming the frameless one.
+#[test]
+fn a_frameless_tracker_takes_null_pixels_and_gives_the_librarys_rows() {
+    unsafe {
+        let e = engine();
+        let (w, h) = (320usize, 180usize);
+        let boxes = |k: usize| -> Vec<HvDetection> {
+            (0..12)
+                .map(|j| HvDetection {
+                    left: 20.0 + 24.0 * (j % 6) as f64 + 3.0 * k as f64,
+                    top: 30.0 + 60.0 * (j / 6) as f64 + 0.5 * (j % 3) as f64,
+                    width: 14.0 + (j % 4) as f64,
+                    height: 10.0 + (j % 3) as f64,
+                    score: 0.9,
+                    class_id: 1,
+                })
+                .collect()
+        };
+        let mut t = null_mut();
+        assert_eq!(
+            hv_tracker_new_frameless(e, w as u32, h as u32, 30.0, null(), 0, &mut t),
+            HvStatus::HvOk,
+            "{}",
+            last_error()
+        );
+        let opts = TrackOptions {
+            frameless: true,
+            ..TrackOptions::from_config(&homview_core::Config::default(), Some(30.0))
+        };
+        let compute = (*e).compute.clone();
+        let mut library = Tracker::with_options(&compute, &opts, w, h);
+        let mut rows = 0;
+        for k in 0..20 {
+            let d = boxes(k);
+            let mut n = 0;
+            assert_eq!(
+                hv_tracker_step(t, null(), 0, 0, d.as_ptr(), d.len(), &mut n),
+                HvStatus::HvOk,
+                "{}",
+                last_error()
+            );
+            let dets: Vec<Detection> = d
+                .iter()
+                .map(|d| Detection {
+                    frame: 0,
+                    bbox: BoxLTWH {
+                        left: d.left,
+                        top: d.top,
+                        width: d.width,
+                        height: d.height,
+                    },
+                    score: d.score,
+                    class: d.class_id,
+                })
+                .collect();
+            library.step(&[], &dets).unwrap();
+            let mut expected = library.delayed().to_vec();
+            expected.sort_by_key(|r| r.id);
+            let mut buf = [HvTrack::default(); 32];
+            let mut got = 0;
+            assert_eq!(
+                hv_tracker_rows(t, buf.as_mut_ptr(), 32, &mut got),
+                HvStatus::HvOk
+            );
+            assert_eq!(got, expected.len());
+            for (c, r) in buf[..got].iter().zip(&expected) {
+                assert_eq!((c.frame, c.id), (r.frame, r.id));
+                assert_eq!((c.left, c.top), (r.bbox.left, r.bbox.top));
+            }
+            rows += got;
+        }
+        assert!(rows >= 12 * 18, "{rows} rows: the boxes were not tracked");
+        // A tracker that looks at the pixels: null pixels are an error that names the way out.
+        let mut p = null_mut();
+        assert_eq!(
+            hv_tracker_new(e, w as u32, h as u32, 30.0, null(), 0, &mut p),
+            HvStatus::HvOk
+        );
+        let d = boxes(0);
+        assert_eq!(
+            hv_tracker_step(p, null(), 0, 0, d.as_ptr(), d.len(), null_mut()),
+            HvStatus::HvErrorNull
+        );
+        assert!(
+            last_error().contains("hv_tracker_new_frameless"),
+            "{}",
+            last_error()
+        );
+        hv_tracker_free(t);
+        hv_tracker_free(p);
+        hv_engine_free(e);
+    }
+}
