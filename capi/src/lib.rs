@@ -71,6 +71,21 @@ pub struct HvDetection {
     pub class_id: i32,
 }
 
+/// The library's detection for `d` (its frame is set by the step).
+fn detection_of(d: &HvDetection) -> Detection {
+    Detection {
+        frame: 0,
+        bbox: BoxLTWH {
+            left: d.left,
+            top: d.top,
+            width: d.width,
+            height: d.height,
+        },
+        score: d.score,
+        class: d.class_id,
+    }
+}
+
 /// One row the tracker decided: the frame it is for (1-based, in step order), the track id,
 /// the box as HomView reports it, the detection's score and class.
 #[repr(C)]
@@ -453,17 +468,7 @@ unsafe fn step_one(
         } else {
             std::slice::from_raw_parts(detections, count)
                 .iter()
-                .map(|d| Detection {
-                    frame: 0,
-                    bbox: BoxLTWH {
-                        left: d.left,
-                        top: d.top,
-                        width: d.width,
-                        height: d.height,
-                    },
-                    score: d.score,
-                    class: d.class_id,
-                })
+                .map(detection_of)
                 .collect()
         };
         t.tracker

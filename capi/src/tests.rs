@@ -510,20 +510,7 @@ fn a_frameless_tracker_takes_null_pixels_and_gives_the_librarys_rows() {
                 "{}",
                 last_error()
             );
-            let dets: Vec<Detection> = d
-                .iter()
-                .map(|d| Detection {
-                    frame: 0,
-                    bbox: BoxLTWH {
-                        left: d.left,
-                        top: d.top,
-                        width: d.width,
-                        height: d.height,
-                    },
-                    score: d.score,
-                    class: d.class_id,
-                })
-                .collect();
+            let dets: Vec<Detection> = d.iter().map(detection_of).collect();
             library.step(&[], &dets).unwrap();
             let mut expected = library.delayed().to_vec();
             expected.sort_by_key(|r| r.id);
