@@ -165,6 +165,9 @@ struct Tracker {
     height: usize,
     /// Frames each frame's tracks are held back (`latency=`; 0: given out at once).
     latency: usize,
+    /// Whether `update` needs a frame (fixed at construction: read here, not under the lock,
+    /// so a second thread never holds the GIL while waiting for the first's step).
+    needs_frames: bool,
 }
 
 impl Tracker {
@@ -219,14 +222,14 @@ impl Tracker {
             frameless,
             ..TrackOptions::from_config(&cfg, Some(frame_rate))
         };
+        let inner = engine.tracker_with_options(&opts, width, height);
+        let needs_frames = inner.needs_frames();
         Ok(Self {
-            state: std::sync::Mutex::new(TrackerState {
-                inner: engine.tracker_with_options(&opts, width, height),
-                frames: 0,
-            }),
+            state: std::sync::Mutex::new(TrackerState { inner, frames: 0 }),
             width,
             height,
             latency,
+            needs_frames,
         })
     }
 
@@ -247,7 +250,7 @@ impl Tracker {
         frame: Option<&Bound<'py, PyAny>>,
         rgb: bool,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let needs_frames = self.lock().inner.needs_frames();
+        let needs_frames = self.needs_frames;
         let frame: Option<PyReadonlyArray3<'py, u8>> = match frame {
             Some(f) if needs_frames && !f.is_none() => Some(f.extract().map_err(|_| {
                 PyValueError::new_err(format!(
