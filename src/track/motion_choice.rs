@@ -52,3 +52,165 @@ pub(super) fn boxes_contradict_image(m: &crate::track::box_motion::BoxMotion) ->
             || (m.inliers >= support.max(RMS_JUDGING_PAIRS)
                 && rms > IMAGE_RMS_OVER_BOXES * overfit(m) * m.rms_px + 0.25))
 }
+
+/// Frames of the image's record against the boxes that judge it (the latest ones, 3 s at 30
+/// fps): a flight from land out over water changes its verdict within a few seconds.
+const RECORD_FRAMES: usize = 90;
+/// Judged frames before the record says anything.
+const RECORD_MIN: usize = 10;
+/// The record's median ratio of the image motion's RMS over its own pairs to the boxes' fit's
+/// RMS over theirs, above which the image is judged worse than the boxes for the frames that
+/// follow. Why a sequence's record and not each frame's: one frame's ratio is noisy, and a
+/// per-frame rule strict enough to catch a night picture's bad estimates (1.1-1.4 at 50-100
+/// pairs) also replaced right ones on textured ground (their 98th percentile 1.12). Per
+/// sequence (dev seeds 21-22) the medians are 1.02-1.06 on every textured flight, the weak
+/// detectors' included, and 1.06-1.19 at night, where the image's motion was 0.7-4.2 px off a
+/// frame and the boxes' 0.7-1.1. Each motion by its own pairs, because the boxes' pairs were
+/// chosen for the boxes' fit: against them a right image motion over a weak detector's loose,
+/// duplicated boxes misses by 1.05-1.11 (the ranked weak scenes lost 1.6-2.8 HOTA judged so).
+const IMAGE_MISS_RATIO: f64 = 1.08;
+
+/// How the image's camera motion has fared against the boxes' over the latest frames: the
+/// ratio, each frame the boxes judged ([`RMS_JUDGING_PAIRS`] pairs or more), of the image
+/// motion's RMS over the pairs it makes to the boxes' fit's over theirs. A right image motion
+/// comes within a few per cent of the fit; one on a dark, noisy picture misses by more, frame
+/// after frame, though rarely by enough for [`boxes_contradict_image`] to say so on any one.
+#[derive(Clone, Debug, Default)]
+pub(super) struct ImageRecord {
+    ratios: std::collections::VecDeque<f64>,
+}
+
+impl ImageRecord {
+    /// The frame's comparison, when the boxes paired enough tracks with an image motion given
+    /// (one that pairs none misses without measure).
+    pub(super) fn add(&mut self, m: &crate::track::box_motion::BoxMotion) {
+        if m.inliers < RMS_JUDGING_PAIRS || m.rms_px <= 0.0 || !m.rms_px.is_finite() {
+            return;
+        }
+        let ratio = match (m.image_support, m.image_pairs_rms_px) {
+            (Some(_), Some(rms)) if rms.is_finite() => rms / m.rms_px,
+            (Some(0), None) => f64::INFINITY,
+            _ => return,
+        };
+        self.ratios.push_back(ratio);
+        if self.ratios.len() > RECORD_FRAMES {
+            self.ratios.pop_front();
+        }
+    }
+
+    /// Whether the record says the boxes' motion is to be taken over the image's wherever the
+    /// boxes give one.
+    pub(super) fn favours_boxes(&self) -> bool {
+        if self.ratios.len() < RECORD_MIN {
+            return false;
+        }
+        let mut r: Vec<f64> = self.ratios.iter().copied().collect();
+        r.sort_by(f64::total_cmp);
+        r[r.len() / 2] > IMAGE_MISS_RATIO
+    }
+}
+
+/// Whether the image's motion fits the pairs it makes worse than a right motion would fit the
+/// boxes' pairs (their RMS over the fit's, corrected for its parameters): where the record
+/// favours the boxes, a frame on which the image's motion does not miss stays the image's
+/// (snow: a mediocre image motion on most frames, fine on some).
+pub(super) fn image_misses_its_pairs(m: &crate::track::box_motion::BoxMotion) -> bool {
+    match (m.image_support, m.image_pairs_rms_px) {
+        (Some(0), _) => true,
+        (Some(_), Some(rms)) => !(rms <= overfit(m) * m.rms_px),
+        _ => false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Homography;
+    use crate::track::box_motion::BoxMotion;
+
+    /// A motion whose boxes paired `inliers` at `rms` px, the image's own pairs at `image_rms`.
+    fn motion(inliers: usize, rms: f64, image_rms: Option<f64>) -> BoxMotion {
+        BoxMotion {
+            to_prev: Homography::identity(),
+            inliers,
+            sources: inliers + 5,
+            rms_px: rms,
+            params: 8,
+            image_support: image_rms.map(|_| inliers),
+            image_rms_px: image_rms,
+            image_pairs_rms_px: image_rms,
+        }
+    }
+
+    #[test]
+    fn an_image_that_keeps_missing_its_pairs_loses_to_the_boxes() {
+        let mut record = ImageRecord::default();
+        // Nine frames say nothing yet, however bad.
+        for _ in 0..RECORD_MIN - 1 {
+            record.add(&motion(60, 3.0, Some(4.0)));
+            assert!(!record.favours_boxes());
+        }
+        record.add(&motion(60, 3.0, Some(4.0)));
+        assert!(record.favours_boxes());
+        // A right image motion (within a few per cent, as on textured ground) wins it back
+        // once its frames outnumber the bad ones: the median decides, so a few do not.
+        for right in 1..=2 * RECORD_MIN {
+            record.add(&motion(60, 3.0, Some(3.09)));
+            assert_eq!(
+                record.favours_boxes(),
+                right <= RECORD_MIN,
+                "{right} right frames"
+            );
+        }
+    }
+
+    #[test]
+    fn an_image_motion_that_pairs_nothing_counts_against_it() {
+        let mut record = ImageRecord::default();
+        let mut none = motion(60, 3.0, None);
+        none.image_support = Some(0);
+        for _ in 0..RECORD_MIN {
+            record.add(&none);
+        }
+        assert!(record.favours_boxes());
+    }
+
+    #[test]
+    fn a_frame_misses_when_its_image_motion_fits_worse_than_a_right_one_would() {
+        // 60 pairs, 8 parameters: a right motion comes within sqrt(60 / 52) = 1.074 of the fit.
+        assert!(!image_misses_its_pairs(&motion(60, 3.0, Some(3.2))));
+        assert!(image_misses_its_pairs(&motion(60, 3.0, Some(3.3))));
+        assert!(image_misses_its_pairs(&motion(60, 3.0, Some(f64::NAN))));
+        let mut none = motion(60, 3.0, None);
+        assert!(!image_misses_its_pairs(&none), "no image motion to judge");
+        none.image_support = Some(0);
+        assert!(image_misses_its_pairs(&none), "an image motion that pairs nothing");
+    }
+
+    #[test]
+    fn frames_the_boxes_cannot_judge_are_not_recorded() {
+        let mut record = ImageRecord::default();
+        for _ in 0..2 * RECORD_FRAMES {
+            // Too few pairs, no image motion to compare, a fit without residual.
+            record.add(&motion(RMS_JUDGING_PAIRS - 1, 3.0, Some(9.0)));
+            record.add(&motion(60, 3.0, None));
+            record.add(&motion(60, 0.0, Some(9.0)));
+            record.add(&motion(60, 3.0, Some(f64::INFINITY)));
+        }
+        assert!(!record.favours_boxes());
+        assert!(record.ratios.is_empty());
+    }
+
+    #[test]
+    fn the_record_keeps_the_latest_frames_only() {
+        let mut record = ImageRecord::default();
+        for _ in 0..3 * RECORD_FRAMES {
+            record.add(&motion(60, 3.0, Some(4.0)));
+        }
+        assert_eq!(record.ratios.len(), RECORD_FRAMES);
+        for _ in 0..RECORD_FRAMES / 2 + 1 {
+            record.add(&motion(60, 3.0, Some(3.0)));
+        }
+        assert!(!record.favours_boxes());
+    }
+}

@@ -12,7 +12,9 @@ use super::config::TrackerConfig;
 use super::core::TrackerCore;
 use super::frame_input::FrameAppearance;
 use super::lifecycle::Track;
-use super::motion_choice::{boxes_contradict_image, boxes_hold, LOW_KEY_SUPPORT};
+use super::motion_choice::{
+    boxes_contradict_image, boxes_hold, image_misses_its_pairs, ImageRecord, LOW_KEY_SUPPORT,
+};
 use crate::appearance::embeddings::Embeddings;
 use crate::appearance::{view_change, Describer};
 use crate::detection::Detection;
@@ -123,6 +125,8 @@ pub struct Pipeline<'a> {
     /// Online: how well the last key estimate explained the ground near the boxes (its
     /// frames' diagnostics carry it offline; see [`FrameDiag::key_support`]).
     last_key_support: Option<f64>,
+    /// How the image's motion has fared against the boxes' over the latest frames.
+    image_record: ImageRecord,
     /// A device error struck after a frame's tracks were updated but before FHE took its key
     /// frame: the state is inconsistent and no further frame is accepted.
     broken: Option<String>,
@@ -174,6 +178,7 @@ impl<'a> Pipeline<'a> {
             frameless: opts.frameless,
             last_stand_in: false,
             last_key_support: None,
+            image_record: ImageRecord::default(),
             broken: None,
         }
     }
@@ -274,6 +279,7 @@ impl<'a> Pipeline<'a> {
         let core = self.core.snapshot();
         let (view, pushed, last) = (self.view, self.pushed, self.last_to_prev);
         let (stand_in, key_support) = (self.last_stand_in, self.last_key_support);
+        let record = self.image_record.clone();
         let result = self.push_unchecked(rgba, detections, sink);
         if result.is_err() && self.broken.is_none() {
             if let (Some(engine), Some(c)) = (self.camera.as_mut(), camera) {
@@ -282,6 +288,7 @@ impl<'a> Pipeline<'a> {
             self.core.restore(core);
             (self.view, self.pushed, self.last_to_prev) = (view, pushed, last);
             (self.last_stand_in, self.last_key_support) = (stand_in, key_support);
+            self.image_record = record;
             self.waiting.clear();
         }
         result
@@ -418,11 +425,21 @@ impl<'a> Pipeline<'a> {
         }
         let t0 = Instant::now();
         let image = (!fallback).then_some(&to_prev);
-        match self.core.camera_from_boxes(index, detections, image) {
-            // A measured image motion stays unless the boxes contradict it: it explains far
-            // fewer of them than theirs does.
+        let motion = self.core.camera_from_boxes(index, detections, image);
+        // The image's record over the frames before this one (a night picture's motion misses
+        // the boxes' pairs a little on every frame, rarely enough for one frame to say so).
+        let record_favours_boxes = self.image_record.favours_boxes();
+        if let Some(m) = &motion {
+            self.image_record.add(m);
+        }
+        match motion {
+            // A measured image motion stays unless the boxes contradict it (it explains far
+            // fewer of them than theirs does) or its record says the boxes are better.
             Some(m)
-                if !(fallback || boxes_contradict_image(&m) || unsupported && boxes_hold(&m)) =>
+                if !(fallback
+                    || boxes_contradict_image(&m)
+                    || unsupported && boxes_hold(&m)
+                    || record_favours_boxes && image_misses_its_pairs(&m)) =>
             {
                 (to_prev, Some(d), t0.elapsed().as_secs_f64() * 1e3)
             }

@@ -70,6 +70,10 @@ pub struct BoxMotion {
     /// this motion made, pixels (with `image`): the fit minimises it over them, so an image
     /// motion that is right comes close to [`Self::rms_px`] and a wrong one does not.
     pub image_rms_px: Option<f64>,
+    /// Root mean square distance of the centres over the pairs the image's homography makes
+    /// itself (with `image`; `None` where it pairs none): beside [`Self::rms_px`], two motions
+    /// judged alike, each by the pairs it chose.
+    pub image_pairs_rms_px: Option<f64>,
 }
 
 /// Fewest pairs that make an estimate: fewer and one object's own motion could pass for the
@@ -247,13 +251,17 @@ pub fn estimate(
         }
     }
     let rms_px = (pairs.iter().map(|p| p.2 * p.2).sum::<f64>() / pairs.len() as f64).sqrt();
-    let image_support = image.map(|h| {
+    let image_pairs = image.map(|h| {
         let map = |x: f64, y: f64| h.apply(x, y);
         let r = h.0;
         let scale = (r[(0, 0)] * r[(1, 1)] - r[(0, 1)] * r[(1, 0)]).abs().sqrt()
             / r[(2, 2)].abs().max(1e-9);
-        pair_mapped(&map, scale, &src, dst, &grid, TOLERANCE, class_aware).len()
+        pair_mapped(&map, scale, &src, dst, &grid, TOLERANCE, class_aware)
     });
+    let image_support = image_pairs.as_ref().map(Vec::len);
+    let image_pairs_rms_px = image_pairs
+        .filter(|p| !p.is_empty())
+        .map(|p| (p.iter().map(|q| q.2 * q.2).sum::<f64>() / p.len() as f64).sqrt());
     let image_rms_px = image.map(|h| {
         let sum: f64 = pairs
             .iter()
@@ -272,6 +280,7 @@ pub fn estimate(
         params,
         image_support,
         image_rms_px,
+        image_pairs_rms_px,
     })
 }
 
