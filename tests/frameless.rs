@@ -280,3 +280,89 @@ fn detections_outside_the_frame_size_are_said() {
     let right = track("640x360");
     assert!(!right.contains("wholly outside"), "{right}");
 }
+
+/// `homview fhe --tracked` writes the homographies as the tracker used them: on a sequence
+/// without frames every one after the first from the boxes, named, equal to the library's run
+/// and as close to the truth as the library test above asks; plain `homview fhe` there, and
+/// `--tracked` without detections, are clear errors that write nothing.
+#[test]
+fn fhe_tracked_writes_the_motion_the_tracker_used_and_names_the_boxes_frames() {
+    let root = common::tmpdir("frameless", "fhe");
+    let (dir, _) = sequence(&root, Preset::Pan, 4602, 30);
+    // The same sequence without its image folder: frameless from its seqinfo.ini.
+    let bare = root.join("bare");
+    for f in ["det", "gt"] {
+        std::fs::create_dir_all(bare.join(f)).unwrap();
+        let file = format!("{f}.txt");
+        std::fs::copy(dir.join(f).join(&file), bare.join(f).join(&file)).unwrap();
+    }
+    std::fs::copy(dir.join("seqinfo.ini"), bare.join("seqinfo.ini")).unwrap();
+    let out = root.join("h.txt");
+    let o = homview(&[
+        "fhe",
+        bare.to_str().unwrap(),
+        "--tracked",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(said.contains("from the boxes 29, stand-ins 0"), "{said}");
+    assert!(said.contains("from the boxes: frames 2-30"), "{said}");
+    let written = homview::io::mot::read_homography_txt(&out).unwrap();
+    // The library's run on the same detections gives the same motion.
+    let seq = homview::io::Sequence::open(&bare).unwrap();
+    assert!(seq.is_frameless());
+    let det = homview::io::read_detections(&bare.join("det/det.txt"), Some(30)).unwrap();
+    let (_, summary) = homview::run::track_detections(
+        &homview::gpu::CPU_TWINS,
+        &seq,
+        det.rows,
+        Vec::new(),
+        &homview::track::TrackOptions::default(),
+        &mut |_, _| {},
+    )
+    .unwrap();
+    assert_eq!(written.len(), 30);
+    assert_eq!(summary.sources.len(), 30);
+    let truth = homview::io::mot::read_homography_txt(&dir.join("homography.txt")).unwrap();
+    for t in 1..30 {
+        assert_eq!(
+            summary.sources[t],
+            Some(homview::fhe::Source::Boxes),
+            "frame {t}"
+        );
+        let used = summary.homographies[t].normalized();
+        assert!(
+            written[t].grid_error(&used, 640.0, 360.0) < 1e-6,
+            "frame {t}"
+        );
+        let error = written[t].grid_error(&truth[t], 640.0, 360.0);
+        assert!(error < 2.0, "frame {}: {error:.2} px off the truth", t + 1);
+    }
+    // Plain `fhe` has no frames to look at; `--tracked` needs detections.
+    let plain = root.join("plain.txt");
+    let o = homview(&[
+        "fhe",
+        bare.to_str().unwrap(),
+        "--out",
+        plain.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("--tracked"), "{err}");
+    assert!(!plain.exists());
+    std::fs::remove_file(bare.join("det/det.txt")).unwrap();
+    let o = homview(&[
+        "fhe",
+        bare.to_str().unwrap(),
+        "--tracked",
+        "--out",
+        plain.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("no det/det.txt"),
+        "{err}"
+    );
+    assert!(!plain.exists());
+}

@@ -21,9 +21,9 @@ pub enum Source {
     FallbackSimilarity,
     /// Both key estimates failed and no similarity could be fitted: the identity.
     FallbackIdentity,
-    /// The image gave a stand-in (any of the fallbacks above) or there are no frames: a
-    /// similarity fitted to how the boxes moved ([`crate::track::box_motion`]); `points` are
-    /// the boxes that agreed.
+    /// The motion fitted to how the boxes moved ([`crate::track::box_motion`]), where the image
+    /// gave a stand-in (any of the fallbacks above), the boxes judged the image's motion wrong
+    /// (`track::motion_choice`) or there are no frames; `points` are the boxes that agreed.
     Boxes,
 }
 

@@ -8,7 +8,7 @@
 use super::latency::LatencyWindow;
 use super::sequence::TrackSummary;
 use crate::detection::TrackRow;
-use crate::fhe::FrameDiag;
+use crate::fhe::{FrameDiag, Source};
 use crate::geometry::Homography;
 use crate::track::kalman::Noise;
 use crate::track::pipeline::FrameTimes;
@@ -36,6 +36,8 @@ pub struct Outputs {
     detected: Vec<bool>,
     /// H(t-1 -> t) of every frame (when `keep`).
     to_prev: Vec<Homography>,
+    /// Where each frame's H(t-1 -> t) came from (when `keep`; `None` without homographies).
+    sources: Vec<Option<Source>>,
     summary: TrackSummary,
 }
 
@@ -47,6 +49,7 @@ impl Outputs {
             rows: Vec::new(),
             detected: Vec::new(),
             to_prev: Vec::new(),
+            sources: Vec::new(),
             summary: TrackSummary::default(),
         }
     }
@@ -120,7 +123,11 @@ impl Outputs {
             if self.to_prev.len() <= index {
                 self.to_prev.resize(index + 1, Homography::identity());
             }
+            if self.sources.len() < self.to_prev.len() {
+                self.sources.resize(self.to_prev.len(), None);
+            }
             self.to_prev[index] = to_prev;
+            self.sources[index] = diag.map(|d| d.source);
         } else {
             self.rows.clear();
         }
@@ -167,6 +174,7 @@ impl Outputs {
         rows.sort_by_key(|r| (r.frame, r.id));
         self.summary.tracks = rows.iter().map(|r| r.id).max().unwrap_or(0);
         self.summary.homographies = self.to_prev;
+        self.summary.sources = self.sources;
         (rows, self.summary)
     }
 
@@ -226,6 +234,7 @@ impl Outputs {
         }
         rows.sort_by_key(|r| (r.frame, r.id));
         self.summary.homographies = self.to_prev;
+        self.summary.sources = self.sources;
         (rows, self.summary)
     }
 }

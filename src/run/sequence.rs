@@ -52,6 +52,10 @@ pub struct TrackSummary {
     pub births_raised_to: Option<f32>,
     /// H(t-1 -> t) of every frame as the tracker used it (for rendering trails and mosaics).
     pub homographies: Vec<Homography>,
+    /// Where each of [`Self::homographies`] came from (`None` without homographies,
+    /// `--no-hmf`): the camera stage's own source, or [`crate::fhe::Source::Boxes`] where the
+    /// boxes' motion replaced it.
+    pub sources: Vec<Option<crate::fhe::Source>>,
     /// How well the key homographies explained the background around the detections.
     pub footprint: crate::fhe::FootprintSummary,
 }

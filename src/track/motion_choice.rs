@@ -184,7 +184,10 @@ mod tests {
         let mut none = motion(60, 3.0, None);
         assert!(!image_misses_its_pairs(&none), "no image motion to judge");
         none.image_support = Some(0);
-        assert!(image_misses_its_pairs(&none), "an image motion that pairs nothing");
+        assert!(
+            image_misses_its_pairs(&none),
+            "an image motion that pairs nothing"
+        );
     }
 
     #[test]
