@@ -26,7 +26,7 @@ fn main() -> anyhow::Result<()> {
     }
     let frames: Vec<Vec<u8>> = seq
         .prefetch(4)
-        .map(|f| f.map(|f| f.rgba))
+        .map(|f| f.map(|f| f.rgba.into_bytes()))
         .collect::<Result<_, _>>()?;
     let mut best = f64::MAX;
     for _ in 0..3 {

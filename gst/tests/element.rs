@@ -90,7 +90,7 @@ fn frames(seq: &homview::io::Sequence) -> Vec<gst::Buffer> {
         .enumerate()
         .map(|(i, p)| {
             let f = homview::io::frames::decode_frame(p, i as u32 + 1, None).unwrap();
-            let mut b = gst::Buffer::from_mut_slice(f.rgba);
+            let mut b = gst::Buffer::from_mut_slice(f.rgba.into_bytes());
             let d = gst::ClockTime::from_nseconds(1_000_000_000 / 30);
             {
                 let b = b.get_mut().unwrap();

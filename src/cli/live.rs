@@ -13,7 +13,6 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, bail, Context};
-use homview::features::pyramid::pack_rgba;
 use homview::gpu::Compute;
 use homview::io::det_stream::DetSource;
 use homview::io::live::{LiveOptions, LiveSource};
@@ -466,16 +465,18 @@ fn drive_stream(
             Some(d) => (d.into_owned(), false),
             None => (Vec::new(), true),
         };
+        // The bytes for the renderer only when rendering (before this, the pack was the copy).
+        let pixels = rendering.then(|| lf.frame.rgba.to_vec());
         Some(Ok(CameraFrame {
             skipped,
-            rgba: pack_rgba(&lf.frame.rgba),
+            rgba: lf.frame.rgba.into_packed(),
             detections,
             meta: Arrival {
                 number,
                 time: lf.time,
                 arrived: lf.arrived,
                 det_late,
-                pixels: rendering.then_some(lf.frame.rgba),
+                pixels,
             },
         }))
     };

@@ -110,7 +110,7 @@ pub fn run_sequence(
     };
     for (i, frame) in frames.enumerate() {
         let frame = frame?;
-        let rgba = crate::features::pyramid::pack_rgba(&frame.rgba);
+        let rgba = frame.rgba.into_packed();
         take(
             engine.push(i, rgba, std::mem::take(&mut boxes[i]))?,
             &mut diags,

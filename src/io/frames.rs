@@ -15,8 +15,9 @@ pub struct LoadedFrame {
     pub width: u32,
     /// Height, pixels.
     pub height: u32,
-    /// RGBA8 pixels, row-major.
-    pub rgba: Vec<u8>,
+    /// RGBA8 pixels, row-major (read as bytes; [`super::RgbaPixels::into_packed`] for the
+    /// tracker).
+    pub rgba: super::RgbaPixels,
 }
 
 /// Decodes frames in order on background threads, a bounded number ahead.
@@ -63,7 +64,7 @@ pub fn decode_image(
             })?;
             let rgba = img.to_rgba8();
             let (width, height) = rgba.dimensions();
-            (width, height, rgba.into_raw())
+            (width, height, super::RgbaPixels::from_rgba(rgba.as_raw()))
         }
     };
     if let Some((w, h)) = expect {
@@ -85,9 +86,9 @@ pub fn decode_image(
 }
 
 /// A colour JPEG (YCbCr) decoded to RGB exactly as `image` decodes it (the same decoder, the
-/// same options, RGB out), then widened to RGBA in one pass. `None` for anything else (grey,
-/// CMYK, a decoding error), which `image` then decodes or reports.
-fn jpeg_rgba(bytes: &[u8]) -> Option<(u32, u32, Vec<u8>)> {
+/// same options, RGB out), then widened to RGBA in the tracker's layout in one pass. `None` for
+/// anything else (grey, CMYK, a decoding error), which `image` then decodes or reports.
+fn jpeg_rgba(bytes: &[u8]) -> Option<(u32, u32, super::RgbaPixels)> {
     use zune_core::colorspace::ColorSpace;
     let options = zune_core::options::DecoderOptions::default()
         .set_strict_mode(false)
@@ -107,11 +108,7 @@ fn jpeg_rgba(bytes: &[u8]) -> Option<(u32, u32, Vec<u8>)> {
     if rgb.len() != w * h * 3 {
         return None;
     }
-    let mut rgba = vec![255u8; w * h * 4];
-    for (o, i) in rgba.chunks_exact_mut(4).zip(rgb.chunks_exact(3)) {
-        o[..3].copy_from_slice(i);
-    }
-    Some((w as u32, h as u32, rgba))
+    Some((w as u32, h as u32, super::RgbaPixels::from_rgb(&rgb)))
 }
 
 /// A JPEG ends with the end-of-image marker FF D9 (some writers pad after it with zeros).
@@ -265,7 +262,7 @@ mod tests {
             let reference = image::load_from_memory(&bytes).unwrap().to_rgba8();
             assert_eq!((w, h), reference.dimensions(), "{}", path.display());
             assert!(
-                fast == reference.into_raw(),
+                fast[..] == reference.into_raw()[..],
                 "{}: pixels differ",
                 path.display()
             );

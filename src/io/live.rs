@@ -498,8 +498,8 @@ pub fn read_pam(r: &mut impl BufRead) -> Result<Option<LoadedFrame>, String> {
             "expected an RGBA8 PAM frame of at most 16384x16384, got {w}x{h} depth {depth} maxval {maxval}"
         ));
     }
-    let mut rgba = vec![0u8; w as usize * h as usize * 4];
-    r.read_exact(&mut rgba)
+    let mut rgba = super::RgbaPixels::zeroed(w as usize * h as usize);
+    r.read_exact(rgba.bytes_mut())
         .map_err(|e| format!("the stream ended inside a {w}x{h} frame ({e})"))?;
     Ok(Some(LoadedFrame {
         number: 0,

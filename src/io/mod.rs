@@ -9,6 +9,7 @@ pub mod ffmpeg_log;
 pub mod frames;
 pub mod live;
 pub mod mot;
+pub mod pixels;
 pub mod sequence;
 pub mod uavdt;
 pub mod video;
@@ -19,6 +20,7 @@ pub(crate) use error::read_text;
 pub use error::{IoError, ParseError};
 pub use frames::{FramePrefetcher, LoadedFrame};
 pub use mot::{homography_txt, read_detections, read_gt, read_homography_txt, read_results, GtBox};
+pub use pixels::RgbaPixels;
 pub use sequence::{SeqInfo, Sequence};
 pub use write::{
     results_file_name, temp_path, write_atomic, write_atomic_as, write_mot_results,

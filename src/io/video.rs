@@ -258,8 +258,8 @@ pub fn decode(
     };
     let bytes = info.width as usize * info.height as usize * 4;
     for number in 1..=info.frames {
-        let mut rgba = vec![0u8; bytes];
-        let r = match stdout.read_exact(&mut rgba) {
+        let mut rgba = super::RgbaPixels::zeroed(bytes / 4);
+        let r = match stdout.read_exact(rgba.bytes_mut()) {
             Ok(()) => Ok(LoadedFrame {
                 number: number as u32,
                 width: info.width,

@@ -457,7 +457,7 @@ pub fn render_sequence(
         for (t, f) in seq.prefetch(4).enumerate() {
             let f = f?;
             let mut img = image::DynamicImage::ImageRgba8(
-                RgbaImage::from_raw(f.width, f.height, f.rgba).ok_or_else(|| {
+                RgbaImage::from_raw(f.width, f.height, f.rgba.into_bytes()).ok_or_else(|| {
                     crate::io::IoError::invalid(&seq.dir, format!("frame {}: bad size", t + 1))
                 })?,
             )
@@ -488,7 +488,7 @@ pub fn render_mosaic(
     let mut frames = Vec::new();
     for f in seq.prefetch(4) {
         let f = f?;
-        let img = RgbaImage::from_raw(f.width, f.height, f.rgba)
+        let img = RgbaImage::from_raw(f.width, f.height, f.rgba.into_bytes())
             .ok_or_else(|| crate::io::IoError::invalid(&seq.dir, "bad frame size"))?;
         frames.push(image::DynamicImage::ImageRgba8(img).to_rgb8());
     }

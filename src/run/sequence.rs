@@ -4,7 +4,6 @@
 use std::time::Instant;
 
 use crate::detection::{Detection, TrackRow};
-use crate::features::pyramid::pack_rgba;
 use crate::fhe::FrameDiag;
 use crate::geometry::Homography;
 use crate::gpu::Compute;
@@ -207,7 +206,7 @@ fn track_file(
         let (i, detections) = dets.next()?;
         let rgba = match &mut frames {
             Some(frames) => match next_frame(seq, frames, i) {
-                Ok(frame) => pack_rgba(&frame.rgba),
+                Ok(frame) => frame.rgba.into_packed(),
                 Err(e) => return Some(Err(e)),
             },
             None => Vec::new(),
