@@ -172,11 +172,18 @@ pub fn estimate(
     // Static objects all propose the same translation: one vote per pixel of it.
     let mut seen = rustc_hash::FxHashSet::default();
     hypotheses.retain(|&(tx, ty)| seen.insert((tx.round() as i64, ty.round() as i64)));
-    let mut first: Vec<(f64, usize)> = hypotheses
-        .iter()
-        .enumerate()
-        .map(|(k, &(tx, ty))| (vote(tx, ty, FIRST_VOTERS), k))
-        .collect();
+    let mut first: Vec<(f64, usize)> = first_round(
+        &src[..src.len().min(FIRST_VOTERS)],
+        dst,
+        &grid,
+        &hypotheses,
+        search,
+        class_aware,
+    )
+    .into_iter()
+    .enumerate()
+    .map(|(k, score)| (score, k))
+    .collect();
     first.sort_by(|p, q| q.0.total_cmp(&p.0).then(p.1.cmp(&q.1)));
     // The finalists, each at least half a box from the others (a near copy of one is the same
     // answer, not a rival).
@@ -282,6 +289,74 @@ pub fn estimate(
         image_rms_px,
         image_pairs_rms_px,
     })
+}
+
+/// The first round's vote on every translation of `hypotheses`, by `voters` (at most 64): each
+/// voter's weight where, moved by the translation, it lands on a compatible detection within
+/// [`TOLERANCE`] of its size, summed in voter order — the vote of [`estimate`]'s second round,
+/// computed from the other side: each voter's detections within reach (`search` and its
+/// tolerance) are its displacements, and the translations near each displacement (hypotheses
+/// sorted by x) are tested, instead of a grid query per voter and translation (12,800 a frame
+/// for 40 voters and 320 translations: most of a frameless run's time). The same test on the
+/// same numbers: the votes are equal bit for bit.
+fn first_round(
+    voters: &[BoxPoint],
+    dst: &[BoxPoint],
+    grid: &Grid,
+    hypotheses: &[(f64, f64)],
+    search: f64,
+    class_aware: bool,
+) -> Vec<f64> {
+    debug_assert!(voters.len() <= 64);
+    let mut by_x: Vec<(f64, usize)> = hypotheses
+        .iter()
+        .enumerate()
+        .map(|(k, h)| (h.0, k))
+        .collect();
+    by_x.sort_by(|p, q| p.0.total_cmp(&q.0).then(p.1.cmp(&q.1)));
+    // Which voters land on a detection, per translation.
+    let mut hits = vec![0u64; hypotheses.len()];
+    let mut near = Vec::new();
+    for (v, s) in voters.iter().enumerate() {
+        let r = TOLERANCE * s.size;
+        // Every detection a translation within `search` can bring the voter onto (a pixel
+        // more: the cells touched are a superset anyway).
+        grid.near(s.x, s.y, search + r + 1.0, &mut near);
+        for &j in &near {
+            let d = &dst[j];
+            if !compatible(s, d, class_aware) {
+                continue;
+            }
+            let dx = d.x - s.x;
+            // The translations within r of this displacement in x (a hair wider than the
+            // test below can accept), then the test itself as the vote writes it.
+            let lo = by_x.partition_point(|h| h.0 < dx - r - 1e-6);
+            for &(tx, k) in &by_x[lo..] {
+                if tx > dx + r + 1e-6 {
+                    break;
+                }
+                if hits[k] >> v & 1 == 1 {
+                    continue;
+                }
+                let ty = hypotheses[k].1;
+                let (x, y) = (s.x + tx, s.y + ty);
+                if (d.x - x).powi(2) + (d.y - y).powi(2) <= r * r {
+                    hits[k] |= 1 << v;
+                }
+            }
+        }
+    }
+    hits.iter()
+        .map(|&h| {
+            let mut score = 0.0;
+            for (v, s) in voters.iter().enumerate() {
+                if h >> v & 1 == 1 {
+                    score += s.weight;
+                }
+            }
+            score
+        })
+        .collect()
 }
 
 /// A homography fitted to the pairs the similarity `sim` made (normalised DLT over the centres),

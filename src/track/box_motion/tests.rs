@@ -174,3 +174,90 @@ fn too_few_boxes_or_no_agreement_give_no_estimate() {
     // Unrelated boxes: chance pairs exist, a quarter of them agreeing does not.
     assert_eq!(estimate(&a, &b, 1101.0, true, None), None);
 }
+
+/// The first round's vote, computed from the detections' side, equals the vote of a grid-free
+/// brute force over every voter, translation and detection bit for bit: sparse and crowded
+/// frames, two classes, translations both from displacements (most of them hit something) and
+/// anywhere in reach, a fresh seed each case.
+#[test]
+fn the_first_round_vote_equals_the_brute_force_vote() {
+    for (case, (n, voters, hyps)) in [(30, 20, 150), (500, 40, 320), (2000, 40, 320)]
+        .into_iter()
+        .enumerate()
+    {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4600 + case as u64);
+        let random_point = |rng: &mut rand_chacha::ChaCha8Rng| BoxPoint {
+            x: rng.random_range(0.0..1280.0),
+            y: rng.random_range(0.0..720.0),
+            // Sizes within the compatible ratio of each other, so that class and distance
+            // decide.
+            size: rng.random_range(14.0..20.0),
+            class: rng.random_range(0..2),
+            weight: rng.random_range(0.05..1.0),
+        };
+        let dst: Vec<BoxPoint> = (0..n).map(|_| random_point(&mut rng)).collect();
+        let src: Vec<BoxPoint> = (0..voters).map(|_| random_point(&mut rng)).collect();
+        let search = 0.2 * 1280f64.hypot(720.0);
+        let hypotheses: Vec<(f64, f64)> = (0..hyps)
+            .map(|k| match k % 2 {
+                // A displacement to a detection, nudged within a pixel.
+                0 => {
+                    // To a detection within reach of the voter (the nearest of a few tries).
+                    let s = &src[k % voters];
+                    let d = (0..8)
+                        .map(|_| &dst[rng.random_range(0..n)])
+                        .min_by(|a, b| {
+                            let da = (a.x - s.x).hypot(a.y - s.y);
+                            da.total_cmp(&(b.x - s.x).hypot(b.y - s.y))
+                        })
+                        .unwrap();
+                    (
+                        d.x - s.x + rng.random_range(-1.0..1.0),
+                        d.y - s.y + rng.random_range(-1.0..1.0),
+                    )
+                }
+                _ => (
+                    rng.random_range(-search..search),
+                    rng.random_range(-search..search),
+                ),
+            })
+            .filter(|t: &(f64, f64)| t.0.hypot(t.1) <= search)
+            .collect();
+        let median = {
+            let mut s: Vec<f64> = dst.iter().map(|d| d.size).collect();
+            s.sort_by(f64::total_cmp);
+            s[s.len() / 2]
+        };
+        let grid = Grid::new(&dst, 2.0 * median);
+        for class_aware in [false, true] {
+            let fast = first_round(&src, &dst, &grid, &hypotheses, search, class_aware);
+            let mut hit_any = 0;
+            for (k, &(tx, ty)) in hypotheses.iter().enumerate() {
+                let mut score = 0.0;
+                for s in &src {
+                    let (x, y) = (s.x + tx, s.y + ty);
+                    let r = TOLERANCE * s.size;
+                    if dst.iter().any(|d| {
+                        (d.x - x).powi(2) + (d.y - y).powi(2) <= r * r
+                            && compatible(s, d, class_aware)
+                    }) {
+                        score += s.weight;
+                    }
+                }
+                hit_any += (score > 0.0) as usize;
+                assert_eq!(
+                    fast[k].to_bits(),
+                    score.to_bits(),
+                    "case {case}, translation {k}"
+                );
+            }
+            assert_eq!(fast.len(), hypotheses.len());
+            // Not a vacuous comparison: many translations are voted for.
+            assert!(
+                hit_any > hypotheses.len() / 5,
+                "case {case}: {hit_any} of {} voted",
+                hypotheses.len()
+            );
+        }
+    }
+}
