@@ -2,6 +2,7 @@
 //! results writers and a prefetching frame decoder. Knows nothing of tracking.
 
 pub mod dataset;
+mod decimal;
 pub mod det_stream;
 pub mod detections;
 mod error;

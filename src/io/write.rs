@@ -163,33 +163,25 @@ fn check_finite(path: &Path, rows: &[TrackRow]) -> Result<(), IoError> {
     Ok(())
 }
 
-fn fmt_num(x: f64) -> String {
-    // Two decimals are below a pixel's hundredth and keep files small; drop trailing zeros.
-    let s = format!("{x:.2}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "-0" {
-        "0".into()
-    } else {
-        s.to_string()
-    }
-}
-
 /// MOTChallenge results: `frame,id,left,top,width,height,score,-1,-1,-1`.
 pub fn mot_results_text(rows: &[TrackRow]) -> String {
     let mut s = String::with_capacity(rows.len() * 40);
     for r in rows {
-        s.push_str(&format!(
-            "{},{},{},{},{},{},{},-1,-1,-1\n",
-            r.frame,
-            r.id,
-            fmt_num(r.bbox.left),
-            fmt_num(r.bbox.top),
-            fmt_num(r.bbox.width),
-            fmt_num(r.bbox.height),
-            fmt_num(r.score as f64)
-        ));
+        push_row_start(&mut s, r);
+        s.push_str(",-1,-1,-1\n");
     }
     s
+}
+
+/// `frame,id,left,top,width,height,score` of a row (numbers with at most two decimals).
+fn push_row_start(s: &mut String, r: &TrackRow) {
+    use std::fmt::Write;
+    let _ = write!(s, "{},{}", r.frame, r.id);
+    let b = &r.bbox;
+    for v in [b.left, b.top, b.width, b.height, r.score as f64] {
+        s.push(',');
+        super::decimal::push_two_decimals(s, v);
+    }
 }
 
 /// Writes MOTChallenge results (`frame,id,left,top,width,height,score,-1,-1,-1`) atomically (a temporary file, then a rename).
@@ -221,17 +213,9 @@ pub fn write_visdrone_results_as(
     check_finite(path, rows)?;
     let mut s = String::with_capacity(rows.len() * 40);
     for r in rows {
-        s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},-1,-1\n",
-            r.frame,
-            r.id,
-            fmt_num(r.bbox.left),
-            fmt_num(r.bbox.top),
-            fmt_num(r.bbox.width),
-            fmt_num(r.bbox.height),
-            fmt_num(r.score as f64),
-            r.class
-        ));
+        use std::fmt::Write;
+        push_row_start(&mut s, r);
+        let _ = writeln!(s, ",{},-1,-1", r.class);
     }
     write_atomic_as(path, s.as_bytes(), replace)
 }
