@@ -24,9 +24,9 @@ fn sequence(
     (s.dir.clone(), s)
 }
 
-/// A copy of `seq` under `root/name` with every frame a flat grey image (the detections, the
-/// truth and seqinfo.ini kept).
-fn blank_copy(seq: &Path, root: &Path, name: &str) -> PathBuf {
+/// A copy of `seq` under `root/name` without its frames: the detections, the truth and
+/// seqinfo.ini (frameless, since its image folder is absent).
+fn bare_copy(seq: &Path, root: &Path, name: &str) -> PathBuf {
     let dst = root.join(name);
     for f in ["det", "gt"] {
         std::fs::create_dir_all(dst.join(f)).unwrap();
@@ -34,6 +34,13 @@ fn blank_copy(seq: &Path, root: &Path, name: &str) -> PathBuf {
         std::fs::copy(seq.join(f).join(&file), dst.join(f).join(&file)).unwrap();
     }
     std::fs::copy(seq.join("seqinfo.ini"), dst.join("seqinfo.ini")).unwrap();
+    dst
+}
+
+/// A copy of `seq` under `root/name` with every frame a flat grey image (the detections, the
+/// truth and seqinfo.ini kept).
+fn blank_copy(seq: &Path, root: &Path, name: &str) -> PathBuf {
+    let dst = bare_copy(seq, root, name);
     std::fs::create_dir_all(dst.join("img1")).unwrap();
     let grey = image::RgbImage::from_pixel(640, 360, image::Rgb([128, 128, 128]));
     for e in std::fs::read_dir(seq.join("img1")).unwrap() {
@@ -290,13 +297,7 @@ fn fhe_tracked_writes_the_motion_the_tracker_used_and_names_the_boxes_frames() {
     let root = common::tmpdir("frameless", "fhe");
     let (dir, _) = sequence(&root, Preset::Pan, 4602, 30);
     // The same sequence without its image folder: frameless from its seqinfo.ini.
-    let bare = root.join("bare");
-    for f in ["det", "gt"] {
-        std::fs::create_dir_all(bare.join(f)).unwrap();
-        let file = format!("{f}.txt");
-        std::fs::copy(dir.join(f).join(&file), bare.join(f).join(&file)).unwrap();
-    }
-    std::fs::copy(dir.join("seqinfo.ini"), bare.join("seqinfo.ini")).unwrap();
+    let bare = bare_copy(&dir, &root, "bare");
     let out = root.join("h.txt");
     let o = homview(&[
         "fhe",
@@ -340,29 +341,24 @@ fn fhe_tracked_writes_the_motion_the_tracker_used_and_names_the_boxes_frames() {
         let error = written[t].grid_error(&truth[t], 640.0, 360.0);
         assert!(error < 2.0, "frame {}: {error:.2} px off the truth", t + 1);
     }
-    // Plain `fhe` has no frames to look at; `--tracked` needs detections.
+    // Plain `fhe` has no frames to look at; `--tracked` needs detections. Neither writes.
     let plain = root.join("plain.txt");
-    let o = homview(&[
-        "fhe",
-        bare.to_str().unwrap(),
-        "--out",
-        plain.to_str().unwrap(),
-    ]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && err.contains("--tracked"), "{err}");
-    assert!(!plain.exists());
+    let refused = |tracked: bool, expected: &str| {
+        let mut args = vec![
+            "fhe",
+            bare.to_str().unwrap(),
+            "--out",
+            plain.to_str().unwrap(),
+        ];
+        if tracked {
+            args.push("--tracked");
+        }
+        let o = homview(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(expected), "{err}");
+        assert!(!plain.exists());
+    };
+    refused(false, "--tracked");
     std::fs::remove_file(bare.join("det/det.txt")).unwrap();
-    let o = homview(&[
-        "fhe",
-        bare.to_str().unwrap(),
-        "--tracked",
-        "--out",
-        plain.to_str().unwrap(),
-    ]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        !o.status.success() && err.contains("no det/det.txt"),
-        "{err}"
-    );
-    assert!(!plain.exists());
+    refused(true, "no det/det.txt");
 }

@@ -104,9 +104,14 @@ impl ImageRecord {
         if self.ratios.len() < RECORD_MIN {
             return false;
         }
-        let mut r: Vec<f64> = self.ratios.iter().copied().collect();
-        r.sort_by(f64::total_cmp);
-        r[r.len() / 2] > IMAGE_MISS_RATIO
+        // The median on the stack (asked every frame the boxes give a motion).
+        let mut r = [0.0; RECORD_FRAMES];
+        let r = &mut r[..self.ratios.len()];
+        for (x, &q) in r.iter_mut().zip(&self.ratios) {
+            *x = q;
+        }
+        let mid = r.len() / 2;
+        *r.select_nth_unstable_by(mid, f64::total_cmp).1 > IMAGE_MISS_RATIO
     }
 }
 

@@ -365,7 +365,7 @@ fn first_round(
 #[allow(clippy::too_many_arguments)]
 fn homography_over(
     sim: &Homography,
-    pairs: &[(usize, usize, f64)],
+    pairs: &[Pair],
     src: &[BoxPoint],
     dst: &[BoxPoint],
     grid: &Grid,

@@ -172,7 +172,7 @@ pub(super) fn pair_under(
     grid: &Grid,
     tol: f64,
     class_aware: bool,
-) -> Vec<(usize, usize, f64)> {
+) -> Vec<Pair> {
     let map = |x: f64, y: f64| Some(m.apply(x, y));
     pair_mapped(&map, m.scale(), src, dst, grid, tol, class_aware)
 }
@@ -187,7 +187,7 @@ pub(super) fn pair_mapped(
     grid: &Grid,
     tol: f64,
     class_aware: bool,
-) -> Vec<(usize, usize, f64)> {
+) -> Vec<Pair> {
     let mut cand = Vec::new();
     let mut near = Vec::new();
     for (i, s) in src.iter().enumerate() {
@@ -220,11 +220,7 @@ pub(super) fn pair_mapped(
 
 /// Weighted least-squares similarity over `pairs`; a translation only where the sources are
 /// too close together to say anything of rotation and scale.
-pub(super) fn fit(
-    src: &[BoxPoint],
-    dst: &[BoxPoint],
-    pairs: &[(usize, usize, f64)],
-) -> Option<Similarity> {
+pub(super) fn fit(src: &[BoxPoint], dst: &[BoxPoint], pairs: &[Pair]) -> Option<Similarity> {
     let wsum: f64 = pairs.iter().map(|p| src[p.0].weight).sum();
     if wsum <= 0.0 {
         return None;

@@ -99,6 +99,18 @@ fn the_static_half_carries_the_estimate_when_the_other_half_moves() {
     assert!((18..=26).contains(&m.inliers), "{m:?}");
 }
 
+/// `points` moved by (dx, dy).
+fn shifted(points: &[BoxPoint], dx: f64, dy: f64) -> Vec<BoxPoint> {
+    points
+        .iter()
+        .map(|p| BoxPoint {
+            x: p.x + dx,
+            y: p.y + dy,
+            ..*p
+        })
+        .collect()
+}
+
 #[test]
 fn a_lattice_shifted_is_ambiguous_and_gives_no_estimate() {
     // Parked cars in rows: shifted by (6, 4), every shift by one spacing matches nearly as
@@ -112,14 +124,7 @@ fn a_lattice_shifted_is_ambiguous_and_gives_no_estimate() {
             )
         })
         .collect();
-    let dst: Vec<BoxPoint> = src
-        .iter()
-        .map(|p| BoxPoint {
-            x: p.x + 6.0,
-            y: p.y + 4.0,
-            ..*p
-        })
-        .collect();
+    let dst = shifted(&src, 6.0, 4.0);
     assert_eq!(estimate(&src, &dst, 1101.0, true, None), None);
     // The same boxes scattered (no period): the shift is found.
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
@@ -132,14 +137,7 @@ fn a_lattice_shifted_is_ambiguous_and_gives_no_estimate() {
             )
         })
         .collect();
-    let dst: Vec<BoxPoint> = src
-        .iter()
-        .map(|p| BoxPoint {
-            x: p.x + 6.0,
-            y: p.y + 4.0,
-            ..*p
-        })
-        .collect();
+    let dst = shifted(&src, 6.0, 4.0);
     let m = estimate(&src, &dst, 1101.0, true, None).expect("an estimate");
     assert!(
         m.to_prev.grid_error(
