@@ -5,13 +5,14 @@
 /// Appends `x` with at most two decimals and no trailing zeros (`-0` written `0`): the digits of
 /// `format!("{x:.2}")` (the binary value rounded exactly, a tie to even), trimmed.
 pub fn push_two_decimals(out: &mut String, x: f64) {
+    use std::fmt::Write;
     match hundredths(x) {
         Some((negative, n)) => {
             let (whole, frac) = (n / 100, (n % 100) as u8);
             if negative && n != 0 {
                 out.push('-');
             }
-            push_u64(out, whole);
+            let _ = write!(out, "{whole}");
             if frac != 0 {
                 out.push('.');
                 out.push((b'0' + frac / 10) as char);
@@ -55,20 +56,6 @@ fn hundredths(x: f64) -> Option<(bool, u64)> {
         }
     };
     Some((negative, n as u64))
-}
-
-fn push_u64(out: &mut String, mut v: u64) {
-    let mut digits = [0u8; 20];
-    let mut k = digits.len();
-    loop {
-        k -= 1;
-        digits[k] = b'0' + (v % 10) as u8;
-        v /= 10;
-        if v == 0 {
-            break;
-        }
-    }
-    out.push_str(std::str::from_utf8(&digits[k..]).expect("ASCII digits"));
 }
 
 /// The general path (and the definition the fast one is tested against).

@@ -66,18 +66,6 @@ impl std::ops::Deref for RgbaPixels {
     }
 }
 
-impl AsRef<[u8]> for RgbaPixels {
-    fn as_ref(&self) -> &[u8] {
-        self
-    }
-}
-
-impl AsMut<[u8]> for RgbaPixels {
-    fn as_mut(&mut self) -> &mut [u8] {
-        self.bytes_mut()
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -116,7 +104,7 @@ mod tests {
         let mut p = RgbaPixels::zeroed(64);
         assert!(p.iter().all(|&x| x == 0));
         p.bytes_mut().copy_from_slice(&b);
-        assert_eq!(p.as_ref(), &b[..]);
+        assert_eq!(&p[..], &b[..]);
         assert_eq!(p.into_packed(), pack_rgba(&b));
     }
 }
