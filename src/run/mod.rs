@@ -4,6 +4,7 @@
 //! [`gaps`] filling, tracklet [`link`]ing, box placement by the [`smooth`]ers), one sequence
 //! into one results file ([`job`]) and what a run cost ([`profile`], `--profile`).
 
+pub mod camera_path;
 pub mod driver;
 pub mod gaps;
 pub mod input;

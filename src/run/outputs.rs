@@ -190,6 +190,19 @@ impl Outputs {
         let mut rows = std::mem::take(&mut self.rows);
         rows.extend(held.into_iter().flatten());
         self.summary.tracks = rows.iter().map(|r| r.id).max().unwrap_or(0);
+        // The boxes' camera path made right with the whole tracks, before anything below
+        // carries boxes through it.
+        let t = &opts.tracker;
+        if matches!(self.policy, Policy::Whole) && t.hmf && t.box_motion && t.camera_path {
+            let (w, h) = size;
+            self.summary.camera_path = super::camera_path::place_camera(
+                &rows,
+                &self.detected,
+                &mut self.to_prev,
+                &self.sources,
+                (w as f64, h as f64),
+            );
+        }
         // Tracks joined across gaps first, so that their gaps are filled below as any other.
         // (Linking renames rows in place: `detected` still lines up.)
         let (linked, links) = super::link::link_tracklets(rows, &self.to_prev, &opts.link);

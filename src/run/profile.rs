@@ -69,6 +69,9 @@ pub struct SequenceProfile {
     pub fallbacks: usize,
     /// Frames whose camera motion came from the boxes (`track.box_motion`).
     pub from_boxes: usize,
+    /// Offline: of those, the frames refit from the whole tracks and smoothed over time before
+    /// the boxes were placed (`track.camera_path`).
+    pub camera_path: super::camera_path::CameraPathChanges,
     /// Milliseconds per frame per stage.
     pub ms_per_frame: StageMs,
     /// How well the key homographies explained the background around the detections'
@@ -97,6 +100,7 @@ impl SequenceProfile {
             fps: s.fps(),
             fallbacks: s.fallbacks,
             from_boxes: s.from_boxes,
+            camera_path: s.camera_path,
             footprint: s.footprint,
             ms_per_frame: StageMs {
                 decode_wait: s.ms_decode,

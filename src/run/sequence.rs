@@ -42,6 +42,9 @@ pub struct TrackSummary {
     pub tracks: u32,
     /// Tracks joined to an earlier one across a gap (offline tracklet linking, `[link]`).
     pub links: usize,
+    /// Offline: frames whose camera motion from the boxes was refit and smoothed before the
+    /// boxes were placed (`track.camera_path`).
+    pub camera_path: super::camera_path::CameraPathChanges,
     /// What was dropped or corrected in the input (zero-size boxes, clamped scores), one line
     /// per file.
     pub input_notes: Vec<String>,

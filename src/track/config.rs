@@ -42,6 +42,11 @@ pub struct TrackerConfig {
     /// the boxes (a similarity fitted to where the tracks were predicted and the detections
     /// they land on; see `track::box_motion`); false keeps the stand-in.
     pub box_motion: bool,
+    /// Offline, with `box_motion`: before the boxes are placed, the camera motion the boxes gave
+    /// refit from the whole tracks (each detection where its track's neighbouring detections
+    /// put it) and smoothed over time between a jerky camera's kicks (`run::camera_path`);
+    /// false keeps it as tracked. Frames whose motion the image measured are never changed.
+    pub camera_path: bool,
     /// Constant-velocity motion in stabilized coordinates (camera motion removed).
     pub velocity: bool,
     /// The velocity moves a lost track's predicted box for at most this many frames (a noisy
@@ -248,6 +253,7 @@ impl Default for TrackerConfig {
             earned_gaps: true,
             min_track_hits: 0,
             box_motion: true,
+            camera_path: true,
             vcil: true,
             // Off: at 0.75 (dev seeds 21-22: +0.02 to +0.18 HOTA on the weak scenes) the
             // held-out seeds lost on 7 of 22 scene-modes (at most -0.07, weak online and city),

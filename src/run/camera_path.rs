@@ -1,0 +1,576 @@
+//! Offline: the camera path the boxes gave, made right with what the whole sequence knows,
+//! before the tracks' boxes are placed (`track.camera_path`).
+//!
+//! Frame to frame, the boxes' motion ([`crate::track::box_motion`]) is fitted to the tracks'
+//! predictions and one frame's detections, so it carries that frame's detection noise: about
+//! 1 px at the frame's corners on the frameless dev scene (seeds 21-22, against the true
+//! homographies), where box placement with the true motion instead gains 3.4 HOTA. Two steps,
+//! each on the frames whose motion came from the boxes (or a stand-in):
+//! - [`refit_from_tracks`]: each detection placed in the stabilized view by its own track's
+//!   detections around it (a local line in time, itself left out), and the frame's motion
+//!   corrected so that its detections land where their tracks say; a few rounds;
+//! - [`smooth_box_motion`]: each frame's motion averaged with its neighbours' over time,
+//!   never across a jerky camera's kick: the camera moves smoothly between kicks, the noise
+//!   of one frame's detections does not.
+//!
+//! Frames whose motion was measured in the image stay as measured: a run of them (with the
+//! frame before the run) moves as one rigid block, the run that holds the first frame does
+//! not move at all (it fixes the stabilized view), and a textured sequence whose every motion
+//! is measured is left exactly as it was.
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::detection::TrackRow;
+use crate::fhe::Source;
+use crate::geometry::dlt::{four_point, Point};
+use crate::geometry::Homography;
+
+/// Frames either side of a detection whose detections of the same track place it.
+const WINDOW: u32 = 8;
+/// Fewest neighbouring detections (with at least one on each side) that place a detection.
+const MIN_NEIGHBOURS: usize = 4;
+/// Rounds of placing the detections and correcting the frames.
+const ROUNDS: usize = 3;
+/// Fewest placed detections for a rotation and scale in a correction; below it (and above
+/// one) a shift only.
+const MIN_FOR_SIMILARITY: usize = 4;
+/// Robust weights: residuals beyond this many robust standard deviations weigh less (Huber).
+const HUBER: f64 = 1.5;
+/// Reweighting passes of one correction's fit.
+const REWEIGHTS: usize = 4;
+
+/// One detection of a track: its 0-based frame and its box centre in that frame's pixels.
+#[derive(Clone, Copy, Debug)]
+struct Seen {
+    frame: usize,
+    centre: [f64; 2],
+}
+
+/// Maps a point through a 3x3 matrix; `None` at or behind the horizon.
+fn project(m: &Matrix3<f64>, p: [f64; 2]) -> Option<[f64; 2]> {
+    let v = m * Vector3::new(p[0], p[1], 1.0);
+    (v[2].abs() > 1e-9).then(|| [v[0] / v[2], v[1] / v[2]])
+}
+
+/// Refits, in place, `to_prev[t]` = H(t-1 -> t) of every frame with `refit[t]`, from the tracks'
+/// detected rows (`detected` lines up with `rows`). Returns how many frames were corrected.
+/// A correction that would not be a finite, invertible map is not made.
+pub fn refit_from_tracks(
+    rows: &[TrackRow],
+    detected: &[bool],
+    to_prev: &mut [Homography],
+    refit: &[bool],
+) -> usize {
+    let n = to_prev.len();
+    if n < 2 || !refit.iter().skip(1).any(|&r| r) || detected.len() != rows.len() {
+        return 0;
+    }
+    // Blocks: a refit frame starts one; a measured frame belongs to the block before it.
+    let mut block = vec![0usize; n];
+    let mut starts = vec![0usize];
+    for t in 1..n {
+        if refit.get(t).copied().unwrap_or(false) {
+            starts.push(t);
+        }
+        block[t] = starts.len() - 1;
+    }
+    // Frame -> the first frame's view (the stabilized view), from the chain as tracked.
+    let mut to_ref: Vec<Matrix3<f64>> = Vec::with_capacity(n);
+    to_ref.push(Matrix3::identity());
+    for t in 1..n {
+        let back = to_prev[t].0.try_inverse().unwrap_or_else(Matrix3::identity);
+        to_ref.push(to_ref[t - 1] * back);
+    }
+    let tracks = detections_by_track(rows, detected);
+    let mut pairs: Vec<Vec<([f64; 2], [f64; 2])>> = vec![Vec::new(); starts.len()];
+    for _ in 0..ROUNDS {
+        pairs.iter_mut().for_each(Vec::clear);
+        for track in &tracks {
+            place_track(track, &to_ref, &block, &starts, &mut pairs);
+        }
+        // Block 0 holds the first frame: the view itself, never moved.
+        for (b, found) in pairs.iter().enumerate().skip(1) {
+            let Some(d) = fit_similarity(found) else {
+                continue;
+            };
+            // The block's frames through its first frame's view: R'(t) = R(t0) D R(t0)^-1 R(t).
+            let t0 = starts[b];
+            let Some(inv0) = to_ref[t0].try_inverse() else {
+                continue;
+            };
+            let change = to_ref[t0] * d * inv0;
+            let end = starts.get(b + 1).copied().unwrap_or(n);
+            for r in &mut to_ref[t0..end] {
+                *r = change * *r;
+            }
+        }
+    }
+    let mut corrected = 0;
+    for &t in starts.iter().skip(1) {
+        let Some(inv) = to_ref[t].try_inverse() else {
+            continue;
+        };
+        let h = Homography(inv * to_ref[t - 1]).normalized();
+        if h.0.iter().all(|v| v.is_finite()) && h.0.determinant().abs() > 1e-12 {
+            to_prev[t] = h;
+            corrected += 1;
+        }
+    }
+    corrected
+}
+
+/// Each track's detections in frame order (rows are in frame order within a track's id).
+fn detections_by_track(rows: &[TrackRow], detected: &[bool]) -> Vec<Vec<Seen>> {
+    let mut order: Vec<usize> = (0..rows.len()).filter(|&k| detected[k]).collect();
+    order.sort_by_key(|&k| (rows[k].id, rows[k].frame));
+    order
+        .chunk_by(|&a, &b| rows[a].id == rows[b].id)
+        .map(|track| {
+            track
+                .iter()
+                .map(|&k| {
+                    let b = &rows[k].bbox;
+                    Seen {
+                        frame: rows[k].frame as usize - 1,
+                        centre: [b.left + b.width / 2.0, b.top + b.height / 2.0],
+                    }
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Each detection of `track` placed by its neighbours: a weighted line through their places in
+/// the stabilized view, the detection itself left out. The pair (the detection in its block's
+/// first frame, where its neighbours put it there) goes to its block.
+fn place_track(
+    track: &[Seen],
+    to_ref: &[Matrix3<f64>],
+    block: &[usize],
+    starts: &[usize],
+    pairs: &mut [Vec<([f64; 2], [f64; 2])>],
+) {
+    let n = to_ref.len();
+    let placed: Vec<Option<[f64; 2]>> = track
+        .iter()
+        .map(|s| {
+            (s.frame < n)
+                .then(|| project(&to_ref[s.frame], s.centre))
+                .flatten()
+        })
+        .collect();
+    for (k, s) in track.iter().enumerate() {
+        if s.frame >= n || block[s.frame] == 0 {
+            continue;
+        }
+        let Some(line) = line_through_neighbours(track, &placed, k) else {
+            continue;
+        };
+        // Both ends in the block's first frame's pixels.
+        let t0 = starts[block[s.frame]];
+        let Some(inv0) = to_ref[t0].try_inverse() else {
+            continue;
+        };
+        let (Some(from), Some(to)) = (
+            project(&(inv0 * to_ref[s.frame]), s.centre),
+            project(&inv0, line),
+        ) else {
+            continue;
+        };
+        pairs[block[s.frame]].push((from, to));
+    }
+}
+
+/// Where the neighbours of detection `k` (within [`WINDOW`] frames, tricube weights) put it: a
+/// weighted least-squares line in time through their stabilized places, evaluated at its frame.
+fn line_through_neighbours(
+    track: &[Seen],
+    placed: &[Option<[f64; 2]>],
+    k: usize,
+) -> Option<[f64; 2]> {
+    let f = track[k].frame as f64;
+    let (mut before, mut after) = (0, 0);
+    let (mut sw, mut st, mut stt) = (0.0, 0.0, 0.0);
+    let (mut sp, mut stp) = ([0.0; 2], [0.0; 2]);
+    let lo = k.saturating_sub(WINDOW as usize);
+    let hi = (k + WINDOW as usize + 1).min(track.len());
+    for j in lo..hi {
+        if j == k {
+            continue;
+        }
+        let dt = track[j].frame as f64 - f;
+        if dt.abs() > WINDOW as f64 {
+            continue;
+        }
+        let Some(p) = placed[j] else {
+            continue;
+        };
+        let u = dt.abs() / (WINDOW as f64 + 1.0);
+        let w = (1.0 - u * u * u).powi(3);
+        if dt < 0.0 {
+            before += 1;
+        } else {
+            after += 1;
+        }
+        sw += w;
+        st += w * dt;
+        stt += w * dt * dt;
+        for c in 0..2 {
+            sp[c] += w * p[c];
+            stp[c] += w * dt * p[c];
+        }
+    }
+    if before == 0 || after == 0 || before + after < MIN_NEIGHBOURS {
+        return None;
+    }
+    // p(dt) = a + b dt; the value at dt = 0 is a.
+    let det = sw * stt - st * st;
+    if det.abs() < 1e-9 {
+        return None;
+    }
+    let a = |c: usize| (stt * sp[c] - st * stp[c]) / det;
+    Some([a(0), a(1)])
+}
+
+/// The similarity (a shift only with fewer than [`MIN_FOR_SIMILARITY`] pairs) that takes each
+/// pair's first point to its second, robustly (Huber weights from the residuals' median).
+fn fit_similarity(pairs: &[([f64; 2], [f64; 2])]) -> Option<Matrix3<f64>> {
+    if pairs.len() < 2 {
+        return None;
+    }
+    let mut w = vec![1.0; pairs.len()];
+    let mut m = Matrix3::identity();
+    for _ in 0..REWEIGHTS {
+        m = weighted_similarity(pairs, &w, pairs.len() >= MIN_FOR_SIMILARITY)?;
+        let r: Vec<f64> = pairs
+            .iter()
+            .map(|(a, b)| {
+                let p = project(&m, *a).unwrap_or(*a);
+                ((p[0] - b[0]).powi(2) + (p[1] - b[1]).powi(2)).sqrt()
+            })
+            .collect();
+        let mut sorted = r.clone();
+        sorted.sort_by(f64::total_cmp);
+        let sigma = (1.4826 * sorted[sorted.len() / 2]).max(0.1);
+        for (wi, ri) in w.iter_mut().zip(&r) {
+            *wi = if *ri <= HUBER * sigma {
+                1.0
+            } else {
+                HUBER * sigma / ri
+            };
+        }
+    }
+    m.iter().all(|v| v.is_finite()).then_some(m)
+}
+
+/// Weighted least squares: `y = s R x + t` (or `y = x + t`), as a 3x3 matrix.
+fn weighted_similarity(
+    pairs: &[([f64; 2], [f64; 2])],
+    w: &[f64],
+    rotate: bool,
+) -> Option<Matrix3<f64>> {
+    let sw: f64 = w.iter().sum();
+    if sw <= 0.0 {
+        return None;
+    }
+    let mut mx = [0.0; 2];
+    let mut my = [0.0; 2];
+    for ((a, b), wi) in pairs.iter().zip(w) {
+        for c in 0..2 {
+            mx[c] += wi * a[c] / sw;
+            my[c] += wi * b[c] / sw;
+        }
+    }
+    let (mut sxx, mut dot, mut cross) = (0.0, 0.0, 0.0);
+    for ((a, b), wi) in pairs.iter().zip(w) {
+        let x = [a[0] - mx[0], a[1] - mx[1]];
+        let y = [b[0] - my[0], b[1] - my[1]];
+        sxx += wi * (x[0] * x[0] + x[1] * x[1]);
+        dot += wi * (x[0] * y[0] + x[1] * y[1]);
+        cross += wi * (x[0] * y[1] - x[1] * y[0]);
+    }
+    // Points bunched together say nothing of rotation or scale.
+    let (ca, sb) = if rotate && sxx > 100.0 * sw {
+        (dot / sxx, cross / sxx)
+    } else {
+        (1.0, 0.0)
+    };
+    let tx = my[0] - (ca * mx[0] - sb * mx[1]);
+    let ty = my[1] - (sb * mx[0] + ca * mx[1]);
+    Some(Matrix3::new(ca, -sb, tx, sb, ca, ty, 0.0, 0.0, 1.0))
+}
+
+/// Gaussian width, frames, of the camera path's smoothing.
+const PATH_SIGMA: f64 = 2.0;
+/// A frame-to-frame change of the path beyond this many times its typical change (robustly,
+/// per coordinate) is a jump (a jerky camera's kick), which smoothing does not cross.
+const JUMP: f64 = 6.0;
+
+/// Smooths, in place, the motions `to_prev[t]` of the frames with `boxes[t]` over time: each
+/// frame's motion (as where it takes the corners of a `width` x `height` frame) averaged with
+/// its neighbours' within [`PATH_SIGMA`] frames, never across a frame whose motion was not from
+/// the boxes, nor across a jump. Returns how many frames changed.
+///
+/// On the frameless dev scene's homographies (seeds 21-22) this takes the mean error at 45
+/// points of the frame against the truth from 1.03 to 0.65 px, every flight better (jerky
+/// 0.97 -> 0.72 and 1.19 -> 0.95); smoothing across the kicks as well made jerky worse (1.6).
+pub fn smooth_box_motion(
+    to_prev: &mut [Homography],
+    boxes: &[bool],
+    width: f64,
+    height: f64,
+) -> usize {
+    let corners: [Point; 4] = [(0.0, 0.0), (width, 0.0), (0.0, height), (width, height)];
+    let n = to_prev.len().min(boxes.len());
+    let path: Vec<Option<[f64; 8]>> = (0..n)
+        .map(|t| {
+            if t == 0 || !boxes[t] {
+                return None;
+            }
+            let mut c = [0.0; 8];
+            for (k, p) in corners.iter().enumerate() {
+                let (x, y) = to_prev[t].apply(p.0, p.1)?;
+                c[2 * k] = x;
+                c[2 * k + 1] = y;
+            }
+            Some(c)
+        })
+        .collect();
+    // The typical frame-to-frame change per coordinate: 1.4826 median / sqrt(2) of the
+    // changes' sizes (the noise of one frame's motion, kicks aside).
+    let mut changes: Vec<[f64; 8]> = Vec::new();
+    for t in 1..n {
+        if let (Some(a), Some(b)) = (&path[t - 1], &path[t]) {
+            changes.push(std::array::from_fn(|c| (b[c] - a[c]).abs()));
+        }
+    }
+    if changes.len() < 8 {
+        return 0;
+    }
+    let typical: [f64; 8] = std::array::from_fn(|c| {
+        let mut v: Vec<f64> = changes.iter().map(|d| d[c]).collect();
+        v.sort_by(f64::total_cmp);
+        1.4826 * v[v.len() / 2] / std::f64::consts::SQRT_2 + 1e-6
+    });
+    // Segments: runs of box frames, cut at jumps.
+    let mut segment = vec![usize::MAX; n];
+    let mut next = 0;
+    for t in 0..n {
+        let Some(b) = &path[t] else {
+            continue;
+        };
+        let joined = t > 0
+            && path[t - 1]
+                .as_ref()
+                .is_some_and(|a| (0..8).all(|c| (b[c] - a[c]).abs() <= JUMP * typical[c]));
+        if !joined {
+            next += 1;
+        }
+        segment[t] = next;
+    }
+    let reach = (3.0 * PATH_SIGMA).ceil() as usize;
+    let mut changed = 0;
+    let smoothed: Vec<Option<[f64; 8]>> = (0..n)
+        .map(|t| {
+            path[t]?;
+            let (mut sum, mut sw) = ([0.0; 8], 0.0);
+            for j in t.saturating_sub(reach)..(t + reach + 1).min(n) {
+                let Some(c) = &path[j] else {
+                    continue;
+                };
+                if segment[j] != segment[t] {
+                    continue;
+                }
+                let d = (j as f64 - t as f64) / PATH_SIGMA;
+                let w = (-0.5 * d * d).exp();
+                sw += w;
+                (0..8).for_each(|k| sum[k] += w * c[k]);
+            }
+            Some(std::array::from_fn(|k| sum[k] / sw))
+        })
+        .collect();
+    for t in 0..n {
+        let Some(c) = &smoothed[t] else {
+            continue;
+        };
+        let dst: [Point; 4] = std::array::from_fn(|k| (c[2 * k], c[2 * k + 1]));
+        let Some(h) = four_point(&corners, &dst) else {
+            continue;
+        };
+        if h.0.iter().all(|v| v.is_finite()) && h.0.determinant().abs() > 1e-12 && h != to_prev[t] {
+            to_prev[t] = h;
+            changed += 1;
+        }
+    }
+    changed
+}
+
+/// What [`place_camera`] changed, frames counted.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct CameraPathChanges {
+    /// Frames whose motion [`refit_from_tracks`] corrected.
+    pub refit: usize,
+    /// Frames whose motion [`smooth_box_motion`] changed.
+    pub smoothed: usize,
+}
+
+/// Both steps over a sequence tracked offline: `sources[t]` says where frame `t`'s motion came
+/// from (the boxes and the stand-ins are refit, the boxes' smoothed; `None`, no camera, and the
+/// image's measurements stay); `size` is the frame's (width, height).
+pub fn place_camera(
+    rows: &[TrackRow],
+    detected: &[bool],
+    to_prev: &mut [Homography],
+    sources: &[Option<Source>],
+    (width, height): (f64, f64),
+) -> CameraPathChanges {
+    let from_boxes = |fallback_too: bool| -> Vec<bool> {
+        sources
+            .iter()
+            .map(|s| s.is_some_and(|s| s.is_boxes() || fallback_too && s.is_fallback()))
+            .collect()
+    };
+    let refit = refit_from_tracks(rows, detected, to_prev, &from_boxes(true));
+    let smoothed = smooth_box_motion(to_prev, &from_boxes(false), width, height);
+    CameraPathChanges { refit, smoothed }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::BoxLTWH;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn shift(x: f64, y: f64) -> Homography {
+        Homography::from_rows([[1.0, 0.0, x], [0.0, 1.0, y], [0.0, 0.0, 1.0]])
+    }
+
+    /// Mean distance between where two motions take the centre of a 960 x 540 frame.
+    fn centre_error(a: &Homography, b: &Homography) -> f64 {
+        let (p, q) = (
+            a.apply(480.0, 270.0).unwrap(),
+            b.apply(480.0, 270.0).unwrap(),
+        );
+        ((p.0 - q.0).powi(2) + (p.1 - q.1).powi(2)).sqrt()
+    }
+
+    fn mean_error(est: &[Homography], truth: &[Homography]) -> f64 {
+        let e: f64 = est.iter().zip(truth).map(|(a, b)| centre_error(a, b)).sum();
+        e / est.len() as f64
+    }
+
+    #[test]
+    fn smoothing_takes_one_frames_noise_out_of_a_pan_and_keeps_its_kick() {
+        let mut rng = ChaCha8Rng::seed_from_u64(rand::random());
+        // A pan of 2 px a frame that kicks to 12 px at frame 40, each frame's estimate off by
+        // about half a pixel.
+        let truth: Vec<Homography> = (0..80)
+            .map(|t| match t {
+                0 => Homography::identity(),
+                t if t < 40 => shift(2.0, 0.5),
+                _ => shift(12.0, -3.0),
+            })
+            .collect();
+        let mut est: Vec<Homography> = truth
+            .iter()
+            .enumerate()
+            .map(|(t, h)| {
+                let noise = (rng.random_range(-0.8..0.8), rng.random_range(-0.8..0.8));
+                let m = h.0;
+                match t {
+                    0 => *h,
+                    _ => shift(m[(0, 2)] + noise.0, m[(1, 2)] + noise.1),
+                }
+            })
+            .collect();
+        let before = mean_error(&est, &truth);
+        let boxes = vec![true; est.len()];
+        let changed = smooth_box_motion(&mut est, &boxes, 960.0, 540.0);
+        assert_eq!(changed, 79, "every frame after the first is smoothed");
+        assert!(est[0] == Homography::identity(), "the first frame stays");
+        let after = mean_error(&est, &truth);
+        assert!(after < 0.6 * before, "error {before} -> {after}");
+        // Either side of the kick, each frame keeps its own side's motion.
+        for t in [38, 39, 40, 41] {
+            let e = centre_error(&est[t], &truth[t]);
+            assert!(e < 0.8, "frame {t} off by {e} px: smoothed across the kick");
+        }
+    }
+
+    #[test]
+    fn smoothing_leaves_measured_frames_alone() {
+        let mut rng = ChaCha8Rng::seed_from_u64(rand::random());
+        let mut est: Vec<Homography> = (0..40)
+            .map(|_| shift(rng.random_range(1.0..3.0), rng.random_range(-1.0..1.0)))
+            .collect();
+        let copy = est.clone();
+        assert_eq!(smooth_box_motion(&mut est, &[false; 40], 960.0, 540.0), 0);
+        assert_eq!(est, copy);
+        // Boxes on every other run of five: the others stay bit for bit.
+        let boxes: Vec<bool> = (0..40).map(|t| (t / 5) % 2 == 1).collect();
+        smooth_box_motion(&mut est, &boxes, 960.0, 540.0);
+        for t in (0..40).filter(|&t| !boxes[t]) {
+            assert_eq!(est[t], copy[t], "frame {t}");
+        }
+    }
+
+    /// Ten objects walking in straight lines under a still camera, seen exactly in every frame.
+    fn walkers(frames: u32) -> (Vec<TrackRow>, Vec<bool>) {
+        let mut rng = ChaCha8Rng::seed_from_u64(rand::random());
+        let mut rows = Vec::new();
+        for id in 1..=10 {
+            let (x, y) = (rng.random_range(50.0..800.0), rng.random_range(50.0..400.0));
+            let (vx, vy) = (rng.random_range(-2.0..2.0), rng.random_range(-1.0..1.0));
+            for f in 1..=frames {
+                let t = f as f64;
+                rows.push(TrackRow {
+                    frame: f,
+                    id,
+                    bbox: BoxLTWH {
+                        left: x + vx * t,
+                        top: y + vy * t,
+                        width: 30.0,
+                        height: 20.0,
+                    },
+                    score: 0.9,
+                    class: 1,
+                });
+            }
+        }
+        let detected = vec![true; rows.len()];
+        (rows, detected)
+    }
+
+    #[test]
+    fn refit_puts_a_frames_wrong_motion_right_from_the_tracks() {
+        let (rows, detected) = walkers(40);
+        let mut to_prev = vec![Homography::identity(); 40];
+        // Frame 21 (index 20) said to have moved by (3, -2), frame 22 said to have moved back.
+        to_prev[20] = shift(3.0, -2.0);
+        to_prev[21] = shift(-3.0, 2.0);
+        let refit = vec![true; 40];
+        let corrected = refit_from_tracks(&rows, &detected, &mut to_prev, &refit);
+        assert!(corrected > 0);
+        for (t, h) in to_prev.iter().enumerate() {
+            let e = centre_error(h, &Homography::identity());
+            assert!(e < 0.1, "frame {t}: {e} px from the still camera");
+        }
+    }
+
+    #[test]
+    fn a_sequence_the_image_measured_is_left_exactly_as_it_was() {
+        let (rows, detected) = walkers(30);
+        let mut rng = ChaCha8Rng::seed_from_u64(rand::random());
+        let mut to_prev: Vec<Homography> = (0..30)
+            .map(|_| shift(rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0)))
+            .collect();
+        let copy = to_prev.clone();
+        let mut sources = vec![Some(Source::Derived); 30];
+        sources[0] = Some(Source::First);
+        sources[10] = Some(Source::Key);
+        let changes = place_camera(&rows, &detected, &mut to_prev, &sources, (960.0, 540.0));
+        assert_eq!(changes, CameraPathChanges::default());
+        assert_eq!(to_prev, copy);
+    }
+}
