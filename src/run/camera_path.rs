@@ -181,7 +181,7 @@ fn place_track(
     }
 }
 
-/// Where the neighbours of detection `k` (within [`WINDOW`] frames, tricube weights) put it: a
+/// Where the neighbours of detection `k` (within `WINDOW` frames, tricube weights) put it: a
 /// weighted least-squares line in time through their stabilized places, evaluated at its frame.
 fn line_through_neighbours(
     track: &[Seen],
@@ -232,7 +232,7 @@ fn line_through_neighbours(
     Some([a(0), a(1)])
 }
 
-/// The similarity (a shift only with fewer than [`MIN_FOR_SIMILARITY`] pairs) that takes each
+/// The similarity (a shift only with fewer than `MIN_FOR_SIMILARITY` pairs) that takes each
 /// pair's first point to its second, robustly (Huber weights from the residuals' median).
 fn fit_similarity(pairs: &[([f64; 2], [f64; 2])]) -> Option<Matrix3<f64>> {
     if pairs.len() < 2 {
@@ -308,7 +308,7 @@ const JUMP: f64 = 6.0;
 
 /// Smooths, in place, the motions `to_prev[t]` of the frames with `boxes[t]` over time: each
 /// frame's motion (as where it takes the corners of a `width` x `height` frame) averaged with
-/// its neighbours' within [`PATH_SIGMA`] frames, never across a frame whose motion was not from
+/// its neighbours' within `PATH_SIGMA` frames, never across a frame whose motion was not from
 /// the boxes, nor across a jump. Returns how many frames changed.
 ///
 /// On the frameless dev scene's homographies (seeds 21-22) this takes the mean error at 45
