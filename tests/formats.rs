@@ -289,6 +289,56 @@ fn dataset_roots_batches_and_shards() {
     );
 }
 
+/// A video opened as a sequence starts decoding while ffprobe reads it (issue 45); the frames
+/// its prefetcher gives are those of a decoder started afterwards, byte for byte.
+#[test]
+fn a_video_decoded_with_a_head_start_gives_the_frames_of_a_plain_decode() {
+    let d = tmpdir("headstart");
+    let seq = synth(&d.join("data"), "jerky", 7, 24);
+    let video = d.join("jerky.mp4");
+    let st = Command::new("ffmpeg")
+        .args(["-v", "error", "-y", "-framerate", "30", "-i"])
+        .arg(seq.join("img1/%06d.jpg"))
+        .args(["-c:v", "libx264", "-crf", "20", "-pix_fmt", "yuv420p"])
+        .arg(&video)
+        .status()
+        .expect("ffmpeg is installed (scripts/test.sh installs it)");
+    assert!(st.success());
+    // One head start runs at a time in a process: another test's open video may hold it.
+    let mut s = homview::io::Sequence::open(&video).unwrap();
+    for _ in 0..600 {
+        if s.head_start.is_some() {
+            break;
+        }
+        drop(s);
+        std::thread::sleep(std::time::Duration::from_millis(100));
+        s = homview::io::Sequence::open(&video).unwrap();
+    }
+    assert!(s.head_start.is_some(), "no head start within a minute");
+    let early: Vec<_> = s.prefetch(4).map(|f| f.unwrap()).collect();
+    let (path, info) = s.video.clone().unwrap();
+    let mut plain = Vec::new();
+    homview::io::video::decode(&path, &info, |f| {
+        plain.push(f.unwrap());
+        true
+    });
+    assert_eq!(early.len(), 24);
+    assert_eq!(plain.len(), 24);
+    for (a, b) in early.iter().zip(&plain) {
+        assert_eq!(a.number, b.number);
+        assert!(a.rgba[..] == b.rgba[..], "frame {} differs", a.number);
+        assert!(
+            a.rgba.iter().any(|&v| v != 0),
+            "frame {} is blank",
+            a.number
+        );
+    }
+    // A second prefetch of the same sequence decodes again, from the first frame.
+    let again: Vec<_> = s.prefetch(2).map(|f| f.unwrap()).collect();
+    assert_eq!(again.len(), 24);
+    assert!(again[0].rgba[..] == plain[0].rgba[..]);
+}
+
 /// A video encoded from a synthetic sequence's frames tracks within 1 HOTA point of the JPEG
 /// folder (issue 12, video in).
 #[test]

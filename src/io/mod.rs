@@ -14,6 +14,7 @@ pub mod pixels;
 pub mod sequence;
 pub mod uavdt;
 pub mod video;
+pub mod video_head;
 pub mod visdrone;
 pub mod write;
 

@@ -2,8 +2,10 @@
 //! ground truth are, and video files as sequences.
 
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 
 use super::error::read_text;
+use super::video_head::HeadStart;
 use super::{IoError, ParseError};
 
 /// `seqinfo.ini` of a MOTChallenge sequence. Only `seqLength` is required (all TrackEval
@@ -155,6 +157,9 @@ pub struct Sequence {
     /// A sequence without pixels (detections only: a `seqinfo.ini` whose image folder is
     /// absent, or `--det FILE --size WxH`): how many frames it has. `None` when it has frames.
     pub frameless: Option<usize>,
+    /// A video's ffmpeg, started while ffprobe read the file; taken by the first
+    /// [`Self::prefetch`].
+    pub head_start: Option<Arc<Mutex<Option<HeadStart>>>>,
 }
 
 impl Sequence {
@@ -231,6 +236,7 @@ impl Sequence {
             gt_path: gt.exists().then_some(gt),
             video: None,
             frameless: None,
+            head_start: None,
         })
     }
 
@@ -274,6 +280,7 @@ impl Sequence {
             gt_path: None,
             video: None,
             frameless: Some(frames),
+            head_start: None,
         }
     }
 
@@ -284,6 +291,8 @@ impl Sequence {
 
     /// A video file as a sequence (named by the file's stem; detections come with `--det`).
     pub fn open_video(path: &Path) -> Result<Self, IoError> {
+        // ffmpeg decodes while ffprobe reads the file (stopped when the probe fails).
+        let head_start = path.is_file().then(|| HeadStart::start(path)).flatten();
         let info = super::video::probe(path)?;
         Ok(Self {
             name: path
@@ -299,13 +308,19 @@ impl Sequence {
             gt_path: None,
             video: Some((path.to_path_buf(), info)),
             frameless: None,
+            head_start: head_start.map(|h| Arc::new(Mutex::new(Some(h)))),
         })
     }
 
     /// Decodes the sequence's frames in order on a background thread, `depth` ahead.
     pub fn prefetch(&self, depth: usize) -> super::FramePrefetcher {
         match &self.video {
-            Some((path, info)) => super::video::prefetch(path.clone(), *info, depth),
+            Some((path, info)) => match self.take_head_start() {
+                Some(started) => {
+                    super::video::prefetch_started(path.clone(), *info, started, depth)
+                }
+                None => super::video::prefetch(path.clone(), *info, depth),
+            },
             None => super::FramePrefetcher::new(
                 self.frames.clone(),
                 Some((self.width, self.height)),
@@ -313,6 +328,11 @@ impl Sequence {
             ),
         }
     }
+    /// The decoder started early, once.
+    fn take_head_start(&self) -> Option<HeadStart> {
+        self.head_start.as_ref()?.lock().ok()?.take()
+    }
+
     /// Number of frames.
     pub fn len(&self) -> usize {
         match (&self.video, self.frameless) {

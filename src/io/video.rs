@@ -5,9 +5,11 @@
 
 use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::{Child, Command, Stdio};
+use std::thread::JoinHandle;
 
 use super::frames::LoadedFrame;
+use super::video_head::HeadStart;
 use super::IoError;
 
 /// File extensions read as video.
@@ -205,17 +207,14 @@ pub fn hwaccel_args() -> Vec<String> {
     }
 }
 
-/// Decodes every frame of `path` in order, calling `each` with frame 1, 2, ... until it
-/// returns false; stops with an error naming the frame when the stream ends early.
-pub fn decode(
-    path: &Path,
-    info: &VideoInfo,
-    mut each: impl FnMut(Result<LoadedFrame, IoError>) -> bool,
-) {
+/// Starts the ffmpeg that decodes `path` to raw RGBA on its standard output, and a thread that
+/// drains its messages as they come (a full pipe would stop it), kept to say why a frame
+/// could not be had.
+pub(crate) fn spawn_ffmpeg(path: &Path) -> std::io::Result<(Child, Option<JoinHandle<String>>)> {
     // `-fps_mode passthrough`: every decoded frame once, in the file's order, whatever its
     // timestamp (the default constant-rate output would duplicate and drop frames of a
     // variable-rate video).
-    let child = Command::new("ffmpeg")
+    let mut child = Command::new("ffmpeg")
         .args(["-v", "error", "-nostdin"])
         .args(hwaccel_args())
         .arg("-i")
@@ -224,28 +223,62 @@ pub fn decode(
         .args(["-f", "rawvideo", "-pix_fmt", "rgba", "-"])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
-        .spawn();
-    let mut child = match child {
-        Ok(c) => c,
-        Err(e) => {
-            each(Err(missing("ffmpeg", path, e)));
-            return;
-        }
-    };
-    let Some(mut stdout) = child.stdout.take() else {
-        each(Err(IoError::invalid(path, "ffmpeg gave no output pipe")));
-        return;
-    };
-    // ffmpeg's messages, drained as they come (a full pipe would stop it) and kept to say why
-    // a frame could not be had.
-    let mut messages = child.stderr.take().map(|mut e| {
+        .spawn()?;
+    let messages = child.stderr.take().map(|mut e| {
         std::thread::spawn(move || {
             let mut all = Vec::new();
             let _ = e.read_to_end(&mut all);
             String::from_utf8_lossy(&all).into_owned()
         })
     });
-    let said = |messages: Option<std::thread::JoinHandle<String>>| -> String {
+    Ok((child, messages))
+}
+
+/// Decodes every frame of `path` in order, calling `each` with frame 1, 2, ... until it
+/// returns false; stops with an error naming the frame when the stream ends early.
+pub fn decode(
+    path: &Path,
+    info: &VideoInfo,
+    each: impl FnMut(Result<LoadedFrame, IoError>) -> bool,
+) {
+    let mut each = each;
+    let (mut child, messages) = match spawn_ffmpeg(path) {
+        Ok(c) => c,
+        Err(e) => {
+            each(Err(missing("ffmpeg", path, e)));
+            return;
+        }
+    };
+    let Some(stdout) = child.stdout.take() else {
+        each(Err(IoError::invalid(path, "ffmpeg gave no output pipe")));
+        return;
+    };
+    decode_from(path, info, (child, stdout, messages), each);
+}
+
+/// Decodes the frames of a video whose ffmpeg was started early ([`HeadStart`]), on a
+/// background thread, at most `depth` frames ahead.
+pub fn prefetch_started(
+    path: PathBuf,
+    info: VideoInfo,
+    started: HeadStart,
+    depth: usize,
+) -> super::FramePrefetcher {
+    super::FramePrefetcher::spawn(depth, move |each| match started.take() {
+        Some(running) => decode_from(&path, &info, running, each),
+        None => decode(&path, &info, each),
+    })
+}
+
+/// The frames of a running ffmpeg (its process, its output from the first byte, its
+/// messages), as [`decode`] gives them.
+fn decode_from(
+    path: &Path,
+    info: &VideoInfo,
+    (mut child, mut stdout, mut messages): (Child, impl Read, Option<JoinHandle<String>>),
+    mut each: impl FnMut(Result<LoadedFrame, IoError>) -> bool,
+) {
+    let said = |messages: Option<JoinHandle<String>>| -> String {
         let text = messages.and_then(|m| m.join().ok()).unwrap_or_default();
         // The last lines name the cause; hardware probing notes come first.
         let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
