@@ -11,7 +11,9 @@
 //!   corrected so that its detections land where their tracks say; a few rounds;
 //! - [`smooth_box_motion`]: each frame's motion averaged with its neighbours' over time,
 //!   never across a jerky camera's kick: the camera moves smoothly between kicks, the noise
-//!   of one frame's detections does not.
+//!   of one frame's detections does not. How much it is averaged follows how much of the
+//!   frame-to-frame change that noise explains: a crowd's hundreds of boxes a frame give a
+//!   precise motion, and what changes there is the camera.
 //!
 //! Frames whose motion was measured in the image stay as measured: a run of them (with the
 //! frame before the run) moves as one rigid block, the run that holds the first frame does
@@ -19,6 +21,7 @@
 //! is measured is left exactly as it was.
 
 use nalgebra::{Matrix3, Vector3};
+use rayon::prelude::*;
 
 use crate::detection::TrackRow;
 use crate::fhe::Source;
@@ -38,6 +41,9 @@ const MIN_FOR_SIMILARITY: usize = 4;
 const HUBER: f64 = 1.5;
 /// Reweighting passes of one correction's fit.
 const REWEIGHTS: usize = 4;
+
+/// A detection's place in its block's first frame and where its track puts it there.
+type Pair = ([f64; 2], [f64; 2]);
 
 /// One detection of a track: its 0-based frame and its box centre in that frame's pixels.
 #[derive(Clone, Copy, Debug)]
@@ -60,6 +66,7 @@ pub fn refit_from_tracks(
     detected: &[bool],
     to_prev: &mut [Homography],
     refit: &[bool],
+    noise: &mut [Option<f64>],
 ) -> usize {
     let n = to_prev.len();
     if n < 2 || !refit.iter().skip(1).any(|&r| r) || detected.len() != rows.len() {
@@ -82,17 +89,34 @@ pub fn refit_from_tracks(
         to_ref.push(to_ref[t - 1] * back);
     }
     let tracks = detections_by_track(rows, detected);
-    let mut pairs: Vec<Vec<([f64; 2], [f64; 2])>> = vec![Vec::new(); starts.len()];
+    let mut pairs: Vec<Vec<Pair>> = vec![Vec::new(); starts.len()];
     for _ in 0..ROUNDS {
         pairs.iter_mut().for_each(Vec::clear);
-        for track in &tracks {
-            place_track(track, &to_ref, &block, &starts, &mut pairs);
+        // Each block's first frame's view, and each frame's pixels in it.
+        let inv0: Vec<Option<Matrix3<f64>>> =
+            starts.iter().map(|&t0| to_ref[t0].try_inverse()).collect();
+        let in_block: Vec<Option<Matrix3<f64>>> = (0..n)
+            .map(|t| inv0[block[t]].map(|i| i * to_ref[t]))
+            .collect();
+        // Tracks placed in parallel, their pairs gathered in track order (the same sums as
+        // one thread's).
+        let placed: Vec<Vec<(usize, Pair)>> = tracks
+            .par_iter()
+            .map(|track| place_track(track, &to_ref, &block, &inv0, &in_block))
+            .collect();
+        for (b, pair) in placed.into_iter().flatten() {
+            pairs[b].push(pair);
         }
         // Block 0 holds the first frame: the view itself, never moved.
         for (b, found) in pairs.iter().enumerate().skip(1) {
-            let Some(d) = fit_similarity(found) else {
+            let Some((d, spread)) = fit_similarity(found) else {
                 continue;
             };
+            // How far off one frame's motion is from its detections' noise alone: the
+            // residuals' spread over the square root of their number, per coordinate.
+            if let Some(slot) = noise.get_mut(starts[b]) {
+                *slot = Some(spread / (2.0 * found.len() as f64).sqrt());
+            }
             // The block's frames through its first frame's view: R'(t) = R(t0) D R(t0)^-1 R(t).
             let t0 = starts[b];
             let Some(inv0) = to_ref[t0].try_inverse() else {
@@ -141,15 +165,16 @@ fn detections_by_track(rows: &[TrackRow], detected: &[bool]) -> Vec<Vec<Seen>> {
 }
 
 /// Each detection of `track` placed by its neighbours: a weighted line through their places in
-/// the stabilized view, the detection itself left out. The pair (the detection in its block's
-/// first frame, where its neighbours put it there) goes to its block.
+/// the stabilized view, the detection itself left out. Each pair (the detection in its block's
+/// first frame, where its neighbours put it there) with its block; `inv0` is each block's first
+/// frame's view, `in_block` each frame's map into it.
 fn place_track(
     track: &[Seen],
     to_ref: &[Matrix3<f64>],
     block: &[usize],
-    starts: &[usize],
-    pairs: &mut [Vec<([f64; 2], [f64; 2])>],
-) {
+    inv0: &[Option<Matrix3<f64>>],
+    in_block: &[Option<Matrix3<f64>>],
+) -> Vec<(usize, Pair)> {
     let n = to_ref.len();
     let placed: Vec<Option<[f64; 2]>> = track
         .iter()
@@ -159,6 +184,7 @@ fn place_track(
                 .flatten()
         })
         .collect();
+    let mut out = Vec::new();
     for (k, s) in track.iter().enumerate() {
         if s.frame >= n || block[s.frame] == 0 {
             continue;
@@ -167,18 +193,15 @@ fn place_track(
             continue;
         };
         // Both ends in the block's first frame's pixels.
-        let t0 = starts[block[s.frame]];
-        let Some(inv0) = to_ref[t0].try_inverse() else {
+        let (Some(inv0), Some(into)) = (inv0[block[s.frame]], in_block[s.frame]) else {
             continue;
         };
-        let (Some(from), Some(to)) = (
-            project(&(inv0 * to_ref[s.frame]), s.centre),
-            project(&inv0, line),
-        ) else {
+        let (Some(from), Some(to)) = (project(&into, s.centre), project(&inv0, line)) else {
             continue;
         };
-        pairs[block[s.frame]].push((from, to));
+        out.push((block[s.frame], (from, to)));
     }
+    out
 }
 
 /// Where the neighbours of detection `k` (within `WINDOW` frames, tricube weights) put it: a
@@ -234,12 +257,13 @@ fn line_through_neighbours(
 
 /// The similarity (a shift only with fewer than `MIN_FOR_SIMILARITY` pairs) that takes each
 /// pair's first point to its second, robustly (Huber weights from the residuals' median).
-fn fit_similarity(pairs: &[([f64; 2], [f64; 2])]) -> Option<Matrix3<f64>> {
+fn fit_similarity(pairs: &[([f64; 2], [f64; 2])]) -> Option<(Matrix3<f64>, f64)> {
     if pairs.len() < 2 {
         return None;
     }
     let mut w = vec![1.0; pairs.len()];
     let mut m = Matrix3::identity();
+    let mut spread = 0.0;
     for _ in 0..REWEIGHTS {
         m = weighted_similarity(pairs, &w, pairs.len() >= MIN_FOR_SIMILARITY)?;
         let r: Vec<f64> = pairs
@@ -252,6 +276,7 @@ fn fit_similarity(pairs: &[([f64; 2], [f64; 2])]) -> Option<Matrix3<f64>> {
         let mut sorted = r.clone();
         sorted.sort_by(f64::total_cmp);
         let sigma = (1.4826 * sorted[sorted.len() / 2]).max(0.1);
+        spread = sigma;
         for (wi, ri) in w.iter_mut().zip(&r) {
             *wi = if *ri <= HUBER * sigma {
                 1.0
@@ -260,7 +285,7 @@ fn fit_similarity(pairs: &[([f64; 2], [f64; 2])]) -> Option<Matrix3<f64>> {
             };
         }
     }
-    m.iter().all(|v| v.is_finite()).then_some(m)
+    m.iter().all(|v| v.is_finite()).then_some((m, spread))
 }
 
 /// Weighted least squares: `y = s R x + t` (or `y = x + t`), as a 3x3 matrix.
@@ -302,6 +327,12 @@ fn weighted_similarity(
 
 /// Gaussian width, frames, of the camera path's smoothing.
 const PATH_SIGMA: f64 = 2.0;
+/// How many times a frame's noise exceeds what the refit's residuals say of it (its
+/// detections are judged against lines through neighbouring detections, whose frames carry
+/// errors of their own). Dev nopix (seeds 21-22) offline HOTA with 1 / 3 / 5: 83.69 / 83.99 /
+/// 84.00 (83.98 smoothing every frame fully); the walking 2,000 crowd 88.76 / 88.76 / 88.75
+/// (88.10 fully, 88.60 neither step).
+const NOISE_UNDERSTATED: f64 = 4.0;
 /// A frame-to-frame change of the path beyond this many times its typical change (robustly,
 /// per coordinate) is a jump (a jerky camera's kick), which smoothing does not cross.
 const JUMP: f64 = 6.0;
@@ -317,6 +348,7 @@ const JUMP: f64 = 6.0;
 pub fn smooth_box_motion(
     to_prev: &mut [Homography],
     boxes: &[bool],
+    noise: &[Option<f64>],
     width: f64,
     height: f64,
 ) -> usize {
@@ -368,6 +400,29 @@ pub fn smooth_box_motion(
         }
         segment[t] = next;
     }
+    // How much of the frame-to-frame change is noise: the typical change of where the motion
+    // takes the frame's centre against the frame's own noise (from the refit). Many boxes
+    // a frame (a crowd) make each frame's motion precise, and what changes is the camera.
+    let centre: Vec<Option<[f64; 2]>> = (0..n)
+        .map(|t| {
+            let _ = path[t]?;
+            let (x, y) = to_prev[t].apply(width / 2.0, height / 2.0)?;
+            Some([x, y])
+        })
+        .collect();
+    let mut moves: Vec<f64> = Vec::new();
+    for t in 1..n {
+        if let (Some(a), Some(b)) = (&centre[t - 1], &centre[t]) {
+            moves.push((b[0] - a[0]).abs());
+            moves.push((b[1] - a[1]).abs());
+        }
+    }
+    moves.sort_by(f64::total_cmp);
+    let typical_move = 1.4826 * moves[moves.len() / 2] / std::f64::consts::SQRT_2 + 1e-9;
+    let weight = |t: usize| match noise.get(t).copied().flatten() {
+        Some(nz) => (NOISE_UNDERSTATED * 2.0 * nz * nz / (typical_move * typical_move)).min(1.0),
+        _ => 1.0,
+    };
     let reach = (3.0 * PATH_SIGMA).ceil() as usize;
     let mut changed = 0;
     let smoothed: Vec<Option<[f64; 8]>> = (0..n)
@@ -386,7 +441,8 @@ pub fn smooth_box_motion(
                 sw += w;
                 (0..8).for_each(|k| sum[k] += w * c[k]);
             }
-            Some(std::array::from_fn(|k| sum[k] / sw))
+            let (c, w) = (path[t]?, weight(t));
+            Some(std::array::from_fn(|k| w * sum[k] / sw + (1.0 - w) * c[k]))
         })
         .collect();
     for t in 0..n {
@@ -430,147 +486,11 @@ pub fn place_camera(
             .map(|s| s.is_some_and(|s| s.is_boxes() || fallback_too && s.is_fallback()))
             .collect()
     };
-    let refit = refit_from_tracks(rows, detected, to_prev, &from_boxes(true));
-    let smoothed = smooth_box_motion(to_prev, &from_boxes(false), width, height);
+    let mut noise = vec![None; to_prev.len()];
+    let refit = refit_from_tracks(rows, detected, to_prev, &from_boxes(true), &mut noise);
+    let smoothed = smooth_box_motion(to_prev, &from_boxes(false), &noise, width, height);
     CameraPathChanges { refit, smoothed }
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::geometry::BoxLTWH;
-    use rand::{Rng, SeedableRng};
-    use rand_chacha::ChaCha8Rng;
-
-    fn shift(x: f64, y: f64) -> Homography {
-        Homography::from_rows([[1.0, 0.0, x], [0.0, 1.0, y], [0.0, 0.0, 1.0]])
-    }
-
-    /// Mean distance between where two motions take the centre of a 960 x 540 frame.
-    fn centre_error(a: &Homography, b: &Homography) -> f64 {
-        let (p, q) = (
-            a.apply(480.0, 270.0).unwrap(),
-            b.apply(480.0, 270.0).unwrap(),
-        );
-        ((p.0 - q.0).powi(2) + (p.1 - q.1).powi(2)).sqrt()
-    }
-
-    fn mean_error(est: &[Homography], truth: &[Homography]) -> f64 {
-        let e: f64 = est.iter().zip(truth).map(|(a, b)| centre_error(a, b)).sum();
-        e / est.len() as f64
-    }
-
-    #[test]
-    fn smoothing_takes_one_frames_noise_out_of_a_pan_and_keeps_its_kick() {
-        let mut rng = ChaCha8Rng::seed_from_u64(rand::random());
-        // A pan of 2 px a frame that kicks to 12 px at frame 40, each frame's estimate off by
-        // about half a pixel.
-        let truth: Vec<Homography> = (0..80)
-            .map(|t| match t {
-                0 => Homography::identity(),
-                t if t < 40 => shift(2.0, 0.5),
-                _ => shift(12.0, -3.0),
-            })
-            .collect();
-        let mut est: Vec<Homography> = truth
-            .iter()
-            .enumerate()
-            .map(|(t, h)| {
-                let noise = (rng.random_range(-0.8..0.8), rng.random_range(-0.8..0.8));
-                let m = h.0;
-                match t {
-                    0 => *h,
-                    _ => shift(m[(0, 2)] + noise.0, m[(1, 2)] + noise.1),
-                }
-            })
-            .collect();
-        let before = mean_error(&est, &truth);
-        let boxes = vec![true; est.len()];
-        let changed = smooth_box_motion(&mut est, &boxes, 960.0, 540.0);
-        assert_eq!(changed, 79, "every frame after the first is smoothed");
-        assert!(est[0] == Homography::identity(), "the first frame stays");
-        let after = mean_error(&est, &truth);
-        assert!(after < 0.6 * before, "error {before} -> {after}");
-        // Either side of the kick, each frame keeps its own side's motion.
-        for t in [38, 39, 40, 41] {
-            let e = centre_error(&est[t], &truth[t]);
-            assert!(e < 0.8, "frame {t} off by {e} px: smoothed across the kick");
-        }
-    }
-
-    #[test]
-    fn smoothing_leaves_measured_frames_alone() {
-        let mut rng = ChaCha8Rng::seed_from_u64(rand::random());
-        let mut est: Vec<Homography> = (0..40)
-            .map(|_| shift(rng.random_range(1.0..3.0), rng.random_range(-1.0..1.0)))
-            .collect();
-        let copy = est.clone();
-        assert_eq!(smooth_box_motion(&mut est, &[false; 40], 960.0, 540.0), 0);
-        assert_eq!(est, copy);
-        // Boxes on every other run of five: the others stay bit for bit.
-        let boxes: Vec<bool> = (0..40).map(|t| (t / 5) % 2 == 1).collect();
-        smooth_box_motion(&mut est, &boxes, 960.0, 540.0);
-        for t in (0..40).filter(|&t| !boxes[t]) {
-            assert_eq!(est[t], copy[t], "frame {t}");
-        }
-    }
-
-    /// Ten objects walking in straight lines under a still camera, seen exactly in every frame.
-    fn walkers(frames: u32) -> (Vec<TrackRow>, Vec<bool>) {
-        let mut rng = ChaCha8Rng::seed_from_u64(rand::random());
-        let mut rows = Vec::new();
-        for id in 1..=10 {
-            let (x, y) = (rng.random_range(50.0..800.0), rng.random_range(50.0..400.0));
-            let (vx, vy) = (rng.random_range(-2.0..2.0), rng.random_range(-1.0..1.0));
-            for f in 1..=frames {
-                let t = f as f64;
-                rows.push(TrackRow {
-                    frame: f,
-                    id,
-                    bbox: BoxLTWH {
-                        left: x + vx * t,
-                        top: y + vy * t,
-                        width: 30.0,
-                        height: 20.0,
-                    },
-                    score: 0.9,
-                    class: 1,
-                });
-            }
-        }
-        let detected = vec![true; rows.len()];
-        (rows, detected)
-    }
-
-    #[test]
-    fn refit_puts_a_frames_wrong_motion_right_from_the_tracks() {
-        let (rows, detected) = walkers(40);
-        let mut to_prev = vec![Homography::identity(); 40];
-        // Frame 21 (index 20) said to have moved by (3, -2), frame 22 said to have moved back.
-        to_prev[20] = shift(3.0, -2.0);
-        to_prev[21] = shift(-3.0, 2.0);
-        let refit = vec![true; 40];
-        let corrected = refit_from_tracks(&rows, &detected, &mut to_prev, &refit);
-        assert!(corrected > 0);
-        for (t, h) in to_prev.iter().enumerate() {
-            let e = centre_error(h, &Homography::identity());
-            assert!(e < 0.1, "frame {t}: {e} px from the still camera");
-        }
-    }
-
-    #[test]
-    fn a_sequence_the_image_measured_is_left_exactly_as_it_was() {
-        let (rows, detected) = walkers(30);
-        let mut rng = ChaCha8Rng::seed_from_u64(rand::random());
-        let mut to_prev: Vec<Homography> = (0..30)
-            .map(|_| shift(rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0)))
-            .collect();
-        let copy = to_prev.clone();
-        let mut sources = vec![Some(Source::Derived); 30];
-        sources[0] = Some(Source::First);
-        sources[10] = Some(Source::Key);
-        let changes = place_camera(&rows, &detected, &mut to_prev, &sources, (960.0, 540.0));
-        assert_eq!(changes, CameraPathChanges::default());
-        assert_eq!(to_prev, copy);
-    }
-}
+mod tests;
