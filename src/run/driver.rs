@@ -145,7 +145,8 @@ impl<'a> Run<'a> {
             self.pipeline.finish(&mut sink)?;
         }
         let size = self.pipeline.size();
-        Ok(self.outputs.finish_offline(opts, size))
+        let image_worse = self.pipeline.image_record_favours_boxes();
+        Ok(self.outputs.finish_offline(opts, size, image_worse))
     }
 
     /// Whether this is an online run (no look-ahead).

@@ -178,13 +178,16 @@ impl Outputs {
         (rows, self.summary)
     }
 
-    /// The end of an offline run: the frames held back, then tracklet linking, then the gaps
-    /// (the smoother over whole tracks, or the interpolation); rows sorted by (frame, id), and
-    /// the summary with its stage times still summed (the caller divides) and the homographies.
+    /// The end of an offline run: the frames held back, then the camera path made right
+    /// (`track.camera_path`; every frame's when `image_worse`, the image's record against the
+    /// boxes), tracklet linking, then the gaps (the smoother over whole tracks, or the
+    /// interpolation); rows sorted by (frame, id), and the summary with its stage times still
+    /// summed (the caller divides) and the homographies.
     pub fn finish_offline(
         mut self,
         opts: &TrackOptions,
         size: (usize, usize),
+        image_worse: bool,
     ) -> (Vec<TrackRow>, TrackSummary) {
         let held = self.flush();
         let mut rows = std::mem::take(&mut self.rows);
@@ -201,6 +204,7 @@ impl Outputs {
                 &mut self.to_prev,
                 &self.sources,
                 (w as f64, h as f64),
+                image_worse,
             );
         }
         // Tracks joined across gaps first, so that their gaps are filled below as any other.

@@ -45,7 +45,8 @@ pub struct TrackerConfig {
     /// Offline, with `box_motion`: before the boxes are placed, the camera motion the boxes gave
     /// refit from the whole tracks (each detection where its track's neighbouring detections
     /// put it) and smoothed over time between a jerky camera's kicks (`run::camera_path`);
-    /// false keeps it as tracked. Frames whose motion the image measured are never changed.
+    /// false keeps it as tracked. Frames whose motion the image measured are changed only
+    /// where the image's record says its motion is worse than the boxes'.
     pub camera_path: bool,
     /// Constant-velocity motion in stabilized coordinates (camera motion removed).
     pub velocity: bool,

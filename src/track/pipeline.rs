@@ -183,6 +183,12 @@ impl<'a> Pipeline<'a> {
         }
     }
 
+    /// Whether the image's record says its motion misses the boxes' pairs more than the boxes'
+    /// own fit (`track::motion_choice::ImageRecord`), over the latest frames judged.
+    pub fn image_record_favours_boxes(&self) -> bool {
+        self.image_record.favours_boxes()
+    }
+
     /// The share of the detector's boxes measured as duplicates, when they are being left out
     /// (`track.duplicates`: `on`, or `auto` and measured to be made); `None` when they are not.
     pub fn duplicates_left_out(&self) -> Option<f64> {

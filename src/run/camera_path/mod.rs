@@ -18,7 +18,8 @@
 //! Frames whose motion was measured in the image stay as measured: a run of them (with the
 //! frame before the run) moves as one rigid block, the run that holds the first frame does
 //! not move at all (it fixes the stabilized view), and a textured sequence whose every motion
-//! is measured is left exactly as it was.
+//! is measured is left exactly as it was — unless the image's record judged its motion worse
+//! than the boxes' (see [`place_camera`]'s `every_frame`).
 
 use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
@@ -464,6 +465,9 @@ pub fn smooth_box_motion(
 /// What [`place_camera`] changed, frames counted.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 pub struct CameraPathChanges {
+    /// Whether the image's measured frames were refit and smoothed too (the image's record
+    /// said its motion misses the boxes more than theirs does).
+    pub every_frame: bool,
     /// Frames whose motion [`refit_from_tracks`] corrected.
     pub refit: usize,
     /// Frames whose motion [`smooth_box_motion`] changed.
@@ -472,24 +476,42 @@ pub struct CameraPathChanges {
 
 /// Both steps over a sequence tracked offline: `sources[t]` says where frame `t`'s motion came
 /// from (the boxes and the stand-ins are refit, the boxes' smoothed; `None`, no camera, and the
-/// image's measurements stay); `size` is the frame's (width, height).
+/// image's measurements stay, unless `every_frame`: then every frame but the first is refit
+/// and smoothed); `size` is the frame's (width, height).
+///
+/// `every_frame` is for a sequence whose image motion the record judged worse than the
+/// boxes' (`track::motion_choice::ImageRecord`, at its end): at night the image's motion is
+/// kept on most frames, 1.55 px off the truth where the boxes' is 0.81, and refitting those
+/// frames too gave dev night offline 81.92 -> 82.82 HOTA (snow 83.04 -> 83.29, water 82.86 ->
+/// 83.19); the record never says so on a textured dev or held-out scene, whose rows stay.
 pub fn place_camera(
     rows: &[TrackRow],
     detected: &[bool],
     to_prev: &mut [Homography],
     sources: &[Option<Source>],
     (width, height): (f64, f64),
+    every_frame: bool,
 ) -> CameraPathChanges {
     let from_boxes = |fallback_too: bool| -> Vec<bool> {
         sources
             .iter()
-            .map(|s| s.is_some_and(|s| s.is_boxes() || fallback_too && s.is_fallback()))
+            .map(|s| {
+                s.is_some_and(|s| {
+                    s.is_boxes()
+                        || fallback_too && s.is_fallback()
+                        || every_frame && s != Source::First
+                })
+            })
             .collect()
     };
     let mut noise = vec![None; to_prev.len()];
     let refit = refit_from_tracks(rows, detected, to_prev, &from_boxes(true), &mut noise);
     let smoothed = smooth_box_motion(to_prev, &from_boxes(false), &noise, width, height);
-    CameraPathChanges { refit, smoothed }
+    CameraPathChanges {
+        every_frame,
+        refit,
+        smoothed,
+    }
 }
 
 #[cfg(test)]

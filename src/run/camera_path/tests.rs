@@ -164,7 +164,45 @@ fn a_sequence_the_image_measured_is_left_exactly_as_it_was() {
     let mut sources = vec![Some(Source::Derived); 30];
     sources[0] = Some(Source::First);
     sources[10] = Some(Source::Key);
-    let changes = place_camera(&rows, &detected, &mut to_prev, &sources, (960.0, 540.0));
+    let changes = place_camera(
+        &rows,
+        &detected,
+        &mut to_prev,
+        &sources,
+        (960.0, 540.0),
+        false,
+    );
     assert_eq!(changes, CameraPathChanges::default());
     assert_eq!(to_prev, copy);
+}
+
+#[test]
+fn an_image_motion_judged_worse_than_the_boxes_is_refit_on_every_frame() {
+    let (rows, detected) = walkers(30);
+    let mut rng = ChaCha8Rng::seed_from_u64(rand::random());
+    // The camera is still; the image's motion is off by up to a pixel a frame.
+    let mut to_prev: Vec<Homography> = (0..30)
+        .map(|t| match t {
+            0 => Homography::identity(),
+            _ => shift(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)),
+        })
+        .collect();
+    let copy = to_prev.clone();
+    let mut sources = vec![Some(Source::Derived); 30];
+    sources[0] = Some(Source::First);
+    let changes = place_camera(
+        &rows,
+        &detected,
+        &mut to_prev,
+        &sources,
+        (960.0, 540.0),
+        true,
+    );
+    assert!(changes.every_frame && changes.refit == 29, "{changes:?}");
+    let still = vec![Homography::identity(); 30];
+    let (before, after) = (mean_error(&copy, &still), mean_error(&to_prev, &still));
+    assert!(
+        after < 0.6 * before,
+        "{before} px off the still camera, {after} after"
+    );
 }
