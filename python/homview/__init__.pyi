@@ -97,7 +97,9 @@ def track_sequence(
     **settings: Any,
 ) -> Dict[str, Any]:
     """Tracks a sequence folder or video; writes ``out_dir/<seq>.txt`` (existing results are an
-    error unless ``force=True``, as on the command line); returns a summary."""
+    error unless ``force=True``, as on the command line); returns a summary (``frames``,
+    ``fps``, ``tracks``, ``fallbacks``, ``from_boxes``, and offline ``camera_path``: the frames
+    whose camera motion from the boxes was ``refit`` and ``smoothed``, and ``every_frame``)."""
 
 def evaluate(
     gt_root: _Path, res_dir: _Path, protocol: str = "default", seqs: Optional[List[str]] = None

@@ -492,6 +492,12 @@ fn track_sequence(
     d.set_item("tracks", summary.tracks)?;
     d.set_item("fallbacks", summary.fallbacks)?;
     d.set_item("from_boxes", summary.from_boxes)?;
+    // Offline: the frames whose camera motion was refit from the tracks and smoothed.
+    let path = PyDict::new(py);
+    path.set_item("every_frame", summary.camera_path.every_frame)?;
+    path.set_item("refit", summary.camera_path.refit)?;
+    path.set_item("smoothed", summary.camera_path.smoothed)?;
+    d.set_item("camera_path", path)?;
     Ok(d.unbind())
 }
 

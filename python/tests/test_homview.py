@@ -2,6 +2,7 @@
 --online`, the same figures as `homview eval --json`, bad arrays rejected, bounded memory."""
 
 import json
+import shutil
 import os
 import subprocess
 import tempfile
@@ -125,6 +126,22 @@ def test_evaluate_equals_eval_json(sequence):
     with pytest.raises(RuntimeError, match="results exist"):
         homview.track_sequence(seq, out_dir, backend="cpu")
     assert homview.track_sequence(seq, out_dir, backend="cpu", force=True)["frames"] == 40
+
+
+def test_a_sequence_without_frames_has_its_camera_path_refit_offline(sequence):
+    root, seq = sequence
+    # The same sequence's detections and seqinfo.ini, its image folder left out.
+    bare = root / "bare" / "turn-s21"
+    (bare / "det").mkdir(parents=True)
+    shutil.copy(seq / "det" / "det.txt", bare / "det" / "det.txt")
+    shutil.copy(seq / "seqinfo.ini", bare / "seqinfo.ini")
+    summary = homview.track_sequence(bare, root / "py-bare", backend="cpu")
+    path = summary["camera_path"]
+    assert summary["from_boxes"] > 0
+    assert 0 < path["refit"] <= summary["frames"] and 0 < path["smoothed"] <= summary["frames"]
+    assert path["every_frame"] is False
+    online = homview.track_sequence(bare, root / "py-bare-online", backend="cpu", online=True)
+    assert online["camera_path"] == {"every_frame": False, "refit": 0, "smoothed": 0}
 
 
 def test_update_takes_detections_without_a_class_column():
