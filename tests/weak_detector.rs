@@ -1,6 +1,7 @@
 //! Issue 42: with a weak detector (`synth --weak-detector`), the offline decision per whole
 //! track (`track.min_track_hits`) removes false tracks and keeps every track that follows an
-//! object for ten frames or more; duplicate suppression (`track.duplicates`) leaves the
+//! object for ten frames or more, and by default (`track.min_track_hits_weak`) a detector
+//! measured to make duplicates has its thin tracks left out; duplicate suppression (`track.duplicates`) leaves the
 //! part-and-whole pairs out, and by default only where the detector is measured to make them.
 //! Births are calibrated to the detector (`track.birth = "auto"`): raised for a weak one,
 //! unchanged for a clean one; a flickering false box is never reported online. Seeds 503-508
@@ -67,7 +68,11 @@ fn the_offline_decision_removes_false_tracks_and_keeps_every_true_one_of_ten_fra
     let gt = homview::io::read_gt(&seq.join("gt/gt.txt"), None)
         .unwrap()
         .rows;
-    let all = track(&seq, &root.join("all"), &["min_track_hits=0"]);
+    let all = track(
+        &seq,
+        &root.join("all"),
+        &["min_track_hits=0", "min_track_hits_weak=0"],
+    );
     let decided = track(&seq, &root.join("decided"), &["min_track_hits=3"]);
     let (before, after) = (truthfulness(&all, &gt), truthfulness(&decided, &gt));
     let removed: Vec<u32> = before
@@ -98,6 +103,51 @@ fn the_offline_decision_removes_false_tracks_and_keeps_every_true_one_of_ten_fra
     }
 }
 
+/// By default a detector measured to make duplicates has its whole tracks matched fewer than
+/// `min_track_hits_weak` times left out offline (mostly false ones, the others unchanged); a
+/// clean detector's tracks all stay.
+#[test]
+fn a_detector_measured_to_make_duplicates_has_its_thin_tracks_left_out_offline() {
+    let root = common::tmpdir("weak", "thin");
+    let mut cfg = homview::synth::SynthConfig::new(homview::synth::Preset::Turn, 504, 60, 640, 360);
+    cfg.weak_detector = true;
+    let seq = homview::synth::generate(&cfg, &root).unwrap().dir;
+    let gt = homview::io::read_gt(&seq.join("gt/gt.txt"), None)
+        .unwrap()
+        .rows;
+    let kept = track(&seq, &root.join("kept"), &["min_track_hits_weak=0"]);
+    let default = track(&seq, &root.join("default"), &[]);
+    let (before, after) = (truthfulness(&kept, &gt), truthfulness(&default, &gt));
+    let removed: Vec<u32> = before
+        .keys()
+        .copied()
+        .filter(|i| !after.contains_key(i))
+        .collect();
+    assert!(removed.len() >= 5, "{} tracks removed", removed.len());
+    for (id, counts) in &after {
+        assert_eq!(before.get(id), Some(counts), "track {id} changed");
+    }
+    let (rows, true_rows) = removed
+        .iter()
+        .map(|i| before[i])
+        .fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    assert!(
+        true_rows * 2 < rows,
+        "{true_rows} of {rows} removed rows were true"
+    );
+    // A clean detector (the standard simulated one): every track stays.
+    let clean = homview::synth::generate(
+        &homview::synth::SynthConfig::new(homview::synth::Preset::Turn, 504, 60, 640, 360),
+        &root.join("clean"),
+    )
+    .unwrap()
+    .dir;
+    assert_eq!(
+        track(&clean, &root.join("c0"), &["min_track_hits_weak=0"]),
+        track(&clean, &root.join("c8"), &[])
+    );
+}
+
 #[test]
 fn duplicates_of_one_object_start_no_second_track() {
     let root = common::tmpdir("weak", "duplicates");
@@ -108,11 +158,14 @@ fn duplicates_of_one_object_start_no_second_track() {
     let gt = homview::io::read_gt(&seq.join("gt/gt.txt"), None)
         .unwrap()
         .rows;
-    let plain = track(&seq, &root.join("plain"), &["duplicates=\"off\""]);
-    let merged = track(&seq, &root.join("merged"), &["duplicates=\"on\""]);
+    // Whole tracks all kept, so that only the duplicates differ (a detector measured to make
+    // them also has its thin tracks left out by default: `min_track_hits_weak`).
+    let keep = "min_track_hits_weak=0";
+    let plain = track(&seq, &root.join("plain"), &["duplicates=\"off\"", keep]);
+    let merged = track(&seq, &root.join("merged"), &["duplicates=\"on\"", keep]);
     // The default measures the detector and finds it makes duplicates: as `on` after its
     // first 500 boxes (here within the first frames), so nearly the same rows.
-    let auto = track(&seq, &root.join("auto"), &[]);
+    let auto = track(&seq, &root.join("auto"), &[keep]);
     assert_ne!(auto, plain);
     // Rows that are no true box's (at IoU 0.5) drop (here by 4%); true rows stay within 3%.
     let count = |rows: &[homview::TrackRow]| {

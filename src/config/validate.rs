@@ -120,6 +120,14 @@ impl Config {
             0,
             100_000,
         );
+        check(
+            &mut e,
+            "track",
+            "min_track_hits_weak",
+            t.min_track_hits_weak,
+            0,
+            100_000,
+        );
         check(&mut e, "track", "motion_gate", t.motion_gate, 0.0, 1e6);
         check(&mut e, "track", "motion_weight", t.motion_weight, 0.0, 10.0);
         check(&mut e, "track", "reid_radius", t.reid_radius, 0.0, 100.0);

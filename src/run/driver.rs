@@ -146,7 +146,10 @@ impl<'a> Run<'a> {
         }
         let size = self.pipeline.size();
         let image_worse = self.pipeline.image_record_favours_boxes();
-        Ok(self.outputs.finish_offline(opts, size, image_worse))
+        let weak_detector = self.pipeline.duplicates_left_out().is_some();
+        Ok(self
+            .outputs
+            .finish_offline(opts, size, image_worse, weak_detector))
     }
 
     /// Whether this is an online run (no look-ahead).

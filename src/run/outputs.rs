@@ -180,7 +180,9 @@ impl Outputs {
 
     /// The end of an offline run: the frames held back, then the camera path made right
     /// (`track.camera_path`; every frame's when `image_worse`, the image's record against the
-    /// boxes), tracklet linking, then the gaps (the smoother over whole tracks, or the
+    /// boxes), tracklet linking, whole tracks with too few matches left out
+    /// (`min_track_hits`, or `min_track_hits_weak` where the detector was measured to make
+    /// duplicates, `weak_detector`), then the gaps (the smoother over whole tracks, or the
     /// interpolation); rows sorted by (frame, id), and the summary with its stage times still
     /// summed (the caller divides) and the homographies.
     pub fn finish_offline(
@@ -188,6 +190,7 @@ impl Outputs {
         opts: &TrackOptions,
         size: (usize, usize),
         image_worse: bool,
+        weak_detector: bool,
     ) -> (Vec<TrackRow>, TrackSummary) {
         let held = self.flush();
         let mut rows = std::mem::take(&mut self.rows);
@@ -214,13 +217,18 @@ impl Outputs {
         self.summary.links = links;
         // Whole tracks (after linking) with too little evidence go (their rows and `detected`
         // together).
-        let min_hits = opts.tracker.min_track_hits;
+        // (A detector measured to make duplicates, `weak_detector`, has its own bar.)
+        let min_hits = match opts.tracker.min_track_hits {
+            0 if weak_detector => opts.tracker.min_track_hits_weak,
+            n => n,
+        };
         if min_hits > 0 && self.detected.len() == rows.len() {
             let mut hits: std::collections::HashMap<u32, usize> = Default::default();
             for (r, &d) in rows.iter().zip(&self.detected) {
                 *hits.entry(r.id).or_default() += d as usize;
             }
             let keep: Vec<bool> = rows.iter().map(|r| hits[&r.id] >= min_hits).collect();
+            self.summary.tracks_left_out = hits.values().filter(|&&h| h < min_hits).count();
             let mut k = keep.iter();
             rows.retain(|_| *k.next().unwrap_or(&true));
             let mut k = keep.iter();

@@ -72,6 +72,9 @@ pub struct SequenceProfile {
     /// Offline: of those, the frames refit from the whole tracks and smoothed over time before
     /// the boxes were placed (`track.camera_path`).
     pub camera_path: super::camera_path::CameraPathChanges,
+    /// Offline: whole tracks left out for too few matches (`track.min_track_hits`, or
+    /// `min_track_hits_weak` for a detector measured to make duplicates).
+    pub tracks_left_out: usize,
     /// Milliseconds per frame per stage.
     pub ms_per_frame: StageMs,
     /// How well the key homographies explained the background around the detections'
@@ -101,6 +104,7 @@ impl SequenceProfile {
             fallbacks: s.fallbacks,
             from_boxes: s.from_boxes,
             camera_path: s.camera_path,
+            tracks_left_out: s.tracks_left_out,
             footprint: s.footprint,
             ms_per_frame: StageMs {
                 decode_wait: s.ms_decode,

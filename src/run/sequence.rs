@@ -42,6 +42,9 @@ pub struct TrackSummary {
     pub tracks: u32,
     /// Tracks joined to an earlier one across a gap (offline tracklet linking, `[link]`).
     pub links: usize,
+    /// Offline: whole tracks left out for too few matches (`track.min_track_hits`, or
+    /// `min_track_hits_weak` for a detector measured to make duplicates).
+    pub tracks_left_out: usize,
     /// Offline: frames whose camera motion from the boxes was refit and smoothed before the
     /// boxes were placed (`track.camera_path`).
     pub camera_path: super::camera_path::CameraPathChanges,

@@ -119,6 +119,11 @@ pub struct TrackerConfig {
     /// Offline: a whole track matched to fewer detections than this is left out of the results
     /// (a false track a weak detector's flicker started); 0 keeps every track.
     pub min_track_hits: usize,
+    /// Offline, with `min_track_hits` 0: where the detector is measured to make duplicate
+    /// boxes (`duplicates` leaves them out: a weak detector's parts and loose copies), a whole
+    /// track matched to fewer detections than this is left out (its false tracks on clutter
+    /// and flicker); 0 keeps every track. Detectors without duplicates keep every track.
+    pub min_track_hits_weak: usize,
     /// VCIL: fuse view-slot appearance similarity into the first stage and re-identify lost
     /// tracks by appearance near where they were.
     pub vcil: bool,
@@ -253,6 +258,12 @@ impl Default for TrackerConfig {
             interpolate_gaps: 30,
             earned_gaps: true,
             min_track_hits: 0,
+            // Dev seeds 21-22, offline HOTA / MOTA at 5 / 8 / 12 against 0: weak +0.11 / +0.11
+            // / -0.28 HOTA, cityweak +0.22 / +0.53 / +0.75, weakr +0.10 / +0.13 / +0.01,
+            // cityweakr +0.16 / +0.37 / +0.37; MOTA +0.76 to +2.01, +1.23 to +4.82, +1.94 to
+            // +7.91.
+            // The worst scene decides: 8. Held out: every weak scene gains (docs/results.md).
+            min_track_hits_weak: 8,
             box_motion: true,
             camera_path: true,
             vcil: true,
