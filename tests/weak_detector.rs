@@ -59,6 +59,33 @@ fn truthfulness(
     out
 }
 
+/// Checks what a decision per whole track did, from each track's (rows, true rows) before and
+/// after it: at least five tracks went, those that stay are the same rows as before (it only
+/// removes), and most of the rows that went were false. The ids that went.
+fn removed_mostly_false(
+    before: &HashMap<u32, (usize, usize)>,
+    after: &HashMap<u32, (usize, usize)>,
+) -> Vec<u32> {
+    let removed: Vec<u32> = before
+        .keys()
+        .copied()
+        .filter(|i| !after.contains_key(i))
+        .collect();
+    assert!(removed.len() >= 5, "{} tracks removed", removed.len());
+    for (id, counts) in after {
+        assert_eq!(before.get(id), Some(counts), "track {id} changed");
+    }
+    let (rows, true_rows) = removed
+        .iter()
+        .map(|i| before[i])
+        .fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    assert!(
+        true_rows * 2 < rows,
+        "{true_rows} of {rows} removed rows were true"
+    );
+    removed
+}
+
 #[test]
 fn the_offline_decision_removes_false_tracks_and_keeps_every_true_one_of_ten_frames() {
     let root = common::tmpdir("weak", "decision");
@@ -74,26 +101,9 @@ fn the_offline_decision_removes_false_tracks_and_keeps_every_true_one_of_ten_fra
         &["min_track_hits=0", "min_track_hits_weak=0"],
     );
     let decided = track(&seq, &root.join("decided"), &["min_track_hits=3"]);
-    let (before, after) = (truthfulness(&all, &gt), truthfulness(&decided, &gt));
-    let removed: Vec<u32> = before
-        .keys()
-        .copied()
-        .filter(|i| !after.contains_key(i))
-        .collect();
-    assert!(removed.len() >= 5, "{} tracks removed", removed.len());
-    // The tracks that stay are the same rows as before (the decision only removes).
-    for (id, counts) in &after {
-        assert_eq!(before.get(id), Some(counts), "track {id} changed");
-    }
-    // What went is mostly false, and nothing that followed an object for ten frames.
-    let (rows, true_rows) = removed
-        .iter()
-        .map(|i| before[i])
-        .fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
-    assert!(
-        true_rows * 2 < rows,
-        "{true_rows} of {rows} removed rows were true"
-    );
+    let before = truthfulness(&all, &gt);
+    let removed = removed_mostly_false(&before, &truthfulness(&decided, &gt));
+    // Nothing that followed an object for ten frames went.
     for i in &removed {
         assert!(
             before[i].1 < 10,
@@ -117,24 +127,7 @@ fn a_detector_measured_to_make_duplicates_has_its_thin_tracks_left_out_offline()
         .rows;
     let kept = track(&seq, &root.join("kept"), &["min_track_hits_weak=0"]);
     let default = track(&seq, &root.join("default"), &[]);
-    let (before, after) = (truthfulness(&kept, &gt), truthfulness(&default, &gt));
-    let removed: Vec<u32> = before
-        .keys()
-        .copied()
-        .filter(|i| !after.contains_key(i))
-        .collect();
-    assert!(removed.len() >= 5, "{} tracks removed", removed.len());
-    for (id, counts) in &after {
-        assert_eq!(before.get(id), Some(counts), "track {id} changed");
-    }
-    let (rows, true_rows) = removed
-        .iter()
-        .map(|i| before[i])
-        .fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
-    assert!(
-        true_rows * 2 < rows,
-        "{true_rows} of {rows} removed rows were true"
-    );
+    removed_mostly_false(&truthfulness(&kept, &gt), &truthfulness(&default, &gt));
     // A clean detector (the standard simulated one): every track stays.
     let clean = homview::synth::generate(
         &homview::synth::SynthConfig::new(homview::synth::Preset::Turn, 504, 60, 640, 360),

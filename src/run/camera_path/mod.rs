@@ -381,9 +381,7 @@ pub fn smooth_box_motion(
         return 0;
     }
     let typical: [f64; 8] = std::array::from_fn(|c| {
-        let mut v: Vec<f64> = changes.iter().map(|d| d[c]).collect();
-        v.sort_by(f64::total_cmp);
-        1.4826 * v[v.len() / 2] / std::f64::consts::SQRT_2 + 1e-6
+        typical_change(changes.iter().map(|d| d[c]).collect()).unwrap_or(0.0) + 1e-6
     });
     // Segments: runs of box frames, cut at jumps.
     let mut segment = vec![usize::MAX; n];
@@ -418,8 +416,7 @@ pub fn smooth_box_motion(
             moves.push((b[1] - a[1]).abs());
         }
     }
-    moves.sort_by(f64::total_cmp);
-    let typical_move = 1.4826 * moves[moves.len() / 2] / std::f64::consts::SQRT_2 + 1e-9;
+    let typical_move = typical_change(moves).unwrap_or(0.0) + 1e-9;
     let weight = |t: usize| match noise.get(t).copied().flatten() {
         Some(nz) => (NOISE_UNDERSTATED * 2.0 * nz * nz / (typical_move * typical_move)).min(1.0),
         _ => 1.0,
@@ -460,6 +457,15 @@ pub fn smooth_box_motion(
         }
     }
     changed
+}
+
+/// The typical change between consecutive values of a noisy series from the sizes of its
+/// changes: 1.4826 times their median (a standard deviation, robust to a few kicks) over
+/// sqrt(2) (each change holds two frames' noise). `None` without changes.
+fn typical_change(mut sizes: Vec<f64>) -> Option<f64> {
+    sizes.sort_by(f64::total_cmp);
+    let median = *sizes.get(sizes.len() / 2)?;
+    Some(1.4826 * median / std::f64::consts::SQRT_2)
 }
 
 /// What [`place_camera`] changed, frames counted.

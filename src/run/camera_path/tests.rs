@@ -18,6 +18,16 @@ fn centre_error(a: &Homography, b: &Homography) -> f64 {
     ((p.0 - q.0).powi(2) + (p.1 - q.1).powi(2)).sqrt()
 }
 
+/// `n` frames' motions: the identity for the first, `step(t)` for frame `t` after it.
+fn path(n: usize, mut step: impl FnMut(usize) -> Homography) -> Vec<Homography> {
+    (0..n)
+        .map(|t| match t {
+            0 => Homography::identity(),
+            t => step(t),
+        })
+        .collect()
+}
+
 fn mean_error(est: &[Homography], truth: &[Homography]) -> f64 {
     let e: f64 = est.iter().zip(truth).map(|(a, b)| centre_error(a, b)).sum();
     e / est.len() as f64
@@ -28,13 +38,10 @@ fn smoothing_takes_one_frames_noise_out_of_a_pan_and_keeps_its_kick() {
     let mut rng = ChaCha8Rng::seed_from_u64(rand::random());
     // A pan of 2 px a frame that kicks to 12 px at frame 40, each frame's estimate off by
     // about half a pixel.
-    let truth: Vec<Homography> = (0..80)
-        .map(|t| match t {
-            0 => Homography::identity(),
-            t if t < 40 => shift(2.0, 0.5),
-            _ => shift(12.0, -3.0),
-        })
-        .collect();
+    let truth = path(80, |t| match t {
+        t if t < 40 => shift(2.0, 0.5),
+        _ => shift(12.0, -3.0),
+    });
     let mut est: Vec<Homography> = truth
         .iter()
         .enumerate()
@@ -66,12 +73,9 @@ fn a_precise_motion_that_changes_every_frame_is_not_smoothed_away() {
     let mut rng = ChaCha8Rng::seed_from_u64(rand::random());
     // A shaking camera seen through many boxes: each frame's motion differs by about a
     // pixel from the last and is known to a few hundredths.
-    let truth: Vec<Homography> = (0..60)
-        .map(|t| match t {
-            0 => Homography::identity(),
-            _ => shift(rng.random_range(0.0..2.0), rng.random_range(-1.0..1.0)),
-        })
-        .collect();
+    let truth = path(60, |_| {
+        shift(rng.random_range(0.0..2.0), rng.random_range(-1.0..1.0))
+    });
     let mut est = truth.clone();
     let boxes = vec![true; 60];
     let noise = vec![Some(0.02); 60];
@@ -181,12 +185,9 @@ fn an_image_motion_judged_worse_than_the_boxes_is_refit_on_every_frame() {
     let (rows, detected) = walkers(30);
     let mut rng = ChaCha8Rng::seed_from_u64(rand::random());
     // The camera is still; the image's motion is off by up to a pixel a frame.
-    let mut to_prev: Vec<Homography> = (0..30)
-        .map(|t| match t {
-            0 => Homography::identity(),
-            _ => shift(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)),
-        })
-        .collect();
+    let mut to_prev = path(30, |_| {
+        shift(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0))
+    });
     let copy = to_prev.clone();
     let mut sources = vec![Some(Source::Derived); 30];
     sources[0] = Some(Source::First);
