@@ -180,7 +180,7 @@ impl Outputs {
 
     /// The end of an offline run: the frames held back, then the camera path made right
     /// (`track.camera_path`; every frame's when `image_worse`, the image's record against the
-    /// boxes), tracklet linking, whole tracks with too few matches left out
+    /// boxes, or where the image's motion failed on many frames), tracklet linking, whole tracks with too few matches left out
     /// (`min_track_hits`, or `min_track_hits_weak` where the detector was measured to make
     /// duplicates, `weak_detector`), then the gaps (the smoother over whole tracks, or the
     /// interpolation); rows sorted by (frame, id), and the summary with its stage times still
@@ -207,7 +207,7 @@ impl Outputs {
                 &mut self.to_prev,
                 &self.sources,
                 (w as f64, h as f64),
-                image_worse,
+                image_worse || super::camera_path::image_often_failed(&self.sources),
             );
         }
         // Tracks joined across gaps first, so that their gaps are filled below as any other.

@@ -207,3 +207,29 @@ fn an_image_motion_judged_worse_than_the_boxes_is_refit_on_every_frame() {
         "{before} px off the still camera, {after} after"
     );
 }
+
+#[test]
+fn the_image_failed_often_from_one_frame_in_ten_from_the_boxes() {
+    // 90 frames, `boxes` of them from the boxes, the rest measured or derived in the image.
+    let sources = |boxes: usize| -> Vec<Option<Source>> {
+        (0..90)
+            .map(|t| match t {
+                0 => Some(Source::First),
+                t if t <= boxes => Some(Source::Boxes),
+                t if t % 10 == 0 => Some(Source::Key),
+                _ => Some(Source::Derived),
+            })
+            .collect()
+    };
+    assert!(!image_often_failed(&sources(0)));
+    // The most any textured dev scene had, and one frame short of a tenth.
+    assert!(!image_often_failed(&sources(3)));
+    assert!(!image_often_failed(&sources(8)));
+    assert!(image_often_failed(&sources(9)));
+    assert!(image_often_failed(&sources(89)));
+    // Fallbacks are not the boxes' motion; no frames at all is no failure.
+    let mut fallbacks = sources(0);
+    fallbacks[1..30].fill(Some(Source::FallbackIdentity));
+    assert!(!image_often_failed(&fallbacks));
+    assert!(!image_often_failed(&[]));
+}
