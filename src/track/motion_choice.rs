@@ -21,37 +21,6 @@ const RMS_JUDGING_PAIRS: usize = 20;
 /// 0.20-0.39).
 pub(super) const LOW_KEY_SUPPORT: f64 = 0.5;
 
-/// The image's motion failed often in a sequence when the boxes gave the motion of at least
-/// this share of its frames: every textured dev scene (seeds 21-22, parallax ones included)
-/// had at most 3 such frames of 90, those over snow, water and at night at least 20.
-pub const IMAGE_FAILED_SHARE: f64 = 0.1;
-
-/// Fewest frames from the boxes, so far, for [`BoxesShare::image_failed_often`] to judge a
-/// sequence's start (a tenth of the dev sequences' 90 frames).
-const IMAGE_FAILED_FRAMES: usize = 9;
-
-/// How many of the frames so far took the boxes' motion ([`crate::fhe::Source::Boxes`]).
-#[derive(Clone, Copy, Debug, Default)]
-pub(super) struct BoxesShare {
-    frames: usize,
-    from_boxes: usize,
-}
-
-impl BoxesShare {
-    /// Counts one frame whose motion came from `source`.
-    pub(super) fn add(&mut self, source: crate::fhe::Source) {
-        self.frames += 1;
-        self.from_boxes += usize::from(source.is_boxes());
-    }
-
-    /// Whether the image's motion has failed often so far: the boxes gave at least
-    /// [`IMAGE_FAILED_FRAMES`] frames' motion and [`IMAGE_FAILED_SHARE`] of them.
-    pub(super) fn image_failed_often(&self) -> bool {
-        self.from_boxes >= IMAGE_FAILED_FRAMES
-            && self.from_boxes as f64 >= IMAGE_FAILED_SHARE * self.frames as f64
-    }
-}
-
 /// Whether the boxes' motion `m` stands on its own against an image motion the ground does not
 /// support: enough pairs to judge, at least as many as the image's, and the image's motion
 /// further off them than a right one would be (a dense town centre's key explained 0.48 of its
@@ -176,32 +145,6 @@ mod tests {
             image_rms_px: image_rms,
             image_pairs_rms_px: image_rms,
         }
-    }
-
-    #[test]
-    fn the_image_failed_often_from_nine_frames_and_a_tenth_from_the_boxes() {
-        use crate::fhe::Source;
-        let mut share = BoxesShare::default();
-        // Eight frames from the boxes first: too few to judge.
-        for _ in 0..8 {
-            share.add(Source::Boxes);
-        }
-        assert!(!share.image_failed_often());
-        share.add(Source::Boxes);
-        assert!(share.image_failed_often());
-        // 9 of 90, then 9 of 91: a tenth, then less.
-        for _ in 0..81 {
-            share.add(Source::Derived);
-        }
-        assert!(share.image_failed_often());
-        share.add(Source::Key);
-        assert!(!share.image_failed_often());
-        // Fallbacks are not the boxes' motion.
-        let mut fallbacks = BoxesShare::default();
-        for _ in 0..20 {
-            fallbacks.add(Source::FallbackIdentity);
-        }
-        assert!(!fallbacks.image_failed_often());
     }
 
     #[test]

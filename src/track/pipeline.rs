@@ -13,8 +13,7 @@ use super::core::TrackerCore;
 use super::frame_input::FrameAppearance;
 use super::lifecycle::Track;
 use super::motion_choice::{
-    boxes_contradict_image, boxes_hold, image_misses_its_pairs, BoxesShare, ImageRecord,
-    LOW_KEY_SUPPORT,
+    boxes_contradict_image, boxes_hold, image_misses_its_pairs, ImageRecord, LOW_KEY_SUPPORT,
 };
 use crate::appearance::embeddings::Embeddings;
 use crate::appearance::{view_change, Describer};
@@ -128,8 +127,6 @@ pub struct Pipeline<'a> {
     last_key_support: Option<f64>,
     /// How the image's motion has fared against the boxes' over the latest frames.
     image_record: ImageRecord,
-    /// How many frames so far took the boxes' motion.
-    boxes_share: BoxesShare,
     /// A device error struck after a frame's tracks were updated but before FHE took its key
     /// frame: the state is inconsistent and no further frame is accepted.
     broken: Option<String>,
@@ -182,7 +179,6 @@ impl<'a> Pipeline<'a> {
             last_stand_in: false,
             last_key_support: None,
             image_record: ImageRecord::default(),
-            boxes_share: BoxesShare::default(),
             broken: None,
         }
     }
@@ -439,10 +435,6 @@ impl<'a> Pipeline<'a> {
         // The image's record over the frames before this one (a night picture's motion misses
         // the boxes' pairs a little on every frame, rarely enough for one frame to say so).
         let record_favours_boxes = self.image_record.favours_boxes();
-        // Offline, where the image's motion has failed often, its measured motions are judged
-        // as where its record favours the boxes (the camera path is then refit from the whole
-        // tracks too). Online it is not: on the dev snow scene it cost 0.06 HOTA there.
-        let judged_as_failing = !self.atomic && self.boxes_share.image_failed_often();
         if let Some(m) = &motion {
             self.image_record.add(m);
         }
@@ -453,8 +445,7 @@ impl<'a> Pipeline<'a> {
                 if !(fallback
                     || boxes_contradict_image(&m)
                     || unsupported && boxes_hold(&m)
-                    || (record_favours_boxes || judged_as_failing)
-                        && image_misses_its_pairs(&m)) =>
+                    || record_favours_boxes && image_misses_its_pairs(&m)) =>
             {
                 (to_prev, Some(d), t0.elapsed().as_secs_f64() * 1e3)
             }
@@ -481,9 +472,6 @@ impl<'a> Pipeline<'a> {
         let (to_prev, diag, boxes_ms) =
             self.boxes_where_pixels_fail(index, to_prev, diag, &detections);
         self.last_stand_in = diag.is_some_and(|d| d.source.is_fallback());
-        if let Some(d) = &diag {
-            self.boxes_share.add(d.source);
-        }
         // The camera's view of this frame, for VCIL's rectification and view slots.
         let (rot, zoom) = view_change(&to_prev, w, h);
         self.view = (rebase_turn(self.view.0 + rot), self.view.1 + zoom);
