@@ -62,12 +62,12 @@ pub const BOXES_SHARE_FOR_EVERY_FRAME: f64 = 0.1;
 
 /// Whether the frames whose motion came from the boxes are at least
 /// [`BOXES_SHARE_FOR_EVERY_FRAME`] of `sources` (one entry a frame).
+/// Without frames (no motion measured in the image) there is no image to have failed.
 pub fn image_often_failed(sources: &[Option<Source>]) -> bool {
-    let boxes = sources
-        .iter()
-        .filter(|s| s.is_some_and(|s| s.is_boxes()))
-        .count();
-    !sources.is_empty() && boxes as f64 >= BOXES_SHARE_FOR_EVERY_FRAME * sources.len() as f64
+    let count = |pick: fn(&Source) -> bool| sources.iter().flatten().filter(|s| pick(s)).count();
+    let boxes = count(Source::is_boxes);
+    let measured = count(|s| s.is_key() || *s == Source::Derived);
+    measured > 0 && boxes as f64 >= BOXES_SHARE_FOR_EVERY_FRAME * sources.len() as f64
 }
 
 /// Maps a point through a 3x3 matrix; `None` at or behind the horizon.

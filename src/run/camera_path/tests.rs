@@ -226,10 +226,17 @@ fn the_image_failed_often_from_one_frame_in_ten_from_the_boxes() {
     assert!(!image_often_failed(&sources(3)));
     assert!(!image_often_failed(&sources(8)));
     assert!(image_often_failed(&sources(9)));
-    assert!(image_often_failed(&sources(89)));
+    assert!(image_often_failed(&sources(80)));
     // Fallbacks are not the boxes' motion; no frames at all is no failure.
     let mut fallbacks = sources(0);
     fallbacks[1..30].fill(Some(Source::FallbackIdentity));
     assert!(!image_often_failed(&fallbacks));
     assert!(!image_often_failed(&[]));
+    // Without frames every motion is the boxes' or a stand-in: no image failed.
+    let mut frameless = vec![Some(Source::Boxes); 90];
+    frameless[0] = Some(Source::First);
+    frameless[40] = Some(Source::FallbackIdentity);
+    assert!(!image_often_failed(&frameless));
+    frameless[41] = Some(Source::Derived);
+    assert!(image_often_failed(&frameless));
 }
