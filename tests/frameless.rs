@@ -2,8 +2,9 @@
 //! ground with nothing to see is followed by the boxes to within a stated error of the true
 //! homography; a frameless run (`--det FILE --size WxH`, or a `seqinfo.ini` whose image folder
 //! is absent) gives exactly the rows of the same detections on blank frames (VCIL off: blank
-//! frames describe nothing); bad frameless input is a clear error. Seeds 4601-4603 were used for
-//! nothing else.
+//! frames describe nothing); bad frameless input is a clear error; over water, where the image
+//! fails often, its measured frames are refit from the boxes too. Seeds 4601-4603 and 4621 were
+//! used for nothing else.
 
 mod common;
 
@@ -361,4 +362,63 @@ fn fhe_tracked_writes_the_motion_the_tracker_used_and_names_the_boxes_frames() {
     refused(false, "--tracked");
     std::fs::remove_file(bare.join("det/det.txt")).unwrap();
     refused(true, "no det/det.txt");
+}
+
+/// Over open water the image's motion fails on many frames, so offline the camera path refits
+/// and smooths every frame, the image's measured ones too (`every_frame`), and those come
+/// closer to the truth than as measured (the camera path off). Seed 4621 is used for nothing
+/// else (an orbit: 26 of its 60 frames take the boxes' motion).
+#[test]
+fn over_water_the_image_measured_frames_are_refit_too_and_come_closer_to_the_truth() {
+    let root = common::tmpdir("frameless", "water");
+    // (The pan of this seed lost the image on 5 frames only: below a tenth, nothing refit.)
+    let mut cfg = SynthConfig::new(Preset::Orbit, 4621, 60, 640, 360);
+    cfg.ground = homview::synth::Ground::Water;
+    let s = homview::synth::generate(&cfg, &root).unwrap();
+    let seq = homview::io::Sequence::open(&s.dir).unwrap();
+    let truth = homview::io::mot::read_homography_txt(&s.dir.join("homography.txt")).unwrap();
+    let run = |camera_path: bool| {
+        let det = homview::io::read_detections(&s.dir.join("det/det.txt"), Some(60)).unwrap();
+        let mut opts = homview::track::TrackOptions::default();
+        opts.tracker.camera_path = camera_path;
+        homview::run::track_detections(
+            &homview::gpu::CPU_TWINS,
+            &seq,
+            det.rows,
+            Vec::new(),
+            &opts,
+            &mut |_, _| {},
+        )
+        .unwrap()
+        .1
+    };
+    let (with, without) = (run(true), run(false));
+    let boxes = with
+        .sources
+        .iter()
+        .flatten()
+        .filter(|s| s.is_boxes())
+        .count();
+    assert!(boxes >= 6, "{boxes} of 60 frames from the boxes");
+    assert!(with.camera_path.every_frame, "{:?}", with.camera_path);
+    assert_eq!(with.camera_path.refit, 59);
+    // The frames the image measured, and how far each run's motion there is from the truth.
+    let measured: Vec<usize> = (1..60)
+        .filter(|&t| {
+            without.sources[t].is_some_and(|s| s.is_key() || s == homview::fhe::Source::Derived)
+        })
+        .collect();
+    assert!(measured.len() >= 10, "{} measured frames", measured.len());
+    let error = |h: &[homview::geometry::Homography]| {
+        measured
+            .iter()
+            .map(|&t| h[t].normalized().grid_error(&truth[t], 640.0, 360.0))
+            .sum::<f64>()
+            / measured.len() as f64
+    };
+    let (refit, as_measured) = (error(&with.homographies), error(&without.homographies));
+    assert!(
+        refit < 0.8 * as_measured,
+        "{as_measured:.3} px as measured, {refit:.3} px refit"
+    );
 }
