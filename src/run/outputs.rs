@@ -180,11 +180,11 @@ impl Outputs {
 
     /// The end of an offline run: the frames held back, then the camera path made right
     /// (`track.camera_path`; every frame's when `image_worse`, the image's record against the
-    /// boxes, or where the image's motion failed on many frames), tracklet linking, whole tracks with too few matches left out
-    /// (`min_track_hits`, or `min_track_hits_weak` where the detector was measured to make
-    /// duplicates, `weak_detector`), then the gaps (the smoother over whole tracks, or the
-    /// interpolation); rows sorted by (frame, id), and the summary with its stage times still
-    /// summed (the caller divides) and the homographies.
+    /// boxes, or where the image's motion failed on many frames), tracklet linking, whole
+    /// tracks with too few matches left out (`min_track_hits`, or `min_track_hits_weak` where
+    /// the detector was measured to make duplicates, `weak_detector`), then the gaps (the
+    /// smoother over whole tracks, or the interpolation); rows sorted by (frame, id), and the
+    /// summary with its stage times still summed (the caller divides) and the homographies.
     pub fn finish_offline(
         mut self,
         opts: &TrackOptions,

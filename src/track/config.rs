@@ -46,7 +46,8 @@ pub struct TrackerConfig {
     /// refit from the whole tracks (each detection where its track's neighbouring detections
     /// put it) and smoothed over time between a jerky camera's kicks (`run::camera_path`);
     /// false keeps it as tracked. Frames whose motion the image measured are changed only
-    /// where the image's record says its motion is worse than the boxes'.
+    /// where the image's record says its motion is worse than the boxes', or where the boxes
+    /// gave the motion of at least a tenth of the frames.
     pub camera_path: bool,
     /// Constant-velocity motion in stabilized coordinates (camera motion removed).
     pub velocity: bool,

@@ -19,7 +19,7 @@
 //! frame before the run) moves as one rigid block, the run that holds the first frame does
 //! not move at all (it fixes the stabilized view), and a textured sequence whose every motion
 //! is measured is left exactly as it was — unless the image's record judged its motion worse
-//! than the boxes' (see [`place_camera`]'s `every_frame`).
+//! than the boxes', or the image failed on many frames (see [`place_camera`]'s `every_frame`).
 
 use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
@@ -61,8 +61,8 @@ struct Seen {
 pub const BOXES_SHARE_FOR_EVERY_FRAME: f64 = 0.1;
 
 /// Whether the frames whose motion came from the boxes are at least
-/// [`BOXES_SHARE_FOR_EVERY_FRAME`] of `sources` (one entry a frame).
-/// Without frames (no motion measured in the image) there is no image to have failed.
+/// [`BOXES_SHARE_FOR_EVERY_FRAME`] of `sources` (one entry a frame) and the image measured some
+/// frame's motion itself: without frames there is no image to have failed.
 pub fn image_often_failed(sources: &[Option<Source>]) -> bool {
     let count = |pick: fn(&Source) -> bool| sources.iter().flatten().filter(|s| pick(s)).count();
     let boxes = count(Source::is_boxes);
@@ -489,7 +489,8 @@ fn typical_change(mut sizes: Vec<f64>) -> Option<f64> {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 pub struct CameraPathChanges {
     /// Whether the image's measured frames were refit and smoothed too (the image's record
-    /// said its motion misses the boxes more than theirs does).
+    /// said its motion misses the boxes more than theirs does, or the boxes gave the motion of
+    /// a tenth of the frames: [`image_often_failed`]).
     pub every_frame: bool,
     /// Frames whose motion [`refit_from_tracks`] corrected.
     pub refit: usize,
@@ -506,7 +507,9 @@ pub struct CameraPathChanges {
 /// boxes' (`track::motion_choice::ImageRecord`, at its end): at night the image's motion is
 /// kept on most frames, 1.55 px off the truth where the boxes' is 0.81, and refitting those
 /// frames too gave dev night offline 81.92 -> 82.82 HOTA (snow 83.04 -> 83.29, water 82.86 ->
-/// 83.19); the record never says so on a textured dev or held-out scene, whose rows stay.
+/// 83.19); the record never says so on a textured dev or held-out scene, whose rows stay. The
+/// caller also sets it where [`image_often_failed`] (snow, water and night: held out 83.80 ->
+/// 84.01, 83.78 -> 83.87, 82.41 -> 82.88 HOTA offline).
 pub fn place_camera(
     rows: &[TrackRow],
     detected: &[bool],
