@@ -28,4 +28,5 @@ pub mod snapshot;
 pub use config::{Birth, Duplicates, LinkConfig, TrackerConfig};
 pub use core::TrackerCore;
 pub use lifecycle::{Track, TrackState};
+pub use motion_choice::IMAGE_FAILED_SHARE;
 pub use pipeline::{FrameResult, Pipeline, TrackOptions};

@@ -2,6 +2,8 @@
 //! which the boxes' motion ([`super::box_motion`]) replaces a measured image motion (see
 //! [`super::pipeline::Pipeline`]; docs/how-it-works.md says how each was found).
 
+use crate::geometry::dlt::four_point;
+use crate::geometry::Homography;
 /// The boxes' camera motion replaces a measured image motion only when it pairs this many times
 /// as many tracks with detections (plus two) ...
 const BOXES_OVER_IMAGE: f64 = 1.5;
@@ -20,6 +22,60 @@ const RMS_JUDGING_PAIRS: usize = 20;
 /// on average, their lowest key 0.59; snow 0.46, water 0.28, night 0.60 with keys down to
 /// 0.20-0.39).
 pub(super) const LOW_KEY_SUPPORT: f64 = 0.5;
+
+/// The image's motion failed often in a sequence when the boxes gave the motion of at least
+/// this share of its frames: every textured dev scene (seeds 21-22, parallax ones included)
+/// had at most 3 such frames of 90, those over snow, water and at night at least 20. Offline
+/// the camera path then refits every frame (`run::camera_path::image_often_failed`); online
+/// the image's kept motions go [`halfway`] to the boxes' ([`BoxesShare`]).
+pub const IMAGE_FAILED_SHARE: f64 = 0.1;
+
+/// Fewest frames from the boxes, so far, for [`BoxesShare::image_failed_often`] to judge a
+/// sequence's start (a tenth of the dev sequences' 90 frames).
+const IMAGE_FAILED_FRAMES: usize = 9;
+
+/// How many of the frames so far took the boxes' motion ([`crate::fhe::Source::Boxes`]).
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct BoxesShare {
+    frames: usize,
+    from_boxes: usize,
+}
+
+impl BoxesShare {
+    /// Counts one frame whose motion came from `source`.
+    pub(super) fn add(&mut self, source: crate::fhe::Source) {
+        self.frames += 1;
+        self.from_boxes += usize::from(source.is_boxes());
+    }
+
+    /// Whether the image's motion has failed often so far: the boxes gave at least
+    /// [`IMAGE_FAILED_FRAMES`] frames' motion and [`IMAGE_FAILED_SHARE`] of them.
+    pub(super) fn image_failed_often(&self) -> bool {
+        self.from_boxes >= IMAGE_FAILED_FRAMES
+            && self.from_boxes as f64 >= IMAGE_FAILED_SHARE * self.frames as f64
+    }
+}
+
+/// The motion half way between `image`'s and `boxes'` (each H(t-1 -> t)): where the two take
+/// the corners of a `size` = (width, height) frame, averaged, and the homography through those
+/// four points; `None` where a corner does not map (behind the horizon) or the result is not
+/// finite. Online, where the image has failed often, its kept motions are no better than the
+/// boxes' (dev night, seeds 21-22: 0.5 px a frame off the truth against about 1 px, with
+/// errors of their own), and the average beats both.
+pub(super) fn halfway(
+    image: &Homography,
+    boxes: &Homography,
+    (width, height): (usize, usize),
+) -> Option<Homography> {
+    let (w, h) = (width as f64, height as f64);
+    let corners = [(0.0, 0.0), (w, 0.0), (w, h), (0.0, h)];
+    let mut mid = corners;
+    for (m, &(x, y)) in mid.iter_mut().zip(&corners) {
+        let (a, b) = (image.apply(x, y)?, boxes.apply(x, y)?);
+        *m = (0.5 * (a.0 + b.0), 0.5 * (a.1 + b.1));
+    }
+    four_point(&corners, &mid).filter(|h| h.0.iter().all(|v| v.is_finite()))
+}
 
 /// Whether the boxes' motion `m` stands on its own against an image motion the ground does not
 /// support: enough pairs to judge, at least as many as the image's, and the image's motion
@@ -145,6 +201,51 @@ mod tests {
             image_rms_px: image_rms,
             image_pairs_rms_px: image_rms,
         }
+    }
+
+    #[test]
+    fn half_way_between_two_motions_is_where_both_take_the_corners_averaged() {
+        let shift =
+            |x: f64, y: f64| Homography::from_rows([[1.0, 0.0, x], [0.0, 1.0, y], [0.0, 0.0, 1.0]]);
+        let mid = halfway(&shift(3.0, 0.0), &shift(1.0, 2.0), (960, 540)).unwrap();
+        // Shifts average to the mean shift everywhere, not only at the corners.
+        for (x, y) in [(0.0, 0.0), (480.0, 270.0), (960.0, 540.0), (100.0, 500.0)] {
+            let (u, v) = mid.apply(x, y).unwrap();
+            assert!((u - (x + 2.0)).abs() < 1e-9 && (v - (y + 1.0)).abs() < 1e-9);
+        }
+        // A motion with itself is itself.
+        let zoom = Homography::from_rows([[1.02, 0.01, -4.0], [-0.01, 1.02, 3.0], [0.0, 0.0, 1.0]]);
+        let same = halfway(&zoom, &zoom, (960, 540)).unwrap();
+        assert!(same.grid_error(&zoom, 960.0, 540.0) < 1e-9);
+        // A corner behind the horizon: no average.
+        let behind = Homography::from_rows([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-0.002, 0.0, 1.0]]);
+        assert!(halfway(&behind, &zoom, (960, 540)).is_none());
+    }
+
+    #[test]
+    fn the_image_failed_often_from_nine_frames_and_a_tenth_from_the_boxes() {
+        use crate::fhe::Source;
+        let mut share = BoxesShare::default();
+        // Eight frames from the boxes first: too few to judge.
+        for _ in 0..8 {
+            share.add(Source::Boxes);
+        }
+        assert!(!share.image_failed_often());
+        share.add(Source::Boxes);
+        assert!(share.image_failed_often());
+        // 9 of 90, then 9 of 91: a tenth, then less.
+        for _ in 0..81 {
+            share.add(Source::Derived);
+        }
+        assert!(share.image_failed_often());
+        share.add(Source::Key);
+        assert!(!share.image_failed_often());
+        // Fallbacks are not the boxes' motion.
+        let mut fallbacks = BoxesShare::default();
+        for _ in 0..20 {
+            fallbacks.add(Source::FallbackIdentity);
+        }
+        assert!(!fallbacks.image_failed_often());
     }
 
     #[test]

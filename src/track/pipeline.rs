@@ -13,7 +13,8 @@ use super::core::TrackerCore;
 use super::frame_input::FrameAppearance;
 use super::lifecycle::Track;
 use super::motion_choice::{
-    boxes_contradict_image, boxes_hold, image_misses_its_pairs, ImageRecord, LOW_KEY_SUPPORT,
+    boxes_contradict_image, boxes_hold, halfway, image_misses_its_pairs, BoxesShare, ImageRecord,
+    LOW_KEY_SUPPORT,
 };
 use crate::appearance::embeddings::Embeddings;
 use crate::appearance::{view_change, Describer};
@@ -127,6 +128,8 @@ pub struct Pipeline<'a> {
     last_key_support: Option<f64>,
     /// How the image's motion has fared against the boxes' over the latest frames.
     image_record: ImageRecord,
+    /// How many frames so far took the boxes' motion.
+    boxes_share: BoxesShare,
     /// A device error struck after a frame's tracks were updated but before FHE took its key
     /// frame: the state is inconsistent and no further frame is accepted.
     broken: Option<String>,
@@ -179,6 +182,7 @@ impl<'a> Pipeline<'a> {
             last_stand_in: false,
             last_key_support: None,
             image_record: ImageRecord::default(),
+            boxes_share: BoxesShare::default(),
             broken: None,
         }
     }
@@ -447,7 +451,16 @@ impl<'a> Pipeline<'a> {
                     || unsupported && boxes_hold(&m)
                     || record_favours_boxes && image_misses_its_pairs(&m)) =>
             {
-                (to_prev, Some(d), t0.elapsed().as_secs_f64() * 1e3)
+                // Online, where the image has failed often, the motion half way to the boxes'
+                // (held out night +0.84 HOTA, snow +0.15, water +0.04, textured scenes and the
+                // walking crowd unchanged). Offline the camera path refits the frames after
+                // tracking instead: there the average cost the crowd 1.49 HOTA. The frame is
+                // still said to be the image's.
+                let kept = match self.atomic && self.boxes_share.image_failed_often() {
+                    true => halfway(&to_prev, &m.to_prev, self.size).unwrap_or(to_prev),
+                    false => to_prev,
+                };
+                (kept, Some(d), t0.elapsed().as_secs_f64() * 1e3)
             }
             Some(m) => {
                 d.source = Source::Boxes;
@@ -472,6 +485,9 @@ impl<'a> Pipeline<'a> {
         let (to_prev, diag, boxes_ms) =
             self.boxes_where_pixels_fail(index, to_prev, diag, &detections);
         self.last_stand_in = diag.is_some_and(|d| d.source.is_fallback());
+        if let Some(d) = &diag {
+            self.boxes_share.add(d.source);
+        }
         // The camera's view of this frame, for VCIL's rectification and view slots.
         let (rot, zoom) = view_change(&to_prev, w, h);
         self.view = (rebase_turn(self.view.0 + rot), self.view.1 + zoom);

@@ -53,21 +53,14 @@ struct Seen {
     centre: [f64; 2],
 }
 
-/// Share of a sequence's frames whose motion came from the boxes at which the image's own
-/// measured frames are refit and smoothed as well: the image failed often enough that its
-/// successes are suspect too. Chosen on the dev scenes (seeds 21-22): every textured scene has
-/// at most 3 such frames of 90 (parallax ones included), those over snow, water and at night at
-/// least 20.
-pub const BOXES_SHARE_FOR_EVERY_FRAME: f64 = 0.1;
-
 /// Whether the frames whose motion came from the boxes are at least
-/// [`BOXES_SHARE_FOR_EVERY_FRAME`] of `sources` (one entry a frame) and the image measured some
+/// [`crate::track::IMAGE_FAILED_SHARE`] of `sources` (one entry a frame) and the image measured some
 /// frame's motion itself: without frames there is no image to have failed.
 pub fn image_often_failed(sources: &[Option<Source>]) -> bool {
     let count = |pick: fn(&Source) -> bool| sources.iter().flatten().filter(|s| pick(s)).count();
     let boxes = count(Source::is_boxes);
     let measured = count(|s| s.is_key() || *s == Source::Derived);
-    measured > 0 && boxes as f64 >= BOXES_SHARE_FOR_EVERY_FRAME * sources.len() as f64
+    measured > 0 && boxes as f64 >= crate::track::IMAGE_FAILED_SHARE * sources.len() as f64
 }
 
 /// Maps a point through a 3x3 matrix; `None` at or behind the horizon.
