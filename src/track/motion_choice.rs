@@ -27,7 +27,7 @@ pub(super) const LOW_KEY_SUPPORT: f64 = 0.5;
 /// this share of its frames: every textured dev scene (seeds 21-22, parallax ones included)
 /// had at most 3 such frames of 90, those over snow, water and at night at least 20. Offline
 /// the camera path then refits every frame (`run::camera_path::image_often_failed`); online
-/// the image's kept motions go [`halfway`] to the boxes' ([`BoxesShare`]).
+/// the image's kept motions go half way to the boxes' (`motion_choice::halfway`).
 pub const IMAGE_FAILED_SHARE: f64 = 0.1;
 
 /// Fewest frames from the boxes, so far, for [`BoxesShare::image_failed_often`] to judge a
