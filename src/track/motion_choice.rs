@@ -34,25 +34,37 @@ pub const IMAGE_FAILED_SHARE: f64 = 0.1;
 /// sequence's start (a tenth of the dev sequences' 90 frames).
 const IMAGE_FAILED_FRAMES: usize = 9;
 
-/// How many of the frames so far took the boxes' motion ([`crate::fhe::Source::Boxes`]).
-#[derive(Clone, Copy, Debug, Default)]
+/// The latest frames [`BoxesShare`] judges by (30 s at 30 fps): a long flight's judgement
+/// follows the ground under it, not a stretch of water an hour before. Longer than every dev
+/// and held-out sequence (90 frames) and the walking crowd (240).
+const IMAGE_FAILED_WINDOW: usize = 900;
+
+/// How many of the latest frames (at most [`IMAGE_FAILED_WINDOW`]) took the boxes' motion
+/// ([`crate::fhe::Source::Boxes`]).
+#[derive(Clone, Debug, Default)]
 pub(super) struct BoxesShare {
-    frames: usize,
+    /// Whether each of the latest frames' motion came from the boxes, oldest first.
+    latest: std::collections::VecDeque<bool>,
     from_boxes: usize,
 }
 
 impl BoxesShare {
-    /// Counts one frame whose motion came from `source`.
+    /// Counts one frame whose motion came from `source` (the oldest falls out of the window).
     pub(super) fn add(&mut self, source: crate::fhe::Source) {
-        self.frames += 1;
-        self.from_boxes += usize::from(source.is_boxes());
+        let boxes = source.is_boxes();
+        self.latest.push_back(boxes);
+        self.from_boxes += usize::from(boxes);
+        if self.latest.len() > IMAGE_FAILED_WINDOW {
+            let old = self.latest.pop_front().unwrap_or(false);
+            self.from_boxes -= usize::from(old);
+        }
     }
 
-    /// Whether the image's motion has failed often so far: the boxes gave at least
-    /// [`IMAGE_FAILED_FRAMES`] frames' motion and [`IMAGE_FAILED_SHARE`] of them.
+    /// Whether the image's motion has failed often lately: the boxes gave at least
+    /// [`IMAGE_FAILED_FRAMES`] of the latest frames' motion and [`IMAGE_FAILED_SHARE`] of them.
     pub(super) fn image_failed_often(&self) -> bool {
         self.from_boxes >= IMAGE_FAILED_FRAMES
-            && self.from_boxes as f64 >= IMAGE_FAILED_SHARE * self.frames as f64
+            && self.from_boxes as f64 >= IMAGE_FAILED_SHARE * self.latest.len() as f64
     }
 }
 
@@ -240,6 +252,21 @@ mod tests {
         assert!(share.image_failed_often());
         share.add(Source::Key);
         assert!(!share.image_failed_often());
+        // A long stretch the image measured ends the judgement: the window forgets.
+        let mut long = BoxesShare::default();
+        for _ in 0..100 {
+            long.add(Source::Boxes);
+        }
+        assert!(long.image_failed_often());
+        for _ in 0..IMAGE_FAILED_WINDOW - 80 {
+            long.add(Source::Derived);
+        }
+        // 80 of the latest 900 from the boxes: under a tenth.
+        assert!(!long.image_failed_often());
+        for _ in 0..IMAGE_FAILED_WINDOW {
+            long.add(Source::Boxes);
+        }
+        assert!(long.image_failed_often());
         // Fallbacks are not the boxes' motion.
         let mut fallbacks = BoxesShare::default();
         for _ in 0..20 {
