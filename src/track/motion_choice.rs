@@ -4,6 +4,7 @@
 
 use crate::geometry::dlt::four_point;
 use crate::geometry::Homography;
+
 /// The boxes' camera motion replaces a measured image motion only when it pairs this many times
 /// as many tracks with detections (plus two) ...
 const BOXES_OVER_IMAGE: f64 = 1.5;
@@ -30,8 +31,9 @@ pub(super) const LOW_KEY_SUPPORT: f64 = 0.5;
 /// the image's kept motions go half way to the boxes' (`motion_choice::halfway`).
 pub const IMAGE_FAILED_SHARE: f64 = 0.1;
 
-/// Fewest frames from the boxes, so far, for [`BoxesShare::image_failed_often`] to judge a
-/// sequence's start (a tenth of the dev sequences' 90 frames).
+/// Fewest of the latest frames from the boxes for [`BoxesShare::image_failed_often`] to judge
+/// by, so that a sequence's first frames do not decide alone (a tenth of the dev sequences'
+/// 90 frames).
 const IMAGE_FAILED_FRAMES: usize = 9;
 
 /// The latest frames [`BoxesShare`] judges by (30 s at 30 fps): a long flight's judgement

@@ -128,7 +128,7 @@ pub struct Pipeline<'a> {
     last_key_support: Option<f64>,
     /// How the image's motion has fared against the boxes' over the latest frames.
     image_record: ImageRecord,
-    /// How many frames so far took the boxes' motion.
+    /// How many of the latest frames took the boxes' motion (the half-way rule online).
     boxes_share: BoxesShare,
     /// A device error struck after a frame's tracks were updated but before FHE took its key
     /// frame: the state is inconsistent and no further frame is accepted.
