@@ -59,23 +59,35 @@ fn homview(args: &[&str]) -> std::process::Output {
         .unwrap()
 }
 
+/// The library's offline run (`run::track_detections`, CPU twins) of `seq` on the detections
+/// in `det` (a sequence of `frames` frames); its summary.
+fn library_run(
+    seq: &homview::io::Sequence,
+    det: &Path,
+    frames: u32,
+    opts: &homview::track::TrackOptions,
+) -> homview::run::TrackSummary {
+    let det = homview::io::read_detections(det, Some(frames)).unwrap();
+    homview::run::track_detections(
+        &homview::gpu::CPU_TWINS,
+        seq,
+        det.rows,
+        Vec::new(),
+        opts,
+        &mut |_, _| {},
+    )
+    .unwrap()
+    .1
+}
+
 #[test]
 fn a_pan_over_a_blank_ground_is_followed_by_the_boxes() {
     let root = common::tmpdir("frameless", "pan");
     let (dir, synth) = sequence(&root, Preset::Pan, 4601, 40);
     let seq = homview::io::Sequence::open(&dir).unwrap();
     let frameless = homview::io::Sequence::frameless("pan", &dir, 640, 360, seq.len());
-    let det = homview::io::read_detections(&dir.join("det/det.txt"), Some(40)).unwrap();
     let opts = homview::track::TrackOptions::default();
-    let (_, summary) = homview::run::track_detections(
-        &homview::gpu::CPU_TWINS,
-        &frameless,
-        det.rows,
-        Vec::new(),
-        &opts,
-        &mut |_, _| {},
-    )
-    .unwrap();
+    let summary = library_run(&frameless, &dir.join("det/det.txt"), 40, &opts);
     // Every frame after the first has its motion from the boxes.
     assert_eq!(summary.from_boxes, 39, "{summary:?}");
     assert_eq!(summary.fallbacks, 0);
@@ -315,16 +327,12 @@ fn fhe_tracked_writes_the_motion_the_tracker_used_and_names_the_boxes_frames() {
     // The library's run on the same detections gives the same motion.
     let seq = homview::io::Sequence::open(&bare).unwrap();
     assert!(seq.is_frameless());
-    let det = homview::io::read_detections(&bare.join("det/det.txt"), Some(30)).unwrap();
-    let (_, summary) = homview::run::track_detections(
-        &homview::gpu::CPU_TWINS,
+    let summary = library_run(
         &seq,
-        det.rows,
-        Vec::new(),
+        &bare.join("det/det.txt"),
+        30,
         &homview::track::TrackOptions::default(),
-        &mut |_, _| {},
-    )
-    .unwrap();
+    );
     assert_eq!(written.len(), 30);
     assert_eq!(summary.sources.len(), 30);
     let truth = homview::io::mot::read_homography_txt(&dir.join("homography.txt")).unwrap();
@@ -378,19 +386,9 @@ fn over_water_the_image_measured_frames_are_refit_too_and_come_closer_to_the_tru
     let seq = homview::io::Sequence::open(&s.dir).unwrap();
     let truth = homview::io::mot::read_homography_txt(&s.dir.join("homography.txt")).unwrap();
     let run = |camera_path: bool| {
-        let det = homview::io::read_detections(&s.dir.join("det/det.txt"), Some(60)).unwrap();
         let mut opts = homview::track::TrackOptions::default();
         opts.tracker.camera_path = camera_path;
-        homview::run::track_detections(
-            &homview::gpu::CPU_TWINS,
-            &seq,
-            det.rows,
-            Vec::new(),
-            &opts,
-            &mut |_, _| {},
-        )
-        .unwrap()
-        .1
+        library_run(&seq, &s.dir.join("det/det.txt"), 60, &opts)
     };
     let (with, without) = (run(true), run(false));
     let boxes = with

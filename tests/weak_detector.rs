@@ -10,10 +10,24 @@
 mod common;
 
 use std::collections::HashMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use homview::geometry::BoxLTWH;
+
+/// A weak detector's synthetic sequence (`synth --weak-detector`), 640 x 360, under `root`.
+fn weak_sequence(root: &Path, preset: homview::synth::Preset, seed: u64, frames: usize) -> PathBuf {
+    let mut cfg = homview::synth::SynthConfig::new(preset, seed, frames, 640, 360);
+    cfg.weak_detector = true;
+    homview::synth::generate(&cfg, root).unwrap().dir
+}
+
+/// The true boxes of a sequence folder.
+fn truth(seq: &Path) -> Vec<homview::io::GtBox> {
+    homview::io::read_gt(&seq.join("gt/gt.txt"), None)
+        .unwrap()
+        .rows
+}
 
 fn track(seq: &Path, out: &Path, sets: &[&str]) -> Vec<homview::TrackRow> {
     track_with(seq, out, sets, &[])
@@ -89,12 +103,8 @@ fn removed_mostly_false(
 #[test]
 fn the_offline_decision_removes_false_tracks_and_keeps_every_true_one_of_ten_frames() {
     let root = common::tmpdir("weak", "decision");
-    let mut cfg = homview::synth::SynthConfig::new(homview::synth::Preset::Pan, 503, 60, 640, 360);
-    cfg.weak_detector = true;
-    let seq = homview::synth::generate(&cfg, &root).unwrap().dir;
-    let gt = homview::io::read_gt(&seq.join("gt/gt.txt"), None)
-        .unwrap()
-        .rows;
+    let seq = weak_sequence(&root, homview::synth::Preset::Pan, 503, 60);
+    let gt = truth(&seq);
     let all = track(
         &seq,
         &root.join("all"),
@@ -119,12 +129,8 @@ fn the_offline_decision_removes_false_tracks_and_keeps_every_true_one_of_ten_fra
 #[test]
 fn a_detector_measured_to_make_duplicates_has_its_thin_tracks_left_out_offline() {
     let root = common::tmpdir("weak", "thin");
-    let mut cfg = homview::synth::SynthConfig::new(homview::synth::Preset::Turn, 504, 60, 640, 360);
-    cfg.weak_detector = true;
-    let seq = homview::synth::generate(&cfg, &root).unwrap().dir;
-    let gt = homview::io::read_gt(&seq.join("gt/gt.txt"), None)
-        .unwrap()
-        .rows;
+    let seq = weak_sequence(&root, homview::synth::Preset::Turn, 504, 60);
+    let gt = truth(&seq);
     let kept = track(&seq, &root.join("kept"), &["min_track_hits_weak=0"]);
     let default = track(&seq, &root.join("default"), &[]);
     removed_mostly_false(&truthfulness(&kept, &gt), &truthfulness(&default, &gt));
@@ -144,13 +150,8 @@ fn a_detector_measured_to_make_duplicates_has_its_thin_tracks_left_out_offline()
 #[test]
 fn duplicates_of_one_object_start_no_second_track() {
     let root = common::tmpdir("weak", "duplicates");
-    let mut cfg =
-        homview::synth::SynthConfig::new(homview::synth::Preset::Hover, 504, 40, 640, 360);
-    cfg.weak_detector = true;
-    let seq = homview::synth::generate(&cfg, &root).unwrap().dir;
-    let gt = homview::io::read_gt(&seq.join("gt/gt.txt"), None)
-        .unwrap()
-        .rows;
+    let seq = weak_sequence(&root, homview::synth::Preset::Hover, 504, 40);
+    let gt = truth(&seq);
     // Whole tracks all kept, so that only the duplicates differ (a detector measured to make
     // them also has its thin tracks left out by default: `min_track_hits_weak`).
     let keep = "min_track_hits_weak=0";
@@ -204,14 +205,8 @@ fn false_and_true(rows: &[homview::TrackRow], gt: &[homview::io::GtBox]) -> (usi
 #[test]
 fn births_calibrated_to_a_weak_detector_rise_and_a_clean_detector_keeps_the_fixed_rows() {
     let root = common::tmpdir("weak", "birth");
-    let mut cfg = homview::synth::SynthConfig::new(homview::synth::Preset::Pan, 506, 150, 640, 360);
-    cfg.weak_detector = true;
-    let weak = homview::synth::generate(&cfg, &root.join("weak"))
-        .unwrap()
-        .dir;
-    let gt = homview::io::read_gt(&weak.join("gt/gt.txt"), None)
-        .unwrap()
-        .rows;
+    let weak = weak_sequence(&root.join("weak"), homview::synth::Preset::Pan, 506, 150);
+    let gt = truth(&weak);
     for mode in [&[][..], &["--online"][..]] {
         let auto = track_with(&weak, &root.join("auto"), &[], mode);
         let fixed = track_with(&weak, &root.join("fixed"), &["birth=\"fixed\""], mode);
@@ -246,10 +241,7 @@ fn a_flickering_false_box_on_static_clutter_is_never_reported_online() {
     // A hovering camera over a weak detector's scene, and one more false box: confident (0.9),
     // on the same spot of the ground, there every other frame from the second on.
     let root = common::tmpdir("weak", "flicker");
-    let mut cfg =
-        homview::synth::SynthConfig::new(homview::synth::Preset::Hover, 508, 60, 640, 360);
-    cfg.weak_detector = true;
-    let seq = homview::synth::generate(&cfg, &root).unwrap().dir;
+    let seq = weak_sequence(&root, homview::synth::Preset::Hover, 508, 60);
     let det = seq.join("det/det.txt");
     let mut text = std::fs::read_to_string(&det).unwrap();
     let flicker = BoxLTWH {
@@ -269,9 +261,7 @@ fn a_flickering_false_box_on_static_clutter_is_never_reported_online() {
         .filter(|r| homview::eval::box_iou(&r.bbox, &flicker) >= 0.5)
         .collect();
     // Every track reported there must be a true object's (a box of the truth there too).
-    let gt = homview::io::read_gt(&seq.join("gt/gt.txt"), None)
-        .unwrap()
-        .rows;
+    let gt = truth(&seq);
     for r in on_it {
         assert!(
             gt.iter()

@@ -18,6 +18,16 @@ fn centre_error(a: &Homography, b: &Homography) -> f64 {
     ((p.0 - q.0).powi(2) + (p.1 - q.1).powi(2)).sqrt()
 }
 
+/// The frame size of these tests' sequences.
+const FRAME: (f64, f64) = (960.0, 540.0);
+
+/// `n` frames' sources as the image gives them: the first, then derived frames.
+fn measured(n: usize) -> Vec<Option<Source>> {
+    let mut sources = vec![Some(Source::Derived); n];
+    sources[0] = Some(Source::First);
+    sources
+}
+
 /// `n` frames' motions: the identity for the first, `step(t)` for frame `t` after it.
 fn path(n: usize, mut step: impl FnMut(usize) -> Homography) -> Vec<Homography> {
     (0..n)
@@ -165,17 +175,9 @@ fn a_sequence_the_image_measured_is_left_exactly_as_it_was() {
         .map(|_| shift(rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0)))
         .collect();
     let copy = to_prev.clone();
-    let mut sources = vec![Some(Source::Derived); 30];
-    sources[0] = Some(Source::First);
+    let mut sources = measured(30);
     sources[10] = Some(Source::Key);
-    let changes = place_camera(
-        &rows,
-        &detected,
-        &mut to_prev,
-        &sources,
-        (960.0, 540.0),
-        false,
-    );
+    let changes = place_camera(&rows, &detected, &mut to_prev, &sources, FRAME, false);
     assert_eq!(changes, CameraPathChanges::default());
     assert_eq!(to_prev, copy);
 }
@@ -189,16 +191,7 @@ fn an_image_motion_judged_worse_than_the_boxes_is_refit_on_every_frame() {
         shift(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0))
     });
     let copy = to_prev.clone();
-    let mut sources = vec![Some(Source::Derived); 30];
-    sources[0] = Some(Source::First);
-    let changes = place_camera(
-        &rows,
-        &detected,
-        &mut to_prev,
-        &sources,
-        (960.0, 540.0),
-        true,
-    );
+    let changes = place_camera(&rows, &detected, &mut to_prev, &measured(30), FRAME, true);
     assert!(changes.every_frame && changes.refit == 29, "{changes:?}");
     let still = vec![Homography::identity(); 30];
     let (before, after) = (mean_error(&copy, &still), mean_error(&to_prev, &still));
