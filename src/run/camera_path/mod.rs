@@ -268,7 +268,7 @@ fn line_through_neighbours(
 
 /// The similarity (a shift only with fewer than `MIN_FOR_SIMILARITY` pairs) that takes each
 /// pair's first point to its second, robustly (Huber weights from the residuals' median).
-fn fit_similarity(pairs: &[([f64; 2], [f64; 2])]) -> Option<(Matrix3<f64>, f64)> {
+fn fit_similarity(pairs: &[Pair]) -> Option<(Matrix3<f64>, f64)> {
     if pairs.len() < 2 {
         return None;
     }
@@ -300,11 +300,7 @@ fn fit_similarity(pairs: &[([f64; 2], [f64; 2])]) -> Option<(Matrix3<f64>, f64)>
 }
 
 /// Weighted least squares: `y = s R x + t` (or `y = x + t`), as a 3x3 matrix.
-fn weighted_similarity(
-    pairs: &[([f64; 2], [f64; 2])],
-    w: &[f64],
-    rotate: bool,
-) -> Option<Matrix3<f64>> {
+fn weighted_similarity(pairs: &[Pair], w: &[f64], rotate: bool) -> Option<Matrix3<f64>> {
     let sw: f64 = w.iter().sum();
     if sw <= 0.0 {
         return None;
