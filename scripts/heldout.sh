@@ -16,6 +16,9 @@
 # true and false boxes overlapping): weak (the standard scene) and cityweak (the city scene),
 # and the same two with ranked scores (--weak-scores ranked: more boxes, its confident ones
 # mostly true, a long tail of low-scored false ones, as SSDLite on tiles): weakr and cityweakr
+# — and weak and weakr with errors that persist (--weak-persist 15: whether an object is found,
+# its duplicates, looseness, jitter and score, a clutter place's firing drift over about 15
+# frames instead of being drawn afresh, as a real detector repeats itself): weakp and weakrp
 # — three where the image says little to the camera stage (the standard scene over snow, water
 # and at night: --ground snow|water|night) and one without pixels (nopix: the standard scene's
 # detections alone, its img1/ removed, tracked from the boxes)
@@ -35,7 +38,7 @@ case $set_name in
 esac
 bin=${HOMVIEW_BIN:-target/release/homview}
 root=${HOMVIEW_SETS:-/tmp/homview-sets}/$set_name
-scenes=${HOMVIEW_SCENES:-std occl traffic city low fastbldg downtown stdbias citybias weak cityweak weakr cityweakr snow water night nopix}
+scenes=${HOMVIEW_SCENES:-std occl traffic city low fastbldg downtown stdbias citybias weak cityweak weakr cityweakr weakp weakrp snow water night nopix}
 for scene in $scenes; do
   case $scene in
     std) flags=() ;;
@@ -51,6 +54,8 @@ for scene in $scenes; do
     cityweak) flags=(--traffic --buildings --weak-detector) ;;
     weakr) flags=(--weak-detector --weak-scores ranked) ;;
     cityweakr) flags=(--traffic --buildings --weak-detector --weak-scores ranked) ;;
+    weakp) flags=(--weak-detector --weak-persist 15) ;;
+    weakrp) flags=(--weak-detector --weak-scores ranked --weak-persist 15) ;;
     snow|water|night) flags=(--ground "$scene") ;;
     nopix) flags=() ;;
     *) echo "unknown scene $scene" >&2; exit 2 ;;

@@ -239,3 +239,62 @@ fn the_ranked_weak_detector_looks_like_ssdlite_on_tiles_to_detstats() {
     );
     let _ = std::fs::remove_dir_all(&root);
 }
+
+/// Issue 42: a weak detector whose errors persist (`weak_persist`) repeats itself as real ones
+/// do: a true object found in one frame is found again in the next far more often than when
+/// every frame is drawn afresh, and its false boxes recur more, while each frame's recall,
+/// precision and looseness stay what they were (seed 504, used for nothing else).
+#[test]
+fn a_persistent_weak_detector_repeats_itself_with_the_same_recall() {
+    let root = common::tmpdir("synth-weakp", "");
+    let stats = |persist: f64| -> serde_json::Value {
+        let mut dirs = Vec::new();
+        for preset in [Preset::Turn, Preset::Pan] {
+            let mut cfg = SynthConfig::new(preset, 504, 60, 960, 540);
+            cfg.weak_detector = true;
+            cfg.weak_persist = persist;
+            let seq = synth::generate(&cfg, &root).unwrap();
+            let suffix = if persist > 0.0 {
+                "-weak-persist15"
+            } else {
+                "-weak"
+            };
+            assert!(
+                seq.dir.to_string_lossy().ends_with(suffix),
+                "{}",
+                seq.dir.display()
+            );
+            dirs.push(seq.dir);
+        }
+        let json = root.join("stats.json");
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_homview"))
+            .arg("detstats")
+            .args(&dirs)
+            .arg("--json")
+            .arg(&json)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap()
+    };
+    let (fresh, persistent) = (stats(0.0), stats(15.0));
+    let f = |w: &serde_json::Value, k: &str| w[k].as_f64().unwrap();
+    let recall = |w: &serde_json::Value| w["by_threshold"][0]["recall"].as_f64().unwrap();
+    assert!(
+        f(&persistent, "true_found_again") > f(&fresh, "true_found_again") + 0.15,
+        "{fresh} {persistent}"
+    );
+    assert!(
+        f(&persistent, "false_recurring") > f(&fresh, "false_recurring") + 0.05,
+        "{fresh} {persistent}"
+    );
+    assert!(
+        (recall(&persistent) - recall(&fresh)).abs() < 0.05,
+        "{fresh} {persistent}"
+    );
+    assert!(
+        (f(&persistent, "mean_hit_iou") - f(&fresh, "mean_hit_iou")).abs() < 0.02,
+        "{fresh} {persistent}"
+    );
+    let _ = std::fs::remove_dir_all(&root);
+}

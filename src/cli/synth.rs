@@ -41,6 +41,12 @@ pub struct Args {
     /// -weakr instead of -weak).
     #[arg(long, value_enum, default_value_t = homview::synth::WeakScores::Flat, requires = "weak_detector")]
     weak_scores: homview::synth::WeakScores,
+    /// With --weak-detector: its errors persist over about FRAMES frames (whether an object
+    /// is found, its duplicates, looseness, jitter and score, a clutter place's firing), as a
+    /// real detector repeats itself on nearly the same picture; each frame's chances unchanged;
+    /// 0 draws every frame afresh (the name gets -persist<FRAMES> unless 0).
+    #[arg(long, default_value_t = 0.0, requires = "weak_detector", value_name = "FRAMES", value_parser = parse_frames)]
+    weak_persist: f64,
     /// The traffic scene: two lanes per direction with queues at traffic lights, overtaking,
     /// speeds up to 15 m/s, similar colours, pedestrian groups crossing each other, trees
     /// hiding what passes under them (the sequence is named <preset>-s<seed>-traffic).
@@ -97,6 +103,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     cfg.hard_detector = a.hard_detector;
     cfg.weak_detector = a.weak_detector;
     cfg.weak_scores = a.weak_scores;
+    cfg.weak_persist = a.weak_persist;
     cfg.traffic = a.traffic;
     cfg.crowd = a.crowd;
     cfg.crowd_moving = a.moving;
@@ -131,6 +138,14 @@ fn parse_share(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
         Ok(v) if (0.0..=1.0).contains(&v) => Ok(v),
         _ => Err(format!("{s:?}: expected a number from 0 to 1")),
+    }
+}
+
+/// A number of frames from 0 to 1000 (fractions allowed).
+fn parse_frames(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if (0.0..=1000.0).contains(&v) => Ok(v),
+        _ => Err(format!("{s:?}: expected a number of frames from 0 to 1000")),
     }
 }
 

@@ -1,7 +1,8 @@
 //! What a detector is like, measured against the truth (`homview detstats`): recall and
 //! precision at IoU 0.5 by score threshold, the mean IoU of a hit, how often a false box recurs
 //! at the same place in the next frame, how often it lies near a true object (a duplicate, a
-//! part, a loose box), and the scores of true and false boxes. The figures issue 42 gives for
+//! part, a loose box), how often a true object found in one frame is found again in the next
+//! (a real detector repeats itself), and the scores of true and false boxes. The figures issue 42 gives for
 //! real detectors (OpenCV's HOG, SSDLite) are these, so a user can see where their own detector
 //! stands and the synthetic weak detector can be checked against them.
 
@@ -44,6 +45,10 @@ pub struct DetectorStats {
     pub false_recurring: f64,
     /// Share of the false boxes with IoU in [0.3, 0.5) with a true box.
     pub false_near_truth: f64,
+    /// Share of the hit true objects, present in the next frame too, that are hit there again
+    /// (beside the recall: a detector that draws afresh every frame gives about its recall, one
+    /// that repeats itself, as real ones do, more).
+    pub true_found_again: f64,
     /// Mean score of the hits.
     pub mean_score_true: f64,
     /// Mean score of the false boxes.
@@ -66,6 +71,9 @@ struct Sums {
     false_boxes: usize,
     false_recurring: usize,
     false_near: usize,
+    /// Hits whose object is in the next frame's truth, and those hit there again.
+    hits_followed: usize,
+    hits_again: usize,
     score_false: f64,
     size_ratio: (f64, f64),
 }
@@ -92,8 +100,10 @@ fn add_sequence(sums: &mut Sums, detections: &[Detection], truth: &[GtBox]) {
     for g in truth.iter().filter(|g| g.flag != 0) {
         gts_of[g.frame as usize].push(g);
     }
-    // The false boxes of each frame (by every box's matching), for recurrence.
+    // The false boxes of each frame (by every box's matching), for recurrence; the ids of the
+    // true objects hit, for finding again.
     let mut false_of: Vec<Vec<BoxLTWH>> = vec![Vec::new(); last as usize + 2];
+    let mut hit_ids: Vec<Vec<u32>> = vec![Vec::new(); last as usize + 2];
     for f in 0..=last as usize {
         let (dets, gts) = (&dets_of[f], &gts_of[f]);
         sums.truths += gts.len();
@@ -110,6 +120,7 @@ fn add_sequence(sums: &mut Sums, detections: &[Detection], truth: &[GtBox]) {
                     sums.hit_iou += v;
                     sums.hits += 1;
                     sums.score_true += kept[di].score as f64;
+                    hit_ids[f].push(gts[gi].id);
                     let (d, g) = (&kept[di].bbox, &gts[gi].bbox);
                     sums.size_ratio.0 += d.height / g.height.max(1e-9);
                     sums.size_ratio.1 += d.width / g.width.max(1e-9);
@@ -131,6 +142,12 @@ fn add_sequence(sums: &mut Sums, detections: &[Detection], truth: &[GtBox]) {
         for b in &false_of[f] {
             let again = false_of[f + 1].iter().any(|n| iou(b, n) >= HIT_IOU);
             sums.false_recurring += again as usize;
+        }
+        for id in &hit_ids[f] {
+            if gts_of[f + 1].iter().any(|g| g.id == *id) {
+                sums.hits_followed += 1;
+                sums.hits_again += hit_ids[f + 1].contains(id) as usize;
+            }
         }
     }
 }
@@ -184,6 +201,7 @@ impl DetectorStats {
             mean_hit_iou: mean(s.hit_iou, s.hits),
             false_recurring: share(s.false_recurring, s.false_boxes),
             false_near_truth: share(s.false_near, s.false_boxes),
+            true_found_again: share(s.hits_again, s.hits_followed),
             mean_score_true: mean(s.score_true, s.hits),
             mean_score_false: mean(s.score_false, s.false_boxes),
             hit_size_ratio: (mean(s.size_ratio.0, s.hits), mean(s.size_ratio.1, s.hits)),
@@ -206,12 +224,14 @@ impl DetectorStats {
         s += &format!(
             "\nmean IoU of a hit {:.3} (height x{:.2}, width x{:.2} of the object's)\n\
              false boxes: {:.0}% recur at the same place in the next frame, {:.0}% near a true \
-             object (IoU 0.3-0.5)\nmean score: true {:.2}, false {:.2}\n",
+             object (IoU 0.3-0.5)\ntrue objects: {:.0}% of those found are found again in the \
+             next frame\nmean score: true {:.2}, false {:.2}\n",
             self.mean_hit_iou,
             self.hit_size_ratio.0,
             self.hit_size_ratio.1,
             100.0 * self.false_recurring,
             100.0 * self.false_near_truth,
+            100.0 * self.true_found_again,
             self.mean_score_true,
             self.mean_score_false
         );
@@ -280,5 +300,35 @@ mod tests {
         assert!((s.mean_score_true - 0.75).abs() < 1e-6);
         assert!((s.mean_score_false - 0.4).abs() < 1e-6);
         assert!(s.text().contains("recall / precision"));
+    }
+
+    #[test]
+    fn a_true_object_found_again_is_counted_among_those_still_there() {
+        // Object 1 hit in frames 1, 2 and 3; object 2 hit in frame 1, missed in 2, gone in 3;
+        // object 3 hit in frame 3 only (no frame after it).
+        let (o1, o2, o3) = (
+            b(0.0, 0.0, 10.0, 10.0),
+            b(50.0, 0.0, 10.0, 10.0),
+            b(90.0, 0.0, 10.0, 10.0),
+        );
+        let truth = [
+            gt(1, 1, o1),
+            gt(1, 2, o2),
+            gt(2, 1, o1),
+            gt(2, 2, o2),
+            gt(3, 1, o1),
+            gt(3, 3, o3),
+        ];
+        let dets = [
+            det(1, o1, 0.9),
+            det(1, o2, 0.9),
+            det(2, o1, 0.9),
+            det(3, o1, 0.9),
+            det(3, o3, 0.9),
+        ];
+        let s = DetectorStats::compute([(&dets[..], &truth[..])]);
+        // Followed: o1 in frames 1 and 2 (found again both times), o2 in frame 1 (not).
+        assert!((s.true_found_again - 2.0 / 3.0).abs() < 1e-12);
+        assert!(s.text().contains("67% of those found are found again"));
     }
 }

@@ -78,6 +78,13 @@ pub struct SynthConfig {
     /// throughout; ranked: its confident boxes mostly true, a long tail of low-scored false
     /// ones, as SSDLite on tiles). The name gets `-weak` or `-weakr`.
     pub weak_scores: WeakScores,
+    /// With `weak_detector`: its errors persist over about this many frames (see
+    /// [`crate::synth::detector::Persistent`]): whether an object is found, its duplicates,
+    /// its looseness, jitter and score, and a clutter place's firing drift instead of being drawn
+    /// afresh every frame, as a real detector, a function of nearly the same picture from one
+    /// frame to the next, repeats itself; each frame's chances unchanged. 0 draws every frame
+    /// afresh. The name gets `-persist<F>` unless 0.
+    pub weak_persist: f64,
     /// What the ground looks like: the photographs, or snow, water or night, where the image
     /// says little to the camera stage. The name gets `-snow`, `-water` or `-night`.
     pub ground: super::texture::Ground,
@@ -110,6 +117,7 @@ impl SynthConfig {
             det_bias: 0.0,
             weak_detector: false,
             weak_scores: WeakScores::Flat,
+            weak_persist: 0.0,
             ground: super::texture::Ground::Photo,
         }
     }
@@ -158,8 +166,13 @@ impl SynthConfig {
         } else {
             format!("-bias{}", self.det_bias)
         };
+        let persist = if self.weak_persist == 0.0 {
+            String::new()
+        } else {
+            format!("-persist{}", self.weak_persist)
+        };
         format!(
-            "{}-s{}{traffic}{crowd}{bldg}{tall}{alt}{spd}{suffix}{occl}{bias}{}",
+            "{}-s{}{traffic}{crowd}{bldg}{tall}{alt}{spd}{suffix}{occl}{persist}{bias}{}",
             self.preset.name(),
             self.seed,
             self.ground.suffix()

@@ -38,11 +38,23 @@ pub fn drift_bias(rng: &mut ChaCha8Rng, bias: Option<[f64; 4]>) -> [f64; 4] {
 /// the size by 5%, Gaussian (four draws, in this order), each error `white` times the
 /// per-frame draw plus the object's `bias` (the correlated part, already scaled).
 fn jittered(rng: &mut ChaCha8Rng, b: &BoxLTWH, extra: f64, white: f64, bias: &[f64; 4]) -> BoxLTWH {
+    jittered_by(|| gauss(rng), b, extra, white, bias)
+}
+
+/// [`jittered`] with its four unit normals (centre x, y, width, height, in that order) from
+/// `normal`.
+fn jittered_by(
+    mut normal: impl FnMut() -> f64,
+    b: &BoxLTWH,
+    extra: f64,
+    white: f64,
+    bias: &[f64; 4],
+) -> BoxLTWH {
     let (w, h) = (b.width, b.height);
-    let cx = b.left + w / 2.0 + (0.04 * w + extra) * (white * gauss(rng) + bias[0]);
-    let cy = b.top + h / 2.0 + (0.04 * h + extra) * (white * gauss(rng) + bias[1]);
-    let nw = (w * (1.0 + 0.05 * (white * gauss(rng) + bias[2]))).max(1.0);
-    let nh = (h * (1.0 + 0.05 * (white * gauss(rng) + bias[3]))).max(1.0);
+    let cx = b.left + w / 2.0 + (0.04 * w + extra) * (white * normal() + bias[0]);
+    let cy = b.top + h / 2.0 + (0.04 * h + extra) * (white * normal() + bias[1]);
+    let nw = (w * (1.0 + 0.05 * (white * normal() + bias[2]))).max(1.0);
+    let nh = (h * (1.0 + 0.05 * (white * normal() + bias[3]))).max(1.0);
     BoxLTWH {
         left: cx - nw / 2.0,
         top: cy - nh / 2.0,
@@ -75,6 +87,92 @@ pub fn occlusion_misses(
     }
     false
 }
+
+/// A weak detector whose errors persist ([`SynthConfig::weak_persist`]): every draw it makes
+/// about one object or clutter place (found or not, its duplicates and their kind, how loose
+/// its box is, its jitter, its score) is a per-object latent drifting in time (AR(1) over a
+/// unit normal, correlation `exp(-1 / frames)` from one frame to the next; uniforms and chances
+/// read through the normal CDF) instead of a fresh draw: a real detector is a function of the
+/// picture, and consecutive pictures are nearly the same, so it finds one person all along and
+/// misses another, and repeats a box's error in the next frame. Each frame's distribution is
+/// unchanged (its recall, looseness and scores).
+///
+/// [`SynthConfig::weak_persist`]: crate::synth::SynthConfig::weak_persist
+pub struct Persistent {
+    rho: f64,
+    rng: ChaCha8Rng,
+    latent: std::collections::HashMap<(usize, u8), f64>,
+}
+
+impl Persistent {
+    /// Errors persisting over about `frames` frames, drawn from `seed`.
+    pub fn new(frames: f64, seed: u64) -> Self {
+        Self {
+            rho: (-1.0 / frames.max(1e-9)).exp(),
+            rng: rand::SeedableRng::seed_from_u64(seed),
+            latent: Default::default(),
+        }
+    }
+
+    /// The unit normal of `key`'s draw `slot` in this frame (each is called once a frame).
+    fn normal(&mut self, key: usize, slot: u8) -> f64 {
+        let e = gauss(&mut self.rng);
+        let z = match self.latent.get(&(key, slot)) {
+            Some(&z) => self.rho * z + (1.0 - self.rho * self.rho).sqrt() * e,
+            None => e,
+        };
+        self.latent.insert((key, slot), z);
+        z
+    }
+}
+
+/// Where a weak detector's draws come from: the frame's generator, or persistent latents.
+struct Draws<'a> {
+    rng: &'a mut ChaCha8Rng,
+    persist: Option<&'a mut Persistent>,
+}
+
+impl Draws<'_> {
+    fn normal(&mut self, key: usize, slot: u8) -> f64 {
+        match self.persist.as_deref_mut() {
+            Some(p) => p.normal(key, slot),
+            None => gauss(self.rng),
+        }
+    }
+
+    fn chance(&mut self, key: usize, slot: u8, p: f64) -> bool {
+        match self.persist.as_deref_mut() {
+            Some(l) => normal_cdf(l.normal(key, slot)) < p,
+            None => self.rng.random_bool(p.clamp(0.0, 1.0)),
+        }
+    }
+
+    fn uniform(&mut self, key: usize, slot: u8, range: std::ops::Range<f64>) -> f64 {
+        match self.persist.as_deref_mut() {
+            Some(l) => range.start + (range.end - range.start) * normal_cdf(l.normal(key, slot)),
+            None => self.rng.random_range(range),
+        }
+    }
+}
+
+/// The standard normal CDF (Abramowitz and Stegun 7.1.26 for erf, error below 1.5e-7).
+fn normal_cdf(z: f64) -> f64 {
+    let x = z.abs() / std::f64::consts::SQRT_2;
+    let t = 1.0 / (1.0 + 0.327_591_1 * x);
+    let poly = t
+        * (0.254_829_592
+            + t * (-0.284_496_736
+                + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
+    let erf = 1.0 - poly * (-x * x).exp();
+    if z >= 0.0 {
+        0.5 * (1.0 + erf)
+    } else {
+        0.5 * (1.0 - erf)
+    }
+}
+
+/// Keys of clutter places among the persistent latents (objects are keyed by their index).
+const PLACE_KEY: usize = 1 << 40;
 
 /// A true object as the detector sees it in one frame.
 pub struct Truth {
@@ -221,7 +319,9 @@ fn poisson(rng: &mut ChaCha8Rng, lambda: f64) -> usize {
 /// clutter places fire in 80% of the frames (most of them scored 0.1 to 0.3, one in twelve
 /// 0.76) nearly every found object has a duplicate (some two), and it adds more random false boxes
 /// (0.1 per object in view, scored 0.1 to 0.45, most of them low), the duplicates scored
-/// 0.3 to 0.75 of the object's.
+/// 0.3 to 0.75 of the object's. With `persist`, the draws about each object and clutter place
+/// persist in time ([`Persistent`]); the random false boxes stay random.
+#[allow(clippy::too_many_arguments)]
 pub fn detect_weak(
     rng: &mut ChaCha8Rng,
     frame: u32,
@@ -230,7 +330,9 @@ pub fn detect_weak(
     (width, height): (u32, u32),
     white: f64,
     scores: WeakScores,
+    persist: Option<&mut Persistent>,
 ) -> Vec<Detection> {
+    let mut d = Draws { rng, persist };
     let ranked = scores == WeakScores::Ranked;
     let mut out = Vec::new();
     let push = |out: &mut Vec<Detection>, bbox: BoxLTWH, score: f64, class: i32| {
@@ -250,11 +352,13 @@ pub fn detect_weak(
         } else {
             0.85 * smoothstep(0.1, 0.6, v) * smoothstep(4.0, 24.0, small)
         };
-        if !rng.random_bool(p.clamp(0.0, 1.0)) {
+        let o = t.object;
+        if !d.chance(o, 0, p) {
             continue;
         }
         // Loose: larger, taller more than wider, and off-centre.
-        let (grow_h, grow_w) = (1.14 + 0.05 * gauss(rng), 1.1 + 0.05 * gauss(rng));
+        let grow_h = 1.14 + 0.05 * d.normal(o, 1);
+        let grow_w = 1.1 + 0.05 * d.normal(o, 2);
         let extra = 2.0 * (1.0 - smoothstep(8.0, 40.0, small));
         let loose = BoxLTWH {
             left: b.left + b.width * (1.0 - grow_w) / 2.0,
@@ -264,32 +368,38 @@ pub fn detect_weak(
         };
         let mut bias = t.bias;
         bias.iter_mut().for_each(|x| *x *= 1.4);
-        let bbox = jittered(rng, &loose, extra, 1.4 * white, &bias);
+        let mut slot = 2;
+        let mut next = || {
+            slot += 1;
+            slot
+        };
+        let bbox = jittered_by(|| d.normal(o, next()), &loose, extra, 1.4 * white, &bias);
         let score = if ranked {
             // Six objects in ten seen confidently, the rest weakly, every frame alike.
             match unit_hash(t.object as u64 ^ 0x7363_6f72) < 0.6 {
-                true => 0.80 + 0.10 * gauss(rng),
-                false => 0.36 + 0.14 * gauss(rng),
+                true => 0.80 + 0.10 * d.normal(o, 7),
+                false => 0.36 + 0.14 * d.normal(o, 7),
             }
         } else {
-            0.66 + 0.17 * gauss(rng)
+            0.66 + 0.17 * d.normal(o, 7)
         };
         push(&mut out, bbox, score, t.class);
         // Duplicates: ranked (tiles overlapping) nearly every object has one, some two.
         let copies = match ranked {
-            false => rng.random_bool(0.4) as usize,
-            true => rng.random_bool(0.9) as usize + rng.random_bool(0.4) as usize,
+            false => d.chance(o, 8, 0.4) as usize,
+            true => d.chance(o, 8, 0.9) as usize + d.chance(o, 9, 0.4) as usize,
         };
-        for _ in 0..copies {
-            let dup = if rng.random_bool(0.5) {
+        for c in 0..copies as u8 {
+            let base = 10 + 3 * c;
+            let dup = if d.chance(o, base, 0.5) {
                 // A part: the upper half.
                 BoxLTWH {
-                    height: bbox.height * rng.random_range(0.45..0.6),
+                    height: bbox.height * d.uniform(o, base + 1, 0.45..0.6),
                     ..bbox
                 }
             } else {
                 // The whole and its surroundings.
-                let g = rng.random_range(1.4..1.7);
+                let g = d.uniform(o, base + 1, 1.4..1.7);
                 BoxLTWH {
                     left: bbox.left - bbox.width * (g - 1.0) / 2.0,
                     top: bbox.top - bbox.height * (g - 1.0) / 2.0,
@@ -298,11 +408,17 @@ pub fn detect_weak(
                 }
             };
             let below = if ranked { 0.3..0.75 } else { 0.5..0.9 };
-            push(&mut out, dup, score * rng.random_range(below), t.class);
+            push(
+                &mut out,
+                dup,
+                score * d.uniform(o, base + 2, below),
+                t.class,
+            );
         }
     }
     for &(k, b) in clutter {
-        if !rng.random_bool(if ranked { 0.8 } else { 0.85 }) {
+        let place = PLACE_KEY + k;
+        if !d.chance(place, 0, if ranked { 0.8 } else { 0.85 }) {
             continue;
         }
         // Each place its own typical score (a function of its index, so it is the same every
@@ -313,10 +429,16 @@ pub fn detect_weak(
             true if u > 11.0 / 12.0 => 0.76,
             true => 0.1 + 0.45 * u * u,
         };
-        let bbox = jittered(rng, &b, 0.0, 0.6, &[0.0; 4]);
+        let mut slot = 0;
+        let mut next = || {
+            slot += 1;
+            slot
+        };
+        let bbox = jittered_by(|| d.normal(place, next()), &b, 0.0, 0.6, &[0.0; 4]);
         let class = truths.get(k % truths.len().max(1)).map_or(4, |t| t.class);
-        push(&mut out, bbox, base + 0.08 * gauss(rng), class);
+        push(&mut out, bbox, base + 0.08 * d.normal(place, 5), class);
     }
+    let rng = d.rng;
     let random = if ranked { 0.1 } else { 0.03 };
     for _ in 0..poisson(rng, random * truths.len() as f64 + 0.5) {
         let (bw, bh, class) = match truths.get(rng.random_range(0..truths.len().max(1))) {

@@ -422,6 +422,9 @@ fn write_annotations(
     // per object.
     let mut bias_rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x62696173);
     let mut biases: std::collections::HashMap<usize, [f64; 4]> = Default::default();
+    // The weak detector's persistent errors (`weak_persist`): their own generator as well.
+    let mut persist = (cfg.weak_persist > 0.0)
+        .then(|| crate::synth::detector::Persistent::new(cfg.weak_persist, cfg.seed ^ 0x70657273));
     let (white, correlated) = ((1.0 - cfg.det_bias).sqrt(), cfg.det_bias.sqrt());
     for (i, vis) in visible.iter().enumerate() {
         let frame = i as u32 + 1;
@@ -490,6 +493,7 @@ fn write_annotations(
                 (camera.width, camera.height),
                 white,
                 cfg.weak_scores,
+                persist.as_mut(),
             )
         } else {
             detect(
