@@ -404,38 +404,61 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
         0usize,
         BTreeMap::<String, SequenceProfile>::new(),
     ));
+    // Sequences tracked side by side share the cores: each worker runs on a thread pool of its
+    // share, so its per-frame loops over a few dozen tracks stay on its own threads instead of
+    // being handed to the shared pool and waited for every stage of every frame (a wake-up and a
+    // wait that cost more than such work: frameless sequences two at a time 5% faster, the rows
+    // the same). One worker keeps the shared pool, every core for its crowd.
+    let cores_each = (std::thread::available_parallelism().map_or(1, |n| n.get()) / workers).max(1);
+    let own_pool = || {
+        (workers > 1)
+            .then(|| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(cores_each)
+                    .build()
+                    .ok()
+            })
+            .flatten()
+    };
     std::thread::scope(|scope| {
         for _ in 0..workers {
-            scope.spawn(|| loop {
-                let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                let Some(job) = jobs.get(k) else {
-                    let left = active.fetch_sub(1, std::sync::atomic::Ordering::SeqCst) - 1;
-                    if let Some(g) = compute.gpu() {
-                        g.gather_streams(left.max(1), GATHER_WINDOW);
+            scope.spawn(|| {
+                let pool = own_pool();
+                let work = || loop {
+                    let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    let Some(job) = jobs.get(k) else {
+                        let left = active.fetch_sub(1, std::sync::atomic::Ordering::SeqCst) - 1;
+                        if let Some(g) = compute.gpu() {
+                            g.gather_streams(left.max(1), GATHER_WINDOW);
+                        }
+                        return;
+                    };
+                    let label = format!("[{}/{}]", k + 1, jobs.len());
+                    let r = track_one(
+                        &compute,
+                        &a,
+                        &opts,
+                        job,
+                        names.as_ref(),
+                        &label,
+                        workers == 1,
+                    );
+                    let mut d = done.lock().unwrap_or_else(|p| p.into_inner());
+                    match r {
+                        Ok((line, profile)) => {
+                            println!("{line}");
+                            d.1 += job.seq.len();
+                            d.2.insert(job.seq.name.clone(), profile);
+                        }
+                        Err(e) => {
+                            eprintln!("homview: error: {}: {e:#}", job.dir.display());
+                            d.0.push(format!("{}: {e:#}", job.dir.display()));
+                        }
                     }
-                    return;
                 };
-                let label = format!("[{}/{}]", k + 1, jobs.len());
-                let r = track_one(
-                    &compute,
-                    &a,
-                    &opts,
-                    job,
-                    names.as_ref(),
-                    &label,
-                    workers == 1,
-                );
-                let mut d = done.lock().unwrap_or_else(|p| p.into_inner());
-                match r {
-                    Ok((line, profile)) => {
-                        println!("{line}");
-                        d.1 += job.seq.len();
-                        d.2.insert(job.seq.name.clone(), profile);
-                    }
-                    Err(e) => {
-                        eprintln!("homview: error: {}: {e:#}", job.dir.display());
-                        d.0.push(format!("{}: {e:#}", job.dir.display()));
-                    }
+                match &pool {
+                    Some(pool) => pool.install(work),
+                    None => work(),
                 }
             });
         }

@@ -317,12 +317,17 @@ impl BoxKalman {
     /// covariance go through the homography's local linear map at the centre. `None` when the
     /// centre does not map (behind the camera).
     pub fn carried(&self, h: &Homography) -> Option<Self> {
-        self.carried_with_map(h).map(|(kf, _)| kf)
+        self.carried_by(h).map(|(kf, _)| kf)
     }
 
     /// As [`Self::carried`], with the linear map of states it applied (the Jacobian of the
     /// carry, for a smoother's backward pass).
     pub(crate) fn carried_with_map(&self, h: &Homography) -> Option<(Self, Cov)> {
+        self.carried_by(h).map(|(kf, map)| (kf, map.dense()))
+    }
+
+    /// The carry itself and its sparse map (made dense only where a smoother asks for it).
+    fn carried_by(&self, h: &Homography) -> Option<(Self, SparseMap)> {
         let (cx, cy) = (self.mean[0], self.mean[1]);
         let c = h.apply(cx, cy)?;
         // Local linear map by central differences of one pixel.
@@ -341,14 +346,13 @@ impl BoxKalman {
         let mut mean = map.apply(&self.mean);
         mean[0] = c.0;
         mean[1] = c.1;
-        let a = map.dense();
         let out = Self {
             mean,
             cov: map.sandwich(&self.cov),
             noise: self.noise,
         };
         (out.mean.iter().all(|v| v.is_finite()) && out.cov.iter().all(|v| v.is_finite()))
-            .then_some((out, a))
+            .then_some((out, map))
     }
 
     /// The constant-velocity transition over `frames` frames.
