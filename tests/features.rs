@@ -7,7 +7,9 @@ use homview::features::brief::{smooth_cpu, Descriptor};
 use homview::features::extractor::raw_slots_cpu;
 use homview::features::fast::{fast_score, fast_scores_cpu, select_cpu};
 use homview::features::matcher::{hamming, match_cpu};
-use homview::features::{FeatureConfig, GpuFeatures, GrayImage};
+use homview::features::{extract_cpu, FeatureConfig, GpuFeatures, GrayImage};
+use homview::fhe::{HeConfig, KeyframeEstimator};
+use homview::gpu::Compute;
 
 /// A random image with structure: coarse random blobs plus fine noise, so FAST finds corners.
 fn random_rgba(rng: &mut common::TestRng, w: usize, h: usize) -> Vec<u32> {
@@ -118,6 +120,73 @@ fn gpu_features_match_cpu_twins_on_random_images() {
             "{w}x{h}: only {live} corners; the test image is too flat"
         );
     }
+}
+
+/// `random_rgba` with its contrast cut to a fifth around mid-grey, as at night.
+fn faint(rgba: &[u32]) -> Vec<u32> {
+    rgba.iter()
+        .map(|&p| {
+            let ch = |s: u32| 100 + ((p >> s) & 255) / 5;
+            ch(0) | ch(8) << 8 | ch(16) << 16 | 255 << 24
+        })
+        .collect()
+}
+
+#[test]
+fn a_frame_with_few_features_is_extracted_again_at_the_faint_threshold_on_gpu_and_cpu() {
+    let mut rng = common::TestRng::fresh();
+    let (w, h) = (331usize, 197usize);
+    let textured = random_rgba(&mut rng, w, h);
+    let dark = faint(&textured);
+    let base = FeatureConfig {
+        levels: 2,
+        first_level: Some(0),
+        ..FeatureConfig::default()
+    };
+    let n = |rgba: &[u32], cfg: &FeatureConfig| extract_cpu(rgba, w, h, cfg).keypoints.len();
+    let (n_textured, n_dark) = (n(&textured, &base), n(&dark, &base));
+    assert!(n_dark < n_textured, "{n_dark} {n_textured}");
+    // The bar between the two frames: the dark one is extracted again, the textured one not.
+    let cfg = FeatureConfig {
+        faint_below: (n_dark + n_textured) / 2,
+        ..base.clone()
+    };
+    assert!(cfg.faint(n_textured).is_none());
+    let again = cfg.faint(n_dark).expect("a faint frame");
+    assert_eq!(again.threshold, cfg.faint_threshold);
+    assert!(n(&dark, &again) > n_dark, "a lower threshold finds more");
+    // The estimator's CPU twins apply the rule.
+    let mut he_cpu = KeyframeEstimator::new(
+        &Compute::Cpu,
+        HeConfig {
+            features: cfg.clone(),
+            ..HeConfig::default()
+        },
+    );
+    assert_eq!(
+        he_cpu.features(&dark, w, h).unwrap(),
+        extract_cpu(&dark, w, h, &again)
+    );
+    assert_eq!(
+        he_cpu.features(&textured, w, h).unwrap(),
+        extract_cpu(&textured, w, h, &cfg)
+    );
+    // The GPU the same, and its threshold back where it was afterwards.
+    let Some(ctx) = common::gpu() else { return };
+    let mut gpu = GpuFeatures::new(&ctx, w, h, &cfg);
+    gpu.poison(&ctx);
+    assert_eq!(
+        gpu.extract_faint_aware(&ctx, &dark).unwrap(),
+        extract_cpu(&dark, w, h, &again)
+    );
+    assert_eq!(
+        gpu.extract(&ctx, &dark).unwrap(),
+        extract_cpu(&dark, w, h, &cfg)
+    );
+    assert_eq!(
+        gpu.extract_faint_aware(&ctx, &textured).unwrap(),
+        extract_cpu(&textured, w, h, &cfg)
+    );
 }
 
 #[test]

@@ -247,6 +247,15 @@ impl Config {
         check(
             &mut e,
             "features",
+            "faint_threshold",
+            p.faint_threshold,
+            0,
+            254,
+        );
+        check(&mut e, "features", "faint_below", p.faint_below, 0, 65_536);
+        check(
+            &mut e,
+            "features",
             "max_features",
             p.max_features,
             16,

@@ -35,6 +35,13 @@ pub struct FeatureConfig {
     pub cell: usize,
     /// Global cap on the number of features.
     pub max_features: usize,
+    /// A key frame with fewer than `faint_below` features at `threshold` is extracted again at
+    /// this lower threshold: where the ground is dark, noisy, snow or water its corners are
+    /// fainter, and at 20 such frames keep 270-1020 features where textured ones keep 1530-2000
+    /// (the cap); 0 turns it off.
+    pub faint_threshold: u32,
+    /// See `faint_threshold`.
+    pub faint_below: usize,
 }
 
 impl Default for FeatureConfig {
@@ -45,11 +52,25 @@ impl Default for FeatureConfig {
             threshold: 20,
             cell: 24,
             max_features: 2000,
+            faint_threshold: 12,
+            faint_below: 1000,
         }
     }
 }
 
 impl FeatureConfig {
+    /// The settings to extract `found` features' frame again with, when it has too few (see
+    /// [`Self::faint_threshold`]); `None` when it has enough.
+    pub fn faint(&self, found: usize) -> Option<FeatureConfig> {
+        (self.faint_threshold > 0
+            && self.faint_threshold < self.threshold
+            && found < self.faint_below)
+            .then(|| FeatureConfig {
+                threshold: self.faint_threshold,
+                ..self.clone()
+            })
+    }
+
     /// The first detection level for frames `width` pixels wide.
     pub fn first_level_for(&self, width: usize) -> usize {
         self.first_level.unwrap_or_else(|| {
@@ -354,6 +375,31 @@ impl GpuFeatures {
     pub fn extract(&self, ctx: &GpuContext, rgba: &[u32]) -> Result<Features, GpuError> {
         let raw = self.run_raw(ctx, rgba, None)?;
         Ok(finish(raw, self.cfg.max_features))
+    }
+
+    /// [`Self::extract`], and again at [`FeatureConfig::faint_threshold`] when the frame has
+    /// too few features (the CPU twins' [`extract_cpu_with_pyramid`] with the same rule).
+    pub fn extract_faint_aware(
+        &mut self,
+        ctx: &GpuContext,
+        rgba: &[u32],
+    ) -> Result<Features, GpuError> {
+        let f = self.extract(ctx, rgba)?;
+        let Some(faint) = self.cfg.faint(f.keypoints.len()) else {
+            return Ok(f);
+        };
+        self.set_threshold(ctx, faint.threshold);
+        let again = self.extract(ctx, rgba);
+        let threshold = self.cfg.threshold;
+        self.set_threshold(ctx, threshold);
+        again
+    }
+
+    /// FAST's threshold on every level for the frames extracted from now on.
+    fn set_threshold(&mut self, ctx: &GpuContext, threshold: u32) {
+        for l in &mut self.levels {
+            l.corners.set_threshold(ctx, threshold);
+        }
     }
 
     /// As [`Self::extract`], with GPU timestamps per stage written into `profiler`.

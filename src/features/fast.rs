@@ -227,7 +227,20 @@ pub struct GpuCorners {
 pub struct CornerLevel {
     fast: (wgpu::BindGroup, [u32; 3]),
     select: (wgpu::BindGroup, [u32; 3]),
-    _params: [StorageBuffer; 2],
+    /// FAST's parameters as last written (the threshold may change between frames).
+    fast_values: FastParams,
+    /// FAST's and selection's parameter buffers.
+    params: [StorageBuffer; 2],
+}
+
+impl CornerLevel {
+    /// FAST's intensity threshold for the dispatches submitted from now on.
+    pub fn set_threshold(&mut self, ctx: &GpuContext, threshold: u32) {
+        if self.fast_values.threshold != threshold {
+            self.fast_values.threshold = threshold;
+            self.params[0].write_params(ctx, &self.fast_values);
+        }
+    }
 }
 
 /// Where a level's corner kernels read and write.
@@ -264,20 +277,17 @@ impl GpuCorners {
         b: &CornerBuffers<'_>,
     ) -> CornerLevel {
         let (cx, cy) = grid(l.width, l.height, cell);
-        let fast_params = StorageBuffer::params_with(
-            ctx,
-            "fast params",
-            &FastParams {
-                width: l.width as u32,
-                height: l.height as u32,
-                stride: l.stride as u32,
-                offset: l.offset as u32,
-                threshold,
-                out_offset: score_offset as u32,
-                _pad0: 0,
-                _pad1: 0,
-            },
-        );
+        let fast_values = FastParams {
+            width: l.width as u32,
+            height: l.height as u32,
+            stride: l.stride as u32,
+            offset: l.offset as u32,
+            threshold,
+            out_offset: score_offset as u32,
+            _pad0: 0,
+            _pad1: 0,
+        };
+        let fast_params = StorageBuffer::params_with(ctx, "fast params", &fast_values);
         let select_params = StorageBuffer::params_with(
             ctx,
             "select params",
@@ -305,7 +315,8 @@ impl GpuCorners {
             fast: (fast, [workgroups_for(l.stride), l.height as u32, 1]),
             // One invocation per grid cell.
             select: (select, [workgroups_for(cx * cy), 1, 1]),
-            _params: [fast_params, select_params],
+            fast_values,
+            params: [fast_params, select_params],
         }
     }
 

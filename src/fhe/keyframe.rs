@@ -268,19 +268,22 @@ impl<'a> KeyframeEstimator<'a> {
                     }));
                 }
                 match built {
-                    Some(b) => Ok((b.features.extract(ctx, rgba)?, None)),
+                    Some(b) => Ok((b.features.extract_faint_aware(ctx, rgba)?, None)),
                     None => Err(GpuError::Internal("HE features not built")),
                 }
             }
             _ => {
-                let (f, p) = extract_cpu_with_pyramid(
-                    rgba,
-                    width,
-                    height,
-                    &self.cfg.features,
-                    pyramid_levels,
-                );
-                Ok((f, Some(p)))
+                let cfg = &self.cfg.features;
+                let (f, p) = extract_cpu_with_pyramid(rgba, width, height, cfg, pyramid_levels);
+                // Too few features: the frame's corners are faint (see `faint_threshold`).
+                Ok(match cfg.faint(f.keypoints.len()) {
+                    Some(faint) => {
+                        let (f, p) =
+                            extract_cpu_with_pyramid(rgba, width, height, &faint, pyramid_levels);
+                        (f, Some(p))
+                    }
+                    None => (f, Some(p)),
+                })
             }
         }
     }
