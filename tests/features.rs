@@ -148,10 +148,12 @@ fn a_frame_with_few_features_is_extracted_again_at_the_faint_threshold_on_gpu_an
     assert!(n_dark < n_textured, "{n_dark} {n_textured}");
     // The bar between the two frames: the dark one is extracted again, the textured one not.
     let cfg = FeatureConfig {
+        faint_threshold: 12,
         faint_below: (n_dark + n_textured) / 2,
         ..base.clone()
     };
     assert!(cfg.faint(n_textured).is_none());
+    assert!(base.faint(n_dark).is_none(), "off by default");
     let again = cfg.faint(n_dark).expect("a faint frame");
     assert_eq!(again.threshold, cfg.faint_threshold);
     assert!(n(&dark, &again) > n_dark, "a lower threshold finds more");

@@ -38,7 +38,9 @@ pub struct FeatureConfig {
     /// A key frame with fewer than `faint_below` features at `threshold` is extracted again at
     /// this lower threshold: where the ground is dark, noisy, snow or water its corners are
     /// fainter, and at 20 such frames keep 270-1020 features where textured ones keep 1530-2000
-    /// (the cap); 0 turns it off.
+    /// (the cap). 0 (the default) turns it off: at 12, held-out HOTA offline / online rose at
+    /// night (+1.20 / +0.99) and over water (+0.02 / +0.13) but fell over snow offline (-0.13),
+    /// every other scene unchanged — not a default by the worst scene.
     pub faint_threshold: u32,
     /// See `faint_threshold`.
     pub faint_below: usize,
@@ -52,7 +54,7 @@ impl Default for FeatureConfig {
             threshold: 20,
             cell: 24,
             max_features: 2000,
-            faint_threshold: 12,
+            faint_threshold: 0,
             faint_below: 1000,
         }
     }
