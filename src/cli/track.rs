@@ -407,7 +407,7 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
     // Sequences tracked side by side share the cores: each worker runs on a thread pool of its
     // share, so its per-frame loops over a few dozen tracks stay on its own threads instead of
     // being handed to the shared pool and waited for every stage of every frame (a wake-up and a
-    // wait that cost more than such work: frameless sequences two at a time 5% faster, the rows
+    // wait that cost more than such work: frameless sequences two at a time 4% faster, the rows
     // the same). One worker keeps the shared pool, every core for its crowd.
     let cores_each = (std::thread::available_parallelism().map_or(1, |n| n.get()) / workers).max(1);
     let own_pool = || {

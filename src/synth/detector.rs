@@ -91,7 +91,8 @@ pub fn occlusion_misses(
 /// A weak detector whose errors persist ([`SynthConfig::weak_persist`]): every draw it makes
 /// about one object or clutter place (found or not, its duplicates and their kind, how loose
 /// its box is, its jitter, its score) is a per-object latent drifting in time (AR(1) over a
-/// unit normal, correlation `exp(-1 / frames)` from one frame to the next; uniforms and chances
+/// unit normal, correlation `exp(-1 / frames)` from one of its draws to the next: found or not
+/// every frame the object is in view, the others every frame it is found; uniforms and chances
 /// read through the normal CDF) instead of a fresh draw: a real detector is a function of the
 /// picture, and consecutive pictures are nearly the same, so it finds one person all along and
 /// misses another, and repeats a box's error in the next frame. Each frame's distribution is
@@ -114,7 +115,7 @@ impl Persistent {
         }
     }
 
-    /// The unit normal of `key`'s draw `slot` in this frame (each is called once a frame).
+    /// The unit normal of `key`'s draw `slot` in this frame (the latent steps once a call).
     fn normal(&mut self, key: usize, slot: u8) -> f64 {
         let e = gauss(&mut self.rng);
         let z = match self.latent.get(&(key, slot)) {
