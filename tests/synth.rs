@@ -144,19 +144,7 @@ fn the_weak_detector_looks_like_a_real_one_to_detstats() {
     );
     cfg.weak_detector = false;
     let standard = synth::generate(&cfg, &root).unwrap();
-    let stats = |dir: &std::path::Path| -> serde_json::Value {
-        let json = root.join("stats.json");
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_homview"))
-            .arg("detstats")
-            .arg(dir)
-            .arg("--json")
-            .arg(&json)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        assert!(String::from_utf8_lossy(&o.stdout).contains("recall / precision"));
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap()
-    };
+    let stats = |dir: &std::path::Path| detstats(&[dir.to_path_buf()], &root.join("stats.json"));
     let w = stats(&weak.dir);
     let f = |v: &serde_json::Value| v.as_f64().unwrap();
     let every = &w["by_threshold"][0];
@@ -199,17 +187,7 @@ fn the_ranked_weak_detector_looks_like_ssdlite_on_tiles_to_detstats() {
         );
         dirs.push(seq.dir);
     }
-    let json = root.join("stats.json");
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_homview"))
-        .arg("detstats")
-        .args(&dirs)
-        .arg("--json")
-        .arg(&json)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let w: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let w = detstats(&dirs, &root.join("stats.json"));
     let f = |v: &serde_json::Value| v.as_f64().unwrap();
     let at = |k: usize| {
         let b = &w["by_threshold"][k];
@@ -266,16 +244,7 @@ fn a_persistent_weak_detector_repeats_itself_with_the_same_recall() {
             );
             dirs.push(seq.dir);
         }
-        let json = root.join("stats.json");
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_homview"))
-            .arg("detstats")
-            .args(&dirs)
-            .arg("--json")
-            .arg(&json)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap()
+        detstats(&dirs, &root.join("stats.json"))
     };
     let (fresh, persistent) = (stats(0.0), stats(15.0));
     let f = |w: &serde_json::Value, k: &str| w[k].as_f64().unwrap();
@@ -297,4 +266,18 @@ fn a_persistent_weak_detector_repeats_itself_with_the_same_recall() {
         "{fresh} {persistent}"
     );
     let _ = std::fs::remove_dir_all(&root);
+}
+
+/// `homview detstats DIRS... --json JSON` run, checked and read back.
+fn detstats(dirs: &[std::path::PathBuf], json: &std::path::Path) -> serde_json::Value {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_homview"))
+        .arg("detstats")
+        .args(dirs)
+        .arg("--json")
+        .arg(json)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("recall / precision"));
+    serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap()
 }

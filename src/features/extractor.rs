@@ -175,10 +175,17 @@ pub fn extract_cpu_with_pyramid(
     cfg: &FeatureConfig,
     pyramid_levels: usize,
 ) -> (Features, Pyramid) {
-    use rayon::prelude::*;
-    let first = cfg.first_level_for(width);
-    let detect = first + cfg.levels;
+    let detect = cfg.first_level_for(width) + cfg.levels;
     let pyr = pyramid_cpu(rgba, width, height, detect.max(pyramid_levels));
+    (extract_cpu_on_pyramid(&pyr, cfg), pyr)
+}
+
+/// [`extract_cpu`] on a frame's pyramid already built (with at least the levels `cfg`
+/// detects on): a second pass at another threshold needs no second pyramid.
+pub fn extract_cpu_on_pyramid(pyr: &Pyramid, cfg: &FeatureConfig) -> Features {
+    use rayon::prelude::*;
+    let first = cfg.first_level_for(pyr.levels[0].width);
+    let detect = first + cfg.levels;
     let table = pattern_table();
     let mut levels = Vec::new();
     let mut smoothed = Vec::new();
@@ -207,7 +214,7 @@ pub fn extract_cpu_with_pyramid(
             )
         })
         .collect();
-    let features = Features {
+    Features {
         keypoints: kept
             .iter()
             .zip(&described)
@@ -217,8 +224,7 @@ pub fn extract_cpu_with_pyramid(
             })
             .collect(),
         descriptors: described.into_iter().map(|d| d.0).collect(),
-    };
-    (features, pyr)
+    }
 }
 
 /// One detection level's bindings.

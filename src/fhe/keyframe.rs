@@ -3,7 +3,9 @@
 //! validity gates on the host. A failed estimate carries its reason and is never `ok`.
 
 use crate::features::brief::Descriptor;
-use crate::features::extractor::{extract_cpu_with_pyramid, FeatureConfig, Features, GpuFeatures};
+use crate::features::extractor::{
+    extract_cpu_on_pyramid, extract_cpu_with_pyramid, FeatureConfig, Features, GpuFeatures,
+};
 use crate::features::matcher::{filter_matches, match_cpu, GpuMatcher};
 use crate::features::pyramid::Pyramid;
 use crate::geometry::dlt::Point;
@@ -276,14 +278,11 @@ impl<'a> KeyframeEstimator<'a> {
                 let cfg = &self.cfg.features;
                 let (f, p) = extract_cpu_with_pyramid(rgba, width, height, cfg, pyramid_levels);
                 // Too few features: the frame's corners are faint (see `faint_threshold`).
-                Ok(match cfg.faint(f.keypoints.len()) {
-                    Some(faint) => {
-                        let (f, p) =
-                            extract_cpu_with_pyramid(rgba, width, height, &faint, pyramid_levels);
-                        (f, Some(p))
-                    }
-                    None => (f, Some(p)),
-                })
+                let f = match cfg.faint(f.keypoints.len()) {
+                    Some(faint) => extract_cpu_on_pyramid(&p, &faint),
+                    None => f,
+                };
+                Ok((f, Some(p)))
             }
         }
     }
