@@ -19,6 +19,9 @@
 # — and weak and weakr with errors that persist (--weak-persist 15: whether an object is found,
 # its duplicates, looseness, jitter and score, a clutter place's firing drift over about 15
 # frames instead of being drawn afresh, as a real detector repeats itself): weakp and weakrp
+# — and weakp with shifted copies (--weak-shifted 0.5: half the found objects also get a box of
+# their size moved a quarter to a half of it aside, a tile seam's or a sliding window's
+# neighbour, near the object but not nested in it): weakps
 # — three where the image says little to the camera stage (the standard scene over snow, water
 # and at night: --ground snow|water|night) and one without pixels (nopix: the standard scene's
 # detections alone, its img1/ removed, tracked from the boxes)
@@ -38,7 +41,7 @@ case $set_name in
 esac
 bin=${HOMVIEW_BIN:-target/release/homview}
 root=${HOMVIEW_SETS:-/tmp/homview-sets}/$set_name
-scenes=${HOMVIEW_SCENES:-std occl traffic city low fastbldg downtown stdbias citybias weak cityweak weakr cityweakr weakp weakrp snow water night nopix}
+scenes=${HOMVIEW_SCENES:-std occl traffic city low fastbldg downtown stdbias citybias weak cityweak weakr cityweakr weakp weakrp weakps snow water night nopix}
 for scene in $scenes; do
   case $scene in
     std) flags=() ;;
@@ -56,6 +59,7 @@ for scene in $scenes; do
     cityweakr) flags=(--traffic --buildings --weak-detector --weak-scores ranked) ;;
     weakp) flags=(--weak-detector --weak-persist 15) ;;
     weakrp) flags=(--weak-detector --weak-scores ranked --weak-persist 15) ;;
+    weakps) flags=(--weak-detector --weak-persist 15 --weak-shifted 0.5) ;;
     snow|water|night) flags=(--ground "$scene") ;;
     nopix) flags=() ;;
     *) echo "unknown scene $scene" >&2; exit 2 ;;

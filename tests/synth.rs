@@ -268,6 +268,52 @@ fn a_persistent_weak_detector_repeats_itself_with_the_same_recall() {
     let _ = std::fs::remove_dir_all(&root);
 }
 
+/// A weak detector with shifted copies (`weak_shifted`) has more of its false boxes near a true
+/// object (IoU 0.3-0.5 with it: the benchmark's real detectors 25-65%), its recall and the fit
+/// of its hits unchanged (seed 511, used for nothing else).
+#[test]
+fn shifted_copies_put_false_boxes_near_true_objects() {
+    let root = common::tmpdir("synth-weakps", "");
+    let stats = |shifted: f64| -> serde_json::Value {
+        let mut dirs = Vec::new();
+        for preset in [Preset::Jerky, Preset::Orbit] {
+            let mut cfg = SynthConfig::new(preset, 511, 60, 960, 540);
+            cfg.weak_detector = true;
+            cfg.weak_persist = 15.0;
+            cfg.weak_shifted = shifted;
+            let seq = synth::generate(&cfg, &root).unwrap();
+            let suffix = if shifted > 0.0 {
+                "-persist15-shift0.5"
+            } else {
+                "-persist15"
+            };
+            assert!(
+                seq.dir.to_string_lossy().ends_with(suffix),
+                "{}",
+                seq.dir.display()
+            );
+            dirs.push(seq.dir);
+        }
+        detstats(&dirs, &root.join("stats.json"))
+    };
+    let (plain, shifted) = (stats(0.0), stats(0.5));
+    let f = |w: &serde_json::Value, k: &str| w[k].as_f64().unwrap();
+    let recall = |w: &serde_json::Value| w["by_threshold"][0]["recall"].as_f64().unwrap();
+    assert!(
+        f(&shifted, "false_near_truth") > f(&plain, "false_near_truth") + 0.04,
+        "{plain} {shifted}"
+    );
+    assert!(
+        (recall(&shifted) - recall(&plain)).abs() < 0.05,
+        "{plain} {shifted}"
+    );
+    assert!(
+        (f(&shifted, "mean_hit_iou") - f(&plain, "mean_hit_iou")).abs() < 0.02,
+        "{plain} {shifted}"
+    );
+    let _ = std::fs::remove_dir_all(&root);
+}
+
 /// `homview detstats DIRS... --json JSON` run, checked and read back.
 fn detstats(dirs: &[std::path::PathBuf], json: &std::path::Path) -> serde_json::Value {
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_homview"))

@@ -272,3 +272,70 @@ fn a_flickering_false_box_on_static_clutter_is_never_reported_online() {
         );
     }
 }
+
+/// A weak detector with shifted copies beside its objects (`synth --weak-shifted`, seed 509,
+/// used for nothing else) is measured to make them, and the copies beside matched boxes start
+/// no tracks (`track.birth_overlap_weak`): the false rows fall by a tenth, more than twice as
+/// many as the true rows, in both modes; the same detector without copies keeps the rows of the rule turned off, byte for byte.
+#[test]
+fn shifted_copies_beside_matched_boxes_start_no_tracks() {
+    let root = common::tmpdir("weak", "shifted");
+    let mut cfg = homview::synth::SynthConfig::new(homview::synth::Preset::Pan, 509, 90, 640, 360);
+    cfg.weak_detector = true;
+    cfg.weak_persist = 15.0;
+    cfg.weak_shifted = 0.5;
+    let shifted = homview::synth::generate(&cfg, &root.join("shifted"))
+        .unwrap()
+        .dir;
+    let gt = truth(&shifted);
+    for mode in [&[][..], &["--online"][..]] {
+        let on = track_with(&shifted, &root.join("on"), &[], mode);
+        let off = track_with(&shifted, &root.join("off"), &["birth_overlap_weak=0"], mode);
+        let ((false_on, true_on), (false_off, true_off)) =
+            (false_and_true(&on, &gt), false_and_true(&off, &gt));
+        // False rows fall by a tenth at least, more than twice as many as the true rows.
+        let fell = |on: usize, off: usize| off as f64 - on as f64;
+        let (false_fell, true_fell) = (fell(false_on, false_off), fell(true_on, true_off));
+        assert!(
+            false_fell > 0.1 * false_off as f64 && false_fell > 2.0 * true_fell,
+            "{mode:?}: false rows {false_off} -> {false_on}, true rows {true_off} -> {true_on}"
+        );
+    }
+    cfg.weak_shifted = 0.0;
+    let plain = homview::synth::generate(&cfg, &root.join("plain"))
+        .unwrap()
+        .dir;
+    for mode in [&[][..], &["--online"][..]] {
+        let on = track_with(&plain, &root.join("on"), &[], mode);
+        let off = track_with(&plain, &root.join("off"), &["birth_overlap_weak=0"], mode);
+        assert!(!on.is_empty());
+        assert_eq!(on, off, "{mode:?}");
+    }
+}
+
+/// Offline, `track.confirm_score_weak` leaves out the whole tracks of a weak detector none of
+/// whose detections reached the score: every track kept has one that did, and some went.
+#[test]
+fn tracks_without_a_confident_detection_are_left_out_offline_when_asked() {
+    let root = common::tmpdir("weak", "confirm");
+    let seq = weak_sequence(&root, homview::synth::Preset::Turn, 510, 60);
+    let all = track(&seq, &root.join("all"), &[]);
+    let confirmed = track(&seq, &root.join("confirmed"), &["confirm_score_weak=0.8"]);
+    let best = |rows: &[homview::TrackRow]| {
+        let mut m: HashMap<u32, f32> = HashMap::new();
+        for r in rows {
+            let e = m.entry(r.id).or_default();
+            *e = e.max(r.score);
+        }
+        m
+    };
+    let (before, after) = (best(&all), best(&confirmed));
+    assert!(
+        after.len() < before.len(),
+        "{} -> {}",
+        before.len(),
+        after.len()
+    );
+    assert!(!after.is_empty());
+    assert!(after.values().all(|&s| s >= 0.8), "{after:?}");
+}

@@ -406,6 +406,14 @@ impl Tracker {
         self.lock().inner.duplicates_left_out()
     }
 
+    /// The detector's share of distinct boxes with a shifted copy beside them (a tile seam's or
+    /// a sliding window's neighbour), when births beside matched boxes are being held back
+    /// (`track.birth_overlap_weak`, once measured over its first boxes); None when they are not.
+    #[getter]
+    fn shifted_copies_held_back(&self) -> Option<f64> {
+        self.lock().inner.shifted_copies_held_back()
+    }
+
     /// The score a detection needs to start a track now: the settings' `new_track_score`, or
     /// higher once the tracker's calibration to the detector raised it (`birth="auto"`: from
     /// what became of the tracks it started).

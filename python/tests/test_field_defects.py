@@ -189,6 +189,10 @@ def test_issue42_duplicate_decision_is_visible(pan):
     assert auto.duplicates_left_out is None
     share = on.duplicates_left_out
     assert share is not None and 0.0 <= share < 0.05
+    # Births beside matched boxes are held back only for a detector measured to make shifted
+    # copies as well: not this one, even with duplicates on.
+    assert auto.shifted_copies_held_back is None
+    assert on.shifted_copies_held_back is None
 
 
 # Issue 42, item 2: the birth threshold the tracker uses is visible: a clean detector keeps

@@ -47,6 +47,12 @@ pub struct Args {
     /// 0 draws every frame afresh (the name gets -persist<FRAMES> unless 0).
     #[arg(long, default_value_t = 0.0, requires = "weak_detector", value_name = "FRAMES", value_parser = parse_frames)]
     weak_persist: f64,
+    /// With --weak-detector: the share P of found objects that also get a shifted copy (a box
+    /// of their size moved a quarter to a half of it sideways or up or down, as a tile seam or
+    /// a sliding window's neighbour gives: near the object, not nested in it), scored 0.6-1.05
+    /// of the object's; 0 makes none (the name gets -shift<P> unless 0).
+    #[arg(long, default_value_t = 0.0, requires = "weak_detector", value_name = "P", value_parser = parse_share)]
+    weak_shifted: f64,
     /// The traffic scene: two lanes per direction with queues at traffic lights, overtaking,
     /// speeds up to 15 m/s, similar colours, pedestrian groups crossing each other, trees
     /// hiding what passes under them (the sequence is named <preset>-s<seed>-traffic).
@@ -104,6 +110,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     cfg.weak_detector = a.weak_detector;
     cfg.weak_scores = a.weak_scores;
     cfg.weak_persist = a.weak_persist;
+    cfg.weak_shifted = a.weak_shifted;
     cfg.traffic = a.traffic;
     cfg.crowd = a.crowd;
     cfg.crowd_moving = a.moving;

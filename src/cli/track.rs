@@ -288,11 +288,17 @@ fn track_one(
             100.0 * share
         )
     });
+    let shifted = s.shifted_copies_held_back.map_or(String::new(), |share| {
+        format!(
+            "; births beside matched boxes held back ({:.1}% of its boxes have a shifted copy)",
+            100.0 * share
+        )
+    });
     let births = s.births_raised_to.map_or(String::new(), |t| {
         format!("; births from score {t:.2} (calibrated to the detector)")
     });
     let line = format!(
-        "{label} {}: {} frames in {:.2} s ({:.1} fps, decoding included), {} tracks, {} homography fallbacks, {} from boxes; ms/frame: decode wait {:.2}, homography {:.2}, boxes {:.2}, appearance {:.2}, hmf {:.2}, assign {:.2}{duplicates}{births} -> {}{rendered}",
+        "{label} {}: {} frames in {:.2} s ({:.1} fps, decoding included), {} tracks, {} homography fallbacks, {} from boxes; ms/frame: decode wait {:.2}, homography {:.2}, boxes {:.2}, appearance {:.2}, hmf {:.2}, assign {:.2}{duplicates}{shifted}{births} -> {}{rendered}",
         seq.name, s.frames, s.seconds, s.fps(), s.tracks, s.fallbacks, s.from_boxes, s.ms_decode, s.ms_homography, s.ms_boxes, s.ms_appearance, s.ms_hmf, s.ms_assign, out.display()
     );
     Ok((line, done.profile))

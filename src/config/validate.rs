@@ -128,6 +128,22 @@ impl Config {
             0,
             100_000,
         );
+        check(
+            &mut e,
+            "track",
+            "confirm_score_weak",
+            t.confirm_score_weak,
+            0.0,
+            1.0,
+        );
+        check(
+            &mut e,
+            "track",
+            "birth_overlap_weak",
+            t.birth_overlap_weak,
+            0.0,
+            1.0,
+        );
         check(&mut e, "track", "motion_gate", t.motion_gate, 0.0, 1e6);
         check(&mut e, "track", "motion_weight", t.motion_weight, 0.0, 10.0);
         check(&mut e, "track", "reid_radius", t.reid_radius, 0.0, 100.0);

@@ -222,13 +222,25 @@ impl Outputs {
             0 if weak_detector => opts.tracker.min_track_hits_weak,
             n => n,
         };
-        if min_hits > 0 && self.detected.len() == rows.len() {
-            let mut hits: std::collections::HashMap<u32, usize> = Default::default();
+        // ... and, for such a detector, tracks whose detections never scored a confident box.
+        let min_score = if weak_detector {
+            opts.tracker.confirm_score_weak
+        } else {
+            0.0
+        };
+        if (min_hits > 0 || min_score > 0.0) && self.detected.len() == rows.len() {
+            // Per track: its matches and its best detection's score.
+            let mut evidence: std::collections::HashMap<u32, (usize, f32)> = Default::default();
             for (r, &d) in rows.iter().zip(&self.detected) {
-                *hits.entry(r.id).or_default() += d as usize;
+                let e = evidence.entry(r.id).or_default();
+                if d {
+                    e.0 += 1;
+                    e.1 = e.1.max(r.score);
+                }
             }
-            let keep: Vec<bool> = rows.iter().map(|r| hits[&r.id] >= min_hits).collect();
-            self.summary.tracks_left_out = hits.values().filter(|&&h| h < min_hits).count();
+            let real = |&(hits, best): &(usize, f32)| hits >= min_hits && best >= min_score;
+            let keep: Vec<bool> = rows.iter().map(|r| real(&evidence[&r.id])).collect();
+            self.summary.tracks_left_out = evidence.values().filter(|e| !real(e)).count();
             let mut k = keep.iter();
             rows.retain(|_| *k.next().unwrap_or(&true));
             let mut k = keep.iter();

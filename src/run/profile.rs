@@ -87,6 +87,10 @@ pub struct SequenceProfile {
     /// (`track.duplicates`); absent when they were not.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub duplicates_left_out: Option<f64>,
+    /// The detector's measured share of distinct boxes with a shifted copy beside them, when
+    /// births beside matched boxes were held back (`track.birth_overlap_weak`); absent when not.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shifted_copies_held_back: Option<f64>,
     /// The birth threshold the calibration to the detector chose, when it raised it above
     /// `new_track_score` (`track.birth = "auto"`); absent when it did not.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -120,6 +124,7 @@ impl SequenceProfile {
                 .gpu()
                 .map(|c| GpuProfile::new(c.counters(), s.frames)),
             duplicates_left_out: s.duplicates_left_out,
+            shifted_copies_held_back: s.shifted_copies_held_back,
             births_raised_to: s.births_raised_to,
         }
     }

@@ -53,6 +53,9 @@ pub struct TrackSummary {
     pub input_notes: Vec<String>,
     /// The detector's share of duplicate boxes when they were left out (`track.duplicates`).
     pub duplicates_left_out: Option<f64>,
+    /// The detector's share of distinct boxes with a shifted copy beside them, when births
+    /// beside matched boxes were held back (`track.birth_overlap_weak`).
+    pub shifted_copies_held_back: Option<f64>,
     /// The birth threshold when the calibration to the detector raised it (`track.birth`).
     pub births_raised_to: Option<f32>,
     /// H(t-1 -> t) of every frame as the tracker used it (for rendering trails and mosaics).
@@ -233,8 +236,10 @@ fn track_file(
     let waits = super::overlap::drive(&mut run, &mut next, &mut done)?;
     let duplicates = run.pipeline().duplicates_left_out();
     let births = run.pipeline().births_raised_to();
+    let shifted = run.pipeline().shifted_copies_held_back();
     let (rows, mut summary) = run.finish(opts)?;
     summary.duplicates_left_out = duplicates;
+    summary.shifted_copies_held_back = shifted;
     summary.births_raised_to = births;
     progress(n, n);
     summary.input_notes = input_notes;

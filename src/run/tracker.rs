@@ -157,6 +157,13 @@ impl<'a> Tracker<'a> {
         self.run.pipeline().duplicates_left_out()
     }
 
+    /// The detector's share of distinct boxes with a shifted copy beside them, when births
+    /// beside matched boxes are being held back (`track.birth_overlap_weak`, once measured);
+    /// `None` when not.
+    pub fn shifted_copies_held_back(&self) -> Option<f64> {
+        self.run.pipeline().shifted_copies_held_back()
+    }
+
     /// Whether [`Self::step`] looks at the pixels (homographies, or the built-in appearance
     /// descriptor); when not, an empty frame is accepted and nothing needs decoding.
     pub fn needs_frames(&self) -> bool {

@@ -85,6 +85,12 @@ pub struct SynthConfig {
     /// frame to the next, repeats itself; each frame's chances unchanged. 0 draws every frame
     /// afresh. The name gets `-persist<F>` unless 0.
     pub weak_persist: f64,
+    /// With `weak_detector`: the share of found objects that also get a shifted copy, a box of
+    /// about their size moved a quarter to a half of it sideways or up or down (a tile seam or a
+    /// sliding window's neighbour that NMS kept: IoU 0.3-0.6 with the object, not nested in it,
+    /// so duplicate rules that look for nested boxes miss it), scored 0.6-1.05 of the object's
+    /// own (sometimes above it). 0 makes none. The name gets `-shift<P>` unless 0.
+    pub weak_shifted: f64,
     /// What the ground looks like: the photographs, or snow, water or night, where the image
     /// says little to the camera stage. The name gets `-snow`, `-water` or `-night`.
     pub ground: super::texture::Ground,
@@ -118,6 +124,7 @@ impl SynthConfig {
             weak_detector: false,
             weak_scores: WeakScores::Flat,
             weak_persist: 0.0,
+            weak_shifted: 0.0,
             ground: super::texture::Ground::Photo,
         }
     }
@@ -171,8 +178,13 @@ impl SynthConfig {
         } else {
             format!("-persist{}", self.weak_persist)
         };
+        let shifted = if self.weak_shifted == 0.0 {
+            String::new()
+        } else {
+            format!("-shift{}", self.weak_shifted)
+        };
         format!(
-            "{}-s{}{traffic}{crowd}{bldg}{tall}{alt}{spd}{suffix}{occl}{persist}{bias}{}",
+            "{}-s{}{traffic}{crowd}{bldg}{tall}{alt}{spd}{suffix}{occl}{persist}{shifted}{bias}{}",
             self.preset.name(),
             self.seed,
             self.ground.suffix()

@@ -320,7 +320,9 @@ fn poisson(rng: &mut ChaCha8Rng, lambda: f64) -> usize {
 /// clutter places fire in 80% of the frames (most of them scored 0.1 to 0.3, one in twelve
 /// 0.76) nearly every found object has a duplicate (some two), and it adds more random false boxes
 /// (0.1 per object in view, scored 0.1 to 0.45, most of them low), the duplicates scored
-/// 0.3 to 0.75 of the object's. With `persist`, the draws about each object and clutter place
+/// 0.3 to 0.75 of the object's. `shifted` of the found objects also get a shifted copy (see
+/// [`SynthConfig::weak_shifted`](crate::synth::SynthConfig::weak_shifted)). With `persist`,
+/// the draws about each object and clutter place
 /// persist in time ([`Persistent`]); the random false boxes stay random.
 #[allow(clippy::too_many_arguments)]
 pub fn detect_weak(
@@ -331,6 +333,7 @@ pub fn detect_weak(
     (width, height): (u32, u32),
     white: f64,
     scores: WeakScores,
+    shifted: f64,
     persist: Option<&mut Persistent>,
 ) -> Vec<Detection> {
     let mut d = Draws { rng, persist };
@@ -415,6 +418,35 @@ pub fn detect_weak(
                 score * d.uniform(o, base + 2, below),
                 t.class,
             );
+        }
+        // A shifted copy: a neighbouring window kept beside the object's (slots 20-24, drawn
+        // only when asked for, so the other presets' draws are unchanged).
+        if shifted > 0.0 && d.chance(o, 20, shifted) {
+            let by = d.uniform(o, 21, 0.25..0.5);
+            let size = d.uniform(o, 22, 0.85..1.15);
+            let side = d.uniform(o, 23, 0.0..4.0) as u8;
+            let (dx, dy) = match side {
+                0 => (by, 0.0),
+                1 => (-by, 0.0),
+                2 => (0.0, by),
+                _ => (0.0, -by),
+            };
+            let (w, h) = (bbox.width * size, bbox.height * size);
+            // Inside the picture, as a detector's boxes are.
+            let left = (bbox.left + bbox.width * dx + (bbox.width - w) / 2.0).max(0.0);
+            let top = (bbox.top + bbox.height * dy + (bbox.height - h) / 2.0).max(0.0);
+            let right = (left + w).min(width as f64);
+            let bottom = (top + h).min(height as f64);
+            let copy_score = score * d.uniform(o, 24, 0.6..1.05);
+            if right - left >= 2.0 && bottom - top >= 2.0 {
+                let copy = BoxLTWH {
+                    left,
+                    top,
+                    width: right - left,
+                    height: bottom - top,
+                };
+                push(&mut out, copy, copy_score, t.class);
+            }
         }
     }
     for &(k, b) in clutter {

@@ -493,6 +493,7 @@ fn write_annotations(
                 (camera.width, camera.height),
                 white,
                 cfg.weak_scores,
+                cfg.weak_shifted,
                 persist.as_mut(),
             )
         } else {

@@ -125,6 +125,21 @@ pub struct TrackerConfig {
     /// track matched to fewer detections than this is left out (its false tracks on clutter
     /// and flicker); 0 keeps every track. Detectors without duplicates keep every track.
     pub min_track_hits_weak: usize,
+    /// Offline, where the detector is measured to make duplicate boxes (as
+    /// `min_track_hits_weak`): a whole track none of whose detections scored at least this is
+    /// left out (a weak detector's clutter fires for many frames and reaches any number of
+    /// matches, but a flat-scored detector's seldom with a confident score); 0 (the default)
+    /// turns it off. Online unchanged. Not a default: on dev at 0.8 weak +3.1 and cityweak +4.5
+    /// HOTA, but the ranked-score scenes -0.8 to -1.05 (their low-scored objects go).
+    pub confirm_score_weak: f32,
+    /// Where the detector is measured to make duplicate boxes (`duplicates` on) and shifted
+    /// copies of them (more than 10% of its first 3000 distinct boxes have a higher-scored box of
+    /// their class beside them at IoU 0.3-0.6; see `track::duplicates`): an unmatched detection
+    /// whose box overlaps, at IoU at least this, a detection matched to a track in the same
+    /// frame or one that started a track there (the most confident start first) starts no
+    /// track — a weak detector's shifted copy beside an object (a tile seam's or a sliding
+    /// window's neighbour, not nested in it, so `duplicates` keeps it); 0 turns it off.
+    pub birth_overlap_weak: f32,
     /// VCIL: fuse view-slot appearance similarity into the first stage and re-identify lost
     /// tracks by appearance near where they were.
     pub vcil: bool,
@@ -265,6 +280,12 @@ impl Default for TrackerConfig {
             // +7.91.
             // The worst scene decides: 8. Held out: every weak scene gains (docs/results.md).
             min_track_hits_weak: 8,
+            confirm_score_weak: 0.0,
+            // Dev seeds 21-22 at 0.3 / 0.5 (then for every weak detector, no gate): weakps +0.92
+            // / +0.15 HOTA offline, the other weak scenes -0.16 to +0.07; behind the gate on
+            // shifted copies, at 0.3, weakps +0.92 / +1.04 (MOTA +8.0 / +10.3), the other weak
+            // scenes identical.
+            birth_overlap_weak: 0.3,
             box_motion: true,
             camera_path: true,
             vcil: true,

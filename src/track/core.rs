@@ -99,6 +99,19 @@ impl TrackerCore {
         }
     }
 
+    /// Whether births beside matched boxes are held back: `birth_overlap_weak` above 0, the
+    /// detector making duplicates (`duplicates` on) and measured to make shifted copies.
+    pub fn shifted_copies(&self) -> bool {
+        self.cfg.birth_overlap_weak > 0.0
+            && self.duplicates_on()
+            && self.duplicate_rate.makes_shifted_copies()
+    }
+
+    /// The share of the detector's distinct boxes measured with a shifted neighbour so far.
+    pub fn neighbour_share(&self) -> f64 {
+        self.duplicate_rate.neighbour_share()
+    }
+
     /// The share of the detector's boxes measured as duplicates so far (`duplicates = "auto"`).
     pub fn duplicate_share(&self) -> f64 {
         self.duplicate_rate.share()
@@ -256,6 +269,8 @@ impl TrackerCore {
             );
             if measuring {
                 self.duplicate_rate.observe(&keep);
+                let near = super::duplicates::shifted_neighbours(&boxes, &scores, &classes, &keep);
+                self.duplicate_rate.observe_neighbours(near);
             }
             if self.duplicates_on() {
                 let mut k = keep.iter();
@@ -378,11 +393,40 @@ impl TrackerCore {
         }
         // New tracks from the confident detections still unmatched.
         let birth_score = self.birth_score();
-        for &c in &third_stage.unmatched_cols {
+        let mut candidates: Vec<usize> = third_stage.unmatched_cols.clone();
+        // A weak detector's neighbouring window beside an object (`birth_overlap_weak`): the
+        // boxes matched this frame block births on them, and so do the births before, the
+        // most confident first.
+        let overlap = match self.shifted_copies() {
+            true => self.cfg.birth_overlap_weak,
+            false => 0.0,
+        };
+        let mut blockers: Vec<Ltrb> = Vec::new();
+        if overlap > 0.0 {
+            let matched = |a: &Assignment, cols: &[usize]| -> Vec<usize> {
+                a.matches.iter().map(|&(_, c)| cols[c]).collect()
+            };
+            for k in matched(&first_stage, &high)
+                .into_iter()
+                .chain(matched(&second_stage, &low))
+                .chain(matched(&third_stage, &left))
+            {
+                blockers.push(input.all[k].1);
+            }
+            let score = |c: &usize| detections[input.all[left[*c]].0].score;
+            candidates.sort_by(|a, b| score(b).total_cmp(&score(a)));
+        }
+        for &c in &candidates {
             let (di, b) = input.all[left[c]];
             let det = &detections[di];
             if det.score < birth_score {
                 continue;
+            }
+            if overlap > 0.0 {
+                if blockers.iter().any(|o| crate::hmf::iou(o, &b) >= overlap) {
+                    continue;
+                }
+                blockers.push(b);
             }
             let mut tr = Track::tentative(det, b, t);
             tr.detection = Some(di);

@@ -75,6 +75,8 @@ pub const MEASURE_UNTIL: u64 = 3000;
 pub struct DuplicateRate {
     seen: u64,
     duplicates: u64,
+    /// Distinct boxes with a shifted neighbour ([`shifted_neighbours`]).
+    neighbours: u64,
 }
 
 impl DuplicateRate {
@@ -87,6 +89,29 @@ impl DuplicateRate {
     pub fn observe(&mut self, keep: &[bool]) {
         self.seen += keep.len() as u64;
         self.duplicates += keep.iter().filter(|&&k| !k).count() as u64;
+    }
+
+    /// Counts one frame's distinct boxes with a shifted neighbour (after [`Self::observe`]).
+    pub fn observe_neighbours(&mut self, neighbours: u64) {
+        self.neighbours += neighbours;
+    }
+
+    /// The share of the distinct boxes (those [`keep_distinct`] keeps) with a shifted neighbour
+    /// so far (0 before any).
+    pub fn neighbour_share(&self) -> f64 {
+        let distinct = self.seen - self.duplicates;
+        if distinct == 0 {
+            0.0
+        } else {
+            self.neighbours as f64 / distinct as f64
+        }
+    }
+
+    /// Whether the detector makes shifted copies beside its objects: `false` until
+    /// [`MEASURE_FROM`] boxes were seen, then whether the share of distinct boxes with a
+    /// shifted neighbour is above [`NEIGHBOUR_SHARE`].
+    pub fn makes_shifted_copies(&self) -> bool {
+        self.seen >= MEASURE_FROM && self.neighbour_share() > NEIGHBOUR_SHARE
     }
 
     /// The share of duplicates so far (0 before any box).
@@ -104,6 +129,55 @@ impl DuplicateRate {
         self.seen >= MEASURE_FROM && self.share() > DUPLICATE_SHARE
     }
 }
+
+/// How many of the boxes `keep` keeps have a higher-scored kept box of their class beside them:
+/// overlapping at IoU [`NEIGHBOUR_IOU`] (not nested: [`keep_distinct`] left those out). A weak
+/// detector's shifted copies (a tile seam's or a sliding window's neighbour kept beside the
+/// object) are such pairs; distinct objects seldom overlap so much.
+pub fn shifted_neighbours(boxes: &[Ltrb], scores: &[f32], classes: &[i32], keep: &[bool]) -> u64 {
+    let kept: Vec<usize> = (0..boxes.len()).filter(|&i| keep[i]).collect();
+    if kept.len() < 2 {
+        return 0;
+    }
+    let mut sizes: Vec<f32> = kept
+        .iter()
+        .map(|&i| (boxes[i][2] - boxes[i][0]).max(boxes[i][3] - boxes[i][1]))
+        .collect();
+    let mid = sizes.len() / 2;
+    let (_, median, _) = sizes.select_nth_unstable_by(mid, f32::total_cmp);
+    let cell = (2.0 * *median).max(1.0);
+    let cell_of = |v: f32| (v / cell).floor() as i64;
+    let mut order = kept;
+    order.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]).then(a.cmp(&b)));
+    let mut grid: std::collections::HashMap<(i64, i64), Vec<usize>> = Default::default();
+    let mut count = 0;
+    for &i in &order {
+        let b = &boxes[i];
+        let (x0, x1, y0, y1) = (cell_of(b[0]), cell_of(b[2]), cell_of(b[1]), cell_of(b[3]));
+        let beside = (x0..=x1).any(|cx| {
+            (y0..=y1).any(|cy| {
+                grid.get(&(cx, cy)).into_iter().flatten().any(|&k| {
+                    classes[k] == classes[i]
+                        && NEIGHBOUR_IOU.contains(&crate::hmf::iou(&boxes[k], b))
+                })
+            })
+        });
+        count += u64::from(beside);
+        for cx in x0..=x1 {
+            for cy in y0..=y1 {
+                grid.entry((cx, cy)).or_default().push(i);
+            }
+        }
+    }
+    count
+}
+
+/// The overlap of a shifted copy with its object (a quarter to a half of the box aside).
+pub const NEIGHBOUR_IOU: std::ops::Range<f32> = 0.3..0.6;
+/// Share of distinct boxes with a shifted neighbour above which a detector is judged to make
+/// shifted copies: between the highest of the dev weak scenes without them (0.084, cityweakr,
+/// over the first 3000 boxes) and the lowest with them (0.133, weakps).
+pub const NEIGHBOUR_SHARE: f64 = 0.10;
 
 /// Whether the intersection of `a` and `b` is at least `overlap` of the smaller box's area.
 fn covers(a: &Ltrb, b: &Ltrb, overlap: f32) -> bool {
@@ -195,5 +269,68 @@ mod tests {
         }
         assert_eq!(got, want);
         assert!(want.iter().filter(|&&k| !k).count() > 10, "some duplicates");
+    }
+
+    #[test]
+    fn a_shifted_copy_is_a_neighbour_and_nested_or_distant_boxes_are_not() {
+        let object = [100.0, 100.0, 120.0, 140.0];
+        let copy = [108.0, 100.0, 128.0, 140.0]; // 40% of the width aside: IoU 0.43
+        let apart = [130.0, 100.0, 150.0, 140.0]; // another object beside it
+        let other_class = [106.0, 100.0, 126.0, 140.0]; // shifted, but another class
+        let boxes = [copy, object, apart, other_class];
+        let scores = [0.6, 0.9, 0.8, 0.7];
+        let classes = [1, 1, 1, 4];
+        assert_eq!(shifted_neighbours(&boxes, &scores, &classes, &[true; 4]), 1);
+        // A box left out (nested, by `keep_distinct`) counts for nothing.
+        assert_eq!(
+            shifted_neighbours(&boxes, &scores, &classes, &[false, true, true, true]),
+            0
+        );
+        // The rate judges after enough boxes, over the distinct ones only.
+        let mut r = DuplicateRate::default();
+        for _ in 0..13 {
+            r.observe(&[true; 40]);
+            r.observe_neighbours(6);
+        }
+        assert!((r.neighbour_share() - 0.15).abs() < 1e-12);
+        assert!(r.makes_shifted_copies());
+        let mut few = DuplicateRate::default();
+        for _ in 0..13 {
+            few.observe(&[true; 40]);
+            few.observe_neighbours(2);
+        }
+        assert!(!few.makes_shifted_copies());
+    }
+
+    #[test]
+    fn the_grid_counts_the_neighbours_every_pair_counts() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x5eed_0b0e);
+        let mut next = move || rng.random::<f32>();
+        let n = 400;
+        let boxes: Vec<Ltrb> = (0..n)
+            .map(|_| {
+                let (x, y) = (next() * 300.0, next() * 200.0);
+                let (w, h) = (4.0 + next() * 30.0, 4.0 + next() * 30.0);
+                [x, y, x + w, y + h]
+            })
+            .collect();
+        let scores: Vec<f32> = (0..n).map(|_| next()).collect();
+        let classes: Vec<i32> = (0..n).map(|_| (next() * 2.0) as i32).collect();
+        let keep: Vec<bool> = (0..n).map(|_| next() > 0.2).collect();
+        let want = (0..n)
+            .filter(|&i| {
+                keep[i]
+                    && (0..n).any(|k| {
+                        k != i
+                            && keep[k]
+                            && (scores[k], std::cmp::Reverse(k)) > (scores[i], std::cmp::Reverse(i))
+                            && classes[k] == classes[i]
+                            && NEIGHBOUR_IOU.contains(&crate::hmf::iou(&boxes[k], &boxes[i]))
+                    })
+            })
+            .count() as u64;
+        assert_eq!(shifted_neighbours(&boxes, &scores, &classes, &keep), want);
+        assert!(want > 10, "some neighbours: {want}");
     }
 }

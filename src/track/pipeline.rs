@@ -201,6 +201,15 @@ impl<'a> Pipeline<'a> {
             .then(|| self.core.duplicate_share())
     }
 
+    /// The share of the detector's distinct boxes measured with a shifted copy beside them,
+    /// when births beside matched boxes are being held back (`track.birth_overlap_weak`);
+    /// `None` when they are not.
+    pub fn shifted_copies_held_back(&self) -> Option<f64> {
+        self.core
+            .shifted_copies()
+            .then(|| self.core.neighbour_share())
+    }
+
     /// The score a detection needs to start a track now (`track.birth`; see
     /// [`TrackerCore::birth_score`]).
     pub fn birth_score(&self) -> f32 {
