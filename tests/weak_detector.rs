@@ -301,6 +301,33 @@ fn shifted_copies_beside_matched_boxes_start_no_tracks() {
             "{mode:?}: false rows {false_off} -> {false_on}, true rows {true_off} -> {true_on}"
         );
     }
+    // Offline the detector is measured before the first frame, so the copies beside the
+    // objects of frame 1 (where every object is new) start no tracks either; online the
+    // measurement needs the first frames' boxes, and frame 1's births are those of the rule off.
+    let first_frame_tracks = |rows: &[homview::TrackRow]| {
+        let mut first: HashMap<u32, u32> = HashMap::new();
+        for r in rows {
+            let f = first.entry(r.id).or_insert(r.frame);
+            *f = (*f).min(r.frame);
+        }
+        first.values().filter(|&&f| f == 1).count()
+    };
+    let on = track(&shifted, &root.join("on"), &[]);
+    let off = track(&shifted, &root.join("off"), &["birth_overlap_weak=0"]);
+    assert!(
+        first_frame_tracks(&on) < first_frame_tracks(&off),
+        "tracks from frame 1: {} -> {}",
+        first_frame_tracks(&off),
+        first_frame_tracks(&on)
+    );
+    let on = track_with(&shifted, &root.join("on"), &[], &["--online"]);
+    let off = track_with(
+        &shifted,
+        &root.join("off"),
+        &["birth_overlap_weak=0"],
+        &["--online"],
+    );
+    assert_eq!(first_frame_tracks(&on), first_frame_tracks(&off));
     cfg.weak_shifted = 0.0;
     let plain = homview::synth::generate(&cfg, &root.join("plain"))
         .unwrap()

@@ -208,6 +208,11 @@ fn track_file(
     let start = Instant::now();
     let n = seq.len();
     let dets = by_frame(seq, detections)?;
+    // Offline the whole file is known: the detector is measured before the first frame.
+    if !run.is_online() {
+        run.pipeline_mut()
+            .measure_detector(dets.iter().map(Vec::as_slice));
+    }
     // Frames are decoded only when something looks at them.
     let mut frames = run.pipeline().needs_frames().then(|| seq.prefetch(8));
     let mut dets = dets.into_iter().enumerate();

@@ -54,6 +54,9 @@ pub struct TrackerCore {
     frame_size: Option<(f32, f32)>,
     /// How often the detector nests one box in another (`duplicates = "auto"`).
     pub(super) duplicate_rate: super::duplicates::DuplicateRate,
+    /// Offline: the detector measured before the first frame, for `birth_overlap_weak`
+    /// ([`Self::measure_detector`]); `None` online.
+    pub(super) premeasured: Option<super::duplicates::DuplicateRate>,
     /// What became of the tracks started (`birth = "auto"`).
     pub(super) births: super::calibrate::BirthOutcomes,
     /// Timings of the last step.
@@ -77,6 +80,7 @@ impl TrackerCore {
             frame_size: None,
             duplicate_rate: Default::default(),
             births: Default::default(),
+            premeasured: None,
         }
     }
 
@@ -99,17 +103,77 @@ impl TrackerCore {
         }
     }
 
-    /// Whether births beside matched boxes are held back: `birth_overlap_weak` above 0, the
-    /// detector making duplicates (`duplicates` on) and measured to make shifted copies.
-    pub fn shifted_copies(&self) -> bool {
-        self.cfg.birth_overlap_weak > 0.0
-            && self.duplicates_on()
-            && self.duplicate_rate.makes_shifted_copies()
+    /// Which of a frame's taking-part boxes (`all`: positions in `detections` and boxes) are
+    /// distinct (not duplicates: [`super::duplicates::keep_distinct`]), the frame counted in
+    /// `rate` while it is still measuring.
+    fn distinct(
+        cfg: &TrackerConfig,
+        rate: &mut super::duplicates::DuplicateRate,
+        detections: &[Detection],
+        all: &[(usize, Ltrb)],
+    ) -> Vec<bool> {
+        let boxes: Vec<Ltrb> = all.iter().map(|a| a.1).collect();
+        let scores: Vec<f32> = all.iter().map(|a| detections[a.0].score).collect();
+        let classes: Vec<i32> = all.iter().map(|a| detections[a.0].class).collect();
+        let keep =
+            super::duplicates::keep_distinct(&boxes, &scores, &classes, cfg.duplicate_overlap);
+        if cfg.duplicates != Duplicates::Off && rate.measuring() {
+            rate.observe(&keep);
+            let near = super::duplicates::shifted_neighbours(&boxes, &scores, &classes, &keep);
+            rate.observe_neighbours(near);
+        }
+        keep
     }
 
-    /// The share of the detector's distinct boxes measured with a shifted neighbour so far.
+    /// Offline, before the first step: the detector measured on the sequence's first frames
+    /// (until the measurement is final, 3000 boxes) for `birth_overlap_weak`, so that where it
+    /// makes shifted copies their births are held back from the first frame on, where every
+    /// object is new (the copies born there lasted as long as their objects). `duplicates`
+    /// keeps its own measurement, made as the frames come, as online.
+    pub fn measure_detector<'d>(&mut self, frames: impl IntoIterator<Item = &'d [Detection]>) {
+        if self.cfg.duplicates == Duplicates::Off || self.cfg.birth_overlap_weak <= 0.0 {
+            return;
+        }
+        let mut rate = super::duplicates::DuplicateRate::default();
+        for detections in frames {
+            if !rate.measuring() {
+                break;
+            }
+            let all: Vec<(usize, Ltrb)> = detections
+                .iter()
+                .enumerate()
+                .filter(|(_, d)| takes_part(&self.cfg, d))
+                .map(|(i, d)| (i, d.bbox.to_ltrb()))
+                .collect();
+            Self::distinct(&self.cfg, &mut rate, detections, &all);
+        }
+        self.premeasured = Some(rate);
+    }
+
+    /// Whether births beside matched boxes are held back: `birth_overlap_weak` above 0 and the
+    /// detector measured to make duplicates and shifted copies — offline on its first 3000
+    /// boxes before the first frame ([`Self::measure_detector`]), online as the frames come
+    /// (with `duplicates` on).
+    pub fn shifted_copies(&self) -> bool {
+        let rate = &self.duplicate_rate;
+        self.cfg.birth_overlap_weak > 0.0
+            && match &self.premeasured {
+                Some(p) => {
+                    self.cfg.duplicates != Duplicates::Off
+                        && (self.cfg.duplicates == Duplicates::On || p.makes_duplicates())
+                        && p.makes_shifted_copies()
+                }
+                None => self.duplicates_on() && rate.makes_shifted_copies(),
+            }
+    }
+
+    /// The share of the detector's distinct boxes measured with a shifted neighbour (offline,
+    /// before the first frame; online, so far).
     pub fn neighbour_share(&self) -> f64 {
-        self.duplicate_rate.neighbour_share()
+        match &self.premeasured {
+            Some(p) => p.neighbour_share(),
+            None => self.duplicate_rate.neighbour_share(),
+        }
     }
 
     /// The share of the detector's boxes measured as duplicates so far (`duplicates = "auto"`).
@@ -258,20 +322,7 @@ impl TrackerCore {
         // Measured with `on` too, so what is reported is the detector's share.
         let measuring = cfg.duplicates != Duplicates::Off && self.duplicate_rate.measuring();
         if cfg.duplicates == Duplicates::On || measuring || self.duplicates_on() {
-            let boxes: Vec<Ltrb> = all.iter().map(|a| a.1).collect();
-            let scores: Vec<f32> = all.iter().map(|a| detections[a.0].score).collect();
-            let classes: Vec<i32> = all.iter().map(|a| detections[a.0].class).collect();
-            let keep = super::duplicates::keep_distinct(
-                &boxes,
-                &scores,
-                &classes,
-                self.cfg.duplicate_overlap,
-            );
-            if measuring {
-                self.duplicate_rate.observe(&keep);
-                let near = super::duplicates::shifted_neighbours(&boxes, &scores, &classes, &keep);
-                self.duplicate_rate.observe_neighbours(near);
-            }
+            let keep = Self::distinct(&self.cfg, &mut self.duplicate_rate, detections, &all);
             if self.duplicates_on() {
                 let mut k = keep.iter();
                 all.retain(|_| *k.next().unwrap_or(&true));

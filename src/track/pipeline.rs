@@ -210,6 +210,12 @@ impl<'a> Pipeline<'a> {
             .then(|| self.core.neighbour_share())
     }
 
+    /// Offline, before the first frame: the detector measured on the sequence's first frames
+    /// ([`TrackerCore::measure_detector`]).
+    pub fn measure_detector<'d>(&mut self, frames: impl IntoIterator<Item = &'d [Detection]>) {
+        self.core.measure_detector(frames);
+    }
+
     /// The score a detection needs to start a track now (`track.birth`; see
     /// [`TrackerCore::birth_score`]).
     pub fn birth_score(&self) -> f32 {
