@@ -303,22 +303,23 @@ fn shifted_copies_beside_matched_boxes_start_no_tracks() {
     }
     // Offline the detector is measured before the first frame, so the copies beside the
     // objects of frame 1 (where every object is new) start no tracks either; online the
-    // measurement needs the first frames' boxes, and frame 1's births are those of the rule off.
-    let first_frame_tracks = |rows: &[homview::TrackRow]| {
-        let mut first: HashMap<u32, u32> = HashMap::new();
+    // measurement needs the first frames' boxes, so frame 1's births are those of the rule off,
+    // and the copies' tracks among them are swept once it is known: fewer of frame 1's tracks
+    // go on past frame 10.
+    let from_frame_1 = |rows: &[homview::TrackRow], past: u32| {
+        let mut span: HashMap<u32, (u32, u32)> = HashMap::new();
         for r in rows {
-            let f = first.entry(r.id).or_insert(r.frame);
-            *f = (*f).min(r.frame);
+            let s = span.entry(r.id).or_insert((r.frame, r.frame));
+            *s = (s.0.min(r.frame), s.1.max(r.frame));
         }
-        first.values().filter(|&&f| f == 1).count()
+        span.values().filter(|s| s.0 == 1 && s.1 > past).count()
     };
     let on = track(&shifted, &root.join("on"), &[]);
     let off = track(&shifted, &root.join("off"), &["birth_overlap_weak=0"]);
+    let (with, without) = (from_frame_1(&on, 0), from_frame_1(&off, 0));
     assert!(
-        first_frame_tracks(&on) < first_frame_tracks(&off),
-        "tracks from frame 1: {} -> {}",
-        first_frame_tracks(&off),
-        first_frame_tracks(&on)
+        with < without,
+        "offline, tracks from frame 1: {without} -> {with}"
     );
     let on = track_with(&shifted, &root.join("on"), &[], &["--online"]);
     let off = track_with(
@@ -327,7 +328,9 @@ fn shifted_copies_beside_matched_boxes_start_no_tracks() {
         &["birth_overlap_weak=0"],
         &["--online"],
     );
-    assert_eq!(first_frame_tracks(&on), first_frame_tracks(&off));
+    assert_eq!(from_frame_1(&on, 0), from_frame_1(&off, 0));
+    let (with, without) = (from_frame_1(&on, 10), from_frame_1(&off, 10));
+    assert!(with < without, "online, past frame 10: {without} -> {with}");
     cfg.weak_shifted = 0.0;
     let plain = homview::synth::generate(&cfg, &root.join("plain"))
         .unwrap()

@@ -57,6 +57,9 @@ pub struct TrackerCore {
     /// Offline: the detector measured before the first frame, for `birth_overlap_weak`
     /// ([`Self::measure_detector`]); `None` online.
     pub(super) premeasured: Option<super::duplicates::DuplicateRate>,
+    /// Whether the tracks of shifted copies born before the detector was measured were swept
+    /// (online, once: [`Self::sweep_copies`]).
+    pub(super) copies_swept: bool,
     /// What became of the tracks started (`birth = "auto"`).
     pub(super) births: super::calibrate::BirthOutcomes,
     /// Timings of the last step.
@@ -81,6 +84,7 @@ impl TrackerCore {
             duplicate_rate: Default::default(),
             births: Default::default(),
             premeasured: None,
+            copies_swept: false,
         }
     }
 
@@ -100,6 +104,40 @@ impl TrackerCore {
             Duplicates::On => true,
             Duplicates::Off => false,
             Duplicates::Auto => self.duplicate_rate.makes_duplicates(),
+        }
+    }
+
+    /// Online, once, in the frame the detector is first found to make shifted copies
+    /// (`birth_overlap_weak`): the tracks its copies started in the frames the measurement
+    /// needed (every object of the first frames is new, so nothing held them back) go — of two
+    /// tracks matched in frame `t` whose boxes overlap at IoU `overlap` or more, the one with
+    /// fewer matches, or else the less confident detection. Offline the detector was measured
+    /// before the first frame and there is nothing to sweep.
+    fn sweep_copies(&mut self, t: usize, overlap: f32) {
+        self.copies_swept = true;
+        if self.premeasured.is_some() {
+            return;
+        }
+        let mut matched: Vec<usize> = (0..self.tracks.len())
+            .filter(|&i| {
+                let tr = &self.tracks[i];
+                tr.state != TrackState::Removed && tr.frame == t && tr.detection.is_some()
+            })
+            .collect();
+        let rank = |tr: &Track| (tr.hits, tr.score);
+        matched.sort_by(|&a, &b| {
+            let (ha, sa) = rank(&self.tracks[a]);
+            let (hb, sb) = rank(&self.tracks[b]);
+            hb.cmp(&ha).then(sb.total_cmp(&sa)).then(a.cmp(&b))
+        });
+        let mut kept: Vec<Ltrb> = Vec::new();
+        for i in matched {
+            let b = self.tracks[i].bbox;
+            if kept.iter().any(|k| crate::hmf::iou(k, &b) >= overlap) {
+                self.tracks[i].mark_removed();
+            } else {
+                kept.push(b);
+            }
         }
     }
 
@@ -486,6 +524,9 @@ impl TrackerCore {
                 tr.confirm(&mut self.next_id);
             }
             self.tracks.push(tr);
+        }
+        if overlap > 0.0 && !self.copies_swept {
+            self.sweep_copies(t, overlap);
         }
         self.age_lost(t);
         self.count_births(t);
