@@ -490,6 +490,8 @@ impl TrackerCore {
             true => self.cfg.birth_overlap_weak,
             false => 0.0,
         };
+        // (Of any class: limited to the detection's class, held-out weakps lost 0.04 / 0.06 HOTA
+        // offline / online.)
         let mut blockers: Vec<Ltrb> = Vec::new();
         if overlap > 0.0 {
             let matched = |a: &Assignment, cols: &[usize]| -> Vec<usize> {
