@@ -303,6 +303,14 @@ fn shifted_copies_put_false_boxes_near_true_objects() {
         f(&shifted, "false_near_truth") > f(&plain, "false_near_truth") + 0.04,
         "{plain} {shifted}"
     );
+    // The tracker's measure of shifted copies, as detstats reports it: above the share that
+    // turns `track.birth_overlap_weak` on with the copies, below it without; both nest boxes.
+    let gate = homview::track::duplicates::NEIGHBOUR_SHARE;
+    assert!(
+        f(&shifted, "shifted_neighbours") > gate && f(&plain, "shifted_neighbours") < gate,
+        "{plain} {shifted}"
+    );
+    assert!(f(&plain, "nested") > homview::track::duplicates::DUPLICATE_SHARE);
     assert!(
         (recall(&shifted) - recall(&plain)).abs() < 0.05,
         "{plain} {shifted}"

@@ -2,7 +2,10 @@
 //! precision at IoU 0.5 by score threshold, the mean IoU of a hit, how often a false box recurs
 //! at the same place in the next frame, how often it lies near a true object (a duplicate, a
 //! part, a loose box), how often a true object found in one frame is found again in the next
-//! (a real detector repeats itself), and the scores of true and false boxes. The figures issue 42 gives for
+//! (a real detector repeats itself), the scores of true and false boxes, and the two shares the
+//! tracker measures of a detector itself, without the truth (boxes nested in another, and
+//! distinct boxes with a shifted copy beside them: what turns `track.duplicates` and
+//! `track.birth_overlap_weak` on). The figures issue 42 gives for
 //! real detectors (OpenCV's HOG, SSDLite) are these, so a user can see where their own detector
 //! stands and the synthetic weak detector can be checked against them.
 
@@ -56,6 +59,15 @@ pub struct DetectorStats {
     /// Mean height / width of a hit over its true box's (1: boxes as tall and wide as the
     /// objects; above: loose).
     pub hit_size_ratio: (f64, f64),
+    /// Share of the boxes nested in a higher-scored box of their class (the tracker's
+    /// `duplicates = "auto"` measure, over every frame here; above
+    /// [`crate::track::duplicates::DUPLICATE_SHARE`] it leaves them out).
+    pub nested: f64,
+    /// Share of the other (distinct) boxes with a higher-scored one of their class beside them
+    /// at IoU 0.3-0.6 (the tracker's measure of shifted copies; above
+    /// [`crate::track::duplicates::NEIGHBOUR_SHARE`], with duplicates, it holds births beside
+    /// matched boxes back).
+    pub shifted_neighbours: f64,
 }
 
 /// Per-frame counts, summed over frames and sequences before the shares are taken.
@@ -76,6 +88,9 @@ struct Sums {
     hits_again: usize,
     score_false: f64,
     size_ratio: (f64, f64),
+    /// Boxes nested in a higher-scored one, and distinct boxes with a shifted neighbour.
+    nested: usize,
+    shifted: usize,
 }
 
 fn iou(a: &BoxLTWH, b: &BoxLTWH) -> f64 {
@@ -108,6 +123,15 @@ fn add_sequence(sums: &mut Sums, detections: &[Detection], truth: &[GtBox]) {
         let (dets, gts) = (&dets_of[f], &gts_of[f]);
         sums.truths += gts.len();
         sums.detections += dets.len();
+        // The tracker's own measures, as it takes them (every box, at the default overlap).
+        let boxes: Vec<crate::geometry::Ltrb> = dets.iter().map(|d| d.bbox.to_ltrb()).collect();
+        let scores: Vec<f32> = dets.iter().map(|d| d.score).collect();
+        let classes: Vec<i32> = dets.iter().map(|d| d.class).collect();
+        let overlap = crate::track::TrackerConfig::default().duplicate_overlap;
+        let keep = crate::track::duplicates::keep_distinct(&boxes, &scores, &classes, overlap);
+        sums.nested += keep.iter().filter(|&&k| !k).count();
+        sums.shifted +=
+            crate::track::duplicates::shifted_neighbours(&boxes, &scores, &classes, &keep) as usize;
         for (k, &th) in THRESHOLDS.iter().enumerate() {
             let kept: Vec<&Detection> = dets.iter().copied().filter(|d| d.score >= th).collect();
             sums.kept_at[k] += kept.len();
@@ -205,6 +229,8 @@ impl DetectorStats {
             mean_score_true: mean(s.score_true, s.hits),
             mean_score_false: mean(s.score_false, s.false_boxes),
             hit_size_ratio: (mean(s.size_ratio.0, s.hits), mean(s.size_ratio.1, s.hits)),
+            nested: share(s.nested, s.detections),
+            shifted_neighbours: share(s.shifted, s.detections - s.nested),
         }
     }
 
@@ -225,7 +251,11 @@ impl DetectorStats {
             "\nmean IoU of a hit {:.3} (height x{:.2}, width x{:.2} of the object's)\n\
              false boxes: {:.0}% recur at the same place in the next frame, {:.0}% near a true \
              object (IoU 0.3-0.5)\ntrue objects: {:.0}% of those found are found again in the \
-             next frame\nmean score: true {:.2}, false {:.2}\n",
+             next frame\nmean score: true {:.2}, false {:.2}\n\
+             as the tracker sees it: {:.1}% of the boxes nested in a higher-scored one (duplicates \
+             left out above {:.0}%), {:.1}% of the rest with one beside them at IoU 0.3-0.6 \
+             (shifted copies: births beside matched boxes held back above {:.0}%, with \
+             duplicates)\n",
             self.mean_hit_iou,
             self.hit_size_ratio.0,
             self.hit_size_ratio.1,
@@ -233,7 +263,11 @@ impl DetectorStats {
             100.0 * self.false_near_truth,
             100.0 * self.true_found_again,
             self.mean_score_true,
-            self.mean_score_false
+            self.mean_score_false,
+            100.0 * self.nested,
+            100.0 * crate::track::duplicates::DUPLICATE_SHARE,
+            100.0 * self.shifted_neighbours,
+            100.0 * crate::track::duplicates::NEIGHBOUR_SHARE,
         );
         s
     }
