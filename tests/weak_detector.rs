@@ -4,8 +4,10 @@
 //! measured to make duplicates has its thin tracks left out; duplicate suppression (`track.duplicates`) leaves the
 //! part-and-whole pairs out, and by default only where the detector is measured to make them.
 //! Births are calibrated to the detector (`track.birth = "auto"`): raised for a weak one,
-//! unchanged for a clean one; a flickering false box is never reported online. Seeds 503-508
-//! were used for nothing else.
+//! unchanged for a clean one; a flickering false box is never reported online. Shifted copies
+//! beside the objects start no tracks where the detector is measured to make them
+//! (`track.birth_overlap_weak`), and tracks without a confident detection are left out when asked
+//! (`track.confirm_score_weak`). Seeds 503-510 were used for nothing else.
 
 mod common;
 
