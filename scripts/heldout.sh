@@ -21,7 +21,8 @@
 # frames instead of being drawn afresh, as a real detector repeats itself): weakp and weakrp
 # — and weakp with shifted copies (--weak-shifted 0.5: half the found objects also get a box of
 # their size moved a quarter to a half of it aside, a tile seam's or a sliding window's
-# neighbour, near the object but not nested in it): weakps
+# neighbour, near the object but not nested in it): weakps — and weakp at night (--ground night:
+# a weak detector and a picture that says little to the camera stage together): weakpnight
 # — three where the image says little to the camera stage (the standard scene over snow, water
 # and at night: --ground snow|water|night) and one without pixels (nopix: the standard scene's
 # detections alone, its img1/ removed, tracked from the boxes)
@@ -41,7 +42,7 @@ case $set_name in
 esac
 bin=${HOMVIEW_BIN:-target/release/homview}
 root=${HOMVIEW_SETS:-/tmp/homview-sets}/$set_name
-scenes=${HOMVIEW_SCENES:-std occl traffic city low fastbldg downtown stdbias citybias weak cityweak weakr cityweakr weakp weakrp weakps snow water night nopix}
+scenes=${HOMVIEW_SCENES:-std occl traffic city low fastbldg downtown stdbias citybias weak cityweak weakr cityweakr weakp weakrp weakps weakpnight snow water night nopix}
 for scene in $scenes; do
   case $scene in
     std) flags=() ;;
@@ -60,6 +61,7 @@ for scene in $scenes; do
     weakp) flags=(--weak-detector --weak-persist 15) ;;
     weakrp) flags=(--weak-detector --weak-scores ranked --weak-persist 15) ;;
     weakps) flags=(--weak-detector --weak-persist 15 --weak-shifted 0.5) ;;
+    weakpnight) flags=(--weak-detector --weak-persist 15 --ground night) ;;
     snow|water|night) flags=(--ground "$scene") ;;
     nopix) flags=() ;;
     *) echo "unknown scene $scene" >&2; exit 2 ;;
