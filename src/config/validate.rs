@@ -144,6 +144,14 @@ impl Config {
             0.0,
             1.0,
         );
+        check(
+            &mut e,
+            "track",
+            "appearance_min_contrast",
+            t.appearance_min_contrast,
+            0.0,
+            255.0,
+        );
         check(&mut e, "track", "motion_gate", t.motion_gate, 0.0, 1e6);
         check(&mut e, "track", "motion_weight", t.motion_weight, 0.0, 10.0);
         check(&mut e, "track", "reid_radius", t.reid_radius, 0.0, 100.0);

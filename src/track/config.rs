@@ -148,6 +148,11 @@ pub struct TrackerConfig {
     /// least this: a loose box or a part describes background or half the object; 0 (the
     /// default) lets every match update them.
     pub appearance_fit: f32,
+    /// The built-in descriptor (no `--embeddings`) is not used in a frame whose luminance
+    /// spread (standard deviation, 0-255, over every fourth pixel of every fourth row) is below
+    /// this: a dark or flat picture (night, open water) describes noise, not objects; 0 (the
+    /// default) uses it in every frame.
+    pub appearance_min_contrast: f32,
     /// Weight of the appearance bonus added to HMF.
     pub appearance_weight: f32,
     /// Appearance similarity below this adds nothing.
@@ -293,6 +298,12 @@ impl Default for TrackerConfig {
             // held-out seeds lost on 7 of 22 scene-modes (at most -0.07, weak online and city),
             // gained on 11 (at most +0.09, occl offline): not a default by the worst scene.
             appearance_fit: 0.0,
+            // Off. Dev frames' spread (frames 1, 45, 90 of every sequence): night 10.3-12.2, water
+            // 6.5-25.3, snow 27.7-59.9, the textured scenes 35.5-58.3. At 24, dev seeds 21-22:
+            // night +0.39 / +0.11 HOTA, water +0.09 / +0.07, weakpnight +1.42 / +1.00, snow and
+            // std identical; but held out night -0.25 / -0.11 and water -0.26 / -0.09 (weakpnight
+            // +1.15 / +0.99, every other scene identical): not a default by the worst scene.
+            appearance_min_contrast: 0.0,
             appearance_weight: 0.5,
             appearance_threshold: 0.8,
             // Dev seeds 21-22, seven scenes, HOTA offline / online against 0.05: std +0.10 /
