@@ -225,26 +225,15 @@ fn the_ranked_weak_detector_looks_like_ssdlite_on_tiles_to_detstats() {
 #[test]
 fn a_persistent_weak_detector_repeats_itself_with_the_same_recall() {
     let root = common::tmpdir("synth-weakp", "");
-    let stats = |persist: f64| -> serde_json::Value {
-        let mut dirs = Vec::new();
-        for preset in [Preset::Turn, Preset::Pan] {
-            let mut cfg = SynthConfig::new(preset, 504, 60, 960, 540);
-            cfg.weak_detector = true;
-            cfg.weak_persist = persist;
-            let seq = synth::generate(&cfg, &root).unwrap();
-            let suffix = if persist > 0.0 {
-                "-weak-persist15"
-            } else {
-                "-weak"
-            };
-            assert!(
-                seq.dir.to_string_lossy().ends_with(suffix),
-                "{}",
-                seq.dir.display()
-            );
-            dirs.push(seq.dir);
-        }
-        detstats(&dirs, &root.join("stats.json"))
+    let stats = |persist: f64| {
+        let suffix = if persist > 0.0 {
+            "-weak-persist15"
+        } else {
+            "-weak"
+        };
+        weak_stats(&root, [Preset::Turn, Preset::Pan], 504, suffix, |cfg| {
+            cfg.weak_persist = persist
+        })
     };
     let (fresh, persistent) = (stats(0.0), stats(15.0));
     let f = |w: &serde_json::Value, k: &str| w[k].as_f64().unwrap();
@@ -274,27 +263,16 @@ fn a_persistent_weak_detector_repeats_itself_with_the_same_recall() {
 #[test]
 fn shifted_copies_put_false_boxes_near_true_objects() {
     let root = common::tmpdir("synth-weakps", "");
-    let stats = |shifted: f64| -> serde_json::Value {
-        let mut dirs = Vec::new();
-        for preset in [Preset::Jerky, Preset::Orbit] {
-            let mut cfg = SynthConfig::new(preset, 511, 60, 960, 540);
-            cfg.weak_detector = true;
+    let stats = |shifted: f64| {
+        let suffix = if shifted > 0.0 {
+            "-persist15-shift0.5"
+        } else {
+            "-persist15"
+        };
+        weak_stats(&root, [Preset::Jerky, Preset::Orbit], 511, suffix, |cfg| {
             cfg.weak_persist = 15.0;
             cfg.weak_shifted = shifted;
-            let seq = synth::generate(&cfg, &root).unwrap();
-            let suffix = if shifted > 0.0 {
-                "-persist15-shift0.5"
-            } else {
-                "-persist15"
-            };
-            assert!(
-                seq.dir.to_string_lossy().ends_with(suffix),
-                "{}",
-                seq.dir.display()
-            );
-            dirs.push(seq.dir);
-        }
-        detstats(&dirs, &root.join("stats.json"))
+        })
     };
     let (plain, shifted) = (stats(0.0), stats(0.5));
     let f = |w: &serde_json::Value, k: &str| w[k].as_f64().unwrap();
@@ -320,6 +298,32 @@ fn shifted_copies_put_false_boxes_near_true_objects() {
         "{plain} {shifted}"
     );
     let _ = std::fs::remove_dir_all(&root);
+}
+
+/// `homview detstats` over two weak-detector sequences (60 frames, 960 x 540) of `presets` and
+/// `seed`, made under `root` with `configure`'s settings; each folder's name must end with
+/// `suffix`.
+fn weak_stats(
+    root: &std::path::Path,
+    presets: [Preset; 2],
+    seed: u64,
+    suffix: &str,
+    configure: impl Fn(&mut SynthConfig),
+) -> serde_json::Value {
+    let mut dirs = Vec::new();
+    for preset in presets {
+        let mut cfg = SynthConfig::new(preset, seed, 60, 960, 540);
+        cfg.weak_detector = true;
+        configure(&mut cfg);
+        let seq = synth::generate(&cfg, root).unwrap();
+        assert!(
+            seq.dir.to_string_lossy().ends_with(suffix),
+            "{}",
+            seq.dir.display()
+        );
+        dirs.push(seq.dir);
+    }
+    detstats(&dirs, &root.join("stats.json"))
 }
 
 /// `homview detstats DIRS... --json JSON` run, checked and read back.

@@ -10,51 +10,87 @@
 
 use crate::geometry::Ltrb;
 
+/// Boxes `indices` of `boxes` taken by score, highest first (ties by index), each placed in the
+/// square cells it touches, about two median boxes wide: a box is compared only with the boxes
+/// placed before it in its cells, so a frame of thousands costs little more than its boxes.
+struct ByScore<'a> {
+    boxes: &'a [Ltrb],
+    order: Vec<usize>,
+    cell: f32,
+    cells: std::collections::HashMap<(i64, i64), Vec<usize>>,
+}
+
+impl<'a> ByScore<'a> {
+    /// `indices` (at least one) of `boxes` in score order, no box placed yet.
+    fn new(boxes: &'a [Ltrb], scores: &[f32], mut indices: Vec<usize>) -> Self {
+        let mut sizes: Vec<f32> = indices
+            .iter()
+            .map(|&i| (boxes[i][2] - boxes[i][0]).max(boxes[i][3] - boxes[i][1]))
+            .collect();
+        let mid = sizes.len() / 2;
+        let (_, median, _) = sizes.select_nth_unstable_by(mid, f32::total_cmp);
+        let cell = (2.0 * *median).max(1.0);
+        indices.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]).then(a.cmp(&b)));
+        Self {
+            boxes,
+            order: indices,
+            cell,
+            cells: Default::default(),
+        }
+    }
+
+    /// The cells box `i` touches: (first x, last x, first y, last y).
+    fn span(&self, i: usize) -> (i64, i64, i64, i64) {
+        let b = &self.boxes[i];
+        let cell_of = |v: f32| (v / self.cell).floor() as i64;
+        (cell_of(b[0]), cell_of(b[2]), cell_of(b[1]), cell_of(b[3]))
+    }
+
+    /// Whether a box placed in a cell box `i` touches satisfies `near` (cells in x-major order).
+    fn any_placed(&self, i: usize, mut near: impl FnMut(usize) -> bool) -> bool {
+        let (x0, x1, y0, y1) = self.span(i);
+        (x0..=x1).any(|cx| {
+            (y0..=y1).any(|cy| {
+                self.cells
+                    .get(&(cx, cy))
+                    .into_iter()
+                    .flatten()
+                    .any(|&k| near(k))
+            })
+        })
+    }
+
+    /// Places box `i` in the cells it touches.
+    fn place(&mut self, i: usize) {
+        let (x0, x1, y0, y1) = self.span(i);
+        for cx in x0..=x1 {
+            for cy in y0..=y1 {
+                self.cells.entry((cx, cy)).or_default().push(i);
+            }
+        }
+    }
+}
+
 /// Which of `boxes` (with their `scores` and `classes`) to keep: a box is dropped when a kept,
 /// higher-scored box of its class covers at least `overlap` of the smaller of the two boxes
 /// (intersection over the smaller area). Boxes are taken by score, highest first (ties by
-/// index), and compared only with kept boxes near them (a grid of cells about two boxes wide),
-/// so a frame of thousands costs little more than its boxes.
+/// index), and compared only with kept boxes near them ([`ByScore`]'s grid).
 pub fn keep_distinct(boxes: &[Ltrb], scores: &[f32], classes: &[i32], overlap: f32) -> Vec<bool> {
     let n = boxes.len();
     let mut keep = vec![true; n];
     if n < 2 || overlap <= 0.0 {
         return keep;
     }
-    let mut sizes: Vec<f32> = boxes
-        .iter()
-        .map(|b| (b[2] - b[0]).max(b[3] - b[1]))
-        .collect();
-    let mid = n / 2;
-    let (_, median, _) = sizes.select_nth_unstable_by(mid, f32::total_cmp);
-    let cell = (2.0 * *median).max(1.0);
-    let cell_of = |v: f32| (v / cell).floor() as i64;
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]).then(a.cmp(&b)));
-    let mut grid: std::collections::HashMap<(i64, i64), Vec<usize>> = Default::default();
-    for &i in &order {
+    let mut grid = ByScore::new(boxes, scores, (0..n).collect());
+    for i in std::mem::take(&mut grid.order) {
         let b = &boxes[i];
-        let (x0, x1, y0, y1) = (cell_of(b[0]), cell_of(b[2]), cell_of(b[1]), cell_of(b[3]));
-        let mut duplicate = false;
-        'cells: for cx in x0..=x1 {
-            for cy in y0..=y1 {
-                for &k in grid.get(&(cx, cy)).into_iter().flatten() {
-                    if classes[k] == classes[i] && covers(&boxes[k], b, overlap) {
-                        duplicate = true;
-                        break 'cells;
-                    }
-                }
-            }
-        }
-        if duplicate {
+        if grid.any_placed(i, |k| {
+            classes[k] == classes[i] && covers(&boxes[k], b, overlap)
+        }) {
             keep[i] = false;
             continue;
         }
-        for cx in x0..=x1 {
-            for cy in y0..=y1 {
-                grid.entry((cx, cy)).or_default().push(i);
-            }
-        }
+        grid.place(i);
     }
     keep
 }
@@ -139,35 +175,15 @@ pub fn shifted_neighbours(boxes: &[Ltrb], scores: &[f32], classes: &[i32], keep:
     if kept.len() < 2 {
         return 0;
     }
-    let mut sizes: Vec<f32> = kept
-        .iter()
-        .map(|&i| (boxes[i][2] - boxes[i][0]).max(boxes[i][3] - boxes[i][1]))
-        .collect();
-    let mid = sizes.len() / 2;
-    let (_, median, _) = sizes.select_nth_unstable_by(mid, f32::total_cmp);
-    let cell = (2.0 * *median).max(1.0);
-    let cell_of = |v: f32| (v / cell).floor() as i64;
-    let mut order = kept;
-    order.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]).then(a.cmp(&b)));
-    let mut grid: std::collections::HashMap<(i64, i64), Vec<usize>> = Default::default();
+    let mut grid = ByScore::new(boxes, scores, kept);
     let mut count = 0;
-    for &i in &order {
+    for i in std::mem::take(&mut grid.order) {
         let b = &boxes[i];
-        let (x0, x1, y0, y1) = (cell_of(b[0]), cell_of(b[2]), cell_of(b[1]), cell_of(b[3]));
-        let beside = (x0..=x1).any(|cx| {
-            (y0..=y1).any(|cy| {
-                grid.get(&(cx, cy)).into_iter().flatten().any(|&k| {
-                    classes[k] == classes[i]
-                        && NEIGHBOUR_IOU.contains(&crate::hmf::iou(&boxes[k], b))
-                })
-            })
+        let beside = grid.any_placed(i, |k| {
+            classes[k] == classes[i] && NEIGHBOUR_IOU.contains(&crate::hmf::iou(&boxes[k], b))
         });
         count += u64::from(beside);
-        for cx in x0..=x1 {
-            for cy in y0..=y1 {
-                grid.entry((cx, cy)).or_default().push(i);
-            }
-        }
+        grid.place(i);
     }
     count
 }
