@@ -74,7 +74,8 @@ impl<'a> ByScore<'a> {
 /// Which of `boxes` (with their `scores` and `classes`) to keep: a box is dropped when a kept,
 /// higher-scored box of its class covers at least `overlap` of the smaller of the two boxes
 /// (intersection over the smaller area). Boxes are taken by score, highest first (ties by
-/// index), and compared only with kept boxes near them ([`ByScore`]'s grid).
+/// index), and compared only with kept boxes near them (a grid of cells about two boxes wide),
+/// so a frame of thousands costs little more than its boxes.
 pub fn keep_distinct(boxes: &[Ltrb], scores: &[f32], classes: &[i32], overlap: f32) -> Vec<bool> {
     let n = boxes.len();
     let mut keep = vec![true; n];
@@ -208,6 +209,26 @@ fn covers(a: &Ltrb, b: &Ltrb, overlap: f32) -> bool {
 mod tests {
     use super::*;
 
+    /// 400 random boxes of two classes with random scores (from `seed`), and the generator
+    /// for more draws.
+    #[allow(clippy::type_complexity)]
+    fn random_frame(seed: u64) -> (Vec<Ltrb>, Vec<f32>, Vec<i32>, impl FnMut() -> f32) {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut next = move || rng.random::<f32>();
+        let n = 400;
+        let boxes: Vec<Ltrb> = (0..n)
+            .map(|_| {
+                let (x, y) = (next() * 300.0, next() * 200.0);
+                let (w, h) = (4.0 + next() * 30.0, 4.0 + next() * 30.0);
+                [x, y, x + w, y + h]
+            })
+            .collect();
+        let scores: Vec<f32> = (0..n).map(|_| next()).collect();
+        let classes: Vec<i32> = (0..n).map(|_| (next() * 2.0) as i32).collect();
+        (boxes, scores, classes, next)
+    }
+
     #[test]
     fn a_part_and_a_loose_box_around_an_object_are_one_and_neighbours_stay() {
         let whole = [100.0, 100.0, 110.0, 120.0];
@@ -255,19 +276,8 @@ mod tests {
     #[test]
     fn the_grid_finds_what_every_pair_finds() {
         // Random boxes: the grid's answer equals comparing every pair in score order.
-        use rand::{Rng, SeedableRng};
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x2545_f491);
-        let mut next = move || rng.random::<f32>();
-        let n = 400;
-        let boxes: Vec<Ltrb> = (0..n)
-            .map(|_| {
-                let (x, y) = (next() * 300.0, next() * 200.0);
-                let (w, h) = (4.0 + next() * 30.0, 4.0 + next() * 30.0);
-                [x, y, x + w, y + h]
-            })
-            .collect();
-        let scores: Vec<f32> = (0..n).map(|_| next()).collect();
-        let classes: Vec<i32> = (0..n).map(|_| (next() * 2.0) as i32).collect();
+        let (boxes, scores, classes, _) = random_frame(0x2545_f491);
+        let n = boxes.len();
         let got = keep_distinct(&boxes, &scores, &classes, 0.7);
         let mut order: Vec<usize> = (0..n).collect();
         order.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]).then(a.cmp(&b)));
@@ -320,19 +330,8 @@ mod tests {
 
     #[test]
     fn the_grid_counts_the_neighbours_every_pair_counts() {
-        use rand::{Rng, SeedableRng};
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x5eed_0b0e);
-        let mut next = move || rng.random::<f32>();
-        let n = 400;
-        let boxes: Vec<Ltrb> = (0..n)
-            .map(|_| {
-                let (x, y) = (next() * 300.0, next() * 200.0);
-                let (w, h) = (4.0 + next() * 30.0, 4.0 + next() * 30.0);
-                [x, y, x + w, y + h]
-            })
-            .collect();
-        let scores: Vec<f32> = (0..n).map(|_| next()).collect();
-        let classes: Vec<i32> = (0..n).map(|_| (next() * 2.0) as i32).collect();
+        let (boxes, scores, classes, mut next) = random_frame(0x5eed_0b0e);
+        let n = boxes.len();
         let keep: Vec<bool> = (0..n).map(|_| next() > 0.2).collect();
         let want = (0..n)
             .filter(|&i| {
