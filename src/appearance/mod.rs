@@ -1,8 +1,10 @@
 //! VCIL, view-centric identity without training: a view-rectified appearance descriptor per
 //! detection (`shaders/appearance.wgsl`, its CPU twin in `describe.rs`) and per-track view slots with
 //! softmax attention ([`slots`]). External embeddings from a user's own ReID model can replace
-//! the built-in descriptor ([`embeddings`]).
+//! the built-in descriptor ([`embeddings`]); [`contrast`] says when a frame is too dark or flat
+//! to describe.
 
+pub mod contrast;
 mod describe;
 pub mod embeddings;
 pub mod slots;

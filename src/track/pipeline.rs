@@ -527,7 +527,9 @@ impl<'a> Pipeline<'a> {
             FrameAppearance::Off
         } else if let Some(e) = &embedded {
             FrameAppearance::Ready(e)
-        } else if min_contrast > 0.0 && luminance_spread(rgba, w, h) < min_contrast as f64 {
+        } else if min_contrast > 0.0
+            && crate::appearance::contrast::luminance_spread(rgba, w, h) < min_contrast as f64
+        {
             FrameAppearance::Off
         } else {
             let boxes: Vec<Ltrb> = detections.iter().map(|d| d.bbox.to_ltrb()).collect();
@@ -567,32 +569,9 @@ impl<'a> Pipeline<'a> {
     }
 }
 
-/// The standard deviation of a packed RGBA frame's luminance (BT.601, 0-255) over every fourth
-/// pixel of every fourth row (`appearance_min_contrast`); 0 for an empty frame.
-pub fn luminance_spread(rgba: &[u32], w: usize, h: usize) -> f64 {
-    let (mut n, mut sum, mut sum2) = (0u64, 0.0f64, 0.0f64);
-    for y in (0..h).step_by(4) {
-        for x in (0..w).step_by(4) {
-            let Some(&p) = rgba.get(y * w + x) else {
-                continue;
-            };
-            let [r, g, b, _] = p.to_le_bytes();
-            let l = 0.299 * r as f64 + 0.587 * g as f64 + 0.114 * b as f64;
-            n += 1;
-            sum += l;
-            sum2 += l * l;
-        }
-    }
-    if n == 0 {
-        return 0.0;
-    }
-    let mean = sum / n as f64;
-    (sum2 / n as f64 - mean * mean).max(0.0).sqrt()
-}
-
 #[cfg(test)]
 mod tests {
-    use super::{luminance_spread, rebase_turn};
+    use super::rebase_turn;
 
     #[test]
     fn a_camera_turning_for_hours_keeps_its_angle_within_one_turn() {
@@ -609,22 +588,5 @@ mod tests {
         assert!(d < 1e-2, "{d}");
         assert_eq!(rebase_turn(1.0), 1.0);
         assert_eq!(rebase_turn(-3.0), -3.0);
-    }
-
-    #[test]
-    fn the_spread_of_flat_and_two_tone_frames() {
-        let grey = u32::from_le_bytes([90, 90, 90, 255]);
-        assert_eq!(luminance_spread(&[grey; 64 * 32], 64, 32), 0.0);
-        // Black and white in alternating blocks of four columns: every sampled pixel is one
-        // or the other, half each, so the spread is half the range.
-        let white = u32::from_le_bytes([255, 255, 255, 255]);
-        let black = u32::from_le_bytes([0, 0, 0, 255]);
-        let frame: Vec<u32> = (0..64 * 32)
-            .map(|i| if (i % 64) / 4 % 2 == 0 { black } else { white })
-            .collect();
-        assert!((luminance_spread(&frame, 64, 32) - 127.5).abs() < 1e-9);
-        assert_eq!(luminance_spread(&[], 0, 0), 0.0);
-        // A frame shorter than its size says (a caller's mistake) reads what is there.
-        assert_eq!(luminance_spread(&[grey; 10], 64, 32), 0.0);
     }
 }
