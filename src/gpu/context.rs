@@ -410,6 +410,32 @@ fn quiet_window_system_probe() {
     }
 }
 
+/// The device nodes (under `/dev`, by name prefix) a hardware GPU's Vulkan driver opens on Linux:
+/// DRM (AMD, Intel, Nouveau, NVIDIA's DRM module, virtio), NVIDIA's own, NVIDIA Jetson's, WSL's,
+/// Adreno's and Mali's.
+const GPU_DEVICE_NODES: [&str; 8] = [
+    "dri", "nvidia", "nvhost", "nvgpu", "nvmap", "dxg", "kgsl", "mali",
+];
+
+/// Whether `auto` can tell, without loading the Vulkan drivers, that no hardware GPU is here: on
+/// Linux with none of [`GPU_DEVICE_NODES`] in `/dev` and no adapter named (`HOMVIEW_ADAPTER`
+/// unset), every adapter would be a software one, which `auto` does not take. Loading the
+/// drivers to find that out (lavapipe links LLVM) costs 80 ms of a two-frame run's 100 ms here.
+/// Elsewhere (or where `/dev` cannot be read) `false`: the drivers are asked.
+fn no_gpu_device_node() -> bool {
+    if !cfg!(target_os = "linux") || std::env::var("HOMVIEW_ADAPTER").is_ok_and(|s| !s.is_empty()) {
+        return false;
+    }
+    let Ok(entries) = std::fs::read_dir("/dev") else {
+        return false;
+    };
+    !entries.flatten().any(|e| {
+        let name = e.file_name();
+        let name = name.to_string_lossy();
+        GPU_DEVICE_NODES.iter().any(|p| name.starts_with(p))
+    })
+}
+
 /// The CPU twins, for stages that must not use the GPU (a frame beyond its buffer limits).
 pub static CPU_TWINS: Compute = Compute::Cpu;
 
@@ -431,6 +457,7 @@ impl Compute {
             Backend::Gpu => GpuContext::new(adapter).map(|c| (Compute::Gpu(c), None)),
             // A software Vulkan adapter (lavapipe, SwiftShader, WARP) is slower than the CPU
             // twins; auto takes it only when asked for by name.
+            Backend::Auto if adapter.is_none() && no_gpu_device_node() => Ok((Compute::Cpu, None)),
             Backend::Auto => match GpuContext::new(adapter) {
                 Ok(ctx) if ctx.is_software() && adapter.is_none() => Ok((Compute::Cpu, None)),
                 Ok(ctx) => Ok((Compute::Gpu(ctx), None)),
@@ -455,6 +482,14 @@ impl Compute {
 
     /// What `--backend auto` picks here and why, in one line (for `homview info`).
     pub fn explain_auto(adapter: Option<&str>) -> String {
+        if adapter.is_none() && no_gpu_device_node() {
+            return format!(
+                "auto: the CPU twins, because this machine has no GPU device node ({}), so its \
+                 only Vulkan adapters can be software ones (--backend gpu or --adapter looks \
+                 anyway)",
+                GPU_DEVICE_NODES.join(", ")
+            );
+        }
         match GpuContext::new(adapter) {
             Ok(ctx) if ctx.is_software() && adapter.is_none() => format!(
                 "auto: the CPU twins, because the only adapter, {}, is software Vulkan (slower \
@@ -491,5 +526,37 @@ impl Compute {
             Compute::Gpu(c) => format!("{} ({:?})", c.info.name, c.info.backend),
             Compute::Cpu => "CPU twins".to_string(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The shortcut never hides a hardware adapter: where it says no GPU device node exists,
+    /// the drivers themselves find none but software ones (or none at all); and `auto` then
+    /// takes the CPU twins, as it does after asking them.
+    #[test]
+    fn no_device_node_means_no_hardware_adapter() {
+        if !no_gpu_device_node() {
+            // A device node exists (or this is not Linux): `auto` asks the drivers as before,
+            // and there is no shortcut to check here.
+            eprintln!("a GPU device node exists: auto asks the Vulkan drivers");
+            return;
+        }
+        match GpuContext::new(None) {
+            Ok(ctx) => assert!(
+                ctx.is_software(),
+                "no GPU device node in /dev, yet the drivers found {} ({:?})",
+                ctx.info.name,
+                ctx.info.device_type
+            ),
+            Err(e) => eprintln!("no adapter at all: {e}"),
+        }
+        assert!(matches!(
+            Compute::open(Backend::Auto, None),
+            Ok(Compute::Cpu)
+        ));
+        assert!(Compute::explain_auto(None).contains("no GPU device node"));
     }
 }
