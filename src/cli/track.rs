@@ -306,6 +306,24 @@ fn track_one(
 
 /// How many sequences to track at once: `--jobs`, else the cores, fewer when that many
 /// sequences' frames in flight (about 16 frames each) would pass 4 GiB.
+/// The jobs' indices, the most work first: the pixels to decode (frames x width x height),
+/// then the size of the detections file (all that a sequence without frames has); ties keep
+/// the order given.
+fn largest_first(jobs: &[Job]) -> Vec<usize> {
+    let work = |j: &Job| {
+        let pixels = if j.seq.frameless.is_some() {
+            0
+        } else {
+            j.seq.len() as u64 * u64::from(j.seq.width) * u64::from(j.seq.height)
+        };
+        let det_bytes = std::fs::metadata(&j.det.0).map_or(0, |m| m.len());
+        (pixels, det_bytes)
+    };
+    let mut order: Vec<usize> = (0..jobs.len()).collect();
+    order.sort_by_key(|&k| std::cmp::Reverse(work(&jobs[k])));
+    order
+}
+
 fn worker_count(a: &Args, jobs: &[Job]) -> usize {
     let frame_bytes = jobs
         .iter()
@@ -400,7 +418,9 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
     if let Some(g) = compute.gpu() {
         g.gather_streams(workers, GATHER_WINDOW);
     }
-    // Each worker takes the next sequence; lines are printed as sequences finish.
+    // Each worker takes the next sequence, the largest first (so no long one starts last and
+    // runs alone at the end); lines are printed as sequences finish, numbered as given.
+    let order = largest_first(&jobs);
     let next = std::sync::atomic::AtomicUsize::new(0);
     // Workers still tracking: a worker that runs out of sequences says so, so the others'
     // frames no longer wait for its.
@@ -431,8 +451,8 @@ pub fn run(choice: &ComputeChoice, a: Args) -> anyhow::Result<ExitCode> {
             scope.spawn(|| {
                 let pool = own_pool();
                 let work = || loop {
-                    let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    let Some(job) = jobs.get(k) else {
+                    let turn = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    let Some((k, job)) = order.get(turn).map(|&k| (k, &jobs[k])) else {
                         let left = active.fetch_sub(1, std::sync::atomic::Ordering::SeqCst) - 1;
                         if let Some(g) = compute.gpu() {
                             g.gather_streams(left.max(1), GATHER_WINDOW);
