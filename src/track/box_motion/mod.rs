@@ -295,8 +295,8 @@ pub fn estimate(
 /// voter's weight where, moved by the translation, it lands on a compatible detection within
 /// [`TOLERANCE`] of its size, summed in voter order — the vote of [`estimate`]'s second round,
 /// computed from the other side: each voter's detections within reach (`search` and its
-/// tolerance) are its displacements, and the translations near each displacement (hypotheses
-/// sorted by x) are tested, instead of a grid query per voter and translation (12,800 a frame
+/// tolerance) are its displacements, and the translations near each displacement (on a grid
+/// of their own) are tested, instead of a grid query per voter and translation (12,800 a frame
 /// for 40 voters and 320 translations: most of a frameless run's time). The same test on the
 /// same numbers: the votes are equal bit for bit.
 fn first_round(
@@ -308,15 +308,23 @@ fn first_round(
     class_aware: bool,
 ) -> Vec<f64> {
     debug_assert!(voters.len() <= 64);
-    let mut by_x: Vec<(f64, usize)> = hypotheses
+    // The translations on a grid of their own, cells about a voter's reach wide.
+    let points: Vec<BoxPoint> = hypotheses
         .iter()
-        .enumerate()
-        .map(|(k, h)| (h.0, k))
+        .map(|&(x, y)| BoxPoint {
+            x,
+            y,
+            size: 1.0,
+            class: 0,
+            weight: 1.0,
+        })
         .collect();
-    by_x.sort_by(|p, q| p.0.total_cmp(&q.0).then(p.1.cmp(&q.1)));
+    let reach = voters.iter().map(|s| TOLERANCE * s.size).sum::<f64>() / voters.len().max(1) as f64;
+    let by_place = Grid::new(&points, (2.0 * reach).max(1.0));
     // Which voters land on a detection, per translation.
     let mut hits = vec![0u64; hypotheses.len()];
     let mut near = Vec::new();
+    let mut close = Vec::new();
     for (v, s) in voters.iter().enumerate() {
         let r = TOLERANCE * s.size;
         // Every detection a translation within `search` can bring the voter onto (a pixel
@@ -327,18 +335,14 @@ fn first_round(
             if !compatible(s, d, class_aware) {
                 continue;
             }
-            let dx = d.x - s.x;
-            // The translations within r of this displacement in x (a hair wider than the
-            // test below can accept), then the test itself as the vote writes it.
-            let lo = by_x.partition_point(|h| h.0 < dx - r - 1e-6);
-            for &(tx, k) in &by_x[lo..] {
-                if tx > dx + r + 1e-6 {
-                    break;
-                }
+            // The translations within r of this displacement (the cells touched, a hair wider
+            // than the test below can accept), then the test itself as the vote writes it.
+            by_place.near(d.x - s.x, d.y - s.y, r + 1e-6, &mut close);
+            for &k in &close {
                 if hits[k] >> v & 1 == 1 {
                     continue;
                 }
-                let ty = hypotheses[k].1;
+                let (tx, ty) = hypotheses[k];
                 let (x, y) = (s.x + tx, s.y + ty);
                 if (d.x - x).powi(2) + (d.y - y).powi(2) <= r * r {
                     hits[k] |= 1 << v;
