@@ -122,14 +122,19 @@ fn gpu_features_match_cpu_twins_on_random_images() {
     }
 }
 
-/// `random_rgba` with its contrast cut to a fifth around mid-grey, as at night.
-fn faint(rgba: &[u32]) -> Vec<u32> {
+/// `random_rgba` with its contrast cut to a fifth, from grey level `floor` up.
+fn faint_from(rgba: &[u32], floor: u32) -> Vec<u32> {
     rgba.iter()
         .map(|&p| {
-            let ch = |s: u32| 100 + ((p >> s) & 255) / 5;
+            let ch = |s: u32| floor + ((p >> s) & 255) / 5;
             ch(0) | ch(8) << 8 | ch(16) << 16 | 255 << 24
         })
         .collect()
+}
+
+/// `random_rgba` with its contrast cut to a fifth around mid-grey (a flat picture).
+fn faint(rgba: &[u32]) -> Vec<u32> {
+    faint_from(rgba, 100)
 }
 
 #[test]
@@ -141,20 +146,23 @@ fn a_frame_with_few_features_is_extracted_again_at_the_faint_threshold_on_gpu_an
     let base = FeatureConfig {
         levels: 2,
         first_level: Some(0),
+        faint_threshold: 0,
         ..FeatureConfig::default()
     };
     let n = |rgba: &[u32], cfg: &FeatureConfig| extract_cpu(rgba, w, h, cfg).keypoints.len();
     let (n_textured, n_dark) = (n(&textured, &base), n(&dark, &base));
     assert!(n_dark < n_textured, "{n_dark} {n_textured}");
     // The bar between the two frames: the dark one is extracted again, the textured one not.
+    // (Any frame short of features, however bright: `faint_darker_than` 256.)
     let cfg = FeatureConfig {
         faint_threshold: 12,
         faint_below: (n_dark + n_textured) / 2,
+        faint_darker_than: 256,
         ..base.clone()
     };
-    assert!(cfg.faint(n_textured).is_none());
-    assert!(base.faint(n_dark).is_none(), "off by default");
-    let again = cfg.faint(n_dark).expect("a faint frame");
+    assert!(cfg.faint(n_textured, &textured).is_none());
+    assert!(base.faint(n_dark, &dark).is_none(), "off at faint_threshold 0");
+    let again = cfg.faint(n_dark, &dark).expect("a faint frame");
     assert_eq!(again.threshold, cfg.faint_threshold);
     assert!(n(&dark, &again) > n_dark, "a lower threshold finds more");
     // The estimator's CPU twins apply the rule.
@@ -188,6 +196,71 @@ fn a_frame_with_few_features_is_extracted_again_at_the_faint_threshold_on_gpu_an
     assert_eq!(
         gpu.extract_faint_aware(&ctx, &textured).unwrap(),
         extract_cpu(&textured, w, h, &cfg)
+    );
+}
+
+/// With `faint_darker_than`, of two frames equally short of features only the dark one (night:
+/// mean grey about 35) is extracted again, not the bright flat one (about 125), on both backends.
+#[test]
+fn only_a_dark_frame_is_extracted_again_below_faint_darker_than() {
+    let mut rng = common::TestRng::fresh();
+    let (w, h) = (331usize, 197usize);
+    let textured = random_rgba(&mut rng, w, h);
+    let (night, flat) = (faint_from(&textured, 10), faint(&textured));
+    let lum = homview::features::extractor::mean_luminance;
+    assert!(
+        lum(&night) < 45.0 && lum(&flat) > 100.0,
+        "{} {}",
+        lum(&night),
+        lum(&flat)
+    );
+    let base = FeatureConfig {
+        levels: 2,
+        first_level: Some(0),
+        ..FeatureConfig::default()
+    };
+    let n = |rgba: &[u32], cfg: &FeatureConfig| extract_cpu(rgba, w, h, cfg).keypoints.len();
+    let (n_night, n_flat, n_textured) = (n(&night, &base), n(&flat, &base), n(&textured, &base));
+    assert!(
+        n_night.max(n_flat) < n_textured,
+        "{n_night} {n_flat} {n_textured}"
+    );
+    let cfg = FeatureConfig {
+        faint_threshold: 12,
+        faint_below: n_textured,
+        faint_darker_than: 45,
+        ..base.clone()
+    };
+    let again = cfg.faint(n_night, &night).expect("the dark frame again");
+    assert!(
+        cfg.faint(n_flat, &flat).is_none(),
+        "the bright flat frame as it is"
+    );
+    let mut he_cpu = KeyframeEstimator::new(
+        &Compute::Cpu,
+        HeConfig {
+            features: cfg.clone(),
+            ..HeConfig::default()
+        },
+    );
+    assert_eq!(
+        he_cpu.features(&night, w, h).unwrap(),
+        extract_cpu(&night, w, h, &again)
+    );
+    assert_eq!(
+        he_cpu.features(&flat, w, h).unwrap(),
+        extract_cpu(&flat, w, h, &cfg)
+    );
+    let Some(ctx) = common::gpu() else { return };
+    let mut gpu = GpuFeatures::new(&ctx, w, h, &cfg);
+    gpu.poison(&ctx);
+    assert_eq!(
+        gpu.extract_faint_aware(&ctx, &night).unwrap(),
+        extract_cpu(&night, w, h, &again)
+    );
+    assert_eq!(
+        gpu.extract_faint_aware(&ctx, &flat).unwrap(),
+        extract_cpu(&flat, w, h, &cfg)
     );
 }
 

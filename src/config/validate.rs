@@ -280,6 +280,14 @@ impl Config {
         check(
             &mut e,
             "features",
+            "faint_darker_than",
+            p.faint_darker_than,
+            0,
+            256,
+        );
+        check(
+            &mut e,
+            "features",
             "max_features",
             p.max_features,
             16,

@@ -35,15 +35,38 @@ pub struct FeatureConfig {
     pub cell: usize,
     /// Global cap on the number of features.
     pub max_features: usize,
-    /// A key frame with fewer than `faint_below` features at `threshold` is extracted again at
-    /// this lower threshold: where the ground is dark, noisy, snow or water its corners are
-    /// fainter, and at 20 such frames keep 270-1020 features where textured ones keep 1530-2000
-    /// (the cap). 0 (the default) turns it off: at 12, held-out HOTA offline / online rose at
-    /// night (+1.20 / +0.99) and over water (+0.02 / +0.13) but fell over snow offline (-0.13),
-    /// every other scene unchanged — not a default by the worst scene.
+    /// A key frame with fewer than `faint_below` features at `threshold`, and darker than
+    /// `faint_darker_than`, is extracted again at this lower threshold: a night picture's corners
+    /// are faint, and at 20 its frames keep 270-510 features where textured ones keep 1530-2000
+    /// (the cap). Held-out HOTA offline / online at night +1.20 / +0.99 (seeds 1001-1002) and
+    /// +1.16 / +1.17 (1005-1006, never used before), every other scene unchanged; without the
+    /// darkness condition snow lost (-0.03 online held out, -0.05 offline on seeds 1003-1004).
+    /// 0 turns it off.
     pub faint_threshold: u32,
     /// See `faint_threshold`.
     pub faint_below: usize,
+    /// ... and only a frame whose mean luminance (BT.601, 0-255, over every sixteenth pixel) is
+    /// below this: FAST's threshold is a grey-level difference, and a dark picture (night) has
+    /// every contrast compressed, so a lower threshold finds its corners again; a bright flat one
+    /// (snow) has few corners, not faint ones, and the lower threshold adds drifts that match
+    /// badly. 256 lets every frame short of features be extracted again.
+    pub faint_darker_than: u32,
+}
+
+/// The mean luminance (BT.601, 0-255) of a packed RGBA frame over every sixteenth pixel; 0 for
+/// an empty one.
+pub fn mean_luminance(rgba: &[u32]) -> f64 {
+    let (mut n, mut sum) = (0u64, 0.0f64);
+    for &p in rgba.iter().step_by(16) {
+        let [r, g, b, _] = p.to_le_bytes();
+        sum += 0.299 * f64::from(r) + 0.587 * f64::from(g) + 0.114 * f64::from(b);
+        n += 1;
+    }
+    if n == 0 {
+        0.0
+    } else {
+        sum / n as f64
+    }
 }
 
 impl Default for FeatureConfig {
@@ -54,23 +77,27 @@ impl Default for FeatureConfig {
             threshold: 20,
             cell: 24,
             max_features: 2000,
-            faint_threshold: 0,
-            faint_below: 1000,
+            faint_threshold: 12,
+            faint_below: 600,
+            faint_darker_than: 45,
         }
     }
 }
 
 impl FeatureConfig {
-    /// The settings to extract `found` features' frame again with, when it has too few (see
-    /// [`Self::faint_threshold`]); `None` when it has enough.
-    pub fn faint(&self, found: usize) -> Option<FeatureConfig> {
+    /// The settings to extract the frame `rgba` (packed RGBA) again with, when its `found`
+    /// features are too few and it is dark enough (see [`Self::faint_threshold`]); `None` when
+    /// not. The luminance is read only of a frame already short of features.
+    pub fn faint(&self, found: usize, rgba: &[u32]) -> Option<FeatureConfig> {
         (self.faint_threshold > 0
             && self.faint_threshold < self.threshold
-            && found < self.faint_below)
-            .then(|| FeatureConfig {
-                threshold: self.faint_threshold,
-                ..self.clone()
-            })
+            && found < self.faint_below
+            && (self.faint_darker_than > 255
+                || mean_luminance(rgba) < f64::from(self.faint_darker_than)))
+        .then(|| FeatureConfig {
+            threshold: self.faint_threshold,
+            ..self.clone()
+        })
     }
 
     /// The first detection level for frames `width` pixels wide.
@@ -393,7 +420,7 @@ impl GpuFeatures {
         rgba: &[u32],
     ) -> Result<Features, GpuError> {
         let f = self.extract(ctx, rgba)?;
-        let Some(faint) = self.cfg.faint(f.keypoints.len()) else {
+        let Some(faint) = self.cfg.faint(f.keypoints.len(), rgba) else {
             return Ok(f);
         };
         self.set_threshold(ctx, faint.threshold);
