@@ -161,7 +161,10 @@ fn a_frame_with_few_features_is_extracted_again_at_the_faint_threshold_on_gpu_an
         ..base.clone()
     };
     assert!(cfg.faint(n_textured, &textured).is_none());
-    assert!(base.faint(n_dark, &dark).is_none(), "off at faint_threshold 0");
+    assert!(
+        base.faint(n_dark, &dark).is_none(),
+        "off at faint_threshold 0"
+    );
     let again = cfg.faint(n_dark, &dark).expect("a faint frame");
     assert_eq!(again.threshold, cfg.faint_threshold);
     assert!(n(&dark, &again) > n_dark, "a lower threshold finds more");

@@ -304,8 +304,6 @@ fn track_one(
     Ok((line, done.profile))
 }
 
-/// How many sequences to track at once: `--jobs`, else the cores, fewer when that many
-/// sequences' frames in flight (about 16 frames each) would pass 4 GiB.
 /// The jobs' indices, the most work first: the pixels to decode (frames x width x height),
 /// then the size of the detections file (all that a sequence without frames has); ties keep
 /// the order given.
@@ -324,6 +322,8 @@ fn largest_first(jobs: &[Job]) -> Vec<usize> {
     order
 }
 
+/// How many sequences to track at once: `--jobs`, else the cores, fewer when that many
+/// sequences' frames in flight (about 16 frames each) would pass 4 GiB.
 fn worker_count(a: &Args, jobs: &[Job]) -> usize {
     let frame_bytes = jobs
         .iter()

@@ -308,7 +308,8 @@ fn first_round(
     class_aware: bool,
 ) -> Vec<f64> {
     debug_assert!(voters.len() <= 64);
-    // The translations on a grid of their own, cells about a voter's reach wide.
+    // The translations on a grid of their own, cells about a voter's reach wide (and no more
+    // than 256 across the search, so that tiny boxes in a large frame do not make it huge).
     let points: Vec<BoxPoint> = hypotheses
         .iter()
         .map(|&(x, y)| BoxPoint {
@@ -320,7 +321,7 @@ fn first_round(
         })
         .collect();
     let reach = voters.iter().map(|s| TOLERANCE * s.size).sum::<f64>() / voters.len().max(1) as f64;
-    let by_place = Grid::new(&points, (2.0 * reach).max(1.0));
+    let by_place = Grid::new(&points, (2.0 * reach).max(search / 128.0).max(1.0));
     // Which voters land on a detection, per translation.
     let mut hits = vec![0u64; hypotheses.len()];
     let mut near = Vec::new();
