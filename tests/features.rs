@@ -168,7 +168,18 @@ fn a_frame_with_few_features_is_extracted_again_at_the_faint_threshold_on_gpu_an
     let again = cfg.faint(n_dark, &dark).expect("a faint frame");
     assert_eq!(again.threshold, cfg.faint_threshold);
     assert!(n(&dark, &again) > n_dark, "a lower threshold finds more");
-    // The estimator's CPU twins apply the rule.
+    applied_on_both_backends((w, h), &cfg, &again, &dark, &textured);
+}
+
+/// The rule as the estimator's CPU twins and the GPU kernels apply it: `extracted_again` with
+/// `again`, `as_it_is` with `cfg`; on the GPU the threshold put back afterwards.
+fn applied_on_both_backends(
+    (w, h): (usize, usize),
+    cfg: &FeatureConfig,
+    again: &FeatureConfig,
+    extracted_again: &[u32],
+    as_it_is: &[u32],
+) {
     let mut he_cpu = KeyframeEstimator::new(
         &Compute::Cpu,
         HeConfig {
@@ -177,28 +188,27 @@ fn a_frame_with_few_features_is_extracted_again_at_the_faint_threshold_on_gpu_an
         },
     );
     assert_eq!(
-        he_cpu.features(&dark, w, h).unwrap(),
-        extract_cpu(&dark, w, h, &again)
+        he_cpu.features(extracted_again, w, h).unwrap(),
+        extract_cpu(extracted_again, w, h, again)
     );
     assert_eq!(
-        he_cpu.features(&textured, w, h).unwrap(),
-        extract_cpu(&textured, w, h, &cfg)
+        he_cpu.features(as_it_is, w, h).unwrap(),
+        extract_cpu(as_it_is, w, h, cfg)
     );
-    // The GPU the same, and its threshold back where it was afterwards.
     let Some(ctx) = common::gpu() else { return };
-    let mut gpu = GpuFeatures::new(&ctx, w, h, &cfg);
+    let mut gpu = GpuFeatures::new(&ctx, w, h, cfg);
     gpu.poison(&ctx);
     assert_eq!(
-        gpu.extract_faint_aware(&ctx, &dark).unwrap(),
-        extract_cpu(&dark, w, h, &again)
+        gpu.extract_faint_aware(&ctx, extracted_again).unwrap(),
+        extract_cpu(extracted_again, w, h, again)
     );
     assert_eq!(
-        gpu.extract(&ctx, &dark).unwrap(),
-        extract_cpu(&dark, w, h, &cfg)
+        gpu.extract(&ctx, extracted_again).unwrap(),
+        extract_cpu(extracted_again, w, h, cfg)
     );
     assert_eq!(
-        gpu.extract_faint_aware(&ctx, &textured).unwrap(),
-        extract_cpu(&textured, w, h, &cfg)
+        gpu.extract_faint_aware(&ctx, as_it_is).unwrap(),
+        extract_cpu(as_it_is, w, h, cfg)
     );
 }
 
@@ -239,32 +249,7 @@ fn only_a_dark_frame_is_extracted_again_below_faint_darker_than() {
         cfg.faint(n_flat, &flat).is_none(),
         "the bright flat frame as it is"
     );
-    let mut he_cpu = KeyframeEstimator::new(
-        &Compute::Cpu,
-        HeConfig {
-            features: cfg.clone(),
-            ..HeConfig::default()
-        },
-    );
-    assert_eq!(
-        he_cpu.features(&night, w, h).unwrap(),
-        extract_cpu(&night, w, h, &again)
-    );
-    assert_eq!(
-        he_cpu.features(&flat, w, h).unwrap(),
-        extract_cpu(&flat, w, h, &cfg)
-    );
-    let Some(ctx) = common::gpu() else { return };
-    let mut gpu = GpuFeatures::new(&ctx, w, h, &cfg);
-    gpu.poison(&ctx);
-    assert_eq!(
-        gpu.extract_faint_aware(&ctx, &night).unwrap(),
-        extract_cpu(&night, w, h, &again)
-    );
-    assert_eq!(
-        gpu.extract_faint_aware(&ctx, &flat).unwrap(),
-        extract_cpu(&flat, w, h, &cfg)
-    );
+    applied_on_both_backends((w, h), &cfg, &again, &night, &flat);
 }
 
 #[test]
