@@ -160,12 +160,12 @@ fn a_frame_with_few_features_is_extracted_again_at_the_faint_threshold_on_gpu_an
         faint_darker_than: 256,
         ..base.clone()
     };
-    assert!(cfg.faint(n_textured, &textured).is_none());
+    assert!(cfg.faint(n_textured, &textured, w, h).is_none());
     assert!(
-        base.faint(n_dark, &dark).is_none(),
+        base.faint(n_dark, &dark, w, h).is_none(),
         "off at faint_threshold 0"
     );
-    let again = cfg.faint(n_dark, &dark).expect("a faint frame");
+    let again = cfg.faint(n_dark, &dark, w, h).expect("a faint frame");
     assert_eq!(again.threshold, cfg.faint_threshold);
     assert!(n(&dark, &again) > n_dark, "a lower threshold finds more");
     applied_on_both_backends((w, h), &cfg, &again, &dark, &textured);
@@ -220,7 +220,7 @@ fn only_a_dark_frame_is_extracted_again_below_faint_darker_than() {
     let (w, h) = (331usize, 197usize);
     let textured = random_rgba(&mut rng, w, h);
     let (night, flat) = (faint_from(&textured, 10), faint(&textured));
-    let lum = homview::features::extractor::mean_luminance;
+    let lum = |f: &[u32]| homview::appearance::contrast::luminance_stats(f, w, h).0;
     assert!(
         lum(&night) < 45.0 && lum(&flat) > 100.0,
         "{} {}",
@@ -244,9 +244,11 @@ fn only_a_dark_frame_is_extracted_again_below_faint_darker_than() {
         faint_darker_than: 45,
         ..base.clone()
     };
-    let again = cfg.faint(n_night, &night).expect("the dark frame again");
+    let again = cfg
+        .faint(n_night, &night, w, h)
+        .expect("the dark frame again");
     assert!(
-        cfg.faint(n_flat, &flat).is_none(),
+        cfg.faint(n_flat, &flat, w, h).is_none(),
         "the bright flat frame as it is"
     );
     applied_on_both_backends((w, h), &cfg, &again, &night, &flat);

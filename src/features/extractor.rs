@@ -45,28 +45,12 @@ pub struct FeatureConfig {
     pub faint_threshold: u32,
     /// See `faint_threshold`.
     pub faint_below: usize,
-    /// ... and only a frame whose mean luminance (BT.601, 0-255, over every sixteenth pixel) is
-    /// below this: FAST's threshold is a grey-level difference, and a dark picture (night) has
+    /// ... and only a frame whose mean luminance (BT.601, 0-255, over every fourth pixel of every
+    /// fourth row, [`crate::appearance::contrast::luminance_stats`]) is below this: FAST's threshold is a grey-level difference, and a dark picture (night) has
     /// every contrast compressed, so a lower threshold finds its corners again; a bright flat one
     /// (snow) has few corners, not faint ones, and the lower threshold adds drifts that match
     /// badly. 256 lets every frame short of features be extracted again.
     pub faint_darker_than: u32,
-}
-
-/// The mean luminance (BT.601, 0-255) of a packed RGBA frame over every sixteenth pixel; 0 for
-/// an empty one.
-pub fn mean_luminance(rgba: &[u32]) -> f64 {
-    let (mut n, mut sum) = (0u64, 0.0f64);
-    for &p in rgba.iter().step_by(16) {
-        let [r, g, b, _] = p.to_le_bytes();
-        sum += 0.299 * f64::from(r) + 0.587 * f64::from(g) + 0.114 * f64::from(b);
-        n += 1;
-    }
-    if n == 0 {
-        0.0
-    } else {
-        sum / n as f64
-    }
 }
 
 impl Default for FeatureConfig {
@@ -85,15 +69,25 @@ impl Default for FeatureConfig {
 }
 
 impl FeatureConfig {
-    /// The settings to extract the frame `rgba` (packed RGBA) again with, when its `found`
-    /// features are too few and it is dark enough (see [`Self::faint_threshold`]); `None` when
-    /// not. The luminance is read only of a frame already short of features.
-    pub fn faint(&self, found: usize, rgba: &[u32]) -> Option<FeatureConfig> {
+    /// The settings to extract the `width` x `height` frame `rgba` (packed RGBA) again with,
+    /// when its `found` features are too few and it is dark enough (see
+    /// [`Self::faint_threshold`]); `None` when not. The luminance is read only of a frame
+    /// already short of features.
+    pub fn faint(
+        &self,
+        found: usize,
+        rgba: &[u32],
+        width: usize,
+        height: usize,
+    ) -> Option<FeatureConfig> {
+        let dark = || {
+            let (mean, _) = crate::appearance::contrast::luminance_stats(rgba, width, height);
+            mean < f64::from(self.faint_darker_than)
+        };
         (self.faint_threshold > 0
             && self.faint_threshold < self.threshold
             && found < self.faint_below
-            && (self.faint_darker_than > 255
-                || mean_luminance(rgba) < f64::from(self.faint_darker_than)))
+            && (self.faint_darker_than > 255 || dark()))
         .then(|| FeatureConfig {
             threshold: self.faint_threshold,
             ..self.clone()
@@ -420,7 +414,8 @@ impl GpuFeatures {
         rgba: &[u32],
     ) -> Result<Features, GpuError> {
         let f = self.extract(ctx, rgba)?;
-        let Some(faint) = self.cfg.faint(f.keypoints.len(), rgba) else {
+        let (w, h) = (self.pyramid.layout.width, self.pyramid.layout.height);
+        let Some(faint) = self.cfg.faint(f.keypoints.len(), rgba, w, h) else {
             return Ok(f);
         };
         self.set_threshold(ctx, faint.threshold);

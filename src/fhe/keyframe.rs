@@ -278,7 +278,7 @@ impl<'a> KeyframeEstimator<'a> {
                 let cfg = &self.cfg.features;
                 let (f, p) = extract_cpu_with_pyramid(rgba, width, height, cfg, pyramid_levels);
                 // Too few features: the frame's corners are faint (see `faint_threshold`).
-                let f = match cfg.faint(f.keypoints.len(), rgba) {
+                let f = match cfg.faint(f.keypoints.len(), rgba, width, height) {
                     Some(faint) => extract_cpu_on_pyramid(&p, &faint),
                     None => f,
                 };
