@@ -85,15 +85,19 @@ pub fn decode_image(
     })
 }
 
-/// A colour JPEG (YCbCr) decoded to RGB exactly as `image` decodes it (the same decoder, the
-/// same options, RGB out), then widened to RGBA in the tracker's layout in one pass. `None` for
-/// anything else (grey, CMYK, a decoding error), which `image` then decodes or reports.
+/// A colour JPEG (YCbCr) decoded exactly as `image` decodes it (the same decoder, the same
+/// options) but to RGBA, straight into the tracker's layout: one pass over the pixels, no RGB
+/// buffer widened afterwards (the decoder's colour conversion writes alpha 255 as `to_rgba8`
+/// does; a test holds the bytes equal). `None` for anything else (grey, CMYK, a decoding
+/// error), which `image` then decodes or reports.
 fn jpeg_rgba(bytes: &[u8]) -> Option<(u32, u32, super::RgbaPixels)> {
     use zune_core::colorspace::ColorSpace;
     let options = zune_core::options::DecoderOptions::default()
         .set_strict_mode(false)
         .set_max_width(usize::MAX)
-        .set_max_height(usize::MAX);
+        .set_max_height(usize::MAX)
+        // Before the headers are read: the decoder picks its colour conversion there.
+        .jpeg_set_out_colorspace(ColorSpace::RGBA);
     let mut d = zune_jpeg::JpegDecoder::new_with_options(
         zune_core::bytestream::ZCursor::new(bytes),
         options,
@@ -102,13 +106,13 @@ fn jpeg_rgba(bytes: &[u8]) -> Option<(u32, u32, super::RgbaPixels)> {
     if d.input_colorspace()? != ColorSpace::YCbCr {
         return None;
     }
-    d.set_options(d.options().jpeg_set_out_colorspace(ColorSpace::RGB));
     let (w, h) = d.dimensions()?;
-    let rgb = d.decode().ok()?;
-    if rgb.len() != w * h * 3 {
+    if d.output_buffer_size()? != w * h * 4 {
         return None;
     }
-    Some((w as u32, h as u32, super::RgbaPixels::from_rgb(&rgb)))
+    let mut rgba = super::RgbaPixels::zeroed(w * h);
+    d.decode_into(rgba.bytes_mut()).ok()?;
+    Some((w as u32, h as u32, rgba))
 }
 
 /// A JPEG ends with the end-of-image marker FF D9 (some writers pad after it with zeros).

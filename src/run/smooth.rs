@@ -11,7 +11,7 @@ use std::collections::VecDeque;
 use crate::detection::TrackRow;
 use crate::geometry::boxes::clipped;
 use crate::geometry::{BoxLTWH, Homography, Ltrb};
-use crate::track::kalman::{BoxKalman, Cov, Noise, State};
+use crate::track::kalman::{smoother_gain, BoxKalman, Cov, Noise, State};
 use crate::track::lifecycle::border_extended;
 
 /// One frame of a track's forward pass.
@@ -82,12 +82,7 @@ impl TrackSmoother {
         let mut predicted = carried;
         predicted.predict(1);
         let m = BoxKalman::transition(1) * a;
-        let gain = predicted
-            .cov
-            .try_inverse()
-            .map(|inv| last.filtered.cov * m.transpose() * inv)
-            .filter(|g| g.iter().all(|v| v.is_finite()))
-            .unwrap_or_else(Cov::zeros);
+        let gain = smoother_gain(&last.filtered.cov, &m, &predicted.cov).unwrap_or_else(Cov::zeros);
         last.next = Some((predicted.mean, gain));
         let frame = last.frame + 1;
         let mut filtered = predicted;

@@ -374,6 +374,84 @@ impl BoxKalman {
     }
 }
 
+/// The state's coordinates in the groups no step of the filter ever couples: the centre and
+/// its rate (the homography's local map mixes x and y), the width and its rate, the height and
+/// its rate. Every covariance the filter makes is zero between groups (the start is diagonal;
+/// the transition, the local map, the process noise and the update each stay within a group).
+const GROUPS: ([usize; 4], [usize; 2], [usize; 2]) = ([0, 1, 4, 5], [2, 6], [3, 7]);
+
+/// The group of coordinate `i` (0, 1 or 2).
+const fn group_of(i: usize) -> usize {
+    match i {
+        0 | 1 | 4 | 5 => 0,
+        2 | 6 => 1,
+        _ => 2,
+    }
+}
+
+/// The (row, column) entries of a covariance between groups (40 of 64), row by row.
+const fn between_entries() -> [(usize, usize); 40] {
+    let mut out = [(0, 0); 40];
+    let (mut n, mut i) = (0, 0);
+    while i < 8 {
+        let mut j = 0;
+        while j < 8 {
+            if group_of(i) != group_of(j) {
+                out[n] = (i, j);
+                n += 1;
+            }
+            j += 1;
+        }
+        i += 1;
+    }
+    out
+}
+
+/// Entries between groups.
+const BETWEEN: [(usize, usize); 40] = between_entries();
+
+/// Whether `c` is zero between groups ([`GROUPS`]).
+fn within_groups(c: &Cov) -> bool {
+    BETWEEN.iter().all(|&(i, j)| c[(i, j)] == 0.0)
+}
+
+/// One group's part of the smoother's gain, `p m^T pred^-1` on coordinates `g`, written into
+/// `out`; `false` where its predicted covariance does not invert.
+fn group_gain<const N: usize>(g: [usize; N], p: &Cov, m: &Cov, pred: &Cov, out: &mut Cov) -> bool
+where
+    nalgebra::Const<N>: nalgebra::DimMin<nalgebra::Const<N>, Output = nalgebra::Const<N>>,
+{
+    let part = |c: &Cov| SMatrix::<f64, N, N>::from_fn(|i, j| c[(g[i], g[j])]);
+    let Some(inv) = part(pred).try_inverse() else {
+        return false;
+    };
+    let gain = part(p) * part(m).transpose() * inv;
+    for i in 0..N {
+        for j in 0..N {
+            out[(g[i], g[j])] = gain[(i, j)];
+        }
+    }
+    true
+}
+
+/// The Rauch-Tung-Striebel gain `p m^T pred^-1` of a step from filtered covariance `p` through
+/// the state map `m` to the predicted covariance `pred`; `None` where `pred` does not invert or
+/// the gain is not finite. Where all three are zero between [`GROUPS`] (as the filter makes
+/// them) the gain is too, and it is computed group by group: a 4x4 and two 2x2 inverses instead
+/// of an 8x8 one (the same gain to rounding; most of a frameless run's smoothing time).
+pub(crate) fn smoother_gain(p: &Cov, m: &Cov, pred: &Cov) -> Option<Cov> {
+    let gain = if within_groups(pred) && within_groups(p) && within_groups(m) {
+        let mut out = Cov::zeros();
+        let ok = group_gain(GROUPS.0, p, m, pred, &mut out)
+            && group_gain(GROUPS.1, p, m, pred, &mut out)
+            && group_gain(GROUPS.2, p, m, pred, &mut out);
+        ok.then_some(out)?
+    } else {
+        p * m.transpose() * pred.try_inverse()?
+    };
+    gain.iter().all(|v| v.is_finite()).then_some(gain)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -445,6 +523,67 @@ mod tests {
             }
         }
         assert_eq!(checked, 1800);
+    }
+
+    #[test]
+    fn filters_keep_their_groups_apart_and_grouped_smoother_gains_equal_dense_ones() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut updates, mut gains) = (0, 0);
+        for _ in 0..200 {
+            let (x, y) = (1200.0 * rnd() as f32, 700.0 * rnd() as f32);
+            let b: Ltrb = [
+                x,
+                y,
+                x + 5.0 + 80.0 * rnd() as f32,
+                y + 5.0 + 80.0 * rnd() as f32,
+            ];
+            let mut kf = BoxKalman::new(&b);
+            for _ in 0..8 {
+                // Carried through a random local map (rotation and zoom), predicted, updated.
+                let (a, z) = (0.2 * rnd() - 0.1, 0.9 + 0.2 * rnd());
+                let map = SparseMap::local(
+                    [[z * a.cos(), -z * a.sin()], [z * a.sin(), z * a.cos()]],
+                    z,
+                    z,
+                );
+                let before = kf.clone();
+                kf.mean = map.apply(&kf.mean);
+                kf.cov = map.sandwich(&kf.cov);
+                let mut pred = kf.clone();
+                pred.predict(1);
+                let m = BoxKalman::transition(1) * map.dense();
+                let dense = before.cov * m.transpose() * pred.cov.try_inverse().expect("pd");
+                let grouped = smoother_gain(&before.cov, &m, &pred.cov).expect("finite");
+                for (g, d) in grouped.iter().zip(dense.iter()) {
+                    assert!((g - d).abs() <= 1e-9 * (1.0 + d.abs()), "gain {g} vs {d}");
+                }
+                gains += 1;
+                kf = pred;
+                let mb = kf.ltrb();
+                let d = [(rnd() * 8.0 - 4.0) as f32, (rnd() * 8.0 - 4.0) as f32];
+                let obs = [mb[0] + d[0], mb[1] + d[1], mb[2] + 2.0 * d[0], mb[3] - d[1]];
+                kf.update(&obs);
+                // Started, carried, predicted and updated: still zero between groups.
+                assert!(within_groups(&kf.cov), "the filter keeps its groups apart");
+                updates += 1;
+            }
+        }
+        assert_eq!((updates, gains), (1600, 1600));
+        // A covariance coupling the groups takes the dense path, to the bit.
+        let mut p = BoxKalman::new(&[10.0, 10.0, 50.0, 40.0]).cov;
+        p[(0, 2)] = 3.0;
+        p[(2, 0)] = 3.0;
+        assert!(!within_groups(&p));
+        let m = BoxKalman::transition(1);
+        let pred = SparseMap::transition(1.0).sandwich(&p) + Cov::identity();
+        let dense = p * m.transpose() * pred.try_inverse().expect("pd");
+        assert_eq!(smoother_gain(&p, &m, &pred), Some(dense));
     }
 
     fn shifted(b: Ltrb, dx: f32, dy: f32) -> Ltrb {
