@@ -133,7 +133,7 @@ fn sparse_association_equals_the_dense_path_on_random_scenes() {
     let compute = Compute::Cpu;
     for (scene_no, n) in [40usize, 150, 400].into_iter().enumerate() {
         let frames = scene(&mut rng, n, 40);
-        for variant in 0..5 {
+        for variant in 0..6 {
             let mut cfg = TrackerConfig::default();
             match variant {
                 1 => cfg.hmf = false,
@@ -153,6 +153,11 @@ fn sparse_association_equals_the_dense_path_on_random_scenes() {
                     cfg.motion_weight = 0.3;
                     cfg.reid_at_prediction = true;
                     cfg.velocity_horizon = 1000;
+                }
+                5 => {
+                    // Re-identification reach grown by the track's own speed alone.
+                    cfg.reid_growth = 0.0;
+                    cfg.reid_speed = 1.0;
                 }
                 _ => {}
             }

@@ -156,6 +156,7 @@ impl Config {
         check(&mut e, "track", "motion_weight", t.motion_weight, 0.0, 10.0);
         check(&mut e, "track", "reid_radius", t.reid_radius, 0.0, 100.0);
         check(&mut e, "track", "reid_growth", t.reid_growth, 0.0, 10.0);
+        check(&mut e, "track", "reid_speed", t.reid_speed, 0.0, 10.0);
         check(&mut e, "track", "reappear_gate", t.reappear_gate, 0.0, 1e6);
         check(
             &mut e,

@@ -165,6 +165,10 @@ pub struct TrackerConfig {
     pub reid_radius: f32,
     /// Growth of the re-identification radius per lost frame, box diagonals.
     pub reid_growth: f32,
+    /// Growth of the re-identification radius per lost frame by the track's own speed in the
+    /// stabilized view (this many times the distance it moved a frame): a parked car lost for
+    /// a while is looked for where it stood, a running one as far as it may have run.
+    pub reid_speed: f32,
     /// Centre the re-identification radius where the track's motion predicts it (up to
     /// `velocity_horizon` frames) instead of where it was last seen.
     pub reid_at_prediction: bool,
@@ -313,6 +317,7 @@ impl Default for TrackerConfig {
             appearance_gate: 0.2,
             reid_radius: 1.0,
             reid_growth: 0.05,
+            reid_speed: 0.0,
             // The 99.9% point of chi-square with 4 degrees of freedom. Dev (seeds 21-22), HOTA
             // off -> on, online: occl 58.77 -> 58.96, traffic 57.33 -> 58.48, city 58.55 ->
             // 59.35 ("taken after a gap" switches 540 -> 466 on traffic); offline: 62.56 ->

@@ -214,6 +214,16 @@ impl Scene<'_> {
         Some((c, diag))
     }
 
+    /// How far from [`Self::lost_gate`]'s centre (box diagonal `diag`) a detection may be
+    /// re-identified as lost track `tr` in frame `t`, pixels: `reid_radius` diagonals, growing
+    /// each lost frame by `reid_growth` diagonals and by `reid_speed` times the track's speed.
+    pub fn reid_reach(&self, tr: &Track, t: usize, diag: f32) -> f32 {
+        let cfg = &self.cfg;
+        let gap = (t - tr.frame) as f32;
+        let speed = tr.velocity.0.hypot(tr.velocity.1);
+        diag * (cfg.reid_radius + cfg.reid_growth * gap) + cfg.reid_speed * speed * gap
+    }
+
     /// VCIL's bonus for track `tr` and detection `di` (box `b`, similarity `hmf`) in frame `t`:
     /// only where HMF says the boxes are near or, for a lost track, near its projected centre
     /// (`gate`, from [`Self::lost_gate`]).
@@ -234,12 +244,11 @@ impl Scene<'_> {
         if cfg.class_aware && tr.class != self.det_class[di] {
             return None;
         }
-        let gap = (t - tr.frame) as f32;
         let near = hmf >= cfg.appearance_gate
             || gate.is_some_and(|(pc, diag)| {
                 let dc = centre(b);
                 let dist = ((dc.0 - pc.0).powi(2) + (dc.1 - pc.1).powi(2)).sqrt();
-                dist <= diag * (cfg.reid_radius + cfg.reid_growth * gap)
+                dist <= self.reid_reach(tr, t, diag)
             });
         if !near {
             return None;
@@ -301,8 +310,7 @@ impl Scene<'_> {
                 ) {
                     (Some(r), true) => match self.lost_gate(tr, t) {
                         Some((c, diag)) => {
-                            let gap = (t - tr.frame) as f32;
-                            let rad = diag * (cfg.reid_radius + cfg.reid_growth * gap) * 1.01 + 1.0;
+                            let rad = self.reid_reach(tr, t, diag) * 1.01 + 1.0;
                             Some(union(&r, &[c.0 - rad, c.1 - rad, c.0 + rad, c.1 + rad]))
                         }
                         None => Some(r),
@@ -487,5 +495,67 @@ impl Scene<'_> {
                 row
             })
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::detection::Detection;
+    use crate::geometry::BoxLTWH;
+
+    /// A track lost since frame 10, its box 30 x 40 (diagonal 50), moving `speed` px a frame.
+    fn lost_track(speed: f32) -> Track {
+        let det = Detection {
+            frame: 11,
+            bbox: BoxLTWH {
+                left: 100.0,
+                top: 100.0,
+                width: 30.0,
+                height: 40.0,
+            },
+            score: 0.9,
+            class: 1,
+        };
+        let mut tr = Track::tentative(&det, det.bbox.to_ltrb(), 10);
+        tr.state = TrackState::Lost;
+        tr.velocity = (0.6 * speed, 0.8 * speed);
+        tr
+    }
+
+    #[test]
+    fn the_reidentification_reach_grows_with_the_lost_tracks_own_speed() {
+        let mut chain = HomographyChain::new(64);
+        for t in 0..=30 {
+            chain.push(t, &Homography::identity());
+        }
+        let mut cfg = TrackerConfig {
+            reid_radius: 1.0,
+            reid_growth: 0.0,
+            reid_speed: 1.0,
+            ..Default::default()
+        };
+        let reach = |cfg: &TrackerConfig, tr: &Track, t: usize| {
+            let scene = Scene {
+                cfg,
+                tracks: std::slice::from_ref(tr),
+                chain: &chain,
+                det_class: &[],
+                frame_size: None,
+            };
+            let (_, diag) = scene.lost_gate(tr, t).expect("lost, in the chain");
+            assert!((diag - 50.0).abs() < 1e-3, "{diag}");
+            scene.reid_reach(tr, t, diag)
+        };
+        let (parked, running) = (lost_track(0.0), lost_track(5.0));
+        // A parked car is looked for where it stood, however long it was lost; a running one
+        // as far as it may have run (5 px a frame for 20 frames beyond one diagonal).
+        assert_eq!(reach(&cfg, &parked, 30), 50.0);
+        assert!((reach(&cfg, &running, 30) - 150.0).abs() < 1e-3);
+        assert!((reach(&cfg, &running, 11) - 55.0).abs() < 1e-3);
+        // The fixed growth adds its diagonals a frame to both.
+        cfg.reid_growth = 0.05;
+        assert!((reach(&cfg, &parked, 30) - 100.0).abs() < 1e-3);
+        assert!((reach(&cfg, &running, 30) - 200.0).abs() < 1e-3);
     }
 }
