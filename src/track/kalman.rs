@@ -456,15 +456,19 @@ pub(crate) fn smoother_gain(p: &Cov, m: &Cov, pred: &Cov) -> Option<Cov> {
 mod tests {
     use super::*;
 
-    #[test]
-    fn sparse_maps_give_the_dense_products_to_the_bit() {
-        let mut seed = 0x853c_49e6_748f_ea9bu64;
-        let mut rnd = move || {
+    /// Numbers uniform in [0, 1) from a xorshift generator started at `seed`.
+    fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
             seed ^= seed << 13;
             seed ^= seed >> 7;
             seed ^= seed << 17;
             (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        }
+    }
+
+    #[test]
+    fn sparse_maps_give_the_dense_products_to_the_bit() {
+        let mut rnd = uniform(0x853c_49e6_748f_ea9bu64);
         let same = |a: &Cov, b: &Cov, what: &str| {
             for (x, y) in a.iter().zip(b.iter()) {
                 assert_eq!(x.to_bits(), y.to_bits(), "{what}: {x} vs {y}");
@@ -527,13 +531,7 @@ mod tests {
 
     #[test]
     fn filters_keep_their_groups_apart_and_grouped_smoother_gains_equal_dense_ones() {
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = uniform(0x2545_f491_4f6c_dd1du64);
         let (mut updates, mut gains) = (0, 0);
         for _ in 0..200 {
             let (x, y) = (1200.0 * rnd() as f32, 700.0 * rnd() as f32);
