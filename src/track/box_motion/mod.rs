@@ -121,33 +121,46 @@ pub fn estimate(
     }
     // The most believed sources (ties by order, so the result is deterministic).
     let mut order: Vec<usize> = (0..src.len()).collect();
-    order.sort_by(|&p, &q| src[q].weight.total_cmp(&src[p].weight).then(p.cmp(&q)));
+    // (Keys are unique, so an unstable sort gives the same order, here and below.)
+    order.sort_unstable_by(|&p, &q| src[q].weight.total_cmp(&src[p].weight).then(p.cmp(&q)));
     order.truncate(MAX_SOURCES);
     let src: Vec<BoxPoint> = order.iter().map(|&i| src[i]).collect();
     let median_size = {
         let mut s: Vec<f64> = dst.iter().map(|d| d.size).collect();
-        s.sort_by(f64::total_cmp);
-        s[s.len() / 2]
+        let middle = s.len() / 2;
+        *s.select_nth_unstable_by(middle, f64::total_cmp).1
     };
     let grid = Grid::new(dst, (2.0 * median_size).max(4.0));
     let search = SEARCH * diagonal;
-    // Translation hypotheses: each source's nearest candidates.
+    // Translation hypotheses: each source's nearest candidates, looked for within a radius
+    // doubled up to the search's until it holds enough of them (those found within r are
+    // nearer than any beyond it, so the nearest are the same as over the whole search).
     let mut near = Vec::new();
     let mut hypotheses = Vec::new();
+    let mut c: Vec<(f64, usize)> = Vec::new();
+    let first_radius = (4.0 * median_size).max(search / 8.0).min(search);
     for s in src.iter().take(PROPOSERS) {
-        grid.near(s.x, s.y, search, &mut near);
-        let mut c: Vec<(f64, usize)> = near
-            .iter()
-            .map(|&j| ((dst[j].x - s.x).powi(2) + (dst[j].y - s.y).powi(2), j))
-            .filter(|&(d2, j)| d2 <= search * search && compatible(s, &dst[j], class_aware))
-            .collect();
+        let mut r = first_radius;
+        loop {
+            grid.near(s.x, s.y, r, &mut near);
+            c.clear();
+            c.extend(
+                near.iter()
+                    .map(|&j| ((dst[j].x - s.x).powi(2) + (dst[j].y - s.y).powi(2), j))
+                    .filter(|&(d2, j)| d2 <= r * r && compatible(s, &dst[j], class_aware)),
+            );
+            if c.len() >= CANDIDATES || r >= search {
+                break;
+            }
+            r = (2.0 * r).min(search);
+        }
         let by_distance =
             |p: &(f64, usize), q: &(f64, usize)| p.0.total_cmp(&q.0).then(p.1.cmp(&q.1));
         if c.len() > CANDIDATES {
             c.select_nth_unstable_by(CANDIDATES, by_distance);
             c.truncate(CANDIDATES);
         }
-        c.sort_by(by_distance);
+        c.sort_unstable_by(by_distance);
         hypotheses.extend(
             c.iter()
                 .take(CANDIDATES)
@@ -170,7 +183,8 @@ pub fn estimate(
         score
     };
     // Static objects all propose the same translation: one vote per pixel of it.
-    let mut seen = rustc_hash::FxHashSet::default();
+    let mut seen =
+        rustc_hash::FxHashSet::with_capacity_and_hasher(hypotheses.len(), Default::default());
     hypotheses.retain(|&(tx, ty)| seen.insert((tx.round() as i64, ty.round() as i64)));
     let mut first: Vec<(f64, usize)> = first_round(
         &src[..src.len().min(FIRST_VOTERS)],
@@ -184,7 +198,7 @@ pub fn estimate(
     .enumerate()
     .map(|(k, score)| (score, k))
     .collect();
-    first.sort_by(|p, q| q.0.total_cmp(&p.0).then(p.1.cmp(&q.1)));
+    first.sort_unstable_by(|p, q| q.0.total_cmp(&p.0).then(p.1.cmp(&q.1)));
     // The finalists, each at least half a box from the others (a near copy of one is the same
     // answer, not a rival).
     let apart = 0.5 * median_size;
@@ -351,13 +365,13 @@ fn first_round(
             }
         }
     }
+    // Each translation's voters summed in voter order, over the set bits alone.
     hits.iter()
         .map(|&h| {
-            let mut score = 0.0;
-            for (v, s) in voters.iter().enumerate() {
-                if h >> v & 1 == 1 {
-                    score += s.weight;
-                }
+            let (mut score, mut bits) = (0.0, h);
+            while bits != 0 {
+                score += voters[bits.trailing_zeros() as usize].weight;
+                bits &= bits - 1;
             }
             score
         })

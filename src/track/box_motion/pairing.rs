@@ -205,7 +205,8 @@ pub(super) fn pair_mapped(
             }
         }
     }
-    cand.sort_by(|p, q| p.2.total_cmp(&q.2).then(p.0.cmp(&q.0)).then(p.1.cmp(&q.1)));
+    // (source, detection) is unique: an unstable sort gives the same order.
+    cand.sort_unstable_by(|p, q| p.2.total_cmp(&q.2).then(p.0.cmp(&q.0)).then(p.1.cmp(&q.1)));
     let (mut used_s, mut used_d) = (vec![false; src.len()], vec![false; dst.len()]);
     let mut pairs = Vec::new();
     for (i, j, rel) in cand {
