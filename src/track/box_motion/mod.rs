@@ -149,7 +149,8 @@ pub fn estimate(
                     .map(|&j| ((dst[j].x - s.x).powi(2) + (dst[j].y - s.y).powi(2), j))
                     .filter(|&(d2, j)| d2 <= r * r && compatible(s, &dst[j], class_aware)),
             );
-            if c.len() >= CANDIDATES || r >= search {
+            // (Written so that a search that is not a number ends the loop too.)
+            if c.len() >= CANDIDATES || !(r < search) {
                 break;
             }
             r = (2.0 * r).min(search);
