@@ -10,6 +10,7 @@ use super::config::{Duplicates, TrackerConfig};
 use super::fit::box_fit;
 use super::frame_input::FrameInput;
 pub use super::frame_input::{FrameAppearance, MAX_PAIRS};
+use super::kalman::BoxKalman;
 use super::lifecycle::{centre, Track, TrackState};
 use super::similarity::{block, Scene, Sim};
 use crate::appearance::Describer;
@@ -272,12 +273,15 @@ impl TrackerCore {
             det_class: &self.det_class,
             frame_size: self.frame_size,
         };
-        let full = if self.cfg.dense_association {
+        // With the sparse path, each track's motion prior for this frame (its updates start
+        // from it); the dense path computes none.
+        let (full, priors) = if self.cfg.dense_association {
             let every: Vec<usize> = (0..self.tracks.len()).collect();
             let m = scene.dense(hmf, batch, &every, &input.all, t)?;
-            Sim::Dense(m, input.all.len())
+            (Sim::Dense(m, input.all.len()), Vec::new())
         } else {
-            Sim::Sparse(scene.sparse(hmf, batch, &input)?)
+            let (sim, priors) = scene.sparse(hmf, batch, &input)?;
+            (Sim::Sparse(sim), priors)
         };
         // The descriptors come with the frame's one round trip (run for HMF, or now).
         input.appearance = match appearance {
@@ -311,6 +315,7 @@ impl TrackerCore {
             &high,
             self.cfg.match_high,
             &input,
+            &priors,
             &mut assign_ms,
         )?;
         // Stage 2: low-score detections against the tracks tracked last frame and still unmatched.
@@ -326,6 +331,7 @@ impl TrackerCore {
             &low,
             self.cfg.match_low,
             &input,
+            &priors,
             &mut assign_ms,
         )?;
         for &r in &second_stage.unmatched_rows {
@@ -344,6 +350,7 @@ impl TrackerCore {
             &left,
             self.cfg.match_tentative,
             &input,
+            &priors,
             &mut assign_ms,
         )?;
         for &r in &third_stage.unmatched_rows {
@@ -477,6 +484,7 @@ impl TrackerCore {
     /// One association stage: tracks `rows` (indices into the tracks) against the detections at
     /// positions `cols` of `input.all`, on `sim` (every track against `input.all`). Matched
     /// tracks are updated and observe the detection's appearance.
+    #[allow(clippy::too_many_arguments)]
     fn stage(
         &mut self,
         sim: &Sim,
@@ -484,6 +492,7 @@ impl TrackerCore {
         cols: &[usize],
         min_similarity: f32,
         input: &FrameInput<'_>,
+        priors: &[Option<BoxKalman>],
         assign_ms: &mut f64,
     ) -> crate::Result<Assignment> {
         let ta = Instant::now();
@@ -499,6 +508,8 @@ impl TrackerCore {
         // Each matched track's update is its own (the assignment is one-to-one): in parallel,
         // each in the same order of operations as one at a time; the tracks confirmed now take
         // their identities afterwards, in match order, as they would one at a time.
+        // (A track's prior is of its state before this frame: each track is matched in one
+        // stage at most, and no track is added or removed between the similarity and here.)
         let mut todo: Vec<Option<(usize, Homography)>> = vec![None; self.tracks.len()];
         let mut needs_id = Vec::with_capacity(a.matches.len());
         for (k, &(r, _)) in a.matches.iter().enumerate() {
@@ -508,14 +519,17 @@ impl TrackerCore {
         }
         let (cfg, frame_size) = (&self.cfg, self.frame_size);
         use rayon::prelude::*;
+        let priors = (priors.len() == self.tracks.len()).then_some(priors);
         self.tracks
             .par_iter_mut()
             .zip(todo.par_iter())
+            .enumerate()
             .with_min_len(64)
-            .for_each(|(tr, todo)| {
+            .for_each(|(i, (tr, todo))| {
                 let Some((k, h)) = todo else {
                     return;
                 };
+                let prior = priors.and_then(|p| p[i].as_ref());
                 let (di, b) = input.all[cols[a.matches[*k].1]];
                 // How well the detection's box fits the track's last box carried here (only
                 // looked at when the setting is on).
@@ -529,11 +543,12 @@ impl TrackerCore {
                 }
                 // The identity is given below.
                 let mut unnumbered = 0;
-                tr.update(
+                tr.update_from_prior(
                     &input.detections[di],
                     b,
                     input.t,
                     h,
+                    prior,
                     frame_size,
                     cfg,
                     &mut unnumbered,

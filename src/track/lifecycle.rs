@@ -191,16 +191,26 @@ impl Track {
         last: &Ltrb,
         t: usize,
         h: &Homography,
+        prior: Option<&BoxKalman>,
         cfg: &TrackerConfig,
     ) {
         let gap = t - self.frame;
+        let reupdate = cfg.reupdate && gap > 1 && gap <= 60;
+        // The prior is this very carry and prediction (`motion_prior`): taken as it is.
+        if let (Some(p), false) = (prior, reupdate) {
+            let mut kf = p.clone();
+            kf.update(b);
+            self.velocity = kf.velocity();
+            self.kalman = kf;
+            return;
+        }
         let mut kf = self
             .kalman
             .carried(h)
             .unwrap_or_else(|| BoxKalman::new(last));
         // Observation-centric re-update: a virtual observation per missed frame on the straight
         // path between the two real ones (bounded: beyond 60 frames one long prediction).
-        if cfg.reupdate && gap > 1 && gap <= 60 {
+        if reupdate {
             for k in 1..gap {
                 let a = k as f32 / gap as f32;
                 let mut v = *last;
@@ -284,13 +294,31 @@ impl Track {
         cfg: &TrackerConfig,
         next_id: &mut u32,
     ) {
+        self.update_from_prior(det, b, t, h, None, frame, cfg, next_id);
+    }
+
+    /// [`Self::update`] where the caller already has `prior`, the Kalman state carried by `h`
+    /// and predicted to frame `t` ([`Self::motion_prior`]): the update starts from it instead
+    /// of carrying and predicting again (the same numbers).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn update_from_prior(
+        &mut self,
+        det: &Detection,
+        b: Ltrb,
+        t: usize,
+        h: &Homography,
+        prior: Option<&BoxKalman>,
+        frame: Option<(f32, f32)>,
+        cfg: &TrackerConfig,
+        next_id: &mut u32,
+    ) {
         let previous = self.observed;
         // Where the old observation lands in frame t with camera motion only: the rest is
         // object motion.
         match project_ltrb(h, &self.observed) {
             Some(old) if cfg.kalman => {
                 let obs = border_extended(&b, &old, frame);
-                self.kalman_update(&obs, &old, t, h, cfg);
+                self.kalman_update(&obs, &old, t, h, prior, cfg);
                 self.bbox = b;
                 self.observed = obs;
             }

@@ -260,13 +260,16 @@ impl Scene<'_> {
     }
 
     /// The broad phase and the similarity of every candidate pair (see [`super::broad`]): the
-    /// same values as [`Self::dense`]'s matrix where they are not 0.
+    /// same values as [`Self::dense`]'s matrix where they are not 0. Beside it, each track's
+    /// motion prior as [`Self::motion_prior_for`] gives it (the Kalman state carried and
+    /// predicted into this frame), which a matched track's update starts from instead of
+    /// carrying and predicting it again.
     pub fn sparse(
         &self,
         hmf: &mut Hmf,
         batch: &mut Batch,
         input: &FrameInput<'_>,
-    ) -> crate::Result<SparseSim> {
+    ) -> crate::Result<(SparseSim, Vec<Option<BoxKalman>>)> {
         let t = input.t;
         let boxes: Vec<Ltrb> = input.all.iter().map(|d| d.1).collect();
         let grid = DetectionGrid::new(&boxes);
@@ -364,9 +367,9 @@ impl Scene<'_> {
             starts.push(at);
             at += l.len();
         }
-        Ok(candidates
+        let sims = candidates
             .into_par_iter()
-            .zip(priors)
+            .zip(priors.par_iter())
             .zip(starts)
             .enumerate()
             .with_min_len(64)
@@ -385,7 +388,8 @@ impl Scene<'_> {
                     })
                     .collect()
             })
-            .collect())
+            .collect();
+        Ok((sims, priors))
     }
 
     /// The re-appearance check on `sim` (rows: every track; columns: `input.all`): a lost
