@@ -46,13 +46,23 @@ impl<'a> Run<'a> {
         height: usize,
         frames: usize,
     ) -> Self {
-        Self {
+        let mut run = Self {
             pipeline: Pipeline::new(compute, opts, Mode::Offline, width, height),
             outputs: Outputs::offline(opts, frames, (width, height)),
             last: Default::default(),
             done: 0,
             mode: Mode::Offline,
-        }
+        };
+        run.place_only_what_is_read();
+        run
+    }
+
+    /// The placement filter of each matched track runs only where the outputs read its box
+    /// (online as tracked); where they place boxes themselves it would be work thrown away.
+    /// (For the file runs only: a live tracker's caller reads [`Track::reported`].)
+    fn place_only_what_is_read(&mut self) {
+        let read = self.outputs.reads_reported();
+        self.pipeline.set_place_reported(read);
     }
 
     /// An online run (no look-ahead): each frame given out `opts.latency` frames late.
@@ -83,6 +93,7 @@ impl<'a> Run<'a> {
     ) -> Self {
         let mut run = Self::online(compute, opts, width, height);
         run.outputs = run.outputs.keeping(frames);
+        run.place_only_what_is_read();
         run
     }
 

@@ -103,6 +103,12 @@ impl Outputs {
         self
     }
 
+    /// Whether the rows given out are the tracks' reported boxes ([`Track::reported`]); else
+    /// they are placed here (over whole tracks or a window) from the tracks' detected boxes.
+    pub fn reads_reported(&self) -> bool {
+        matches!(self.policy, Policy::AsTracked)
+    }
+
     /// Whether frames are held back (a late decision needs every frame).
     pub fn holds_frames(&self) -> bool {
         matches!(self.policy, Policy::Late(_))

@@ -63,6 +63,9 @@ pub struct TrackerCore {
     pub(super) copies_swept: bool,
     /// What became of the tracks started (`birth = "auto"`).
     pub(super) births: super::calibrate::BirthOutcomes,
+    /// Whether matched tracks run the placement filter for their reported box (off where the
+    /// outputs place boxes over whole tracks or a window and never read it).
+    place_reported: bool,
     /// Timings of the last step.
     pub times: StepTimes,
 }
@@ -86,7 +89,15 @@ impl TrackerCore {
             births: Default::default(),
             premeasured: None,
             copies_swept: false,
+            place_reported: true,
         }
+    }
+
+    /// Whether matched tracks' reported boxes are placed by the placement filter (with
+    /// `filtered_boxes`; on by default). Off, [`Track::reported`] is the detection's box and
+    /// nothing else changes: for outputs that place boxes themselves.
+    pub fn set_place_reported(&mut self, on: bool) {
+        self.place_reported = on;
     }
 
     /// The frame size, so lost tracks out of view do not age (see `offscreen_buffer`).
@@ -517,7 +528,7 @@ impl TrackerCore {
             needs_id.push(tr.state == TrackState::Tentative || tr.id == 0);
             todo[rows[r]] = Some((k, self.between(tr.frame, input.t)));
         }
-        let (cfg, frame_size) = (&self.cfg, self.frame_size);
+        let (cfg, frame_size, place) = (&self.cfg, self.frame_size, self.place_reported);
         use rayon::prelude::*;
         let priors = (priors.len() == self.tracks.len()).then_some(priors);
         self.tracks
@@ -551,6 +562,7 @@ impl TrackerCore {
                     prior,
                     frame_size,
                     cfg,
+                    place,
                     &mut unnumbered,
                 );
                 tr.detection = Some(di);

@@ -294,12 +294,14 @@ impl Track {
         cfg: &TrackerConfig,
         next_id: &mut u32,
     ) {
-        self.update_from_prior(det, b, t, h, None, frame, cfg, next_id);
+        self.update_from_prior(det, b, t, h, None, frame, cfg, true, next_id);
     }
 
     /// [`Self::update`] where the caller already has `prior`, the Kalman state carried by `h`
     /// and predicted to frame `t` ([`Self::motion_prior`]): the update starts from it instead
-    /// of carrying and predicting again (the same numbers).
+    /// of carrying and predicting again (the same numbers). Without `place`, the placement
+    /// filter is not run and the reported box is the detection's (for a caller whose outputs
+    /// place boxes themselves and never read [`Self::reported`]).
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn update_from_prior(
         &mut self,
@@ -310,6 +312,7 @@ impl Track {
         prior: Option<&BoxKalman>,
         frame: Option<(f32, f32)>,
         cfg: &TrackerConfig,
+        place: bool,
         next_id: &mut u32,
     ) {
         let previous = self.observed;
@@ -335,7 +338,7 @@ impl Track {
             }
         }
         self.reported = self.bbox;
-        if let Some(noise) = cfg.placement_noise() {
+        if let Some(noise) = cfg.placement_noise().filter(|_| place) {
             self.place(&previous, h, t, frame, noise);
         }
         self.frame = t;

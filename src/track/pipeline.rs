@@ -276,6 +276,12 @@ impl<'a> Pipeline<'a> {
         self.last_to_prev
     }
 
+    /// Whether matched tracks' reported boxes are placed by the placement filter
+    /// ([`TrackerCore::set_place_reported`]; on by default).
+    pub fn set_place_reported(&mut self, on: bool) {
+        self.core.set_place_reported(on);
+    }
+
     /// The tracks reported for the last frame that came out.
     pub fn last_tracks(&self) -> &[Track] {
         self.core.output()

@@ -135,20 +135,19 @@ pub fn estimate(
     // Translation hypotheses: each source's nearest candidates, looked for within a radius
     // doubled up to the search's until it holds enough of them (those found within r are
     // nearer than any beyond it, so the nearest are the same as over the whole search).
-    let mut near = Vec::new();
     let mut hypotheses = Vec::new();
     let mut c: Vec<(f64, usize)> = Vec::new();
     let first_radius = (4.0 * median_size).max(search / 8.0).min(search);
     for s in src.iter().take(PROPOSERS) {
         let mut r = first_radius;
         loop {
-            grid.near(s.x, s.y, r, &mut near);
             c.clear();
-            c.extend(
-                near.iter()
-                    .map(|&j| ((dst[j].x - s.x).powi(2) + (dst[j].y - s.y).powi(2), j))
-                    .filter(|&(d2, j)| d2 <= r * r && compatible(s, &dst[j], class_aware)),
-            );
+            grid.for_near(s.x, s.y, r, |j| {
+                let d2 = (dst[j].x - s.x).powi(2) + (dst[j].y - s.y).powi(2);
+                if d2 <= r * r && compatible(s, &dst[j], class_aware) {
+                    c.push((d2, j));
+                }
+            });
             // (Written so that a search that is not a number ends the loop too.)
             if c.len() >= CANDIDATES || !(r < search) {
                 break;
@@ -339,32 +338,28 @@ fn first_round(
     let by_place = Grid::new(&points, (2.0 * reach).max(search / 128.0).max(1.0));
     // Which voters land on a detection, per translation.
     let mut hits = vec![0u64; hypotheses.len()];
-    let mut near = Vec::new();
-    let mut close = Vec::new();
     for (v, s) in voters.iter().enumerate() {
         let r = TOLERANCE * s.size;
         // Every detection a translation within `search` can bring the voter onto (a pixel
         // more: the cells touched are a superset anyway).
-        grid.near(s.x, s.y, search + r + 1.0, &mut near);
-        for &j in &near {
+        grid.for_near(s.x, s.y, search + r + 1.0, |j| {
             let d = &dst[j];
             if !compatible(s, d, class_aware) {
-                continue;
+                return;
             }
             // The translations within r of this displacement (the cells touched, a hair wider
             // than the test below can accept), then the test itself as the vote writes it.
-            by_place.near(d.x - s.x, d.y - s.y, r + 1e-6, &mut close);
-            for &k in &close {
+            by_place.for_near(d.x - s.x, d.y - s.y, r + 1e-6, |k| {
                 if hits[k] >> v & 1 == 1 {
-                    continue;
+                    return;
                 }
                 let (tx, ty) = hypotheses[k];
                 let (x, y) = (s.x + tx, s.y + ty);
                 if (d.x - x).powi(2) + (d.y - y).powi(2) <= r * r {
                     hits[k] |= 1 << v;
                 }
-            }
-        }
+            });
+        });
     }
     // Each translation's voters summed in voter order, over the set bits alone.
     hits.iter()

@@ -102,9 +102,10 @@ impl Grid {
         })
     }
 
-    /// Indices of points possibly within `r` of (x, y) (a superset: the cells touched).
-    pub(super) fn near(&self, x: f64, y: f64, r: f64, out: &mut Vec<usize>) {
-        out.clear();
+    /// Each point possibly within `r` of (x, y) (a superset: the cells touched) handed to
+    /// `visit`, cell row by cell row, without a list in between (the vote's inner loops).
+    #[inline]
+    pub(super) fn for_near(&self, x: f64, y: f64, r: f64, mut visit: impl FnMut(usize)) {
         let (nx, ny) = self.cells;
         let Some((gx0, gx1)) = self.span(x - r, x + r, self.origin.0, nx) else {
             return;
@@ -114,11 +115,9 @@ impl Grid {
         };
         for gy in gy0..=gy1 {
             let (a, b) = (self.start[gy * nx + gx0], self.start[gy * nx + gx1 + 1]);
-            out.extend(
-                self.items[a as usize..b as usize]
-                    .iter()
-                    .map(|&j| j as usize),
-            );
+            for &j in &self.items[a as usize..b as usize] {
+                visit(j as usize);
+            }
         }
     }
 }
@@ -189,21 +188,19 @@ pub(super) fn pair_mapped(
     class_aware: bool,
 ) -> Vec<Pair> {
     let mut cand = Vec::new();
-    let mut near = Vec::new();
     for (i, s) in src.iter().enumerate() {
         let Some((x, y)) = map(s.x, s.y) else {
             continue;
         };
         let r = tol * s.size * scale;
-        grid.near(x, y, r, &mut near);
-        for &j in &near {
+        grid.for_near(x, y, r, |j| {
             let d = &dst[j];
             // Squared distances: `hypot` is slow, and this runs for every candidate.
             let d2 = (d.x - x).powi(2) + (d.y - y).powi(2);
             if d2 <= r * r && compatible(s, d, class_aware) {
                 cand.push((i, j, d2.sqrt() / s.size));
             }
-        }
+        });
     }
     // (source, detection) is unique: an unstable sort gives the same order.
     cand.sort_unstable_by(|p, q| p.2.total_cmp(&q.2).then(p.0.cmp(&q.0)).then(p.1.cmp(&q.1)));
