@@ -4,6 +4,7 @@
 //! chains stay finite; they are rebased when the window slides.
 
 use std::collections::VecDeque;
+use std::sync::OnceLock;
 
 use crate::geometry::Homography;
 
@@ -14,6 +15,9 @@ pub struct HomographyChain {
     first: usize,
     /// cum[i] = H(first -> first + i).
     cum: VecDeque<Homography>,
+    /// inv[i] = cum[i]^-1, computed when first asked for: every track last seen in the same
+    /// frame asks for the same inverse, several times a frame.
+    inv: VecDeque<OnceLock<Option<Homography>>>,
     capacity: usize,
 }
 
@@ -23,6 +27,7 @@ impl HomographyChain {
         Self {
             first: 0,
             cum: VecDeque::new(),
+            inv: VecDeque::new(),
             capacity: capacity.max(2),
         }
     }
@@ -46,14 +51,17 @@ impl HomographyChain {
                 self.cum.push_back(to_prev.after(&prev));
             }
         }
+        self.inv.push_back(OnceLock::new());
         if self.cum.len() > self.capacity {
             self.cum.pop_front();
+            self.inv.pop_front();
             self.first += 1;
-            // Rebase on the new first frame.
+            // Rebase on the new first frame (every product changes, so every inverse too).
             if let Some(inv) = self.cum[0].inverse() {
                 for c in self.cum.iter_mut() {
                     *c = c.after(&inv);
                 }
+                self.inv.iter_mut().for_each(|i| *i = OnceLock::new());
             }
         }
     }
@@ -67,10 +75,65 @@ impl HomographyChain {
         if a == b {
             return Some(Homography::identity());
         }
-        let ca = self.cum[a - self.first];
+        let ca = &self.cum[a - self.first];
         let cb = self.cum[b - self.first];
-        ca.inverse()
+        self.inv[a - self.first]
+            .get_or_init(|| ca.inverse())
             .map(|inv| cb.after(&inv))
             .filter(|h| h.is_finite())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Matrix3;
+
+    #[test]
+    fn cached_inverses_give_the_answers_computed_afresh_across_rebases() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut chain = HomographyChain::new(6);
+        let mut asked = 0;
+        for i in 0..25 {
+            let m = Matrix3::new(
+                1.0 + 0.1 * rnd(),
+                0.1 * rnd(),
+                40.0 * rnd(),
+                0.1 * rnd(),
+                1.0 + 0.1 * rnd(),
+                40.0 * rnd(),
+                1e-4 * rnd(),
+                1e-4 * rnd(),
+                1.0,
+            );
+            chain.push(i, &Homography(m));
+            // Each pair twice: the first fills the cache, the second reads it.
+            for _ in 0..2 {
+                for a in chain.first..=i {
+                    for b in chain.first..=i {
+                        let (ca, cb) = (chain.cum[a - chain.first], chain.cum[b - chain.first]);
+                        let afresh = if a == b {
+                            Some(Homography::identity())
+                        } else {
+                            ca.inverse().map(|v| cb.after(&v)).filter(|h| h.is_finite())
+                        };
+                        let cached = chain.between(a, b);
+                        assert_eq!(
+                            cached.map(|h| h.0.map(f64::to_bits)),
+                            afresh.map(|h| h.0.map(f64::to_bits)),
+                            "H({a} -> {b}) after frame {i}"
+                        );
+                        asked += 1;
+                    }
+                }
+            }
+        }
+        assert!(asked > 25 * 2 * 25, "the window filled and slid");
     }
 }
