@@ -339,6 +339,12 @@ fn absurd_boxes_are_rejected_and_non_finite_results_never_written() {
             .unwrap_err()
             .to_string();
         assert!(e.contains(":1:") && e.contains(field), "{v}: {e}");
+        // The number said as a user wrote it, not three hundred digits.
+        assert!(
+            e.contains(&format!("{:e}", v.parse::<f64>().unwrap())),
+            "{v}: {e}"
+        );
+        assert!(e.len() < 200, "{v}: {e}");
     }
     let row = homview::TrackRow {
         frame: 1,

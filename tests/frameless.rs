@@ -268,13 +268,14 @@ fn frameless_input_that_cannot_be_tracked_is_a_clear_error() {
 }
 
 /// Boxes that lie wholly outside the frame size given (here width and height swapped) are
-/// tracked as given, but the user is told, with the count and the first frames.
+/// tracked as given, but the user is told, with the count and the first frames (each once).
 #[test]
 fn detections_outside_the_frame_size_are_said() {
     let root = common::tmpdir("frameless", "outside");
     let det = common::write(
         &root.join("d.txt"),
-        "1,-1,500,10,20,20,0.9\n2,-1,502,10,20,20,0.9\n3,-1,10,10,20,20,0.9\n",
+        "1,-1,500,10,20,20,0.9\n1,-1,540,10,20,20,0.9\n2,-1,502,10,20,20,0.9\n\
+         3,-1,10,10,20,20,0.9\n",
     );
     let out = root.join("out");
     let track = |size: &str| {
@@ -293,7 +294,7 @@ fn detections_outside_the_frame_size_are_said() {
     };
     let swapped = track("360x640");
     assert!(
-        swapped.contains("2 of 3 detections lie wholly outside the 360x640 frame (frames 1, 2)"),
+        swapped.contains("3 of 4 detections lie wholly outside the 360x640 frame (frames 1, 2)"),
         "{swapped}"
     );
     assert!(out.join("d.txt").exists());

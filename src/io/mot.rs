@@ -264,7 +264,7 @@ pub(crate) fn box_fields(parts: &[&str], file: &Path, line: usize) -> Result<Box
                 line,
                 field: name,
                 message: format!(
-                    "{x} is absurdly far outside any frame (at most {MAX_BOX_COORD:e} px)"
+                    "{x:e} is absurdly far outside any frame (at most {MAX_BOX_COORD:e} px)"
                 ),
             });
         }

@@ -156,7 +156,11 @@ fn outside_note(path: &Path, rows: &[Detection], space: FrameSpace) -> Option<St
         })
         .map(|d| d.frame)
         .collect();
-    let first: Vec<String> = outside.iter().take(3).map(|f| f.to_string()).collect();
+    // The first few frames that have such detections, each once.
+    let mut frames = outside.clone();
+    frames.sort_unstable();
+    frames.dedup();
+    let first: Vec<String> = frames.iter().take(3).map(|f| f.to_string()).collect();
     (!outside.is_empty()).then(|| {
         format!(
             "{}: {} of {} detections lie wholly outside the {}x{} frame (frames {}{}): is the \
@@ -167,7 +171,7 @@ fn outside_note(path: &Path, rows: &[Detection], space: FrameSpace) -> Option<St
             space.width,
             space.height,
             first.join(", "),
-            if outside.len() > 3 { ", ..." } else { "" }
+            if frames.len() > 3 { ", ..." } else { "" }
         )
     })
 }
