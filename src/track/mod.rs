@@ -21,6 +21,7 @@ pub mod fit;
 mod frame_input;
 pub mod kalman;
 pub mod lifecycle;
+mod lost;
 mod motion_choice;
 pub mod pipeline;
 mod similarity;
