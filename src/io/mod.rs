@@ -100,6 +100,7 @@ impl<'a> std::ops::Deref for Fields<'a> {
 }
 
 /// Splits a text file into (1-based line number, fields) for non-empty lines.
+/// Accepts commas or whitespace as separators, as MOTChallenge tools do.
 pub(crate) fn split_lines(text: &str) -> impl Iterator<Item = (usize, Fields<'_>)> {
     text.lines().enumerate().filter_map(|(i, l)| {
         let l = l.trim();
