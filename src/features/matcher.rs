@@ -2,6 +2,7 @@
 //! ratio test and mutual check.
 
 use super::brief::Descriptor;
+use super::nearest::TrainColumns;
 
 /// Best train index, best and second-best distance for one query (257 = none).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -29,54 +30,12 @@ fn wide(d: &Descriptor) -> [u64; 4] {
 pub fn match_cpu(query: &[Descriptor], train: &[Descriptor]) -> Vec<Nearest> {
     use rayon::prelude::*;
     let train64: Vec<[u64; 4]> = train.iter().map(wide).collect();
+    let columns = TrainColumns::new(&train64);
     // Each query is independent: data-parallel, the same result as one at a time.
     query
         .par_iter()
-        .map(|q| nearest(&wide(q), &train64))
+        .map(|q| columns.nearest(&wide(q)))
         .collect()
-}
-
-/// The two nearest of `train` to `q` by Hamming distance (ties: the lower index). With the
-/// processor's popcount instruction where it has one (the x86-64 baseline lacks it, and the
-/// portable count is several instructions per word): the same distances either way.
-fn nearest(q: &[u64; 4], train: &[[u64; 4]]) -> Nearest {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("popcnt") {
-            // SAFETY: the processor has the instruction (checked just above).
-            return unsafe { nearest_popcnt(q, train) };
-        }
-    }
-    nearest_portable(q, train)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "popcnt")]
-unsafe fn nearest_popcnt(q: &[u64; 4], train: &[[u64; 4]]) -> Nearest {
-    nearest_portable(q, train)
-}
-
-#[inline(always)]
-fn nearest_portable(q: &[u64; 4], train: &[[u64; 4]]) -> Nearest {
-    let (mut best, mut second, mut bi) = (257u32, 257u32, u32::MAX);
-    for (i, t) in train.iter().enumerate() {
-        let d = (q[0] ^ t[0]).count_ones()
-            + (q[1] ^ t[1]).count_ones()
-            + (q[2] ^ t[2]).count_ones()
-            + (q[3] ^ t[3]).count_ones();
-        if d < best {
-            second = best;
-            best = d;
-            bi = i as u32;
-        } else if d < second {
-            second = d;
-        }
-    }
-    Nearest {
-        best: bi,
-        best_dist: best,
-        second_dist: second,
-    }
 }
 
 /// Matches that pass Lowe's ratio test in the forward direction (`forward[q]` is the 2-NN of
@@ -93,6 +52,7 @@ pub fn filter_matches(
     max_dist: u32,
 ) -> Vec<(usize, usize)> {
     let q64: Vec<[u64; 4]> = query.iter().map(wide).collect();
+    let query_columns = TrainColumns::new(&q64);
     // Ratio and distance tests first; then the mutual check, each distinct train descriptor's
     // nearest query found once, data-parallel (the first nearest on ties, as one at a time).
     let passing: Vec<(usize, usize)> = forward
@@ -113,7 +73,7 @@ pub fn filter_matches(
         .par_iter()
         .map(|&t| {
             // The first nearest on ties, as the loop over queries one at a time.
-            match nearest(&wide(&train[t]), &q64).best {
+            match query_columns.nearest(&wide(&train[t])).best {
                 u32::MAX => usize::MAX,
                 q => q as usize,
             }
