@@ -105,12 +105,104 @@ pub fn fast_scores_cpu(img: &GrayImage, threshold: u32) -> Vec<u32> {
     out.par_chunks_mut(w)
         .enumerate()
         .filter(|(y, _)| *y >= 3 && *y < h - 3)
+        .for_each(|(y, row)| score_row(&img.data, w, y, row, &off, threshold));
+    out
+}
+
+/// [`fast_scores_cpu`] as it was before rows were screened: rows in parallel, each scored one
+/// pixel at a time. The same scores; the reference the tests hold it to and `cargo bench
+/// --bench corners`' baseline.
+pub fn fast_scores_unscreened(img: &GrayImage, threshold: u32) -> Vec<u32> {
+    let (w, h) = (img.width, img.height);
+    use rayon::prelude::*;
+    let mut out = vec![0u32; w * h];
+    if w < 7 || h < 7 {
+        return out;
+    }
+    let off = circle_offsets(w);
+    out.par_chunks_mut(w)
+        .enumerate()
+        .filter(|(y, _)| *y >= 3 && *y < h - 3)
         .for_each(|(y, row)| {
             for (x, v) in row.iter_mut().enumerate().take(w - 3).skip(3) {
                 *v = score_at(&img.data, y * w + x, &off, threshold);
             }
         });
     out
+}
+
+/// One row's scores (`row` = the row's output, pixels 3 to `w - 4` written). Where the
+/// processor has AVX2, 32 pixels a step are put through [`score_at`]'s early rejection side by
+/// side and only the survivors scored one by one; a pixel the vector test rejects is one
+/// [`score_at`] rejects too (the same comparisons), so the scores are the same.
+fn score_row(data: &[u8], w: usize, y: usize, row: &mut [u32], off: &[isize; 16], threshold: u32) {
+    let mut x = 3;
+    #[cfg(target_arch = "x86_64")]
+    {
+        if threshold <= 255 && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor has AVX2 (checked just above).
+            x = unsafe { score_row_avx2(data, w, y, row, off, threshold) };
+        }
+    }
+    for (x, v) in row.iter_mut().enumerate().take(w - 3).skip(x) {
+        *v = score_at(data, y * w + x, off, threshold);
+    }
+}
+
+/// The AVX2 part of [`score_row`]: pixels 3 to the last whole step of 32 before `w - 3`;
+/// returns the first pixel left for the plain loop. `threshold` is at most 255, and rows `y - 3`
+/// to `y + 3` lie in the image.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn score_row_avx2(
+    data: &[u8],
+    w: usize,
+    y: usize,
+    row: &mut [u32],
+    off: &[isize; 16],
+    threshold: u32,
+) -> usize {
+    use std::arch::x86_64::*;
+    let t = _mm256_set1_epi8(threshold as u8 as i8);
+    let zero = _mm256_setzero_si256();
+    let minus3 = _mm256_set1_epi8(-3);
+    let mut x = 3;
+    while x + 32 <= w - 3 {
+        let i = y * w + x;
+        // SAFETY: pixels i - 3 * w - 3 to i + 3 * w + 34 lie in `data` (rows y - 3 to y + 3,
+        // columns x - 3 to x + 34 <= w - 1).
+        let base = unsafe { data.as_ptr().add(i) };
+        // SAFETY: as above.
+        let c = unsafe { _mm256_loadu_si256(base.cast()) };
+        // c + t and c - t, saturated: past 255 no pixel is brighter, below 0 none darker, as
+        // with the exact sums in `score_at`.
+        let hi = _mm256_adds_epu8(c, t);
+        let lo = _mm256_subs_epu8(c, t);
+        // Per lane -1 for each compass pixel that is NOT bright (not dark), 0 otherwise.
+        let (mut not_bright, mut not_dark) = (zero, zero);
+        for k in [0, 4, 8, 12] {
+            // SAFETY: as above (a compass pixel is 3 rows or 3 columns away).
+            let p = unsafe { _mm256_loadu_si256(base.offset(off[k]).cast()) };
+            let bright = _mm256_subs_epu8(p, hi); // non-zero where p > hi
+            let dark = _mm256_subs_epu8(lo, p); // non-zero where p < lo
+            not_bright = _mm256_add_epi8(not_bright, _mm256_cmpeq_epi8(bright, zero));
+            not_dark = _mm256_add_epi8(not_dark, _mm256_cmpeq_epi8(dark, zero));
+        }
+        // At least two bright (dark) compass pixels: at most two not bright (not dark).
+        let survives = _mm256_or_si256(
+            _mm256_cmpgt_epi8(not_bright, minus3),
+            _mm256_cmpgt_epi8(not_dark, minus3),
+        );
+        let mut m = _mm256_movemask_epi8(survives) as u32;
+        row[x..x + 32].fill(0);
+        while m != 0 {
+            let k = m.trailing_zeros() as usize;
+            row[x + k] = score_at(data, i + k, off, threshold);
+            m &= m - 1;
+        }
+        x += 32;
+    }
+    x
 }
 
 /// A corner candidate on one level: position in level pixels and score (0 = empty slot).
@@ -364,6 +456,50 @@ mod tests {
                 src,
                 [pos, score]
             );
+        }
+    }
+
+    #[test]
+    fn rows_screened_side_by_side_score_as_one_pixel_at_a_time() {
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            s
+        };
+        // Widths on and off the 32-pixel steps; noise, blocks (many corners) and bright or dark
+        // pixels near 0 and 255 (the saturated sums); thresholds from 0 past 255.
+        for (w, h) in [(7, 7), (38, 9), (39, 12), (70, 20), (101, 33), (256, 40)] {
+            for kind in 0..3 {
+                let data: Vec<u8> = (0..w * h)
+                    .map(|i| {
+                        let r = next() as u8;
+                        match kind {
+                            0 => r,
+                            1 => (((i % w) / 5 + (i / w) / 4) % 2) as u8 * 200 + r % 40,
+                            _ => [0, 3, 252, 255][(r % 4) as usize],
+                        }
+                    })
+                    .collect();
+                let img = GrayImage {
+                    width: w,
+                    height: h,
+                    data,
+                };
+                for threshold in [0, 1, 7, 20, 60, 200, 254, 255, 256, 400] {
+                    let want = fast_scores_unscreened(&img, threshold);
+                    assert!(
+                        kind == 2 || threshold > 60 || w < 38 || want.iter().any(|&v| v > 0),
+                        "the image has corners at threshold {threshold}"
+                    );
+                    assert_eq!(
+                        fast_scores_cpu(&img, threshold),
+                        want,
+                        "{w}x{h}, kind {kind}, threshold {threshold}"
+                    );
+                }
+            }
         }
     }
 
