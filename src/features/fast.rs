@@ -132,9 +132,10 @@ pub fn fast_scores_unscreened(img: &GrayImage, threshold: u32) -> Vec<u32> {
 }
 
 /// One row's scores (`row` = the row's output, pixels 3 to `w - 4` written). Where the
-/// processor has AVX2, 32 pixels a step are put through [`score_at`]'s early rejection side by
-/// side and only the survivors scored one by one; a pixel the vector test rejects is one
-/// [`score_at`] rejects too (the same comparisons), so the scores are the same.
+/// processor has AVX2, 32 pixels a step are put through [`score_at`]'s early rejection and,
+/// where any survives, its whole corner test side by side, and only the corners are scored one
+/// by one; a pixel the vector tests reject is one [`score_at`] scores 0 too (the same
+/// comparisons), so the scores are the same.
 fn score_row(data: &[u8], w: usize, y: usize, row: &mut [u32], off: &[isize; 16], threshold: u32) {
     let mut x = 3;
     #[cfg(target_arch = "x86_64")]
@@ -194,6 +195,22 @@ unsafe fn score_row_avx2(
             _mm256_cmpgt_epi8(not_dark, minus3),
         );
         let mut m = _mm256_movemask_epi8(survives) as u32;
+        if m != 0 {
+            // The survivors' whole test, side by side: every circle pixel bright or dark, and
+            // nine in a row of either ([`has_run9`]); only corners are scored one by one.
+            let ones = _mm256_set1_epi8(-1);
+            let (mut bright, mut dark) = ([zero; 16], [zero; 16]);
+            for k in 0..16 {
+                // SAFETY: as above (every circle pixel is within 3 rows and 3 columns).
+                let p = unsafe { _mm256_loadu_si256(base.offset(off[k]).cast()) };
+                let not_b = _mm256_cmpeq_epi8(_mm256_subs_epu8(p, hi), zero);
+                let not_d = _mm256_cmpeq_epi8(_mm256_subs_epu8(lo, p), zero);
+                bright[k] = _mm256_xor_si256(not_b, ones);
+                dark[k] = _mm256_xor_si256(not_d, ones);
+            }
+            let corner = _mm256_or_si256(run9_avx2(&bright), run9_avx2(&dark));
+            m &= _mm256_movemask_epi8(corner) as u32;
+        }
         row[x..x + 32].fill(0);
         while m != 0 {
             let k = m.trailing_zeros() as usize;
@@ -203,6 +220,32 @@ unsafe fn score_row_avx2(
         x += 32;
     }
     x
+}
+
+/// Per lane, all ones where nine circle pixels in a row (circularly) are set in `x` (lane masks
+/// of the 16 circle pixels, all ones or zero): [`has_run9`] side by side, by doubling runs of
+/// two, four and eight.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn run9_avx2(x: &[std::arch::x86_64::__m256i; 16]) -> std::arch::x86_64::__m256i {
+    use std::arch::x86_64::*;
+    let mut two = [_mm256_setzero_si256(); 16];
+    for k in 0..16 {
+        two[k] = _mm256_and_si256(x[k], x[(k + 1) % 16]);
+    }
+    let mut four = two;
+    for k in 0..16 {
+        four[k] = _mm256_and_si256(two[k], two[(k + 2) % 16]);
+    }
+    let mut eight = four;
+    for k in 0..16 {
+        eight[k] = _mm256_and_si256(four[k], four[(k + 4) % 16]);
+    }
+    let mut any = _mm256_setzero_si256();
+    for k in 0..16 {
+        any = _mm256_or_si256(any, _mm256_and_si256(eight[k], x[(k + 8) % 16]));
+    }
+    any
 }
 
 /// A corner candidate on one level: position in level pixels and score (0 = empty slot).
