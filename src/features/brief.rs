@@ -177,6 +177,56 @@ pub fn describe_cpu(
     (d, bin as u32)
 }
 
+/// The pattern of every orientation bin as index offsets into a row-major image `width`
+/// pixels wide: test `k` of bin `b` compares the pixels at the keypoint's index plus
+/// `pairs[256 * b + k]`. Made once per pyramid level, so that a test is two loads instead of
+/// two coordinate computations ([`describe_cpu_by_offsets`]).
+pub struct PatternOffsets {
+    width: usize,
+    pairs: Vec<(isize, isize)>,
+}
+
+impl PatternOffsets {
+    /// The offsets of `table` ([`pattern_table`]) in an image `width` pixels wide.
+    pub fn new(table: &[u32], width: usize) -> Self {
+        let at = |dx: i32, dy: i32| dy as isize * width as isize + dx as isize;
+        let pairs = table[..BINS * 256]
+            .iter()
+            .map(|&t| (at(sx8(t), sx8(t >> 8)), at(sx8(t >> 16), sx8(t >> 24))))
+            .collect();
+        Self { width, pairs }
+    }
+}
+
+/// [`describe_cpu`] with the pattern as index offsets (`offsets` made for `smooth`'s width):
+/// the same pixels compared in the same order, so the same descriptor and bin.
+pub fn describe_cpu_by_offsets(
+    img: &GrayImage,
+    smooth: &GrayImage,
+    c: &Candidate,
+    table: &[u32],
+    offsets: &PatternOffsets,
+) -> (Descriptor, u32) {
+    debug_assert_eq!(offsets.width, smooth.width);
+    if c.score == 0 {
+        return ([0; 8], 0);
+    }
+    let (x, y) = (c.x as i32, c.y as i32);
+    let bin = orientation_bin(img, x, y, table);
+    let centre = (y as usize * smooth.width + x as usize) as isize;
+    let pairs = &offsets.pairs[bin * 256..bin * 256 + 256];
+    let data = &smooth.data;
+    let mut d = [0u32; 8];
+    for (word, tests) in d.iter_mut().zip(pairs.chunks_exact(32)) {
+        for (j, &(oa, ob)) in tests.iter().enumerate() {
+            if data[(centre + oa) as usize] < data[(centre + ob) as usize] {
+                *word |= 1 << j;
+            }
+        }
+    }
+    (d, bin as u32)
+}
+
 /// Parameters of `shaders/smooth.wgsl` (mirrors its `Params`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
@@ -354,6 +404,51 @@ pub struct DescriptorRecord {
 mod tests {
     use super::*;
     use crate::gpu::layout::assert_mirrors_wgsl;
+
+    #[test]
+    fn the_pattern_by_offsets_describes_as_by_coordinates() {
+        let mut s = 0x853c_49e6_748f_ea9bu64;
+        let mut next = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            s
+        };
+        let table = pattern_table();
+        for (w, h) in [(33, 33), (61, 40), (97, 58)] {
+            let img = GrayImage {
+                width: w,
+                height: h,
+                data: (0..w * h).map(|_| next() as u8).collect(),
+            };
+            let smooth = smooth_cpu(&img);
+            let offsets = PatternOffsets::new(&table, w);
+            let mut described = 0;
+            // Every position a corner may have (MARGIN from the border), and an empty slot.
+            for y in MARGIN..h - MARGIN {
+                for x in MARGIN..w - MARGIN {
+                    let c = Candidate {
+                        x: x as u16,
+                        y: y as u16,
+                        score: 1 + (next() % 50) as u32,
+                    };
+                    let want = describe_cpu(&img, &smooth, &c, &table);
+                    assert_eq!(
+                        describe_cpu_by_offsets(&img, &smooth, &c, &table, &offsets),
+                        want,
+                        "{w}x{h} at ({x}, {y})"
+                    );
+                    described += usize::from(want.0 != [0; 8]);
+                }
+            }
+            assert!(described > 0, "{w}x{h}: some descriptor has bits set");
+            let empty = Candidate::default();
+            assert_eq!(
+                describe_cpu_by_offsets(&img, &smooth, &empty, &table, &offsets),
+                describe_cpu(&img, &smooth, &empty, &table)
+            );
+        }
+    }
 
     #[test]
     fn descriptor_records_mirror_the_shader() {

@@ -4,8 +4,8 @@
 
 use super::brief::DescriptorRecord;
 use super::brief::{
-    describe_cpu, pattern_table, smooth_cpu, Descriptor, DescriptorBuffers, DescriptorLevel,
-    GpuDescriptors, MARGIN,
+    describe_cpu, describe_cpu_by_offsets, pattern_table, smooth_cpu, Descriptor,
+    DescriptorBuffers, DescriptorLevel, GpuDescriptors, PatternOffsets, MARGIN,
 };
 use super::fast::CandidateRecord;
 use super::fast::{
@@ -223,15 +223,20 @@ pub fn extract_cpu_on_pyramid(pyr: &Pyramid, cfg: &FeatureConfig) -> Features {
     // Only the slots the cap keeps are described (the cap reads scores, not descriptors):
     // the same features as describing every slot, as the GPU path does. Data-parallel.
     let kept = cap(&levels, cfg.max_features);
+    let offsets: Vec<PatternOffsets> = smoothed
+        .iter()
+        .map(|s| PatternOffsets::new(&table, s.width))
+        .collect();
     let described: Vec<(Descriptor, u32)> = kept
         .par_iter()
         .map(|&(li, slot, _)| {
             let l = &levels[li];
-            describe_cpu(
+            describe_cpu_by_offsets(
                 &pyr.levels[l.level],
                 &smoothed[li],
                 &l.candidates[slot],
                 &table,
+                &offsets[li],
             )
         })
         .collect();
