@@ -407,19 +407,13 @@ mod tests {
 
     #[test]
     fn the_pattern_by_offsets_describes_as_by_coordinates() {
-        let mut s = 0x853c_49e6_748f_ea9bu64;
-        let mut next = move || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            s
-        };
+        let mut rng = ChaCha8Rng::seed_from_u64(0x853c_49e6_748f_ea9b);
         let table = pattern_table();
         for (w, h) in [(33, 33), (61, 40), (97, 58)] {
             let img = GrayImage {
                 width: w,
                 height: h,
-                data: (0..w * h).map(|_| next() as u8).collect(),
+                data: (0..w * h).map(|_| rng.random::<u8>()).collect(),
             };
             let smooth = smooth_cpu(&img);
             let offsets = PatternOffsets::new(&table, w);
@@ -430,7 +424,7 @@ mod tests {
                     let c = Candidate {
                         x: x as u16,
                         y: y as u16,
-                        score: 1 + (next() % 50) as u32,
+                        score: rng.random_range(1..=50),
                     };
                     let want = describe_cpu(&img, &smooth, &c, &table);
                     assert_eq!(

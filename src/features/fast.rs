@@ -94,25 +94,28 @@ fn score_at(data: &[u8], i: usize, off: &[isize; 16], threshold: u32) -> u32 {
 
 /// CPU twin of `fast.wgsl`: one score per pixel, 0 within 3 pixels of the border.
 pub fn fast_scores_cpu(img: &GrayImage, threshold: u32) -> Vec<u32> {
-    let (w, h) = (img.width, img.height);
-    use rayon::prelude::*;
-    let mut out = vec![0u32; w * h];
-    if w < 7 || h < 7 {
-        return out;
-    }
-    let off = circle_offsets(w);
-    // Rows are independent: data-parallel, the same result as one at a time.
-    out.par_chunks_mut(w)
-        .enumerate()
-        .filter(|(y, _)| *y >= 3 && *y < h - 3)
-        .for_each(|(y, row)| score_row(&img.data, w, y, row, &off, threshold));
-    out
+    scores_by_rows(img, threshold, score_row)
 }
 
-/// [`fast_scores_cpu`] as it was before rows were screened: rows in parallel, each scored one
-/// pixel at a time. The same scores; the reference the tests hold it to and `cargo bench
-/// --bench corners`' baseline.
+/// [`fast_scores_cpu`] as it was before rows were screened: each row scored one pixel at a
+/// time. The same scores; the reference the tests hold it to and `cargo bench --bench
+/// corners`' baseline.
 pub fn fast_scores_unscreened(img: &GrayImage, threshold: u32) -> Vec<u32> {
+    scores_by_rows(img, threshold, |data, w, y, row, off, threshold| {
+        for (x, v) in row.iter_mut().enumerate().take(w - 3).skip(3) {
+            *v = score_at(data, y * w + x, off, threshold);
+        }
+    })
+}
+
+/// One score per pixel, every row 3 or more from the border written by `row_scores(data,
+/// width, y, row, circle offsets, threshold)` over a zeroed row; rows are independent, so in
+/// parallel, the same result as one at a time.
+fn scores_by_rows(
+    img: &GrayImage,
+    threshold: u32,
+    row_scores: impl Fn(&[u8], usize, usize, &mut [u32], &[isize; 16], u32) + Sync,
+) -> Vec<u32> {
     let (w, h) = (img.width, img.height);
     use rayon::prelude::*;
     let mut out = vec![0u32; w * h];
@@ -123,15 +126,11 @@ pub fn fast_scores_unscreened(img: &GrayImage, threshold: u32) -> Vec<u32> {
     out.par_chunks_mut(w)
         .enumerate()
         .filter(|(y, _)| *y >= 3 && *y < h - 3)
-        .for_each(|(y, row)| {
-            for (x, v) in row.iter_mut().enumerate().take(w - 3).skip(3) {
-                *v = score_at(&img.data, y * w + x, &off, threshold);
-            }
-        });
+        .for_each(|(y, row)| row_scores(&img.data, w, y, row, &off, threshold));
     out
 }
 
-/// One row's scores (`row` = the row's output, pixels 3 to `w - 4` written). Where the
+/// One row's scores (`row` = the row's output, zeroed; pixels 3 to `w - 4` written). Where the
 /// processor has AVX2, 32 pixels a step are put through [`score_at`]'s early rejection and,
 /// where any survives, its whole corner test side by side, and only the corners are scored one
 /// by one; a pixel the vector tests reject is one [`score_at`] scores 0 too (the same
@@ -211,7 +210,7 @@ unsafe fn score_row_avx2(
             let corner = _mm256_or_si256(run9_avx2(&bright), run9_avx2(&dark));
             m &= _mm256_movemask_epi8(corner) as u32;
         }
-        row[x..x + 32].fill(0);
+        // The row came zeroed: only the corners are written.
         while m != 0 {
             let k = m.trailing_zeros() as usize;
             row[x + k] = score_at(data, i + k, off, threshold);
@@ -504,20 +503,15 @@ mod tests {
 
     #[test]
     fn rows_screened_side_by_side_score_as_one_pixel_at_a_time() {
-        let mut s = 0x2545_f491_4f6c_dd1du64;
-        let mut next = move || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            s
-        };
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x2545_f491_4f6c_dd1d);
         // Widths on and off the 32-pixel steps; noise, blocks (many corners) and bright or dark
         // pixels near 0 and 255 (the saturated sums); thresholds from 0 past 255.
         for (w, h) in [(7, 7), (38, 9), (39, 12), (70, 20), (101, 33), (256, 40)] {
             for kind in 0..3 {
                 let data: Vec<u8> = (0..w * h)
                     .map(|i| {
-                        let r = next() as u8;
+                        let r: u8 = rng.random();
                         match kind {
                             0 => r,
                             1 => (((i % w) / 5 + (i / w) / 4) % 2) as u8 * 200 + r % 40,

@@ -180,24 +180,18 @@ impl Best {
 mod tests {
     use super::*;
 
-    /// Random words from a small generator; `bits` of the low bits free (the rest zero), so
-    /// that a small `bits` makes many equal distances.
+    /// Random words; `bits` of the low bits free (the rest zero), so that a small `bits`
+    /// makes many equal distances.
     fn descriptors(n: usize, seed: u64, bits: u32) -> Vec<[u64; 4]> {
-        let mut s = seed;
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let mask = if bits >= 64 {
             u64::MAX
         } else {
             (1u64 << bits) - 1
         };
         (0..n)
-            .map(|_| {
-                std::array::from_fn(|_| {
-                    s ^= s << 13;
-                    s ^= s >> 7;
-                    s ^= s << 17;
-                    s & mask
-                })
-            })
+            .map(|_| std::array::from_fn(|_| rng.random::<u64>() & mask))
             .collect()
     }
 
