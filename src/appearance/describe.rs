@@ -125,7 +125,8 @@ pub fn describe_cpu(rgba: &[u32], width: usize, height: usize, b: &Ltrb, theta: 
 }
 
 /// The CPU twin over every box of a frame: boxes are independent, so in parallel, with the
-/// same result as one at a time.
+/// same result as one at a time; each a row of samples at a time
+/// ([`super::describe_cpu_by_rows`], equal to [`describe_cpu`] to the bit).
 pub(super) fn describe_all_cpu(
     rgba: &[u32],
     width: usize,
@@ -145,7 +146,7 @@ pub(super) fn describe_all_cpu(
     });
     let described: Vec<[f32; DIM]> = order
         .par_iter()
-        .map(|&i| describe_cpu(rgba, width, height, &boxes[i], theta))
+        .map(|&i| super::describe_cpu_by_rows(rgba, width, height, &boxes[i], theta))
         .collect();
     let mut out = vec![[0f32; DIM]; boxes.len()];
     for (&i, d) in order.iter().zip(described) {

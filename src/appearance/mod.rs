@@ -6,11 +6,13 @@
 
 pub mod contrast;
 mod describe;
+mod describe_rows;
 pub mod embeddings;
 pub mod slots;
 
 use describe::describe_all_cpu;
 pub use describe::describe_cpu;
+pub use describe_rows::describe_cpu_by_rows;
 
 use crate::geometry::Ltrb;
 use crate::gpu::{
