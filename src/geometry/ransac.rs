@@ -101,6 +101,70 @@ fn inliers_of(h: &Homography, src: &[Point], dst: &[Point], t2: f64) -> (Vec<boo
     (mask, n)
 }
 
+/// A hypothesis with its MSAC cost and inlier count.
+type Scored = (Homography, f64, usize);
+
+/// Thresholds of local optimization, as multiples of the inlier threshold: wide first, so a
+/// hypothesis from noisy points can reach the basin of the right model.
+const POLISH_SCALES: [f64; 5] = [3.0, 2.0, 1.5, 1.0, 1.0];
+
+/// Local optimization of each kept hypothesis `top` (cost, count, model): at each of
+/// [`POLISH_SCALES`] refit (DLT) on its inliers at that threshold, kept where MSAC (`msac`)
+/// scores the refit better. Returns them in `top`'s order.
+///
+/// The hypotheses step through the thresholds side by side: a refit depends only on the inlier
+/// set it is made from, and kept hypotheses of one model soon share their inliers (on the
+/// walking crowd's key frames a third of the refits are distinct), so each distinct set is
+/// refitted once, in parallel, and every hypothesis with that set takes it. Each hypothesis
+/// makes the choices it makes alone ([`polish_each`] in the tests, the code before).
+fn polish(
+    top: Vec<(f64, usize, Homography)>,
+    src: &[Point],
+    dst: &[Point],
+    t2: f64,
+    msac: &(dyn Fn(&Homography) -> (f64, usize) + Sync),
+) -> Vec<Scored> {
+    use rayon::prelude::*;
+    let mut polished: Vec<Scored> = top.into_iter().map(|(c, n, h)| (h, c, n)).collect();
+    // Every inlier set refitted so far, with its refit (None where the DLT gave none).
+    let mut refitted: Vec<(Vec<bool>, Option<Scored>)> = Vec::new();
+    for scale in POLISH_SCALES {
+        let masks: Vec<Vec<bool>> = polished
+            .par_iter()
+            .map(|cand| inliers_of(&cand.0, src, dst, t2 * scale * scale).0)
+            .collect();
+        // Each hypothesis's set among those refitted (new ones appended in hypothesis order).
+        let first_new = refitted.len();
+        let mut which = Vec::with_capacity(masks.len());
+        for mask in masks {
+            match refitted.iter().position(|(m, _)| *m == mask) {
+                Some(k) => which.push(k),
+                None => {
+                    which.push(refitted.len());
+                    refitted.push((mask, None));
+                }
+            }
+        }
+        refitted[first_new..]
+            .par_iter_mut()
+            .for_each(|(mask, fit)| {
+                let (ss, dd) = selected(src, dst, mask);
+                *fit = dlt(&ss, &dd).map(|refit| {
+                    let (c2, n2) = msac(&refit);
+                    (refit, c2, n2)
+                });
+            });
+        for (cand, &k) in polished.iter_mut().zip(&which) {
+            if let Some((refit, c2, n2)) = refitted[k].1 {
+                if c2 < cand.1 {
+                    *cand = (refit, c2, n2);
+                }
+            }
+        }
+    }
+    polished
+}
+
 /// Robust homography mapping `src` to `dst`. `None` with fewer than 4 correspondences or when no
 /// hypothesis could be formed.
 pub fn ransac(src: &[Point], dst: &[Point], cfg: &RansacConfig) -> Option<RansacResult> {
@@ -171,27 +235,8 @@ pub fn ransac(src: &[Point], dst: &[Point], cfg: &RansacConfig) -> Option<Ransac
             }
         }
     }
-    // Local optimization of each kept hypothesis: refit on the inliers of a shrinking threshold
-    // (wide first, so a hypothesis from noisy points can reach the basin of the right model).
-    // The hypotheses are independent (data-parallel); the best is then taken in their order,
-    // so the result is the one a serial loop gives.
-    use rayon::prelude::*;
-    let polished: Vec<(Homography, f64, usize)> = top
-        .into_par_iter()
-        .map(|(cost, count, h)| {
-            let mut cand = (h, cost, count);
-            for scale in [3.0, 2.0, 1.5, 1.0, 1.0] {
-                let (mask, _) = inliers_of(&cand.0, src, dst, t2 * scale * scale);
-                let (ss, dd) = selected(src, dst, &mask);
-                let Some(refit) = dlt(&ss, &dd) else { continue };
-                let (c2, n2) = msac(&refit);
-                if c2 < cand.1 {
-                    cand = (refit, c2, n2);
-                }
-            }
-            cand
-        })
-        .collect();
+    // Local optimization of each kept hypothesis (see `polish`).
+    let polished = polish(top, src, dst, t2, &msac);
     let mut best: Option<(Homography, f64, usize)> = None;
     for cand in polished {
         if best.as_ref().is_none_or(|b| cand.1 < b.1) {
@@ -227,4 +272,117 @@ pub fn ransac(src: &[Point], dst: &[Point], cfg: &RansacConfig) -> Option<Ransac
         count,
         iterations: it,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// The local optimization as first written: each hypothesis alone.
+    fn polish_each(
+        top: Vec<(f64, usize, Homography)>,
+        src: &[Point],
+        dst: &[Point],
+        t2: f64,
+        msac: &dyn Fn(&Homography) -> (f64, usize),
+    ) -> Vec<Scored> {
+        top.into_iter()
+            .map(|(cost, count, h)| {
+                let mut cand = (h, cost, count);
+                for scale in POLISH_SCALES {
+                    let (mask, _) = inliers_of(&cand.0, src, dst, t2 * scale * scale);
+                    let (ss, dd) = selected(src, dst, &mask);
+                    let Some(refit) = dlt(&ss, &dd) else { continue };
+                    let (c2, n2) = msac(&refit);
+                    if c2 < cand.1 {
+                        cand = (refit, c2, n2);
+                    }
+                }
+                cand
+            })
+            .collect()
+    }
+
+    /// Correspondences of a random homography with noise and a share of outliers, and kept
+    /// hypotheses from random 4-point samples of them (many of one model, as RANSAC keeps).
+    #[test]
+    fn hypotheses_polished_side_by_side_equal_each_alone() {
+        let mut rng = ChaCha8Rng::seed_from_u64(45);
+        let mut shared_any = false;
+        for case in 0..40 {
+            let truth = Homography(nalgebra::Matrix3::new(
+                1.0 + rng.random_range(-0.05..0.05),
+                rng.random_range(-0.05..0.05),
+                rng.random_range(-30.0..30.0),
+                rng.random_range(-0.05..0.05),
+                1.0 + rng.random_range(-0.05..0.05),
+                rng.random_range(-30.0..30.0),
+                rng.random_range(-1e-4..1e-4),
+                rng.random_range(-1e-4..1e-4),
+                1.0,
+            ));
+            let n = [6, 30, 200, 900][case % 4];
+            let outliers = [0.0, 0.2, 0.5][case % 3];
+            let (mut src, mut dst) = (Vec::new(), Vec::new());
+            for _ in 0..n {
+                let p = (rng.random_range(0.0..1280.0), rng.random_range(0.0..720.0));
+                let q = if rng.random_bool(outliers) {
+                    (rng.random_range(0.0..1280.0), rng.random_range(0.0..720.0))
+                } else {
+                    let m = truth.apply(p.0, p.1).unwrap();
+                    (
+                        m.0 + rng.random_range(-1.5..1.5),
+                        m.1 + rng.random_range(-1.5..1.5),
+                    )
+                };
+                src.push(p);
+                dst.push(q);
+            }
+            let t2 = 9.0;
+            let msac = |h: &Homography| -> (f64, usize) {
+                let (mut cost, mut count) = (0.0, 0);
+                for (p, q) in src.iter().zip(&dst) {
+                    let e = transfer_error2(h, *p, *q);
+                    if e < t2 {
+                        cost += e;
+                        count += 1;
+                    } else {
+                        cost += t2;
+                    }
+                }
+                (cost, count)
+            };
+            let mut top = Vec::new();
+            while top.len() < 16 {
+                let idx: [usize; 4] = std::array::from_fn(|_| rng.random_range(0..n));
+                let (s, d) = (idx.map(|i| src[i]), idx.map(|i| dst[i]));
+                if let Some(h) = four_point(&s, &d) {
+                    let (c, k) = msac(&h);
+                    top.push((c, k, h));
+                }
+            }
+            // Duplicates too, as the best samples of one model give.
+            top[15] = top[0];
+            let want = polish_each(top.clone(), &src, &dst, t2, &msac);
+            let got = polish(top, &src, &dst, t2, &msac);
+            assert_eq!(got.len(), want.len());
+            for (g, w) in got.iter().zip(&want) {
+                let bits = |h: &Homography| h.0.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&g.0), bits(&w.0), "case {case}");
+                assert_eq!((g.1.to_bits(), g.2), (w.1.to_bits(), w.2), "case {case}");
+            }
+            let mut distinct = want.iter().map(|w| bits_key(&w.0)).collect::<Vec<_>>();
+            distinct.sort();
+            distinct.dedup();
+            shared_any |= distinct.len() < want.len();
+        }
+        // The cases include hypotheses that end on one model (the sharing is exercised).
+        assert!(shared_any);
+    }
+
+    fn bits_key(h: &Homography) -> Vec<u64> {
+        h.0.iter().map(|v| v.to_bits()).collect()
+    }
 }
