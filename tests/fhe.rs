@@ -526,3 +526,27 @@ fn a_walking_crowd_is_keyed_nearer_instead_of_falling_back() {
         "{mean} px against the identity's {identity}"
     );
 }
+
+#[test]
+fn the_last_frames_come_out_when_the_closing_key_is_found_earlier() {
+    use homview::fhe::Source;
+    // Key frames at 0 and 5 (h = 5); frames 6-8 are still held when the sequence ends, and the
+    // last is blank: its closing estimate fails, the interval is halved and frame 6 becomes the
+    // key. Frames 7 and 8 were then left held, and never came out (no rows for a sequence's
+    // last frames); now they are closed again, 7 as a late key and 8, blank, as a fallback.
+    let r = run_engine(Mode::Offline, aerial_frames(9, &[8]));
+    assert_eq!(r[5].0, Source::Key);
+    assert_eq!(r[6].0, Source::Rekey, "the earlier closing key");
+    assert_eq!(r[7].0, Source::Rekey, "closed again after the earlier key");
+    assert!(r[8].0.is_fallback(), "the blank last frame: {:?}", r[8].0);
+    for t in [6, 7] {
+        assert!(
+            translation_error(&r[t].1) < 1.0,
+            "frame {t}: {} px",
+            translation_error(&r[t].1)
+        );
+    }
+    for (t, (_, h)) in r.iter().enumerate() {
+        assert!(h.is_finite(), "frame {t}: {h:?}");
+    }
+}

@@ -284,11 +284,15 @@ impl<'a> FheEngine<'a> {
         self.motion.skipped += frames;
     }
 
-    /// Ends the sequence: offline, the held frames are closed by a last key frame.
+    /// Ends the sequence: offline, the held frames are closed by a last key frame — again and
+    /// again while a closing key found earlier than the last held frame leaves the frames after
+    /// it held (each round emits at least its key, the last round a fallback if need be), so
+    /// every frame pushed comes out.
     pub fn finish(&mut self) -> Result<Vec<Emitted>, GpuError> {
-        if self.pending.is_empty() {
-            return Ok(Vec::new());
+        let mut out = Vec::new();
+        while !self.pending.is_empty() {
+            out.extend(self.close_interval(Instant::now(), true)?);
         }
-        self.close_interval(Instant::now(), true)
+        Ok(out)
     }
 }
