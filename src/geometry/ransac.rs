@@ -116,7 +116,7 @@ const POLISH_SCALES: [f64; 5] = [3.0, 2.0, 1.5, 1.0, 1.0];
 /// set it is made from, and kept hypotheses of one model soon share their inliers (on the
 /// walking crowd's key frames a third of the refits are distinct), so each distinct set is
 /// refitted once, in parallel, and every hypothesis with that set takes it. Each hypothesis
-/// makes the choices it makes alone ([`polish_each`] in the tests, the code before).
+/// makes the choices it makes alone (`polish_each` in the tests, the code before).
 fn polish(
     top: Vec<(f64, usize, Homography)>,
     src: &[Point],
@@ -369,8 +369,7 @@ mod tests {
             let got = polish(top, &src, &dst, t2, &msac);
             assert_eq!(got.len(), want.len());
             for (g, w) in got.iter().zip(&want) {
-                let bits = |h: &Homography| h.0.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-                assert_eq!(bits(&g.0), bits(&w.0), "case {case}");
+                assert_eq!(bits_key(&g.0), bits_key(&w.0), "case {case}");
                 assert_eq!((g.1.to_bits(), g.2), (w.1.to_bits(), w.2), "case {case}");
             }
             let mut distinct = want.iter().map(|w| bits_key(&w.0)).collect::<Vec<_>>();
@@ -382,6 +381,7 @@ mod tests {
         assert!(shared_any);
     }
 
+    /// A homography's entries as bits (equal only when equal to the bit).
     fn bits_key(h: &Homography) -> Vec<u64> {
         h.0.iter().map(|v| v.to_bits()).collect()
     }
