@@ -91,6 +91,52 @@ pub(super) fn halfway(
     four_point(&corners, &mid).filter(|h| h.0.iter().all(|v| v.is_finite()))
 }
 
+/// The largest distance (pixels) between where `a` and `b` (each H(t-1 -> t)) take the corners
+/// of a `size` = (width, height) frame; infinite where a corner does not map.
+pub(super) fn corner_disagreement(
+    a: &Homography,
+    b: &Homography,
+    (width, height): (usize, usize),
+) -> f64 {
+    let (w, h) = (width as f64, height as f64);
+    let mut worst = 0.0f64;
+    for (x, y) in [(0.0, 0.0), (w, 0.0), (w, h), (0.0, h)] {
+        match (a.apply(x, y), b.apply(x, y)) {
+            (Some(p), Some(q)) => {
+                worst = worst.max(((p.0 - q.0).powi(2) + (p.1 - q.1).powi(2)).sqrt())
+            }
+            _ => return f64::INFINITY,
+        }
+    }
+    if worst.is_nan() {
+        f64::INFINITY
+    } else {
+        worst
+    }
+}
+
+/// [`halfway`] is taken only where the two motions disagree by at most this share of the
+/// frame's median detection (its smaller side). Where they differ by more, one of them is wrong
+/// by about an object, and the average lands between objects: in a dense walking crowd the
+/// boxes' motion can be one crowd spacing off and still pair most tracks (each with a
+/// neighbour's detection), and half of that turned right image motions 12-25 px off (seed 2003
+/// online, 65 HOTA). Where the pixels say little (night), the two are a few pixels apart.
+pub(super) const HALFWAY_MAX_DISAGREEMENT: f64 = 0.5;
+
+/// The median of the detections' smaller sides, pixels (0 without detections).
+pub(super) fn median_object_size(detections: &[crate::Detection]) -> f64 {
+    let mut sides: Vec<f64> = detections
+        .iter()
+        .map(|d| d.bbox.width.min(d.bbox.height))
+        .filter(|s| s.is_finite())
+        .collect();
+    if sides.is_empty() {
+        return 0.0;
+    }
+    let middle = sides.len() / 2;
+    *sides.select_nth_unstable_by(middle, f64::total_cmp).1
+}
+
 /// Whether the boxes' motion `m` stands on its own against an image motion the ground does not
 /// support: enough pairs to judge, at least as many as the image's, and the image's motion
 /// further off them than a right one would be (a dense town centre's key explained 0.48 of its
@@ -202,6 +248,49 @@ mod tests {
     use super::*;
     use crate::geometry::Homography;
     use crate::track::box_motion::BoxMotion;
+
+    #[test]
+    fn motions_an_object_apart_are_not_averaged() {
+        let shift =
+            |x: f64, y: f64| Homography::from_row_major(&[1.0, 0.0, x, 0.0, 1.0, y, 0.0, 0.0, 1.0]);
+        let size = (1280, 720);
+        assert_eq!(
+            corner_disagreement(&shift(1.0, 1.0), &shift(1.0, 1.0), size),
+            0.0
+        );
+        assert!((corner_disagreement(&shift(0.0, 0.0), &shift(3.0, 4.0), size) - 5.0).abs() < 1e-9);
+        // A map that sends a corner behind the horizon disagrees without measure.
+        let behind = Homography::from_row_major(&[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, -0.01, 0.0, 1.0]);
+        assert_eq!(
+            corner_disagreement(&shift(0.0, 0.0), &behind, size),
+            f64::INFINITY
+        );
+        // The median object's smaller side: 20 px boxes (and one large) give 20.
+        let det = |w: f64, h: f64| crate::Detection {
+            frame: 1,
+            bbox: crate::geometry::BoxLTWH {
+                left: 0.0,
+                top: 0.0,
+                width: w,
+                height: h,
+            },
+            score: 0.9,
+            class: 1,
+        };
+        let crowd = [
+            det(20.0, 40.0),
+            det(22.0, 20.0),
+            det(300.0, 200.0),
+            det(20.0, 20.0),
+        ];
+        assert_eq!(median_object_size(&crowd), 20.0);
+        assert_eq!(median_object_size(&[]), 0.0);
+        // A crowd spacing (24 px) apart: more than half an object (10 px), so no average; a
+        // night picture's few pixels: within it.
+        let half = HALFWAY_MAX_DISAGREEMENT * median_object_size(&crowd);
+        assert!(corner_disagreement(&shift(0.0, 0.0), &shift(24.0, 0.0), size) > half);
+        assert!(corner_disagreement(&shift(0.0, 0.0), &shift(2.0, 1.0), size) <= half);
+    }
 
     /// A motion whose boxes paired `inliers` at `rms` px, the image's own pairs at `image_rms`.
     fn motion(inliers: usize, rms: f64, image_rms: Option<f64>) -> BoxMotion {

@@ -13,8 +13,8 @@ use super::core::TrackerCore;
 use super::frame_input::FrameAppearance;
 use super::lifecycle::Track;
 use super::motion_choice::{
-    boxes_contradict_image, boxes_hold, halfway, image_misses_its_pairs, BoxesShare, ImageRecord,
-    LOW_KEY_SUPPORT,
+    boxes_contradict_image, boxes_hold, corner_disagreement, halfway, image_misses_its_pairs,
+    median_object_size, BoxesShare, ImageRecord, HALFWAY_MAX_DISAGREEMENT, LOW_KEY_SUPPORT,
 };
 use crate::appearance::embeddings::Embeddings;
 use crate::appearance::{view_change, Describer};
@@ -477,7 +477,12 @@ impl<'a> Pipeline<'a> {
                 // walking crowd unchanged). Offline the camera path refits the frames after
                 // tracking instead: there the average cost the crowd 1.49 HOTA. The frame is
                 // still said to be the image's.
-                let kept = match self.atomic && self.boxes_share.image_failed_often() {
+                // Not where the two are an object apart (`HALFWAY_MAX_DISAGREEMENT`).
+                let near = || {
+                    corner_disagreement(&to_prev, &m.to_prev, self.size)
+                        <= HALFWAY_MAX_DISAGREEMENT * median_object_size(detections)
+                };
+                let kept = match self.atomic && self.boxes_share.image_failed_often() && near() {
                     true => halfway(&to_prev, &m.to_prev, self.size).unwrap_or(to_prev),
                     false => to_prev,
                 };
