@@ -4,6 +4,8 @@
 //! [`crate::run::Tracker`] (online, live) differ only in FHE's mode and in what they do with the
 //! frames that come out.
 
+mod camera_choice;
+
 use std::collections::VecDeque;
 use std::sync::Arc;
 use std::time::Instant;
@@ -12,10 +14,7 @@ use super::config::TrackerConfig;
 use super::core::TrackerCore;
 use super::frame_input::FrameAppearance;
 use super::lifecycle::Track;
-use super::motion_choice::{
-    boxes_contradict_image, boxes_hold, corner_disagreement, halfway, image_misses_its_pairs,
-    median_object_size, BoxesShare, ImageRecord, HALFWAY_MAX_DISAGREEMENT, LOW_KEY_SUPPORT,
-};
+use super::motion_choice::{BoxesShare, ImageRecord};
 use crate::appearance::embeddings::Embeddings;
 use crate::appearance::{view_change, Describer};
 use crate::detection::Detection;
@@ -417,84 +416,6 @@ impl<'a> Pipeline<'a> {
             }
         }
         Ok(())
-    }
-
-    /// Where the image's camera motion for frame `index` is a stand-in (or there are no
-    /// pixels), the motion the boxes give instead, when they agree on one
-    /// ([`TrackerCore::camera_from_boxes`]); said in the diagnostics as [`Source::Boxes`].
-    fn boxes_where_pixels_fail(
-        &mut self,
-        index: usize,
-        to_prev: Homography,
-        diag: Option<FrameDiag>,
-        detections: &[Detection],
-    ) -> (Homography, Option<FrameDiag>, f64) {
-        let Some(mut d) = diag else {
-            return (to_prev, diag, 0.0);
-        };
-        if d.source.is_key() {
-            self.last_key_support = d.key_support;
-        }
-        if !self.core.cfg.box_motion || index == 0 {
-            return (to_prev, diag, 0.0);
-        }
-        let fallback = d.source.is_fallback();
-        // Judged by the key estimate it comes from: one that does not explain the ground near
-        // the boxes (water, snow: its features are on the objects) is not trusted over them.
-        let key_support = match d.key_support {
-            Some(s) => Some(s),
-            None if self.atomic && d.source.is_derived() => self.last_key_support,
-            None => None,
-        };
-        let unsupported = key_support.is_some_and(|s| s < LOW_KEY_SUPPORT);
-        // The boxes judge a measured motion by the tracks' predictions, which a stand-in in the
-        // frame before (a motion neither measured nor from the boxes) has corrupted: no
-        // judgement then (the walking 2,000 crowd: a wrong derived frame, then a key frame
-        // whose own error cancels it; replacing the second alone cost 6 HOTA).
-        if !fallback && self.last_stand_in {
-            return (to_prev, diag, 0.0);
-        }
-        let t0 = Instant::now();
-        let image = (!fallback).then_some(&to_prev);
-        let motion = self.core.camera_from_boxes(index, detections, image);
-        // The image's record over the frames before this one (a night picture's motion misses
-        // the boxes' pairs a little on every frame, rarely enough for one frame to say so).
-        let record_favours_boxes = self.image_record.favours_boxes();
-        if let Some(m) = &motion {
-            self.image_record.add(m);
-        }
-        match motion {
-            // A measured image motion stays unless the boxes contradict it (it explains far
-            // fewer of them than theirs does) or its record says the boxes are better.
-            Some(m)
-                if !(fallback
-                    || boxes_contradict_image(&m)
-                    || unsupported && boxes_hold(&m)
-                    || record_favours_boxes && image_misses_its_pairs(&m)) =>
-            {
-                // Online, where the image has failed often, the motion half way to the boxes'
-                // (held out night +0.84 HOTA, snow +0.15, water +0.04, textured scenes and the
-                // walking crowd unchanged). Offline the camera path refits the frames after
-                // tracking instead: there the average cost the crowd 1.49 HOTA. The frame is
-                // still said to be the image's.
-                // Not where the two are an object apart (`HALFWAY_MAX_DISAGREEMENT`).
-                let near = || {
-                    corner_disagreement(&to_prev, &m.to_prev, self.size)
-                        <= HALFWAY_MAX_DISAGREEMENT * median_object_size(detections)
-                };
-                let kept = match self.atomic && self.boxes_share.image_failed_often() && near() {
-                    true => halfway(&to_prev, &m.to_prev, self.size).unwrap_or(to_prev),
-                    false => to_prev,
-                };
-                (kept, Some(d), t0.elapsed().as_secs_f64() * 1e3)
-            }
-            Some(m) => {
-                d.source = Source::Boxes;
-                d.points = m.inliers;
-                (m.to_prev, Some(d), t0.elapsed().as_secs_f64() * 1e3)
-            }
-            None => (to_prev, Some(d), t0.elapsed().as_secs_f64() * 1e3),
-        }
     }
 
     /// Appearance and association for one frame whose homography is known.
