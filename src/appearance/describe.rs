@@ -50,6 +50,52 @@ fn luma(v: u32) -> f32 {
     LUMA_OF_SUM[channel_sum(v) as usize]
 }
 
+/// Where a box's descriptor samples: its centre, size, and the two axes of the camera's
+/// accumulated rotation `theta` undone (as `appearance.wgsl` sets them up).
+pub(super) struct Sampling {
+    /// Box centre, x.
+    pub cx: f32,
+    /// Box centre, y.
+    pub cy: f32,
+    /// Box width.
+    pub w: f32,
+    /// Box height.
+    pub h: f32,
+    /// The sampling grid's x axis in the frame.
+    pub ax: (f32, f32),
+    /// The sampling grid's y axis in the frame.
+    pub ay: (f32, f32),
+}
+
+impl Sampling {
+    /// The sampling of box `b` with the rotation `theta` undone.
+    pub fn of(b: &Ltrb, theta: f32) -> Self {
+        let (cos_t, sin_t) = (theta.cos(), theta.sin());
+        Self {
+            cx: 0.5 * (b[0] + b[2]),
+            cy: 0.5 * (b[1] + b[3]),
+            w: b[2] - b[0],
+            h: b[3] - b[1],
+            ax: (cos_t, -sin_t),
+            ay: (sin_t, cos_t),
+        }
+    }
+}
+
+/// The descriptor from its 48 colour-bin counts and its gradient sums (`out[48..]`, already
+/// there): the counts written in, then the whole L2-normalized (zeros stay zeros).
+pub(super) fn counted_and_normalized(counts: &[u32; 48], mut out: [f32; DIM]) -> [f32; DIM] {
+    for (o, &c) in out.iter_mut().zip(counts) {
+        *o = c as f32;
+    }
+    let n: f32 = out.iter().map(|v| v * v).sum();
+    let inv = if n > 0.0 { 1.0 / n.sqrt() } else { 0.0 };
+    for v in out.iter_mut() {
+        *v *= inv;
+    }
+    out
+}
+
 /// CPU twin of `appearance.wgsl`: the descriptor of one box in a frame (packed RGBA), with the
 /// camera's accumulated rotation `theta` undone.
 ///
@@ -59,13 +105,16 @@ fn luma(v: u32) -> f32 {
 /// rounding is far smaller than its distance to the next multiple of 32), and counts of 1.0
 /// are exact integers. The gradient bins keep the kernel's f32 arithmetic and order.
 pub fn describe_cpu(rgba: &[u32], width: usize, height: usize, b: &Ltrb, theta: f32) -> [f32; DIM] {
-    let (cos_t, sin_t) = (theta.cos(), theta.sin());
+    let Sampling {
+        cx,
+        cy,
+        w,
+        h,
+        ax,
+        ay,
+    } = Sampling::of(b, theta);
     let mut counts = [0u32; 48];
     let mut out = [0f32; DIM];
-    let (cx, cy) = (0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3]));
-    let (w, h) = (b[2] - b[0], b[3] - b[1]);
-    let ax = (cos_t, -sin_t);
-    let ay = (sin_t, cos_t);
     for gy in 0..12 {
         let v = (gy as f32 + 0.5) / 12.0 - 0.5;
         let half = if gy < 6 { 0 } else { 1 };
@@ -113,15 +162,7 @@ pub fn describe_cpu(rgba: &[u32], width: usize, height: usize, b: &Ltrb, theta: 
             out[48 + half * 4 + bin] += (a + bb) / 64.0;
         }
     }
-    for (o, &c) in out.iter_mut().zip(&counts) {
-        *o = c as f32;
-    }
-    let n: f32 = out.iter().map(|v| v * v).sum();
-    let inv = if n > 0.0 { 1.0 / n.sqrt() } else { 0.0 };
-    for v in out.iter_mut() {
-        *v *= inv;
-    }
-    out
+    counted_and_normalized(&counts, out)
 }
 
 /// The CPU twin over every box of a frame: boxes are independent, so in parallel, with the

@@ -39,6 +39,7 @@ pub fn describe_cpu_by_rows(
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::DIM;
+    use crate::appearance::describe::{counted_and_normalized, Sampling};
     use crate::geometry::Ltrb;
     use std::arch::x86_64::*;
 
@@ -107,13 +108,16 @@ mod avx2 {
         b: &Ltrb,
         theta: f32,
     ) -> [f32; DIM] {
-        let (cos_t, sin_t) = (theta.cos(), theta.sin());
+        let Sampling {
+            cx,
+            cy,
+            w,
+            h,
+            ax,
+            ay,
+        } = Sampling::of(b, theta);
         let mut counts = [0u32; 48];
         let mut out = [0f32; DIM];
-        let (cx, cy) = (0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3]));
-        let (w, h) = (b[2] - b[0], b[3] - b[1]);
-        let ax = (cos_t, -sin_t);
-        let ay = (sin_t, cos_t);
         // 0.8 * u of each column, as the scalar code multiplies it (0.8 * u * w is
         // (0.8 * u) * w).
         let u08: [f32; 8] = std::array::from_fn(|gx| 0.8 * ((gx as f32 + 0.5) / 8.0 - 0.5));
@@ -221,20 +225,12 @@ mod avx2 {
                 *acc = _mm_add_ps(*acc, _mm_and_ps(mine, _mm_set1_ps(value_of[k])));
             }
         }
-        for (o, &c) in out.iter_mut().zip(&counts) {
-            *o = c as f32;
-        }
         // SAFETY: two 4-lane stores into out[48..56].
         unsafe {
             _mm_storeu_ps(out[48..52].as_mut_ptr(), gradient[0]);
             _mm_storeu_ps(out[52..56].as_mut_ptr(), gradient[1]);
         }
-        let n: f32 = out.iter().map(|v| v * v).sum();
-        let inv = if n > 0.0 { 1.0 / n.sqrt() } else { 0.0 };
-        for v in out.iter_mut() {
-            *v *= inv;
-        }
-        out
+        counted_and_normalized(&counts, out)
     }
 
     #[cfg(test)]

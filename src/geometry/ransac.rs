@@ -101,6 +101,23 @@ fn inliers_of(h: &Homography, src: &[Point], dst: &[Point], t2: f64) -> (Vec<boo
     (mask, n)
 }
 
+/// MSAC score of `h` over the correspondences: the sum of squared transfer errors, each
+/// truncated at `t2`, and how many fall below it (the inliers).
+fn msac(h: &Homography, src: &[Point], dst: &[Point], t2: f64) -> (f64, usize) {
+    let mut cost = 0.0;
+    let mut count = 0;
+    for (p, q) in src.iter().zip(dst) {
+        let e = transfer_error2(h, *p, *q);
+        if e < t2 {
+            cost += e;
+            count += 1;
+        } else {
+            cost += t2;
+        }
+    }
+    (cost, count)
+}
+
 /// A hypothesis with its MSAC cost and inlier count.
 type Scored = (Homography, f64, usize);
 
@@ -122,7 +139,6 @@ fn polish(
     src: &[Point],
     dst: &[Point],
     t2: f64,
-    msac: &(dyn Fn(&Homography) -> (f64, usize) + Sync),
 ) -> Vec<Scored> {
     use rayon::prelude::*;
     let mut polished: Vec<Scored> = top.into_iter().map(|(c, n, h)| (h, c, n)).collect();
@@ -150,7 +166,7 @@ fn polish(
             .for_each(|(mask, fit)| {
                 let (ss, dd) = selected(src, dst, mask);
                 *fit = dlt(&ss, &dd).map(|refit| {
-                    let (c2, n2) = msac(&refit);
+                    let (c2, n2) = msac(&refit, src, dst, t2);
                     (refit, c2, n2)
                 });
             });
@@ -177,20 +193,6 @@ pub fn ransac(src: &[Point], dst: &[Point], cfg: &RansacConfig) -> Option<Ransac
     // MSAC scoring (truncated squared error) picks among hypotheses with similar inlier counts
     // the one that fits best; each new best is locally optimized by a DLT on its inliers
     // (LO-RANSAC), which finds the precise model instead of the first rough one.
-    let msac = |h: &Homography| -> (f64, usize) {
-        let mut cost = 0.0;
-        let mut count = 0;
-        for (p, q) in src.iter().zip(dst) {
-            let e = transfer_error2(h, *p, *q);
-            if e < t2 {
-                cost += e;
-                count += 1;
-            } else {
-                cost += t2;
-            }
-        }
-        (cost, count)
-    };
     // The best raw hypotheses (by MSAC cost) are kept and each is locally optimized at the end:
     // different basins survive to the optimization, so a polished wrong model cannot shadow a
     // rough hypothesis of the right one.
@@ -219,7 +221,7 @@ pub fn ransac(src: &[Point], dst: &[Point], cfg: &RansacConfig) -> Option<Ransac
         let Some(h) = four_point(&s, &d) else {
             continue;
         };
-        let (cost, count) = msac(&h);
+        let (cost, count) = msac(&h, src, dst, t2);
         if top.len() < keep || cost < top[top.len() - 1].0 {
             let at = top.partition_point(|t| t.0 <= cost);
             top.insert(at, (cost, count, h));
@@ -236,7 +238,7 @@ pub fn ransac(src: &[Point], dst: &[Point], cfg: &RansacConfig) -> Option<Ransac
         }
     }
     // Local optimization of each kept hypothesis (see `polish`).
-    let polished = polish(top, src, dst, t2, &msac);
+    let polished = polish(top, src, dst, t2);
     let mut best: Option<(Homography, f64, usize)> = None;
     for cand in polished {
         if best.as_ref().is_none_or(|b| cand.1 < b.1) {
@@ -286,7 +288,6 @@ mod tests {
         src: &[Point],
         dst: &[Point],
         t2: f64,
-        msac: &dyn Fn(&Homography) -> (f64, usize),
     ) -> Vec<Scored> {
         top.into_iter()
             .map(|(cost, count, h)| {
@@ -295,7 +296,7 @@ mod tests {
                     let (mask, _) = inliers_of(&cand.0, src, dst, t2 * scale * scale);
                     let (ss, dd) = selected(src, dst, &mask);
                     let Some(refit) = dlt(&ss, &dd) else { continue };
-                    let (c2, n2) = msac(&refit);
+                    let (c2, n2) = msac(&refit, src, dst, t2);
                     if c2 < cand.1 {
                         cand = (refit, c2, n2);
                     }
@@ -341,32 +342,19 @@ mod tests {
                 dst.push(q);
             }
             let t2 = 9.0;
-            let msac = |h: &Homography| -> (f64, usize) {
-                let (mut cost, mut count) = (0.0, 0);
-                for (p, q) in src.iter().zip(&dst) {
-                    let e = transfer_error2(h, *p, *q);
-                    if e < t2 {
-                        cost += e;
-                        count += 1;
-                    } else {
-                        cost += t2;
-                    }
-                }
-                (cost, count)
-            };
             let mut top = Vec::new();
             while top.len() < 16 {
                 let idx: [usize; 4] = std::array::from_fn(|_| rng.random_range(0..n));
                 let (s, d) = (idx.map(|i| src[i]), idx.map(|i| dst[i]));
                 if let Some(h) = four_point(&s, &d) {
-                    let (c, k) = msac(&h);
+                    let (c, k) = msac(&h, &src, &dst, t2);
                     top.push((c, k, h));
                 }
             }
             // Duplicates too, as the best samples of one model give.
             top[15] = top[0];
-            let want = polish_each(top.clone(), &src, &dst, t2, &msac);
-            let got = polish(top, &src, &dst, t2, &msac);
+            let want = polish_each(top.clone(), &src, &dst, t2);
+            let got = polish(top, &src, &dst, t2);
             assert_eq!(got.len(), want.len());
             for (g, w) in got.iter().zip(&want) {
                 assert_eq!(bits_key(&g.0), bits_key(&w.0), "case {case}");
