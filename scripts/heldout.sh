@@ -23,7 +23,9 @@
 # their size moved a quarter to a half of it aside, a tile seam's or a sliding window's
 # neighbour, near the object but not nested in it): weakps — and weakp at night (--ground night:
 # a weak detector and a picture that says little to the camera stage together): weakpnight
-# — three where the image says little to the camera stage (the standard scene over snow, water
+# — objects that change their motion at random moments (--erratic: people milling about,
+# stop-and-go; a constant velocity carried over a gap often misses), with the standard detector
+# and with weakp's: erratic and weakpe — three where the image says little to the camera stage (the standard scene over snow, water
 # and at night: --ground snow|water|night) and one without pixels (nopix: the standard scene's
 # detections alone, its img1/ removed, tracked from the boxes)
 # — 90 frames at 960x540, made once under
@@ -42,7 +44,7 @@ case $set_name in
 esac
 bin=${HOMVIEW_BIN:-target/release/homview}
 root=${HOMVIEW_SETS:-/tmp/homview-sets}/$set_name
-scenes=${HOMVIEW_SCENES:-std occl traffic city low fastbldg downtown stdbias citybias weak cityweak weakr cityweakr weakp weakrp weakps weakpnight snow water night nopix}
+scenes=${HOMVIEW_SCENES:-std occl traffic city low fastbldg downtown stdbias citybias weak cityweak weakr cityweakr weakp weakrp weakps weakpnight erratic weakpe snow water night nopix}
 for scene in $scenes; do
   case $scene in
     std) flags=() ;;
@@ -62,6 +64,8 @@ for scene in $scenes; do
     weakrp) flags=(--weak-detector --weak-scores ranked --weak-persist 15) ;;
     weakps) flags=(--weak-detector --weak-persist 15 --weak-shifted 0.5) ;;
     weakpnight) flags=(--weak-detector --weak-persist 15 --ground night) ;;
+    erratic) flags=(--erratic) ;;
+    weakpe) flags=(--weak-detector --weak-persist 15 --erratic) ;;
     snow|water|night) flags=(--ground "$scene") ;;
     nopix) flags=() ;;
     *) echo "unknown scene $scene" >&2; exit 2 ;;

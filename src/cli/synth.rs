@@ -53,6 +53,12 @@ pub struct Args {
     /// of the object's; 0 makes none (the name gets -shift<P> unless 0).
     #[arg(long, default_value_t = 0.0, requires = "weak_detector", value_name = "P", value_parser = parse_share)]
     weak_shifted: f64,
+    /// Objects that change their motion at random moments: about once a second a walker takes
+    /// a new heading and a speed of 0-2 m/s, a driver a new speed of 0-13 m/s (people milling
+    /// about, stop-and-go), so coasting and filling across gaps often miss (the name gets
+    /// -erratic).
+    #[arg(long)]
+    erratic: bool,
     /// The traffic scene: two lanes per direction with queues at traffic lights, overtaking,
     /// speeds up to 15 m/s, similar colours, pedestrian groups crossing each other, trees
     /// hiding what passes under them (the sequence is named <preset>-s<seed>-traffic).
@@ -111,6 +117,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     cfg.weak_scores = a.weak_scores;
     cfg.weak_persist = a.weak_persist;
     cfg.weak_shifted = a.weak_shifted;
+    cfg.erratic = a.erratic;
     cfg.traffic = a.traffic;
     cfg.crowd = a.crowd;
     cfg.crowd_moving = a.moving;

@@ -297,8 +297,14 @@ fn track_one(
     let births = s.births_raised_to.map_or(String::new(), |t| {
         format!("; births from score {t:.2} (calibrated to the detector)")
     });
+    let coasting = s.coasting_cut_to.map_or(String::new(), |a| {
+        format!("; coasting cut to {a} frames (its boxes missed the tracks found again)")
+    });
+    let gaps = s.gaps_cut_to.map_or(String::new(), |g| {
+        format!("; gaps filled up to {g} frames (the interpolation missed beyond)")
+    });
     let line = format!(
-        "{label} {}: {} frames in {:.2} s ({:.1} fps, decoding included), {} tracks, {} homography fallbacks, {} from boxes; ms/frame: decode wait {:.2}, homography {:.2}, boxes {:.2}, appearance {:.2}, hmf {:.2}, assign {:.2}{duplicates}{shifted}{births} -> {}{rendered}",
+        "{label} {}: {} frames in {:.2} s ({:.1} fps, decoding included), {} tracks, {} homography fallbacks, {} from boxes; ms/frame: decode wait {:.2}, homography {:.2}, boxes {:.2}, appearance {:.2}, hmf {:.2}, assign {:.2}{duplicates}{shifted}{births}{coasting}{gaps} -> {}{rendered}",
         seq.name, s.frames, s.seconds, s.fps(), s.tracks, s.fallbacks, s.from_boxes, s.ms_decode, s.ms_homography, s.ms_boxes, s.ms_appearance, s.ms_hmf, s.ms_assign, out.display()
     );
     Ok((line, done.profile))

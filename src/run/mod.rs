@@ -6,6 +6,7 @@
 
 pub mod camera_path;
 pub mod driver;
+pub mod fill_evidence;
 pub mod gaps;
 pub mod input;
 pub mod job;

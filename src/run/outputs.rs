@@ -252,7 +252,16 @@ impl Outputs {
             let mut k = keep.iter();
             self.detected.retain(|_| *k.next().unwrap_or(&true));
         }
-        let fill = opts.tracker.interpolate_gaps;
+        let mut fill = opts.tracker.interpolate_gaps;
+        // Gaps filled only as long as the interpolation is measured to hit in this sequence.
+        if fill > 0 && opts.tracker.coast_evidence && self.detected.len() == rows.len() {
+            let (horizon, _) =
+                super::fill_evidence::fill_horizon(&rows, &self.detected, &self.to_prev, fill);
+            if horizon < fill {
+                self.summary.gaps_cut_to = Some(horizon);
+                fill = horizon;
+            }
+        }
         let (w, h) = size;
         if let (Policy::Whole, Some(noise)) = (&self.policy, opts.tracker.smoother_noise()) {
             let image = (w as f32, h as f32);

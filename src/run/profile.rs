@@ -95,6 +95,14 @@ pub struct SequenceProfile {
     /// `new_track_score` (`track.birth = "auto"`); absent when it did not.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub births_raised_to: Option<f32>,
+    /// The lost age coasting was cut to by the evidence of the lost tracks found again
+    /// (`track.coast_evidence`); absent when it was not cut.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub coasting_cut_to: Option<usize>,
+    /// Offline: the longest gap filled when the evidence cut it (`track.coast_evidence`);
+    /// absent when it was not cut.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gaps_cut_to: Option<usize>,
 }
 
 impl SequenceProfile {
@@ -126,6 +134,8 @@ impl SequenceProfile {
             duplicates_left_out: s.duplicates_left_out,
             shifted_copies_held_back: s.shifted_copies_held_back,
             births_raised_to: s.births_raised_to,
+            coasting_cut_to: s.coasting_cut_to,
+            gaps_cut_to: s.gaps_cut_to,
         }
     }
 }

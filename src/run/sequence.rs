@@ -58,6 +58,12 @@ pub struct TrackSummary {
     pub shifted_copies_held_back: Option<f64>,
     /// The birth threshold when the calibration to the detector raised it (`track.birth`).
     pub births_raised_to: Option<f32>,
+    /// The lost age coasting stopped at when the lost tracks found again showed its box
+    /// missing beyond it (`track.coast_evidence`); `None` when it was not cut.
+    pub coasting_cut_to: Option<usize>,
+    /// Offline: the longest gap filled when the interpolation, tried on detections left out
+    /// of their tracks, missed beyond it (`track.coast_evidence`); `None` when not cut.
+    pub gaps_cut_to: Option<usize>,
     /// H(t-1 -> t) of every frame as the tracker used it (for rendering trails and mosaics).
     pub homographies: Vec<Homography>,
     /// Where each of [`Self::homographies`] came from (`None` without homographies,
@@ -241,11 +247,13 @@ fn track_file(
     let waits = super::overlap::drive(&mut run, &mut next, &mut done)?;
     let duplicates = run.pipeline().duplicates_left_out();
     let births = run.pipeline().births_raised_to();
+    let coasting = run.pipeline().coasting_cut_to();
     let shifted = run.pipeline().shifted_copies_held_back();
     let (rows, mut summary) = run.finish(opts)?;
     summary.duplicates_left_out = duplicates;
     summary.shifted_copies_held_back = shifted;
     summary.births_raised_to = births;
+    summary.coasting_cut_to = coasting;
     progress(n, n);
     summary.input_notes = input_notes;
     summary.seconds = start.elapsed().as_secs_f64();

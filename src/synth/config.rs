@@ -91,6 +91,11 @@ pub struct SynthConfig {
     /// so duplicate rules that look for nested boxes miss it), scored 0.6-1.05 of the object's
     /// own (sometimes above it). 0 makes none. The name gets `-shift<P>` unless 0.
     pub weak_shifted: f64,
+    /// Objects that change their motion at random moments, as people milling about a square
+    /// and cars in stop-and-go: about once a second a walker takes a new heading and a speed
+    /// of 0-2 m/s and a driver a new speed to aim for of 0-13 m/s, so a constant velocity
+    /// carried over a gap often misses. The name gets `-erratic`.
+    pub erratic: bool,
     /// What the ground looks like: the photographs, or snow, water or night, where the image
     /// says little to the camera stage. The name gets `-snow`, `-water` or `-night`.
     pub ground: super::texture::Ground,
@@ -125,6 +130,7 @@ impl SynthConfig {
             weak_scores: WeakScores::Flat,
             weak_persist: 0.0,
             weak_shifted: 0.0,
+            erratic: false,
             ground: super::texture::Ground::Photo,
         }
     }
@@ -183,8 +189,9 @@ impl SynthConfig {
         } else {
             format!("-shift{}", self.weak_shifted)
         };
+        let erratic = if self.erratic { "-erratic" } else { "" };
         format!(
-            "{}-s{}{traffic}{crowd}{bldg}{tall}{alt}{spd}{suffix}{occl}{persist}{shifted}{bias}{}",
+            "{}-s{}{traffic}{crowd}{bldg}{tall}{alt}{spd}{suffix}{occl}{persist}{shifted}{erratic}{bias}{}",
             self.preset.name(),
             self.seed,
             self.ground.suffix()

@@ -405,9 +405,74 @@ pub fn step(objects: &mut [Object], dt: f64, rng: &mut ChaCha8Rng) {
     }
 }
 
+/// The erratic scene's changes of motion (`SynthConfig::erratic`): each moving object, with
+/// probability `dt` per frame (about once a second), takes a new motion: a walker a heading
+/// drawn afresh and a speed of 0-2 m/s, a driver a new speed to aim for of 0-13 m/s. Its own
+/// random stream, so the other scenes' objects move as before.
+pub fn change_at_random(objects: &mut [Object], dt: f64, rng: &mut ChaCha8Rng) {
+    for o in objects.iter_mut() {
+        // (The draw only for a moving object: the others draw nothing.)
+        match &mut o.motion {
+            Motion::Walk { speed, .. } if *speed > 0.0 && rng.random_bool(dt.min(1.0)) => {
+                o.heading = rng.random_range(0.0..std::f64::consts::TAU);
+                *speed = rng.random_range(0.05..2.0);
+                o.speed = *speed;
+            }
+            Motion::Lane { desired, .. } if rng.random_bool(dt.min(1.0)) => {
+                *desired = rng.random_range(0.0..13.0);
+            }
+            _ => {}
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The erratic scene's walkers take new headings and speeds and its drivers new speeds
+    /// (about once a second: over ten seconds at 30 fps nearly all of them), and standing or
+    /// parked objects stay as they were.
+    #[test]
+    fn erratic_objects_change_their_motion_and_the_still_ones_stay() {
+        let walker = |speed: f64| Object {
+            class: PEDESTRIAN,
+            x: 0.0,
+            y: 0.0,
+            heading: 0.0,
+            length: 0.5,
+            width: 0.5,
+            height: 1.7,
+            speed,
+            motion: Motion::Walk { speed, turn: 0.05 },
+            colour: [100.0; 3],
+        };
+        let mut car = walker(8.0);
+        car.motion = Motion::Lane {
+            axis: 0,
+            dir: 1.0,
+            desired: 8.0,
+        };
+        let mut parked = walker(0.0);
+        parked.motion = Motion::Parked;
+        let start: Vec<Object> = (0..20)
+            .map(|_| walker(1.2))
+            .chain([car, walker(0.0), parked])
+            .collect();
+        let mut objects = start.clone();
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        for _ in 0..300 {
+            change_at_random(&mut objects, 1.0 / 30.0, &mut rng);
+        }
+        let turned = objects[..20]
+            .iter()
+            .filter(|o| o.heading != 0.0 && o.speed != 1.2)
+            .count();
+        assert!(turned >= 18, "{turned} of 20 walkers changed");
+        assert!(matches!(objects[20].motion, Motion::Lane { desired, .. } if desired != 8.0));
+        assert_eq!(objects[21], start[21]);
+        assert_eq!(objects[22], start[22]);
+    }
 
     /// The moving crowd walks (rows in alternate directions) and, over many seconds, no two of
     /// its objects overlap; the static crowd keeps the same lattice and stands still.

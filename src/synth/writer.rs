@@ -14,7 +14,7 @@ use super::camera::{Camera, Pose};
 use super::config::{SynthConfig, SynthSummary};
 use super::detector::{detect, Truth};
 use super::flight::poses;
-use super::objects::{spawn, step, Object};
+use super::objects::{change_at_random, spawn, step, Object};
 use super::render::{render, Canopy, Visible};
 use super::texture::{GroundTexture, RoadGrid};
 use super::traffic::{spawn_traffic, step_traffic};
@@ -269,6 +269,7 @@ fn generate_into(
         .unwrap_or(2)
         .clamp(1, 4);
     let mut sim_rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x73_696d);
+    let mut erratic_rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x65_7272);
     let dt = 1.0 / cfg.fps;
     let (visible_per_frame, first_error) = std::thread::scope(|s| {
         let (job_tx, job_rx) = mpsc::sync_channel::<(usize, Vec<Object>, Vec<usize>)>(workers * 2);
@@ -377,6 +378,9 @@ fn generate_into(
                 break;
             }
             step(&mut objects, dt, &mut sim_rng);
+            if cfg.erratic {
+                change_at_random(&mut objects, dt, &mut erratic_rng);
+            }
             if cfg.traffic {
                 step_traffic(&mut objects, &roads, index as f64 * dt, dt, light_phase);
             }

@@ -204,6 +204,16 @@ pub struct TrackerConfig {
     /// (and online with a latency), a coasted box is replaced by the interpolation when the
     /// track is found again within `interpolate_gaps` frames. 0 turns it off.
     pub coast_frames: usize,
+    /// Coasting, and offline the filling of gaps, only as far as it has been measured to hit
+    /// in this sequence (`track::evidence`): online, where the confirmed lost tracks found
+    /// again show that coasting's box would have missed the detection (IoU below 0.5) more than
+    /// 70% of the time from some lost age on (at least 20 found again in the ages around it),
+    /// coasting stops before that age; offline, gaps are filled only up to the length at which
+    /// the interpolation, tried on detections left out of their own tracks, still hits. A
+    /// camera model or a motion the constant velocity does not fit (a walking camera, people
+    /// turning) turns those rows into false positives; off (the default), `coast_frames` and
+    /// `interpolate_gaps` alone decide.
+    pub coast_evidence: bool,
     /// Score every track against every detection (the dense matrix and one assignment per
     /// stage) instead of the broad phase and per-component assignments. The results are the
     /// same (tests compare them); the dense path costs N x M and is kept as the reference.
@@ -343,6 +353,10 @@ impl Default for TrackerConfig {
             // with the coasted boxes replaced where the track is found again, against no
             // coasting (dev, HOTA): std 76.71 / 76.36, occl 62.56 / 61.13, traffic 59.19 / 58.47.
             coast_frames: 15,
+            // Off: held out (seeds 1001-1002) online at a hit rate of 0.3 every scene within
+            // 0.04 HOTA (city -0.04, MOTA up on the weak scenes), offline within 0.02; no
+            // synthetic scene's coasting misses often enough to gain (docs/results.md).
+            coast_evidence: false,
             dense_association: false,
             lost_buffer_s: None,
             offscreen_buffer_s: None,

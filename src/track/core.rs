@@ -63,6 +63,8 @@ pub struct TrackerCore {
     pub(super) copies_swept: bool,
     /// What became of the tracks started (`birth = "auto"`).
     pub(super) births: super::calibrate::BirthOutcomes,
+    /// How well coasting predicted the lost tracks found again.
+    pub(super) coast_record: super::evidence::HitRecord,
     /// Whether matched tracks run the placement filter for their reported box (off where the
     /// outputs place boxes over whole tracks or a window and never read it).
     place_reported: bool,
@@ -87,6 +89,7 @@ impl TrackerCore {
             frame_size: None,
             duplicate_rate: Default::default(),
             births: Default::default(),
+            coast_record: Default::default(),
             premeasured: None,
             copies_swept: false,
             place_reported: true,
@@ -475,6 +478,11 @@ impl TrackerCore {
             let tr = &self.tracks[rows[r]];
             needs_id.push(tr.state == TrackState::Tentative || tr.id == 0);
             todo[rows[r]] = Some((k, self.between(tr.frame, input.t)));
+        }
+        // How well coasting would have placed the lost tracks found again now.
+        for &(r, c) in &a.matches {
+            let b = input.all[cols[c]].1;
+            self.record_coasting(rows[r], input.t, &b);
         }
         let (cfg, frame_size, place) = (&self.cfg, self.frame_size, self.place_reported);
         use rayon::prelude::*;

@@ -3,7 +3,7 @@
 
 use super::core::TrackerCore;
 use super::lifecycle::{centre, TrackState};
-use crate::geometry::project_ltrb;
+use crate::geometry::{project_ltrb, Ltrb};
 
 impl TrackerCore {
     /// Online coasting: confirmed tracks lost for at most `coast_frames` frames (and matched at
@@ -11,7 +11,10 @@ impl TrackerCore {
     /// [`super::config::EARNED_FRAMES_PER_MATCH`] frames per match) are reported with their predicted box
     /// and score 0 while the box's centre is in view.
     pub(super) fn add_coasting(&mut self, t: usize) {
-        let n = self.cfg.coast_frames;
+        let mut n = self.cfg.coast_frames;
+        if self.cfg.coast_evidence {
+            n = self.coast_record.horizon(n);
+        }
         if n == 0 {
             return;
         }
@@ -27,22 +30,7 @@ impl TrackerCore {
             if tr.state != TrackState::Lost || tr.id == 0 || tr.hits < 3 || t - tr.frame > earned {
                 continue;
             }
-            let gap = ((t - tr.frame) as f32).min(self.cfg.velocity_horizon as f32);
-            let mut own = tr.bbox;
-            if self.cfg.velocity {
-                for k in 0..4 {
-                    own[k] += if k % 2 == 0 {
-                        tr.velocity.0
-                    } else {
-                        tr.velocity.1
-                    } * gap;
-                }
-            }
-            let Some(b) = self
-                .chain
-                .between(tr.frame, t)
-                .and_then(|hh| project_ltrb(&hh, &own))
-            else {
+            let Some(b) = self.coasted_box(tr, t) else {
                 continue;
             };
             let c = centre(&b);
@@ -56,6 +44,46 @@ impl TrackerCore {
             out.detection = None;
             self.output.push(out);
         }
+    }
+
+    /// The lost age coasting stops at now when the evidence cut it below `coast_frames`
+    /// (`track.coast_evidence`); `None` when it did not.
+    pub fn coasting_cut_to(&self) -> Option<usize> {
+        let n = self.cfg.coast_frames;
+        let h = self.coast_record.horizon(n);
+        (self.cfg.coast_evidence && h < n).then_some(h)
+    }
+
+    /// Counts track `i`, matched in frame `t` to detection box `b`, in the coasting record when
+    /// it was a confirmed lost track coasting would have reported (matched at least 3 times).
+    pub(super) fn record_coasting(&mut self, i: usize, t: usize, b: &Ltrb) {
+        let tr = &self.tracks[i];
+        if tr.state != TrackState::Lost || tr.id == 0 || tr.hits < 3 {
+            return;
+        }
+        if let Some(p) = self.coasted_box(tr, t) {
+            let hit = crate::hmf::iou(&p, b) >= 0.5;
+            self.coast_record.add(t - tr.frame, hit);
+        }
+    }
+
+    /// Where a lost track `tr` is reported in frame `t` while it coasts: its last box moved by
+    /// its velocity (up to `velocity_horizon` frames) and carried into frame `t`.
+    pub(super) fn coasted_box(&self, tr: &super::lifecycle::Track, t: usize) -> Option<Ltrb> {
+        let gap = ((t - tr.frame) as f32).min(self.cfg.velocity_horizon as f32);
+        let mut own = tr.bbox;
+        if self.cfg.velocity {
+            for k in 0..4 {
+                own[k] += if k % 2 == 0 {
+                    tr.velocity.0
+                } else {
+                    tr.velocity.1
+                } * gap;
+            }
+        }
+        self.chain
+            .between(tr.frame, t)
+            .and_then(|hh| project_ltrb(&hh, &own))
     }
 
     /// Lost tracks age; those lost too long are removed. With `offscreen_buffer`, only frames in

@@ -5,7 +5,7 @@
 //!
 //! Layout: [`config`] (every setting), [`lifecycle`] (a track and its states), [`associate`]
 //! (one assignment step), [`broad`] (the broad phase), [`calibrate`] (births fitted to the detector's scores), [`kalman`] (the motion model), [`core`]
-//! (the stages of one frame), `detector_measure` (what the core measures of its detector), `frame_input` (one frame's input to the stages), `similarity`
+//! (the stages of one frame), `detector_measure` (what the core measures of its detector), [`evidence`] (how far a box without a detection is believed), `frame_input` (one frame's input to the stages), `similarity`
 //! (their dense and sparse similarity, motion and appearance terms), [`pipeline`] (FHE, VCIL
 //! and the core for one frame), [`snapshot`] (a failed live step rolled back).
 
@@ -17,6 +17,7 @@ pub mod config;
 pub mod core;
 mod detector_measure;
 pub mod duplicates;
+pub mod evidence;
 pub mod fit;
 mod frame_input;
 pub mod kalman;

@@ -15,6 +15,7 @@ pub struct CoreSnapshot {
     frame: Option<usize>,
     duplicate_rate: super::duplicates::DuplicateRate,
     births: super::calibrate::BirthOutcomes,
+    coast_record: super::evidence::HitRecord,
 }
 
 impl TrackerCore {
@@ -27,6 +28,7 @@ impl TrackerCore {
             frame: self.frame,
             duplicate_rate: self.duplicate_rate.clone(),
             births: self.births.clone(),
+            coast_record: self.coast_record.clone(),
         }
     }
 
@@ -38,5 +40,6 @@ impl TrackerCore {
         self.frame = s.frame;
         self.duplicate_rate = s.duplicate_rate;
         self.births = s.births;
+        self.coast_record = s.coast_record;
     }
 }

@@ -228,6 +228,12 @@ impl<'a> Pipeline<'a> {
         (t > self.core.cfg.new_track_score).then_some(t)
     }
 
+    /// The lost age coasting stopped at when the evidence of the lost tracks found again cut
+    /// it below `coast_frames` (`track.coast_evidence`); `None` when it did not.
+    pub fn coasting_cut_to(&self) -> Option<usize> {
+        self.core.coasting_cut_to()
+    }
+
     /// Whether the pixels are looked at: for homographies, or for the built-in descriptor.
     /// When false, [`Self::push`] may be given an empty frame (no decoding needed).
     pub fn needs_frames(&self) -> bool {
