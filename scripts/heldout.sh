@@ -25,7 +25,9 @@
 # a weak detector and a picture that says little to the camera stage together): weakpnight
 # — objects that change their motion at random moments (--erratic: people milling about,
 # stop-and-go; a constant velocity carried over a gap often misses), with the standard detector
-# and with weakp's: erratic and weakpe — three where the image says little to the camera stage (the standard scene over snow, water
+# and with weakp's: erratic and weakpe — a street filmed by a walking camera (--preset walk, six
+# streets per seed: people only, big near and small far, hiding each other), with the standard
+# detector and with weakp's: street and streetweak — three where the image says little to the camera stage (the standard scene over snow, water
 # and at night: --ground snow|water|night) and one without pixels (nopix: the standard scene's
 # detections alone, its img1/ removed, tracked from the boxes)
 # — 90 frames at 960x540, made once under
@@ -44,7 +46,7 @@ case $set_name in
 esac
 bin=${HOMVIEW_BIN:-target/release/homview}
 root=${HOMVIEW_SETS:-/tmp/homview-sets}/$set_name
-scenes=${HOMVIEW_SCENES:-std occl traffic city low fastbldg downtown stdbias citybias weak cityweak weakr cityweakr weakp weakrp weakps weakpnight erratic weakpe snow water night nopix}
+scenes=${HOMVIEW_SCENES:-std occl traffic city low fastbldg downtown stdbias citybias weak cityweak weakr cityweakr weakp weakrp weakps weakpnight erratic weakpe street streetweak snow water night nopix}
 for scene in $scenes; do
   case $scene in
     std) flags=() ;;
@@ -64,6 +66,8 @@ for scene in $scenes; do
     weakrp) flags=(--weak-detector --weak-scores ranked --weak-persist 15) ;;
     weakps) flags=(--weak-detector --weak-persist 15 --weak-shifted 0.5) ;;
     weakpnight) flags=(--weak-detector --weak-persist 15 --ground night) ;;
+    street) flags=() ;;
+    streetweak) flags=(--weak-detector --weak-persist 15) ;;
     erratic) flags=(--erratic) ;;
     weakpe) flags=(--weak-detector --weak-persist 15 --erratic) ;;
     snow|water|night) flags=(--ground "$scene") ;;
@@ -71,8 +75,13 @@ for scene in $scenes; do
     *) echo "unknown scene $scene" >&2; exit 2 ;;
   esac
   mkdir -p "$root/$scene"
-  for p in hover turn climb pan orbit jerky; do
-    for s in $seeds; do
+  # The street scenes are all the walking camera's: six streets per seed (seed, seed + 100, ...).
+  presets="hover turn climb pan orbit jerky"; scene_seeds=$seeds
+  case $scene in street*)
+    presets=walk; scene_seeds=$(for s in $seeds; do for k in 0 1 2 3 4 5; do echo $((s + 100 * k)); done; done) ;;
+  esac
+  for p in $presets; do
+    for s in $scene_seeds; do
       n=$(ls -d "$root/$scene/$p-s$s"* 2>/dev/null | head -1 || true)
       [ -n "$n" ] || $bin synth --preset $p --seed $s --frames 90 --size 960x540 --out "$root/$scene" "${flags[@]}" >/dev/null
       [ "$scene" != nopix ] || rm -rf "$root/$scene/$p-s$s"/img1

@@ -22,10 +22,17 @@ pub enum Preset {
     Orbit,
     /// Abrupt random changes of velocity, yaw, climb and tilt, with shake.
     Jerky,
+    /// Not a drone: a camera carried along a pedestrian street at 5 m (a camera pole, or a
+    /// walkway above the street: the renderer's view must stay below the horizon), walking
+    /// forward at 1.4 m/s with its steps' bob and sway and a wandering look, over people only
+    /// (the street scene: big near, small far, hiding each other).
+    /// Not in [`Preset::ALL`].
+    Walk,
 }
 
 impl Preset {
-    /// Every preset.
+    /// Every drone flight (the walking camera, [`Preset::Walk`], films a street scene of its
+    /// own and is asked for by name).
     pub const ALL: [Preset; 6] = [
         Preset::Hover,
         Preset::Turn,
@@ -44,6 +51,7 @@ impl Preset {
             Preset::Pan => "pan",
             Preset::Orbit => "orbit",
             Preset::Jerky => "jerky",
+            Preset::Walk => "walk",
         }
     }
 }
@@ -171,8 +179,53 @@ pub fn poses(preset: Preset, seed: u64, frames: usize, fps: f64, vfov: f64) -> V
                     roll: shake * j(5),
                 }
             }
+            Preset::Walk => {
+                // Steps at 1.8 Hz bob the camera and pitch it; each stride sways and rolls it.
+                let forward = Vector3::new(yaw0.cos(), yaw0.sin(), 0.0);
+                let side = Vector3::new(yaw0.sin(), -yaw0.cos(), 0.0);
+                let step = (std::f64::consts::TAU * 1.8 * t).sin();
+                let stride = (std::f64::consts::TAU * 0.9 * t).sin();
+                Pose {
+                    position: forward * 1.4 * t
+                        + side * (0.03 * stride + 0.1 * j(0))
+                        + Vector3::new(0.0, 0.0, 5.0 + 0.04 * step),
+                    yaw: yaw0 + 5f64.to_radians() * j(3),
+                    tilt: (62f64.to_radians()
+                        + 1f64.to_radians() * step
+                        + 2f64.to_radians() * j(4))
+                    .min(max_tilt),
+                    roll: 1.5f64.to_radians() * stride + 0.5f64.to_radians() * j(5),
+                }
+            }
         };
         out.push(pose);
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The walking camera walks: 1.4 m/s forward along its first heading, 5 m up with its
+    /// steps' bob of a few centimetres, its view kept below the horizon.
+    #[test]
+    fn the_walking_camera_walks_at_a_walkers_pace_below_the_horizon() {
+        let vfov = 36f64.to_radians();
+        let p = poses(Preset::Walk, 3, 90, 30.0, vfov);
+        let (first, last) = (p[0], p[89]);
+        let heading = Vector3::new(first.yaw.cos(), first.yaw.sin(), 0.0);
+        let walked = (last.position - first.position).dot(&heading);
+        assert!((walked - 1.4 * 89.0 / 30.0).abs() < 0.25, "{walked}");
+        for q in &p {
+            assert!(
+                (q.position.z - 5.0).abs() <= 0.04 + 1e-9,
+                "{}",
+                q.position.z
+            );
+            assert!(q.tilt <= 80f64.to_radians() - vfov / 2.0 + 1e-12);
+        }
+        assert!(!Preset::ALL.contains(&Preset::Walk));
+        assert_eq!(Preset::Walk.name(), "walk");
+    }
 }

@@ -282,6 +282,55 @@ pub fn spawn(seed: u64, roads: &RoadGrid, area: [f64; 4], count: usize) -> Vec<O
     out
 }
 
+/// The walking camera's street ([`super::Preset::Walk`]): `count` people over `area`, three in
+/// four walking along the street (heading `along` or against it, wandering slowly), the rest in
+/// any direction and wandering more; one in five standing. 0.7-1.8 m/s.
+pub fn spawn_people(seed: u64, area: [f64; 4], count: usize, along: f64) -> Vec<Object> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x7374_7265_6574);
+    let [x0, x1, y0, y1] = area;
+    (0..count)
+        .map(|_| {
+            let s = rng.random_range(0.9..1.1);
+            let with_street = rng.random_bool(0.75);
+            let heading = if with_street {
+                along
+                    + if rng.random_bool(0.5) {
+                        0.0
+                    } else {
+                        std::f64::consts::PI
+                    }
+                    + rng.random_range(-0.15..0.15)
+            } else {
+                rng.random_range(0.0..std::f64::consts::TAU)
+            };
+            let speed = if rng.random_bool(0.2) {
+                0.0
+            } else {
+                rng.random_range(0.7..1.8)
+            };
+            Object {
+                class: PEDESTRIAN,
+                x: rng.random_range(x0..x1),
+                y: rng.random_range(y0..y1),
+                heading,
+                length: 0.5 * s,
+                width: 0.55 * s,
+                height: 1.72 * s,
+                speed,
+                motion: Motion::Walk {
+                    speed,
+                    turn: if with_street { 0.05 } else { 0.4 },
+                },
+                colour: [
+                    rng.random_range(20.0..240.0f32),
+                    rng.random_range(20.0..240.0f32),
+                    rng.random_range(20.0..240.0f32),
+                ],
+            }
+        })
+        .collect()
+}
+
 /// The crowd scene: `count` small static objects (square, 60% of the lattice spacing and at most
 /// 2 m, as tall as 0.6 of their side: parked cars or people seen from above) on a jittered
 /// lattice over `area`, never overlapping. `moving`: each lattice row walks along X at its own

@@ -182,7 +182,12 @@ fn generate_into(
     };
     // Objects per frame in view, like VisDrone; far parts of oblique views hold many tiny ones
     // that are missed, so spawn for somewhat more.
-    let drawn = rng.random_range(45.0..100.0);
+    // (The walking camera's street: 12-25 people in its much smaller view.)
+    let street = cfg.preset == super::Preset::Walk;
+    let drawn = match street {
+        true => rng.random_range(12.0..25.0),
+        false => rng.random_range(45.0..100.0),
+    };
     let per_frame = cfg.density.unwrap_or(drawn);
     // Up to 200,000 objects, so `--density` reaches thousands per frame over a long flight.
     let count = ((per_frame * region_area / mean_area.max(1.0)) as usize).clamp(20, 200_000);
@@ -197,6 +202,9 @@ fn generate_into(
         )
     } else if cfg.traffic {
         spawn_traffic(cfg.seed, &roads, region, count)
+    } else if street {
+        let along = poses.first().map_or(0.0, |p| p.yaw);
+        super::objects::spawn_people(cfg.seed, region, count, along)
     } else {
         spawn(cfg.seed, &roads, region, count)
     };
