@@ -284,7 +284,8 @@ pub fn spawn(seed: u64, roads: &RoadGrid, area: [f64; 4], count: usize) -> Vec<O
 
 /// The walking camera's street ([`super::Preset::Walk`]): `count` people over `area`, three in
 /// four walking along the street (heading `along` or against it, wandering slowly), the rest in
-/// any direction and wandering more; one in five standing. 0.7-1.8 m/s.
+/// any direction and wandering more; one in five standing. 0.7-1.8 m/s. They wear what
+/// people wear ([`CLOTHES`]).
 pub fn spawn_people(seed: u64, area: [f64; 4], count: usize, along: f64) -> Vec<Object> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x7374_7265_6574);
     let [x0, x1, y0, y1] = area;
@@ -321,14 +322,41 @@ pub fn spawn_people(seed: u64, area: [f64; 4], count: usize, along: f64) -> Vec<
                     speed,
                     turn: if with_street { 0.05 } else { 0.4 },
                 },
-                colour: [
-                    rng.random_range(20.0..240.0f32),
-                    rng.random_range(20.0..240.0f32),
-                    rng.random_range(20.0..240.0f32),
-                ],
+                colour: clothes(&mut rng),
             }
         })
         .collect()
+}
+
+/// What people on a street wear, with how often (weights summing to 1): mostly black, grey,
+/// navy and denim, so that many look alike, as real crowds do to an appearance descriptor
+/// (the drone scenes' walkers each wear a colour of their own).
+const CLOTHES: [([f32; 3], f64); 10] = [
+    ([28.0, 28.0, 30.0], 0.28),
+    ([60.0, 60.0, 64.0], 0.14),
+    ([35.0, 45.0, 80.0], 0.14),
+    ([120.0, 120.0, 124.0], 0.10),
+    ([225.0, 225.0, 220.0], 0.08),
+    ([170.0, 150.0, 120.0], 0.08),
+    ([70.0, 90.0, 130.0], 0.08),
+    ([90.0, 65.0, 45.0], 0.05),
+    ([150.0, 35.0, 35.0], 0.03),
+    ([60.0, 90.0, 60.0], 0.02),
+];
+
+/// One person's clothes: a colour of [`CLOTHES`] by its weight, 15% lighter or darker.
+fn clothes(rng: &mut ChaCha8Rng) -> [f32; 3] {
+    let mut u: f64 = rng.random();
+    let mut colour = CLOTHES[CLOTHES.len() - 1].0;
+    for (c, w) in CLOTHES {
+        if u < w {
+            colour = c;
+            break;
+        }
+        u -= w;
+    }
+    let k = rng.random_range(0.85..1.15f32);
+    colour.map(|v| (v * k).min(255.0))
 }
 
 /// The crowd scene: `count` small static objects (square, 60% of the lattice spacing and at most
