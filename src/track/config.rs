@@ -157,6 +157,13 @@ pub struct TrackerConfig {
     pub appearance_weight: f32,
     /// Appearance similarity below this adds nothing.
     pub appearance_threshold: f32,
+    /// The appearance threshold raised to fit the sequence where its objects look alike
+    /// (`track::appearance_trust`): the similarity of confidently matched tracks to the other
+    /// detections paired with them is measured over the first 2,000 such pairs, and where
+    /// more than half of them are above `appearance_threshold` (a dark or featureless picture,
+    /// crowds dressed alike, loose boxes around background) the threshold rises to the
+    /// similarity only half of them reach. Never lowered. Off by default.
+    pub appearance_threshold_auto: bool,
     /// Appearance counts only for pairs with at least this HMF (appearance alone never matches
     /// boxes far apart) ...
     pub appearance_gate: f32,
@@ -320,6 +327,9 @@ impl Default for TrackerConfig {
             appearance_min_contrast: 0.0,
             appearance_weight: 0.5,
             appearance_threshold: 0.8,
+            // Off: dev (seeds 21-22) traffic +0.24 / +0.10 HOTA, cityweakr +0.06 / +0.15, but
+            // cityweak online -0.09, city -0.06 / -0.03 (docs/results.md).
+            appearance_threshold_auto: false,
             // Dev seeds 21-22, seven scenes, HOTA offline / online against 0.05: std +0.10 /
             // +0.08, occl +0.02 / 0.00, traffic +0.74 / +0.47, city +0.90 / +0.81, low +0.12 /
             // +0.13, fastbldg +1.66 / +1.40, downtown 0.00 / +0.02 (0.1 and 0.3 lower on most):

@@ -63,6 +63,8 @@ pub struct TrackerCore {
     pub(super) copies_swept: bool,
     /// What became of the tracks started (`birth = "auto"`).
     pub(super) births: super::calibrate::BirthOutcomes,
+    /// How alike the objects look (`appearance_threshold_auto`).
+    pub(super) other_sims: super::appearance_trust::OtherSimilarities,
     /// How well coasting predicted the lost tracks found again.
     pub(super) coast_record: super::evidence::HitRecord,
     /// Whether matched tracks run the placement filter for their reported box (off where the
@@ -90,6 +92,7 @@ impl TrackerCore {
             duplicate_rate: Default::default(),
             births: Default::default(),
             coast_record: Default::default(),
+            other_sims: Default::default(),
             premeasured: None,
             copies_swept: false,
             place_reported: true,
@@ -118,6 +121,47 @@ impl TrackerCore {
         &self.output
     }
 
+    /// The appearance threshold in use: `appearance_threshold`, raised where
+    /// `appearance_threshold_auto` measured the objects to look alike
+    /// ([`super::appearance_trust`]).
+    pub fn appearance_threshold(&self) -> f32 {
+        let configured = self.cfg.appearance_threshold;
+        match self.cfg.appearance_threshold_auto {
+            true => self.other_sims.threshold(configured),
+            false => configured,
+        }
+    }
+
+    /// Counts how alike track `ti`, matched to column `col` of `sim` with confidence (0.7 or
+    /// more), is to the other detections paired with it: each one's appearance similarity to
+    /// the track's views. Dense and sparse paths give the same pairs (those above 0).
+    fn measure_alike(&mut self, sim: &Sim, ti: usize, col: usize, input: &FrameInput<'_>) {
+        let tr = &self.tracks[ti];
+        if tr.slots.slots.is_empty() {
+            return;
+        }
+        let row: Vec<(usize, f32)> = match sim {
+            Sim::Sparse(pairs) => pairs[ti].iter().map(|e| (e.0, e.1)).collect(),
+            Sim::Dense(m, width) => (0..*width)
+                .map(|j| (j, m[ti * width + j]))
+                .filter(|e| e.1 > 0.0)
+                .collect(),
+        };
+        if !row.iter().any(|e| e.0 == col && e.1 >= 0.7) {
+            return;
+        }
+        let slot_cfg = self.cfg.slot_config();
+        for &(j, v) in &row {
+            if j == col || v <= 0.0 {
+                continue;
+            }
+            let descriptor = input.descriptor(input.all[j].0).filter(|d| !d.is_empty());
+            if let Some(s) = descriptor.and_then(|d| tr.slots.similarity(d, &slot_cfg)) {
+                self.other_sims.add(s);
+            }
+        }
+    }
+
     /// The tracker as the similarity reads it.
     fn scene(&self) -> Scene<'_> {
         Scene {
@@ -126,6 +170,7 @@ impl TrackerCore {
             chain: &self.chain,
             det_class: &self.det_class,
             frame_size: self.frame_size,
+            appearance_threshold: self.appearance_threshold(),
         }
     }
 
@@ -279,6 +324,7 @@ impl TrackerCore {
             )));
         }
         // Spelled out, not `self.scene()`: the HMF wrapper is borrowed mutably beside it.
+        let appearance_threshold = self.appearance_threshold();
         let hmf = self.hmf_kernels.get_or_insert_with(|| Hmf::new(compute));
         let scene = Scene {
             cfg: &self.cfg,
@@ -286,6 +332,7 @@ impl TrackerCore {
             chain: &self.chain,
             det_class: &self.det_class,
             frame_size: self.frame_size,
+            appearance_threshold,
         };
         // With the sparse path, each track's motion prior for this frame (its updates start
         // from it); the dense path computes none.
@@ -478,6 +525,13 @@ impl TrackerCore {
             let tr = &self.tracks[rows[r]];
             needs_id.push(tr.state == TrackState::Tentative || tr.id == 0);
             todo[rows[r]] = Some((k, self.between(tr.frame, input.t)));
+        }
+        // How alike the objects look: each confident match's similarity to the others paired
+        // with its track (before its views learn this frame's detection).
+        if self.cfg.appearance_threshold_auto && !self.other_sims.settled() {
+            for &(r, c) in &a.matches {
+                self.measure_alike(sim, rows[r], cols[c], input);
+            }
         }
         // How well coasting would have placed the lost tracks found again now.
         for &(r, c) in &a.matches {

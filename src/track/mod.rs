@@ -3,12 +3,13 @@
 //! drives. What drives a whole sequence or stream (the loops, the output policies, the
 //! summaries) is in [`crate::run`], above this module.
 //!
-//! Layout: [`config`] (every setting), [`lifecycle`] (a track and its states), [`associate`]
+//! Layout: [`config`] (every setting), [`appearance_trust`] (how alike the objects look), [`lifecycle`] (a track and its states), [`associate`]
 //! (one assignment step), [`broad`] (the broad phase), [`calibrate`] (births fitted to the detector's scores), [`kalman`] (the motion model), [`core`]
 //! (the stages of one frame), `detector_measure` (what the core measures of its detector), [`evidence`] (how far a box without a detection is believed), `frame_input` (one frame's input to the stages), `similarity`
 //! (their dense and sparse similarity, motion and appearance terms), [`pipeline`] (FHE, VCIL
 //! and the core for one frame), [`snapshot`] (a failed live step rolled back).
 
+pub mod appearance_trust;
 pub mod associate;
 pub mod box_motion;
 pub mod broad;

@@ -50,6 +50,9 @@ pub(super) struct Scene<'a> {
     /// The frame's (width, height), when known: boxes cut by its border are compared with
     /// the motion model at their restored extent.
     pub frame_size: Option<(f32, f32)>,
+    /// The appearance threshold in use (`appearance_threshold`, or higher where
+    /// `appearance_threshold_auto` measured the objects to look alike).
+    pub appearance_threshold: f32,
 }
 
 impl Scene<'_> {
@@ -254,8 +257,8 @@ impl Scene<'_> {
             return None;
         }
         let sim = tr.slots.similarity(d, slot_cfg)?;
-        let bonus =
-            ((sim - cfg.appearance_threshold) / (1.0 - cfg.appearance_threshold)).clamp(0.0, 1.0);
+        let threshold = self.appearance_threshold;
+        let bonus = ((sim - threshold) / (1.0 - threshold)).clamp(0.0, 1.0);
         Some(cfg.appearance_weight * bonus)
     }
 
@@ -546,6 +549,7 @@ mod tests {
                 chain: &chain,
                 det_class: &[],
                 frame_size: None,
+                appearance_threshold: cfg.appearance_threshold,
             };
             let (_, diag) = scene.lost_gate(tr, t).expect("lost, in the chain");
             assert!((diag - 50.0).abs() < 1e-3, "{diag}");

@@ -16,6 +16,7 @@ pub struct CoreSnapshot {
     duplicate_rate: super::duplicates::DuplicateRate,
     births: super::calibrate::BirthOutcomes,
     coast_record: super::evidence::HitRecord,
+    other_sims: super::appearance_trust::OtherSimilarities,
 }
 
 impl TrackerCore {
@@ -29,6 +30,7 @@ impl TrackerCore {
             duplicate_rate: self.duplicate_rate.clone(),
             births: self.births.clone(),
             coast_record: self.coast_record.clone(),
+            other_sims: self.other_sims.clone(),
         }
     }
 
@@ -41,5 +43,6 @@ impl TrackerCore {
         self.duplicate_rate = s.duplicate_rate;
         self.births = s.births;
         self.coast_record = s.coast_record;
+        self.other_sims = s.other_sims;
     }
 }
