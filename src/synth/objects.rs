@@ -285,7 +285,7 @@ pub fn spawn(seed: u64, roads: &RoadGrid, area: [f64; 4], count: usize) -> Vec<O
 /// The walking camera's street ([`super::Preset::Walk`]): `count` people over `area`, three in
 /// four walking along the street (heading `along` or against it, wandering slowly), the rest in
 /// any direction and wandering more; one in five standing. 0.7-1.8 m/s. They wear what
-/// people wear ([`CLOTHES`]).
+/// people wear (mostly black, grey, navy and denim).
 pub fn spawn_people(seed: u64, area: [f64; 4], count: usize, along: f64) -> Vec<Object> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x7374_7265_6574);
     let [x0, x1, y0, y1] = area;

@@ -53,7 +53,7 @@ impl OtherSimilarities {
 
     /// The appearance threshold to use: `configured` until [`SETTLED`] similarities are in;
     /// then, where more than [`MAX_OTHERS_ABOVE`] of them are above it, the lower edge of the
-    /// bin above which no more than that share lies (at most [`MAX_THRESHOLD`]). Never lower
+    /// bin above which no more than that share lies (at most 0.98). Never lower
     /// than `configured`.
     pub fn threshold(&self, configured: f32) -> f32 {
         if !self.settled() {
