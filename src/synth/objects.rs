@@ -262,24 +262,37 @@ pub fn spawn(seed: u64, roads: &RoadGrid, area: [f64; 4], count: usize) -> Vec<O
                 rng.random_range(20.0..240.0f32),
                 rng.random_range(20.0..240.0f32),
             ];
-            out.push(Object {
-                class: PEDESTRIAN,
-                x,
-                y,
-                heading,
-                length: 0.5 * s,
-                width: 0.55 * s,
-                height: 1.72 * s,
-                speed,
-                motion: Motion::Walk {
-                    speed,
-                    turn: if on_pavement { 0.05 } else { 0.4 },
-                },
-                colour: shirt,
-            });
+            out.push(pedestrian((x, y), heading, s, speed, on_pavement, shirt));
         }
     }
     out
+}
+
+/// A walker at `at` (metres) heading `heading`, of size `s` (1 = 0.5 x 0.55 x 1.72 m),
+/// walking at `speed` (0: standing) and wandering slowly along a path (`on_path`) or freely.
+fn pedestrian(
+    at: (f64, f64),
+    heading: f64,
+    s: f64,
+    speed: f64,
+    on_path: bool,
+    colour: [f32; 3],
+) -> Object {
+    Object {
+        class: PEDESTRIAN,
+        x: at.0,
+        y: at.1,
+        heading,
+        length: 0.5 * s,
+        width: 0.55 * s,
+        height: 1.72 * s,
+        speed,
+        motion: Motion::Walk {
+            speed,
+            turn: if on_path { 0.05 } else { 0.4 },
+        },
+        colour,
+    }
 }
 
 /// The walking camera's street ([`super::Preset::Walk`]): `count` people over `area`, three in
@@ -309,21 +322,9 @@ pub fn spawn_people(seed: u64, area: [f64; 4], count: usize, along: f64) -> Vec<
             } else {
                 rng.random_range(0.7..1.8)
             };
-            Object {
-                class: PEDESTRIAN,
-                x: rng.random_range(x0..x1),
-                y: rng.random_range(y0..y1),
-                heading,
-                length: 0.5 * s,
-                width: 0.55 * s,
-                height: 1.72 * s,
-                speed,
-                motion: Motion::Walk {
-                    speed,
-                    turn: if with_street { 0.05 } else { 0.4 },
-                },
-                colour: clothes(&mut rng),
-            }
+            // (Drawn in this order: position, then clothes.)
+            let at = (rng.random_range(x0..x1), rng.random_range(y0..y1));
+            pedestrian(at, heading, s, speed, with_street, clothes(&mut rng))
         })
         .collect()
 }
