@@ -121,47 +121,6 @@ impl TrackerCore {
         &self.output
     }
 
-    /// The appearance threshold in use: `appearance_threshold`, raised where
-    /// `appearance_threshold_auto` measured the objects to look alike
-    /// ([`super::appearance_trust`]).
-    pub fn appearance_threshold(&self) -> f32 {
-        let configured = self.cfg.appearance_threshold;
-        match self.cfg.appearance_threshold_auto {
-            true => self.other_sims.threshold(configured),
-            false => configured,
-        }
-    }
-
-    /// Counts how alike track `ti`, matched to column `col` of `sim` with confidence (0.7 or
-    /// more), is to the other detections paired with it: each one's appearance similarity to
-    /// the track's views. Dense and sparse paths give the same pairs (those above 0).
-    fn measure_alike(&mut self, sim: &Sim, ti: usize, col: usize, input: &FrameInput<'_>) {
-        let tr = &self.tracks[ti];
-        if tr.slots.slots.is_empty() {
-            return;
-        }
-        let row: Vec<(usize, f32)> = match sim {
-            Sim::Sparse(pairs) => pairs[ti].iter().map(|e| (e.0, e.1)).collect(),
-            Sim::Dense(m, width) => (0..*width)
-                .map(|j| (j, m[ti * width + j]))
-                .filter(|e| e.1 > 0.0)
-                .collect(),
-        };
-        if !row.iter().any(|e| e.0 == col && e.1 >= 0.7) {
-            return;
-        }
-        let slot_cfg = self.cfg.slot_config();
-        for &(j, v) in &row {
-            if j == col || v <= 0.0 {
-                continue;
-            }
-            let descriptor = input.descriptor(input.all[j].0).filter(|d| !d.is_empty());
-            if let Some(s) = descriptor.and_then(|d| tr.slots.similarity(d, &slot_cfg)) {
-                self.other_sims.add(s);
-            }
-        }
-    }
-
     /// The tracker as the similarity reads it.
     fn scene(&self) -> Scene<'_> {
         Scene {
