@@ -81,8 +81,8 @@ pub struct Args {
     /// Settings from a TOML file (any subset; `homview config` prints them all).
     #[arg(long)]
     config: Option<PathBuf>,
-    /// Override one setting, e.g. --set fhe.h=20 or --set track.high_score=0.6 (a bare name
-    /// is a [track] setting); repeatable.
+    /// Override one setting, e.g. --set fhe.h=20, --set track.high_score=0.6 or --set
+    /// birth=fixed (a bare name is a [track] setting; a bare word a string); repeatable.
     #[arg(long = "set")]
     sets: Vec<String>,
     /// Also write VisDrone-format results (with the class column) to OUT_DIR/visdrone/<seq>.txt.

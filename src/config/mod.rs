@@ -150,10 +150,17 @@ impl Config {
             if !field_docs(source, struct_name).iter().any(|f| f.0 == key) {
                 return Err(bad(s, format!("no setting named {key:?} in [{table}]")));
             }
-            let value: toml::Value = toml::from_str::<toml::Table>(&format!("x = {}", v.trim()))
-                .map_err(|e| bad(s, e.to_string()))?
-                .remove("x")
-                .ok_or_else(|| bad(s, "no value".into()))?;
+            let v = v.trim();
+            // A bare word is a string (`--set duplicates=on`, as a shell leaves it), where TOML
+            // would ask for quotes; numbers, booleans, arrays and quoted strings are TOML's.
+            let bare_word = v.starts_with(|c: char| c.is_ascii_alphabetic())
+                && v.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+            let value: toml::Value = match toml::from_str::<toml::Table>(&format!("x = {v}")) {
+                Ok(mut t) => t.remove("x").ok_or_else(|| bad(s, "no value".into()))?,
+                Err(_) if bare_word => toml::Value::String(v.to_string()),
+                Err(e) => return Err(bad(s, e.to_string())),
+            };
             if let Some(toml::Value::Table(t)) = root.get_mut(table) {
                 t.insert(key.to_string(), value);
             }
@@ -298,7 +305,29 @@ mod tests {
             .unwrap();
         assert_eq!((c.fhe.h, c.track.high_score, c.he.ratio), (20, 0.6, 0.8));
         assert_eq!(c.fhe_config().he.ratio, 0.8);
-        for bad in ["fhe.nope=1", "nope.h=1", "fhe.h", "fhe.h=\"x\""] {
+        // A bare word is a string, as if quoted; one that is no value of its setting is an
+        // error that names the values.
+        let word = Config::default()
+            .with_overrides(&["duplicates=on".into(), "track.birth=fixed".into()])
+            .unwrap();
+        let quoted = Config::default()
+            .with_overrides(&["duplicates=\"on\"".into(), "track.birth=\"fixed\"".into()])
+            .unwrap();
+        assert_eq!(word, quoted);
+        assert_ne!(word, Config::default());
+        let e = Config::default()
+            .with_overrides(&["duplicates=maybe".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("maybe") && e.contains("auto"), "{e}");
+        for bad in [
+            "fhe.nope=1",
+            "nope.h=1",
+            "fhe.h",
+            "fhe.h=\"x\"",
+            "fhe.h=x",
+            "fhe.h=1 2",
+        ] {
             assert!(
                 Config::default().with_overrides(&[bad.into()]).is_err(),
                 "{bad}"
