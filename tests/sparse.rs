@@ -252,6 +252,8 @@ fn pairs_kernel_matches_its_cpu_twin() {
 #[test]
 fn pair_list_equals_pair_by_pair_bit_for_bit() {
     let mut rng = TestRng::fresh();
+    let shared =
+        Homography::from_row_major(&[1.02, 0.05, -7.0, -0.04, 0.99, 11.0, 2e-4, -1e-4, 1.0]);
     let tracks: Vec<TrackInput> = (0..300)
         .map(|k| {
             let (x, y) = (rng.range(0.0, 900.0), rng.range(0.0, 600.0));
@@ -262,8 +264,13 @@ fn pair_list_equals_pair_by_pair_bit_for_bit() {
                 (x + rng.range(side.start, side.end)) as f32,
                 (y + rng.range(side.start, side.end)) as f32,
             ];
-            // Every seventh with a perspective strong enough to fold some boxes.
+            // Every seventh with a perspective strong enough to fold some boxes; two in three
+            // of the others last seen in the same frame (one homography shared, as the
+            // tracker's are: hmf_pairs_cpu projects their detections once).
             let p = if k % 7 == 0 { 3e-3 } else { 1e-4 };
+            if k % 7 != 0 && k % 3 != 0 {
+                return TrackInput::new(b, &shared);
+            }
             let h = Homography::from_row_major(&[
                 1.0 + rng.range(-0.1, 0.1),
                 rng.range(-0.1, 0.1),

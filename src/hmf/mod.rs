@@ -227,6 +227,24 @@ pub fn hmf_pairs_cpu(tracks: &[TrackInput], dets: &[Ltrb], pairs: &[(u32, u32)])
         .with_min_len(256)
         .map(|(t, u)| u.then(|| Bounded::new(project_box(&t.fwd, &t.bbox))))
         .collect();
+    // Most tracks were last seen in the same frame (the one before), so they share H(t -> s):
+    // each detection's backward quad under that homography is projected once, not once per
+    // pair (the same function of the same numbers, so the same bits).
+    let shared = most_common_bwd(tracks, pairs);
+    let mut wanted = vec![false; dets.len()];
+    if let Some(h) = &shared {
+        for &(i, j) in pairs {
+            if same_bits(&tracks[i as usize].bwd, h) {
+                wanted[j as usize] = true;
+            }
+        }
+    }
+    let bwd_shared: Vec<Option<Bounded>> = dets
+        .par_iter()
+        .zip(wanted)
+        .with_min_len(256)
+        .map(|(d, w)| w.then(|| Bounded::new(project_box(shared.as_ref().unwrap_or(&[0.0; 9]), d))))
+        .collect();
     // Pairs are independent: data-parallel, the same values as one at a time.
     pairs
         .par_iter()
@@ -234,10 +252,32 @@ pub fn hmf_pairs_cpu(tracks: &[TrackInput], dets: &[Ltrb], pairs: &[(u32, u32)])
         .map(|&(i, j)| {
             let (t, d) = (&tracks[i as usize], &dets[j as usize]);
             let f = fwd[i as usize].as_ref().map_or(0.0, |f| bounded_iou(f, d));
-            let bwd = Bounded::new(project_box(&t.bwd, d));
-            0.5 * (f + bounded_iou(&bwd, &t.bbox))
+            let b = match (&bwd_shared[j as usize], shared.as_ref()) {
+                (Some(b), Some(h)) if same_bits(&t.bwd, h) => bounded_iou(b, &t.bbox),
+                _ => bounded_iou(&Bounded::new(project_box(&t.bwd, d)), &t.bbox),
+            };
+            0.5 * (f + b)
         })
         .collect()
+}
+
+/// Whether two homographies are the same bits (-0 and 0 apart, NaN equal to itself).
+fn same_bits(a: &[f32; 9], b: &[f32; 9]) -> bool {
+    a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+/// The backward homography (H(t -> s)) most of the pairs' tracks have, bit for bit: theirs
+/// is the frame before's when the tracker runs frame by frame. `None` without pairs.
+fn most_common_bwd(tracks: &[TrackInput], pairs: &[(u32, u32)]) -> Option<[f32; 9]> {
+    let mut counts: Vec<([f32; 9], usize)> = Vec::new();
+    for &(i, _) in pairs.iter().step_by(pairs.len() / 64 + 1) {
+        let h = tracks[i as usize].bwd;
+        match counts.iter_mut().find(|c| same_bits(&c.0, &h)) {
+            Some(c) => c.1 += 1,
+            None => counts.push((h, 1)),
+        }
+    }
+    counts.into_iter().max_by_key(|c| c.1).map(|c| c.0)
 }
 
 /// Plain IoU of two axis-aligned boxes (the `--no-hmf` ablation).
