@@ -27,7 +27,8 @@
 # stop-and-go; a constant velocity carried over a gap often misses), with the standard detector
 # and with weakp's: erratic and weakpe — a street filmed by a walking camera (--preset walk, six
 # streets per seed: people only, big near and small far, hiding each other), with the standard
-# detector and with weakp's: street and streetweak — three where the image says little to the camera stage (the standard scene over snow, water
+# detector and with weakp's: street and streetweak — and with weakp's boxes 2.5 times as loose
+# (--weak-loose 2.5: mean IoU of a hit about 0.63, as real detectors' loose boxes): streetloose — three where the image says little to the camera stage (the standard scene over snow, water
 # and at night: --ground snow|water|night) and one without pixels (nopix: the standard scene's
 # detections alone, its img1/ removed, tracked from the boxes)
 # — 90 frames at 960x540, made once under
@@ -46,7 +47,7 @@ case $set_name in
 esac
 bin=${HOMVIEW_BIN:-target/release/homview}
 root=${HOMVIEW_SETS:-/tmp/homview-sets}/$set_name
-scenes=${HOMVIEW_SCENES:-std occl traffic city low fastbldg downtown stdbias citybias weak cityweak weakr cityweakr weakp weakrp weakps weakpnight erratic weakpe street streetweak snow water night nopix}
+scenes=${HOMVIEW_SCENES:-std occl traffic city low fastbldg downtown stdbias citybias weak cityweak weakr cityweakr weakp weakrp weakps weakpnight erratic weakpe street streetweak streetloose snow water night nopix}
 for scene in $scenes; do
   case $scene in
     std) flags=() ;;
@@ -68,6 +69,7 @@ for scene in $scenes; do
     weakpnight) flags=(--weak-detector --weak-persist 15 --ground night) ;;
     street) flags=() ;;
     streetweak) flags=(--weak-detector --weak-persist 15) ;;
+    streetloose) flags=(--weak-detector --weak-persist 15 --weak-loose 2.5) ;;
     erratic) flags=(--erratic) ;;
     weakpe) flags=(--weak-detector --weak-persist 15 --erratic) ;;
     snow|water|night) flags=(--ground "$scene") ;;

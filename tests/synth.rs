@@ -257,6 +257,36 @@ fn a_persistent_weak_detector_repeats_itself_with_the_same_recall() {
     let _ = std::fs::remove_dir_all(&root);
 }
 
+/// Issue 42: `weak_loose` widens the weak detector's box errors towards a real detector's loose
+/// boxes: a lower mean IoU of a hit and more false boxes near a true object (its near misses),
+/// on the walking street (seed 505, used for nothing else).
+#[test]
+fn a_looser_weak_detector_misses_more_true_objects_by_a_little() {
+    let root = common::tmpdir("synth-weakloose", "");
+    let stats = |loose: f64| {
+        let suffix = if loose == 1.0 {
+            "-weak-persist15".to_string()
+        } else {
+            format!("-weak-persist15-loose{loose}")
+        };
+        weak_stats(&root, [Preset::Walk, Preset::Walk], 505, &suffix, |cfg| {
+            cfg.weak_persist = 15.0;
+            cfg.weak_loose = loose;
+        })
+    };
+    let (own, loose) = (stats(1.0), stats(2.5));
+    let f = |w: &serde_json::Value, k: &str| w[k].as_f64().unwrap();
+    assert!(
+        f(&loose, "mean_hit_iou") < f(&own, "mean_hit_iou") - 0.04,
+        "{own} {loose}"
+    );
+    assert!(
+        f(&loose, "false_near_truth") > f(&own, "false_near_truth") + 0.03,
+        "{own} {loose}"
+    );
+    let _ = std::fs::remove_dir_all(&root);
+}
+
 /// A weak detector with shifted copies (`weak_shifted`) has more of its false boxes near a true
 /// object (IoU 0.3-0.5 with it: the benchmark's real detectors 25-65%), its recall and the fit
 /// of its hits unchanged (seed 511, used for nothing else).

@@ -47,6 +47,12 @@ pub struct Args {
     /// 0 draws every frame afresh (the name gets -persist<FRAMES> unless 0).
     #[arg(long, default_value_t = 0.0, requires = "weak_detector", value_name = "FRAMES", value_parser = parse_frames)]
     weak_persist: f64,
+    /// With --weak-detector: the spread of a found object's box errors (looseness and jitter)
+    /// times K: 2.5 gives a walking street's people a mean IoU of a hit about 0.63 and near a
+    /// third of the false boxes near a true object, as real detectors' loose boxes (the name
+    /// gets -loose<K> unless 1).
+    #[arg(long, default_value_t = 1.0, requires = "weak_detector", value_name = "K", value_parser = parse_factor)]
+    weak_loose: f64,
     /// With --weak-detector: the share P of found objects that also get a shifted copy (a box
     /// of their size moved a quarter to a half of it sideways or up or down, as a tile seam or
     /// a sliding window's neighbour gives: near the object, not nested in it), scored 0.6-1.05
@@ -116,6 +122,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     cfg.weak_detector = a.weak_detector;
     cfg.weak_scores = a.weak_scores;
     cfg.weak_persist = a.weak_persist;
+    cfg.weak_loose = a.weak_loose;
     cfg.weak_shifted = a.weak_shifted;
     cfg.erratic = a.erratic;
     cfg.traffic = a.traffic;

@@ -85,6 +85,12 @@ pub struct SynthConfig {
     /// frame to the next, repeats itself; each frame's chances unchanged. 0 draws every frame
     /// afresh. The name gets `-persist<F>` unless 0.
     pub weak_persist: f64,
+    /// With `weak_detector`: the spread of a found object's box errors (how much larger than
+    /// the object its box is, and its jitter) times this; 1 is the weak detector's own (mean
+    /// IoU of a hit about 0.70), 2.5 about 0.63 with near a third of its false boxes near a
+    /// true object, as a real detector's loose boxes (issue 42: 0.67-0.71, 25-65%). The name
+    /// gets `-loose<K>` unless 1.
+    pub weak_loose: f64,
     /// With `weak_detector`: the share of found objects that also get a shifted copy, a box of
     /// about their size moved a quarter to a half of it sideways or up or down (a tile seam or a
     /// sliding window's neighbour that NMS kept: IoU 0.3-0.6 with the object, not nested in it,
@@ -129,6 +135,7 @@ impl SynthConfig {
             weak_detector: false,
             weak_scores: WeakScores::Flat,
             weak_persist: 0.0,
+            weak_loose: 1.0,
             weak_shifted: 0.0,
             erratic: false,
             ground: super::texture::Ground::Photo,
@@ -183,6 +190,11 @@ impl SynthConfig {
             String::new()
         } else {
             format!("-persist{}", self.weak_persist)
+        };
+        let persist = if self.weak_loose == 1.0 {
+            persist
+        } else {
+            format!("{persist}-loose{}", self.weak_loose)
         };
         let shifted = if self.weak_shifted == 0.0 {
             String::new()

@@ -323,7 +323,9 @@ fn poisson(rng: &mut ChaCha8Rng, lambda: f64) -> usize {
 /// 0.3 to 0.75 of the object's. `shifted` of the found objects also get a shifted copy (see
 /// [`SynthConfig::weak_shifted`](crate::synth::SynthConfig::weak_shifted)). With `persist`,
 /// the draws about each object and clutter place
-/// persist in time ([`Persistent`]); the random false boxes stay random.
+/// persist in time ([`Persistent`]); the random false boxes stay random. `loose` scales the
+/// spread of a found object's box errors (how loose it is and its jitter; 1 as described,
+/// see [`SynthConfig::weak_loose`](crate::synth::SynthConfig::weak_loose)).
 #[allow(clippy::too_many_arguments)]
 pub fn detect_weak(
     rng: &mut ChaCha8Rng,
@@ -334,6 +336,7 @@ pub fn detect_weak(
     white: f64,
     scores: WeakScores,
     shifted: f64,
+    loose: f64,
     persist: Option<&mut Persistent>,
 ) -> Vec<Detection> {
     let mut d = Draws { rng, persist };
@@ -361,10 +364,10 @@ pub fn detect_weak(
             continue;
         }
         // Loose: larger, taller more than wider, and off-centre.
-        let grow_h = 1.14 + 0.05 * d.normal(o, 1);
-        let grow_w = 1.1 + 0.05 * d.normal(o, 2);
+        let grow_h = 1.14 + 0.05 * loose * d.normal(o, 1);
+        let grow_w = 1.1 + 0.05 * loose * d.normal(o, 2);
         let extra = 2.0 * (1.0 - smoothstep(8.0, 40.0, small));
-        let loose = BoxLTWH {
+        let loose_box = BoxLTWH {
             left: b.left + b.width * (1.0 - grow_w) / 2.0,
             top: b.top + b.height * (1.0 - grow_h) / 2.0,
             width: b.width * grow_w,
@@ -377,7 +380,13 @@ pub fn detect_weak(
             slot += 1;
             slot
         };
-        let bbox = jittered_by(|| d.normal(o, next()), &loose, extra, 1.4 * white, &bias);
+        let bbox = jittered_by(
+            || d.normal(o, next()),
+            &loose_box,
+            extra,
+            1.4 * loose * white,
+            &bias,
+        );
         let score = if ranked {
             // Six objects in ten seen confidently, the rest weakly, every frame alike.
             match unit_hash(t.object as u64 ^ 0x7363_6f72) < 0.6 {

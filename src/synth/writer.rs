@@ -506,6 +506,7 @@ fn write_annotations(
                 white,
                 cfg.weak_scores,
                 cfg.weak_shifted,
+                cfg.weak_loose,
                 persist.as_mut(),
             )
         } else {
