@@ -17,25 +17,8 @@ import glob
 import os
 import sys
 
-
-def iou(a, b):
-    iw = min(a[0] + a[2], b[0] + b[2]) - max(a[0], b[0])
-    ih = min(a[1] + a[3], b[1] + b[3]) - max(a[1], b[1])
-    if iw <= 0 or ih <= 0:
-        return 0.0
-    i = iw * ih
-    return i / (a[2] * a[3] + b[2] * b[3] - i)
-
-
-def load(path, gt=False):
-    """frame -> [(id, [left, top, width, height])]; ground truth rows with conf 0 left out."""
-    rows = collections.defaultdict(list)
-    for line in open(path):
-        f = line.strip().split(',')
-        if len(f) < 6 or (gt and len(f) > 6 and float(f[6]) == 0):
-            continue
-        rows[int(f[0])].append((int(float(f[1])), [float(x) for x in f[2:6]]))
-    return rows
+# The same IoU and file reading as the false-positive breakdown beside it.
+from false_positives import iou, load
 
 
 def count(res_dir, set_dir):
