@@ -7,6 +7,7 @@
 //! false positives. Everything is deterministic for a seed. This module knows nothing of the
 //! tracker.
 
+mod annotations;
 pub mod buildings;
 pub mod camera;
 mod config;
